@@ -1,0 +1,52 @@
+// The exact caging oracle, for evaluation only (DESIGN.md §4): global, slow,
+// and never used by a robot. It answers whether the object is caged by the
+// union of all C_OBJ_i, in one orientation slice or over an interval.
+#pragma once
+
+#include <vector>
+
+#include "corral/control/closure.h"
+
+namespace corral {
+
+struct OracleOptions {
+  // Circles (and rounded polygons) are replaced by polygons that contain them,
+  // with this many vertices per full turn.
+  int circle_segments = 64;
+  // Slices per radian of the rotation interval (at least 2 slices in all).
+  double slices_per_radian = 90.0;
+  // Free regions smaller than this [m^2] (numerical slivers) are ignored.
+  double min_region_area = 1e-10;
+};
+
+// One slice: C_cls (eq. 2's complement) at theta holds the object's position
+// (x, y) in a bounded component.
+struct OracleSlice {
+  bool caged = false;
+  bool object_in_collision = false;  // (x, y) lies inside the union of C_OBJ_i
+};
+
+OracleSlice OracleCagedAt(const ObjectModel& object, const Pose2& object_pose,
+                          const std::vector<Robot>& robots, const OracleOptions& options = {});
+
+// Over [theta_min, theta_max]: the component of free (x, y, theta) space that
+// holds the object's configuration is bounded. Flooded across sampled slices;
+// a slice the object cannot reach (the robots block that rotation) is not an
+// escape. Precondition: interval contains object_pose.theta.
+bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
+                     const std::vector<Robot>& robots, const RotationInterval& interval,
+                     const OracleOptions& options = {});
+
+// For drawing: the union of all C_OBJ_i at theta as polygons with holes (outer
+// ring counter-clockwise, holes clockwise), and the hole holding the object's
+// position if any (C_cls).
+struct OracleRegions {
+  std::vector<std::vector<Vec2>> outers;
+  std::vector<std::vector<std::vector<Vec2>>> holes;  // per outer
+  std::vector<Vec2> closure_region;                   // empty when not caged
+};
+
+OracleRegions OracleRegionsAt(const ObjectModel& object, const Pose2& object_pose,
+                              const std::vector<Robot>& robots, const OracleOptions& options = {});
+
+}  // namespace corral

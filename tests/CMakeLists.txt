@@ -1,0 +1,4 @@
+# One GoogleTest binary per test file, labelled by module (corral_add_test).
+add_subdirectory(control)
+add_subdirectory(scene)
+add_subdirectory(apps)
