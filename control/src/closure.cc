@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include "corral/control/check.h"
+#include "geometry_internal.h"
 
 namespace corral {
 namespace {
@@ -235,18 +236,41 @@ PairConstraint ArcConstraint(const ObjectModel& object, const Vec2& d, double ra
   return r;
 }
 
-// X (+) D_theta for the exact polygonal test; X is A_k (+) (-A_i).
-double ExactSlice(const ConvexPolygon& x, const ObjectModel& object, double theta,
-                  Vec2* d_value_d_qi) {
-  const ClosestPoints c =
-      object.DifferenceCore()
-          ? Closest(MinkowskiSum(x, object.DifferenceCore()->Transformed(Pose2(0.0, 0.0, theta))),
-                    Vec2::Zero())
-          : Closest(x, Vec2::Zero());
-  // Moving robot i by delta moves P by -delta: sd(0, P - delta) = sd(delta, P).
-  *d_value_d_qi = c.direction;
-  return c.distance;
-}
+// sd(0, X (+) D_theta) and its gradient, for the exact polygonal test (X is
+// A_k (+) (-A_i)); buffers are reused across the slices of one pair.
+class ExactSlices {
+ public:
+  ExactSlices(const ConvexPolygon& x, const ObjectModel& object) : x_(x), object_(object) {}
+
+  // Moving robot i by delta moves P by -delta: sd(0, P - delta) = sd(delta,
+  // P), so the gradient w.r.t. q_i is that of sd at the origin.
+  double operator()(double theta, Vec2* d_value_d_qi) {
+    if (!object_.DifferenceCore()) {
+      const ClosestPoints c = Closest(x_, Vec2::Zero());
+      *d_value_d_qi = c.direction;
+      return c.distance;
+    }
+    const std::vector<Vec2>& core = object_.DifferenceCore()->vertices();
+    const double c = std::cos(theta);
+    const double s = std::sin(theta);
+    d_theta_.resize(core.size());
+    for (size_t i = 0; i < core.size(); ++i) {
+      d_theta_[i] = {c * core[i].x() - s * core[i].y(), s * core[i].x() + c * core[i].y()};
+    }
+    sum_.clear();
+    internal::MergeByAngle(x_.vertices(), d_theta_,
+                           [&](const Vec2& p, int, int) { sum_.push_back(p); });
+    const internal::BoundaryHit hit = internal::NearestBoundaryToOrigin(sum_);
+    *d_value_d_qi = hit.normal;
+    return hit.sd;
+  }
+
+ private:
+  const ConvexPolygon& x_;
+  const ObjectModel& object_;
+  std::vector<Vec2> d_theta_;
+  std::vector<Vec2> sum_;
+};
 
 // A point in the interiors of both rounded sets, if their interiors meet.
 std::optional<Vec2> InteriorWitness(const RoundedConvex& a, const RoundedConvex& b) {
@@ -383,9 +407,10 @@ PairConstraint RobotPairConstraint(const ObjectModel& object, const RoundedConve
     double lo, hi, f;
     Vec2 grad;
   };
+  ExactSlices slice(x, object);
   auto eval = [&](double lo, double hi) {
     Leaf leaf{lo, hi, 0.0, Vec2::Zero()};
-    leaf.f = ExactSlice(x, object, 0.5 * (lo + hi), &leaf.grad) - total;
+    leaf.f = slice(0.5 * (lo + hi), &leaf.grad) - total;
     return leaf;
   };
   const double lipschitz = object.RhoMax();
