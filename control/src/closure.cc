@@ -415,18 +415,22 @@ PairConstraint RobotPairConstraint(const ObjectModel& object, const RoundedConve
   };
   const double lipschitz = object.RhoMax();
   std::vector<Leaf> leaves{eval(interval.theta_min, interval.theta_max)};
-  int evaluations = 1;
+  // The virtual points' worst slice is usually the exact test's too: sampling
+  // it first raises the lower bound, often to within tolerance at once.
+  Leaf probe = eval(virtual_points.theta_star, virtual_points.theta_star);
+  int evaluations = 2;
   auto upper = [&](const Leaf& l) { return l.f + 0.5 * lipschitz * (l.hi - l.lo); };
   size_t worst = 0;    // the leaf with the largest sampled f
   size_t loosest = 0;  // the leaf with the largest upper bound
+  double lower = std::max(leaves[0].f, probe.f);
   while (true) {
     loosest = 0;
     for (size_t i = 1; i < leaves.size(); ++i) {
       if (upper(leaves[i]) > upper(leaves[loosest])) loosest = i;
     }
-    const double gap = upper(leaves[loosest]) - leaves[worst].f;
+    const double gap = upper(leaves[loosest]) - lower;
     if (gap <= options.margin_tolerance || evaluations + 2 > options.max_slices ||
-        leaves[worst].f >= virtual_points.value - options.margin_tolerance) {
+        lower >= virtual_points.value - options.margin_tolerance) {
       break;
     }
     const Leaf parent = leaves[loosest];
@@ -438,10 +442,11 @@ PairConstraint RobotPairConstraint(const ObjectModel& object, const RoundedConve
     for (size_t i = leaves.size() - 2; i < leaves.size(); ++i) {
       if (leaves[i].f > leaves[worst].f) worst = i;
     }
+    lower = std::max(lower, leaves[worst].f);
   }
   const double bound = upper(leaves[loosest]);
   if (virtual_points.value <= bound) return virtual_points;
-  const Leaf& w = leaves[worst];
+  const Leaf& w = probe.f > leaves[worst].f ? probe : leaves[worst];
   return {bound, w.grad, -1, 0.5 * (w.lo + w.hi)};
 }
 

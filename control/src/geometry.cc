@@ -221,14 +221,9 @@ ConvexPolygon MinkowskiSum(const ConvexPolygon& a, const ConvexPolygon& b) {
   std::vector<Vec2> loop;
   loop.reserve(a.size() + b.size());
   MergeByAngle(a.vertices(), b.vertices(), [&](const Vec2& p, int, int) { loop.push_back(p); });
-  std::string error;
-  auto sum = ConvexPolygon::Create(Simplify(loop), &error);
-  if (!sum) {
-    // The sum of two valid convex polygons is one; fall back on the hull only
-    // for round-off in nearly parallel edges.
-    sum = ConvexPolygon::Hull(loop);
-  }
-  return *sum;
+  // The merge of two convex counter-clockwise loops is one; only parallel
+  // edges leave collinear vertices to drop.
+  return ConvexPolygon(Simplify(loop));
 }
 
 ClosestPoints Closest(const ConvexPolygon& a, const ConvexPolygon& b) {

@@ -96,6 +96,7 @@ class ConvexPolygon {
   double MaxRadius() const;
 
  private:
+  friend ConvexPolygon MinkowskiSum(const ConvexPolygon& a, const ConvexPolygon& b);
   explicit ConvexPolygon(std::vector<Vec2> vertices) : vertices_(std::move(vertices)) {}
   std::vector<Vec2> vertices_;
 };
