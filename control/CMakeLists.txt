@@ -5,7 +5,8 @@ add_library(corral_control
   src/geometry.cc
   src/footprint.cc
   src/closure.cc
-  src/oracle.cc)
+  src/oracle.cc
+  src/controller.cc)
 add_library(corral::control ALIAS corral_control)
 target_include_directories(corral_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

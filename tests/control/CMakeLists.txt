@@ -1,3 +1,6 @@
 corral_add_test(control geometry)
 corral_add_test(control closure)
 corral_add_test(control oracle)
+corral_add_test(control closure_property LABELS property)
+corral_add_test(control paper_figures)
+corral_add_test(control controller)

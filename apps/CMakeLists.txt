@@ -1,0 +1,19 @@
+# corral_apps: the subcommands of the `corral` tool as testable RunX()
+# functions, and the `corral` executable. CLI11, cairo and the JSON writer
+# stay private.
+add_library(corral_apps
+  src/closure_command.cc
+  src/json_writer.cc
+  src/main_command.cc)
+add_library(corral::apps ALIAS corral_apps)
+target_include_directories(corral_apps PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(corral_apps
+  PUBLIC corral::scene corral::control
+  PRIVATE corral::viz CLI11::CLI11)
+target_compile_definitions(corral_apps PRIVATE
+  CORRAL_VERSION="${PROJECT_VERSION}"
+  CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(corral main.cc)
+target_link_libraries(corral PRIVATE corral::apps)

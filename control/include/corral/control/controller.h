@@ -1,0 +1,142 @@
+// The switched decentralized controller of Section 4 (Figure 8): Enclose,
+// MaintainClosure and GoToGoal, each robot from its own estimates only.
+#pragma once
+
+#include <chrono>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "corral/control/closure.h"
+
+namespace corral {
+
+// Time since the start of a run, in nanoseconds (converted at the edges).
+using Nanoseconds = std::chrono::nanoseconds;
+inline double ToSeconds(Nanoseconds t) { return std::chrono::duration<double>(t).count(); }
+inline Nanoseconds FromSeconds(double s) {
+  return std::chrono::duration_cast<Nanoseconds>(std::chrono::duration<double>(s));
+}
+
+enum class Mode { kEnclose, kMaintainClosure, kGoToGoal };
+const char* ToString(Mode mode);
+
+// An estimate of the object as one robot sees it: position, orientation with
+// its standard deviation, and the stamps of the newest measurements.
+struct ObjectEstimate {
+  Vec2 position = Vec2::Zero();                                   // world [m]
+  Eigen::Matrix2d position_covariance = Eigen::Matrix2d::Zero();  // [m^2]
+  double theta = 0.0;                                             // [rad]
+  double sigma_theta = 0.0;                                       // [rad]
+  Nanoseconds stamp{0};                                           // of the position
+  Nanoseconds theta_stamp{0};  // of the newest orientation measurement
+};
+
+// A robot as another estimates it (or itself).
+struct RobotEstimate {
+  Robot robot;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, theta)
+  Nanoseconds stamp{0};
+};
+
+struct ControllerOptions {
+  double k1 = 0.15;              // constraint speed of eqs. (4), (5) [m/s]
+  double k2 = 1.0;               // gain on u_T, eqs. (5), (6)
+  double delta1 = -0.02;         // a constraint is active at g >= delta1 [m]
+  double delta2 = -0.08;         // ... and too deep (jamming) at g <= delta2 [m]
+  double goal_speed = 0.1;       // |u_T| far from the goal [m/s]
+  double goal_slowdown = 0.3;    // |u_T| falls linearly inside this radius [m]
+  double k_sigma = 2.0;          // orientation bound b = k_sigma sigma + dT omega_max
+  double omega_max = 0.5;        // the object's largest angular speed [rad/s]
+  double control_period = 0.05;  // [s]; dT includes one period
+  double max_speed = 0.3;        // |u_i| saturation [m/s]
+  // Enclose's potential field (after Song and Kumar 2002): the robots are
+  // drawn to a ring this far [m] outside the object's and their own reach,
+  // and spread evenly in angle around it.
+  double enclose_standoff = 0.02;
+  double enclose_gain = 1.0;  // [1/s]
+  ClosureOptions closure;
+
+  bool IsValid(std::string* error) const;
+};
+
+// What one robot knows at one control step: nothing global.
+struct ControllerInput {
+  Nanoseconds now{0};
+  RobotEstimate self;
+  std::vector<RobotEstimate> others;  // the robots it can see or hear of
+  ObjectEstimate object;
+  Vec2 goal = Vec2::Zero();  // the object's goal position [m]
+};
+
+struct ControllerOutput {
+  Vec2 u = Vec2::Zero();  // commanded planar velocity of the reference point [m/s]
+  Mode mode = Mode::kEnclose;
+  RotationInterval interval;  // [theta_o - b, theta_o + b] used this step
+  int left_id = -1;           // the neighbours this robot tested against
+  int right_id = -1;
+  RobotClosure closure;
+  int a = 0;                      // eq. (4)'s coefficient for the right neighbour: -1, 0 or 1
+  int b = 0;                      // ... for the left neighbour
+  bool closure_achieved = false;  // own constraints and the ring, this step
+  Vec2 u_T = Vec2::Zero();        // eq. (3)
+};
+
+// u_T = -grad phi (eq. 3) for phi with its unique minimum at the goal: the
+// object's estimated position is driven straight at it, slowing near it.
+Vec2 GoalVelocity(const Vec2& position, const Vec2& goal, const ControllerOptions& options);
+
+// The rotation interval a robot uses: b = k_sigma sigma_theta + dT omega_max,
+// dT = (now - theta_stamp) + control_period (Section 3.3, widened by age).
+RotationInterval OrientationInterval(const ObjectEstimate& object, Nanoseconds now,
+                                     const ControllerOptions& options);
+
+// One robot's controller. It knows the object's shape (Section 4); its only
+// state is its mode.
+class ClosureController {
+ public:
+  // Precondition: options.IsValid().
+  ClosureController(ObjectModel object, ControllerOptions options = {});
+
+  ControllerOutput Step(const ControllerInput& input);
+
+  Mode mode() const { return mode_; }
+  const ControllerOptions& options() const { return options_; }
+  const ObjectModel& object() const { return object_; }
+
+ private:
+  // Enclose's potential field: hug the object, spread evenly in angle.
+  Vec2 EnclosePotential(const ControllerInput& input, const RobotEstimate& left,
+                        const RobotEstimate& right) const;
+
+  ObjectModel object_;
+  ControllerOptions options_;
+  Mode mode_ = Mode::kEnclose;
+};
+
+// A unicycle tracking u as the velocity of a point `lookahead` [m] ahead of
+// its axle (feedback linearization), within speed and acceleration limits.
+struct UnicycleLimits {
+  double lookahead = 0.1;       // [m]
+  double max_speed = 0.3;       // [m/s]
+  double max_turn_rate = 2.0;   // [rad/s]
+  double max_accel = 1.0;       // [m/s^2]
+  double max_turn_accel = 6.0;  // [rad/s^2]
+};
+
+struct UnicycleCommand {
+  double v = 0.0;      // forward speed [m/s]
+  double omega = 0.0;  // turn rate [rad/s]
+};
+
+// The point tracked: pose * (lookahead, 0).
+Vec2 UnicycleReferencePoint(const Pose2& pose, const UnicycleLimits& limits);
+
+// Converts u into (v, omega) for a unicycle at pose, starting from the
+// previous command, over one period dt [s].
+UnicycleCommand TrackVelocity(const Pose2& pose, const Vec2& u, const UnicycleCommand& previous,
+                              double dt, const UnicycleLimits& limits);
+
+}  // namespace corral

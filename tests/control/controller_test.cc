@@ -1,0 +1,226 @@
+// Tests of the switched controller: Propositions 4 and 5 numerically over many
+// seeds (holonomic robots, noise-free), the mode switching of Figure 8, the
+// age-widened interval and the unicycle tracker.
+#include "corral/control/controller.h"
+
+#include <gtest/gtest.h>
+
+#include "test_util.h"
+
+namespace corral {
+namespace {
+
+ConvexPolygon Box(double hx, double hy) {
+  return *ConvexPolygon::Create({{-hx, -hy}, {hx, -hy}, {hx, hy}, {-hx, hy}}, nullptr);
+}
+
+// Inputs for every robot from the shared truth (noise-free), the object at the
+// robots' centroid (a caged object travels with the group), fresh estimates.
+std::vector<ControllerInput> TruthInputs(const std::vector<Robot>& robots, double theta,
+                                         const Vec2& goal, Nanoseconds now) {
+  Vec2 centroid = Vec2::Zero();
+  for (const Robot& r : robots) centroid += r.pose.t / static_cast<double>(robots.size());
+  std::vector<ControllerInput> inputs;
+  for (size_t i = 0; i < robots.size(); ++i) {
+    ControllerInput in;
+    in.now = now;
+    in.self.robot = robots[i];
+    for (size_t k = 0; k < robots.size(); ++k) {
+      if (k != i) in.others.push_back({robots[k], Eigen::Matrix3d::Zero(), now});
+    }
+    in.object.position = centroid;
+    in.object.theta = theta;
+    in.object.stamp = now;
+    in.object.theta_stamp = now;
+    in.goal = goal;
+    inputs.push_back(in);
+  }
+  return inputs;
+}
+
+// A caged random start: robots on a ring around a random convex object.
+struct Start {
+  ObjectModel object;
+  std::vector<Robot> robots;
+  double theta;
+};
+
+std::optional<Start> CagedStart(std::mt19937& rng, bool polygons) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const ConvexPolygon body = testing::RandomConvexPolygon(rng, 3 + static_cast<int>(6 * u(rng)));
+  ObjectModel object(Footprint::Polygon(body));
+  const int n = 4 + static_cast<int>(4 * u(rng));
+  const double theta = 0.5 * (u(rng) - 0.5);
+  std::vector<Robot> robots;
+  const double reach = body.MaxRadius();
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * std::numbers::pi * (i + 0.2 * (u(rng) - 0.5)) / n;
+    const Footprint f = polygons ? Footprint::Polygon(Box(0.06, 0.04)) : Footprint::Point();
+    const double r = reach * (1.05 + 0.15 * u(rng)) + (polygons ? 0.07 : 0.0);
+    robots.push_back({i + 1, Pose2(r * std::cos(a), r * std::sin(a), a), f});
+  }
+  if (!TestTeam(object, Pose2(0, 0, theta), robots, RotationInterval::Around(theta, 0.05)).caged) {
+    return std::nullopt;
+  }
+  return Start{object, robots, theta};
+}
+
+ControllerOptions PropositionOptions() {
+  ControllerOptions o;
+  o.max_speed = 10.0;  // no saturation: the propositions are about eqs. (5), (6)
+  o.k_sigma = 0.0;
+  o.omega_max = 0.5;  // J_i over theta -+ 0.025 rad
+  o.control_period = 0.05;
+  return o;
+}
+
+// Proposition 4: once closure is achieved, eq. (5) keeps every constraint
+// negative; Proposition 5: the group velocity is k2 u_T exactly.
+void RunPropositions(bool polygons, int seeds) {
+  std::mt19937 rng(polygons ? 41 : 40);
+  int runs = 0;
+  int maintain_steps = 0;
+  int group_checks = 0;
+  while (runs < seeds) {
+    const auto start = CagedStart(rng, polygons);
+    if (!start) continue;
+    ++runs;
+    const ControllerOptions options = PropositionOptions();
+    std::vector<ClosureController> controllers(start->robots.size(),
+                                               ClosureController(start->object, options));
+    std::vector<Robot> robots = start->robots;
+    const Vec2 goal(2.0, 1.0);
+    const double dt = 0.01;
+    for (int step = 0; step < 400; ++step) {
+      const auto inputs = TruthInputs(robots, start->theta, goal, FromSeconds(step * dt));
+      Vec2 sum = Vec2::Zero();
+      bool all_closed = true;
+      std::vector<Vec2> u(robots.size());
+      for (size_t i = 0; i < robots.size(); ++i) {
+        const ControllerOutput out = controllers[i].Step(inputs[i]);
+        ASSERT_TRUE(out.closure.satisfied())
+            << "Prop. 4: closure lost, run " << runs << " step " << step << " robot " << i
+            << " margin " << out.closure.margin();
+        all_closed = all_closed && out.mode != Mode::kEnclose;
+        maintain_steps += out.mode == Mode::kMaintainClosure;
+        u[i] = out.u;
+        sum += out.u / static_cast<double>(robots.size());
+      }
+      if (all_closed) {
+        // Prop. 5: the constraint terms cancel in pairs (Lemma 2).
+        const Vec2 u_T = inputs[0].object.position == goal
+                             ? Vec2::Zero()
+                             : GoalVelocity(inputs[0].object.position, goal, options);
+        const Vec2 v_T = Vec2(-u_T.y(), u_T.x()).normalized();
+        EXPECT_NEAR(v_T.dot(sum), 0.0, 1e-9) << "Prop. 5 (b), step " << step;
+        EXPECT_NEAR(u_T.dot(sum), options.k2 * u_T.squaredNorm(), 1e-9) << "Prop. 5 (a)";
+        ++group_checks;
+      }
+      for (size_t i = 0; i < robots.size(); ++i) robots[i].pose.t += dt * u[i];
+    }
+  }
+  EXPECT_GT(maintain_steps, 100) << "the runs never exercised MaintainClosure";
+  EXPECT_GT(group_checks, seeds * 200) << "Prop. 5 was checked too rarely";
+  std::printf("%d runs: %d robot-steps in MaintainClosure, %d group-velocity checks\n", runs,
+              maintain_steps, group_checks);
+}
+
+TEST(Controller, PropositionsFourAndFivePointRobots) { RunPropositions(false, 25); }
+
+TEST(Controller, PropositionsFourAndFivePolygonalRobots) { RunPropositions(true, 10); }
+
+TEST(Controller, ModesFollowFigure8) {
+  const ObjectModel square(Footprint::Polygon(Box(0.5, 0.5)));
+  ControllerOptions options;
+  ClosureController c(square, options);
+  // Four robots whose neighbours are 0.8 (1, 1) apart: g = -0.2 <= delta2
+  // (too close, jamming): closure achieved, MaintainClosure pushes apart.
+  std::vector<Robot> robots;
+  for (int i = 0; i < 4; ++i) {
+    const double a = std::numbers::pi / 2 * i;
+    robots.push_back({i + 1, Pose2(0.8 * std::cos(a), 0.8 * std::sin(a), 0), Footprint::Point()});
+  }
+  auto inputs = TruthInputs(robots, 0.0, Vec2(3, 0), Nanoseconds(0));
+  ControllerOutput out = c.Step(inputs[0]);
+  EXPECT_TRUE(out.closure_achieved);
+  EXPECT_EQ(out.mode, Mode::kMaintainClosure);
+  EXPECT_EQ(out.a, -1);
+  EXPECT_EQ(out.b, -1);
+  EXPECT_EQ(out.left_id, 4);
+  EXPECT_EQ(out.right_id, 2);
+  // In the safe band (-0.08 < g < -0.02): GoToGoal, u = k2 u_T.
+  for (int i = 0; i < 4; ++i) {
+    const double a = std::numbers::pi / 2 * i;
+    robots[i].pose.t = 0.95 * Vec2(std::cos(a), std::sin(a));
+  }
+  inputs = TruthInputs(robots, 0.0, Vec2(3, 0), Nanoseconds(0));
+  out = c.Step(inputs[0]);
+  EXPECT_EQ(out.mode, Mode::kGoToGoal);
+  EXPECT_TRUE(out.u.isApprox(options.k2 * out.u_T));
+  // Spread out of closure: back to Enclose.
+  for (int i = 0; i < 4; ++i) robots[i].pose.t *= 1.3;
+  inputs = TruthInputs(robots, 0.0, Vec2(3, 0), Nanoseconds(0));
+  out = c.Step(inputs[0]);
+  EXPECT_EQ(out.mode, Mode::kEnclose);
+  EXPECT_FALSE(out.closure.satisfied());
+  EXPECT_EQ(out.a, 1);
+}
+
+TEST(Controller, IntervalWidensWithTheEstimateAge) {
+  ControllerOptions o;
+  o.k_sigma = 2.0;
+  o.omega_max = 0.5;
+  o.control_period = 0.1;
+  ObjectEstimate e;
+  e.theta = 0.3;
+  e.sigma_theta = 0.01;
+  e.theta_stamp = FromSeconds(1.0);
+  const RotationInterval fresh = OrientationInterval(e, FromSeconds(1.0), o);
+  EXPECT_NEAR(fresh.Width(), 2 * (0.02 + 0.1 * 0.5), 1e-12);
+  const RotationInterval stale = OrientationInterval(e, FromSeconds(2.0), o);
+  EXPECT_NEAR(stale.Width(), 2 * (0.02 + 1.1 * 0.5), 1e-12);
+  EXPECT_NEAR(0.5 * (stale.theta_min + stale.theta_max), 0.3, 1e-12);
+}
+
+TEST(Controller, GoalVelocityHasAUniqueZeroAtTheGoal) {
+  ControllerOptions o;
+  const Vec2 goal(1, 2);
+  EXPECT_EQ(GoalVelocity(goal, goal, o), Vec2::Zero());
+  EXPECT_NEAR(GoalVelocity(Vec2(5, 2), goal, o).norm(), o.goal_speed, 1e-12);
+  EXPECT_TRUE(GoalVelocity(Vec2(5, 2), goal, o).normalized().isApprox(Vec2(-1, 0)));
+  EXPECT_LT(GoalVelocity(Vec2(1.1, 2), goal, o).norm(), o.goal_speed);
+}
+
+TEST(Controller, OptionsValidate) {
+  std::string error;
+  ControllerOptions o;
+  EXPECT_TRUE(o.IsValid(&error));
+  o.delta2 = o.delta1 + 0.01;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("delta2 < delta1"), std::string::npos);
+}
+
+TEST(Unicycle, TracksTheLookaheadPointVelocity) {
+  UnicycleLimits limits;
+  limits.max_accel = 1e9;
+  limits.max_turn_accel = 1e9;
+  limits.max_turn_rate = 1e9;
+  const Pose2 pose(0.2, -0.1, 0.7);
+  const Vec2 u(0.1, 0.05);
+  const UnicycleCommand cmd = TrackVelocity(pose, u, {}, 0.01, limits);
+  // Integrate a tiny step and compare the reference point's velocity.
+  const double h = 1e-6;
+  const Pose2 next(pose.t + h * cmd.v * Vec2(std::cos(pose.theta), std::sin(pose.theta)),
+                   pose.theta + h * cmd.omega);
+  const Vec2 vel =
+      (UnicycleReferencePoint(next, limits) - UnicycleReferencePoint(pose, limits)) / h;
+  EXPECT_NEAR((vel - u).norm(), 0.0, 1e-6);
+  // Limits hold.
+  UnicycleLimits tight;
+  const UnicycleCommand slow = TrackVelocity(pose, Vec2(5, 5), {}, 0.1, tight);
+  EXPECT_LE(std::abs(slow.v), tight.max_accel * 0.1 + 1e-12);
+  EXPECT_LE(std::abs(slow.omega), tight.max_turn_accel * 0.1 + 1e-12);
+}
+
+}  // namespace
+}  // namespace corral

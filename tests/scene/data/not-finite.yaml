@@ -1,0 +1,10 @@
+# Document 1: a NaN coordinate; document 2: an infinite radius.
+object: {polygon: [[0.1, 0], [0, 0.1], [-0.1, 0]], pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.3, .nan], footprint: point}
+  - {id: 2, pose: [-0.3, 0], footprint: point}
+---
+object: {polygon: [[0.1, 0], [0, 0.1], [-0.1, 0]], pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.3, 0], footprint: point}
+  - {id: 2, pose: [-0.3, 0], footprint: {circle: .inf}}
