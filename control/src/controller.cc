@@ -78,7 +78,8 @@ Vec2 GoalVelocity(const Vec2& position, const Vec2& goal, const ControllerOption
 
 RotationInterval OrientationInterval(const ObjectEstimate& object, Nanoseconds now,
                                      const ControllerOptions& options) {
-  const double age = std::max(0.0, ToSeconds(now - object.theta_stamp));
+  const double age =
+      options.widen_with_age ? std::max(0.0, ToSeconds(now - object.theta_stamp)) : 0.0;
   const double dt = age + options.control_period;
   return RotationInterval::Around(object.theta,
                                   options.k_sigma * object.sigma_theta + dt * options.omega_max);

@@ -49,9 +49,8 @@ using MultiPolygon = bg::model::multi_polygon<Polygon>;
 using Box = bg::model::box<Point>;
 
 void CheckOptions(const OracleOptions& options) {
-  CORRAL_CHECK(options.circle_segments >= 3, "a polygon for a circle needs 3 or more segments");
-  CORRAL_CHECK(options.slices_per_radian > 0.0, "slices_per_radian must be positive");
-  CORRAL_CHECK(options.min_region_area >= 0.0, "min_region_area must not be negative");
+  std::string error;
+  CORRAL_CHECK(options.IsValid(&error), error.c_str());
 }
 
 // A polygon containing core (+) B(radius): when radius > 0, core (+) Q exactly,
@@ -193,7 +192,7 @@ Slice MakeSlice(const ObjectModel& object, double theta, const std::vector<Round
 }
 
 // A set holding every C_OBJ_i(theta) for theta between theta_a and theta_b
-// [rad], |theta_b - theta_a| < pi: per robot, the hull of C_OBJ_i at both ends
+// [rad], |theta_b - theta_a| <= pi: per robot, the hull of C_OBJ_i at both ends
 // grown by rho (1 - cos(|theta_b - theta_a| / 2)) [m], rho the object's reach.
 // Each point a - R(theta) o of C_OBJ_i lies within that sagitta of the chord
 // from a - R(theta_a) o to a - R(theta_b) o, which is in the hull. A circular
@@ -237,6 +236,19 @@ std::vector<double> SliceAngles(const RotationInterval& interval, double theta, 
 }
 
 }  // namespace
+
+bool OracleOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* why) {
+    if (error) *error = why;
+    return false;
+  };
+  if (circle_segments < 3) return fail("circle_segments: a polygon for a circle needs 3 or more");
+  if (!(slices_per_radian * std::numbers::pi >= 1.0)) {
+    return fail("slices_per_radian must be at least 1 / pi (steps of at most pi rad)");
+  }
+  if (!(min_region_area >= 0.0)) return fail("min_region_area must not be negative");
+  return true;
+}
 
 OracleSlice OracleCagedAt(const ObjectModel& object, const Pose2& object_pose,
                           const std::vector<Robot>& robots, const OracleOptions& options) {

@@ -298,9 +298,9 @@ TEST(OracleCagedOver, FourPointRobotsLoseTheSquareAsItTurns) {
 }
 
 // A scene from a random sweep (10 robots, the object turning by +-0.25 rad)
-// where Boost's point_on_surface put the point standing for a free piece on
-// its boundary, inside the next slice's obstacle, so it read as an escape at
-// some slice densities and not at others, and depended on where the scene was.
+// whose verdict once depended on the slice density and on where the scene was:
+// Boost's point_on_surface put the point standing for a free piece on the
+// piece's boundary, inside the next slice's obstacle, and it read as an escape.
 TEST(OracleCagedOver, ARandomSceneCagedAtEverySliceDensityAndPlace) {
   std::string error;
   const auto shape = ConvexPolygon::Create({{-0.48320229910820506, 0.39327777068532488},

@@ -51,6 +51,10 @@ struct ControllerOptions {
   double k_sigma = 2.0;          // orientation bound b = k_sigma sigma + dT omega_max
   double omega_max = 0.5;        // the object's largest angular speed [rad/s]
   double control_period = 0.05;  // [s]; dT includes one period
+  // dT grows with the age of the newest orientation estimate (Section 3.3 as
+  // DESIGN.md §1 extends it); false keeps dT = control_period, the fixed
+  // interval that stale estimates defeat (a baseline for tests).
+  bool widen_with_age = true;
   double max_speed = 0.3;        // |u_i| saturation [m/s]
   // Enclose's potential field (after Song and Kumar 2002): the robots are
   // drawn to a ring this far [m] outside the object's and their own reach,
@@ -89,7 +93,8 @@ struct ControllerOutput {
 Vec2 GoalVelocity(const Vec2& position, const Vec2& goal, const ControllerOptions& options);
 
 // The rotation interval a robot uses: b = k_sigma sigma_theta + dT omega_max,
-// dT = (now - theta_stamp) + control_period (Section 3.3, widened by age).
+// dT = (now - theta_stamp) + control_period (Section 3.3, widened by age;
+// dT = control_period when !options.widen_with_age).
 RotationInterval OrientationInterval(const ObjectEstimate& object, Nanoseconds now,
                                      const ControllerOptions& options);
 

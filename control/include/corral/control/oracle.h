@@ -3,6 +3,7 @@
 // union of all C_OBJ_i, in one orientation slice or over an interval.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "corral/control/closure.h"
@@ -13,10 +14,14 @@ struct OracleOptions {
   // Circles (and rounded polygons) are replaced by polygons that contain them,
   // with this many vertices per full turn.
   int circle_segments = 64;
-  // Slices per radian of the rotation interval (at least 2 slices in all).
+  // Slices per radian of the rotation interval; the object's own orientation
+  // is always a slice (a zero-width interval is that slice alone). At least
+  // 1 / pi.
   double slices_per_radian = 90.0;
   // Free regions smaller than this [m^2] (numerical slivers) are ignored.
   double min_region_area = 1e-10;
+
+  bool IsValid(std::string* error) const;
 };
 
 // One slice: C_cls (eq. 2's complement) at theta holds the object's position
@@ -32,7 +37,11 @@ OracleSlice OracleCagedAt(const ObjectModel& object, const Pose2& object_pose,
 // Over [theta_min, theta_max]: the component of free (x, y, theta) space that
 // holds the object's configuration is bounded. Flooded across sampled slices;
 // a slice the object cannot reach (the robots block that rotation) is not an
-// escape. Precondition: interval contains object_pose.theta.
+// escape. Neighbouring slices connect only through positions free while the
+// object turns between them (each C_OBJ_i's sweep bounded by the hull of its
+// two ends grown by rho (1 - cos(step / 2))), so a reported escape is real;
+// with coarse slices a narrow escape may be missed. Preconditions: interval
+// contains object_pose.theta; options.IsValid().
 bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
                      const std::vector<Robot>& robots, const RotationInterval& interval,
                      const OracleOptions& options = {});
