@@ -2,15 +2,17 @@
 # functions, and the `corral` executable. CLI11, cairo and the JSON writer
 # stay private.
 add_library(corral_apps
+  src/calibrate_command.cc
   src/closure_command.cc
   src/json_writer.cc
-  src/main_command.cc)
+  src/main_command.cc
+  src/simulate_command.cc)
 add_library(corral::apps ALIAS corral_apps)
 target_include_directories(corral_apps PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_apps
-  PUBLIC corral::scene corral::control
-  PRIVATE corral::viz CLI11::CLI11)
+  PUBLIC corral::scene corral::control corral::sim corral::calib
+  PRIVATE corral::viz CLI11::CLI11 corral::perception opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(corral_apps PRIVATE
   CORRAL_VERSION="${PROJECT_VERSION}"
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

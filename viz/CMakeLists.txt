@@ -1,8 +1,9 @@
 # corral_viz: figures of the closure test (cairo, PNG and SVG). Cairo stays
 # private: the public header speaks only in corral types.
 add_library(corral_viz
-  src/closure_plot.cc)
+  src/closure_plot.cc
+  src/trajectory_plot.cc)
 add_library(corral::viz ALIAS corral_viz)
 target_include_directories(corral_viz PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(corral_viz PUBLIC corral::scene corral::control PRIVATE Cairo::Cairo)
+target_link_libraries(corral_viz PUBLIC corral::sim corral::scene corral::control PRIVATE Cairo::Cairo)

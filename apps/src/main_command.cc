@@ -51,6 +51,53 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->check(CLI::IsMember({"exact", "virtual"}))
       ->capture_default_str();
 
+  SimulateCommand simulate;
+  CLI::App* simulate_app = app.add_subcommand(
+      "simulate",
+      "Simulate every scenario (YAML document with a goal) of FILE in closed loop: Box2D "
+      "physics, each robot's controller on noisy, delayed estimates, the exact oracle on ground "
+      "truth every step. Exit status 2 when a document was refused.");
+  simulate_app->add_option("SCENARIO", simulate.file, "Scenario file (YAML, one or more documents)")
+      ->required();
+  simulate_app->add_flag("--json", simulate.json,
+                         "One JSON line per document: success, time_to_goal [s], "
+                         "closure_lost_steps, escaped, min_margin [m], robots[], steps_per_s");
+  simulate_app->add_option("--seed", simulate.seed, "Seed of the first trial (trial k: seed + k)")
+      ->capture_default_str();
+  simulate_app
+      ->add_option("--trials", simulate.trials,
+                   "Runs per document, on consecutive seeds; reports rates and worst cases")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  simulate_app->add_option("--plot", simulate.plot,
+                           "Write the first trial's trajectories with C_OBJ snapshots, OUT.png or "
+                           "OUT.svg (OUT-<k>.<ext> per document)");
+  simulate_app->add_option("--video", simulate.video,
+                           "Write the first trial from above, robots coloured by mode, OUT.mp4 "
+                           "(needs the ffmpeg executable)");
+  simulate_app->add_flag("--progress", simulate.progress,
+                         "Progress on stderr even when it is not a terminal");
+
+  CalibrateCommand calibrate;
+  CLI::App* calibrate_app = app.add_subcommand(
+      "calibrate",
+      "Calibrate an omnidirectional camera (unified/Mei or double sphere model) from images of a "
+      "checkerboard; writes a Kalibr camchain. Exit status 2 for bad input, 1 when the "
+      "calibration fails.");
+  calibrate_app->add_option("IMAGES", calibrate.images, "Images of the target (all one size)")
+      ->required();
+  calibrate_app->add_option("--model", calibrate.model, "Camera model: omni or ds")
+      ->capture_default_str();
+  calibrate_app->add_option("--target", calibrate.target, "Kalibr target YAML (checkerboard)")
+      ->required();
+  calibrate_app->add_option("--out", calibrate.out, "Kalibr camchain YAML to write")
+      ->capture_default_str();
+  calibrate_app->add_option("--report", calibrate.report,
+                            "Report PNG: corner coverage, residual vectors, per-image RMS [px]");
+  calibrate_app->add_flag("--json", calibrate.json,
+                          "One JSON line: model, rms_px, images_used, images_rejected, "
+                          "intrinsics, distortion, stddev (summary to stderr)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -59,6 +106,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   closure.method = methods.at(closure_method);
   demo.method = methods.at(demo_method);
   if (closure_app->parsed()) return RunClosure(closure, out, err);
+  if (simulate_app->parsed()) return RunSimulate(simulate, out, err);
+  if (calibrate_app->parsed()) return RunCalibrate(calibrate, out, err);
   return RunDemo(demo, out, err);
 }
 

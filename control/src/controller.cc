@@ -97,10 +97,11 @@ Vec2 ClosureController::EnclosePotential(const ControllerInput& input, const Rob
   const Vec2 p = input.self.robot.pose.t;
   const RoundedConvex self = input.self.robot.footprint.At(input.self.robot.pose);
   const RoundedConvex body = object_.At(Pose2(c, input.object.theta));
-  // Toward the object until `standoff` from it.
+  // Toward the object until `standoff` from it: gap.direction is the distance's
+  // gradient w.r.t. the object's translation, so minus it w.r.t. this robot's.
   const ClosestPoints gap = Closest(self, body);
   const Vec2 radial =
-      -options_.enclose_gain * (gap.distance - options_.enclose_standoff) * gap.direction;
+      options_.enclose_gain * (gap.distance - options_.enclose_standoff) * gap.direction;
   // Along the ring toward the larger angular gap (equal spacing is the
   // potential's minimum).
   const double ahead = CounterClockwiseGap(p, right.robot.pose.t, c);

@@ -7,17 +7,23 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
+#include <tuple>
 #include <utility>
+
+#include "corral/scene/scenario.h"
 
 namespace corral {
 namespace {
 
 // Keys that scenario and team files add to a scene (DESIGN.md §5); a scene
 // reader ignores them without a warning.
-const std::set<std::string> kScenarioKeys = {"controller", "duration", "noise", "adversary"};
+const std::set<std::string> kScenarioKeys = {"controller",   "duration",     "noise",
+                                             "adversary",    "object_mass",  "friction",
+                                             "start_jitter", "physics_rate", "goal_tolerance"};
 
 // Thrown inside this file only, and turned into the document's SceneError.
 struct Refusal {
@@ -77,8 +83,15 @@ std::string Quote(const std::string& s) { return "'" + s + "'"; }
 
 class DocumentParser {
  public:
-  DocumentParser(std::string file, int document, int first_line, SceneDocument* out)
-      : file_(std::move(file)), document_(document), first_line_(first_line), out_(out) {}
+  // With `scenario`, the scenario keys are read into it (and a goal is
+  // required); without, they are accepted silently.
+  DocumentParser(std::string file, int document, int first_line, std::vector<SceneError>* warnings,
+                 Scenario* scenario = nullptr)
+      : file_(std::move(file)),
+        document_(document),
+        first_line_(first_line),
+        warnings_(warnings),
+        scenario_(scenario) {}
 
   Scene Parse(const YAML::Node& root) {
     Scene scene;
@@ -93,6 +106,10 @@ class DocumentParser {
     if (keys.count("rotation")) ParseRotation(root["rotation"], &scene);
     if (keys.count("goal")) scene.goal = Point(root["goal"], "goal");
     if (keys.count("expect")) ParseExpect(root["expect"], &scene.expect);
+    if (scenario_) {
+      if (!scene.goal) Fail(root, "goal", "missing required field: a scenario needs a goal [m]");
+      ParseScenario(root, keys, scenario_);
+    }
     return scene;
   }
 
@@ -115,7 +132,7 @@ class DocumentParser {
   void Warn(const YAML::Node& at, const std::string& field, const std::string& reason) const {
     SceneError warning{file_, document_, field, reason, 0, 0};
     SetMark(at, &warning);
-    out_->warnings.push_back(std::move(warning));
+    warnings_->push_back(std::move(warning));
   }
 
   static std::string Join(const std::string& parent, const std::string& key) {
@@ -265,7 +282,7 @@ class DocumentParser {
       const YAML::Node entry = node[i];
       const std::string field = "robots[" + std::to_string(i) + "]";
       if (!entry.IsMap()) Fail(entry, field, "expected a mapping with id, pose and footprint");
-      Keys(entry, field, {"id", "pose", "footprint"});
+      const auto robot_keys = Keys(entry, field, {"id", "pose", "footprint"}, {"model", "limits"});
       Robot robot;
       const YAML::Node id = Required(entry, "id", field);
       robot.id = Integer(id, field + ".id");
@@ -278,6 +295,7 @@ class DocumentParser {
       robot.pose = Pose(Required(entry, "pose", field), field + ".pose", true);
       robot.footprint = RobotFootprint(Required(entry, "footprint", field), field + ".footprint");
       scene->robots.push_back(std::move(robot));
+      if (scenario_) scenario_->models.push_back(Model(entry, field, robot_keys));
     }
     if (scene->robots.size() < 2) {
       Fail(node, "robots",
@@ -328,10 +346,148 @@ class DocumentParser {
     }
   }
 
+  // A number that must be positive (or, with `zero_ok`, not negative).
+  double Positive(const YAML::Node& node, const std::string& field, const char* unit,
+                  bool zero_ok = false) const {
+    const double v = Number(node, field);
+    if (zero_ok ? v < 0.0 : v <= 0.0) {
+      Fail(node, field,
+           std::string(zero_ok ? "must not be negative " : "must be positive ") + unit);
+    }
+    return v;
+  }
+
+  RobotModel Model(const YAML::Node& entry, const std::string& field,
+                   const std::set<std::string>& keys) const {
+    RobotModel model;
+    if (keys.count("model")) {
+      const std::string kind = Scalar(entry["model"], field + ".model");
+      if (kind == "unicycle") {
+        model.kind = RobotModel::Kind::kUnicycle;
+      } else if (kind != "holonomic") {
+        Fail(entry["model"], field + ".model",
+             "expected holonomic or unicycle, got " + Quote(kind));
+      }
+    }
+    if (model.kind == RobotModel::Kind::kHolonomic) {
+      model.limits.max_speed = std::numeric_limits<double>::infinity();
+      model.limits.max_accel = std::numeric_limits<double>::infinity();
+    }
+    if (!keys.count("limits")) return model;
+    const YAML::Node node = entry["limits"];
+    const std::string at = field + ".limits";
+    if (!node.IsMap()) Fail(node, at, "expected a mapping of max_speed, max_turn_rate, ...");
+    const auto limit_keys =
+        Keys(node, at, {"max_speed", "max_turn_rate", "max_accel", "max_turn_accel", "lookahead"});
+    const bool unicycle = model.kind == RobotModel::Kind::kUnicycle;
+    for (const auto& [key, slot, unit, holonomic_ok] :
+         {std::tuple{"max_speed", &model.limits.max_speed, "[m/s]", true},
+          std::tuple{"max_accel", &model.limits.max_accel, "[m/s^2]", true},
+          std::tuple{"max_turn_rate", &model.limits.max_turn_rate, "[rad/s]", false},
+          std::tuple{"max_turn_accel", &model.limits.max_turn_accel, "[rad/s^2]", false},
+          std::tuple{"lookahead", &model.limits.lookahead, "[m]", false}}) {
+      if (!limit_keys.count(key)) continue;
+      if (!unicycle && !holonomic_ok) {
+        Fail(node[key], Join(at, key), "applies to unicycle robots only (model: unicycle)");
+      }
+      *slot = Positive(node[key], Join(at, key), unit);
+    }
+    return model;
+  }
+
+  void ParseController(const YAML::Node& node, Scenario* s) const {
+    if (!node.IsMap()) Fail(node, "controller", "expected a mapping of k1, k2, delta1, ...");
+    const auto keys = Keys(node, "controller",
+                           {"k1", "k2", "delta1", "delta2", "k_sigma", "omega_max", "control_rate",
+                            "max_speed", "method", "goal_speed", "goal_slowdown",
+                            "enclose_standoff", "enclose_gain", "widen_with_age"});
+    ControllerOptions& c = s->controller;
+    for (const auto& [key, slot] :
+         {std::pair{"k1", &c.k1}, std::pair{"k2", &c.k2}, std::pair{"delta1", &c.delta1},
+          std::pair{"delta2", &c.delta2}, std::pair{"k_sigma", &c.k_sigma},
+          std::pair{"omega_max", &c.omega_max}, std::pair{"max_speed", &c.max_speed},
+          std::pair{"goal_speed", &c.goal_speed}, std::pair{"goal_slowdown", &c.goal_slowdown},
+          std::pair{"enclose_standoff", &c.enclose_standoff},
+          std::pair{"enclose_gain", &c.enclose_gain},
+          std::pair{"control_rate", &s->control_rate}}) {
+      if (keys.count(key)) *slot = Number(node[key], std::string("controller.") + key);
+    }
+    if (keys.count("control_rate")) {
+      Positive(node["control_rate"], "controller.control_rate", "[Hz]");
+    }
+    if (keys.count("widen_with_age")) {
+      c.widen_with_age = Boolean(node["widen_with_age"], "controller.widen_with_age");
+    }
+    if (keys.count("method")) {
+      const std::string m = Scalar(node["method"], "controller.method");
+      if (m == "virtual") {
+        c.closure.method = PolygonMethod::kVirtualPoints;
+      } else if (m != "exact") {
+        Fail(node["method"], "controller.method", "expected exact or virtual, got " + Quote(m));
+      }
+    }
+    c.control_period = 1.0 / s->control_rate;
+    std::string why;
+    if (!c.IsValid(&why)) Fail(node, "controller", why);
+  }
+
+  void ParseNoise(const YAML::Node& node, SensingNoise* n) const {
+    if (!node.IsMap())
+      Fail(node, "noise", "expected a mapping of position_sigma, theta_sigma, ...");
+    const auto keys = Keys(
+        node, "noise", {"position_sigma", "theta_sigma", "latency", "orientation_rate", "range"});
+    for (const auto& [key, slot, unit] :
+         {std::tuple{"position_sigma", &n->position_sigma, "[m]"},
+          std::tuple{"theta_sigma", &n->theta_sigma, "[rad]"},
+          std::tuple{"latency", &n->latency, "[s]"},
+          std::tuple{"orientation_rate", &n->orientation_rate, "[Hz]"}}) {
+      if (keys.count(key)) *slot = Positive(node[key], std::string("noise.") + key, unit, true);
+    }
+    if (keys.count("range")) n->range = Positive(node["range"], "noise.range", "[m]");
+  }
+
+  void ParseAdversary(const YAML::Node& node, AdversaryOptions* a) const {
+    if (!node.IsMap()) Fail(node, "adversary", "expected a mapping of speed, spin, ...");
+    const auto keys = Keys(node, "adversary", {"speed", "spin", "max_accel", "avoid_radius"});
+    if (keys.count("speed")) a->speed = Positive(node["speed"], "adversary.speed", "[m/s]", true);
+    if (keys.count("spin")) a->spin = Number(node["spin"], "adversary.spin");
+    if (keys.count("max_accel")) {
+      a->max_accel = Positive(node["max_accel"], "adversary.max_accel", "[m/s^2]");
+    }
+    if (keys.count("avoid_radius")) {
+      a->avoid_radius = Positive(node["avoid_radius"], "adversary.avoid_radius", "[m]");
+    }
+  }
+
+  void ParseScenario(const YAML::Node& root, const std::set<std::string>& keys, Scenario* s) const {
+    if (keys.count("controller")) {
+      ParseController(root["controller"], s);
+    } else {
+      s->controller.control_period = 1.0 / s->control_rate;
+    }
+    if (keys.count("noise")) ParseNoise(root["noise"], &s->noise);
+    if (keys.count("adversary")) ParseAdversary(root["adversary"], &s->adversary.emplace());
+    for (const auto& [key, slot, unit, zero_ok] :
+         {std::tuple{"duration", &s->duration, "[s]", false},
+          std::tuple{"goal_tolerance", &s->goal_tolerance, "[m]", false},
+          std::tuple{"physics_rate", &s->physics_rate, "[Hz]", false},
+          std::tuple{"object_mass", &s->object_mass, "[kg]", false},
+          std::tuple{"friction", &s->friction, "(a Coulomb coefficient)", true},
+          std::tuple{"start_jitter", &s->start_jitter, "[m]", true}}) {
+      if (keys.count(key)) *slot = Positive(root[key], key, unit, zero_ok);
+    }
+    const double ratio = s->physics_rate / s->control_rate;
+    if (std::abs(ratio - std::round(ratio)) > 1e-9 || ratio < 1.0) {
+      Fail(keys.count("physics_rate") ? root["physics_rate"] : root, "physics_rate",
+           "must be a whole multiple of controller.control_rate");
+    }
+  }
+
   std::string file_;
   int document_;
   int first_line_;
-  SceneDocument* out_;
+  std::vector<SceneError>* warnings_;
+  Scenario* scenario_;
 };
 
 }  // namespace
@@ -347,16 +503,21 @@ std::string SceneError::Message() const {
   return out.str();
 }
 
-std::vector<SceneDocument> ParseScenes(std::string_view text, const std::string& file) {
-  std::vector<SceneDocument> documents;
+namespace {
+
+// Parses every chunk of `text` into a Doc (SceneDocument or ScenarioDocument)
+// with `parse(parser, root, doc)`.
+template <typename Doc, typename ParseFn>
+std::vector<Doc> ParseDocuments(std::string_view text, const std::string& file, ParseFn parse) {
+  std::vector<Doc> documents;
   int index = 0;
   for (const Chunk& chunk : SplitDocuments(text)) {
-    SceneDocument doc;
+    Doc doc;
     doc.document = ++index;
     try {
       const YAML::Node root = YAML::Load(chunk.text);
       if (root.IsNull()) continue;  // an empty document, e.g. after a trailing `---`
-      doc.scene = DocumentParser(file, doc.document, chunk.first_line, &doc).Parse(root);
+      parse(file, chunk.first_line, root, &doc);
     } catch (const Refusal& refusal) {
       doc.error = refusal.error;
     } catch (const YAML::Exception& e) {
@@ -370,27 +531,77 @@ std::vector<SceneDocument> ParseScenes(std::string_view text, const std::string&
     documents.push_back(std::move(doc));
   }
   if (documents.empty()) {
-    SceneDocument doc;
+    Doc doc;
     doc.error = SceneError{file, 0, "", "no scene documents in the file", 0, 0};
     documents.push_back(std::move(doc));
   }
   return documents;
 }
 
-std::vector<SceneDocument> LoadScenes(const std::filesystem::path& path) {
-  const auto refuse = [&](const std::string& reason) {
-    SceneDocument doc;
-    doc.error = SceneError{path.string(), 0, "", reason, 0, 0};
-    return std::vector<SceneDocument>{doc};
-  };
+// The file's text, or the reason it cannot be read.
+std::optional<std::string> ReadText(const std::filesystem::path& path, std::string* why) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) return refuse("is a directory, not a scene file");
+  if (std::filesystem::is_directory(path, ec)) {
+    *why = "is a directory, not a scene file";
+    return std::nullopt;
+  }
   std::ifstream in(path, std::ios::binary);
-  if (!in) return refuse(std::string("cannot open: ") + std::strerror(errno));
+  if (!in) {
+    *why = std::string("cannot open: ") + std::strerror(errno);
+    return std::nullopt;
+  }
   std::ostringstream text;
   text << in.rdbuf();
-  if (in.bad()) return refuse("cannot read the file");
-  return ParseScenes(text.str(), path.string());
+  if (in.bad()) {
+    *why = "cannot read the file";
+    return std::nullopt;
+  }
+  return text.str();
+}
+
+template <typename Doc>
+std::vector<Doc> Refuse(const std::filesystem::path& path, const std::string& reason) {
+  Doc doc;
+  doc.error = SceneError{path.string(), 0, "", reason, 0, 0};
+  return {doc};
+}
+
+}  // namespace
+
+std::vector<SceneDocument> ParseScenes(std::string_view text, const std::string& file) {
+  return ParseDocuments<SceneDocument>(
+      text, file, [](const std::string& f, int line, const YAML::Node& root, SceneDocument* doc) {
+        doc->scene = DocumentParser(f, doc->document, line, &doc->warnings).Parse(root);
+      });
+}
+
+std::vector<SceneDocument> LoadScenes(const std::filesystem::path& path) {
+  std::string why;
+  const auto text = ReadText(path, &why);
+  if (!text) return Refuse<SceneDocument>(path, why);
+  return ParseScenes(*text, path.string());
+}
+
+const char* ToString(RobotModel::Kind kind) {
+  return kind == RobotModel::Kind::kUnicycle ? "unicycle" : "holonomic";
+}
+
+std::vector<ScenarioDocument> ParseScenarios(std::string_view text, const std::string& file) {
+  return ParseDocuments<ScenarioDocument>(
+      text, file,
+      [](const std::string& f, int line, const YAML::Node& root, ScenarioDocument* doc) {
+        Scenario scenario;
+        scenario.scene =
+            DocumentParser(f, doc->document, line, &doc->warnings, &scenario).Parse(root);
+        doc->scenario = std::move(scenario);
+      });
+}
+
+std::vector<ScenarioDocument> LoadScenarios(const std::filesystem::path& path) {
+  std::string why;
+  const auto text = ReadText(path, &why);
+  if (!text) return Refuse<ScenarioDocument>(path, why);
+  return ParseScenarios(*text, path.string());
 }
 
 }  // namespace corral

@@ -3,14 +3,18 @@
 // process exit status.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <ostream>
 #include <string>
+#include <vector>
 
+#include "corral/calib/calibrate.h"
 #include "corral/control/closure.h"
 #include "corral/scene/scene.h"
 #include "corral/scene/scene_closure.h"
+#include "corral/sim/world.h"
 
 namespace corral {
 
@@ -46,11 +50,64 @@ struct DemoCommand {
 // mismatch).
 int RunDemo(const DemoCommand& command, std::ostream& out, std::ostream& err);
 
+struct SimulateCommand {
+  std::filesystem::path file;  // a scenario file (a scene with a goal, DESIGN.md §5)
+  bool json = false;           // one JSON line per document instead of a summary
+  uint64_t seed = 1;           // the first seed; trial k uses seed + k
+  int trials = 1;
+  std::optional<std::filesystem::path> plot;   // trajectories (first trial), .png or .svg
+  std::optional<std::filesystem::path> video;  // the first trial from above, .mp4 via ffmpeg
+  bool progress = false;                       // progress on stderr even when it is not a terminal
+};
+
+// `corral simulate`: runs every scenario document (trials seeds each) and
+// reports success, time to goal, closure-lost steps, escapes, margins and
+// mode shares. kExitRefused when a document was refused, kExitFailure when
+// a figure or video could not be written; a run that misses its goal is a
+// result, not a failure (exit 0).
+int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream& err);
+
+// The JSON line of one run (no newline): {"name", "seed", "success",
+// "time_to_goal", "time", "steps", "closure_lost_steps", "escaped",
+// "closure_achieved", "time_to_closure", "min_margin", "robots": [{"id",
+// "model", "modes": {"Enclose", "MaintainClosure", "GoToGoal"}, "switches"}],
+// "steps_per_s"}; times in seconds (null when not reached), margins in metres.
+std::string SimulationJson(const SimResult& result);
+// The line of several trials: {"name", "trials", "first_seed", "successes",
+// "success_rate", "time_to_goal": {"mean", "max"}, "closure_lost_steps":
+// {"worst", "trials"}, "escapes", "min_margin", "robots" (mean shares, mean
+// switches), "steps_per_s"}.
+std::string TrialsJson(const TrialsSummary& summary);
+
 // The JSON line of DESIGN.md §5 for one answered scene (no newline):
 // {"name", "caged", "exact", "exact_interval", "robots": [{"id", "left",
 // "right", "satisfied", "margin"}]}, robots in counter-clockwise order,
 // margins in metres.
 std::string ClosureJson(const Scene& scene, const SceneClosure& closure);
+
+struct CalibrateCommand {
+  std::string model = "omni";  // omni (unified + radtan) or ds (double sphere)
+  std::filesystem::path target;  // Kalibr target YAML
+  std::vector<std::filesystem::path> images;
+  std::filesystem::path out = "camchain.yaml";  // Kalibr camchain, written atomically
+  std::optional<std::filesystem::path> report;  // PNG: coverage, residuals, per-image RMS
+  bool json = false;  // the JSON line of DESIGN.md §5 on stdout; the summary goes to stderr
+};
+
+// `corral calibrate`: detects the target in every image ([k/N] on stderr),
+// calibrates, prints the summary and writes the camchain (and report).
+// kExitRefused for bad input (unknown model, bad target file, unreadable
+// image, mixed image sizes), kExitFailure when the calibration fails (too
+// few usable images, degenerate views) or a file cannot be written; nothing
+// is written unless the calibration succeeded.
+int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostream& err);
+
+// The JSON line of `corral calibrate --json` (no newline): {"model",
+// "rms_px", "images_used" (count), "images_rejected": [{"image", "reason"}],
+// "intrinsics" (camchain order), "distortion", "stddev": {"intrinsics",
+// "distortion"}}; pixels. images[i] and rejections[i] ("" when used) per input image.
+std::string CalibrationJson(const CalibrationResult& result, const std::vector<std::string>& images,
+                            const std::vector<std::string>& rejections);
 
 // The `corral` command line (CLI11): parses argv and runs the subcommand.
 int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& err);

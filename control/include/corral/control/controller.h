@@ -51,16 +51,16 @@ struct ControllerOptions {
   double k_sigma = 2.0;          // orientation bound b = k_sigma sigma + dT omega_max
   double omega_max = 0.5;        // the object's largest angular speed [rad/s]
   double control_period = 0.05;  // [s]; dT includes one period
-  // dT grows with the age of the newest orientation estimate (Section 3.3 as
-  // DESIGN.md §1 extends it); false keeps dT = control_period, the fixed
-  // interval that stale estimates defeat (a baseline for tests).
-  bool widen_with_age = true;
   double max_speed = 0.3;        // |u_i| saturation [m/s]
   // Enclose's potential field (after Song and Kumar 2002): the robots are
   // drawn to a ring this far [m] outside the object's and their own reach,
   // and spread evenly in angle around it.
   double enclose_standoff = 0.02;
   double enclose_gain = 1.0;  // [1/s]
+  // dT grows with the age of the newest orientation estimate (Section 3.3 as
+  // DESIGN.md §1 extends it); false keeps dT = control_period, the fixed
+  // interval that stale estimates defeat (a baseline for tests).
+  bool widen_with_age = true;
   ClosureOptions closure;
 
   bool IsValid(std::string* error) const;

@@ -1,0 +1,251 @@
+// `corral calibrate`: intrinsic calibration of an omnidirectional camera from
+// checkerboard images, written as a Kalibr camchain, with a summary, a JSON
+// line (DESIGN.md §5) and a report picture.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "corral/apps/commands.h"
+#include "corral/calib/calibrate.h"
+#include "corral/calib/target.h"
+#include "corral/perception/camchain.h"
+#include "json_writer.h"
+
+namespace corral {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Number of camchain intrinsics per model; the remaining parameters are the
+// distortion coefficients.
+int IntrinsicCount(const Camera& camera) { return camera.ModelName() == "omni" ? 5 : 6; }
+
+void Numbers(JsonWriter& json, const Eigen::VectorXd& v, int begin, int end) {
+  json.BeginArray();
+  for (int i = begin; i < end; ++i) json.Number(v[i]);
+  json.EndArray();
+}
+
+std::string Fmt(const char* format, double value) {
+  char buf[96];
+  std::snprintf(buf, sizeof(buf), format, value);
+  return buf;
+}
+
+cv::Scalar ViewColour(size_t k, size_t n) {
+  cv::Mat hsv(1, 1, CV_8UC3,
+              cv::Scalar(static_cast<int>(170.0 * k / std::max<size_t>(1, n)), 220, 200));
+  cv::Mat bgr;
+  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+  const cv::Vec3b c = bgr.at<cv::Vec3b>(0);
+  return cv::Scalar(c[0], c[1], c[2]);
+}
+
+// The report: the image area with every detected corner (one colour per
+// used view, grey for rejected views, red for outlier corners) and its
+// residual vector magnified, then per-image RMS bars; like Kalibr's report.
+cv::Mat ReportImage(const CalibrationResult& r, const std::vector<TargetView>& views) {
+  const double scale = 1000.0 / std::max(r.camera.width, r.camera.height);
+  const int w = static_cast<int>(r.camera.width * scale);
+  const int h = static_cast<int>(r.camera.height * scale);
+  const int margin = 50, bars_h = 280;
+  cv::Mat img(h + bars_h + 3 * margin, w + 2 * margin, CV_8UC3, cv::Scalar(255, 255, 255));
+  const cv::Point2d origin(margin, margin);
+  cv::rectangle(img, origin, origin + cv::Point2d(w, h), cv::Scalar(80, 80, 80), 1);
+  // Arrows: the 95th percentile inlier residual is drawn 20 px long.
+  std::vector<double> norms;
+  for (const ViewResult& v : r.views) {
+    for (size_t i = 0; i < v.residuals_px.size(); ++i) {
+      if (v.used && v.inlier[i]) norms.push_back(v.residuals_px[i].norm());
+    }
+  }
+  std::sort(norms.begin(), norms.end());
+  const double p95 = norms.empty() ? 1.0 : std::max(1e-6, norms[norms.size() * 95 / 100]);
+  const double magnify = 20.0 / p95;
+  for (size_t k = 0; k < r.views.size(); ++k) {
+    const ViewResult& v = r.views[k];
+    const cv::Scalar colour = v.used ? ViewColour(k, r.views.size()) : cv::Scalar(180, 180, 180);
+    for (size_t i = 0; i < views[k].corners_px.size(); ++i) {
+      const cv::Point2d at =
+          origin + scale * cv::Point2d(views[k].corners_px[i][0], views[k].corners_px[i][1]);
+      const bool outlier = v.used && !v.inlier[i];
+      cv::circle(img, at, 2, outlier ? cv::Scalar(0, 0, 255) : colour, cv::FILLED, cv::LINE_AA);
+      if (i < v.residuals_px.size() && v.residuals_px[i].allFinite() && v.used) {
+        const Eigen::Vector2d e = magnify * v.residuals_px[i];
+        cv::line(img, at, at + cv::Point2d(e[0], e[1]), outlier ? cv::Scalar(0, 0, 255) : colour, 1,
+                 cv::LINE_AA);
+      }
+    }
+  }
+  const auto text = [&](const std::string& s, cv::Point2d at, double size = 0.5) {
+    cv::putText(img, s, at, cv::FONT_HERSHEY_SIMPLEX, size, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  };
+  text(std::string(r.camera.ModelName()) + " model, RMS " + Fmt("%.3f px", r.rms_px) + ", " +
+           std::to_string(r.views_used) + "/" + std::to_string(r.views.size()) +
+           " images used; residuals x" + Fmt("%.0f", magnify) + " (outliers red)",
+       origin + cv::Point2d(0, -15));
+  // Per-image RMS bars.
+  double max_rms = 0;
+  for (const ViewResult& v : r.views) max_rms = std::max(max_rms, v.rms_px);
+  max_rms = std::max(max_rms, 1e-6);
+  const cv::Point2d base(margin, h + 2 * margin + bars_h);
+  const double bar_w = static_cast<double>(w) / std::max<size_t>(1, r.views.size());
+  cv::line(img, base, base + cv::Point2d(w, 0), cv::Scalar(0, 0, 0), 1);
+  for (size_t k = 0; k < r.views.size(); ++k) {
+    const ViewResult& v = r.views[k];
+    const double bh = (bars_h - 40) * v.rms_px / max_rms;
+    const cv::Point2d left = base + cv::Point2d(k * bar_w + 0.15 * bar_w, 0);
+    cv::rectangle(img, left, left + cv::Point2d(0.7 * bar_w, -bh),
+                  v.used ? ViewColour(k, r.views.size()) : cv::Scalar(180, 180, 180), cv::FILLED);
+    text(v.used ? Fmt("%.2f", v.rms_px) : "rej", left + cv::Point2d(0, -bh - 5), 0.35);
+  }
+  text("per-image RMS [px], max " + Fmt("%.3f", max_rms), base + cv::Point2d(0, -bars_h + 5));
+  const cv::Point2d mean_at = base + cv::Point2d(0, -(bars_h - 40) * r.rms_px / max_rms);
+  cv::line(img, mean_at, mean_at + cv::Point2d(w, 0), cv::Scalar(0, 0, 200), 1, cv::LINE_AA);
+  return img;
+}
+
+bool WriteReport(const fs::path& path, const cv::Mat& img, std::string* error) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", img, png)) {
+    *error = path.string() + ": cannot encode the report";
+    return false;
+  }
+  return WriteFileAtomically(path, std::string(png.begin(), png.end()), error);
+}
+
+}  // namespace
+
+std::string CalibrationJson(const CalibrationResult& result, const std::vector<std::string>& images,
+                            const std::vector<std::string>& rejections) {
+  const Eigen::VectorXd p = result.camera.Params();
+  const int n = IntrinsicCount(result.camera);
+  JsonWriter json;
+  json.BeginObject().Key("model").String(result.camera.ModelName());
+  json.Key("rms_px").Number(result.rms_px);
+  json.Key("images_used").Int(result.views_used);
+  json.Key("images_rejected").BeginArray();
+  for (size_t i = 0; i < images.size(); ++i) {
+    if (rejections[i].empty()) continue;
+    json.BeginObject()
+        .Key("image")
+        .String(images[i])
+        .Key("reason")
+        .String(rejections[i])
+        .EndObject();
+  }
+  json.EndArray();
+  json.Key("intrinsics");
+  Numbers(json, p, 0, n);
+  json.Key("distortion");
+  Numbers(json, p, n, static_cast<int>(p.size()));
+  json.Key("stddev").BeginObject().Key("intrinsics");
+  Numbers(json, result.stddev, 0, n);
+  json.Key("distortion");
+  Numbers(json, result.stddev, n, static_cast<int>(p.size()));
+  json.EndObject().EndObject();
+  return json.str();
+}
+
+int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostream& err) {
+  CalibrationOptions options;
+  if (command.model == "omni") {
+    options.model = CalibrationModel::kUnified;
+  } else if (command.model == "ds") {
+    options.model = CalibrationModel::kDoubleSphere;
+  } else {
+    err << "error: --model: unknown model '" << command.model << "' (omni or ds)\n";
+    return kExitRefused;
+  }
+  CalibrationTarget target;
+  std::string error;
+  if (!LoadTarget(command.target, &target, &error)) {
+    err << "error: " << error << "\n";
+    return kExitRefused;
+  }
+  if (target.type != CalibrationTarget::Type::kCheckerboard) {
+    err << "error: " << command.target.string()
+        << ": target_type: aprilgrid detection is not implemented yet; use a checkerboard\n";
+    return kExitRefused;
+  }
+  if (command.images.empty()) {
+    err << "error: no images given\n";
+    return kExitRefused;
+  }
+  // Detection, with [k/N] progress. A detection failure rejects the image;
+  // an unreadable image or a size mismatch refuses the whole run.
+  const size_t n = command.images.size();
+  std::vector<TargetView> views;
+  std::vector<size_t> view_image;  // image index of each view
+  std::vector<std::string> names(n), rejections(n);
+  for (size_t k = 0; k < n; ++k) {
+    const fs::path& path = command.images[k];
+    names[k] = path.filename().string();
+    const cv::Mat gray = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+    if (gray.empty()) {
+      err << "error: " << path.string() << ": cannot read the image\n";
+      return kExitRefused;
+    }
+    if (options.width == 0) {
+      options.width = gray.cols;
+      options.height = gray.rows;
+    } else if (gray.cols != options.width || gray.rows != options.height) {
+      err << "error: " << path.string() << ": image size " << gray.cols << "x" << gray.rows
+          << " differs from the first image's " << options.width << "x" << options.height << "\n";
+      return kExitRefused;
+    }
+    const auto corners = DetectCheckerboard(gray, target);
+    err << "[" << k + 1 << "/" << n << "] " << path.string() << ": ";
+    if (!corners) {
+      rejections[k] = "target not found";
+      err << "target not found\n";
+      continue;
+    }
+    err << corners->size() << " corners\n";
+    views.push_back({names[k], *corners, target.Points()});
+    view_image.push_back(k);
+  }
+  if (views.empty()) {
+    err << "error: the target was found in none of the " << n << " images\n";
+    return kExitFailure;
+  }
+  err << "calibrating the " << command.model << " model on " << views.size() << " images\n";
+  const CalibrationResult result = Calibrate(views, options);
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!result.views.empty() && !result.views[v].used) {
+      rejections[view_image[v]] = result.views[v].rejection;
+    }
+  }
+  if (!result.success) {
+    err << "error: calibration failed: " << result.error << "\n";
+    return kExitFailure;
+  }
+  std::ostream& summary = command.json ? err : out;
+  summary << result.FullReport();
+  for (size_t k = 0; k < n; ++k) {
+    if (rejections[k] == "target not found") {
+      summary << "  " << names[k]
+              << std::string(names[k].size() < 24 ? 24 - names[k].size() : 0, ' ')
+              << " rejected  target not found\n";
+    }
+  }
+  if (!SaveCamchain(command.out, {{"cam0", result.camera}}, &error)) {
+    err << "error: " << error << "\n";
+    return kExitFailure;
+  }
+  summary << "camchain: " << command.out.string() << "\n";
+  if (command.report) {
+    if (!WriteReport(*command.report, ReportImage(result, views), &error)) {
+      err << "error: " << error << "\n";
+      return kExitFailure;
+    }
+    summary << "report: " << command.report->string() << "\n";
+  }
+  if (command.json) out << CalibrationJson(result, names, rejections) << "\n";
+  return kExitOk;
+}
+
+}  // namespace corral

@@ -1,0 +1,12 @@
+# corral_calib: calibration targets (Kalibr target YAML, checkerboard
+# detection) and intrinsic calibration with Ceres. OpenCV is public
+# (target.h takes a cv::Mat); Ceres and yaml-cpp stay private.
+add_library(corral_calib
+  src/target.cc
+  src/calibrate.cc)
+add_library(corral::calib ALIAS corral_calib)
+target_include_directories(corral_calib PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(corral_calib
+  PUBLIC corral::perception opencv_core
+  PRIVATE opencv_imgproc opencv_calib3d Ceres::ceres yaml-cpp)

@@ -1,0 +1,105 @@
+// Intrinsic calibration of an omnidirectional camera (unified or double
+// sphere model) from views of a planar target: initialization by a search
+// over the generalized focal length, Ceres bundle adjustment of the
+// intrinsics and every view's target pose with a Huber loss, rejection of
+// outlier corners and views by robust statistics, and standard deviations of
+// the intrinsics from ceres::Covariance.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "corral/perception/camera_model.h"
+
+namespace corral {
+
+// One image's detected target: corners_px[i] is the image of
+// points_in_target[i].
+struct TargetView {
+  std::string name;
+  std::vector<Eigen::Vector2d> corners_px;
+  std::vector<Eigen::Vector3d> points_in_target;  // [m], planar: z = 0
+};
+
+enum class CalibrationModel { kUnified, kDoubleSphere };
+
+struct CalibrationOptions {
+  CalibrationModel model = CalibrationModel::kUnified;
+  int width = 0;                 // image size [pixel]
+  int height = 0;                // [pixel]
+  int min_views = 4;             // usable views needed, after rejection
+  int min_corners_per_view = 8;  // inlier corners a view needs to stay in
+  // A corner is an outlier when its residual exceeds corner_sigmas robust
+  // standard deviations (1.4826 MAD of all residual components). Real
+  // corner residuals are heavy-tailed (detector bias on strongly curved
+  // boards), so the rule targets gross errors: on the catadioptric set a cut
+  // at 3.7 sigma (the 2-D Gaussian 99.9% quantile) dropped 5-10% of genuine
+  // edge corners and raised the held-out RMS from 0.42 to 0.52 px.
+  double corner_sigmas = 8.0;
+  // A view is rejected when its RMS exceeds the median view RMS by
+  // view_sigmas robust deviations (1.4826 MAD of the view RMS values) and is
+  // more than view_ratio times the median, or when more than
+  // max_outlier_fraction of its corners are outliers.
+  double view_sigmas = 5.0;
+  double view_ratio = 2.0;
+  double max_outlier_fraction = 0.2;
+  int max_rejection_rounds = 6;
+  // The views are degenerate (they do not determine the intrinsics) when a
+  // focal length's standard deviation exceeds this fraction of its value.
+  double max_relative_focal_stddev = 0.05;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct ViewResult {
+  std::string name;
+  bool used = false;
+  std::string rejection;  // why the view is not used; empty when used
+  double rms_px = 0;      // over its inlier corners [pixel]
+  int inliers = 0;
+  int outliers = 0;
+  Eigen::Isometry3d cam_from_target = Eigen::Isometry3d::Identity();
+  // Per corner: projection - detection [pixel] (NaN when it does not
+  // project), and whether the corner is an inlier.
+  std::vector<Eigen::Vector2d> residuals_px;
+  std::vector<bool> inlier;
+};
+
+struct CalibrationResult {
+  bool success = false;
+  std::string error;  // when !success
+  Camera camera;
+  Eigen::VectorXd stddev;  // per parameter, in the camchain's order
+  double rms_px = 0;       // over all inlier corners of the used views
+  double sigma_px = 0;     // residual standard deviation, sqrt(SSR / (2n - p))
+  int views_used = 0;
+  int rejection_rounds = 0;
+  double initial_gamma = 0;       // the focal length the search chose (xi = 1 units) [pixel]
+  std::vector<ViewResult> views;  // input order
+
+  std::string BriefReport() const;
+  std::string FullReport() const;
+};
+
+// Calibrates the chosen model from the views. Never aborts on bad data: a
+// failure (too few views, no initialization, degenerate views whose
+// covariance is rank deficient) comes back in result.error. The result does
+// not depend on the order of the views (up to round-off).
+CalibrationResult Calibrate(const std::vector<TargetView>& views,
+                            const CalibrationOptions& options);
+
+// The pose of a planar target from unit bearings of its points (linear DLT
+// of b x (H [X Y 1]) = 0, then the closest rotation); false when degenerate.
+bool TargetPoseFromBearings(const std::vector<Eigen::Vector3d>& bearings,
+                            const std::vector<Eigen::Vector3d>& points_in_target,
+                            Eigen::Isometry3d* cam_from_target);
+
+// The target pose of a view with the intrinsics held fixed (DLT, then
+// least squares on the reprojection error) and its RMS [pixel]: the
+// held-out error of a calibration. False when the view does not fit.
+bool EstimateTargetPose(const Camera& camera, const TargetView& view,
+                        Eigen::Isometry3d* cam_from_target, double* rms_px);
+
+}  // namespace corral

@@ -1,0 +1,642 @@
+// Omnidirectional intrinsic calibration: focal-length search, Ceres bundle
+// adjustment with robust rejection, covariance of the intrinsics.
+#include "corral/calib/calibrate.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <numeric>
+
+namespace corral {
+namespace {
+
+constexpr double kMadToSigma = 1.4826;  // sigma of a Gaussian / its median absolute deviation
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const size_t n = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + n, v.end());
+  if (v.size() % 2) return v[n];
+  return 0.5 * (v[n] + *std::max_element(v.begin(), v.begin() + n));
+}
+
+// 1.4826 * median |v - median(v)|.
+double RobustSigma(const std::vector<double>& v) {
+  const double m = Median(v);
+  std::vector<double> d;
+  for (double x : v) d.push_back(std::abs(x - m));
+  return kMadToSigma * Median(d);
+}
+
+// A view's pose as Ceres parameters: angle-axis, then translation.
+using PoseParams = std::array<double, 6>;
+
+PoseParams ToParams(const Eigen::Isometry3d& pose) {
+  PoseParams p;
+  const Eigen::AngleAxisd aa(pose.rotation());
+  const Eigen::Vector3d w = aa.angle() * aa.axis();
+  p = {w[0], w[1], w[2], pose.translation()[0], pose.translation()[1], pose.translation()[2]};
+  return p;
+}
+
+Eigen::Isometry3d FromParams(const PoseParams& p) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d w(p[0], p[1], p[2]);
+  if (w.norm() > 0) pose.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  pose.translation() = Eigen::Vector3d(p[3], p[4], p[5]);
+  return pose;
+}
+
+// Residual = Project(cam_from_target * point) - corner [pixel].
+template <template <typename> class Model>
+struct ReprojectionError {
+  ReprojectionError(const Eigen::Vector3d& point, const Eigen::Vector2d& corner)
+      : point_(point), corner_(corner) {}
+
+  template <typename T>
+  bool operator()(const T* intrinsics, const T* pose, T* residual) const {
+    const T point[3] = {T(point_[0]), T(point_[1]), T(point_[2])};
+    T p[3];
+    ceres::AngleAxisRotatePoint(pose, point, p);
+    const Eigen::Matrix<T, 3, 1> point_in_cam(p[0] + pose[3], p[1] + pose[4], p[2] + pose[5]);
+    const Model<T> model{
+        typename Model<T>::Params(Eigen::Map<const typename Model<T>::Params>(intrinsics))};
+    Eigen::Matrix<T, 2, 1> px;
+    if (!model.Project(point_in_cam, &px)) return false;
+    residual[0] = px[0] - T(corner_[0]);
+    residual[1] = px[1] - T(corner_[1]);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector3d& point, const Eigen::Vector2d& corner) {
+    return new ceres::AutoDiffCostFunction<ReprojectionError, 2, Model<double>::kNumParams, 6>(
+        new ReprojectionError(point, corner));
+  }
+
+  Eigen::Vector3d point_;
+  Eigen::Vector2d corner_;
+};
+
+// Projection residuals of every corner of a view [pixel]; NaN where a corner
+// does not project.
+template <template <typename> class Model>
+std::vector<Eigen::Vector2d> Residuals(const Model<double>& model, const TargetView& view,
+                                       const Eigen::Isometry3d& cam_from_target) {
+  std::vector<Eigen::Vector2d> r;
+  for (size_t i = 0; i < view.corners_px.size(); ++i) {
+    Eigen::Vector2d px;
+    if (model.Project(cam_from_target * view.points_in_target[i], &px)) {
+      r.push_back(px - view.corners_px[i]);
+    } else {
+      r.push_back(Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    }
+  }
+  return r;
+}
+
+ceres::Solver::Options SolverOptions() {
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::DENSE_SCHUR;
+  o.max_num_iterations = 200;
+  o.function_tolerance = 1e-12;
+  o.gradient_tolerance = 1e-12;
+  o.parameter_tolerance = 1e-12;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  return o;
+}
+
+// Model-specific choices: the parameters at the initial focal length gamma
+// (both models reduce to the unified model with xi = 1, no distortion), which
+// stay fixed in the first stage, and the bounds.
+template <template <typename> class Model>
+struct ModelTraits;
+
+template <>
+struct ModelTraits<UnifiedCamera> {
+  static constexpr int kFocal = 1;  // index of fu
+  static Eigen::VectorXd Initial(double gamma, double cx, double cy) {
+    Eigen::VectorXd p(9);
+    p << 1.0, gamma, gamma, cx, cy, 0, 0, 0, 0;
+    return p;
+  }
+  static std::vector<int> FirstStageFixed() { return {0, 5, 6, 7, 8}; }
+  static void Bound(ceres::Problem* problem, double* p) {
+    problem->SetParameterLowerBound(p, 0, 0.0);
+    problem->SetParameterUpperBound(p, 0, 20.0);
+  }
+};
+
+template <>
+struct ModelTraits<DoubleSphereCamera> {
+  static constexpr int kFocal = 2;
+  // DS with xi = 0, alpha = 1/2 is the unified model with xi = 1 and f = 2 f_ds.
+  static Eigen::VectorXd Initial(double gamma, double cx, double cy) {
+    Eigen::VectorXd p(6);
+    p << 0.0, 0.5, gamma / 2, gamma / 2, cx, cy;
+    return p;
+  }
+  static std::vector<int> FirstStageFixed() { return {0, 1}; }
+  static void Bound(ceres::Problem* problem, double* p) {
+    problem->SetParameterLowerBound(p, 0, -1.0 + 1e-9);
+    problem->SetParameterUpperBound(p, 0, 1.0);
+    problem->SetParameterLowerBound(p, 1, 0.0);
+    problem->SetParameterUpperBound(p, 1, 1.0);
+  }
+};
+
+// The unified camera with xi = 1 and no distortion at focal length gamma:
+// the model both searches run in.
+UnifiedCamera<double> GammaCamera(double gamma, double cx, double cy) {
+  UnifiedCamera<double>::Params p;
+  p << 1.0, gamma, gamma, cx, cy, 0, 0, 0, 0;
+  return UnifiedCamera<double>(p);
+}
+
+// Median reprojection error of a view after the DLT pose from the bearings
+// of `camera`; infinity when no pose.
+template <typename M>
+double ViewScore(const M& camera, const TargetView& view, Eigen::Isometry3d* pose) {
+  std::vector<Eigen::Vector3d> bearings;
+  std::vector<Eigen::Vector3d> points;
+  for (size_t i = 0; i < view.corners_px.size(); ++i) {
+    Eigen::Vector3d b;
+    if (camera.Unproject(view.corners_px[i], &b)) {
+      bearings.push_back(b);
+      points.push_back(view.points_in_target[i]);
+    }
+  }
+  if (bearings.size() < 6 || !TargetPoseFromBearings(bearings, points, pose)) {
+    return std::numeric_limits<double>::infinity();
+  }
+  std::vector<double> errors;
+  for (size_t i = 0; i < view.corners_px.size(); ++i) {
+    Eigen::Vector2d px;
+    errors.push_back(camera.Project(*pose * view.points_in_target[i], &px)
+                         ? (px - view.corners_px[i]).norm()
+                         : std::numeric_limits<double>::infinity());
+  }
+  return Median(errors);
+}
+
+std::string Format(const char* format, double a, double b = 0) {
+  char buf[128];
+  std::snprintf(buf, sizeof(buf), format, a, b);
+  return buf;
+}
+
+template <template <typename> class Model>
+class Calibrator {
+ public:
+  static constexpr int N = Model<double>::kNumParams;
+
+  Calibrator(const std::vector<TargetView>& views, const CalibrationOptions& options)
+      : views_(views), options_(options), poses_(views.size()) {}
+
+  CalibrationResult Run() {
+    CalibrationResult result;
+    result.views.resize(views_.size());
+    for (size_t v = 0; v < views_.size(); ++v) {
+      result.views[v].name = views_[v].name;
+      inlier_.emplace_back(views_[v].corners_px.size(), true);
+      used_.push_back(true);
+    }
+    if (!Initialize(&result)) return result;
+    // Stage 1: xi = 1 (and no distortion) held, focal lengths, centre, poses.
+    Solve(true, HuberScale());
+    for (int round = 0;; ++round) {
+      Solve(false, HuberScale());
+      result.rejection_rounds = round;
+      if (!Reject(&result) || round + 1 >= options_.max_rejection_rounds) break;
+      if (CountUsed() < options_.min_views) break;
+    }
+    if (CountUsed() < options_.min_views) {
+      result.error = "too few usable views: " + std::to_string(CountUsed()) + " of " +
+                     std::to_string(views_.size()) + " (need " +
+                     std::to_string(options_.min_views) + ")";
+      Fill(&result);
+      return result;
+    }
+    // Final: plain least squares on the inliers, so the covariance is that
+    // of the estimate reported.
+    ceres::Problem problem;
+    Build(&problem, false, nullptr);
+    ceres::Solver::Summary summary;
+    ceres::Solve(SolverOptions(), &problem, &summary);
+    Fill(&result);
+    const int p = N + 6 * CountUsed();
+    const int n = 2 * CountInliers();
+    result.sigma_px = std::sqrt(2 * summary.final_cost / std::max(1, n - p));
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.min_reciprocal_condition_number = 1e-14;
+    ceres::Covariance covariance(co);
+    std::vector<std::pair<const double*, const double*>> blocks = {
+        {intrinsics_.data(), intrinsics_.data()}};
+    Eigen::Matrix<double, N, N, Eigen::RowMajor> cov;
+    if (!covariance.Compute(blocks, &problem) ||
+        !covariance.GetCovarianceBlock(intrinsics_.data(), intrinsics_.data(), cov.data())) {
+      result.error =
+          "degenerate views: the intrinsics are not determined (rank-deficient covariance); "
+          "show the target at more distances, tilts and image positions";
+      return result;
+    }
+    result.stddev = (cov.diagonal() * result.sigma_px * result.sigma_px).cwiseSqrt();
+    const int fu = ModelTraits<Model>::kFocal;
+    const double relative =
+        std::max(result.stddev[fu] / intrinsics_[fu], result.stddev[fu + 1] / intrinsics_[fu + 1]);
+    if (!(relative <= options_.max_relative_focal_stddev)) {
+      result.error =
+          Format("degenerate views: the focal length is uncertain to %.0f%%", 100 * relative) +
+          "; show the target at more distances, tilts and image positions";
+      return result;
+    }
+    result.success = true;
+    return result;
+  }
+
+ private:
+  // Principal point at the image centre; the focal length from a log grid
+  // of 64 values over [0.1, 4] x the larger image side, scoring each by the
+  // median over views of the median reprojection error after a DLT pose.
+  bool Initialize(CalibrationResult* result) {
+    const double cx = options_.width / 2.0, cy = options_.height / 2.0;
+    const double side = std::max(options_.width, options_.height);
+    double best = std::numeric_limits<double>::infinity(), best_gamma = 0;
+    constexpr int kSteps = 64;
+    for (int i = 0; i < kSteps; ++i) {
+      const double gamma = side * 0.1 * std::pow(40.0, i / (kSteps - 1.0));
+      const UnifiedCamera<double> camera = GammaCamera(gamma, cx, cy);
+      std::vector<double> scores;
+      for (const TargetView& view : views_) {
+        Eigen::Isometry3d pose;
+        scores.push_back(ViewScore(camera, view, &pose));
+      }
+      const double score = Median(scores);
+      if (score < best) {
+        best = score;
+        best_gamma = gamma;
+      }
+    }
+    if (!std::isfinite(best)) {
+      result->error = "initialization failed: no focal length gives target poses";
+      return false;
+    }
+    result->initial_gamma = best_gamma;
+    const UnifiedCamera<double> camera = GammaCamera(best_gamma, cx, cy);
+    for (size_t v = 0; v < views_.size(); ++v) {
+      Eigen::Isometry3d pose;
+      if (!std::isfinite(ViewScore(camera, views_[v], &pose))) {
+        used_[v] = false;
+        result->views[v].rejection = "no initial target pose";
+        continue;
+      }
+      poses_[v] = ToParams(pose);
+    }
+    const Eigen::VectorXd init = ModelTraits<Model>::Initial(best_gamma, cx, cy);
+    std::copy(init.data(), init.data() + N, intrinsics_.begin());
+    return true;
+  }
+
+  // Adds the inlier corners of the used views; with `loss`, a Huber loss.
+  void Build(ceres::Problem* problem, bool first_stage, ceres::LossFunction* loss) {
+    problem->AddParameterBlock(intrinsics_.data(), N);
+    for (size_t v = 0; v < views_.size(); ++v) {
+      if (!used_[v]) continue;
+      for (size_t i = 0; i < views_[v].corners_px.size(); ++i) {
+        if (!inlier_[v][i]) continue;
+        problem->AddResidualBlock(ReprojectionError<Model>::Create(views_[v].points_in_target[i],
+                                                                   views_[v].corners_px[i]),
+                                  loss, intrinsics_.data(), poses_[v].data());
+      }
+    }
+    ModelTraits<Model>::Bound(problem, intrinsics_.data());
+    if (first_stage) {
+      problem->SetManifold(intrinsics_.data(),
+                           new ceres::SubsetManifold(N, ModelTraits<Model>::FirstStageFixed()));
+    }
+  }
+
+  void Solve(bool first_stage, double huber) {
+    ceres::Problem::Options po;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    ceres::HuberLoss loss(huber);
+    Build(&problem, first_stage, &loss);
+    ceres::Solver::Summary summary;
+    ceres::Solve(SolverOptions(), &problem, &summary);
+  }
+
+  // Residual components of all inlier corners of the used views.
+  std::vector<double> Components() const {
+    const Model<double> model{typename Model<double>::Params(
+        Eigen::Map<const typename Model<double>::Params>(intrinsics_.data()))};
+    std::vector<double> c;
+    for (size_t v = 0; v < views_.size(); ++v) {
+      if (!used_[v]) continue;
+      const auto r = Residuals(model, views_[v], FromParams(poses_[v]));
+      for (size_t i = 0; i < r.size(); ++i) {
+        if (inlier_[v][i] && r[i].allFinite()) {
+          c.push_back(r[i][0]);
+          c.push_back(r[i][1]);
+        }
+      }
+    }
+    return c;
+  }
+
+  // Huber's 1.345 sigma (95% efficiency under Gaussian noise), sigma from
+  // the MAD of the current residuals; at least 0.05 px.
+  double HuberScale() const { return std::max(0.05, 1.345 * RobustSigma(Components())); }
+
+  // One round of the rejection rule over all corners of the used views (a
+  // corner may come back in). True when anything changed.
+  bool Reject(CalibrationResult* result) {
+    const Model<double> model{typename Model<double>::Params(
+        Eigen::Map<const typename Model<double>::Params>(intrinsics_.data()))};
+    const double sigma = RobustSigma(Components());
+    const double limit = options_.corner_sigmas * sigma;
+    bool changed = false;
+    std::vector<double> rms(views_.size(), 0.0);
+    std::vector<double> used_rms;
+    for (size_t v = 0; v < views_.size(); ++v) {
+      if (!used_[v]) continue;
+      const auto r = Residuals(model, views_[v], FromParams(poses_[v]));
+      double ss = 0;
+      int n = 0;
+      for (size_t i = 0; i < r.size(); ++i) {
+        const bool in = r[i].allFinite() && r[i].norm() <= limit;
+        changed |= in != inlier_[v][i];
+        inlier_[v][i] = in;
+        if (in) {
+          ss += r[i].squaredNorm();
+          ++n;
+        }
+      }
+      rms[v] = n ? std::sqrt(ss / n) : std::numeric_limits<double>::infinity();
+      const int outliers = static_cast<int>(r.size()) - n;
+      if (n < options_.min_corners_per_view) {
+        Drop(v, "only " + std::to_string(n) + " inlier corners", result);
+        changed = true;
+      } else if (outliers > options_.max_outlier_fraction * r.size()) {
+        Drop(v,
+             std::to_string(outliers) + " of " + std::to_string(r.size()) + " corners are outliers",
+             result);
+        changed = true;
+      } else {
+        used_rms.push_back(rms[v]);
+      }
+    }
+    const double median = Median(used_rms), spread = RobustSigma(used_rms);
+    const double view_limit =
+        std::max(median + options_.view_sigmas * spread, options_.view_ratio * median);
+    for (size_t v = 0; v < views_.size(); ++v) {
+      if (used_[v] && rms[v] > view_limit) {
+        Drop(v,
+             Format("RMS %.3f px above the limit %.3f px", rms[v], view_limit) +
+                 Format(" (median %.3f px)", median),
+             result);
+        changed = true;
+      }
+    }
+    return changed;
+  }
+
+  void Drop(size_t v, const std::string& why, CalibrationResult* result) {
+    used_[v] = false;
+    result->views[v].rejection = why;
+  }
+
+  int CountUsed() const { return static_cast<int>(std::count(used_.begin(), used_.end(), true)); }
+  int CountInliers() const {
+    int n = 0;
+    for (size_t v = 0; v < views_.size(); ++v) {
+      if (used_[v]) n += static_cast<int>(std::count(inlier_[v].begin(), inlier_[v].end(), true));
+    }
+    return n;
+  }
+
+  void Fill(CalibrationResult* result) const {
+    const typename Model<double>::Params params =
+        Eigen::Map<const typename Model<double>::Params>(intrinsics_.data());
+    const Model<double> model(params);
+    result->camera.model = model;
+    result->camera.width = options_.width;
+    result->camera.height = options_.height;
+    double ss = 0;
+    int n = 0;
+    for (size_t v = 0; v < views_.size(); ++v) {
+      ViewResult& out = result->views[v];
+      out.used = used_[v];
+      out.cam_from_target = FromParams(poses_[v]);
+      out.residuals_px = Residuals(model, views_[v], out.cam_from_target);
+      out.inlier = inlier_[v];
+      double view_ss = 0;
+      out.inliers = out.outliers = 0;
+      for (size_t i = 0; i < out.residuals_px.size(); ++i) {
+        if (!used_[v]) out.inlier[i] = false;
+        if (inlier_[v][i] && out.residuals_px[i].allFinite()) {
+          view_ss += out.residuals_px[i].squaredNorm();
+          ++out.inliers;
+        } else {
+          ++out.outliers;
+        }
+      }
+      out.rms_px = out.inliers ? std::sqrt(view_ss / out.inliers) : 0;
+      if (used_[v]) {
+        ss += view_ss;
+        n += out.inliers;
+      }
+    }
+    result->views_used = CountUsed();
+    result->rms_px = n ? std::sqrt(ss / n) : 0;
+  }
+
+  const std::vector<TargetView>& views_;
+  const CalibrationOptions& options_;
+  std::array<double, N> intrinsics_{};
+  std::vector<PoseParams> poses_;
+  std::vector<std::vector<bool>> inlier_;
+  std::vector<bool> used_;
+};
+
+template <template <typename> class Model>
+bool RefinePose(const Model<double>& model, const TargetView& view, Eigen::Isometry3d* pose,
+                double* rms_px) {
+  PoseParams p = ToParams(*pose);
+  std::array<double, Model<double>::kNumParams> intrinsics;
+  std::copy(model.params().data(), model.params().data() + intrinsics.size(), intrinsics.begin());
+  ceres::Problem problem;
+  for (size_t i = 0; i < view.corners_px.size(); ++i) {
+    problem.AddResidualBlock(
+        ReprojectionError<Model>::Create(view.points_in_target[i], view.corners_px[i]), nullptr,
+        intrinsics.data(), p.data());
+  }
+  problem.SetParameterBlockConstant(intrinsics.data());
+  ceres::Solver::Options options = SolverOptions();
+  options.linear_solver_type = ceres::DENSE_QR;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  if (!summary.IsSolutionUsable()) return false;
+  *pose = FromParams(p);
+  *rms_px = std::sqrt(2 * summary.final_cost / view.corners_px.size());
+  return std::isfinite(*rms_px);
+}
+
+}  // namespace
+
+bool CalibrationOptions::IsValid(std::string* error) const {
+  if (width <= 0 || height <= 0) {
+    *error = "image size must be positive";
+    return false;
+  }
+  if (min_views < 3 || min_corners_per_view < 4) {
+    *error = "need min_views >= 3 and min_corners_per_view >= 4";
+    return false;
+  }
+  if (!(corner_sigmas > 0 && view_sigmas > 0 && view_ratio >= 1 && max_outlier_fraction > 0 &&
+        max_outlier_fraction <= 1 && max_rejection_rounds >= 1 && max_relative_focal_stddev > 0)) {
+    *error = "rejection thresholds out of range";
+    return false;
+  }
+  return true;
+}
+
+bool TargetPoseFromBearings(const std::vector<Eigen::Vector3d>& bearings,
+                            const std::vector<Eigen::Vector3d>& points_in_target,
+                            Eigen::Isometry3d* cam_from_target) {
+  const int n = static_cast<int>(bearings.size());
+  if (n < 4 || points_in_target.size() != bearings.size()) return false;
+  // Normalize the target points: centroid at 0, mean distance sqrt(2).
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& p : points_in_target) mean += p.head<2>();
+  mean /= n;
+  double dist = 0;
+  for (const auto& p : points_in_target) dist += (p.head<2>() - mean).norm();
+  if (!(dist > 0)) return false;
+  const double s = std::sqrt(2.0) * n / dist;
+  Eigen::Matrix3d T;
+  T << s, 0, -s * mean[0], 0, s, -s * mean[1], 0, 0, 1;
+  Eigen::MatrixXd A(3 * n, 9);
+  for (int j = 0; j < n; ++j) {
+    const Eigen::Vector3d q =
+        T * Eigen::Vector3d(points_in_target[j][0], points_in_target[j][1], 1);
+    const Eigen::Vector3d& b = bearings[j];
+    // b x (H q) = [b]_x (I3 kron q^T) h, h = H row-major.
+    Eigen::Matrix3d skew;
+    skew << 0, -b[2], b[1], b[2], 0, -b[0], -b[1], b[0], 0;
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k) A.block<1, 3>(3 * j + r, 3 * k) = skew(r, k) * q.transpose();
+    }
+  }
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  if (!(sv[7] > 1e-9 * sv[0])) return false;  // a second null vector: degenerate
+  const Eigen::Matrix<double, 9, 1> h = svd.matrixV().col(8);
+  Eigen::Matrix3d H = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(h.data()) * T;
+  double sign = 0;
+  for (int j = 0; j < n; ++j) {
+    sign += bearings[j].dot(H * Eigen::Vector3d(points_in_target[j][0], points_in_target[j][1], 1));
+  }
+  const double scale = 2.0 / (H.col(0).norm() + H.col(1).norm()) * (sign < 0 ? -1 : 1);
+  H *= scale;
+  Eigen::Matrix3d R;
+  R << H.col(0), H.col(1), H.col(0).cross(H.col(1));
+  const Eigen::JacobiSVD<Eigen::Matrix3d> rsvd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (rsvd.matrixU() * rsvd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  cam_from_target->setIdentity();
+  cam_from_target->linear() = rsvd.matrixU() * D * rsvd.matrixV().transpose();
+  cam_from_target->translation() = H.col(2);
+  return cam_from_target->matrix().allFinite();
+}
+
+bool EstimateTargetPose(const Camera& camera, const TargetView& view,
+                        Eigen::Isometry3d* cam_from_target, double* rms_px) {
+  std::vector<Eigen::Vector3d> bearings, points;
+  for (size_t i = 0; i < view.corners_px.size(); ++i) {
+    Eigen::Vector3d b;
+    if (camera.Unproject(view.corners_px[i], &b)) {
+      bearings.push_back(b);
+      points.push_back(view.points_in_target[i]);
+    }
+  }
+  if (bearings.size() < 6 || !TargetPoseFromBearings(bearings, points, cam_from_target)) {
+    return false;
+  }
+  return std::visit(
+      [&](const auto& model) -> bool {
+        using M = std::decay_t<decltype(model)>;
+        if constexpr (std::is_same_v<M, UnifiedCamera<double>>) {
+          return RefinePose<UnifiedCamera>(model, view, cam_from_target, rms_px);
+        } else if constexpr (std::is_same_v<M, DoubleSphereCamera<double>>) {
+          return RefinePose<DoubleSphereCamera>(model, view, cam_from_target, rms_px);
+        } else {
+          return RefinePose<PinholeRadtanCamera>(model, view, cam_from_target, rms_px);
+        }
+      },
+      camera.model);
+}
+
+CalibrationResult Calibrate(const std::vector<TargetView>& views,
+                            const CalibrationOptions& options) {
+  CalibrationResult result;
+  if (!options.IsValid(&result.error)) return result;
+  for (const TargetView& v : views) {
+    if (v.corners_px.size() != v.points_in_target.size()) {
+      result.error = v.name + ": " + std::to_string(v.corners_px.size()) + " corners but " +
+                     std::to_string(v.points_in_target.size()) + " target points";
+      return result;
+    }
+  }
+  if (static_cast<int>(views.size()) < options.min_views) {
+    result.error = "too few views with the target: " + std::to_string(views.size()) + " (need " +
+                   std::to_string(options.min_views) + ")";
+    return result;
+  }
+  if (options.model == CalibrationModel::kUnified) {
+    return Calibrator<UnifiedCamera>(views, options).Run();
+  }
+  return Calibrator<DoubleSphereCamera>(views, options).Run();
+}
+
+std::string CalibrationResult::BriefReport() const {
+  if (!success) return "calibration failed: " + error;
+  return std::string(camera.ModelName()) + ": " + std::to_string(views_used) + " of " +
+         std::to_string(views.size()) + " views used, " + Format("RMS %.4f px", rms_px);
+}
+
+std::string CalibrationResult::FullReport() const {
+  std::string out = BriefReport() + "\n";
+  if (success) {
+    const bool omni = camera.ModelName() == "omni";
+    const char* const omni_names[] = {"xi", "fu", "fv", "pu", "pv", "k1", "k2", "p1", "p2"};
+    const char* const ds_names[] = {"xi", "alpha", "fu", "fv", "pu", "pv"};
+    const Eigen::VectorXd p = camera.Params();
+    for (int i = 0; i < p.size(); ++i) {
+      char line[128];
+      std::snprintf(line, sizeof(line), "  %-6s %14.6f +- %.6f\n",
+                    omni ? omni_names[i] : ds_names[i], p[i], stddev[i]);
+      out += line;
+    }
+  }
+  for (const ViewResult& v : views) {
+    char line[256];
+    if (v.used) {
+      std::snprintf(line, sizeof(line), "  %-24s used      RMS %.4f px, %d corners (%d outliers)\n",
+                    v.name.c_str(), v.rms_px, v.inliers, v.outliers);
+    } else {
+      std::snprintf(line, sizeof(line), "  %-24s rejected  %s\n", v.name.c_str(),
+                    v.rejection.c_str());
+    }
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace corral

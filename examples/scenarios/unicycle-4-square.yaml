@@ -1,0 +1,17 @@
+# Beyond the paper: four round differential-drive (unicycle) robots, radius 0.08 m,
+# track their controllers' u_i with a point 0.1 m ahead of the axle, within
+# speed, turn-rate and acceleration limits, around a 0.4 m square box.
+# Noise: positions 5 mm, orientation 0.02 rad at 5 Hz, 50 ms latency.
+name: unicycle-4-square
+object:
+  polygon: [[0.2, -0.2], [0.2, 0.2], [-0.2, 0.2], [-0.2, -0.2]]
+  pose: [0.0, 0.0, 0.0]
+robots:
+  - {id: 1, pose: [0.658, 0.360, 2.071], footprint: {circle: 0.08}, model: unicycle, limits: {max_speed: 0.3, max_turn_rate: 2.0, max_accel: 1.0, lookahead: 0.1}}
+  - {id: 2, pose: [0.000, 0.750, 3.142], footprint: {circle: 0.08}, model: unicycle, limits: {max_speed: 0.3, max_turn_rate: 2.0, max_accel: 1.0, lookahead: 0.1}}
+  - {id: 3, pose: [-0.691, -0.292, 5.112], footprint: {circle: 0.08}, model: unicycle, limits: {max_speed: 0.3, max_turn_rate: 2.0, max_accel: 1.0, lookahead: 0.1}}
+  - {id: 4, pose: [0.075, -0.746, 6.383], footprint: {circle: 0.08}, model: unicycle, limits: {max_speed: 0.3, max_turn_rate: 2.0, max_accel: 1.0, lookahead: 0.1}}
+goal: [3.0, -1.0]
+duration: 120
+start_jitter: 0.05
+noise: {position_sigma: 0.005, theta_sigma: 0.02, latency: 0.05, orientation_rate: 5}

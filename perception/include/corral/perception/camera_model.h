@@ -1,0 +1,416 @@
+// Camera models for omnidirectional and rectified views: the unified model
+// (Mei) with radial-tangential distortion, the double sphere model and
+// pinhole-radtan. Each projects a point in the camera frame to a pixel and
+// unprojects a pixel to a unit bearing, with analytic Jacobians, and reports
+// (never returns NaN for) inputs outside its valid region.
+//
+// The models are templated on the scalar so that ceres::Jet can flow through
+// Project (automatic differentiation in calib/); Unproject is meant for
+// double. Parameter vectors follow Kalibr's camchain order (intrinsics, then
+// distortion coefficients).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <variant>
+
+namespace corral {
+
+namespace camera_internal {
+
+template <typename T>
+bool IsFinite(const T& v) {
+  using std::isfinite;
+  return isfinite(v);
+}
+
+// The value of a double or of a ceres::Jet (its scalar part), for the
+// validity bounds, which are not differentiated.
+template <typename T>
+double ToDouble(const T& v) {
+  if constexpr (std::is_arithmetic_v<T>) {
+    return static_cast<double>(v);
+  } else {
+    return v.a;
+  }
+}
+
+// Radial-tangential (Brown-Conrady, OpenCV's k1, k2, p1, p2) distortion of a
+// normalized point m = (mx, my):
+//   md = m (1 + k1 r^2 + k2 r^4) + [2 p1 mx my + p2 (r^2 + 2 mx^2),
+//                                   p1 (r^2 + 2 my^2) + 2 p2 mx my].
+// k points at {k1, k2, p1, p2}.
+template <typename T>
+Eigen::Matrix<T, 2, 1> Radtan(const T* k, const Eigen::Matrix<T, 2, 1>& m,
+                              Eigen::Matrix<T, 2, 2>* d_md_d_m = nullptr,
+                              Eigen::Matrix<T, 2, 4>* d_md_d_k = nullptr) {
+  const T mx = m[0], my = m[1];
+  const T mx2 = mx * mx, my2 = my * my, mxy = mx * my, r2 = mx2 + my2;
+  const T radial = T(1) + k[0] * r2 + k[1] * r2 * r2;
+  Eigen::Matrix<T, 2, 1> md;
+  md[0] = mx * radial + T(2) * k[2] * mxy + k[3] * (r2 + T(2) * mx2);
+  md[1] = my * radial + k[2] * (r2 + T(2) * my2) + T(2) * k[3] * mxy;
+  if (d_md_d_m) {
+    const T d_radial_d_r2 = k[0] + T(2) * k[1] * r2;
+    (*d_md_d_m)(0, 0) = radial + T(2) * mx2 * d_radial_d_r2 + T(2) * k[2] * my + T(6) * k[3] * mx;
+    (*d_md_d_m)(0, 1) = T(2) * mxy * d_radial_d_r2 + T(2) * k[2] * mx + T(2) * k[3] * my;
+    (*d_md_d_m)(1, 0) = T(2) * mxy * d_radial_d_r2 + T(2) * k[2] * mx + T(2) * k[3] * my;
+    (*d_md_d_m)(1, 1) = radial + T(2) * my2 * d_radial_d_r2 + T(6) * k[2] * my + T(2) * k[3] * mx;
+  }
+  if (d_md_d_k) {
+    *d_md_d_k << mx * r2, mx * r2 * r2, T(2) * mxy, r2 + T(2) * mx2,  //
+        my * r2, my * r2 * r2, r2 + T(2) * my2, T(2) * mxy;
+  }
+  return md;
+}
+
+// The largest r^2 = |m|^2 up to which the radial part r (1 + k1 r^2 + k2 r^4)
+// increases (its derivative 1 + 3 k1 s + 5 k2 s^2, s = r^2, stays positive):
+// beyond it the distortion folds over and cannot be inverted.
+inline double RadtanMaxR2(double k1, double k2) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double a = 5 * k2, b = 3 * k1;
+  if (a == 0) return b < 0 ? -1 / b : kInf;
+  const double disc = b * b - 4 * a;
+  if (disc < 0) return kInf;  // no real root: always increasing
+  const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+  double s = kInf;
+  for (const double root : {q / a, 1 / q}) {  // the two roots of a s^2 + b s + 1
+    if (root > 0 && root < s) s = root;
+  }
+  return s;
+}
+
+// Inverts Radtan by Gauss-Newton: converged when the residual
+// |Radtan(m) - md| falls below 1e-13 max(1, |md|) (normalized units) within
+// 20 steps and m stays where the distortion is invertible (|m|^2 < max_r2).
+inline bool Undistort(const double* k, const Eigen::Vector2d& md, double max_r2,
+                      Eigen::Vector2d* m) {
+  // Start from the radial-only inverse: rd = r (1 + k1 r^2 + k2 r^4) solved
+  // for r by Newton safeguarded with bisection on [0, min(rd, fold)] or
+  // [rd, fold] (the radial map increases up to the fold).
+  const double rd = md.norm();
+  double lo = 0, hi = std::min(std::sqrt(max_r2), 1e150);
+  auto radial = [&](double r) { return r * (1 + k[0] * r * r + k[1] * r * r * r * r) - rd; };
+  double r = std::min(rd, hi);
+  if (radial(hi) < 0) r = 0.999 * hi;  // beyond the radial range: tangential terms decide
+  for (int i = 0; i < 100 && radial(hi) >= 0 && hi - lo > 1e-16 * hi; ++i) {
+    const double f = radial(r);
+    if (std::abs(f) < 1e-15 * std::max(1.0, rd)) break;
+    (f > 0 ? hi : lo) = r;
+    const double df = 1 + 3 * k[0] * r * r + 5 * k[1] * r * r * r * r;
+    const double next = r - f / df;
+    r = (df > 0 && next > lo && next < hi) ? next : 0.5 * (lo + hi);
+  }
+  Eigen::Vector2d x = rd > 0 ? Eigen::Vector2d(md * (r / rd)) : md;
+  for (int i = 0; i < 20; ++i) {
+    Eigen::Matrix2d d_md_d_m;
+    const Eigen::Vector2d r = Radtan(k, x, &d_md_d_m) - md;
+    if (!r.allFinite()) return false;
+    if (r.squaredNorm() < 1e-26 * std::max(1.0, md.squaredNorm())) {
+      if (x.squaredNorm() >= max_r2) return false;
+      *m = x;
+      return true;
+    }
+    const double det = d_md_d_m.determinant();
+    if (!(std::abs(det) > 1e-12)) return false;
+    x -= d_md_d_m.inverse() * r;
+  }
+  return false;
+}
+
+}  // namespace camera_internal
+
+// The unified camera model (Mei and Rives, ICRA 2007; OpenCV's cv::omnidir,
+// Kalibr's omni-radtan). Parameters [xi, fu, fv, pu, pv, k1, k2, p1, p2]
+// (xi >= 0, focal lengths and principal point in pixels):
+//   m = (x, y) / (z + xi |p|),  md = Radtan(m),  px = (fu md_x + pu, fv md_y + pv).
+// Valid points: z > -w |p| with w = xi for xi <= 1 and 1/xi beyond (where
+// the sphere-to-plane map folds), and |m|^2 below the radtan fold.
+template <typename Scalar>
+class UnifiedCamera {
+ public:
+  static constexpr int kNumParams = 9;
+  static constexpr std::string_view kName = "omni";
+  using Vec2 = Eigen::Matrix<Scalar, 2, 1>;
+  using Vec3 = Eigen::Matrix<Scalar, 3, 1>;
+  using Params = Eigen::Matrix<Scalar, kNumParams, 1>;
+
+  explicit UnifiedCamera(const Params& params) : params_(params) {}
+
+  const Params& params() const { return params_; }
+
+  // px [pixel] of point_in_cam [any unit]; false outside the valid region.
+  bool Project(const Vec3& point_in_cam, Vec2* px, Eigen::Matrix<Scalar, 2, 3>* d_px_d_p = nullptr,
+               Eigen::Matrix<Scalar, 2, kNumParams>* d_px_d_params = nullptr) const {
+    using std::sqrt;
+    const Scalar& xi = params_[0];
+    const Scalar x = point_in_cam[0], y = point_in_cam[1], z = point_in_cam[2];
+    const Scalar r2 = x * x + y * y + z * z;
+    if (!camera_internal::IsFinite(r2) || !(r2 > Scalar(0)) || !(xi >= Scalar(0))) return false;
+    const Scalar r = sqrt(r2);
+    const Scalar w = xi <= Scalar(1) ? xi : Scalar(1) / xi;
+    if (!(z > -w * r)) return false;
+    const Scalar d = z + xi * r;
+    const Vec2 m(x / d, y / d);
+    if (!(m.squaredNorm() < Scalar(MaxR2()))) return false;
+    Eigen::Matrix<Scalar, 2, 2> d_md_d_m;
+    Eigen::Matrix<Scalar, 2, 4> d_md_d_k;
+    const bool jacobians = d_px_d_p || d_px_d_params;
+    const Vec2 md = camera_internal::Radtan(params_.data() + 5, m, jacobians ? &d_md_d_m : nullptr,
+                                            d_px_d_params ? &d_md_d_k : nullptr);
+    (*px)[0] = params_[1] * md[0] + params_[3];
+    (*px)[1] = params_[2] * md[1] + params_[4];
+    if (!jacobians) return true;
+    const Eigen::DiagonalMatrix<Scalar, 2> f(params_[1], params_[2]);
+    if (d_px_d_p) {
+      // dm/dp = [I2 0] / d - m (dd/dp)^T / d, dd/dp = (xi x/r, xi y/r, 1 + xi z/r).
+      const Vec3 d_d_d_p(xi * x / r, xi * y / r, Scalar(1) + xi * z / r);
+      Eigen::Matrix<Scalar, 2, 3> d_m_d_p;
+      d_m_d_p << Scalar(1), Scalar(0), Scalar(0), Scalar(0), Scalar(1), Scalar(0);
+      d_m_d_p = (d_m_d_p - m * d_d_d_p.transpose()) / d;
+      *d_px_d_p = f * d_md_d_m * d_m_d_p;
+    }
+    if (d_px_d_params) {
+      d_px_d_params->setZero();
+      d_px_d_params->col(0) = f * d_md_d_m * (-m * r / d);
+      (*d_px_d_params)(0, 1) = md[0];
+      (*d_px_d_params)(1, 2) = md[1];
+      (*d_px_d_params)(0, 3) = Scalar(1);
+      (*d_px_d_params)(1, 4) = Scalar(1);
+      d_px_d_params->template rightCols<4>() = f * d_md_d_k;
+    }
+    return true;
+  }
+
+  // The unit bearing in the camera frame of px [pixel]; false when the pixel
+  // has no valid preimage or the undistortion does not converge.
+  bool Unproject(const Vec2& px, Vec3* bearing) const {
+    const Scalar xi = params_[0];
+    if (!px.allFinite() || !(xi >= 0)) return false;
+    const Eigen::Vector2d md((px[0] - params_[3]) / params_[1], (px[1] - params_[4]) / params_[2]);
+    Eigen::Vector2d m;
+    if (!camera_internal::Undistort(params_.data() + 5, md, MaxR2(), &m)) return false;
+    // Lift to the unit sphere: p = (k mx, k my, k - xi), k = (xi + sqrt(1 + (1 - xi^2) r^2)) / (1 +
+    // r^2).
+    const Scalar r2 = m.squaredNorm();
+    const Scalar disc = Scalar(1) + (Scalar(1) - xi * xi) * r2;
+    if (!(disc > 0)) return false;
+    const Scalar k = (xi + std::sqrt(disc)) / (Scalar(1) + r2);
+    const Vec3 p(k * m[0], k * m[1], k - xi);
+    const Scalar w = xi <= 1 ? xi : 1 / xi;
+    if (!(p[2] > -w)) return false;
+    *bearing = p.normalized();
+    return true;
+  }
+
+ private:
+  // |m|^2 bound: the radtan fold, and for xi > 1 the sphere fold
+  // |m|^2 < 1 / (xi^2 - 1).
+  double MaxR2() const {
+    const double xi = camera_internal::ToDouble(params_[0]);
+    double max_r2 = camera_internal::RadtanMaxR2(camera_internal::ToDouble(params_[5]),
+                                                 camera_internal::ToDouble(params_[6]));
+    if (xi > 1) max_r2 = std::min(max_r2, 1 / (xi * xi - 1));
+    return max_r2;
+  }
+  Params params_;
+};
+
+// The double sphere model (Usenko, Demmel, Cremers, 3DV 2018; Kalibr's ds).
+// Parameters [xi, alpha, fu, fv, pu, pv] (xi in (-1, 1], alpha in [0, 1]):
+//   d1 = |p|,  d2 = |(x, y, xi d1 + z)|,  s = alpha d2 + (1 - alpha)(xi d1 + z),
+//   px = (fu x / s + pu, fv y / s + pv)                          (paper eq. 40-43)
+// Valid points: z > -w2 d1 (eq. 45); valid pixels: r^2 <= 1 / (2 alpha - 1)
+// when alpha > 1/2 (eq. 47).
+template <typename Scalar>
+class DoubleSphereCamera {
+ public:
+  static constexpr int kNumParams = 6;
+  static constexpr std::string_view kName = "ds";
+  using Vec2 = Eigen::Matrix<Scalar, 2, 1>;
+  using Vec3 = Eigen::Matrix<Scalar, 3, 1>;
+  using Params = Eigen::Matrix<Scalar, kNumParams, 1>;
+
+  explicit DoubleSphereCamera(const Params& params) : params_(params) {}
+
+  const Params& params() const { return params_; }
+
+  // px [pixel] of point_in_cam; false outside the valid region.
+  bool Project(const Vec3& point_in_cam, Vec2* px, Eigen::Matrix<Scalar, 2, 3>* d_px_d_p = nullptr,
+               Eigen::Matrix<Scalar, 2, kNumParams>* d_px_d_params = nullptr) const {
+    using std::sqrt;
+    const Scalar &xi = params_[0], &alpha = params_[1];
+    const Scalar x = point_in_cam[0], y = point_in_cam[1], z = point_in_cam[2];
+    const Scalar d1_2 = x * x + y * y + z * z;
+    if (!camera_internal::IsFinite(d1_2) || !(d1_2 > Scalar(0))) return false;
+    if (!(alpha >= Scalar(0) && alpha <= Scalar(1) && xi > Scalar(-1) && xi <= Scalar(1))) {
+      return false;
+    }
+    const Scalar d1 = sqrt(d1_2);
+    const Scalar w1 =
+        alpha <= Scalar(0.5) ? alpha / (Scalar(1) - alpha) : (Scalar(1) - alpha) / alpha;
+    const Scalar w2 = (w1 + xi) / sqrt(Scalar(2) * w1 * xi + xi * xi + Scalar(1));
+    if (!(z > -w2 * d1)) return false;
+    const Scalar k = xi * d1 + z;
+    const Scalar d2 = sqrt(x * x + y * y + k * k);
+    const Scalar s = alpha * d2 + (Scalar(1) - alpha) * k;
+    if (!(s > Scalar(0))) return false;
+    const Scalar mx = x / s, my = y / s;
+    (*px)[0] = params_[2] * mx + params_[4];
+    (*px)[1] = params_[3] * my + params_[5];
+    if (d_px_d_p) {
+      // ds/dp = alpha dd2/dp + (1 - alpha) dk/dp, dk/dp = xi p / d1 + e_z,
+      // dd2/dp = ((x, y, 0) + k dk/dp) / d2.
+      const Vec3 d_k_d_p = xi * point_in_cam / d1 + Vec3(Scalar(0), Scalar(0), Scalar(1));
+      const Vec3 d_d2_d_p = (Vec3(x, y, Scalar(0)) + k * d_k_d_p) / d2;
+      const Vec3 d_s_d_p = alpha * d_d2_d_p + (Scalar(1) - alpha) * d_k_d_p;
+      d_px_d_p->row(0) = -params_[2] * mx / s * d_s_d_p.transpose();
+      d_px_d_p->row(1) = -params_[3] * my / s * d_s_d_p.transpose();
+      (*d_px_d_p)(0, 0) += params_[2] / s;
+      (*d_px_d_p)(1, 1) += params_[3] / s;
+    }
+    if (d_px_d_params) {
+      const Scalar d_s_d_xi = alpha * k * d1 / d2 + (Scalar(1) - alpha) * d1;
+      const Scalar d_s_d_alpha = d2 - k;
+      d_px_d_params->setZero();
+      (*d_px_d_params)(0, 0) = -params_[2] * mx / s * d_s_d_xi;
+      (*d_px_d_params)(1, 0) = -params_[3] * my / s * d_s_d_xi;
+      (*d_px_d_params)(0, 1) = -params_[2] * mx / s * d_s_d_alpha;
+      (*d_px_d_params)(1, 1) = -params_[3] * my / s * d_s_d_alpha;
+      (*d_px_d_params)(0, 2) = mx;
+      (*d_px_d_params)(1, 3) = my;
+      (*d_px_d_params)(0, 4) = Scalar(1);
+      (*d_px_d_params)(1, 5) = Scalar(1);
+    }
+    return true;
+  }
+
+  // The unit bearing of px [pixel] (paper eq. 46-50); false outside the
+  // valid pixel region.
+  bool Unproject(const Vec2& px, Vec3* bearing) const {
+    const Scalar xi = params_[0], alpha = params_[1];
+    if (!px.allFinite() || !(alpha >= 0 && alpha <= 1 && xi > -1 && xi <= 1)) return false;
+    const Scalar mx = (px[0] - params_[4]) / params_[2];
+    const Scalar my = (px[1] - params_[5]) / params_[3];
+    const Scalar r2 = mx * mx + my * my;
+    const Scalar disc1 = 1 - (2 * alpha - 1) * r2;
+    if (!(disc1 >= 0)) return false;
+    const Scalar mz = (1 - alpha * alpha * r2) / (alpha * std::sqrt(disc1) + 1 - alpha);
+    const Scalar disc2 = mz * mz + (1 - xi * xi) * r2;
+    if (!(disc2 >= 0)) return false;
+    const Scalar k = (mz * xi + std::sqrt(disc2)) / (mz * mz + r2);
+    const Vec3 p(k * mx, k * my, k * mz - xi);
+    // Only pixels whose preimage projects back to them: the point must lie in
+    // the valid region of Project (eq. 45).
+    const Scalar w1 = alpha <= 0.5 ? alpha / (1 - alpha) : (1 - alpha) / alpha;
+    const Scalar w2 = (w1 + xi) / std::sqrt(2 * w1 * xi + xi * xi + 1);
+    const Scalar norm = p.norm();
+    if (!(norm > 0) || !(p[2] > -w2 * norm)) return false;
+    *bearing = p / norm;
+    return true;
+  }
+
+ private:
+  Params params_;
+};
+
+// The pinhole model with radial-tangential distortion (rectified or narrow
+// views; Kalibr's pinhole-radtan). Parameters [fu, fv, pu, pv, k1, k2, p1, p2]:
+//   m = (x, y) / z,  md = Radtan(m),  px = (fu md_x + pu, fv md_y + pv).
+// Valid points: z > 0 and |m|^2 below the radtan fold.
+template <typename Scalar>
+class PinholeRadtanCamera {
+ public:
+  static constexpr int kNumParams = 8;
+  static constexpr std::string_view kName = "pinhole";
+  using Vec2 = Eigen::Matrix<Scalar, 2, 1>;
+  using Vec3 = Eigen::Matrix<Scalar, 3, 1>;
+  using Params = Eigen::Matrix<Scalar, kNumParams, 1>;
+
+  explicit PinholeRadtanCamera(const Params& params) : params_(params) {}
+
+  const Params& params() const { return params_; }
+
+  // px [pixel] of point_in_cam; false outside the valid region.
+  bool Project(const Vec3& point_in_cam, Vec2* px, Eigen::Matrix<Scalar, 2, 3>* d_px_d_p = nullptr,
+               Eigen::Matrix<Scalar, 2, kNumParams>* d_px_d_params = nullptr) const {
+    const Scalar x = point_in_cam[0], y = point_in_cam[1], z = point_in_cam[2];
+    if (!camera_internal::IsFinite(Scalar(x + y + z)) || !(z > Scalar(0))) return false;
+    const Vec2 m(x / z, y / z);
+    if (!(m.squaredNorm() <
+          Scalar(camera_internal::RadtanMaxR2(camera_internal::ToDouble(params_[4]),
+                                              camera_internal::ToDouble(params_[5]))))) {
+      return false;
+    }
+    Eigen::Matrix<Scalar, 2, 2> d_md_d_m;
+    Eigen::Matrix<Scalar, 2, 4> d_md_d_k;
+    const bool jacobians = d_px_d_p || d_px_d_params;
+    const Vec2 md = camera_internal::Radtan(params_.data() + 4, m, jacobians ? &d_md_d_m : nullptr,
+                                            d_px_d_params ? &d_md_d_k : nullptr);
+    (*px)[0] = params_[0] * md[0] + params_[2];
+    (*px)[1] = params_[1] * md[1] + params_[3];
+    if (!jacobians) return true;
+    const Eigen::DiagonalMatrix<Scalar, 2> f(params_[0], params_[1]);
+    if (d_px_d_p) {
+      Eigen::Matrix<Scalar, 2, 3> d_m_d_p;
+      d_m_d_p << Scalar(1) / z, Scalar(0), -m[0] / z, Scalar(0), Scalar(1) / z, -m[1] / z;
+      *d_px_d_p = f * d_md_d_m * d_m_d_p;
+    }
+    if (d_px_d_params) {
+      d_px_d_params->setZero();
+      (*d_px_d_params)(0, 0) = md[0];
+      (*d_px_d_params)(1, 1) = md[1];
+      (*d_px_d_params)(0, 2) = Scalar(1);
+      (*d_px_d_params)(1, 3) = Scalar(1);
+      d_px_d_params->template rightCols<4>() = f * d_md_d_k;
+    }
+    return true;
+  }
+
+  // The unit bearing of px [pixel]; false when the undistortion does not
+  // converge or leaves the valid region.
+  bool Unproject(const Vec2& px, Vec3* bearing) const {
+    if (!px.allFinite()) return false;
+    const Eigen::Vector2d md((px[0] - params_[2]) / params_[0], (px[1] - params_[3]) / params_[1]);
+    Eigen::Vector2d m;
+    const double max_r2 = camera_internal::RadtanMaxR2(params_[4], params_[5]);
+    if (!camera_internal::Undistort(params_.data() + 4, md, max_r2, &m)) return false;
+    *bearing = Vec3(m[0], m[1], 1).normalized();
+    return true;
+  }
+
+ private:
+  Params params_;
+};
+
+// One of the models with its image size: what a camchain entry holds.
+using CameraModel =
+    std::variant<UnifiedCamera<double>, DoubleSphereCamera<double>, PinholeRadtanCamera<double>>;
+
+struct Camera {
+  CameraModel model = UnifiedCamera<double>(UnifiedCamera<double>::Params::Zero());
+  int width = 0;   // [pixel]; 0 when unknown
+  int height = 0;  // [pixel]; 0 when unknown
+
+  // As the model's Project, without Jacobians.
+  bool Project(const Eigen::Vector3d& point_in_cam, Eigen::Vector2d* px) const;
+  // As the model's Unproject.
+  bool Unproject(const Eigen::Vector2d& px, Eigen::Vector3d* bearing) const;
+  // Kalibr's camera_model name: "omni", "ds" or "pinhole".
+  std::string_view ModelName() const;
+  // The model's parameter vector (Kalibr's order).
+  Eigen::VectorXd Params() const;
+};
+
+// Whether the parameters describe a camera (finite, positive focal lengths;
+// omni: xi >= 0; ds: xi in (-1, 1], alpha in [0, 1]); else says why.
+bool ParamsValid(const CameraModel& model, std::string* error);
+
+}  // namespace corral

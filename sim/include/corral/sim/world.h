@@ -1,0 +1,127 @@
+// The closed-loop simulator: a Box2D world in which velocity-driven robots,
+// each running its own ClosureController on noisy, delayed estimates, cage a
+// frictional object through contact and carry it to the goal, judged every
+// physics step by the exact oracle on ground truth.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "corral/control/controller.h"
+#include "corral/control/oracle.h"
+#include "corral/scene/scenario.h"
+
+namespace corral {
+
+struct SimOptions {
+  bool oracle = true;  // evaluate the exact oracle every physics step (off: benchmarks)
+  // Box2D keeps touching shapes overlapping by up to b2_linearSlop (5 mm) for
+  // circles, so a pushed object's position can sit just inside a C_OBJ_i.
+  // When the oracle finds it in collision, it is asked again with every robot
+  // footprint shrunk by this much [m]: smaller robots cage less, so the
+  // retry never reports a cage the true shapes lack.
+  double contact_tolerance = 0.01;
+  // escaped: the object outside the ring of robots and the oracle not caged
+  // for this long without a break [s].
+  double escape_hold = 0.5;
+  bool record = false;  // keep a Frame per control step (for plots and video)
+  OracleOptions oracle_options;
+};
+
+// Ground truth at one control step.
+struct Frame {
+  double t = 0.0;  // [s]
+  Pose2 object;
+  std::vector<Pose2> robots;  // as Scenario::scene.robots
+  std::vector<Mode> modes;
+  bool caged = false;  // the oracle's verdict (true when the oracle is off)
+};
+
+struct RobotStats {
+  int id = 0;
+  RobotModel::Kind model = RobotModel::Kind::kHolonomic;
+  std::array<double, 3> mode_share{};  // of control steps, indexed by Mode
+  int switches = 0;                    // mode changes
+};
+
+struct SimResult {
+  std::string name;
+  uint64_t seed = 0;
+  bool success = false;            // the object within goal_tolerance of the goal before duration
+  double time_to_goal = -1;        // [s]; -1 without success
+  double time = 0.0;               // simulated [s]
+  int64_t steps = 0;               // physics steps
+  int64_t closure_lost_steps = 0;  // oracle not caged while no robot is in Enclose
+  bool escaped = false;            // see SimOptions::escape_hold
+  bool closure_achieved = false;   // every robot left Enclose at least once together
+  double time_to_closure = -1;     // [s]
+  // The smallest clearance seen, on ground truth at the true orientation,
+  // over the steps when no robot was in Enclose: min over those steps of
+  // -max_i g_i [m] (g the pair constraints of every robot with its
+  // neighbours, as `corral closure` reports margins but negated). Positive:
+  // every constraint held with that much room; NaN when never closed.
+  double min_margin = 0.0;
+  std::vector<RobotStats> robots;
+  double steps_per_s = 0.0;   // wall clock: the one non-deterministic number
+  std::vector<Frame> frames;  // with SimOptions::record
+};
+
+// The same fields over several seeds.
+struct TrialsSummary {
+  std::string name;
+  int trials = 0;
+  uint64_t first_seed = 0;
+  int successes = 0;
+  double success_rate = 0.0;
+  double time_to_goal_mean = -1;  // over successful trials [s]; -1 with none
+  double time_to_goal_max = -1;
+  int64_t closure_lost_steps_worst = 0;
+  int closure_lost_trials = 0;
+  int escapes = 0;
+  double min_margin = 0.0;         // the smallest over trials [m]
+  std::vector<RobotStats> robots;  // mean shares and mean switches (rounded down)
+  double steps_per_s = 0.0;        // mean
+};
+
+// The footprint shrunk by t [m]: polygon edges moved inward, a circle's
+// radius reduced; a point when nothing is left (or for a point).
+Footprint ShrinkFootprint(const Footprint& footprint, double t);
+
+TrialsSummary Summarize(const std::vector<SimResult>& results, uint64_t first_seed);
+
+class World {
+ public:
+  // Precondition: the scenario came from ParseScenarios (validated, with a
+  // goal). The same scenario and seed give the same run.
+  World(const Scenario& scenario, uint64_t seed, const SimOptions& options = {});
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  // One physics step (and a control step when one is due).
+  void Step();
+  // Success, escape or the end of the scenario's duration.
+  bool Done() const;
+  double time() const;  // [s]
+  // The result so far (steps_per_s excluded).
+  SimResult Result() const;
+  // Current ground truth.
+  Pose2 ObjectPose() const;
+  std::vector<Pose2> RobotPoses() const;
+  const std::vector<Mode>& Modes() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Runs the scenario to completion. `progress`, when set, is called now and
+// then with the simulated time [s].
+SimResult Simulate(const Scenario& scenario, uint64_t seed, const SimOptions& options = {},
+                   const std::function<void(double)>& progress = {});
+
+}  // namespace corral

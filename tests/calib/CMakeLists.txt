@@ -1,0 +1,6 @@
+corral_add_test(calib calibrate LIBS opencv_imgcodecs opencv_ccalib)
+target_compile_definitions(calibrate_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")
+corral_add_test(calib real_data LIBS opencv_imgcodecs opencv_ccalib LABELS slow)
+target_compile_definitions(real_data_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")
+corral_add_test(calib calibrate_cli LIBS corral::apps corral::perception opencv_imgcodecs LABELS slow)
+target_compile_definitions(calibrate_cli_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")

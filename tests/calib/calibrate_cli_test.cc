@@ -1,0 +1,147 @@
+// `corral calibrate`: bad input gets a clear error and writes nothing; on
+// the real catadioptric images it writes a loadable camchain, the report and
+// the JSON line of DESIGN.md §5.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "corral/apps/commands.h"
+#include "corral/perception/camchain.h"
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kImages = fs::path(CORRAL_DATA_DIR) / "omnidir-catadioptric-checkerboard" / "images";
+
+class CalibrateCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("corral_calibrate_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    std::ofstream(dir_ / "target.yaml") << "target_type: 'checkerboard'\ntargetCols: 6\n"
+                                           "targetRows: 9\nrowSpacingMeters: 0.2\n"
+                                           "colSpacingMeters: 0.2\n";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  int Run(std::vector<std::string> args) {
+    args.insert(args.begin(), {"corral", "calibrate"});
+    std::vector<const char*> argv;
+    for (const auto& a : args) argv.push_back(a.c_str());
+    out_.str("");
+    err_.str("");
+    return RunMain(static_cast<int>(argv.size()), argv.data(), out_, err_);
+  }
+
+  std::vector<std::string> Base(const std::string& model = "omni") {
+    return {"--model",  model,
+            "--target", (dir_ / "target.yaml").string(),
+            "--out",    (dir_ / "camchain.yaml").string(),
+            "--report", (dir_ / "report.png").string()};
+  }
+
+  bool NothingWritten() const {
+    return !fs::exists(dir_ / "camchain.yaml") && !fs::exists(dir_ / "report.png");
+  }
+
+  bool HaveData() const { return fs::exists(kImages / "1.jpg"); }
+
+  fs::path dir_;
+  std::ostringstream out_, err_;
+};
+
+TEST_F(CalibrateCliTest, BadInputIsRefusedAndWritesNothing) {
+  const fs::path blank = dir_ / "blank.png";
+  cv::imwrite(blank.string(), cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)));
+  std::ofstream(dir_ / "not-an-image.jpg") << "hello";
+
+  auto args = Base("kannala");
+  args.push_back(blank.string());
+  EXPECT_NE(Run(args), 0);
+  EXPECT_NE(err_.str().find("kannala"), std::string::npos) << err_.str();
+  EXPECT_TRUE(NothingWritten());
+
+  args = Base();
+  args.push_back((dir_ / "not-an-image.jpg").string());
+  EXPECT_EQ(Run(args), kExitRefused);
+  EXPECT_NE(err_.str().find("not-an-image.jpg: cannot read the image"), std::string::npos)
+      << err_.str();
+  EXPECT_TRUE(NothingWritten());
+
+  args = Base();
+  args.push_back(blank.string());
+  args.push_back(blank.string());
+  EXPECT_EQ(Run(args), kExitFailure);
+  EXPECT_NE(err_.str().find("[2/2]"), std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find("found in none of the 2 images"), std::string::npos) << err_.str();
+  EXPECT_TRUE(NothingWritten());
+
+  std::ofstream(dir_ / "target.yaml") << "target_type: circles\n";
+  args = Base();
+  args.push_back(blank.string());
+  EXPECT_EQ(Run(args), kExitRefused);
+  EXPECT_NE(err_.str().find("target_type: unsupported 'circles'"), std::string::npos) << err_.str();
+  EXPECT_TRUE(NothingWritten());
+}
+
+TEST_F(CalibrateCliTest, TooFewImagesWithTheTargetFail) {
+  if (!HaveData()) {
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << kImages;
+    GTEST_SKIP() << "test data missing: " << kImages;
+  }
+  auto args = Base();
+  for (const char* name : {"1.jpg", "2.jpg", "5.jpg"}) args.push_back((kImages / name).string());
+  EXPECT_EQ(Run(args), kExitFailure);
+  EXPECT_NE(err_.str().find("too few"), std::string::npos) << err_.str();
+  EXPECT_TRUE(NothingWritten());
+}
+
+TEST_F(CalibrateCliTest, CalibratesTheCatadioptricImages) {
+  if (!HaveData()) {
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << kImages;
+    GTEST_SKIP() << "test data missing: " << kImages;
+  }
+  auto args = Base();
+  args.push_back("--json");
+  for (const char* name :
+       {"1.jpg", "3.jpg", "5.jpg", "7.jpg", "11.jpg", "13.jpg", "15.jpg", "17.jpg"}) {
+    args.push_back((kImages / name).string());
+  }
+  ASSERT_EQ(Run(args), kExitOk) << err_.str();
+  const std::string json = out_.str();
+  // One line on stdout, the keys of DESIGN.md §5 in order.
+  EXPECT_EQ(std::count(json.begin(), json.end(), '\n'), 1);
+  size_t at = 0;
+  for (const char* key :
+       {"\"model\":\"omni\"", "\"rms_px\":", "\"images_used\":7",
+        "\"images_rejected\":[{\"image\":\"5.jpg\",\"reason\":\"target not found\"}]",
+        "\"intrinsics\":[", "\"distortion\":[", "\"stddev\":{\"intrinsics\":["}) {
+    const size_t found = json.find(key, at);
+    ASSERT_NE(found, std::string::npos) << key << " in " << json;
+    at = found;
+  }
+  EXPECT_NE(err_.str().find("[8/8]"), std::string::npos);
+  std::vector<NamedCamera> cams;
+  std::string error;
+  ASSERT_TRUE(LoadCamchain(dir_ / "camchain.yaml", &cams, &error)) << error;
+  ASSERT_EQ(cams.size(), 1u);
+  EXPECT_EQ(cams[0].camera.width, 1280);
+  const Eigen::VectorXd p = cams[0].camera.Params();
+  EXPECT_NEAR(p[1] / (1 + p[0]), 198.8, 3.0);
+  EXPECT_FALSE(cv::imread((dir_ / "report.png").string()).empty());
+}
+
+}  // namespace
+}  // namespace corral

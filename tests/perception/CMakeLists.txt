@@ -1,0 +1,2 @@
+corral_add_test(perception camera_model LIBS opencv_core opencv_calib3d opencv_ccalib)
+corral_add_test(perception camchain LIBS opencv_core)

@@ -1,0 +1,376 @@
+// One battery for every camera model (round trips, Jacobians against central
+// differences, invalid inputs), and the unified and pinhole models against
+// OpenCV's projectPoints as an independent oracle.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/ccalib/omnidir.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "corral/perception/camera_model.h"
+
+namespace corral {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// A parameter set of a model and the image it covers.
+template <typename Model>
+struct Case {
+  std::string name;
+  typename Model::Params params;
+  int width, height;
+  double min_valid_fraction;  // of the image grid that must unproject
+};
+
+template <typename Model>
+std::vector<Case<Model>> Cases();
+
+template <>
+std::vector<Case<UnifiedCamera<double>>> Cases() {
+  using P = UnifiedCamera<double>::Params;
+  P catadioptric, fisheye, plain;
+  // omnidir-catadioptric-checkerboard/SOURCE.md: the cv::omnidir author's fixture.
+  catadioptric << 1.05343, 408.9113574019831, 410.4878218607378, 630.2804046001243,
+      431.9173219995887, -0.008287863437777166, 0.01177892568193207, 0.02282460697780795,
+      -0.004184916118489851;
+  // ocamcalib-urban-fisheye/SOURCE.md: Fisheye2 (180°+), Mei fit.
+  fisheye << 1.4391, 510.29, 509.91, 383.60, 239.15, -0.43490, 0.10666, 0.00262, 0.00038;
+  plain << 0.5, 300, 310, 320, 240, 0, 0, 0, 0;
+  return {{"catadioptric", catadioptric, 1280, 960, 0.99},
+          {"fisheye180", fisheye, 748, 480, 0.5},
+          {"xi_half", plain, 640, 480, 0.99}};
+}
+
+template <>
+std::vector<Case<DoubleSphereCamera<double>>> Cases() {
+  using P = DoubleSphereCamera<double>::Params;
+  P tumvi, euroc, low_alpha;
+  // basalt-camera-calib/SOURCE.md: TUM-VI and EuRoC cam0.
+  tumvi << -0.17213, 0.59312, 158.286, 158.274, 254.961, 256.889;
+  euroc << -0.24096, 0.56700, 349.756, 348.725, 365.894, 249.330;
+  low_alpha << 0.3, 0.4, 250, 255, 320, 240;
+  return {{"tumvi", tumvi, 512, 512, 0.6},
+          {"euroc", euroc, 752, 480, 0.99},
+          {"alpha_0.4", low_alpha, 640, 480, 0.99}};
+}
+
+template <>
+std::vector<Case<PinholeRadtanCamera<double>>> Cases() {
+  using P = PinholeRadtanCamera<double>::Params;
+  P euroc;
+  // EuRoC MAV cam0 as calibrated with Kalibr (pinhole-radtan).
+  euroc << 458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05;
+  P none, barrel;
+  none << 500, 505, 320, 240, 0, 0, 0, 0;
+  barrel << 400, 400, 320, 240, -0.3, 0, 0, 0;  // folds at |m|^2 = 1/0.9
+  return {{"euroc", euroc, 752, 480, 0.99},
+          {"no_distortion", none, 640, 480, 0.99},
+          {"barrel", barrel, 640, 480, 0.7}};
+}
+
+// Within the image grown by its size on every side: where pixel values stay
+// small enough for differences and comparisons in double.
+bool NearImage(const Eigen::Vector2d& px, int width, int height) {
+  return px[0] > -width && px[0] < 2 * width && px[1] > -height && px[1] < 2 * height;
+}
+
+// Random unit directions over the whole sphere.
+std::vector<Eigen::Vector3d> SphereDirections(int n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g;
+  std::vector<Eigen::Vector3d> v;
+  while (static_cast<int>(v.size()) < n) {
+    const Eigen::Vector3d d(g(rng), g(rng), g(rng));
+    if (d.norm() > 1e-3) v.push_back(d.normalized());
+  }
+  return v;
+}
+
+// Round trip of one pixel: the bearing is a unit vector that projects back
+// to the pixel within tol [pixel].
+template <typename Model>
+::testing::AssertionResult PixelRoundTrips(const Model& model, const Eigen::Vector2d& px,
+                                           double tol) {
+  Eigen::Vector3d b;
+  if (!model.Unproject(px, &b)) return ::testing::AssertionFailure() << "unproject failed";
+  if (std::abs(b.norm() - 1) > 1e-12) return ::testing::AssertionFailure() << "|b| = " << b.norm();
+  Eigen::Vector2d back;
+  if (!model.Project(b, &back)) {
+    return ::testing::AssertionFailure() << "bearing " << b.transpose() << " does not project";
+  }
+  const double e = (back - px).norm();
+  if (!(e <= tol)) {
+    return ::testing::AssertionFailure() << "pixel " << px.transpose() << " comes back as "
+                                         << back.transpose() << " (" << e << " px)";
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// The analytic Jacobians of Project at p agree with central differences.
+template <typename Model>
+::testing::AssertionResult JacobiansMatchNumeric(const Model& model, const Eigen::Vector3d& p) {
+  constexpr int N = Model::kNumParams;
+  Eigen::Vector2d px;
+  Eigen::Matrix<double, 2, 3> d_px_d_p;
+  Eigen::Matrix<double, 2, N> d_px_d_params;
+  if (!model.Project(p, &px, &d_px_d_p, &d_px_d_params)) {
+    return ::testing::AssertionFailure() << "point " << p.transpose() << " does not project";
+  }
+  // Each Jacobian alone gives the same values.
+  Eigen::Matrix<double, 2, 3> only_p;
+  Eigen::Matrix<double, 2, N> only_params;
+  Eigen::Vector2d px1 = Eigen::Vector2d::Zero(), px2 = Eigen::Vector2d::Zero();
+  if (!model.Project(p, &px1, &only_p) || !model.Project(p, &px2, nullptr, &only_params) ||
+      only_p != d_px_d_p || only_params != d_px_d_params || px1 != px || px2 != px) {
+    return ::testing::AssertionFailure() << "a Jacobian depends on which others are asked for";
+  }
+  auto check = [&](const Eigen::Vector2d& analytic, const Eigen::Vector2d& numeric,
+                   const std::string& what) -> ::testing::AssertionResult {
+    const double tol = 1e-6 * (1 + analytic.norm());
+    if ((analytic - numeric).norm() > tol) {
+      return ::testing::AssertionFailure()
+             << what << ": analytic " << analytic.transpose() << " numeric " << numeric.transpose()
+             << " at p = " << p.transpose();
+    }
+    return ::testing::AssertionSuccess();
+  };
+  for (int i = 0; i < 3; ++i) {
+    const double h = 1e-6 * p.norm();
+    Eigen::Vector3d plus = p, minus = p;
+    plus[i] += h;
+    minus[i] -= h;
+    Eigen::Vector2d a, b;
+    if (!model.Project(plus, &a) || !model.Project(minus, &b)) continue;
+    if (auto r = check(d_px_d_p.col(i), (a - b) / (2 * h), "d_px_d_p col " + std::to_string(i));
+        !r) {
+      return r;
+    }
+  }
+  for (int i = 0; i < N; ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(model.params()[i]));
+    typename Model::Params plus = model.params(), minus = model.params();
+    plus[i] += h;
+    minus[i] -= h;
+    Eigen::Vector2d a, b;
+    if (!Model(plus).Project(p, &a) || !Model(minus).Project(p, &b)) continue;
+    if (auto r = check(d_px_d_params.col(i), (a - b) / (2 * h),
+                       "d_px_d_params col " + std::to_string(i));
+        !r) {
+      return r;
+    }
+  }
+  return ::testing::AssertionSuccess();
+}
+
+#define EXPECT_PIXEL_ROUND_TRIP_HOLDS(model, px, tol) EXPECT_TRUE(PixelRoundTrips(model, px, tol))
+#define EXPECT_JACOBIANS_MATCH_NUMERIC(model, p) EXPECT_TRUE(JacobiansMatchNumeric(model, p))
+
+template <typename Model>
+class CameraModelTest : public ::testing::Test {};
+
+using Models = ::testing::Types<UnifiedCamera<double>, DoubleSphereCamera<double>,
+                                PinholeRadtanCamera<double>>;
+TYPED_TEST_SUITE(CameraModelTest, Models);
+
+// project(unproject(px)) = px to 1e-9 px on a 2-px grid over the image,
+// wherever the pixel has a valid bearing, and that is most of the image.
+TYPED_TEST(CameraModelTest, PixelRoundTripOverTheImage) {
+  for (const auto& c : Cases<TypeParam>()) {
+    SCOPED_TRACE(c.name);
+    const TypeParam model(c.params);
+    int valid = 0, total = 0, failures = 0;
+    for (double v = 0; v < c.height; v += 2) {
+      for (double u = 0; u < c.width; u += 2) {
+        ++total;
+        const Eigen::Vector2d px(u + 0.25, v + 0.75);
+        Eigen::Vector3d b;
+        if (!model.Unproject(px, &b)) continue;
+        ++valid;
+        if (!PixelRoundTrips(model, px, 1e-9) && failures++ < 5) {
+          EXPECT_PIXEL_ROUND_TRIP_HOLDS(model, px, 1e-9);
+        }
+      }
+    }
+    EXPECT_EQ(failures, 0);
+    EXPECT_GE(valid, c.min_valid_fraction * total) << valid << " of " << total << " valid";
+  }
+}
+
+// unproject(project(p)) = p / |p| for directions over the whole sphere that
+// land near the image, and every direction that projects lands on a finite
+// pixel.
+TYPED_TEST(CameraModelTest, PointRoundTripOverTheSphere) {
+  for (const auto& c : Cases<TypeParam>()) {
+    SCOPED_TRACE(c.name);
+    const TypeParam model(c.params);
+    int projected = 0;
+    for (const Eigen::Vector3d& d : SphereDirections(20000, 7)) {
+      Eigen::Vector2d px;
+      if (!model.Project(3.0 * d, &px)) continue;
+      ++projected;
+      ASSERT_TRUE(px.allFinite());
+      if (!NearImage(px, c.width, c.height)) continue;
+      Eigen::Vector3d b;
+      ASSERT_TRUE(model.Unproject(px, &b)) << d.transpose() << " -> " << px.transpose();
+      EXPECT_LT((b - d).norm(), 1e-9) << d.transpose();
+    }
+    EXPECT_GT(projected, 20000 / 10);
+  }
+}
+
+TYPED_TEST(CameraModelTest, JacobiansMatchCentralDifferences) {
+  for (const auto& c : Cases<TypeParam>()) {
+    SCOPED_TRACE(c.name);
+    const TypeParam model(c.params);
+    int checked = 0;
+    for (const Eigen::Vector3d& d : SphereDirections(400, 11)) {
+      const Eigen::Vector3d p = 2.0 * d;
+      Eigen::Vector2d px;
+      // Stay clear of the boundary of the valid region, where differences straddle it.
+      if (!model.Project(p + Eigen::Vector3d(0, 0, -0.05), &px) || !model.Project(p, &px) ||
+          !NearImage(px, c.width, c.height)) {
+        continue;
+      }
+      EXPECT_JACOBIANS_MATCH_NUMERIC(model, p);
+      ++checked;
+    }
+    EXPECT_GT(checked, 50);
+  }
+}
+
+TYPED_TEST(CameraModelTest, InvalidInputsAreReportedNotNaN) {
+  for (const auto& c : Cases<TypeParam>()) {
+    SCOPED_TRACE(c.name);
+    const TypeParam model(c.params);
+    Eigen::Vector2d px(-1, -1);
+    Eigen::Vector3d b(-1, -1, -1);
+    for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(kNaN, 0, 1),
+                                     Eigen::Vector3d(0, kInf, 1), Eigen::Vector3d(0, 0, -kInf),
+                                     Eigen::Vector3d(0, 0, -1), Eigen::Vector3d(0, 0, -1e-300)}) {
+      EXPECT_FALSE(model.Project(p, &px)) << p.transpose();
+    }
+    for (const Eigen::Vector2d& q :
+         {Eigen::Vector2d(kNaN, 10), Eigen::Vector2d(10, kInf), Eigen::Vector2d(-kInf, kNaN)}) {
+      EXPECT_FALSE(model.Unproject(q, &b)) << q.transpose();
+    }
+    // Far outside the image: either reported invalid or a round trip to the
+    // precision the model's conditioning there allows (relative 1e-6).
+    for (double s : {1e3, 1e5, 1e8, 1e12}) {
+      for (const Eigen::Vector2d& q : {Eigen::Vector2d(s, 0), Eigen::Vector2d(-s, s)}) {
+        if (model.Unproject(q, &b)) {
+          EXPECT_TRUE(b.allFinite());
+          EXPECT_PIXEL_ROUND_TRIP_HOLDS(model, q, 1e-6 * s);
+        }
+      }
+    }
+    EXPECT_TRUE(px.allFinite());
+  }
+}
+
+// Pixels beyond each bounded model's image circle are invalid.
+TEST(CameraModelBounds, ModelsWithABoundedImageRefuseFarPixels) {
+  Eigen::Vector3d b;
+  const auto fisheye = Cases<UnifiedCamera<double>>()[1];  // xi > 1: |m|^2 < 1/(xi^2 - 1)
+  EXPECT_FALSE(UnifiedCamera<double>(fisheye.params).Unproject({383.6 + 2000, 239.15}, &b));
+  const auto tumvi = Cases<DoubleSphereCamera<double>>()[0];  // alpha > 1/2
+  EXPECT_FALSE(DoubleSphereCamera<double>(tumvi.params).Unproject({254.961 + 2000, 256.0}, &b));
+  const auto barrel = Cases<PinholeRadtanCamera<double>>()[2];  // k1 < 0: the radtan fold
+  EXPECT_FALSE(PinholeRadtanCamera<double>(barrel.params).Unproject({320 + 5000, 240}, &b));
+  Eigen::Vector2d px;
+  EXPECT_FALSE(PinholeRadtanCamera<double>(barrel.params).Project({1.2, 0, 1}, &px));
+}
+
+TEST(CameraModelBounds, RadtanFoldIsWhereTheRadialDerivativeVanishes) {
+  const double k1 = -0.5, k2 = 0.05;
+  const double s = camera_internal::RadtanMaxR2(k1, k2);
+  ASSERT_TRUE(std::isfinite(s));
+  EXPECT_NEAR(1 + 3 * k1 * s + 5 * k2 * s * s, 0, 1e-12);
+  EXPECT_EQ(camera_internal::RadtanMaxR2(0, 0), kInf);
+  EXPECT_EQ(camera_internal::RadtanMaxR2(0.1, 0.01), kInf);
+  EXPECT_NEAR(camera_internal::RadtanMaxR2(-0.3, 0), 1 / 0.9, 1e-15);
+}
+
+// The unified model agrees with cv::omnidir::projectPoints (no skew) and the
+// pinhole model with cv::projectPoints, on the same points.
+TEST(CameraModelOracle, UnifiedMatchesOpencvOmnidir) {
+  for (const auto& c : Cases<UnifiedCamera<double>>()) {
+    SCOPED_TRACE(c.name);
+    const UnifiedCamera<double> model(c.params);
+    const auto& q = c.params;
+    std::vector<cv::Vec3d> points;
+    for (const Eigen::Vector3d& d : SphereDirections(2000, 3)) {
+      Eigen::Vector2d px;
+      if (model.Project(d, &px) && NearImage(px, c.width, c.height)) {
+        points.emplace_back(d[0], d[1], d[2]);
+      }
+    }
+    const cv::Matx33d K(q[1], 0, q[3], 0, q[2], q[4], 0, 0, 1);
+    const cv::Vec4d D(q[5], q[6], q[7], q[8]);
+    std::vector<cv::Vec2d> expected;
+    cv::omnidir::projectPoints(points, expected, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, q[0],
+                               D);
+    double worst = 0;
+    for (size_t i = 0; i < points.size(); ++i) {
+      Eigen::Vector2d px;
+      ASSERT_TRUE(model.Project({points[i][0], points[i][1], points[i][2]}, &px));
+      worst = std::max(worst, (px - Eigen::Vector2d(expected[i][0], expected[i][1])).norm());
+    }
+    EXPECT_LT(worst, 1e-9);
+    EXPECT_GT(points.size(), 500u);
+  }
+}
+
+TEST(CameraModelOracle, PinholeMatchesOpencvProjectPoints) {
+  const auto c = Cases<PinholeRadtanCamera<double>>()[0];
+  const PinholeRadtanCamera<double> model(c.params);
+  const auto& q = c.params;
+  std::vector<cv::Point3d> points;
+  for (const Eigen::Vector3d& d : SphereDirections(2000, 5)) {
+    Eigen::Vector2d px;
+    if (model.Project(d, &px) && NearImage(px, c.width, c.height)) {
+      points.emplace_back(d[0], d[1], d[2]);
+    }
+  }
+  const cv::Matx33d K(q[0], 0, q[2], 0, q[1], q[3], 0, 0, 1);
+  std::vector<cv::Point2d> expected;
+  cv::projectPoints(points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K,
+                    std::vector<double>{q[4], q[5], q[6], q[7]}, expected);
+  double worst = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    Eigen::Vector2d px;
+    ASSERT_TRUE(model.Project({points[i].x, points[i].y, points[i].z}, &px));
+    worst = std::max(worst, (px - Eigen::Vector2d(expected[i].x, expected[i].y)).norm());
+  }
+  EXPECT_LT(worst, 1e-9);
+}
+
+TEST(CameraTest, DispatchesToTheModelAndChecksParameters) {
+  Camera camera;
+  camera.model = DoubleSphereCamera<double>(Cases<DoubleSphereCamera<double>>()[0].params);
+  EXPECT_EQ(camera.ModelName(), "ds");
+  EXPECT_EQ(camera.Params().size(), 6);
+  Eigen::Vector2d px;
+  Eigen::Vector3d b;
+  ASSERT_TRUE(camera.Project({0.1, 0.2, 1}, &px));
+  ASSERT_TRUE(camera.Unproject(px, &b));
+  EXPECT_LT((b - Eigen::Vector3d(0.1, 0.2, 1).normalized()).norm(), 1e-12);
+  std::string error;
+  EXPECT_TRUE(ParamsValid(camera.model, &error));
+  DoubleSphereCamera<double>::Params bad = Cases<DoubleSphereCamera<double>>()[0].params;
+  bad[1] = 1.5;
+  EXPECT_FALSE(ParamsValid(DoubleSphereCamera<double>(bad), &error));
+  EXPECT_NE(error.find("alpha"), std::string::npos) << error;
+  UnifiedCamera<double>::Params neg = Cases<UnifiedCamera<double>>()[0].params;
+  neg[2] = -1;
+  EXPECT_FALSE(ParamsValid(UnifiedCamera<double>(neg), &error));
+  EXPECT_NE(error.find("fv"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace corral

@@ -1,0 +1,6 @@
+corral_add_test(sim world)
+target_compile_definitions(world_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+corral_add_test(sim simulate_cli LIBS corral::apps)
+target_compile_definitions(simulate_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+corral_add_test(sim closed_loop LABELS slow)
+target_compile_definitions(closed_loop_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,194 @@
+// The simulator's contracts: scenario defaults and refusals, determinism for
+// a seed, the oracle's contact tolerance.
+#include "corral/sim/world.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace corral {
+namespace {
+
+using ::testing::HasSubstr;
+
+const char* kTriangle = R"(
+name: tri
+object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.6, 0.1], footprint: {circle: 0.05}}
+  - {id: 2, pose: [-0.4, 0.5], footprint: {circle: 0.05}}
+  - {id: 3, pose: [-0.3, -0.6], footprint: {circle: 0.05}}
+goal: [1.0, 0.0]
+)";
+
+Scenario Parse(const std::string& text) {
+  const auto docs = ParseScenarios(text, "t.yaml");
+  EXPECT_EQ(docs.size(), 1u);
+  EXPECT_FALSE(docs[0].error) << docs[0].error->Message();
+  return *docs[0].scenario;
+}
+
+SceneError Refusal(const std::string& text) {
+  const auto docs = ParseScenarios(text, "bad.yaml");
+  EXPECT_EQ(docs.size(), 1u);
+  EXPECT_TRUE(docs[0].error.has_value());
+  return docs[0].error.value_or(SceneError{});
+}
+
+TEST(Scenario, ASceneWithAGoalSimulatesWithDefaults) {
+  const Scenario s = Parse(kTriangle);
+  EXPECT_EQ(s.models.size(), 3u);
+  EXPECT_EQ(s.models[0].kind, RobotModel::Kind::kHolonomic);
+  EXPECT_TRUE(std::isinf(s.models[0].limits.max_speed));
+  EXPECT_DOUBLE_EQ(s.controller.control_period, 1.0 / s.control_rate);
+  EXPECT_FALSE(s.adversary);
+  EXPECT_EQ(s.noise.position_sigma, 0.0);
+  const SimResult r = Simulate(s, 1);
+  EXPECT_TRUE(r.success);
+  EXPECT_EQ(r.closure_lost_steps, 0);
+  EXPECT_FALSE(r.escaped);
+  EXPECT_GT(r.min_margin, 0.0);
+}
+
+TEST(Scenario, ReadsEveryScenarioField) {
+  const Scenario s = Parse(std::string(R"(
+object: {circle: 0.2, pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.5, 0], footprint: point, model: unicycle, limits: {max_speed: 0.2, max_turn_rate: 1.5, max_accel: 0.5, lookahead: 0.05}}
+  - {id: 2, pose: [-0.5, 0], footprint: point, limits: {max_speed: 0.25}}
+goal: [1, 1]
+controller: {k1: 0.2, k2: 0.8, delta1: -0.03, delta2: -0.1, k_sigma: 3, omega_max: 0.7, control_rate: 25, max_speed: 0.4, method: virtual, widen_with_age: false}
+duration: 12
+noise: {position_sigma: 0.01, theta_sigma: 0.03, latency: 0.1, orientation_rate: 2, range: 3}
+adversary: {speed: 0.07, spin: 0.2, max_accel: 1.5, avoid_radius: 0.4}
+object_mass: 3
+friction: 0.4
+physics_rate: 200
+goal_tolerance: 0.05
+start_jitter: 0.02
+)"));
+  EXPECT_EQ(s.models[0].kind, RobotModel::Kind::kUnicycle);
+  EXPECT_EQ(s.models[0].limits.lookahead, 0.05);
+  EXPECT_EQ(s.models[1].limits.max_speed, 0.25);
+  EXPECT_EQ(s.controller.k1, 0.2);
+  EXPECT_EQ(s.controller.closure.method, PolygonMethod::kVirtualPoints);
+  EXPECT_FALSE(s.controller.widen_with_age);
+  EXPECT_DOUBLE_EQ(s.controller.control_period, 0.04);
+  EXPECT_EQ(s.noise.latency, 0.1);
+  EXPECT_EQ(s.noise.range, 3.0);
+  ASSERT_TRUE(s.adversary);
+  EXPECT_EQ(s.adversary->spin, 0.2);
+  EXPECT_EQ(s.object_mass, 3.0);
+  EXPECT_EQ(s.physics_rate, 200.0);
+  EXPECT_EQ(s.start_jitter, 0.02);
+}
+
+TEST(Scenario, BadValuesGetPreciseErrors) {
+  const std::string robots = R"(
+object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
+robots: [{id: 1, pose: [0.6, 0], footprint: point}, {id: 2, pose: [-0.6, 0], footprint: point}]
+)";
+  struct Case {
+    std::string extra, field, reason;
+  };
+  const Case cases[] = {
+      {"", "goal", "a scenario needs a goal"},
+      {"goal: [1, 0]\nduration: -1\n", "duration", "must be positive"},
+      {"goal: [1, 0]\ncontroller: {delta1: -0.1, delta2: -0.05}\n", "controller",
+       "delta2 < delta1"},
+      {"goal: [1, 0]\ncontroller: {method: magic}\n", "controller.method", "exact or virtual"},
+      {"goal: [1, 0]\ncontroller: {control_rate: 30}\n", "physics_rate", "whole multiple"},
+      {"goal: [1, 0]\nnoise: {latency: -0.1}\n", "noise.latency", "must not be negative"},
+      {"goal: [1, 0]\nnoise: {position_sigma: x}\n", "noise.position_sigma", "expected a number"},
+      {"goal: [1, 0]\nadversary: {speed: .nan}\n", "adversary.speed", "finite"},
+      {"goal: [1, 0]\nfriction: -0.2\n", "friction", "must not be negative"},
+  };
+  for (const Case& c : cases) {
+    const SceneError e = Refusal(robots + c.extra);
+    EXPECT_EQ(e.file, "bad.yaml");
+    EXPECT_EQ(e.document, 1);
+    EXPECT_EQ(e.field, c.field) << c.extra;
+    EXPECT_THAT(e.reason, HasSubstr(c.reason)) << c.extra;
+  }
+  const SceneError model = Refusal(R"(
+object: {circle: 0.2, pose: [0, 0, 0]}
+robots: [{id: 1, pose: [0.6, 0], footprint: point, model: tank}, {id: 2, pose: [-0.6, 0], footprint: point}]
+goal: [1, 0]
+)");
+  EXPECT_EQ(model.field, "robots[0].model");
+  EXPECT_EQ(model.line, 3);
+  const SceneError limit = Refusal(R"(
+object: {circle: 0.2, pose: [0, 0, 0]}
+robots: [{id: 1, pose: [0.6, 0], footprint: point, limits: {lookahead: 0.1}}, {id: 2, pose: [-0.6, 0], footprint: point}]
+goal: [1, 0]
+)");
+  EXPECT_EQ(limit.field, "robots[0].limits.lookahead");
+  EXPECT_THAT(limit.reason, HasSubstr("unicycle robots only"));
+}
+
+TEST(Scenario, TheSceneReaderStillAcceptsScenarioKeysQuietly) {
+  const auto docs =
+      ParseScenes(std::string(kTriangle) + "noise: {latency: 0.1}\nfriction: 0.2\n", "t.yaml");
+  ASSERT_TRUE(docs[0].scene);
+  EXPECT_TRUE(docs[0].warnings.empty());
+}
+
+void ExpectSameRun(const SimResult& a, const SimResult& b) {
+  EXPECT_EQ(a.steps, b.steps);
+  EXPECT_EQ(a.success, b.success);
+  EXPECT_EQ(a.time_to_goal, b.time_to_goal);
+  EXPECT_EQ(a.closure_lost_steps, b.closure_lost_steps);
+  EXPECT_EQ(a.min_margin, b.min_margin);
+  ASSERT_EQ(a.robots.size(), b.robots.size());
+  for (size_t i = 0; i < a.robots.size(); ++i) {
+    EXPECT_EQ(a.robots[i].mode_share, b.robots[i].mode_share);
+    EXPECT_EQ(a.robots[i].switches, b.robots[i].switches);
+  }
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  for (size_t k = 0; k < a.frames.size(); ++k) {
+    EXPECT_EQ(a.frames[k].object.t, b.frames[k].object.t);
+    EXPECT_EQ(a.frames[k].object.theta, b.frames[k].object.theta);
+  }
+}
+
+TEST(World, TheSameSeedGivesTheSameRun) {
+  Scenario s = Parse(std::string(kTriangle) +
+                     "noise: {position_sigma: 0.005, theta_sigma: 0.02, latency: 0.05, "
+                     "orientation_rate: 5}\nstart_jitter: 0.05\n");
+  SimOptions options;
+  options.record = true;
+  const SimResult a = Simulate(s, 7, options);
+  const SimResult b = Simulate(s, 7, options);
+  ExpectSameRun(a, b);
+  const SimResult c = Simulate(s, 8, options);
+  EXPECT_NE(a.frames.back().object.t, c.frames.back().object.t);
+}
+
+TEST(World, ShrunkFootprintsAreInsideTheOriginals) {
+  const Footprint box = Footprint::Polygon(
+      *ConvexPolygon::Create({{-0.1, -0.06}, {0.1, -0.06}, {0.1, 0.06}, {-0.1, 0.06}}, nullptr));
+  const Footprint small = ShrinkFootprint(box, 0.01);
+  ASSERT_EQ(small.kind(), Footprint::Kind::kPolygon);
+  EXPECT_NEAR(small.polygon()->Area(), 0.18 * 0.10, 1e-12);
+  EXPECT_EQ(ShrinkFootprint(Footprint::Circle(0.05), 0.01).radius(), 0.04);
+  EXPECT_EQ(ShrinkFootprint(Footprint::Circle(0.005), 0.01).kind(), Footprint::Kind::kPoint);
+  EXPECT_EQ(ShrinkFootprint(Footprint::Point(), 0.01).kind(), Footprint::Kind::kPoint);
+}
+
+TEST(World, RecordsAFramePerControlStepAndStopsAtTheGoal) {
+  const Scenario s = Parse(kTriangle);
+  SimOptions options;
+  options.record = true;
+  const SimResult r = Simulate(s, 1, options);
+  ASSERT_TRUE(r.success);
+  const int every = static_cast<int>(s.physics_rate / s.control_rate);
+  EXPECT_EQ(static_cast<int64_t>(r.frames.size()), (r.steps + every - 1) / every);
+  EXPECT_LE((r.frames.back().object.t - *s.scene.goal).norm(), s.goal_tolerance + 0.01);
+  for (const RobotStats& robot : r.robots) {
+    EXPECT_NEAR(robot.mode_share[0] + robot.mode_share[1] + robot.mode_share[2], 1.0, 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace corral
