@@ -40,6 +40,7 @@ corral_require(apriltag libapriltag-dev)
 
 add_subdirectory(control)
 add_subdirectory(scene)
+add_subdirectory(datasets)
 add_subdirectory(sim)
 add_subdirectory(perception)
 add_subdirectory(calib)

@@ -98,6 +98,21 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                           "One JSON line: model, rms_px, images_used, images_rejected, "
                           "intrinsics, distortion, stddev (summary to stderr)");
 
+  DatasetCommand dataset;
+  CLI::App* dataset_app =
+      app.add_subcommand("dataset", "Validate or summarize a recorded dataset (DESIGN.md §5).");
+  dataset_app->require_subcommand(1, 1);
+  CLI::App* check_app = dataset_app->add_subcommand(
+      "check",
+      "Check every file of DIR: team.yaml, each robot's sensor.yaml, data.csv and frames, "
+      "groundtruth.csv. Each problem on stderr as FILE:LINE: MESSAGE; exit status 1 when any.");
+  CLI::App* info_app = dataset_app->add_subcommand(
+      "info", "Summarize DIR: robots, duration [s], frame rates [Hz], gaps, cameras.");
+  for (CLI::App* sub : {check_app, info_app}) {
+    sub->add_option("DIR", dataset.dir, "Dataset folder")->required();
+    sub->add_flag("--json", dataset.json, "One JSON line instead of text");
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -108,6 +123,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   if (closure_app->parsed()) return RunClosure(closure, out, err);
   if (simulate_app->parsed()) return RunSimulate(simulate, out, err);
   if (calibrate_app->parsed()) return RunCalibrate(calibrate, out, err);
+  if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);
+  if (info_app->parsed()) return RunDatasetInfo(dataset, out, err);
   return RunDemo(demo, out, err);
 }
 

@@ -2,3 +2,4 @@ corral_add_test(apps cli LIBS GTest::gmock)
 target_compile_definitions(cli_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CORRAL_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/scene/data")
+corral_add_test(apps dataset_cli LIBS corral::datasets)

@@ -67,6 +67,17 @@ struct SimulateCommand {
 // result, not a failure (exit 0).
 int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream& err);
 
+struct DatasetCommand {
+  std::filesystem::path dir;  // a recorded dataset (DESIGN.md §5)
+  bool json = false;
+};
+
+// `corral dataset check`: every problem on stderr as FILE:LINE: MESSAGE;
+// kExitFailure when there is any.
+int RunDatasetCheck(const DatasetCommand& command, std::ostream& out, std::ostream& err);
+// `corral dataset info`: robots, duration, frame rates and gaps.
+int RunDatasetInfo(const DatasetCommand& command, std::ostream& out, std::ostream& err);
+
 // The JSON line of one run (no newline): {"name", "seed", "success",
 // "time_to_goal", "time", "steps", "closure_lost_steps", "escaped",
 // "closure_achieved", "time_to_closure", "min_margin", "robots": [{"id",
@@ -86,7 +97,7 @@ std::string TrialsJson(const TrialsSummary& summary);
 std::string ClosureJson(const Scene& scene, const SceneClosure& closure);
 
 struct CalibrateCommand {
-  std::string model = "omni";  // omni (unified + radtan) or ds (double sphere)
+  std::string model = "omni";    // omni (unified + radtan) or ds (double sphere)
   std::filesystem::path target;  // Kalibr target YAML
   std::vector<std::filesystem::path> images;
   std::filesystem::path out = "camchain.yaml";  // Kalibr camchain, written atomically

@@ -1,0 +1,164 @@
+// Recorded camera datasets (DESIGN.md §5): an EuRoC/ASL-like folder with a
+// team file, one EuRoC sequence per robot and optional ground truth. Read
+// with streaming iteration and random access by time, written atomically,
+// and checked with a report of every problem by file and line.
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "corral/control/controller.h"
+#include "corral/control/geometry.h"
+
+namespace corral {
+
+// robot<ID>/mav0/cam0/sensor.yaml: EuRoC's keys plus Kalibr's model keys.
+struct CameraSensor {
+  std::string camera_model = "omni";      // omni | ds | pinhole
+  std::vector<double> intrinsics;         // Kalibr's order for the model
+  std::string distortion_model = "none";  // radtan | none
+  std::vector<double> distortion_coefficients;
+  int width = 0;  // [px]
+  int height = 0;
+  double rate_hz = 0.0;
+  // robot_from_camera (T_BS), 4x4 row-major.
+  std::array<double, 16> T_BS{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+};
+
+// DIR/robot<ID>/mav0/cam0: one robot's EuRoC camera folder.
+std::filesystem::path CameraFolder(const std::filesystem::path& dir, int robot);
+
+// The intrinsics count each model takes: omni 5, ds 6, pinhole 4; 0 unknown.
+int IntrinsicsCount(const std::string& camera_model);
+
+// One image: whose camera, when, and where it is.
+struct CameraFrame {
+  int robot = 0;
+  Nanoseconds stamp{0};
+  std::filesystem::path image;  // absolute
+};
+
+// groundtruth.csv rows: entity is "object" or "robot<ID>".
+struct GroundTruthSample {
+  Nanoseconds stamp{0};
+  std::string entity;
+  Pose2 pose;
+};
+
+// A problem found in a dataset: the file, the 1-based line (0 for the whole
+// file) and what is wrong.
+struct DatasetProblem {
+  std::filesystem::path file;
+  int line = 0;
+  std::string message;
+
+  std::string Message() const;  // "FILE:LINE: MESSAGE"
+};
+
+class Dataset {
+ public:
+  // Reads the folder's index (team.yaml, every sensor.yaml and data.csv,
+  // groundtruth.csv), not the images. nullopt with every problem when the
+  // index is unusable; CheckDataset also opens the images.
+  static std::optional<Dataset> Open(const std::filesystem::path& dir,
+                                     std::vector<DatasetProblem>* problems);
+
+  const std::filesystem::path& dir() const { return dir_; }
+  std::vector<int> Robots() const;
+  const CameraSensor& Sensor(int robot) const { return sensors_.at(robot); }
+  const std::vector<CameraFrame>& Frames(int robot) const { return frames_.at(robot); }
+  const std::vector<GroundTruthSample>& GroundTruth() const { return ground_truth_; }
+
+  // The robot's newest frame at or before t.
+  std::optional<CameraFrame> FrameAt(int robot, Nanoseconds t) const;
+  // An entity's ground truth at t, linearly interpolated (angles the short
+  // way), nullopt outside its recorded span.
+  std::optional<Pose2> GroundTruthAt(const std::string& entity, Nanoseconds t) const;
+
+  // All robots' frames in timestamp order (ties by robot id), merged on the
+  // fly: Next() until it returns nullopt.
+  class Stream {
+   public:
+    std::optional<CameraFrame> Next();
+
+   private:
+    friend class Dataset;
+    explicit Stream(const Dataset* d);
+    const Dataset* dataset_;
+    std::map<int, size_t> next_;  // per robot, the index of its next frame
+  };
+  Stream MergedFrames() const { return Stream(this); }
+
+ private:
+  std::filesystem::path dir_;
+  std::map<int, CameraSensor> sensors_;
+  std::map<int, std::vector<CameraFrame>> frames_;
+  std::vector<GroundTruthSample> ground_truth_;  // sorted by entity, then stamp
+};
+
+// Every problem: unreadable or missing frames, unsorted or duplicate stamps,
+// images whose size differs from sensor.yaml, robots that team.yaml does not
+// list (and listed robots without a recording), malformed CSV or YAML.
+std::vector<DatasetProblem> CheckDataset(const std::filesystem::path& dir);
+
+// What `corral dataset info` prints.
+struct DatasetSummary {
+  struct Robot {
+    int id = 0;
+    size_t frames = 0;
+    double duration_s = 0.0;
+    double rate_hz = 0.0;  // measured: (frames - 1) / duration
+    double largest_gap_s = 0.0;
+    int gaps = 0;  // intervals longer than 1.5 nominal periods
+    std::string camera_model;
+    int width = 0;
+    int height = 0;
+  };
+  std::vector<Robot> robots;
+  double start_s = 0.0;
+  double duration_s = 0.0;
+  size_t ground_truth_samples = 0;
+};
+
+DatasetSummary Summarize(const Dataset& dataset);
+
+// Writes a dataset into a hidden temporary folder beside `dir` and renames it
+// into place on Finish(): an interrupted write never leaves a half dataset.
+// A writer destroyed without Finish() removes its temporary folder.
+class DatasetWriter {
+ public:
+  // team_yaml: the team file's text (a scene document, DESIGN.md §5).
+  // Fails when dir exists (nothing is overwritten).
+  static std::optional<DatasetWriter> Create(const std::filesystem::path& dir,
+                                             const std::string& team_yaml, std::string* error);
+  DatasetWriter(DatasetWriter&& other) noexcept;
+  DatasetWriter& operator=(DatasetWriter&&) = delete;
+  ~DatasetWriter();
+
+  bool AddRobot(int robot, const CameraSensor& sensor, std::string* error);
+  // Frames of one robot must come in increasing stamp order.
+  bool AddFrame(int robot, Nanoseconds stamp, const cv::Mat& image, std::string* error);
+  void AddGroundTruth(const GroundTruthSample& sample);
+  // Writes the CSV indexes and renames the folder into place.
+  bool Finish(std::string* error);
+
+  const std::filesystem::path& temporary_dir() const { return tmp_; }
+
+ private:
+  DatasetWriter(std::filesystem::path dir, std::filesystem::path tmp)
+      : dir_(std::move(dir)), tmp_(std::move(tmp)) {}
+  std::filesystem::path dir_;
+  std::filesystem::path tmp_;
+  std::map<int, std::vector<Nanoseconds>> stamps_;
+  std::map<int, CameraSensor> sensors_;
+  std::vector<GroundTruthSample> ground_truth_;
+  bool finished_ = false;
+};
+
+}  // namespace corral

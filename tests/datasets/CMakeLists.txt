@@ -1,0 +1,1 @@
+corral_add_test(datasets dataset LIBS opencv_imgcodecs)
