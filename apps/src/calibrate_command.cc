@@ -85,7 +85,8 @@ cv::Mat ReportImage(const CalibrationResult& r, const std::vector<TargetView>& v
   };
   text(std::string(r.camera.ModelName()) + " model, RMS " + Fmt("%.3f px", r.rms_px) + ", " +
            std::to_string(r.views_used) + "/" + std::to_string(r.views.size()) +
-           " images used; residuals x" + Fmt("%.0f", magnify) + " (outliers red)",
+           " views with a detected target used; residuals x" + Fmt("%.0f", magnify) +
+           " (outliers red)",
        origin + cv::Point2d(0, -15));
   // Per-image RMS bars.
   double max_rms = 0;
