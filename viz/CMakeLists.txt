@@ -2,6 +2,7 @@
 # private: the public header speaks only in corral types.
 add_library(corral_viz
   src/closure_plot.cc
+  src/figure.cc
   src/trajectory_plot.cc)
 add_library(corral::viz ALIAS corral_viz)
 target_include_directories(corral_viz PUBLIC

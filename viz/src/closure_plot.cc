@@ -1,9 +1,7 @@
 // Draws the closure test of a scene with cairo (paper Figures 2-7 and 12).
 #include "corral/viz/closure_plot.h"
 
-#include <cairo-svg.h>
 #include <cairo.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
@@ -11,24 +9,24 @@
 #include <cstdio>
 #include <functional>
 #include <memory>
-#include <system_error>
 #include <utility>
 #include <vector>
+
+#include "figure.h"
 
 namespace corral {
 namespace {
 
+using viz::kClosure;
+using viz::kCObj;
+using viz::kGrid;
+using viz::kInk;
+using viz::kMuted;
+using viz::Rgb;
+
 constexpr double kPi = 3.14159265358979323846;
 
-struct Rgb {
-  double r, g, b;
-};
-constexpr Rgb kInk{0.13, 0.13, 0.15};
-constexpr Rgb kGrid{0.88, 0.89, 0.91};
-constexpr Rgb kMuted{0.42, 0.43, 0.47};
-constexpr Rgb kCObj{0.22, 0.42, 0.69};     // C_OBJ_i
-constexpr Rgb kClosure{0.98, 0.75, 0.15};  // C_cls
-constexpr Rgb kRegion{0.49, 0.25, 0.75};   // I_i / J_i
+constexpr Rgb kRegion{0.49, 0.25, 0.75};  // I_i / J_i
 constexpr Rgb kSatisfied{0.13, 0.59, 0.29};
 constexpr Rgb kViolated{0.84, 0.15, 0.16};
 // Outlines of the C_OBJ_i, one hue per robot (none green, red or purple).
@@ -37,15 +35,6 @@ constexpr Rgb kCObjPalette[] = {{0.12, 0.40, 0.71}, {0.55, 0.34, 0.29}, {0.09, 0
 const Rgb& CObjColour(size_t i) {
   return kCObjPalette[i % (sizeof(kCObjPalette) / sizeof(kCObjPalette[0]))];
 }
-
-struct SurfaceDeleter {
-  void operator()(cairo_surface_t* s) const { cairo_surface_destroy(s); }
-};
-struct ContextDeleter {
-  void operator()(cairo_t* c) const { cairo_destroy(c); }
-};
-using Surface = std::unique_ptr<cairo_surface_t, SurfaceDeleter>;
-using Context = std::unique_ptr<cairo_t, ContextDeleter>;
 
 std::string Fixed(double v, int digits) {
   char buf[64];
@@ -772,36 +761,8 @@ bool PlotClosure(const Scene& scene, const SceneClosure& verdict, const OracleRe
   const View view = Frame(f, pad + 28 * unit, header, width - 2 * pad - 28 * unit, 0.95 * width);
   const double height = header + view.height + legend;
 
-  std::filesystem::path dir = path.parent_path();
-  const std::filesystem::path tmp =
-      (dir.empty() ? std::filesystem::path(".") : dir) /
-      ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
-  cairo_status_t status;
-  {
-    Surface surface(ext == ".svg"
-                        ? cairo_svg_surface_create(tmp.c_str(), width, height)
-                        : cairo_image_surface_create(CAIRO_FORMAT_RGB24, static_cast<int>(width),
-                                                     static_cast<int>(std::ceil(height))));
-    Context cr(cairo_create(surface.get()));
-    Draw(cr.get(), f, view, width, unit);
-    status = cairo_status(cr.get());
-    if (status == CAIRO_STATUS_SUCCESS && ext == ".png") {
-      status = cairo_surface_write_to_png(surface.get(), tmp.c_str());
-    }
-    cairo_surface_finish(surface.get());
-    if (status == CAIRO_STATUS_SUCCESS) status = cairo_surface_status(surface.get());
-  }
-  std::error_code ec;
-  if (status != CAIRO_STATUS_SUCCESS) {
-    std::filesystem::remove(tmp, ec);
-    return fail(std::string("cannot write: ") + cairo_status_to_string(status));
-  }
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    return fail("cannot write: " + ec.message());
-  }
-  return true;
+  return viz::WriteFigure(
+      path, width, height, [&](cairo_t* cr) { Draw(cr, f, view, width, unit); }, error);
 }
 
 }  // namespace corral

@@ -17,39 +17,31 @@
 #include <vector>
 
 #include "corral/control/oracle.h"
+#include "figure.h"
 
 namespace corral {
 namespace {
 
+using viz::Commit;
+using viz::Context;
+using viz::kClosure;
+using viz::kCObj;
+using viz::kGrid;
+using viz::kInk;
+using viz::kMuted;
+using viz::Rgb;
+using viz::SetColour;
+using viz::Surface;
+using viz::TempBeside;
+
 constexpr double kPi = 3.14159265358979323846;
 
-struct Rgb {
-  double r, g, b;
-};
-constexpr Rgb kInk{0.13, 0.13, 0.15};
-constexpr Rgb kGrid{0.88, 0.89, 0.91};
-constexpr Rgb kMuted{0.42, 0.43, 0.47};
-constexpr Rgb kCObj{0.22, 0.42, 0.69};
-constexpr Rgb kClosure{0.98, 0.75, 0.15};
 constexpr Rgb kObject{0.45, 0.45, 0.50};
 constexpr Rgb kGoal{0.49, 0.25, 0.75};
 // Mode colours, indexed by Mode: Enclose red, MaintainClosure blue, GoToGoal green.
 constexpr Rgb kModeColour[] = {{0.84, 0.24, 0.16}, {0.16, 0.44, 0.80}, {0.13, 0.59, 0.29}};
 
 const Rgb& ModeColour(Mode m) { return kModeColour[static_cast<int>(m)]; }
-
-struct SurfaceDeleter {
-  void operator()(cairo_surface_t* s) const { cairo_surface_destroy(s); }
-};
-struct ContextDeleter {
-  void operator()(cairo_t* c) const { cairo_destroy(c); }
-};
-using Surface = std::unique_ptr<cairo_surface_t, SurfaceDeleter>;
-using Context = std::unique_ptr<cairo_t, ContextDeleter>;
-
-void SetColour(cairo_t* cr, const Rgb& c, double alpha = 1.0) {
-  cairo_set_source_rgba(cr, c.r, c.g, c.b, alpha);
-}
 
 // The boundary of a rounded convex set, arcs sampled every 3 degrees.
 std::vector<Vec2> Outline(const RoundedConvex& s) {
@@ -324,26 +316,6 @@ std::string Lower(std::string s) {
   return s;
 }
 
-std::filesystem::path TempBeside(const std::filesystem::path& path) {
-  const std::filesystem::path dir = path.parent_path();
-  std::string name = ".";
-  name += path.stem().string();
-  name += ".tmp";
-  name += std::to_string(::getpid());
-  name += path.extension().string();
-  return (dir.empty() ? std::filesystem::path(".") : dir) / name;
-}
-
-bool Commit(const std::filesystem::path& tmp, const std::filesystem::path& path,
-            std::string* error) {
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (!ec) return true;
-  std::filesystem::remove(tmp, ec);
-  *error = path.string() + ": cannot write: " + ec.message();
-  return false;
-}
-
 // The `ffmpeg` executable on PATH, or empty.
 std::string FindFfmpeg() {
   const char* env = std::getenv("PATH");
@@ -380,47 +352,31 @@ bool PlotTrajectories(const Scenario& scenario, const SimResult& run,
   const double pad = 16 * unit;
   const View view = Fit(scenario, run, pad, header, width - 2 * pad, 1.2 * width);
   const double height = std::ceil(header + view.height() + legend);
-  const std::filesystem::path tmp = TempBeside(path);
   const ObjectModel object(scenario.scene.object);
-  cairo_status_t status;
-  {
-    Surface surface(ext == ".svg"
-                        ? cairo_svg_surface_create(tmp.c_str(), width, height)
-                        : cairo_image_surface_create(CAIRO_FORMAT_RGB24, static_cast<int>(width),
-                                                     static_cast<int>(height)));
-    Context ctx(cairo_create(surface.get()));
-    cairo_t* cr = ctx.get();
-    SetColour(cr, {1, 1, 1});
-    cairo_paint(cr);
-    DrawGrid(cr, view, unit);
-    DrawGoal(cr, view, scenario, unit);
-    const size_t last = run.frames.size() - 1;
-    DrawPaths(cr, view, run, last, unit);
-    const int shots = std::min<int>(options.snapshots, static_cast<int>(run.frames.size()));
-    for (int k = 0; k < shots; ++k) {
-      const size_t index = shots == 1 ? last : last * k / (shots - 1);
-      const Frame& f = run.frames[index];
-      char label[48];
-      std::snprintf(label, sizeof(label), "t%d = %.1f s", k + 1, f.t);
-      DrawSnapshot(cr, view, scenario, object, f, unit, label);
-    }
-    Text(cr, pad, 30 * unit, scenario.scene.name, 20 * unit, kInk, true);
-    Text(cr, pad, 54 * unit, Summary(run) + "; robots coloured by mode, C_OBJ,i at each snapshot",
-         13 * unit, kMuted);
-    DrawLegend(cr, pad, header + view.height() + 30 * unit, unit);
-    status = cairo_status(cr);
-    if (status == CAIRO_STATUS_SUCCESS && ext == ".png") {
-      status = cairo_surface_write_to_png(surface.get(), tmp.c_str());
-    }
-    cairo_surface_finish(surface.get());
-    if (status == CAIRO_STATUS_SUCCESS) status = cairo_surface_status(surface.get());
-  }
-  if (status != CAIRO_STATUS_SUCCESS) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    return fail(std::string("cannot write: ") + cairo_status_to_string(status));
-  }
-  return Commit(tmp, path, error);
+  return viz::WriteFigure(
+      path, width, height,
+      [&](cairo_t* cr) {
+        SetColour(cr, {1, 1, 1});
+        cairo_paint(cr);
+        DrawGrid(cr, view, unit);
+        DrawGoal(cr, view, scenario, unit);
+        const size_t last = run.frames.size() - 1;
+        DrawPaths(cr, view, run, last, unit);
+        const int shots = std::min<int>(options.snapshots, static_cast<int>(run.frames.size()));
+        for (int k = 0; k < shots; ++k) {
+          const size_t index = shots == 1 ? last : last * k / (shots - 1);
+          const Frame& f = run.frames[index];
+          char label[48];
+          std::snprintf(label, sizeof(label), "t%d = %.1f s", k + 1, f.t);
+          DrawSnapshot(cr, view, scenario, object, f, unit, label);
+        }
+        Text(cr, pad, 30 * unit, scenario.scene.name, 20 * unit, kInk, true);
+        Text(cr, pad, 54 * unit,
+             Summary(run) + "; robots coloured by mode, C_OBJ,i at each snapshot", 13 * unit,
+             kMuted);
+        DrawLegend(cr, pad, header + view.height() + 30 * unit, unit);
+      },
+      error);
 }
 
 bool WriteVideo(const Scenario& scenario, const SimResult& run, const VideoOptions& options,
