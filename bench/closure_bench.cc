@@ -37,40 +37,29 @@ Ring MakeRing(int m, int n, const Footprint& footprint) {
   return ring;
 }
 
-void BM_ClosureRobot(benchmark::State& state) {
-  const Ring ring = MakeRing(static_cast<int>(state.range(0)), 4, Footprint::Point());
+// One robot's test against both neighbours on a ring of four.
+void RobotTest(benchmark::State& state, const Footprint& footprint, double half_width) {
+  const Ring ring = MakeRing(static_cast<int>(state.range(0)), 4, footprint);
   const RoundedConvex self = ring.robots[0].footprint.At(ring.robots[0].pose);
   const RoundedConvex left = ring.robots[3].footprint.At(ring.robots[3].pose);
   const RoundedConvex right = ring.robots[1].footprint.At(ring.robots[1].pose);
-  const RotationInterval fixed = RotationInterval::Fixed(0.0);
+  const RotationInterval interval = RotationInterval::Around(0.0, half_width);
   for (auto _ : state) {
-    benchmark::DoNotOptimize(TestRobot(ring.object, self, left, right, fixed));
+    benchmark::DoNotOptimize(TestRobot(ring.object, self, left, right, interval));
   }
 }
+
+// Point robots, one slice (Proposition 2).
+void BM_ClosureRobot(benchmark::State& state) { RobotTest(state, Footprint::Point(), 0.0); }
 BENCHMARK(BM_ClosureRobot)->DenseRange(3, 16);
 
-void BM_ClosureRobotRotation(benchmark::State& state) {
-  const Ring ring = MakeRing(static_cast<int>(state.range(0)), 4, Footprint::Point());
-  const RoundedConvex self = ring.robots[0].footprint.At(ring.robots[0].pose);
-  const RoundedConvex left = ring.robots[3].footprint.At(ring.robots[3].pose);
-  const RoundedConvex right = ring.robots[1].footprint.At(ring.robots[1].pose);
-  const RotationInterval interval = RotationInterval::Around(0.0, 0.2);
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(TestRobot(ring.object, self, left, right, interval));
-  }
-}
+// Point robots over theta -+ 0.2 rad (J_i, Section 3.3).
+void BM_ClosureRobotRotation(benchmark::State& state) { RobotTest(state, Footprint::Point(), 0.2); }
 BENCHMARK(BM_ClosureRobotRotation)->DenseRange(3, 16);
 
+// 0.2 x 0.12 m rectangles, the exact method, over theta -+ 0.2 rad.
 void BM_ClosureRobotPolygonRotation(benchmark::State& state) {
-  const Ring ring =
-      MakeRing(static_cast<int>(state.range(0)), 4, Footprint::Polygon(Box(0.1, 0.06)));
-  const RoundedConvex self = ring.robots[0].footprint.At(ring.robots[0].pose);
-  const RoundedConvex left = ring.robots[3].footprint.At(ring.robots[3].pose);
-  const RoundedConvex right = ring.robots[1].footprint.At(ring.robots[1].pose);
-  const RotationInterval interval = RotationInterval::Around(0.0, 0.2);
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(TestRobot(ring.object, self, left, right, interval));
-  }
+  RobotTest(state, Footprint::Polygon(Box(0.1, 0.06)), 0.2);
 }
 BENCHMARK(BM_ClosureRobotPolygonRotation)->DenseRange(3, 16);
 
