@@ -7,6 +7,7 @@ add_library(corral_apps
   src/dataset_command.cc
   src/json_writer.cc
   src/main_command.cc
+  src/render_command.cc
   src/simulate_command.cc)
 add_library(corral::apps ALIAS corral_apps)
 target_include_directories(corral_apps PUBLIC

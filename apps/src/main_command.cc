@@ -2,6 +2,7 @@
 // functions.
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
 #include <map>
 
 #include "corral/apps/commands.h"
@@ -98,6 +99,35 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                           "One JSON line: model, rms_px, images_used, images_rejected, "
                           "intrinsics, distortion, stddev (summary to stderr)");
 
+  RenderCommand render;
+  std::string size = "640x480";
+  CLI::App* render_app = app.add_subcommand(
+      "render",
+      "Simulate SCENARIO in closed loop and render every robot's omnidirectional camera into a "
+      "dataset DIR with ground truth and annotations.csv (exact tag-corner and collar pixels).");
+  render_app->add_option("SCENARIO", render.file, "Scenario file (one YAML document)")->required();
+  render_app->add_option("--out", render.out, "Dataset folder to create (never overwritten)")
+      ->required();
+  render_app->add_option("--fps", render.fps, "Rendered frames per second [Hz]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  render_app
+      ->add_option("--duration", render.duration,
+                   "Simulated time [s] (default: the "
+                   "scenario's)")
+      ->check(CLI::PositiveNumber);
+  render_app->add_option("--size", size, "Image size WxH [px]")->capture_default_str();
+  render_app->add_option("--supersampling", render.supersampling, "k x k rays per pixel")
+      ->check(CLI::Range(1, 8))
+      ->capture_default_str();
+  render_app->add_option("--noise", render.noise_sigma, "Image noise sigma [grey levels]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  render_app->add_option("--seed", render.seed, "Seed of the simulation and the noise")
+      ->capture_default_str();
+  render_app->add_flag("--progress", render.progress,
+                       "Progress on stderr even when it is not a terminal");
+
   DatasetCommand dataset;
   CLI::App* dataset_app =
       app.add_subcommand("dataset", "Validate or summarize a recorded dataset (DESIGN.md §5).");
@@ -123,6 +153,14 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   if (closure_app->parsed()) return RunClosure(closure, out, err);
   if (simulate_app->parsed()) return RunSimulate(simulate, out, err);
   if (calibrate_app->parsed()) return RunCalibrate(calibrate, out, err);
+  if (render_app->parsed()) {
+    if (std::sscanf(size.c_str(), "%dx%d", &render.width, &render.height) != 2 ||
+        render.width < 16 || render.height < 16 || render.width > 8192 || render.height > 8192) {
+      err << "--size: '" << size << "' is not WxH with 16 <= W, H <= 8192\n";
+      return kExitRefused;
+    }
+    return RunRender(render, out, err);
+  }
   if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);
   if (info_app->parsed()) return RunDatasetInfo(dataset, out, err);
   return RunDemo(demo, out, err);

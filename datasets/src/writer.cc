@@ -133,6 +133,16 @@ void DatasetWriter::AddGroundTruth(const GroundTruthSample& sample) {
   ground_truth_.push_back(sample);
 }
 
+bool DatasetWriter::AddTextFile(const std::string& name, const std::string& text,
+                                std::string* error) {
+  if (name.empty() || name.find('/') != std::string::npos || name == "team.yaml" ||
+      name == "groundtruth.csv") {
+    if (error) *error = "'" + name + "' is not a free top-level file name";
+    return false;
+  }
+  return WriteText(tmp_ / name, text, error);
+}
+
 bool DatasetWriter::Finish(std::string* error) {
   for (const auto& [robot, stamps] : stamps_) {
     std::string csv = "#timestamp [ns],filename\n";

@@ -3,3 +3,5 @@ target_compile_definitions(cli_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CORRAL_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/scene/data")
 corral_add_test(apps dataset_cli LIBS corral::datasets)
+corral_add_test(apps render_cli LIBS corral::datasets)
+target_compile_definitions(render_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

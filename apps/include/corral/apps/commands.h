@@ -67,6 +67,25 @@ struct SimulateCommand {
 // result, not a failure (exit 0).
 int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream& err);
 
+struct RenderCommand {
+  std::filesystem::path file;      // one scenario document with a polygonal object
+  std::filesystem::path out;       // the dataset folder to create
+  double fps = 10.0;               // rendered instants per second [Hz]
+  std::optional<double> duration;  // [s]; default the scenario's
+  int width = 640;                 // [px]
+  int height = 480;
+  int supersampling = 2;     // k x k rays per pixel
+  double noise_sigma = 1.0;  // [grey levels]
+  uint64_t seed = 1;
+  bool progress = false;  // progress on stderr even when it is not a terminal
+};
+
+// `corral render`: runs the scenario in closed loop and renders every robot's
+// down-looking omnidirectional camera (unified model, xi = 1) at `fps` into a
+// dataset (DESIGN.md §5) with ground truth and annotations.csv (the exact
+// pixel of every visible tag corner and collar centre).
+int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err);
+
 struct DatasetCommand {
   std::filesystem::path dir;  // a recorded dataset (DESIGN.md §5)
   bool json = false;

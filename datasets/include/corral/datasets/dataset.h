@@ -145,6 +145,8 @@ class DatasetWriter {
   // Frames of one robot must come in increasing stamp order.
   bool AddFrame(int robot, Nanoseconds stamp, const cv::Mat& image, std::string* error);
   void AddGroundTruth(const GroundTruthSample& sample);
+  // Another file at the dataset's top level (for example annotations.csv).
+  bool AddTextFile(const std::string& name, const std::string& text, std::string* error);
   // Writes the CSV indexes and renames the folder into place.
   bool Finish(std::string* error);
 

@@ -1,0 +1,198 @@
+// `corral render`: a closed-loop simulation rendered through every robot's
+// omnidirectional camera into a recorded dataset with exact annotations.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "corral/apps/commands.h"
+#include "corral/datasets/dataset.h"
+#include "corral/scene/scenario.h"
+#include "corral/sim/renderer.h"
+#include "corral/sim/world.h"
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Collar colours, one per robot in scene order, far apart in hue.
+constexpr Rgb kCollars[] = {{220, 40, 40},  {40, 90, 220},  {230, 180, 30}, {40, 170, 80},
+                            {170, 60, 200}, {30, 190, 200}, {240, 120, 30}, {120, 80, 40}};
+
+constexpr double kCameraHeight = 0.45;  // above the robot's origin [m], on a mast
+constexpr double kObjectHeight = 0.2;   // [m]
+
+// A unified (Mei) camera with xi = 1 looking straight down: the horizon is a
+// circle of radius f around the image centre.
+Camera DownLookingOmni(int width, int height) {
+  const double f = 0.48 * std::min(width, height);
+  UnifiedCamera<double>::Params p;
+  p << 1.0, f, f, (width - 1) / 2.0, (height - 1) / 2.0, 0, 0, 0, 0;
+  return {UnifiedCamera<double>(p), width, height};
+}
+
+// robot_from_camera: kCameraHeight up, optical axis down, x along the robot's x.
+std::array<double, 16> DownLookingMount() {
+  return {1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, kCameraHeight, 0, 0, 0, 1};
+}
+
+CameraSensor SensorFor(const Camera& camera, double rate_hz) {
+  CameraSensor s;
+  s.camera_model = "omni";
+  const Eigen::VectorXd p = camera.Params();
+  s.intrinsics = {p[0], p[1], p[2], p[3], p[4]};
+  s.distortion_model = "radtan";
+  s.distortion_coefficients = {p[5], p[6], p[7], p[8]};
+  s.width = camera.width;
+  s.height = camera.height;
+  s.rate_hz = rate_hz;
+  s.T_BS = DownLookingMount();
+  return s;
+}
+
+// The object with a tag centred on every face long enough to hold one.
+RenderObject TaggedObject(const ConvexPolygon& polygon) {
+  RenderObject o;
+  o.polygon = polygon;
+  o.height = kObjectHeight;
+  double shortest = kObjectHeight;
+  for (int i = 0; i < polygon.size(); ++i) shortest = std::min(shortest, polygon.Edge(i).norm());
+  o.tag_size = shortest / 1.4;
+  o.tag_margin = 0.15 * o.tag_size;
+  for (int i = 0; i < polygon.size(); ++i) o.tag_ids.push_back(i);
+  return o;
+}
+
+RenderWorld WorldAt(const Scenario& s, const RenderObject& object, const Frame& f) {
+  RenderWorld w;
+  w.object = object;
+  w.object->world_from_object = f.object;
+  for (size_t i = 0; i < s.scene.robots.size(); ++i) {
+    RenderRobot r;
+    r.id = s.scene.robots[i].id;
+    r.world_from_robot = f.robots[i];
+    r.footprint = s.scene.robots[i].footprint;
+    r.collar = kCollars[i % std::size(kCollars)];
+    r.robot_from_camera = IsometryFromRowMajor(DownLookingMount());
+    w.robots.push_back(r);
+  }
+  if (s.scene.goal) w.goal = RenderGoal{*s.scene.goal, 0.15, {40, 170, 60}};
+  return w;
+}
+
+std::string Number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6f", v);
+  return buf;
+}
+
+}  // namespace
+
+int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err) {
+  const auto docs = LoadScenarios(command.file);
+  for (const auto& d : docs) {
+    for (const SceneError& w : d.warnings) err << "warning: " << w.Message() << "\n";
+    if (d.error) err << d.error->Message() << "\n";
+  }
+  if (docs.size() != 1 || !docs[0].scenario) {
+    if (docs.size() > 1) err << command.file.string() << ": render takes one scenario document\n";
+    return kExitRefused;
+  }
+  Scenario scenario = *docs[0].scenario;
+  if (!scenario.scene.object.polygon()) {
+    err << command.file.string() << ": object: render needs a polygonal object (tags on faces)\n";
+    return kExitRefused;
+  }
+  if (command.duration) scenario.duration = *command.duration;
+  const Camera camera = DownLookingOmni(command.width, command.height);
+  RenderOptions options;
+  options.supersampling = command.supersampling;
+  options.noise_sigma = command.noise_sigma;
+  options.blur_sigma = 0.5;
+  options.vignetting = 0.15;
+  std::string error;
+  if (!options.IsValid(&error)) {
+    err << "render options: " << error << "\n";
+    return kExitRefused;
+  }
+  std::ifstream team_in(command.file);
+  std::stringstream team;
+  team << team_in.rdbuf();
+  auto writer = DatasetWriter::Create(command.out, team.str(), &error);
+  if (!writer) {
+    err << error << "\n";
+    return kExitFailure;
+  }
+  SimOptions sim;
+  sim.record = true;
+  sim.oracle = false;  // ground truth is what the dataset records
+  const SimResult run = Simulate(scenario, command.seed, sim);
+  const Renderer renderer(MakeRenderCamera(camera), options);
+  const RenderObject object = TaggedObject(*scenario.scene.object.polygon());
+  for (const Robot& r : scenario.scene.robots) {
+    if (!writer->AddRobot(r.id, SensorFor(camera, command.fps), &error)) {
+      err << error << "\n";
+      return kExitFailure;
+    }
+  }
+  // One rendered instant per 1 / fps, at the recorded control step nearest it.
+  std::vector<size_t> picks;
+  for (int k = 0;; ++k) {
+    const double t = k / command.fps;
+    if (t > run.time + 1e-9 || run.frames.empty()) break;
+    size_t best = 0;
+    for (size_t i = 0; i < run.frames.size(); ++i) {
+      if (std::abs(run.frames[i].t - t) < std::abs(run.frames[best].t - t)) best = i;
+    }
+    if (picks.empty() || best != picks.back()) picks.push_back(best);
+  }
+  std::string annotations = "#timestamp [ns],robot,kind,target,corner,u,v\n";
+  const bool tty = ::isatty(STDERR_FILENO);
+  for (size_t k = 0; k < picks.size(); ++k) {
+    const Frame& f = run.frames[picks[k]];
+    const Nanoseconds stamp = FromSeconds(f.t);
+    const RenderWorld world = WorldAt(scenario, object, f);
+    if (!renderer.WorldValid(world, &error)) {
+      err << command.file.string() << ": cannot be rendered: " << error << "\n";
+      return kExitRefused;
+    }
+    writer->AddGroundTruth({stamp, "object", f.object});
+    for (size_t i = 0; i < scenario.scene.robots.size(); ++i) {
+      const int id = scenario.scene.robots[i].id;
+      writer->AddGroundTruth({stamp, "robot" + std::to_string(id), f.robots[i]});
+      const RenderedFrame view =
+          renderer.RenderRobotView(world, id, command.seed * 1000003 + k * 101 + i);
+      if (!writer->AddFrame(id, stamp, view.image, &error)) {
+        err << error << "\n";
+        return kExitFailure;
+      }
+      const std::string head = std::to_string(stamp.count()) + "," + std::to_string(id) + ",";
+      for (const TagCornerAnnotation& a : view.tag_corners) {
+        annotations += head + "tag," + std::to_string(a.corner.tag_id) + "," +
+                       std::to_string(a.corner.corner) + "," + Number(a.px.x()) + "," +
+                       Number(a.px.y()) + "\n";
+      }
+      for (const CollarAnnotation& a : view.collars) {
+        annotations += head + "collar," + std::to_string(a.robot_id) + ",-1," + Number(a.px.x()) +
+                       "," + Number(a.px.y()) + "\n";
+      }
+    }
+    if (tty || command.progress) {
+      err << "\r[" << (k + 1) << "/" << picks.size() << "] t = " << Number(f.t) << " s"
+          << (k + 1 == picks.size() ? "\n" : "") << std::flush;
+    }
+  }
+  if (!writer->AddTextFile("annotations.csv", annotations, &error) || !writer->Finish(&error)) {
+    err << error << "\n";
+    return kExitFailure;
+  }
+  out << command.out.string() << ": " << picks.size() << " instants x "
+      << scenario.scene.robots.size() << " robots, " << Number(run.time) << " s simulated\n";
+  return kExitOk;
+}
+
+}  // namespace corral
