@@ -1,6 +1,6 @@
-# corral_calib: calibration targets (Kalibr target YAML, checkerboard
-# detection) and intrinsic calibration with Ceres. OpenCV is public
-# (target.h takes a cv::Mat); Ceres and yaml-cpp stay private.
+# corral_calib: calibration targets (Kalibr target YAML, checkerboard and
+# aprilgrid detection) and intrinsic calibration with Ceres. OpenCV is public
+# (target.h takes a cv::Mat); Ceres, yaml-cpp and apriltag stay private.
 add_library(corral_calib
   src/target.cc
   src/calibrate.cc)
@@ -9,4 +9,4 @@ target_include_directories(corral_calib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_calib
   PUBLIC corral::perception opencv_core
-  PRIVATE opencv_imgproc opencv_calib3d Ceres::ceres yaml-cpp)
+  PRIVATE opencv_imgproc opencv_calib3d Ceres::ceres yaml-cpp apriltag::apriltag)

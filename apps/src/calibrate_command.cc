@@ -167,10 +167,13 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     err << "error: " << error << "\n";
     return kExitRefused;
   }
-  if (target.type != CalibrationTarget::Type::kCheckerboard) {
-    err << "error: " << command.target.string()
-        << ": target_type: aprilgrid detection is not implemented yet; use a checkerboard\n";
-    return kExitRefused;
+  std::optional<AprilgridDetector> aprilgrid;
+  if (target.type == CalibrationTarget::Type::kAprilgrid) {
+    aprilgrid = AprilgridDetector::Create(target, {}, &error);
+    if (!aprilgrid) {
+      err << "error: " << command.target.string() << ": " << error << "\n";
+      return kExitRefused;
+    }
   }
   if (command.images.empty()) {
     err << "error: no images given\n";
@@ -198,15 +201,23 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
           << " differs from the first image's " << options.width << "x" << options.height << "\n";
       return kExitRefused;
     }
-    const auto corners = DetectCheckerboard(gray, target);
+    // A checkerboard shows every corner; an AprilGrid the tags it could decode.
+    std::optional<TargetView> view;
+    if (aprilgrid) {
+      if (auto c = aprilgrid->Detect(gray)) {
+        view = TargetView{names[k], c->corners_px, c->points_in_target};
+      }
+    } else if (auto corners = DetectCheckerboard(gray, target)) {
+      view = TargetView{names[k], *corners, target.Points()};
+    }
     err << "[" << k + 1 << "/" << n << "] " << path.string() << ": ";
-    if (!corners) {
+    if (!view) {
       rejections[k] = "target not found";
       err << "target not found\n";
       continue;
     }
-    err << corners->size() << " corners\n";
-    views.push_back({names[k], *corners, target.Points()});
+    err << view->corners_px.size() << " corners\n";
+    views.push_back(std::move(*view));
     view_image.push_back(k);
   }
   if (views.empty()) {

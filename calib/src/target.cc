@@ -1,17 +1,72 @@
-// Kalibr target YAML and checkerboard corner detection.
+// Kalibr target YAML, checkerboard and aprilgrid corner detection.
 #include "corral/calib/target.h"
 
+#include <apriltag/apriltag.h>
+#include <apriltag/tag16h5.h>
+#include <apriltag/tag25h9.h>
+#include <apriltag/tag36h11.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 namespace corral {
+namespace {
+
+// A tag family's create/destroy pair, by Kalibr's tagFamily name.
+struct FamilyFunctions {
+  const char* name;
+  apriltag_family_t* (*create)();
+  void (*destroy)(apriltag_family_t*);
+};
+constexpr FamilyFunctions kFamilies[] = {
+    {"t36h11", tag36h11_create, tag36h11_destroy},
+    {"t25h9", tag25h9_create, tag25h9_destroy},
+    {"t16h5", tag16h5_create, tag16h5_destroy},
+};
+
+const FamilyFunctions* FindFamily(const std::string& name) {
+  for (const FamilyFunctions& f : kFamilies) {
+    if (name == f.name) return &f;
+  }
+  return nullptr;
+}
+
+// Owns a tag family; destroys it with its family's function.
+struct FamilyDeleter {
+  void (*destroy)(apriltag_family_t*) = nullptr;
+  void operator()(apriltag_family_t* family) const { destroy(family); }
+};
+using FamilyPtr = std::unique_ptr<apriltag_family_t, FamilyDeleter>;
+
+struct DetectorDeleter {
+  void operator()(apriltag_detector_t* detector) const { apriltag_detector_destroy(detector); }
+};
+using DetectorPtr = std::unique_ptr<apriltag_detector_t, DetectorDeleter>;
+
+struct DetectionsDeleter {
+  void operator()(zarray_t* detections) const { apriltag_detections_destroy(detections); }
+};
+using DetectionsPtr = std::unique_ptr<zarray_t, DetectionsDeleter>;
+
+}  // namespace
 
 std::vector<Eigen::Vector3d> CalibrationTarget::Points() const {
   std::vector<Eigen::Vector3d> points;
+  if (type == Type::kAprilgrid) {
+    const double pitch = tag_size * (1 + tag_spacing);  // [m]
+    for (int r = 0; r < 2 * rows; ++r) {
+      for (int c = 0; c < 2 * cols; ++c) {
+        points.emplace_back((c / 2) * pitch + (c % 2) * tag_size,
+                            (r / 2) * pitch + (r % 2) * tag_size, 0.0);
+      }
+    }
+    return points;
+  }
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) points.emplace_back(c * col_spacing, r * row_spacing, 0.0);
   }
@@ -68,6 +123,13 @@ bool LoadTarget(const std::filesystem::path& path, CalibrationTarget* target, st
         !positive("tagSpacing", false, &t.tag_spacing)) {
       return false;
     }
+    if (const YAML::Node family = root["tagFamily"]) {
+      if (!family.IsScalar()) return fail("tagFamily", "expected a name");
+      t.tag_family = family.as<std::string>();
+      if (!FindFamily(t.tag_family)) {
+        return fail("tagFamily", "unsupported '" + t.tag_family + "' (t36h11, t25h9 or t16h5)");
+      }
+    }
   } else {
     return fail("target_type", "unsupported '" + name + "' (checkerboard or aprilgrid)");
   }
@@ -75,6 +137,21 @@ bool LoadTarget(const std::filesystem::path& path, CalibrationTarget* target, st
   t.rows = static_cast<int>(rows);
   *target = t;
   return true;
+}
+
+std::string TargetYaml(const CalibrationTarget& target) {
+  std::ostringstream out;
+  out.precision(17);
+  if (target.type == CalibrationTarget::Type::kCheckerboard) {
+    out << "target_type: 'checkerboard'\ntargetCols: " << target.cols
+        << "\ntargetRows: " << target.rows << "\nrowSpacingMeters: " << target.row_spacing
+        << "\ncolSpacingMeters: " << target.col_spacing << "\n";
+  } else {
+    out << "target_type: 'aprilgrid'\ntagCols: " << target.cols << "\ntagRows: " << target.rows
+        << "\ntagSize: " << target.tag_size << "\ntagSpacing: " << target.tag_spacing
+        << "\ntagFamily: '" << target.tag_family << "'\n";
+  }
+  return out.str();
 }
 
 std::optional<std::vector<Eigen::Vector2d>> DetectCheckerboard(const cv::Mat& gray,
@@ -100,6 +177,132 @@ std::optional<std::vector<Eigen::Vector2d>> DetectCheckerboard(const cv::Mat& gr
                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
   std::vector<Eigen::Vector2d> out;
   for (const cv::Point2f& p : corners) out.emplace_back(p.x, p.y);
+  return out;
+}
+
+struct AprilgridDetector::Impl {
+  FamilyPtr family;  // declared first: the detector refers to it until destroyed
+  DetectorPtr detector;
+};
+
+bool AprilgridDetector::Options::IsValid(std::string* error) const {
+  if (!(min_decision_margin >= 0) || min_tags < 1 || !(quad_decimate >= 1) || threads < 1 ||
+      !(max_subpixel_displacement > 0)) {
+    *error =
+        "need min_decision_margin >= 0, min_tags >= 1, quad_decimate >= 1, threads >= 1 and "
+        "max_subpixel_displacement > 0";
+    return false;
+  }
+  return true;
+}
+
+std::optional<AprilgridDetector> AprilgridDetector::Create(const CalibrationTarget& target,
+                                                           const Options& options,
+                                                           std::string* error) {
+  if (target.type != CalibrationTarget::Type::kAprilgrid || target.cols < 1 || target.rows < 1 ||
+      !(target.tag_size > 0) || !(target.tag_spacing > 0)) {
+    *error = "not an aprilgrid with tags, tag size and spacing";
+    return std::nullopt;
+  }
+  const FamilyFunctions* functions = FindFamily(target.tag_family);
+  if (!functions) {
+    *error = "unsupported tag family '" + target.tag_family + "' (t36h11, t25h9 or t16h5)";
+    return std::nullopt;
+  }
+  if (!options.IsValid(error)) return std::nullopt;
+  auto impl = std::make_unique<Impl>();
+  impl->family = FamilyPtr(functions->create(), FamilyDeleter{functions->destroy});
+  if (static_cast<int64_t>(target.cols) * target.rows > impl->family->ncodes) {
+    *error = "the grid has more tags than family " + target.tag_family + " has codes (" +
+             std::to_string(impl->family->ncodes) + ")";
+    return std::nullopt;
+  }
+  impl->detector = DetectorPtr(apriltag_detector_create());
+  apriltag_detector_add_family(impl->detector.get(), impl->family.get());
+  impl->detector->quad_decimate = options.quad_decimate;
+  impl->detector->refine_edges = options.refine_edges;
+  impl->detector->nthreads = options.threads;
+  impl->detector->qtp.deglitch = options.deglitch;
+  return AprilgridDetector(target, options, std::move(impl));
+}
+
+AprilgridDetector::AprilgridDetector(const CalibrationTarget& target, const Options& options,
+                                     std::unique_ptr<Impl> impl)
+    : target_(target), options_(options), impl_(std::move(impl)) {}
+AprilgridDetector::AprilgridDetector(AprilgridDetector&&) noexcept = default;
+AprilgridDetector& AprilgridDetector::operator=(AprilgridDetector&&) noexcept = default;
+AprilgridDetector::~AprilgridDetector() = default;
+
+std::vector<AprilTag> AprilgridDetector::DetectTags(const cv::Mat& gray) const {
+  std::vector<AprilTag> tags;
+  if (gray.empty() || gray.type() != CV_8UC1) return tags;
+  const cv::Mat image = gray.isContinuous() ? gray : gray.clone();
+  // The library only reads the pixels.
+  image_u8_t view{image.cols, image.rows, static_cast<int32_t>(image.step[0]),
+                  const_cast<uint8_t*>(image.ptr<uint8_t>())};
+  const DetectionsPtr detections(apriltag_detector_detect(impl_->detector.get(), &view));
+  for (int i = 0; i < zarray_size(detections.get()); ++i) {
+    apriltag_detection_t* d = nullptr;
+    zarray_get(detections.get(), i, &d);
+    AprilTag tag;
+    tag.id = d->id;
+    tag.hamming = d->hamming;
+    tag.decision_margin = d->decision_margin;
+    for (int m = 0; m < 4; ++m) tag.corners_px[m] = Eigen::Vector2d(d->p[m][0], d->p[m][1]);
+    tags.push_back(tag);
+  }
+  return tags;
+}
+
+std::optional<TargetCorners> AprilgridDetector::Detect(const cv::Mat& gray) const {
+  std::map<int, AprilTag> by_id;
+  std::vector<int> repeated;
+  for (const AprilTag& tag : DetectTags(gray)) {
+    if (tag.hamming != 0 || tag.decision_margin < options_.min_decision_margin ||
+        tag.id >= target_.cols * target_.rows) {
+      continue;
+    }
+    if (!by_id.emplace(tag.id, tag).second) repeated.push_back(tag.id);
+  }
+  for (int id : repeated) by_id.erase(id);
+  if (static_cast<int>(by_id.size()) < options_.min_tags) return std::nullopt;
+
+  // (i, j) of the library's corner m, in Points()' row-major tag corner grid.
+  constexpr int kRow[4] = {0, 0, 1, 1};
+  constexpr int kCol[4] = {0, 1, 1, 0};
+  const int width = impl_->family->width_at_border;  // tag edge [bits]
+  std::map<int, Eigen::Vector2d> corners;            // by point index
+  for (const auto& [id, tag] : by_id) {
+    const int row = id / target_.cols, col = id % target_.cols;
+    std::vector<cv::Point2f> raw, refined;
+    double edge = 1e9;  // shortest tag edge [pixel]
+    for (int m = 0; m < 4; ++m) {
+      raw.emplace_back(tag.corners_px[m].x(), tag.corners_px[m].y());
+      edge = std::min(edge, (tag.corners_px[m] - tag.corners_px[(m + 1) % 4]).norm());
+    }
+    refined = raw;
+    if (options_.subpixel) {
+      // The half-window stays below one bit so that it sees only the corner
+      // of the black border, not the data bits behind it.
+      const int half = std::clamp(static_cast<int>(0.8 * edge / width), 2, 5);
+      cv::cornerSubPix(
+          gray, refined, cv::Size(half, half), cv::Size(-1, -1),
+          cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
+    }
+    for (int m = 0; m < 4; ++m) {
+      const cv::Point2f moved = refined[m] - raw[m];
+      if (std::hypot(moved.x, moved.y) > options_.max_subpixel_displacement) continue;
+      const int index = (2 * row + kRow[m]) * 2 * target_.cols + 2 * col + kCol[m];
+      corners[index] = Eigen::Vector2d(refined[m].x, refined[m].y);
+    }
+  }
+  const std::vector<Eigen::Vector3d> points = target_.Points();
+  TargetCorners out;
+  for (const auto& [index, px] : corners) {
+    out.point_indices.push_back(index);
+    out.corners_px.push_back(px);
+    out.points_in_target.push_back(points[index]);
+  }
   return out;
 }
 

@@ -94,6 +94,24 @@ TEST_F(CalibrateCliTest, BadInputIsRefusedAndWritesNothing) {
   EXPECT_TRUE(NothingWritten());
 }
 
+TEST_F(CalibrateCliTest, AprilgridTargetsGoThroughTheTagDetector) {
+  const fs::path blank = dir_ / "blank.png";
+  cv::imwrite(blank.string(), cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)));
+  std::ofstream(dir_ / "target.yaml")
+      << "target_type: aprilgrid\ntagCols: 6\ntagRows: 6\ntagSize: 0.088\ntagSpacing: 0.3\n";
+  auto args = Base();
+  args.push_back(blank.string());
+  EXPECT_EQ(Run(args), kExitFailure);
+  EXPECT_NE(err_.str().find("[1/1] " + blank.string() + ": target not found"), std::string::npos)
+      << err_.str();
+  EXPECT_TRUE(NothingWritten());
+  std::ofstream(dir_ / "target.yaml") << "target_type: aprilgrid\ntagCols: 6\ntagRows: 6\n"
+                                         "tagSize: 0.088\ntagSpacing: 0.3\ntagFamily: t99h1\n";
+  EXPECT_EQ(Run(args), kExitRefused);
+  EXPECT_NE(err_.str().find("tagFamily"), std::string::npos) << err_.str();
+  EXPECT_TRUE(NothingWritten());
+}
+
 TEST_F(CalibrateCliTest, TooFewImagesWithTheTargetFail) {
   if (!HaveData()) {
     const char* ci = std::getenv("CI");
