@@ -1,12 +1,10 @@
 // Tests of `corral dataset check` and `corral dataset info`.
-#include <unistd.h>
-
 #include <sstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "corral/apps/commands.h"
+#include "command_test.h"
 #include "corral/datasets/dataset.h"
 
 namespace corral {
@@ -15,19 +13,19 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-class DatasetCli : public ::testing::Test {
+class DatasetCli : public testing::CommandTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("corral-dataset-cli-" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
+    CommandTest::SetUp();
+    dir_ = root_ / "dataset";
     std::string error;
-    auto w =
-        DatasetWriter::Create(dir_, R"(object: {polygon: [[0.3, 0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
+    auto w = DatasetWriter::Create(
+        dir_, R"(object: {polygon: [[0.3, 0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
 robots:
   - {id: 4, pose: [0.5, 0], footprint: point}
   - {id: 7, pose: [-0.5, 0], footprint: point}
 )",
-                              &error);
+        &error);
     ASSERT_TRUE(w) << error;
     CameraSensor s;
     s.intrinsics = {1.0, 100, 100, 16, 12};
@@ -43,18 +41,7 @@ robots:
     }
     ASSERT_TRUE(w->Finish(&error)) << error;
   }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  int Run(std::vector<std::string> args) {
-    out_.str("");
-    err_.str("");
-    std::vector<const char*> argv{"corral"};
-    for (const std::string& a : args) argv.push_back(a.c_str());
-    return RunMain(static_cast<int>(argv.size()), argv.data(), out_, err_);
-  }
-
   fs::path dir_;
-  std::ostringstream out_, err_;
 };
 
 TEST_F(DatasetCli, CheckPassesAGoodDataset) {

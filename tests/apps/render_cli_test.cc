@@ -1,13 +1,11 @@
 // Tests of `corral render`: a valid, deterministic dataset with annotations.
-#include <unistd.h>
-
 #include <fstream>
 #include <sstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "corral/apps/commands.h"
+#include "command_test.h"
 #include "corral/datasets/dataset.h"
 
 namespace corral {
@@ -16,25 +14,8 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-class RenderCli : public ::testing::Test {
+class RenderCli : public testing::CommandTest {
  protected:
-  void SetUp() override {
-    root_ = fs::temp_directory_path() /
-            ("corral-render-" + std::to_string(::getpid()) + "-" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(root_);
-    fs::create_directories(root_);
-  }
-  void TearDown() override { fs::remove_all(root_); }
-
-  int Run(std::vector<std::string> args) {
-    out_.str("");
-    err_.str("");
-    std::vector<const char*> argv{"corral"};
-    for (const std::string& a : args) argv.push_back(a.c_str());
-    return RunMain(static_cast<int>(argv.size()), argv.data(), out_, err_);
-  }
-
   int RenderTriangle(const fs::path& out) {
     return Run({"render",
                 std::string(CORRAL_SOURCE_DIR) + "/examples/scenarios/triangle-3-rect.yaml",
@@ -46,9 +27,6 @@ class RenderCli : public ::testing::Test {
     std::ifstream in(p, std::ios::binary);
     return std::string(std::istreambuf_iterator<char>(in), {});
   }
-
-  fs::path root_;
-  std::ostringstream out_, err_;
 };
 
 TEST_F(RenderCli, WritesACheckedDatasetWithAnnotations) {
