@@ -138,10 +138,12 @@ std::optional<CameraSensor> ReadSensor(const fs::path& path, Problems* p) {
     s.distortion_model =
         root["distortion_model"] ? root["distortion_model"].as<std::string>() : "none";
     if (s.distortion_model == "radtan") {
-      if (numbers(root["distortion_coefficients"], "distortion_coefficients",
-                  &s.distortion_coefficients) &&
+      // DESIGN.md's key, or Kalibr's own.
+      const char* key =
+          root["distortion_coefficients"] ? "distortion_coefficients" : "distortion_coeffs";
+      if (numbers(root[key], key, &s.distortion_coefficients) &&
           s.distortion_coefficients.size() != 4) {
-        fail(root["distortion_coefficients"], "distortion_coefficients: radtan takes 4 values");
+        fail(root[key], std::string(key) + ": radtan takes 4 values");
       }
     } else if (s.distortion_model != "none") {
       fail(root["distortion_model"],

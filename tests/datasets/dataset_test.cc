@@ -285,6 +285,20 @@ TEST_F(DatasetTest, SensorFieldsAreChecked) {
   ExpectProblem(dir, yaml, 6, "'equi' is not radtan or none");
 }
 
+TEST_F(DatasetTest, KalibrsDistortionKeyIsReadToo) {
+  const fs::path dir = WriteGood();
+  const fs::path yaml = CameraFolder(dir, 1) / "sensor.yaml";
+  std::string text = Read(yaml);
+  text.replace(text.find("distortion_coefficients:"), 24, "distortion_coeffs:");
+  Rewrite(yaml, text);
+  const auto d = Dataset::Open(dir, nullptr);
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->Sensor(1).distortion_coefficients, Sensor().distortion_coefficients);
+  text.replace(text.find("distortion_coeffs: ["), 20, "distortion_coeffs: [9, ");
+  Rewrite(yaml, text);
+  ExpectProblem(dir, yaml, 13, "distortion_coeffs: radtan takes 4 values");
+}
+
 TEST_F(DatasetTest, TeamFileIsRequiredAndValidated) {
   const fs::path dir = WriteGood();
   Rewrite(dir / "team.yaml", "object: {polygon: [[0, 0], [0, 1], [1, 0]]}\nrobots: []\n");
