@@ -3,7 +3,8 @@
 # (target.h takes a cv::Mat); Ceres, yaml-cpp and apriltag stay private.
 add_library(corral_calib
   src/target.cc
-  src/calibrate.cc)
+  src/calibrate.cc
+  src/extrinsics.cc)
 add_library(corral::calib ALIAS corral_calib)
 target_include_directories(corral_calib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "corral/apps/commands.h"
+#include "corral/calib/extrinsics.h"
 #include "corral/datasets/dataset.h"
 #include "corral/scene/scenario.h"
 #include "corral/sim/renderer.h"
@@ -35,9 +36,14 @@ Camera DownLookingOmni(int width, int height) {
   return {UnifiedCamera<double>(p), width, height};
 }
 
-// robot_from_camera: kCameraHeight up, optical axis down, x along the robot's x.
-std::array<double, 16> DownLookingMount() {
-  return {1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, kCameraHeight, 0, 0, 0, 1};
+// robot_from_camera (T_BS, row-major): kCameraHeight up, optical axis down.
+std::array<double, 16> MountRowMajor() {
+  const Eigen::Matrix4d m = DownLookingMount(kCameraHeight, 0.0).matrix();
+  std::array<double, 16> a;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) a[4 * r + c] = m(r, c);
+  }
+  return a;
 }
 
 CameraSensor SensorFor(const Camera& camera, double rate_hz) {
@@ -50,7 +56,7 @@ CameraSensor SensorFor(const Camera& camera, double rate_hz) {
   s.width = camera.width;
   s.height = camera.height;
   s.rate_hz = rate_hz;
-  s.T_BS = DownLookingMount();
+  s.T_BS = MountRowMajor();
   return s;
 }
 
@@ -77,7 +83,7 @@ RenderWorld WorldAt(const Scenario& s, const RenderObject& object, const Frame& 
     r.world_from_robot = f.robots[i];
     r.footprint = s.scene.robots[i].footprint;
     r.collar = kCollars[i % std::size(kCollars)];
-    r.robot_from_camera = IsometryFromRowMajor(DownLookingMount());
+    r.robot_from_camera = DownLookingMount(kCameraHeight, 0.0);
     w.robots.push_back(r);
   }
   if (s.scene.goal) w.goal = RenderGoal{*s.scene.goal, 0.15, {40, 170, 60}};
