@@ -99,6 +99,26 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                           "One JSON line: model, rms_px, images_used, images_rejected, "
                           "intrinsics, distortion, stddev (summary to stderr)");
 
+  ExtrinsicsCommand extrinsics;
+  CLI::App* extrinsics_app = app.add_subcommand(
+      "calibrate-extrinsics",
+      "Estimate a down-looking camera's mount height and yaw on its robot from views of a "
+      "target lying flat at known robot-frame poses; writes T_BS into the sensor.yaml.");
+  extrinsics_app->add_option("--camera", extrinsics.camera, "The robot's sensor.yaml (rewritten)")
+      ->required();
+  extrinsics_app->add_option("--target", extrinsics.target, "Kalibr target YAML")->required();
+  extrinsics_app
+      ->add_option("--views", extrinsics.views,
+                   "YAML: views: [{image: PATH, target_pose: [x [m], y [m], yaw "
+                   "[rad]]}], paths relative to the file")
+      ->required();
+  extrinsics_app
+      ->add_option("--height", extrinsics.initial_height, "Initial guess of the mount height [m]")
+      ->capture_default_str();
+  extrinsics_app->add_flag("--json", extrinsics.json,
+                           "One JSON line: height, height_stddev [m], yaw, yaw_stddev [rad], "
+                           "rms_px, corners, views");
+
   RenderCommand render;
   std::string size = "640x480";
   CLI::App* render_app = app.add_subcommand(
@@ -153,6 +173,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   if (closure_app->parsed()) return RunClosure(closure, out, err);
   if (simulate_app->parsed()) return RunSimulate(simulate, out, err);
   if (calibrate_app->parsed()) return RunCalibrate(calibrate, out, err);
+  if (extrinsics_app->parsed()) return RunCalibrateExtrinsics(extrinsics, out, err);
   if (render_app->parsed()) {
     if (std::sscanf(size.c_str(), "%dx%d", &render.width, &render.height) != 2 ||
         render.width < 16 || render.height < 16 || render.width > 8192 || render.height > 8192) {

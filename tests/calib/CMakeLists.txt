@@ -7,3 +7,4 @@ target_compile_definitions(calibrate_cli_test PRIVATE CORRAL_DATA_DIR="${CORRAL_
 corral_add_test(calib aprilgrid LIBS apriltag::apriltag apriltag::apriltag-utils opencv_imgcodecs)
 target_compile_definitions(aprilgrid_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")
 corral_add_test(calib extrinsics)
+corral_add_test(calib extrinsics_cli LIBS corral::apps corral::perception opencv_imgcodecs yaml-cpp)

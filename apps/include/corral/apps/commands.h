@@ -86,6 +86,19 @@ struct RenderCommand {
 // pixel of every visible tag corner and collar centre).
 int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err);
 
+struct ExtrinsicsCommand {
+  std::filesystem::path camera;  // the robot's sensor.yaml (its T_BS is rewritten)
+  std::filesystem::path target;  // Kalibr target YAML
+  std::filesystem::path views;   // views: [{image, target_pose: [x, y, yaw]}]
+  double initial_height = 0.4;   // [m]
+  bool json = false;
+};
+
+// `corral calibrate-extrinsics`: the mount height and yaw of a down-looking
+// camera from views of a target lying flat at known robot-frame poses;
+// writes T_BS into the sensor.yaml atomically.
+int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, std::ostream& err);
+
 struct DatasetCommand {
   std::filesystem::path dir;  // a recorded dataset (DESIGN.md §5)
   bool json = false;

@@ -1,0 +1,200 @@
+// `corral calibrate-extrinsics`: a down-looking camera's mount height and
+// yaw from views of a target lying at known robot-frame poses, written into
+// the robot's sensor.yaml (T_BS).
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "corral/apps/commands.h"
+#include "corral/calib/extrinsics.h"
+#include "corral/calib/target.h"
+#include "corral/perception/camchain.h"
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ViewSpec {
+  fs::path image;
+  double x = 0, y = 0, yaw = 0;  // the target's origin and turn in the robot frame [m, rad]
+};
+
+// views: [{image: PATH, target_pose: [x, y, yaw]}], paths relative to the file.
+bool LoadViews(const fs::path& path, std::vector<ViewSpec>* views, std::string* error) {
+  try {
+    const YAML::Node root = YAML::LoadFile(path.string());
+    const YAML::Node list = root["views"];
+    if (!list || !list.IsSequence() || list.size() == 0) {
+      *error = path.string() + ": views: missing or empty (a list of {image, target_pose})";
+      return false;
+    }
+    for (size_t i = 0; i < list.size(); ++i) {
+      const std::string at = path.string() + ": views[" + std::to_string(i) + "]";
+      const YAML::Node v = list[i];
+      if (!v["image"] || !v["target_pose"] || !v["target_pose"].IsSequence() ||
+          v["target_pose"].size() != 3) {
+        *error = at + ": needs image and target_pose: [x, y, yaw]";
+        return false;
+      }
+      ViewSpec s;
+      s.image = v["image"].as<std::string>();
+      if (s.image.is_relative()) s.image = path.parent_path() / s.image;
+      s.x = v["target_pose"][0].as<double>();
+      s.y = v["target_pose"][1].as<double>();
+      s.yaw = v["target_pose"][2].as<double>();
+      if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.yaw)) {
+        *error = at + ".target_pose: not finite";
+        return false;
+      }
+      views->push_back(s);
+    }
+  } catch (const YAML::Exception& e) {
+    *error = path.string() + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg;
+    return false;
+  }
+  return true;
+}
+
+// The sensor.yaml text with T_BS replaced (other keys kept, comments not).
+bool WithMount(const fs::path& sensor, const Eigen::Isometry3d& robot_from_camera,
+               std::string* text, std::string* error) {
+  try {
+    YAML::Node root = YAML::LoadFile(sensor.string());
+    if (!root["camera_model"]) {
+      *error = sensor.string() + ": not a sensor.yaml (T_BS lives there, not in a camchain)";
+      return false;
+    }
+    YAML::Node data(YAML::NodeType::Sequence);
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) data.push_back(robot_from_camera.matrix()(r, c));
+    }
+    data.SetStyle(YAML::EmitterStyle::Flow);
+    root["T_BS"]["cols"] = 4;
+    root["T_BS"]["rows"] = 4;
+    root["T_BS"]["data"] = data;
+    YAML::Emitter out;
+    out.SetDoublePrecision(17);
+    out << root;
+    *text = std::string(out.c_str()) + "\n";
+  } catch (const YAML::Exception& e) {
+    *error = sensor.string() + ": " + e.msg;
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, std::ostream& err) {
+  std::string error;
+  std::vector<NamedCamera> cameras;
+  CalibrationTarget target;
+  std::vector<ViewSpec> specs;
+  if (!LoadCamchain(command.camera, &cameras, &error) ||
+      !LoadTarget(command.target, &target, &error) || !LoadViews(command.views, &specs, &error)) {
+    err << "error: " << error << "\n";
+    return kExitRefused;
+  }
+  std::optional<AprilgridDetector> aprilgrid;
+  if (target.type == CalibrationTarget::Type::kAprilgrid) {
+    aprilgrid = AprilgridDetector::Create(target, {}, &error);
+    if (!aprilgrid) {
+      err << "error: " << command.target.string() << ": " << error << "\n";
+      return kExitRefused;
+    }
+  }
+  std::vector<MountView> views;
+  for (size_t k = 0; k < specs.size(); ++k) {
+    const ViewSpec& s = specs[k];
+    const cv::Mat gray = cv::imread(s.image.string(), cv::IMREAD_GRAYSCALE);
+    if (gray.empty()) {
+      err << "error: " << s.image.string() << ": cannot read the image\n";
+      return kExitRefused;
+    }
+    std::vector<Eigen::Vector2d> corners;
+    std::vector<Eigen::Vector3d> points;
+    if (aprilgrid) {
+      if (auto c = aprilgrid->Detect(gray)) {
+        corners = c->corners_px;
+        points = c->points_in_target;
+      }
+    } else if (auto c = DetectCheckerboard(gray, target)) {
+      corners = *c;
+      points = target.Points();
+    }
+    err << "[" << k + 1 << "/" << specs.size() << "] " << s.image.string() << ": "
+        << (corners.empty() ? "target not found" : std::to_string(corners.size()) + " corners")
+        << "\n";
+    if (corners.empty()) continue;
+    // The target lies flat: its points (x, y, 0) turned by yaw, then moved.
+    MountView v;
+    v.corners_px = corners;
+    const Eigen::Rotation2Dd turn(s.yaw);
+    for (const Eigen::Vector3d& p : points) {
+      const Eigen::Vector2d xy = turn * p.head<2>() + Eigen::Vector2d(s.x, s.y);
+      v.points_in_robot.emplace_back(xy.x(), xy.y(), 0.0);
+    }
+    if (!aprilgrid) {
+      // OpenCV orders a checkerboard's corners from the image alone, so the
+      // order may be that of the board turned by a half turn or flipped over
+      // (as a board seen from behind); on the floor it lies face up: keep
+      // the one of the four orders this view alone fits best.
+      const int cols = target.cols, rows = target.rows;
+      double best = std::numeric_limits<double>::infinity();
+      MountView chosen = v;
+      for (int flip = 0; flip < 4; ++flip) {
+        MountView candidate = v;
+        for (int r = 0; r < rows; ++r) {
+          for (int c = 0; c < cols; ++c) {
+            const int rr = (flip & 1) ? rows - 1 - r : r;
+            const int cc = (flip & 2) ? cols - 1 - c : c;
+            candidate.corners_px[r * cols + c] = v.corners_px[rr * cols + cc];
+          }
+        }
+        const auto fit =
+            EstimateMount(cameras[0].camera, {candidate}, command.initial_height, &error);
+        if (fit && fit->rms_px < best) {
+          best = fit->rms_px;
+          chosen = std::move(candidate);
+        }
+      }
+      v = std::move(chosen);
+    }
+    views.push_back(std::move(v));
+  }
+  const auto mount = EstimateMount(cameras[0].camera, views, command.initial_height, &error);
+  if (!mount) {
+    err << "error: " << error << "\n";
+    return kExitFailure;
+  }
+  std::string text;
+  if (!WithMount(command.camera, DownLookingMount(mount->height, mount->yaw), &text, &error) ||
+      !WriteFileAtomically(command.camera, text, &error)) {
+    err << "error: " << error << "\n";
+    return kExitFailure;
+  }
+  char line[256];
+  std::snprintf(line, sizeof(line),
+                "height %.4f +- %.4f m, yaw %.4f +- %.4f rad, RMS %.3f px over %d corners in %zu "
+                "views; T_BS written to %s\n",
+                mount->height, mount->height_stddev, mount->yaw, mount->yaw_stddev, mount->rms_px,
+                mount->corners, views.size(), command.camera.string().c_str());
+  (command.json ? err : out) << line;
+  if (command.json) {
+    std::snprintf(line, sizeof(line),
+                  "{\"height\":%.6g,\"height_stddev\":%.6g,\"yaw\":%.6g,\"yaw_stddev\":%.6g,"
+                  "\"rms_px\":%.6g,\"corners\":%d,\"views\":%zu}\n",
+                  mount->height, mount->height_stddev, mount->yaw, mount->yaw_stddev, mount->rms_px,
+                  mount->corners, views.size());
+    out << line;
+  }
+  return kExitOk;
+}
+
+}  // namespace corral
