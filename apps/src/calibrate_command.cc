@@ -167,13 +167,10 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     err << "error: " << error << "\n";
     return kExitRefused;
   }
-  std::optional<AprilgridDetector> aprilgrid;
-  if (target.type == CalibrationTarget::Type::kAprilgrid) {
-    aprilgrid = AprilgridDetector::Create(target, {}, &error);
-    if (!aprilgrid) {
-      err << "error: " << command.target.string() << ": " << error << "\n";
-      return kExitRefused;
-    }
+  const auto detector = TargetDetector::Create(target, &error);
+  if (!detector) {
+    err << "error: " << command.target.string() << ": " << error << "\n";
+    return kExitRefused;
   }
   if (command.images.empty()) {
     err << "error: no images given\n";
@@ -201,14 +198,9 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
           << " differs from the first image's " << options.width << "x" << options.height << "\n";
       return kExitRefused;
     }
-    // A checkerboard shows every corner; an AprilGrid the tags it could decode.
     std::optional<TargetView> view;
-    if (aprilgrid) {
-      if (auto c = aprilgrid->Detect(gray)) {
-        view = TargetView{names[k], c->corners_px, c->points_in_target};
-      }
-    } else if (auto corners = DetectCheckerboard(gray, target)) {
-      view = TargetView{names[k], *corners, target.Points()};
+    if (auto c = detector->Detect(gray)) {
+      view = TargetView{names[k], std::move(c->corners_px), std::move(c->points_in_target)};
     }
     err << "[" << k + 1 << "/" << n << "] " << path.string() << ": ";
     if (!view) {

@@ -101,13 +101,10 @@ int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, 
     err << "error: " << error << "\n";
     return kExitRefused;
   }
-  std::optional<AprilgridDetector> aprilgrid;
-  if (target.type == CalibrationTarget::Type::kAprilgrid) {
-    aprilgrid = AprilgridDetector::Create(target, {}, &error);
-    if (!aprilgrid) {
-      err << "error: " << command.target.string() << ": " << error << "\n";
-      return kExitRefused;
-    }
+  const auto detector = TargetDetector::Create(target, &error);
+  if (!detector) {
+    err << "error: " << command.target.string() << ": " << error << "\n";
+    return kExitRefused;
   }
   std::vector<MountView> views;
   for (size_t k = 0; k < specs.size(); ++k) {
@@ -119,14 +116,9 @@ int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, 
     }
     std::vector<Eigen::Vector2d> corners;
     std::vector<Eigen::Vector3d> points;
-    if (aprilgrid) {
-      if (auto c = aprilgrid->Detect(gray)) {
-        corners = c->corners_px;
-        points = c->points_in_target;
-      }
-    } else if (auto c = DetectCheckerboard(gray, target)) {
-      corners = *c;
-      points = target.Points();
+    if (auto c = detector->Detect(gray)) {
+      corners = std::move(c->corners_px);
+      points = std::move(c->points_in_target);
     }
     err << "[" << k + 1 << "/" << specs.size() << "] " << s.image.string() << ": "
         << (corners.empty() ? "target not found" : std::to_string(corners.size()) + " corners")
@@ -140,7 +132,7 @@ int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, 
       const Eigen::Vector2d xy = turn * p.head<2>() + Eigen::Vector2d(s.x, s.y);
       v.points_in_robot.emplace_back(xy.x(), xy.y(), 0.0);
     }
-    if (!aprilgrid) {
+    if (target.type == CalibrationTarget::Type::kCheckerboard) {
       // OpenCV orders a checkerboard's corners from the image alone, so the
       // order may be that of the board turned by a half turn or flipped over
       // (as a board seen from behind); on the floor it lies face up: keep

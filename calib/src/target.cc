@@ -306,4 +306,23 @@ std::optional<TargetCorners> AprilgridDetector::Detect(const cv::Mat& gray) cons
   return out;
 }
 
+std::optional<TargetDetector> TargetDetector::Create(const CalibrationTarget& target,
+                                                     std::string* error) {
+  if (target.type != CalibrationTarget::Type::kAprilgrid) return TargetDetector(target, {});
+  auto aprilgrid = AprilgridDetector::Create(target, {}, error);
+  if (!aprilgrid) return std::nullopt;
+  return TargetDetector(target, std::move(aprilgrid));
+}
+
+std::optional<TargetCorners> TargetDetector::Detect(const cv::Mat& gray) const {
+  if (aprilgrid_) return aprilgrid_->Detect(gray);
+  auto corners = DetectCheckerboard(gray, target_);
+  if (!corners) return std::nullopt;
+  TargetCorners c;
+  c.points_in_target = target_.Points();
+  c.corners_px = std::move(*corners);
+  for (size_t i = 0; i < c.corners_px.size(); ++i) c.point_indices.push_back(static_cast<int>(i));
+  return c;
+}
+
 }  // namespace corral

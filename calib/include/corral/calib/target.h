@@ -133,4 +133,24 @@ class AprilgridDetector {
   std::unique_ptr<Impl> impl_;
 };
 
+// Finds either kind of target in an 8-bit grayscale image: every corner of a
+// checkerboard (DetectCheckerboard, point_indices 0..n-1) or the AprilGrid
+// corners its tags give (AprilgridDetector with default options).
+class TargetDetector {
+ public:
+  // Nothing, with the reason in *error, when an AprilGrid's detector cannot
+  // be made (an unsupported family).
+  static std::optional<TargetDetector> Create(const CalibrationTarget& target, std::string* error);
+
+  const CalibrationTarget& target() const { return target_; }
+  // Nothing when the target is not found.
+  std::optional<TargetCorners> Detect(const cv::Mat& gray) const;
+
+ private:
+  TargetDetector(CalibrationTarget target, std::optional<AprilgridDetector> aprilgrid)
+      : target_(std::move(target)), aprilgrid_(std::move(aprilgrid)) {}
+  CalibrationTarget target_;
+  std::optional<AprilgridDetector> aprilgrid_;
+};
+
 }  // namespace corral
