@@ -143,6 +143,24 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   render_app->add_option("--noise", render.noise_sigma, "Image noise sigma [grey levels]")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  render_app->add_option("--blur", render.blur_sigma, "Gaussian blur sigma [px]; 0 none")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  render_app->add_option("--vignetting", render.vignetting, "Brightness loss at the corners [0, 1)")
+      ->check(CLI::Range(0.0, 0.99))
+      ->capture_default_str();
+  render_app->add_option("--exposure", render.exposure, "Gain on every channel")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  render_app
+      ->add_option(
+          "--floor-jitter", render.floor_jitter,
+          "Relative brightness jitter of the floor's cells (texture; 0 a plain checkerboard)")
+      ->check(CLI::Range(0.0, 0.5))
+      ->capture_default_str();
+  render_app->add_option("--floor-cell", render.floor_cell, "The floor checkerboard's cell [m]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   render_app->add_option("--seed", render.seed, "Seed of the simulation and the noise")
       ->capture_default_str();
   render_app->add_flag("--progress", render.progress,

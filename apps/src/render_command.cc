@@ -4,9 +4,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <numbers>
-#include <sstream>
 
 #include "corral/apps/commands.h"
 #include "corral/calib/extrinsics.h"
@@ -20,13 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Collar colours, one per robot in scene order, far apart in hue.
-constexpr Rgb kCollars[] = {{220, 40, 40},  {40, 90, 220},  {230, 180, 30}, {40, 170, 80},
-                            {170, 60, 200}, {30, 190, 200}, {240, 120, 30}, {120, 80, 40}};
-
-constexpr double kCameraHeight = 0.45;  // above the robot's origin [m], on a mast
-constexpr double kObjectHeight = 0.2;   // [m]
-
 // A unified (Mei) camera with xi = 1 looking straight down: the horizon is a
 // circle of radius f around the image centre.
 Camera DownLookingOmni(int width, int height) {
@@ -36,17 +26,15 @@ Camera DownLookingOmni(int width, int height) {
   return {UnifiedCamera<double>(p), width, height};
 }
 
-// robot_from_camera (T_BS, row-major): kCameraHeight up, optical axis down.
-std::array<double, 16> MountRowMajor() {
-  const Eigen::Matrix4d m = DownLookingMount(kCameraHeight, 0.0).matrix();
+std::array<double, 16> RowMajor(const Eigen::Isometry3d& t) {
   std::array<double, 16> a;
   for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) a[4 * r + c] = m(r, c);
+    for (int c = 0; c < 4; ++c) a[4 * r + c] = t.matrix()(r, c);
   }
   return a;
 }
 
-CameraSensor SensorFor(const Camera& camera, double rate_hz) {
+CameraSensor SensorFor(const Camera& camera, const RobotLook& look, double rate_hz) {
   CameraSensor s;
   s.camera_model = "omni";
   const Eigen::VectorXd p = camera.Params();
@@ -56,37 +44,37 @@ CameraSensor SensorFor(const Camera& camera, double rate_hz) {
   s.width = camera.width;
   s.height = camera.height;
   s.rate_hz = rate_hz;
-  s.T_BS = MountRowMajor();
+  s.T_BS = RowMajor(DownLookingMount(look.camera_height, look.camera_yaw));
   return s;
 }
 
-// The object with a tag centred on every face long enough to hold one.
-RenderObject TaggedObject(const ConvexPolygon& polygon) {
-  RenderObject o;
-  o.polygon = polygon;
-  o.height = kObjectHeight;
-  double shortest = kObjectHeight;
-  for (int i = 0; i < polygon.size(); ++i) shortest = std::min(shortest, polygon.Edge(i).norm());
-  o.tag_size = shortest / 1.4;
-  o.tag_margin = 0.15 * o.tag_size;
-  for (int i = 0; i < polygon.size(); ++i) o.tag_ids.push_back(i);
-  return o;
-}
-
-RenderWorld WorldAt(const Scenario& s, const RenderObject& object, const Frame& f) {
+RenderWorld WorldAt(const Team& team, const RenderFloor& floor, const Frame& f) {
   RenderWorld w;
-  w.object = object;
-  w.object->world_from_object = f.object;
-  for (size_t i = 0; i < s.scene.robots.size(); ++i) {
+  w.floor = floor;
+  RenderObject& o = w.object.emplace();
+  o.polygon = *team.scene.object.polygon();
+  o.world_from_object = f.object;
+  o.height = team.object.height;
+  o.colour = team.object.colour;
+  o.tag_ids = team.object.tags.ids;
+  o.tag_size = team.object.tags.size;
+  o.tag_margin = team.object.tags.margin;
+  for (size_t i = 0; i < team.scene.robots.size(); ++i) {
+    const RobotLook& look = team.robots[i];
     RenderRobot r;
-    r.id = s.scene.robots[i].id;
+    r.id = look.id;
     r.world_from_robot = f.robots[i];
-    r.footprint = s.scene.robots[i].footprint;
-    r.collar = kCollars[i % std::size(kCollars)];
-    r.robot_from_camera = DownLookingMount(kCameraHeight, 0.0);
+    r.footprint = team.scene.robots[i].footprint;
+    r.height = look.height;
+    r.collar_z0 = look.collar.z0;
+    r.collar_z1 = look.collar.z1;
+    r.collar = look.collar.colour;
+    r.robot_from_camera = DownLookingMount(look.camera_height, look.camera_yaw);
     w.robots.push_back(r);
   }
-  if (s.scene.goal) w.goal = RenderGoal{*s.scene.goal, 0.15, {40, 170, 60}};
+  if (team.scene.goal) {
+    w.goal = RenderGoal{*team.scene.goal, team.goal_marker.radius, team.goal_marker.colour};
+  }
   return w;
 }
 
@@ -109,6 +97,7 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
     return kExitRefused;
   }
   Scenario scenario = *docs[0].scenario;
+  const Team team = *LoadTeams(command.file)[0].team;  // the scenario parsed, so does the team
   if (!scenario.scene.object.polygon()) {
     err << command.file.string() << ": object: render needs a polygonal object (tags on faces)\n";
     return kExitRefused;
@@ -118,17 +107,19 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
   RenderOptions options;
   options.supersampling = command.supersampling;
   options.noise_sigma = command.noise_sigma;
-  options.blur_sigma = 0.5;
-  options.vignetting = 0.15;
+  options.blur_sigma = command.blur_sigma;
+  options.vignetting = command.vignetting;
+  options.exposure = command.exposure;
+  options.tag_family = team.object.tags.family;
+  RenderFloor floor;
+  floor.jitter = command.floor_jitter;
+  floor.cell = command.floor_cell;
   std::string error;
   if (!options.IsValid(&error)) {
     err << "render options: " << error << "\n";
     return kExitRefused;
   }
-  std::ifstream team_in(command.file);
-  std::stringstream team;
-  team << team_in.rdbuf();
-  auto writer = DatasetWriter::Create(command.out, team.str(), &error);
+  auto writer = DatasetWriter::Create(command.out, TeamYaml(team), &error);
   if (!writer) {
     err << error << "\n";
     return kExitFailure;
@@ -138,9 +129,8 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
   sim.oracle = false;  // ground truth is what the dataset records
   const SimResult run = Simulate(scenario, command.seed, sim);
   const Renderer renderer(MakeRenderCamera(camera), options);
-  const RenderObject object = TaggedObject(*scenario.scene.object.polygon());
-  for (const Robot& r : scenario.scene.robots) {
-    if (!writer->AddRobot(r.id, SensorFor(camera, command.fps), &error)) {
+  for (const RobotLook& look : team.robots) {
+    if (!writer->AddRobot(look.id, SensorFor(camera, look, command.fps), &error)) {
       err << error << "\n";
       return kExitFailure;
     }
@@ -149,7 +139,7 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
   std::vector<size_t> picks;
   for (int k = 0;; ++k) {
     const double t = k / command.fps;
-    if (t > run.time + 1e-9 || run.frames.empty()) break;
+    if (run.frames.empty() || t > run.frames.back().t + 1e-9) break;
     size_t best = 0;
     for (size_t i = 0; i < run.frames.size(); ++i) {
       if (std::abs(run.frames[i].t - t) < std::abs(run.frames[best].t - t)) best = i;
@@ -160,8 +150,10 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
   const bool tty = ::isatty(STDERR_FILENO);
   for (size_t k = 0; k < picks.size(); ++k) {
     const Frame& f = run.frames[picks[k]];
-    const Nanoseconds stamp = FromSeconds(f.t);
-    const RenderWorld world = WorldAt(scenario, object, f);
+    // Control steps accumulate float rounding (4.0999999999 s); a camera
+    // stamps to the microsecond.
+    const Nanoseconds stamp(std::llround(f.t * 1e6) * 1000);
+    const RenderWorld world = WorldAt(team, floor, f);
     if (!renderer.WorldValid(world, &error)) {
       err << command.file.string() << ": cannot be rendered: " << error << "\n";
       return kExitRefused;

@@ -124,7 +124,10 @@ bool DatasetWriter::AddFrame(int robot, Nanoseconds stamp, const cv::Mat& image,
   }
   const fs::path png =
       CameraFolder(tmp_, robot) / "data" / (std::to_string(stamp.count()) + ".png");
-  if (!cv::imwrite(png.string(), image)) return fail(png.string() + ": cannot be written");
+  // Level 9: datasets are written once and read many times (the shipped
+  // sample lives in git).
+  if (!cv::imwrite(png.string(), image, {cv::IMWRITE_PNG_COMPRESSION, 9}))
+    return fail(png.string() + ": cannot be written");
   it->second.push_back(stamp);
   return true;
 }

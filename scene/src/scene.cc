@@ -15,15 +15,23 @@
 #include <utility>
 
 #include "corral/scene/scenario.h"
+#include "corral/scene/team.h"
 
 namespace corral {
 namespace {
 
 // Keys that scenario and team files add to a scene (DESIGN.md §5); a scene
 // reader ignores them without a warning.
-const std::set<std::string> kScenarioKeys = {"controller",   "duration",     "noise",
-                                             "adversary",    "object_mass",  "friction",
-                                             "start_jitter", "physics_rate", "goal_tolerance"};
+const std::set<std::string> kScenarioKeys = {
+    "controller", "duration",     "noise",        "adversary",      "object_mass",
+    "friction",   "start_jitter", "physics_rate", "goal_tolerance", "goal_marker"};
+const std::set<std::string> kRobotLookKeys = {"model", "limits", "height", "collar", "camera"};
+
+// Collar colours in robot order, far apart in hue (team files' default).
+constexpr Rgb kCollarPalette[] = {{220, 40, 40},  {40, 90, 220},  {230, 180, 30}, {40, 170, 80},
+                                  {170, 60, 200}, {30, 190, 200}, {240, 120, 30}, {120, 80, 40}};
+
+const std::set<std::string> kTagFamilies = {"tag36h11", "tag25h9", "tag16h5"};
 
 // Thrown inside this file only, and turned into the document's SceneError.
 struct Refusal {
@@ -84,14 +92,15 @@ std::string Quote(const std::string& s) { return "'" + s + "'"; }
 class DocumentParser {
  public:
   // With `scenario`, the scenario keys are read into it (and a goal is
-  // required); without, they are accepted silently.
+  // required); with `team`, the look keys; without, they are accepted silently.
   DocumentParser(std::string file, int document, int first_line, std::vector<SceneError>* warnings,
-                 Scenario* scenario = nullptr)
+                 Scenario* scenario = nullptr, Team* team = nullptr)
       : file_(std::move(file)),
         document_(document),
         first_line_(first_line),
         warnings_(warnings),
-        scenario_(scenario) {}
+        scenario_(scenario),
+        team_(team) {}
 
   Scene Parse(const YAML::Node& root) {
     Scene scene;
@@ -110,6 +119,7 @@ class DocumentParser {
       if (!scene.goal) Fail(root, "goal", "missing required field: a scenario needs a goal [m]");
       ParseScenario(root, keys, scenario_);
     }
+    if (team_) ParseTeam(root, keys, scene);
     return scene;
   }
 
@@ -260,7 +270,8 @@ class DocumentParser {
 
   void ParseObject(const YAML::Node& node, Scene* scene) const {
     if (!node.IsMap()) Fail(node, "object", "expected a mapping with polygon (or circle) and pose");
-    const auto keys = Keys(node, "object", {"polygon", "circle", "pose"});
+    const auto keys =
+        Keys(node, "object", {"polygon", "circle", "pose"}, {"height", "colour", "tags"});
     scene->object = Shape(node, "object", keys);
     scene->object_pose = Pose(Required(node, "pose", "object"), "object.pose", false);
   }
@@ -282,7 +293,7 @@ class DocumentParser {
       const YAML::Node entry = node[i];
       const std::string field = "robots[" + std::to_string(i) + "]";
       if (!entry.IsMap()) Fail(entry, field, "expected a mapping with id, pose and footprint");
-      const auto robot_keys = Keys(entry, field, {"id", "pose", "footprint"}, {"model", "limits"});
+      const auto robot_keys = Keys(entry, field, {"id", "pose", "footprint"}, kRobotLookKeys);
       Robot robot;
       const YAML::Node id = Required(entry, "id", field);
       robot.id = Integer(id, field + ".id");
@@ -483,11 +494,167 @@ class DocumentParser {
     }
   }
 
+  Rgb Colour(const YAML::Node& node, const std::string& field) const {
+    const auto v = Numbers(node, field, 3, 3, "[r, g, b], each 0..255");
+    for (size_t i = 0; i < 3; ++i) {
+      if (v[i] < 0 || v[i] > 255 || v[i] != std::round(v[i])) {
+        Fail(node[i], field + "[" + std::to_string(i) + "]", "expected an integer 0..255");
+      }
+    }
+    return {static_cast<uint8_t>(v[0]), static_cast<uint8_t>(v[1]), static_cast<uint8_t>(v[2])};
+  }
+
+  // [lo, hi] within [min, max]; lo <= hi unless `wraps`.
+  std::pair<double, double> Range(const YAML::Node& node, const std::string& field, double min,
+                                  double max, bool wraps) const {
+    const auto v = Numbers(node, field, 2, 2, "[low, high]");
+    if (v[0] < min || v[1] > max || v[1] < min || v[0] > max) {
+      Fail(node, field, "must lie in [" + std::to_string(min) + ", " + std::to_string(max) + "]");
+    }
+    if (!wraps && v[0] > v[1]) Fail(node, field, "low exceeds high");
+    return {v[0], v[1]};
+  }
+
+  HsvRange Hsv(const YAML::Node& node, const std::string& field) const {
+    if (!node.IsMap()) Fail(node, field, "expected {h: [deg, deg], s: [lo, hi], v: [lo, hi]}");
+    const auto keys = Keys(node, field, {"h", "s", "v"});
+    HsvRange hsv;
+    if (keys.count("h")) {
+      std::tie(hsv.h_min, hsv.h_max) = Range(node["h"], Join(field, "h"), 0, 360, true);
+    }
+    if (keys.count("s"))
+      std::tie(hsv.s_min, hsv.s_max) = Range(node["s"], Join(field, "s"), 0, 1, false);
+    if (keys.count("v"))
+      std::tie(hsv.v_min, hsv.v_max) = Range(node["v"], Join(field, "v"), 0, 1, false);
+    return hsv;
+  }
+
+  RobotLook ParseRobotLook(const YAML::Node& entry, const std::string& field, int id,
+                           size_t index) const {
+    RobotLook look;
+    look.id = id;
+    look.collar.colour = kCollarPalette[index % std::size(kCollarPalette)];
+    if (entry["height"]) look.height = Positive(entry["height"], field + ".height", "[m]");
+    if (const YAML::Node c = entry["collar"]) {
+      const std::string at = field + ".collar";
+      if (!c.IsMap()) Fail(c, at, "expected {rgb: [r, g, b], z: [z0, z1], hsv: {...}}");
+      const auto keys = Keys(c, at, {"rgb", "z", "hsv"});
+      if (keys.count("rgb")) look.collar.colour = Colour(c["rgb"], at + ".rgb");
+      if (keys.count("hsv")) look.collar.hsv = Hsv(c["hsv"], at + ".hsv");
+      if (keys.count("z")) {
+        std::tie(look.collar.z0, look.collar.z1) = Range(c["z"], at + ".z", 0, 1e3, false);
+        if (!(look.collar.z1 > look.collar.z0))
+          Fail(c["z"], at + ".z", "the band needs z1 > z0 [m]");
+      }
+    }
+    if (look.collar.z1 > look.height) {
+      Fail(entry, field + ".collar.z",
+           "the band's top " + std::to_string(look.collar.z1) + " m is above the robot's height " +
+               std::to_string(look.height) + " m");
+    }
+    if (const YAML::Node c = entry["camera"]) {
+      const std::string at = field + ".camera";
+      if (!c.IsMap()) Fail(c, at, "expected {height: metres, yaw: radians}");
+      const auto keys = Keys(c, at, {"height", "yaw"});
+      if (keys.count("height")) look.camera_height = Positive(c["height"], at + ".height", "[m]");
+      if (keys.count("yaw")) look.camera_yaw = Number(c["yaw"], at + ".yaw");
+    }
+    return look;
+  }
+
+  // The default layout: a tag centred on every face, sized to the shortest.
+  static TagLayout DefaultTags(const ConvexPolygon& polygon, double height) {
+    TagLayout tags;
+    double shortest = height;
+    for (int i = 0; i < polygon.size(); ++i) shortest = std::min(shortest, polygon.Edge(i).norm());
+    tags.size = shortest / 1.4;
+    tags.margin = 0.15 * tags.size;
+    for (int i = 0; i < polygon.size(); ++i) tags.ids.push_back(i);
+    return tags;
+  }
+
+  void ParseObjectLook(const YAML::Node& node, const Scene& scene, ObjectLook* look) const {
+    if (node["height"]) look->height = Positive(node["height"], "object.height", "[m]");
+    if (node["colour"]) look->colour = Colour(node["colour"], "object.colour");
+    const auto& polygon = scene.object.polygon();
+    const YAML::Node t = node["tags"];
+    if (!polygon) {
+      if (t) Fail(t, "object.tags", "tags need a polygonal object (one per face)");
+      return;
+    }
+    look->tags = DefaultTags(*polygon, look->height);
+    if (!t) return;
+    if (!t.IsMap()) Fail(t, "object.tags", "expected {family, size, margin, ids: [...]}");
+    const auto keys = Keys(t, "object.tags", {"family", "size", "margin", "ids"});
+    TagLayout& tags = look->tags;
+    if (keys.count("family")) {
+      tags.family = Scalar(t["family"], "object.tags.family");
+      if (!kTagFamilies.count(tags.family)) {
+        Fail(t["family"], "object.tags.family",
+             "expected tag36h11, tag25h9 or tag16h5, got " + Quote(tags.family));
+      }
+    }
+    if (keys.count("size")) tags.size = Positive(t["size"], "object.tags.size", "[m]");
+    if (keys.count("margin")) {
+      tags.margin = Positive(t["margin"], "object.tags.margin", "[m]", true);
+    }
+    if (keys.count("ids")) {
+      const YAML::Node ids = t["ids"];
+      if (!ids.IsSequence() || ids.size() > static_cast<size_t>(polygon->size())) {
+        Fail(ids, "object.tags.ids",
+             "expected at most one id per face (" + std::to_string(polygon->size()) +
+                 "), -1 for a bare face");
+      }
+      tags.ids.clear();
+      std::set<int> seen;
+      for (size_t i = 0; i < ids.size(); ++i) {
+        const std::string at = "object.tags.ids[" + std::to_string(i) + "]";
+        const int id = Integer(ids[i], at);
+        if (id < -1) Fail(ids[i], at, "a tag id is >= 0, or -1 for a bare face");
+        if (id >= 0 && !seen.insert(id).second) Fail(ids[i], at, "duplicate tag id");
+        tags.ids.push_back(id);
+      }
+    }
+    const double outer = tags.size + 2 * tags.margin;
+    if (outer > look->height) {
+      Fail(t, "object.tags",
+           "a tag with its margins (" + std::to_string(outer) + " m) is taller than the object (" +
+               std::to_string(look->height) + " m)");
+    }
+    for (size_t f = 0; f < tags.ids.size(); ++f) {
+      if (tags.ids[f] >= 0 && outer > polygon->Edge(static_cast<int>(f)).norm()) {
+        Fail(t, "object.tags",
+             "the tag on face " + std::to_string(f) + " (" + std::to_string(outer) +
+                 " m with margins) is wider than the face");
+      }
+    }
+  }
+
+  void ParseTeam(const YAML::Node& root, const std::set<std::string>& keys,
+                 const Scene& scene) const {
+    ParseObjectLook(root["object"], scene, &team_->object);
+    const YAML::Node robots = root["robots"];
+    for (size_t i = 0; i < robots.size(); ++i) {
+      team_->robots.push_back(
+          ParseRobotLook(robots[i], "robots[" + std::to_string(i) + "]", scene.robots[i].id, i));
+    }
+    if (keys.count("goal_marker")) {
+      const YAML::Node g = root["goal_marker"];
+      if (!g.IsMap()) Fail(g, "goal_marker", "expected {radius: metres, rgb: [r, g, b]}");
+      const auto goal_keys = Keys(g, "goal_marker", {"radius", "rgb"});
+      if (goal_keys.count("radius")) {
+        team_->goal_marker.radius = Positive(g["radius"], "goal_marker.radius", "[m]");
+      }
+      if (goal_keys.count("rgb")) team_->goal_marker.colour = Colour(g["rgb"], "goal_marker.rgb");
+    }
+  }
+
   std::string file_;
   int document_;
   int first_line_;
   std::vector<SceneError>* warnings_;
   Scenario* scenario_;
+  Team* team_;
 };
 
 }  // namespace
@@ -602,6 +769,23 @@ std::vector<ScenarioDocument> LoadScenarios(const std::filesystem::path& path) {
   const auto text = ReadText(path, &why);
   if (!text) return Refuse<ScenarioDocument>(path, why);
   return ParseScenarios(*text, path.string());
+}
+
+std::vector<TeamDocument> ParseTeams(std::string_view text, const std::string& file) {
+  return ParseDocuments<TeamDocument>(
+      text, file, [](const std::string& f, int line, const YAML::Node& root, TeamDocument* doc) {
+        Team team;
+        team.scene =
+            DocumentParser(f, doc->document, line, &doc->warnings, nullptr, &team).Parse(root);
+        doc->team = std::move(team);
+      });
+}
+
+std::vector<TeamDocument> LoadTeams(const std::filesystem::path& path) {
+  std::string why;
+  const auto text = ReadText(path, &why);
+  if (!text) return Refuse<TeamDocument>(path, why);
+  return ParseTeams(*text, path.string());
 }
 
 }  // namespace corral

@@ -277,15 +277,15 @@ ConvexPolygon Rectangle(const Vec2& half) {
 
 // The world's solids, in one scalar type, with their looks and bounding spheres.
 template <typename T>
-struct Scene {
+struct SolidScene {
   std::vector<Solid<T>> solids;
   std::vector<Look> looks;
   std::vector<Eigen::Vector4d> spheres;  // centre (world), radius [m]
   std::vector<FaceTag> tags;             // per object face; empty without an object
   int object = -1;                       // solid index of the object
 
-  Scene(const RenderWorld& world, const RenderOptions& options, int hidden_robot,
-        const TagFamily* family) {
+  SolidScene(const RenderWorld& world, const RenderOptions& options, int hidden_robot,
+             const TagFamily* family) {
     auto add = [&](Solid<T> s, Look look, const Vec2& centre, double reach) {
       const double h = static_cast<double>(s.height);
       spheres.emplace_back(centre.x(), centre.y(), h / 2, std::hypot(reach, h / 2));
@@ -531,7 +531,7 @@ struct Renderer::Impl {
 
   // The shaded colour of a hit on solid `i`.
   template <typename T>
-  Eigen::Vector3f SolidColour(const RenderWorld& world, const Scene<T>& scene, int i, int part,
+  Eigen::Vector3f SolidColour(const RenderWorld& world, const SolidScene<T>& scene, int i, int part,
                               const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                               bool* collar) const {
     const Look& look = scene.looks[i];
@@ -619,7 +619,7 @@ bool Renderer::WorldValid(const RenderWorld& world, std::string* error) const {
 
 std::optional<RayHit> Renderer::CastRay(const RenderWorld& world, const Eigen::Vector3d& origin,
                                         const Eigen::Vector3d& direction, int hidden_robot) const {
-  const Scene<double> scene(world, impl_->options, hidden_robot, nullptr);
+  const SolidScene<double> scene(world, impl_->options, hidden_robot, nullptr);
   double t;
   int part = 0;
   const int i =
@@ -664,7 +664,7 @@ RenderedFrame Renderer::Render(const RenderWorld& world, const Eigen::Isometry3d
   CORRAL_CHECK(WorldValid(world, &error), error.c_str());
   const Impl& m = *impl_;
   const int w = m.camera.width, h = m.camera.height, k2 = m.k * m.k;
-  const Scene<float> scene(world, m.options, hidden_robot, &m.family);
+  const SolidScene<float> scene(world, m.options, hidden_robot, &m.family);
   const Eigen::Matrix3d rot = world_from_camera.linear();
   const Eigen::Vector3d origin = world_from_camera.translation();
   const Eigen::Matrix3f rot_f = rot.cast<float>();
@@ -775,7 +775,7 @@ RenderedFrame Renderer::Render(const RenderWorld& world, const Eigen::Isometry3d
     return px.x() >= -0.5 && px.y() >= -0.5 && px.x() < w - 0.5 && px.y() < h - 0.5;
   };
   if (world.object) {
-    const Scene<double> exact(world, m.options, hidden_robot, nullptr);
+    const SolidScene<double> exact(world, m.options, hidden_robot, nullptr);
     for (const TagCorner& c : ObjectTagCorners(*world.object)) {
       const Eigen::Vector3d n = exact.solids[exact.object].Normal(c.point_in_world, c.face);
       const Eigen::Vector3d to_camera = origin - c.point_in_world;

@@ -5,3 +5,5 @@ target_compile_definitions(cli_test PRIVATE
 corral_add_test(apps dataset_cli LIBS corral::datasets)
 corral_add_test(apps render_cli LIBS corral::datasets)
 target_compile_definitions(render_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+corral_add_test(apps sample LIBS corral::datasets corral::scene LABELS slow)
+target_compile_definitions(sample_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

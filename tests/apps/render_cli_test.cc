@@ -36,7 +36,7 @@ TEST_F(RenderCli, WritesACheckedDatasetWithAnnotations) {
   const auto d = Dataset::Open(dir, nullptr);
   ASSERT_TRUE(d);
   EXPECT_EQ(d->Robots(), (std::vector<int>{1, 2, 3}));
-  EXPECT_EQ(d->Frames(1).size(), 6u);  // t = 0, 0.2, ..., 1.0 s
+  EXPECT_EQ(d->Frames(1).size(), 5u);  // t = 0, 0.2, ..., 0.8 s: the last state is at 1 s - dt
   EXPECT_EQ(d->Sensor(2).width, 160);
   EXPECT_TRUE(d->GroundTruthAt("object", Nanoseconds(500'000'000)));
   // annotations.csv: tag corners and collars, each inside the image.

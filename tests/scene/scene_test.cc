@@ -268,7 +268,7 @@ TEST(Scene, OneBadDocumentLeavesTheOthersAnswered) {
 
 TEST(Scene, UnknownKeysWarnAndScenarioKeysAreQuiet) {
   const auto docs = ParseScenes(R"(
-object: {polygon: [[0.1, 0], [0, 0.1], [-0.1, 0]], pose: [0, 0, 0], colour: red}
+object: {polygon: [[0.1, 0], [0, 0.1], [-0.1, 0]], pose: [0, 0, 0], texture: red}
 robots: [{id: 1, pose: [1, 0], footprint: point}, {id: 2, pose: [2, 0], footprint: point}]
 controller: {k1: 1.0}
 duration: 10
@@ -278,7 +278,7 @@ speed: 3
   ASSERT_TRUE(docs[0].scene);
   ASSERT_EQ(docs[0].warnings.size(), 2u);
   EXPECT_EQ(docs[0].warnings[0].field, "speed");  // mappings iterate in file order
-  EXPECT_EQ(docs[0].warnings[1].field, "object.colour");
+  EXPECT_EQ(docs[0].warnings[1].field, "object.texture");
   EXPECT_THAT(docs[0].warnings[0].reason, HasSubstr("unknown key"));
 }
 

@@ -74,16 +74,23 @@ struct RenderCommand {
   std::optional<double> duration;  // [s]; default the scenario's
   int width = 640;                 // [px]
   int height = 480;
-  int supersampling = 2;     // k x k rays per pixel
-  double noise_sigma = 1.0;  // [grey levels]
+  int supersampling = 2;       // k x k rays per pixel
+  double noise_sigma = 1.0;    // [grey levels]
+  double blur_sigma = 0.5;     // [px]
+  double vignetting = 0.15;    // relative brightness loss at the image corners
+  double exposure = 1.0;       // gain
+  double floor_jitter = 0.15;  // relative brightness jitter of the floor's cells
+  double floor_cell = 0.25;    // the floor checkerboard's cell [m]
   uint64_t seed = 1;
   bool progress = false;  // progress on stderr even when it is not a terminal
 };
 
 // `corral render`: runs the scenario in closed loop and renders every robot's
-// down-looking omnidirectional camera (unified model, xi = 1) at `fps` into a
-// dataset (DESIGN.md §5) with ground truth and annotations.csv (the exact
-// pixel of every visible tag corner and collar centre).
+// down-looking omnidirectional camera (unified model, xi = 1, mounted as the
+// team file says) at `fps` into a dataset (DESIGN.md §5) with the complete
+// team.yaml, ground truth and annotations.csv (the exact pixel of every
+// visible tag corner and collar centre). The same command and scenario give
+// the same bytes.
 int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err);
 
 struct ExtrinsicsCommand {

@@ -19,13 +19,9 @@
 #include "corral/control/footprint.h"
 #include "corral/control/geometry.h"
 #include "corral/perception/camera_model.h"
+#include "corral/scene/team.h"
 
 namespace corral {
-
-// A colour, 8 bits per channel, in RGB order (the output image is BGR).
-struct Rgb {
-  uint8_t r = 0, g = 0, b = 0;
-};
 
 // What the renderer needs of a camera model. Pixel coordinates put the
 // centre of pixel (u, v) at (u, v), as Kalibr and OpenCV do.

@@ -1,0 +1,186 @@
+// Team files: defaults, explicit looks, refusals naming the field, the
+// complete writer's round trip and the tag corners' geometry.
+#include "corral/scene/team.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include <Eigen/Geometry>
+
+namespace corral {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr const char* kTriangle = R"(name: tri
+object:
+  polygon: [[0.3, 0], [-0.15, 0.26], [-0.15, -0.26]]
+  pose: [0.1, 0.2, 0.3]
+robots:
+  - {id: 7, pose: [0.6, 0, 0], footprint: {circle: 0.08}}
+  - {id: 3, pose: [-0.4, 0.5, 1], footprint: point}
+  - {id: 5, pose: [-0.4, -0.5, 2], footprint: {polygon: [[0.1, 0.06], [-0.1, 0.06], [-0.1, -0.06], [0.1, -0.06]]}}
+goal: [2, 0]
+)";
+
+Team ParseOne(const std::string& text) {
+  const auto docs = ParseTeams(text, "team.yaml");
+  EXPECT_EQ(docs.size(), 1u);
+  if (docs.empty() || !docs[0].team) {
+    ADD_FAILURE() << (docs.empty() || !docs[0].error ? "no document" : docs[0].error->Message());
+    return {};
+  }
+  return *docs[0].team;
+}
+
+SceneError RefusalOf(const std::string& text) {
+  const auto docs = ParseTeams(text, "team.yaml");
+  EXPECT_EQ(docs.size(), 1u);
+  EXPECT_FALSE(docs[0].team.has_value());
+  return docs[0].error.value_or(SceneError{});
+}
+
+TEST(Team, DefaultsGiveDistinctCollarsAndATagPerFace) {
+  const Team team = ParseOne(kTriangle);
+  ASSERT_EQ(team.robots.size(), 3u);
+  EXPECT_EQ(team.robots[0].id, 7);
+  EXPECT_EQ(team.robots[2].id, 5);
+  EXPECT_NE(team.robots[0].collar.colour, team.robots[1].collar.colour);
+  EXPECT_NE(team.robots[1].collar.colour, team.robots[2].collar.colour);
+  EXPECT_DOUBLE_EQ(team.robots[0].collar.MidHeight(), 0.185);
+  EXPECT_EQ(team.object.tags.ids, (std::vector<int>{0, 1, 2}));
+  // The shortest face is 0.52 m, the height 0.2 m: size = 0.2 / 1.4.
+  EXPECT_NEAR(team.object.tags.size, 0.2 / 1.4, 1e-12);
+  ASSERT_NE(team.Robot(3), nullptr);
+  EXPECT_EQ(team.Robot(4), nullptr);
+}
+
+TEST(Team, ExplicitLooksAreRead) {
+  const Team team = ParseOne(std::string(kTriangle) + R"(goal_marker: {radius: 0.2, rgb: [1, 2, 3]}
+)");
+  EXPECT_DOUBLE_EQ(team.goal_marker.radius, 0.2);
+  EXPECT_EQ(team.goal_marker.colour, (Rgb{1, 2, 3}));
+  const Team t2 = ParseOne(R"(object:
+  polygon: [[0.3, 0], [-0.15, 0.26], [-0.15, -0.26]]
+  pose: [0, 0, 0]
+  height: 0.3
+  tags: {family: tag25h9, size: 0.12, margin: 0.01, ids: [4, -1]}
+robots:
+  - id: 1
+    pose: [0.6, 0, 0]
+    footprint: point
+    height: 0.4
+    collar: {rgb: [10, 200, 30], z: [0.3, 0.35], hsv: {h: [350, 10], s: [0.5, 1], v: [0.2, 1]}}
+    camera: {height: 0.5, yaw: 0.25}
+  - {id: 2, pose: [-0.6, 0, 0], footprint: point}
+)");
+  EXPECT_EQ(t2.object.tags.family, "tag25h9");
+  EXPECT_EQ(t2.object.tags.ids, (std::vector<int>{4, -1}));
+  EXPECT_DOUBLE_EQ(t2.object.height, 0.3);
+  const RobotLook& r = t2.robots[0];
+  EXPECT_EQ(r.collar.colour, (Rgb{10, 200, 30}));
+  ASSERT_TRUE(r.collar.hsv.has_value());
+  EXPECT_DOUBLE_EQ(r.collar.hsv->h_min, 350);  // wraps through 0
+  EXPECT_DOUBLE_EQ(r.camera_height, 0.5);
+  EXPECT_DOUBLE_EQ(r.camera_yaw, 0.25);
+  EXPECT_EQ(ObjectTags(t2).size(), 1u);
+}
+
+TEST(Team, WriterRoundTrips) {
+  Team team = ParseOne(kTriangle);
+  team.robots[1].collar.hsv = HsvRange{340, 20, 0.4, 1, 0.1, 0.95};
+  team.robots[2].camera_yaw = 0.1 + 1e-13;  // needs all 17 digits
+  const std::string yaml = TeamYaml(team);
+  const Team back = ParseOne(yaml);
+  EXPECT_EQ(TeamYaml(back), yaml);
+  EXPECT_EQ(back.robots[2].camera_yaw, team.robots[2].camera_yaw);
+  EXPECT_EQ(back.robots[1].collar.hsv, team.robots[1].collar.hsv);
+  EXPECT_EQ(back.scene.robots[2].pose.theta, team.scene.robots[2].pose.theta);
+  EXPECT_EQ(back.object.tags.size, team.object.tags.size);
+}
+
+// Corners lie on their face's plane at the layout's size, centred on the
+// face, counter-clockwise as seen from outside (the AprilTag order).
+TEST(Team, TagCornersSitOnTheirFaces) {
+  const Team team = ParseOne(kTriangle);
+  const auto tags = ObjectTags(team);
+  ASSERT_EQ(tags.size(), 3u);
+  const ConvexPolygon& p = *team.scene.object.polygon();
+  for (const ObjectTag& t : tags) {
+    const Vec2 a = p.vertex(t.face), b = p.vertex((t.face + 1) % p.size());
+    const Vec2 along = (b - a).normalized();
+    const Eigen::Vector3d outward(along.y(), -along.x(), 0);  // CCW polygon
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const auto& c : t.corners_in_object) {
+      const Vec2 xy = c.head<2>();
+      EXPECT_NEAR((xy - a).x() * along.y() - (xy - a).y() * along.x(), 0,
+                  1e-12);  // on the edge line
+      centre += c / 4;
+    }
+    EXPECT_NEAR((centre.head<2>() - (a + b) / 2).norm(), 0, 1e-12);
+    EXPECT_NEAR(centre.z(), team.object.height / 2, 1e-12);
+    EXPECT_NEAR((t.corners_in_object[1] - t.corners_in_object[0]).norm(), team.object.tags.size,
+                1e-12);
+    // Seen from outside, 0 -> 1 -> 2 turns counter-clockwise.
+    const Eigen::Vector3d n = (t.corners_in_object[1] - t.corners_in_object[0])
+                                  .cross(t.corners_in_object[2] - t.corners_in_object[1]);
+    EXPECT_GT(n.dot(outward), 0);
+  }
+}
+
+TEST(Team, RefusalsNameTheField) {
+  const std::string head = R"(object:
+  polygon: [[0.3, 0], [-0.15, 0.26], [-0.15, -0.26]]
+  pose: [0, 0, 0]
+)";
+  const std::string two = "  - {id: 2, pose: [-0.6, 0, 0], footprint: point}\n";
+  struct Case {
+    std::string text, field, reason;
+  } cases[] = {
+      {head +
+           "robots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: point, collar: {rgb: [300, 0, "
+           "0]}}\n" +
+           two,
+       "robots[0].collar.rgb[0]", "0..255"},
+      {head +
+           "robots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: point, collar: {z: [0.2, 0.1]}}\n" +
+           two,
+       "robots[0].collar.z", "low exceeds high"},
+      {head + "robots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: point, height: 0.1}\n" + two,
+       "robots[0].collar.z", "above the robot's height"},
+      {head + "robots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: point, camera: {height: -1}}\n" +
+           two,
+       "robots[0].camera.height", "positive"},
+      {head +
+           "  tags: {family: tag99}\nrobots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: point}\n" +
+           two,
+       "object.tags.family", "tag99"},
+      {head + "  tags: {ids: [1, 1]}\nrobots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: point}\n" +
+           two,
+       "object.tags.ids[1]", "duplicate"},
+      {head +
+           "  tags: {ids: [0, 1, 2, 3]}\nrobots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: "
+           "point}\n" +
+           two,
+       "object.tags.ids", "one id per face"},
+      {head + "  tags: {size: 0.3}\nrobots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: point}\n" +
+           two,
+       "object.tags", "taller than the object"},
+      {head +
+           "robots:\n  - {id: 1, pose: [0.6, 0, 0], footprint: point, collar: {hsv: {s: [0, "
+           "2]}}}\n" +
+           two,
+       "robots[0].collar.hsv.s", "must lie in"},
+  };
+  for (const Case& c : cases) {
+    const SceneError e = RefusalOf(c.text);
+    EXPECT_EQ(e.field, c.field) << c.text;
+    EXPECT_THAT(e.reason, HasSubstr(c.reason)) << c.text;
+    EXPECT_THAT(e.Message(), HasSubstr("team.yaml")) << c.text;
+  }
+}
+
+}  // namespace
+}  // namespace corral
