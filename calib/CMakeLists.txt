@@ -1,6 +1,7 @@
 # corral_calib: calibration targets (Kalibr target YAML, checkerboard and
 # aprilgrid detection) and intrinsic calibration with Ceres. OpenCV is public
-# (target.h takes a cv::Mat); Ceres, yaml-cpp and apriltag stay private.
+# (target.h takes a cv::Mat); Ceres and yaml-cpp stay private. The AprilTag
+# library is reached through corral_perception's AprilTagLibrary owner.
 add_library(corral_calib
   src/target.cc
   src/calibrate.cc
@@ -10,4 +11,4 @@ target_include_directories(corral_calib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_calib
   PUBLIC corral::perception opencv_core
-  PRIVATE opencv_imgproc opencv_calib3d Ceres::ceres yaml-cpp apriltag::apriltag)
+  PRIVATE opencv_imgproc opencv_calib3d Ceres::ceres yaml-cpp)

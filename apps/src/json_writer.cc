@@ -88,14 +88,14 @@ JsonWriter& JsonWriter::Int(long long value) {
   return *this;
 }
 
-JsonWriter& JsonWriter::Number(double value) {
+JsonWriter& JsonWriter::Number(double value, int digits) {
   BeforeValue();
   if (!std::isfinite(value)) {
     out_ += "null";
     return *this;
   }
   char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.6g", value);
+  std::snprintf(buf, sizeof(buf), "%.*g", digits, value);
   out_ += buf;
   return *this;
 }

@@ -18,8 +18,8 @@ class JsonWriter {
   JsonWriter& String(std::string_view value);
   JsonWriter& Bool(bool value);
   JsonWriter& Int(long long value);
-  // %.6g; NaN and infinities, which JSON cannot hold, become null.
-  JsonWriter& Number(double value);
+  // %.<digits>g; NaN and infinities, which JSON cannot hold, become null.
+  JsonWriter& Number(double value, int digits = 6);
 
   const std::string& str() const { return out_; }
 

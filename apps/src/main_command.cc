@@ -166,6 +166,55 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   render_app->add_flag("--progress", render.progress,
                        "Progress on stderr even when it is not a terminal");
 
+  DetectCommand detect;
+  CLI::App* detect_app = app.add_subcommand(
+      "detect",
+      "Find AprilTags (and with --team the robots' collars and the goal marker) in images of one "
+      "camera: bearings in the camera frame, one line or JSON line per image.");
+  detect_app->add_option("IMAGES", detect.images, "Images of the camera (its size)")->required();
+  detect_app->add_option("--camera", detect.camera, "sensor.yaml or Kalibr camchain (cam0)")
+      ->required();
+  detect_app->add_option("--team", detect.team,
+                         "team.yaml: tag family, collar colours and bands, goal marker");
+  detect_app->add_option("--robot", detect.robot,
+                         "The camera's robot (its own collar is not looked for; its camera "
+                         "mount when CAM has no T_BS)");
+  detect_app->add_option("--family", detect.family, "Tag family without --team")
+      ->check(CLI::IsMember({"tag36h11", "tag25h9", "tag16h5"}))
+      ->capture_default_str();
+  detect_app->add_flag("--json", detect.json,
+                       "One JSON line per image: image, tags (family, id, corners_px, bearings), "
+                       "collars (robot, center_px, bearing, range), goal");
+  detect_app->add_option("--draw", detect.draw, "Write an overlay PNG per image into OUT_DIR");
+  detect_app->add_option("--learn-colour", detect.learn_colour,
+                         "X,Y,W,H: print the HSV range of the colour in this region of the one "
+                         "image, for a collar's hsv: in team.yaml");
+
+  ReplayCommand replay;
+  CLI::App* replay_app = app.add_subcommand(
+      "replay",
+      "Run a recorded dataset (default: datasets/sample) through every robot's perception, "
+      "multi-eyed stereo, closure test and controller (open loop), scored against ground truth.");
+  replay_app->add_option("DATASET", replay.dataset, "Dataset folder (DESIGN.md §5)");
+  replay_app->add_option("--robot", replay.robot, "Score this robot only (default: all)");
+  replay_app->add_flag("--json", replay.json,
+                       "One JSON line per robot: robot, frames, position_err_cm, "
+                       "orientation_err_deg (median, p95), bound_coverage, closure_agreement, "
+                       "false_caged, fps; then {\"summary\": ...}");
+  replay_app->add_option("--plot", replay.plot,
+                         "PNG: the object's errors with the orientation bound, and closure "
+                         "verdicts against the oracle, over time per robot");
+  replay_app->add_option("--video", replay.video,
+                         "MP4: each robot's camera with detections beside a top-down view of "
+                         "its estimates (needs the ffmpeg executable)");
+  replay_app
+      ->add_option("--share-delay", replay.share_delay,
+                   "Neighbours' detections reach a robot this late [s]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  replay_app->add_flag("--progress", replay.progress,
+                       "Progress on stderr even when it is not a terminal");
+
   DatasetCommand dataset;
   CLI::App* dataset_app =
       app.add_subcommand("dataset", "Validate or summarize a recorded dataset (DESIGN.md §5).");
@@ -200,6 +249,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
     }
     return RunRender(render, out, err);
   }
+  if (detect_app->parsed()) return RunDetect(detect, out, err);
+  if (replay_app->parsed()) return RunReplay(replay, out, err);
   if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);
   if (info_app->parsed()) return RunDatasetInfo(dataset, out, err);
   return RunDemo(demo, out, err);

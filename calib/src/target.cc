@@ -1,10 +1,6 @@
 // Kalibr target YAML, checkerboard and aprilgrid corner detection.
 #include "corral/calib/target.h"
 
-#include <apriltag/apriltag.h>
-#include <apriltag/tag16h5.h>
-#include <apriltag/tag25h9.h>
-#include <apriltag/tag36h11.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -14,44 +10,16 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "corral/perception/apriltag_library.h"
+
 namespace corral {
 namespace {
 
-// A tag family's create/destroy pair, by Kalibr's tagFamily name.
-struct FamilyFunctions {
-  const char* name;
-  apriltag_family_t* (*create)();
-  void (*destroy)(apriltag_family_t*);
-};
-constexpr FamilyFunctions kFamilies[] = {
-    {"t36h11", tag36h11_create, tag36h11_destroy},
-    {"t25h9", tag25h9_create, tag25h9_destroy},
-    {"t16h5", tag16h5_create, tag16h5_destroy},
-};
-
-const FamilyFunctions* FindFamily(const std::string& name) {
-  for (const FamilyFunctions& f : kFamilies) {
-    if (name == f.name) return &f;
-  }
-  return nullptr;
+// Kalibr's tagFamily names (t36h11, t25h9, t16h5), which the library owner
+// also accepts.
+bool KalibrFamily(const std::string& name) {
+  return name.rfind("tag", 0) != 0 && AprilTagLibrary::FamilySupported(name);
 }
-
-// Owns a tag family; destroys it with its family's function.
-struct FamilyDeleter {
-  void (*destroy)(apriltag_family_t*) = nullptr;
-  void operator()(apriltag_family_t* family) const { destroy(family); }
-};
-using FamilyPtr = std::unique_ptr<apriltag_family_t, FamilyDeleter>;
-
-struct DetectorDeleter {
-  void operator()(apriltag_detector_t* detector) const { apriltag_detector_destroy(detector); }
-};
-using DetectorPtr = std::unique_ptr<apriltag_detector_t, DetectorDeleter>;
-
-struct DetectionsDeleter {
-  void operator()(zarray_t* detections) const { apriltag_detections_destroy(detections); }
-};
-using DetectionsPtr = std::unique_ptr<zarray_t, DetectionsDeleter>;
 
 }  // namespace
 
@@ -126,7 +94,7 @@ bool LoadTarget(const std::filesystem::path& path, CalibrationTarget* target, st
     if (const YAML::Node family = root["tagFamily"]) {
       if (!family.IsScalar()) return fail("tagFamily", "expected a name");
       t.tag_family = family.as<std::string>();
-      if (!FindFamily(t.tag_family)) {
+      if (!KalibrFamily(t.tag_family)) {
         return fail("tagFamily", "unsupported '" + t.tag_family + "' (t36h11, t25h9 or t16h5)");
       }
     }
@@ -181,8 +149,7 @@ std::optional<std::vector<Eigen::Vector2d>> DetectCheckerboard(const cv::Mat& gr
 }
 
 struct AprilgridDetector::Impl {
-  FamilyPtr family;  // declared first: the detector refers to it until destroyed
-  DetectorPtr detector;
+  AprilTagLibrary library;
 };
 
 bool AprilgridDetector::Options::IsValid(std::string* error) const {
@@ -204,25 +171,25 @@ std::optional<AprilgridDetector> AprilgridDetector::Create(const CalibrationTarg
     *error = "not an aprilgrid with tags, tag size and spacing";
     return std::nullopt;
   }
-  const FamilyFunctions* functions = FindFamily(target.tag_family);
-  if (!functions) {
+  if (!KalibrFamily(target.tag_family)) {
     *error = "unsupported tag family '" + target.tag_family + "' (t36h11, t25h9 or t16h5)";
     return std::nullopt;
   }
   if (!options.IsValid(error)) return std::nullopt;
-  auto impl = std::make_unique<Impl>();
-  impl->family = FamilyPtr(functions->create(), FamilyDeleter{functions->destroy});
-  if (static_cast<int64_t>(target.cols) * target.rows > impl->family->ncodes) {
+  AprilTagLibrary::Options library_options;
+  library_options.quad_decimate = options.quad_decimate;
+  library_options.refine_edges = options.refine_edges;
+  library_options.threads = options.threads;
+  library_options.deglitch = options.deglitch;
+  std::optional<AprilTagLibrary> library =
+      AprilTagLibrary::Create(target.tag_family, library_options, error);
+  if (!library) return std::nullopt;
+  if (static_cast<int64_t>(target.cols) * target.rows > library->family_codes()) {
     *error = "the grid has more tags than family " + target.tag_family + " has codes (" +
-             std::to_string(impl->family->ncodes) + ")";
+             std::to_string(library->family_codes()) + ")";
     return std::nullopt;
   }
-  impl->detector = DetectorPtr(apriltag_detector_create());
-  apriltag_detector_add_family(impl->detector.get(), impl->family.get());
-  impl->detector->quad_decimate = options.quad_decimate;
-  impl->detector->refine_edges = options.refine_edges;
-  impl->detector->nthreads = options.threads;
-  impl->detector->qtp.deglitch = options.deglitch;
+  auto impl = std::make_unique<Impl>(Impl{std::move(*library)});
   return AprilgridDetector(target, options, std::move(impl));
 }
 
@@ -235,21 +202,8 @@ AprilgridDetector::~AprilgridDetector() = default;
 
 std::vector<AprilTag> AprilgridDetector::DetectTags(const cv::Mat& gray) const {
   std::vector<AprilTag> tags;
-  if (gray.empty() || gray.type() != CV_8UC1) return tags;
-  const cv::Mat image = gray.isContinuous() ? gray : gray.clone();
-  // The library only reads the pixels.
-  image_u8_t view{image.cols, image.rows, static_cast<int32_t>(image.step[0]),
-                  const_cast<uint8_t*>(image.ptr<uint8_t>())};
-  const DetectionsPtr detections(apriltag_detector_detect(impl_->detector.get(), &view));
-  for (int i = 0; i < zarray_size(detections.get()); ++i) {
-    apriltag_detection_t* d = nullptr;
-    zarray_get(detections.get(), i, &d);
-    AprilTag tag;
-    tag.id = d->id;
-    tag.hamming = d->hamming;
-    tag.decision_margin = d->decision_margin;
-    for (int m = 0; m < 4; ++m) tag.corners_px[m] = Eigen::Vector2d(d->p[m][0], d->p[m][1]);
-    tags.push_back(tag);
+  for (const LibraryTag& t : impl_->library.Detect(gray)) {
+    tags.push_back({t.id, t.hamming, t.decision_margin, t.corners_px});
   }
   return tags;
 }
@@ -270,7 +224,7 @@ std::optional<TargetCorners> AprilgridDetector::Detect(const cv::Mat& gray) cons
   // (i, j) of the library's corner m, in Points()' row-major tag corner grid.
   constexpr int kRow[4] = {0, 0, 1, 1};
   constexpr int kCol[4] = {0, 1, 1, 0};
-  const int width = impl_->family->width_at_border;  // tag edge [bits]
+  const int width = impl_->library.family_border_bits();  // tag edge [bits]
   std::map<int, Eigen::Vector2d> corners;            // by point index
   for (const auto& [id, tag] : by_id) {
     const int row = id / target_.cols, col = id % target_.cols;

@@ -196,6 +196,12 @@ std::optional<int> RobotDirId(const std::string& name) {
 
 }  // namespace
 
+std::optional<CameraSensor> LoadSensor(const fs::path& path,
+                                       std::vector<DatasetProblem>* problems) {
+  Problems p(problems, path);
+  return ReadSensor(path, &p);
+}
+
 fs::path CameraFolder(const fs::path& dir, int robot) {
   return dir / ("robot" + std::to_string(robot)) / "mav0" / "cam0";
 }

@@ -1,2 +1,5 @@
 corral_add_test(perception camera_model LIBS opencv_core opencv_calib3d opencv_ccalib)
 corral_add_test(perception camchain LIBS opencv_core)
+corral_add_test(perception collar_detector LIBS corral::sim corral::calib opencv_core)
+corral_add_test(perception tag_detector LIBS corral::sim corral::calib opencv_imgproc opencv_imgcodecs)
+target_compile_definitions(tag_detector_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "corral/control/oracle.h"
+#include "corral/viz/video.h"
 #include "figure.h"
 
 namespace corral {
@@ -316,24 +317,6 @@ std::string Lower(std::string s) {
   return s;
 }
 
-// The `ffmpeg` executable on PATH, or empty.
-std::string FindFfmpeg() {
-  const char* env = std::getenv("PATH");
-  std::stringstream dirs(env ? env : "/usr/bin:/bin");
-  std::string dir;
-  while (std::getline(dirs, dir, ':')) {
-    const std::string candidate = (dir.empty() ? "." : dir) + "/ffmpeg";
-    if (::access(candidate.c_str(), X_OK) == 0) return candidate;
-  }
-  return "";
-}
-
-std::string ShellQuote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
 }  // namespace
 
 bool PlotTrajectories(const Scenario& scenario, const SimResult& run,
@@ -390,10 +373,6 @@ bool WriteVideo(const Scenario& scenario, const SimResult& run, const VideoOptio
   if (options.width_px < 64 || options.fps < 1 || !(options.speed > 0.0)) {
     return fail("bad video options");
   }
-  const std::string ffmpeg = FindFfmpeg();
-  if (ffmpeg.empty()) {
-    return fail("the ffmpeg executable is not on PATH: install it (sudo apt-get install ffmpeg)");
-  }
   const int width = options.width_px & ~1;
   const double unit = width / 960.0, header = 40 * unit, legend = 34 * unit;
   const View view = Fit(scenario, run, 10 * unit, header, width - 20 * unit, 1.0 * width);
@@ -402,21 +381,9 @@ bool WriteVideo(const Scenario& scenario, const SimResult& run, const VideoOptio
   const double frame_dt = run.frames[1].t - run.frames[0].t;
   const int every =
       std::max(1, static_cast<int>(std::lround(options.speed / (frame_dt * options.fps))));
-  const std::filesystem::path tmp = TempBeside(path);
-  const std::string command =
-      ShellQuote(ffmpeg) + " -y -loglevel error -f rawvideo -pix_fmt rgb24 -s " +
-      std::to_string(width) + "x" + std::to_string(height) + " -r " + std::to_string(options.fps) +
-      " -i - -c:v libx264 -pix_fmt yuv420p -movflags +faststart " + ShellQuote(tmp.string());
-  // A dying ffmpeg must fail the write, not kill this process.
-  struct sigaction ignore {
-  }, previous{};
-  ignore.sa_handler = SIG_IGN;
-  ::sigaction(SIGPIPE, &ignore, &previous);
-  FILE* pipe = ::popen(command.c_str(), "w");
-  if (!pipe) {
-    ::sigaction(SIGPIPE, &previous, nullptr);
-    return fail("cannot start ffmpeg");
-  }
+  std::optional<VideoWriter> video =
+      VideoWriter::Open(path, width, height, options.fps, VideoWriter::PixelFormat::kRgb24, error);
+  if (!video) return false;
   Surface surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height));
   Context ctx(cairo_create(surface.get()));
   cairo_t* cr = ctx.get();
@@ -448,16 +415,9 @@ bool WriteVideo(const Scenario& scenario, const SimResult& run, const VideoOptio
         px[2] = row[x] & 0xff;
       }
     }
-    written = std::fwrite(rgb.data(), 1, rgb.size(), pipe) == rgb.size();
+    written = video->Write(rgb.data());
   }
-  const int status = ::pclose(pipe);
-  ::sigaction(SIGPIPE, &previous, nullptr);
-  std::error_code ec;
-  if (!written || status != 0) {
-    std::filesystem::remove(tmp, ec);
-    return fail("ffmpeg failed (exit status " + std::to_string(status) + ")");
-  }
-  return Commit(tmp, path, error);
+  return video->Finish(error);  // fails when a frame did not reach ffmpeg
 }
 
 }  // namespace corral

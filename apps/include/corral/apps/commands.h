@@ -93,6 +93,42 @@ struct RenderCommand {
 // the same bytes.
 int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err);
 
+struct DetectCommand {
+  std::filesystem::path camera;  // a sensor.yaml or a Kalibr camchain (its cam0)
+  std::vector<std::filesystem::path> images;
+  std::optional<std::filesystem::path> team;  // team.yaml: collars, goal marker, tag family
+  int robot = -1;                   // the observer (its collar is not looked for); -1 none
+  std::string family = "tag36h11";  // without a team
+  bool json = false;
+  std::optional<std::filesystem::path> draw;  // overlay PNGs, one per image
+  // "X,Y,W,H": print the HSV range of the dominant colour in this pixel
+  // region of the one image, for a collar's `hsv:` in team.yaml.
+  std::optional<std::string> learn_colour;
+};
+
+// `corral detect`: tags (and with a team, collars and the goal marker) in
+// every image; one JSON line per image as DESIGN.md §5 lists (an unreadable
+// or refused image gets {"image", "error"}). kExitRefused when any input was
+// refused, the others are still answered.
+int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err);
+
+struct ReplayCommand {
+  std::filesystem::path dataset;  // empty: the source tree's datasets/sample
+  int robot = -1;                 // score this robot only; -1 all
+  bool json = false;
+  std::optional<std::filesystem::path> plot;   // errors and verdicts against time, PNG
+  std::optional<std::filesystem::path> video;  // camera views beside a top-down view, MP4
+  double share_delay = 0.0;                    // neighbours' detections arrive late [s]
+  bool progress = false;  // a progress bar on stderr even when it is not a terminal
+};
+
+// `corral replay`: the recorded dataset through every robot's perception,
+// estimation, closure test and controller (open loop), scored against ground
+// truth: one line (JSON line, DESIGN.md §5) per robot and a summary.
+// kExitRefused for an unusable dataset, kExitFailure when a picture could
+// not be written.
+int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err);
+
 struct ExtrinsicsCommand {
   std::filesystem::path camera;  // the robot's sensor.yaml (its T_BS is rewritten)
   std::filesystem::path target;  // Kalibr target YAML

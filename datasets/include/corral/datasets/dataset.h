@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <opencv2/core/mat.hpp>
 
 #include "corral/control/controller.h"
@@ -29,6 +30,12 @@ struct CameraSensor {
   double rate_hz = 0.0;
   // robot_from_camera (T_BS), 4x4 row-major.
   std::array<double, 16> T_BS{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+
+  Eigen::Isometry3d RobotFromCamera() const {
+    Eigen::Isometry3d t;
+    t.matrix() = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(T_BS.data());
+    return t;
+  }
 };
 
 // DIR/robot<ID>/mav0/cam0: one robot's EuRoC camera folder.
@@ -60,6 +67,11 @@ struct DatasetProblem {
 
   std::string Message() const;  // "FILE:LINE: MESSAGE"
 };
+
+// Reads one sensor.yaml; nothing, with every problem by file and line, when
+// it is unreadable or incomplete.
+std::optional<CameraSensor> LoadSensor(const std::filesystem::path& path,
+                                       std::vector<DatasetProblem>* problems);
 
 class Dataset {
  public:

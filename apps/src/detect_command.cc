@@ -1,0 +1,230 @@
+// `corral detect`: tags, collars and the goal marker in images of one camera,
+// as the JSON lines of DESIGN.md §5 and overlays; `--learn-colour` measures
+// an HSV range for the team file.
+#include <cstdio>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "corral/apps/commands.h"
+#include "corral/calib/extrinsics.h"
+#include "corral/datasets/dataset.h"
+#include "corral/perception/camchain.h"
+#include "corral/pipeline/eyes.h"
+#include "json_writer.h"
+
+namespace corral {
+namespace {
+
+// Pixels to 1e-4 px and bearings to 1e-9, finer than any detector.
+void Vector2(JsonWriter& j, const Eigen::Vector2d& v) {
+  j.BeginArray().Number(v.x(), 9).Number(v.y(), 9).EndArray();
+}
+void Vector3(JsonWriter& j, const Eigen::Vector3d& v) {
+  j.BeginArray().Number(v.x(), 10).Number(v.y(), 10).Number(v.z(), 10).EndArray();
+}
+
+std::string FrameJson(const std::string& image, const FrameDetections& frame) {
+  JsonWriter j;
+  j.BeginObject().Key("image").String(image).Key("tags").BeginArray();
+  for (const Detection& d : frame.detections) {
+    if (d.kind != Detection::Kind::kTag) continue;
+    j.BeginObject().Key("family").String(d.family).Key("id").Int(d.target);
+    j.Key("corners_px").BeginArray();
+    for (const auto& p : d.pixels) Vector2(j, p);
+    j.EndArray().Key("bearings").BeginArray();
+    for (const auto& b : d.bearings) Vector3(j, b);
+    j.EndArray().Key("decision_margin").Number(d.quality).EndObject();
+  }
+  j.EndArray().Key("collars").BeginArray();
+  for (const Detection& d : frame.detections) {
+    if (d.kind != Detection::Kind::kCollar) continue;
+    j.BeginObject().Key("robot").Int(d.target).Key("center_px");
+    Vector2(j, d.pixels[0]);
+    j.Key("bearing");
+    Vector3(j, d.bearings[0]);
+    j.Key("range").Number(d.range.value_or(NAN));
+    j.Key("range_sigma").Number(d.range_sigma.value_or(NAN)).EndObject();
+  }
+  j.EndArray();
+  for (const Detection& d : frame.detections) {
+    if (d.kind != Detection::Kind::kGoal) continue;
+    j.Key("goal").BeginObject().Key("center_px");
+    Vector2(j, d.pixels[0]);
+    j.Key("bearing");
+    Vector3(j, d.bearings[0]);
+    j.Key("range").Number(d.range.value_or(NAN)).EndObject();
+  }
+  j.EndObject();
+  return j.str();
+}
+
+std::string FrameLine(const std::string& image, const FrameDetections& frame) {
+  std::string tags, collars, goal;
+  int n_tags = 0, n_collars = 0;
+  char buf[64];
+  for (const Detection& d : frame.detections) {
+    switch (d.kind) {
+      case Detection::Kind::kTag:
+        tags += (n_tags++ ? ", " : "") + std::to_string(d.target);
+        break;
+      case Detection::Kind::kCollar:
+        std::snprintf(buf, sizeof(buf), "%srobot %d at %.2f m", n_collars++ ? ", " : "", d.target,
+                      d.range.value_or(NAN));
+        collars += buf;
+        break;
+      case Detection::Kind::kGoal:
+        std::snprintf(buf, sizeof(buf), ", the goal at %.2f m", d.range.value_or(NAN));
+        goal = buf;
+        break;
+    }
+  }
+  std::string line = image + ": " + std::to_string(n_tags) + " tag(s)";
+  if (n_tags) line += " (" + tags + ")";
+  line += ", " + std::to_string(n_collars) + " collar(s)";
+  if (n_collars) line += " (" + collars + ")";
+  return line + goal;
+}
+
+// "X,Y,W,H" in pixels.
+std::optional<cv::Rect> ParseRect(const std::string& s) {
+  int x = 0, y = 0, w = 0, h = 0;
+  char tail = 0;
+  if (std::sscanf(s.c_str(), "%d,%d,%d,%d%c", &x, &y, &w, &h, &tail) != 4) return std::nullopt;
+  if (w <= 0 || h <= 0) return std::nullopt;
+  return cv::Rect(x, y, w, h);
+}
+
+int LearnColourFromImage(const DetectCommand& command, std::ostream& out, std::ostream& err) {
+  const std::optional<cv::Rect> region = ParseRect(*command.learn_colour);
+  if (!region) {
+    err << "--learn-colour: '" << *command.learn_colour
+        << "' is not X,Y,W,H (pixels, width and height positive)\n";
+    return kExitRefused;
+  }
+  if (command.images.size() != 1) {
+    err << "--learn-colour: takes exactly one image, got " << command.images.size() << "\n";
+    return kExitRefused;
+  }
+  const std::string path = command.images[0].string();
+  const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
+  if (image.empty()) {
+    err << path << ": cannot be read as an image\n";
+    return kExitRefused;
+  }
+  std::string error;
+  const std::optional<HsvBounds> hsv = LearnColour(image, *region, {}, &error);
+  if (!hsv) {
+    err << path << ": --learn-colour " << *command.learn_colour << ": " << error << "\n";
+    return kExitFailure;
+  }
+  if (command.json) {
+    JsonWriter j;
+    j.BeginObject().Key("image").String(path).Key("hsv").BeginObject();
+    j.Key("h").BeginArray().Number(hsv->h_min).Number(hsv->h_max).EndArray();
+    j.Key("s").BeginArray().Number(hsv->s_min).Number(hsv->s_max).EndArray();
+    j.Key("v").BeginArray().Number(hsv->v_min).Number(hsv->v_max).EndArray();
+    out << j.EndObject().EndObject().str() << "\n";
+    return kExitOk;
+  }
+  char line[200];
+  std::snprintf(line, sizeof(line),
+                "hsv: {h: [%.1f, %.1f], s: [%.3f, %.3f], v: [%.3f, %.3f]}  # the collar's range "
+                "for team.yaml",
+                hsv->h_min, hsv->h_max, hsv->s_min, hsv->s_max, hsv->v_min, hsv->v_max);
+  out << line << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err) {
+  if (command.learn_colour) return LearnColourFromImage(command, out, err);
+  std::string error;
+  std::vector<NamedCamera> cameras;
+  if (!LoadCamchain(command.camera, &cameras, &error)) {
+    err << error << "\n";
+    return kExitRefused;
+  }
+  const Camera& camera = cameras.front().camera;
+  std::optional<Team> team;
+  if (command.team) {
+    std::vector<TeamDocument> docs = LoadTeams(*command.team);
+    if (docs.empty() || !docs[0].team) {
+      err << (docs.empty() ? command.team->string() + ": no team document"
+                           : docs[0].error->Message())
+          << "\n";
+      return kExitRefused;
+    }
+    team = *std::move(docs[0].team);
+    if (command.robot >= 0 && !team->Robot(command.robot)) {
+      err << command.team->string() << ": --robot " << command.robot
+          << ": no robot with this id in the team\n";
+      return kExitRefused;
+    }
+  }
+  // The mount: the sensor.yaml's T_BS, else the team file's camera of
+  // --robot, else the renderer's default; only collar ranges depend on it.
+  Eigen::Isometry3d mount = DownLookingMount(0.45, 0.0);
+  std::vector<DatasetProblem> problems;
+  if (const std::optional<CameraSensor> sensor = LoadSensor(command.camera, &problems)) {
+    mount = sensor->RobotFromCamera();
+  } else if (team && command.robot >= 0) {
+    const RobotLook* look = team->Robot(command.robot);
+    mount = DownLookingMount(look->camera_height, look->camera_yaw);
+  } else if (team) {
+    err << "note: " << command.camera.string()
+        << " has no T_BS; collar ranges assume a down-looking camera 0.45 m up\n";
+  }
+  EyesOptions options;
+  options.tags.family = command.family;
+  const std::optional<Eyes> eyes =
+      Eyes::Create(camera, mount, team ? &*team : nullptr, command.robot, options, &error);
+  if (!eyes) {
+    err << command.camera.string() << ": " << error << "\n";
+    return kExitRefused;
+  }
+  if (command.draw) {
+    std::error_code ec;
+    std::filesystem::create_directories(*command.draw, ec);
+    if (ec) {
+      err << command.draw->string() << ": cannot be created: " << ec.message() << "\n";
+      return kExitFailure;
+    }
+  }
+  int refused = 0;
+  for (const std::filesystem::path& path : command.images) {
+    const cv::Mat image = cv::imread(path.string(), cv::IMREAD_COLOR);
+    FrameDetections frame;
+    std::string collar_note;
+    if (image.empty()) {
+      error = "cannot be read as an image";
+    } else if (!eyes->See(image, Nanoseconds(0), &frame, &error, &collar_note)) {
+      error = "refused: " + error;
+    } else {
+      error.clear();
+      if (!collar_note.empty()) err << path.string() << ": no collars: " << collar_note << "\n";
+    }
+    if (!error.empty()) {
+      err << path.string() << ": " << error << "\n";
+      if (command.json) {
+        JsonWriter j;
+        j.BeginObject().Key("image").String(path.string()).Key("error").String(error).EndObject();
+        out << j.str() << "\n";
+      }
+      ++refused;
+      continue;
+    }
+    out << (command.json ? FrameJson(path.string(), frame) : FrameLine(path.string(), frame))
+        << "\n";
+    if (command.draw) {
+      const std::filesystem::path png = *command.draw / (path.stem().string() + ".png");
+      if (!cv::imwrite(png.string(), DrawDetections(image, frame))) {
+        err << png.string() << ": cannot be written\n";
+        return kExitFailure;
+      }
+    }
+  }
+  return refused ? kExitRefused : kExitOk;
+}
+
+}  // namespace corral

@@ -1,0 +1,123 @@
+// `corral replay`: the main job on a recorded dataset.
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "corral/apps/commands.h"
+#include "corral/datasets/dataset.h"
+#include "corral/pipeline/replay.h"
+#include "json_writer.h"
+#include "replay_pictures.h"
+
+namespace corral {
+namespace {
+
+void PercentilesJson(JsonWriter& j, const char* key, const Percentiles& p) {
+  j.Key(key).BeginObject().Key("median").Number(p.median).Key("p95").Number(p.p95).EndObject();
+}
+
+std::string ScoreJson(const ReplayScore& s, const ReplayReport* summary_of) {
+  JsonWriter j;
+  j.BeginObject();
+  if (summary_of) j.Key("summary").BeginObject();
+  if (!summary_of) j.Key("robot").Int(s.robot);
+  j.Key("frames").Int(s.frames);
+  PercentilesJson(j, "position_err_cm", s.position_err_cm);
+  PercentilesJson(j, "orientation_err_deg", s.orientation_err_deg);
+  j.Key("bound_coverage").Number(s.bound_coverage);
+  j.Key("closure_agreement").Number(s.closure_agreement);
+  j.Key("false_caged").Int(s.false_caged);
+  j.Key("fps").Number(s.fps);
+  PercentilesJson(j, "object_position_err_cm", s.object_position_err_cm);
+  PercentilesJson(j, "object_orientation_err_deg", s.object_orientation_err_deg);
+  j.Key("object_frames").Int(s.object_frames).Key("object_nees").Number(s.object_nees);
+  j.Key("caged_frames").Int(s.caged_frames);
+  if (summary_of) {
+    j.Key("robots").Int(static_cast<long long>(summary_of->robots.size()));
+    j.Key("duration_s").Number(summary_of->duration_s);
+    j.Key("realtime_factor").Number(summary_of->realtime_factor);
+    j.EndObject();
+  }
+  j.EndObject();
+  return j.str();
+}
+
+std::string ScoreLine(const ReplayScore& s) {
+  char line[400];
+  std::snprintf(line, sizeof(line),
+                "%-8s %6d  %7.2f %7.2f  %6.2f %6.2f  %7.2f %6.2f  %8.3f  %8.3f  %6d  %7.1f",
+                s.robot < 0 ? "all" : ("robot " + std::to_string(s.robot)).c_str(), s.frames,
+                s.position_err_cm.median, s.position_err_cm.p95, s.orientation_err_deg.median,
+                s.orientation_err_deg.p95, s.object_position_err_cm.median,
+                s.object_orientation_err_deg.median, s.bound_coverage, s.closure_agreement,
+                s.false_caged, s.fps);
+  return line;
+}
+
+}  // namespace
+
+int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err) {
+  std::filesystem::path dir = command.dataset;
+  if (dir.empty()) {
+    dir = std::filesystem::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
+    if (!std::filesystem::is_directory(dir)) dir = "datasets/sample";
+  }
+  std::vector<DatasetProblem> problems;
+  const std::optional<Dataset> dataset = Dataset::Open(dir, &problems);
+  if (!dataset) {
+    for (const DatasetProblem& p : problems) err << p.Message() << "\n";
+    err << dir.string() << ": cannot be opened; `corral dataset check` lists every problem\n";
+    return kExitRefused;
+  }
+  std::vector<TeamDocument> teams = LoadTeams(dir / "team.yaml");
+  if (teams.empty() || !teams[0].team) {
+    err << (teams.empty() ? (dir / "team.yaml").string() + ": no team document"
+                          : teams[0].error->Message())
+        << "\n";
+    return kExitRefused;
+  }
+  const Team& team = *teams[0].team;
+  if (dataset->GroundTruth().empty()) {
+    err << dir.string() << ": has no groundtruth.csv; replay scores against ground truth\n";
+    return kExitRefused;
+  }
+  ReplayOptions options;
+  if (command.robot >= 0) options.robots = {command.robot};
+  options.share_delay = command.share_delay;
+  options.keep_steps = command.plot || command.video;
+  const bool bar = command.progress || ::isatty(STDERR_FILENO);
+  const auto progress = [&](size_t done, size_t total) {
+    if (!bar) return;
+    const int width = 30, filled = static_cast<int>(width * done / std::max<size_t>(total, 1));
+    err << "\r[" << std::string(filled, '#') << std::string(width - filled, ' ') << "] " << done
+        << "/" << total << " frames" << (done == total ? "\n" : "") << std::flush;
+  };
+  std::string error;
+  const std::optional<ReplayReport> report = Replay(*dataset, team, options, progress, &error);
+  if (!report) {
+    err << error << "\n";
+    return kExitRefused;
+  }
+  if (command.json) {
+    for (const ReplayScore& s : report->robots) out << ScoreJson(s, nullptr) << "\n";
+    out << ScoreJson(report->summary, &*report) << "\n";
+  } else {
+    out << dir.string() << ": " << report->robots.size() << " robot(s), " << report->duration_s
+        << " s recorded, replayed " << report->realtime_factor << "x faster than real time\n";
+    out << "            frames  pos_cm  (p95)  ori_deg (p95)  obj_cm obj_deg  coverage  "
+           "agreement  false   fps\n";
+    for (const ReplayScore& s : report->robots) out << ScoreLine(s) << "\n";
+    out << ScoreLine(report->summary) << "\n";
+  }
+  if (command.plot && !PlotReplay(*report, options.bound_k, *command.plot, &error)) {
+    err << error << "\n";
+    return kExitFailure;
+  }
+  if (command.video && !WriteReplayVideo(*report, *dataset, team, *command.video, &error)) {
+    err << error << "\n";
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
+}  // namespace corral

@@ -1,0 +1,243 @@
+// Benchmarks of one robot's frame detection on a rendered 1024 x 768
+// omnidirectional frame (a square object with four tag36h11 tags, five
+// collared robots): BM_DetectFrame runs the tag and collar detectors as
+// `corral detect` does; BM_DetectTags the tag detector alone; beside them the
+// peer baseline BM_LibraryOnViews runs the AprilTag library's own
+// apriltag_detector_detect on the same rectified views (TagDetector::Rectify,
+// made once outside the loop). The ratios ours / library are printed after
+// the table. Arguments: the thread count (the library's nthreads and
+// OpenCV's; 1 is the one-core figure) and quad_decimate (1, the default; 2,
+// with refine_edges, the faster setting that loses small tags).
+#include <apriltag/apriltag.h>
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <numbers>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <unistd.h>
+#include <utility>
+#include <vector>
+
+#include "corral/calib/extrinsics.h"
+#include "corral/perception/collar_detector.h"
+#include "corral/perception/tag_detector.h"
+#include "corral/sim/renderer.h"
+
+namespace corral {
+namespace {
+
+constexpr int kWidth = 1024, kHeight = 768;
+constexpr double kMountHeight = 0.45;  // [m]
+const Rgb kCollars[5] = {
+    {220, 40, 40}, {40, 90, 220}, {230, 180, 30}, {40, 170, 80}, {170, 60, 200}};
+
+// The test camera: unified, xi = 1, f = 0.48 min(w, h), centred.
+Camera OmniCamera() {
+  UnifiedCamera<double>::Params p;
+  const double f = 0.48 * kHeight;
+  p << 1.0, f, f, (kWidth - 1) / 2.0, (kHeight - 1) / 2.0, 0, 0, 0, 0;
+  return {UnifiedCamera<double>(p), kWidth, kHeight};
+}
+
+// Robot 1 at the origin observes the object (0.3 m square, tags 0..3 of
+// 0.15 m) 1.1 m away and robots 2..6 at 0.9..2.5 m.
+RenderWorld BenchWorld() {
+  RenderWorld world;
+  RenderObject object;
+  object.polygon = ConvexPolygon::Regular(4, 0.15 * std::sqrt(2.0), std::numbers::pi / 4);
+  object.height = 0.25;
+  object.tag_ids = {0, 1, 2, 3};
+  object.tag_size = 0.15;
+  object.tag_margin = 0.03;
+  object.world_from_object = Pose2(1.0, 0.45, 1.2);  // two faces at about 45 deg
+  world.object = object;
+  for (int i = 0; i < 6; ++i) {
+    RenderRobot r;
+    r.id = i + 1;
+    const double a = 2 * std::numbers::pi / 6 * i + 1.2, d = i == 0 ? 0 : 0.5 + 0.4 * i;
+    r.world_from_robot = Pose2(d * std::cos(a), d * std::sin(a), a);
+    r.footprint = Footprint::Circle(0.09);
+    r.collar = i == 0 ? Rgb{128, 128, 128} : kCollars[i - 1];
+    r.robot_from_camera = DownLookingMount(kMountHeight, 0);
+    world.robots.push_back(r);
+  }
+  return world;
+}
+
+// The frame and the detectors, made once per (threads, decimate).
+struct Fixture {
+  cv::Mat image;
+  std::optional<TagDetector> tags;
+  std::optional<CollarDetector> collars;
+  std::optional<TagDetector::Rectified> rectified;
+  std::string error;  // why a part could not be made
+};
+
+const Fixture& GetFixture(const benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  const int decimate = static_cast<int>(state.range(1));
+  cv::setNumThreads(threads);
+  static std::map<std::pair<int, int>, Fixture> fixtures;
+  if (auto it = fixtures.find({threads, decimate}); it != fixtures.end()) return it->second;
+  Fixture& f = fixtures[{threads, decimate}];
+  RenderOptions render;
+  render.noise_sigma = 2;
+  render.blur_sigma = 0.7;
+  const Renderer renderer(MakeRenderCamera(OmniCamera()), render);
+  f.image = renderer.RenderRobotView(BenchWorld(), 1, 3).image;
+  TagDetector::Options tag_options;
+  tag_options.threads = threads;
+  tag_options.quad_decimate = static_cast<float>(decimate);
+  tag_options.refine_edges = decimate > 1;
+  f.tags = TagDetector::Create(OmniCamera(), tag_options, &f.error);
+  if (!f.tags) return f;
+  f.rectified = f.tags->Rectify(f.image, &f.error);
+  std::vector<CollarSpec> specs;
+  for (int i = 0; i < 5; ++i) {
+    CollarSpec s;
+    s.robot_id = i + 2;
+    s.rgb = RgbColour{kCollars[i].r, kCollars[i].g, kCollars[i].b};
+    specs.push_back(s);
+  }
+  f.collars = CollarDetector::Create(OmniCamera(), DownLookingMount(kMountHeight, 0), specs,
+                                     std::nullopt, {}, &f.error);
+  return f;
+}
+
+void Arguments(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"threads", "decimate"})->Args({1, 1})->Args({2, 1})->Args({1, 2});
+}
+
+void BM_DetectFrame(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.tags || !f.collars || !f.rectified) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  FrameDetections frame;
+  std::vector<Detection> collars;
+  std::string error;
+  for (auto _ : state) {
+    if (!f.tags->DetectFrame(f.image, std::chrono::nanoseconds(0), 1, &frame, &error) ||
+        !f.collars->Detect(f.image, &collars, &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    frame.detections.insert(frame.detections.end(), collars.begin(), collars.end());
+    benchmark::DoNotOptimize(frame.detections.data());
+  }
+  int tags = 0;
+  for (const Detection& d : frame.detections) tags += d.kind == Detection::Kind::kTag;
+  state.counters["tags"] = tags;
+  state.counters["collars"] = static_cast<double>(collars.size());
+}
+BENCHMARK(BM_DetectFrame)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
+void BM_DetectTags(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.tags || !f.rectified) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  std::optional<std::vector<Detection>> tags;
+  std::string error;
+  for (auto _ : state) {
+    tags = f.tags->Detect(f.image, &error);
+    if (!tags) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    benchmark::DoNotOptimize(tags->data());
+  }
+  state.counters["tags"] = tags ? static_cast<double>(tags->size()) : 0;
+}
+BENCHMARK(BM_DetectTags)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
+// The peer baseline: the library's detector (the same settings, the
+// detector's own) on the same views, whose remapping is not timed.
+void BM_LibraryOnViews(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.tags || !f.rectified) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  apriltag_detector_t* detector = f.tags->library().detector();
+  int raw = 0;
+  for (auto _ : state) {
+    raw = 0;
+    for (const cv::Mat& view : f.rectified->views) {
+      image_u8_t image{view.cols, view.rows, static_cast<int32_t>(view.step[0]),
+                       const_cast<uint8_t*>(view.ptr<uint8_t>())};
+      zarray_t* detections = apriltag_detector_detect(detector, &image);
+      raw += zarray_size(detections);
+      apriltag_detections_destroy(detections);
+    }
+    benchmark::DoNotOptimize(raw);
+  }
+  state.counters["views"] = static_cast<double>(f.rectified->views.size());
+  state.counters["raw_tags"] = raw;
+}
+BENCHMARK(BM_LibraryOnViews)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
+// Where the overhead goes: grey conversion and remapping into the views.
+void BM_Rectify(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.tags) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  std::string error;
+  for (auto _ : state) {
+    std::optional<TagDetector::Rectified> r = f.tags->Rectify(f.image, &error);
+    benchmark::DoNotOptimize(r);
+  }
+}
+BENCHMARK(BM_Rectify)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
+// The console table (coloured on a terminal), then ours / library for
+// each argument set.
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  RatioReporter() : ConsoleReporter(isatty(fileno(stdout)) ? OO_ColorTabular : OO_Tabular) {}
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const Run& run : runs) {
+      if (run.run_type == Run::RT_Iteration && !run.error_occurred) {
+        times_.emplace_back(run.benchmark_name(), run.GetAdjustedRealTime());
+      }
+    }
+  }
+  void Finalize() override {
+    ConsoleReporter::Finalize();
+    const std::string library = "BM_LibraryOnViews/";
+    for (const auto& [name, time] : times_) {
+      const size_t slash = name.find('/');
+      if (name.rfind(library, 0) == 0 || name.rfind("BM_Rectify/", 0) == 0) continue;
+      for (const auto& [other, library_time] : times_) {
+        if (other == library + name.substr(slash + 1)) {
+          std::printf("ratio %s / %s = %.3f\n", name.c_str(), other.c_str(), time / library_time);
+        }
+      }
+    }
+  }
+
+ private:
+  // Real time per iteration in the table's unit, in run order.
+  std::vector<std::pair<std::string, double>> times_;
+};
+
+}  // namespace
+}  // namespace corral
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  corral::RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::Shutdown();
+  return 0;
+}

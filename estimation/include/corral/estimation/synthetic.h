@@ -1,0 +1,38 @@
+// Synthetic detections from a known team and object, for the estimator's
+// tests and benchmark: the true geometry projected into every camera, with
+// Gaussian noise in each bearing's tangent plane.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "corral/control/geometry.h"
+#include "corral/estimation/estimator.h"
+
+namespace corral {
+
+struct TeamTruth {
+  std::map<int, Pose2> world_from_robot;
+  std::optional<Pose2> world_from_object;
+};
+
+struct SyntheticNoise {
+  double bearing_sigma = 0.004;  // per tangent axis [rad]
+  double range_sigma = 0.03;     // collar range [m]
+  bool ranges = true;            // report collar ranges
+  double max_range = 3.0;        // collars farther from the camera are not seen [m]
+};
+
+// What each robot of `truth` (ids in model.robots) sees at `stamp`: the
+// collar of every other robot within max_range, and the 4 corners of every
+// tag of model.object_tags whose face looks toward the camera (no occlusion
+// otherwise). Bearings b = normalize(b_true + E n), n ~ N(0, sigma^2 I_2),
+// covariance sigma^2 (I - b b^T); ranges with N(0, range_sigma^2) added.
+// rng == nullptr gives exact bearings (the covariance still says sigma).
+std::vector<FrameDetections> SimulateDetections(const TeamModel& model, const TeamTruth& truth,
+                                                Nanoseconds stamp, const SyntheticNoise& noise,
+                                                std::mt19937_64* rng);
+
+}  // namespace corral

@@ -1,0 +1,822 @@
+// TeamEstimator: closed-form initialization, a robust Ceres solve over every
+// shared bearing, gating, a plain least-squares refinement and its covariance.
+//
+// Unknowns, in robot i's frame at the reference stamp: robot_i_from_robot_j =
+// (x, y, theta) per placed neighbour j, robot_i_from_object likewise; robot i
+// is the identity (the gauge). A bearing b seen by observer o of point p (in
+// its target's frame: a collar's mid-band point or a tag corner) predicts
+//   b^ = normalize(camera_from_robot_o * robot_o_from_robot_i * robot_i_from_target * p)   (B1)
+// and its residual is W E^T b^, E = [e1 e2] an orthonormal basis of the
+// tangent plane at the observed b (E^T b = 0, so W E^T b^ ~ W * the angle
+// error for small errors), W = chol(E^T Sigma E + s_min^2 I)^-1.
+// A collar range r seen from camera centre c_o predicts |c_o,xy - t_j,xy|.   (B2)
+// Ageing (A1): an observation dt old is used as if taken at the reference
+// stamp, Sigma grown by the motion the observer and target may have made:
+//   azimuth:   dt^2 (w_o^2 + (v_o^2 + v_t^2 + (w_t r_t)^2) / d^2)
+//   elevation: dt^2 (v_o^2 + v_t^2) dh^2 / d^4
+// (d the camera-target distance, dh their height difference, r_t the point's
+// horizontal lever arm on the target). Constant velocity per entity would add
+// 3 unknowns per robot that a window of a few frames, without odometry, barely
+// observes (and doubles the problem); the windows are short (0.3 s) and the
+// robots slow, so ageing keeps the covariance honest at a fraction of the cost.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <memory>
+#include <set>
+
+#include <ceres/ceres.h>
+
+#include "corral/estimation/estimator.h"
+#include "observations.h"
+
+namespace corral {
+namespace {
+
+namespace ei = estimation_internal;
+using ei::Bearing;
+using ei::Compose;
+using ei::Inverse;
+using ei::PoseVec;
+
+template <typename T>
+using Vec3T = Eigen::Matrix<T, 3, 1>;
+
+// frame_from_body * p for a planar pose (x, y, theta) lifted to 3D.
+template <typename T>
+Vec3T<T> InFrame(const T* frame_from_body, const Eigen::Vector3d& p) {
+  const T c = ceres::cos(frame_from_body[2]), s = ceres::sin(frame_from_body[2]);
+  return Vec3T<T>(c * p.x() - s * p.y() + frame_from_body[0],
+                  s * p.x() + c * p.y() + frame_from_body[1], T(p.z()));
+}
+
+// frame_from_body^-1 * q.
+template <typename T>
+Vec3T<T> ToBody(const T* frame_from_body, const Vec3T<T>& q) {
+  const T c = ceres::cos(frame_from_body[2]), s = ceres::sin(frame_from_body[2]);
+  const T dx = q.x() - frame_from_body[0], dy = q.y() - frame_from_body[1];
+  return Vec3T<T>(c * dx + s * dy, -s * dx + c * dy, q.z());
+}
+
+// Eq. (B1).
+struct BearingModel {
+  static constexpr int kResiduals = 2;
+  Eigen::Matrix3d camera_from_robot_rotation;
+  Eigen::Vector3d camera_from_robot_translation;
+  Eigen::Vector3d point_in_target;
+  Eigen::Matrix<double, 2, 3> whitened_tangent;  // W E^T
+
+  template <typename T>
+  bool operator()(const T* robot_i_from_observer, const T* robot_i_from_target, T* r) const {
+    const Vec3T<T> in_observer =
+        ToBody(robot_i_from_observer, InFrame(robot_i_from_target, point_in_target));
+    const Vec3T<T> in_camera = camera_from_robot_rotation.cast<T>() * in_observer +
+                               camera_from_robot_translation.cast<T>();
+    const T n = in_camera.norm();
+    if (!(n > T(1e-9))) return false;
+    Eigen::Map<Eigen::Matrix<T, 2, 1>> residual(r);
+    residual = whitened_tangent.cast<T>() * (in_camera / n);
+    return true;
+  }
+};
+
+// Eq. (B2).
+struct RangeModel {
+  static constexpr int kResiduals = 1;
+  Eigen::Vector3d camera_in_robot;
+  double range = 0;   // [m]
+  double weight = 1;  // 1 / sigma [1/m]
+
+  template <typename T>
+  bool operator()(const T* robot_i_from_observer, const T* robot_i_from_target, T* r) const {
+    const Vec3T<T> c = InFrame(robot_i_from_observer, camera_in_robot);
+    const T dx = robot_i_from_target[0] - c.x(), dy = robot_i_from_target[1] - c.y();
+    const T d2 = dx * dx + dy * dy;
+    if (!(d2 > T(1e-12))) return false;
+    r[0] = (ceres::sqrt(d2) - T(range)) * T(weight);
+    return true;
+  }
+};
+
+// Robot i (the identity) is the only constant pose: as observer or as target.
+template <class Model>
+struct SelfObserver {
+  Model model;
+  template <typename T>
+  bool operator()(const T* target, T* r) const {
+    const T identity[3] = {T(0), T(0), T(0)};
+    return model(identity, target, r);
+  }
+};
+template <class Model>
+struct SelfTarget {
+  Model model;
+  template <typename T>
+  bool operator()(const T* observer, T* r) const {
+    const T identity[3] = {T(0), T(0), T(0)};
+    return model(observer, identity, r);
+  }
+};
+
+template <class Model>
+ceres::CostFunction* MakeCost(const Model& model, bool observer_is_self, bool target_is_self) {
+  constexpr int k = Model::kResiduals;
+  if (observer_is_self) {
+    return new ceres::AutoDiffCostFunction<SelfObserver<Model>, k, 3>(
+        new SelfObserver<Model>{model});
+  }
+  if (target_is_self) {
+    return new ceres::AutoDiffCostFunction<SelfTarget<Model>, k, 3>(new SelfTarget<Model>{model});
+  }
+  return new ceres::AutoDiffCostFunction<Model, k, 3, 3>(new Model(model));
+}
+
+struct State {
+  std::map<int, PoseVec> robots;  // robot_i_from_robot_j, j != i
+  std::set<int> heading_free;     // robots whose theta is estimated
+  std::optional<PoseVec> object;  // robot_i_from_object
+};
+
+// One residual: a bearing (B1) or a range (B2).
+struct Term {
+  const Bearing* bearing = nullptr;
+  bool is_range = false;
+  bool object_target = false;
+  std::unique_ptr<ceres::CostFunction> cost;
+  double chi2 = 0;  // gate on the whitened squared norm
+  bool inlier = true;
+  ceres::ResidualBlockId id = nullptr;
+};
+
+// One detection as its observer sees it in its own frame: a collar ray meets
+// the collar's height plane (or uses the range) -> the seen robot's position;
+// a tag's corner rays meet their heights and a 2D Procrustes fit gives the
+// object's pose.
+struct View {
+  static constexpr int kMaxRays = 4;
+  const Bearing* first = nullptr;  // its bearings are first[0 .. count)
+  int count = 0;
+  std::optional<Eigen::Vector2d> collar;        // observer_from_robot position
+  std::optional<PoseVec> observer_from_object;  // tags
+  // For Agreement: the rays in the observer's frame, the points they aim at
+  // in the target's.
+  Eigen::Vector3d origin;
+  std::array<Eigen::Vector3d, kMaxRays> direction;
+  std::array<Eigen::Vector3d, kMaxRays> point;
+  const Bearing& b() const { return *first; }
+};
+
+std::vector<View> LocalViews(const TeamModel& model, const std::vector<Bearing>& bearings) {
+  std::vector<View> views;
+  for (size_t k = 0; k < bearings.size();) {
+    View v;
+    v.first = &bearings[k];
+    while (k + v.count < bearings.size() && v.count < View::kMaxRays &&
+           bearings[k + v.count].group == v.first->group) {
+      ++v.count;
+    }
+    k += v.count;
+    for (int c = 0; c < v.count; ++c) {
+      const ei::Ray ray = ei::RayInFrame(model, v.first[c], PoseVec::Zero());
+      v.origin = ray.origin;
+      v.direction[c] = ray.direction;
+      v.point[c] = ei::PointInTarget(model, v.first[c]);
+    }
+    const Bearing& b = v.b();
+    if (b.kind == Detection::Kind::kCollar) {
+      v.collar = ei::CollarAxis({v.origin, v.direction[0]},
+                                model.robots.at(b.target).collar_height, b.range);
+    } else {
+      std::vector<Eigen::Vector2d> in_object, in_observer;
+      for (int c = 0; c < v.count; ++c) {
+        if (const auto p = ei::AtHeight({v.origin, v.direction[c]}, v.point[c].z())) {
+          in_object.push_back(v.point[c].head<2>());
+          in_observer.push_back(p->head<2>());
+        }
+      }
+      v.observer_from_object = ei::Procrustes(in_object, in_observer);
+    }
+    views.push_back(v);
+  }
+  return views;
+}
+
+// How well a detection agrees with a placement, in [0, 1]: the mean over its
+// rays of 1 - (m / distance)^2, m [m] the ray's miss distance from the point
+// it predicts; 0 when any ray misses by more than `distance` or points away.
+// A truncated quadratic: a count of agreeing detections that prefers the ones
+// that agree closely, so coincidences lose ties to the truth.
+double Agreement(const View& v, const PoseVec& robot_i_from_observer,
+                 const PoseVec& robot_i_from_target, double distance) {
+  // observer_from_target, planar.
+  const PoseVec rel = Compose(Inverse(robot_i_from_observer), robot_i_from_target);
+  const double c = std::cos(rel.z()), s = std::sin(rel.z());
+  double sum = 0;
+  for (int k = 0; k < v.count; ++k) {
+    const Eigen::Vector3d& p = v.point[k];
+    const Eigen::Vector3d to =
+        Eigen::Vector3d(c * p.x() - s * p.y() + rel.x(), s * p.x() + c * p.y() + rel.y(), p.z()) -
+        v.origin;
+    const double along = to.dot(v.direction[k]);
+    const double miss2 = (to - along * v.direction[k]).squaredNorm() / (distance * distance);
+    if (!(along > 0) || !(miss2 <= 1)) return 0;
+    sum += 1 - miss2;
+  }
+  return sum / v.count;
+}
+
+// Closed-form seeds by local search on agreement: the score of a placement is
+// the number of detections whose observer has a full pose and whose target is
+// placed that agree with it (Agreement). Each step makes the move that gains the
+// most: an entity (robot j or the object) goes to one of its candidate poses,
+// built from one detection and the others' current poses: a full observer
+// sees j's collar (position only; headings then from each of j's own views of
+// a placed entity), both see each other (full relative pose from the two
+// bearings' azimuths), j sees the object's tags (full pose); the object from
+// every full observer's view of it. Robot i is fixed at the origin. Each move
+// strictly raises the total agreement, so the search ends; it places the best
+// supported entity first and later moves a seed that an early wrong detection
+// misled, once every detection can vote. Ties go to full poses.
+State Seed(int self_id, const TeamModel& model, const std::vector<View>& views,
+           const EstimatorOptions& options, const TeamEstimate* previous) {
+  const double dist = options.consensus_distance;
+  State state;
+  auto full_pose = [&](int robot) -> std::optional<PoseVec> {
+    if (robot == self_id) return PoseVec::Zero();
+    if (!state.heading_free.count(robot)) return std::nullopt;
+    return state.robots.at(robot);
+  };
+  auto position = [&](int robot) -> std::optional<Eigen::Vector2d> {
+    if (robot == self_id) return Eigen::Vector2d::Zero();
+    const auto it = state.robots.find(robot);
+    if (it == state.robots.end()) return std::nullopt;
+    return it->second.head<2>();
+  };
+  auto robot_score = [&](int k, const PoseVec& pose, bool full) {
+    double score = 0;
+    for (const View& v : views) {
+      const Bearing& b = v.b();
+      if (b.observer == k && full) {
+        if (b.kind == Detection::Kind::kTag) {
+          if (state.object) score += Agreement(v, pose, *state.object, dist);
+        } else if (const auto p = position(b.target)) {
+          score += Agreement(v, pose, PoseVec(p->x(), p->y(), 0), dist);
+        }
+      } else if (b.kind == Detection::Kind::kCollar && b.target == k) {
+        if (const auto o = full_pose(b.observer)) score += Agreement(v, *o, pose, dist);
+      }
+    }
+    return score;
+  };
+  auto object_score = [&](const PoseVec& pose) {
+    double score = 0;
+    for (const View& v : views) {
+      if (v.b().kind != Detection::Kind::kTag) continue;
+      if (const auto o = full_pose(v.b().observer)) score += Agreement(v, *o, pose, dist);
+    }
+    return score;
+  };
+  // Candidates of robot k: (pose, full).
+  auto robot_candidates = [&](int k) {
+    std::vector<Eigen::Vector2d> positions;
+    std::vector<std::pair<PoseVec, bool>> out;
+    if (const auto p = position(k)) positions.push_back(*p);
+    for (const View& v : views) {
+      const Bearing& b = v.b();
+      if (b.kind == Detection::Kind::kCollar && b.target == k && v.collar) {
+        const auto o = full_pose(b.observer);
+        if (!o) continue;
+        positions.push_back(Compose(*o, PoseVec(v.collar->x(), v.collar->y(), 0)).head<2>());
+        for (const View& w : views) {
+          if (w.b().observer != k || w.b().target != b.observer || !w.collar) continue;
+          // The heading that turns k's view of o onto the direction k -> o.
+          const double theta = WrapAngle(std::atan2(-v.collar->y(), -v.collar->x()) -
+                                         std::atan2(w.collar->y(), w.collar->x()));
+          out.push_back({Compose(*o, PoseVec(v.collar->x(), v.collar->y(), theta)), true});
+        }
+      } else if (b.observer == k && v.observer_from_object && state.object) {
+        out.push_back({Compose(*state.object, Inverse(*v.observer_from_object)), true});
+      }
+    }
+    double held = 0;  // an unobserved heading: the current or the previous one
+    if (const auto it = state.robots.find(k); it != state.robots.end()) {
+      held = it->second.z();
+    } else if (previous) {
+      if (const NeighbourEstimate* n = previous->Find(k)) held = n->estimate.robot.pose.theta;
+    }
+    for (const Eigen::Vector2d& p : positions) {
+      out.push_back({PoseVec(p.x(), p.y(), held), false});
+      for (const View& v : views) {
+        if (v.b().observer != k) continue;
+        std::optional<Eigen::Vector2d> in_k, in_i;
+        if (v.observer_from_object && state.object) {
+          in_k = v.observer_from_object->head<2>();
+          in_i = state.object->head<2>();
+        } else if (v.collar) {
+          in_k = *v.collar;
+          in_i = position(v.b().target);
+        }
+        if (!in_k || !in_i || in_k->norm() < 0.05 || (*in_i - p).norm() < 0.05) continue;
+        const Eigen::Vector2d to = *in_i - p;
+        out.push_back(
+            {PoseVec(p.x(), p.y(),
+                     WrapAngle(std::atan2(to.y(), to.x()) - std::atan2(in_k->y(), in_k->x()))),
+             true});
+      }
+    }
+    return out;
+  };
+
+  constexpr double kMinGain = 1e-9;
+  struct Move {
+    double gain = 0;
+    bool full = false;
+    bool is_object = false;
+    int robot = 0;
+    PoseVec pose = PoseVec::Zero();
+  };
+  // Every move that raises the agreement, from the current state.
+  auto moves = [&] {
+    std::vector<Move> out;
+    const double object_now = state.object ? object_score(*state.object) : 0;
+    for (const View& v : views) {
+      if (!v.observer_from_object) continue;
+      if (const auto o = full_pose(v.b().observer)) {
+        const PoseVec c = Compose(*o, *v.observer_from_object);
+        const double gain = object_score(c) - object_now;
+        if (gain > kMinGain) out.push_back({gain, true, true, 0, c});
+      }
+    }
+    for (const auto& [k, model_robot] : model.robots) {
+      if (k == self_id) continue;
+      const auto it = state.robots.find(k);
+      const bool was_full = state.heading_free.count(k) > 0;
+      const double now = it == state.robots.end() ? 0 : robot_score(k, it->second, was_full);
+      for (const auto& [c, f] : robot_candidates(k)) {
+        const double gain = robot_score(k, c, f) - now;
+        if (gain > kMinGain) out.push_back({gain, f, false, k, c});
+      }
+    }
+    // The largest gain first; ties to full poses, then to the order found.
+    std::stable_sort(out.begin(), out.end(), [](const Move& x, const Move& y) {
+      return x.gain != y.gain ? x.gain > y.gain : x.full > y.full;
+    });
+    return out;
+  };
+  auto apply = [&](const Move& m) {
+    if (m.is_object) {
+      state.object = m.pose;
+      return;
+    }
+    state.robots[m.robot] = m.pose;
+    if (m.full) {
+      state.heading_free.insert(m.robot);
+    } else {
+      state.heading_free.erase(m.robot);
+    }
+  };
+  // Steepest ascent; each move raises the total, so it ends.
+  auto climb = [&] {
+    for (size_t step = 0; step < 4 * (model.robots.size() + 1); ++step) {
+      const std::vector<Move> m = moves();
+      if (m.empty()) break;
+      apply(m.front());
+    }
+  };
+  // The agreement of the state (each detection counted from both ends), and
+  // whether every detection agrees.
+  auto total = [&](bool* all_agree) {
+    double sum = state.object ? object_score(*state.object) : 0;
+    for (const auto& [k, p] : state.robots) sum += robot_score(k, p, state.heading_free.count(k));
+    *all_agree = true;
+    for (const View& v : views) {
+      const Bearing& b = v.b();
+      const auto o = full_pose(b.observer);
+      const std::optional<PoseVec> t =
+          b.kind == Detection::Kind::kTag ? state.object
+          : position(b.target)            ? std::optional<PoseVec>(PoseVec(
+                                     position(b.target)->x(), position(b.target)->y(), 0))
+                                          : std::nullopt;
+      if (!o || !t || Agreement(v, *o, *t, dist) <= 0) *all_agree = false;
+    }
+    return sum;
+  };
+
+  // A wrong first placement can steer every later one into a wrong but
+  // self-consistent configuration, so the climb starts from each of the
+  // first moves in turn and keeps the end with the most agreement; an end
+  // every detection agrees with cannot be beaten by a count.
+  const std::vector<Move> first = moves();
+  State best;
+  double best_total = -1;
+  for (size_t k = 0; k < first.size() && k < static_cast<size_t>(options.max_seeds); ++k) {
+    state = State();
+    apply(first[k]);
+    climb();
+    bool all_agree = false;
+    const double t = total(&all_agree);
+    if (t > best_total) {
+      best_total = t;
+      best = state;
+    }
+    if (all_agree) break;
+  }
+  return best;
+}
+
+PoseVec ToVec(const Pose2& p) { return PoseVec(p.t.x(), p.t.y(), p.theta); }
+
+// Eq. (A1), and the whitening of eq. (B1).
+std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
+                            const std::vector<Bearing>& bearings, const State& state,
+                            Nanoseconds now, const EstimatorOptions& options,
+                            EstimatorSummary* summary) {
+  std::vector<Term> terms;
+  auto pose_of = [&](int robot) -> std::optional<PoseVec> {
+    if (robot == self_id) return PoseVec::Zero();
+    const auto it = state.robots.find(robot);
+    if (it == state.robots.end()) return std::nullopt;
+    return it->second;
+  };
+  for (const Bearing& b : bearings) {
+    const bool object_target = b.kind == Detection::Kind::kTag;
+    const bool observer_placed = b.observer == self_id || state.heading_free.count(b.observer);
+    const std::optional<PoseVec> target = object_target ? state.object : pose_of(b.target);
+    if (!observer_placed || !target) {
+      ++summary->unplaced;
+      continue;
+    }
+    const TeamModel::RobotModel& observer = model.robots.at(b.observer);
+    const Eigen::Vector3d point_in_target = ei::PointInTarget(model, b);
+    const ei::Ray ray = ei::RayInFrame(model, b, *pose_of(b.observer));
+    const Eigen::Vector3d point =
+        Eigen::Vector3d((*target)(0), (*target)(1), 0) +
+        Eigen::AngleAxisd((*target)(2), Eigen::Vector3d::UnitZ()) * point_in_target;
+    const double d = std::max((point - ray.origin).norm(), 0.05);
+    const double dh = point.z() - ray.origin.z();
+    const double dt = std::max(0.0, ToSeconds(now - b.stamp));
+    const double v_o = options.robot_speed_sigma, w_o = options.robot_turn_rate_sigma;
+    const double v_t = object_target ? options.object_speed_sigma : options.robot_speed_sigma;
+    const double wr_t =
+        object_target ? options.object_turn_rate_sigma * point_in_target.head<2>().norm() : 0.0;
+    const double az2 = dt * dt * (w_o * w_o + (v_o * v_o + v_t * v_t + wr_t * wr_t) / (d * d));
+    const double el2 = dt * dt * (v_o * v_o + v_t * v_t) * dh * dh / (d * d * d * d);
+
+    const Eigen::Vector3d& u = b.bearing;
+    const Eigen::Vector3d vertical = observer.robot_from_camera.linear().transpose().col(2);
+    Eigen::Matrix3d covariance = b.covariance;
+    const Eigen::Vector3d across = vertical.cross(u);
+    if (across.norm() > 1e-6) {
+      const Eigen::Vector3d azimuth = across.normalized();
+      const Eigen::Vector3d elevation = u.cross(azimuth);
+      covariance += az2 * azimuth * azimuth.transpose() + el2 * elevation * elevation.transpose();
+    } else {
+      covariance += (az2 + el2) * (Eigen::Matrix3d::Identity() - u * u.transpose());
+    }
+    const Eigen::Vector3d helper =
+        std::abs(u.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    Eigen::Matrix<double, 3, 2> tangent;
+    tangent.col(0) = u.cross(helper).normalized();
+    tangent.col(1) = u.cross(tangent.col(0));
+    const Eigen::Matrix2d sigma2 =
+        tangent.transpose() * covariance * tangent +
+        options.min_bearing_sigma * options.min_bearing_sigma * Eigen::Matrix2d::Identity();
+    const Eigen::LLT<Eigen::Matrix2d> llt(sigma2);
+    if (llt.info() != Eigen::Success || !(llt.matrixL()(0, 0) > 0) ||
+        !(llt.matrixL()(1, 1) > 1e-12)) {
+      ++summary->rejected_invalid;
+      continue;
+    }
+    const Eigen::Matrix2d whiten =
+        llt.matrixL().solve(Eigen::Matrix2d::Identity());  // L^-1: W^T W = Sigma2^-1
+
+    const Eigen::Isometry3d camera_from_robot = observer.robot_from_camera.inverse();
+    const bool observer_is_self = b.observer == self_id;
+    const bool target_is_self = !object_target && b.target == self_id;
+    BearingModel bm{camera_from_robot.linear(), camera_from_robot.translation(), point_in_target,
+                    whiten * tangent.transpose()};
+    Term term;
+    term.bearing = &b;
+    term.object_target = object_target;
+    term.cost.reset(MakeCost(bm, observer_is_self, target_is_self));
+    term.chi2 = options.outlier_chi2;
+    terms.push_back(std::move(term));
+
+    if (!object_target && b.range && options.collar_range_residuals) {
+      const double sigma =
+          std::sqrt(*b.range_sigma * *b.range_sigma + dt * dt * (v_o * v_o + v_t * v_t));
+      RangeModel rm{observer.robot_from_camera.translation(), *b.range, 1.0 / sigma};
+      Term range;
+      range.bearing = &b;
+      range.is_range = true;
+      range.cost.reset(MakeCost(rm, observer_is_self, target_is_self));
+      range.chi2 = ei::RangeChi2(options);
+      terms.push_back(std::move(range));
+    }
+  }
+  return terms;
+}
+
+// The parameter blocks of one term, in the cost function's order.
+std::vector<double*> BlocksOf(int self_id, const Term& t, State* state) {
+  std::vector<double*> blocks;
+  if (t.bearing->observer != self_id)
+    blocks.push_back(state->robots.at(t.bearing->observer).data());
+  if (t.object_target) {
+    blocks.push_back(state->object->data());
+  } else if (t.bearing->target != self_id) {
+    blocks.push_back(state->robots.at(t.bearing->target).data());
+  }
+  return blocks;
+}
+
+ceres::Problem::Options ProblemOptions() {
+  ceres::Problem::Options o;
+  o.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  o.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  o.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  o.enable_fast_removal = false;
+  return o;
+}
+
+// Adds the inlier terms; robots whose heading is not estimated keep theta.
+void Build(int self_id, std::vector<Term>* terms, State* state, ceres::LossFunction* loss,
+           ceres::Manifold* fixed_heading, ceres::Problem* problem) {
+  for (Term& t : *terms) {
+    if (!t.inlier) continue;
+    t.id = problem->AddResidualBlock(t.cost.get(), loss, BlocksOf(self_id, t, state));
+  }
+  for (auto& [k, p] : state->robots) {
+    if (problem->HasParameterBlock(p.data()) && !state->heading_free.count(k)) {
+      problem->SetManifold(p.data(), fixed_heading);
+    }
+  }
+}
+
+int RunSolver(int max_iterations, ceres::Problem* problem, double* initial, double* final) {
+  ceres::Solver::Options o;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.max_num_iterations = max_iterations;
+  o.function_tolerance = 1e-10;
+  o.gradient_tolerance = 1e-12;
+  o.parameter_tolerance = 1e-10;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  o.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary s;
+  ceres::Solve(o, problem, &s);
+  if (initial) *initial = s.initial_cost;
+  *final = s.final_cost;
+  return s.num_successful_steps + s.num_unsuccessful_steps;
+}
+
+std::unique_ptr<ceres::LossFunction> MakeLoss(const EstimatorOptions& o) {
+  switch (o.loss) {
+    case RobustLoss::kHuber:
+      return std::make_unique<ceres::HuberLoss>(o.loss_scale);
+    case RobustLoss::kCauchy:
+      return std::make_unique<ceres::CauchyLoss>(o.loss_scale);
+    case RobustLoss::kTrivial:
+      break;
+  }
+  return nullptr;
+}
+
+double Cost(ceres::Problem* problem) {
+  double cost = 0;
+  problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+  return cost;
+}
+
+}  // namespace
+
+TeamEstimator::TeamEstimator(int self_id, TeamModel model, EstimatorOptions options)
+    : self_id_(self_id), model_(std::move(model)), options_(std::move(options)) {
+  std::string error;
+  CHECK(model_.IsValid(&error)) << "TeamEstimator: model: " << error;
+  CHECK(options_.IsValid(&error)) << "TeamEstimator: options: " << error;
+  CHECK(model_.robots.count(self_id_)) << "TeamEstimator: robot " << self_id_ << " not in model";
+}
+
+void TeamEstimator::Add(const FrameDetections& frame) {
+  for (FrameDetections& f : buffer_) {
+    if (f.observer == frame.observer && f.stamp == frame.stamp) {
+      f = frame;
+      return;
+    }
+  }
+  buffer_.push_back(frame);
+}
+
+void TeamEstimator::Reset() {
+  buffer_.clear();
+  previous_.reset();
+}
+
+TeamEstimate TeamEstimator::Update(Nanoseconds now, const std::vector<FrameDetections>& frames) {
+  for (const FrameDetections& f : frames) Add(f);
+  return Solve(now);
+}
+
+TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
+  TeamEstimate out;
+  out.stamp = now;
+  out.self.robot = {self_id_, Pose2(), model_.robots.at(self_id_).footprint};
+  out.self.stamp = now;
+  EstimatorSummary& summary = out.summary;
+
+  const std::vector<Bearing> bearings =
+      ei::SelectBearings(model_, buffer_, now, options_, &summary);
+  // Stale frames never become fresh; future ones were refused and counted.
+  std::erase_if(buffer_, [&](const FrameDetections& f) {
+    return f.stamp < now - options_.window || f.stamp > now;
+  });
+
+  const TeamEstimate* previous = previous_ && options_.warm_start &&
+                                         now - previous_->stamp <= options_.max_warm_start_age &&
+                                         now >= previous_->stamp
+                                     ? &*previous_
+                                     : nullptr;
+  const std::vector<View> views = LocalViews(model_, bearings);
+  State state = Seed(self_id_, model_, views, options_, previous);
+  std::vector<Term> terms = MakeTerms(self_id_, model_, bearings, state, now, options_, &summary);
+
+  ceres::SubsetManifold fixed_heading(3, {2});
+  const std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options_);
+  auto problem = std::make_unique<ceres::Problem>(ProblemOptions());
+  Build(self_id_, &terms, &state, loss.get(), &fixed_heading, problem.get());
+
+  // Warm start: the previous estimate as a second seed, kept when its robust
+  // cost is lower (it is in robot i's frame of the previous stamp; the seed
+  // only has to land in the right basin).
+  if (previous && problem->NumResidualBlocks() > 0) {
+    State warm = state;
+    for (auto& [k, p] : warm.robots) {
+      if (const NeighbourEstimate* n = previous->Find(k)) p = ToVec(n->estimate.robot.pose);
+    }
+    if (warm.object && previous->object) {
+      *warm.object = PoseVec(previous->object->position.x(), previous->object->position.y(),
+                             previous->object->theta);
+    }
+    const State scratch = state;
+    const double scratch_cost = Cost(problem.get());
+    for (auto& [k, p] : state.robots) p = warm.robots.at(k);
+    if (state.object) *state.object = *warm.object;
+    if (Cost(problem.get()) < scratch_cost) {
+      summary.warm_started = true;
+    } else {
+      for (auto& [k, p] : state.robots) p = scratch.robots.at(k);
+      if (state.object) *state.object = *scratch.object;
+    }
+  }
+
+  if (problem->NumResidualBlocks() > 0) {
+    summary.iterations += RunSolver(options_.max_iterations, problem.get(), &summary.initial_cost,
+                                    &summary.final_cost);
+    // Gate on the whitened squared norm, without the loss.
+    for (Term& t : terms) {
+      double cost = 0;
+      problem->EvaluateResidualBlock(t.id, false, &cost, nullptr, nullptr);
+      if (!(2 * cost <= t.chi2)) {
+        t.inlier = false;
+        ++summary.rejected_outliers;
+      }
+    }
+  }
+
+  // What the inliers still place: a robot that made no inlier bearing has
+  // no heading information; an entity in no inlier term is not estimated.
+  std::set<int> involved, observing;
+  bool object_seen = false;
+  for (const Term& t : terms) {
+    if (!t.inlier) continue;
+    if (!t.is_range && t.bearing->observer != self_id_) observing.insert(t.bearing->observer);
+    involved.insert(t.bearing->observer);
+    if (t.object_target) {
+      object_seen = true;
+    } else {
+      involved.insert(t.bearing->target);
+    }
+  }
+  for (auto it = state.robots.begin(); it != state.robots.end();) {
+    if (!observing.count(it->first)) state.heading_free.erase(it->first);
+    it = involved.count(it->first) ? std::next(it) : state.robots.erase(it);
+  }
+  if (!object_seen) state.object.reset();
+  for (Term& t : terms) {
+    // Terms whose observer lost its heading cannot be used either.
+    if (t.inlier && t.bearing->observer != self_id_ &&
+        !state.heading_free.count(t.bearing->observer)) {
+      t.inlier = false;
+      ++summary.unplaced;
+    }
+  }
+
+  const bool any = std::any_of(terms.begin(), terms.end(), [](const Term& t) { return t.inlier; });
+  if (any) {
+    problem = std::make_unique<ceres::Problem>(ProblemOptions());
+    ceres::LossFunction* final_loss = options_.refine_after_gating ? nullptr : loss.get();
+    Build(self_id_, &terms, &state, final_loss, &fixed_heading, problem.get());
+    summary.iterations +=
+        RunSolver(options_.max_iterations, problem.get(), nullptr, &summary.final_cost);
+  }
+  for (const Term& t : terms) {
+    if (!t.inlier) continue;
+    (t.is_range ? summary.used_ranges : summary.used_bearings)++;
+  }
+
+  // Covariance of every pose block (ambient 3x3; a held heading gets zero).
+  std::map<const double*, Eigen::Matrix3d> covariance;
+  if (any && options_.compute_covariance) {
+    std::vector<const double*> blocks;
+    for (auto& [k, p] : state.robots) {
+      if (problem->HasParameterBlock(p.data())) blocks.push_back(p.data());
+    }
+    if (state.object && problem->HasParameterBlock(state.object->data())) {
+      blocks.push_back(state.object->data());
+    }
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.num_threads = 1;
+    ceres::Covariance cov(co);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    for (const double* b : blocks) pairs.push_back({b, b});
+    summary.covariance_ok = cov.Compute(pairs, problem.get());
+    if (summary.covariance_ok) {
+      for (const double* b : blocks) {
+        Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c;
+        cov.GetCovarianceBlock(b, b, c.data());
+        covariance[b] = c;
+      }
+    } else {
+      summary.message = "covariance: rank deficient (some pose is not observed)";
+    }
+  }
+  const double kUniformAngleVariance = M_PI * M_PI / 3;
+  auto covariance_of = [&](const double* block, bool heading) {
+    const auto it = covariance.find(block);
+    Eigen::Matrix3d c =
+        it != covariance.end()
+            ? it->second
+            : Eigen::Vector3d(1, 1, kUniformAngleVariance).asDiagonal().toDenseMatrix();
+    if (!heading) {
+      c.row(2).setZero();
+      c.col(2).setZero();
+      c(2, 2) = kUniformAngleVariance;
+    }
+    return c;
+  };
+
+  // Stamps of the newest inlier measurement per entity.
+  std::map<int, Nanoseconds> robot_stamp;
+  std::map<int, int> group_corners;
+  Nanoseconds object_stamp{0}, theta_stamp{0};
+  bool theta_seen = false;
+  for (const Term& t : terms) {
+    if (!t.inlier) continue;
+    const Bearing& b = *t.bearing;
+    robot_stamp[b.observer] = std::max(robot_stamp[b.observer], b.stamp);
+    if (t.object_target) {
+      object_stamp = std::max(object_stamp, b.stamp);
+      if (++group_corners[b.group] >= 2) {
+        theta_stamp = std::max(theta_stamp, b.stamp);
+        theta_seen = true;
+      }
+    } else {
+      robot_stamp[b.target] = std::max(robot_stamp[b.target], b.stamp);
+    }
+  }
+
+  for (auto& [k, p] : state.robots) {
+    if (!problem->HasParameterBlock(p.data())) continue;
+    NeighbourEstimate n;
+    n.heading_observed = state.heading_free.count(k) > 0;
+    n.estimate.robot = {k, Pose2(p.x(), p.y(), WrapAngle(p.z())), model_.robots.at(k).footprint};
+    n.estimate.covariance = covariance_of(p.data(), n.heading_observed);
+    n.estimate.stamp = robot_stamp[k];
+    out.neighbours.push_back(n);
+  }
+  if (state.object && problem->HasParameterBlock(state.object->data())) {
+    const PoseVec& o = *state.object;
+    ObjectEstimate e;
+    e.position = o.head<2>();
+    e.theta = WrapAngle(o.z());
+    out.object_covariance = covariance_of(o.data(), true);
+    e.position_covariance = out.object_covariance.topLeftCorner<2, 2>();
+    e.sigma_theta = std::sqrt(out.object_covariance(2, 2));
+    e.stamp = object_stamp;
+    e.theta_stamp = theta_seen                       ? theta_stamp
+                    : previous_ && previous_->object ? previous_->object->theta_stamp
+                                                     : Nanoseconds{0};
+    out.object = e;
+    out.object_fresh = true;
+  } else if (previous_ && previous_->object) {
+    out.object = previous_->object;
+    out.object_covariance = previous_->object_covariance;
+    out.object_fresh = false;
+  }
+  previous_ = out;
+  return out;
+}
+
+}  // namespace corral

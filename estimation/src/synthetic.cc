@@ -1,0 +1,84 @@
+// Synthetic detections: the true geometry projected into every camera.
+#include "corral/estimation/synthetic.h"
+
+#include <cmath>
+
+namespace corral {
+namespace {
+
+Eigen::Isometry3d Lift(const Pose2& p) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::AngleAxisd(p.theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.translation() = Eigen::Vector3d(p.t.x(), p.t.y(), 0);
+  return t;
+}
+
+void AddBearing(const Eigen::Vector3d& point_in_camera, const SyntheticNoise& noise,
+                std::mt19937_64* rng, Detection* d) {
+  Eigen::Vector3d b = point_in_camera.normalized();
+  if (rng) {
+    std::normal_distribution<double> n(0.0, noise.bearing_sigma);
+    const Eigen::Vector3d helper =
+        std::abs(b.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d e1 = b.cross(helper).normalized(), e2 = b.cross(e1);
+    b = (b + n(*rng) * e1 + n(*rng) * e2).normalized();
+  }
+  d->bearings.push_back(b);
+  d->bearing_covariances.push_back(noise.bearing_sigma * noise.bearing_sigma *
+                                   (Eigen::Matrix3d::Identity() - b * b.transpose()));
+}
+
+}  // namespace
+
+std::vector<FrameDetections> SimulateDetections(const TeamModel& model, const TeamTruth& truth,
+                                                Nanoseconds stamp, const SyntheticNoise& noise,
+                                                std::mt19937_64* rng) {
+  std::vector<FrameDetections> frames;
+  for (const auto& [id, world_from_robot] : truth.world_from_robot) {
+    const TeamModel::RobotModel& robot = model.robots.at(id);
+    const Eigen::Isometry3d world_from_camera = Lift(world_from_robot) * robot.robot_from_camera;
+    const Eigen::Isometry3d camera_from_world = world_from_camera.inverse();
+    const Eigen::Vector3d centre = world_from_camera.translation();
+    FrameDetections frame;
+    frame.stamp = stamp;
+    frame.observer = id;
+    for (const auto& [other, world_from_other] : truth.world_from_robot) {
+      if (other == id) continue;
+      const Eigen::Vector3d collar(world_from_other.t.x(), world_from_other.t.y(),
+                                   model.robots.at(other).collar_height);
+      const double range = (collar - centre).head<2>().norm();
+      if (range > noise.max_range) continue;
+      Detection d;
+      d.kind = Detection::Kind::kCollar;
+      d.target = other;
+      AddBearing(camera_from_world * collar, noise, rng, &d);
+      if (noise.ranges) {
+        std::normal_distribution<double> n(0.0, noise.range_sigma);
+        d.range = range + (rng ? n(*rng) : 0.0);
+        d.range_sigma = noise.range_sigma;
+      }
+      frame.detections.push_back(d);
+    }
+    if (truth.world_from_object) {
+      const Eigen::Isometry3d world_from_object = Lift(*truth.world_from_object);
+      for (const auto& [tag, corners] : model.object_tags) {
+        std::array<Eigen::Vector3d, 4> w;
+        for (int c = 0; c < 4; ++c) w[c] = world_from_object * corners[c];
+        // Outward face normal: tag x (corner 0 -> 1) cross tag up (0 -> 3).
+        const Eigen::Vector3d normal = (w[1] - w[0]).cross(w[3] - w[0]);
+        const Eigen::Vector3d middle = (w[0] + w[1] + w[2] + w[3]) / 4;
+        if (!(normal.dot(centre - middle) > 0)) continue;
+        Detection d;
+        d.kind = Detection::Kind::kTag;
+        d.target = tag;
+        d.family = "tag36h11";
+        for (int c = 0; c < 4; ++c) AddBearing(camera_from_world * w[c], noise, rng, &d);
+        frame.detections.push_back(d);
+      }
+    }
+    frames.push_back(frame);
+  }
+  return frames;
+}
+
+}  // namespace corral

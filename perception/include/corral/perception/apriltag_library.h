@@ -1,0 +1,93 @@
+// A move-only owner of the AprilTag 3 library's detector and tag family
+// (apriltag_detector_create/destroy, tagXXX_create/destroy), shared by the
+// omnidirectional tag detector and calib's aprilgrid detector.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <memory>
+#include <opencv2/core/mat.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+// The library's types, declared here so that its headers stay private.
+struct apriltag_detector;
+struct apriltag_family;
+
+namespace corral {
+
+// One tag as apriltag_detector_detect reports it.
+struct LibraryTag {
+  int id = 0;
+  int hamming = 0;             // bits corrected
+  double decision_margin = 0;  // decoding confidence [grey levels]
+  // apriltag_detection_t::p [pixel], in the library's convention: the
+  // centre of pixel (u, v) at (u + 0.5, v + 0.5). Counter-clockwise from the
+  // bottom-left corner of the upright tag.
+  std::array<Eigen::Vector2d, 4> corners_px;
+  Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // apriltag_detection_t::c, same convention
+};
+
+class AprilTagLibrary {
+ public:
+  // The library's apriltag_detector_t fields of the same names.
+  struct Options {
+    float quad_decimate = 1;  // 1: quads found at full resolution
+    float quad_sigma = 0;     // Gaussian blur before quad detection [pixel]
+    bool refine_edges = true;
+    int threads = 1;  // nthreads
+    double decode_sharpening = 0.25;
+    // qtp.deglitch: a 3x3 closing of the thresholded image, for targets
+    // whose squares touch the tag corners (Kalibr's aprilgrid).
+    bool deglitch = false;
+    // bits_corrected of apriltag_detector_add_family_bits: codes up to this
+    // far from a family code decode; 0..3 (more costs much memory).
+    int max_hamming = 2;
+
+    bool IsValid(std::string* error) const;
+  };
+
+  // Whether the family is supported: tag36h11, tag25h9 or tag16h5, also
+  // spelled as Kalibr does (t36h11, t25h9, t16h5).
+  static bool FamilySupported(std::string_view family);
+
+  // Nothing, with the reason in *error, for an unsupported family or
+  // invalid options.
+  static std::optional<AprilTagLibrary> Create(std::string_view family, const Options& options,
+                                               std::string* error);
+  AprilTagLibrary(AprilTagLibrary&&) noexcept;
+  AprilTagLibrary& operator=(AprilTagLibrary&&) noexcept;
+  ~AprilTagLibrary();
+
+  // The library's name of the family, e.g. "tag36h11".
+  const std::string& family_name() const { return family_name_; }
+  int family_codes() const;       // ids 0..family_codes() - 1
+  int family_border_bits() const;  // width_at_border: the black square's edge [bits]
+
+  // Every tag of the family the library finds in an 8-bit grayscale image
+  // (CV_8UC1, any row step), unfiltered, in the library's order; nothing for
+  // an empty image or another type.
+  std::vector<LibraryTag> Detect(const cv::Mat& gray) const;
+
+  // The library's detector, for callers that run apriltag_detector_detect
+  // themselves (benchmarks). Owned by this object.
+  apriltag_detector* detector() const { return detector_.get(); }
+
+ private:
+  struct FamilyDeleter {
+    void (*destroy)(apriltag_family*);
+    void operator()(apriltag_family* family) const;
+  };
+  struct DetectorDeleter {
+    void operator()(apriltag_detector* detector) const;
+  };
+  AprilTagLibrary() = default;
+  std::string family_name_;
+  // Declared first: the detector refers to the family until destroyed.
+  std::unique_ptr<apriltag_family, FamilyDeleter> family_;
+  std::unique_ptr<apriltag_detector, DetectorDeleter> detector_;
+};
+
+}  // namespace corral

@@ -1,0 +1,158 @@
+// AprilTag detection in omnidirectional (and pinhole) images: the image is
+// resampled into virtual perspective views around the horizon, where tags
+// look as the library expects (straight edges), and the tags found there are
+// mapped back to original-image pixels and to unit bearings in the camera
+// frame with covariance.
+#pragma once
+
+#include <Eigen/Core>
+#include <chrono>
+#include <opencv2/core/mat.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "corral/perception/apriltag_library.h"
+#include "corral/perception/camera_model.h"
+#include "corral/perception/detection.h"
+
+namespace corral {
+
+// A virtual pinhole view of the camera: view pixel (u, v) (its centre at
+// (u, v)) looks along cam_from_view * ((u - cu) / fu, (v - cv) / fv, 1).
+struct TagView {
+  Eigen::Matrix3d cam_from_view = Eigen::Matrix3d::Identity();  // rotation
+  double fu = 0, fv = 0, cu = 0, cv = 0;                         // [pixel]
+  int width = 0, height = 0;                                     // [pixel]
+};
+
+// Finds AprilTags in the images of one camera. Construction precomputes the
+// remap tables of the views, so a detector is made once per camera and
+// reused for every frame. Detect is const but not reentrant: the library's
+// detector keeps scratch state, so use one detector per thread.
+class TagDetector {
+ public:
+  struct Options {
+    // AprilTag family of the tags: tag36h11, tag25h9 or tag16h5.
+    std::string family = "tag36h11";
+    // Tags decoded with less confidence are dropped: the library's decision
+    // margin [grey levels], and that margin over the tag's contrast (its
+    // white ring minus its black border, measured in the image it was found
+    // in) [1], which unlike the margin does not fall with exposure. Rendered
+    // tags give 0.45..0.9 (0.3 under a 1.5 px blur), the real photos of
+    // apriltag-testdata 0.46..0.9; the margin falls to 5 at an exposure gain
+    // of 0.05. A tag whose contrast cannot be measured (its ring leaves the
+    // image) is judged by the margin alone.
+    double min_decision_margin = 3;
+    double min_relative_margin = 0.2;
+    int max_hamming = 2;  // bits the library may correct (0..3)
+
+    // Views. rectify = false, or a pinhole camera without distortion, runs
+    // the library on the image itself. A pinhole camera with distortion gets
+    // one undistorted view with its own intrinsics. Other cameras get
+    // view_count perspective views whose axes point view_tilt_deg below the
+    // plane orthogonal to the optical axis (the horizon of a down-looking
+    // camera; below = toward the optical axis) at azimuths 360 / view_count
+    // apart; neighbours overlap by view_horizontal_fov_deg - 360 /
+    // view_count, which should exceed the largest tag's angular size.
+    bool rectify = true;
+    int view_count = 8;
+    double view_horizontal_fov_deg = 60;
+    double view_vertical_fov_deg = 56;
+    double view_tilt_deg = 22;
+    // Also a view along the optical axis of this field of view [deg] (0:
+    // none), for tags straight ahead of a forward-looking fisheye.
+    double axis_view_fov_deg = 0;
+    // The views' focal length relative to the camera's finest angular
+    // resolution over each view [1]: 1 keeps every original pixel's detail.
+    double view_resolution = 1.0;
+
+    // The library's settings (AprilTagLibrary::Options). Full-resolution
+    // quads without edge refinement (the library's own test settings) find
+    // every tag of the real photos, the 15 px ones too; quad_decimate 2 with
+    // refine_edges halves the time but loses small and noisy tags.
+    float quad_decimate = 1;
+    float quad_sigma = 0;
+    bool refine_edges = false;
+    double decode_sharpening = 0.25;
+    int threads = 1;  // the library's nthreads
+
+    // Refine the corners with cv::cornerSubPix in the original image (at
+    // most 2..4 px half-window, below one tag bit); a corner that moves
+    // farther than max_refine_px keeps the library's position.
+    bool refine_corners = false;
+    double max_refine_px = 1.0;  // [pixel]
+
+    // Standard deviation of a corner in the image it was found in (the view,
+    // or the original image when refined or detected directly) [pixel],
+    // propagated to the bearing covariance.
+    double pixel_sigma = 0.5;
+
+    bool IsValid(std::string* error) const;
+  };
+
+  // Nothing, with the reason in *error, when the options are invalid or the
+  // camera has no size or invalid parameters.
+  static std::optional<TagDetector> Create(const Camera& camera, const Options& options,
+                                           std::string* error);
+  TagDetector(TagDetector&&) noexcept;
+  TagDetector& operator=(TagDetector&&) noexcept;
+  ~TagDetector();
+
+  const Camera& camera() const { return camera_; }
+  const Options& options() const { return options_; }
+  // The views the library runs on; empty when it runs on the image itself.
+  const std::vector<TagView>& views() const { return views_; }
+  const AprilTagLibrary& library() const { return library_; }
+
+  // The tags of the family in an 8-bit image of the camera's size (CV_8UC1
+  // grey, CV_8UC3 BGR or CV_8UC4 BGRA), sorted by id then by the first
+  // corner's pixel: kind kTag, family, target = id, the 4 corners in the
+  // library's order (counter-clockwise as a person sees the tag, from the
+  // bottom-left corner of the upright tag) as original-image pixels with the
+  // centre of pixel (u, v) at (u, v) (the library's p minus 0.5), their unit
+  // bearings in the camera frame, rank-2 bearing covariances [rad^2] from
+  // pixel_sigma, and quality = decision margin. A tag seen in two views is
+  // reported once, from the view whose axis is nearer the tag's centre.
+  // Nothing, with the reason in *error, for an empty image, another type or
+  // another size.
+  std::optional<std::vector<Detection>> Detect(const cv::Mat& image, std::string* error) const;
+
+  // Detect into a frame: sets its stamp and observer and replaces its tag
+  // detections, keeping those of other kinds. False, with the reason in
+  // *error and the frame unchanged, when Detect fails.
+  bool DetectFrame(const cv::Mat& image, std::chrono::nanoseconds stamp, int observer,
+                   FrameDetections* frame, std::string* error) const;
+
+  // The grey image and its views (the library's inputs), in views() order;
+  // the views are empty when the library runs on the image itself. Nothing,
+  // with the reason in *error, for an image Detect refuses.
+  struct Rectified {
+    cv::Mat gray;
+    std::vector<cv::Mat> views;
+  };
+  std::optional<Rectified> Rectify(const cv::Mat& image, std::string* error) const;
+
+ private:
+  struct Tables {  // cv::remap's fixed-point maps of a view (CV_16SC2, CV_16UC1)
+    cv::Mat map1, map2;
+  };
+  TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
+              std::vector<TagView> views, std::vector<Tables> tables);
+  Camera camera_;
+  Options options_;
+  AprilTagLibrary library_;
+  std::vector<TagView> views_;
+  std::vector<Tables> tables_;  // remap maps, one per view
+};
+
+// The covariance [rad^2] of the unit bearing of a pixel with isotropic
+// standard deviation pixel_sigma [pixel], given the Jacobian d_px_d_p of the
+// pixel with respect to the 3D point at the bearing (any camera's Project at
+// the unit bearing): sigma^2 T A^-1 A^-T T^T with T an orthonormal basis of
+// the plane orthogonal to the bearing and A = d_px_d_p T. Rank 2, zero along
+// the bearing. Precondition: A invertible.
+Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
+                                  const Eigen::Matrix<double, 2, 3>& d_px_d_p, double pixel_sigma);
+
+}  // namespace corral

@@ -1,0 +1,122 @@
+// The AprilTag 3 library's detector and families behind a move-only owner.
+#include "corral/perception/apriltag_library.h"
+
+#include <apriltag/apriltag.h>
+#include <apriltag/tag16h5.h>
+#include <apriltag/tag25h9.h>
+#include <apriltag/tag36h11.h>
+
+namespace corral {
+namespace {
+
+// A family's create/destroy pair by its library and Kalibr names.
+struct FamilyFunctions {
+  const char* name;
+  const char* kalibr_name;
+  apriltag_family_t* (*create)();
+  void (*destroy)(apriltag_family_t*);
+};
+constexpr FamilyFunctions kFamilies[] = {
+    {"tag36h11", "t36h11", tag36h11_create, tag36h11_destroy},
+    {"tag25h9", "t25h9", tag25h9_create, tag25h9_destroy},
+    {"tag16h5", "t16h5", tag16h5_create, tag16h5_destroy},
+};
+
+const FamilyFunctions* FindFamily(std::string_view name) {
+  for (const FamilyFunctions& f : kFamilies) {
+    if (name == f.name || name == f.kalibr_name) return &f;
+  }
+  return nullptr;
+}
+
+struct DetectionsDeleter {
+  void operator()(zarray_t* detections) const { apriltag_detections_destroy(detections); }
+};
+
+}  // namespace
+
+void AprilTagLibrary::FamilyDeleter::operator()(apriltag_family* family) const { destroy(family); }
+
+void AprilTagLibrary::DetectorDeleter::operator()(apriltag_detector* detector) const {
+  apriltag_detector_destroy(detector);
+}
+
+bool AprilTagLibrary::Options::IsValid(std::string* error) const {
+  if (!(quad_decimate >= 1) || !(quad_sigma >= 0) || threads < 1 || !(decode_sharpening >= 0) ||
+      max_hamming < 0 || max_hamming > 3) {
+    *error =
+        "need quad_decimate >= 1, quad_sigma >= 0, threads >= 1, decode_sharpening >= 0 and "
+        "max_hamming in 0..3";
+    return false;
+  }
+  return true;
+}
+
+bool AprilTagLibrary::FamilySupported(std::string_view family) {
+  return FindFamily(family) != nullptr;
+}
+
+std::optional<AprilTagLibrary> AprilTagLibrary::Create(std::string_view family,
+                                                       const Options& options,
+                                                       std::string* error) {
+  const FamilyFunctions* functions = FindFamily(family);
+  if (!functions) {
+    *error = "unsupported tag family '" + std::string(family) + "' (tag36h11, tag25h9 or tag16h5)";
+    return std::nullopt;
+  }
+  if (!options.IsValid(error)) return std::nullopt;
+  AprilTagLibrary library;
+  library.family_name_ = functions->name;
+  library.family_ = {functions->create(), FamilyDeleter{functions->destroy}};
+  library.detector_.reset(apriltag_detector_create());
+  apriltag_detector_t* d = library.detector_.get();
+  apriltag_detector_add_family_bits(d, library.family_.get(), options.max_hamming);
+  d->quad_decimate = options.quad_decimate;
+  d->quad_sigma = options.quad_sigma;
+  d->refine_edges = options.refine_edges;
+  d->nthreads = options.threads;
+  d->decode_sharpening = options.decode_sharpening;
+  d->qtp.deglitch = options.deglitch;
+  return library;
+}
+
+AprilTagLibrary::AprilTagLibrary(AprilTagLibrary&&) noexcept = default;
+// Not defaulted: that would free the old family before the old detector,
+// whose destroy still reads the family's decode table.
+AprilTagLibrary& AprilTagLibrary::operator=(AprilTagLibrary&& other) noexcept {
+  if (this == &other) return *this;
+  detector_.reset();
+  family_ = std::move(other.family_);
+  detector_ = std::move(other.detector_);
+  family_name_ = std::move(other.family_name_);
+  return *this;
+}
+AprilTagLibrary::~AprilTagLibrary() = default;
+
+int AprilTagLibrary::family_codes() const { return static_cast<int>(family_->ncodes); }
+
+int AprilTagLibrary::family_border_bits() const { return family_->width_at_border; }
+
+std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray) const {
+  std::vector<LibraryTag> tags;
+  if (gray.empty() || gray.type() != CV_8UC1) return tags;
+  // The library only reads the pixels; rows may be padded (step).
+  image_u8_t image{gray.cols, gray.rows, static_cast<int32_t>(gray.step[0]),
+                   const_cast<uint8_t*>(gray.ptr<uint8_t>())};
+  const std::unique_ptr<zarray_t, DetectionsDeleter> detections(
+      apriltag_detector_detect(detector_.get(), &image));
+  tags.reserve(zarray_size(detections.get()));
+  for (int i = 0; i < zarray_size(detections.get()); ++i) {
+    apriltag_detection_t* d = nullptr;
+    zarray_get(detections.get(), i, &d);
+    LibraryTag& tag = tags.emplace_back();
+    tag.id = d->id;
+    tag.hamming = d->hamming;
+    tag.decision_margin = d->decision_margin;
+    for (int m = 0; m < 4; ++m) tag.corners_px[m] = Eigen::Vector2d(d->p[m][0], d->p[m][1]);
+    tag.centre_px = Eigen::Vector2d(d->c[0], d->c[1]);
+  }
+  return tags;
+}
+
+}  // namespace corral

@@ -1,0 +1,871 @@
+// Colour-collar and goal-marker detection: per-pixel hue/saturation
+// classification inside the elevation annulus where targets can appear,
+// run-based connected components, and a band (or disc) appearance model
+// against range for the range, the checks and the bearing correction.
+#include "corral/perception/collar_detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <numeric>
+#include <utility>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace corral {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kRadToDeg = 180.0 / kPi;
+
+std::string Format(const char* fmt, double a, double b = 0, double c = 0) {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), fmt, a, b, c);
+  return buf;
+}
+
+bool Fail(std::string* error, std::string message) {
+  if (error) *error = std::move(message);
+  return false;
+}
+
+std::nullopt_t FailNone(std::string* error, std::string message) {
+  Fail(error, std::move(message));
+  return std::nullopt;
+}
+
+// Signed hue difference a - b wrapped into (-180, 180] [deg].
+double HueDiff(double a, double b) {
+  double d = std::fmod(a - b, 360.0);
+  if (d > 180) d -= 360;
+  if (d <= -180) d += 360;
+  return d;
+}
+
+double WrapHue(double h) {
+  h = std::fmod(h, 360.0);
+  return h < 0 ? h + 360 : h;
+}
+
+// Hue [deg] of 8-bit channels with max mx, min mn, mx > mn.
+inline float Hue(int r, int g, int b, int mx, int mn) {
+  const float d = static_cast<float>(mx - mn);
+  float h;
+  if (mx == r) {
+    h = 60.f * static_cast<float>(g - b) / d;
+    if (h < 0) h += 360.f;
+  } else if (mx == g) {
+    h = 120.f + 60.f * static_cast<float>(b - r) / d;
+  } else {
+    h = 240.f + 60.f * static_cast<float>(r - g) / d;
+  }
+  return h;
+}
+
+bool ColourFromSpec(const std::optional<RgbColour>& rgb, const std::optional<HsvBounds>& hsv,
+                    const CollarDetector::Options& o, const std::string& what, HsvBounds* bounds,
+                    std::string* error) {
+  if (hsv) {
+    std::string why;
+    if (!hsv->IsValid(&why)) return Fail(error, what + ": hsv: " + why);
+    *bounds = *hsv;
+    return true;
+  }
+  if (!rgb) return Fail(error, what + ": needs a colour (rgb and/or hsv)");
+  for (const int c : {rgb->r, rgb->g, rgb->b}) {
+    if (c < 0 || c > 255) return Fail(error, what + ": rgb: channels must lie in [0, 255]");
+  }
+  const Eigen::Vector3d ref = RgbToHsv(*rgb);
+  if (ref[1] < o.min_saturation) {
+    return Fail(error, what + Format(": rgb has saturation %.2f < min_saturation %.2f; hue "
+                                     "segmentation needs a saturated colour",
+                                     ref[1], o.min_saturation));
+  }
+  bounds->h_min = WrapHue(ref[0] - o.hue_tolerance);
+  bounds->h_max = WrapHue(ref[0] + o.hue_tolerance);
+  bounds->s_min = std::max(o.min_saturation, o.saturation_fraction * ref[1]);
+  bounds->s_max = 1;
+  bounds->v_min = o.min_value;
+  bounds->v_max = 1;
+  return true;
+}
+
+// Solid-angle-weighted moments of a set of unit bearings.
+struct Moments {
+  double weight = 0;                                  // total solid angle [sr]
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();      // sum of w b
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();  // sum of w b b^T
+  int pixels = 0;
+  Eigen::Vector2d px_sum = Eigen::Vector2d::Zero();
+
+  void Add(const Moments& o) {
+    weight += o.weight;
+    sum += o.sum;
+    scatter += o.scatter;
+    pixels += o.pixels;
+    px_sum += o.px_sum;
+  }
+};
+
+// What a blob's moments say, in the levelled frame (robot axes at the camera
+// centre): the mean direction's depression below the horizontal and azimuth,
+// and the angular standard deviations along the horizontal (tangential) and
+// across it (elevation) [rad].
+struct Appearance {
+  double depression = 0;
+  double azimuth = 0;
+  double sigma_t = 0;
+  double sigma_e = 0;
+  double solid_angle = 0;  // [sr]
+};
+
+Appearance Describe(const Moments& m, const Eigen::Matrix3d& level_from_cam) {
+  Appearance a;
+  const Eigen::Vector3d mean = level_from_cam * (m.sum / m.weight);
+  const Eigen::Matrix3d cov = level_from_cam * (m.scatter / m.weight) * level_from_cam.transpose() -
+                              mean * mean.transpose();
+  const double horiz = std::hypot(mean.x(), mean.y());
+  a.depression = std::atan2(-mean.z(), horiz);
+  a.azimuth = std::atan2(mean.y(), mean.x());
+  const Eigen::Vector3d u = mean.normalized();
+  const Eigen::Vector3d t(-std::sin(a.azimuth), std::cos(a.azimuth), 0);
+  const Eigen::Vector3d e = t.cross(u).normalized();
+  a.sigma_t = std::sqrt(std::max(0.0, t.dot(cov * t)));
+  a.sigma_e = std::sqrt(std::max(0.0, e.dot(cov * e)));
+  a.solid_angle = m.weight;
+  return a;
+}
+
+// The predicted appearance of a target at axis (or centre) range R, from
+// samples of its visible surface in the levelled frame (camera centre at the
+// origin, target along +x).
+struct Target {
+  Detection::Kind kind = Detection::Kind::kCollar;
+  int id = 0;
+  HsvBounds bounds;
+  double hue_centre = 0;
+  double z0 = 0, z1 = 0, radius = 0;  // collars: band and body; goal: disc radius
+  double height = 0;                  // camera centre above the floor [m]
+  // Table of the appearance against range, ranges increasing.
+  std::vector<double> ranges;
+  std::vector<Appearance> table;
+
+  // z of the point the bearing is corrected to, relative to the camera [m].
+  double AimDz() const { return kind == Detection::Kind::kGoal ? -height : (z0 + z1) / 2 - height; }
+
+  Appearance Predict(double range) const {
+    Moments m;
+    auto add = [&](const Eigen::Vector3d& p, double w) {
+      const double n = p.norm();
+      const Eigen::Vector3d b = p / n;
+      m.weight += w;
+      m.sum += w * b;
+      m.scatter += w * b * b.transpose();
+    };
+    if (kind == Detection::Kind::kCollar) {
+      // Cylinder side: P = (R - r cos phi, r sin phi, z - h), visible for
+      // cos phi > r / R; dOmega = r (R cos phi - r) / |P|^3 dphi dz.
+      constexpr int kPhi = 40, kZ = 8;
+      const double phi_max = std::acos(std::clamp(radius / range, -1.0, 1.0));
+      const double dphi = 2 * phi_max / kPhi, dz = (z1 - z0) / kZ;
+      for (int i = 0; i < kPhi; ++i) {
+        const double phi = -phi_max + (i + 0.5) * dphi;
+        const double c = std::cos(phi), s = std::sin(phi);
+        for (int j = 0; j < kZ; ++j) {
+          const Eigen::Vector3d p(range - radius * c, radius * s, z0 + (j + 0.5) * dz - height);
+          const double n = p.norm();
+          add(p, radius * (range * c - radius) / (n * n * n) * dphi * dz);
+        }
+      }
+    } else {
+      // Disc on the floor: dOmega = h / |P|^3 dA, dA = rho drho dalpha.
+      constexpr int kRho = 16, kAlpha = 48;
+      const double drho = radius / kRho, dalpha = 2 * kPi / kAlpha;
+      for (int i = 0; i < kRho; ++i) {
+        const double rho = (i + 0.5) * drho;
+        for (int j = 0; j < kAlpha; ++j) {
+          const double al = (j + 0.5) * dalpha;
+          const Eigen::Vector3d p(range + rho * std::cos(al), rho * std::sin(al), -height);
+          const double n = p.norm();
+          add(p, height / (n * n * n) * rho * drho * dalpha);
+        }
+      }
+    }
+    return Describe(m, Eigen::Matrix3d::Identity());
+  }
+
+  // The range whose predicted depression equals `depression`; nullopt
+  // outside the table. Depression falls as the range grows.
+  std::optional<double> RangeFor(double depression) const {
+    const size_t n = table.size();
+    if (!(depression <= table.front().depression && depression >= table.back().depression)) {
+      return std::nullopt;
+    }
+    size_t hi = 1;
+    while (hi + 1 < n && table[hi].depression > depression) ++hi;
+    double r0 = ranges[hi - 1], r1 = ranges[hi];
+    double d0 = table[hi - 1].depression, d1 = table[hi].depression;
+    double r = r0 + (depression - d0) / (d1 - d0) * (r1 - r0);
+    // Two secant steps on the model itself: the table is only a bracket.
+    for (int it = 0; it < 2; ++it) {
+      const double d = Predict(r).depression;
+      if (std::abs(d - depression) < 1e-9) break;
+      if ((d - depression) * (d0 - depression) > 0) {
+        r0 = r;
+        d0 = d;
+      } else {
+        r1 = r;
+        d1 = d;
+      }
+      r = r0 + (depression - d0) / (d1 - d0) * (r1 - r0);
+    }
+    return r;
+  }
+};
+
+struct PixelRay {
+  float x, y, z;  // unit bearing, camera frame
+  float w;        // solid angle [sr]
+};
+
+struct Run {
+  int y, x0, x1;  // x1 inclusive, ROI coordinates
+  int label;      // target index
+};
+
+// Whether every pixel of a CV_8UC3 image has B = G = R; stops at the first
+// coloured pixel, so a colour frame costs a few rows at most.
+bool GreyOnly(const cv::Mat& bgr) {
+  for (int y = 0; y < bgr.rows; ++y) {
+    const uint8_t* row = bgr.ptr<uint8_t>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      if (row[3 * x] != row[3 * x + 1] || row[3 * x] != row[3 * x + 2]) return false;
+    }
+  }
+  return true;
+}
+
+int FindRoot(std::vector<int>& parent, int i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
+  }
+  return i;
+}
+
+}  // namespace
+
+bool HsvBounds::Contains(double h, double s, double v) const {
+  if (s < s_min || s > s_max || v < v_min || v > v_max) return false;
+  return h_min <= h_max ? (h >= h_min && h <= h_max) : (h >= h_min || h <= h_max);
+}
+
+bool HsvBounds::IsValid(std::string* error) const {
+  for (const double x : {h_min, h_max, s_min, s_max, v_min, v_max}) {
+    if (!std::isfinite(x)) return Fail(error, "every bound must be finite");
+  }
+  if (h_min < 0 || h_min > 360 || h_max < 0 || h_max > 360) {
+    return Fail(error, "hue bounds must lie in [0, 360] degrees");
+  }
+  if (h_min == h_max) return Fail(error, "h_min == h_max: an empty hue range");
+  if (!(s_min >= 0 && s_min <= s_max && s_max <= 1)) {
+    return Fail(error, "needs 0 <= s_min <= s_max <= 1");
+  }
+  if (!(v_min >= 0 && v_min <= v_max && v_max <= 1)) {
+    return Fail(error, "needs 0 <= v_min <= v_max <= 1");
+  }
+  return true;
+}
+
+double HsvBounds::HueCentre() const {
+  const double span = h_min <= h_max ? h_max - h_min : h_max + 360 - h_min;
+  return WrapHue(h_min + span / 2);
+}
+
+Eigen::Vector3d RgbToHsv(const RgbColour& c) {
+  const int mx = std::max({c.r, c.g, c.b}), mn = std::min({c.r, c.g, c.b});
+  const double h = mx > mn ? Hue(c.r, c.g, c.b, mx, mn) : 0.0;
+  return {h, mx > 0 ? (mx - mn) / static_cast<double>(mx) : 0.0, mx / 255.0};
+}
+
+std::string CollarDetectorSummary::BriefReport() const {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf),
+                "%d collars, %d goals from %d blobs (%d candidate px, %d merged; rejected: %d "
+                "elevation, %d size, %d shape, %d duplicate)",
+                collars, goals, blobs, candidate_pixels, merged, rejected_elevation, rejected_size,
+                rejected_shape, duplicates);
+  return buf;
+}
+
+bool CollarDetector::Options::IsValid(std::string* error) const {
+  const double values[] = {
+      hue_tolerance,   saturation_fraction, min_saturation,  min_value,        min_range,
+      max_range,       min_area_ratio,      max_area_ratio,  min_height_ratio, max_height_ratio,
+      max_width_ratio, merge_width_factor,  centre_sigma_px, blur_allowance_px};
+  for (const double v : values) {
+    if (!std::isfinite(v)) return Fail(error, "options: every value must be finite");
+  }
+  if (!(hue_tolerance > 0 && hue_tolerance < 90)) {
+    return Fail(error, "options: hue_tolerance must lie in (0, 90) degrees");
+  }
+  if (!(saturation_fraction >= 0 && saturation_fraction <= 1)) {
+    return Fail(error, "options: saturation_fraction must lie in [0, 1]");
+  }
+  if (!(min_saturation > 0 && min_saturation < 1)) {
+    return Fail(error, "options: min_saturation must lie in (0, 1)");
+  }
+  if (!(min_value >= 0 && min_value < 1)) return Fail(error, "options: min_value in [0, 1)");
+  if (!(min_range > 0 && min_range < max_range)) {
+    return Fail(error, "options: needs 0 < min_range < max_range [m]");
+  }
+  if (min_pixels < 1) return Fail(error, "options: min_pixels must be >= 1");
+  if (smoothing_px < 0 || smoothing_px > 5) {
+    return Fail(error, "options: smoothing_px must lie in [0, 5] [px]");
+  }
+  if (!(blur_allowance_px >= 0)) return Fail(error, "options: blur_allowance_px must be >= 0");
+  if (!(min_area_ratio >= 0 && min_area_ratio < max_area_ratio)) {
+    return Fail(error, "options: needs 0 <= min_area_ratio < max_area_ratio");
+  }
+  if (!(min_height_ratio >= 0 && min_height_ratio < max_height_ratio)) {
+    return Fail(error, "options: needs 0 <= min_height_ratio < max_height_ratio");
+  }
+  if (!(max_width_ratio > 0)) return Fail(error, "options: max_width_ratio must be > 0");
+  if (!(merge_width_factor >= 0)) return Fail(error, "options: merge_width_factor must be >= 0");
+  if (!(centre_sigma_px > 0)) return Fail(error, "options: centre_sigma_px must be > 0 [px]");
+  return true;
+}
+
+struct CollarDetector::Impl {
+  Camera camera;
+  Eigen::Matrix3d level_from_cam;  // rotation of T_BS
+  Options options;
+  std::vector<Target> targets;     // collars in spec order, then the goal
+  cv::Rect roi;                    // bounding box of the elevation mask
+  std::vector<PixelRay> rays;      // per ROI pixel; w = 0 outside the mask
+  float s_floor = 1, v_floor = 1;  // loosest saturation and value over the ranges
+};
+
+CollarDetector::CollarDetector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+CollarDetector::~CollarDetector() = default;
+CollarDetector::CollarDetector(CollarDetector&&) noexcept = default;
+CollarDetector& CollarDetector::operator=(CollarDetector&&) noexcept = default;
+
+std::vector<HsvBounds> CollarDetector::Ranges() const {
+  std::vector<HsvBounds> out;
+  for (const Target& t : impl_->targets) out.push_back(t.bounds);
+  return out;
+}
+
+std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
+                                                     const Eigen::Isometry3d& robot_from_camera,
+                                                     std::vector<CollarSpec> collars,
+                                                     std::optional<GoalSpec> goal,
+                                                     const Options& options, std::string* error) {
+  std::string why;
+  if (!options.IsValid(&why)) return FailNone(error, why);
+  if (camera.width <= 0 || camera.height <= 0) {
+    return FailNone(error, "camera: needs its image size (width, height > 0)");
+  }
+  if (!ParamsValid(camera.model, &why)) return FailNone(error, "camera: " + why);
+  const Eigen::Matrix4d m = robot_from_camera.matrix();
+  const Eigen::Matrix3d rot = robot_from_camera.linear();
+  if (!m.allFinite() || !(rot.transpose() * rot).isIdentity(1e-6) ||
+      !(std::abs(rot.determinant() - 1) < 1e-6)) {
+    return FailNone(error, "robot_from_camera: must be a finite rigid transform");
+  }
+  const double height = robot_from_camera.translation().z();
+  if (!(height > 0)) {
+    return FailNone(error, "robot_from_camera: the camera must be above the floor (z > 0)");
+  }
+  if (collars.empty() && !goal) {
+    return FailNone(error, "nothing to detect: no collar and no goal spec");
+  }
+
+  auto impl = std::make_unique<Impl>();
+  impl->camera = camera;
+  impl->level_from_cam = rot;
+  impl->options = options;
+  for (size_t i = 0; i < collars.size(); ++i) {
+    const CollarSpec& c = collars[i];
+    const std::string what = "collar of robot " + std::to_string(c.robot_id);
+    for (size_t j = 0; j < i; ++j) {
+      if (collars[j].robot_id == c.robot_id) {
+        return FailNone(error, what + ": robot id given twice");
+      }
+    }
+    if (!std::isfinite(c.z0) || !std::isfinite(c.z1) || !std::isfinite(c.body_radius)) {
+      return FailNone(error, what + ": z0, z1 and body_radius must be finite");
+    }
+    if (!(c.z0 >= 0 && c.z0 < c.z1)) {
+      return FailNone(error, what + ": needs 0 <= z0 < z1 [m]");
+    }
+    if (!(c.body_radius > 0)) return FailNone(error, what + ": body_radius must be > 0 [m]");
+    if (!(c.z1 < height)) {
+      return FailNone(error, what + Format(": the band top z1 = %.3f m must lie below the camera "
+                                           "(%.3f m above the floor)",
+                                           c.z1, height));
+    }
+    Target t;
+    t.kind = Detection::Kind::kCollar;
+    t.id = c.robot_id;
+    if (!ColourFromSpec(c.rgb, c.hsv, options, what, &t.bounds, error)) return std::nullopt;
+    t.z0 = c.z0;
+    t.z1 = c.z1;
+    t.radius = c.body_radius;
+    impl->targets.push_back(t);
+  }
+  if (goal) {
+    if (!std::isfinite(goal->radius) || !(goal->radius > 0)) {
+      return FailNone(error, "goal: radius must be finite and > 0 [m]");
+    }
+    Target t;
+    t.kind = Detection::Kind::kGoal;
+    t.id = 0;
+    if (!ColourFromSpec(goal->rgb, goal->hsv, options, "goal", &t.bounds, error)) {
+      return std::nullopt;
+    }
+    t.radius = goal->radius;
+    impl->targets.push_back(t);
+  }
+
+  // Appearance tables, log-spaced in range around [min_range, max_range].
+  constexpr int kTable = 160;
+  std::vector<std::pair<double, double>> depression_bands;
+  for (Target& t : impl->targets) {
+    t.hue_centre = t.bounds.HueCentre();
+    t.height = height;
+    const double lo = t.kind == Detection::Kind::kCollar
+                          ? std::max(0.8 * options.min_range, 1.05 * t.radius)
+                          : 0.8 * options.min_range;
+    const double hi = 1.25 * options.max_range;
+    for (int i = 0; i < kTable; ++i) {
+      const double r = lo * std::pow(hi / lo, i / (kTable - 1.0));
+      t.ranges.push_back(r);
+      t.table.push_back(t.Predict(r));
+      if (i > 0 && !(t.table[i].depression < t.table[i - 1].depression)) {
+        return FailNone(error, "internal: the appearance model is not monotonic in range");
+      }
+    }
+    // Pixels whose depression lies near [depression(max_range), depression(min_range)].
+    const Appearance near = t.Predict(std::max(options.min_range, t.ranges.front()));
+    const Appearance far = t.Predict(options.max_range);
+    depression_bands.emplace_back(far.depression - 4 * far.sigma_e - 0.02,
+                                  near.depression + 4 * near.sigma_e + 0.02);
+    impl->s_floor = std::min(impl->s_floor, static_cast<float>(t.bounds.s_min));
+    impl->v_floor = std::min(impl->v_floor, static_cast<float>(t.bounds.v_min));
+  }
+
+  // The elevation mask and its bounding box.
+  const int w = camera.width, h = camera.height;
+  std::vector<uint8_t> mask(static_cast<size_t>(w) * h, 0);
+  int x_lo = w, x_hi = -1, y_lo = h, y_hi = -1;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      Eigen::Vector3d b;
+      if (!camera.Unproject(Eigen::Vector2d(x, y), &b)) continue;
+      const Eigen::Vector3d d = rot * b;
+      const double dep = std::atan2(-d.z(), std::hypot(d.x(), d.y()));
+      bool in = false;
+      for (const auto& [a, c] : depression_bands) in = in || (dep >= a && dep <= c);
+      if (!in) continue;
+      mask[static_cast<size_t>(y) * w + x] = 1;
+      x_lo = std::min(x_lo, x);
+      x_hi = std::max(x_hi, x);
+      y_lo = std::min(y_lo, y);
+      y_hi = std::max(y_hi, y);
+    }
+  }
+  if (x_hi < 0) {
+    return FailNone(error, "camera: no pixel sees the elevations where the targets can appear");
+  }
+  impl->roi = cv::Rect(x_lo, y_lo, x_hi - x_lo + 1, y_hi - y_lo + 1);
+  // Per ROI pixel: centre bearing and solid angle from its corners' bearings.
+  const cv::Rect& roi = impl->roi;
+  std::vector<Eigen::Vector3d> corners(static_cast<size_t>(roi.width + 1) * (roi.height + 1));
+  std::vector<uint8_t> corner_ok(corners.size(), 0);
+  for (int y = 0; y <= roi.height; ++y) {
+    for (int x = 0; x <= roi.width; ++x) {
+      const size_t i = static_cast<size_t>(y) * (roi.width + 1) + x;
+      corner_ok[i] =
+          camera.Unproject(Eigen::Vector2d(roi.x + x - 0.5, roi.y + y - 0.5), &corners[i]);
+    }
+  }
+  impl->rays.assign(static_cast<size_t>(roi.width) * roi.height, PixelRay{0, 0, 0, 0});
+  for (int y = 0; y < roi.height; ++y) {
+    for (int x = 0; x < roi.width; ++x) {
+      if (!mask[static_cast<size_t>(roi.y + y) * w + roi.x + x]) continue;
+      const size_t c00 = static_cast<size_t>(y) * (roi.width + 1) + x, c10 = c00 + 1,
+                   c01 = c00 + roi.width + 1, c11 = c01 + 1;
+      if (!corner_ok[c00] || !corner_ok[c10] || !corner_ok[c01] || !corner_ok[c11]) continue;
+      Eigen::Vector3d b;
+      if (!camera.Unproject(Eigen::Vector2d(roi.x + x, roi.y + y), &b)) continue;
+      const double omega =
+          0.5 * (corners[c11] - corners[c00]).cross(corners[c01] - corners[c10]).norm();
+      impl->rays[static_cast<size_t>(y) * roi.width + x] =
+          PixelRay{static_cast<float>(b.x()), static_cast<float>(b.y()), static_cast<float>(b.z()),
+                   static_cast<float>(omega)};
+    }
+  }
+  return CollarDetector(std::move(impl));
+}
+
+bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detections,
+                            std::string* error, CollarDetectorSummary* summary) const {
+  const Impl& m = *impl_;
+  const Options& o = m.options;
+  if (!detections) return Fail(error, "detections: null output vector");
+  detections->clear();
+  if (bgr.empty()) return Fail(error, "image: empty");
+  if (bgr.depth() != CV_8U) return Fail(error, "image: needs 8-bit channels (CV_8UC3, BGR)");
+  if (bgr.channels() == 1) {
+    return Fail(error, "image: grey (one channel); colour collars need a BGR image (CV_8UC3)");
+  }
+  if (bgr.channels() != 3) return Fail(error, "image: needs 3 channels, BGR (CV_8UC3)");
+  if (bgr.cols != m.camera.width || bgr.rows != m.camera.height) {
+    return Fail(error, "image: " + std::to_string(bgr.cols) + " x " + std::to_string(bgr.rows) +
+                           " px, but the camera is " + std::to_string(m.camera.width) + " x " +
+                           std::to_string(m.camera.height));
+  }
+  if (GreyOnly(bgr)) {
+    return Fail(error,
+                "image: grey only (B = G = R at every pixel, a monochrome frame stored as "
+                "BGR); colour collars need a colour camera");
+  }
+  CollarDetectorSummary local;
+  CollarDetectorSummary& sum = summary ? *summary : local;
+  sum = {};
+
+  // 1. Classify: each pixel of the mask to the range holding its colour (the
+  // nearest centre hue when several do), collected as runs per row.
+  const int nt = static_cast<int>(m.targets.size());
+  const cv::Rect& roi = m.roi;
+  cv::Mat smoothed;
+  if (o.smoothing_px > 0) {
+    const int k = 2 * o.smoothing_px + 1;
+    cv::blur(bgr(roi), smoothed, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+  } else {
+    smoothed = bgr(roi);
+  }
+  std::vector<Run> runs;
+  std::vector<int> row_start(roi.height + 1, 0);
+  const float v_floor = m.v_floor * 255.f;
+  for (int y = 0; y < roi.height; ++y) {
+    row_start[y] = static_cast<int>(runs.size());
+    const uint8_t* row = smoothed.ptr<uint8_t>(y);
+    const PixelRay* ray = m.rays.data() + static_cast<size_t>(y) * roi.width;
+    int open = -1, open_label = -1;
+    for (int x = 0; x < roi.width; ++x) {
+      int label = -1;
+      const int b = row[3 * x], g = row[3 * x + 1], r = row[3 * x + 2];
+      const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
+      if (ray[x].w > 0 && static_cast<float>(mx) >= v_floor &&
+          static_cast<float>(mx - mn) >= m.s_floor * static_cast<float>(mx) && mx > mn) {
+        const float hue = Hue(r, g, b, mx, mn);
+        const double s = static_cast<double>(mx - mn) / mx, v = mx / 255.0;
+        double best = 1e9;
+        for (int k = 0; k < nt; ++k) {
+          if (!m.targets[k].bounds.Contains(hue, s, v)) continue;
+          const double d = std::abs(HueDiff(hue, m.targets[k].hue_centre));
+          if (d < best) {
+            best = d;
+            label = k;
+          }
+        }
+      }
+      if (label != open_label) {
+        if (open_label >= 0) runs.push_back({y, open, x - 1, open_label});
+        open = x;
+        open_label = label;
+      }
+      if (label >= 0) ++sum.candidate_pixels;
+    }
+    if (open_label >= 0) runs.push_back({y, open, roi.width - 1, open_label});
+  }
+  row_start[roi.height] = static_cast<int>(runs.size());
+
+  // 2. Connected components (8-connected runs of one label), by union-find.
+  const int nr = static_cast<int>(runs.size());
+  std::vector<int> parent(nr);
+  std::iota(parent.begin(), parent.end(), 0);
+  for (int y = 1; y < roi.height; ++y) {
+    int j = row_start[y - 1];
+    const int j_end = row_start[y];
+    for (int i = row_start[y]; i < row_start[y + 1]; ++i) {
+      const Run& cur = runs[i];
+      while (j < j_end && runs[j].x1 + 1 < cur.x0) ++j;
+      for (int k = j; k < j_end && runs[k].x0 <= cur.x1 + 1; ++k) {
+        if (runs[k].label != cur.label) continue;
+        const int a = FindRoot(parent, i), c = FindRoot(parent, k);
+        if (a != c) parent[std::max(a, c)] = std::min(a, c);
+      }
+    }
+  }
+  std::vector<int> blob_of(nr, -1);
+  std::vector<Moments> blobs;
+  std::vector<int> blob_label;
+  for (int i = 0; i < nr; ++i) {
+    const int root = FindRoot(parent, i);
+    if (blob_of[root] < 0) {
+      blob_of[root] = static_cast<int>(blobs.size());
+      blobs.emplace_back();
+      blob_label.push_back(runs[i].label);
+    }
+    Moments& bm = blobs[blob_of[root]];
+    const Run& run = runs[i];
+    const PixelRay* ray = m.rays.data() + static_cast<size_t>(run.y) * roi.width;
+    // float partial sums per run keep the inner loop cheap; runs are short.
+    float w = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
+    for (int x = run.x0; x <= run.x1; ++x) {
+      const PixelRay& p = ray[x];
+      w += p.w;
+      sx += p.w * p.x;
+      sy += p.w * p.y;
+      sz += p.w * p.z;
+      xx += p.w * p.x * p.x;
+      xy += p.w * p.x * p.y;
+      xz += p.w * p.x * p.z;
+      yy += p.w * p.y * p.y;
+      yz += p.w * p.y * p.z;
+      zz += p.w * p.z * p.z;
+    }
+    bm.weight += w;
+    bm.sum += Eigen::Vector3d(sx, sy, sz);
+    Eigen::Matrix3d s;
+    s << xx, xy, xz, xy, yy, yz, xz, yz, zz;
+    bm.scatter += s;
+    const int len = run.x1 - run.x0 + 1;
+    bm.pixels += len;
+    bm.px_sum += Eigen::Vector2d((run.x0 + run.x1) * 0.5 * len + roi.x * len,
+                                 static_cast<double>(run.y + roi.y) * len);
+  }
+
+  // 3. Per target: merge fragments, check, keep the strongest blob.
+  for (int k = 0; k < nt; ++k) {
+    const Target& t = m.targets[k];
+    std::vector<int> ids;
+    for (size_t i = 0; i < blobs.size(); ++i) {
+      if (blob_label[i] == k && blobs[i].pixels >= o.min_pixels && blobs[i].weight > 0) {
+        ids.push_back(static_cast<int>(i));
+      }
+    }
+    sum.blobs += static_cast<int>(ids.size());
+    std::sort(ids.begin(), ids.end(),
+              [&](int a, int b) { return blobs[a].weight > blobs[b].weight; });
+    std::vector<bool> used(ids.size(), false);
+    struct Candidate {
+      Moments moments;
+      Appearance seen;
+      double range;
+    };
+    std::optional<Candidate> best;
+    for (size_t a = 0; a < ids.size(); ++a) {
+      if (used[a]) continue;
+      used[a] = true;
+      Moments mo = blobs[ids[a]];
+      Appearance seen = Describe(mo, m.level_from_cam);
+      std::optional<double> range = t.RangeFor(seen.depression);
+      if (range && o.merge_width_factor > 0) {
+        const double reach = o.merge_width_factor * std::sqrt(3.0) * t.Predict(*range).sigma_t;
+        const Eigen::Vector3d dir = mo.sum.normalized();
+        bool grew = false;
+        for (size_t c = a + 1; c < ids.size(); ++c) {
+          if (used[c]) continue;
+          const double angle =
+              std::acos(std::clamp(dir.dot(blobs[ids[c]].sum.normalized()), -1.0, 1.0));
+          if (angle > reach) continue;
+          used[c] = true;
+          mo.Add(blobs[ids[c]]);
+          ++sum.merged;
+          grew = true;
+        }
+        if (grew) {
+          seen = Describe(mo, m.level_from_cam);
+          range = t.RangeFor(seen.depression);
+        }
+      }
+      if (!range || *range < o.min_range || *range > o.max_range) {
+        ++sum.rejected_elevation;
+        continue;
+      }
+      const Appearance want = t.Predict(*range);
+      // One pixel's angular size at the blob: its solid angle's square root.
+      const double pixel_angle = std::sqrt(mo.weight / mo.pixels);
+      const double area_ratio = seen.solid_angle / want.solid_angle;
+      if (area_ratio < o.min_area_ratio || area_ratio > o.max_area_ratio) {
+        ++sum.rejected_size;
+        continue;
+      }
+      // Quantization (a pixel's variance, 1/12 px^2) and blur_allowance_px widen thin blobs.
+      const double quant =
+          pixel_angle * pixel_angle * (1.0 / 12 + o.blur_allowance_px * o.blur_allowance_px);
+      const double height_ratio = seen.sigma_e / std::sqrt(want.sigma_e * want.sigma_e + quant);
+      const double width_ratio = seen.sigma_t / std::sqrt(want.sigma_t * want.sigma_t + quant);
+      if (height_ratio < o.min_height_ratio || height_ratio > o.max_height_ratio ||
+          width_ratio > o.max_width_ratio) {
+        ++sum.rejected_shape;
+        continue;
+      }
+      if (best) {
+        ++sum.duplicates;
+        if (mo.weight <= best->moments.weight) continue;
+      }
+      best = Candidate{mo, seen, *range};
+    }
+    if (!best) continue;
+
+    // 4. The detection: bearing to the axis at mid-band height (the disc's
+    // centre for the goal) at the blob's azimuth, range from the model.
+    Detection det;
+    det.kind = t.kind;
+    det.target = t.id;
+    const double az = best->seen.azimuth, range = best->range;
+    const Eigen::Vector3d aim_in_level(range * std::cos(az), range * std::sin(az), t.AimDz());
+    const Eigen::Vector3d bearing = (m.level_from_cam.transpose() * aim_in_level).normalized();
+    Eigen::Vector2d px;
+    if (!m.camera.Project(bearing, &px)) px = best->moments.px_sum / best->moments.pixels;
+    // Bearing covariance: centre_sigma_px through the local pixel -> bearing
+    // Jacobian, projected onto the plane orthogonal to the bearing (rank 2).
+    Eigen::Vector3d bu, bv, b0;
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    if (m.camera.Unproject(px, &b0) && m.camera.Unproject(px + Eigen::Vector2d(1, 0), &bu) &&
+        m.camera.Unproject(px + Eigen::Vector2d(0, 1), &bv)) {
+      Eigen::Matrix<double, 3, 2> j;
+      j << bu - b0, bv - b0;
+      const Eigen::Matrix3d p = Eigen::Matrix3d::Identity() - bearing * bearing.transpose();
+      cov = o.centre_sigma_px * o.centre_sigma_px * p * j * j.transpose() * p;
+    } else {
+      const double s = o.centre_sigma_px * std::sqrt(best->moments.weight / best->moments.pixels);
+      cov = s * s * (Eigen::Matrix3d::Identity() - bearing * bearing.transpose());
+    }
+    // range_sigma: the elevation part of that covariance through dR/ddepression.
+    const Eigen::Vector3d b_level = m.level_from_cam * bearing;
+    const Eigen::Vector3d tangent(-std::sin(az), std::cos(az), 0);
+    const Eigen::Vector3d across = tangent.cross(b_level).normalized();
+    const double sigma_dep = std::sqrt(
+        std::max(0.0, across.dot(m.level_from_cam * cov * m.level_from_cam.transpose() * across)));
+    const double dd = 1e-3;
+    const double dep = best->seen.depression;
+    const double r_lo = t.RangeFor(dep + dd).value_or(range),
+                 r_hi = t.RangeFor(dep - dd).value_or(range);
+    const double d_range_d_dep = (r_hi - r_lo) / (2 * dd);
+    det.pixels = {px};
+    det.bearings = {bearing};
+    det.bearing_covariances = {cov};
+    det.range = range;
+    det.range_sigma = std::abs(d_range_d_dep) * sigma_dep;
+    det.quality = best->moments.pixels;
+    detections->push_back(std::move(det));
+    ++(t.kind == Detection::Kind::kGoal ? sum.goals : sum.collars);
+  }
+  return true;
+}
+
+namespace {
+
+double Percentile(std::vector<double> v, double p) {
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(p / 100.0 * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + i, v.end());
+  return v[i];
+}
+
+}  // namespace
+
+std::optional<HsvBounds> LearnColour(const cv::Mat& bgr, const cv::Mat& mask,
+                                     const LearnColourOptions& o, std::string* error) {
+  if (bgr.empty() || bgr.type() != CV_8UC3) {
+    return FailNone(error, "learn colour: needs a non-empty BGR image (CV_8UC3)");
+  }
+  if (mask.type() != CV_8UC1 || mask.size() != bgr.size()) {
+    return FailNone(error, "learn colour: the mask must be CV_8UC1 of the image's size");
+  }
+  if (!(o.low_percentile >= 0 && o.low_percentile < o.high_percentile &&
+        o.high_percentile <= 100) ||
+      !(o.hue_window > 0 && o.hue_window <= 180) || !(o.min_saturation >= 0) ||
+      !(o.min_value >= 0) || !(o.hue_margin >= 0) || !(o.saturation_margin >= 0) ||
+      !(o.value_low_fraction >= 0 && o.value_low_fraction <= 1) || o.min_pixels < 1) {
+    return FailNone(error, "learn colour: invalid options");
+  }
+  std::vector<double> hues, sats, vals;
+  for (int y = 0; y < bgr.rows; ++y) {
+    const uint8_t* row = bgr.ptr<uint8_t>(y);
+    const uint8_t* mrow = mask.ptr<uint8_t>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      if (!mrow[x]) continue;
+      const RgbColour c{row[3 * x + 2], row[3 * x + 1], row[3 * x]};
+      const Eigen::Vector3d hsv = RgbToHsv(c);
+      if (hsv[1] < o.min_saturation || hsv[2] < o.min_value) continue;
+      hues.push_back(hsv[0]);
+      sats.push_back(hsv[1]);
+      vals.push_back(hsv[2]);
+    }
+  }
+  if (static_cast<int>(hues.size()) < o.min_pixels) {
+    return FailNone(error, "learn colour: only " + std::to_string(hues.size()) +
+                               " saturated pixels in the region (need " +
+                               std::to_string(o.min_pixels) + ")");
+  }
+  // The dominant hue: the densest hue_window-wide arc (2-degree steps), then
+  // the circular mean of the pixels in it.
+  std::vector<int> hist(180, 0);
+  for (const double h : hues) ++hist[static_cast<int>(h / 2) % 180];
+  const int half = std::max(1, static_cast<int>(o.hue_window / 2 / 2));
+  int best_bin = 0, best_count = -1;
+  for (int b = 0; b < 180; ++b) {
+    int count = 0;
+    for (int d = -half; d <= half; ++d) count += hist[(b + d + 180) % 180];
+    if (count > best_count) {
+      best_count = count;
+      best_bin = b;
+    }
+  }
+  const double mode = best_bin * 2 + 1;
+  double cx = 0, cy = 0;
+  for (const double h : hues) {
+    if (std::abs(HueDiff(h, mode)) > o.hue_window) continue;
+    cx += std::cos(h / kRadToDeg);
+    cy += std::sin(h / kRadToDeg);
+  }
+  const double centre = WrapHue(std::atan2(cy, cx) * kRadToDeg);
+  std::vector<double> offsets, kept_s, kept_v;
+  for (size_t i = 0; i < hues.size(); ++i) {
+    const double d = HueDiff(hues[i], centre);
+    if (std::abs(d) > o.hue_window) continue;
+    offsets.push_back(d);
+    kept_s.push_back(sats[i]);
+    kept_v.push_back(vals[i]);
+  }
+  if (static_cast<int>(offsets.size()) < o.min_pixels) {
+    return FailNone(error, "learn colour: no dominant hue among the region's saturated pixels");
+  }
+  HsvBounds out;
+  const double lo = Percentile(offsets, o.low_percentile) - o.hue_margin;
+  const double hi = Percentile(offsets, o.high_percentile) + o.hue_margin;
+  out.h_min = WrapHue(centre + lo);
+  out.h_max = WrapHue(centre + hi);
+  // Edge pixels mixed with the grey body drag the low percentile down: no
+  // lower than saturation_fraction of the median.
+  out.s_min = std::clamp(std::max(Percentile(kept_s, o.low_percentile) - o.saturation_margin,
+                                  o.saturation_fraction * Percentile(kept_s, 50)),
+                         0.0, 1.0);
+  out.s_max = 1;
+  out.v_min = std::clamp(o.value_low_fraction * Percentile(kept_v, o.low_percentile), 0.0, 1.0);
+  out.v_max = 1;
+  return out;
+}
+
+std::optional<HsvBounds> LearnColour(const cv::Mat& bgr, const cv::Rect& region,
+                                     const LearnColourOptions& options, std::string* error) {
+  if (bgr.empty()) return FailNone(error, "learn colour: empty image");
+  const cv::Rect clipped = region & cv::Rect(0, 0, bgr.cols, bgr.rows);
+  if (clipped.area() <= 0) {
+    return FailNone(error, "learn colour: the region lies outside the image");
+  }
+  cv::Mat mask(bgr.rows, bgr.cols, CV_8UC1, cv::Scalar(0));
+  mask(clipped).setTo(255);
+  return LearnColour(bgr, mask, options, error);
+}
+
+}  // namespace corral

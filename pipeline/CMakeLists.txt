@@ -1,0 +1,15 @@
+# corral_pipeline: what runs on each robot, assembled from the modules: the
+# team file turned into detector and estimator settings (eyes.h), and the
+# replay of a recorded dataset through perception, estimation, the closure
+# test and the controller with its evaluation against ground truth
+# (replay.h).
+add_library(corral_pipeline
+  src/eyes.cc
+  src/replay.cc)
+add_library(corral::pipeline ALIAS corral_pipeline)
+target_include_directories(corral_pipeline PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(corral_pipeline
+  PUBLIC corral::perception corral::estimation corral::scene corral::control corral::datasets
+         opencv_core
+  PRIVATE corral::calib corral::sim opencv_imgproc opencv_imgcodecs)

@@ -1,0 +1,77 @@
+// One robot's eyes: the team file's looks (scene/team.h) turned into the
+// settings of the AprilTag and colour-collar detectors (perception/), run on
+// one camera's images, and the team model the estimator starts from.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "corral/control/controller.h"
+#include "corral/estimation/estimator.h"
+#include "corral/perception/collar_detector.h"
+#include "corral/perception/detection.h"
+#include "corral/perception/tag_detector.h"
+#include "corral/scene/team.h"
+
+namespace corral {
+
+// The collars robot `observer` looks for: every other robot of the team,
+// with its colour (and HSV range when the team file gives one), band and
+// body radius (the footprint's circle, or the radius of a polygon's area).
+std::vector<CollarSpec> CollarSpecs(const Team& team, int observer);
+
+// The goal marker, when the team's scene has a goal.
+std::optional<GoalSpec> GoalMarkerSpec(const Team& team);
+
+// What the estimator knows before it looks: per robot its camera mount
+// (robot_from_camera, T_BS), mid-band collar height and footprint; the
+// object's tag corners. Robots missing from `mounts` get the team file's
+// down-looking camera.
+TeamModel MakeTeamModel(const Team& team, const std::map<int, Eigen::Isometry3d>& mounts);
+
+struct EyesOptions {
+  TagDetector::Options tags;
+  CollarDetector::Options collars;
+};
+
+class Eyes {
+ public:
+  // Without a team only tags are looked for (family from options.tags).
+  // With one, the tag family is the team's, and the collars of every other
+  // robot and the goal marker are looked for. Nothing, with the reason in
+  // *error, when a detector refuses the camera, mount or settings.
+  static std::optional<Eyes> Create(const Camera& camera,
+                                    const Eigen::Isometry3d& robot_from_camera, const Team* team,
+                                    int observer, const EyesOptions& options, std::string* error);
+
+  // Every detection in one 8-bit image of the camera's size: tags, then
+  // collars and the goal. False, with the reason in *error and *frame
+  // unchanged, for an image the tag detector refuses. Collars need colour:
+  // on a grey image (one channel, or B = G = R everywhere) the tags are kept
+  // and the collar detector's reason goes to *collar_note when given.
+  bool See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
+           std::string* collar_note = nullptr) const;
+
+  const Camera& camera() const { return tags_.camera(); }
+  int observer() const { return observer_; }
+  bool looks_for_collars() const { return collars_.has_value(); }
+
+ private:
+  Eyes(int observer, TagDetector tags, std::optional<CollarDetector> collars)
+      : observer_(observer), tags_(std::move(tags)), collars_(std::move(collars)) {}
+  int observer_;
+  TagDetector tags_;
+  std::optional<CollarDetector> collars_;
+};
+
+// A copy of `image` (BGR) with every detection drawn: tag outlines with
+// their id and first corner marked, collar centres with robot id and range,
+// the goal marker.
+cv::Mat DrawDetections(const cv::Mat& image, const FrameDetections& frame);
+
+}  // namespace corral

@@ -1,0 +1,102 @@
+// The main job on a recorded dataset (issue 7): every robot's frames through
+// its own eyes, every robot's estimator fed with its own detections and
+// those its neighbours share, the closure test and the controller run open
+// loop on the estimates (commands computed and logged, not applied), and
+// everything scored against the dataset's ground truth and the exact caging
+// oracle.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "corral/control/controller.h"
+#include "corral/datasets/dataset.h"
+#include "corral/estimation/estimator.h"
+#include "corral/pipeline/eyes.h"
+#include "corral/scene/team.h"
+
+namespace corral {
+
+struct ReplayOptions {
+  std::vector<int> robots;  // the robots whose estimates are scored; empty: all
+  EyesOptions eyes;
+  EstimatorOptions estimator;
+  ControllerOptions controller;
+  // A neighbour's detections reach a robot this much after their stamp (the
+  // network); its own at once [s].
+  double share_delay = 0.0;
+  // The orientation bound scored: theta_o +- bound_k sigma (1.96: 95%).
+  double bound_k = 1.96;
+  // The oracle retries with footprints shrunk by this when the recorded
+  // poses touch (as corral simulate's) [m].
+  double contact_tolerance = 0.01;
+  bool keep_steps = false;  // ReplayReport::steps, for pictures
+
+  bool IsValid(std::string* error) const;
+};
+
+// One scored robot at one of its frames.
+struct ReplayStep {
+  int robot = 0;
+  Nanoseconds stamp{0};
+  cv::Mat image;  // the frame (only with keep_steps)
+  FrameDetections detections;
+  TeamEstimate estimate;
+  std::optional<ControllerOutput> control;  // absent until the object is estimated
+  std::optional<Vec2> goal;                 // in the robot's frame, from the goal marker
+  bool oracle_caged = false;                // on ground truth
+  bool has_truth = false;
+  std::optional<Pose2> world_from_robot;  // ground truth of the robot
+  // estimate - truth of a fresh object estimate: x, y [m] in the robot's
+  // frame, theta [rad].
+  std::optional<Eigen::Vector3d> object_error;
+};
+
+// Median and 95th percentile of a sample; NaN when it is empty.
+struct Percentiles {
+  double median = 0.0;
+  double p95 = 0.0;
+  size_t count = 0;
+};
+Percentiles ComputePercentiles(std::vector<double> values);
+
+// The scores of one robot (or of all: the summary).
+struct ReplayScore {
+  int robot = -1;  // -1 for the summary
+  int frames = 0;
+  // Every estimated neighbour and the object, against ground truth in the
+  // robot's frame [cm], [deg] (orientations only where observed).
+  Percentiles position_err_cm;
+  Percentiles orientation_err_deg;
+  Percentiles object_position_err_cm;
+  Percentiles object_orientation_err_deg;
+  int object_frames = 0;         // frames with a fresh object estimate
+  double bound_coverage = 0;     // of those: true theta inside theta_o +- bound_k sigma
+  double object_nees = 0;        // mean of e' P^-1 e over (x, y, theta); 3 when consistent
+  double closure_agreement = 0;  // the controller's closure_achieved == the oracle's caged
+  int false_caged = 0;           // closure_achieved while the oracle says not caged
+  int caged_frames = 0;          // closure_achieved
+  double fps = 0;                // frames per second of processing (perception and all)
+  double seconds = 0;            // processing time [s]
+};
+
+struct ReplayReport {
+  std::vector<ReplayScore> robots;
+  ReplayScore summary;
+  double duration_s = 0;          // of the dataset
+  double realtime_factor = 0;     // duration / wall time of the whole replay
+  std::vector<ReplayStep> steps;  // with keep_steps, in stamp order
+};
+
+// Runs the dataset. `team` is the dataset's team.yaml; progress is called
+// after every frame with (done, total). Nothing, with the reason, when a
+// camera file or a detector refuses its settings; an unreadable frame is
+// reported through *error and stops the replay (nothing half-scored).
+std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
+                                   const ReplayOptions& options,
+                                   const std::function<void(size_t, size_t)>& progress,
+                                   std::string* error);
+
+}  // namespace corral

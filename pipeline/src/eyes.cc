@@ -1,0 +1,162 @@
+// Team file -> detector settings, and one camera's detections.
+#include "corral/pipeline/eyes.h"
+
+#include <cmath>
+#include <numbers>
+#include <opencv2/imgproc.hpp>
+
+#include "corral/calib/extrinsics.h"
+
+namespace corral {
+namespace {
+
+RgbColour Colour(const Rgb& c) { return {c.r, c.g, c.b}; }
+
+HsvBounds Bounds(const HsvRange& r) {
+  return {r.h_min, r.h_max, r.s_min, r.s_max, r.v_min, r.v_max};
+}
+
+// The radius of the body surface a collar band lies on [m].
+double BodyRadius(const Footprint& f) {
+  switch (f.kind()) {
+    case Footprint::Kind::kCircle:
+      return f.radius();
+    case Footprint::Kind::kPolygon:
+      return std::sqrt(f.polygon()->Area() / std::numbers::pi);
+    case Footprint::Kind::kPoint:
+      break;
+  }
+  return 0.05;  // a point robot still wears a visible collar
+}
+
+const Robot* SceneRobot(const Team& team, int id) {
+  for (const Robot& r : team.scene.robots) {
+    if (r.id == id) return &r;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+std::vector<CollarSpec> CollarSpecs(const Team& team, int observer) {
+  std::vector<CollarSpec> specs;
+  for (const RobotLook& look : team.robots) {
+    if (look.id == observer) continue;
+    CollarSpec s;
+    s.robot_id = look.id;
+    s.rgb = Colour(look.collar.colour);
+    if (look.collar.hsv) s.hsv = Bounds(*look.collar.hsv);
+    s.z0 = look.collar.z0;
+    s.z1 = look.collar.z1;
+    const Robot* robot = SceneRobot(team, look.id);
+    s.body_radius = robot ? BodyRadius(robot->footprint) : 0.05;
+    specs.push_back(s);
+  }
+  return specs;
+}
+
+std::optional<GoalSpec> GoalMarkerSpec(const Team& team) {
+  if (!team.scene.goal) return std::nullopt;
+  GoalSpec g;
+  g.rgb = Colour(team.goal_marker.colour);
+  g.radius = team.goal_marker.radius;
+  return g;
+}
+
+TeamModel MakeTeamModel(const Team& team, const std::map<int, Eigen::Isometry3d>& mounts) {
+  TeamModel model;
+  for (const RobotLook& look : team.robots) {
+    TeamModel::RobotModel& r = model.robots[look.id];
+    const auto mount = mounts.find(look.id);
+    r.robot_from_camera = mount != mounts.end()
+                              ? mount->second
+                              : DownLookingMount(look.camera_height, look.camera_yaw);
+    r.collar_height = look.collar.MidHeight();
+    if (const Robot* robot = SceneRobot(team, look.id)) r.footprint = robot->footprint;
+  }
+  for (const ObjectTag& tag : ObjectTags(team)) model.object_tags[tag.id] = tag.corners_in_object;
+  return model;
+}
+
+std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& robot_from_camera,
+                                 const Team* team, int observer, const EyesOptions& options,
+                                 std::string* error) {
+  TagDetector::Options tag_options = options.tags;
+  if (team) tag_options.family = team->object.tags.family;
+  std::optional<TagDetector> tags = TagDetector::Create(camera, tag_options, error);
+  if (!tags) return std::nullopt;
+  std::optional<CollarDetector> collars;
+  if (team) {
+    collars = CollarDetector::Create(camera, robot_from_camera, CollarSpecs(*team, observer),
+                                     GoalMarkerSpec(*team), options.collars, error);
+    if (!collars) return std::nullopt;
+  }
+  return Eyes(observer, *std::move(tags), std::move(collars));
+}
+
+bool Eyes::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
+               std::string* collar_note) const {
+  std::optional<std::vector<Detection>> tags = tags_.Detect(image, error);
+  if (!tags) return false;
+  std::vector<Detection> collars;
+  std::string why = "a grey image has no collar colours";
+  if (collars_ && (image.channels() != 3 || !collars_->Detect(image, &collars, &why))) {
+    collars.clear();
+    if (collar_note) *collar_note = why;
+  }
+  frame->stamp = stamp;
+  frame->observer = observer_;
+  frame->detections = *std::move(tags);
+  frame->detections.insert(frame->detections.end(), collars.begin(), collars.end());
+  return true;
+}
+
+cv::Mat DrawDetections(const cv::Mat& image, const FrameDetections& frame) {
+  cv::Mat out;
+  if (image.channels() == 1) {
+    cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
+  } else {
+    out = image.clone();
+  }
+  const double scale = std::max(0.4, out.cols / 1600.0);
+  const int thick = std::max(1, static_cast<int>(std::lround(out.cols / 640.0)));
+  auto pt = [](const Eigen::Vector2d& p) { return cv::Point2d(p.x(), p.y()); };
+  auto label = [&](const std::string& text, cv::Point2d at, const cv::Scalar& colour) {
+    cv::putText(out, text, at + cv::Point2d(4, -4), cv::FONT_HERSHEY_SIMPLEX, scale,
+                cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA);
+    cv::putText(out, text, at + cv::Point2d(4, -4), cv::FONT_HERSHEY_SIMPLEX, scale, colour, thick,
+                cv::LINE_AA);
+  };
+  for (const Detection& d : frame.detections) {
+    if (d.pixels.empty()) continue;
+    char range[32] = "";
+    if (d.range) std::snprintf(range, sizeof(range), " %.2f m", *d.range);
+    switch (d.kind) {
+      case Detection::Kind::kTag: {
+        const cv::Scalar green(60, 220, 60);
+        for (size_t k = 0; k < d.pixels.size(); ++k) {
+          cv::line(out, pt(d.pixels[k]), pt(d.pixels[(k + 1) % d.pixels.size()]), green, thick,
+                   cv::LINE_AA);
+        }
+        cv::circle(out, pt(d.pixels[0]), 2 * thick + 1, cv::Scalar(0, 0, 255), -1, cv::LINE_AA);
+        label("tag " + std::to_string(d.target), pt(d.pixels[2]), green);
+        break;
+      }
+      case Detection::Kind::kCollar: {
+        const cv::Scalar cyan(255, 255, 0);
+        cv::drawMarker(out, pt(d.pixels[0]), cyan, cv::MARKER_CROSS, 12 * thick, thick);
+        label("robot " + std::to_string(d.target) + range, pt(d.pixels[0]), cyan);
+        break;
+      }
+      case Detection::Kind::kGoal: {
+        const cv::Scalar magenta(255, 0, 255);
+        cv::drawMarker(out, pt(d.pixels[0]), magenta, cv::MARKER_DIAMOND, 12 * thick, thick);
+        label(std::string("goal") + range, pt(d.pixels[0]), magenta);
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace corral

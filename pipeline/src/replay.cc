@@ -1,0 +1,327 @@
+// The replay of a recorded dataset: perception, sharing, estimation, the
+// closure test and the controller per robot, scored against ground truth.
+#include "corral/pipeline/replay.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <numbers>
+#include <opencv2/imgcodecs.hpp>
+
+#include "corral/control/oracle.h"
+#include "corral/perception/camchain.h"
+#include "corral/sim/world.h"
+
+namespace corral {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Elapsed(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+// The raw samples behind one ReplayScore.
+struct Samples {
+  std::vector<double> position_cm, orientation_deg, object_position_cm, object_orientation_deg;
+  int frames = 0, object_frames = 0, covered = 0, nees_count = 0, truth_frames = 0, agree = 0,
+      false_caged = 0, caged = 0;
+  double nees_sum = 0, seconds = 0;
+
+  void Append(const Samples& s) {
+    auto append = [](std::vector<double>* to, const std::vector<double>& from) {
+      to->insert(to->end(), from.begin(), from.end());
+    };
+    append(&position_cm, s.position_cm);
+    append(&orientation_deg, s.orientation_deg);
+    append(&object_position_cm, s.object_position_cm);
+    append(&object_orientation_deg, s.object_orientation_deg);
+    frames += s.frames;
+    object_frames += s.object_frames;
+    covered += s.covered;
+    nees_count += s.nees_count;
+    truth_frames += s.truth_frames;
+    agree += s.agree;
+    false_caged += s.false_caged;
+    caged += s.caged;
+    nees_sum += s.nees_sum;
+    seconds += s.seconds;
+  }
+
+  ReplayScore Score(int robot) const {
+    ReplayScore r;
+    r.robot = robot;
+    r.frames = frames;
+    r.position_err_cm = ComputePercentiles(position_cm);
+    r.orientation_err_deg = ComputePercentiles(orientation_deg);
+    r.object_position_err_cm = ComputePercentiles(object_position_cm);
+    r.object_orientation_err_deg = ComputePercentiles(object_orientation_deg);
+    r.object_frames = object_frames;
+    r.bound_coverage = object_frames ? static_cast<double>(covered) / object_frames : NAN;
+    r.object_nees = nees_count ? nees_sum / nees_count : NAN;
+    r.closure_agreement = truth_frames ? static_cast<double>(agree) / truth_frames : NAN;
+    r.false_caged = false_caged;
+    r.caged_frames = caged;
+    r.seconds = seconds;
+    r.fps = seconds > 0 ? frames / seconds : NAN;
+    return r;
+  }
+};
+
+std::string Entity(int robot) { return "robot" + std::to_string(robot); }
+
+// The goal marker's centre on the floor in the robot frame, from its bearing.
+std::optional<Vec2> GoalInRobotFrame(const FrameDetections& frame,
+                                     const Eigen::Isometry3d& robot_from_camera) {
+  for (const Detection& d : frame.detections) {
+    if (d.kind != Detection::Kind::kGoal || d.bearings.empty()) continue;
+    const Eigen::Vector3d ray = robot_from_camera.linear() * d.bearings[0];
+    const double height = robot_from_camera.translation().z();
+    if (!(ray.z() < -1e-6)) continue;  // at or above the horizon: no floor point
+    const Eigen::Vector3d p = robot_from_camera.translation() + ray * (height / -ray.z());
+    return Vec2(p.x(), p.y());
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+Percentiles ComputePercentiles(std::vector<double> values) {
+  Percentiles p;
+  p.count = values.size();
+  if (values.empty()) {
+    p.median = p.p95 = NAN;
+    return p;
+  }
+  std::sort(values.begin(), values.end());
+  // Linear interpolation between order statistics (type 7).
+  auto at = [&](double q) {
+    const double h = q * (values.size() - 1);
+    const size_t lo = static_cast<size_t>(std::floor(h));
+    const size_t hi = std::min(lo + 1, values.size() - 1);
+    return values[lo] + (h - lo) * (values[hi] - values[lo]);
+  };
+  p.median = at(0.5);
+  p.p95 = at(0.95);
+  return p;
+}
+
+bool ReplayOptions::IsValid(std::string* error) const {
+  if (!(share_delay >= 0) || !std::isfinite(share_delay)) {
+    *error = "share_delay: must be a finite delay >= 0 [s]";
+    return false;
+  }
+  if (!(bound_k > 0) || !std::isfinite(bound_k)) {
+    *error = "bound_k: must be positive";
+    return false;
+  }
+  if (!(contact_tolerance >= 0)) {
+    *error = "contact_tolerance: must be >= 0 [m]";
+    return false;
+  }
+  return estimator.IsValid(error) && controller.IsValid(error);
+}
+
+std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
+                                   const ReplayOptions& options,
+                                   const std::function<void(size_t, size_t)>& progress,
+                                   std::string* error) {
+  if (!options.IsValid(error)) return std::nullopt;
+  const std::vector<int> ids = dataset.Robots();
+  std::map<int, Eigen::Isometry3d> mounts;
+  std::map<int, Eyes> eyes;
+  for (int id : ids) {
+    if (!team.Robot(id)) {
+      *error = (dataset.dir() / "team.yaml").string() + ": robots: no robot " + std::to_string(id) +
+               ", which the dataset records";
+      return std::nullopt;
+    }
+    const std::filesystem::path sensor = CameraFolder(dataset.dir(), id) / "sensor.yaml";
+    std::vector<NamedCamera> cameras;
+    if (!LoadCamchain(sensor, &cameras, error)) return std::nullopt;
+    mounts[id] = dataset.Sensor(id).RobotFromCamera();
+    std::optional<Eyes> e =
+        Eyes::Create(cameras.front().camera, mounts[id], &team, id, options.eyes, error);
+    if (!e) {
+      *error = sensor.string() + ": " + *error;
+      return std::nullopt;
+    }
+    eyes.emplace(id, *std::move(e));
+  }
+  std::vector<int> scored = options.robots.empty() ? ids : options.robots;
+  for (int id : scored) {
+    if (!std::count(ids.begin(), ids.end(), id)) {
+      *error = dataset.dir().string() + ": has no recording of robot " + std::to_string(id);
+      return std::nullopt;
+    }
+  }
+  const TeamModel model = MakeTeamModel(team, mounts);
+  if (!model.IsValid(error)) return std::nullopt;
+  const ObjectModel object_model(team.scene.object);
+  std::map<int, TeamEstimator> estimators;
+  std::map<int, ClosureController> controllers;
+  std::map<int, Footprint> footprints;
+  for (int id : scored) {
+    estimators.emplace(id, TeamEstimator(id, model, options.estimator));
+    controllers.emplace(id, ClosureController(object_model, options.controller));
+    footprints.emplace(id, model.robots.at(id).footprint);
+  }
+  // The oracle's robots: ground-truth poses filled in per instant.
+  std::vector<Robot> truth = team.scene.robots, shrunk = team.scene.robots;
+  for (Robot& r : shrunk) r.footprint = ShrinkFootprint(r.footprint, options.contact_tolerance);
+
+  std::vector<CameraFrame> frames;
+  for (Dataset::Stream s = dataset.MergedFrames(); auto f = s.Next();) frames.push_back(*f);
+  const Nanoseconds share_delay = FromSeconds(options.share_delay);
+  // What each scored robot has been sent and not yet received.
+  std::map<int, std::deque<FrameDetections>> in_flight;
+  std::map<int, Samples> samples;
+  std::map<int, std::optional<Vec2>> goals;
+  ReplayReport report;
+  const Clock::time_point start = Clock::now();
+  size_t done = 0;
+  for (size_t begin = 0; begin < frames.size();) {
+    // One instant: every frame of this stamp is seen before anyone solves.
+    size_t end = begin;
+    while (end < frames.size() && frames[end].stamp == frames[begin].stamp) ++end;
+    const Nanoseconds now = frames[begin].stamp;
+    std::map<int, FrameDetections> seen;
+    std::map<int, cv::Mat> images;
+    for (size_t k = begin; k < end; ++k) {
+      const CameraFrame& f = frames[k];
+      const Clock::time_point t0 = Clock::now();
+      cv::Mat image = cv::imread(f.image.string(), cv::IMREAD_COLOR);
+      if (image.empty()) {
+        *error = f.image.string() + ": cannot be read as an image";
+        return std::nullopt;
+      }
+      FrameDetections d;
+      if (!eyes.at(f.robot).See(image, f.stamp, &d, error)) {
+        *error = f.image.string() + ": " + *error;
+        return std::nullopt;
+      }
+      if (estimators.count(f.robot)) samples[f.robot].seconds += Elapsed(t0);
+      for (const auto& [id, unused] : estimators) {
+        if (id != f.robot) in_flight[id].push_back(d);
+      }
+      if (options.keep_steps) images[f.robot] = std::move(image);
+      seen[f.robot] = std::move(d);
+    }
+    // The oracle on ground truth at this instant.
+    std::optional<Pose2> object_truth = dataset.GroundTruthAt("object", now);
+    bool truth_ok = object_truth.has_value();
+    for (size_t i = 0; i < truth.size() && truth_ok; ++i) {
+      const std::optional<Pose2> p = dataset.GroundTruthAt(Entity(truth[i].id), now);
+      truth_ok = p.has_value();
+      if (p) truth[i].pose = shrunk[i].pose = *p;
+    }
+    bool oracle_caged = false;
+    if (truth_ok) {
+      const OracleSlice slice = OracleCagedAt(object_model, *object_truth, truth);
+      oracle_caged = slice.object_in_collision
+                         ? OracleCagedAt(object_model, *object_truth, shrunk).caged
+                         : slice.caged;
+    }
+    for (auto& [id, estimator] : estimators) {
+      const auto own = seen.find(id);
+      if (own == seen.end()) continue;  // solved at its own frames only
+      const Clock::time_point t0 = Clock::now();
+      estimator.Add(own->second);
+      std::deque<FrameDetections>& queue = in_flight[id];
+      while (!queue.empty() && queue.front().stamp + share_delay <= now) {
+        estimator.Add(queue.front());
+        queue.pop_front();
+      }
+      ReplayStep step;
+      step.robot = id;
+      step.stamp = now;
+      step.estimate = estimator.Solve(now);
+      if (std::optional<Vec2> g = GoalInRobotFrame(own->second, mounts.at(id))) goals[id] = g;
+      step.goal = goals[id];
+      if (step.estimate.object) {
+        ControllerInput in;
+        in.now = now;
+        in.self.robot = {id, Pose2(), footprints.at(id)};
+        in.self.stamp = now;
+        in.others = step.estimate.Others();
+        in.object = *step.estimate.object;
+        in.goal = step.goal.value_or(in.object.position);
+        step.control = controllers.at(id).Step(in);
+      }
+      Samples& s = samples[id];
+      s.seconds += Elapsed(t0);
+      ++s.frames;
+      const std::optional<Pose2> self_truth = dataset.GroundTruthAt(Entity(id), now);
+      step.has_truth = truth_ok && self_truth;
+      step.oracle_caged = oracle_caged;
+      step.world_from_robot = self_truth;
+      if (self_truth) {
+        const Pose2 robot_from_world = self_truth->Inverse();
+        for (const NeighbourEstimate& n : step.estimate.neighbours) {
+          const std::optional<Pose2> w = dataset.GroundTruthAt(Entity(n.estimate.robot.id), now);
+          if (!w) continue;
+          const Pose2 t = robot_from_world * *w;
+          s.position_cm.push_back(100 * (n.estimate.robot.pose.t - t.t).norm());
+          if (n.heading_observed) {
+            s.orientation_deg.push_back(std::abs(WrapAngle(n.estimate.robot.pose.theta - t.theta)) *
+                                        180 / std::numbers::pi);
+          }
+        }
+        if (step.estimate.object && step.estimate.object_fresh && object_truth) {
+          const ObjectEstimate& o = *step.estimate.object;
+          const Pose2 t = robot_from_world * *object_truth;
+          const Eigen::Vector3d e(o.position.x() - t.t.x(), o.position.y() - t.t.y(),
+                                  WrapAngle(o.theta - t.theta));
+          step.object_error = e;
+          s.position_cm.push_back(100 * e.head<2>().norm());
+          s.object_position_cm.push_back(100 * e.head<2>().norm());
+          s.orientation_deg.push_back(std::abs(e.z()) * 180 / std::numbers::pi);
+          s.object_orientation_deg.push_back(std::abs(e.z()) * 180 / std::numbers::pi);
+          ++s.object_frames;
+          if (std::abs(e.z()) <= options.bound_k * o.sigma_theta) ++s.covered;
+          const Eigen::LDLT<Eigen::Matrix3d> ldlt(step.estimate.object_covariance);
+          if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0) {
+            s.nees_sum += e.dot(ldlt.solve(e));
+            ++s.nees_count;
+          }
+        }
+      }
+      const bool caged = step.control && step.control->closure_achieved;
+      s.caged += caged;
+      if (step.has_truth) {
+        ++s.truth_frames;
+        s.agree += caged == oracle_caged;
+        s.false_caged += caged && !oracle_caged;
+      }
+      if (options.keep_steps) {
+        step.detections = own->second;
+        step.image = images[id];
+        report.steps.push_back(std::move(step));
+      }
+    }
+    done = end;
+    if (progress) progress(done, frames.size());
+    begin = end;
+  }
+  const double wall = Elapsed(start);
+  Samples all;
+  for (int id : scored) {
+    report.robots.push_back(samples[id].Score(id));
+    all.Append(samples[id]);
+  }
+  report.summary = all.Score(-1);
+  report.summary.seconds = wall;
+  report.summary.fps = wall > 0 ? all.frames / wall : NAN;
+  const DatasetSummary summary = Summarize(dataset);
+  // The span of the stamps plus one frame period: the time recorded.
+  const double period = !summary.robots.empty() && summary.robots[0].rate_hz > 0
+                            ? 1.0 / summary.robots[0].rate_hz
+                            : 0.0;
+  report.duration_s = summary.duration_s + period;
+  report.realtime_factor = wall > 0 ? report.duration_s / wall : NAN;
+  return report;
+}
+
+}  // namespace corral

@@ -1,0 +1,1 @@
+corral_add_test(estimation estimator)

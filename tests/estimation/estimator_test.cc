@@ -1,0 +1,487 @@
+// Tests of the multi-eyed stereo estimator and its linear baseline on
+// synthetic bearings with known truth: exact recovery, consistency (NEES and
+// orientation coverage), robustness to wrong detections, missing and stale
+// observations, and bad input.
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "corral/estimation/estimator.h"
+#include "corral/estimation/synthetic.h"
+
+namespace corral {
+namespace {
+
+// calib/extrinsics.h's DownLookingMount(height, 0): optical axis down, camera
+// x along the robot's x (kept local so this test links estimation alone).
+Eigen::Isometry3d DownLookingMount(double height) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  t.translation() = Eigen::Vector3d(0, 0, height);
+  return t;
+}
+
+// Our datasets' geometry: cameras 0.45 m up, collars' mid-band 0.185 m, an
+// object of circumradius 0.3 m, 0.2 m tall, one 0.12 m tag per face.
+TeamModel MakeModel(int robots, int sides) {
+  TeamModel model;
+  for (int id = 1; id <= robots; ++id) {
+    model.robots[id].robot_from_camera = DownLookingMount(0.45);
+    model.robots[id].collar_height = 0.185;
+  }
+  std::vector<int> tag_ids;
+  for (int f = 0; f < sides; ++f) tag_ids.push_back(10 + f);
+  model.object_tags = PrismTagCorners(ConvexPolygon::Regular(sides, 0.3), 0.2, tag_ids, 0.12);
+  return model;
+}
+
+// Robots spread around the object at 0.6-1.2 m, random headings.
+TeamTruth MakeTruth(int robots, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  TeamTruth truth;
+  truth.world_from_object = Pose2(0.3 * u(*rng) - 0.15, 0.3 * u(*rng) - 0.15, 6 * u(*rng) - 3);
+  for (int id = 1; id <= robots; ++id) {
+    const double angle = 2 * M_PI * (id - 1) / robots + 0.5 * (u(*rng) - 0.5);
+    const double r = 0.6 + 0.6 * u(*rng);
+    truth.world_from_robot[id] = Pose2(
+        truth.world_from_object->t + r * Vec2(std::cos(angle), std::sin(angle)), 6 * u(*rng) - 3);
+  }
+  return truth;
+}
+
+Eigen::Vector3d PoseError(const Pose2& estimate, const Pose2& truth) {
+  return Eigen::Vector3d(estimate.t.x() - truth.t.x(), estimate.t.y() - truth.t.y(),
+                         WrapAngle(estimate.theta - truth.theta));
+}
+
+// Truth in robot i's frame.
+Pose2 Relative(const TeamTruth& truth, int self, const Pose2& world_from_x) {
+  return truth.world_from_robot.at(self).Inverse() * world_from_x;
+}
+
+Pose2 ObjectPose(const ObjectEstimate& o) { return Pose2(o.position, o.theta); }
+
+Eigen::Matrix3d ObjectCovariance(const TeamEstimate& e) { return e.object_covariance; }
+
+constexpr Nanoseconds kNow = std::chrono::seconds(10);
+
+// Every pose of `e` within `tol` of the truth (positions [m], angles [rad]).
+void ExpectRecovers(const TeamEstimate& e, const TeamTruth& truth, int self, double tol,
+                    bool headings = true) {
+  for (const auto& [id, world_from_robot] : truth.world_from_robot) {
+    if (id == self) continue;
+    const NeighbourEstimate* n = e.Find(id);
+    ASSERT_NE(n, nullptr) << "robot " << id;
+    Eigen::Vector3d err =
+        PoseError(n->estimate.robot.pose, Relative(truth, self, world_from_robot));
+    if (!headings) err.z() = 0;
+    EXPECT_LT(err.norm(), tol) << "robot " << id << ": " << err.transpose();
+  }
+  ASSERT_TRUE(e.object);
+  const Eigen::Vector3d err =
+      PoseError(ObjectPose(*e.object), Relative(truth, self, *truth.world_from_object));
+  EXPECT_LT(err.norm(), tol) << "object: " << err.transpose();
+}
+
+TEST(TeamModel, PrismTagCornersFaceOutwardInAprilTagOrder) {
+  const ConvexPolygon square = ConvexPolygon::Regular(4, 0.3);
+  const auto tags = PrismTagCorners(square, 0.2, {10, -1, 12}, 0.1);
+  ASSERT_EQ(tags.size(), 2u);
+  for (const auto& [id, c] : tags) {
+    const Eigen::Vector3d normal = (c[1] - c[0]).cross(c[3] - c[0]);
+    const Eigen::Vector3d middle = (c[0] + c[1] + c[2] + c[3]) / 4;
+    EXPECT_GT(normal.dot(Eigen::Vector3d(middle.x(), middle.y(), 0)), 0) << "outward, tag " << id;
+    EXPECT_NEAR(c[3].z() - c[0].z(), 0.1, 1e-12);  // corner 3 is top-left, 0 bottom-left
+    EXPECT_NEAR(middle.z(), 0.1, 1e-12);           // centred on the 0.2 m face
+    EXPECT_NEAR((c[1] - c[0]).norm(), 0.1, 1e-12);
+  }
+}
+
+TEST(TeamModel, IsValidNamesTheField) {
+  TeamModel model = MakeModel(3, 3);
+  std::string error;
+  EXPECT_TRUE(model.IsValid(&error)) << error;
+  model.robots[2].robot_from_camera.linear() *= 2;
+  EXPECT_FALSE(model.IsValid(&error));
+  EXPECT_NE(error.find("robots[2].robot_from_camera"), std::string::npos) << error;
+  EstimatorOptions options;
+  EXPECT_TRUE(options.IsValid(&error)) << error;
+  options.loss_scale = -1;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("loss_scale"), std::string::npos);
+  options = {};
+  options.window = Nanoseconds(0);
+  EXPECT_FALSE(options.IsValid(&error));
+}
+
+class Recovery : public ::testing::TestWithParam<std::tuple<int, int>> {};
+
+TEST_P(Recovery, ExactWithoutNoiseForEveryRobot) {
+  const auto [robots, sides] = GetParam();
+  const TeamModel model = MakeModel(robots, sides);
+  std::mt19937_64 rng(robots * 10 + sides);
+  for (int trial = 0; trial < 5; ++trial) {
+    const TeamTruth truth = MakeTruth(robots, &rng);
+    const auto frames = SimulateDetections(model, truth, kNow, {}, nullptr);
+    for (int self = 1; self <= robots; ++self) {
+      TeamEstimator estimator(self, model);
+      const TeamEstimate e = estimator.Update(kNow, frames);
+      SCOPED_TRACE("trial " + std::to_string(trial) + ", robot " + std::to_string(self) + ": " +
+                   e.summary.FullReport());
+      ExpectRecovers(e, truth, self, 1e-6);
+      EXPECT_TRUE(e.summary.covariance_ok);
+      EXPECT_EQ(e.summary.rejected_outliers, 0);
+      EXPECT_EQ(e.neighbours.size(), static_cast<size_t>(robots - 1));
+      EXPECT_TRUE(e.object_fresh);
+      EXPECT_EQ(e.object->stamp, kNow);
+      EXPECT_EQ(e.object->theta_stamp, kNow);
+      EXPECT_GT(e.object->sigma_theta, 0);
+      EXPECT_LT(e.object->sigma_theta, 0.05);
+      // The baseline is exact on exact bearings too.
+      ExpectRecovers(LinearTriangulation(self, model, frames, kNow), truth, self, 1e-6);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Teams, Recovery,
+                         ::testing::Values(std::make_tuple(3, 3), std::make_tuple(4, 3),
+                                           std::make_tuple(4, 4), std::make_tuple(3, 4)));
+
+TEST(Estimator, RangeResidualsAlsoRecoverExactly) {
+  const TeamModel model = MakeModel(4, 4);
+  std::mt19937_64 rng(3);
+  const TeamTruth truth = MakeTruth(4, &rng);
+  EstimatorOptions options;
+  options.collar_range_residuals = true;
+  TeamEstimator estimator(2, model, options);
+  const TeamEstimate e =
+      estimator.Update(kNow, SimulateDetections(model, truth, kNow, {}, nullptr));
+  ExpectRecovers(e, truth, 2, 1e-6);
+  EXPECT_EQ(e.summary.used_ranges, 12);  // 4 robots see 3 collars each
+}
+
+// NEES of every pose and coverage of the object's orientation bound.
+struct Consistency {
+  double robot_nees = 0, object_nees = 0, coverage = 0;
+  double robot_rmse = 0, object_rmse = 0, baseline_rmse = 0;  // positions [m]
+};
+
+Consistency RunConsistency(int trials, const EstimatorOptions& options, const SyntheticNoise& noise,
+                           uint64_t seed) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(seed);
+  Consistency c;
+  int robot_terms = 0, covered = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    const TeamTruth truth = MakeTruth(4, &rng);
+    const auto frames = SimulateDetections(model, truth, kNow, noise, &rng);
+    TeamEstimator estimator(1, model, options);
+    const TeamEstimate e = estimator.Update(kNow, frames);
+    EXPECT_TRUE(e.summary.covariance_ok);
+    for (const NeighbourEstimate& n : e.neighbours) {
+      const Eigen::Vector3d err =
+          PoseError(n.estimate.robot.pose,
+                    Relative(truth, 1, truth.world_from_robot.at(n.estimate.robot.id)));
+      c.robot_nees += err.dot(n.estimate.covariance.inverse() * err);
+      c.robot_rmse += err.head<2>().squaredNorm();
+      ++robot_terms;
+    }
+    const Pose2 object_truth = Relative(truth, 1, *truth.world_from_object);
+    const Eigen::Vector3d err = PoseError(ObjectPose(*e.object), object_truth);
+    c.object_nees += err.dot(ObjectCovariance(e).inverse() * err);
+    c.object_rmse += err.head<2>().squaredNorm();
+    covered += std::abs(err.z()) <= 1.96 * e.object->sigma_theta;
+    const TeamEstimate baseline = LinearTriangulation(1, model, frames, kNow);
+    c.baseline_rmse += (baseline.object->position - object_truth.t).squaredNorm();
+  }
+  c.robot_nees /= robot_terms;
+  c.object_nees /= trials;
+  c.coverage = static_cast<double>(covered) / trials;
+  c.robot_rmse = std::sqrt(c.robot_rmse / robot_terms);
+  c.object_rmse = std::sqrt(c.object_rmse / trials);
+  c.baseline_rmse = std::sqrt(c.baseline_rmse / trials);
+  return c;
+}
+
+TEST(Estimator, ConsistentWithNoise) {
+  const Consistency c = RunConsistency(200, {}, {}, 7);
+  std::printf(
+      "[ consistency ] 200 trials, sigma 0.004 rad: NEES robots %.3f (dim 3), object %.3f (dim 3), "
+      "theta coverage %.1f%%; position RMSE robots %.2f cm, object %.2f cm (baseline %.2f cm)\n",
+      c.robot_nees, c.object_nees, 100 * c.coverage, 100 * c.robot_rmse, 100 * c.object_rmse,
+      100 * c.baseline_rmse);
+  EXPECT_NEAR(c.robot_nees, 3.0, 0.5);
+  EXPECT_NEAR(c.object_nees, 3.0, 0.6);
+  EXPECT_GE(c.coverage, 0.93);
+  EXPECT_LT(c.object_rmse, c.baseline_rmse);
+}
+
+TEST(Estimator, ConsistentWithIndependentRanges) {
+  EstimatorOptions options;
+  options.collar_range_residuals = true;
+  const Consistency c = RunConsistency(100, options, {}, 8);
+  std::printf(
+      "[ consistency ] 100 trials with range residuals: NEES robots %.3f, object %.3f, "
+      "coverage %.1f%%\n",
+      c.robot_nees, c.object_nees, 100 * c.coverage);
+  EXPECT_NEAR(c.robot_nees, 3.0, 0.7);
+  EXPECT_NEAR(c.object_nees, 3.0, 0.8);
+}
+
+// Replaces about `fraction` of the detections: half by random bearings, half
+// by a swapped id (another robot's collar, another tag).
+int Corrupt(const TeamModel& model, double fraction, std::mt19937_64* rng,
+            std::vector<FrameDetections>* frames) {
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> n(0, 1);
+  int corrupted = 0;
+  for (FrameDetections& f : *frames) {
+    for (Detection& d : f.detections) {
+      if (u(*rng) >= fraction) continue;
+      ++corrupted;
+      if (u(*rng) < 0.5) {
+        for (size_t k = 0; k < d.bearings.size(); ++k) {
+          const Eigen::Vector3d b = Eigen::Vector3d(n(*rng), n(*rng), n(*rng)).normalized();
+          d.bearings[k] = b;
+          d.bearing_covariances[k] =
+              0.004 * 0.004 * (Eigen::Matrix3d::Identity() - b * b.transpose());
+        }
+      } else if (d.kind == Detection::Kind::kCollar) {
+        std::vector<int> others;
+        for (const auto& [id, r] : model.robots) {
+          if (id != d.target && id != f.observer) others.push_back(id);
+        }
+        d.target = others[static_cast<size_t>(u(*rng) * others.size()) % others.size()];
+      } else {
+        std::vector<int> others;
+        for (const auto& [id, c] : model.object_tags) {
+          if (id != d.target) others.push_back(id);
+        }
+        d.target = others[static_cast<size_t>(u(*rng) * others.size()) % others.size()];
+      }
+    }
+  }
+  return corrupted;
+}
+
+TEST(Estimator, WrongDetectionsDoNotMoveTheEstimate) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(11);
+  double worst = 0, worst_trivial = 0;
+  int trials = 0, corrupted = 0, rejected = 0, total = 0;
+  EstimatorOptions trivial;
+  trivial.loss = RobustLoss::kTrivial;
+  trivial.outlier_chi2 = 1e12;
+  for (int trial = 0; trial < 60; ++trial) {
+    const TeamTruth truth = MakeTruth(4, &rng);
+    const auto clean_frames = SimulateDetections(model, truth, kNow, {}, &rng);
+    auto frames = clean_frames;
+    const int c = Corrupt(model, 0.1, &rng, &frames);
+    if (c == 0) continue;
+    ++trials;
+    corrupted += c;
+    for (const auto& f : frames) total += static_cast<int>(f.detections.size());
+    const TeamEstimate clean = TeamEstimator(1, model).Update(kNow, clean_frames);
+    const TeamEstimate dirty = TeamEstimator(1, model).Update(kNow, frames);
+    const TeamEstimate naive = TeamEstimator(1, model, trivial).Update(kNow, frames);
+    rejected += dirty.summary.rejected_outliers;
+    auto shift = [&](const Pose2& a, const Pose2& b, const Eigen::Matrix3d& cov) {
+      const Eigen::Vector3d d = PoseError(a, b);
+      double s = 0;
+      for (int k = 0; k < 3; ++k) s = std::max(s, std::abs(d(k)) / std::sqrt(cov(k, k)));
+      return s;
+    };
+    ASSERT_TRUE(dirty.object);
+    const double s =
+        shift(ObjectPose(*dirty.object), ObjectPose(*clean.object), clean.object_covariance);
+    EXPECT_LE(s, 3.0) << "trial " << trial << " object\n" << dirty.summary.FullReport();
+    worst = std::max(worst, s);
+    worst_trivial = std::max(
+        worst_trivial,
+        shift(ObjectPose(*naive.object), ObjectPose(*clean.object), clean.object_covariance));
+    for (const NeighbourEstimate& n : clean.neighbours) {
+      const NeighbourEstimate* m = dirty.Find(n.estimate.robot.id);
+      ASSERT_NE(m, nullptr);
+      const double r = shift(m->estimate.robot.pose, n.estimate.robot.pose, n.estimate.covariance);
+      EXPECT_LE(r, 3.0) << "trial " << trial << " robot " << n.estimate.robot.id << "\n"
+                        << dirty.summary.FullReport();
+      worst = std::max(worst, r);
+    }
+  }
+  std::printf(
+      "[ outliers ] %d trials, %d of %d detections corrupted: largest shift %.2f sigma "
+      "(plain least squares: %.1f sigma), %d bearings rejected\n",
+      trials, corrupted, total, worst, worst_trivial, rejected);
+}
+
+TEST(Estimator, UnseenRobotHasNoEstimateOthersAreFine) {
+  const TeamModel model = MakeModel(4, 4);
+  std::mt19937_64 rng(5);
+  TeamTruth truth = MakeTruth(4, &rng);
+  truth.world_from_robot.erase(4);  // robot 4 is nowhere: unseen, shares nothing
+  const TeamEstimate e =
+      TeamEstimator(1, model).Update(kNow, SimulateDetections(model, truth, kNow, {}, nullptr));
+  EXPECT_EQ(e.Find(4), nullptr);
+  EXPECT_EQ(e.neighbours.size(), 2u);
+  ExpectRecovers(e, truth, 1, 1e-6);
+}
+
+TEST(Estimator, RobotThatSharesNothingHasAPositionButNoHeading) {
+  const TeamModel model = MakeModel(4, 4);
+  std::mt19937_64 rng(6);
+  const TeamTruth truth = MakeTruth(4, &rng);
+  auto frames = SimulateDetections(model, truth, kNow, {}, nullptr);
+  std::erase_if(frames, [](const FrameDetections& f) { return f.observer == 3; });
+  const TeamEstimate e = TeamEstimator(1, model).Update(kNow, frames);
+  ExpectRecovers(e, truth, 1, 1e-6, /*headings=*/false);
+  const NeighbourEstimate* n = e.Find(3);
+  ASSERT_NE(n, nullptr);
+  EXPECT_FALSE(n->heading_observed);
+  EXPECT_NEAR(n->estimate.covariance(2, 2), M_PI * M_PI / 3, 1e-12);
+  EXPECT_TRUE(e.Find(2)->heading_observed);
+  EXPECT_TRUE(e.summary.covariance_ok);
+}
+
+TEST(Estimator, StaleObservationsAreDropped) {
+  const TeamModel model = MakeModel(4, 4);
+  std::mt19937_64 rng(9);
+  const TeamTruth truth = MakeTruth(4, &rng);
+  TeamTruth wrong = truth;  // where everything was long ago
+  for (auto& [id, p] : wrong.world_from_robot) p.t += Vec2(0.3, -0.2);
+  wrong.world_from_object->theta += 0.5;
+  EstimatorOptions options;
+  options.window = FromSeconds(0.3);
+  TeamEstimator estimator(1, model, options);
+  for (const auto& f : SimulateDetections(model, wrong, kNow - FromSeconds(0.5), {}, nullptr)) {
+    estimator.Add(f);
+  }
+  const auto fresh = SimulateDetections(model, truth, kNow, {}, nullptr);
+  const TeamEstimate e = estimator.Update(kNow, fresh);
+  ExpectRecovers(e, truth, 1, 1e-6);
+  int detections = 0;
+  for (const auto& f : fresh) detections += static_cast<int>(f.detections.size());
+  EXPECT_EQ(e.summary.dropped_stale, detections);
+
+  // Later, only the robots' collars: the object is held, its stamps old.
+  std::vector<FrameDetections> collars =
+      SimulateDetections(model, truth, kNow + FromSeconds(1), {}, nullptr);
+  for (auto& f : collars) {
+    std::erase_if(f.detections, [](const Detection& d) { return d.kind == Detection::Kind::kTag; });
+  }
+  const TeamEstimate later = estimator.Update(kNow + FromSeconds(1), collars);
+  EXPECT_FALSE(later.object_fresh);
+  ASSERT_TRUE(later.object);
+  EXPECT_EQ(later.object->theta_stamp, kNow);
+  EXPECT_EQ(later.neighbours.size(), 3u);
+}
+
+TEST(Estimator, OlderDetectionsOfTheSameTargetAreSupersededAndAged) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(12);
+  const TeamTruth truth = MakeTruth(4, &rng);
+  TeamTruth moved = truth;
+  for (auto& [id, p] : moved.world_from_robot) p.t += Vec2(0.02, 0.01);
+  TeamEstimator estimator(1, model);
+  for (const auto& f : SimulateDetections(model, moved, kNow - FromSeconds(0.1), {}, nullptr)) {
+    estimator.Add(f);
+  }
+  const TeamEstimate e =
+      estimator.Update(kNow, SimulateDetections(model, truth, kNow, {}, nullptr));
+  EXPECT_GT(e.summary.superseded, 0);
+  ExpectRecovers(e, truth, 1, 1e-6);
+
+  // The same frames 0.2 s old: same poses, wider covariance (ageing, eq. A1).
+  const auto frames = SimulateDetections(model, truth, kNow, {}, nullptr);
+  const TeamEstimate fresh = TeamEstimator(1, model).Update(kNow, frames);
+  const TeamEstimate aged = TeamEstimator(1, model).Update(kNow + FromSeconds(0.2), frames);
+  ExpectRecovers(aged, truth, 1, 1e-6);
+  EXPECT_GT(aged.object->sigma_theta, 1.5 * fresh.object->sigma_theta);
+  EXPECT_GT(aged.Find(2)->estimate.covariance.trace(),
+            2 * fresh.Find(2)->estimate.covariance.trace());
+  EXPECT_EQ(aged.object->theta_stamp, kNow);
+}
+
+TEST(Estimator, BadInputIsRejectedAndCounted) {
+  const TeamModel model = MakeModel(4, 4);
+  std::mt19937_64 rng(13);
+  const TeamTruth truth = MakeTruth(4, &rng);
+  auto frames = SimulateDetections(model, truth, kNow, {}, nullptr);
+  FrameDetections& f = frames[1];  // robot 2's
+  Detection nan_bearing = f.detections[0];
+  nan_bearing.bearings[0].x() = std::numeric_limits<double>::quiet_NaN();
+  Detection long_bearing = f.detections[0];
+  long_bearing.bearings[0] *= 1.5;
+  Detection nan_covariance = f.detections[0];
+  nan_covariance.bearing_covariances[0](0, 0) = std::numeric_limits<double>::infinity();
+  Detection three_corners = f.detections.back();
+  ASSERT_EQ(three_corners.kind, Detection::Kind::kTag);
+  three_corners.bearings.pop_back();
+  Detection unknown_tag = f.detections.back();
+  unknown_tag.target = 99;
+  Detection unknown_robot = f.detections[0];
+  unknown_robot.target = 42;
+  Detection itself = f.detections[0];
+  itself.target = 2;
+  Detection goal;
+  goal.kind = Detection::Kind::kGoal;
+  // Appended: they share (observer, target) with good ones, so they would
+  // otherwise be used beside them.
+  for (const Detection& d : {nan_bearing, long_bearing, nan_covariance, three_corners}) {
+    f.detections.push_back(d);
+  }
+  for (const Detection& d : {unknown_tag, unknown_robot, itself, goal}) f.detections.push_back(d);
+  FrameDetections stranger = frames[0];
+  stranger.observer = 77;
+  FrameDetections future =
+      SimulateDetections(model, truth, kNow + FromSeconds(0.05), {}, nullptr)[2];
+  for (Detection& d : future.detections) {
+    for (auto& b : d.bearings) b = -b;  // garbage that must not be used
+  }
+  frames.push_back(stranger);
+  frames.push_back(future);
+  const TeamEstimate e = TeamEstimator(1, model).Update(kNow, frames);
+  EXPECT_EQ(e.summary.rejected_invalid, 4);
+  EXPECT_EQ(e.summary.rejected_unknown, 3 + static_cast<int>(stranger.detections.size()));
+  EXPECT_EQ(e.summary.rejected_future, static_cast<int>(future.detections.size()));
+  EXPECT_EQ(e.summary.ignored_goal, 1);
+  EXPECT_EQ(e.summary.rejected_outliers, 0);
+  ExpectRecovers(e, truth, 1, 1e-6);
+  const TeamEstimate b = LinearTriangulation(1, model, frames, kNow);
+  EXPECT_EQ(b.summary.rejected_invalid, 4);
+  ExpectRecovers(b, truth, 1, 1e-6);
+}
+
+TEST(Estimator, NothingSeenGivesNothing) {
+  const TeamModel model = MakeModel(3, 3);
+  TeamEstimator estimator(1, model);
+  const TeamEstimate e = estimator.Solve(kNow);
+  EXPECT_TRUE(e.neighbours.empty());
+  EXPECT_FALSE(e.object);
+  EXPECT_EQ(e.self.robot.id, 1);
+}
+
+TEST(Estimator, WarmStartReachesTheSameEstimate) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(14);
+  const TeamTruth truth = MakeTruth(4, &rng);
+  TeamEstimator estimator(1, model);
+  const auto noisy = SimulateDetections(model, truth, kNow, {}, &rng);
+  const TeamEstimate first = estimator.Update(kNow, noisy);
+  std::vector<FrameDetections> again = noisy;
+  for (auto& f : again) f.stamp += FromSeconds(0.1);
+  const TeamEstimate second = estimator.Update(kNow + FromSeconds(0.1), again);
+  EXPECT_TRUE(second.summary.warm_started);
+  for (const NeighbourEstimate& n : first.neighbours) {
+    EXPECT_LT(
+        PoseError(second.Find(n.estimate.robot.id)->estimate.robot.pose, n.estimate.robot.pose)
+            .norm(),
+        1e-6);
+  }
+  EXPECT_LT(PoseError(ObjectPose(*second.object), ObjectPose(*first.object)).norm(), 1e-6);
+  EXPECT_LE(second.summary.iterations, first.summary.iterations);
+}
+
+}  // namespace
+}  // namespace corral

@@ -1,0 +1,658 @@
+// The omnidirectional tag detector against the renderer's exact corners
+// (bearing error, recall and precision by range), against the AprilTag
+// repository's real photos with ground-truth corners and the official tag
+// bitmaps, its covariance against a numeric Jacobian, and bad input.
+#include "corral/perception/tag_detector.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "perception/tag_test_scene.h"
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace tag_test;
+
+TagDetector MakeDetector(const Camera& camera, const TagDetector::Options& options = {}) {
+  std::string error;
+  std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
+  if (!detector) ADD_FAILURE() << error;
+  return std::move(*detector);
+}
+
+std::vector<Detection> DetectOrFail(const TagDetector& detector, const cv::Mat& image) {
+  std::string error;
+  std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
+  if (!tags) ADD_FAILURE() << error;
+  return tags ? *tags : std::vector<Detection>{};
+}
+
+struct Band {
+  double lo, hi;  // [m]
+  Score score;
+};
+
+// Renders the square object at ranges 0.6..3 m, 3 azimuths each (tags also
+// on the seams between views), scores detection by range band and prints a
+// table; returns the total.
+Score RangeSweep(const Camera& camera, const TagDetector& detector, const char* label,
+                 std::vector<Band>* bands_out = nullptr) {
+  RenderOptions render;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  std::vector<Band> bands = {{0.55, 1.05, {}}, {1.05, 1.75, {}}, {1.75, 2.45, {}}, {2.45, 3.05, {}}};
+  const double ranges[] = {0.6, 0.8, 1.0, 1.3, 1.6, 2.0, 2.4, 2.7, 3.0};
+  Score total;
+  int k = 0;
+  for (const double range : ranges) {
+    for (int a = 0; a < 3; ++a, ++k) {
+      const double azimuth = 2 * kPi * a / 3 + 0.37 * k;
+      const double theta = 0.9 * k;
+      const RenderWorld world = SquareWorld(range, azimuth, theta);
+      const Eigen::Isometry3d world_from_camera = WorldFromCamera();
+      const RenderedFrame frame = renderer.Render(world, world_from_camera, -1, k);
+      const std::vector<Detection> tags = DetectOrFail(detector, frame.image);
+      const Score s = ScoreFrame(tags, VisibleTags(frame, world_from_camera));
+      std::map<int, int> per_id;
+      for (const Detection& d : tags) EXPECT_EQ(++per_id[d.target], 1) << "tag " << d.target;
+      for (Band& b : bands) {
+        if (range >= b.lo && range < b.hi) Add(s, &b.score);
+      }
+      Add(s, &total);
+    }
+  }
+  std::printf("%s %dx%d\n  range [m]   recall  precision  false ids  median [deg]  p95 [deg]\n",
+              label, camera.width, camera.height);
+  for (const Band& b : bands) {
+    std::printf("  %.2f-%.2f   %2d/%-2d   %5.3f      %d          %.3f         %.3f\n", b.lo, b.hi,
+                b.score.found, b.score.expected, Precision(b.score), b.score.false_ids,
+                Percentile(b.score.errors_deg, 0.5), Percentile(b.score.errors_deg, 0.95));
+  }
+  std::printf("  all         %2d/%-2d   %5.3f      %d          %.3f         %.3f\n", total.found,
+              total.expected, Precision(total), total.false_ids, Percentile(total.errors_deg, 0.5),
+              Percentile(total.errors_deg, 0.95));
+  if (bands_out) *bands_out = bands;
+  return total;
+}
+
+TEST(TagDetectorRendered, BearingsWithinTargetAt1024x768) {
+  const Camera camera = OmniCamera(1024, 768);
+  const TagDetector detector = MakeDetector(camera);
+  std::vector<Band> bands;
+  const Score s = RangeSweep(camera, detector, "views", &bands);
+  EXPECT_EQ(s.false_ids, 0);
+  EXPECT_EQ(s.correct, s.detections) << "every detection within 2 deg of its tag";
+  ASSERT_GE(s.errors_deg.size(), 40u);
+  EXPECT_LT(Percentile(s.errors_deg, 0.5), 0.2);
+  EXPECT_LT(Percentile(s.errors_deg, 0.95), 0.5);
+  EXPECT_GE(Recall(bands[0].score), 0.95);
+  EXPECT_GE(Recall(bands[1].score), 0.95);
+  EXPECT_GE(Recall(s), 0.8);
+}
+
+TEST(TagDetectorRendered, BearingsAt640x480) {
+  const Camera camera = OmniCamera(640, 480);
+  const TagDetector detector = MakeDetector(camera);
+  std::vector<Band> bands;
+  const Score s = RangeSweep(camera, detector, "views", &bands);
+  EXPECT_EQ(s.false_ids, 0);
+  EXPECT_EQ(s.correct, s.detections);
+  ASSERT_GE(s.errors_deg.size(), 20u);
+  EXPECT_LT(Percentile(s.errors_deg, 0.5), 0.3);
+  EXPECT_GE(Recall(bands[0].score), 0.9);
+}
+
+// The library on the omnidirectional image itself, for comparison: the
+// curved edges far from the centre cost recall and accuracy.
+TEST(TagDetectorRendered, DirectOnOmniImageForComparison) {
+  const Camera camera = OmniCamera(1024, 768);
+  TagDetector::Options options;
+  options.rectify = false;
+  const TagDetector detector = MakeDetector(camera, options);
+  const Score s = RangeSweep(camera, detector, "direct");
+  EXPECT_EQ(s.false_ids, 0);
+}
+
+TEST(TagDetectorRendered, RefinedInOriginalImageForComparison) {
+  const Camera camera = OmniCamera(1024, 768);
+  TagDetector::Options options;
+  options.refine_corners = true;
+  const TagDetector detector = MakeDetector(camera, options);
+  const Score s = RangeSweep(camera, detector, "views + cornerSubPix");
+  EXPECT_EQ(s.false_ids, 0);
+}
+
+
+// One impairment of the rendered image (RenderOptions), its levels from
+// mild to severe.
+struct Impairment {
+  const char* name;
+  std::vector<double> levels;
+  double holds_through;  // detection must hold at every level up to this one
+  void (*apply)(double level, RenderOptions* render);
+};
+
+// Renders the same 8 scenes (ranges 0.7..2.6 m) at every level of the
+// impairment, prints recall, precision and median error per level and the
+// first level where detection no longer holds (recall below 90 % of the
+// clean recall, a false id, or a median above 0.2 deg), and checks that it
+// holds through holds_through. The last level must break it, so that the
+// sweep shows where detection degrades.
+void SweepImpairment(const Impairment& impairment) {
+  const Camera camera = OmniCamera(1024, 768);
+  const TagDetector detector = MakeDetector(camera);
+  const Eigen::Isometry3d world_from_camera = WorldFromCamera();
+  std::printf("%s  recall  precision  false ids  median [deg]  p95 [deg]\n", impairment.name);
+  std::optional<double> clean_recall, fails_at;
+  bool must_hold = true;
+  for (const double level : impairment.levels) {
+    RenderOptions render;
+    render.supersampling = 1;
+    impairment.apply(level, &render);
+    std::string error;
+    ASSERT_TRUE(render.IsValid(&error)) << error;
+    const Renderer renderer(MakeRenderCamera(camera), render);
+    Score total;
+    for (int k = 0; k < 8; ++k) {
+      const RenderWorld world = SquareWorld(0.7 + 0.27 * k, 0.8 * k + 0.3, 0.6 * k);
+      const RenderedFrame frame = renderer.Render(world, world_from_camera, -1, 17 + k);
+      Add(ScoreFrame(DetectOrFail(detector, frame.image), VisibleTags(frame, world_from_camera)),
+          &total);
+    }
+    if (!clean_recall) clean_recall = Recall(total);
+    const double median = Percentile(total.errors_deg, 0.5);
+    const bool holds =
+        Recall(total) >= 0.9 * *clean_recall && total.false_ids == 0 && median < 0.2;
+    if (!holds && !fails_at) fails_at = level;
+    std::printf("  %6.2f  %2d/%-2d   %5.3f      %d          %.3f         %.3f%s\n", level,
+                total.found, total.expected, Precision(total), total.false_ids, median,
+                Percentile(total.errors_deg, 0.95), holds ? "" : "  degraded");
+    EXPECT_EQ(total.false_ids, 0) << impairment.name << " " << level;
+    if (must_hold) {
+      EXPECT_TRUE(holds) << impairment.name << " " << level;
+      EXPECT_EQ(total.correct, total.detections) << impairment.name << " " << level;
+    }
+    must_hold = must_hold && level != impairment.holds_through;
+  }
+  ASSERT_TRUE(clean_recall);
+  EXPECT_GE(*clean_recall, 0.9) << "one aliased far tag may be missed (supersampling 1)";
+  EXPECT_FALSE(must_hold) << "holds_through is not one of the levels";
+  EXPECT_TRUE(fails_at) << impairment.name << ": the sweep never reaches a breaking level";
+  if (fails_at) std::printf("  %s: detection degrades from %.2f\n", impairment.name, *fails_at);
+}
+
+TEST(TagDetectorSweep, Noise) {
+  SweepImpairment({"noise sigma [grey levels]", {0, 8, 16, 24, 32, 48, 64}, 32,
+                   [](double level, RenderOptions* r) { r->noise_sigma = level; }});
+}
+
+TEST(TagDetectorSweep, Blur) {
+  SweepImpairment({"blur sigma [px]", {0, 0.5, 1, 1.5, 2, 3}, 1,
+                   [](double level, RenderOptions* r) { r->blur_sigma = level; }});
+}
+
+// Under- and over-exposure: a gain on every channel (saturating at 255).
+TEST(TagDetectorSweep, Exposure) {
+  SweepImpairment({"exposure gain [1]", {1, 0.5, 0.25, 0.1, 0.05, 0.03, 0.02}, 0.1,
+                   [](double level, RenderOptions* r) { r->exposure = level; }});
+  SweepImpairment({"exposure gain [1]", {1, 2, 4, 8, 16, 32}, 4,
+                   [](double level, RenderOptions* r) { r->exposure = level; }});
+}
+
+// Each camera model sees the object through its views: a unified camera
+// with distortion and a double sphere fisheye, both looking down.
+TEST(TagDetectorRendered, EveryOmniModel) {
+  UnifiedCamera<double>::Params unified;
+  unified << 0.9, 340, 342, 511.2, 383.9, -0.05, 0.01, 0.0004, -0.0002;
+  DoubleSphereCamera<double>::Params ds;
+  ds << -0.2, 0.58, 290, 290, 511.5, 383.5;
+  for (const Camera& camera : {Camera{UnifiedCamera<double>(unified), 1024, 768},
+                               Camera{DoubleSphereCamera<double>(ds), 1024, 768}}) {
+    SCOPED_TRACE(std::string(camera.ModelName()));
+    const TagDetector detector = MakeDetector(camera);
+    RenderOptions render;
+    render.supersampling = 1;
+    const Renderer renderer(MakeRenderCamera(camera), render);
+    Score total;
+    for (int k = 0; k < 8; ++k) {
+      const RenderWorld world = SquareWorld(0.8 + 0.17 * k, 0.8 * k, 0.7 * k + 0.2);
+      const RenderedFrame frame = renderer.Render(world, WorldFromCamera(), -1, k);
+      // Tags seen within 60 deg of face-on: these models resolve less near
+      // the horizon than the test camera.
+      Add(ScoreFrame(DetectOrFail(detector, frame.image), VisibleTags(frame, WorldFromCamera()), 60),
+          &total);
+    }
+    std::printf("%s: %d/%d tags, median %.3f deg\n", std::string(camera.ModelName()).c_str(),
+                total.found, total.expected, Percentile(total.errors_deg, 0.5));
+    EXPECT_EQ(total.false_ids, 0);
+    EXPECT_EQ(total.correct, total.detections);
+    EXPECT_EQ(total.found, total.expected);
+    EXPECT_GE(total.expected, 4);  // the double sphere sees less of the far floor
+    EXPECT_LT(Percentile(total.errors_deg, 0.5), 0.2);
+  }
+}
+
+// A forward-looking pinhole camera with strong barrel distortion: one
+// undistorted view; without distortion the library runs on the image.
+TEST(TagDetectorRendered, PinholeCameras) {
+  for (const double k1 : {-0.3, 0.0}) {
+    SCOPED_TRACE(k1);
+    PinholeRadtanCamera<double>::Params p;
+    p << 420, 420, 319.5, 239.5, k1, 0.08 * (k1 != 0), 0.001 * (k1 != 0), 0;
+    const Camera camera{PinholeRadtanCamera<double>(p), 640, 480};
+    const TagDetector detector = MakeDetector(camera);
+    EXPECT_EQ(detector.views().size(), k1 != 0 ? 1u : 0u);
+    RenderOptions render;
+    render.supersampling = 1;
+    const Renderer renderer(MakeRenderCamera(camera), render);
+    Score total;
+    for (int k = 0; k < 3; ++k) {
+      const RenderWorld world = SquareWorld(1.2 + 0.4 * k, 0, 0.3 * k - 0.3);
+      // Level, looking along the world x axis from 0.3 m above the floor.
+      Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+      world_from_camera.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+      world_from_camera.translation() << 0, 0.05 * k, 0.3;
+      const RenderedFrame frame = renderer.Render(world, world_from_camera, -1, k);
+      Add(ScoreFrame(DetectOrFail(detector, frame.image), VisibleTags(frame, world_from_camera)),
+          &total);
+    }
+    EXPECT_EQ(total.false_ids, 0);
+    EXPECT_EQ(total.correct, total.detections);
+    EXPECT_EQ(total.found, total.expected);
+    EXPECT_GE(total.expected, 3);
+    EXPECT_LT(Percentile(total.errors_deg, 0.5), 0.1);
+  }
+}
+
+// Detections agree with the camera model: each pixel unprojects to its
+// bearing, and each covariance is rank 2, orthogonal to its bearing, with a
+// spread near pixel_sigma / (the camera's angular resolution there).
+TEST(TagDetectorRendered, PixelsBearingsAndCovariancesAgree) {
+  const Camera camera = OmniCamera(1024, 768);
+  TagDetector::Options options;
+  options.pixel_sigma = 0.7;
+  const TagDetector detector = MakeDetector(camera, options);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  int corners = 0;
+  for (int k = 0; k < 3; ++k) {
+    const RenderedFrame frame =
+        renderer.Render(SquareWorld(0.8 + 0.7 * k, 2.1 * k, 0.5), WorldFromCamera(), -1, k);
+    for (const Detection& d : DetectOrFail(detector, frame.image)) {
+      EXPECT_EQ(d.kind, Detection::Kind::kTag);
+      EXPECT_EQ(d.family, "tag36h11");
+      EXPECT_GE(d.quality, options.min_decision_margin);
+      ASSERT_EQ(d.pixels.size(), 4u);
+      ASSERT_EQ(d.bearings.size(), 4u);
+      ASSERT_EQ(d.bearing_covariances.size(), 4u);
+      for (int m = 0; m < 4; ++m, ++corners) {
+        Eigen::Vector3d b;
+        ASSERT_TRUE(camera.Unproject(d.pixels[m], &b));
+        EXPECT_LT(AngleDeg(b, d.bearings[m]), 1e-3);
+        EXPECT_NEAR(d.bearings[m].norm(), 1, 1e-12);
+        const Eigen::Matrix3d& c = d.bearing_covariances[m];
+        EXPECT_LT((c - c.transpose()).norm(), 1e-15);
+        EXPECT_LT((c * d.bearings[m]).norm(), 1e-9 * c.norm());
+        const Eigen::Vector3d eig = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c).eigenvalues();
+        // Numeric resolution of the camera at the pixel [pixel / rad].
+        Eigen::Vector3d bu, bv;
+        ASSERT_TRUE(camera.Unproject(d.pixels[m] + Eigen::Vector2d(1, 0), &bu));
+        ASSERT_TRUE(camera.Unproject(d.pixels[m] + Eigen::Vector2d(0, 1), &bv));
+        const double rad_per_px = 0.5 * (AngleDeg(b, bu) + AngleDeg(b, bv)) * kPi / 180;
+        const double expected = options.pixel_sigma * rad_per_px;  // [rad]
+        EXPECT_NEAR(eig[0], 0, 1e-9 * eig[2]);
+        EXPECT_GT(std::sqrt(eig[1]), 0.3 * expected);
+        EXPECT_LT(std::sqrt(eig[2]), 2.0 * expected);
+      }
+    }
+  }
+  EXPECT_GE(corners, 8);
+}
+
+// BearingCovariance against sigma^2 J J^T, J the numeric Jacobian of the
+// camera's Unproject, for every model.
+TEST(BearingCovarianceTest, MatchesNumericUnprojection) {
+  UnifiedCamera<double>::Params unified;
+  unified << 0.9, 340, 342, 511.2, 383.9, -0.05, 0.01, 0.0004, -0.0002;
+  DoubleSphereCamera<double>::Params ds;
+  ds << -0.2, 0.58, 290, 290, 511.5, 383.5;
+  PinholeRadtanCamera<double>::Params pinhole;
+  pinhole << 420, 425, 319.5, 239.5, -0.3, 0.08, 0.001, -0.002;
+  for (const Camera& camera : {Camera{UnifiedCamera<double>(unified), 1024, 768},
+                               Camera{DoubleSphereCamera<double>(ds), 1024, 768},
+                               Camera{PinholeRadtanCamera<double>(pinhole), 640, 480}}) {
+    SCOPED_TRACE(std::string(camera.ModelName()));
+    for (const Eigen::Vector2d& px : {Eigen::Vector2d(300, 200), Eigen::Vector2d(120, 400),
+                                     Eigen::Vector2d(500, 380)}) {
+      Eigen::Vector3d b;
+      ASSERT_TRUE(camera.Unproject(px, &b));
+      Eigen::Matrix<double, 3, 2> j;
+      constexpr double kH = 1e-4;  // [pixel]
+      for (int i = 0; i < 2; ++i) {
+        Eigen::Vector3d plus, minus;
+        ASSERT_TRUE(camera.Unproject(px + kH * Eigen::Vector2d::Unit(i), &plus));
+        ASSERT_TRUE(camera.Unproject(px - kH * Eigen::Vector2d::Unit(i), &minus));
+        j.col(i) = (plus - minus) / (2 * kH);
+      }
+      const Eigen::Matrix3d numeric = 0.25 * j * j.transpose();
+      Eigen::Vector2d check;
+      Eigen::Matrix<double, 2, 3> d_px_d_p;
+      ASSERT_TRUE(std::visit([&](const auto& m) { return m.Project(b, &check, &d_px_d_p); },
+                             camera.model));
+      const Eigen::Matrix3d c = BearingCovariance(b, d_px_d_p, 0.5);
+      EXPECT_LT((c - numeric).norm(), 1e-5 * numeric.norm()) << c << "\n\n" << numeric;
+    }
+  }
+}
+
+// A tag in the overlap of two views is found in both and reported once.
+TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
+  const Camera camera = OmniCamera(1024, 768);
+  const TagDetector detector = MakeDetector(camera);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  int raw = 0, reported = 0;
+  for (int k = 0; k < 8; ++k) {
+    const RenderedFrame frame =
+        renderer.Render(SquareWorld(1.4, 0.25 * k, 0.4 * k), WorldFromCamera(), -1, k);
+    std::string error;
+    const std::optional<TagDetector::Rectified> r = detector.Rectify(frame.image, &error);
+    ASSERT_TRUE(r) << error;
+    for (const cv::Mat& view : r->views) {
+      for (const LibraryTag& t : detector.library().Detect(view)) {
+        raw += t.decision_margin >= detector.options().min_decision_margin;
+      }
+    }
+    const std::vector<Detection> tags = DetectOrFail(detector, frame.image);
+    std::map<int, int> per_id;
+    for (const Detection& d : tags) EXPECT_EQ(++per_id[d.target], 1);
+    const Score s = ScoreFrame(tags, VisibleTags(frame, WorldFromCamera()));
+    EXPECT_EQ(s.correct, s.detections);
+    reported += static_cast<int>(tags.size());
+  }
+  std::printf("tags found in the views: %d, reported: %d\n", raw, reported);
+  EXPECT_GT(raw, reported) << "no tag fell in an overlap: the test sees no deduplication";
+  EXPECT_GE(reported, 8);
+}
+
+TEST(TagDetectorTest, DetectFrameReplacesTagsKeepsOthers) {
+  const Camera camera = OmniCamera(640, 480);
+  const TagDetector detector = MakeDetector(camera);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  const RenderedFrame frame = renderer.Render(SquareWorld(0.9, 0.5, 0.3), WorldFromCamera());
+  FrameDetections f;
+  Detection collar;
+  collar.kind = Detection::Kind::kCollar;
+  collar.target = 7;
+  Detection stale;
+  stale.target = 99;
+  f.detections = {collar, stale};
+  std::string error;
+  ASSERT_TRUE(detector.DetectFrame(frame.image, std::chrono::nanoseconds(123), 4, &f, &error))
+      << error;
+  EXPECT_EQ(f.stamp.count(), 123);
+  EXPECT_EQ(f.observer, 4);
+  ASSERT_GE(f.detections.size(), 2u);
+  EXPECT_EQ(f.detections[0].kind, Detection::Kind::kCollar);
+  for (size_t i = 1; i < f.detections.size(); ++i) {
+    EXPECT_EQ(f.detections[i].kind, Detection::Kind::kTag);
+    EXPECT_NE(f.detections[i].target, 99);
+  }
+  const FrameDetections before = f;
+  EXPECT_FALSE(detector.DetectFrame(cv::Mat(), std::chrono::nanoseconds(5), 1, &f, &error));
+  EXPECT_EQ(f.stamp, before.stamp);
+  EXPECT_EQ(f.detections.size(), before.detections.size());
+}
+
+TEST(TagDetectorTest, BadImagesGiveAnErrorNotACrash) {
+  const Camera camera = OmniCamera(640, 480);
+  const TagDetector detector = MakeDetector(camera);
+  const std::pair<cv::Mat, std::string> cases[] = {
+      {cv::Mat(), "empty image"},
+      {cv::Mat(480, 640, CV_16UC1, cv::Scalar(1000)), "expected an 8-bit"},
+      {cv::Mat(480, 640, CV_32FC3, cv::Scalar(0.5)), "expected an 8-bit"},
+      {cv::Mat(480, 640, CV_8UC2, cv::Scalar(9)), "expected an 8-bit"},
+      {cv::Mat(768, 1024, CV_8UC3, cv::Scalar(9)), "image is 1024x768, the camera's 640x480"},
+      {cv::Mat(640, 480, CV_8UC1, cv::Scalar(9)), "image is 480x640"},
+  };
+  for (const auto& [image, message] : cases) {
+    std::string error;
+    EXPECT_FALSE(detector.Detect(image, &error));
+    EXPECT_NE(error.find(message), std::string::npos) << error;
+    EXPECT_FALSE(detector.Rectify(image, &error));
+  }
+  // Uniform grey, black, white and noise: nothing found, no error.
+  cv::Mat noise(480, 640, CV_8UC1);
+  cv::randu(noise, 0, 256);
+  for (const cv::Mat& image :
+       {cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), cv::Mat(480, 640, CV_8UC3, cv::Scalar(0)),
+        cv::Mat(480, 640, CV_8UC4, cv::Scalar(255, 255, 255, 255)), noise}) {
+    EXPECT_TRUE(DetectOrFail(detector, image).empty());
+  }
+}
+
+// Grey, BGR, BGRA and a non-continuous region of a larger image give the
+// same tags.
+TEST(TagDetectorTest, ImageFormatsAgree) {
+  const Camera camera = OmniCamera(640, 480);
+  const TagDetector detector = MakeDetector(camera);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  const cv::Mat bgr = renderer.Render(SquareWorld(0.8, 2.0, 0.2), WorldFromCamera()).image;
+  cv::Mat gray, bgra;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(bgr, bgra, cv::COLOR_BGR2BGRA);
+  cv::Mat big(500, 700, CV_8UC1, cv::Scalar(0));
+  gray.copyTo(big(cv::Rect(30, 10, 640, 480)));
+  const cv::Mat roi = big(cv::Rect(30, 10, 640, 480));
+  ASSERT_FALSE(roi.isContinuous());
+  const std::vector<Detection> reference = DetectOrFail(detector, bgr);
+  ASSERT_FALSE(reference.empty());
+  for (const cv::Mat& image : {gray, bgra, roi}) {
+    const std::vector<Detection> tags = DetectOrFail(detector, image);
+    ASSERT_EQ(tags.size(), reference.size());
+    for (size_t i = 0; i < tags.size(); ++i) {
+      EXPECT_EQ(tags[i].target, reference[i].target);
+      for (int m = 0; m < 4; ++m) {
+        EXPECT_LT((tags[i].pixels[m] - reference[i].pixels[m]).norm(), 1e-9);
+      }
+    }
+  }
+}
+
+TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
+  const Camera camera = OmniCamera(640, 480);
+  auto refused = [&](const TagDetector::Options& options, const Camera& cam,
+                     const std::string& message) {
+    std::string error;
+    EXPECT_FALSE(TagDetector::Create(cam, options, &error)) << message;
+    EXPECT_NE(error.find(message), std::string::npos) << error;
+  };
+  TagDetector::Options o;
+  std::string error;
+  EXPECT_TRUE(o.IsValid(&error)) << error;
+  o.family = "tag99h1";
+  refused(o, camera, "unsupported tag family 'tag99h1'");
+  o = {};
+  o.family = "t36h11";  // Kalibr's spelling is for target files only
+  refused(o, camera, "unsupported tag family");
+  o = {};
+  o.view_count = 0;
+  refused(o, camera, "view_count");
+  o = {};
+  o.view_count = 4;
+  o.view_horizontal_fov_deg = 80;
+  refused(o, camera, "cover 360");
+  o = {};
+  o.view_vertical_fov_deg = 180;
+  refused(o, camera, "fields of view");
+  o = {};
+  o.pixel_sigma = 0;
+  refused(o, camera, "pixel_sigma");
+  o = {};
+  o.max_hamming = 4;
+  refused(o, camera, "max_hamming");
+  o = {};
+  o.quad_decimate = 0.5;
+  refused(o, camera, "quad_decimate");
+  o = {};
+  o.threads = 0;
+  refused(o, camera, "threads");
+  o = {};
+  o.min_decision_margin = -1;
+  refused(o, camera, "min_decision_margin");
+  o = {};
+  o.view_tilt_deg = -89;  // every view looks behind the camera
+  refused(o, camera, "no view");
+  refused({}, Camera{camera.model, 0, 0}, "image size");
+  UnifiedCamera<double>::Params p;
+  p << 1, 0, 300, 320, 240, 0, 0, 0, 0;
+  refused({}, Camera{UnifiedCamera<double>(p), 640, 480}, "fu");
+}
+
+const fs::path kTestData = fs::path(CORRAL_DATA_DIR) / "apriltag-testdata";
+const fs::path kTagImages = fs::path(CORRAL_DATA_DIR) / "apriltag-tag-images";
+
+#define SKIP_WITHOUT(path)                                                    \
+  if (!fs::exists(path)) {                                                    \
+    const char* ci = std::getenv("CI");                                       \
+    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << (path); \
+    GTEST_SKIP() << "test data missing: " << (path) << " (set CORRAL_DATA_DIR)"; \
+  }
+
+struct TruthTag {
+  int id = 0;
+  std::array<Eigen::Vector2d, 4> corners;  // the library's convention (pixel centres at +0.5)
+};
+
+std::vector<TruthTag> ReadTruth(const fs::path& path) {
+  std::vector<TruthTag> tags;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    for (char& c : line) {
+      if (c == ',' || c == '(' || c == ')') c = ' ';
+    }
+    std::istringstream fields(line);
+    TruthTag t;
+    if (!(fields >> t.id)) continue;
+    for (Eigen::Vector2d& p : t.corners) fields >> p.x() >> p.y();
+    if (fields) tags.push_back(t);
+  }
+  return tags;
+}
+
+// The library's own test photos (pinhole, no calibration: any pinhole
+// without distortion runs the library on the image itself). With its
+// reference settings every ground-truth tag is found with its id, every
+// corner within 0.2 px per coordinate, and nothing else; with the default
+// settings every tag is still found, within 1 px.
+TEST(TagDetectorRealData, FindsEveryGroundTruthTag) {
+  const char* const images[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c",
+                                "34139872896_defdb2f8d9_c"};
+  SKIP_WITHOUT(kTestData / (std::string(images[0]) + ".txt"));
+  // test/test_detection.c: quad_decimate 1, refine_edges off, the rest the
+  // library's defaults (2 bits corrected, no margin filter).
+  TagDetector::Options reference;
+  reference.quad_decimate = 1;
+  reference.refine_edges = false;
+  reference.max_hamming = 2;
+  reference.min_decision_margin = 0;
+  for (const bool defaults : {false, true}) {
+    for (const char* name : images) {
+      SCOPED_TRACE(std::string(name) + (defaults ? " default options" : " reference options"));
+      const cv::Mat image =
+          cv::imread((kTestData / (std::string(name) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
+      ASSERT_FALSE(image.empty());
+      PinholeRadtanCamera<double>::Params p;
+      p << 600, 600, image.cols / 2.0, image.rows / 2.0, 0, 0, 0, 0;
+      const TagDetector detector = MakeDetector({PinholeRadtanCamera<double>(p), image.cols,
+                                                 image.rows},
+                                                defaults ? TagDetector::Options{} : reference);
+      const std::vector<TruthTag> truth = ReadTruth(kTestData / (std::string(name) + ".txt"));
+      ASSERT_FALSE(truth.empty());
+      const std::vector<Detection> tags = DetectOrFail(detector, image);
+      EXPECT_EQ(tags.size(), truth.size());
+      const double tolerance = defaults ? 1.0 : 0.2;  // [pixel] per coordinate
+      double worst = 0, min_margin = 1e9;
+      for (const Detection& d : tags) min_margin = std::min(min_margin, d.quality);
+      for (const TruthTag& t : truth) {
+        bool found = false;
+        for (const Detection& d : tags) {
+          double err = 0;
+          for (int m = 0; m < 4; ++m) {
+            const Eigen::Vector2d lib = d.pixels[m] + Eigen::Vector2d(0.5, 0.5);
+            err = std::max(err, (lib - t.corners[m]).cwiseAbs().maxCoeff());
+          }
+          if (d.target == t.id && err <= tolerance) {
+            found = true;
+            worst = std::max(worst, err);
+          }
+        }
+        EXPECT_TRUE(found) << "tag " << t.id << " at " << t.corners[0].transpose();
+      }
+      for (const Detection& d : tags) EXPECT_EQ(d.target, 0) << "every tag of the set is id 0";
+      std::printf("%s %s: %zu/%zu tags, worst corner %.3f px, lowest margin %.1f\n", name,
+                  defaults ? "defaults " : "reference", tags.size(), truth.size(), worst,
+                  min_margin);
+    }
+  }
+}
+
+// The official bitmaps, one pixel per bit, with a white margin and scaled
+// up by nearest neighbour: every tag36h11 id, and every id of tag25h9 and
+// tag16h5, decodes as the id of its file name with hamming 0, once.
+TEST(TagDetectorRealData, OfficialBitmapsDecodeWithTheirIds) {
+  SKIP_WITHOUT(kTagImages / "tag36h11" / "tag36_11_00000.png");
+  const struct {
+    const char* family;
+    const char* prefix;
+    int ids;
+  } sets[] = {{"tag36h11", "tag36_11_", 587}, {"tag25h9", "tag25_09_", 35},
+              {"tag16h5", "tag16_05_", 30}};
+  for (const auto& set : sets) {
+    SCOPED_TRACE(set.family);
+    TagDetector::Options options;
+    options.family = set.family;
+    options.max_hamming = 0;
+    std::optional<TagDetector> detector;
+    int decoded = 0;
+    for (int id = 0; id < set.ids; ++id) {
+      char file[64];
+      std::snprintf(file, sizeof(file), "%s%05d.png", set.prefix, id);
+      const cv::Mat bits = cv::imread((kTagImages / set.family / file).string(), cv::IMREAD_GRAYSCALE);
+      ASSERT_FALSE(bits.empty()) << file;
+      cv::Mat padded, image;
+      cv::copyMakeBorder(bits, padded, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
+      cv::resize(padded, image, cv::Size(), 12, 12, cv::INTER_NEAREST);
+      if (!detector) {
+        PinholeRadtanCamera<double>::Params p;
+        p << 500, 500, image.cols / 2.0, image.rows / 2.0, 0, 0, 0, 0;
+        detector = MakeDetector({PinholeRadtanCamera<double>(p), image.cols, image.rows}, options);
+      }
+      const std::vector<Detection> tags = DetectOrFail(*detector, image);
+      ASSERT_EQ(tags.size(), 1u) << file;
+      EXPECT_EQ(tags[0].target, id) << file;
+      EXPECT_EQ(tags[0].family, set.family);
+      decoded += tags[0].target == id;
+    }
+    EXPECT_EQ(decoded, set.ids);
+  }
+}
+
+}  // namespace
+}  // namespace corral
