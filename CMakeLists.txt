@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-project(corral VERSION 0.1.0 LANGUAGES CXX
+project(corral VERSION 0.1.0 LANGUAGES C CXX
   DESCRIPTION "Decentralized multi-robot manipulation via caging (object closure)")
 
 set(CMAKE_CXX_STANDARD 20)
@@ -37,12 +37,15 @@ corral_require(box2d libbox2d-dev)
 corral_require(OpenCV "libopencv-dev libopencv-contrib-dev" 4 COMPONENTS core imgproc imgcodecs calib3d ccalib)
 corral_require(Ceres libceres-dev 2)
 corral_require(apriltag libapriltag-dev)
+corral_require(CycloneDDS "cyclonedds-dev cyclonedds-tools" 0.10)
 
 add_subdirectory(control)
 add_subdirectory(scene)
 add_subdirectory(datasets)
 add_subdirectory(perception)
 add_subdirectory(estimation)
+add_subdirectory(idl)
+add_subdirectory(net)
 add_subdirectory(calib)
 add_subdirectory(sim)
 add_subdirectory(viz)

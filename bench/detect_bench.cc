@@ -11,6 +11,7 @@
 #include <apriltag/apriltag.h>
 #include <benchmark/benchmark.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -18,8 +19,6 @@
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
-#include <unistd.h>
-#include <utility>
 #include <vector>
 
 #include "corral/calib/extrinsics.h"
@@ -199,35 +198,42 @@ void BM_Rectify(benchmark::State& state) {
 BENCHMARK(BM_Rectify)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
 // The console table (coloured on a terminal), then ours / library for
-// each argument set.
+// each argument set, of real and of CPU time (the main thread's: on a
+// loaded machine the one-thread CPU ratio is the steadier figure). With
+// --benchmark_repetitions the ratios are of the medians.
 class RatioReporter : public benchmark::ConsoleReporter {
  public:
   RatioReporter() : ConsoleReporter(isatty(fileno(stdout)) ? OO_ColorTabular : OO_Tabular) {}
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const Run& run : runs) {
-      if (run.run_type == Run::RT_Iteration && !run.error_occurred) {
-        times_.emplace_back(run.benchmark_name(), run.GetAdjustedRealTime());
-      }
+      if (run.error_occurred) continue;
+      const bool median = run.run_type == Run::RT_Aggregate && run.aggregate_name == "median";
+      if (run.run_type != Run::RT_Iteration && !median) continue;
+      Time& t = times_[run.run_name.str()];
+      if (t.median && !median) continue;
+      t = {run.GetAdjustedRealTime(), run.GetAdjustedCPUTime(), median};
     }
   }
   void Finalize() override {
     ConsoleReporter::Finalize();
     const std::string library = "BM_LibraryOnViews/";
-    for (const auto& [name, time] : times_) {
-      const size_t slash = name.find('/');
+    for (const auto& [name, ours] : times_) {
       if (name.rfind(library, 0) == 0 || name.rfind("BM_Rectify/", 0) == 0) continue;
-      for (const auto& [other, library_time] : times_) {
-        if (other == library + name.substr(slash + 1)) {
-          std::printf("ratio %s / %s = %.3f\n", name.c_str(), other.c_str(), time / library_time);
-        }
+      const std::string peer = library + name.substr(name.find('/') + 1);
+      if (const auto lib = times_.find(peer); lib != times_.end()) {
+        std::printf("ratio %s / %s = %.3f real, %.3f cpu\n", name.c_str(), peer.c_str(),
+                    ours.real / lib->second.real, ours.cpu / lib->second.cpu);
       }
     }
   }
 
  private:
-  // Real time per iteration in the table's unit, in run order.
-  std::vector<std::pair<std::string, double>> times_;
+  struct Time {
+    double real = 0, cpu = 0;  // per iteration, in the table's unit
+    bool median = false;       // of repetitions, else of the one run
+  };
+  std::map<std::string, Time> times_;  // by name without the aggregate suffix
 };
 
 }  // namespace

@@ -1,10 +1,13 @@
 // Multi-eyed stereo (TeamEstimator: Ceres, robust loss, gating, covariance)
-// beside its peer baseline, linear triangulation, on the same bearings: four
-// robots around a triangular object, about 40 bearings per update. Each
-// benchmark also reports its position errors over the same scenes, so the
-// comparison is a ratio of time and of accuracy measured in one run.
+// beside its peer baseline, linear triangulation, on the same noisy bearings
+// (0.004 rad): four robots around a square object, about 40 bearings per
+// update. Each benchmark also reports its errors over the same scenes (median
+// and 95th percentile of the object's position [cm] and orientation [deg], and
+// of the neighbours' positions [cm]), so the comparison is a ratio of time and
+// of accuracy measured in one run.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -17,14 +20,14 @@ namespace {
 constexpr Nanoseconds kNow = std::chrono::seconds(1);
 
 // Our datasets' geometry: calib's DownLookingMount(0.45, 0), collars at
-// 0.185 m, a 0.2 m tall triangle of circumradius 0.3 m, 0.12 m tags.
+// 0.185 m, a 0.2 m tall square of circumradius 0.3 m, one 0.12 m tag a face.
 TeamModel Model() {
   TeamModel model;
   Eigen::Isometry3d mount = Eigen::Isometry3d::Identity();
   mount.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
   mount.translation() = Eigen::Vector3d(0, 0, 0.45);
   for (int id = 1; id <= 4; ++id) model.robots[id] = {mount, 0.185, Footprint::Point()};
-  model.object_tags = PrismTagCorners(ConvexPolygon::Regular(3, 0.3), 0.2, {10, 11, 12}, 0.12);
+  model.object_tags = PrismTagCorners(ConvexPolygon::Regular(4, 0.3), 0.2, {10, 11, 12, 13}, 0.12);
   return model;
 }
 
@@ -39,7 +42,7 @@ const std::vector<Scene>& Scenes() {
     const TeamModel model = Model();
     std::mt19937_64 rng(1);
     std::uniform_real_distribution<double> u(0, 1);
-    std::vector<Scene> s(64);
+    std::vector<Scene> s(256);
     for (Scene& scene : s) {
       scene.truth.world_from_object = Pose2(0, 0, 6 * u(rng) - 3);
       for (int id = 1; id <= 4; ++id) {
@@ -56,29 +59,35 @@ const std::vector<Scene>& Scenes() {
   return scenes;
 }
 
-// Position errors [cm] of robot 1's estimate against the truth, RMS over the scenes.
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(q * (v.size() - 1))];
+}
+
+// Errors of robot 1's estimates against the truth over the scenes.
 void ReportAccuracy(benchmark::State& state, const std::vector<TeamEstimate>& estimates) {
-  double object = 0, robots = 0, theta = 0, bearings = 0;
-  int n_robots = 0;
+  std::vector<double> object_cm, theta_deg, robot_cm;
+  double bearings = 0;
   for (size_t k = 0; k < estimates.size(); ++k) {
     const Scene& s = Scenes()[k];
     const Pose2 self_inv = s.truth.world_from_robot.at(1).Inverse();
     const Pose2 o = self_inv * *s.truth.world_from_object;
-    object += (estimates[k].object->position - o.t).squaredNorm();
-    theta += std::pow(WrapAngle(estimates[k].object->theta - o.theta), 2);
+    object_cm.push_back(100 * (estimates[k].object->position - o.t).norm());
+    theta_deg.push_back(180 / M_PI * std::abs(WrapAngle(estimates[k].object->theta - o.theta)));
     for (const NeighbourEstimate& n : estimates[k].neighbours) {
-      robots += (n.estimate.robot.pose.t -
-                 (self_inv * s.truth.world_from_robot.at(n.estimate.robot.id)).t)
-                    .squaredNorm();
-      ++n_robots;
+      robot_cm.push_back(100 * (n.estimate.robot.pose.t -
+                                (self_inv * s.truth.world_from_robot.at(n.estimate.robot.id)).t)
+                                   .norm());
     }
     bearings += s.bearings;
   }
-  const double n = static_cast<double>(estimates.size());
-  state.counters["bearings"] = bearings / n;
-  state.counters["object_err_cm"] = 100 * std::sqrt(object / n);
-  state.counters["object_theta_err_deg"] = 180 / M_PI * std::sqrt(theta / n);
-  state.counters["robot_err_cm"] = 100 * std::sqrt(robots / n_robots);
+  state.counters["bearings"] = bearings / estimates.size();
+  state.counters["obj_cm_med"] = Quantile(object_cm, 0.5);
+  state.counters["obj_cm_p95"] = Quantile(object_cm, 0.95);
+  state.counters["obj_deg_med"] = Quantile(theta_deg, 0.5);
+  state.counters["obj_deg_p95"] = Quantile(theta_deg, 0.95);
+  state.counters["robot_cm_med"] = Quantile(robot_cm, 0.5);
+  state.counters["robot_cm_p95"] = Quantile(robot_cm, 0.95);
 }
 
 void BM_EstimatorUpdate(benchmark::State& state) {

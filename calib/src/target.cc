@@ -225,7 +225,7 @@ std::optional<TargetCorners> AprilgridDetector::Detect(const cv::Mat& gray) cons
   constexpr int kRow[4] = {0, 0, 1, 1};
   constexpr int kCol[4] = {0, 1, 1, 0};
   const int width = impl_->library.family_border_bits();  // tag edge [bits]
-  std::map<int, Eigen::Vector2d> corners;            // by point index
+  std::map<int, Eigen::Vector2d> corners;                 // by point index
   for (const auto& [id, tag] : by_id) {
     const int row = id / target_.cols, col = id % target_.cols;
     std::vector<cv::Point2f> raw, refined;

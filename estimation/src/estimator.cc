@@ -1,5 +1,6 @@
-// TeamEstimator: closed-form initialization, a robust Ceres solve over every
-// shared bearing, gating, a plain least-squares refinement and its covariance.
+// TeamEstimator: closed-form seeds chosen by how many detections agree with them,
+// a robust Ceres solve over every shared bearing, gating, a plain
+// least-squares refinement and its covariance.
 //
 // Unknowns, in robot i's frame at the reference stamp: robot_i_from_robot_j =
 // (x, y, theta) per placed neighbour j, robot_i_from_object likewise; robot i
@@ -184,8 +185,8 @@ std::vector<View> LocalViews(const TeamModel& model, const std::vector<Bearing>&
     }
     const Bearing& b = v.b();
     if (b.kind == Detection::Kind::kCollar) {
-      v.collar = ei::CollarAxis({v.origin, v.direction[0]},
-                                model.robots.at(b.target).collar_height, b.range);
+      v.collar = ei::CollarAxis({v.origin, v.direction[0]}, model.robots.at(b.target).collar_height,
+                                b.range);
     } else {
       std::vector<Eigen::Vector2d> in_object, in_observer;
       for (int c = 0; c < v.count; ++c) {
@@ -206,17 +207,26 @@ std::vector<View> LocalViews(const TeamModel& model, const std::vector<Bearing>&
 // it predicts; 0 when any ray misses by more than `distance` or points away.
 // A truncated quadratic: a count of agreeing detections that prefers the ones
 // that agree closely, so coincidences lose ties to the truth.
-double Agreement(const View& v, const PoseVec& robot_i_from_observer,
-                 const PoseVec& robot_i_from_target, double distance) {
-  // observer_from_target, planar.
-  const PoseVec rel = Compose(Inverse(robot_i_from_observer), robot_i_from_target);
-  const double c = std::cos(rel.z()), s = std::sin(rel.z());
+// A planar pose with its rotation evaluated.
+struct Frame2 {
+  double x = 0, y = 0, c = 1, s = 0;
+  Frame2() = default;
+  explicit Frame2(const PoseVec& p) : x(p.x()), y(p.y()), c(std::cos(p.z())), s(std::sin(p.z())) {}
+};
+
+double Agreement(const View& v, const Frame2& robot_i_from_observer,
+                 const Frame2& robot_i_from_target, double distance) {
+  const Frame2& o = robot_i_from_observer;
+  const Frame2& t = robot_i_from_target;
+  // observer_from_target.
+  const double c = o.c * t.c + o.s * t.s, s = o.c * t.s - o.s * t.c;
+  const double dx = t.x - o.x, dy = t.y - o.y;
+  const double tx = o.c * dx + o.s * dy, ty = -o.s * dx + o.c * dy;
   double sum = 0;
   for (int k = 0; k < v.count; ++k) {
     const Eigen::Vector3d& p = v.point[k];
     const Eigen::Vector3d to =
-        Eigen::Vector3d(c * p.x() - s * p.y() + rel.x(), s * p.x() + c * p.y() + rel.y(), p.z()) -
-        v.origin;
+        Eigen::Vector3d(c * p.x() - s * p.y() + tx, s * p.x() + c * p.y() + ty, p.z()) - v.origin;
     const double along = to.dot(v.direction[k]);
     const double miss2 = (to - along * v.direction[k]).squaredNorm() / (distance * distance);
     if (!(along > 0) || !(miss2 <= 1)) return 0;
@@ -252,27 +262,53 @@ State Seed(int self_id, const TeamModel& model, const std::vector<View>& views,
     if (it == state.robots.end()) return std::nullopt;
     return it->second.head<2>();
   };
+  // The placed entities' frames, kept in step with `state` (refresh()).
+  std::map<int, Frame2> frames{{self_id, Frame2()}};
+  std::optional<Frame2> object_frame;
+  auto refresh = [&] {
+    frames = {{self_id, Frame2()}};
+    for (const auto& [k, p] : state.robots) frames[k] = Frame2(p);
+    object_frame.reset();
+    if (state.object) object_frame = Frame2(*state.object);
+  };
+  auto full_frame = [&](int robot) -> const Frame2* {
+    if (robot != self_id && !state.heading_free.count(robot)) return nullptr;
+    return &frames.at(robot);
+  };
+  // A collar is on its robot's axis: any placed robot's frame will do.
+  auto placed_frame = [&](int robot) -> const Frame2* {
+    const auto it = frames.find(robot);
+    return it == frames.end() ? nullptr : &it->second;
+  };
+  // The views linking each robot to the others.
+  std::map<int, std::vector<const View*>> linking;
+  for (const View& v : views) {
+    linking[v.b().observer].push_back(&v);
+    if (v.b().kind == Detection::Kind::kCollar) linking[v.b().target].push_back(&v);
+  }
   auto robot_score = [&](int k, const PoseVec& pose, bool full) {
+    const Frame2 frame(pose);
     double score = 0;
-    for (const View& v : views) {
-      const Bearing& b = v.b();
-      if (b.observer == k && full) {
-        if (b.kind == Detection::Kind::kTag) {
-          if (state.object) score += Agreement(v, pose, *state.object, dist);
-        } else if (const auto p = position(b.target)) {
-          score += Agreement(v, pose, PoseVec(p->x(), p->y(), 0), dist);
-        }
-      } else if (b.kind == Detection::Kind::kCollar && b.target == k) {
-        if (const auto o = full_pose(b.observer)) score += Agreement(v, *o, pose, dist);
+    for (const View* v : linking[k]) {
+      const Bearing& b = v->b();
+      if (b.observer == k) {
+        if (!full) continue;
+        const Frame2* t = b.kind == Detection::Kind::kTag
+                              ? (object_frame ? &*object_frame : nullptr)
+                              : placed_frame(b.target);
+        if (t) score += Agreement(*v, frame, *t, dist);
+      } else if (const Frame2* o = full_frame(b.observer)) {
+        score += Agreement(*v, *o, frame, dist);
       }
     }
     return score;
   };
   auto object_score = [&](const PoseVec& pose) {
+    const Frame2 frame(pose);
     double score = 0;
     for (const View& v : views) {
       if (v.b().kind != Detection::Kind::kTag) continue;
-      if (const auto o = full_pose(v.b().observer)) score += Agreement(v, *o, pose, dist);
+      if (const Frame2* o = full_frame(v.b().observer)) score += Agreement(v, *o, frame, dist);
     }
     return score;
   };
@@ -366,14 +402,15 @@ State Seed(int self_id, const TeamModel& model, const std::vector<View>& views,
   auto apply = [&](const Move& m) {
     if (m.is_object) {
       state.object = m.pose;
-      return;
-    }
-    state.robots[m.robot] = m.pose;
-    if (m.full) {
-      state.heading_free.insert(m.robot);
     } else {
-      state.heading_free.erase(m.robot);
+      state.robots[m.robot] = m.pose;
+      if (m.full) {
+        state.heading_free.insert(m.robot);
+      } else {
+        state.heading_free.erase(m.robot);
+      }
     }
+    refresh();
   };
   // Steepest ascent; each move raises the total, so it ends.
   auto climb = [&] {
@@ -390,13 +427,10 @@ State Seed(int self_id, const TeamModel& model, const std::vector<View>& views,
     for (const auto& [k, p] : state.robots) sum += robot_score(k, p, state.heading_free.count(k));
     *all_agree = true;
     for (const View& v : views) {
-      const Bearing& b = v.b();
-      const auto o = full_pose(b.observer);
-      const std::optional<PoseVec> t =
-          b.kind == Detection::Kind::kTag ? state.object
-          : position(b.target)            ? std::optional<PoseVec>(PoseVec(
-                                     position(b.target)->x(), position(b.target)->y(), 0))
-                                          : std::nullopt;
+      const Frame2* o = full_frame(v.b().observer);
+      const Frame2* t = v.b().kind == Detection::Kind::kTag
+                            ? (object_frame ? &*object_frame : nullptr)
+                            : placed_frame(v.b().target);
       if (!o || !t || Agreement(v, *o, *t, dist) <= 0) *all_agree = false;
     }
     return sum;
@@ -411,6 +445,7 @@ State Seed(int self_id, const TeamModel& model, const std::vector<View>& views,
   double best_total = -1;
   for (size_t k = 0; k < first.size() && k < static_cast<size_t>(options.max_seeds); ++k) {
     state = State();
+    refresh();
     apply(first[k]);
     climb();
     bool all_agree = false;

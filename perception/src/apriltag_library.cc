@@ -57,8 +57,7 @@ bool AprilTagLibrary::FamilySupported(std::string_view family) {
 }
 
 std::optional<AprilTagLibrary> AprilTagLibrary::Create(std::string_view family,
-                                                       const Options& options,
-                                                       std::string* error) {
+                                                       const Options& options, std::string* error) {
   const FamilyFunctions* functions = FindFamily(family);
   if (!functions) {
     *error = "unsupported tag family '" + std::string(family) + "' (tag36h11, tag25h9 or tag16h5)";

@@ -72,8 +72,7 @@ std::optional<TagView> MakeView(const Camera& camera, const Eigen::Vector3d& axi
   for (int i = 0; i <= kSamples; ++i) {
     for (int j = 0; j <= kSamples; ++j) {
       const Eigen::Vector3d ray(tx * (2.0 * i / kSamples - 1), ty * (2.0 * j / kSamples - 1), 1);
-      const std::optional<double> res =
-          Resolution(camera, (view.cam_from_view * ray).normalized());
+      const std::optional<double> res = Resolution(camera, (view.cam_from_view * ray).normalized());
       if (res) f = std::max(f, *res / ray.norm());  // ray.norm() = 1 / cos(alpha)
     }
   }
@@ -175,8 +174,7 @@ struct Candidate {
 }  // namespace
 
 Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
-                                  const Eigen::Matrix<double, 2, 3>& d_px_d_p,
-                                  double pixel_sigma) {
+                                  const Eigen::Matrix<double, 2, 3>& d_px_d_p, double pixel_sigma) {
   const Eigen::Matrix<double, 3, 2> t = TangentBasis(bearing);
   const Eigen::Matrix2d a = d_px_d_p * t;
   const Eigen::Matrix<double, 3, 2> d_b_d_px = t * a.inverse();
@@ -204,6 +202,21 @@ bool TagDetector::Options::IsValid(std::string* error) const {
   if (view_count * view_horizontal_fov_deg < 360) {
     return fail("view_count * view_horizontal_fov_deg must cover 360 deg");
   }
+  if (near_view_count < 0 || near_view_count > 64) {
+    return fail("near_view_count must lie in 0..64");
+  }
+  if (near_view_count > 0) {
+    if (!(near_view_horizontal_fov_deg > 0 && near_view_horizontal_fov_deg < 150) ||
+        !(near_view_vertical_fov_deg > 0 && near_view_vertical_fov_deg < 150)) {
+      return fail("near view fields of view must lie in (0, 150) deg");
+    }
+    if (near_view_count * near_view_horizontal_fov_deg < 360) {
+      return fail("near_view_count * near_view_horizontal_fov_deg must cover 360 deg");
+    }
+    if (!(near_view_tilt_deg >= -90 && near_view_tilt_deg <= 90)) {
+      return fail("near_view_tilt_deg must lie in [-90, 90]");
+    }
+  }
   if (!(view_tilt_deg >= -90 && view_tilt_deg <= 90)) {
     return fail("view_tilt_deg must lie in [-90, 90]");
   }
@@ -212,6 +225,9 @@ bool TagDetector::Options::IsValid(std::string* error) const {
   }
   if (!(view_resolution >= 0.25 && view_resolution <= 4)) {
     return fail("view_resolution must lie in [0.25, 4]");
+  }
+  if (!(near_view_resolution >= 0.25 && near_view_resolution <= 4)) {
+    return fail("near_view_resolution must lie in [0.25, 4]");
   }
   if (!(pixel_sigma > 0) || !std::isfinite(pixel_sigma)) return fail("pixel_sigma must be > 0");
   if (!(max_refine_px > 0)) return fail("max_refine_px must be > 0");
@@ -246,20 +262,29 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
   if (const auto* pinhole = std::get_if<PinholeRadtanCamera<double>>(&camera.model)) {
     if (options.rectify && !IsDistortionFree(*pinhole)) {
       const auto& p = pinhole->params();
-      views.push_back({Eigen::Matrix3d::Identity(), p[0], p[1], p[2], p[3], camera.width,
-                       camera.height});
+      views.push_back(
+          {Eigen::Matrix3d::Identity(), p[0], p[1], p[2], p[3], camera.width, camera.height});
     }
   } else if (options.rectify) {
-    const double tilt = options.view_tilt_deg * kDegree;
-    for (int i = 0; i < options.view_count; ++i) {
-      const double azimuth = 2 * std::numbers::pi * i / options.view_count;
-      const Eigen::Vector3d axis(std::cos(tilt) * std::cos(azimuth),
-                                 std::cos(tilt) * std::sin(azimuth), std::sin(tilt));
-      if (auto view = MakeView(camera, axis, options.view_horizontal_fov_deg * kDegree,
-                               options.view_vertical_fov_deg * kDegree, options.view_resolution)) {
-        views.push_back(*view);
+    // A ring of views at `tilt` below the horizon; the near ring is turned
+    // by half a step so its seams fall mid-view of the first.
+    auto ring = [&](int count, double tilt_deg, double hfov_deg, double vfov_deg, double resolution,
+                    double phase) {
+      const double tilt = tilt_deg * kDegree;
+      for (int i = 0; i < count; ++i) {
+        const double azimuth = 2 * std::numbers::pi * (i + phase) / count;
+        const Eigen::Vector3d axis(std::cos(tilt) * std::cos(azimuth),
+                                   std::cos(tilt) * std::sin(azimuth), std::sin(tilt));
+        if (auto view =
+                MakeView(camera, axis, hfov_deg * kDegree, vfov_deg * kDegree, resolution)) {
+          views.push_back(*view);
+        }
       }
-    }
+    };
+    ring(options.view_count, options.view_tilt_deg, options.view_horizontal_fov_deg,
+         options.view_vertical_fov_deg, options.view_resolution, 0.0);
+    ring(options.near_view_count, options.near_view_tilt_deg, options.near_view_horizontal_fov_deg,
+         options.near_view_vertical_fov_deg, options.near_view_resolution, 0.5);
     if (options.axis_view_fov_deg > 0) {
       const double fov = options.axis_view_fov_deg * kDegree;
       if (auto view =
@@ -296,8 +321,8 @@ std::optional<TagDetector::Rectified> TagDetector::Rectify(const cv::Mat& image,
     *error = "empty image";
     return std::nullopt;
   }
-  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3 &&
-                                 image.channels() != 4)) {
+  if (image.depth() != CV_8U ||
+      (image.channels() != 1 && image.channels() != 3 && image.channels() != 4)) {
     *error = "expected an 8-bit grey, BGR or BGRA image (CV_8UC1, CV_8UC3, CV_8UC4), got type " +
              std::to_string(image.type());
     return std::nullopt;
@@ -339,7 +364,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     }
     const std::optional<double> contrast =
         TagContrast(view < 0 ? gray : rectified->views[view], tag, bits);
-    if (contrast && !(*contrast > 0 && tag.decision_margin >= options_.min_relative_margin * *contrast)) {
+    if (contrast &&
+        !(*contrast > 0 && tag.decision_margin >= options_.min_relative_margin * *contrast)) {
       return;
     }
 
@@ -380,13 +406,15 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     c.centre = sum.normalized();
     for (int i = 0; i < 4; ++i) {
       for (int j = i + 1; j < 4; ++j) {
-        c.size = std::max(c.size, std::acos(std::clamp(d.bearings[i].dot(d.bearings[j]), -1.0, 1.0)));
+        c.size =
+            std::max(c.size, std::acos(std::clamp(d.bearings[i].dot(d.bearings[j]), -1.0, 1.0)));
       }
     }
     c.view = view;
     c.off_axis =
-        view < 0 ? 0
-                 : std::acos(std::clamp(c.centre.dot(views_[view].cam_from_view.col(2)), -1.0, 1.0));
+        view < 0
+            ? 0
+            : std::acos(std::clamp(c.centre.dot(views_[view].cam_from_view.col(2)), -1.0, 1.0));
     candidates.push_back(std::move(c));
   };
   if (views_.empty()) {
@@ -421,7 +449,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       std::vector<cv::Point2f> points;
       double edge = 1e9;  // shortest edge [pixel]
       for (int m = 0; m < 4; ++m) {
-        points.emplace_back(static_cast<float>(d.pixels[m].x()), static_cast<float>(d.pixels[m].y()));
+        points.emplace_back(static_cast<float>(d.pixels[m].x()),
+                            static_cast<float>(d.pixels[m].y()));
         edge = std::min(edge, (d.pixels[m] - d.pixels[(m + 1) % 4]).norm());
       }
       const std::vector<cv::Point2f> initial = points;
@@ -434,7 +463,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
         Eigen::Vector3d bearing;
         Eigen::Vector2d check;
         Eigen::Matrix<double, 2, 3> d_px_d_p;
-        if ((px - d.pixels[m]).norm() > options_.max_refine_px || !camera_.Unproject(px, &bearing) ||
+        if ((px - d.pixels[m]).norm() > options_.max_refine_px ||
+            !camera_.Unproject(px, &bearing) ||
             !ProjectWithJacobian(camera_, bearing, &check, &d_px_d_p)) {
           continue;
         }

@@ -2,6 +2,7 @@
 // synthetic bearings with known truth: exact recovery, consistency (NEES and
 // orientation coverage), robustness to wrong detections, missing and stale
 // observations, and bad input.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -114,6 +115,11 @@ TEST(TeamModel, IsValidNamesTheField) {
   options = {};
   options.window = Nanoseconds(0);
   EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("window"), std::string::npos) << error;
+  options = {};
+  options.max_seeds = 0;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("max_seeds"), std::string::npos) << error;
 }
 
 class Recovery : public ::testing::TestWithParam<std::tuple<int, int>> {};
@@ -166,6 +172,7 @@ TEST(Estimator, RangeResidualsAlsoRecoverExactly) {
 struct Consistency {
   double robot_nees = 0, object_nees = 0, coverage = 0;
   double robot_rmse = 0, object_rmse = 0, baseline_rmse = 0;  // positions [m]
+  double object_theta_rmse = 0, baseline_theta_rmse = 0;      // [rad]
 };
 
 Consistency RunConsistency(int trials, const EstimatorOptions& options, const SyntheticNoise& noise,
@@ -192,9 +199,12 @@ Consistency RunConsistency(int trials, const EstimatorOptions& options, const Sy
     const Eigen::Vector3d err = PoseError(ObjectPose(*e.object), object_truth);
     c.object_nees += err.dot(ObjectCovariance(e).inverse() * err);
     c.object_rmse += err.head<2>().squaredNorm();
+    c.object_theta_rmse += err.z() * err.z();
     covered += std::abs(err.z()) <= 1.96 * e.object->sigma_theta;
     const TeamEstimate baseline = LinearTriangulation(1, model, frames, kNow);
-    c.baseline_rmse += (baseline.object->position - object_truth.t).squaredNorm();
+    const Eigen::Vector3d baseline_err = PoseError(ObjectPose(*baseline.object), object_truth);
+    c.baseline_rmse += baseline_err.head<2>().squaredNorm();
+    c.baseline_theta_rmse += baseline_err.z() * baseline_err.z();
   }
   c.robot_nees /= robot_terms;
   c.object_nees /= trials;
@@ -202,20 +212,27 @@ Consistency RunConsistency(int trials, const EstimatorOptions& options, const Sy
   c.robot_rmse = std::sqrt(c.robot_rmse / robot_terms);
   c.object_rmse = std::sqrt(c.object_rmse / trials);
   c.baseline_rmse = std::sqrt(c.baseline_rmse / trials);
+  c.object_theta_rmse = std::sqrt(c.object_theta_rmse / trials);
+  c.baseline_theta_rmse = std::sqrt(c.baseline_theta_rmse / trials);
   return c;
 }
 
+// 1000 trials: the standard error of the coverage is 0.7%, of the mean NEES
+// 0.08 (object) and 0.045 (3 robots a trial), so the bounds hold with margin
+// for a consistent estimator and fail for one 15% over-confident.
 TEST(Estimator, ConsistentWithNoise) {
-  const Consistency c = RunConsistency(200, {}, {}, 7);
+  const Consistency c = RunConsistency(1000, {}, {}, 7);
   std::printf(
-      "[ consistency ] 200 trials, sigma 0.004 rad: NEES robots %.3f (dim 3), object %.3f (dim 3), "
-      "theta coverage %.1f%%; position RMSE robots %.2f cm, object %.2f cm (baseline %.2f cm)\n",
+      "[ consistency ] 1000 trials, sigma 0.004 rad: NEES robots %.3f (dof 3), object %.3f (dof "
+      "3), theta within 1.96 sigma %.1f%%; RMSE robots %.2f cm, object %.2f cm %.3f deg "
+      "(baseline %.2f cm %.3f deg)\n",
       c.robot_nees, c.object_nees, 100 * c.coverage, 100 * c.robot_rmse, 100 * c.object_rmse,
-      100 * c.baseline_rmse);
-  EXPECT_NEAR(c.robot_nees, 3.0, 0.5);
-  EXPECT_NEAR(c.object_nees, 3.0, 0.6);
+      180 / M_PI * c.object_theta_rmse, 100 * c.baseline_rmse, 180 / M_PI * c.baseline_theta_rmse);
+  EXPECT_NEAR(c.robot_nees, 3.0, 0.25);
+  EXPECT_NEAR(c.object_nees, 3.0, 0.35);
   EXPECT_GE(c.coverage, 0.93);
   EXPECT_LT(c.object_rmse, c.baseline_rmse);
+  EXPECT_LT(c.object_theta_rmse, c.baseline_theta_rmse);
 }
 
 TEST(Estimator, ConsistentWithIndependentRanges) {
@@ -266,15 +283,31 @@ int Corrupt(const TeamModel& model, double fraction, std::mt19937_64* rng,
   return corrupted;
 }
 
+// The largest per-component |a - b| / sigma over (x, y, theta).
+double Shift(const Pose2& a, const Pose2& b, const Eigen::Matrix3d& covariance) {
+  const Eigen::Vector3d d = PoseError(a, b);
+  double s = 0;
+  for (int k = 0; k < 3; ++k) s = std::max(s, std::abs(d(k)) / std::sqrt(covariance(k, k)));
+  return s;
+}
+
+// With 10% of the detections wrong, every pose stays within 3 of its own
+// reported sigmas of the estimate from the clean detections. The wrong ones
+// cost information (a robot's own view of a neighbour is the most telling),
+// so the reported sigma, not the clean one, is the yardstick; the clean
+// sigmas are printed too. A few trials in a thousand are truly ambiguous
+// (two observers' tag ids swapped the same way describe the triangle turned
+// by 120 degrees as well as the truth does), hence at most 1% moved. Plain
+// least squares on the same detections moves in most trials: the test can fail.
 TEST(Estimator, WrongDetectionsDoNotMoveTheEstimate) {
   const TeamModel model = MakeModel(4, 3);
   std::mt19937_64 rng(11);
-  double worst = 0, worst_trivial = 0;
-  int trials = 0, corrupted = 0, rejected = 0, total = 0;
   EstimatorOptions trivial;
   trivial.loss = RobustLoss::kTrivial;
   trivial.outlier_chi2 = 1e12;
-  for (int trial = 0; trial < 60; ++trial) {
+  int trials = 0, corrupted = 0, rejected = 0, total = 0, moved = 0, naive_moved = 0;
+  std::vector<double> shifts, clean_sigma_shifts;
+  for (int trial = 0; trial < 300; ++trial) {
     const TeamTruth truth = MakeTruth(4, &rng);
     const auto clean_frames = SimulateDetections(model, truth, kNow, {}, &rng);
     auto frames = clean_frames;
@@ -287,33 +320,52 @@ TEST(Estimator, WrongDetectionsDoNotMoveTheEstimate) {
     const TeamEstimate dirty = TeamEstimator(1, model).Update(kNow, frames);
     const TeamEstimate naive = TeamEstimator(1, model, trivial).Update(kNow, frames);
     rejected += dirty.summary.rejected_outliers;
-    auto shift = [&](const Pose2& a, const Pose2& b, const Eigen::Matrix3d& cov) {
-      const Eigen::Vector3d d = PoseError(a, b);
-      double s = 0;
-      for (int k = 0; k < 3; ++k) s = std::max(s, std::abs(d(k)) / std::sqrt(cov(k, k)));
-      return s;
-    };
-    ASSERT_TRUE(dirty.object);
-    const double s =
-        shift(ObjectPose(*dirty.object), ObjectPose(*clean.object), clean.object_covariance);
-    EXPECT_LE(s, 3.0) << "trial " << trial << " object\n" << dirty.summary.FullReport();
-    worst = std::max(worst, s);
-    worst_trivial = std::max(
-        worst_trivial,
-        shift(ObjectPose(*naive.object), ObjectPose(*clean.object), clean.object_covariance));
+    ASSERT_TRUE(clean.object);
+    double s = 1e9, s_clean = 1e9, s_naive = 1e9;
+    if (dirty.object) {
+      s = Shift(ObjectPose(*dirty.object), ObjectPose(*clean.object), dirty.object_covariance);
+      s_clean =
+          Shift(ObjectPose(*dirty.object), ObjectPose(*clean.object), clean.object_covariance);
+    }
+    if (naive.object) {
+      s_naive =
+          Shift(ObjectPose(*naive.object), ObjectPose(*clean.object), naive.object_covariance);
+    }
     for (const NeighbourEstimate& n : clean.neighbours) {
       const NeighbourEstimate* m = dirty.Find(n.estimate.robot.id);
-      ASSERT_NE(m, nullptr);
-      const double r = shift(m->estimate.robot.pose, n.estimate.robot.pose, n.estimate.covariance);
-      EXPECT_LE(r, 3.0) << "trial " << trial << " robot " << n.estimate.robot.id << "\n"
-                        << dirty.summary.FullReport();
-      worst = std::max(worst, r);
+      const NeighbourEstimate* l = naive.Find(n.estimate.robot.id);
+      s = std::max(
+          s,
+          m ? Shift(m->estimate.robot.pose, n.estimate.robot.pose, m->estimate.covariance) : 1e9);
+      s_clean = std::max(
+          s_clean,
+          m ? Shift(m->estimate.robot.pose, n.estimate.robot.pose, n.estimate.covariance) : 1e9);
+      s_naive = std::max(
+          s_naive,
+          l ? Shift(l->estimate.robot.pose, n.estimate.robot.pose, l->estimate.covariance) : 1e9);
     }
+    shifts.push_back(s);
+    clean_sigma_shifts.push_back(s_clean);
+    if (s > 3) {
+      ++moved;
+      std::printf("[ outliers ] trial %d moved %.1f sigma: %s\n", trial, s,
+                  dirty.summary.BriefReport().c_str());
+    }
+    naive_moved += s_naive > 3;
   }
+  auto quantile = [](std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    return v[static_cast<size_t>(q * (v.size() - 1))];
+  };
   std::printf(
-      "[ outliers ] %d trials, %d of %d detections corrupted: largest shift %.2f sigma "
-      "(plain least squares: %.1f sigma), %d bearings rejected\n",
-      trials, corrupted, total, worst, worst_trivial, rejected);
+      "[ outliers ] %d trials, %d of %d detections corrupted, %d bearings rejected; largest shift "
+      "in own sigmas: median %.2f, p95 %.2f, p99 %.2f; in clean sigmas: median %.2f, p95 %.2f; "
+      "beyond 3 sigma: %d trials (plain least squares: %d)\n",
+      trials, corrupted, total, rejected, quantile(shifts, 0.5), quantile(shifts, 0.95),
+      quantile(shifts, 0.99), quantile(clean_sigma_shifts, 0.5), quantile(clean_sigma_shifts, 0.95),
+      moved, naive_moved);
+  EXPECT_LE(moved, trials / 100);
+  EXPECT_GT(naive_moved, trials / 2);
 }
 
 TEST(Estimator, UnseenRobotHasNoEstimateOthersAreFine) {
@@ -354,14 +406,13 @@ TEST(Estimator, StaleObservationsAreDropped) {
   EstimatorOptions options;
   options.window = FromSeconds(0.3);
   TeamEstimator estimator(1, model, options);
-  for (const auto& f : SimulateDetections(model, wrong, kNow - FromSeconds(0.5), {}, nullptr)) {
-    estimator.Add(f);
-  }
-  const auto fresh = SimulateDetections(model, truth, kNow, {}, nullptr);
-  const TeamEstimate e = estimator.Update(kNow, fresh);
+  const auto stale = SimulateDetections(model, wrong, kNow - FromSeconds(0.5), {}, nullptr);
+  for (const auto& f : stale) estimator.Add(f);
+  const TeamEstimate e =
+      estimator.Update(kNow, SimulateDetections(model, truth, kNow, {}, nullptr));
   ExpectRecovers(e, truth, 1, 1e-6);
   int detections = 0;
-  for (const auto& f : fresh) detections += static_cast<int>(f.detections.size());
+  for (const auto& f : stale) detections += static_cast<int>(f.detections.size());
   EXPECT_EQ(e.summary.dropped_stale, detections);
 
   // Later, only the robots' collars: the object is held, its stamps old.

@@ -1,16 +1,18 @@
 // The omnidirectional tag detector against the renderer's exact corners
-// (bearing error, recall and precision by range), against the AprilTag
-// repository's real photos with ground-truth corners and the official tag
-// bitmaps, its covariance against a numeric Jacobian, and bad input.
+// (bearing error, recall and precision by range; sweeps of noise, blur and
+// exposure), against the AprilTag repository's real photos with
+// ground-truth corners and the official tag bitmaps, its covariance against
+// a numeric Jacobian, and bad input (arrays and files).
 #include "corral/perception/tag_detector.h"
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <Eigen/Eigenvalues>
+#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -42,15 +44,17 @@ struct Band {
   Score score;
 };
 
-// Renders the square object at ranges 0.6..3 m, 3 azimuths each (tags also
+// Renders the square object at ranges 0.35..3 m (its centre; the near faces
+// 0.15 m closer), 3 azimuths each (tags also
 // on the seams between views), scores detection by range band and prints a
 // table; returns the total.
 Score RangeSweep(const Camera& camera, const TagDetector& detector, const char* label,
                  std::vector<Band>* bands_out = nullptr) {
   RenderOptions render;
   const Renderer renderer(MakeRenderCamera(camera), render);
-  std::vector<Band> bands = {{0.55, 1.05, {}}, {1.05, 1.75, {}}, {1.75, 2.45, {}}, {2.45, 3.05, {}}};
-  const double ranges[] = {0.6, 0.8, 1.0, 1.3, 1.6, 2.0, 2.4, 2.7, 3.0};
+  std::vector<Band> bands = {
+      {0.3, 0.55, {}}, {0.55, 1.05, {}}, {1.05, 1.75, {}}, {1.75, 2.45, {}}, {2.45, 3.05, {}}};
+  const double ranges[] = {0.35, 0.45, 0.6, 0.8, 1.0, 1.3, 1.6, 2.0, 2.4, 2.7, 3.0};
   Score total;
   int k = 0;
   for (const double range : ranges) {
@@ -94,8 +98,9 @@ TEST(TagDetectorRendered, BearingsWithinTargetAt1024x768) {
   ASSERT_GE(s.errors_deg.size(), 40u);
   EXPECT_LT(Percentile(s.errors_deg, 0.5), 0.2);
   EXPECT_LT(Percentile(s.errors_deg, 0.95), 0.5);
-  EXPECT_GE(Recall(bands[0].score), 0.95);
+  EXPECT_GE(Recall(bands[0].score), 0.95);  // close, where caging needs the orientation
   EXPECT_GE(Recall(bands[1].score), 0.95);
+  EXPECT_GE(Recall(bands[2].score), 0.95);
   EXPECT_GE(Recall(s), 0.8);
 }
 
@@ -109,6 +114,7 @@ TEST(TagDetectorRendered, BearingsAt640x480) {
   ASSERT_GE(s.errors_deg.size(), 20u);
   EXPECT_LT(Percentile(s.errors_deg, 0.5), 0.3);
   EXPECT_GE(Recall(bands[0].score), 0.9);
+  EXPECT_GE(Recall(bands[1].score), 0.9);
 }
 
 // The library on the omnidirectional image itself, for comparison: the
@@ -130,7 +136,6 @@ TEST(TagDetectorRendered, RefinedInOriginalImageForComparison) {
   const Score s = RangeSweep(camera, detector, "views + cornerSubPix");
   EXPECT_EQ(s.false_ids, 0);
 }
-
 
 // One impairment of the rendered image (RenderOptions), its levels from
 // mild to severe.
@@ -170,8 +175,7 @@ void SweepImpairment(const Impairment& impairment) {
     }
     if (!clean_recall) clean_recall = Recall(total);
     const double median = Percentile(total.errors_deg, 0.5);
-    const bool holds =
-        Recall(total) >= 0.9 * *clean_recall && total.false_ids == 0 && median < 0.2;
+    const bool holds = Recall(total) >= 0.9 * *clean_recall && total.false_ids == 0 && median < 0.2;
     if (!holds && !fails_at) fails_at = level;
     std::printf("  %6.2f  %2d/%-2d   %5.3f      %d          %.3f         %.3f%s\n", level,
                 total.found, total.expected, Precision(total), total.false_ids, median,
@@ -191,21 +195,29 @@ void SweepImpairment(const Impairment& impairment) {
 }
 
 TEST(TagDetectorSweep, Noise) {
-  SweepImpairment({"noise sigma [grey levels]", {0, 8, 16, 24, 32, 48, 64}, 32,
+  SweepImpairment({"noise sigma [grey levels]",
+                   {0, 8, 16, 24, 32, 48, 64},
+                   32,
                    [](double level, RenderOptions* r) { r->noise_sigma = level; }});
 }
 
 TEST(TagDetectorSweep, Blur) {
-  SweepImpairment({"blur sigma [px]", {0, 0.5, 1, 1.5, 2, 3}, 1,
-                   [](double level, RenderOptions* r) { r->blur_sigma = level; }});
+  SweepImpairment(
+      {"blur sigma [px]", {0, 0.5, 1, 1.5, 2, 3}, 1, [](double level, RenderOptions* r) {
+         r->blur_sigma = level;
+       }});
 }
 
 // Under- and over-exposure: a gain on every channel (saturating at 255).
 TEST(TagDetectorSweep, Exposure) {
-  SweepImpairment({"exposure gain [1]", {1, 0.5, 0.25, 0.1, 0.05, 0.03, 0.02}, 0.1,
+  SweepImpairment({"exposure gain [1]",
+                   {1, 0.5, 0.25, 0.1, 0.05, 0.03, 0.02},
+                   0.1,
                    [](double level, RenderOptions* r) { r->exposure = level; }});
-  SweepImpairment({"exposure gain [1]", {1, 2, 4, 8, 16, 32}, 4,
-                   [](double level, RenderOptions* r) { r->exposure = level; }});
+  SweepImpairment(
+      {"exposure gain [1]", {1, 2, 4, 8, 16, 32}, 4, [](double level, RenderOptions* r) {
+         r->exposure = level;
+       }});
 }
 
 // Each camera model sees the object through its views: a unified camera
@@ -228,7 +240,8 @@ TEST(TagDetectorRendered, EveryOmniModel) {
       const RenderedFrame frame = renderer.Render(world, WorldFromCamera(), -1, k);
       // Tags seen within 60 deg of face-on: these models resolve less near
       // the horizon than the test camera.
-      Add(ScoreFrame(DetectOrFail(detector, frame.image), VisibleTags(frame, WorldFromCamera()), 60),
+      Add(ScoreFrame(DetectOrFail(detector, frame.image), VisibleTags(frame, WorldFromCamera()),
+                     60),
           &total);
     }
     std::printf("%s: %d/%d tags, median %.3f deg\n", std::string(camera.ModelName()).c_str(),
@@ -332,8 +345,8 @@ TEST(BearingCovarianceTest, MatchesNumericUnprojection) {
                                Camera{DoubleSphereCamera<double>(ds), 1024, 768},
                                Camera{PinholeRadtanCamera<double>(pinhole), 640, 480}}) {
     SCOPED_TRACE(std::string(camera.ModelName()));
-    for (const Eigen::Vector2d& px : {Eigen::Vector2d(300, 200), Eigen::Vector2d(120, 400),
-                                     Eigen::Vector2d(500, 380)}) {
+    for (const Eigen::Vector2d& px :
+         {Eigen::Vector2d(300, 200), Eigen::Vector2d(120, 400), Eigen::Vector2d(500, 380)}) {
       Eigen::Vector3d b;
       ASSERT_TRUE(camera.Unproject(px, &b));
       Eigen::Matrix<double, 3, 2> j;
@@ -347,8 +360,8 @@ TEST(BearingCovarianceTest, MatchesNumericUnprojection) {
       const Eigen::Matrix3d numeric = 0.25 * j * j.transpose();
       Eigen::Vector2d check;
       Eigen::Matrix<double, 2, 3> d_px_d_p;
-      ASSERT_TRUE(std::visit([&](const auto& m) { return m.Project(b, &check, &d_px_d_p); },
-                             camera.model));
+      ASSERT_TRUE(
+          std::visit([&](const auto& m) { return m.Project(b, &check, &d_px_d_p); }, camera.model));
       const Eigen::Matrix3d c = BearingCovariance(b, d_px_d_p, 0.5);
       EXPECT_LT((c - numeric).norm(), 1e-5 * numeric.norm()) << c << "\n\n" << numeric;
     }
@@ -516,8 +529,18 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   o.min_decision_margin = -1;
   refused(o, camera, "min_decision_margin");
   o = {};
+  o.min_relative_margin = 1;
+  refused(o, camera, "min_relative_margin");
+  o = {};
   o.view_tilt_deg = -89;  // every view looks behind the camera
+  o.near_view_count = 0;
   refused(o, camera, "no view");
+  o = {};
+  o.near_view_count = 3;  // 3 x 90 deg leaves gaps
+  refused(o, camera, "near_view_count");
+  o = {};
+  o.near_view_resolution = 0.1;
+  refused(o, camera, "near_view_resolution");
   refused({}, Camera{camera.model, 0, 0}, "image size");
   UnifiedCamera<double>::Params p;
   p << 1, 0, 300, 320, 240, 0, 0, 0, 0;
@@ -527,11 +550,11 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
 const fs::path kTestData = fs::path(CORRAL_DATA_DIR) / "apriltag-testdata";
 const fs::path kTagImages = fs::path(CORRAL_DATA_DIR) / "apriltag-tag-images";
 
-#define SKIP_WITHOUT(path)                                                    \
-  if (!fs::exists(path)) {                                                    \
-    const char* ci = std::getenv("CI");                                       \
+#define SKIP_WITHOUT(path)                                                          \
+  if (!fs::exists(path)) {                                                          \
+    const char* ci = std::getenv("CI");                                             \
     if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << (path); \
-    GTEST_SKIP() << "test data missing: " << (path) << " (set CORRAL_DATA_DIR)"; \
+    GTEST_SKIP() << "test data missing: " << (path) << " (set CORRAL_DATA_DIR)";    \
   }
 
 struct TruthTag {
@@ -558,9 +581,10 @@ std::vector<TruthTag> ReadTruth(const fs::path& path) {
 
 // The library's own test photos (pinhole, no calibration: any pinhole
 // without distortion runs the library on the image itself). With its
-// reference settings every ground-truth tag is found with its id, every
-// corner within 0.2 px per coordinate, and nothing else; with the default
-// settings every tag is still found, within 1 px.
+// reference settings, and with our defaults (the same quads, plus the margin
+// filters), every ground-truth tag is found with its id, every corner within
+// 0.2 px per coordinate (SOURCE.md: OpenCV's JPEG decoding moves corners by
+// up to 0.14 px), and nothing else.
 TEST(TagDetectorRealData, FindsEveryGroundTruthTag) {
   const char* const images[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c",
                                 "34139872896_defdb2f8d9_c"};
@@ -580,14 +604,14 @@ TEST(TagDetectorRealData, FindsEveryGroundTruthTag) {
       ASSERT_FALSE(image.empty());
       PinholeRadtanCamera<double>::Params p;
       p << 600, 600, image.cols / 2.0, image.rows / 2.0, 0, 0, 0, 0;
-      const TagDetector detector = MakeDetector({PinholeRadtanCamera<double>(p), image.cols,
-                                                 image.rows},
-                                                defaults ? TagDetector::Options{} : reference);
+      const TagDetector detector =
+          MakeDetector({PinholeRadtanCamera<double>(p), image.cols, image.rows},
+                       defaults ? TagDetector::Options{} : reference);
       const std::vector<TruthTag> truth = ReadTruth(kTestData / (std::string(name) + ".txt"));
       ASSERT_FALSE(truth.empty());
       const std::vector<Detection> tags = DetectOrFail(detector, image);
       EXPECT_EQ(tags.size(), truth.size());
-      const double tolerance = defaults ? 1.0 : 0.2;  // [pixel] per coordinate
+      constexpr double kTolerance = 0.2;  // [pixel] per coordinate
       double worst = 0, min_margin = 1e9;
       for (const Detection& d : tags) min_margin = std::min(min_margin, d.quality);
       for (const TruthTag& t : truth) {
@@ -598,7 +622,7 @@ TEST(TagDetectorRealData, FindsEveryGroundTruthTag) {
             const Eigen::Vector2d lib = d.pixels[m] + Eigen::Vector2d(0.5, 0.5);
             err = std::max(err, (lib - t.corners[m]).cwiseAbs().maxCoeff());
           }
-          if (d.target == t.id && err <= tolerance) {
+          if (d.target == t.id && err <= kTolerance) {
             found = true;
             worst = std::max(worst, err);
           }
@@ -613,6 +637,48 @@ TEST(TagDetectorRealData, FindsEveryGroundTruthTag) {
   }
 }
 
+// Corrupt and truncated image files, decoded as `corral detect` does
+// (cv::imdecode): what decodes, even partly, is detected without a crash;
+// what does not is an empty image, refused with a message.
+TEST(TagDetectorRealData, CorruptAndTruncatedFiles) {
+  const fs::path path = kTestData / "34139872896_defdb2f8d9_c.jpg";
+  SKIP_WITHOUT(path);
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<uchar> bytes((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GT(bytes.size(), 1000u);
+  const cv::Mat whole = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  ASSERT_FALSE(whole.empty());
+  PinholeRadtanCamera<double>::Params p;
+  p << 600, 600, whole.cols / 2.0, whole.rows / 2.0, 0, 0, 0, 0;
+  const TagDetector detector =
+      MakeDetector({PinholeRadtanCamera<double>(p), whole.cols, whole.rows});
+  std::vector<std::vector<uchar>> files;
+  for (const double keep : {0.0, 0.01, 0.3, 0.6, 0.95}) {
+    files.emplace_back(bytes.begin(), bytes.begin() + static_cast<long>(keep * bytes.size()));
+  }
+  std::vector<uchar> flipped = bytes;  // bytes of the entropy-coded data overwritten
+  for (size_t i = flipped.size() / 3; i < flipped.size(); i += 97) flipped[i] ^= 0x5a;
+  files.push_back(flipped);
+  files.push_back(std::vector<uchar>(5000, 0x42));  // not an image at all
+  int decoded = 0;
+  for (const std::vector<uchar>& file : files) {
+    const cv::Mat image = file.empty() ? cv::Mat() : cv::imdecode(file, cv::IMREAD_COLOR);
+    std::string error;
+    const std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
+    if (image.empty()) {
+      EXPECT_FALSE(tags);
+      EXPECT_EQ(error, "empty image");
+      continue;
+    }
+    ++decoded;
+    EXPECT_TRUE(tags) << error;
+    for (const Detection& d : tags ? *tags : std::vector<Detection>{}) {
+      EXPECT_EQ(d.target, 0) << "the photo holds only id 0";
+    }
+  }
+  std::printf("corrupt files: %d of %zu decoded (partly), none crashed\n", decoded, files.size());
+}
+
 // The official bitmaps, one pixel per bit, with a white margin and scaled
 // up by nearest neighbour: every tag36h11 id, and every id of tag25h9 and
 // tag16h5, decodes as the id of its file name with hamming 0, once.
@@ -622,8 +688,8 @@ TEST(TagDetectorRealData, OfficialBitmapsDecodeWithTheirIds) {
     const char* family;
     const char* prefix;
     int ids;
-  } sets[] = {{"tag36h11", "tag36_11_", 587}, {"tag25h9", "tag25_09_", 35},
-              {"tag16h5", "tag16_05_", 30}};
+  } sets[] = {
+      {"tag36h11", "tag36_11_", 587}, {"tag25h9", "tag25_09_", 35}, {"tag16h5", "tag16_05_", 30}};
   for (const auto& set : sets) {
     SCOPED_TRACE(set.family);
     TagDetector::Options options;
@@ -634,7 +700,8 @@ TEST(TagDetectorRealData, OfficialBitmapsDecodeWithTheirIds) {
     for (int id = 0; id < set.ids; ++id) {
       char file[64];
       std::snprintf(file, sizeof(file), "%s%05d.png", set.prefix, id);
-      const cv::Mat bits = cv::imread((kTagImages / set.family / file).string(), cv::IMREAD_GRAYSCALE);
+      const cv::Mat bits =
+          cv::imread((kTagImages / set.family / file).string(), cv::IMREAD_GRAYSCALE);
       ASSERT_FALSE(bits.empty()) << file;
       cv::Mat padded, image;
       cv::copyMakeBorder(bits, padded, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));

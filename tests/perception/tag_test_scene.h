@@ -43,8 +43,7 @@ inline RenderWorld SquareWorld(double range, double azimuth, double theta) {
   object.tag_ids = {0, 1, 2, 3};
   object.tag_size = 0.15;
   object.tag_margin = 0.03;
-  object.world_from_object =
-      Pose2(range * std::cos(azimuth), range * std::sin(azimuth), theta);
+  object.world_from_object = Pose2(range * std::cos(azimuth), range * std::sin(azimuth), theta);
   world.object = object;
   RenderRobot robot;
   robot.id = 2;
@@ -104,11 +103,11 @@ inline std::map<int, VisibleTag> VisibleTags(const RenderedFrame& frame,
 
 // Detections scored against one frame's visible tags.
 struct Score {
-  int expected = 0;     // visible tags seen within max_incidence_deg
-  int found = 0;        // of those, detected with the right id
-  int detections = 0;   // all detections
-  int correct = 0;      // detections of a visible tag, every corner within 2 deg
-  int false_ids = 0;    // detections whose id no visible tag has
+  int expected = 0;                // visible tags seen within max_incidence_deg
+  int found = 0;                   // of those, detected with the right id
+  int detections = 0;              // all detections
+  int correct = 0;                 // detections of a visible tag, every corner within 2 deg
+  int false_ids = 0;               // detections whose id no visible tag has
   std::vector<double> errors_deg;  // per corner of correct detections
 };
 

@@ -88,7 +88,7 @@ struct EstimatorOptions {
   // the seed is the placement most detections agree with, searched from up to
   // max_seeds different first placements.
   double consensus_distance = 0.1;  // [m]
-  int max_seeds = 8;
+  int max_seeds = 3;
   int max_iterations = 50;
   bool compute_covariance = true;
 

@@ -63,7 +63,7 @@ class AprilTagLibrary {
 
   // The library's name of the family, e.g. "tag36h11".
   const std::string& family_name() const { return family_name_; }
-  int family_codes() const;       // ids 0..family_codes() - 1
+  int family_codes() const;        // ids 0..family_codes() - 1
   int family_border_bits() const;  // width_at_border: the black square's edge [bits]
 
   // Every tag of the family the library finds in an 8-bit grayscale image

@@ -22,8 +22,8 @@ namespace corral {
 // (u, v)) looks along cam_from_view * ((u - cu) / fu, (v - cv) / fv, 1).
 struct TagView {
   Eigen::Matrix3d cam_from_view = Eigen::Matrix3d::Identity();  // rotation
-  double fu = 0, fv = 0, cu = 0, cv = 0;                         // [pixel]
-  int width = 0, height = 0;                                     // [pixel]
+  double fu = 0, fv = 0, cu = 0, cv = 0;                        // [pixel]
+  int width = 0, height = 0;                                    // [pixel]
 };
 
 // Finds AprilTags in the images of one camera. Construction precomputes the
@@ -58,8 +58,18 @@ class TagDetector {
     bool rectify = true;
     int view_count = 8;
     double view_horizontal_fov_deg = 60;
-    double view_vertical_fov_deg = 56;
-    double view_tilt_deg = 22;
+    double view_vertical_fov_deg = 42;
+    double view_tilt_deg = 15;
+    // A second ring, steeper, for tags close to a down-looking camera: a
+    // 0.15 m tag 0.2..0.4 m from a camera 0.45 m up spans 40..65 deg below
+    // the horizon, beyond the first ring. Close tags are large, so the ring
+    // needs less than the camera's resolution (near_view_resolution, as
+    // view_resolution). near_view_count = 0: none.
+    int near_view_count = 6;
+    double near_view_horizontal_fov_deg = 90;
+    double near_view_vertical_fov_deg = 52;
+    double near_view_tilt_deg = 50;
+    double near_view_resolution = 0.75;
     // Also a view along the optical axis of this field of view [deg] (0:
     // none), for tags straight ahead of a forward-looking fisheye.
     double axis_view_fov_deg = 0;

@@ -1,0 +1,15 @@
+# corral_net: a thin C++ layer over Cyclone DDS's C API (RAII entities, typed
+# readers and writers over the corral.idl types, QoS presets, waitsets, the
+# loopback configuration) and the FrameDetections <-> Observations conversion
+# with its receiver-side validation. corral_idl (and so ddsc) is public: the
+# headers take the generated C types; perception is public for detection.h.
+add_library(corral_net
+  src/entity.cc
+  src/qos.cc
+  src/loopback.cc
+  src/observations.cc)
+add_library(corral::net ALIAS corral_net)
+target_include_directories(corral_net PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(corral_net
+  PUBLIC corral::idl corral::perception Eigen3::Eigen)

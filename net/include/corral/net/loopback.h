@@ -1,0 +1,32 @@
+// Cyclone DDS configured for one machine: bound to 127.0.0.1, multicast off,
+// unicast discovery of the local participant indices, and a discovery tag so
+// that two runs on the same domain id still never see each other. For tests,
+// benchmarks and single-machine demos.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace corral::net {
+
+struct LoopbackOptions {
+  // Participants must carry the same tag to discover each other; empty = none.
+  std::string tag;
+  // The participant lease, after which a silent (killed) process's entities
+  // are dropped by its peers. Cyclone's default is 10 s.
+  std::chrono::milliseconds participant_lease{2000};
+  // Processes per machine on this domain (each takes one participant index).
+  int max_processes = 10;
+};
+
+// A configuration XML for Domain::Create or the CYCLONEDDS_URI variable.
+std::string LoopbackConfig(const LoopbackOptions& options = {});
+
+// A domain id in [1, 200] derived from the process id and `salt` (one per
+// test), and a tag naming both, so concurrent test runs stay apart; pass both
+// to a child process that must join.
+uint32_t TestDomainId(int salt);
+std::string TestTag(int salt);
+
+}  // namespace corral::net
