@@ -182,6 +182,11 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   detect_app->add_option("--family", detect.family, "Tag family without --team")
       ->check(CLI::IsMember({"tag36h11", "tag25h9", "tag16h5"}))
       ->capture_default_str();
+  detect_app
+      ->add_option("--tag-decimate", detect.tag_decimate,
+                   "Find tag outlines at 1/N resolution (corners still refined at full)")
+      ->check(CLI::Range(1, 4))
+      ->capture_default_str();
   detect_app->add_flag("--json", detect.json,
                        "One JSON line per image: image, tags (family, id, corners_px, bearings), "
                        "collars (robot, center_px, bearing, range), goal");
@@ -211,6 +216,12 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->add_option("--share-delay", replay.share_delay,
                    "Neighbours' detections reach a robot this late [s]")
       ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  replay_app
+      ->add_option("--tag-decimate", replay.tag_decimate,
+                   "Find tag outlines at 1/N resolution (corners still refined at full): 2 is "
+                   "about 2.5x faster and loses far tags")
+      ->check(CLI::Range(1, 4))
       ->capture_default_str();
   replay_app->add_flag("--progress", replay.progress,
                        "Progress on stderr even when it is not a terminal");

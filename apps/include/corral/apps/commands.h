@@ -99,6 +99,7 @@ struct DetectCommand {
   std::optional<std::filesystem::path> team;  // team.yaml: collars, goal marker, tag family
   int robot = -1;                   // the observer (its collar is not looked for); -1 none
   std::string family = "tag36h11";  // without a team
+  int tag_decimate = 1;             // the AprilTag library's quad_decimate
   bool json = false;
   std::optional<std::filesystem::path> draw;  // overlay PNGs, one per image
   // "X,Y,W,H": print the HSV range of the dominant colour in this pixel
@@ -119,6 +120,7 @@ struct ReplayCommand {
   std::optional<std::filesystem::path> plot;   // errors and verdicts against time, PNG
   std::optional<std::filesystem::path> video;  // camera views beside a top-down view, MP4
   double share_delay = 0.0;                    // neighbours' detections arrive late [s]
+  int tag_decimate = 1;   // the AprilTag library's quad_decimate: 2 is ~2.5x faster, loses far tags
   bool progress = false;  // a progress bar on stderr even when it is not a terminal
 };
 

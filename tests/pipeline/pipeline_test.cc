@@ -1,0 +1,96 @@
+// The pipeline's glue: team file -> detector specs and estimator model
+// (checked against the estimator's own prism geometry), percentiles, and a
+// replay of the shipped sample with shared detections arriving late.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "corral/pipeline/eyes.h"
+#include "corral/pipeline/replay.h"
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
+
+Team SampleTeam() {
+  std::vector<TeamDocument> docs = LoadTeams(kSample / "team.yaml");
+  EXPECT_TRUE(!docs.empty() && docs[0].team);
+  return *docs[0].team;
+}
+
+TEST(Pipeline, CollarSpecsAreEveryOtherRobotsLook) {
+  const Team team = SampleTeam();
+  const std::vector<CollarSpec> specs = CollarSpecs(team, 2);
+  ASSERT_EQ(specs.size(), 2u);
+  EXPECT_EQ(specs[0].robot_id, 1);
+  EXPECT_EQ(specs[1].robot_id, 3);
+  for (const CollarSpec& s : specs) {
+    const RobotLook* look = team.Robot(s.robot_id);
+    ASSERT_TRUE(s.rgb);
+    EXPECT_EQ(s.rgb->r, look->collar.colour.r);
+    EXPECT_EQ(s.rgb->b, look->collar.colour.b);
+    EXPECT_DOUBLE_EQ(s.z0, look->collar.z0);
+    EXPECT_DOUBLE_EQ(s.z1, look->collar.z1);
+    EXPECT_DOUBLE_EQ(s.body_radius, 0.1);  // the sample's circle footprints
+  }
+  const std::optional<GoalSpec> goal = GoalMarkerSpec(team);
+  ASSERT_TRUE(goal);
+  EXPECT_DOUBLE_EQ(goal->radius, team.goal_marker.radius);
+}
+
+TEST(Pipeline, TheTeamModelsTagsAreTheEstimatorsPrismTags) {
+  // Two independent constructions of the same tag corners: the team file's
+  // (scene/team.h, what the renderer draws) and the estimator's.
+  const Team team = SampleTeam();
+  const TeamModel model = MakeTeamModel(team, {});
+  const auto prism = PrismTagCorners(*team.scene.object.polygon(), team.object.height,
+                                     team.object.tags.ids, team.object.tags.size);
+  ASSERT_EQ(model.object_tags.size(), 3u);
+  ASSERT_EQ(prism.size(), 3u);
+  for (const auto& [id, corners] : model.object_tags) {
+    for (int c = 0; c < 4; ++c) {
+      EXPECT_LT((corners[c] - prism.at(id)[c]).norm(), 1e-12) << "tag " << id << " corner " << c;
+    }
+  }
+  std::string error;
+  EXPECT_TRUE(model.IsValid(&error)) << error;
+  EXPECT_NEAR(model.robots.at(1).robot_from_camera.translation().z(), 0.45, 1e-12);
+  EXPECT_NEAR(model.robots.at(1).collar_height, (0.15 + 0.22) / 2, 1e-12);
+}
+
+TEST(Pipeline, PercentilesInterpolateBetweenOrderStatistics) {
+  const Percentiles p = ComputePercentiles({4, 1, 3, 2, 5});
+  EXPECT_DOUBLE_EQ(p.median, 3);
+  EXPECT_DOUBLE_EQ(p.p95, 4.8);  // 0.95 * 4 = 3.8: between 4 and 5
+  EXPECT_EQ(p.count, 5u);
+  EXPECT_TRUE(std::isnan(ComputePercentiles({}).median));
+}
+
+TEST(Pipeline, LateSharingStillScoresEveryFrame) {
+  std::vector<DatasetProblem> problems;
+  const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
+  ASSERT_TRUE(dataset);
+  ReplayOptions options;
+  options.robots = {2};
+  options.share_delay = 0.15;  // neighbours' detections of 0.1 s ago, aged by the estimator
+  std::string error;
+  size_t calls = 0;
+  const std::optional<ReplayReport> report = Replay(
+      *dataset, SampleTeam(), options, [&](size_t, size_t) { ++calls; }, &error);
+  ASSERT_TRUE(report) << error;
+  EXPECT_EQ(calls, 100u);  // one instant per stamp
+  ASSERT_EQ(report->robots.size(), 1u);
+  const ReplayScore& s = report->robots[0];
+  EXPECT_EQ(s.frames, 100);
+  EXPECT_EQ(s.false_caged, 0);
+  EXPECT_LT(s.position_err_cm.median, 5.0);
+  options.share_delay = -1;
+  EXPECT_FALSE(Replay(*dataset, SampleTeam(), options, nullptr, &error));
+  EXPECT_NE(error.find("share_delay"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace corral
