@@ -28,12 +28,8 @@ const Rgb kCollars[5] = {
     {220, 40, 40}, {40, 90, 220}, {230, 180, 30}, {40, 170, 80}, {170, 60, 200}};
 const Rgb kGoal{40, 170, 60};
 
-Camera OmniCamera() {
-  UnifiedCamera<double>::Params p;
-  const double f = 0.48 * kHeight;
-  p << 1.0, f, f, (kWidth - 1) / 2.0, (kHeight - 1) / 2.0, 0, 0, 0, 0;
-  return {UnifiedCamera<double>(p), kWidth, kHeight};
-}
+// The test camera, as corral render's.
+Camera OmniCamera() { return DownLookingOmniCamera(kWidth, kHeight); }
 
 // Robot 1 observes robots 2..6 (five colours) around a triangle.
 RenderWorld BenchWorld() {

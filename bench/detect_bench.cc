@@ -34,13 +34,8 @@ constexpr double kMountHeight = 0.45;  // [m]
 const Rgb kCollars[5] = {
     {220, 40, 40}, {40, 90, 220}, {230, 180, 30}, {40, 170, 80}, {170, 60, 200}};
 
-// The test camera: unified, xi = 1, f = 0.48 min(w, h), centred.
-Camera OmniCamera() {
-  UnifiedCamera<double>::Params p;
-  const double f = 0.48 * kHeight;
-  p << 1.0, f, f, (kWidth - 1) / 2.0, (kHeight - 1) / 2.0, 0, 0, 0, 0;
-  return {UnifiedCamera<double>(p), kWidth, kHeight};
-}
+// The test camera, as corral render's.
+Camera OmniCamera() { return DownLookingOmniCamera(kWidth, kHeight); }
 
 // Robot 1 at the origin observes the object (0.3 m square, tags 0..3 of
 // 0.15 m) 1.1 m away and robots 2..6 at 0.9..2.5 m.

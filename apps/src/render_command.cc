@@ -17,15 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A unified (Mei) camera with xi = 1 looking straight down: the horizon is a
-// circle of radius f around the image centre.
-Camera DownLookingOmni(int width, int height) {
-  const double f = 0.48 * std::min(width, height);
-  UnifiedCamera<double>::Params p;
-  p << 1.0, f, f, (width - 1) / 2.0, (height - 1) / 2.0, 0, 0, 0, 0;
-  return {UnifiedCamera<double>(p), width, height};
-}
-
 std::array<double, 16> RowMajor(const Eigen::Isometry3d& t) {
   std::array<double, 16> a;
   for (int r = 0; r < 4; ++r) {
@@ -103,7 +94,7 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
     return kExitRefused;
   }
   if (command.duration) scenario.duration = *command.duration;
-  const Camera camera = DownLookingOmni(command.width, command.height);
+  const Camera camera = DownLookingOmniCamera(command.width, command.height);
   RenderOptions options;
   options.supersampling = command.supersampling;
   options.noise_sigma = command.noise_sigma;

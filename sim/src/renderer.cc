@@ -404,17 +404,11 @@ RenderCamera MakeRenderCamera(const Camera& camera) {
   return c;
 }
 
-Eigen::Isometry3d IsometryFromRowMajor(const std::array<double, 16>& m) {
-  const Eigen::Matrix4d t =
-      Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(m.data());
-  const Eigen::Matrix3d r = t.topLeftCorner<3, 3>();
-  CORRAL_CHECK((r * r.transpose() - Eigen::Matrix3d::Identity()).norm() < 1e-6 &&
-                   r.determinant() > 0 && t.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1)),
-               "T_BS must be a rigid transform");
-  Eigen::Isometry3d iso = Eigen::Isometry3d::Identity();
-  iso.linear() = r;
-  iso.translation() = t.topRightCorner<3, 1>();
-  return iso;
+Camera DownLookingOmniCamera(int width, int height) {
+  const double f = 0.48 * std::min(width, height);
+  UnifiedCamera<double>::Params p;
+  p << 1.0, f, f, (width - 1) / 2.0, (height - 1) / 2.0, 0, 0, 0, 0;
+  return {UnifiedCamera<double>(p), width, height};
 }
 
 std::vector<TagCorner> ObjectTagCorners(const RenderObject& object) {

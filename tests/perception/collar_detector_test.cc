@@ -34,13 +34,8 @@ const Rgb kCollars[5] = {
     {220, 40, 40}, {40, 90, 220}, {230, 180, 30}, {40, 170, 80}, {170, 60, 200}};
 const Rgb kGoal{40, 170, 60};
 
-// The unified camera of the issue: xi = 1, f = 0.48 min(w, h), centred, no distortion.
-Camera OmniCamera(int w, int h) {
-  UnifiedCamera<double>::Params p;
-  const double f = 0.48 * std::min(w, h);
-  p << 1.0, f, f, (w - 1) / 2.0, (h - 1) / 2.0, 0, 0, 0, 0;
-  return {UnifiedCamera<double>(p), w, h};
-}
+// The unified camera of the issue, as corral render's.
+Camera OmniCamera(int w, int h) { return DownLookingOmniCamera(w, h); }
 
 Eigen::Isometry3d WorldFromRobot(const Pose2& pose) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();

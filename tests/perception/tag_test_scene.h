@@ -23,14 +23,9 @@ namespace corral::tag_test {
 constexpr double kPi = std::numbers::pi;
 constexpr double kCameraHeight = 0.45;  // [m]
 
-// The camera: unified, xi = 1, f = 0.48 min(w, h), centred, no
-// distortion.
-inline Camera OmniCamera(int width, int height) {
-  const double f = 0.48 * std::min(width, height);
-  UnifiedCamera<double>::Params p;
-  p << 1.0, f, f, (width - 1) / 2.0, (height - 1) / 2.0, 0, 0, 0, 0;
-  return {UnifiedCamera<double>(p), width, height};
-}
+// The camera, as corral render's: unified, xi = 1, f = 0.48 min(w,
+// h), centred, no distortion.
+inline Camera OmniCamera(int width, int height) { return DownLookingOmniCamera(width, height); }
 
 // A 0.3 m square box, 0.25 m tall, tags 0..3 (0.15 m) on its faces, its
 // centre `range` [m] from the camera's axis at `azimuth` [rad], turned by

@@ -38,10 +38,10 @@ struct RenderCamera {
 // Adapts a perception camera. Precondition: camera.width, camera.height > 0.
 RenderCamera MakeRenderCamera(const Camera& camera);
 
-// T_BS of a dataset's sensor.yaml (robot_from_camera, 4x4 row-major) as an
-// isometry. Precondition: a rigid transform (orthonormal rotation within
-// 1e-6, last row 0 0 0 1).
-Eigen::Isometry3d IsometryFromRowMajor(const std::array<double, 16>& m);
+// The camera `corral render` gives every robot: unified (Mei), xi = 1,
+// f = 0.48 min(width, height), centred, no distortion; looking straight
+// down, its horizon is a circle of radius f around the image centre.
+Camera DownLookingOmniCamera(int width, int height);
 
 // A robot: a vertical prism of its footprint (a point robot is a cylinder of
 // RenderOptions::point_robot_radius) with a coloured collar band on its side.
