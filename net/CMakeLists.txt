@@ -7,7 +7,8 @@ add_library(corral_net
   src/entity.cc
   src/qos.cc
   src/loopback.cc
-  src/observations.cc)
+  src/observations.cc
+  src/liveness.cc)
 add_library(corral::net ALIAS corral_net)
 target_include_directories(corral_net PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

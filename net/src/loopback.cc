@@ -3,11 +3,27 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
 
 namespace corral::net {
 
 std::string LoopbackConfig(const LoopbackOptions& o) {
+  // The tag goes into XML text unescaped.
+  const bool tag_ok = std::all_of(o.tag.begin(), o.tag.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+  });
+  if (!tag_ok || o.max_processes < 1 || o.participant_lease.count() <= 0) {
+    std::fprintf(
+        stderr,
+        "corral::net::LoopbackConfig: tag \"%s\" must be letters, digits, '-', '_' or '.', "
+        "max_processes >= 1 and participant_lease > 0\n",
+        o.tag.c_str());
+    std::abort();
+  }
   std::ostringstream xml;
   // Unicast discovery needs a participant index per process; Cyclone then
   // sends SPDP to each index up to MaxAutoParticipantIndex on the peer.
@@ -24,9 +40,8 @@ std::string LoopbackConfig(const LoopbackOptions& o) {
 }
 
 uint32_t TestDomainId(int salt) {
-  return 1 + static_cast<uint32_t>((static_cast<unsigned>(getpid()) * 31u +
-                                    static_cast<unsigned>(salt)) %
-                                   200u);
+  return 1 + static_cast<uint32_t>(
+                 (static_cast<unsigned>(getpid()) * 31u + static_cast<unsigned>(salt)) % 200u);
 }
 
 std::string TestTag(int salt) {

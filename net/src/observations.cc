@@ -49,56 +49,60 @@ std::optional<Problem> CheckContent(const FrameDetections& frame,
                                     const ObservationFilter::Options& o) {
   for (size_t i = 0; i < frame.detections.size(); ++i) {
     const Detection& d = frame.detections[i];
-    const std::string at = Where(i, d);
+    // Messages are built only on failure: the accepting path allocates none.
+    const auto at = [&] { return Where(i, d); };
     const size_t want = d.kind == Detection::Kind::kTag ? 4 : 1;
     if (d.bearings.size() != want)
-      return Problem{DropReason::kMalformed, at + ".bearings: " + std::to_string(d.bearings.size()) +
-                                                 " given, a " + KindName(d.kind) + " has " +
-                                                 std::to_string(want)};
+      return Problem{DropReason::kMalformed,
+                     at() + ".bearings: " + std::to_string(d.bearings.size()) + " given, a " +
+                         KindName(d.kind) + " has " + std::to_string(want)};
     if (d.bearing_covariances.size() != d.bearings.size())
       return Problem{DropReason::kMalformed,
-                     at + ".bearing_covariances: " + std::to_string(d.bearing_covariances.size()) +
+                     at() +
+                         ".bearing_covariances: " + std::to_string(d.bearing_covariances.size()) +
                          " for " + std::to_string(d.bearings.size()) + " bearings"};
     if (!d.pixels.empty() && d.pixels.size() != d.bearings.size())
-      return Problem{DropReason::kMalformed, at + ".pixels: " + std::to_string(d.pixels.size()) +
+      return Problem{DropReason::kMalformed, at() + ".pixels: " + std::to_string(d.pixels.size()) +
                                                  " for " + std::to_string(d.bearings.size()) +
                                                  " bearings (give one per bearing or none)"};
     if (d.kind == Detection::Kind::kGoal && d.target != 0)
-      return Problem{DropReason::kMalformed, at + ".target: the goal's is 0"};
+      return Problem{DropReason::kMalformed, at() + ".target: the goal's is 0"};
     if (d.kind == Detection::Kind::kTag && d.target < 0)
-      return Problem{DropReason::kMalformed, at + ".target: a tag id is >= 0"};
+      return Problem{DropReason::kMalformed, at() + ".target: a tag id is >= 0"};
     if (!std::isfinite(d.quality))
-      return Problem{DropReason::kNonFinite, at + ".quality is not finite"};
+      return Problem{DropReason::kNonFinite, at() + ".quality is not finite"};
     for (size_t k = 0; k < d.pixels.size(); ++k)
       if (!d.pixels[k].allFinite())
-        return Problem{DropReason::kNonFinite, at + ".pixels[" + std::to_string(k) + "] is not finite"};
+        return Problem{DropReason::kNonFinite,
+                       at() + ".pixels[" + std::to_string(k) + "] is not finite"};
     for (size_t k = 0; k < d.bearings.size(); ++k) {
-      const std::string b = at + ".bearings[" + std::to_string(k) + "]";
-      if (!d.bearings[k].allFinite()) return Problem{DropReason::kNonFinite, b + " is not finite"};
+      const auto b = [&] { return at() + ".bearings[" + std::to_string(k) + "]"; };
+      if (!d.bearings[k].allFinite())
+        return Problem{DropReason::kNonFinite, b() + " is not finite"};
       const Eigen::Matrix3d& c = d.bearing_covariances[k];
       if (!c.allFinite())
-        return Problem{DropReason::kNonFinite, at + ".bearing_covariances[" + std::to_string(k) +
-                                                   "] is not finite"};
+        return Problem{DropReason::kNonFinite,
+                       at() + ".bearing_covariances[" + std::to_string(k) + "] is not finite"};
       const double norm = d.bearings[k].norm();
       if (std::abs(norm - 1.0) > o.unit_tolerance) {
         std::ostringstream m;
-        m << b << ": norm " << norm << " is not 1 (tolerance " << o.unit_tolerance << ")";
+        m << b() << ": norm " << norm << " is not 1 (tolerance " << o.unit_tolerance << ")";
         return Problem{DropReason::kNonUnitBearing, m.str()};
       }
       if ((c - c.transpose()).cwiseAbs().maxCoeff() > o.symmetry_tolerance ||
           c.diagonal().minCoeff() < 0.0)
-        return Problem{DropReason::kBadCovariance, at + ".bearing_covariances[" +
-                                                       std::to_string(k) +
-                                                       "] is asymmetric or has a negative variance"};
+        return Problem{DropReason::kBadCovariance,
+                       at() + ".bearing_covariances[" + std::to_string(k) +
+                           "] is asymmetric or has a negative variance"};
     }
     if (d.range && !std::isfinite(*d.range))
-      return Problem{DropReason::kNonFinite, at + ".range is not finite"};
+      return Problem{DropReason::kNonFinite, at() + ".range is not finite"};
     if (d.range_sigma && !std::isfinite(*d.range_sigma))
-      return Problem{DropReason::kNonFinite, at + ".range_sigma is not finite"};
+      return Problem{DropReason::kNonFinite, at() + ".range_sigma is not finite"};
     if (d.range && !(*d.range > 0.0))
-      return Problem{DropReason::kBadRange, at + ".range must be > 0 [m]"};
+      return Problem{DropReason::kBadRange, at() + ".range must be > 0 [m]"};
     if (d.range_sigma && !(*d.range_sigma > 0.0))
-      return Problem{DropReason::kBadRange, at + ".range_sigma must be > 0 [m]"};
+      return Problem{DropReason::kBadRange, at() + ".range_sigma must be > 0 [m]"};
   }
   return std::nullopt;
 }
@@ -155,27 +159,32 @@ std::string DropCounts::BriefReport() const {
 }
 
 bool ObservationsMessage::Assign(const FrameDetections& frame, uint32_t seq, std::string* error) {
-  auto fail = [error](std::string message) {
-    if (error) *error = "observations of robot: " + std::move(message);
+  auto fail = [error, &frame](std::string message) {
+    if (error)
+      *error =
+          "observations of robot " + std::to_string(frame.observer) + ": " + std::move(message);
     return false;
   };
-  if (frame.observer < 0) return fail("observer " + std::to_string(frame.observer) + " is negative");
+  if (frame.observer < 0)
+    return fail("observer " + std::to_string(frame.observer) + " is negative");
   if (frame.detections.size() > kMaxDetections)
-    return fail("detections: " + std::to_string(frame.detections.size()) + " exceed the IDL bound " +
-                std::to_string(kMaxDetections));
+    return fail("detections: " + std::to_string(frame.detections.size()) +
+                " exceed the IDL bound " + std::to_string(kMaxDetections));
   size_t pixels = 0;
   size_t bearings = 0;
   for (size_t i = 0; i < frame.detections.size(); ++i) {
     const Detection& d = frame.detections[i];
     if (d.bearings.size() > kMaxBearings || d.pixels.size() > kMaxBearings)
-      return fail(Where(i, d) + ": more than " + std::to_string(kMaxBearings) + " bearings or pixels");
+      return fail(Where(i, d) + ": more than " + std::to_string(kMaxBearings) +
+                  " bearings or pixels");
     if (d.family.size() > kMaxFamily || d.family.find('\0') != std::string::npos)
       return fail(Where(i, d) + ".family: longer than " + std::to_string(kMaxFamily) +
                   " characters or holds a NUL");
     pixels += d.pixels.size();
     bearings += d.bearings.size();
   }
-  if (auto problem = CheckContent(frame, ObservationFilter::Options{})) return fail(problem->message);
+  if (auto problem = CheckContent(frame, ObservationFilter::Options{}))
+    return fail(problem->message);
 
   // Flat buffers first, pointers after, so no reallocation moves them.
   detections_.assign(frame.detections.size(), corral_Detection{});
@@ -226,7 +235,8 @@ bool ObservationFilter::Options::IsValid(std::string* error) const {
   if (std::any_of(team.begin(), team.end(), [](int id) { return id <= 0; }))
     return fail("team: robot ids are > 0");
   if (future_tolerance.count() < 0) return fail("future_tolerance must be >= 0");
-  if (!(unit_tolerance > 0.0 && unit_tolerance < 0.5)) return fail("unit_tolerance must be in (0, 0.5)");
+  if (!(unit_tolerance > 0.0 && unit_tolerance < 0.5))
+    return fail("unit_tolerance must be in (0, 0.5)");
   if (!(symmetry_tolerance >= 0.0)) return fail("symmetry_tolerance must be >= 0");
   return true;
 }
@@ -247,14 +257,14 @@ std::optional<FrameDetections> ObservationFilter::Drop(DropReason reason, std::s
 
 std::optional<FrameDetections> ObservationFilter::Accept(const corral_Observations& s,
                                                          std::chrono::nanoseconds now) {
-  const std::string from = "observations from robot " + std::to_string(s.robot_id) + ": ";
+  const auto from = [&s] { return "observations from robot " + std::to_string(s.robot_id) + ": "; };
   if (s.header.robot_id != s.robot_id)
     return Drop(DropReason::kMalformed,
-                from + "header.robot_id " + std::to_string(s.header.robot_id) + " != robot_id");
+                from() + "header.robot_id " + std::to_string(s.header.robot_id) + " != robot_id");
   if (s.robot_id > static_cast<uint32_t>(INT_MAX))
-    return Drop(DropReason::kUnknownRobot, from + "robot_id out of range");
+    return Drop(DropReason::kUnknownRobot, from() + "robot_id out of range");
   if (s.detections._length > kMaxDetections || (s.detections._length > 0 && !s.detections._buffer))
-    return Drop(DropReason::kMalformed, from + "detections: bad sequence");
+    return Drop(DropReason::kMalformed, from() + "detections: bad sequence");
 
   FrameDetections frame;
   frame.stamp = std::chrono::nanoseconds(s.header.stamp_ns);
@@ -262,7 +272,7 @@ std::optional<FrameDetections> ObservationFilter::Accept(const corral_Observatio
   frame.detections.resize(s.detections._length);
   for (uint32_t i = 0; i < s.detections._length; ++i) {
     const corral_Detection& in = s.detections._buffer[i];
-    const std::string at = from + "detections[" + std::to_string(i) + "]";
+    const auto at = [&from, i] { return from() + "detections[" + std::to_string(i) + "]"; };
     Detection& d = frame.detections[i];
     switch (in.kind) {
       case corral_DETECTION_TAG:
@@ -275,16 +285,17 @@ std::optional<FrameDetections> ObservationFilter::Accept(const corral_Observatio
         d.kind = Detection::Kind::kGoal;
         break;
       default:
-        return Drop(DropReason::kMalformed, at + ".kind: " + std::to_string(in.kind) + " is unknown");
+        return Drop(DropReason::kMalformed,
+                    at() + ".kind: " + std::to_string(in.kind) + " is unknown");
     }
     d.target = in.target;
     if (!std::memchr(in.family, '\0', sizeof(in.family)))
-      return Drop(DropReason::kMalformed, at + ".family is not terminated");
+      return Drop(DropReason::kMalformed, at() + ".family is not terminated");
     d.family = in.family;
     if (in.pixels._length > kMaxBearings || in.bearings._length > kMaxBearings ||
         (in.pixels._length > 0 && !in.pixels._buffer) ||
         (in.bearings._length > 0 && !in.bearings._buffer))
-      return Drop(DropReason::kMalformed, at + ": bad pixels or bearings sequence");
+      return Drop(DropReason::kMalformed, at() + ": bad pixels or bearings sequence");
     d.pixels.reserve(in.pixels._length);
     for (uint32_t k = 0; k < in.pixels._length; ++k)
       d.pixels.emplace_back(in.pixels._buffer[k].u, in.pixels._buffer[k].v);
@@ -301,21 +312,22 @@ std::optional<FrameDetections> ObservationFilter::Accept(const corral_Observatio
   }
 
   if (auto problem = CheckContent(frame, options_))
-    return Drop(problem->reason, from + problem->message);
+    return Drop(problem->reason, from() + problem->message);
 
   const auto known = [this](int id) {
     return std::find(options_.team.begin(), options_.team.end(), id) != options_.team.end();
   };
-  if (!known(frame.observer)) return Drop(DropReason::kUnknownRobot, from + "observer is not in the team");
+  if (!known(frame.observer))
+    return Drop(DropReason::kUnknownRobot, from() + "observer is not in the team");
   for (size_t i = 0; i < frame.detections.size(); ++i) {
     const Detection& d = frame.detections[i];
     if (d.kind == Detection::Kind::kCollar && (!known(d.target) || d.target == frame.observer))
       return Drop(DropReason::kUnknownRobot,
-                  from + Where(i, d) + ".target is not a neighbour in the team");
+                  from() + Where(i, d) + ".target is not a neighbour in the team");
   }
   if (frame.stamp > now + options_.future_tolerance)
     return Drop(DropReason::kFutureStamp,
-                from + "header.stamp_ns " + std::to_string(frame.stamp.count()) + " is " +
+                from() + "header.stamp_ns " + std::to_string(frame.stamp.count()) + " is " +
                     std::to_string((frame.stamp - now).count()) + " ns after the receiver's clock");
   ++accepted_;
   return frame;

@@ -35,13 +35,17 @@ bool QosOptions::IsValid(std::string* error) const {
 
 Qos MakeQos(const QosOptions& o) {
   Qos qos;
-  dds_qset_reliability(qos.get(), o.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT,
+  dds_qset_reliability(qos.get(),
+                       o.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT,
                        ToDds(o.max_blocking));
   dds_qset_durability(qos.get(), DDS_DURABILITY_VOLATILE);
   dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, o.history_depth);
   dds_qset_deadline(qos.get(), o.deadline.count() > 0 ? ToDds(o.deadline) : DDS_INFINITY);
   dds_qset_lifespan(qos.get(), o.lifespan.count() > 0 ? ToDds(o.lifespan) : DDS_INFINITY);
   dds_qset_liveliness(qos.get(), DDS_LIVELINESS_AUTOMATIC, ToDds(o.liveliness_lease));
+  // A writer that goes away unregisters its robot rather than disposing it, so
+  // readers see NOT_ALIVE_NO_WRITERS whether it left cleanly or died.
+  dds_qset_writer_data_lifecycle(qos.get(), false);
   return qos;
 }
 

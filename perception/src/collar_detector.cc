@@ -659,6 +659,7 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
       Moments moments;
       Appearance seen;
       double range;
+      double occluded_t;  // [rad], see below
     };
     std::optional<Candidate> best;
     for (size_t a = 0; a < ids.size(); ++a) {
@@ -712,7 +713,16 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
         ++sum.duplicates;
         if (mo.weight <= best->moments.weight) continue;
       }
-      best = Candidate{mo, seen, *range};
+      // A band partly hidden (by the object, another robot) is seen off its
+      // axis: the centre of its visible part moves by up to half the hidden
+      // width, to a side nobody knows. Clean bands fill 0.82..0.96 of the
+      // predicted solid angle (edge pixels fall outside the colour range);
+      // the fraction hidden beyond kClean of a band of width sqrt(12)
+      // sigma_t (a uniform band) becomes a standard deviation of the azimuth.
+      constexpr double kClean = 0.9;
+      const double hidden = std::max(0.0, 1.0 - area_ratio / kClean);
+      const double occluded_t = 0.5 * hidden * std::sqrt(12.0) * want.sigma_t;
+      best = Candidate{mo, seen, *range, occluded_t};
     }
     if (!best) continue;
 
@@ -740,10 +750,12 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
       const double s = o.centre_sigma_px * std::sqrt(best->moments.weight / best->moments.pixels);
       cov = s * s * (Eigen::Matrix3d::Identity() - bearing * bearing.transpose());
     }
-    // range_sigma: the elevation part of that covariance through dR/ddepression.
     const Eigen::Vector3d b_level = m.level_from_cam * bearing;
     const Eigen::Vector3d tangent(-std::sin(az), std::cos(az), 0);
     const Eigen::Vector3d across = tangent.cross(b_level).normalized();
+    const Eigen::Vector3d tangent_cam = m.level_from_cam.transpose() * tangent;
+    cov += best->occluded_t * best->occluded_t * tangent_cam * tangent_cam.transpose();
+    // range_sigma: the elevation part of that covariance through dR/ddepression.
     const double sigma_dep = std::sqrt(
         std::max(0.0, across.dot(m.level_from_cam * cov * m.level_from_cam.transpose() * across)));
     const double dd = 1e-3;

@@ -92,5 +92,32 @@ TEST(Pipeline, LateSharingStillScoresEveryFrame) {
   EXPECT_NE(error.find("share_delay"), std::string::npos);
 }
 
+// Without the near ring of tag views only robot 1 sees a tag on the sample
+// once the robots close in, so robots 2 and 3 place the object through
+// their collar bearings to robot 1, which the object partly hides. Their
+// orientation bound must stay honest: before the collar detector grew a
+// hidden band's azimuth variance, the true orientation fell inside it in
+// 12 % of frames (NEES 60), with it in 96-98 % (NEES 3.8-4.0).
+TEST(Pipeline, HiddenCollarsKeepTheOrientationBoundHonest) {
+  std::vector<DatasetProblem> problems;
+  const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
+  ASSERT_TRUE(dataset);
+  ReplayOptions options;
+  options.eyes.tags.near_view_count = 0;
+  options.eyes.tags.view_tilt_deg = 22;
+  options.eyes.tags.view_vertical_fov_deg = 56;
+  std::string error;
+  const std::optional<ReplayReport> report =
+      Replay(*dataset, SampleTeam(), options, nullptr, &error);
+  ASSERT_TRUE(report) << error;
+  for (const ReplayScore& s : report->robots) {
+    SCOPED_TRACE("robot " + std::to_string(s.robot));
+    EXPECT_GE(s.object_frames, 80);
+    EXPECT_GE(s.bound_coverage, 0.9);
+    EXPECT_LT(s.object_nees, 6.0);
+    EXPECT_EQ(s.false_caged, 0);
+  }
+}
+
 }  // namespace
 }  // namespace corral

@@ -12,6 +12,7 @@ namespace corral::net {
 
 struct LoopbackOptions {
   // Participants must carry the same tag to discover each other; empty = none.
+  // Letters, digits, '-', '_' and '.' only.
   std::string tag;
   // The participant lease, after which a silent (killed) process's entities
   // are dropped by its peers. Cyclone's default is 10 s.
@@ -21,6 +22,7 @@ struct LoopbackOptions {
 };
 
 // A configuration XML for Domain::Create or the CYCLONEDDS_URI variable.
+// Precondition: a valid tag, max_processes >= 1, participant_lease > 0.
 std::string LoopbackConfig(const LoopbackOptions& options = {});
 
 // A domain id in [1, 200] derived from the process id and `salt` (one per

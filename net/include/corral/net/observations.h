@@ -65,8 +65,8 @@ class ObservationFilter {
     // A stamp later than the receiver's clock by more than this is refused
     // (clock skew between robots plus transit) [ns].
     std::chrono::nanoseconds future_tolerance = std::chrono::milliseconds(50);
-    double unit_tolerance = 1e-6;        // on a bearing's norm
-    double symmetry_tolerance = 1e-12;   // on |C - C^T| of a covariance [rad^2]
+    double unit_tolerance = 1e-6;       // on a bearing's norm
+    double symmetry_tolerance = 1e-12;  // on |C - C^T| of a covariance [rad^2]
     bool IsValid(std::string* error) const;
   };
 

@@ -3,8 +3,8 @@
 // preset, so Writer<corral_Observations> needs nothing more.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
-#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
@@ -20,12 +20,12 @@ namespace corral::net {
 template <class T>
 struct TopicTraits;
 
-#define CORRAL_NET_TOPIC(Type, topic_name, preset)                                \
-  template <>                                                                     \
-  struct TopicTraits<Type> {                                                      \
-    static const dds_topic_descriptor_t* Descriptor() { return &Type##_desc; }    \
-    static constexpr const char* kName = topic_name;                              \
-    static QosOptions Qos() { return preset(); }                                  \
+#define CORRAL_NET_TOPIC(Type, topic_name, preset)                             \
+  template <>                                                                  \
+  struct TopicTraits<Type> {                                                   \
+    static const dds_topic_descriptor_t* Descriptor() { return &Type##_desc; } \
+    static constexpr const char* kName = topic_name;                           \
+    static QosOptions Qos() { return preset(); }                               \
   }
 CORRAL_NET_TOPIC(corral_Observations, "corral/observations", ObservationsQosOptions);
 CORRAL_NET_TOPIC(corral_TeamEstimate, "corral/team_estimate", EstimateQosOptions);
@@ -39,8 +39,8 @@ class Topic {
  public:
   static std::optional<Topic> Create(const Participant& participant, std::string* error,
                                      const char* name = TopicTraits<T>::kName) {
-    const dds_entity_t h = dds_create_topic(participant.get(), TopicTraits<T>::Descriptor(), name,
-                                            nullptr, nullptr);
+    const dds_entity_t h =
+        dds_create_topic(participant.get(), TopicTraits<T>::Descriptor(), name, nullptr, nullptr);
     if (h < 0) {
       if (error) *error = DdsError(std::string("creating topic ") + name, h);
       return std::nullopt;
@@ -122,16 +122,18 @@ class Reader {
     // WaitSet::Attach.
     const dds_entity_t c = dds_create_readcondition(h, DDS_ANY_STATE);
     if (c < 0) {
-      if (error) *error = DdsError(std::string("creating read condition of ") + TopicTraits<T>::kName, c);
+      if (error)
+        *error = DdsError(std::string("creating read condition of ") + TopicTraits<T>::kName, c);
       return std::nullopt;
     }
     return Reader(std::move(reader), Entity(c));
   }
 
   // Takes up to `max` samples (loaned, returned before this returns) and calls
-  // on_sample(const T&, const dds_sample_info_t&) for each. A sample with
-  // !info.valid_data carries only its key (robot_id) and an instance state
-  // change: NOT_ALIVE_NO_WRITERS when its writer was lost. Returns the number
+  // on_sample(const T&, const dds_sample_info_t&) for each. info.instance_state
+  // is NOT_ALIVE_NO_WRITERS once the instance's (robot's) writer was lost, on
+  // its unread samples or, when none is left, on a sample with
+  // !info.valid_data that carries only the key (robot_id). Returns the number
   // taken, or -1 with *error.
   template <class F>
   int Take(F&& on_sample, int max = 16, std::string* error = nullptr) const {
@@ -141,8 +143,8 @@ class Reader {
       void* samples[kBatch] = {};
       dds_sample_info_t infos[kBatch];
       const int want = std::min(kBatch, max - total);
-      const dds_return_t n =
-          dds_take(entity_.get(), samples, infos, static_cast<size_t>(want), static_cast<uint32_t>(want));
+      const dds_return_t n = dds_take(entity_.get(), samples, infos, static_cast<size_t>(want),
+                                      static_cast<uint32_t>(want));
       if (n < 0) {
         if (error) *error = DdsError(std::string("taking ") + TopicTraits<T>::kName, n);
         return -1;

@@ -1,0 +1,290 @@
+// Observation round-trip latency over Cyclone DDS on loopback: a ping side
+// converts a FrameDetections (our serialization: ObservationsMessage::Assign),
+// writes it, and waits for the pong side to write it back, then checks and
+// converts it back (ObservationFilter::Accept). BM_ObservationRoundTrip sends
+// one camera frame of 40 bearings (10 tags), BM_MinimalRoundTrip an empty frame
+// through the same path: their ratio is the cost of our payload (conversion,
+// validation and its CDR serialization) over DDS's own per-message cost. Each
+// BM_ObservationConvert times the conversion and checks alone. Each round trip
+// runs with both sides in one process (Cyclone delivers locally) and in two
+// processes (the pong side is this binary re-executed with --pong, as
+// Cyclone's ddsperf ping/pong runs), so the two-process figures compare with
+// `ddsperf ping` / `ddsperf pong` on the same machine.
+#include <benchmark/benchmark.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "corral/net/loopback.h"
+#include "corral/net/observations.h"
+#include "corral/net/topics.h"
+
+namespace corral::net {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
+
+constexpr const char* kPing = "corral/bench_ping";
+constexpr const char* kPong = "corral/bench_pong";
+
+// Reliable like ddsperf's ping/pong (a lost ping would stall the loop); on an
+// unloaded loopback best-effort costs the same per message.
+QosOptions BenchQos() {
+  QosOptions qos = ObservationsQosOptions();
+  qos.reliable = true;
+  qos.history_depth = 1;
+  qos.deadline = milliseconds(0);
+  qos.lifespan = milliseconds(0);
+  return qos;
+}
+
+// `tags` AprilTags of 4 corners each: 4 * tags bearings with covariance.
+FrameDetections BenchFrame(int tags) {
+  FrameDetections frame;
+  frame.observer = 1;
+  frame.stamp = std::chrono::seconds(1);
+  for (int t = 0; t < tags; ++t) {
+    Detection d;
+    d.kind = Detection::Kind::kTag;
+    d.target = t;
+    d.family = "tag36h11";
+    for (int k = 0; k < 4; ++k) {
+      const double a = 0.1 * (4 * t + k);
+      const Eigen::Vector3d b = Eigen::Vector3d(std::cos(a), std::sin(a), -0.5).normalized();
+      d.bearings.push_back(b);
+      d.bearing_covariances.push_back(1e-5 * (Eigen::Matrix3d::Identity() - b * b.transpose()));
+      d.pixels.emplace_back(500 + 10 * k, 300 + 10 * t);
+    }
+    d.quality = 80;
+    frame.detections.push_back(d);
+  }
+  return frame;
+}
+
+// One side of the ping-pong: writes on `out`, reads `in`.
+struct Side {
+  Participant participant;
+  Topic<corral_Observations> out_topic, in_topic;
+  Writer<corral_Observations> writer;
+  Reader<corral_Observations> reader;
+  WaitSet waitset;
+};
+
+std::optional<Side> MakeSide(uint32_t domain_id, const char* out, const char* in,
+                             std::string* error) {
+  auto p = Participant::Create(domain_id, error);
+  if (!p) return std::nullopt;
+  auto out_topic = Topic<corral_Observations>::Create(*p, error, out);
+  auto in_topic = Topic<corral_Observations>::Create(*p, error, in);
+  if (!out_topic || !in_topic) return std::nullopt;
+  auto writer = Writer<corral_Observations>::Create(*p, *out_topic, error, BenchQos());
+  auto reader = Reader<corral_Observations>::Create(*p, *in_topic, error, BenchQos());
+  if (!writer || !reader) return std::nullopt;
+  auto waitset = WaitSet::Create(*p, error);
+  if (!waitset || !waitset->Attach(reader->condition(), 1, error)) return std::nullopt;
+  return Side{std::move(*p),      std::move(*out_topic), std::move(*in_topic),
+              std::move(*writer), std::move(*reader),    std::move(*waitset)};
+}
+
+bool WaitMatched(const Side& side, milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  while (side.writer.MatchedReaders() < 1 || side.reader.MatchedWriters() < 1) {
+    if (Clock::now() > deadline) return false;
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  return true;
+}
+
+// Writes back every sample it takes, unchanged, until `stop` or `until`.
+void Pong(const Side& side, const std::atomic<bool>& stop, Clock::time_point until) {
+  while (!stop && Clock::now() < until) {
+    side.waitset.Wait(milliseconds(50));
+    side.reader.Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
+      if (info.valid_data) side.writer.Write(s);
+    });
+  }
+}
+
+// The ping loop: one round trip per iteration, with its own deadline.
+void PingPong(benchmark::State& state, const Side& ping, const FrameDetections& frame) {
+  ObservationFilter::Options options;
+  options.team = {1};
+  ObservationFilter filter(options);
+  ObservationsMessage message;
+  std::string error;
+  std::vector<double> rtt_us;
+  uint32_t seq = 0;
+  for (auto _ : state) {
+    const auto start = Clock::now();
+    if (!message.Assign(frame, seq, &error) || !ping.writer.Write(message.sample(), &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    bool back = false;
+    const auto deadline = start + milliseconds(1000);
+    while (!back && Clock::now() < deadline) {
+      ping.waitset.Wait(milliseconds(100));
+      ping.reader.Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
+        if (!info.valid_data || s.header.seq != seq) return;
+        auto got = filter.Accept(s, frame.stamp);
+        benchmark::DoNotOptimize(got);
+        back = got.has_value();
+      });
+    }
+    if (!back) {
+      state.SkipWithError("no pong within 1 s");
+      break;
+    }
+    rtt_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - start).count());
+    ++seq;
+  }
+  if (rtt_us.empty()) return;
+  std::sort(rtt_us.begin(), rtt_us.end());
+  state.counters["p50_us"] = rtt_us[rtt_us.size() / 2];
+  state.counters["p90_us"] = rtt_us[rtt_us.size() * 9 / 10];
+  size_t bearings = 0;
+  for (const Detection& d : frame.detections) bearings += d.bearings.size();
+  state.counters["bearings"] = static_cast<double>(bearings);
+}
+
+void InProcess(benchmark::State& state, int tags) {
+  std::string error;
+  LoopbackOptions loopback;
+  loopback.tag = TestTag(201);
+  const uint32_t id = TestDomainId(201);
+  auto domain = Domain::Create(id, LoopbackConfig(loopback), &error);
+  std::optional<Side> ping, pong;
+  if (domain) ping = MakeSide(id, kPing, kPong, &error);
+  if (ping) pong = MakeSide(id, kPong, kPing, &error);
+  if (!pong || !WaitMatched(*ping, milliseconds(5000)) || !WaitMatched(*pong, milliseconds(5000))) {
+    state.SkipWithError(("setup: " + error).c_str());
+    return;
+  }
+  std::atomic<bool> stop{false};
+  std::thread pong_thread(Pong, std::cref(*pong), std::cref(stop),
+                          Clock::now() + std::chrono::minutes(5));
+  PingPong(state, *ping, BenchFrame(tags));
+  stop = true;
+  pong_thread.join();
+}
+
+// The pong side in a child process: this binary re-executed with --pong.
+class PongProcess {
+ public:
+  PongProcess(uint32_t domain_id, const std::string& tag) {
+    const std::string id = std::to_string(domain_id);
+    pid_ = fork();
+    if (pid_ == 0) {
+      execl("/proc/self/exe", "net_bench", "--pong", id.c_str(), tag.c_str(), nullptr);
+      _exit(127);
+    }
+  }
+  ~PongProcess() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGTERM);
+    waitpid(pid_, nullptr, 0);
+  }
+  PongProcess(const PongProcess&) = delete;
+  PongProcess& operator=(const PongProcess&) = delete;
+
+ private:
+  pid_t pid_ = -1;
+};
+
+void TwoProcess(benchmark::State& state, int tags) {
+  std::string error;
+  LoopbackOptions loopback;
+  loopback.tag = TestTag(202);
+  const uint32_t id = TestDomainId(202);
+  auto domain = Domain::Create(id, LoopbackConfig(loopback), &error);
+  std::optional<Side> ping;
+  if (domain) ping = MakeSide(id, kPing, kPong, &error);
+  if (!ping) {
+    state.SkipWithError(("setup: " + error).c_str());
+    return;
+  }
+  PongProcess pong(id, loopback.tag);
+  if (!WaitMatched(*ping, milliseconds(10000))) {
+    state.SkipWithError("the pong process was not discovered within 10 s");
+    return;
+  }
+  PingPong(state, *ping, BenchFrame(tags));
+}
+
+// The conversion and checks alone, both ways, without DDS: the share of our
+// code in BM_ObservationRoundTrip.
+void BM_ObservationConvert(benchmark::State& state) {
+  const FrameDetections frame = BenchFrame(10);
+  ObservationFilter::Options options;
+  options.team = {1};
+  ObservationFilter filter(options);
+  ObservationsMessage message;
+  std::string error;
+  for (auto _ : state) {
+    if (!message.Assign(frame, 0, &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    auto back = filter.Accept(message.sample(), frame.stamp);
+    benchmark::DoNotOptimize(back);
+  }
+}
+BENCHMARK(BM_ObservationConvert)->Unit(benchmark::kMicrosecond);
+
+void BM_ObservationRoundTrip(benchmark::State& state) { InProcess(state, 10); }
+void BM_MinimalRoundTrip(benchmark::State& state) { InProcess(state, 0); }
+void BM_ObservationRoundTripTwoProcess(benchmark::State& state) { TwoProcess(state, 10); }
+void BM_MinimalRoundTripTwoProcess(benchmark::State& state) { TwoProcess(state, 0); }
+BENCHMARK(BM_ObservationRoundTrip)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MinimalRoundTrip)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ObservationRoundTripTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MinimalRoundTripTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// --pong DOMAIN TAG: echo until SIGTERM, the parent's death, or 10 minutes.
+int RunPong(uint32_t domain_id, const std::string& tag) {
+  std::string error;
+  LoopbackOptions loopback;
+  loopback.tag = tag;
+  auto domain = Domain::Create(domain_id, LoopbackConfig(loopback), &error);
+  std::optional<Side> pong;
+  if (domain) pong = MakeSide(domain_id, kPong, kPing, &error);
+  if (!pong) {
+    std::fprintf(stderr, "net_bench --pong: %s\n", error.c_str());
+    return 1;
+  }
+  static std::atomic<bool> stop{false};
+  signal(SIGTERM, [](int) { stop = true; });
+  const pid_t parent = getppid();
+  std::thread watchdog([parent] {
+    while (!stop && getppid() == parent) std::this_thread::sleep_for(milliseconds(100));
+    stop = true;
+  });
+  Pong(*pong, stop, Clock::now() + std::chrono::minutes(10));
+  stop = true;
+  watchdog.join();
+  return 0;
+}
+
+}  // namespace
+}  // namespace corral::net
+
+int main(int argc, char** argv) {
+  if (argc == 4 && std::string(argv[1]) == "--pong")
+    return corral::net::RunPong(static_cast<uint32_t>(std::atoi(argv[2])), argv[3]);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

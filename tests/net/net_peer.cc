@@ -1,0 +1,124 @@
+// The other process of multiprocess_test: joins a loopback domain as robot R
+// and either echoes every valid observation it receives as its own (mode
+// echo) or publishes random frames at 50 Hz (mode publish), until --count
+// echoes or --timeout-ms, whichever comes first. Exit 0 on success, 1 on error
+// (message on stderr), 2 on bad arguments.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <thread>
+
+#include "corral/net/loopback.h"
+#include "corral/net/observations.h"
+#include "corral/net/topics.h"
+#include "net/frames.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
+
+struct Args {
+  uint32_t domain = 0;
+  std::string tag;
+  int robot = 2;
+  std::string mode = "echo";
+  int count = 0;  // 0 = until the timeout
+  int timeout_ms = 10000;
+};
+
+bool Parse(int argc, char** argv, Args* args) {
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string key = argv[i];
+    const char* value = argv[i + 1];
+    if (key == "--domain")
+      args->domain = static_cast<uint32_t>(std::atoi(value));
+    else if (key == "--tag")
+      args->tag = value;
+    else if (key == "--robot")
+      args->robot = std::atoi(value);
+    else if (key == "--mode")
+      args->mode = value;
+    else if (key == "--count")
+      args->count = std::atoi(value);
+    else if (key == "--timeout-ms")
+      args->timeout_ms = std::atoi(value);
+    else
+      return false;
+  }
+  return args->domain > 0 && args->robot > 0 && args->timeout_ms > 0 &&
+         (args->mode == "echo" || args->mode == "publish");
+}
+
+int Fail(const std::string& message) {
+  std::fprintf(stderr, "net_peer: %s\n", message.c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace corral;
+  using namespace corral::net;
+  Args args;
+  if (!Parse(argc, argv, &args)) {
+    std::fprintf(stderr,
+                 "usage: net_peer --domain D --tag T [--robot R] [--mode echo|publish] "
+                 "[--count N] [--timeout-ms MS]\n");
+    return 2;
+  }
+  std::string error;
+  LoopbackOptions loopback;
+  loopback.tag = args.tag;
+  auto domain = Domain::Create(args.domain, LoopbackConfig(loopback), &error);
+  if (!domain) return Fail(error);
+  auto participant = Participant::Create(args.domain, &error);
+  if (!participant) return Fail(error);
+  auto topic = Topic<corral_Observations>::Create(*participant, &error);
+  if (!topic) return Fail(error);
+  auto writer = Writer<corral_Observations>::Create(*participant, *topic, &error);
+  if (!writer) return Fail(error);
+  auto reader = Reader<corral_Observations>::Create(*participant, *topic, &error);
+  if (!reader) return Fail(error);
+  auto waitset = WaitSet::Create(*participant, &error);
+  if (!waitset || !waitset->Attach(reader->condition(), 1, &error)) return Fail(error);
+
+  ObservationFilter::Options options;
+  options.team = {1, args.robot};
+  ObservationFilter filter(options);
+  ObservationsMessage message;
+  const auto deadline = Clock::now() + milliseconds(args.timeout_ms);
+  int echoed = 0;
+  uint32_t seq = 0;
+  while (Clock::now() < deadline && (args.count == 0 || echoed < args.count)) {
+    if (args.mode == "publish") {
+      const FrameDetections frame =
+          corral::net::testing::RandomFrame(seq, args.robot, {args.robot});
+      if (!message.Assign(frame, seq++, &error) || !writer->Write(message.sample(), &error))
+        return Fail(error);
+      std::this_thread::sleep_for(milliseconds(20));
+      continue;
+    }
+    waitset->Wait(milliseconds(100));
+    bool failed = false;
+    reader->Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
+      if (!info.valid_data || s.robot_id == static_cast<uint32_t>(args.robot)) return;
+      // The frames' stamps are not on this clock: accept any stamp here.
+      auto frame = filter.Accept(s, std::chrono::nanoseconds(s.header.stamp_ns));
+      if (!frame) return;
+      frame->observer = args.robot;
+      if (!message.Assign(*frame, s.header.seq, &error) || !writer->Write(message.sample(), &error))
+        failed = true;
+      ++echoed;
+    });
+    if (failed) return Fail(error);
+  }
+  if (filter.dropped().Total() > 0)
+    return Fail(filter.dropped().BriefReport() + ": " + filter.last_error());
+  if (args.count > 0 && echoed < args.count)
+    return Fail("echoed " + std::to_string(echoed) + " of " + std::to_string(args.count) +
+                " frames before the timeout");
+  return 0;
+}
