@@ -99,10 +99,13 @@ inline bool Undistort(const double* k, const Eigen::Vector2d& md, double max_r2,
   double lo = 0, hi = std::min(std::sqrt(max_r2), 1e150);
   auto radial = [&](double r) { return r * (1 + k[0] * r * r + k[1] * r * r * r * r) - rd; };
   double r = std::min(rd, hi);
-  if (radial(hi) < 0) r = 0.999 * hi;  // beyond the radial range: tangential terms decide
-  for (int i = 0; i < 100 && radial(hi) >= 0 && hi - lo > 1e-16 * hi; ++i) {
+  const bool in_range = radial(hi) >= 0;
+  if (!in_range) r = 0.999 * hi;  // beyond the radial range: tangential terms decide
+  // Only a start for the 2D Newton below, which converges quadratically from
+  // it: 1e-6 relative is enough (the tangential terms move m by more).
+  for (int i = 0; i < 100 && in_range && hi - lo > 1e-16 * hi; ++i) {
     const double f = radial(r);
-    if (std::abs(f) < 1e-15 * std::max(1.0, rd)) break;
+    if (std::abs(f) < 1e-6 * std::max(1e-3, rd)) break;
     (f > 0 ? hi : lo) = r;
     const double df = 1 + 3 * k[0] * r * r + 5 * k[1] * r * r * r * r;
     const double next = r - f / df;
