@@ -9,6 +9,7 @@ add_library(corral_apps
   src/extrinsics_command.cc
   src/json_writer.cc
   src/main_command.cc
+  src/node_command.cc
   src/render_command.cc
   src/replay_command.cc
   src/replay_pictures.cc
@@ -18,7 +19,7 @@ target_include_directories(corral_apps PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_apps
   PUBLIC corral::scene corral::control corral::sim corral::calib
-  PRIVATE corral::pipeline corral::datasets corral::viz CLI11::CLI11 yaml-cpp corral::perception opencv_imgcodecs opencv_imgproc)
+  PRIVATE corral::pipeline corral::net corral::datasets corral::viz CLI11::CLI11 yaml-cpp corral::perception opencv_imgcodecs opencv_imgproc)
 target_compile_definitions(corral_apps PRIVATE
   CORRAL_VERSION="${PROJECT_VERSION}"
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

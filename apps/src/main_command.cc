@@ -226,6 +226,29 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   replay_app->add_flag("--progress", replay.progress,
                        "Progress on stderr even when it is not a terminal");
 
+  NodeCommand node;
+  CLI::App* node_app = app.add_subcommand(
+      "node",
+      "Run one robot on a DDS network: its camera through its own detectors, its observations "
+      "published and its neighbours' received, its own estimator and controller.");
+  node_app->add_option("--id", node.id, "The robot's id")->required();
+  node_app->add_option("--camera", node.camera, "dataset:DIR (the robot's recording in DIR)")
+      ->required();
+  node_app->add_option("--team", node.team, "team.yaml (default: the dataset's)");
+  node_app->add_option("--domain", node.domain, "DDS domain id")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  node_app->add_option("--loopback", node.loopback_tag,
+                       "TAG: Cyclone on 127.0.0.1 only, seeing only nodes with this tag");
+  node_app->add_option("--start-ns", node.start_ns,
+                       "Wall-clock start, ns since the Unix epoch, the same for every node");
+  node_app->add_option("--speed", node.speed, "Dataset seconds per second")
+      ->check(CLI::Range(0.01, 100.0))
+      ->capture_default_str();
+  node_app->add_flag("--json", node.json,
+                     "A summary JSON line at the end: robot, frames, published, received, "
+                     "dropped, neighbours, object_frames, errors, modes, stopped");
+
   DatasetCommand dataset;
   CLI::App* dataset_app =
       app.add_subcommand("dataset", "Validate or summarize a recorded dataset (DESIGN.md §5).");
@@ -262,6 +285,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   }
   if (detect_app->parsed()) return RunDetect(detect, out, err);
   if (replay_app->parsed()) return RunReplay(replay, out, err);
+  if (node_app->parsed()) return RunNode(node, out, err);
   if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);
   if (info_app->parsed()) return RunDatasetInfo(dataset, out, err);
   return RunDemo(demo, out, err);

@@ -72,20 +72,6 @@ struct Samples {
 
 std::string Entity(int robot) { return "robot" + std::to_string(robot); }
 
-// The goal marker's centre on the floor in the robot frame, from its bearing.
-std::optional<Vec2> GoalInRobotFrame(const FrameDetections& frame,
-                                     const Eigen::Isometry3d& robot_from_camera) {
-  for (const Detection& d : frame.detections) {
-    if (d.kind != Detection::Kind::kGoal || d.bearings.empty()) continue;
-    const Eigen::Vector3d ray = robot_from_camera.linear() * d.bearings[0];
-    const double height = robot_from_camera.translation().z();
-    if (!(ray.z() < -1e-6)) continue;  // at or above the horizon: no floor point
-    const Eigen::Vector3d p = robot_from_camera.translation() + ray * (height / -ray.z());
-    return Vec2(p.x(), p.y());
-  }
-  return std::nullopt;
-}
-
 }  // namespace
 
 Percentiles ComputePercentiles(std::vector<double> values) {

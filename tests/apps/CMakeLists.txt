@@ -11,3 +11,7 @@ corral_add_test(apps detect_cli LIBS GTest::gmock yaml-cpp opencv_imgcodecs)
 target_compile_definitions(detect_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(apps replay_cli LIBS GTest::gmock yaml-cpp corral::datasets LABELS slow)
 target_compile_definitions(replay_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+corral_add_test(apps node LIBS GTest::gmock yaml-cpp corral::net LABELS slow)
+target_compile_definitions(node_test PRIVATE
+  CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
+add_dependencies(node_test corral)

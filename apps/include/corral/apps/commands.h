@@ -131,6 +131,24 @@ struct ReplayCommand {
 // not be written.
 int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err);
 
+struct NodeCommand {
+  int id = 0;                                 // the robot
+  std::string camera;                         // dataset:DIR (sim and v4l2 to come)
+  std::optional<std::filesystem::path> team;  // default DIR/team.yaml
+  uint32_t domain = 0;                        // DDS domain id
+  // Cyclone configured for this machine alone (127.0.0.1, no multicast),
+  // discovering only participants with the same tag; absent: CYCLONEDDS_URI.
+  std::optional<std::string> loopback_tag;
+  std::optional<int64_t> start_ns;  // wall-clock start (Unix epoch) shared by a team's nodes
+  double speed = 1.0;               // dataset seconds per wall-clock second
+  bool json = false;
+};
+
+// `corral node`: one robot's camera, perception, shared observations,
+// estimator and controller on a DDS network, until its recording ends or
+// SIGINT/SIGTERM (then a summary line, exit 0).
+int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err);
+
 struct ExtrinsicsCommand {
   std::filesystem::path camera;  // the robot's sensor.yaml (its T_BS is rewritten)
   std::filesystem::path target;  // Kalibr target YAML

@@ -69,6 +69,12 @@ class Eyes {
   std::optional<CollarDetector> collars_;
 };
 
+// The goal marker's centre on the floor in the robot frame, from the frame's
+// goal detection (its bearing's ray through the mount meets the floor);
+// nothing when the frame has none or it points at or above the horizon.
+std::optional<Vec2> GoalInRobotFrame(const FrameDetections& frame,
+                                     const Eigen::Isometry3d& robot_from_camera);
+
 // A copy of `image` (BGR) with every detection drawn: tag outlines with
 // their id and first corner marked, collar centres with robot id and range,
 // the goal marker.

@@ -1,0 +1,152 @@
+// `corral node` as users run it: three processes, one per robot of the
+// shipped sample, on Cyclone DDS bound to loopback with a domain id and tag
+// of this test's own, sharing observations; a node stopped by SIGTERM; and
+// bad arguments. Every child is killed if the test fails or overruns.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "command_test.h"
+#include "corral/net/loopback.h"
+
+extern char** environ;
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using Clock = std::chrono::steady_clock;
+
+const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
+
+// A child `corral node` with stdout in a file; killed when destroyed.
+class NodeProcess {
+ public:
+  NodeProcess(const std::vector<std::string>& args, const fs::path& out) {
+    std::vector<std::string> all = {CORRAL_BINARY, "node"};
+    all.insert(all.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (std::string& a : all) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ) != 0) pid_ = -1;
+    posix_spawn_file_actions_destroy(&actions);
+  }
+  ~NodeProcess() {
+    if (pid_ > 0 && !exited_) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  bool started() const { return pid_ > 0; }
+  void Signal(int sig) const { ::kill(pid_, sig); }
+  // The exit status, or -1 when it has not exited by the deadline.
+  int WaitUntil(Clock::time_point deadline) {
+    while (Clock::now() < deadline) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        exited_ = true;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  bool exited_ = false;
+};
+
+YAML::Node Summary(const fs::path& out) {
+  std::ifstream in(out);
+  std::string line, last;
+  while (std::getline(in, line)) {
+    if (!line.empty()) last = line;
+  }
+  return last.empty() ? YAML::Node() : YAML::Load(last);
+}
+
+using NodeTest = testing::CommandTest;
+
+TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
+  const std::string domain = std::to_string(net::TestDomainId(81));
+  const std::string tag = net::TestTag(81);
+  // A common start 2.5 s ahead, so that every node has discovered the others;
+  // the sample's 10 s at double speed.
+  const auto now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
+  const std::string start = std::to_string(now_ns + 2'500'000'000);
+  std::vector<std::unique_ptr<NodeProcess>> nodes;
+  for (int id = 1; id <= 3; ++id) {
+    nodes.push_back(std::make_unique<NodeProcess>(
+        std::vector<std::string>{"--id", std::to_string(id), "--camera",
+                                 "dataset:" + kSample.string(), "--domain", domain, "--loopback",
+                                 tag, "--start-ns", start, "--speed", "2", "--json"},
+        root_ / ("node" + std::to_string(id) + ".out")));
+    ASSERT_TRUE(nodes.back()->started());
+  }
+  const auto deadline = Clock::now() + std::chrono::seconds(45);
+  for (int id = 1; id <= 3; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    ASSERT_EQ(nodes[id - 1]->WaitUntil(deadline), 0);
+    const YAML::Node s = Summary(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    EXPECT_EQ(s["frames"].as<int>(), 100);
+    EXPECT_EQ(s["published"].as<int>(), 100);
+    // Both neighbours' frames (100 each), less what went by before discovery.
+    EXPECT_GE(s["received"].as<int>(), 180);
+    EXPECT_EQ(s["dropped"].as<int>(), 0);
+    EXPECT_EQ(s["neighbours"].size(), 2u);
+    EXPECT_GE(s["object_frames"].as<int>(), 90);
+    EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
+    EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
+    EXPECT_GT(s["caged_frames"].as<int>(), 50);
+    EXPECT_FALSE(s["stopped"].as<bool>());
+  }
+}
+
+TEST_F(NodeTest, SigtermStopsCleanlyWithASummary) {
+  const fs::path out = root_ / "node.out";
+  NodeProcess node(
+      {"--id", "2", "--camera", "dataset:" + kSample.string(), "--domain",
+       std::to_string(net::TestDomainId(82)), "--loopback", net::TestTag(82), "--json"},
+      out);
+  ASSERT_TRUE(node.started());
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  node.Signal(SIGTERM);
+  ASSERT_EQ(node.WaitUntil(Clock::now() + std::chrono::seconds(10)), 0);
+  const YAML::Node s = Summary(out);
+  ASSERT_TRUE(s["stopped"]);
+  EXPECT_TRUE(s["stopped"].as<bool>());
+  EXPECT_GT(s["frames"].as<int>(), 5);
+  EXPECT_LT(s["frames"].as<int>(), 100);
+}
+
+TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "v4l2:/dev/video0"}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("only dataset:DIR"));
+  EXPECT_EQ(Run({"node", "--id", "9", "--camera", "dataset:" + kSample.string()}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("--id 9"));
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "dataset:" + (root_ / "none").string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("none"));
+}
+
+}  // namespace
+}  // namespace corral
