@@ -9,6 +9,7 @@ add_library(corral_apps
   src/extrinsics_command.cc
   src/json_writer.cc
   src/main_command.cc
+  src/monitor_command.cc
   src/node_command.cc
   src/render_command.cc
   src/replay_command.cc

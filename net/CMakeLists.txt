@@ -8,9 +8,10 @@ add_library(corral_net
   src/qos.cc
   src/loopback.cc
   src/observations.cc
-  src/liveness.cc)
+  src/liveness.cc
+  src/status.cc)
 add_library(corral::net ALIAS corral_net)
 target_include_directories(corral_net PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_net
-  PUBLIC corral::idl corral::perception Eigen3::Eigen)
+  PUBLIC corral::idl corral::perception corral::control Eigen3::Eigen)

@@ -249,6 +249,22 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                      "A summary JSON line at the end: robot, frames, published, received, "
                      "dropped, neighbours, object_frames, errors, modes, stopped");
 
+  MonitorCommand monitor;
+  CLI::App* monitor_app = app.add_subcommand(
+      "monitor",
+      "Watch a team on a DDS network: each robot's mode, closure, margins, observation rate, "
+      "and robots lost.");
+  monitor_app->add_option("--domain", monitor.domain, "DDS domain id")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  monitor_app->add_option("--loopback", monitor.loopback_tag,
+                          "TAG: Cyclone on 127.0.0.1 only, seeing only nodes with this tag");
+  monitor_app->add_option("--duration", monitor.duration, "Stop after this long [s]")
+      ->check(CLI::PositiveNumber);
+  monitor_app->add_flag("--json", monitor.json,
+                        "At the end, one JSON line per robot: robot, observations, statuses, "
+                        "obs_rate_hz, mode, closure, lost");
+
   DatasetCommand dataset;
   CLI::App* dataset_app =
       app.add_subcommand("dataset", "Validate or summarize a recorded dataset (DESIGN.md §5).");
@@ -286,6 +302,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   if (detect_app->parsed()) return RunDetect(detect, out, err);
   if (replay_app->parsed()) return RunReplay(replay, out, err);
   if (node_app->parsed()) return RunNode(node, out, err);
+  if (monitor_app->parsed()) return RunMonitor(monitor, out, err);
   if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);
   if (info_app->parsed()) return RunDatasetInfo(dataset, out, err);
   return RunDemo(demo, out, err);

@@ -2,7 +2,8 @@
 // dataset played at its own timestamps) goes through its own eyes; its
 // detections are published on corral/observations, its neighbours' are
 // received and checked there, and its own estimator and controller run on
-// both, as the robot would on board.
+// both, as the robot would on board; its status (mode, margins, closure) and
+// velocity command go out on corral/status and corral/cmd_vel.
 #include <unistd.h>
 
 #include <atomic>
@@ -17,6 +18,7 @@
 #include "corral/datasets/dataset.h"
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
+#include "corral/net/status.h"
 #include "corral/net/topics.h"
 #include "corral/perception/camchain.h"
 #include "corral/pipeline/eyes.h"
@@ -103,10 +105,30 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       topic ? Writer<corral_Observations>::Create(*participant, *topic, &error) : std::nullopt;
   auto reader =
       writer ? Reader<corral_Observations>::Create(*participant, *topic, &error) : std::nullopt;
-  if (!reader) {
+  auto status_topic =
+      reader ? Topic<corral_RobotStatus>::Create(*participant, &error) : std::nullopt;
+  auto status_writer = status_topic
+                           ? Writer<corral_RobotStatus>::Create(*participant, *status_topic, &error)
+                           : std::nullopt;
+  auto command_topic =
+      status_writer ? Topic<corral_VelocityCommand>::Create(*participant, &error) : std::nullopt;
+  auto command_writer =
+      command_topic ? Writer<corral_VelocityCommand>::Create(*participant, *command_topic, &error)
+                    : std::nullopt;
+  if (!command_writer) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
+  StatusMessage status;
+  // Status and command of this frame: mode STOPPED and zero velocity until
+  // the object has been estimated.
+  auto report = [&](Nanoseconds stamp, uint32_t seq, const ControllerOutput* u) {
+    status.Assign(command.id, stamp, seq, u);
+    if (!status_writer->Write(status.sample(), &error) ||
+        !command_writer->Write(MakeCommand(command.id, stamp, seq, u), &error)) {
+      err << "publishing the status: " << error << "\n";
+    }
+  };
   ObservationFilter::Options filter_options;
   filter_options.team = ids;
   ObservationFilter filter(filter_options);
@@ -163,7 +185,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     for (const NeighbourEstimate& n : estimate.neighbours) heard.insert(n.estimate.robot.id);
     if (std::optional<Vec2> g = GoalInRobotFrame(own, mounts.at(command.id))) goal = g;
     ++frames_done;
-    if (!estimate.object) continue;
+    if (!estimate.object) {
+      report(f.stamp, static_cast<uint32_t>(frames_done), nullptr);
+      continue;
+    }
     ControllerInput in;
     in.now = f.stamp;
     in.self.robot = {command.id, Pose2(), estimator.model().robots.at(command.id).footprint};
@@ -172,6 +197,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     in.object = *estimate.object;
     in.goal = goal.value_or(in.object.position);
     const ControllerOutput u = controller.Step(in);
+    report(f.stamp, static_cast<uint32_t>(frames_done), &u);
     ++modes[u.mode];
     caged += u.closure_achieved;
     if (!estimate.object_fresh) continue;

@@ -1,7 +1,7 @@
 // `corral node` as users run it: three processes, one per robot of the
 // shipped sample, on Cyclone DDS bound to loopback with a domain id and tag
-// of this test's own, sharing observations; a node stopped by SIGTERM; and
-// bad arguments. Every child is killed if the test fails or overruns.
+// of this test's own, sharing observations, watched by `corral monitor`; a
+// node stopped by SIGTERM; and bad arguments. Every child is killed if the test fails or overruns.
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -30,11 +30,12 @@ using Clock = std::chrono::steady_clock;
 
 const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
 
-// A child `corral node` with stdout in a file; killed when destroyed.
+// A child `corral SUBCOMMAND ...` with stdout in a file; killed when destroyed.
 class NodeProcess {
  public:
-  NodeProcess(const std::vector<std::string>& args, const fs::path& out) {
-    std::vector<std::string> all = {CORRAL_BINARY, "node"};
+  NodeProcess(const std::vector<std::string>& args, const fs::path& out,
+              const std::string& subcommand = "node") {
+    std::vector<std::string> all = {CORRAL_BINARY, subcommand};
     all.insert(all.end(), args.begin(), args.end());
     std::vector<char*> argv;
     for (std::string& a : all) argv.push_back(a.data());
@@ -92,6 +93,10 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
                           std::chrono::system_clock::now().time_since_epoch())
                           .count();
   const std::string start = std::to_string(now_ns + 2'500'000'000);
+  // A monitor that outlives the nodes (2.5 s + 5 s), so it also sees them go.
+  NodeProcess monitor({"--domain", domain, "--loopback", tag, "--duration", "10", "--json"},
+                      root_ / "monitor.out", "monitor");
+  ASSERT_TRUE(monitor.started());
   std::vector<std::unique_ptr<NodeProcess>> nodes;
   for (int id = 1; id <= 3; ++id) {
     nodes.push_back(std::make_unique<NodeProcess>(
@@ -109,8 +114,10 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
     ASSERT_TRUE(s["robot"]);
     EXPECT_EQ(s["frames"].as<int>(), 100);
     EXPECT_EQ(s["published"].as<int>(), 100);
-    // Both neighbours' frames (100 each), less what went by before discovery.
-    EXPECT_GE(s["received"].as<int>(), 180);
+    // Both neighbours' frames (100 each), less what went by before discovery
+    // and what a node's keep-last-4 history overwrote while a loaded machine
+    // kept it from reading (178 of 200 seen under the full suite).
+    EXPECT_GE(s["received"].as<int>(), 150);
     EXPECT_EQ(s["dropped"].as<int>(), 0);
     EXPECT_EQ(s["neighbours"].size(), 2u);
     EXPECT_GE(s["object_frames"].as<int>(), 90);
@@ -119,6 +126,20 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
     EXPECT_GT(s["caged_frames"].as<int>(), 50);
     EXPECT_FALSE(s["stopped"].as<bool>());
   }
+  ASSERT_EQ(monitor.WaitUntil(deadline), 0);
+  std::ifstream in(root_ / "monitor.out");
+  std::string line;
+  int robots = 0;
+  while (std::getline(in, line)) {
+    const YAML::Node m = YAML::Load(line);
+    SCOPED_TRACE(line);
+    ++robots;
+    EXPECT_GE(m["observations"].as<int>(), 90);
+    EXPECT_GE(m["statuses"].as<int>(), 90);
+    EXPECT_EQ(m["mode"].as<std::string>(), "GoToGoal");  // the sample ends carrying the object
+    EXPECT_TRUE(m["lost"].as<bool>());                   // the nodes ended before the monitor
+  }
+  EXPECT_EQ(robots, 3);
 }
 
 TEST_F(NodeTest, SigtermStopsCleanlyWithASummary) {

@@ -149,6 +149,17 @@ struct NodeCommand {
 // SIGINT/SIGTERM (then a summary line, exit 0).
 int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err);
 
+struct MonitorCommand {
+  uint32_t domain = 0;
+  std::optional<std::string> loopback_tag;  // as NodeCommand's
+  std::optional<double> duration;           // stop after this long [s]; default: SIGINT
+  bool json = false;                        // one line per robot at the end instead of the view
+};
+
+// `corral monitor`: the team's modes, closure, margins, observation rates and
+// lost robots, redrawn on a terminal (once a second otherwise).
+int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& err);
+
 struct ExtrinsicsCommand {
   std::filesystem::path camera;  // the robot's sensor.yaml (its T_BS is rewritten)
   std::filesystem::path target;  // Kalibr target YAML

@@ -87,9 +87,10 @@ inline double RadtanMaxR2(double k1, double k2) {
   return s;
 }
 
-// Inverts Radtan by Gauss-Newton: converged when the residual
-// |Radtan(m) - md| falls below 1e-13 max(1, |md|) (normalized units) within
-// 20 steps and m stays where the distortion is invertible (|m|^2 < max_r2).
+// Inverts Radtan by Newton: converged when the residual |Radtan(m) - md|
+// falls below 1e-13 max(1, |md|) (normalized units) or a step below 1e-8
+// max(1, |md|) within 20 steps, and m stays where the distortion is
+// invertible (|m|^2 < max_r2).
 inline bool Undistort(const double* k, const Eigen::Vector2d& md, double max_r2,
                       Eigen::Vector2d* m) {
   // Start from the radial-only inverse: rd = r (1 + k1 r^2 + k2 r^4) solved
@@ -112,18 +113,22 @@ inline bool Undistort(const double* k, const Eigen::Vector2d& md, double max_r2,
     r = (df > 0 && next > lo && next < hi) ? next : 0.5 * (lo + hi);
   }
   Eigen::Vector2d x = rd > 0 ? Eigen::Vector2d(md * (r / rd)) : md;
+  const double scale2 = std::max(1.0, md.squaredNorm());
   for (int i = 0; i < 20; ++i) {
     Eigen::Matrix2d d_md_d_m;
     const Eigen::Vector2d r = Radtan(k, x, &d_md_d_m) - md;
     if (!r.allFinite()) return false;
-    if (r.squaredNorm() < 1e-26 * std::max(1.0, md.squaredNorm())) {
-      if (x.squaredNorm() >= max_r2) return false;
+    const double det = d_md_d_m.determinant();
+    if (!(std::abs(det) > 1e-12)) return false;
+    const Eigen::Vector2d step = d_md_d_m.inverse() * r;
+    x -= step;
+    // Newton converges quadratically here: after a step of 1e-8 the error is
+    // of order 1e-16, so the residual need not be evaluated once more.
+    if (r.squaredNorm() < 1e-26 * scale2 || step.squaredNorm() < 1e-16 * scale2) {
+      if (!x.allFinite() || x.squaredNorm() >= max_r2) return false;
       *m = x;
       return true;
     }
-    const double det = d_md_d_m.determinant();
-    if (!(std::abs(det) > 1e-12)) return false;
-    x -= d_md_d_m.inverse() * r;
   }
   return false;
 }

@@ -1,0 +1,160 @@
+// `corral monitor`: a live view of a team on a DDS network, from what the
+// robots publish: each robot's mode, closure, margins, observation rate and
+// the age of its newest message; a robot silent for a second, or whose
+// writers are gone, is marked lost.
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <deque>
+#include <map>
+
+#include "corral/apps/commands.h"
+#include "corral/net/loopback.h"
+#include "corral/net/status.h"
+#include "corral/net/topics.h"
+#include "json_writer.h"
+
+namespace corral {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+using Clock = std::chrono::steady_clock;
+
+struct RobotView {
+  uint64_t observations = 0, statuses = 0;
+  std::deque<Clock::time_point> recent;  // observation arrivals, last 2 s
+  Clock::time_point last;
+  std::optional<net::StatusView> status;
+  bool writers_gone = false;
+  double Rate(Clock::time_point now) {
+    while (!recent.empty() && now - recent.front() > std::chrono::seconds(2)) recent.pop_front();
+    return recent.size() / 2.0;
+  }
+  bool Lost(Clock::time_point now) const {
+    return writers_gone || now - last > std::chrono::seconds(1);
+  }
+};
+
+std::string Table(std::map<int, RobotView>& robots, Clock::time_point now) {
+  std::string s = "robot  mode             closure  margins [m]              obs [Hz]  age [s]\n";
+  char line[200];
+  for (auto& [id, r] : robots) {
+    std::string margins;
+    if (r.status) {
+      for (const auto& [n, m] : r.status->margins) {
+        char b[40];
+        std::snprintf(b, sizeof(b), "%s%d: %+.3f", margins.empty() ? "" : ", ", n, m);
+        margins += b;
+      }
+    }
+    std::snprintf(line, sizeof(line), "%-6d %-16s %-8s %-24s %8.1f  %7.2f%s\n", id,
+                  r.status ? r.status->mode : "-",
+                  r.status ? (r.status->closure_satisfied ? "yes" : "no") : "-", margins.c_str(),
+                  r.Rate(now), std::chrono::duration<double>(now - r.last).count(),
+                  r.Lost(now) ? "  LOST" : "");
+    s += line;
+  }
+  return s;
+}
+
+}  // namespace
+
+int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& err) {
+  using namespace corral::net;
+  std::string error;
+  std::optional<Domain> domain;
+  if (command.loopback_tag) {
+    LoopbackOptions loopback;
+    loopback.tag = *command.loopback_tag;
+    domain = Domain::Create(command.domain, LoopbackConfig(loopback), &error);
+    if (!domain) {
+      err << "--domain " << command.domain << ": " << error << "\n";
+      return kExitFailure;
+    }
+  }
+  auto participant = Participant::Create(command.domain, &error);
+  auto obs_topic =
+      participant ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
+  auto obs = obs_topic ? Reader<corral_Observations>::Create(*participant, *obs_topic, &error)
+                       : std::nullopt;
+  auto status_topic = obs ? Topic<corral_RobotStatus>::Create(*participant, &error) : std::nullopt;
+  auto status = status_topic
+                    ? Reader<corral_RobotStatus>::Create(*participant, *status_topic, &error)
+                    : std::nullopt;
+  auto waitset = status ? WaitSet::Create(*participant, &error) : std::nullopt;
+  if (!waitset || !waitset->Attach(obs->condition(), 1, &error) ||
+      !waitset->Attach(status->condition(), 2, &error)) {
+    err << "DDS: " << error << "\n";
+    return kExitFailure;
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const bool tty = ::isatty(STDOUT_FILENO) && !command.json;
+  std::map<int, RobotView> robots;
+  uint64_t refused = 0;
+  const Clock::time_point started = Clock::now();
+  Clock::time_point drawn = started;
+  while (!g_stop) {
+    const Clock::time_point now = Clock::now();
+    if (command.duration && now - started > std::chrono::duration<double>(*command.duration)) {
+      break;
+    }
+    waitset->Wait(std::chrono::milliseconds(100));
+    obs->Take(
+        [&](const corral_Observations& s, const dds_sample_info_t& info) {
+          RobotView& r = robots[static_cast<int>(s.robot_id)];
+          if (info.instance_state != DDS_IST_ALIVE) r.writers_gone = true;
+          if (!info.valid_data) return;
+          r.writers_gone = false;
+          ++r.observations;
+          r.last = Clock::now();
+          r.recent.push_back(r.last);
+        },
+        256);
+    status->Take(
+        [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          std::optional<StatusView> v = ReadStatus(s, {}, &error);
+          if (!v) {
+            ++refused;
+            return;
+          }
+          RobotView& r = robots[v->robot];
+          ++r.statuses;
+          r.status = std::move(v);
+        },
+        256);
+    if (!command.json && Clock::now() - drawn > std::chrono::milliseconds(tty ? 500 : 1000)) {
+      drawn = Clock::now();
+      out << (tty ? "\033[H\033[2J" : "") << Table(robots, drawn)
+          << (refused ? std::to_string(refused) + " malformed status samples\n" : "") << std::flush;
+    }
+  }
+  const Clock::time_point now = Clock::now();
+  if (command.json) {
+    for (auto& [id, r] : robots) {
+      JsonWriter j;
+      j.BeginObject()
+          .Key("robot")
+          .Int(id)
+          .Key("observations")
+          .Int(static_cast<long long>(r.observations));
+      j.Key("statuses").Int(static_cast<long long>(r.statuses));
+      j.Key("obs_rate_hz").Number(r.Rate(now));
+      j.Key("mode").String(r.status ? r.status->mode : "");
+      j.Key("closure").Bool(r.status && r.status->closure_satisfied);
+      j.Key("lost").Bool(r.Lost(now)).EndObject();
+      out << j.str() << "\n";
+    }
+  } else {
+    out << Table(robots, now);
+  }
+  return kExitOk;
+}
+
+}  // namespace corral

@@ -1,0 +1,56 @@
+// corral::ControllerOutput -> the IDL's RobotStatus and VelocityCommand (what
+// a robot's controller is doing and commanding), and the checks a receiver
+// (a neighbour, `corral monitor`) applies before trusting one.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "corral.h"
+#include "corral/control/controller.h"
+
+namespace corral::net {
+
+// The status of robot `robot` at `stamp`: its mode, the margins with its
+// left and right neighbours (eqs. 10-13) and the active constraint; mode
+// STOPPED without a controller output (no object estimate yet). The sample
+// points into this object: keep it alive until the write returns.
+class StatusMessage {
+ public:
+  StatusMessage() = default;
+  StatusMessage(const StatusMessage&) = delete;
+  StatusMessage& operator=(const StatusMessage&) = delete;
+  void Assign(int robot, Nanoseconds stamp, uint32_t seq, const ControllerOutput* output);
+  const corral_RobotStatus& sample() const { return sample_; }
+
+ private:
+  corral_RobotStatus sample_{};
+  std::array<corral_NeighbourMargin, 2> margins_{};
+};
+
+// u_i of the output in the robot's frame [m/s]; zero without an output.
+corral_VelocityCommand MakeCommand(int robot, Nanoseconds stamp, uint32_t seq,
+                                   const ControllerOutput* output);
+
+// A status as a receiver reads it.
+struct StatusView {
+  int robot = 0;
+  Nanoseconds stamp{0};
+  uint32_t seq = 0;
+  const char* mode = "";  // "Enclose", "MaintainClosure", "GoToGoal" or "Stopped"
+  std::vector<std::pair<int, double>> margins;  // (neighbour id, margin [m])
+  int active_constraint = -1;
+  bool closure_satisfied = false;
+};
+
+// Nothing, with the field and reason in *error, for a status whose key and
+// header disagree, whose robot or neighbour is not in `team` (empty: any
+// id), whose mode is
+// unknown or whose margin is not finite.
+std::optional<StatusView> ReadStatus(const corral_RobotStatus& status, const std::vector<int>& team,
+                                     std::string* error);
+
+}  // namespace corral::net
