@@ -68,16 +68,7 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
   using namespace corral::net;
   std::string error;
   std::optional<Domain> domain;
-  if (command.loopback_tag) {
-    LoopbackOptions loopback;
-    loopback.tag = *command.loopback_tag;
-    domain = Domain::Create(command.domain, LoopbackConfig(loopback), &error);
-    if (!domain) {
-      err << "--domain " << command.domain << ": " << error << "\n";
-      return kExitFailure;
-    }
-  }
-  auto participant = Participant::Create(command.domain, &error);
+  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error);
   auto obs_topic =
       participant ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
   auto obs = obs_topic ? Reader<corral_Observations>::Create(*participant, *obs_topic, &error)

@@ -89,16 +89,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   // The network.
   using namespace corral::net;
   std::optional<Domain> domain;
-  if (command.loopback_tag) {
-    LoopbackOptions loopback;
-    loopback.tag = *command.loopback_tag;
-    domain = Domain::Create(command.domain, LoopbackConfig(loopback), &error);
-    if (!domain) {
-      err << "--domain " << command.domain << ": " << error << "\n";
-      return kExitFailure;
-    }
-  }
-  auto participant = Participant::Create(command.domain, &error);
+  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error);
   auto topic =
       participant ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
   auto writer =

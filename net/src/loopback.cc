@@ -48,4 +48,16 @@ std::string TestTag(int salt) {
   return "corral-test-" + std::to_string(getpid()) + "-" + std::to_string(salt);
 }
 
+std::optional<Participant> JoinDomain(uint32_t domain_id,
+                                      const std::optional<std::string>& loopback_tag,
+                                      std::optional<Domain>* domain, std::string* error) {
+  if (loopback_tag) {
+    LoopbackOptions loopback;
+    loopback.tag = *loopback_tag;
+    *domain = Domain::Create(domain_id, LoopbackConfig(loopback), error);
+    if (!*domain) return std::nullopt;
+  }
+  return Participant::Create(domain_id, error);
+}
+
 }  // namespace corral::net

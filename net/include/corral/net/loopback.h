@@ -6,7 +6,10 @@
 
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <string>
+
+#include "corral/net/entity.h"
 
 namespace corral::net {
 
@@ -30,5 +33,13 @@ std::string LoopbackConfig(const LoopbackOptions& options = {});
 // to a child process that must join.
 uint32_t TestDomainId(int salt);
 std::string TestTag(int salt);
+
+// A tool's participant on `domain_id`: with a loopback tag, on a domain
+// configured by LoopbackConfig (created into *domain, which must outlive the
+// participant); without, as CYCLONEDDS_URI or Cyclone's defaults say.
+// Nothing, with the reason in *error, when DDS refuses.
+std::optional<Participant> JoinDomain(uint32_t domain_id,
+                                      const std::optional<std::string>& loopback_tag,
+                                      std::optional<Domain>* domain, std::string* error);
 
 }  // namespace corral::net
