@@ -84,9 +84,9 @@ const Fixture& GetFixture(const benchmark::State& state) {
   const Renderer renderer(MakeRenderCamera(OmniCamera()), render);
   f.image = renderer.RenderRobotView(BenchWorld(), 1, 3).image;
   TagDetector::Options tag_options;
-  tag_options.threads = threads;
-  tag_options.quad_decimate = static_cast<float>(decimate);
-  tag_options.refine_edges = decimate > 1;
+  tag_options.library.threads = threads;
+  tag_options.library.quad_decimate = static_cast<float>(decimate);
+  tag_options.library.refine_edges = decimate > 1;
   f.tags = TagDetector::Create(OmniCamera(), tag_options, &f.error);
   if (!f.tags) return f;
   f.rectified = f.tags->Rectify(f.image, &f.error);

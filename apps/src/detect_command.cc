@@ -177,8 +177,8 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
   }
   EyesOptions options;
   options.tags.family = command.family;
-  options.tags.quad_decimate = static_cast<float>(command.tag_decimate);
-  options.tags.refine_edges = command.tag_decimate > 1;  // edges back to full resolution
+  options.tags.library.quad_decimate = static_cast<float>(command.tag_decimate);
+  options.tags.library.refine_edges = command.tag_decimate > 1;  // edges back to full resolution
   const std::optional<Eyes> eyes =
       Eyes::Create(camera, mount, team ? &*team : nullptr, command.robot, options, &error);
   if (!eyes) {

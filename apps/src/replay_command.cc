@@ -84,8 +84,9 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   ReplayOptions options;
   if (command.robot >= 0) options.robots = {command.robot};
   options.share_delay = command.share_delay;
-  options.eyes.tags.quad_decimate = static_cast<float>(command.tag_decimate);
-  options.eyes.tags.refine_edges = command.tag_decimate > 1;  // edges back to full resolution
+  options.eyes.tags.library.quad_decimate = static_cast<float>(command.tag_decimate);
+  options.eyes.tags.library.refine_edges =
+      command.tag_decimate > 1;  // edges back to full resolution
   options.keep_steps = command.plot || command.video;
   const bool bar = command.progress || ::isatty(STDERR_FILENO);
   const auto progress = [&](size_t done, size_t total) {

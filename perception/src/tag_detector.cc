@@ -193,7 +193,6 @@ bool TagDetector::Options::IsValid(std::string* error) const {
   if (!(min_relative_margin >= 0 && min_relative_margin < 1)) {
     return fail("min_relative_margin must lie in [0, 1)");
   }
-  if (max_hamming < 0 || max_hamming > 3) return fail("max_hamming must lie in 0..3");
   if (view_count < 1 || view_count > 64) return fail("view_count must lie in 1..64");
   if (!(view_horizontal_fov_deg > 0 && view_horizontal_fov_deg < 150) ||
       !(view_vertical_fov_deg > 0 && view_vertical_fov_deg < 150)) {
@@ -231,11 +230,6 @@ bool TagDetector::Options::IsValid(std::string* error) const {
   }
   if (!(pixel_sigma > 0) || !std::isfinite(pixel_sigma)) return fail("pixel_sigma must be > 0");
   if (!(max_refine_px > 0)) return fail("max_refine_px must be > 0");
-  AprilTagLibrary::Options library;
-  library.quad_decimate = quad_decimate;
-  library.quad_sigma = quad_sigma;
-  library.threads = threads;
-  library.decode_sharpening = decode_sharpening;
   return library.IsValid(error);
 }
 
@@ -247,15 +241,8 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
     return std::nullopt;
   }
   if (!ParamsValid(camera.model, error)) return std::nullopt;
-  AprilTagLibrary::Options library_options;
-  library_options.quad_decimate = options.quad_decimate;
-  library_options.quad_sigma = options.quad_sigma;
-  library_options.refine_edges = options.refine_edges;
-  library_options.decode_sharpening = options.decode_sharpening;
-  library_options.threads = options.threads;
-  library_options.max_hamming = options.max_hamming;
   std::optional<AprilTagLibrary> library =
-      AprilTagLibrary::Create(options.family, library_options, error);
+      AprilTagLibrary::Create(options.family, options.library, error);
   if (!library) return std::nullopt;
 
   std::vector<TagView> views;
@@ -359,7 +346,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
   // Maps one library tag (found in view `view`, -1 the image itself) to a
   // candidate; drops it when a corner leaves the camera's valid region.
   auto add = [&](const LibraryTag& tag, int view) {
-    if (tag.hamming > options_.max_hamming || tag.decision_margin < options_.min_decision_margin) {
+    if (tag.hamming > options_.library.max_hamming ||
+        tag.decision_margin < options_.min_decision_margin) {
       return;
     }
     const std::optional<double> contrast =

@@ -517,13 +517,13 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   o.pixel_sigma = 0;
   refused(o, camera, "pixel_sigma");
   o = {};
-  o.max_hamming = 4;
+  o.library.max_hamming = 4;
   refused(o, camera, "max_hamming");
   o = {};
-  o.quad_decimate = 0.5;
+  o.library.quad_decimate = 0.5;
   refused(o, camera, "quad_decimate");
   o = {};
-  o.threads = 0;
+  o.library.threads = 0;
   refused(o, camera, "threads");
   o = {};
   o.min_decision_margin = -1;
@@ -592,9 +592,9 @@ TEST(TagDetectorRealData, FindsEveryGroundTruthTag) {
   // test/test_detection.c: quad_decimate 1, refine_edges off, the rest the
   // library's defaults (2 bits corrected, no margin filter).
   TagDetector::Options reference;
-  reference.quad_decimate = 1;
-  reference.refine_edges = false;
-  reference.max_hamming = 2;
+  reference.library.quad_decimate = 1;
+  reference.library.refine_edges = false;
+  reference.library.max_hamming = 2;
   reference.min_decision_margin = 0;
   for (const bool defaults : {false, true}) {
     for (const char* name : images) {
@@ -694,7 +694,7 @@ TEST(TagDetectorRealData, OfficialBitmapsDecodeWithTheirIds) {
     SCOPED_TRACE(set.family);
     TagDetector::Options options;
     options.family = set.family;
-    options.max_hamming = 0;
+    options.library.max_hamming = 0;
     std::optional<TagDetector> detector;
     int decoded = 0;
     for (int id = 0; id < set.ids; ++id) {

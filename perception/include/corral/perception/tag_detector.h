@@ -30,6 +30,17 @@ struct TagView {
 // remap tables of the views, so a detector is made once per camera and
 // reused for every frame. Detect is const but not reentrant: the library's
 // detector keeps scratch state, so use one detector per thread.
+// The library's settings the detector starts from: full-resolution quads
+// without edge refinement and 2 bits corrected (the library's own test
+// settings) find every tag of the real photos, the 15 px ones too;
+// quad_decimate 2 with refine_edges halves the time but loses small and
+// noisy tags.
+inline AprilTagLibrary::Options TagLibraryDefaults() {
+  AprilTagLibrary::Options o;
+  o.refine_edges = false;
+  return o;
+}
+
 class TagDetector {
  public:
   struct Options {
@@ -45,7 +56,6 @@ class TagDetector {
     // image) is judged by the margin alone.
     double min_decision_margin = 3;
     double min_relative_margin = 0.2;
-    int max_hamming = 2;  // bits the library may correct (0..3)
 
     // Views. rectify = false, or a pinhole camera without distortion, runs
     // the library on the image itself. A pinhole camera with distortion gets
@@ -77,15 +87,8 @@ class TagDetector {
     // resolution over each view [1]: 1 keeps every original pixel's detail.
     double view_resolution = 1.0;
 
-    // The library's settings (AprilTagLibrary::Options). Full-resolution
-    // quads without edge refinement (the library's own test settings) find
-    // every tag of the real photos, the 15 px ones too; quad_decimate 2 with
-    // refine_edges halves the time but loses small and noisy tags.
-    float quad_decimate = 1;
-    float quad_sigma = 0;
-    bool refine_edges = false;
-    double decode_sharpening = 0.25;
-    int threads = 1;  // the library's nthreads
+    // The library's settings: TagLibraryDefaults() unless changed.
+    AprilTagLibrary::Options library = TagLibraryDefaults();
 
     // Refine the corners with cv::cornerSubPix in the original image (at
     // most 2..4 px half-window, below one tag bit); a corner that moves
