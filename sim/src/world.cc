@@ -11,6 +11,7 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <tuple>
 
 #include "corral/control/check.h"
 
@@ -124,10 +125,11 @@ struct World::Impl {
   std::vector<b2Body*> robots;
   std::vector<ClosureController> controllers;
   std::vector<Mode> modes;
-  std::vector<Vec2> commands;             // u_i of the last control step [m/s]
-  std::vector<UnicycleCommand> unicycle;  // (v, omega) of the last control step
-  std::vector<Robot> truth;               // ids, footprints, poses kept current
-  std::vector<Robot> shrunk;              // the oracle's retry footprints
+  std::vector<Vec2> commands;                   // u_i of the last control step [m/s]
+  std::vector<std::pair<Vec2, Mode>> external;  // World::Command's, per robot
+  std::vector<UnicycleCommand> unicycle;        // (v, omega) of the last control step
+  std::vector<Robot> truth;                     // ids, footprints, poses kept current
+  std::vector<Robot> shrunk;                    // the oracle's retry footprints
   // What the controllers are told of each robot: for a polygonal unicycle
   // the reference point it tracks u at (`lookahead` ahead of the axle), with
   // the footprint re-expressed about it, so eq. (4)-(6)'s q_i is the point
@@ -229,6 +231,7 @@ struct World::Impl {
     const size_t n = robots.size();
     modes.assign(n, Mode::kEnclose);
     commands.assign(n, Vec2::Zero());
+    external.assign(n, {Vec2::Zero(), Mode::kEnclose});
     unicycle.assign(n, UnicycleCommand{});
     beliefs.assign(n, OrientationBelief{});
     mode_steps.assign(n, {0, 0, 0});
@@ -304,17 +307,27 @@ struct World::Impl {
   void Control() {
     const Snapshot& seen = history.front();  // `latency` old (or the start)
     for (size_t i = 0; i < robots.size(); ++i) {
-      const ControllerInput in = Sense(i, seen);
-      const ControllerOutput out = controllers[i].Step(in);
-      if (control_steps > 0 && out.mode != modes[i]) ++switches[i];
-      modes[i] = out.mode;
-      commands[i] = out.u;
-      ++mode_steps[i][static_cast<int>(out.mode)];
+      Vec2 u;
+      Mode mode;
+      Pose2 reference;  // the point u moves
+      if (options.external_control) {
+        std::tie(u, mode) = external[i];
+        reference = Pose2(truth[i].pose * Vec2(reference_offsets[i], 0.0), truth[i].pose.theta);
+      } else {
+        const ControllerInput in = Sense(i, seen);
+        const ControllerOutput out = controllers[i].Step(in);
+        u = out.u;
+        mode = out.mode;
+        reference = in.self.robot.pose;
+      }
+      if (control_steps > 0 && mode != modes[i]) ++switches[i];
+      modes[i] = mode;
+      commands[i] = u;
+      ++mode_steps[i][static_cast<int>(mode)];
       const RobotModel& model = scenario.models[i];
       if (model.kind == RobotModel::Kind::kUnicycle) {
-        const Pose2 axle(in.self.robot.pose * Vec2(-reference_offsets[i], 0.0),
-                         in.self.robot.pose.theta);
-        unicycle[i] = TrackVelocity(axle, out.u, unicycle[i], control_every * dt, model.limits);
+        const Pose2 axle(reference * Vec2(-reference_offsets[i], 0.0), reference.theta);
+        unicycle[i] = TrackVelocity(axle, u, unicycle[i], control_every * dt, model.limits);
       }
     }
     // Drop orientation samples no robot can still need.
@@ -493,6 +506,11 @@ World::World(const Scenario& scenario, uint64_t seed, const SimOptions& options)
     : impl_(std::make_unique<Impl>(scenario, seed, options)) {}
 World::~World() = default;
 void World::Step() { impl_->Step(); }
+bool World::ControlDue() const { return impl_->step % impl_->control_every == 0; }
+void World::Command(size_t index, const Vec2& u, Mode mode) {
+  CORRAL_CHECK(index < impl_->external.size(), "a robot of the scene");
+  impl_->external[index] = {u, mode};
+}
 bool World::Done() const { return impl_->done; }
 double World::time() const { return impl_->step * impl_->dt; }
 SimResult World::Result() const { return impl_->Result(); }

@@ -190,5 +190,77 @@ TEST(World, RecordsAFramePerControlStepAndStopsAtTheGoal) {
   }
 }
 
+// Steps the world for `seconds`, every robot commanded (u, mode) at each
+// control step, as `corral world` does with the nodes' commands.
+void RunCommanded(World& world, double seconds, const Vec2& u, Mode mode) {
+  const double end = world.time() + seconds;
+  while (!world.Done() && world.time() < end - 1e-9) {
+    if (world.ControlDue()) {
+      for (size_t i = 0; i < 3; ++i) world.Command(i, u, mode);
+    }
+    world.Step();
+  }
+}
+
+TEST(World, ExternallyCommandedRobotsFollowTheirCommands) {
+  const Scenario s = Parse(kTriangle);
+  SimOptions options;
+  options.external_control = true;
+  World world(s, 1, options);
+  const std::vector<Pose2> start = world.RobotPoses();
+  RunCommanded(world, 1.0, Vec2::Zero(), Mode::kEnclose);
+  for (size_t i = 0; i < start.size(); ++i) EXPECT_EQ(world.RobotPoses()[i].t, start[i].t);
+
+  // Past the acceleration ramp every robot moves at u (Box2D integrates in float).
+  const Vec2 u(0.0, 0.05);
+  RunCommanded(world, 1.0, u, Mode::kEnclose);
+  const std::vector<Pose2> before = world.RobotPoses();
+  RunCommanded(world, 0.5, u, Mode::kEnclose);
+  for (size_t i = 0; i < before.size(); ++i) {
+    EXPECT_NEAR((world.RobotPoses()[i].t - before[i].t - 0.5 * u).norm(), 0.0, 1e-4) << i;
+    EXPECT_EQ(world.RobotPoses()[i].theta, before[i].theta);
+  }
+  for (const RobotStats& r : world.Result().robots) EXPECT_EQ(r.mode_share[0], 1.0);
+}
+
+TEST(World, ClosureLostCountsOnlyTheStepsTheRobotsClaimClosure) {
+  // One robot 1 cm off the middle of each face of the equilateral triangle:
+  // caged (the faces' normals span the plane; a turning vertex meets a robot).
+  const Scenario s = Parse(R"(
+name: tight
+object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.105, 0.182], footprint: {circle: 0.05}}
+  - {id: 2, pose: [-0.21, 0.0], footprint: {circle: 0.05}}
+  - {id: 3, pose: [0.105, -0.182], footprint: {circle: 0.05}}
+goal: [1.0, 0.0]
+)");
+  SimOptions options;
+  options.external_control = true;
+  // Robots spreading away open the cage: in Enclose that is no fault, in
+  // MaintainClosure every step not caged is closure lost.
+  const auto run = [&](double speed, Mode mode) {
+    World world(s, 1, options);
+    while (!world.Done() && world.time() < 2.0) {
+      if (world.ControlDue()) {
+        const std::vector<Pose2> poses = world.RobotPoses();
+        for (size_t i = 0; i < poses.size(); ++i) {
+          world.Command(i, speed * poses[i].t.normalized(), mode);
+        }
+      }
+      world.Step();
+    }
+    return world.Result();
+  };
+  const SimResult holding = run(0.0, Mode::kMaintainClosure);
+  const SimResult enclosing = run(0.2, Mode::kEnclose);
+  const SimResult claiming = run(0.2, Mode::kMaintainClosure);
+  EXPECT_EQ(holding.closure_lost_steps, 0);
+  EXPECT_EQ(enclosing.closure_lost_steps, 0);
+  EXPECT_GT(claiming.closure_lost_steps, 100);
+  EXPECT_LT(claiming.closure_lost_steps, claiming.steps);
+  EXPECT_EQ(claiming.robots[0].mode_share[1], 1.0);
+}
+
 }  // namespace
 }  // namespace corral

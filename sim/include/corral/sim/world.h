@@ -29,6 +29,9 @@ struct SimOptions {
   // for this long without a break [s].
   double escape_hold = 0.5;
   bool record = false;  // keep a Frame per control step (for plots and video)
+  // The robots follow World::Command (robot nodes over DDS, `corral world`)
+  // instead of their own controllers on simulated estimates.
+  bool external_control = false;
   OracleOptions oracle_options;
 };
 
@@ -104,6 +107,16 @@ class World {
 
   // One physics step (and a control step when one is due).
   void Step();
+  // Whether the next Step begins with a control step (one per
+  // 1 / scenario.control_rate).
+  bool ControlDue() const;
+  // With SimOptions::external_control: what robot `index` (in scene order)
+  // does from the next control step on. u is the velocity of its body origin
+  // in the world frame [m/s] (a unicycle tracks it as the point `lookahead`
+  // ahead of its axle); mode is what its controller reports, which decides
+  // whether a step not caged counts as closure lost. Until commanded, a robot
+  // stands still in Enclose.
+  void Command(size_t index, const Vec2& u, Mode mode);
   // Success, escape or the end of the scenario's duration.
   bool Done() const;
   double time() const;  // [s]
