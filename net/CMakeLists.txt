@@ -9,7 +9,8 @@ add_library(corral_net
   src/loopback.cc
   src/observations.cc
   src/liveness.cc
-  src/status.cc)
+  src/status.cc
+  src/world_truth.cc)
 add_library(corral::net ALIAS corral_net)
 target_include_directories(corral_net PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -65,15 +65,21 @@ corral_VelocityCommand MakeCommand(int robot, Nanoseconds stamp, uint32_t seq,
   return c;
 }
 
+namespace {
+
+bool Known(const std::vector<int>& team, uint32_t id) {
+  return team.empty() || std::find(team.begin(), team.end(), static_cast<int>(id)) != team.end();
+}
+
+}  // namespace
+
 std::optional<StatusView> ReadStatus(const corral_RobotStatus& status, const std::vector<int>& team,
                                      std::string* error) {
   auto fail = [&](const std::string& why) {
     *error = "status of robot " + std::to_string(status.robot_id) + ": " + why;
     return std::nullopt;
   };
-  auto known = [&](uint32_t id) {
-    return team.empty() || std::find(team.begin(), team.end(), static_cast<int>(id)) != team.end();
-  };
+  auto known = [&](uint32_t id) { return Known(team, id); };
   if (status.robot_id != status.header.robot_id) return fail("robot_id: differs from the header's");
   if (!known(status.robot_id)) return fail("robot_id: not in the team");
   StatusView v;
@@ -83,12 +89,15 @@ std::optional<StatusView> ReadStatus(const corral_RobotStatus& status, const std
   switch (status.mode) {
     case corral_MODE_ENCLOSE:
       v.mode = "Enclose";
+      v.controller_mode = Mode::kEnclose;
       break;
     case corral_MODE_MAINTAIN_CLOSURE:
       v.mode = "MaintainClosure";
+      v.controller_mode = Mode::kMaintainClosure;
       break;
     case corral_MODE_GO_TO_GOAL:
       v.mode = "GoToGoal";
+      v.controller_mode = Mode::kGoToGoal;
       break;
     case corral_MODE_STOPPED:
       v.mode = "Stopped";
@@ -108,6 +117,28 @@ std::optional<StatusView> ReadStatus(const corral_RobotStatus& status, const std
   }
   v.active_constraint = status.active_constraint;
   v.closure_satisfied = status.closure_satisfied;
+  return v;
+}
+
+std::optional<CommandView> ReadCommand(const corral_VelocityCommand& command,
+                                       const std::vector<int>& team, std::string* error) {
+  auto fail = [&](const std::string& why) {
+    *error = "command of robot " + std::to_string(command.robot_id) + ": " + why;
+    return std::nullopt;
+  };
+  if (command.robot_id != command.header.robot_id) {
+    return fail("robot_id: differs from the header's");
+  }
+  if (!Known(team, command.robot_id)) return fail("robot_id: not in the team");
+  if (!std::isfinite(command.vx) || !std::isfinite(command.vy) || !std::isfinite(command.omega)) {
+    return fail("velocity: not finite");
+  }
+  CommandView v;
+  v.robot = static_cast<int>(command.robot_id);
+  v.stamp = Nanoseconds(command.header.stamp_ns);
+  v.seq = command.header.seq;
+  v.u = Vec2(command.vx, command.vy);
+  v.omega = command.omega;
   return v;
 }
 

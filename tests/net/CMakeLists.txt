@@ -3,6 +3,7 @@
 corral_add_test(net observations)
 corral_add_test(net pubsub)
 corral_add_test(net status)
+corral_add_test(net world_truth)
 add_executable(net_peer net_peer.cc)
 target_link_libraries(net_peer PRIVATE corral::net GTest::gtest)
 target_include_directories(net_peer PRIVATE ${CMAKE_SOURCE_DIR}/tests)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "corral/net/status.h"
 
@@ -44,6 +45,32 @@ TEST(Status, AControllerOutputReadsBack) {
   EXPECT_DOUBLE_EQ(c.vx, 0.1);
   EXPECT_DOUBLE_EQ(c.vy, -0.05);
   EXPECT_EQ(MakeCommand(1, Nanoseconds(0), 0, nullptr).vx, 0.0);
+  EXPECT_EQ(v->controller_mode, Mode::kMaintainClosure);
+
+  const std::optional<CommandView> read = ReadCommand(c, {1, 2, 3}, &error);
+  ASSERT_TRUE(read) << error;
+  EXPECT_EQ(read->robot, 1);
+  EXPECT_EQ(read->stamp, Nanoseconds(123));
+  EXPECT_EQ(read->seq, 7u);
+  EXPECT_EQ(read->u, Vec2(0.1, -0.05));
+  EXPECT_EQ(read->omega, 0.0);
+}
+
+TEST(Status, MalformedCommandsAreRefusedWithTheField) {
+  const ControllerOutput u = Output();
+  std::string error;
+  corral_VelocityCommand c = MakeCommand(1, Nanoseconds(1), 0, &u);
+  EXPECT_FALSE(ReadCommand(c, {2, 3}, &error));
+  EXPECT_NE(error.find("robot_id: not in the team"), std::string::npos) << error;
+  c.header.robot_id = 2;
+  EXPECT_FALSE(ReadCommand(c, {1, 2}, &error));
+  EXPECT_NE(error.find("differs"), std::string::npos) << error;
+  for (int k = 0; k < 3; ++k) {
+    c = MakeCommand(1, Nanoseconds(1), 0, &u);
+    (k == 0 ? c.vx : k == 1 ? c.vy : c.omega) = std::numeric_limits<double>::infinity();
+    EXPECT_FALSE(ReadCommand(c, {1}, &error)) << k;
+    EXPECT_NE(error.find("not finite"), std::string::npos) << error;
+  }
 }
 
 TEST(Status, WithoutAnOutputTheRobotIsStopped) {
@@ -53,6 +80,7 @@ TEST(Status, WithoutAnOutputTheRobotIsStopped) {
   const std::optional<StatusView> v = ReadStatus(m.sample(), {}, &error);  // any id
   ASSERT_TRUE(v) << error;
   EXPECT_STREQ(v->mode, "Stopped");
+  EXPECT_FALSE(v->controller_mode);
   EXPECT_TRUE(v->margins.empty());
   EXPECT_FALSE(v->closure_satisfied);
 }

@@ -40,7 +40,8 @@ struct StatusView {
   int robot = 0;
   Nanoseconds stamp{0};
   uint32_t seq = 0;
-  const char* mode = "";  // "Enclose", "MaintainClosure", "GoToGoal" or "Stopped"
+  const char* mode = "";                // "Enclose", "MaintainClosure", "GoToGoal" or "Stopped"
+  std::optional<Mode> controller_mode;  // the same; nothing when Stopped
   std::vector<std::pair<int, double>> margins;  // (neighbour id, margin [m])
   int active_constraint = -1;
   bool closure_satisfied = false;
@@ -52,5 +53,20 @@ struct StatusView {
 // unknown or whose margin is not finite.
 std::optional<StatusView> ReadStatus(const corral_RobotStatus& status, const std::vector<int>& team,
                                      std::string* error);
+
+// A velocity command as a receiver (the simulator, a robot base) reads it.
+struct CommandView {
+  int robot = 0;
+  Nanoseconds stamp{0};
+  uint32_t seq = 0;
+  Vec2 u = Vec2::Zero();  // robot frame [m/s]
+  double omega = 0.0;     // [rad/s]
+};
+
+// Nothing, with the field and reason in *error, for a command whose key and
+// header disagree, whose robot is not in `team` (empty: any id) or whose
+// velocity is not finite.
+std::optional<CommandView> ReadCommand(const corral_VelocityCommand& command,
+                                       const std::vector<int>& team, std::string* error);
 
 }  // namespace corral::net
