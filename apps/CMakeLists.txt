@@ -14,7 +14,8 @@ add_library(corral_apps
   src/render_command.cc
   src/replay_command.cc
   src/replay_pictures.cc
-  src/simulate_command.cc)
+  src/simulate_command.cc
+  src/world_command.cc)
 add_library(corral::apps ALIAS corral_apps)
 target_include_directories(corral_apps PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

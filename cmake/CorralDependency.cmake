@@ -9,15 +9,21 @@ macro(corral_require package debian)
   endif()
 endmacro()
 
-# corral_add_test(<module> <name> [LIBS...]): builds tests/<module>/<name>_test.cc
-# into <name>_test, links GoogleTest and the module, and registers every test
-# with CTest under the label <module>.
+# corral_add_test(<module> <name> [LIBS...] [LABELS...] [LOCK <resource>]):
+# builds tests/<module>/<name>_test.cc into <name>_test, links GoogleTest and
+# the module, and registers every test with CTest under the label <module>.
+# Tests holding the same LOCK never run at the same time (the closed-loop
+# multi-process runs: four processes each would starve on two cores).
 function(corral_add_test module name)
-  cmake_parse_arguments(ARG "" "" "LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LOCK" "LIBS;LABELS" ${ARGN})
   add_executable(${name}_test ${CMAKE_SOURCE_DIR}/tests/${module}/${name}_test.cc)
   target_link_libraries(${name}_test PRIVATE corral::${module} ${ARG_LIBS} GTest::gmock GTest::gtest_main)
   target_include_directories(${name}_test PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+  set(properties LABELS "${module};${ARG_LABELS}")
+  if(ARG_LOCK)
+    list(APPEND properties RESOURCE_LOCK ${ARG_LOCK})
+  endif()
   gtest_discover_tests(${name}_test
-    PROPERTIES LABELS "${module};${ARG_LABELS}"
+    PROPERTIES ${properties}
     DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -5,11 +5,12 @@
 # (replay.h).
 add_library(corral_pipeline
   src/eyes.cc
-  src/replay.cc)
+  src/replay.cc
+  src/sim_camera.cc)
 add_library(corral::pipeline ALIAS corral_pipeline)
 target_include_directories(corral_pipeline PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_pipeline
   PUBLIC corral::perception corral::estimation corral::scene corral::control corral::datasets
-         opencv_core
-  PRIVATE corral::calib corral::sim opencv_imgproc opencv_imgcodecs)
+         corral::sim opencv_core
+  PRIVATE corral::calib opencv_imgproc opencv_imgcodecs)

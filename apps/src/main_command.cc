@@ -232,9 +232,13 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       "Run one robot on a DDS network: its camera through its own detectors, its observations "
       "published and its neighbours' received, its own estimator and controller.");
   node_app->add_option("--id", node.id, "The robot's id")->required();
-  node_app->add_option("--camera", node.camera, "dataset:DIR (the robot's recording in DIR)")
+  node_app
+      ->add_option("--camera", node.camera,
+                   "dataset:DIR (the robot's recording in DIR), or sim / sim:WIDTHxHEIGHT (default "
+                   "640x480): rendered from the truth `corral world` publishes")
       ->required();
-  node_app->add_option("--team", node.team, "team.yaml (default: the dataset's)");
+  node_app->add_option("--team", node.team,
+                       "team.yaml or the scenario (default: the dataset's; required with sim)");
   node_app->add_option("--domain", node.domain, "DDS domain id")
       ->check(CLI::Range(0, 232))
       ->capture_default_str();
@@ -245,9 +249,55 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   node_app->add_option("--speed", node.speed, "Dataset seconds per second")
       ->check(CLI::Range(0.01, 100.0))
       ->capture_default_str();
+  node_app
+      ->add_option("--world-timeout", node.world_timeout,
+                   "sim: stop after this long without a new world truth [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  node_app
+      ->add_option("--fault-drop", node.fault_drop,
+                   "Testing: never send this fraction of own observations")
+      ->check(CLI::Range(0.0, 1.0));
+  node_app
+      ->add_option("--fault-delay", node.fault_delay_ms,
+                   "Testing: send own observations this late [ms]")
+      ->check(CLI::Range(0.0, 10000.0));
   node_app->add_flag("--json", node.json,
                      "A summary JSON line at the end: robot, frames, published, received, "
-                     "dropped, neighbours, object_frames, errors, modes, stopped");
+                     "dropped, neighbours, object_frames, errors, frame_to_command_ms, modes, "
+                     "stopped");
+
+  WorldCommand world;
+  CLI::App* world_app = app.add_subcommand(
+      "world",
+      "Run a scenario's simulator as a DDS participant: it publishes the world's truth each "
+      "control step, waits for every robot's command (one `corral node --camera sim` per "
+      "robot), applies them, and prints the run as `corral simulate` does.");
+  world_app->add_option("SCENARIO", world.file, "Scenario file (one document)")->required();
+  world_app->add_option("--domain", world.domain, "DDS domain id")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  world_app->add_option("--loopback", world.loopback_tag,
+                        "TAG: Cyclone on 127.0.0.1 only, seeing only nodes with this tag");
+  world_app->add_option("--seed", world.seed, "Random seed")->capture_default_str();
+  world_app->add_option("--duration", world.duration, "Override the scenario's duration [s]")
+      ->check(CLI::PositiveNumber);
+  world_app
+      ->add_option("--join-timeout", world.join_timeout,
+                   "Wait this long for every robot's first command [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  world_app
+      ->add_option("--step-timeout", world.step_timeout,
+                   "Wait this long for a robot's command each step; then it stands still [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  world_app->add_flag("--real-time", world.real_time,
+                      "At most one simulated second per second (for people watching)");
+  world_app->add_option("--plot", world.plot, "Trajectories figure, .png or .svg");
+  world_app->add_flag("--json", world.json, "The JSON line of `corral simulate` at the end");
+  world_app->add_flag("--progress", world.progress,
+                      "Progress on stderr even when it is not a terminal");
 
   MonitorCommand monitor;
   CLI::App* monitor_app = app.add_subcommand(
@@ -302,6 +352,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   if (detect_app->parsed()) return RunDetect(detect, out, err);
   if (replay_app->parsed()) return RunReplay(replay, out, err);
   if (node_app->parsed()) return RunNode(node, out, err);
+  if (world_app->parsed()) return RunWorld(world, out, err);
   if (monitor_app->parsed()) return RunMonitor(monitor, out, err);
   if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);
   if (info_app->parsed()) return RunDatasetInfo(dataset, out, err);

@@ -1,28 +1,38 @@
-// `corral node`: one robot on a DDS network. Its camera (for now a recorded
-// dataset played at its own timestamps) goes through its own eyes; its
-// detections are published on corral/observations, its neighbours' are
-// received and checked there, and its own estimator and controller run on
-// both, as the robot would on board; its status (mode, margins, closure) and
-// velocity command go out on corral/status and corral/cmd_vel.
+// `corral node`: one robot on a DDS network. Its camera (a recorded dataset
+// played at its own timestamps, or a camera simulated from the world's truth
+// that `corral world` publishes) goes through its own eyes; its detections
+// are published on corral/observations, its neighbours' are received and
+// checked there, and its own estimator and controller run on both, as the
+// robot would on board; its status (mode, margins, closure) and velocity
+// command go out on corral/status and corral/cmd_vel.
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <deque>
+#include <functional>
+#include <memory>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "corral/apps/commands.h"
 #include "corral/datasets/dataset.h"
+#include "corral/net/liveness.h"
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
 #include "corral/net/status.h"
 #include "corral/net/topics.h"
+#include "corral/net/world_truth.h"
 #include "corral/perception/camchain.h"
 #include "corral/pipeline/eyes.h"
 #include "corral/pipeline/replay.h"
+#include "corral/pipeline/sim_camera.h"
+#include "corral/scene/scenario.h"
 #include "json_writer.h"
 
 namespace corral {
@@ -32,27 +42,188 @@ std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
 using WallClock = std::chrono::system_clock;
+using Steady = std::chrono::steady_clock;
 
 Nanoseconds WallNow() {
   return std::chrono::duration_cast<Nanoseconds>(WallClock::now().time_since_epoch());
 }
 
+double Milliseconds(Steady::duration d) {
+  return std::chrono::duration<double, std::milli>(d).count();
+}
+
+// One camera frame and, when the source knows it, the truth at its stamp.
+struct NodeFrame {
+  Nanoseconds stamp{0};
+  cv::Mat image;
+  std::optional<Pose2> self;    // the robot in the world
+  std::optional<Pose2> object;  // the object in the world
+};
+
+// Where a node's frames come from.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // The next frame into *frame, calling idle() while it waits. False at the
+  // end (with *error empty) or on a failure (*error says why).
+  virtual bool Next(const std::function<void()>& idle, NodeFrame* frame, std::string* error) = 0;
+  // The clock the frames' stamps are on, now.
+  virtual Nanoseconds Now() const = 0;
+};
+
+// A robot's recording, frame k due at start + (stamp_k - stamp_0) / speed,
+// as are the neighbours' frames, whose nodes share the start.
+class DatasetSource : public FrameSource {
+ public:
+  DatasetSource(const Dataset& dataset, int id, Nanoseconds start, double speed)
+      : dataset_(dataset),
+        frames_(dataset.Frames(id)),
+        self_("robot" + std::to_string(id)),
+        t0_(frames_.empty() ? Nanoseconds(0) : frames_.front().stamp),
+        start_(start),
+        speed_(speed) {}
+
+  bool Next(const std::function<void()>& idle, NodeFrame* frame, std::string* error) override {
+    error->clear();
+    if (next_ == frames_.size()) return false;
+    const CameraFrame& f = frames_[next_++];
+    const Nanoseconds due =
+        start_ + Nanoseconds(static_cast<int64_t>((f.stamp - t0_).count() / speed_));
+    while (!g_stop && WallNow() < due) {
+      idle();
+      std::this_thread::sleep_for(
+          std::min<Nanoseconds>(due - WallNow(), std::chrono::milliseconds(5)));
+    }
+    if (g_stop) return false;
+    frame->stamp = f.stamp;
+    frame->image = cv::imread(f.image.string(), cv::IMREAD_COLOR);
+    if (frame->image.empty()) {
+      *error = f.image.string() + ": cannot be read as an image";
+      return false;
+    }
+    frame->self = dataset_.GroundTruthAt(self_, f.stamp);
+    frame->object = dataset_.GroundTruthAt("object", f.stamp);
+    return true;
+  }
+
+  Nanoseconds Now() const override {
+    return t0_ + Nanoseconds(static_cast<int64_t>((WallNow() - start_).count() * speed_));
+  }
+
+ private:
+  const Dataset& dataset_;
+  const std::vector<CameraFrame>& frames_;
+  const std::string self_;
+  const Nanoseconds t0_, start_;
+  const double speed_;
+  size_t next_ = 0;
+};
+
+// The robot's camera rendered from each new WorldTruth the world publishes
+// (one per control step; the world waits for this robot's command before it
+// steps, so simulated time runs as fast as the team computes). Ends when the
+// world says the run is over, or after `timeout` without a new truth.
+class SimSource : public FrameSource {
+ public:
+  SimSource(SimCamera camera, const net::Reader<corral_WorldTruth>& reader, std::vector<int> team,
+            int id, std::chrono::milliseconds timeout)
+      : camera_(std::move(camera)),
+        reader_(reader),
+        team_(std::move(team)),
+        id_(id),
+        timeout_(timeout) {}
+
+  bool Next(const std::function<void()>& idle, NodeFrame* frame, std::string* error) override {
+    error->clear();
+    const auto waiting_since = Steady::now();
+    while (!g_stop && !done_) {
+      std::optional<net::TruthView> newest;
+      reader_.Take([&](const corral_WorldTruth& s, const dds_sample_info_t& info) {
+        if (!info.valid_data) return;
+        std::string why;
+        std::optional<net::TruthView> v = net::ReadTruth(s, team_, &why);
+        if (!v) {
+          ++refused_;
+          return;
+        }
+        if (v->stamp > last_ && (!newest || v->stamp > newest->stamp)) newest = std::move(v);
+      });
+      if (newest) {
+        last_ = newest->stamp;
+        done_ = newest->done;
+        if (done_) return false;
+        const uint64_t seed = static_cast<uint64_t>(newest->stamp.count()) * 31 + id_;
+        if (!camera_.Render(newest->object, newest->robots, seed, &frame->image, error)) {
+          return false;
+        }
+        frame->stamp = newest->stamp;
+        frame->self = newest->robots.at(id_);
+        frame->object = newest->object;
+        return true;
+      }
+      if (Steady::now() - waiting_since > timeout_) {
+        *error = "no new world truth on " +
+                 std::string(net::TopicTraits<corral_WorldTruth>::kName) + " for " +
+                 std::to_string(timeout_.count() / 1000) +
+                 " s (is `corral world` running on this domain?)";
+        return false;
+      }
+      idle();
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return false;
+  }
+
+  Nanoseconds Now() const override { return last_; }
+  int refused() const { return refused_; }
+
+ private:
+  SimCamera camera_;
+  const net::Reader<corral_WorldTruth>& reader_;
+  const std::vector<int> team_;
+  const int id_;
+  const std::chrono::milliseconds timeout_;
+  Nanoseconds last_{-1};
+  bool done_ = false;
+  int refused_ = 0;
+};
+
+bool ParseSize(const std::string& text, int* width, int* height) {
+  char x = 0;
+  std::istringstream in(text);
+  return (in >> *width >> x >> *height) && x == 'x' && in.peek() == EOF && *width > 0 &&
+         *height > 0;
+}
+
 }  // namespace
 
 int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
-  const std::string prefix = "dataset:";
-  if (command.camera.rfind(prefix, 0) != 0) {
+  const std::string dataset_prefix = "dataset:", sim = "sim";
+  const bool simulated = command.camera == sim || command.camera.rfind(sim + ":", 0) == 0;
+  if (!simulated && command.camera.rfind(dataset_prefix, 0) != 0) {
     err << "--camera " << command.camera
-        << ": only dataset:DIR is available yet (sim and v4l2 come with the world and live "
-           "cameras)\n";
+        << ": not dataset:DIR, sim or sim:WIDTHxHEIGHT (v4l2 cameras are not supported yet)\n";
     return kExitRefused;
   }
-  const std::filesystem::path dir = command.camera.substr(prefix.size());
-  std::vector<DatasetProblem> problems;
-  const std::optional<Dataset> dataset = Dataset::Open(dir, &problems);
-  if (!dataset) {
-    for (const DatasetProblem& p : problems) err << p.Message() << "\n";
-    err << dir.string() << ": cannot be opened; `corral dataset check` lists every problem\n";
+  int width = 640, height = 480;
+  if (simulated && command.camera != sim &&
+      !ParseSize(command.camera.substr(sim.size() + 1), &width, &height)) {
+    err << "--camera " << command.camera << ": the size is not WIDTHxHEIGHT, e.g. sim:1024x768\n";
+    return kExitRefused;
+  }
+  std::optional<Dataset> dataset;
+  std::filesystem::path dir;
+  if (!simulated) {
+    dir = command.camera.substr(dataset_prefix.size());
+    std::vector<DatasetProblem> problems;
+    dataset = Dataset::Open(dir, &problems);
+    if (!dataset) {
+      for (const DatasetProblem& p : problems) err << p.Message() << "\n";
+      err << dir.string() << ": cannot be opened; `corral dataset check` lists every problem\n";
+      return kExitRefused;
+    }
+  } else if (!command.team) {
+    err << "--camera sim: needs --team (the team file or the scenario `corral world` runs)\n";
     return kExitRefused;
   }
   const std::filesystem::path team_file = command.team.value_or(dir / "team.yaml");
@@ -63,28 +234,57 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     return kExitRefused;
   }
   const Team& team = *teams[0].team;
-  const std::vector<int> ids = dataset->Robots();
+  std::vector<int> ids;
+  for (const RobotLook& look : team.robots) ids.push_back(look.id);
+  if (dataset) ids = dataset->Robots();
   if (!team.Robot(command.id) || !std::count(ids.begin(), ids.end(), command.id)) {
-    err << "--id " << command.id << ": no such robot in " << team_file.string() << " and "
-        << dir.string() << "\n";
+    err << "--id " << command.id << ": no such robot in " << team_file.string()
+        << (dataset ? " and " + dir.string() : "") << "\n";
     return kExitRefused;
   }
   std::string error;
-  std::vector<NamedCamera> cameras;
-  if (!LoadCamchain(CameraFolder(dir, command.id) / "sensor.yaml", &cameras, &error)) {
-    err << error << "\n";
-    return kExitRefused;
+  std::optional<Camera> camera;
+  std::optional<SimCamera> sim_camera;
+  std::map<int, Eigen::Isometry3d> mounts;  // the others' from the team file when simulated
+  if (dataset) {
+    std::vector<NamedCamera> cameras;
+    if (!LoadCamchain(CameraFolder(dir, command.id) / "sensor.yaml", &cameras, &error)) {
+      err << error << "\n";
+      return kExitRefused;
+    }
+    camera = cameras.front().camera;
+    for (int id : ids) mounts[id] = dataset->Sensor(id).RobotFromCamera();
+  } else {
+    RenderOptions render;
+    render.supersampling = 1;
+    render.noise_sigma = 2.0;
+    render.tag_family = team.object.tags.family;
+    sim_camera = SimCamera::Create(team, command.id, width, height, render, &error);
+    if (!sim_camera) {
+      err << team_file.string() << ": " << error << "\n";
+      return kExitRefused;
+    }
+    camera = sim_camera->camera();
+    mounts[command.id] = sim_camera->robot_from_camera();
   }
-  std::map<int, Eigen::Isometry3d> mounts;
-  for (int id : ids) mounts[id] = dataset->Sensor(id).RobotFromCamera();
   const std::optional<Eyes> eyes =
-      Eyes::Create(cameras.front().camera, mounts.at(command.id), &team, command.id, {}, &error);
+      Eyes::Create(*camera, mounts.at(command.id), &team, command.id, {}, &error);
   if (!eyes) {
     err << error << "\n";
     return kExitRefused;
   }
   TeamEstimator estimator(command.id, MakeTeamModel(team, mounts));
-  ClosureController controller(ObjectModel(team.scene.object));
+  // A scenario's controller settings when the team file is one; dT's period
+  // is the camera's (eq. 14: a frame's estimate stands until the next).
+  ControllerOptions controller_options;
+  if (const auto scenarios = LoadScenarios(team_file);
+      scenarios.size() == 1 && scenarios[0].scenario) {
+    controller_options = scenarios[0].scenario->controller;
+  }
+  if (dataset && dataset->Sensor(command.id).rate_hz > 0) {
+    controller_options.control_period = 1.0 / dataset->Sensor(command.id).rate_hz;
+  }
+  ClosureController controller(ObjectModel(team.scene.object), controller_options);
 
   // The network.
   using namespace corral::net;
@@ -106,7 +306,13 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   auto command_writer =
       command_topic ? Writer<corral_VelocityCommand>::Create(*participant, *command_topic, &error)
                     : std::nullopt;
-  if (!command_writer) {
+  auto truth_topic = command_writer && simulated
+                         ? Topic<corral_WorldTruth>::Create(*participant, &error)
+                         : std::nullopt;
+  auto truth_reader = truth_topic
+                          ? Reader<corral_WorldTruth>::Create(*participant, *truth_topic, &error)
+                          : std::nullopt;
+  if (!command_writer || (simulated && !truth_reader)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
@@ -120,55 +326,89 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       err << "publishing the status: " << error << "\n";
     }
   };
+
+  std::unique_ptr<FrameSource> source;
+  SimSource* sim_source = nullptr;
+  if (dataset) {
+    const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallNow();
+    source = std::make_unique<DatasetSource>(*dataset, command.id, start, command.speed);
+  } else {
+    auto s = std::make_unique<SimSource>(
+        std::move(*sim_camera), *truth_reader, ids, command.id,
+        std::chrono::milliseconds(static_cast<int64_t>(1000 * command.world_timeout)));
+    sim_source = s.get();
+    source = std::move(s);
+  }
   ObservationFilter::Options filter_options;
   filter_options.team = ids;
+  // Simulated time is lockstep: a neighbour may be a control step ahead of
+  // this node's last frame, never more.
+  if (simulated) filter_options.future_tolerance = std::chrono::seconds(1);
   ObservationFilter filter(filter_options);
+  // Neighbours whose node is gone (liveliness lost): they no longer act, so
+  // the team carries on only while closure holds without them.
+  RobotLiveness liveness;
+  std::set<int> lost, ever_lost, controller_lost;
+  // Own observations on their way out: fault injection drops a fraction and
+  // holds the rest back (loss and delay where netem is not available).
+  std::mt19937_64 rng(static_cast<uint64_t>(command.id));
+  std::bernoulli_distribution drop(command.fault_drop);
+  std::deque<std::pair<Steady::time_point, FrameDetections>> outgoing;
+  ObservationsMessage message;
+  int published = 0, injected_drops = 0;
+  uint32_t sent = 0;
+  auto send = [&] {
+    while (!outgoing.empty() && outgoing.front().first <= Steady::now()) {
+      if (!message.Assign(outgoing.front().second, sent++, &error) ||
+          !writer->Write(message.sample(), &error)) {
+        err << "publishing frame " << outgoing.front().second.stamp.count() << ": " << error
+            << "\n";
+      } else {
+        ++published;
+      }
+      outgoing.pop_front();
+    }
+  };
+  auto receive = [&] {
+    send();
+    reader->Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
+      liveness.Observe(s.robot_id, info);
+      if (!info.valid_data || s.robot_id == static_cast<uint32_t>(command.id)) return;
+      if (std::optional<FrameDetections> f = filter.Accept(s, source->Now())) {
+        lost.erase(f->observer);  // a restarted node is back
+        estimator.Add(*f);
+      }
+    });
+    for (uint32_t id : liveness.Poll(reader->get())) {
+      if (static_cast<int>(id) == command.id) continue;
+      lost.insert(static_cast<int>(id));
+      ever_lost.insert(static_cast<int>(id));
+    }
+  };
 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  // Dataset time runs at `speed` from the start instant: frame k is due at
-  // start + (stamp_k - stamp_0) / speed, and so are the neighbours' frames,
-  // whose nodes share the start.
-  const std::vector<CameraFrame>& frames = dataset->Frames(command.id);
-  const Nanoseconds t0 = frames.empty() ? Nanoseconds(0) : frames.front().stamp;
-  const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallNow();
-  auto data_now = [&] {
-    return t0 + Nanoseconds(static_cast<int64_t>((WallNow() - start).count() * command.speed));
-  };
-  auto receive = [&] {
-    reader->Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
-      if (!info.valid_data || s.robot_id == static_cast<uint32_t>(command.id)) return;
-      if (std::optional<FrameDetections> f = filter.Accept(s, data_now())) estimator.Add(*f);
-    });
-  };
   std::set<int> heard;
-  std::vector<double> object_cm, object_deg;
-  std::map<Mode, int> modes;
-  int frames_done = 0, object_frames = 0, published = 0, caged = 0;
+  std::vector<double> object_cm, object_deg, latency_ms;
+  std::map<std::string, int> modes;
+  int frames_done = 0, object_frames = 0, caged = 0;
   std::optional<Vec2> goal;
-  ObservationsMessage message;
-  const auto started = std::chrono::steady_clock::now();
-  for (const CameraFrame& f : frames) {
-    const Nanoseconds due =
-        start + Nanoseconds(static_cast<int64_t>((f.stamp - t0).count() / command.speed));
-    while (!g_stop && WallNow() < due) {
-      receive();
-      std::this_thread::sleep_for(
-          std::min<Nanoseconds>(due - WallNow(), std::chrono::milliseconds(5)));
-    }
-    if (g_stop) break;
-    const cv::Mat image = cv::imread(f.image.string(), cv::IMREAD_COLOR);
+  NodeFrame f;
+  std::string source_error;
+  const auto started = Steady::now();
+  while (source->Next(receive, &f, &source_error)) {
+    const auto captured = Steady::now();
     FrameDetections own;
-    if (image.empty() || !eyes->See(image, f.stamp, &own, &error)) {
-      err << f.image.string() << ": " << (image.empty() ? "cannot be read as an image" : error)
-          << "\n";
+    if (!eyes->See(f.image, f.stamp, &own, &error)) {
+      err << "frame " << f.stamp.count() << ": " << error << "\n";
       return kExitFailure;
     }
-    if (!message.Assign(own, static_cast<uint32_t>(frames_done), &error) ||
-        !writer->Write(message.sample(), &error)) {
-      err << "publishing " << f.image.string() << ": " << error << "\n";
+    if (drop(rng)) {
+      ++injected_drops;
     } else {
-      ++published;
+      outgoing.emplace_back(
+          captured + std::chrono::microseconds(static_cast<int64_t>(1000 * command.fault_delay_ms)),
+          own);
     }
     receive();
     estimator.Add(own);
@@ -176,35 +416,47 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     for (const NeighbourEstimate& n : estimate.neighbours) heard.insert(n.estimate.robot.id);
     if (std::optional<Vec2> g = GoalInRobotFrame(own, mounts.at(command.id))) goal = g;
     ++frames_done;
-    if (!estimate.object) {
-      report(f.stamp, static_cast<uint32_t>(frames_done), nullptr);
-      continue;
+    std::optional<ControllerOutput> u;
+    if (estimate.object) {
+      ControllerInput in;
+      in.now = f.stamp;
+      in.self.robot = {command.id, Pose2(), estimator.model().robots.at(command.id).footprint};
+      in.self.stamp = f.stamp;
+      for (const RobotEstimate& other : estimate.Others()) {
+        if (!lost.count(other.robot.id)) in.others.push_back(other);
+      }
+      in.object = *estimate.object;
+      in.goal = goal.value_or(in.object.position);
+      if (lost != controller_lost) {
+        // The team changed: back to Enclose, whose ring check (Figure 8)
+        // decides afresh whether the robots left still cage the object.
+        controller = ClosureController(ObjectModel(team.scene.object), controller_options);
+        controller_lost = lost;
+      }
+      u = controller.Step(in);
+      if (!lost.empty() && !u->closure_achieved) u.reset();  // stop: the cage needs the lost
     }
-    ControllerInput in;
-    in.now = f.stamp;
-    in.self.robot = {command.id, Pose2(), estimator.model().robots.at(command.id).footprint};
-    in.self.stamp = f.stamp;
-    in.others = estimate.Others();
-    in.object = *estimate.object;
-    in.goal = goal.value_or(in.object.position);
-    const ControllerOutput u = controller.Step(in);
-    report(f.stamp, static_cast<uint32_t>(frames_done), &u);
-    ++modes[u.mode];
-    caged += u.closure_achieved;
-    if (!estimate.object_fresh) continue;
+    report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr);
+    latency_ms.push_back(Milliseconds(Steady::now() - captured));
+    ++modes[u ? ToString(u->mode) : "Stopped"];
+    caged += u && u->closure_achieved;
+    if (!estimate.object || !estimate.object_fresh) continue;
     ++object_frames;
-    const auto self = dataset->GroundTruthAt("robot" + std::to_string(command.id), f.stamp);
-    const auto object = dataset->GroundTruthAt("object", f.stamp);
-    if (self && object) {
-      const Pose2 t = self->Inverse() * *object;
+    if (f.self && f.object) {
+      const Pose2 t = f.self->Inverse() * *f.object;
       object_cm.push_back(100 * (estimate.object->position - t.t).norm());
       object_deg.push_back(std::abs(WrapAngle(estimate.object->theta - t.theta)) * 180 /
                            std::numbers::pi);
     }
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  while (!outgoing.empty() && !g_stop) {
+    receive();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  if (!source_error.empty()) err << "robot " << command.id << ": " << source_error << "\n";
+  const double seconds = std::chrono::duration<double>(Steady::now() - started).count();
   const Percentiles cm = ComputePercentiles(object_cm), deg = ComputePercentiles(object_deg);
+  const Percentiles latency = ComputePercentiles(latency_ms);
   if (command.json) {
     JsonWriter j;
     j.BeginObject().Key("robot").Int(command.id).Key("frames").Int(frames_done);
@@ -213,6 +465,14 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         .Key("received")
         .Int(static_cast<long long>(filter.accepted()));
     j.Key("dropped").Int(static_cast<long long>(filter.dropped().Total()));
+    j.Key("dropped_by").BeginObject();
+    for (int r = 0; r < kNumDropReasons; ++r) {
+      if (const uint64_t n = filter.dropped().by_reason[r]) {
+        j.Key(ToString(static_cast<DropReason>(r))).Int(static_cast<long long>(n));
+      }
+    }
+    j.EndObject();
+    if (sim_source) j.Key("truth_refused").Int(sim_source->refused());
     j.Key("neighbours").BeginArray();
     for (int id : heard) j.Int(id);
     j.EndArray().Key("object_frames").Int(object_frames).Key("caged_frames").Int(caged);
@@ -220,8 +480,14 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     j.Key("p95").Number(cm.p95).EndObject();
     j.Key("object_orientation_err_deg").BeginObject().Key("median").Number(deg.median);
     j.Key("p95").Number(deg.p95).EndObject();
+    j.Key("frame_to_command_ms").BeginObject().Key("median").Number(latency.median);
+    j.Key("p95").Number(latency.p95).EndObject();
+    j.Key("lost").BeginArray();
+    for (int id : ever_lost) j.Int(id);
+    j.EndArray();
+    if (command.fault_drop > 0) j.Key("injected_drops").Int(injected_drops);
     j.Key("modes").BeginObject();
-    for (const auto& [mode, n] : modes) j.Key(ToString(mode)).Int(n);
+    for (const auto& [mode, n] : modes) j.Key(mode).Int(n);
     j.EndObject().Key("stopped").Bool(g_stop.load()).Key("seconds").Number(seconds).EndObject();
     out << j.str() << "\n";
   } else {
@@ -229,9 +495,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         << " published, " << filter.accepted() << " received (" << filter.dropped().BriefReport()
         << "), heard " << heard.size() << " neighbour(s), object in " << object_frames
         << " frames (median error " << cm.median << " cm, " << deg.median << " deg), closure in "
-        << caged << (g_stop ? ", stopped by a signal" : "") << "\n";
+        << caged << ", frame to command " << latency.median << " ms median"
+        << (g_stop ? ", stopped by a signal" : "") << "\n";
   }
-  return kExitOk;
+  return source_error.empty() ? kExitOk : kExitFailure;
 }
 
 }  // namespace corral

@@ -4,10 +4,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 
 #include "corral/apps/commands.h"
 #include "corral/calib/extrinsics.h"
 #include "corral/datasets/dataset.h"
+#include "corral/pipeline/sim_camera.h"
 #include "corral/scene/scenario.h"
 #include "corral/sim/renderer.h"
 #include "corral/sim/world.h"
@@ -37,36 +39,6 @@ CameraSensor SensorFor(const Camera& camera, const RobotLook& look, double rate_
   s.rate_hz = rate_hz;
   s.T_BS = RowMajor(DownLookingMount(look.camera_height, look.camera_yaw));
   return s;
-}
-
-RenderWorld WorldAt(const Team& team, const RenderFloor& floor, const Frame& f) {
-  RenderWorld w;
-  w.floor = floor;
-  RenderObject& o = w.object.emplace();
-  o.polygon = *team.scene.object.polygon();
-  o.world_from_object = f.object;
-  o.height = team.object.height;
-  o.colour = team.object.colour;
-  o.tag_ids = team.object.tags.ids;
-  o.tag_size = team.object.tags.size;
-  o.tag_margin = team.object.tags.margin;
-  for (size_t i = 0; i < team.scene.robots.size(); ++i) {
-    const RobotLook& look = team.robots[i];
-    RenderRobot r;
-    r.id = look.id;
-    r.world_from_robot = f.robots[i];
-    r.footprint = team.scene.robots[i].footprint;
-    r.height = look.height;
-    r.collar_z0 = look.collar.z0;
-    r.collar_z1 = look.collar.z1;
-    r.collar = look.collar.colour;
-    r.robot_from_camera = DownLookingMount(look.camera_height, look.camera_yaw);
-    w.robots.push_back(r);
-  }
-  if (team.scene.goal) {
-    w.goal = RenderGoal{*team.scene.goal, team.goal_marker.radius, team.goal_marker.colour};
-  }
-  return w;
 }
 
 std::string Number(double v) {
@@ -144,7 +116,9 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
     // Control steps accumulate float rounding (4.0999999999 s); a camera
     // stamps to the microsecond.
     const Nanoseconds stamp(std::llround(f.t * 1e6) * 1000);
-    const RenderWorld world = WorldAt(team, floor, f);
+    std::map<int, Pose2> robots;
+    for (size_t i = 0; i < team.robots.size(); ++i) robots[team.robots[i].id] = f.robots[i];
+    const RenderWorld world = TeamRenderWorld(team, floor, f.object, robots);
     if (!renderer.WorldValid(world, &error)) {
       err << command.file.string() << ": cannot be rendered: " << error << "\n";
       return kExitRefused;

@@ -39,7 +39,9 @@ std::string Seconds(double t) {
   return buf;
 }
 
-void PrintRun(const SimResult& r, std::ostream& out) {
+}  // namespace
+
+void PrintSimulation(const SimResult& r, std::ostream& out) {
   char margin[32];
   std::snprintf(margin, sizeof(margin), "%.4f m", r.min_margin);
   out << r.name << " (seed " << r.seed
@@ -59,6 +61,8 @@ void PrintRun(const SimResult& r, std::ostream& out) {
     out << line;
   }
 }
+
+namespace {
 
 void PrintTrials(const TrialsSummary& s, std::ostream& out) {
   char line[256];
@@ -179,7 +183,7 @@ int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream&
       if (command.json) {
         out << SimulationJson(first) << "\n";
       } else {
-        PrintRun(first, out);
+        PrintSimulation(first, out);
       }
     } else {
       const TrialsSummary summary = Summarize(results, command.seed);

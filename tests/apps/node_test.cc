@@ -2,11 +2,6 @@
 // shipped sample, on Cyclone DDS bound to loopback with a domain id and tag
 // of this test's own, sharing observations, watched by `corral monitor`; a
 // node stopped by SIGTERM; and bad arguments. Every child is killed if the test fails or overruns.
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
@@ -16,10 +11,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "child_process.h"
 #include "command_test.h"
 #include "corral/net/loopback.h"
-
-extern char** environ;
 
 namespace corral {
 namespace {
@@ -27,60 +21,10 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
+using testing::ChildProcess;
+using testing::LastJsonLine;
 
 const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
-
-// A child `corral SUBCOMMAND ...` with stdout in a file; killed when destroyed.
-class NodeProcess {
- public:
-  NodeProcess(const std::vector<std::string>& args, const fs::path& out,
-              const std::string& subcommand = "node") {
-    std::vector<std::string> all = {CORRAL_BINARY, subcommand};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& a : all) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ) != 0) pid_ = -1;
-    posix_spawn_file_actions_destroy(&actions);
-  }
-  ~NodeProcess() {
-    if (pid_ > 0 && !exited_) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  bool started() const { return pid_ > 0; }
-  void Signal(int sig) const { ::kill(pid_, sig); }
-  // The exit status, or -1 when it has not exited by the deadline.
-  int WaitUntil(Clock::time_point deadline) {
-    while (Clock::now() < deadline) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        exited_ = true;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-  bool exited_ = false;
-};
-
-YAML::Node Summary(const fs::path& out) {
-  std::ifstream in(out);
-  std::string line, last;
-  while (std::getline(in, line)) {
-    if (!line.empty()) last = line;
-  }
-  return last.empty() ? YAML::Node() : YAML::Load(last);
-}
 
 using NodeTest = testing::CommandTest;
 
@@ -94,12 +38,12 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
                           .count();
   const std::string start = std::to_string(now_ns + 2'500'000'000);
   // A monitor that outlives the nodes (2.5 s + 5 s), so it also sees them go.
-  NodeProcess monitor({"--domain", domain, "--loopback", tag, "--duration", "10", "--json"},
-                      root_ / "monitor.out", "monitor");
+  ChildProcess monitor({"--domain", domain, "--loopback", tag, "--duration", "10", "--json"},
+                       root_ / "monitor.out", "monitor");
   ASSERT_TRUE(monitor.started());
-  std::vector<std::unique_ptr<NodeProcess>> nodes;
+  std::vector<std::unique_ptr<ChildProcess>> nodes;
   for (int id = 1; id <= 3; ++id) {
-    nodes.push_back(std::make_unique<NodeProcess>(
+    nodes.push_back(std::make_unique<ChildProcess>(
         std::vector<std::string>{"--id", std::to_string(id), "--camera",
                                  "dataset:" + kSample.string(), "--domain", domain, "--loopback",
                                  tag, "--start-ns", start, "--speed", "2", "--json"},
@@ -110,7 +54,7 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
   for (int id = 1; id <= 3; ++id) {
     SCOPED_TRACE("robot " + std::to_string(id));
     ASSERT_EQ(nodes[id - 1]->WaitUntil(deadline), 0);
-    const YAML::Node s = Summary(root_ / ("node" + std::to_string(id) + ".out"));
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
     ASSERT_TRUE(s["robot"]);
     EXPECT_EQ(s["frames"].as<int>(), 100);
     EXPECT_EQ(s["published"].as<int>(), 100);
@@ -124,6 +68,7 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
     EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
     EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
     EXPECT_GT(s["caged_frames"].as<int>(), 50);
+    EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), 50);
     EXPECT_FALSE(s["stopped"].as<bool>());
   }
   ASSERT_EQ(monitor.WaitUntil(deadline), 0);
@@ -136,15 +81,17 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
     ++robots;
     EXPECT_GE(m["observations"].as<int>(), 90);
     EXPECT_GE(m["statuses"].as<int>(), 90);
-    EXPECT_EQ(m["mode"].as<std::string>(), "GoToGoal");  // the sample ends carrying the object
-    EXPECT_TRUE(m["lost"].as<bool>());                   // the nodes ended before the monitor
+    // The sample ends carrying the object; a node whose neighbour ended
+    // first has stopped for it.
+    EXPECT_THAT(m["mode"].as<std::string>(), ::testing::AnyOf("GoToGoal", "Stopped"));
+    EXPECT_TRUE(m["lost"].as<bool>());  // the nodes ended before the monitor
   }
   EXPECT_EQ(robots, 3);
 }
 
 TEST_F(NodeTest, SigtermStopsCleanlyWithASummary) {
   const fs::path out = root_ / "node.out";
-  NodeProcess node(
+  ChildProcess node(
       {"--id", "2", "--camera", "dataset:" + kSample.string(), "--domain",
        std::to_string(net::TestDomainId(82)), "--loopback", net::TestTag(82), "--json"},
       out);
@@ -152,16 +99,47 @@ TEST_F(NodeTest, SigtermStopsCleanlyWithASummary) {
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   node.Signal(SIGTERM);
   ASSERT_EQ(node.WaitUntil(Clock::now() + std::chrono::seconds(10)), 0);
-  const YAML::Node s = Summary(out);
+  const YAML::Node s = LastJsonLine(out);
   ASSERT_TRUE(s["stopped"]);
   EXPECT_TRUE(s["stopped"].as<bool>());
   EXPECT_GT(s["frames"].as<int>(), 5);
   EXPECT_LT(s["frames"].as<int>(), 100);
 }
 
+TEST_F(NodeTest, MalformedSamplesFromAnotherProcessAreCountedAndNeverUsed) {
+  const std::string domain = std::to_string(net::TestDomainId(83));
+  const std::string tag = net::TestTag(83);
+  // Robot 2's name on samples a receiver must refuse, 50 a second.
+  ChildProcess peer(testing::Program{CORRAL_NET_PEER},
+                    {"--domain", domain, "--tag", tag, "--robot", "2", "--mode", "malformed",
+                     "--timeout-ms", "9000"},
+                    root_ / "peer.out");
+  ASSERT_TRUE(peer.started());
+  ChildProcess node({"--id", "1", "--camera", "dataset:" + kSample.string(), "--domain", domain,
+                     "--loopback", tag, "--speed", "2", "--json"},
+                    root_ / "node.out");
+  ASSERT_TRUE(node.started());
+  ASSERT_EQ(node.WaitUntil(Clock::now() + std::chrono::seconds(40)), 0);
+  const YAML::Node s = LastJsonLine(root_ / "node.out");
+  ASSERT_TRUE(s["robot"]);
+  EXPECT_EQ(s["received"].as<int>(), 0);
+  // Of ~250 samples in 5 s less discovery, each kind in turn.
+  for (const char* reason : {"non_finite", "unknown_robot", "future_stamp"}) {
+    ASSERT_TRUE(s["dropped_by"][reason]) << reason;
+    EXPECT_GE(s["dropped_by"][reason].as<int>(), 20) << reason;
+  }
+  EXPECT_EQ(s["dropped"].as<int>(), s["dropped_by"]["non_finite"].as<int>() +
+                                        s["dropped_by"]["unknown_robot"].as<int>() +
+                                        s["dropped_by"]["future_stamp"].as<int>());
+  // Its own camera alone, untouched by them.
+  EXPECT_GE(s["object_frames"].as<int>(), 90);
+  EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
+  EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
+}
+
 TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "v4l2:/dev/video0"}), kExitRefused);
-  EXPECT_THAT(err_.str(), HasSubstr("only dataset:DIR"));
+  EXPECT_THAT(err_.str(), HasSubstr("not dataset:DIR, sim"));
   EXPECT_EQ(Run({"node", "--id", "9", "--camera", "dataset:" + kSample.string()}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("--id 9"));
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "dataset:" + (root_ / "none").string()}),

@@ -1,14 +1,18 @@
 // The other process of multiprocess_test: joins a loopback domain as robot R
 // and either echoes every valid observation it receives as its own (mode
-// echo) or publishes random frames at 50 Hz (mode publish), until --count
-// echoes or --timeout-ms, whichever comes first. Exit 0 on success, 1 on error
+// echo), publishes random frames at 50 Hz (mode publish), or publishes at
+// 50 Hz samples a receiver must refuse, in turn a NaN bearing, an observer
+// outside the team (robot 99) and a stamp an hour ahead (mode malformed),
+// until --count echoes or --timeout-ms, whichever comes first. Exit 0 on success, 1 on error
 // (message on stderr), 2 on bad arguments.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
@@ -49,7 +53,7 @@ bool Parse(int argc, char** argv, Args* args) {
       return false;
   }
   return args->domain > 0 && args->robot > 0 && args->timeout_ms > 0 &&
-         (args->mode == "echo" || args->mode == "publish");
+         (args->mode == "echo" || args->mode == "publish" || args->mode == "malformed");
 }
 
 int Fail(const std::string& message) {
@@ -65,7 +69,7 @@ int main(int argc, char** argv) {
   Args args;
   if (!Parse(argc, argv, &args)) {
     std::fprintf(stderr,
-                 "usage: net_peer --domain D --tag T [--robot R] [--mode echo|publish] "
+                 "usage: net_peer --domain D --tag T [--robot R] [--mode echo|publish|malformed] "
                  "[--count N] [--timeout-ms MS]\n");
     return 2;
   }
@@ -98,6 +102,33 @@ int main(int argc, char** argv) {
           corral::net::testing::RandomFrame(seq, args.robot, {args.robot});
       if (!message.Assign(frame, seq++, &error) || !writer->Write(message.sample(), &error))
         return Fail(error);
+      std::this_thread::sleep_for(milliseconds(20));
+      continue;
+    }
+    if (args.mode == "malformed") {
+      const FrameDetections frame =
+          corral::net::testing::RandomFrame(seq, args.robot, {args.robot});
+      if (!message.Assign(frame, seq, &error)) return Fail(error);
+      corral_Observations s = message.sample();
+      std::vector<corral_Detection> detections(s.detections._buffer,
+                                               s.detections._buffer + s.detections._length);
+      std::vector<corral_Bearing> bearings(
+          detections[0].bearings._buffer,
+          detections[0].bearings._buffer + detections[0].bearings._length);
+      switch (seq++ % 3) {
+        case 0:  // the frame's first tag, its first corner's bearing NaN
+          bearings[0].x = std::nan("");
+          detections[0].bearings._buffer = bearings.data();
+          s.detections._buffer = detections.data();
+          break;
+        case 1:
+          s.robot_id = s.header.robot_id = 99;
+          break;
+        default:
+          s.header.stamp_ns += 3'600'000'000'000;
+          break;
+      }
+      if (!writer->Write(s, &error)) return Fail(error);
       std::this_thread::sleep_for(milliseconds(20));
       continue;
     }

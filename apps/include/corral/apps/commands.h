@@ -132,22 +132,54 @@ struct ReplayCommand {
 int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err);
 
 struct NodeCommand {
-  int id = 0;                                 // the robot
-  std::string camera;                         // dataset:DIR (sim and v4l2 to come)
-  std::optional<std::filesystem::path> team;  // default DIR/team.yaml
+  int id = 0;  // the robot
+  // dataset:DIR, or sim / sim:WIDTHxHEIGHT (default 640x480): rendered from
+  // `corral world`'s truth (v4l2 to come).
+  std::string camera;
+  std::optional<std::filesystem::path> team;  // default DIR/team.yaml; required with sim
   uint32_t domain = 0;                        // DDS domain id
   // Cyclone configured for this machine alone (127.0.0.1, no multicast),
   // discovering only participants with the same tag; absent: CYCLONEDDS_URI.
   std::optional<std::string> loopback_tag;
   std::optional<int64_t> start_ns;  // wall-clock start (Unix epoch) shared by a team's nodes
   double speed = 1.0;               // dataset seconds per wall-clock second
+  double world_timeout = 30.0;      // sim: stop after this long without a new world truth [s]
+  // Fault injection for tests where netem is not available: this fraction of
+  // the robot's own observations is never sent, the rest held back this long.
+  double fault_drop = 0.0;
+  double fault_delay_ms = 0.0;
   bool json = false;
 };
 
 // `corral node`: one robot's camera, perception, shared observations,
-// estimator and controller on a DDS network, until its recording ends or
-// SIGINT/SIGTERM (then a summary line, exit 0).
+// estimator and controller on a DDS network, until its recording ends, the
+// world's run ends or SIGINT/SIGTERM (then a summary line, exit 0);
+// kExitFailure when the camera fails (a frame unreadable, the world silent).
 int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err);
+
+struct WorldCommand {
+  std::filesystem::path file;               // a scenario file (DESIGN.md §5), one document
+  uint32_t domain = 0;                      // DDS domain id
+  std::optional<std::string> loopback_tag;  // as NodeCommand's
+  uint64_t seed = 1;
+  std::optional<double> duration;  // overrides the scenario's [s]
+  double join_timeout = 60.0;      // for every robot's first command [s]
+  // For a robot's command in each control step [s]: one that misses it
+  // stands still for that step (and a robot whose node is lost, at once).
+  double step_timeout = 2.0;
+  bool real_time = false;  // at most one simulated second per second (for people watching)
+  std::optional<std::filesystem::path> plot;  // trajectories, .png or .svg
+  bool json = false;
+  bool progress = false;  // progress on stderr even when it is not a terminal
+};
+
+// `corral world`: the simulator as a DDS participant. Each control step it
+// publishes WorldTruth, waits for every robot's status and command of that
+// stamp (nodes with --camera sim render their own camera from the truth),
+// applies the commands and steps the physics; at the end it publishes
+// done and prints SimulationJson (or PrintSimulation) of the run, judged by
+// the oracle on the truth. kExitFailure when a robot never joined.
+int RunWorld(const WorldCommand& command, std::ostream& out, std::ostream& err);
 
 struct MonitorCommand {
   uint32_t domain = 0;
@@ -190,6 +222,8 @@ int RunDatasetInfo(const DatasetCommand& command, std::ostream& out, std::ostrea
 // "model", "modes": {"Enclose", "MaintainClosure", "GoToGoal"}, "switches"}],
 // "steps_per_s"}; times in seconds (null when not reached), margins in metres.
 std::string SimulationJson(const SimResult& result);
+// The same as a few lines for a person: outcome, closure, modes per robot.
+void PrintSimulation(const SimResult& result, std::ostream& out);
 // The line of several trials: {"name", "trials", "first_seed", "successes",
 // "success_rate", "time_to_goal": {"mean", "max"}, "closure_lost_steps":
 // {"worst", "trials"}, "escapes", "min_margin", "robots" (mean shares, mean

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -85,6 +86,12 @@ class Writer {
       return false;
     }
     return true;
+  }
+
+  // Waits until every matched reliable reader acknowledged every sample
+  // written; false on timeout or error.
+  bool WaitForAcks(std::chrono::nanoseconds timeout) const {
+    return dds_wait_for_acks(entity_.get(), timeout.count()) == DDS_RETCODE_OK;
   }
 
   // Readers currently matched (discovered, QoS-compatible); -1 on error.

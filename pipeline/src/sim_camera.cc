@@ -1,0 +1,80 @@
+// The team's world for the renderer, and one robot's simulated camera.
+#include "corral/pipeline/sim_camera.h"
+
+#include "corral/calib/extrinsics.h"
+
+namespace corral {
+
+RenderWorld TeamRenderWorld(const Team& team, const RenderFloor& floor, const Pose2& object,
+                            const std::map<int, Pose2>& robots) {
+  RenderWorld w;
+  w.floor = floor;
+  RenderObject& o = w.object.emplace();
+  o.polygon = *team.scene.object.polygon();
+  o.world_from_object = object;
+  o.height = team.object.height;
+  o.colour = team.object.colour;
+  o.tag_ids = team.object.tags.ids;
+  o.tag_size = team.object.tags.size;
+  o.tag_margin = team.object.tags.margin;
+  for (size_t i = 0; i < team.scene.robots.size(); ++i) {
+    const RobotLook& look = team.robots[i];
+    const auto pose = robots.find(look.id);
+    if (pose == robots.end()) continue;
+    RenderRobot r;
+    r.id = look.id;
+    r.world_from_robot = pose->second;
+    r.footprint = team.scene.robots[i].footprint;
+    r.height = look.height;
+    r.collar_z0 = look.collar.z0;
+    r.collar_z1 = look.collar.z1;
+    r.collar = look.collar.colour;
+    r.robot_from_camera = DownLookingMount(look.camera_height, look.camera_yaw);
+    w.robots.push_back(r);
+  }
+  if (team.scene.goal) {
+    w.goal = RenderGoal{*team.scene.goal, team.goal_marker.radius, team.goal_marker.colour};
+  }
+  return w;
+}
+
+std::optional<SimCamera> SimCamera::Create(const Team& team, int id, int width, int height,
+                                           const RenderOptions& options, std::string* error) {
+  const RobotLook* look = team.Robot(id);
+  if (!look) {
+    *error = "robot " + std::to_string(id) + ": not in the team";
+    return std::nullopt;
+  }
+  if (!team.scene.object.polygon()) {
+    *error = "object: a simulated camera needs a polygonal object (tags on faces)";
+    return std::nullopt;
+  }
+  if (width < 16 || height < 16) {
+    *error = "camera size " + std::to_string(width) + "x" + std::to_string(height) +
+             ": at least 16x16 px";
+    return std::nullopt;
+  }
+  std::string why;
+  if (!options.IsValid(&why)) {
+    *error = "render options: " + why;
+    return std::nullopt;
+  }
+  Camera camera = DownLookingOmniCamera(width, height);
+  Renderer renderer(MakeRenderCamera(camera), options);
+  return SimCamera(team, id, std::move(camera),
+                   DownLookingMount(look->camera_height, look->camera_yaw), std::move(renderer));
+}
+
+bool SimCamera::Render(const Pose2& object, const std::map<int, Pose2>& robots, uint64_t noise_seed,
+                       cv::Mat* image, std::string* error) const {
+  if (!robots.count(id_)) {
+    *error = "robot " + std::to_string(id_) + ": no pose to render its camera from";
+    return false;
+  }
+  const RenderWorld world = TeamRenderWorld(team_, RenderFloor{}, object, robots);
+  if (!renderer_.WorldValid(world, error)) return false;
+  *image = renderer_.RenderRobotView(world, id_, noise_seed).image;
+  return true;
+}
+
+}  // namespace corral

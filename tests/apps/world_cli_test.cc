@@ -1,0 +1,176 @@
+// `corral world` and `corral node --camera sim` closing the loop over Cyclone
+// DDS on loopback (a domain id and tag of each test's own): three robot
+// nodes, each seeing only the camera it renders from the world's truth, carry
+// the object to the goal, judged by the oracle on the truth; with 20% of the
+// observations lost and the rest 100 ms late; with a node killed (its
+// neighbours stop) and restarted (the team carries on). Every child is
+// killed if the test fails or overruns.
+#include <signal.h>
+
+#include <chrono>
+#include <memory>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "child_process.h"
+#include "command_test.h"
+#include "corral/net/loopback.h"
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::ChildProcess;
+using testing::Clock;
+using ::testing::HasSubstr;
+using testing::LastJsonLine;
+
+const fs::path kScenario =
+    fs::path(CORRAL_SOURCE_DIR) / "tests" / "apps" / "data" / "world_triangle.yaml";
+
+class WorldTest : public testing::CommandTest {
+ protected:
+  // A world on its own domain and tag; nodes join with Node().
+  void StartWorld(int salt, const std::vector<std::string>& extra = {}) {
+    domain_ = std::to_string(net::TestDomainId(salt));
+    tag_ = net::TestTag(salt);
+    std::vector<std::string> args = {kScenario.string(), "--domain", domain_,
+                                     "--loopback",       tag_,       "--json"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    world_ =
+        std::make_unique<ChildProcess>(args, root_ / "world.out", "world", root_ / "world.err");
+    ASSERT_TRUE(world_->started());
+  }
+  ChildProcess& Node(int id, const std::string& name, const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args = {
+        "--id",  std::to_string(id), "--camera", "sim",   "--team", kScenario.string(), "--domain",
+        domain_, "--loopback",       tag_,       "--json"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    nodes_.push_back(std::make_unique<ChildProcess>(args, root_ / (name + ".out"), "node",
+                                                    root_ / (name + ".err")));
+    EXPECT_TRUE(nodes_.back()->started());
+    return *nodes_.back();
+  }
+  // The world's summary once it exits by the deadline (and every node after it).
+  YAML::Node WorldResult(std::chrono::seconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    EXPECT_EQ(world_->WaitUntil(deadline), 0);
+    for (auto& node : nodes_) node->WaitUntil(deadline + std::chrono::seconds(5));
+    return LastJsonLine(root_ / "world.out");
+  }
+
+  std::string domain_, tag_;
+  std::unique_ptr<ChildProcess> world_;
+  std::vector<std::unique_ptr<ChildProcess>> nodes_;
+};
+
+// The world reached the goal with no step of claimed but broken closure.
+void ExpectCarriedToTheGoal(const YAML::Node& w) {
+  ASSERT_TRUE(w["success"]) << "no world summary";
+  EXPECT_TRUE(w["success"].as<bool>());
+  EXPECT_EQ(w["closure_lost_steps"].as<int>(), 0);
+  EXPECT_FALSE(w["escaped"].as<bool>());
+  EXPECT_TRUE(w["closure_achieved"].as<bool>());
+}
+
+TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoal) {
+  StartWorld(91);
+  for (int id = 1; id <= 3; ++id) Node(id, "node" + std::to_string(id));
+  const YAML::Node w = WorldResult(std::chrono::seconds(150));
+  ExpectCarriedToTheGoal(w);
+  EXPECT_LT(w["time_to_goal"].as<double>(), 20.0);
+  const int steps = static_cast<int>(std::lround(w["time"].as<double>() * 10));
+  for (int id = 1; id <= 3; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    EXPECT_EQ(nodes_[id - 1]->WaitUntil(Clock::now() + std::chrono::seconds(5)), 0);
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    EXPECT_NEAR(s["frames"].as<int>(), steps, 2);  // one per control step
+    EXPECT_EQ(s["dropped"].as<int>(), 0);
+    EXPECT_EQ(s["truth_refused"].as<int>(), 0);
+    EXPECT_EQ(s["neighbours"].size(), 2u);
+    EXPECT_EQ(s["lost"].size(), 0u);
+    EXPECT_GE(s["received"].as<int>(), 2 * s["frames"].as<int>() - 10);
+    EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
+    EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
+    EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), steps / 2);
+  }
+}
+
+TEST_F(WorldTest, LostAndLateObservationsSlowTheTeamButClosureHolds) {
+  StartWorld(92);
+  for (int id = 1; id <= 3; ++id) {
+    Node(id, "node" + std::to_string(id), {"--fault-drop", "0.2", "--fault-delay", "100"});
+  }
+  const YAML::Node w = WorldResult(std::chrono::seconds(150));
+  ExpectCarriedToTheGoal(w);
+  for (int id = 1; id <= 3; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    const int frames = s["frames"].as<int>();
+    // About a fifth never sent (binomial: 5 sigma either side at ~130 frames).
+    EXPECT_NEAR(s["injected_drops"].as<double>(), 0.2 * frames, 5 * std::sqrt(0.16 * frames));
+    EXPECT_EQ(s["published"].as<int>() + s["injected_drops"].as<int>(), frames);
+    EXPECT_EQ(s["dropped"].as<int>(), 0);
+    EXPECT_EQ(s["neighbours"].size(), 2u);
+  }
+}
+
+TEST_F(WorldTest, AKilledNodeStopsItsNeighboursAndARestartedOneRejoins) {
+  StartWorld(93);
+  Node(1, "node1");
+  Node(2, "node2");
+  ChildProcess& third = Node(3, "node3");
+  // Past closure (about 1.2 s simulated) and carrying: wait for GoToGoal.
+  std::this_thread::sleep_for(std::chrono::seconds(8));
+  third.Signal(SIGKILL);
+  EXPECT_EQ(third.WaitUntil(Clock::now() + std::chrono::seconds(5)), 128 + SIGKILL);
+  std::this_thread::sleep_for(std::chrono::seconds(4));  // the lease (1 s), then stopped
+  Node(3, "node3b");
+  const YAML::Node w = WorldResult(std::chrono::seconds(180));
+  ExpectCarriedToTheGoal(w);
+  for (int id = 1; id <= 2; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    ASSERT_EQ(s["lost"].size(), 1u);
+    EXPECT_EQ(s["lost"][0].as<int>(), 3);
+    ASSERT_TRUE(s["modes"]["Stopped"]) << "never stopped for the lost robot";
+    EXPECT_GE(s["modes"]["Stopped"].as<int>(), 3);
+    EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), 20);
+  }
+  const YAML::Node again = LastJsonLine(root_ / "node3b.out");
+  ASSERT_TRUE(again["robot"]);
+  EXPECT_GT(again["frames"].as<int>(), 20);
+  EXPECT_EQ(again["neighbours"].size(), 2u);
+  std::ifstream err(root_ / "world.err");
+  const std::string text((std::istreambuf_iterator<char>(err)), {});
+  EXPECT_THAT(text, HasSubstr("robot 3: "));  // the steps it stood still
+}
+
+TEST_F(WorldTest, AWorldWithoutNodesSaysWhichRobotsNeverAnswered) {
+  StartWorld(94, {"--join-timeout", "1"});
+  EXPECT_EQ(world_->WaitUntil(Clock::now() + std::chrono::seconds(20)), kExitFailure);
+  std::ifstream err(root_ / "world.err");
+  const std::string text((std::istreambuf_iterator<char>(err)), {});
+  EXPECT_THAT(text, HasSubstr("robot(s) 1, 2, 3 did not answer within 1 s"));
+}
+
+TEST_F(WorldTest, BadArgumentsAreRefusedWithTheReason) {
+  EXPECT_EQ(Run({"world", (root_ / "none.yaml").string()}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("none.yaml"));
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "sim"}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("needs --team"));
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "sim:64x", "--team", kScenario.string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("WIDTHxHEIGHT"));
+  EXPECT_EQ(Run({"node", "--id", "7", "--camera", "sim", "--team", kScenario.string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("--id 7"));
+}
+
+}  // namespace
+}  // namespace corral
