@@ -38,6 +38,7 @@ corral_require(OpenCV "libopencv-dev libopencv-contrib-dev" 4 COMPONENTS core im
 corral_require(Ceres libceres-dev 2)
 corral_require(apriltag libapriltag-dev)
 corral_require(CycloneDDS "cyclonedds-dev cyclonedds-tools" 0.10)
+corral_require(OpenSSL libssl-dev 3)
 
 add_subdirectory(control)
 add_subdirectory(scene)

@@ -1,6 +1,7 @@
 # corral_net: a thin C++ layer over Cyclone DDS's C API (RAII entities, typed
 # readers and writers over the corral.idl types, QoS presets, waitsets, the
-# loopback configuration) and the FrameDetections <-> Observations conversion
+# loopback configuration), DDS Security (credentials made with OpenSSL's
+# libcrypto, kept private) and the FrameDetections <-> Observations conversion
 # with its receiver-side validation. corral_idl (and so ddsc) is public: the
 # headers take the generated C types; perception is public for detection.h.
 add_library(corral_net
@@ -9,9 +10,18 @@ add_library(corral_net
   src/loopback.cc
   src/observations.cc
   src/liveness.cc
-  src/status.cc)
+  src/status.cc
+  src/credentials.cc
+  src/security.cc)
 add_library(corral::net ALIAS corral_net)
 target_include_directories(corral_net PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_net
   PUBLIC corral::idl corral::perception corral::control Eigen3::Eigen)
+target_link_libraries(corral_net PRIVATE OpenSSL::Crypto)
+# Cyclone loads its security plugins at run time; Debian keeps them off the
+# library path, so participants name them by the full path CycloneDDS exports.
+target_compile_definitions(corral_net PRIVATE
+  CORRAL_DDS_SECURITY_AUTH="$<TARGET_FILE:CycloneDDS::dds_security_auth>"
+  CORRAL_DDS_SECURITY_AC="$<TARGET_FILE:CycloneDDS::dds_security_ac>"
+  CORRAL_DDS_SECURITY_CRYPTO="$<TARGET_FILE:CycloneDDS::dds_security_crypto>")

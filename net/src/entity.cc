@@ -45,8 +45,9 @@ std::optional<Domain> Domain::Create(uint32_t domain_id, const std::string& conf
   return Domain(Entity(h), domain_id);
 }
 
-std::optional<Participant> Participant::Create(uint32_t domain_id, std::string* error) {
-  const dds_entity_t h = dds_create_participant(domain_id, nullptr, nullptr);
+std::optional<Participant> Participant::Create(uint32_t domain_id, std::string* error,
+                                               const dds_qos_t* qos) {
+  const dds_entity_t h = dds_create_participant(domain_id, qos, nullptr);
   if (h < 0) {
     if (error) *error = DdsError("creating participant on domain " + std::to_string(domain_id), h);
     return std::nullopt;

@@ -9,6 +9,8 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "corral/net/qos.h"
+
 namespace corral::net {
 
 std::string LoopbackConfig(const LoopbackOptions& o) {
@@ -50,14 +52,24 @@ std::string TestTag(int salt) {
 
 std::optional<Participant> JoinDomain(uint32_t domain_id,
                                       const std::optional<std::string>& loopback_tag,
-                                      std::optional<Domain>* domain, std::string* error) {
+                                      std::optional<Domain>* domain, std::string* error,
+                                      const Credentials* credentials) {
   if (loopback_tag) {
     LoopbackOptions loopback;
     loopback.tag = *loopback_tag;
     *domain = Domain::Create(domain_id, LoopbackConfig(loopback), error);
     if (!*domain) return std::nullopt;
   }
-  return Participant::Create(domain_id, error);
+  if (!credentials) return Participant::Create(domain_id, error);
+  Qos qos;
+  credentials->Apply(qos.get());
+  auto participant = Participant::Create(domain_id, error, qos.get());
+  // Cyclone says only "Error"; its log (CYCLONEDDS_URI tracing) says why.
+  if (!participant && error) {
+    *error += " with the credentials " + credentials->certificate.string() +
+              " (Cyclone DDS's trace, <Tracing><Category>security</Category>, names the cause)";
+  }
+  return participant;
 }
 
 }  // namespace corral::net

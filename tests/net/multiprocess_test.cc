@@ -2,11 +2,6 @@
 // (started with fork/exec, killed on any failure). Observations travel both
 // ways bit-exact; a killed peer is noticed within its liveliness lease. Every
 // loop has a deadline.
-#include <signal.h>
-#include <sys/types.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -21,6 +16,7 @@
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
 #include "corral/net/topics.h"
+#include "net/child.h"
 #include "net/frames.h"
 
 namespace corral::net {
@@ -28,51 +24,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
+using testing::Child;
 using testing::ExpectSameFrame;
 using testing::RandomFrame;
-
-// A child process, SIGKILLed and reaped on destruction if still running.
-class Child {
- public:
-  explicit Child(const std::vector<std::string>& args) {
-    std::vector<char*> argv;
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    pid_ = fork();
-    if (pid_ == 0) {
-      execv(argv[0], argv.data());
-      std::perror("execv net_peer");
-      _exit(127);
-    }
-  }
-  ~Child() { Kill(); }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-
-  bool started() const { return pid_ > 0; }
-  void Kill() {
-    if (pid_ <= 0) return;
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
-  // The exit status, or nullopt if it is still running after `timeout`.
-  std::optional<int> WaitExit(milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
-    while (Clock::now() < deadline) {
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(milliseconds(10));
-    }
-    return std::nullopt;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
 
 class MultiProcessTest : public ::testing::Test {
  protected:

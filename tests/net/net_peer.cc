@@ -1,12 +1,16 @@
-// The other process of multiprocess_test: joins a loopback domain as robot R
-// and either echoes every valid observation it receives as its own (mode
-// echo) or publishes random frames at 50 Hz (mode publish), until --count
+// The other process of multiprocess_test and security_test: joins a loopback
+// domain as robot R (with --security DIR, with DDS Security on and robot R's
+// credentials from DIR) and either echoes every valid observation it receives
+// as its own (mode echo), publishes random frames at 50 Hz (mode publish), or
+// does both (mode probe: publishes, and at the end prints on stdout how many
+// valid samples it heard from each robot, "heard ID:N ..."), until --count
 // echoes or --timeout-ms, whichever comes first. Exit 0 on success, 1 on error
 // (message on stderr), 2 on bad arguments.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <map>
 #include <string>
 #include <thread>
 
@@ -25,7 +29,8 @@ struct Args {
   std::string tag;
   int robot = 2;
   std::string mode = "echo";
-  int count = 0;  // 0 = until the timeout
+  std::string security;  // a credentials folder; empty = DDS Security off
+  int count = 0;         // 0 = until the timeout
   int timeout_ms = 10000;
 };
 
@@ -45,11 +50,13 @@ bool Parse(int argc, char** argv, Args* args) {
       args->count = std::atoi(value);
     else if (key == "--timeout-ms")
       args->timeout_ms = std::atoi(value);
+    else if (key == "--security")
+      args->security = value;
     else
       return false;
   }
   return args->domain > 0 && args->robot > 0 && args->timeout_ms > 0 &&
-         (args->mode == "echo" || args->mode == "publish");
+         (args->mode == "echo" || args->mode == "publish" || args->mode == "probe");
 }
 
 int Fail(const std::string& message) {
@@ -65,16 +72,21 @@ int main(int argc, char** argv) {
   Args args;
   if (!Parse(argc, argv, &args)) {
     std::fprintf(stderr,
-                 "usage: net_peer --domain D --tag T [--robot R] [--mode echo|publish] "
-                 "[--count N] [--timeout-ms MS]\n");
+                 "usage: net_peer --domain D --tag T [--robot R] [--mode echo|publish|probe] "
+                 "[--count N] [--timeout-ms MS] [--security DIR]\n");
     return 2;
   }
   std::string error;
   LoopbackOptions loopback;
   loopback.tag = args.tag;
-  auto domain = Domain::Create(args.domain, LoopbackConfig(loopback), &error);
-  if (!domain) return Fail(error);
-  auto participant = Participant::Create(args.domain, &error);
+  std::optional<Credentials> credentials;
+  if (!args.security.empty()) {
+    credentials = Credentials::Find(args.security, RobotIdentity(args.robot), &error);
+    if (!credentials) return Fail(error);
+  }
+  std::optional<Domain> domain;
+  auto participant =
+      JoinDomain(args.domain, args.tag, &domain, &error, credentials ? &*credentials : nullptr);
   if (!participant) return Fail(error);
   auto topic = Topic<corral_Observations>::Create(*participant, &error);
   if (!topic) return Fail(error);
@@ -92,13 +104,20 @@ int main(int argc, char** argv) {
   const auto deadline = Clock::now() + milliseconds(args.timeout_ms);
   int echoed = 0;
   uint32_t seq = 0;
+  std::map<uint32_t, int> heard;
   while (Clock::now() < deadline && (args.count == 0 || echoed < args.count)) {
-    if (args.mode == "publish") {
+    if (args.mode == "publish" || args.mode == "probe") {
       const FrameDetections frame =
           corral::net::testing::RandomFrame(seq, args.robot, {args.robot});
       if (!message.Assign(frame, seq++, &error) || !writer->Write(message.sample(), &error))
         return Fail(error);
       std::this_thread::sleep_for(milliseconds(20));
+      if (args.mode == "probe") {
+        reader->Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
+          if (info.valid_data && s.robot_id != static_cast<uint32_t>(args.robot))
+            ++heard[s.robot_id];
+        });
+      }
       continue;
     }
     waitset->Wait(milliseconds(100));
@@ -114,6 +133,11 @@ int main(int argc, char** argv) {
       ++echoed;
     });
     if (failed) return Fail(error);
+  }
+  if (args.mode == "probe") {
+    std::printf("heard");
+    for (const auto& [robot, n] : heard) std::printf(" %u:%d", robot, n);
+    std::printf("\n");
   }
   if (filter.dropped().Total() > 0)
     return Fail(filter.dropped().BriefReport() + ": " + filter.last_error());

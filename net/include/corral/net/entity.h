@@ -62,8 +62,10 @@ class Domain {
 class Participant {
  public:
   // On `domain_id`; uses the domain's configuration when Domain::Create made
-  // it, else CYCLONEDDS_URI or Cyclone's defaults.
-  static std::optional<Participant> Create(uint32_t domain_id, std::string* error);
+  // it, else CYCLONEDDS_URI or Cyclone's defaults. `qos` (e.g. DDS Security's
+  // properties) may be null.
+  static std::optional<Participant> Create(uint32_t domain_id, std::string* error,
+                                           const dds_qos_t* qos = nullptr);
   dds_entity_t get() const { return entity_.get(); }
 
  private:

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "corral/net/entity.h"
+#include "corral/net/security.h"
 
 namespace corral::net {
 
@@ -37,9 +38,12 @@ std::string TestTag(int salt);
 // A tool's participant on `domain_id`: with a loopback tag, on a domain
 // configured by LoopbackConfig (created into *domain, which must outlive the
 // participant); without, as CYCLONEDDS_URI or Cyclone's defaults say.
-// Nothing, with the reason in *error, when DDS refuses.
+// With `credentials` (may be null), DDS Security on: it meets only
+// participants whose credentials the same team CA signed. Nothing, with the
+// reason in *error, when DDS refuses.
 std::optional<Participant> JoinDomain(uint32_t domain_id,
                                       const std::optional<std::string>& loopback_tag,
-                                      std::optional<Domain>* domain, std::string* error);
+                                      std::optional<Domain>* domain, std::string* error,
+                                      const Credentials* credentials = nullptr);
 
 }  // namespace corral::net

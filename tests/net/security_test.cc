@@ -1,0 +1,178 @@
+// DDS Security on a loopback domain of its own: credentials are checked
+// before DDS sees them, and among five net_peer processes publishing and
+// listening at once, the two robots of team A hear each other while a robot
+// of team B (another CA) and two participants without security hear nothing
+// of them and reach nothing of them; the two insecure ones still hear each
+// other, so they were on the domain all along. Every wait is bounded.
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "corral/net/credentials.h"
+#include "corral/net/loopback.h"
+#include "corral/net/qos.h"
+#include "corral/net/security.h"
+#include "net/child.h"
+
+namespace corral::net {
+namespace {
+
+namespace fs = std::filesystem;
+using std::chrono::milliseconds;
+using testing::Child;
+
+class SecurityTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() /
+            ("corral-security-" + std::to_string(::getpid()) + "-" +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    TeamCredentialsOptions options;
+    options.robots = {1, 2, 3};
+    std::string error;
+    // Two runs for the same team: two CAs.
+    ASSERT_TRUE(WriteTeamCredentials(team_a(), options, false, &error)) << error;
+    ASSERT_TRUE(WriteTeamCredentials(team_b(), options, false, &error)) << error;
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  fs::path team_a() const { return root_ / "team-a"; }
+  fs::path team_b() const { return root_ / "team-b"; }
+
+  fs::path root_;
+};
+
+TEST_F(SecurityTest, FindNamesTheMissingOrWrongFile) {
+  std::string error;
+  EXPECT_FALSE(Credentials::Find(root_ / "nowhere", "robot1", &error));
+  EXPECT_NE(error.find("nowhere: no such credentials folder"), std::string::npos) << error;
+  EXPECT_FALSE(Credentials::Find(team_a(), "robot7", &error));
+  EXPECT_NE(error.find("robot7: no such identity"), std::string::npos) << error;
+
+  fs::remove(team_a() / "robot2" / "permissions.p7s");
+  EXPECT_FALSE(Credentials::Find(team_a(), "robot2", &error));
+  EXPECT_NE(error.find("robot2/permissions.p7s: missing"), std::string::npos) << error;
+
+  // Team B's robot 1 in team A's folder: its certificate is not A's.
+  fs::copy(team_b() / "robot1", team_a() / "robot9");
+  EXPECT_FALSE(Credentials::Find(team_a(), "robot9", &error));
+  EXPECT_NE(error.find("robot9/cert.pem: not a valid certificate of"), std::string::npos) << error;
+
+  // A's robot 3 with B's robot 3 key.
+  fs::copy_file(team_b() / "robot3" / "key.pem", team_a() / "robot3" / "key.pem",
+                fs::copy_options::overwrite_existing);
+  EXPECT_FALSE(Credentials::Find(team_a(), "robot3", &error));
+  EXPECT_NE(error.find("robot3/key.pem: not the key of"), std::string::npos) << error;
+
+  const auto ok = Credentials::Find(team_a(), "robot1", &error);
+  ASSERT_TRUE(ok) << error;
+  EXPECT_EQ(ok->ca, fs::absolute(team_a() / "ca.pem"));
+  int files = 0;
+  for (const auto& [name, value] : ok->Properties()) {
+    if (value.rfind("file:", 0) != 0) continue;
+    EXPECT_TRUE(fs::exists(value.substr(5))) << name << " = " << value;
+    ++files;
+  }
+  EXPECT_EQ(files, 6);
+}
+
+TEST_F(SecurityTest, CycloneRefusesPermissionsSignedByAnotherCa) {
+  const int salt = ::testing::UnitTest::GetInstance()->random_seed() + 51;
+  std::string error;
+  // A's robot 1 certificate and key, but B's (validly signed, by the wrong
+  // CA) permissions: only DDS checks that signature.
+  fs::copy_file(team_b() / "robot1" / "permissions.p7s", team_a() / "robot1" / "permissions.p7s",
+                fs::copy_options::overwrite_existing);
+  const auto bad = Credentials::Find(team_a(), "robot1", &error);
+  ASSERT_TRUE(bad) << error;
+  const auto good = Credentials::Find(team_a(), "robot2", &error);
+  ASSERT_TRUE(good) << error;
+  // The bad one first: Cyclone's access control keeps the permissions of a
+  // domain's first participant for every later one in the process.
+  std::optional<Domain> domain;
+  EXPECT_FALSE(JoinDomain(TestDomainId(salt), TestTag(salt), &domain, &error, &*bad));
+  EXPECT_NE(error.find("robot1/cert.pem"), std::string::npos) << error;
+  Qos qos;
+  good->Apply(qos.get());
+  EXPECT_TRUE(Participant::Create(TestDomainId(salt), &error, qos.get())) << error;
+}
+
+// "heard 2:57 4:120" -> {2: 57, 4: 120}.
+std::map<int, int> ParseHeard(const std::string& line) {
+  std::istringstream in(line);
+  std::string word;
+  std::map<int, int> heard;
+  in >> word;
+  EXPECT_EQ(word, "heard") << line;
+  while (in >> word) {
+    const size_t colon = word.find(':');
+    heard[std::stoi(word.substr(0, colon))] = std::stoi(word.substr(colon + 1));
+  }
+  return heard;
+}
+
+TEST_F(SecurityTest, OnlyTheTeamsRobotsHearEachOther) {
+  const int salt = ::testing::UnitTest::GetInstance()->random_seed() + 52;
+  const std::string domain = std::to_string(TestDomainId(salt));
+  const std::string tag = TestTag(salt);
+  constexpr int kRunMs = 3000;
+  // Robot id -> credentials folder ("" = no security).
+  const std::map<int, std::string> peers = {
+      {1, team_a()}, {2, team_a()}, {3, team_b()}, {4, ""}, {5, ""}};
+  std::map<int, std::unique_ptr<Child>> children;
+  for (const auto& [robot, dir] : peers) {
+    std::vector<std::string> args = {CORRAL_NET_PEER,
+                                     "--domain",
+                                     domain,
+                                     "--tag",
+                                     tag,
+                                     "--robot",
+                                     std::to_string(robot),
+                                     "--mode",
+                                     "probe",
+                                     "--timeout-ms",
+                                     std::to_string(kRunMs)};
+    if (!dir.empty()) args.insert(args.end(), {"--security", dir});
+    children[robot] = std::make_unique<Child>(args);
+    ASSERT_TRUE(children[robot]->started());
+  }
+  std::map<int, std::map<int, int>> heard;
+  std::string report;  // every peer's line, for the failure messages
+  for (auto& [robot, child] : children) {
+    const auto status = child->WaitExit(milliseconds(kRunMs + 8000));
+    ASSERT_TRUE(status) << "net_peer " << robot << " did not finish";
+    ASSERT_EQ(*status, 0) << "net_peer " << robot << " failed";
+    const std::string line = child->Output();
+    report += "robot " + std::to_string(robot) + ": " + line;
+    heard[robot] = ParseHeard(line);
+  }
+  auto count = [&](int listener, int speaker) {
+    const auto it = heard[listener].find(speaker);
+    return it == heard[listener].end() ? 0 : it->second;
+  };
+  // At 50 Hz for 3 s, a matched peer is heard ~100 times; 10 leaves room for
+  // discovery and the handshake.
+  constexpr int kMatched = 10;
+  EXPECT_GE(count(1, 2), kMatched) << report;
+  EXPECT_GE(count(2, 1), kMatched) << report;
+  EXPECT_GE(count(4, 5), kMatched) << report;
+  EXPECT_GE(count(5, 4), kMatched) << report;
+  for (int secure : {1, 2}) {
+    for (int outsider : {3, 4, 5}) {
+      EXPECT_EQ(count(secure, outsider), 0) << report;
+      EXPECT_EQ(count(outsider, secure), 0) << report;
+    }
+  }
+  EXPECT_EQ(count(3, 4) + count(3, 5), 0) << report;
+}
+
+}  // namespace
+}  // namespace corral::net
