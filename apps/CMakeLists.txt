@@ -8,6 +8,7 @@ add_library(corral_apps
   src/detect_command.cc
   src/extrinsics_command.cc
   src/json_writer.cc
+  src/keys_command.cc
   src/main_command.cc
   src/monitor_command.cc
   src/node_command.cc

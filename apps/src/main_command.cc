@@ -240,6 +240,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->capture_default_str();
   node_app->add_option("--loopback", node.loopback_tag,
                        "TAG: Cyclone on 127.0.0.1 only, seeing only nodes with this tag");
+  node_app->add_option("--security", node.security,
+                       "DIR: DDS Security on, with robot<ID>'s credentials from DIR (corral keys)");
   node_app->add_option("--start-ns", node.start_ns,
                        "Wall-clock start, ns since the Unix epoch, the same for every node");
   node_app->add_option("--speed", node.speed, "Dataset seconds per second")
@@ -259,11 +261,29 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->capture_default_str();
   monitor_app->add_option("--loopback", monitor.loopback_tag,
                           "TAG: Cyclone on 127.0.0.1 only, seeing only nodes with this tag");
+  monitor_app->add_option(
+      "--security", monitor.security,
+      "DIR: DDS Security on, with the monitor credentials from DIR (corral keys)");
   monitor_app->add_option("--duration", monitor.duration, "Stop after this long [s]")
       ->check(CLI::PositiveNumber);
   monitor_app->add_flag("--json", monitor.json,
                         "At the end, one JSON line per robot: robot, observations, statuses, "
                         "obs_rate_hz, mode, closure, lost");
+
+  KeysCommand keys;
+  CLI::App* keys_app = app.add_subcommand(
+      "keys",
+      "Make a team's DDS Security credentials in DIR: a team CA, a certificate and key per robot "
+      "of TEAM (and a subscribe-only monitor), governance and permissions signed by the CA, "
+      "covering the corral/* topics on domains 0-230. Exit status 2 for a bad team file or an "
+      "existing DIR.");
+  keys_app->add_option("TEAM", keys.team, "Team or scenario file (YAML): its robots' ids")
+      ->required();
+  keys_app->add_option("--out", keys.out, "Credentials folder to create")->required();
+  keys_app->add_option("--days", keys.days, "Validity of certificates and permissions [days]")
+      ->check(CLI::Range(1, 36500))
+      ->capture_default_str();
+  keys_app->add_flag("--force", keys.force, "Replace an existing DIR");
 
   DatasetCommand dataset;
   CLI::App* dataset_app =
@@ -303,6 +323,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   if (replay_app->parsed()) return RunReplay(replay, out, err);
   if (node_app->parsed()) return RunNode(node, out, err);
   if (monitor_app->parsed()) return RunMonitor(monitor, out, err);
+  if (keys_app->parsed()) return RunKeys(keys, out, err);
   if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);
   if (info_app->parsed()) return RunDatasetInfo(dataset, out, err);
   return RunDemo(demo, out, err);

@@ -16,6 +16,7 @@
 #include "corral/net/status.h"
 #include "corral/net/topics.h"
 #include "json_writer.h"
+#include "security_option.h"
 
 namespace corral {
 namespace {
@@ -67,8 +68,13 @@ std::string Table(std::map<int, RobotView>& robots, Clock::time_point now) {
 int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& err) {
   using namespace corral::net;
   std::string error;
+  std::optional<Credentials> credentials;
+  if (!LoadCredentials(command.security, kMonitorIdentity, command.domain, &credentials, err)) {
+    return kExitRefused;
+  }
   std::optional<Domain> domain;
-  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error);
+  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error,
+                                credentials ? &*credentials : nullptr);
   auto obs_topic =
       participant ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
   auto obs = obs_topic ? Reader<corral_Observations>::Create(*participant, *obs_topic, &error)

@@ -24,6 +24,7 @@
 #include "corral/pipeline/eyes.h"
 #include "corral/pipeline/replay.h"
 #include "json_writer.h"
+#include "security_option.h"
 
 namespace corral {
 namespace {
@@ -88,8 +89,14 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
 
   // The network.
   using namespace corral::net;
+  std::optional<Credentials> credentials;
+  if (!LoadCredentials(command.security, RobotIdentity(command.id), command.domain, &credentials,
+                       err)) {
+    return kExitRefused;
+  }
   std::optional<Domain> domain;
-  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error);
+  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error,
+                                credentials ? &*credentials : nullptr);
   auto topic =
       participant ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
   auto writer =

@@ -15,3 +15,5 @@ corral_add_test(apps node LIBS GTest::gmock yaml-cpp corral::net LABELS slow)
 target_compile_definitions(node_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
 add_dependencies(node_test corral)
+corral_add_test(apps keys_cli LIBS corral::net OpenSSL::Crypto)
+target_compile_definitions(keys_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

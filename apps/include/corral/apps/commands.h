@@ -139,6 +139,8 @@ struct NodeCommand {
   // Cyclone configured for this machine alone (127.0.0.1, no multicast),
   // discovering only participants with the same tag; absent: CYCLONEDDS_URI.
   std::optional<std::string> loopback_tag;
+  // DDS Security with robot<ID>'s credentials from this folder (`corral keys`).
+  std::optional<std::filesystem::path> security;
   std::optional<int64_t> start_ns;  // wall-clock start (Unix epoch) shared by a team's nodes
   double speed = 1.0;               // dataset seconds per wall-clock second
   bool json = false;
@@ -154,11 +156,27 @@ struct MonitorCommand {
   std::optional<std::string> loopback_tag;  // as NodeCommand's
   std::optional<double> duration;           // stop after this long [s]; default: SIGINT
   bool json = false;                        // one line per robot at the end instead of the view
+  // DDS Security with the monitor credentials from this folder (`corral keys`).
+  std::optional<std::filesystem::path> security;
 };
 
 // `corral monitor`: the team's modes, closure, margins, observation rates and
 // lost robots, redrawn on a terminal (once a second otherwise).
 int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& err);
+
+struct KeysCommand {
+  std::filesystem::path team;  // a team or scenario file: every document's robots
+  std::filesystem::path out;   // the credentials folder to create
+  int days = 365;              // validity [days]
+  bool force = false;          // replace an existing `out`
+};
+
+// `corral keys`: a team CA, each robot's certificate and key, a monitor's,
+// and the governance and permissions documents signed by the CA (net's
+// security.h layout), written at once. kExitRefused for an unusable team
+// file or an existing folder without --force, kExitFailure when writing
+// failed; nothing is written then.
+int RunKeys(const KeysCommand& command, std::ostream& out, std::ostream& err);
 
 struct ExtrinsicsCommand {
   std::filesystem::path camera;  // the robot's sensor.yaml (its T_BS is rewritten)
