@@ -1,7 +1,8 @@
 // `corral node` as users run it: three processes, one per robot of the
 // shipped sample, on Cyclone DDS bound to loopback with a domain id and tag
 // of this test's own, sharing observations, watched by `corral monitor`; a
-// node stopped by SIGTERM; and bad arguments. Every child is killed if the test fails or overruns.
+// node stopped by SIGTERM; the team with DDS Security, hidden from a monitor
+// without credentials; and bad arguments. Every child is killed if the test fails or overruns.
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -157,6 +158,65 @@ TEST_F(NodeTest, SigtermStopsCleanlyWithASummary) {
   EXPECT_TRUE(s["stopped"].as<bool>());
   EXPECT_GT(s["frames"].as<int>(), 5);
   EXPECT_LT(s["frames"].as<int>(), 100);
+}
+
+// Lines of `corral monitor --json`, one per robot it saw.
+std::vector<YAML::Node> MonitorLines(const fs::path& out) {
+  std::ifstream in(out);
+  std::vector<YAML::Node> lines;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) lines.push_back(YAML::Load(line));
+  }
+  return lines;
+}
+
+TEST_F(NodeTest, SecureTeamIsHiddenFromAMonitorWithoutCredentials) {
+  const fs::path keys = root_ / "keys";
+  ASSERT_EQ(Run({"keys", (kSample / "team.yaml").string(), "--out", keys.string()}), kExitOk)
+      << err_.str();
+  const std::string domain = std::to_string(net::TestDomainId(83));
+  const std::string tag = net::TestTag(83);
+  const auto now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
+  // 4 s ahead: the handshakes (3 nodes, 2 monitors) come on top of discovery.
+  const std::string start = std::to_string(now_ns + 4'000'000'000);
+  NodeProcess secure({"--domain", domain, "--loopback", tag, "--security", keys.string(),
+                      "--duration", "10", "--json"},
+                     root_ / "secure.out", "monitor");
+  NodeProcess plain({"--domain", domain, "--loopback", tag, "--duration", "10", "--json"},
+                    root_ / "plain.out", "monitor");
+  ASSERT_TRUE(secure.started() && plain.started());
+  std::vector<std::unique_ptr<NodeProcess>> nodes;
+  for (int id = 1; id <= 3; ++id) {
+    nodes.push_back(std::make_unique<NodeProcess>(
+        std::vector<std::string>{"--id", std::to_string(id), "--camera",
+                                 "dataset:" + kSample.string(), "--domain", domain, "--loopback",
+                                 tag, "--security", keys.string(), "--start-ns", start, "--speed",
+                                 "2", "--json"},
+        root_ / ("node" + std::to_string(id) + ".out")));
+    ASSERT_TRUE(nodes.back()->started());
+  }
+  const auto deadline = Clock::now() + std::chrono::seconds(45);
+  for (int id = 1; id <= 3; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    ASSERT_EQ(nodes[id - 1]->WaitUntil(deadline), 0);
+    const YAML::Node s = Summary(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    // Both neighbours heard, most of their frames: the wiring, not the
+    // throughput, is under test (ThreeRobotsShareObservationsOverDds).
+    EXPECT_GE(s["received"].as<int>(), 100);
+    EXPECT_EQ(s["neighbours"].size(), 2u);
+  }
+  ASSERT_EQ(secure.WaitUntil(deadline), 0);
+  ASSERT_EQ(plain.WaitUntil(deadline), 0);
+  const std::vector<YAML::Node> seen = MonitorLines(root_ / "secure.out");
+  EXPECT_EQ(seen.size(), 3u);
+  for (const YAML::Node& m : seen) {
+    EXPECT_GE(m["observations"].as<int>(), 50);
+    EXPECT_GE(m["statuses"].as<int>(), 50);
+  }
+  EXPECT_TRUE(MonitorLines(root_ / "plain.out").empty()) << "a monitor without credentials saw";
 }
 
 TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
