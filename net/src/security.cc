@@ -3,8 +3,6 @@
 
 #include <unistd.h>
 
-#include <cstdio>
-
 #include <openssl/pem.h>
 
 #include "openssl_util.h"

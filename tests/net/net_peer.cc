@@ -77,8 +77,6 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::string error;
-  LoopbackOptions loopback;
-  loopback.tag = args.tag;
   std::optional<Credentials> credentials;
   if (!args.security.empty()) {
     credentials = Credentials::Find(args.security, RobotIdentity(args.robot), &error);
