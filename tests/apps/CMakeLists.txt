@@ -20,3 +20,5 @@ corral_add_test(apps world_cli LIBS GTest::gmock yaml-cpp corral::net LABELS slo
 target_compile_definitions(world_cli_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
 add_dependencies(world_cli_test corral)
+corral_add_test(apps keys_cli LIBS corral::net OpenSSL::Crypto)
+target_compile_definitions(keys_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,7 +1,9 @@
 // `corral node` as users run it: three processes, one per robot of the
 // shipped sample, on Cyclone DDS bound to loopback with a domain id and tag
 // of this test's own, sharing observations, watched by `corral monitor`; a
-// node stopped by SIGTERM; and bad arguments. Every child is killed if the test fails or overruns.
+// node stopped by SIGTERM; malformed samples from another process; the team
+// with DDS Security, hidden from a monitor without credentials; and bad
+// arguments. Every child is killed if the test fails or overruns.
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
@@ -107,8 +109,8 @@ TEST_F(NodeTest, SigtermStopsCleanlyWithASummary) {
 }
 
 TEST_F(NodeTest, MalformedSamplesFromAnotherProcessAreCountedAndNeverUsed) {
-  const std::string domain = std::to_string(net::TestDomainId(83));
-  const std::string tag = net::TestTag(83);
+  const std::string domain = std::to_string(net::TestDomainId(84));
+  const std::string tag = net::TestTag(84);
   // Robot 2's name on samples a receiver must refuse, 50 a second.
   ChildProcess peer(testing::Program{CORRAL_NET_PEER},
                     {"--domain", domain, "--tag", tag, "--robot", "2", "--mode", "malformed",
@@ -135,6 +137,65 @@ TEST_F(NodeTest, MalformedSamplesFromAnotherProcessAreCountedAndNeverUsed) {
   EXPECT_GE(s["object_frames"].as<int>(), 90);
   EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
   EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
+}
+
+// Lines of `corral monitor --json`, one per robot it saw.
+std::vector<YAML::Node> MonitorLines(const fs::path& out) {
+  std::ifstream in(out);
+  std::vector<YAML::Node> lines;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) lines.push_back(YAML::Load(line));
+  }
+  return lines;
+}
+
+TEST_F(NodeTest, SecureTeamIsHiddenFromAMonitorWithoutCredentials) {
+  const fs::path keys = root_ / "keys";
+  ASSERT_EQ(Run({"keys", (kSample / "team.yaml").string(), "--out", keys.string()}), kExitOk)
+      << err_.str();
+  const std::string domain = std::to_string(net::TestDomainId(83));
+  const std::string tag = net::TestTag(83);
+  const auto now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count();
+  // 4 s ahead: the handshakes (3 nodes, 2 monitors) come on top of discovery.
+  const std::string start = std::to_string(now_ns + 4'000'000'000);
+  ChildProcess secure({"--domain", domain, "--loopback", tag, "--security", keys.string(),
+                      "--duration", "10", "--json"},
+                     root_ / "secure.out", "monitor");
+  ChildProcess plain({"--domain", domain, "--loopback", tag, "--duration", "10", "--json"},
+                    root_ / "plain.out", "monitor");
+  ASSERT_TRUE(secure.started() && plain.started());
+  std::vector<std::unique_ptr<ChildProcess>> nodes;
+  for (int id = 1; id <= 3; ++id) {
+    nodes.push_back(std::make_unique<ChildProcess>(
+        std::vector<std::string>{"--id", std::to_string(id), "--camera",
+                                 "dataset:" + kSample.string(), "--domain", domain, "--loopback",
+                                 tag, "--security", keys.string(), "--start-ns", start, "--speed",
+                                 "2", "--json"},
+        root_ / ("node" + std::to_string(id) + ".out")));
+    ASSERT_TRUE(nodes.back()->started());
+  }
+  const auto deadline = Clock::now() + std::chrono::seconds(45);
+  for (int id = 1; id <= 3; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    ASSERT_EQ(nodes[id - 1]->WaitUntil(deadline), 0);
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    // Both neighbours heard, most of their frames: the wiring, not the
+    // throughput, is under test (ThreeRobotsShareObservationsOverDds).
+    EXPECT_GE(s["received"].as<int>(), 100);
+    EXPECT_EQ(s["neighbours"].size(), 2u);
+  }
+  ASSERT_EQ(secure.WaitUntil(deadline), 0);
+  ASSERT_EQ(plain.WaitUntil(deadline), 0);
+  const std::vector<YAML::Node> seen = MonitorLines(root_ / "secure.out");
+  EXPECT_EQ(seen.size(), 3u);
+  for (const YAML::Node& m : seen) {
+    EXPECT_GE(m["observations"].as<int>(), 50);
+    EXPECT_GE(m["statuses"].as<int>(), 50);
+  }
+  EXPECT_TRUE(MonitorLines(root_ / "plain.out").empty()) << "a monitor without credentials saw";
 }
 
 TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
