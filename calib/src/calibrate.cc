@@ -5,7 +5,9 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
+#include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +18,14 @@ namespace corral {
 namespace {
 
 constexpr double kMadToSigma = 1.4826;  // sigma of a Gaussian / its median absolute deviation
+// Below this reciprocal condition number of the scaled Gauss-Newton matrix
+// the views do not determine the intrinsics (an exact degeneracy leaves
+// round-off, about 1e-16).
+constexpr double kMinReciprocalCondition = 1e-12;
+// A null direction of the intrinsics is a singularity of the model when it
+// changes the projection by less than this fraction of the camera
+// Jacobian's norm (exact singularities leave about 1e-8 at the fit).
+constexpr double kSingularTolerance = 1e-5;
 
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -232,24 +242,38 @@ class Calibrator {
     const int p = N + 6 * CountUsed();
     const int n = 2 * CountInliers();
     result.sigma_px = std::sqrt(2 * summary.final_cost / std::max(1, n - p));
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.min_reciprocal_condition_number = 1e-14;
-    ceres::Covariance covariance(co);
-    std::vector<std::pair<const double*, const double*>> blocks = {
-        {intrinsics_.data(), intrinsics_.data()}};
-    Eigen::Matrix<double, N, N, Eigen::RowMajor> cov;
-    if (!covariance.Compute(blocks, &problem) ||
-        !covariance.GetCovarianceBlock(intrinsics_.data(), intrinsics_.data(), cov.data())) {
+    Eigen::MatrixXd cov;
+    std::vector<bool> singular;
+    if (!IntrinsicsCovariance(&problem, &cov, &singular)) {
       result.error =
           "degenerate views: the intrinsics are not determined (rank-deficient covariance); "
           "show the target at more distances, tilts and image positions";
       return result;
     }
     result.stddev = (cov.diagonal() * result.sigma_px * result.sigma_px).cwiseSqrt();
+    for (int i = 0; i < N; ++i) {
+      if (singular[i]) result.stddev[i] = std::numeric_limits<double>::infinity();
+    }
+    if (std::count(singular.begin(), singular.end(), true)) {
+      result.note =
+          "the fit lies on a singularity of the model (double sphere: xi = 0), where "
+          "parameters trade without changing the projection; their standard deviations are "
+          "infinite, the projection is determined";
+    }
+    // The axial focal length g = f / (1 + xi), the scale at the image centre
+    // of both models, is what the views must determine: on a fisheye lens
+    // the unified model's f and xi trade along a ridge (f uncertain to 10%
+    // on opencv-fisheye-stereo-jy, g to 0.2%) with the projection fixed.
     const int fu = ModelTraits<Model>::kFocal;
-    const double relative =
-        std::max(result.stddev[fu] / intrinsics_[fu], result.stddev[fu + 1] / intrinsics_[fu + 1]);
+    double relative = 0;
+    for (const int f : {fu, fu + 1}) {
+      const double xi = intrinsics_[0], g = intrinsics_[f] / (1 + xi);
+      Eigen::Matrix<double, N, 1> dg = Eigen::Matrix<double, N, 1>::Zero();
+      dg[0] = -g / (1 + xi);
+      dg[f] = 1 / (1 + xi);
+      const double sigma_g = std::sqrt(dg.dot(cov * dg)) * result.sigma_px;
+      relative = std::max(relative, sigma_g / g);
+    }
     if (!(relative <= options_.max_relative_focal_stddev)) {
       result.error =
           Format("degenerate views: the focal length is uncertain to %.0f%%", 100 * relative) +
@@ -261,6 +285,88 @@ class Calibrator {
   }
 
  private:
+  // The covariance of the intrinsics (in units of sigma^2): the inverse of
+  // the Gauss-Newton matrix J^T J of the intrinsics and used poses, with
+  // J's columns scaled to unit norm first. The rank test then compares
+  // correlations, not units: unscaled (ceres::Covariance), pixels per metre
+  // of translation against pixels per unit of k2 put a reciprocal condition
+  // number of 3e-15 on the well-determined fisheye fit of
+  // opencv-fisheye-stereo-jy and refused it as degenerate.
+  //
+  // A null direction of J^T J that leaves the camera's projection unchanged
+  // everywhere in the image (not only at the views' corners) is a
+  // singularity of the parameterization, not of the views: the double
+  // sphere model at xi = 0, where the fit of ocamcalib-urban-fisheye
+  // Fisheye1 lies. The inverse then leaves it out, the parameters that
+  // move along it get an infinite standard deviation (*singular lists
+  // them), and functions of the projection such as f / (1 + xi) keep a
+  // finite one. False when the views do not determine the projection.
+  bool IntrinsicsCovariance(ceres::Problem* problem, Eigen::MatrixXd* cov,
+                            std::vector<bool>* singular) {
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks.push_back(intrinsics_.data());
+    for (size_t v = 0; v < views_.size(); ++v) {
+      if (used_[v]) eo.parameter_blocks.push_back(poses_[v].data());
+    }
+    eo.apply_loss_function = false;
+    ceres::CRSMatrix crs;
+    if (!problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return false;
+    const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor>> jacobian(
+        crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()), crs.rows.data(),
+        crs.cols.data(), crs.values.data());
+    const Eigen::MatrixXd h = Eigen::MatrixXd(jacobian.transpose() * jacobian);
+    const Eigen::VectorXd diag = h.diagonal();
+    if (!(diag.minCoeff() > 0)) return false;
+    const Eigen::VectorXd s = diag.cwiseSqrt().cwiseInverse();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(s.asDiagonal() * h * s.asDiagonal());
+    if (eig.info() != Eigen::Success) return false;
+    const Eigen::VectorXd lambda = eig.eigenvalues();  // increasing
+    const Eigen::MatrixXd top = eig.eigenvectors().topRows(N);
+    // The camera's Jacobian over a grid of image points, in scaled units.
+    const Eigen::MatrixXd camera = CameraJacobian() * s.head<N>().asDiagonal();
+    const double camera_norm = camera.norm();
+    Eigen::VectorXd inverse = lambda.cwiseInverse();
+    singular->assign(N, false);
+    for (int k = 0; k < lambda.size(); ++k) {
+      if (lambda[k] > kMinReciprocalCondition * lambda.tail<1>()[0]) break;
+      // The projection change along the direction, against that of the
+      // intrinsics' part moved alone.
+      const Eigen::VectorXd v = top.col(k);
+      if (!(v.norm() > 1e-3 && (camera * v).norm() < kSingularTolerance * camera_norm * v.norm())) {
+        return false;
+      }
+      inverse[k] = 0;
+      for (int i = 0; i < N; ++i) (*singular)[i] = (*singular)[i] || std::abs(v[i]) > 1e-3;
+    }
+    *cov = s.head<N>().asDiagonal() * top * inverse.asDiagonal() * top.transpose() *
+           s.head<N>().asDiagonal();
+    return cov->allFinite();
+  }
+
+  // d px / d intrinsics of the current camera at a 16 x 16 grid of pixels
+  // over the image (those that unproject), stacked.
+  Eigen::MatrixXd CameraJacobian() const {
+    const Model<double> model{typename Model<double>::Params(
+        Eigen::Map<const typename Model<double>::Params>(intrinsics_.data()))};
+    std::vector<Eigen::Matrix<double, 2, N>> rows;
+    constexpr int kGrid = 16;
+    for (int i = 0; i < kGrid; ++i) {
+      for (int j = 0; j < kGrid; ++j) {
+        const Eigen::Vector2d px((i + 0.5) * options_.width / kGrid,
+                                 (j + 0.5) * options_.height / kGrid);
+        Eigen::Vector3d bearing;
+        Eigen::Vector2d back;
+        Eigen::Matrix<double, 2, N> d;
+        if (model.Unproject(px, &bearing) && model.Project(bearing, &back, nullptr, &d)) {
+          rows.push_back(d);
+        }
+      }
+    }
+    Eigen::MatrixXd out(2 * rows.size(), N);
+    for (size_t r = 0; r < rows.size(); ++r) out.middleRows<2>(2 * r) = rows[r];
+    return out;
+  }
+
   // Principal point at the image centre; the focal length from a log grid
   // of 64 values over [0.1, 4] x the larger image side, scoring each by the
   // median over views of the median reprojection error after a DLT pose.
@@ -613,6 +719,7 @@ std::string CalibrationResult::BriefReport() const {
 
 std::string CalibrationResult::FullReport() const {
   std::string out = BriefReport() + "\n";
+  if (success && !note.empty()) out += "  note: " + note + "\n";
   if (success) {
     const bool omni = camera.ModelName() == "omni";
     const char* const omni_names[] = {"xi", "fu", "fv", "pu", "pv", "k1", "k2", "p1", "p2"};

@@ -131,18 +131,30 @@ std::optional<std::vector<Eigen::Vector2d>> DetectCheckerboard(const cv::Mat& gr
                                  cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
     return std::nullopt;
   }
-  // Half-window: a third of the smallest distance between neighbouring
-  // corners, 2..5 px, so the window never reaches the next corner.
-  double spacing = 1e9;
+  // Per corner, a half-window of a third of the distance to its nearest
+  // grid neighbour (along either axis), 2..11 px: never reaching the next
+  // corner, as wide as OpenCV's usual 11 where the squares allow. A common
+  // cap of 5 px left corners on opencv-fisheye-stereo-jy up to 6.7 px off
+  // (the detector's start was too far for the window); a common window from
+  // the smallest spacing of the board would be too narrow elsewhere, since
+  // a fisheye compresses the squares towards the edge.
+  const cv::TermCriteria criteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001);
+  const std::vector<cv::Point2f> start = corners;
   for (int r = 0; r < target.rows; ++r) {
-    for (int c = 0; c + 1 < target.cols; ++c) {
-      const cv::Point2f d = corners[r * target.cols + c + 1] - corners[r * target.cols + c];
-      spacing = std::min(spacing, std::hypot(double{d.x}, double{d.y}));
+    for (int c = 0; c < target.cols; ++c) {
+      const cv::Point2f& p = start[r * target.cols + c];
+      double spacing = 1e9;
+      for (const auto& [dr, dc] : {std::pair{0, 1}, {0, -1}, {1, 0}, {-1, 0}}) {
+        if (r + dr < 0 || r + dr >= target.rows || c + dc < 0 || c + dc >= target.cols) continue;
+        const cv::Point2f d = start[(r + dr) * target.cols + c + dc] - p;
+        spacing = std::min(spacing, std::hypot(double{d.x}, double{d.y}));
+      }
+      const int half = std::clamp(static_cast<int>(spacing / 3), 2, 11);
+      std::vector<cv::Point2f> one = {p};
+      cv::cornerSubPix(gray, one, cv::Size(half, half), cv::Size(-1, -1), criteria);
+      corners[r * target.cols + c] = one[0];
     }
   }
-  const int half = std::clamp(static_cast<int>(spacing / 3), 2, 5);
-  cv::cornerSubPix(gray, corners, cv::Size(half, half), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
   std::vector<Eigen::Vector2d> out;
   for (const cv::Point2f& p : corners) out.emplace_back(p.x, p.y);
   return out;

@@ -46,8 +46,9 @@ struct CalibrationOptions {
   double view_ratio = 2.0;
   double max_outlier_fraction = 0.2;
   int max_rejection_rounds = 6;
-  // The views are degenerate (they do not determine the intrinsics) when a
-  // focal length's standard deviation exceeds this fraction of its value.
+  // The views are degenerate (they do not determine the intrinsics) when the
+  // standard deviation of an axial focal length f / (1 + xi) (the scale at
+  // the image centre) exceeds this fraction of its value.
   double max_relative_focal_stddev = 0.05;
 
   bool IsValid(std::string* error) const;
@@ -71,9 +72,12 @@ struct CalibrationResult {
   bool success = false;
   std::string error;  // when !success
   Camera camera;
-  Eigen::VectorXd stddev;  // per parameter, in the camchain's order
-  double rms_px = 0;       // over all inlier corners of the used views
-  double sigma_px = 0;     // residual standard deviation, sqrt(SSR / (2n - p))
+  // Per parameter, in the camchain's order; infinite for parameters that a
+  // singularity of the model leaves undetermined (see note).
+  Eigen::VectorXd stddev;
+  std::string note;     // a caveat of a successful result; empty when none
+  double rms_px = 0;    // over all inlier corners of the used views
+  double sigma_px = 0;  // residual standard deviation, sqrt(SSR / (2n - p))
   int views_used = 0;
   int rejection_rounds = 0;
   double initial_gamma = 0;       // the focal length the search chose (xi = 1 units) [pixel]

@@ -52,8 +52,9 @@ std::string TargetYaml(const CalibrationTarget& target);
 
 // The target's corners found in a grayscale image [pixel], in Points()
 // order: cv::findChessboardCorners (adaptive threshold, normalized image)
-// refined by cv::cornerSubPix (window from the corner spacing, at most
-// 11x11). Nothing when the whole board is not found. Checkerboards only.
+// refined by cv::cornerSubPix, per corner (half-window a third of the
+// distance to its nearest neighbour, 2..11 px). Nothing when the whole board is not found.
+// Checkerboards only.
 std::optional<std::vector<Eigen::Vector2d>> DetectCheckerboard(const cv::Mat& gray,
                                                                const CalibrationTarget& target);
 
