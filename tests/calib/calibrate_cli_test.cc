@@ -161,5 +161,41 @@ TEST_F(CalibrateCliTest, CalibratesTheCatadioptricImages) {
   EXPECT_FALSE(cv::imread((dir_ / "report.png").string()).empty());
 }
 
+// End to end on the 180-degree circular images of ocamcalib-urban-fisheye
+// Fisheye2 with the double sphere model: the board (SOURCE.md: 8x6 inner
+// corners, 117 mm squares) is found in 12 of the 16 images, and the axial
+// focal length f / (1 + xi) matches SOURCE.md's cv::fisheye fit (209.25 px)
+// within 1.5%, the principal point its (383.7, 240.3) within 3 px.
+TEST_F(CalibrateCliTest, CalibratesTheFisheyeImagesWithDoubleSphere) {
+  const fs::path images = fs::path(CORRAL_DATA_DIR) / "ocamcalib-urban-fisheye" / "images";
+  if (!fs::exists(images / "Fisheye2_1.jpg")) {
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << images;
+    GTEST_SKIP() << "test data missing: " << images;
+  }
+  std::ofstream(dir_ / "target.yaml") << "target_type: 'checkerboard'\ntargetCols: 8\n"
+                                         "targetRows: 6\nrowSpacingMeters: 0.117\n"
+                                         "colSpacingMeters: 0.117\n";
+  auto args = Base("ds");
+  args.push_back("--json");
+  for (int i = 1; i <= 16; ++i) {
+    args.push_back((images / ("Fisheye2_" + std::to_string(i) + ".jpg")).string());
+  }
+  ASSERT_EQ(Run(args), kExitOk) << err_.str();
+  const std::string json = out_.str();
+  EXPECT_NE(json.find("\"model\":\"ds\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"images_used\":12"), std::string::npos) << json;
+  std::vector<NamedCamera> cams;
+  std::string error;
+  ASSERT_TRUE(LoadCamchain(dir_ / "camchain.yaml", &cams, &error)) << error;
+  ASSERT_EQ(cams.size(), 1u);
+  EXPECT_EQ(cams[0].camera.width, 748);
+  EXPECT_EQ(cams[0].camera.height, 480);
+  const Eigen::VectorXd p = cams[0].camera.Params();  // xi, alpha, fu, fv, pu, pv
+  EXPECT_NEAR(p[2] / (1 + p[0]), 209.25, 0.015 * 209.25);
+  EXPECT_NEAR(p[4], 383.74, 3);
+  EXPECT_NEAR(p[5], 240.25, 3);
+}
+
 }  // namespace
 }  // namespace corral
