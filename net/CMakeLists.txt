@@ -12,13 +12,14 @@ add_library(corral_net
   src/liveness.cc
   src/status.cc
   src/world_truth.cc
+  src/estimate.cc
   src/credentials.cc
   src/security.cc)
 add_library(corral::net ALIAS corral_net)
 target_include_directories(corral_net PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_net
-  PUBLIC corral::idl corral::perception corral::control Eigen3::Eigen)
+  PUBLIC corral::idl corral::perception corral::control corral::estimation Eigen3::Eigen)
 target_link_libraries(corral_net PRIVATE OpenSSL::Crypto)
 # Cyclone loads its security plugins at run time; Debian keeps them off the
 # library path, so participants name them by the full path CycloneDDS exports.

@@ -1,17 +1,20 @@
 // `corral monitor`: a live view of a team on a DDS network, from what the
-// robots publish: each robot's mode, closure, margins, observation rate and
-// the age of its newest message; a robot silent for a second, or whose
-// writers are gone, is marked lost.
+// robots publish: each robot's mode, closure, margins, observation rate, the
+// age of its object orientation estimate (what widens its dT omega_max) and
+// of its newest message; a robot silent for a second, or whose writers are
+// gone, is marked lost.
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <deque>
 #include <map>
 
 #include "corral/apps/commands.h"
+#include "corral/net/estimate.h"
 #include "corral/net/loopback.h"
 #include "corral/net/status.h"
 #include "corral/net/topics.h"
@@ -27,11 +30,17 @@ void OnSignal(int) { g_stop = true; }
 using Clock = std::chrono::steady_clock;
 
 struct RobotView {
-  uint64_t observations = 0, statuses = 0;
+  uint64_t observations = 0, statuses = 0, estimates = 0;
   std::deque<Clock::time_point> recent;  // observation arrivals, last 2 s
   Clock::time_point last;
   std::optional<net::StatusView> status;
+  std::optional<net::EstimateView> estimate;
   bool writers_gone = false;
+  // Of the newest orientation the robot's estimate holds [s]; NaN without one.
+  double OrientationAge() const {
+    if (!estimate || !estimate->object) return std::nan("");
+    return ToSeconds(estimate->stamp - estimate->object_theta_stamp);
+  }
   double Rate(Clock::time_point now) {
     while (!recent.empty() && now - recent.front() > std::chrono::seconds(2)) recent.pop_front();
     return recent.size() / 2.0;
@@ -42,7 +51,9 @@ struct RobotView {
 };
 
 std::string Table(std::map<int, RobotView>& robots, Clock::time_point now) {
-  std::string s = "robot  mode             closure  margins [m]              obs [Hz]  age [s]\n";
+  std::string s =
+      "robot  mode             closure  margins [m]              obs [Hz]  theta age [s]  age "
+      "[s]\n";
   char line[200];
   for (auto& [id, r] : robots) {
     std::string margins;
@@ -53,11 +64,11 @@ std::string Table(std::map<int, RobotView>& robots, Clock::time_point now) {
         margins += b;
       }
     }
-    std::snprintf(line, sizeof(line), "%-6d %-16s %-8s %-24s %8.1f  %7.2f%s\n", id,
+    std::snprintf(line, sizeof(line), "%-6d %-16s %-8s %-24s %8.1f  %13.2f  %7.2f%s\n", id,
                   r.status ? r.status->mode : "-",
                   r.status ? (r.status->closure_satisfied ? "yes" : "no") : "-", margins.c_str(),
-                  r.Rate(now), std::chrono::duration<double>(now - r.last).count(),
-                  r.Lost(now) ? "  LOST" : "");
+                  r.Rate(now), r.OrientationAge(),
+                  std::chrono::duration<double>(now - r.last).count(), r.Lost(now) ? "  LOST" : "");
     s += line;
   }
   return s;
@@ -83,9 +94,15 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
   auto status = status_topic
                     ? Reader<corral_RobotStatus>::Create(*participant, *status_topic, &error)
                     : std::nullopt;
-  auto waitset = status ? WaitSet::Create(*participant, &error) : std::nullopt;
+  auto estimate_topic =
+      status ? Topic<corral_TeamEstimate>::Create(*participant, &error) : std::nullopt;
+  auto estimates = estimate_topic
+                       ? Reader<corral_TeamEstimate>::Create(*participant, *estimate_topic, &error)
+                       : std::nullopt;
+  auto waitset = estimates ? WaitSet::Create(*participant, &error) : std::nullopt;
   if (!waitset || !waitset->Attach(obs->condition(), 1, &error) ||
-      !waitset->Attach(status->condition(), 2, &error)) {
+      !waitset->Attach(status->condition(), 2, &error) ||
+      !waitset->Attach(estimates->condition(), 3, &error)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
@@ -126,10 +143,24 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
           r.status = std::move(v);
         },
         256);
+    estimates->Take(
+        [&](const corral_TeamEstimate& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          std::optional<EstimateView> v = ReadEstimate(s, {}, &error);
+          if (!v) {
+            ++refused;
+            return;
+          }
+          RobotView& r = robots[v->robot];
+          ++r.estimates;
+          r.estimate = std::move(v);
+        },
+        256);
     if (!command.json && Clock::now() - drawn > std::chrono::milliseconds(tty ? 500 : 1000)) {
       drawn = Clock::now();
       out << (tty ? "\033[H\033[2J" : "") << Table(robots, drawn)
-          << (refused ? std::to_string(refused) + " malformed status samples\n" : "") << std::flush;
+          << (refused ? std::to_string(refused) + " malformed status or estimate samples\n" : "")
+          << std::flush;
     }
   }
   const Clock::time_point now = Clock::now();
@@ -142,6 +173,8 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
           .Key("observations")
           .Int(static_cast<long long>(r.observations));
       j.Key("statuses").Int(static_cast<long long>(r.statuses));
+      j.Key("estimates").Int(static_cast<long long>(r.estimates));
+      j.Key("orientation_age_s").Number(r.OrientationAge());
       j.Key("obs_rate_hz").Number(r.Rate(now));
       j.Key("mode").String(r.status ? r.status->mode : "");
       j.Key("closure").Bool(r.status && r.status->closure_satisfied);

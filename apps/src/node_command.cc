@@ -3,8 +3,9 @@
 // that `corral world` publishes) goes through its own eyes; its detections
 // are published on corral/observations, its neighbours' are received and
 // checked there, and its own estimator and controller run on both, as the
-// robot would on board; its status (mode, margins, closure) and velocity
-// command go out on corral/status and corral/cmd_vel.
+// robot would on board; its estimate, status (mode, margins, closure) and
+// velocity command go out on corral/team_estimate, corral/status and
+// corral/cmd_vel.
 #include <unistd.h>
 
 #include <atomic>
@@ -22,6 +23,7 @@
 
 #include "corral/apps/commands.h"
 #include "corral/datasets/dataset.h"
+#include "corral/net/estimate.h"
 #include "corral/net/liveness.h"
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
@@ -313,17 +315,23 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   auto command_writer =
       command_topic ? Writer<corral_VelocityCommand>::Create(*participant, *command_topic, &error)
                     : std::nullopt;
-  auto truth_topic = command_writer && simulated
+  auto estimate_topic =
+      command_writer ? Topic<corral_TeamEstimate>::Create(*participant, &error) : std::nullopt;
+  auto estimate_writer =
+      estimate_topic ? Writer<corral_TeamEstimate>::Create(*participant, *estimate_topic, &error)
+                     : std::nullopt;
+  auto truth_topic = estimate_writer && simulated
                          ? Topic<corral_WorldTruth>::Create(*participant, &error)
                          : std::nullopt;
   auto truth_reader = truth_topic
                           ? Reader<corral_WorldTruth>::Create(*participant, *truth_topic, &error)
                           : std::nullopt;
-  if (!command_writer || (simulated && !truth_reader)) {
+  if (!estimate_writer || (simulated && !truth_reader)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
   StatusMessage status;
+  EstimateMessage estimate_message;
   // Status and command of this frame: mode STOPPED and zero velocity until
   // the object has been estimated.
   auto report = [&](Nanoseconds stamp, uint32_t seq, const ControllerOutput* u) {
@@ -420,6 +428,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     receive();
     estimator.Add(own);
     const TeamEstimate estimate = estimator.Solve(f.stamp);
+    estimate_message.Assign(command.id, static_cast<uint32_t>(frames_done), estimate);
+    if (!estimate_writer->Write(estimate_message.sample(), &error)) {
+      err << "publishing the estimate: " << error << "\n";
+    }
     for (const NeighbourEstimate& n : estimate.neighbours) heard.insert(n.estimate.robot.id);
     if (std::optional<Vec2> g = GoalInRobotFrame(own, mounts.at(command.id))) goal = g;
     ++frames_done;

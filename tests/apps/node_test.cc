@@ -83,6 +83,9 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
     ++robots;
     EXPECT_GE(m["observations"].as<int>(), 90);
     EXPECT_GE(m["statuses"].as<int>(), 90);
+    EXPECT_GE(m["estimates"].as<int>(), 90);
+    // The object's tags are in view to the end: the orientation is fresh.
+    EXPECT_LT(m["orientation_age_s"].as<double>(), 0.5);
     // The sample ends carrying the object; a node whose neighbour ended
     // first has stopped for it.
     EXPECT_THAT(m["mode"].as<std::string>(), ::testing::AnyOf("GoToGoal", "Stopped"));
@@ -161,10 +164,10 @@ TEST_F(NodeTest, SecureTeamIsHiddenFromAMonitorWithoutCredentials) {
   // 4 s ahead: the handshakes (3 nodes, 2 monitors) come on top of discovery.
   const std::string start = std::to_string(now_ns + 4'000'000'000);
   ChildProcess secure({"--domain", domain, "--loopback", tag, "--security", keys.string(),
-                      "--duration", "10", "--json"},
-                     root_ / "secure.out", "monitor");
+                       "--duration", "10", "--json"},
+                      root_ / "secure.out", "monitor");
   ChildProcess plain({"--domain", domain, "--loopback", tag, "--duration", "10", "--json"},
-                    root_ / "plain.out", "monitor");
+                     root_ / "plain.out", "monitor");
   ASSERT_TRUE(secure.started() && plain.started());
   std::vector<std::unique_ptr<ChildProcess>> nodes;
   for (int id = 1; id <= 3; ++id) {
