@@ -301,6 +301,34 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   world_app->add_flag("--progress", world.progress,
                       "Progress on stderr even when it is not a terminal");
 
+  RecordCommand record;
+  CLI::App* record_app = app.add_subcommand(
+      "record",
+      "Record a simulated run heard on a DDS network into a dataset `corral replay` reads: every "
+      "robot's camera at every world truth (rendered as its node renders it), ground truth, and "
+      "every topic as CSV. Written when the world's run ends.");
+  record_app->add_option("DIR", record.out, "The dataset folder to write (must not exist)")
+      ->required();
+  record_app->add_option("--team", record.team, "The team file or scenario of the run")->required();
+  record_app->add_option("--camera", record.camera, "sim or sim:WIDTHxHEIGHT, as the nodes'")
+      ->capture_default_str();
+  record_app->add_option("--domain", record.domain, "DDS domain id")
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
+  record_app->add_option("--loopback", record.loopback_tag,
+                         "TAG: Cyclone on 127.0.0.1 only, seeing only nodes with this tag");
+  record_app->add_option("--security", record.security,
+                         "DDS Security credentials from `corral keys` (the monitor's identity)");
+  record_app->add_option("--duration", record.duration, "Stop after this long [s]")
+      ->check(CLI::PositiveNumber);
+  record_app
+      ->add_option("--world-timeout", record.world_timeout,
+                   "Stop after this long without a new world truth [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  record_app->add_flag("--progress", record.progress,
+                       "Progress on stderr even when it is not a terminal");
+
   MonitorCommand monitor;
   CLI::App* monitor_app = app.add_subcommand(
       "monitor",
@@ -373,6 +401,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   if (replay_app->parsed()) return RunReplay(replay, out, err);
   if (node_app->parsed()) return RunNode(node, out, err);
   if (world_app->parsed()) return RunWorld(world, out, err);
+  if (record_app->parsed()) return RunRecord(record, out, err);
   if (monitor_app->parsed()) return RunMonitor(monitor, out, err);
   if (keys_app->parsed()) return RunKeys(keys, out, err);
   if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);

@@ -18,7 +18,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <set>
-#include <sstream>
 #include <thread>
 
 #include "corral/apps/commands.h"
@@ -155,8 +154,7 @@ class SimSource : public FrameSource {
         last_ = newest->stamp;
         done_ = newest->done;
         if (done_) return false;
-        const uint64_t seed = static_cast<uint64_t>(newest->stamp.count()) * 31 + id_;
-        if (!camera_.Render(newest->object, newest->robots, seed, &frame->image, error)) {
+        if (!camera_.Render(newest->stamp, newest->object, newest->robots, &frame->image, error)) {
           return false;
         }
         frame->stamp = newest->stamp;
@@ -191,27 +189,20 @@ class SimSource : public FrameSource {
   int refused_ = 0;
 };
 
-bool ParseSize(const std::string& text, int* width, int* height) {
-  char x = 0;
-  std::istringstream in(text);
-  return (in >> *width >> x >> *height) && x == 'x' && in.peek() == EOF && *width > 0 &&
-         *height > 0;
-}
-
 }  // namespace
 
 int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
-  const std::string dataset_prefix = "dataset:", sim = "sim";
-  const bool simulated = command.camera == sim || command.camera.rfind(sim + ":", 0) == 0;
+  const std::string dataset_prefix = "dataset:";
+  const bool simulated = command.camera.rfind("sim", 0) == 0;
+  const std::optional<std::pair<int, int>> sim_size = SimCameraSize(command.camera);
+  if (simulated && !sim_size) {
+    err << "--camera " << command.camera
+        << ": the size is not WIDTHxHEIGHT of at least 16x16, e.g. sim:1024x768\n";
+    return kExitRefused;
+  }
   if (!simulated && command.camera.rfind(dataset_prefix, 0) != 0) {
     err << "--camera " << command.camera
         << ": not dataset:DIR, sim or sim:WIDTHxHEIGHT (v4l2 cameras are not supported yet)\n";
-    return kExitRefused;
-  }
-  int width = 640, height = 480;
-  if (simulated && command.camera != sim &&
-      !ParseSize(command.camera.substr(sim.size() + 1), &width, &height)) {
-    err << "--camera " << command.camera << ": the size is not WIDTHxHEIGHT, e.g. sim:1024x768\n";
     return kExitRefused;
   }
   std::optional<Dataset> dataset;
@@ -258,11 +249,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     camera = cameras.front().camera;
     for (int id : ids) mounts[id] = dataset->Sensor(id).RobotFromCamera();
   } else {
-    RenderOptions render;
-    render.supersampling = 1;
-    render.noise_sigma = 2.0;
-    render.tag_family = team.object.tags.family;
-    sim_camera = SimCamera::Create(team, command.id, width, height, render, &error);
+    sim_camera = SimCamera::Create(team, command.id, sim_size->first, sim_size->second,
+                                   SimCameraOptions(team), &error);
     if (!sim_camera) {
       err << team_file.string() << ": " << error << "\n";
       return kExitRefused;

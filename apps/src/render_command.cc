@@ -7,7 +7,6 @@
 #include <map>
 
 #include "corral/apps/commands.h"
-#include "corral/calib/extrinsics.h"
 #include "corral/datasets/dataset.h"
 #include "corral/pipeline/sim_camera.h"
 #include "corral/scene/scenario.h"
@@ -18,28 +17,6 @@ namespace corral {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::array<double, 16> RowMajor(const Eigen::Isometry3d& t) {
-  std::array<double, 16> a;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) a[4 * r + c] = t.matrix()(r, c);
-  }
-  return a;
-}
-
-CameraSensor SensorFor(const Camera& camera, const RobotLook& look, double rate_hz) {
-  CameraSensor s;
-  s.camera_model = "omni";
-  const Eigen::VectorXd p = camera.Params();
-  s.intrinsics = {p[0], p[1], p[2], p[3], p[4]};
-  s.distortion_model = "radtan";
-  s.distortion_coefficients = {p[5], p[6], p[7], p[8]};
-  s.width = camera.width;
-  s.height = camera.height;
-  s.rate_hz = rate_hz;
-  s.T_BS = RowMajor(DownLookingMount(look.camera_height, look.camera_yaw));
-  return s;
-}
 
 std::string Number(double v) {
   char buf[32];
@@ -93,7 +70,7 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
   const SimResult run = Simulate(scenario, command.seed, sim);
   const Renderer renderer(MakeRenderCamera(camera), options);
   for (const RobotLook& look : team.robots) {
-    if (!writer->AddRobot(look.id, SensorFor(camera, look, command.fps), &error)) {
+    if (!writer->AddRobot(look.id, DownLookingSensor(camera, look, command.fps), &error)) {
       err << error << "\n";
       return kExitFailure;
     }

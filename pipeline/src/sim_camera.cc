@@ -1,6 +1,8 @@
 // The team's world for the renderer, and one robot's simulated camera.
 #include "corral/pipeline/sim_camera.h"
 
+#include <sstream>
+
 #include "corral/calib/extrinsics.h"
 
 namespace corral {
@@ -38,6 +40,43 @@ RenderWorld TeamRenderWorld(const Team& team, const RenderFloor& floor, const Po
   return w;
 }
 
+CameraSensor DownLookingSensor(const Camera& camera, const RobotLook& look, double rate_hz) {
+  CameraSensor s;
+  s.camera_model = "omni";
+  const Eigen::VectorXd p = camera.Params();
+  s.intrinsics = {p[0], p[1], p[2], p[3], p[4]};
+  s.distortion_model = "radtan";
+  s.distortion_coefficients = {p[5], p[6], p[7], p[8]};
+  s.width = camera.width;
+  s.height = camera.height;
+  s.rate_hz = rate_hz;
+  const Eigen::Matrix4d t = DownLookingMount(look.camera_height, look.camera_yaw).matrix();
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) s.T_BS[4 * r + c] = t(r, c);
+  }
+  return s;
+}
+
+std::optional<std::pair<int, int>> SimCameraSize(const std::string& spec) {
+  if (spec == "sim") return std::pair{640, 480};
+  if (spec.rfind("sim:", 0) != 0) return std::nullopt;
+  std::istringstream in(spec.substr(4));
+  int width = 0, height = 0;
+  char x = 0;
+  if (!(in >> width >> x >> height) || x != 'x' || in.peek() != EOF || width < 16 || height < 16) {
+    return std::nullopt;
+  }
+  return std::pair{width, height};
+}
+
+RenderOptions SimCameraOptions(const Team& team) {
+  RenderOptions o;
+  o.supersampling = 1;
+  o.noise_sigma = 2.0;
+  o.tag_family = team.object.tags.family;
+  return o;
+}
+
 std::optional<SimCamera> SimCamera::Create(const Team& team, int id, int width, int height,
                                            const RenderOptions& options, std::string* error) {
   const RobotLook* look = team.Robot(id);
@@ -65,7 +104,11 @@ std::optional<SimCamera> SimCamera::Create(const Team& team, int id, int width, 
                    DownLookingMount(look->camera_height, look->camera_yaw), std::move(renderer));
 }
 
-bool SimCamera::Render(const Pose2& object, const std::map<int, Pose2>& robots, uint64_t noise_seed,
+CameraSensor SimCamera::Sensor(double rate_hz) const {
+  return DownLookingSensor(camera_, *team_.Robot(id_), rate_hz);
+}
+
+bool SimCamera::Render(Nanoseconds stamp, const Pose2& object, const std::map<int, Pose2>& robots,
                        cv::Mat* image, std::string* error) const {
   if (!robots.count(id_)) {
     *error = "robot " + std::to_string(id_) + ": no pose to render its camera from";
@@ -73,6 +116,7 @@ bool SimCamera::Render(const Pose2& object, const std::map<int, Pose2>& robots, 
   }
   const RenderWorld world = TeamRenderWorld(team_, RenderFloor{}, object, robots);
   if (!renderer_.WorldValid(world, error)) return false;
+  const uint64_t noise_seed = static_cast<uint64_t>(stamp.count()) * 31 + id_;
   *image = renderer_.RenderRobotView(world, id_, noise_seed).image;
   return true;
 }

@@ -1,7 +1,8 @@
 // `corral world` and `corral node --camera sim` closing the loop over Cyclone
 // DDS on loopback (a domain id and tag of each test's own): three robot
 // nodes, each seeing only the camera it renders from the world's truth, carry
-// the object to the goal, judged by the oracle on the truth; with 20% of the
+// the object to the goal, judged by the oracle on the truth, recorded by
+// `corral record` into a dataset that replays; with 20% of the
 // observations lost and the rest 100 ms late; with a node killed (its
 // neighbours stop) and restarted (the team carries on). Every child is
 // killed if the test fails or overruns.
@@ -75,9 +76,14 @@ void ExpectCarriedToTheGoal(const YAML::Node& w) {
   EXPECT_TRUE(w["closure_achieved"].as<bool>());
 }
 
-TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoal) {
+TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoalAndTheRecordingReplays) {
   StartWorld(91);
   for (int id = 1; id <= 3; ++id) Node(id, "node" + std::to_string(id));
+  const fs::path recording = root_ / "recording";
+  ChildProcess recorder(
+      {recording.string(), "--team", kScenario.string(), "--domain", domain_, "--loopback", tag_},
+      root_ / "record.out", "record", root_ / "record.err");
+  ASSERT_TRUE(recorder.started());
   const YAML::Node w = WorldResult(std::chrono::seconds(150));
   ExpectCarriedToTheGoal(w);
   EXPECT_LT(w["time_to_goal"].as<double>(), 20.0);
@@ -96,6 +102,20 @@ TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoal) {
     EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
     EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
     EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), steps / 2);
+  }
+
+  // The recording: every robot's camera at every step, replayed offline with
+  // the same verdicts (no false "caged").
+  ASSERT_EQ(recorder.WaitUntil(Clock::now() + std::chrono::seconds(30)), 0);
+  ASSERT_EQ(Run({"dataset", "check", recording.string()}), 0) << err_.str();
+  ASSERT_EQ(Run({"replay", recording.string(), "--json"}), 0) << err_.str();
+  const YAML::Node r = YAML::Load(out_.str().substr(out_.str().rfind("{\"summary\"")));
+  EXPECT_NEAR(r["summary"]["frames"].as<int>(), 3 * steps, 6);
+  EXPECT_EQ(r["summary"]["false_caged"].as<int>(), 0);
+  EXPECT_GE(r["summary"]["closure_agreement"].as<double>(), 0.95);
+  EXPECT_LT(r["summary"]["object_position_err_cm"]["median"].as<double>(), 2.0);
+  for (const char* topic : {"observations.csv", "team_estimate.csv", "status.csv", "cmd_vel.csv"}) {
+    EXPECT_GT(fs::file_size(recording / topic), 1000u) << topic;
   }
 }
 

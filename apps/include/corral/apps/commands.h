@@ -183,6 +183,27 @@ struct WorldCommand {
 // the oracle on the truth. kExitFailure when a robot never joined.
 int RunWorld(const WorldCommand& command, std::ostream& out, std::ostream& err);
 
+struct RecordCommand {
+  std::filesystem::path out;   // the dataset folder to write (must not exist)
+  std::filesystem::path team;  // the team file or scenario of the run
+  std::string camera = "sim";  // sim / sim:WIDTHxHEIGHT, as the nodes'
+  uint32_t domain = 0;
+  std::optional<std::string> loopback_tag;        // as NodeCommand's
+  std::optional<std::filesystem::path> security;  // credentials (the monitor's identity)
+  std::optional<double> duration;  // stop after this long [s]; default: the world's end
+  double world_timeout = 30.0;     // stop after this long without a new truth [s]
+  bool progress = false;
+};
+
+// `corral record`: a simulated run on a DDS network into a dataset (DESIGN.md
+// §5) that `corral replay` reads: every robot's camera at every world truth
+// (rendered as its node renders it, the same image), ground truth, and every
+// topic as CSV beside them (observations.csv, team_estimate.csv, status.csv,
+// cmd_vel.csv).
+// Written atomically when the world says the run is over (or at the
+// duration, the timeout or SIGINT/SIGTERM); kExitFailure when no truth came.
+int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err);
+
 struct MonitorCommand {
   uint32_t domain = 0;
   std::optional<std::string> loopback_tag;  // as NodeCommand's

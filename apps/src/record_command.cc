@@ -1,0 +1,366 @@
+// `corral record`: a simulated team's run, heard on the DDS network, into a
+// dataset. Images never travel on the network, so every robot's camera is
+// rendered here from the world's truth exactly as its node renders it (same
+// camera, options and noise seed: the same pixels); the topics go to CSV.
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "corral/apps/commands.h"
+#include "corral/net/estimate.h"
+#include "corral/net/loopback.h"
+#include "corral/net/observations.h"
+#include "corral/net/status.h"
+#include "corral/net/topics.h"
+#include "corral/net/world_truth.h"
+#include "corral/pipeline/sim_camera.h"
+#include "corral/scene/scenario.h"
+#include "security_option.h"
+
+namespace corral {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+using Steady = std::chrono::steady_clock;
+
+std::string Format(const char* format, double v) {
+  char buf[48];
+  std::snprintf(buf, sizeof(buf), format, v);
+  return buf;
+}
+std::string Num(double v) { return Format("%.9g", v); }
+
+// Every sample the run produces is kept: a history deep enough for a slow
+// recorder (rendering) between takes.
+template <class T>
+net::QosOptions Deep() {
+  net::QosOptions o = net::TopicTraits<T>::Qos();
+  o.history_depth = 256;
+  return o;
+}
+
+// Renders and writes the recorded instants on a thread of its own, so that
+// the loop taking samples never falls behind (commands live 200 ms).
+class FrameWriter {
+ public:
+  FrameWriter(DatasetWriter& writer, const std::map<int, SimCamera>& cameras, bool progress,
+              std::ostream& err)
+      : writer_(writer), cameras_(cameras), progress_(progress), err_(err) {
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~FrameWriter() { Close(); }
+
+  void Push(net::TruthView truth) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    queue_.push_back(std::move(truth));
+    ready_.notify_one();
+  }
+  // Writes what is queued and stops; the error, if any (empty: all written).
+  std::string Close() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      closed_ = true;
+      ready_.notify_one();
+    }
+    if (thread_.joinable()) thread_.join();
+    return error_;
+  }
+  int frames() const { return frames_; }
+
+ private:
+  void Run() {
+    for (;;) {
+      net::TruthView t;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        ready_.wait(lock, [&] { return closed_ || !queue_.empty(); });
+        if (queue_.empty()) return;
+        t = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      if (!error_.empty()) continue;  // drain after a failure
+      writer_.AddGroundTruth({t.stamp, "object", t.object});
+      for (const auto& [id, pose] : t.robots) {
+        writer_.AddGroundTruth({t.stamp, "robot" + std::to_string(id), pose});
+      }
+      if (t.done) continue;  // the world's last state: no robot camera took it
+      for (const auto& [id, camera] : cameras_) {
+        cv::Mat image;
+        if (!camera.Render(t.stamp, t.object, t.robots, &image, &error_) ||
+            !writer_.AddFrame(id, t.stamp, image, &error_)) {
+          break;
+        }
+        ++frames_;
+      }
+      if (progress_)
+        err_ << "\r" << frames_ << " frames, " << ToSeconds(t.stamp) << " s" << std::flush;
+    }
+  }
+
+  DatasetWriter& writer_;
+  const std::map<int, SimCamera>& cameras_;
+  const bool progress_;
+  std::ostream& err_;
+  std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<net::TruthView> queue_;
+  bool closed_ = false;
+  std::string error_;
+  int frames_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace
+
+int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err) {
+  const std::optional<std::pair<int, int>> size = SimCameraSize(command.camera);
+  if (!size) {
+    err << "--camera " << command.camera
+        << ": not sim or sim:WIDTHxHEIGHT (recording live cameras is not supported yet)\n";
+    return kExitRefused;
+  }
+  std::vector<TeamDocument> teams = LoadTeams(command.team);
+  if (teams.empty() || !teams[0].team) {
+    err << (teams.empty() ? command.team.string() + ": no team document"
+                          : teams[0].error->Message())
+        << "\n";
+    return kExitRefused;
+  }
+  const Team& team = *teams[0].team;
+  std::vector<int> ids;
+  std::map<int, SimCamera> cameras;
+  std::string error;
+  for (const RobotLook& look : team.robots) {
+    ids.push_back(look.id);
+    std::optional<SimCamera> c =
+        SimCamera::Create(team, look.id, size->first, size->second, SimCameraOptions(team), &error);
+    if (!c) {
+      err << command.team.string() << ": " << error << "\n";
+      return kExitRefused;
+    }
+    cameras.emplace(look.id, std::move(*c));
+  }
+  // The camera rate is the world's control rate (one truth per step).
+  double rate_hz = 20.0;
+  if (const auto s = LoadScenarios(command.team); s.size() == 1 && s[0].scenario) {
+    rate_hz = s[0].scenario->control_rate;
+  }
+  std::optional<net::Credentials> credentials;
+  if (!LoadCredentials(command.security, net::kMonitorIdentity, command.domain, &credentials,
+                       err)) {
+    return kExitRefused;
+  }
+  auto writer = DatasetWriter::Create(command.out, TeamYaml(team), &error);
+  if (!writer) {
+    err << error << "\n";
+    return kExitFailure;
+  }
+  for (const auto& [id, camera] : cameras) {
+    if (!writer->AddRobot(id, camera.Sensor(rate_hz), &error)) {
+      err << error << "\n";
+      return kExitFailure;
+    }
+  }
+
+  using namespace corral::net;
+  std::optional<Domain> domain;
+  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error,
+                                credentials ? &*credentials : nullptr);
+  auto truth_topic =
+      participant ? Topic<corral_WorldTruth>::Create(*participant, &error) : std::nullopt;
+  auto truths = truth_topic ? Reader<corral_WorldTruth>::Create(*participant, *truth_topic, &error,
+                                                                Deep<corral_WorldTruth>())
+                            : std::nullopt;
+  auto obs_topic = truths ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
+  auto observations = obs_topic ? Reader<corral_Observations>::Create(
+                                      *participant, *obs_topic, &error, Deep<corral_Observations>())
+                                : std::nullopt;
+  auto est_topic =
+      observations ? Topic<corral_TeamEstimate>::Create(*participant, &error) : std::nullopt;
+  auto estimates = est_topic ? Reader<corral_TeamEstimate>::Create(*participant, *est_topic, &error,
+                                                                   Deep<corral_TeamEstimate>())
+                             : std::nullopt;
+  auto status_topic =
+      estimates ? Topic<corral_RobotStatus>::Create(*participant, &error) : std::nullopt;
+  auto statuses = status_topic
+                      ? Reader<corral_RobotStatus>::Create(*participant, *status_topic, &error,
+                                                           Deep<corral_RobotStatus>())
+                      : std::nullopt;
+  auto cmd_topic =
+      statuses ? Topic<corral_VelocityCommand>::Create(*participant, &error) : std::nullopt;
+  auto commands = cmd_topic ? Reader<corral_VelocityCommand>::Create(
+                                  *participant, *cmd_topic, &error, Deep<corral_VelocityCommand>())
+                            : std::nullopt;
+  if (!commands) {
+    err << "DDS: " << error << "\n";
+    return kExitFailure;
+  }
+
+  // One CSV per topic at the top level: a row per sample (per bearing for
+  // observations).
+  std::string obs_csv = "#timestamp [ns],observer,kind,target,point,u,v,bx,by,bz,range,quality\n";
+  std::string est_csv =
+      "#timestamp [ns],robot,entity,x,y,theta,var_x,var_y,var_theta,stamp [ns],fresh\n";
+  std::string status_csv = "#timestamp [ns],robot,mode,closure,active_constraint,margins\n";
+  std::string cmd_csv = "#timestamp [ns],robot,vx,vy,omega\n";
+  ObservationFilter::Options filter_options;
+  filter_options.team = ids;
+  filter_options.future_tolerance = std::chrono::hours(24 * 365);  // stamps are the world's
+  ObservationFilter filter(filter_options);
+  int refused = 0, instants = 0;
+  Nanoseconds last{-1};
+  bool done = false;
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const bool progress = command.progress || ::isatty(STDERR_FILENO);
+  FrameWriter renderer(*writer, cameras, progress, err);
+  const auto started = Steady::now();
+  auto heard = started;
+  while (!g_stop && !done) {
+    const auto now = Steady::now();
+    if (command.duration && now - started > std::chrono::duration<double>(*command.duration)) {
+      break;
+    }
+    if (now - heard > std::chrono::duration<double>(command.world_timeout)) {
+      err << "no new world truth for " << command.world_timeout << " s; recording what came\n";
+      break;
+    }
+    std::vector<TruthView> batch;
+    truths->Take(
+        [&](const corral_WorldTruth& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          std::optional<TruthView> v = ReadTruth(s, ids, &error);
+          if (!v) {
+            ++refused;
+          } else if (v->stamp > last || (v->done && v->stamp == last)) {
+            batch.push_back(std::move(*v));
+          }
+        },
+        256);
+    for (TruthView& t : batch) {
+      heard = Steady::now();
+      done = done || t.done;
+      if (t.stamp <= last) continue;  // a resend of the current instant
+      last = t.stamp;
+      instants += !t.done;
+      renderer.Push(std::move(t));
+    }
+    observations->Take(
+        [&](const corral_Observations& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const std::optional<FrameDetections> f = filter.Accept(s, Nanoseconds(0));
+          if (!f) return;
+          const std::string head =
+              std::to_string(f->stamp.count()) + "," + std::to_string(f->observer) + ",";
+          for (const Detection& d : f->detections) {
+            const char* kind = d.kind == Detection::Kind::kTag      ? "tag"
+                               : d.kind == Detection::Kind::kCollar ? "collar"
+                                                                    : "goal";
+            for (size_t k = 0; k < d.bearings.size(); ++k) {
+              obs_csv += head + kind + "," + std::to_string(d.target) + "," + std::to_string(k) +
+                         "," + Num(d.pixels[k].x()) + "," + Num(d.pixels[k].y()) + "," +
+                         Num(d.bearings[k].x()) + "," + Num(d.bearings[k].y()) + "," +
+                         Num(d.bearings[k].z()) + "," + (d.range ? Num(*d.range) : "") + "," +
+                         Num(d.quality) + "\n";
+            }
+          }
+        },
+        256);
+    estimates->Take(
+        [&](const corral_TeamEstimate& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const std::optional<EstimateView> v = ReadEstimate(s, ids, &error);
+          if (!v) {
+            ++refused;
+            return;
+          }
+          const std::string head =
+              std::to_string(v->stamp.count()) + "," + std::to_string(v->robot) + ",";
+          auto row = [&](const std::string& entity, const PoseView& p, Nanoseconds stamp,
+                         bool fresh) {
+            est_csv += head + entity + "," + Num(p.pose.t.x()) + "," + Num(p.pose.t.y()) + "," +
+                       Num(p.pose.theta) + "," + Num(p.covariance(0, 0)) + "," +
+                       Num(p.covariance(1, 1)) + "," + Num(p.covariance(2, 2)) + "," +
+                       std::to_string(stamp.count()) + "," + (fresh ? "1" : "0") + "\n";
+          };
+          for (const NeighbourView& n : v->neighbours) {
+            row("robot" + std::to_string(n.robot), n.estimate, n.stamp, n.heading_observed);
+          }
+          if (v->object) row("object", *v->object, v->object_theta_stamp, v->object_fresh);
+        },
+        256);
+    statuses->Take(
+        [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const std::optional<StatusView> v = ReadStatus(s, ids, &error);
+          if (!v) {
+            ++refused;
+            return;
+          }
+          std::string margins;
+          for (const auto& [n, m] : v->margins) {
+            if (!margins.empty()) margins += ' ';
+            margins += std::to_string(n) + ":" + Num(m);
+          }
+          status_csv += std::to_string(v->stamp.count()) + "," + std::to_string(v->robot) + "," +
+                        v->mode + "," + (v->closure_satisfied ? "1" : "0") + "," +
+                        std::to_string(v->active_constraint) + "," + margins + "\n";
+        },
+        256);
+    commands->Take(
+        [&](const corral_VelocityCommand& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const std::optional<CommandView> v = ReadCommand(s, ids, &error);
+          if (!v) {
+            ++refused;
+            return;
+          }
+          cmd_csv += std::to_string(v->stamp.count()) + "," + std::to_string(v->robot) + "," +
+                     Num(v->u.x()) + "," + Num(v->u.y()) + "," + Num(v->omega) + "\n";
+        },
+        256);
+    if (batch.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (const std::string why = renderer.Close(); !why.empty()) {
+    err << why << "\n";
+    return kExitFailure;
+  }
+  if (progress) err << "\n";
+  if (instants == 0) {
+    err << "no world truth heard on domain " << command.domain
+        << " (is `corral world` running?); nothing written\n";
+    return kExitFailure;
+  }
+  for (const auto& [name, text] :
+       {std::pair{"observations.csv", &obs_csv}, std::pair{"team_estimate.csv", &est_csv},
+        std::pair{"status.csv", &status_csv}, std::pair{"cmd_vel.csv", &cmd_csv}}) {
+    if (!writer->AddTextFile(name, *text, &error)) {
+      err << error << "\n";
+      return kExitFailure;
+    }
+  }
+  if (!writer->Finish(&error)) {
+    err << error << "\n";
+    return kExitFailure;
+  }
+  out << command.out.string() << ": " << instants << " instants x " << cameras.size() << " robots ("
+      << renderer.frames() << " frames), " << ToSeconds(last) << " s"
+      << (filter.dropped().Total() + refused > 0
+              ? ", " + std::to_string(filter.dropped().Total() + refused) + " samples refused"
+              : "")
+      << (g_stop ? ", stopped by a signal" : "") << "\n";
+  return kExitOk;
+}
+
+}  // namespace corral
