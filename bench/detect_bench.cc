@@ -6,8 +6,10 @@
 // apriltag_detector_detect on the same rectified views (TagDetector::Rectify,
 // made once outside the loop). The ratios ours / library are printed after
 // the table. Arguments: the thread count (the library's nthreads and
-// OpenCV's; 1 is the one-core figure) and quad_decimate (1, the default; 2,
-// with refine_edges, the faster setting that loses small tags).
+// OpenCV's; 1 is the one-core figure) and the library's quad_decimate, the
+// least of every view's (1, the default: each view's own from
+// quad_resolution; 2, with refine_edges, the faster setting that loses
+// small tags).
 #include <apriltag/apriltag.h>
 #include <benchmark/benchmark.h>
 
@@ -152,7 +154,8 @@ void BM_DetectTags(benchmark::State& state) {
 BENCHMARK(BM_DetectTags)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
 // The peer baseline: the library's detector (the same settings, the
-// detector's own) on the same views, whose remapping is not timed.
+// detector's own and each view's quad_decimate and refine_edges) on the same
+// views, whose remapping is not timed.
 void BM_LibraryOnViews(benchmark::State& state) {
   const Fixture& f = GetFixture(state);
   if (!f.tags || !f.rectified) {
@@ -161,9 +164,13 @@ void BM_LibraryOnViews(benchmark::State& state) {
   }
   apriltag_detector_t* detector = f.tags->library().detector();
   int raw = 0;
+  const std::vector<TagView>& views = f.tags->views();
   for (auto _ : state) {
     raw = 0;
-    for (const cv::Mat& view : f.rectified->views) {
+    for (size_t i = 0; i < views.size(); ++i) {
+      const cv::Mat& view = f.rectified->views[i];
+      detector->quad_decimate = views[i].quad_decimate;
+      detector->refine_edges = views[i].refine_edges;
       image_u8_t image{view.cols, view.rows, static_cast<int32_t>(view.step[0]),
                        const_cast<uint8_t*>(view.ptr<uint8_t>())};
       zarray_t* detections = apriltag_detector_detect(detector, &image);
@@ -172,7 +179,10 @@ void BM_LibraryOnViews(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(raw);
   }
+  double pixels = 0;
+  for (const cv::Mat& view : f.rectified->views) pixels += view.total();
   state.counters["views"] = static_cast<double>(f.rectified->views.size());
+  state.counters["view_Mpx"] = pixels * 1e-6;
   state.counters["raw_tags"] = raw;
 }
 BENCHMARK(BM_LibraryOnViews)->Apply(Arguments)->Unit(benchmark::kMillisecond);

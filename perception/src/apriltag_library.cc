@@ -66,6 +66,7 @@ std::optional<AprilTagLibrary> AprilTagLibrary::Create(std::string_view family,
   if (!options.IsValid(error)) return std::nullopt;
   AprilTagLibrary library;
   library.family_name_ = functions->name;
+  library.options_ = options;
   library.family_ = {functions->create(), FamilyDeleter{functions->destroy}};
   library.detector_.reset(apriltag_detector_create());
   apriltag_detector_t* d = library.detector_.get();
@@ -88,6 +89,7 @@ AprilTagLibrary& AprilTagLibrary::operator=(AprilTagLibrary&& other) noexcept {
   family_ = std::move(other.family_);
   detector_ = std::move(other.detector_);
   family_name_ = std::move(other.family_name_);
+  options_ = other.options_;
   return *this;
 }
 AprilTagLibrary::~AprilTagLibrary() = default;
@@ -97,8 +99,15 @@ int AprilTagLibrary::family_codes() const { return static_cast<int>(family_->nco
 int AprilTagLibrary::family_border_bits() const { return family_->width_at_border; }
 
 std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray) const {
+  return Detect(gray, options_.quad_decimate, options_.refine_edges);
+}
+
+std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray, float quad_decimate,
+                                                bool refine_edges) const {
   std::vector<LibraryTag> tags;
   if (gray.empty() || gray.type() != CV_8UC1) return tags;
+  detector_->quad_decimate = quad_decimate;
+  detector_->refine_edges = refine_edges;
   // The library only reads the pixels; rows may be padded (step).
   image_u8_t image{gray.cols, gray.rows, static_cast<int32_t>(gray.step[0]),
                    const_cast<uint8_t*>(gray.ptr<uint8_t>())};

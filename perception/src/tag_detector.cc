@@ -86,6 +86,19 @@ std::optional<TagView> MakeView(const Camera& camera, const Eigen::Vector3d& axi
   return view;
 }
 
+// The library's quad_decimate for a view of focal length f [pixel] to find
+// quads at about quad_resolution [pixel / rad] (0: none), at least
+// `least`: f / quad_resolution rounded down to a factor the library
+// supports (1.5 or an integer, at most 4).
+float QuadDecimate(double f, double quad_resolution, float least) {
+  if (!(quad_resolution > 0)) return least;
+  const double ratio = f / quad_resolution;
+  const float factor = ratio >= 2     ? static_cast<float>(std::min(4.0, std::floor(ratio)))
+                       : ratio >= 1.5 ? 1.5f
+                                      : 1.0f;
+  return std::max(factor, least);
+}
+
 // The camera's pixel seen by each view pixel, as cv::remap's fixed-point
 // maps; pixels the camera does not see map outside the image.
 void BuildMaps(const Camera& camera, const TagView& view, cv::Mat* map1, cv::Mat* map2) {
@@ -228,6 +241,9 @@ bool TagDetector::Options::IsValid(std::string* error) const {
   if (!(near_view_resolution >= 0.25 && near_view_resolution <= 4)) {
     return fail("near_view_resolution must lie in [0.25, 4]");
   }
+  if (!(quad_resolution >= 0) || !(near_quad_resolution >= 0)) {
+    return fail("quad_resolution and near_quad_resolution must be >= 0");
+  }
   if (!(pixel_sigma > 0) || !std::isfinite(pixel_sigma)) return fail("pixel_sigma must be > 0");
   if (!(max_refine_px > 0)) return fail("max_refine_px must be > 0");
   return library.IsValid(error);
@@ -249,14 +265,19 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
   if (const auto* pinhole = std::get_if<PinholeRadtanCamera<double>>(&camera.model)) {
     if (options.rectify && !IsDistortionFree(*pinhole)) {
       const auto& p = pinhole->params();
-      views.push_back(
-          {Eigen::Matrix3d::Identity(), p[0], p[1], p[2], p[3], camera.width, camera.height});
+      views.push_back({Eigen::Matrix3d::Identity(), p[0], p[1], p[2], p[3], camera.width,
+                       camera.height, options.library.quad_decimate, options.library.refine_edges});
     }
   } else if (options.rectify) {
     // A ring of views at `tilt` below the horizon; the near ring is turned
     // by half a step so its seams fall mid-view of the first.
+    auto add_view = [&](TagView view, double quad_resolution) {
+      view.quad_decimate = QuadDecimate(view.fu, quad_resolution, options.library.quad_decimate);
+      view.refine_edges = options.view_refine_edges;
+      views.push_back(view);
+    };
     auto ring = [&](int count, double tilt_deg, double hfov_deg, double vfov_deg, double resolution,
-                    double phase) {
+                    double quad_resolution, double phase) {
       const double tilt = tilt_deg * kDegree;
       for (int i = 0; i < count; ++i) {
         const double azimuth = 2 * std::numbers::pi * (i + phase) / count;
@@ -264,19 +285,20 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
                                    std::cos(tilt) * std::sin(azimuth), std::sin(tilt));
         if (auto view =
                 MakeView(camera, axis, hfov_deg * kDegree, vfov_deg * kDegree, resolution)) {
-          views.push_back(*view);
+          add_view(*view, quad_resolution);
         }
       }
     };
     ring(options.view_count, options.view_tilt_deg, options.view_horizontal_fov_deg,
-         options.view_vertical_fov_deg, options.view_resolution, 0.0);
+         options.view_vertical_fov_deg, options.view_resolution, options.quad_resolution, 0.0);
     ring(options.near_view_count, options.near_view_tilt_deg, options.near_view_horizontal_fov_deg,
-         options.near_view_vertical_fov_deg, options.near_view_resolution, 0.5);
+         options.near_view_vertical_fov_deg, options.near_view_resolution,
+         options.near_quad_resolution, 0.5);
     if (options.axis_view_fov_deg > 0) {
       const double fov = options.axis_view_fov_deg * kDegree;
       if (auto view =
               MakeView(camera, Eigen::Vector3d::UnitZ(), fov, fov, options.view_resolution)) {
-        views.push_back(*view);
+        add_view(*view, options.quad_resolution);
       }
     }
     if (views.empty()) {
@@ -409,7 +431,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     for (const LibraryTag& tag : library_.Detect(gray)) add(tag, -1);
   } else {
     for (size_t i = 0; i < views_.size(); ++i) {
-      for (const LibraryTag& tag : library_.Detect(rectified->views[i])) {
+      for (const LibraryTag& tag :
+           library_.Detect(rectified->views[i], views_[i].quad_decimate, views_[i].refine_edges)) {
         add(tag, static_cast<int>(i));
       }
     }

@@ -15,6 +15,7 @@
 #include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
 #include <sstream>
 
 #include "perception/tag_test_scene.h"
@@ -382,8 +383,10 @@ TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
     std::string error;
     const std::optional<TagDetector::Rectified> r = detector.Rectify(frame.image, &error);
     ASSERT_TRUE(r) << error;
-    for (const cv::Mat& view : r->views) {
-      for (const LibraryTag& t : detector.library().Detect(view)) {
+    for (size_t i = 0; i < r->views.size(); ++i) {
+      const TagView& view = detector.views()[i];
+      for (const LibraryTag& t :
+           detector.library().Detect(r->views[i], view.quad_decimate, view.refine_edges)) {
         raw += t.decision_margin >= detector.options().min_decision_margin;
       }
     }
@@ -397,6 +400,32 @@ TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
   std::printf("tags found in the views: %d, reported: %d\n", raw, reported);
   EXPECT_GT(raw, reported) << "no tag fell in an overlap: the test sees no deduplication";
   EXPECT_GE(reported, 8);
+}
+
+// Each ring view finds quads at about its quad resolution: decimated at
+// 1024 x 768 (1.5 in the far ring, 2 in the near), not at 640 x 480; never
+// below library.quad_decimate; quad_resolution 0 keeps the library's.
+TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
+  auto decimations = [](const Camera& camera, const TagDetector::Options& options) {
+    std::set<std::pair<bool, float>> near_and_decimate;
+    const TagDetector detector = MakeDetector(camera, options);
+    for (size_t i = 0; i < detector.views().size(); ++i) {
+      const TagView& view = detector.views()[i];
+      EXPECT_EQ(view.refine_edges, options.view_refine_edges);
+      near_and_decimate.insert({static_cast<int>(i) >= options.view_count, view.quad_decimate});
+    }
+    return near_and_decimate;
+  };
+  using Set = std::set<std::pair<bool, float>>;
+  TagDetector::Options o;
+  EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 1.5f}, {true, 2.0f}}));
+  EXPECT_EQ(decimations(OmniCamera(640, 480), o), (Set{{false, 1.0f}, {true, 1.0f}}));
+  o.library.quad_decimate = 2;
+  EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 2.0f}, {true, 2.0f}}));
+  o = {};
+  o.quad_resolution = o.near_quad_resolution = 0;
+  o.view_refine_edges = false;
+  EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 1.0f}, {true, 1.0f}}));
 }
 
 TEST(TagDetectorTest, DetectFrameReplacesTagsKeepsOthers) {
@@ -541,6 +570,9 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   o = {};
   o.near_view_resolution = 0.1;
   refused(o, camera, "near_view_resolution");
+  o = {};
+  o.near_quad_resolution = -1;
+  refused(o, camera, "quad_resolution");
   refused({}, Camera{camera.model, 0, 0}, "image size");
   UnifiedCamera<double>::Params p;
   p << 1, 0, 300, 320, 240, 0, 0, 0, 0;

@@ -70,6 +70,9 @@ class AprilTagLibrary {
   // (CV_8UC1, any row step), unfiltered, in the library's order; nothing for
   // an empty image or another type.
   std::vector<LibraryTag> Detect(const cv::Mat& gray) const;
+  // The same with this image's quad_decimate (1, 1.5 or an integer, the
+  // factors the library supports) and refine_edges instead of the options'.
+  std::vector<LibraryTag> Detect(const cv::Mat& gray, float quad_decimate, bool refine_edges) const;
 
   // The library's detector, for callers that run apriltag_detector_detect
   // themselves (benchmarks). Owned by this object.
@@ -85,6 +88,7 @@ class AprilTagLibrary {
   };
   AprilTagLibrary() = default;
   std::string family_name_;
+  Options options_;
   // Declared first: the detector refers to the family until destroyed.
   std::unique_ptr<apriltag_family, FamilyDeleter> family_;
   std::unique_ptr<apriltag_detector, DetectorDeleter> detector_;

@@ -24,6 +24,9 @@ struct TagView {
   Eigen::Matrix3d cam_from_view = Eigen::Matrix3d::Identity();  // rotation
   double fu = 0, fv = 0, cu = 0, cv = 0;                        // [pixel]
   int width = 0, height = 0;                                    // [pixel]
+  // The library's quad_decimate and refine_edges in this view.
+  float quad_decimate = 1;
+  bool refine_edges = false;
 };
 
 // Finds AprilTags in the images of one camera. Construction precomputes the
@@ -86,6 +89,21 @@ class TagDetector {
     // The views' focal length relative to the camera's finest angular
     // resolution over each view [1]: 1 keeps every original pixel's detail.
     double view_resolution = 1.0;
+    // The ring and axis views find quads at about quad_resolution [pixel /
+    // rad] (near_quad_resolution in the near ring, whose tags are large): a
+    // view's quad_decimate is its focal length over that, rounded down to 1,
+    // 1.5, 2, 3 or 4 (the library's factors), and at least
+    // library.quad_decimate; 0 keeps library.quad_decimate. The defaults
+    // decimate by 1.5 and 2 at 1024 x 768 (the library 3x faster; a 0.15 m
+    // tag 3 m away keeps 13 px in the quad image, but a few steeply seen or
+    // very noisy tags are lost) and not at 640 x 480. The views' quad edges
+    // are then snapped to the view's gradients when view_refine_edges (the
+    // library's refine_edges), which halves the corner error of rendered
+    // tags with or without decimation. The image itself and a pinhole's
+    // undistorted view keep the library's settings.
+    double quad_resolution = 220;      // [pixel / rad]
+    double near_quad_resolution = 80;  // [pixel / rad]
+    bool view_refine_edges = true;
 
     // The library's settings: TagLibraryDefaults() unless changed.
     AprilTagLibrary::Options library = TagLibraryDefaults();
