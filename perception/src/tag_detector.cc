@@ -273,7 +273,7 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
     // by half a step so its seams fall mid-view of the first.
     auto add_view = [&](TagView view, double quad_resolution) {
       view.quad_decimate = QuadDecimate(view.fu, quad_resolution, options.library.quad_decimate);
-      view.refine_edges = options.view_refine_edges;
+      view.refine_edges = options.library.refine_edges || view.quad_decimate > 1;
       views.push_back(view);
     };
     auto ring = [&](int count, double tilt_deg, double hfov_deg, double vfov_deg, double resolution,

@@ -404,14 +404,15 @@ TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
 
 // Each ring view finds quads at about its quad resolution: decimated at
 // 1024 x 768 (1.5 in the far ring, 2 in the near), not at 640 x 480; never
-// below library.quad_decimate; quad_resolution 0 keeps the library's.
+// below library.quad_decimate; quad_resolution 0 keeps the library's. The
+// decimated views refine their edges, the others not (the defaults').
 TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   auto decimations = [](const Camera& camera, const TagDetector::Options& options) {
     std::set<std::pair<bool, float>> near_and_decimate;
     const TagDetector detector = MakeDetector(camera, options);
     for (size_t i = 0; i < detector.views().size(); ++i) {
       const TagView& view = detector.views()[i];
-      EXPECT_EQ(view.refine_edges, options.view_refine_edges);
+      EXPECT_EQ(view.refine_edges, view.quad_decimate > 1);
       near_and_decimate.insert({static_cast<int>(i) >= options.view_count, view.quad_decimate});
     }
     return near_and_decimate;
@@ -424,7 +425,6 @@ TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 2.0f}, {true, 2.0f}}));
   o = {};
   o.quad_resolution = o.near_quad_resolution = 0;
-  o.view_refine_edges = false;
   EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 1.0f}, {true, 1.0f}}));
 }
 

@@ -93,17 +93,17 @@ class TagDetector {
     // rad] (near_quad_resolution in the near ring, whose tags are large): a
     // view's quad_decimate is its focal length over that, rounded down to 1,
     // 1.5, 2, 3 or 4 (the library's factors), and at least
-    // library.quad_decimate; 0 keeps library.quad_decimate. The defaults
-    // decimate by 1.5 and 2 at 1024 x 768 (the library 3x faster; a 0.15 m
-    // tag 3 m away keeps 13 px in the quad image, but a few steeply seen or
-    // very noisy tags are lost) and not at 640 x 480. The views' quad edges
-    // are then snapped to the view's gradients when view_refine_edges (the
-    // library's refine_edges), which halves the corner error of rendered
-    // tags with or without decimation. The image itself and a pinhole's
-    // undistorted view keep the library's settings.
+    // library.quad_decimate; 0 keeps library.quad_decimate. A decimated view
+    // snaps its quads' edges to the view's gradients (refine_edges), which
+    // also halves the corner error of rendered tags; at full resolution
+    // that loses thin, steeply seen tags, so those views keep
+    // library.refine_edges. The defaults decimate by 1.5 and 2 at 1024 x 768
+    // (the library 3x faster; a 0.15 m tag 3 m away keeps 13 px in the quad
+    // image, but a few steeply seen or very noisy tags are lost) and not at
+    // 640 x 480. The image itself and a pinhole's undistorted view keep the
+    // library's settings.
     double quad_resolution = 220;      // [pixel / rad]
     double near_quad_resolution = 80;  // [pixel / rad]
-    bool view_refine_edges = true;
 
     // The library's settings: TagLibraryDefaults() unless changed.
     AprilTagLibrary::Options library = TagLibraryDefaults();
