@@ -326,40 +326,49 @@ TagDetector::~TagDetector() = default;
 
 std::optional<TagDetector::Rectified> TagDetector::Rectify(const cv::Mat& image,
                                                            std::string* error) const {
+  Rectified out;
+  cv::Mat gray_buffer;
+  if (!RectifyInto(image, &gray_buffer, &out, error)) return std::nullopt;
+  return out;
+}
+
+bool TagDetector::RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
+                              std::string* error) const {
   if (image.empty()) {
     *error = "empty image";
-    return std::nullopt;
+    return false;
   }
   if (image.depth() != CV_8U ||
       (image.channels() != 1 && image.channels() != 3 && image.channels() != 4)) {
     *error = "expected an 8-bit grey, BGR or BGRA image (CV_8UC1, CV_8UC3, CV_8UC4), got type " +
              std::to_string(image.type());
-    return std::nullopt;
+    return false;
   }
   if (image.cols != camera_.width || image.rows != camera_.height) {
     *error = "image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
              ", the camera's " + std::to_string(camera_.width) + "x" +
              std::to_string(camera_.height);
-    return std::nullopt;
+    return false;
   }
-  Rectified out;
   if (image.channels() == 1) {
-    out.gray = image;
+    out->gray = image;
   } else {
-    cv::cvtColor(image, out.gray, image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+    cv::cvtColor(image, *gray_buffer,
+                 image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+    out->gray = *gray_buffer;
   }
-  out.views.resize(views_.size());
+  out->views.resize(views_.size());
   for (size_t i = 0; i < views_.size(); ++i) {
-    cv::remap(out.gray, out.views[i], tables_[i].map1, tables_[i].map2, cv::INTER_LINEAR,
+    cv::remap(out->gray, out->views[i], tables_[i].map1, tables_[i].map2, cv::INTER_LINEAR,
               cv::BORDER_CONSTANT, cv::Scalar(0));
   }
-  return out;
+  return true;
 }
 
 std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
                                                           std::string* error) const {
-  std::optional<Rectified> rectified = Rectify(image, error);
-  if (!rectified) return std::nullopt;
+  if (!RectifyInto(image, &scratch_gray_, &scratch_, error)) return std::nullopt;
+  const Rectified* rectified = &scratch_;
   const cv::Mat& gray = rectified->gray;
   const double sigma = options_.pixel_sigma;
   const int bits = library_.family_border_bits();
@@ -491,6 +500,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     const Eigen::Vector2d &pa = a.pixels[0], &pb = b.pixels[0];
     return pa.x() != pb.x() ? pa.x() < pb.x() : pa.y() < pb.y();
   });
+  scratch_.gray.release();  // a grey input is the caller's: not kept
   return tags;
 }
 

@@ -31,8 +31,8 @@ struct TagView {
 
 // Finds AprilTags in the images of one camera. Construction precomputes the
 // remap tables of the views, so a detector is made once per camera and
-// reused for every frame. Detect is const but not reentrant: the library's
-// detector keeps scratch state, so use one detector per thread.
+// reused for every frame. Detect is const but not reentrant: it and the
+// library's detector keep scratch buffers, so use one detector per thread.
 // The library's settings the detector starts from: full-resolution quads
 // without edge refinement and 2 bits corrected (the library's own test
 // settings) find every tag of the real photos, the 15 px ones too;
@@ -170,11 +170,20 @@ class TagDetector {
   };
   TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
               std::vector<TagView> views, std::vector<Tables> tables);
+  // Rectify into *out, the grey conversion into *gray_buffer, reusing the
+  // buffers of earlier calls.
+  bool RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
+                   std::string* error) const;
   Camera camera_;
   Options options_;
   AprilTagLibrary library_;
   std::vector<TagView> views_;
   std::vector<Tables> tables_;  // remap maps, one per view
+  // Detect's grey image and views, kept so that each frame reuses their
+  // memory (the 1.4 Mpx of views at 1024 x 768) instead of faulting in new
+  // pages; scratch only, no frame's result depends on an earlier frame.
+  mutable cv::Mat scratch_gray_;
+  mutable Rectified scratch_;
 };
 
 // The covariance [rad^2] of the unit bearing of a pixel with isotropic
