@@ -184,7 +184,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->capture_default_str();
   detect_app
       ->add_option("--tag-decimate", detect.tag_decimate,
-                   "Find tag outlines at 1/N resolution (corners still refined at full)")
+                   "Find tag outlines at 1/N resolution or coarser (corners still refined at "
+                   "full); 1: each view's own, 1.5..2 at 1024x768, full at 640x480")
       ->check(CLI::Range(1, 4))
       ->capture_default_str();
   detect_app->add_flag("--json", detect.json,
@@ -219,8 +220,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->capture_default_str();
   replay_app
       ->add_option("--tag-decimate", replay.tag_decimate,
-                   "Find tag outlines at 1/N resolution (corners still refined at full): 2 is "
-                   "about 2.5x faster and loses far tags")
+                   "Find tag outlines at 1/N resolution or coarser (corners still refined at "
+                   "full); 1: each view's own, 1.5..2 at 1024x768, full at 640x480; 2 is about "
+                   "2.5x faster at 640x480 and loses far tags")
       ->check(CLI::Range(1, 4))
       ->capture_default_str();
   replay_app->add_flag("--progress", replay.progress,
