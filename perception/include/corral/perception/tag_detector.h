@@ -24,12 +24,15 @@ struct TagView {
   Eigen::Matrix3d cam_from_view = Eigen::Matrix3d::Identity();  // rotation
   double fu = 0, fv = 0, cu = 0, cv = 0;                        // [pixel]
   int width = 0, height = 0;                                    // [pixel]
+  // The library's quad_decimate and refine_edges in this view.
+  float quad_decimate = 1;
+  bool refine_edges = false;
 };
 
 // Finds AprilTags in the images of one camera. Construction precomputes the
 // remap tables of the views, so a detector is made once per camera and
-// reused for every frame. Detect is const but not reentrant: the library's
-// detector keeps scratch state, so use one detector per thread.
+// reused for every frame. Detect is const but not reentrant: it and the
+// library's detector keep scratch buffers, so use one detector per thread.
 // The library's settings the detector starts from: full-resolution quads
 // without edge refinement and 2 bits corrected (the library's own test
 // settings) find every tag of the real photos, the 15 px ones too;
@@ -86,6 +89,21 @@ class TagDetector {
     // The views' focal length relative to the camera's finest angular
     // resolution over each view [1]: 1 keeps every original pixel's detail.
     double view_resolution = 1.0;
+    // The ring and axis views find quads at about quad_resolution [pixel /
+    // rad] (near_quad_resolution in the near ring, whose tags are large): a
+    // view's quad_decimate is its focal length over that, rounded down to 1,
+    // 1.5, 2, 3 or 4 (the library's factors), and at least
+    // library.quad_decimate; 0 keeps library.quad_decimate. A decimated view
+    // snaps its quads' edges to the view's gradients (refine_edges), which
+    // also halves the corner error of rendered tags; at full resolution
+    // that loses thin, steeply seen tags, so those views keep
+    // library.refine_edges. The defaults decimate by 1.5 and 2 at 1024 x 768
+    // (the library 3x faster; a 0.15 m tag 3 m away keeps 13 px in the quad
+    // image, but a few steeply seen or very noisy tags are lost) and not at
+    // 640 x 480. The image itself and a pinhole's undistorted view keep the
+    // library's settings.
+    double quad_resolution = 220;      // [pixel / rad]
+    double near_quad_resolution = 80;  // [pixel / rad]
 
     // The library's settings: TagLibraryDefaults() unless changed.
     AprilTagLibrary::Options library = TagLibraryDefaults();
@@ -152,11 +170,20 @@ class TagDetector {
   };
   TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
               std::vector<TagView> views, std::vector<Tables> tables);
+  // Rectify into *out, the grey conversion into *gray_buffer, reusing the
+  // buffers of earlier calls.
+  bool RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
+                   std::string* error) const;
   Camera camera_;
   Options options_;
   AprilTagLibrary library_;
   std::vector<TagView> views_;
   std::vector<Tables> tables_;  // remap maps, one per view
+  // Detect's grey image and views, kept so that each frame reuses their
+  // memory (the 1.4 Mpx of views at 1024 x 768) instead of faulting in new
+  // pages; scratch only, no frame's result depends on an earlier frame.
+  mutable cv::Mat scratch_gray_;
+  mutable Rectified scratch_;
 };
 
 // The covariance [rad^2] of the unit bearing of a pixel with isotropic
