@@ -64,17 +64,7 @@ void BM_OpencvOmnidirCalibrate(benchmark::State& state) {
     return;
   }
   std::vector<cv::Mat> object, image;
-  for (const TargetView& v : Views()) {
-    cv::Mat o(static_cast<int>(v.corners_px.size()), 1, CV_64FC3);
-    cv::Mat m(static_cast<int>(v.corners_px.size()), 1, CV_64FC2);
-    for (size_t i = 0; i < v.corners_px.size(); ++i) {
-      const auto& p = v.points_in_target[i];
-      o.at<cv::Vec3d>(static_cast<int>(i)) = cv::Vec3d(p[0], p[1], p[2]);
-      m.at<cv::Vec2d>(static_cast<int>(i)) = cv::Vec2d(v.corners_px[i][0], v.corners_px[i][1]);
-    }
-    object.push_back(o);
-    image.push_back(m);
-  }
+  ToOpencvPoints(Views(), &object, &image);
   double rms = 0;
   for (auto _ : state) {
     cv::Mat K, xi, D, idx;

@@ -160,7 +160,8 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
                        err)) {
     return kExitRefused;
   }
-  auto writer = DatasetWriter::Create(command.out, TeamYaml(team), &error);
+  // Fast PNG: the recorder renders every robot's camera and must keep up.
+  auto writer = DatasetWriter::Create(command.out, TeamYaml(team), &error, 1);
   if (!writer) {
     err << error << "\n";
     return kExitFailure;

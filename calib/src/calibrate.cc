@@ -689,6 +689,23 @@ bool EstimateTargetPose(const Camera& camera, const TargetView& view,
       camera.model);
 }
 
+void ToOpencvPoints(const std::vector<TargetView>& views, std::vector<cv::Mat>* object_points,
+                    std::vector<cv::Mat>* image_points) {
+  object_points->clear();
+  image_points->clear();
+  for (const TargetView& v : views) {
+    const int n = static_cast<int>(v.corners_px.size());
+    cv::Mat o(n, 1, CV_64FC3), m(n, 1, CV_64FC2);
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d& p = v.points_in_target[i];
+      o.at<cv::Vec3d>(i) = cv::Vec3d(p.x(), p.y(), p.z());
+      m.at<cv::Vec2d>(i) = cv::Vec2d(v.corners_px[i].x(), v.corners_px[i].y());
+    }
+    object_points->push_back(o);
+    image_points->push_back(m);
+  }
+}
+
 CalibrationResult Calibrate(const std::vector<TargetView>& views,
                             const CalibrationOptions& options) {
   CalibrationResult result;

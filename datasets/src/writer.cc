@@ -1,6 +1,7 @@
 // Writing datasets into a temporary folder renamed into place at the end.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
 #include <fstream>
@@ -40,8 +41,8 @@ bool WriteText(const fs::path& path, const std::string& text, std::string* error
 }  // namespace
 
 std::optional<DatasetWriter> DatasetWriter::Create(const fs::path& dir,
-                                                   const std::string& team_yaml,
-                                                   std::string* error) {
+                                                   const std::string& team_yaml, std::string* error,
+                                                   int png_compression) {
   auto fail = [&](const std::string& why) {
     if (error) *error = why;
     return std::nullopt;
@@ -59,6 +60,7 @@ std::optional<DatasetWriter> DatasetWriter::Create(const fs::path& dir,
   fs::remove_all(tmp, ec);
   if (!fs::create_directories(tmp, ec)) return fail(tmp.string() + ": " + ec.message());
   DatasetWriter w(target, tmp);
+  w.png_compression_ = std::clamp(png_compression, 0, 9);
   if (!WriteText(tmp / "team.yaml", team_yaml, error)) return std::nullopt;
   return w;
 }
@@ -69,6 +71,7 @@ DatasetWriter::DatasetWriter(DatasetWriter&& other) noexcept
       stamps_(std::move(other.stamps_)),
       sensors_(std::move(other.sensors_)),
       ground_truth_(std::move(other.ground_truth_)),
+      png_compression_(other.png_compression_),
       finished_(other.finished_) {
   other.finished_ = true;  // the moved-from writer owns nothing to clean up
 }
@@ -126,7 +129,7 @@ bool DatasetWriter::AddFrame(int robot, Nanoseconds stamp, const cv::Mat& image,
       CameraFolder(tmp_, robot) / "data" / (std::to_string(stamp.count()) + ".png");
   // Level 9: datasets are written once and read many times (the shipped
   // sample lives in git).
-  if (!cv::imwrite(png.string(), image, {cv::IMWRITE_PNG_COMPRESSION, 9}))
+  if (!cv::imwrite(png.string(), image, {cv::IMWRITE_PNG_COMPRESSION, png_compression_}))
     return fail(png.string() + ": cannot be written");
   it->second.push_back(stamp);
   return true;

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <memory>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -30,28 +31,43 @@ const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
 
 using NodeTest = testing::CommandTest;
 
+// The sample's three robots as `corral node` processes on (domain, tag),
+// starting together `ahead` from now at double speed (the sample's 10 s in
+// 5), each with `extra` arguments; output in DIR/node<ID>.out.
+std::vector<std::unique_ptr<ChildProcess>> StartSampleTeam(const fs::path& dir,
+                                                           const std::string& domain,
+                                                           const std::string& tag,
+                                                           std::chrono::milliseconds ahead,
+                                                           const std::vector<std::string>& extra) {
+  const auto start = std::chrono::system_clock::now().time_since_epoch() + ahead;
+  const std::string start_ns =
+      std::to_string(std::chrono::duration_cast<std::chrono::nanoseconds>(start).count());
+  std::vector<std::unique_ptr<ChildProcess>> nodes;
+  for (int id = 1; id <= 3; ++id) {
+    std::vector<std::string> args = {"--id",       std::to_string(id),
+                                     "--camera",   "dataset:" + kSample.string(),
+                                     "--domain",   domain,
+                                     "--loopback", tag,
+                                     "--start-ns", start_ns,
+                                     "--speed",    "2",
+                                     "--json"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    nodes.push_back(
+        std::make_unique<ChildProcess>(args, dir / ("node" + std::to_string(id) + ".out")));
+    EXPECT_TRUE(nodes.back()->started());
+  }
+  return nodes;
+}
+
 TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
   const std::string domain = std::to_string(net::TestDomainId(81));
   const std::string tag = net::TestTag(81);
-  // A common start 2.5 s ahead, so that every node has discovered the others;
-  // the sample's 10 s at double speed.
-  const auto now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                          std::chrono::system_clock::now().time_since_epoch())
-                          .count();
-  const std::string start = std::to_string(now_ns + 2'500'000'000);
   // A monitor that outlives the nodes (2.5 s + 5 s), so it also sees them go.
   ChildProcess monitor({"--domain", domain, "--loopback", tag, "--duration", "10", "--json"},
                        root_ / "monitor.out", "monitor");
   ASSERT_TRUE(monitor.started());
-  std::vector<std::unique_ptr<ChildProcess>> nodes;
-  for (int id = 1; id <= 3; ++id) {
-    nodes.push_back(std::make_unique<ChildProcess>(
-        std::vector<std::string>{"--id", std::to_string(id), "--camera",
-                                 "dataset:" + kSample.string(), "--domain", domain, "--loopback",
-                                 tag, "--start-ns", start, "--speed", "2", "--json"},
-        root_ / ("node" + std::to_string(id) + ".out")));
-    ASSERT_TRUE(nodes.back()->started());
-  }
+  // A common start 2.5 s ahead, so that every node has discovered the others.
+  const auto nodes = StartSampleTeam(root_, domain, tag, std::chrono::milliseconds(2500), {});
   const auto deadline = Clock::now() + std::chrono::seconds(45);
   for (int id = 1; id <= 3; ++id) {
     SCOPED_TRACE("robot " + std::to_string(id));
@@ -158,27 +174,15 @@ TEST_F(NodeTest, SecureTeamIsHiddenFromAMonitorWithoutCredentials) {
       << err_.str();
   const std::string domain = std::to_string(net::TestDomainId(83));
   const std::string tag = net::TestTag(83);
-  const auto now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                          std::chrono::system_clock::now().time_since_epoch())
-                          .count();
-  // 4 s ahead: the handshakes (3 nodes, 2 monitors) come on top of discovery.
-  const std::string start = std::to_string(now_ns + 4'000'000'000);
   ChildProcess secure({"--domain", domain, "--loopback", tag, "--security", keys.string(),
                        "--duration", "10", "--json"},
                       root_ / "secure.out", "monitor");
   ChildProcess plain({"--domain", domain, "--loopback", tag, "--duration", "10", "--json"},
                      root_ / "plain.out", "monitor");
   ASSERT_TRUE(secure.started() && plain.started());
-  std::vector<std::unique_ptr<ChildProcess>> nodes;
-  for (int id = 1; id <= 3; ++id) {
-    nodes.push_back(std::make_unique<ChildProcess>(
-        std::vector<std::string>{"--id", std::to_string(id), "--camera",
-                                 "dataset:" + kSample.string(), "--domain", domain, "--loopback",
-                                 tag, "--security", keys.string(), "--start-ns", start, "--speed",
-                                 "2", "--json"},
-        root_ / ("node" + std::to_string(id) + ".out")));
-    ASSERT_TRUE(nodes.back()->started());
-  }
+  // 4 s ahead: the handshakes (3 nodes, 2 monitors) come on top of discovery.
+  const auto nodes = StartSampleTeam(root_, domain, tag, std::chrono::milliseconds(4000),
+                                     {"--security", keys.string()});
   const auto deadline = Clock::now() + std::chrono::seconds(45);
   for (int id = 1; id <= 3; ++id) {
     SCOPED_TRACE("robot " + std::to_string(id));

@@ -145,17 +145,7 @@ Camera OpencvCalibrate(const std::vector<TargetView>& views, const Set& set, int
     return it->second.first;
   }
   std::vector<cv::Mat> object, image;
-  for (const TargetView& v : views) {
-    cv::Mat o(static_cast<int>(v.corners_px.size()), 1, CV_64FC3);
-    cv::Mat m(static_cast<int>(v.corners_px.size()), 1, CV_64FC2);
-    for (size_t i = 0; i < v.corners_px.size(); ++i) {
-      const auto& p = v.points_in_target[i];
-      o.at<cv::Vec3d>(static_cast<int>(i)) = cv::Vec3d(p[0], p[1], p[2]);
-      m.at<cv::Vec2d>(static_cast<int>(i)) = cv::Vec2d(v.corners_px[i][0], v.corners_px[i][1]);
-    }
-    object.push_back(o);
-    image.push_back(m);
-  }
+  ToOpencvPoints(views, &object, &image);
   cv::Mat K, xi, D, idx;
   std::vector<cv::Mat> rvecs, tvecs;
   const Timer timer;

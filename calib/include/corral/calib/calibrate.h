@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,12 @@ struct TargetView {
   std::vector<Eigen::Vector2d> corners_px;
   std::vector<Eigen::Vector3d> points_in_target;  // [m], planar: z = 0
 };
+
+// The views as OpenCV's calibration functions take them
+// (cv::omnidir::calibrate, cv::calibrateCamera): per view an N x 1 CV_64FC3 of
+// target points and an N x 1 CV_64FC2 of pixels.
+void ToOpencvPoints(const std::vector<TargetView>& views, std::vector<cv::Mat>* object_points,
+                    std::vector<cv::Mat>* image_points);
 
 enum class CalibrationModel { kUnified, kDoubleSphere };
 

@@ -146,9 +146,12 @@ DatasetSummary Summarize(const Dataset& dataset);
 class DatasetWriter {
  public:
   // team_yaml: the team file's text (a scene document, DESIGN.md §5).
-  // Fails when dir exists (nothing is overwritten).
+  // Fails when dir exists (nothing is overwritten). png_compression: zlib's
+  // level 0-9 for the frames (9 smallest; 1 several times faster, for
+  // writers that must keep up with a live run).
   static std::optional<DatasetWriter> Create(const std::filesystem::path& dir,
-                                             const std::string& team_yaml, std::string* error);
+                                             const std::string& team_yaml, std::string* error,
+                                             int png_compression = 9);
   DatasetWriter(DatasetWriter&& other) noexcept;
   DatasetWriter& operator=(DatasetWriter&&) = delete;
   ~DatasetWriter();
@@ -172,6 +175,7 @@ class DatasetWriter {
   std::map<int, std::vector<Nanoseconds>> stamps_;
   std::map<int, CameraSensor> sensors_;
   std::vector<GroundTruthSample> ground_truth_;
+  int png_compression_ = 9;
   bool finished_ = false;
 };
 
