@@ -228,8 +228,11 @@ HeldOut CrossValidate(const std::vector<TargetView>& views, const Set& set,
 // held-out RMS must be no worse (1% for the different rejection and
 // stopping rules). Double sphere has 6 parameters to cv::omnidir's 9 and
 // contains its undistorted unified model (alpha = 0, xi <= 1): no worse
-// than that one.
+// than that one. Prints the three.
 void ExpectHeldOutNoWorse(const HeldOut& h, CalibrationModel model) {
+  std::cout << "held-out RMS " << Name(model) << ": corral " << h.corral << " px, cv::omnidir "
+            << h.opencv << " px, cv::omnidir without distortion " << h.opencv_undistorted
+            << " px\n";
   if (model == CalibrationModel::kUnified) {
     EXPECT_LE(h.corral, h.opencv * 1.01);
   } else {
@@ -307,9 +310,6 @@ TEST_P(FisheyeStereoModels, HeldOutErrorNoWorseThanOpencvAndReferenceValues) {
   std::vector<TargetView> half;
   for (size_t v = 0; v < views.size(); v += 2) half.push_back(views[v]);
   const HeldOut h = CrossValidate(half, kJySet, model);
-  std::cout << "held-out RMS " << Name(model) << ": corral " << h.corral << " px, cv::omnidir "
-            << h.opencv << " px, cv::omnidir without distortion " << h.opencv_undistorted
-            << " px\n";
   ExpectHeldOutNoWorse(h, model);
 
   const CalibrationResult all = CalibrateOrderFree(views, kJySet, model);
@@ -359,11 +359,8 @@ TEST_P(UrbanFisheye, DetectCalibrateHeldOutAndReferenceValues) {
   std::cout << set.name << ": board found in " << views.size() << " images\n";
   // SOURCE.md: OpenCV's findChessboardCornersSB finds 14 of 15 (Fisheye1)
   // and 15 of 16 (Fisheye2).
-  ASSERT_GE(views.size(), lens == 1 ? 12u : 12u);
+  ASSERT_GE(views.size(), 12u);
   const HeldOut h = CrossValidate(views, set, model);
-  std::cout << "held-out RMS " << Name(model) << ": corral " << h.corral << " px, cv::omnidir "
-            << h.opencv << " px, cv::omnidir without distortion " << h.opencv_undistorted
-            << " px\n";
   ExpectHeldOutNoWorse(h, model);
 
   const CalibrationResult all = CalibrateOrderFree(views, set, model);
