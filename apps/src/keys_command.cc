@@ -45,8 +45,9 @@ int RunKeys(const KeysCommand& command, std::ostream& out, std::ostream& err) {
   for (auto it = ids.begin(); it != ids.end(); ++it) {
     out << (it == ids.begin() ? "" : ", ") << net::RobotIdentity(*it);
   }
-  out << ") and " << net::kMonitorIdentity << ", valid " << command.days << " days on domains "
-      << net::kSecureDomainMin << "-" << net::kSecureDomainMax
+  out << "), " << net::kWorldIdentity << " and " << net::kMonitorIdentity << ", valid "
+      << command.days << " days on domains " << net::kSecureDomainMin << "-"
+      << net::kSecureDomainMax
       << "; robot N needs ca.pem, governance.p7s and robotN/, and ca_key.pem stays off the "
          "robots\n";
   return kExitOk;

@@ -283,6 +283,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->capture_default_str();
   world_app->add_option("--loopback", world.loopback_tag,
                         "TAG: Cyclone on 127.0.0.1 only, seeing only nodes with this tag");
+  world_app->add_option(
+      "--security", world.security,
+      "DIR: DDS Security on, with the world's credentials from DIR (corral keys)");
   world_app->add_option("--seed", world.seed, "Random seed")->capture_default_str();
   world_app->add_option("--duration", world.duration, "Override the scenario's duration [s]")
       ->check(CLI::PositiveNumber);
@@ -354,8 +357,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   CLI::App* keys_app = app.add_subcommand(
       "keys",
       "Make a team's DDS Security credentials in DIR: a team CA, a certificate and key per robot "
-      "of TEAM (and a subscribe-only monitor), governance and permissions signed by the CA, "
-      "covering the corral/* topics on domains 0-230. Exit status 2 for a bad team file or an "
+      "of TEAM (publishing its own topics), one for `corral world` (the only one that may publish "
+      "the world's truth) and a subscribe-only monitor, governance and permissions signed by the "
+      "CA, covering the corral/* topics on domains 0-230. Exit status 2 for a bad team file or an "
       "existing DIR.");
   keys_app->add_option("TEAM", keys.team, "Team or scenario file (YAML): its robots' ids")
       ->required();

@@ -20,6 +20,7 @@
 #include "corral/net/topics.h"
 #include "corral/net/world_truth.h"
 #include "corral/viz/trajectory_plot.h"
+#include "security_option.h"
 
 namespace corral {
 namespace {
@@ -61,8 +62,13 @@ int RunWorld(const WorldCommand& command, std::ostream& out, std::ostream& err) 
 
   using namespace corral::net;
   std::string error;
+  std::optional<Credentials> credentials;
+  if (!LoadCredentials(command.security, kWorldIdentity, command.domain, &credentials, err)) {
+    return kExitRefused;
+  }
   std::optional<Domain> domain;
-  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error);
+  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error,
+                                credentials ? &*credentials : nullptr);
   auto truth_topic =
       participant ? Topic<corral_WorldTruth>::Create(*participant, &error) : std::nullopt;
   auto truth_writer = truth_topic

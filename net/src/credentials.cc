@@ -19,6 +19,7 @@
 #include <openssl/x509v3.h>
 
 #include "corral/net/security.h"
+#include "corral/net/topics.h"
 #include "openssl_util.h"
 
 namespace corral::net {
@@ -223,10 +224,11 @@ bool WriteAll(const fs::path& tmp, const TeamCredentialsOptions& o, std::string*
     return false;
   }
 
-  std::vector<std::pair<std::string, bool>> identities;  // name, may publish
-  for (int id : o.robots) identities.emplace_back(RobotIdentity(id), true);
-  if (o.monitor) identities.emplace_back(kMonitorIdentity, false);
-  for (const auto& [name, publish] : identities) {
+  std::vector<std::string> identities;
+  for (int id : o.robots) identities.push_back(RobotIdentity(id));
+  if (o.world) identities.push_back(kWorldIdentity);
+  if (o.monitor) identities.push_back(kMonitorIdentity);
+  for (const std::string& name : identities) {
     const fs::path folder = tmp / name;
     std::error_code ec;
     if (!fs::create_directory(folder, ec)) {
@@ -238,8 +240,8 @@ bool WriteAll(const fs::path& tmp, const TeamCredentialsOptions& o, std::string*
     auto cert =
         MakeCertificate(name, key->get(), ca->get(), ca_key->get(), backdate_s, o.days, error);
     if (!cert) return false;
-    const std::string permissions =
-        PermissionsXml(name, ssl::SubjectName(cert->get()), publish, not_before, not_after);
+    const std::string permissions = PermissionsXml(name, ssl::SubjectName(cert->get()),
+                                                   PublishedTopics(name), not_before, not_after);
     auto permissions_p7s = SignSmime(permissions, ca->get(), ca_key->get(), error);
     if (!permissions_p7s) {
       *error = "signing " + name + "/permissions.xml: " + *error;
@@ -311,8 +313,18 @@ std::string GovernanceXml() {
   return xml.str();
 }
 
-std::string PermissionsXml(const std::string& grant, const std::string& subject, bool publish,
-                           Clock::time_point not_before, Clock::time_point not_after) {
+std::vector<std::string> PublishedTopics(const std::string& name) {
+  if (name == kWorldIdentity) return {TopicTraits<corral_WorldTruth>::kName};
+  if (name.rfind("robot", 0) == 0) {
+    return {TopicTraits<corral_Observations>::kName, TopicTraits<corral_TeamEstimate>::kName,
+            TopicTraits<corral_RobotStatus>::kName, TopicTraits<corral_VelocityCommand>::kName};
+  }
+  return {};
+}
+
+std::string PermissionsXml(const std::string& grant, const std::string& subject,
+                           const std::vector<std::string>& publish, Clock::time_point not_before,
+                           Clock::time_point not_after) {
   std::ostringstream xml;
   xml << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
       << "<dds xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
@@ -327,8 +339,10 @@ std::string PermissionsXml(const std::string& grant, const std::string& subject,
       << "      </validity>\n"
       << "      <allow_rule>\n"
       << DomainsXml("        ");
-  if (publish) {
-    xml << "        <publish><topics><topic>" << kSecureTopics << "</topic></topics></publish>\n";
+  if (!publish.empty()) {
+    xml << "        <publish><topics>";
+    for (const std::string& topic : publish) xml << "<topic>" << XmlEscape(topic) << "</topic>";
+    xml << "</topics></publish>\n";
   }
   xml << "        <subscribe><topics><topic>" << kSecureTopics << "</topic></topics></subscribe>\n"
       << "      </allow_rule>\n"

@@ -153,7 +153,7 @@ TEST_F(KeysTest, CertificatesAndSignedDocumentsVerifyAgainstTheCa) {
   EXPECT_EQ(Names(root_), (std::set<std::string>{"keys", "team.yaml"})) << "temporaries left";
   EXPECT_EQ(Names(dir),
             (std::set<std::string>{"ca.pem", "ca_key.pem", "governance.xml", "governance.p7s",
-                                   "robot2", "robot4", "robot7", "monitor"}));
+                                   "robot2", "robot4", "robot7", "world", "monitor"}));
   EXPECT_EQ(Mode(dir / "ca_key.pem"), 0600u);
   StorePtr store = TrustOnly(dir / "ca.pem");
   ASSERT_TRUE(store);
@@ -183,7 +183,7 @@ TEST_F(KeysTest, CertificatesAndSignedDocumentsVerifyAgainstTheCa) {
   tampered.replace(at + 36, 5, "true ");
   EXPECT_FALSE(VerifiedContent(store.get(), tampered)) << "a tampered governance verified";
 
-  for (const std::string name : {"robot2", "robot4", "robot7", "monitor"}) {
+  for (const std::string name : {"robot2", "robot4", "robot7", "world", "monitor"}) {
     SCOPED_TRACE(name);
     CertPtr cert = ReadCert(dir / name / "cert.pem");
     ASSERT_TRUE(cert);
@@ -208,7 +208,20 @@ TEST_F(KeysTest, CertificatesAndSignedDocumentsVerifyAgainstTheCa) {
 
     const std::string permissions = Slurp(dir / name / "permissions.xml");
     EXPECT_THAT(permissions, HasSubstr("<subject_name>" + Rfc2253(cert.get()) + "</subject_name>"));
-    EXPECT_EQ(permissions.find("<publish>") != std::string::npos, name != "monitor");
+    // Each publishes its own topics only; every one subscribes to all.
+    const std::string publish =
+        name == "monitor" ? ""
+        : name == "world"
+            ? "<publish><topics><topic>corral/world_truth</topic></topics></publish>"
+            : "<publish><topics><topic>corral/observations</topic><topic>corral/team_estimate"
+              "</topic><topic>corral/status</topic><topic>corral/cmd_vel</topic></topics>"
+              "</publish>";
+    if (publish.empty()) {
+      EXPECT_EQ(permissions.find("<publish>"), std::string::npos);
+    } else {
+      EXPECT_THAT(permissions, HasSubstr(publish));
+    }
+    EXPECT_THAT(permissions, HasSubstr("<subscribe><topics><topic>corral/*</topic>"));
     const auto granted = VerifiedContent(store.get(), Slurp(dir / name / "permissions.p7s"));
     ASSERT_TRUE(granted) << "permissions.p7s does not verify against ca.pem";
     EXPECT_EQ(WithoutCr(*granted), permissions);

@@ -4,8 +4,8 @@
 // the object to the goal, judged by the oracle on the truth, recorded by
 // `corral record` into a dataset that replays; with 20% of the
 // observations lost and the rest 100 ms late; with a node killed (its
-// neighbours stop) and restarted (the team carries on). Every child is
-// killed if the test fails or overruns.
+// neighbours stop) and restarted (the team carries on); with DDS Security.
+// Every child is killed if the test fails or overruns.
 #include <signal.h>
 
 #include <chrono>
@@ -175,6 +175,32 @@ TEST_F(WorldTest, AKilledNodeStopsItsNeighboursAndARestartedOneRejoins) {
   std::ifstream err(root_ / "world.err");
   const std::string text((std::istreambuf_iterator<char>(err)), {});
   EXPECT_THAT(text, HasSubstr("robot 3: "));  // the steps it stood still
+}
+
+// DDS Security end to end: the world with its own credentials and the nodes
+// with theirs (`corral keys`) run the loop as without security; the world's
+// truth is the one topic no robot may publish (security_test).
+TEST_F(WorldTest, ASecureWorldAndTeamCloseTheLoop) {
+  const fs::path keys = root_ / "keys";
+  ASSERT_EQ(Run({"keys", kScenario.string(), "--out", keys.string()}), 0) << err_.str();
+  StartWorld(95, {"--security", keys.string(), "--duration", "3"});
+  for (int id = 1; id <= 3; ++id) {
+    Node(id, "node" + std::to_string(id), {"--security", keys.string()});
+  }
+  const YAML::Node w = WorldResult(std::chrono::seconds(120));
+  ASSERT_TRUE(w["time"]) << "no world summary";
+  EXPECT_NEAR(w["time"].as<double>(), 3.0, 0.15);
+  EXPECT_EQ(w["closure_lost_steps"].as<int>(), 0);
+  EXPECT_FALSE(w["escaped"].as<bool>());
+  for (int id = 1; id <= 3; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    EXPECT_GE(s["frames"].as<int>(), 28);  // one per 0.1 s step
+    EXPECT_EQ(s["neighbours"].size(), 2u);
+    EXPECT_EQ(s["dropped"].as<int>(), 0);
+    EXPECT_GE(s["received"].as<int>(), 2 * s["frames"].as<int>() - 10);
+  }
 }
 
 TEST_F(WorldTest, AWorldWithoutNodesSaysWhichRobotsNeverAnswered) {

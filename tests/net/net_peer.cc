@@ -6,9 +6,10 @@
 // how many valid samples it heard from each robot, "heard ID:N ..."), or
 // publishes at 50 Hz samples a receiver must refuse, in turn a NaN bearing, an
 // observer outside the team (robot 99) and a stamp an hour ahead (mode
-// malformed), until --count echoes or --timeout-ms, whichever comes first.
-// Exit 0 on success, 1 on error
-// (message on stderr), 2 on bad arguments.
+// malformed), until --count echoes or --timeout-ms, whichever comes first;
+// or only tries to make a writer of the world's truth (mode truth: exit 0 when
+// it may). --identity NAME takes NAME's credentials instead of robot R's.
+// Exit 0 on success, 1 on error (message on stderr), 2 on bad arguments.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -35,6 +36,7 @@ struct Args {
   int robot = 2;
   std::string mode = "echo";
   std::string security;  // a credentials folder; empty = DDS Security off
+  std::string identity;  // in it; empty = robot<R>
   int count = 0;         // 0 = until the timeout
   int timeout_ms = 10000;
 };
@@ -57,12 +59,14 @@ bool Parse(int argc, char** argv, Args* args) {
       args->timeout_ms = std::atoi(value);
     else if (key == "--security")
       args->security = value;
+    else if (key == "--identity")
+      args->identity = value;
     else
       return false;
   }
   return args->domain > 0 && args->robot > 0 && args->timeout_ms > 0 &&
          (args->mode == "echo" || args->mode == "publish" || args->mode == "probe" ||
-          args->mode == "malformed");
+          args->mode == "malformed" || args->mode == "truth");
 }
 
 int Fail(const std::string& message) {
@@ -79,20 +83,28 @@ int main(int argc, char** argv) {
   if (!Parse(argc, argv, &args)) {
     std::fprintf(stderr,
                  "usage: net_peer --domain D --tag T [--robot R] "
-                 "[--mode echo|publish|probe|malformed] [--count N] [--timeout-ms MS] "
-                 "[--security DIR]\n");
+                 "[--mode echo|publish|probe|malformed|truth] [--count N] [--timeout-ms MS] "
+                 "[--security DIR] [--identity NAME]\n");
     return 2;
   }
   std::string error;
   std::optional<Credentials> credentials;
   if (!args.security.empty()) {
-    credentials = Credentials::Find(args.security, RobotIdentity(args.robot), &error);
+    credentials = Credentials::Find(
+        args.security, args.identity.empty() ? RobotIdentity(args.robot) : args.identity, &error);
     if (!credentials) return Fail(error);
   }
   std::optional<Domain> domain;
   auto participant =
       JoinDomain(args.domain, args.tag, &domain, &error, credentials ? &*credentials : nullptr);
   if (!participant) return Fail(error);
+  if (args.mode == "truth") {
+    auto truth = Topic<corral_WorldTruth>::Create(*participant, &error);
+    if (!truth || !Writer<corral_WorldTruth>::Create(*participant, *truth, &error)) {
+      return Fail(error);
+    }
+    return 0;
+  }
   auto topic = Topic<corral_Observations>::Create(*participant, &error);
   if (!topic) return Fail(error);
   auto writer = Writer<corral_Observations>::Create(*participant, *topic, &error);

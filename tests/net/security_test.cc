@@ -105,6 +105,26 @@ TEST_F(SecurityTest, CycloneRefusesPermissionsSignedByAnotherCa) {
   EXPECT_TRUE(Participant::Create(TestDomainId(salt), &error, qos.get())) << error;
 }
 
+// Permissions are per topic: a robot's grant lets it publish its own topics
+// but not the world's truth, which only the world's identity may publish
+// (else a robot could move the simulated world). Each in its own process:
+// a process keeps its first participant's permissions.
+TEST_F(SecurityTest, OnlyTheWorldMayPublishTheTruth) {
+  const int salt = ::testing::UnitTest::GetInstance()->random_seed() + 53;
+  auto truth_writer = [&](const std::string& identity) {
+    Child peer({CORRAL_NET_PEER, "--domain", std::to_string(TestDomainId(salt)), "--tag",
+                TestTag(salt), "--robot", "1", "--mode", "truth", "--security", team_a().string(),
+                "--identity", identity});
+    EXPECT_TRUE(peer.started());
+    const auto status = peer.WaitExit(milliseconds(20000));
+    EXPECT_TRUE(status) << identity << ": net_peer did not finish";
+    return status.value_or(-1);
+  };
+  EXPECT_EQ(truth_writer("world"), 0);
+  EXPECT_EQ(truth_writer("robot1"), 1);
+  EXPECT_EQ(truth_writer("monitor"), 1);
+}
+
 // "heard 2:57 4:120" -> {2: 57, 4: 120}.
 std::map<int, int> ParseHeard(const std::string& line) {
   std::istringstream in(line);

@@ -163,6 +163,8 @@ struct WorldCommand {
   std::filesystem::path file;               // a scenario file (DESIGN.md §5), one document
   uint32_t domain = 0;                      // DDS domain id
   std::optional<std::string> loopback_tag;  // as NodeCommand's
+  // DDS Security with the world's credentials from this folder (`corral keys`).
+  std::optional<std::filesystem::path> security;
   uint64_t seed = 1;
   std::optional<double> duration;  // overrides the scenario's [s]
   double join_timeout = 60.0;      // for every robot's first command [s]

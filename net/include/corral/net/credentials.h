@@ -1,5 +1,6 @@
 // A team's DDS Security credentials made with OpenSSL (libcrypto): a team CA,
-// a certificate and key per robot (and one for `corral monitor`), and the
+// a certificate and key per robot (and for `corral world` and `corral
+// monitor`), and the
 // governance and permissions documents signed by the CA as S/MIME, the folder
 // layout of security.h.
 #pragma once
@@ -14,6 +15,7 @@ namespace corral::net {
 
 struct TeamCredentialsOptions {
   std::vector<int> robots;  // ids >= 1, unique; a robot<ID> identity each
+  bool world = true;        // an identity for `corral world`, the simulator
   bool monitor = true;      // a subscribe-only identity for `corral monitor`
   int days = 365;           // validity of the certificates and permissions [days]
   // Backdates every validity so clocks a little behind still accept them.
@@ -28,11 +30,15 @@ struct TeamCredentialsOptions {
 // and authenticated (AES-GCM), readers and writers access-controlled.
 std::string GovernanceXml();
 
+// The topics identity `name` may publish: a robot its observations, estimate,
+// status and velocity command; the world its truth; others none.
+std::vector<std::string> PublishedTopics(const std::string& name);
+
 // The permissions document of the identity whose certificate subject is
-// `subject` (RFC 2253): on the same domains, publish (when `publish`) and
-// subscribe corral/*, everything else denied; valid from `not_before` to
-// `not_after`.
-std::string PermissionsXml(const std::string& grant, const std::string& subject, bool publish,
+// `subject` (RFC 2253): on the same domains, publish `publish` and subscribe
+// corral/*, everything else denied; valid from `not_before` to `not_after`.
+std::string PermissionsXml(const std::string& grant, const std::string& subject,
+                           const std::vector<std::string>& publish,
                            std::chrono::system_clock::time_point not_before,
                            std::chrono::system_clock::time_point not_after);
 

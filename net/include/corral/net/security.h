@@ -4,7 +4,7 @@
 //
 //   DIR/ca.pem, DIR/ca_key.pem          the team CA (identity and permissions CA)
 //   DIR/governance.xml, governance.p7s  the domain rules, signed by the CA
-//   DIR/<NAME>/cert.pem, key.pem        an identity: robot<ID> or monitor
+//   DIR/<NAME>/cert.pem, key.pem        an identity: robot<ID>, world or monitor
 //   DIR/<NAME>/permissions.xml, .p7s    its grants, signed by the CA
 //
 // A robot needs ca.pem, governance.p7s and its own folder; ca_key.pem stays
@@ -21,15 +21,19 @@
 
 namespace corral::net {
 
-// The topics the governance protects and the permissions grant.
+// The topics the governance protects and every identity may subscribe to;
+// each identity publishes only its own (credentials.h).
 inline constexpr const char* kSecureTopics = "corral/*";
 // The domain ids the governance and permissions cover: all that Cyclone's
 // access control parses (0-230; the tools' `--domain` takes up to 232).
 inline constexpr uint32_t kSecureDomainMin = 0;
 inline constexpr uint32_t kSecureDomainMax = 230;
 
-// The identity folder of robot `id` ("robot<ID>") and of `corral monitor`.
+// The identity folder of robot `id` ("robot<ID>"), of `corral world` (the
+// simulator: the only one that may publish the world's truth) and of
+// `corral monitor` and `corral record` (they publish nothing).
 std::string RobotIdentity(int id);
+inline constexpr const char* kWorldIdentity = "world";
 inline constexpr const char* kMonitorIdentity = "monitor";
 
 // One identity's files in a credentials folder, as absolute paths.
