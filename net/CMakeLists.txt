@@ -2,7 +2,8 @@
 # readers and writers over the corral.idl types, QoS presets, waitsets, the
 # loopback configuration), DDS Security (credentials made with OpenSSL's
 # libcrypto, kept private) and the FrameDetections <-> Observations conversion
-# with its receiver-side validation. corral_idl (and so ddsc) is public: the
+# with its receiver-side validation; camera frames for recording (datasets'
+# CameraSensor travels with them). corral_idl (and so ddsc) is public: the
 # headers take the generated C types; perception is public for detection.h.
 add_library(corral_net
   src/entity.cc
@@ -13,13 +14,15 @@ add_library(corral_net
   src/status.cc
   src/world_truth.cc
   src/estimate.cc
+  src/camera_image.cc
   src/credentials.cc
   src/security.cc)
 add_library(corral::net ALIAS corral_net)
 target_include_directories(corral_net PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_net
-  PUBLIC corral::idl corral::perception corral::control corral::estimation Eigen3::Eigen)
+  PUBLIC corral::idl corral::perception corral::control corral::estimation corral::datasets
+         Eigen3::Eigen)
 target_link_libraries(corral_net PRIVATE OpenSSL::Crypto)
 # Cyclone loads its security plugins at run time; Debian keeps them off the
 # library path, so participants name them by the full path CycloneDDS exports.

@@ -236,11 +236,15 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   node_app->add_option("--id", node.id, "The robot's id")->required();
   node_app
       ->add_option("--camera", node.camera,
-                   "dataset:DIR (the robot's recording in DIR), or sim / sim:WIDTHxHEIGHT (default "
-                   "640x480): rendered from the truth `corral world` publishes")
+                   "dataset:DIR (the robot's recording in DIR), sim / sim:WIDTHxHEIGHT (default "
+                   "640x480): rendered from the truth `corral world` publishes, or v4l2:DEVICE "
+                   "(a live camera, e.g. v4l2:/dev/video0)")
       ->required();
   node_app->add_option("--team", node.team,
-                       "team.yaml or the scenario (default: the dataset's; required with sim)");
+                       "team.yaml or the scenario (default: the dataset's; required with sim and "
+                       "v4l2)");
+  node_app->add_option("--sensor", node.sensor,
+                       "v4l2: the camera's sensor.yaml (its calibration, T_BS and rate)");
   node_app->add_option("--domain", node.domain, "DDS domain id")
       ->check(CLI::Range(0, 232))
       ->capture_default_str();
@@ -309,13 +313,17 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   RecordCommand record;
   CLI::App* record_app = app.add_subcommand(
       "record",
-      "Record a simulated run heard on a DDS network into a dataset `corral replay` reads: every "
-      "robot's camera at every world truth (rendered as its node renders it), ground truth, and "
-      "every topic as CSV. Written when the world's run ends.");
+      "Record a run heard on a DDS network into a dataset `corral replay` reads: every robot's "
+      "camera (simulated: rendered from every world truth as its node renders it, with ground "
+      "truth; network: the frames the nodes send while a recorder listens) and every topic as "
+      "CSV. Written at once when the world's run ends, the team falls silent, --duration "
+      "passes or on SIGINT.");
   record_app->add_option("DIR", record.out, "The dataset folder to write (must not exist)")
       ->required();
   record_app->add_option("--team", record.team, "The team file or scenario of the run")->required();
-  record_app->add_option("--camera", record.camera, "sim or sim:WIDTHxHEIGHT, as the nodes'")
+  record_app
+      ->add_option("--camera", record.camera,
+                   "sim or sim:WIDTHxHEIGHT, as the nodes'; or network: the frames live nodes send")
       ->capture_default_str();
   record_app->add_option("--domain", record.domain, "DDS domain id")
       ->check(CLI::Range(0, 232))
@@ -328,7 +336,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->check(CLI::PositiveNumber);
   record_app
       ->add_option("--world-timeout", record.world_timeout,
-                   "Stop after this long without a new world truth [s]")
+                   "Stop after this long without a new world truth (network: frame) [s]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   record_app->add_flag("--progress", record.progress,

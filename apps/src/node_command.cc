@@ -1,27 +1,32 @@
 // `corral node`: one robot on a DDS network. Its camera (a recorded dataset
-// played at its own timestamps, or a camera simulated from the world's truth
-// that `corral world` publishes) goes through its own eyes; its detections
+// played at its own timestamps, a camera simulated from the world's truth
+// that `corral world` publishes, or a live V4L2 camera) goes through its own
+// eyes; its detections
 // are published on corral/observations, its neighbours' are received and
 // checked there, and its own estimator and controller run on both, as the
 // robot would on board; its estimate, status (mode, margins, closure) and
 // velocity command go out on corral/team_estimate, corral/status and
-// corral/cmd_vel.
+// corral/cmd_vel, and its frames on corral/camera while someone records.
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <csignal>
 #include <deque>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <random>
 #include <set>
 #include <thread>
 
 #include "corral/apps/commands.h"
 #include "corral/datasets/dataset.h"
+#include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
 #include "corral/net/liveness.h"
 #include "corral/net/loopback.h"
@@ -189,25 +194,156 @@ class SimSource : public FrameSource {
   int refused_ = 0;
 };
 
+// A live camera through Video4Linux2 (OpenCV's V4L2 backend), at the size
+// and rate of its sensor.yaml. A frame's stamp is the wall-clock time the
+// driver stamped its buffer (the neighbours' clocks must agree: NTP or PTP).
+class V4l2Source : public FrameSource {
+ public:
+  static std::unique_ptr<V4l2Source> Open(const std::string& device, const CameraSensor& sensor,
+                                          std::string* error) {
+    auto source = std::unique_ptr<V4l2Source>(new V4l2Source(device));
+    cv::VideoCapture& c = source->capture_;
+    if (!c.open(device, cv::CAP_V4L2) || !c.isOpened()) {
+      *error = device +
+               ": cannot be opened as a V4L2 camera (is it there, and may this user "
+               "read it?)";
+      return nullptr;
+    }
+    c.set(cv::CAP_PROP_FRAME_WIDTH, sensor.width);
+    c.set(cv::CAP_PROP_FRAME_HEIGHT, sensor.height);
+    if (sensor.rate_hz > 0) c.set(cv::CAP_PROP_FPS, sensor.rate_hz);
+    const int width = static_cast<int>(c.get(cv::CAP_PROP_FRAME_WIDTH));
+    const int height = static_cast<int>(c.get(cv::CAP_PROP_FRAME_HEIGHT));
+    if (width != sensor.width || height != sensor.height) {
+      *error = device + ": delivers " + std::to_string(width) + "x" + std::to_string(height) +
+               ", its sensor.yaml says " + std::to_string(sensor.width) + "x" +
+               std::to_string(sensor.height) + " (calibrate at the size the camera streams)";
+      return nullptr;
+    }
+    return source;
+  }
+
+  bool Next(const std::function<void()>& idle, NodeFrame* frame, std::string* error) override {
+    error->clear();
+    idle();
+    if (g_stop) return false;
+    if (!capture_.read(frame->image) || frame->image.empty()) {
+      *error = device_ + ": no frame (disconnected?)";
+      return false;
+    }
+    // V4L2 stamps buffers on the monotonic clock (steady_clock here) [ms]; a
+    // stamp that is not recent is not trusted and the frame is stamped now.
+    const Nanoseconds now = WallNow();
+    const double age_ms =
+        std::chrono::duration<double, std::milli>(Steady::now().time_since_epoch()).count() -
+        capture_.get(cv::CAP_PROP_POS_MSEC);
+    frame->stamp =
+        age_ms >= 0 && age_ms < 1000 ? now - Nanoseconds(static_cast<int64_t>(age_ms * 1e6)) : now;
+    return true;
+  }
+  Nanoseconds Now() const override { return WallNow(); }
+
+ private:
+  explicit V4l2Source(std::string device) : device_(std::move(device)) {}
+  const std::string device_;
+  cv::VideoCapture capture_;
+};
+
+// Sends the robot's frames to a recorder on a thread of its own (PNG
+// encoding takes longer than the rest of a frame's work at 1024x768), so
+// recording never delays the loop: at most kQueue frames wait, and beyond
+// that the oldest is skipped and counted.
+class ImageSender {
+ public:
+  ImageSender(const net::Writer<corral_CameraImage>& writer, int robot, CameraSensor sensor,
+              std::ostream& err)
+      : writer_(writer), robot_(robot), sensor_(std::move(sensor)), err_(err) {
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~ImageSender() { Close(); }
+  // Sends what waits, then stops.
+  void Close() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      closed_ = true;
+      ready_.notify_one();
+    }
+    if (thread_.joinable()) thread_.join();
+  }
+  void Send(Nanoseconds stamp, const cv::Mat& image) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (queue_.size() == kQueue) {
+      queue_.pop_front();
+      ++skipped_;
+    }
+    queue_.emplace_back(stamp, image.clone());
+    ready_.notify_one();
+  }
+  int sent() const { return sent_; }
+  int skipped() const { return skipped_; }
+
+ private:
+  static constexpr size_t kQueue = 8;
+  void Run() {
+    net::ImageMessage message;
+    std::vector<uint8_t> png;
+    std::string error;
+    for (;;) {
+      std::pair<Nanoseconds, cv::Mat> frame;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        ready_.wait(lock, [&] { return closed_ || !queue_.empty(); });
+        if (queue_.empty()) return;
+        frame = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      // Level 1: several times faster than 9 for some 20% more bytes.
+      if (!cv::imencode(".png", frame.second, png, {cv::IMWRITE_PNG_COMPRESSION, 1}) ||
+          !message.Assign(robot_, frame.first, static_cast<uint32_t>(sent_), sensor_, png,
+                          &error) ||
+          !writer_.Write(message.sample(), &error)) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        err_ << "robot " << robot_ << ": sending frame " << frame.first.count() << ": " << error
+             << "\n";
+        continue;
+      }
+      ++sent_;
+    }
+  }
+
+  const net::Writer<corral_CameraImage>& writer_;
+  const int robot_;
+  const CameraSensor sensor_;
+  std::ostream& err_;
+  std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<std::pair<Nanoseconds, cv::Mat>> queue_;
+  bool closed_ = false;
+  std::atomic<int> sent_{0};
+  int skipped_ = 0;
+  std::thread thread_;
+};
+
 }  // namespace
 
 int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
-  const std::string dataset_prefix = "dataset:";
+  const std::string dataset_prefix = "dataset:", v4l2_prefix = "v4l2:";
   const bool simulated = command.camera.rfind("sim", 0) == 0;
+  const bool live = command.camera.rfind(v4l2_prefix, 0) == 0;
   const std::optional<std::pair<int, int>> sim_size = SimCameraSize(command.camera);
   if (simulated && !sim_size) {
     err << "--camera " << command.camera
         << ": the size is not WIDTHxHEIGHT of at least 16x16, e.g. sim:1024x768\n";
     return kExitRefused;
   }
-  if (!simulated && command.camera.rfind(dataset_prefix, 0) != 0) {
+  if (!simulated && !live && command.camera.rfind(dataset_prefix, 0) != 0) {
     err << "--camera " << command.camera
-        << ": not dataset:DIR, sim or sim:WIDTHxHEIGHT (v4l2 cameras are not supported yet)\n";
+        << ": not dataset:DIR, sim, sim:WIDTHxHEIGHT or v4l2:DEVICE\n";
     return kExitRefused;
   }
   std::optional<Dataset> dataset;
   std::filesystem::path dir;
-  if (!simulated) {
+  if (!simulated && !live) {
     dir = command.camera.substr(dataset_prefix.size());
     std::vector<DatasetProblem> problems;
     dataset = Dataset::Open(dir, &problems);
@@ -217,7 +353,13 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       return kExitRefused;
     }
   } else if (!command.team) {
-    err << "--camera sim: needs --team (the team file or the scenario `corral world` runs)\n";
+    err << "--camera " << command.camera
+        << ": needs --team (the team file, or the scenario `corral world` runs)\n";
+    return kExitRefused;
+  }
+  if (live && !command.sensor) {
+    err << "--camera " << command.camera
+        << ": needs --sensor (the camera's sensor.yaml: calibration, T_BS, rate)\n";
     return kExitRefused;
   }
   const std::filesystem::path team_file = command.team.value_or(dir / "team.yaml");
@@ -236,18 +378,42 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         << (dataset ? " and " + dir.string() : "") << "\n";
     return kExitRefused;
   }
+  // A scenario's controller settings when the team file is one; dT's period
+  // is the camera's (eq. 14: a frame's estimate stands until the next).
+  ControllerOptions controller_options;
+  double sim_rate_hz = 10.0;
+  if (const auto scenarios = LoadScenarios(team_file);
+      scenarios.size() == 1 && scenarios[0].scenario) {
+    controller_options = scenarios[0].scenario->controller;
+    sim_rate_hz = scenarios[0].scenario->control_rate;
+  }
   std::string error;
   std::optional<Camera> camera;
   std::optional<SimCamera> sim_camera;
+  CameraSensor sensor;  // this robot's, for the frames it shares with a recorder
   std::map<int, Eigen::Isometry3d> mounts;  // the others' from the team file when simulated
-  if (dataset) {
+  if (!simulated) {
+    const std::filesystem::path sensor_file =
+        live ? *command.sensor : CameraFolder(dir, command.id) / "sensor.yaml";
     std::vector<NamedCamera> cameras;
-    if (!LoadCamchain(CameraFolder(dir, command.id) / "sensor.yaml", &cameras, &error)) {
+    if (!LoadCamchain(sensor_file, &cameras, &error)) {
       err << error << "\n";
       return kExitRefused;
     }
     camera = cameras.front().camera;
-    for (int id : ids) mounts[id] = dataset->Sensor(id).RobotFromCamera();
+    if (dataset) {
+      sensor = dataset->Sensor(command.id);
+      for (int id : ids) mounts[id] = dataset->Sensor(id).RobotFromCamera();
+    } else {
+      std::vector<DatasetProblem> problems;
+      const std::optional<CameraSensor> s = LoadSensor(sensor_file, &problems);
+      if (!s) {
+        for (const DatasetProblem& p : problems) err << p.Message() << "\n";
+        return kExitRefused;
+      }
+      sensor = *s;
+      mounts[command.id] = sensor.RobotFromCamera();
+    }
   } else {
     sim_camera = SimCamera::Create(team, command.id, sim_size->first, sim_size->second,
                                    SimCameraOptions(team), &error);
@@ -256,7 +422,16 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       return kExitRefused;
     }
     camera = sim_camera->camera();
+    sensor = sim_camera->Sensor(sim_rate_hz);
     mounts[command.id] = sim_camera->robot_from_camera();
+  }
+  std::unique_ptr<FrameSource> live_source;
+  if (live) {
+    live_source = V4l2Source::Open(command.camera.substr(v4l2_prefix.size()), sensor, &error);
+    if (!live_source) {
+      err << "--camera " << command.camera << ": " << error << "\n";
+      return kExitRefused;
+    }
   }
   const std::optional<Eyes> eyes =
       Eyes::Create(*camera, mounts.at(command.id), &team, command.id, {}, &error);
@@ -265,16 +440,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     return kExitRefused;
   }
   TeamEstimator estimator(command.id, MakeTeamModel(team, mounts));
-  // A scenario's controller settings when the team file is one; dT's period
-  // is the camera's (eq. 14: a frame's estimate stands until the next).
-  ControllerOptions controller_options;
-  if (const auto scenarios = LoadScenarios(team_file);
-      scenarios.size() == 1 && scenarios[0].scenario) {
-    controller_options = scenarios[0].scenario->controller;
-  }
-  if (dataset && dataset->Sensor(command.id).rate_hz > 0) {
-    controller_options.control_period = 1.0 / dataset->Sensor(command.id).rate_hz;
-  }
+  if (!simulated && sensor.rate_hz > 0) controller_options.control_period = 1.0 / sensor.rate_hz;
   ClosureController controller(ObjectModel(team.scene.object), controller_options);
 
   // The network.
@@ -314,12 +480,18 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   auto truth_reader = truth_topic
                           ? Reader<corral_WorldTruth>::Create(*participant, *truth_topic, &error)
                           : std::nullopt;
-  if (!estimate_writer || (simulated && !truth_reader)) {
+  auto image_topic =
+      estimate_writer ? Topic<corral_CameraImage>::Create(*participant, &error) : std::nullopt;
+  auto image_writer = image_topic
+                          ? Writer<corral_CameraImage>::Create(*participant, *image_topic, &error)
+                          : std::nullopt;
+  if (!image_writer || (simulated && !truth_reader)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
   StatusMessage status;
   EstimateMessage estimate_message;
+  std::optional<ImageSender> images;
   // Status and command of this frame: mode STOPPED and zero velocity until
   // the object has been estimated.
   auto report = [&](Nanoseconds stamp, uint32_t seq, const ControllerOutput* u) {
@@ -335,6 +507,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   if (dataset) {
     const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallNow();
     source = std::make_unique<DatasetSource>(*dataset, command.id, start, command.speed);
+  } else if (live) {
+    source = std::move(live_source);
   } else {
     auto s = std::make_unique<SimSource>(
         std::move(*sim_camera), *truth_reader, ids, command.id,
@@ -445,6 +619,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     }
     report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr);
     latency_ms.push_back(Milliseconds(Steady::now() - captured));
+    if (image_writer->MatchedReaders() > 0) {  // someone records
+      if (!images) images.emplace(*image_writer, command.id, sensor, err);
+      images->Send(f.stamp, f.image);
+    }
     ++modes[u ? ToString(u->mode) : "Stopped"];
     caged += u && u->closure_achieved;
     if (!estimate.object || !estimate.object_fresh) continue;
@@ -460,6 +638,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     receive();
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
+  if (images) images->Close();
   if (!source_error.empty()) err << "robot " << command.id << ": " << source_error << "\n";
   const double seconds = std::chrono::duration<double>(Steady::now() - started).count();
   const Percentiles cm = ComputePercentiles(object_cm), deg = ComputePercentiles(object_deg);
@@ -480,6 +659,9 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     }
     j.EndObject();
     if (sim_source) j.Key("truth_refused").Int(sim_source->refused());
+    if (images) {
+      j.Key("images_sent").Int(images->sent()).Key("images_skipped").Int(images->skipped());
+    }
     j.Key("neighbours").BeginArray();
     for (int id : heard) j.Int(id);
     j.EndArray().Key("object_frames").Int(object_frames).Key("caged_frames").Int(caged);

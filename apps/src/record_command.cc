@@ -1,7 +1,9 @@
-// `corral record`: a simulated team's run, heard on the DDS network, into a
-// dataset. Images never travel on the network, so every robot's camera is
-// rendered here from the world's truth exactly as its node renders it (same
-// camera, options and noise seed: the same pixels); the topics go to CSV.
+// `corral record`: a team's run, heard on the DDS network, into a dataset.
+// Simulated (--camera sim): images never travel on the network, so every
+// robot's camera is rendered here from the world's truth exactly as its node
+// renders it (same camera, options and noise seed: the same pixels). Live
+// (--camera network): the nodes send their frames on corral/camera while this
+// recorder listens, written as they came. The topics go to CSV.
 #include <unistd.h>
 
 #include <atomic>
@@ -12,9 +14,12 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
+#include <variant>
 
 #include "corral/apps/commands.h"
+#include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
@@ -49,7 +54,8 @@ net::QosOptions Deep() {
   return o;
 }
 
-// Renders and writes the recorded instants on a thread of its own, so that
+// Writes the recorded instants (ground truth, and every camera rendered from
+// it when simulated) and the frames received on a thread of its own, so that
 // the loop taking samples never falls behind (commands live 200 ms).
 class FrameWriter {
  public:
@@ -62,7 +68,12 @@ class FrameWriter {
 
   void Push(net::TruthView truth) {
     std::lock_guard<std::mutex> lock(mutex_);
-    queue_.push_back(std::move(truth));
+    queue_.emplace_back(std::move(truth));
+    ready_.notify_one();
+  }
+  void Push(net::ImageView image) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    queue_.emplace_back(std::move(image));
     ready_.notify_one();
   }
   // Writes what is queued and stops; the error, if any (empty: all written).
@@ -76,19 +87,38 @@ class FrameWriter {
     return error_;
   }
   int frames() const { return frames_; }
+  // The robots whose frames were received (network).
+  const std::set<int>& robots() const { return robots_; }
 
  private:
   void Run() {
     for (;;) {
-      net::TruthView t;
+      std::variant<net::TruthView, net::ImageView> job;
       {
         std::unique_lock<std::mutex> lock(mutex_);
         ready_.wait(lock, [&] { return closed_ || !queue_.empty(); });
         if (queue_.empty()) return;
-        t = std::move(queue_.front());
+        job = std::move(queue_.front());
         queue_.pop_front();
       }
       if (!error_.empty()) continue;  // drain after a failure
+      if (auto* image = std::get_if<net::ImageView>(&job)) {
+        // A robot's first frame brings its sensor; a frame older than its
+        // robot's last (reordered in transit) is not kept.
+        if (robots_.insert(image->robot).second &&
+            !writer_.AddRobot(image->robot, image->sensor, &error_)) {
+          continue;
+        }
+        Nanoseconds& last = last_frame_.try_emplace(image->robot, Nanoseconds::min()).first->second;
+        if (image->stamp <= last) continue;
+        if (writer_.AddPngFrame(image->robot, image->stamp, image->png, &error_)) {
+          last = image->stamp;
+          ++frames_;
+        }
+        if (progress_) err_ << "\r" << frames_ << " frames" << std::flush;
+        continue;
+      }
+      const net::TruthView& t = std::get<net::TruthView>(job);
       writer_.AddGroundTruth({t.stamp, "object", t.object});
       for (const auto& [id, pose] : t.robots) {
         writer_.AddGroundTruth({t.stamp, "robot" + std::to_string(id), pose});
@@ -113,20 +143,22 @@ class FrameWriter {
   std::ostream& err_;
   std::mutex mutex_;
   std::condition_variable ready_;
-  std::deque<net::TruthView> queue_;
+  std::deque<std::variant<net::TruthView, net::ImageView>> queue_;
   bool closed_ = false;
   std::string error_;
   int frames_ = 0;
+  std::set<int> robots_;
+  std::map<int, Nanoseconds> last_frame_;
   std::thread thread_;
 };
 
 }  // namespace
 
 int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err) {
+  const bool network = command.camera == "network";
   const std::optional<std::pair<int, int>> size = SimCameraSize(command.camera);
-  if (!size) {
-    err << "--camera " << command.camera
-        << ": not sim or sim:WIDTHxHEIGHT (recording live cameras is not supported yet)\n";
+  if (!network && !size) {
+    err << "--camera " << command.camera << ": not sim, sim:WIDTHxHEIGHT or network\n";
     return kExitRefused;
   }
   std::vector<TeamDocument> teams = LoadTeams(command.team);
@@ -142,6 +174,7 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
   std::string error;
   for (const RobotLook& look : team.robots) {
     ids.push_back(look.id);
+    if (network) continue;
     std::optional<SimCamera> c =
         SimCamera::Create(team, look.id, size->first, size->second, SimCameraOptions(team), &error);
     if (!c) {
@@ -202,7 +235,14 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
   auto commands = cmd_topic ? Reader<corral_VelocityCommand>::Create(
                                   *participant, *cmd_topic, &error, Deep<corral_VelocityCommand>())
                             : std::nullopt;
-  if (!commands) {
+  auto image_topic =
+      commands && network ? Topic<corral_CameraImage>::Create(*participant, &error) : std::nullopt;
+  QosOptions image_qos = TopicTraits<corral_CameraImage>::Qos();
+  image_qos.history_depth = 32;  // frames are large; the writer thread keeps up
+  auto images = image_topic ? Reader<corral_CameraImage>::Create(*participant, *image_topic, &error,
+                                                                 image_qos)
+                            : std::nullopt;
+  if (!commands || (network && !images)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
@@ -234,8 +274,23 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
       break;
     }
     if (now - heard > std::chrono::duration<double>(command.world_timeout)) {
-      err << "no new world truth for " << command.world_timeout << " s; recording what came\n";
+      err << "no new " << (network ? "frame" : "world truth") << " for " << command.world_timeout
+          << " s; recording what came\n";
       break;
+    }
+    if (network) {
+      images->Take(
+          [&](const corral_CameraImage& s, const dds_sample_info_t& info) {
+            if (!info.valid_data) return;
+            std::optional<ImageView> v = ReadImage(s, ids, &error);
+            if (!v) {
+              ++refused;
+              return;
+            }
+            heard = Steady::now();
+            renderer.Push(std::move(*v));
+          },
+          32);
     }
     std::vector<TruthView> batch;
     truths->Take(
@@ -250,7 +305,7 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
         },
         256);
     for (TruthView& t : batch) {
-      heard = Steady::now();
+      if (!network) heard = Steady::now();
       done = done || t.done;
       if (t.stamp <= last) continue;  // a resend of the current instant
       last = t.stamp;
@@ -338,9 +393,12 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
     return kExitFailure;
   }
   if (progress) err << "\n";
-  if (instants == 0) {
-    err << "no world truth heard on domain " << command.domain
-        << " (is `corral world` running?); nothing written\n";
+  if (network ? renderer.frames() == 0 : instants == 0) {
+    err << "no " << (network ? "camera frame" : "world truth") << " heard on domain "
+        << command.domain
+        << (network ? " (are the robots' `corral node`s running?)"
+                    : " (is `corral world` running?)")
+        << "; nothing written\n";
     return kExitFailure;
   }
   for (const auto& [name, text] :
@@ -355,9 +413,18 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
     err << error << "\n";
     return kExitFailure;
   }
-  out << command.out.string() << ": " << instants << " instants x " << cameras.size() << " robots ("
-      << renderer.frames() << " frames), " << ToSeconds(last) << " s"
-      << (filter.dropped().Total() + refused > 0
+  if (network) {
+    out << command.out.string() << ": " << renderer.frames() << " frames of "
+        << renderer.robots().size() << " robot(s)";
+    for (int id : ids) {
+      if (!renderer.robots().count(id)) out << ", none from robot " << id;
+    }
+    if (instants > 0) out << ", " << instants << " world truths";
+  } else {
+    out << command.out.string() << ": " << instants << " instants x " << cameras.size()
+        << " robots (" << renderer.frames() << " frames), " << ToSeconds(last) << " s";
+  }
+  out << (filter.dropped().Total() + refused > 0
               ? ", " + std::to_string(filter.dropped().Total() + refused) + " samples refused"
               : "")
       << (g_stop ? ", stopped by a signal" : "") << "\n";

@@ -77,9 +77,10 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
     return kExitRefused;
   }
   const Team& team = *teams[0].team;
+  // A live recording has no ground truth: the estimates, verdicts and speed
+  // are still reported, the errors and agreement are not (null).
   if (dataset->GroundTruth().empty()) {
-    err << dir.string() << ": has no groundtruth.csv; replay scores against ground truth\n";
-    return kExitRefused;
+    err << dir.string() << ": no groundtruth.csv; errors and closure agreement are not scored\n";
   }
   ReplayOptions options;
   if (command.robot >= 0) options.robots = {command.robot};

@@ -82,6 +82,23 @@ DatasetWriter::~DatasetWriter() {
   fs::remove_all(tmp_, ec);
 }
 
+bool PngSize(const std::vector<uint8_t>& png, int* width, int* height) {
+  static constexpr uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (png.size() < 24 || !std::equal(kSignature, kSignature + 8, png.begin()) ||
+      !std::equal(png.begin() + 12, png.begin() + 16, "IHDR")) {
+    return false;
+  }
+  auto be32 = [&](size_t at) {
+    return uint32_t{png[at]} << 24 | uint32_t{png[at + 1]} << 16 | uint32_t{png[at + 2]} << 8 |
+           uint32_t{png[at + 3]};
+  };
+  const uint32_t w = be32(16), h = be32(20);
+  if (w == 0 || h == 0 || w > (1u << 30) || h > (1u << 30)) return false;
+  *width = static_cast<int>(w);
+  *height = static_cast<int>(h);
+  return true;
+}
+
 bool DatasetWriter::AddRobot(int robot, const CameraSensor& s, std::string* error) {
   if (stamps_.count(robot)) {
     if (error) *error = "robot " + std::to_string(robot) + " added twice";
@@ -111,27 +128,58 @@ bool DatasetWriter::AddRobot(int robot, const CameraSensor& s, std::string* erro
   return true;
 }
 
-bool DatasetWriter::AddFrame(int robot, Nanoseconds stamp, const cv::Mat& image,
-                             std::string* error) {
-  auto fail = [&](const std::string& why) {
+// The frame's file, after the checks every frame passes: robot added, stamps
+// increasing, the sensor's size.
+std::optional<fs::path> DatasetWriter::NextFrame(int robot, Nanoseconds stamp, int width,
+                                                 int height, std::string* error) {
+  auto fail = [&](const std::string& why) -> std::optional<fs::path> {
     if (error) *error = "robot " + std::to_string(robot) + ": " + why;
-    return false;
+    return std::nullopt;
   };
   const auto it = stamps_.find(robot);
   if (it == stamps_.end()) return fail("AddRobot first");
   if (!it->second.empty() && stamp <= it->second.back()) return fail("stamps must increase");
   const CameraSensor& s = sensors_.at(robot);
-  if (image.cols != s.width || image.rows != s.height) {
-    return fail("image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+  if (width != s.width || height != s.height) {
+    return fail("image is " + std::to_string(width) + "x" + std::to_string(height) +
                 ", the sensor " + std::to_string(s.width) + "x" + std::to_string(s.height));
   }
-  const fs::path png =
-      CameraFolder(tmp_, robot) / "data" / (std::to_string(stamp.count()) + ".png");
+  return CameraFolder(tmp_, robot) / "data" / (std::to_string(stamp.count()) + ".png");
+}
+
+bool DatasetWriter::AddFrame(int robot, Nanoseconds stamp, const cv::Mat& image,
+                             std::string* error) {
+  const std::optional<fs::path> png = NextFrame(robot, stamp, image.cols, image.rows, error);
+  if (!png) return false;
   // Level 9: datasets are written once and read many times (the shipped
   // sample lives in git).
-  if (!cv::imwrite(png.string(), image, {cv::IMWRITE_PNG_COMPRESSION, png_compression_}))
-    return fail(png.string() + ": cannot be written");
-  it->second.push_back(stamp);
+  if (!cv::imwrite(png->string(), image, {cv::IMWRITE_PNG_COMPRESSION, png_compression_})) {
+    if (error)
+      *error = "robot " + std::to_string(robot) + ": " + png->string() + ": cannot be written";
+    return false;
+  }
+  stamps_.at(robot).push_back(stamp);
+  return true;
+}
+
+bool DatasetWriter::AddPngFrame(int robot, Nanoseconds stamp, const std::vector<uint8_t>& bytes,
+                                std::string* error) {
+  int width = 0, height = 0;
+  if (!PngSize(bytes, &width, &height)) {
+    if (error) *error = "robot " + std::to_string(robot) + ": frame is not a PNG";
+    return false;
+  }
+  const std::optional<fs::path> png = NextFrame(robot, stamp, width, height, error);
+  if (!png) return false;
+  std::ofstream out(*png, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+  if (!out.flush()) {
+    if (error)
+      *error = "robot " + std::to_string(robot) + ": " + png->string() + ": cannot be written";
+    return false;
+  }
+  stamps_.at(robot).push_back(stamp);
   return true;
 }
 

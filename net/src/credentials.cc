@@ -317,7 +317,8 @@ std::vector<std::string> PublishedTopics(const std::string& name) {
   if (name == kWorldIdentity) return {TopicTraits<corral_WorldTruth>::kName};
   if (name.rfind("robot", 0) == 0) {
     return {TopicTraits<corral_Observations>::kName, TopicTraits<corral_TeamEstimate>::kName,
-            TopicTraits<corral_RobotStatus>::kName, TopicTraits<corral_VelocityCommand>::kName};
+            TopicTraits<corral_RobotStatus>::kName, TopicTraits<corral_VelocityCommand>::kName,
+            TopicTraits<corral_CameraImage>::kName};
   }
   return {};
 }

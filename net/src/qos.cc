@@ -91,4 +91,12 @@ QosOptions WorldTruthQosOptions() {
   return o;
 }
 
+QosOptions CameraImageQosOptions() {
+  QosOptions o;
+  o.reliable = true;
+  o.history_depth = 8;
+  o.liveliness_lease = milliseconds(1000);
+  return o;
+}
+
 }  // namespace corral::net

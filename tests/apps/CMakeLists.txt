@@ -11,7 +11,8 @@ corral_add_test(apps detect_cli LIBS GTest::gmock yaml-cpp opencv_imgcodecs)
 target_compile_definitions(detect_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(apps replay_cli LIBS GTest::gmock yaml-cpp corral::datasets LABELS slow)
 target_compile_definitions(replay_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-corral_add_test(apps node LIBS GTest::gmock yaml-cpp corral::net LABELS slow LOCK team_processes)
+corral_add_test(apps node LIBS GTest::gmock yaml-cpp corral::net opencv_imgcodecs LABELS slow
+                LOCK team_processes)
 target_compile_definitions(node_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>"
   CORRAL_NET_PEER="$<TARGET_FILE:net_peer>")

@@ -214,8 +214,8 @@ TEST_F(KeysTest, CertificatesAndSignedDocumentsVerifyAgainstTheCa) {
         : name == "world"
             ? "<publish><topics><topic>corral/world_truth</topic></topics></publish>"
             : "<publish><topics><topic>corral/observations</topic><topic>corral/team_estimate"
-              "</topic><topic>corral/status</topic><topic>corral/cmd_vel</topic></topics>"
-              "</publish>";
+              "</topic><topic>corral/status</topic><topic>corral/cmd_vel</topic><topic>"
+              "corral/camera</topic></topics></publish>";
     if (publish.empty()) {
       EXPECT_EQ(permissions.find("<publish>"), std::string::npos);
     } else {

@@ -13,6 +13,8 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "child_process.h"
 #include "command_test.h"
@@ -38,7 +40,8 @@ std::vector<std::unique_ptr<ChildProcess>> StartSampleTeam(const fs::path& dir,
                                                            const std::string& domain,
                                                            const std::string& tag,
                                                            std::chrono::milliseconds ahead,
-                                                           const std::vector<std::string>& extra) {
+                                                           const std::vector<std::string>& extra,
+                                                           const std::string& speed = "2") {
   const auto start = std::chrono::system_clock::now().time_since_epoch() + ahead;
   const std::string start_ns =
       std::to_string(std::chrono::duration_cast<std::chrono::nanoseconds>(start).count());
@@ -49,7 +52,7 @@ std::vector<std::unique_ptr<ChildProcess>> StartSampleTeam(const fs::path& dir,
                                      "--domain",   domain,
                                      "--loopback", tag,
                                      "--start-ns", start_ns,
-                                     "--speed",    "2",
+                                     "--speed",    speed,
                                      "--json"};
     args.insert(args.end(), extra.begin(), extra.end());
     nodes.push_back(
@@ -205,9 +208,83 @@ TEST_F(NodeTest, SecureTeamIsHiddenFromAMonitorWithoutCredentials) {
   EXPECT_TRUE(MonitorLines(root_ / "plain.out").empty()) << "a monitor without credentials saw";
 }
 
+// Recording a live run: `corral record --camera network` hears the frames
+// the nodes send while it listens (their recordings stand in for live
+// cameras) and writes them as they came: the same pixels, the same sensors,
+// a dataset that replays (unscored: a live run has no ground truth).
+TEST_F(NodeTest, ALiveRunIsRecordedFromTheFramesTheNodesSend) {
+  const std::string domain = std::to_string(net::TestDomainId(84));
+  const std::string tag = net::TestTag(84);
+  const fs::path recording = root_ / "recording";
+  ChildProcess recorder({recording.string(), "--team", (kSample / "team.yaml").string(), "--camera",
+                         "network", "--domain", domain, "--loopback", tag, "--world-timeout", "3"},
+                        root_ / "record.out", "record", root_ / "record.err");
+  ASSERT_TRUE(recorder.started());
+  // At the recording's own rate (every node encodes its frames as well), 5 s
+  // ahead: five participants discover each other on a loaded machine.
+  const auto nodes = StartSampleTeam(root_, domain, tag, std::chrono::milliseconds(5000), {}, "1");
+  const auto deadline = Clock::now() + std::chrono::seconds(60);
+  int sent = 0;
+  for (int id = 1; id <= 3; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    ASSERT_EQ(nodes[id - 1]->WaitUntil(deadline), 0);
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["images_sent"]) << "no frame sent to the recorder";
+    EXPECT_EQ(s["images_sent"].as<int>() + s["images_skipped"].as<int>(), 100);
+    EXPECT_GE(s["images_sent"].as<int>(), 80);  // a node skips frames rather than fall behind
+    sent += s["images_sent"].as<int>();
+    EXPECT_GE(s["received"].as<int>(), 150);  // sending frames does not starve the loop
+  }
+  ASSERT_EQ(recorder.WaitUntil(deadline), 0);
+  ASSERT_EQ(Run({"dataset", "check", recording.string()}), 0) << err_.str();
+  int recorded = 0;
+  for (int id = 1; id <= 3; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    const fs::path cam = "robot" + std::to_string(id) + "/mav0/cam0";
+    std::ifstream a(kSample / cam / "sensor.yaml"), b(recording / cam / "sensor.yaml");
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}),
+              std::string(std::istreambuf_iterator<char>(b), {}));
+    for (const auto& entry : fs::directory_iterator(recording / cam / "data")) {
+      ++recorded;
+      if (recorded % 10) continue;  // every tenth frame decoded and compared
+      const cv::Mat got = cv::imread(entry.path().string(), cv::IMREAD_UNCHANGED);
+      const cv::Mat want =
+          cv::imread((kSample / cam / "data" / entry.path().filename()).string(), cv::IMREAD_COLOR);
+      ASSERT_FALSE(want.empty()) << entry.path() << " is not a frame of the sample";
+      ASSERT_EQ(got.size(), want.size());
+      EXPECT_EQ(cv::norm(got, want, cv::NORM_INF), 0.0) << entry.path();
+    }
+  }
+  EXPECT_EQ(recorded, sent);  // reliable: everything sent was written
+  for (const char* topic : {"observations.csv", "team_estimate.csv", "status.csv", "cmd_vel.csv"}) {
+    EXPECT_GT(fs::file_size(recording / topic), 1000u) << topic;
+  }
+  ASSERT_EQ(Run({"replay", recording.string(), "--json"}), 0) << err_.str();
+  const YAML::Node r = YAML::Load(out_.str().substr(out_.str().rfind("{\"summary\"")));
+  EXPECT_EQ(r["summary"]["frames"].as<int>(), recorded);
+  EXPECT_GT(r["summary"]["caged_frames"].as<int>(), 150);
+  EXPECT_TRUE(r["summary"]["closure_agreement"].IsNull());
+}
+
 TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "usb0"}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("not dataset:DIR, sim, sim:WIDTHxHEIGHT or v4l2:DEVICE"));
+  // A live camera needs its team and calibration, and a device that opens.
+  const std::string team = (kSample / "team.yaml").string();
+  const std::string sensor = (kSample / "robot1/mav0/cam0/sensor.yaml").string();
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "v4l2:/dev/video0"}), kExitRefused);
-  EXPECT_THAT(err_.str(), HasSubstr("not dataset:DIR, sim"));
+  EXPECT_THAT(err_.str(), HasSubstr("needs --team"));
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "v4l2:/dev/video0", "--team", team}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("needs --sensor"));
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "v4l2:" + (root_ / "video9").string(), "--team",
+                 team, "--sensor", sensor}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("video9: cannot be opened as a V4L2 camera"));
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "v4l2:/dev/video0", "--team", team, "--sensor",
+                 (root_ / "none.yaml").string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("none.yaml"));
   EXPECT_EQ(Run({"node", "--id", "9", "--camera", "dataset:" + kSample.string()}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("--id 9"));
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "dataset:" + (root_ / "none").string()}),

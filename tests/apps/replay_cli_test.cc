@@ -61,12 +61,18 @@ TEST_F(ReplayCli, OneRobotAndBadDatasets) {
   EXPECT_THAT(err_.str(), HasSubstr("has no recording of robot 9"));
   EXPECT_EQ(Run({"replay", (root_ / "nowhere").string()}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("nowhere"));
-  // A copy of the sample without ground truth cannot be scored.
+  // A copy of the sample without ground truth (as a live recording) replays
+  // with its verdicts but nothing scored.
   const fs::path copy = root_ / "copy";
   fs::copy(kSample, copy, fs::copy_options::recursive);
   fs::remove(copy / "groundtruth.csv");
-  EXPECT_EQ(Run({"replay", copy.string()}), kExitRefused);
-  EXPECT_THAT(err_.str(), HasSubstr("no groundtruth.csv"));
+  EXPECT_EQ(Run({"replay", copy.string(), "--robot", "1", "--json"}), kExitOk) << err_.str();
+  EXPECT_THAT(err_.str(), HasSubstr("no groundtruth.csv; errors and closure agreement are not"));
+  const YAML::Node unscored = YAML::Load(out_.str().substr(out_.str().rfind("{\"summary\"")));
+  EXPECT_EQ(unscored["summary"]["frames"].as<int>(), 100);
+  EXPECT_GT(unscored["summary"]["caged_frames"].as<int>(), 50);
+  EXPECT_TRUE(unscored["summary"]["closure_agreement"].IsNull());
+  EXPECT_TRUE(unscored["summary"]["position_err_cm"]["median"].IsNull());
   // A frame that cannot be decoded stops the replay with its name.
   fs::copy(kSample / "groundtruth.csv", copy / "groundtruth.csv");
   std::ofstream(copy / "robot2/mav0/cam0/data/3000000000.png", std::ios::trunc) << "broken";

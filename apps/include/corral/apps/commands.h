@@ -133,11 +133,13 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
 
 struct NodeCommand {
   int id = 0;  // the robot
-  // dataset:DIR, or sim / sim:WIDTHxHEIGHT (default 640x480): rendered from
-  // `corral world`'s truth (v4l2 to come).
+  // dataset:DIR, sim / sim:WIDTHxHEIGHT (default 640x480: rendered from
+  // `corral world`'s truth) or v4l2:DEVICE (a live camera, e.g. /dev/video0).
   std::string camera;
-  std::optional<std::filesystem::path> team;  // default DIR/team.yaml; required with sim
-  uint32_t domain = 0;                        // DDS domain id
+  std::optional<std::filesystem::path> team;  // default DIR/team.yaml; required with sim, v4l2
+  // v4l2: the camera's sensor.yaml (calibration, T_BS, rate; DESIGN.md §5).
+  std::optional<std::filesystem::path> sensor;
+  uint32_t domain = 0;  // DDS domain id
   // Cyclone configured for this machine alone (127.0.0.1, no multicast),
   // discovering only participants with the same tag; absent: CYCLONEDDS_URI.
   std::optional<std::string> loopback_tag;
@@ -157,6 +159,8 @@ struct NodeCommand {
 // estimator and controller on a DDS network, until its recording ends, the
 // world's run ends or SIGINT/SIGTERM (then a summary line, exit 0);
 // kExitFailure when the camera fails (a frame unreadable, the world silent).
+// While a reader of corral/camera is matched (`corral record --camera
+// network`), each frame also goes out as PNG, after its command.
 int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err);
 
 struct WorldCommand {
@@ -188,20 +192,23 @@ int RunWorld(const WorldCommand& command, std::ostream& out, std::ostream& err);
 struct RecordCommand {
   std::filesystem::path out;   // the dataset folder to write (must not exist)
   std::filesystem::path team;  // the team file or scenario of the run
-  std::string camera = "sim";  // sim / sim:WIDTHxHEIGHT, as the nodes'
+  // sim / sim:WIDTHxHEIGHT, as the nodes'; or network: the frames live nodes
+  // send on corral/camera.
+  std::string camera = "sim";
   uint32_t domain = 0;
   std::optional<std::string> loopback_tag;        // as NodeCommand's
   std::optional<std::filesystem::path> security;  // credentials (the monitor's identity)
   std::optional<double> duration;  // stop after this long [s]; default: the world's end
-  double world_timeout = 30.0;     // stop after this long without a new truth [s]
+  double world_timeout = 30.0;     // stop after this long without a new truth (network: frame) [s]
   bool progress = false;
 };
 
-// `corral record`: a simulated run on a DDS network into a dataset (DESIGN.md
-// §5) that `corral replay` reads: every robot's camera at every world truth
-// (rendered as its node renders it, the same image), ground truth, and every
-// topic as CSV beside them (observations.csv, team_estimate.csv, status.csv,
-// cmd_vel.csv).
+// `corral record`: a run on a DDS network into a dataset (DESIGN.md §5) that
+// `corral replay` reads: every robot's camera (simulated: at every world
+// truth, rendered as its node renders it, the same image, with ground truth;
+// network: the PNG frames live nodes send while it listens, and ground truth
+// only if a world publishes it), and every topic as CSV beside them
+// (observations.csv, team_estimate.csv, status.csv, cmd_vel.csv).
 // Written atomically when the world says the run is over (or at the
 // duration, the timeout or SIGINT/SIGTERM); kExitFailure when no truth came.
 int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -143,6 +144,10 @@ DatasetSummary Summarize(const Dataset& dataset);
 // Writes a dataset into a hidden temporary folder beside `dir` and renames it
 // into place on Finish(): an interrupted write never leaves a half dataset.
 // A writer destroyed without Finish() removes its temporary folder.
+// A PNG's width and height from its IHDR chunk, which must come first (PNG
+// spec 5.2); false for bytes that are not a PNG.
+bool PngSize(const std::vector<uint8_t>& png, int* width, int* height);
+
 class DatasetWriter {
  public:
   // team_yaml: the team file's text (a scene document, DESIGN.md §5).
@@ -159,6 +164,10 @@ class DatasetWriter {
   bool AddRobot(int robot, const CameraSensor& sensor, std::string* error);
   // Frames of one robot must come in increasing stamp order.
   bool AddFrame(int robot, Nanoseconds stamp, const cv::Mat& image, std::string* error);
+  // A frame already encoded as PNG (a live camera's, as recorded), written
+  // as it is; its size must be the sensor's.
+  bool AddPngFrame(int robot, Nanoseconds stamp, const std::vector<uint8_t>& png,
+                   std::string* error);
   void AddGroundTruth(const GroundTruthSample& sample);
   // Another file at the dataset's top level (for example annotations.csv).
   bool AddTextFile(const std::string& name, const std::string& text, std::string* error);
@@ -170,6 +179,8 @@ class DatasetWriter {
  private:
   DatasetWriter(std::filesystem::path dir, std::filesystem::path tmp)
       : dir_(std::move(dir)), tmp_(std::move(tmp)) {}
+  std::optional<std::filesystem::path> NextFrame(int robot, Nanoseconds stamp, int width,
+                                                 int height, std::string* error);
   std::filesystem::path dir_;
   std::filesystem::path tmp_;
   std::map<int, std::vector<Nanoseconds>> stamps_;

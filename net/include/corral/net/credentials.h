@@ -31,7 +31,8 @@ struct TeamCredentialsOptions {
 std::string GovernanceXml();
 
 // The topics identity `name` may publish: a robot its observations, estimate,
-// status and velocity command; the world its truth; others none.
+// status, velocity command and camera images; the world its truth; others
+// none.
 std::vector<std::string> PublishedTopics(const std::string& name);
 
 // The permissions document of the identity whose certificate subject is

@@ -54,11 +54,14 @@ Qos MakeQos(const QosOptions& options);
 // is of no use to the estimator, a neighbour silent for 0.2 s misses its
 // deadline. Estimates alike. Status: reliable, latest per robot. Commands:
 // reliable, latest per robot, stale after 0.2 s so a base never acts on an old
-// command. World truth: reliable, latest.
+// command. World truth: reliable, latest. Camera images (for recording):
+// reliable so a recorder loses none, keep-last so a slow one never blocks the
+// robot's loop (the oldest unacknowledged frame is dropped instead).
 QosOptions ObservationsQosOptions();
 QosOptions EstimateQosOptions();
 QosOptions StatusQosOptions();
 QosOptions CommandQosOptions();
 QosOptions WorldTruthQosOptions();
+QosOptions CameraImageQosOptions();
 
 }  // namespace corral::net

@@ -33,6 +33,7 @@ CORRAL_NET_TOPIC(corral_TeamEstimate, "corral/team_estimate", EstimateQosOptions
 CORRAL_NET_TOPIC(corral_RobotStatus, "corral/status", StatusQosOptions);
 CORRAL_NET_TOPIC(corral_VelocityCommand, "corral/cmd_vel", CommandQosOptions);
 CORRAL_NET_TOPIC(corral_WorldTruth, "corral/world_truth", WorldTruthQosOptions);
+CORRAL_NET_TOPIC(corral_CameraImage, "corral/camera", CameraImageQosOptions);
 #undef CORRAL_NET_TOPIC
 
 template <class T>
