@@ -10,6 +10,10 @@
 // processes (the pong side is this binary re-executed with --pong, as
 // Cyclone's ddsperf ping/pong runs), so the two-process figures compare with
 // `ddsperf ping` / `ddsperf pong` on the same machine.
+// Throughput (BM_ObservationThroughputTwoProcess, BM_MinimalThroughputTwoProcess):
+// bursts of kBurst frames to the other process, which answers only the last
+// of each, so the rate is one-way frames delivered per second (items/s),
+// comparable with `ddsperf pub` / `ddsperf sub` at the same payload size.
 #include <benchmark/benchmark.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -38,12 +42,15 @@ using std::chrono::milliseconds;
 constexpr const char* kPing = "corral/bench_ping";
 constexpr const char* kPong = "corral/bench_pong";
 
+constexpr int kBurst = 64;  // frames per throughput burst
+
 // Reliable like ddsperf's ping/pong (a lost ping would stall the loop); on an
-// unloaded loopback best-effort costs the same per message.
+// unloaded loopback best-effort costs the same per message. The history holds
+// a whole burst, so none is overwritten before it is read.
 QosOptions BenchQos() {
   QosOptions qos = ObservationsQosOptions();
   qos.reliable = true;
-  qos.history_depth = 1;
+  qos.history_depth = kBurst;
   qos.deadline = milliseconds(0);
   qos.lifespan = milliseconds(0);
   return qos;
@@ -106,13 +113,17 @@ bool WaitMatched(const Side& side, milliseconds timeout) {
   return true;
 }
 
-// Writes back every sample it takes, unchanged, until `stop` or `until`.
-void Pong(const Side& side, const std::atomic<bool>& stop, Clock::time_point until) {
+// Writes back every sample it takes whose seq + 1 is a multiple of `every`
+// (1: all), unchanged, until `stop` or `until`.
+void Pong(const Side& side, const std::atomic<bool>& stop, Clock::time_point until,
+          uint32_t every) {
   while (!stop && Clock::now() < until) {
     side.waitset.Wait(milliseconds(50));
-    side.reader.Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
-      if (info.valid_data) side.writer.Write(s);
-    });
+    side.reader.Take(
+        [&](const corral_Observations& s, const dds_sample_info_t& info) {
+          if (info.valid_data && (s.header.seq + 1) % every == 0) side.writer.Write(s);
+        },
+        kBurst);
   }
 }
 
@@ -173,7 +184,7 @@ void InProcess(benchmark::State& state, int tags) {
   }
   std::atomic<bool> stop{false};
   std::thread pong_thread(Pong, std::cref(*pong), std::cref(stop),
-                          Clock::now() + std::chrono::minutes(5));
+                          Clock::now() + std::chrono::minutes(5), 1u);
   PingPong(state, *ping, BenchFrame(tags));
   stop = true;
   pong_thread.join();
@@ -182,11 +193,11 @@ void InProcess(benchmark::State& state, int tags) {
 // The pong side in a child process: this binary re-executed with --pong.
 class PongProcess {
  public:
-  PongProcess(uint32_t domain_id, const std::string& tag) {
-    const std::string id = std::to_string(domain_id);
+  PongProcess(uint32_t domain_id, const std::string& tag, uint32_t every) {
+    const std::string id = std::to_string(domain_id), n = std::to_string(every);
     pid_ = fork();
     if (pid_ == 0) {
-      execl("/proc/self/exe", "net_bench", "--pong", id.c_str(), tag.c_str(), nullptr);
+      execl("/proc/self/exe", "net_bench", "--pong", id.c_str(), tag.c_str(), n.c_str(), nullptr);
       _exit(127);
     }
   }
@@ -202,24 +213,74 @@ class PongProcess {
   pid_t pid_ = -1;
 };
 
-void TwoProcess(benchmark::State& state, int tags) {
+// The ping side here, the pong side in another process answering one frame in
+// `every`; nothing when the other process was not discovered.
+std::optional<Side> TwoProcessSetup(benchmark::State& state, uint32_t every,
+                                    std::optional<Domain>* domain,
+                                    std::optional<PongProcess>* pong) {
   std::string error;
   LoopbackOptions loopback;
-  loopback.tag = TestTag(202);
-  const uint32_t id = TestDomainId(202);
-  auto domain = Domain::Create(id, LoopbackConfig(loopback), &error);
+  loopback.tag = TestTag(202 + static_cast<int>(every));
+  const uint32_t id = TestDomainId(202 + static_cast<int>(every));
+  *domain = Domain::Create(id, LoopbackConfig(loopback), &error);
   std::optional<Side> ping;
-  if (domain) ping = MakeSide(id, kPing, kPong, &error);
+  if (*domain) ping = MakeSide(id, kPing, kPong, &error);
   if (!ping) {
     state.SkipWithError(("setup: " + error).c_str());
-    return;
+    return std::nullopt;
   }
-  PongProcess pong(id, loopback.tag);
+  pong->emplace(id, loopback.tag, every);
   if (!WaitMatched(*ping, milliseconds(10000))) {
     state.SkipWithError("the pong process was not discovered within 10 s");
-    return;
+    return std::nullopt;
   }
-  PingPong(state, *ping, BenchFrame(tags));
+  return ping;
+}
+
+void TwoProcess(benchmark::State& state, int tags) {
+  std::optional<Domain> domain;
+  std::optional<PongProcess> pong;
+  const std::optional<Side> ping = TwoProcessSetup(state, 1, &domain, &pong);
+  if (ping) PingPong(state, *ping, BenchFrame(tags));
+}
+
+// One burst of kBurst frames per iteration, back-to-back (convert and write
+// each, as a node does), then the answer to its last one.
+void Throughput(benchmark::State& state, int tags) {
+  std::optional<Domain> domain;
+  std::optional<PongProcess> pong;
+  const std::optional<Side> ping = TwoProcessSetup(state, kBurst, &domain, &pong);
+  if (!ping) return;
+  const FrameDetections frame = BenchFrame(tags);
+  ObservationsMessage message;
+  std::string error;
+  uint32_t seq = 0;
+  size_t bytes = 0;
+  for (auto _ : state) {
+    for (int k = 0; k < kBurst; ++k, ++seq) {
+      if (!message.Assign(frame, seq, &error) || !ping->writer.Write(message.sample(), &error)) {
+        state.SkipWithError(error.c_str());
+        return;
+      }
+    }
+    bool back = false;
+    const auto deadline = Clock::now() + milliseconds(2000);
+    while (!back && Clock::now() < deadline) {
+      ping->waitset.Wait(milliseconds(100));
+      ping->reader.Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
+        back = back || (info.valid_data && s.header.seq == seq - 1);
+      });
+    }
+    if (!back) {
+      state.SkipWithError("a burst's last frame was not answered within 2 s");
+      return;
+    }
+  }
+  // The CDR size to within alignment padding: per bearing 3 + 9 doubles and
+  // its pixel 2, per detection some 64 bytes, per frame 24.
+  for (const Detection& d : frame.detections) bytes += d.bearings.size() * (12 + 2) * 8 + 64;
+  state.SetItemsProcessed(state.iterations() * kBurst);
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * kBurst * (bytes + 24)));
 }
 
 // The conversion and checks alone, both ways, without DDS: the share of our
@@ -246,13 +307,18 @@ void BM_ObservationRoundTrip(benchmark::State& state) { InProcess(state, 10); }
 void BM_MinimalRoundTrip(benchmark::State& state) { InProcess(state, 0); }
 void BM_ObservationRoundTripTwoProcess(benchmark::State& state) { TwoProcess(state, 10); }
 void BM_MinimalRoundTripTwoProcess(benchmark::State& state) { TwoProcess(state, 0); }
+void BM_ObservationThroughputTwoProcess(benchmark::State& state) { Throughput(state, 10); }
+void BM_MinimalThroughputTwoProcess(benchmark::State& state) { Throughput(state, 0); }
 BENCHMARK(BM_ObservationRoundTrip)->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_MinimalRoundTrip)->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ObservationRoundTripTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_MinimalRoundTripTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ObservationThroughputTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MinimalThroughputTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
-// --pong DOMAIN TAG: echo until SIGTERM, the parent's death, or 10 minutes.
-int RunPong(uint32_t domain_id, const std::string& tag) {
+// --pong DOMAIN TAG EVERY: echo one frame in EVERY until SIGTERM, the
+// parent's death, or 10 minutes.
+int RunPong(uint32_t domain_id, const std::string& tag, uint32_t every) {
   std::string error;
   LoopbackOptions loopback;
   loopback.tag = tag;
@@ -270,7 +336,7 @@ int RunPong(uint32_t domain_id, const std::string& tag) {
     while (!stop && getppid() == parent) std::this_thread::sleep_for(milliseconds(100));
     stop = true;
   });
-  Pong(*pong, stop, Clock::now() + std::chrono::minutes(10));
+  Pong(*pong, stop, Clock::now() + std::chrono::minutes(10), every);
   stop = true;
   watchdog.join();
   return 0;
@@ -280,8 +346,10 @@ int RunPong(uint32_t domain_id, const std::string& tag) {
 }  // namespace corral::net
 
 int main(int argc, char** argv) {
-  if (argc == 4 && std::string(argv[1]) == "--pong")
-    return corral::net::RunPong(static_cast<uint32_t>(std::atoi(argv[2])), argv[3]);
+  if (argc == 5 && std::string(argv[1]) == "--pong") {
+    return corral::net::RunPong(static_cast<uint32_t>(std::atoi(argv[2])), argv[3],
+                                static_cast<uint32_t>(std::max(1, std::atoi(argv[4]))));
+  }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();
