@@ -4,11 +4,13 @@
 // the object to the goal, judged by the oracle on the truth, recorded by
 // `corral record` into a dataset that replays; with 20% of the
 // observations lost and the rest 100 ms late; with a node killed (its
-// neighbours stop) and restarted (the team carries on); with DDS Security.
+// neighbours stop) and restarted (the team carries on); a spare robot of six
+// killed (the five left carry on); with DDS Security.
 // Every child is killed if the test fails or overruns.
 #include <signal.h>
 
 #include <chrono>
+#include <fstream>
 #include <memory>
 #include <thread>
 
@@ -28,17 +30,19 @@ using testing::Clock;
 using ::testing::HasSubstr;
 using testing::LastJsonLine;
 
-const fs::path kScenario =
-    fs::path(CORRAL_SOURCE_DIR) / "tests" / "apps" / "data" / "world_triangle.yaml";
+const fs::path kData = fs::path(CORRAL_SOURCE_DIR) / "tests" / "apps" / "data";
+const fs::path kScenario = kData / "world_triangle.yaml";
 
 class WorldTest : public testing::CommandTest {
  protected:
   // A world on its own domain and tag; nodes join with Node().
-  void StartWorld(int salt, const std::vector<std::string>& extra = {}) {
+  void StartWorld(int salt, const std::vector<std::string>& extra = {},
+                  const fs::path& scenario = kScenario) {
     domain_ = std::to_string(net::TestDomainId(salt));
     tag_ = net::TestTag(salt);
-    std::vector<std::string> args = {kScenario.string(), "--domain", domain_,
-                                     "--loopback",       tag_,       "--json"};
+    scenario_ = scenario;
+    std::vector<std::string> args = {scenario.string(), "--domain", domain_,
+                                     "--loopback",      tag_,       "--json"};
     args.insert(args.end(), extra.begin(), extra.end());
     world_ =
         std::make_unique<ChildProcess>(args, root_ / "world.out", "world", root_ / "world.err");
@@ -46,7 +50,7 @@ class WorldTest : public testing::CommandTest {
   }
   ChildProcess& Node(int id, const std::string& name, const std::vector<std::string>& extra = {}) {
     std::vector<std::string> args = {
-        "--id",  std::to_string(id), "--camera", "sim",   "--team", kScenario.string(), "--domain",
+        "--id",  std::to_string(id), "--camera", "sim",   "--team", scenario_.string(), "--domain",
         domain_, "--loopback",       tag_,       "--json"};
     args.insert(args.end(), extra.begin(), extra.end());
     nodes_.push_back(std::make_unique<ChildProcess>(args, root_ / (name + ".out"), "node",
@@ -63,6 +67,7 @@ class WorldTest : public testing::CommandTest {
   }
 
   std::string domain_, tag_;
+  fs::path scenario_ = kScenario;
   std::unique_ptr<ChildProcess> world_;
   std::vector<std::unique_ptr<ChildProcess>> nodes_;
 };
@@ -175,6 +180,37 @@ TEST_F(WorldTest, AKilledNodeStopsItsNeighboursAndARestartedOneRejoins) {
   std::ifstream err(root_ / "world.err");
   const std::string text((std::istreambuf_iterator<char>(err)), {});
   EXPECT_THAT(text, HasSubstr("robot 3: "));  // the steps it stood still
+}
+
+// The non-essential robot case: six robots cage the octagon so closely that
+// any five still do; robot 4 (behind the object, so its body stays out of
+// the way) is killed once the team carries the object, and the five left,
+// whose ring check still finds closure, carry it to the goal without it.
+TEST_F(WorldTest, TheTeamCarriesOnWithoutASpareRobot) {
+  StartWorld(96, {"--progress"}, kData / "world_octagon6.yaml");
+  for (int id = 1; id <= 6; ++id) Node(id, "node" + std::to_string(id));
+  // Two simulated seconds into the run (the world's progress line).
+  const auto deadline = Clock::now() + std::chrono::seconds(120);
+  std::string progress;
+  while (progress.find(" 2 of ") == std::string::npos && Clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    std::ifstream in(root_ / "world.err");
+    progress.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  ASSERT_NE(progress.find(" 2 of "), std::string::npos) << "the world did not reach 2 s";
+  nodes_[3]->Signal(SIGKILL);
+  const YAML::Node w = WorldResult(std::chrono::seconds(240));
+  ExpectCarriedToTheGoal(w);
+  for (int id : {1, 2, 3, 5, 6}) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    ASSERT_EQ(s["lost"].size(), 1u);
+    EXPECT_EQ(s["lost"][0].as<int>(), 4);
+    // Carrying on, not stopped: at most the step the team changed.
+    EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), s["frames"].as<int>() * 3 / 4);
+    EXPECT_LE(s["modes"]["Stopped"] ? s["modes"]["Stopped"].as<int>() : 0, 3);
+  }
 }
 
 // DDS Security end to end: the world with its own credentials and the nodes
