@@ -296,6 +296,50 @@ TEST(CameraModelBounds, RadtanFoldIsWhereTheRadialDerivativeVanishes) {
   EXPECT_NEAR(camera_internal::RadtanMaxR2(-0.3, 0), 1 / 0.9, 1e-15);
 }
 
+// Undistort's fast Newton start changes neither which normalized points
+// invert nor where to: over each radtan case's image grown by its size on
+// every side (8-px grid), it accepts exactly what the safeguarded inversion
+// accepts, at the same point to 1e-12.
+TEST(CameraModelBounds, FastUndistortAgreesWithTheSafeguardedOne) {
+  struct Radtan {
+    std::string name;
+    Eigen::Vector4d k;
+    double fu, fv, pu, pv, max_r2;
+    int width, height;
+  };
+  std::vector<Radtan> cases;
+  for (const auto& c : Cases<UnifiedCamera<double>>()) {
+    const auto& p = c.params;
+    double max_r2 = camera_internal::RadtanMaxR2(p[5], p[6]);
+    if (p[0] > 1) max_r2 = std::min(max_r2, 1 / (p[0] * p[0] - 1));
+    cases.push_back({c.name, p.tail<4>(), p[1], p[2], p[3], p[4], max_r2, c.width, c.height});
+  }
+  for (const auto& c : Cases<PinholeRadtanCamera<double>>()) {
+    const auto& p = c.params;
+    cases.push_back({c.name, p.tail<4>(), p[0], p[1], p[2], p[3],
+                     camera_internal::RadtanMaxR2(p[4], p[5]), c.width, c.height});
+  }
+  for (const Radtan& c : cases) {
+    SCOPED_TRACE(c.name);
+    int accepted = 0, differ = 0;
+    for (double v = -c.height; v < 2 * c.height; v += 8) {
+      for (double u = -c.width; u < 2 * c.width; u += 8) {
+        const Eigen::Vector2d md((u + 0.25 - c.pu) / c.fu, (v + 0.75 - c.pv) / c.fv);
+        Eigen::Vector2d fast, safe;
+        const bool f = camera_internal::Undistort(c.k.data(), md, c.max_r2, &fast);
+        const bool s = camera_internal::UndistortSafeguarded(c.k.data(), md, c.max_r2, &safe);
+        if (f != s || (f && !((fast - safe).norm() <= 1e-12))) {
+          if (differ++ < 5)
+            ADD_FAILURE() << "md " << md.transpose() << ": fast " << f << ", safeguarded " << s;
+        }
+        accepted += f;
+      }
+    }
+    EXPECT_EQ(differ, 0);
+    EXPECT_GT(accepted, 0);
+  }
+}
+
 // The unified model agrees with cv::omnidir::projectPoints (no skew) and the
 // pinhole model with cv::projectPoints, on the same points.
 TEST(CameraModelOracle, UnifiedMatchesOpencvOmnidir) {

@@ -46,10 +46,12 @@ double ToDouble(const T& v) {
 //   md = m (1 + k1 r^2 + k2 r^4) + [2 p1 mx my + p2 (r^2 + 2 mx^2),
 //                                   p1 (r^2 + 2 my^2) + 2 p2 mx my].
 // k points at {k1, k2, p1, p2}.
+// Always inlined: Undistort's Newton steps call it with the Jacobian, and
+// out of line it cost the former Undistort a quarter of its time.
 template <typename T>
-Eigen::Matrix<T, 2, 1> Radtan(const T* k, const Eigen::Matrix<T, 2, 1>& m,
-                              Eigen::Matrix<T, 2, 2>* d_md_d_m = nullptr,
-                              Eigen::Matrix<T, 2, 4>* d_md_d_k = nullptr) {
+[[gnu::always_inline]] inline Eigen::Matrix<T, 2, 1> Radtan(
+    const T* k, const Eigen::Matrix<T, 2, 1>& m, Eigen::Matrix<T, 2, 2>* d_md_d_m = nullptr,
+    Eigen::Matrix<T, 2, 4>* d_md_d_k = nullptr) {
   const T mx = m[0], my = m[1];
   const T mx2 = mx * mx, my2 = my * my, mxy = mx * my, r2 = mx2 + my2;
   const T radial = T(1) + k[0] * r2 + k[1] * r2 * r2;
@@ -87,12 +89,13 @@ inline double RadtanMaxR2(double k1, double k2) {
   return s;
 }
 
-// Inverts Radtan by Newton: converged when the residual |Radtan(m) - md|
-// falls below 1e-13 max(1, |md|) (normalized units) or a step below 1e-8
-// max(1, |md|) within 20 steps, and m stays where the distortion is
-// invertible (|m|^2 < max_r2).
-inline bool Undistort(const double* k, const Eigen::Vector2d& md, double max_r2,
-                      Eigen::Vector2d* m) {
+// Inverts Radtan by a Newton safeguarded at the start: converged when the
+// residual |Radtan(m) - md| falls below 1e-13 max(1, |md|) (normalized
+// units) or a step below 1e-8 max(1, |md|) within 20 steps, and m stays
+// where the distortion is invertible (|m|^2 < max_r2). Undistort's fallback
+// for the pixels its fast start does not converge from.
+inline bool UndistortSafeguarded(const double* k, const Eigen::Vector2d& md, double max_r2,
+                                 Eigen::Vector2d* m) {
   // Start from the radial-only inverse: rd = r (1 + k1 r^2 + k2 r^4) solved
   // for r by Newton safeguarded with bisection on [0, min(rd, fold)] or
   // [rd, fold] (the radial map increases up to the fold).
@@ -131,6 +134,49 @@ inline bool Undistort(const double* k, const Eigen::Vector2d& md, double max_r2,
     }
   }
   return false;
+}
+
+// Inverts Radtan: m with Radtan(m) = md and |m|^2 < max_r2, to the
+// convergence rule of UndistortSafeguarded (residual below 1e-13 max(1,
+// |md|) or a step below 1e-8 max(1, |md|)). Newton from the first-order
+// inverse m0 = (md - tangential(md)) / radial(|md|^2), the step in scalars
+// (with Eigen's 2-vectors and 2x2 inverse, 10-25% slower): 2-3 steps over
+// the catadioptric image, 3-4 toward the edge of the EuRoC pinhole, where the
+// safeguarded radial start took 2-4 bisection-Newton steps of its own before
+// the same 2D Newton. Where this does not converge within 8 steps, or
+// converges beyond the fold (a second preimage), or the Jacobian is
+// singular, UndistortSafeguarded decides, so the pixels reported valid are
+// those it accepts, plus any this one finds a preimage for to the same
+// accuracy.
+inline bool Undistort(const double* k, const Eigen::Vector2d& md, double max_r2,
+                      Eigen::Vector2d* m) {
+  const double k1 = k[0], k2 = k[1], p1 = k[2], p2 = k[3];
+  const double ux = md[0], uy = md[1];
+  const double s0 = ux * ux + uy * uy;
+  const double scale2 = std::max(1.0, s0);
+  // md = m radial(|m|^2) + tangential(m), solved with m = md on the right.
+  const double inv_radial = 1 / (1 + s0 * (k1 + k2 * s0));
+  double x = (ux - (2 * p1 * ux * uy + p2 * (s0 + 2 * ux * ux))) * inv_radial;
+  double y = (uy - (p1 * (s0 + 2 * uy * uy) + 2 * p2 * ux * uy)) * inv_radial;
+  for (int i = 0; i < 8; ++i) {
+    Eigen::Matrix2d j;
+    const Eigen::Vector2d d = Radtan(k, Eigen::Vector2d(x, y), &j);
+    const double rx = d[0] - ux, ry = d[1] - uy;
+    const double det = j(0, 0) * j(1, 1) - j(0, 1) * j(1, 0);
+    const double inv_det = 1 / det;
+    const double sx = (j(1, 1) * rx - j(0, 1) * ry) * inv_det;
+    const double sy = (j(0, 0) * ry - j(1, 0) * rx) * inv_det;
+    x -= sx;
+    y -= sy;
+    if (rx * rx + ry * ry < 1e-26 * scale2 || sx * sx + sy * sy < 1e-16 * scale2) {
+      if (std::abs(det) > 1e-12 && std::isfinite(x) && std::isfinite(y) && x * x + y * y < max_r2) {
+        *m = Eigen::Vector2d(x, y);
+        return true;
+      }
+      break;
+    }
+  }
+  return UndistortSafeguarded(k, md, max_r2, m);
 }
 
 }  // namespace camera_internal
