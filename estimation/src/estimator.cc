@@ -11,18 +11,36 @@
 // tangent plane at the observed b (E^T b = 0, so W E^T b^ ~ W * the angle
 // error for small errors), W = chol(E^T Sigma E + s_min^2 I)^-1.
 // A collar range r seen from camera centre c_o predicts |c_o,xy - t_j,xy|.   (B2)
+//
+// Motion between stamps (EstimatorOptions::motion).
 // Ageing (A1): an observation dt old is used as if taken at the reference
 // stamp, Sigma grown by the motion the observer and target may have made:
 //   azimuth:   dt^2 (w_o^2 + (v_o^2 + v_t^2 + (w_t r_t)^2) / d^2)
 //   elevation: dt^2 (v_o^2 + v_t^2) dh^2 / d^4
 // (d the camera-target distance, dh their height difference, r_t the point's
-// horizontal lever arm on the target). Constant velocity per entity would add
-// 3 unknowns per robot that a window of a few frames, without odometry, barely
-// observes (and doubles the problem); the windows are short (0.3 s) and the
-// robots slow, so ageing keeps the covariance honest at a fraction of the cost.
+// horizontal lever arm on the target; v, w the speed and turn-rate sigmas).
+// While things move its estimate is biased by velocity x age.
+// Constant velocity: every entity e, robot i too, has a body velocity
+// xi_e = (vx, vy, omega) at the reference stamp, so dt before it
+//   robot_i_from_e(-dt) = robot_i_from_e * Exp(-dt xi_e)                    (M1)
+// (Exp the SE(2) exponential, an arc; robot i's own pose there is
+// Exp(-dt xi_i)), and B1, B2 take the observer's and target's poses at the
+// observation's stamp. A common world-frame motion of every entity leaves
+// every bearing unchanged (to first order in dt), so the velocities need
+// priors (M2): robot i's odometry where given, and for every velocity a
+// Gauss-Markov one: zero mean and S = diag(s_v^2, s_v^2, s_w^2) (the speed
+// and turn-rate sigmas), or the previous solve's estimate (xi, C) carried
+// over the elapsed time D, mean A xi and covariance A C A + S (I - A^2),
+// A = exp(-D / tau), tau = 2 S / q per axis (q the acceleration sigma
+// squared: white acceleration, so the velocity reverts to the spread S).
+// Each entity's prior is its own marginal (no cross terms).
+// A2: what constant velocity leaves unexplained over dt, the random walk's
+// position spread q dt^3 / 3, ages the bearing as A1 with v^2 -> q_v dt / 3
+// and w^2 -> q_w dt / 3.
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <iterator>
 #include <memory>
 #include <set>
 
@@ -99,6 +117,28 @@ struct RangeModel {
   }
 };
 
+// Eq. (M1): the pose dt [s] before the reference stamp of an entity whose
+// pose there is `pose` and whose body velocity is constant:
+// pose * Exp(-dt * velocity).
+template <typename T>
+void Earlier(const T* pose, const T* velocity, double dt, T* out) {
+  const T th = T(-dt) * velocity[2];
+  T a, b;  // sin(th) / th and (1 - cos(th)) / th
+  if (ceres::abs(th) < T(1e-4)) {
+    a = T(1) - th * th / T(6);
+    b = th / T(2) - th * th * th / T(24);
+  } else {
+    a = ceres::sin(th) / th;
+    b = (T(1) - ceres::cos(th)) / th;
+  }
+  const T ux = T(-dt) * velocity[0], uy = T(-dt) * velocity[1];
+  const T dx = a * ux - b * uy, dy = b * ux + a * uy;
+  const T c = ceres::cos(pose[2]), s = ceres::sin(pose[2]);
+  out[0] = pose[0] + c * dx - s * dy;
+  out[1] = pose[1] + s * dx + c * dy;
+  out[2] = pose[2] + th;
+}
+
 // Robot i (the identity) is the only constant pose: as observer or as target.
 template <class Model>
 struct SelfObserver {
@@ -119,9 +159,66 @@ struct SelfTarget {
   }
 };
 
+// A model at an observation dt old (eq. M1): each pose is followed by its
+// entity's velocity; robot i has a velocity block but no pose block.
 template <class Model>
-ceres::CostFunction* MakeCost(const Model& model, bool observer_is_self, bool target_is_self) {
+struct Moving {
+  Model model;
+  double dt = 0;
+  template <typename T>
+  bool operator()(const T* observer, const T* observer_velocity, const T* target,
+                  const T* target_velocity, T* r) const {
+    T o[3], t[3];
+    Earlier(observer, observer_velocity, dt, o);
+    Earlier(target, target_velocity, dt, t);
+    return model(o, t, r);
+  }
+};
+template <class Model>
+struct MovingSelfObserver {
+  Model model;
+  double dt = 0;
+  template <typename T>
+  bool operator()(const T* self_velocity, const T* target, const T* target_velocity, T* r) const {
+    const T identity[3] = {T(0), T(0), T(0)};
+    T o[3], t[3];
+    Earlier(identity, self_velocity, dt, o);
+    Earlier(target, target_velocity, dt, t);
+    return model(o, t, r);
+  }
+};
+template <class Model>
+struct MovingSelfTarget {
+  Model model;
+  double dt = 0;
+  template <typename T>
+  bool operator()(const T* observer, const T* observer_velocity, const T* self_velocity,
+                  T* r) const {
+    const T identity[3] = {T(0), T(0), T(0)};
+    T o[3], t[3];
+    Earlier(observer, observer_velocity, dt, o);
+    Earlier(identity, self_velocity, dt, t);
+    return model(o, t, r);
+  }
+};
+
+// dt > 0: the moving forms (blocks as BlocksOf orders them).
+template <class Model>
+ceres::CostFunction* MakeCost(const Model& model, bool observer_is_self, bool target_is_self,
+                              double dt) {
   constexpr int k = Model::kResiduals;
+  if (dt > 0) {
+    if (observer_is_self) {
+      return new ceres::AutoDiffCostFunction<MovingSelfObserver<Model>, k, 3, 3, 3>(
+          new MovingSelfObserver<Model>{model, dt});
+    }
+    if (target_is_self) {
+      return new ceres::AutoDiffCostFunction<MovingSelfTarget<Model>, k, 3, 3, 3>(
+          new MovingSelfTarget<Model>{model, dt});
+    }
+    return new ceres::AutoDiffCostFunction<Moving<Model>, k, 3, 3, 3, 3>(
+        new Moving<Model>{model, dt});
+  }
   if (observer_is_self) {
     return new ceres::AutoDiffCostFunction<SelfObserver<Model>, k, 3>(
         new SelfObserver<Model>{model});
@@ -136,6 +233,10 @@ struct State {
   std::map<int, PoseVec> robots;  // robot_i_from_robot_j, j != i
   std::set<int> heading_free;     // robots whose theta is estimated
   std::optional<PoseVec> object;  // robot_i_from_object
+  // kConstantVelocity: body velocities (vx, vy, omega) at the reference
+  // stamp, robot i's included.
+  std::map<int, PoseVec> velocity;
+  std::optional<PoseVec> object_velocity;
 };
 
 // One residual: a bearing (B1) or a range (B2).
@@ -145,6 +246,7 @@ struct Term {
   bool object_target = false;
   std::unique_ptr<ceres::CostFunction> cost;
   double chi2 = 0;  // gate on the whitened squared norm
+  double dt = 0;    // kConstantVelocity: the observation's age [s] (eq. M1)
   bool inlier = true;
   ceres::ResidualBlockId id = nullptr;
 };
@@ -461,7 +563,7 @@ State Seed(int self_id, const TeamModel& model, const std::vector<View>& views,
 
 PoseVec ToVec(const Pose2& p) { return PoseVec(p.t.x(), p.t.y(), p.theta); }
 
-// Eq. (A1), and the whitening of eq. (B1).
+// Eqs. (A1) or (A2), and the whitening of eq. (B1).
 std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
                             const std::vector<Bearing>& bearings, const State& state,
                             Nanoseconds now, const EstimatorOptions& options,
@@ -490,12 +592,22 @@ std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
     const double d = std::max((point - ray.origin).norm(), 0.05);
     const double dh = point.z() - ray.origin.z();
     const double dt = std::max(0.0, ToSeconds(now - b.stamp));
-    const double v_o = options.robot_speed_sigma, w_o = options.robot_turn_rate_sigma;
+    const bool moving = options.motion == MotionModel::kConstantVelocity;
+    // Squared speeds and turn rates: the sigmas (A1), or what the random
+    // walk adds over dt (A2).
+    const double q_v = options.acceleration_sigma * options.acceleration_sigma * dt / 3;
+    const double q_w =
+        options.angular_acceleration_sigma * options.angular_acceleration_sigma * dt / 3;
+    const double r_t2 = object_target ? point_in_target.head<2>().squaredNorm() : 0.0;
+    const double v_o2 = moving ? q_v : options.robot_speed_sigma * options.robot_speed_sigma;
+    const double w_o2 =
+        moving ? q_w : options.robot_turn_rate_sigma * options.robot_turn_rate_sigma;
     const double v_t = object_target ? options.object_speed_sigma : options.robot_speed_sigma;
-    const double wr_t =
-        object_target ? options.object_turn_rate_sigma * point_in_target.head<2>().norm() : 0.0;
-    const double az2 = dt * dt * (w_o * w_o + (v_o * v_o + v_t * v_t + wr_t * wr_t) / (d * d));
-    const double el2 = dt * dt * (v_o * v_o + v_t * v_t) * dh * dh / (d * d * d * d);
+    const double v_t2 = moving ? q_v : v_t * v_t;
+    const double wr_t2 =
+        r_t2 * (moving ? q_w : options.object_turn_rate_sigma * options.object_turn_rate_sigma);
+    const double az2 = dt * dt * (w_o2 + (v_o2 + v_t2 + wr_t2) / (d * d));
+    const double el2 = dt * dt * (v_o2 + v_t2) * dh * dh / (d * d * d * d);
 
     const Eigen::Vector3d& u = b.bearing;
     const Eigen::Vector3d vertical = observer.robot_from_camera.linear().transpose().col(2);
@@ -530,21 +642,23 @@ std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
     const bool target_is_self = !object_target && b.target == self_id;
     BearingModel bm{camera_from_robot.linear(), camera_from_robot.translation(), point_in_target,
                     whiten * tangent.transpose()};
+    const double term_dt = moving ? dt : 0.0;
     Term term;
     term.bearing = &b;
     term.object_target = object_target;
-    term.cost.reset(MakeCost(bm, observer_is_self, target_is_self));
+    term.cost.reset(MakeCost(bm, observer_is_self, target_is_self, term_dt));
     term.chi2 = options.outlier_chi2;
+    term.dt = term_dt;
     terms.push_back(std::move(term));
 
     if (!object_target && b.range && options.collar_range_residuals) {
-      const double sigma =
-          std::sqrt(*b.range_sigma * *b.range_sigma + dt * dt * (v_o * v_o + v_t * v_t));
+      const double sigma = std::sqrt(*b.range_sigma * *b.range_sigma + dt * dt * (v_o2 + v_t2));
       RangeModel rm{observer.robot_from_camera.translation(), *b.range, 1.0 / sigma};
       Term range;
       range.bearing = &b;
       range.is_range = true;
-      range.cost.reset(MakeCost(rm, observer_is_self, target_is_self));
+      range.dt = term_dt;
+      range.cost.reset(MakeCost(rm, observer_is_self, target_is_self, term_dt));
       range.chi2 = ei::RangeChi2(options);
       terms.push_back(std::move(range));
     }
@@ -552,18 +666,85 @@ std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
   return terms;
 }
 
-// The parameter blocks of one term, in the cost function's order.
+// The parameter blocks of one term, in the cost function's order: each
+// end's pose (none for robot i), followed by its velocity when it moves.
 std::vector<double*> BlocksOf(int self_id, const Term& t, State* state) {
+  const bool moving = t.dt > 0;
+  const int observer = t.bearing->observer, target = t.bearing->target;
   std::vector<double*> blocks;
-  if (t.bearing->observer != self_id)
-    blocks.push_back(state->robots.at(t.bearing->observer).data());
+  if (observer != self_id) blocks.push_back(state->robots.at(observer).data());
+  if (moving) blocks.push_back(state->velocity.at(observer).data());
   if (t.object_target) {
     blocks.push_back(state->object->data());
-  } else if (t.bearing->target != self_id) {
-    blocks.push_back(state->robots.at(t.bearing->target).data());
+    if (moving) blocks.push_back(state->object_velocity->data());
+  } else {
+    if (target != self_id) blocks.push_back(state->robots.at(target).data());
+    if (moving) blocks.push_back(state->velocity.at(target).data());
   }
   return blocks;
 }
+
+// r = W (v - mean), W^T W = covariance^-1: a velocity's prior (eq. M2) or
+// robot i's odometry.
+class VelocityPrior final : public ceres::SizedCostFunction<3, 3> {
+ public:
+  explicit VelocityPrior(const BodyVelocity& v)
+      : mean_(v.twist),
+        whiten_(Eigen::LLT<Eigen::Matrix3d>(v.covariance)
+                    .matrixL()
+                    .solve(Eigen::Matrix3d::Identity())) {}
+
+  bool Evaluate(double const* const* v, double* r, double** jacobians) const override {
+    Eigen::Map<Eigen::Vector3d> residual(r);
+    residual = whiten_ * (Eigen::Map<const Eigen::Vector3d>(v[0]) - mean_);
+    if (jacobians && jacobians[0]) {
+      Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> d_r_d_v(jacobians[0]);
+      d_r_d_v = whiten_;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d mean_;
+  Eigen::Matrix3d whiten_;
+};
+
+// Eq. (M2): a velocity's prior `elapsed` [s] after its estimate (none: zero
+// mean), reverting to the per-axis spread `sigma` with white acceleration
+// `acceleration` (per-axis square roots of the spectral density).
+BodyVelocity PriorAfter(const std::optional<BodyVelocity>& previous, double elapsed,
+                        const Eigen::Vector3d& sigma, const Eigen::Vector3d& acceleration) {
+  const Eigen::Vector3d s2 = sigma.cwiseAbs2();
+  BodyVelocity prior;
+  prior.covariance = s2.asDiagonal();
+  if (!previous) return prior;
+  Eigen::Vector3d a;
+  for (int k = 0; k < 3; ++k) {
+    a(k) = std::exp(-elapsed * acceleration(k) * acceleration(k) / (2 * s2(k)));
+  }
+  prior.twist = a.cwiseProduct(previous->twist);
+  prior.covariance = a.asDiagonal() * previous->covariance * a.asDiagonal();
+  prior.covariance.diagonal() += s2 - a.cwiseAbs2().cwiseProduct(s2);
+  return prior;
+}
+
+// The product of two Gaussians on one velocity.
+BodyVelocity Fuse(const BodyVelocity& a, const BodyVelocity& b) {
+  const Eigen::Matrix3d ia = a.covariance.inverse(), ib = b.covariance.inverse();
+  BodyVelocity f;
+  f.covariance = (ia + ib).inverse();
+  f.twist = f.covariance * (ia * a.twist + ib * b.twist);
+  return f;
+}
+
+// kConstantVelocity's priors, owned here (the problems do not take ownership).
+struct VelocityPriors {
+  std::map<int, BodyVelocity> robot;  // robot i's included
+  std::optional<BodyVelocity> object;
+  std::map<int, std::unique_ptr<ceres::CostFunction>> robot_cost;
+  std::unique_ptr<ceres::CostFunction> object_cost;
+  std::unique_ptr<ceres::CostFunction> odometry_cost;  // on robot i's velocity
+};
 
 ceres::Problem::Options ProblemOptions() {
   ceres::Problem::Options o;
@@ -574,9 +755,10 @@ ceres::Problem::Options ProblemOptions() {
   return o;
 }
 
-// Adds the inlier terms; robots whose heading is not estimated keep theta.
+// Adds the inlier terms, and the priors of the velocities they involve;
+// robots whose heading is not estimated keep theta.
 void Build(int self_id, std::vector<Term>* terms, State* state, ceres::LossFunction* loss,
-           ceres::Manifold* fixed_heading, ceres::Problem* problem) {
+           ceres::Manifold* fixed_heading, const VelocityPriors& priors, ceres::Problem* problem) {
   for (Term& t : *terms) {
     if (!t.inlier) continue;
     t.id = problem->AddResidualBlock(t.cost.get(), loss, BlocksOf(self_id, t, state));
@@ -585,6 +767,16 @@ void Build(int self_id, std::vector<Term>* terms, State* state, ceres::LossFunct
     if (problem->HasParameterBlock(p.data()) && !state->heading_free.count(k)) {
       problem->SetManifold(p.data(), fixed_heading);
     }
+  }
+  for (auto& [k, v] : state->velocity) {
+    if (!problem->HasParameterBlock(v.data())) continue;
+    problem->AddResidualBlock(priors.robot_cost.at(k).get(), nullptr, v.data());
+    if (k == self_id && priors.odometry_cost) {
+      problem->AddResidualBlock(priors.odometry_cost.get(), nullptr, v.data());
+    }
+  }
+  if (state->object_velocity && problem->HasParameterBlock(state->object_velocity->data())) {
+    problem->AddResidualBlock(priors.object_cost.get(), nullptr, state->object_velocity->data());
   }
 }
 
@@ -653,12 +845,31 @@ TeamEstimate TeamEstimator::Update(Nanoseconds now, const std::vector<FrameDetec
   return Solve(now);
 }
 
-TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
+TeamEstimate TeamEstimator::Update(Nanoseconds now, const std::vector<FrameDetections>& frames,
+                                   const BodyVelocity& odometry) {
+  for (const FrameDetections& f : frames) Add(f);
+  return Solve(now, odometry);
+}
+
+TeamEstimate TeamEstimator::Solve(Nanoseconds now) { return SolveAt(now, nullptr); }
+
+TeamEstimate TeamEstimator::Solve(Nanoseconds now, const BodyVelocity& odometry) {
+  const Eigen::Matrix3d& c = odometry.covariance;
+  CHECK(odometry.twist.allFinite() && c.allFinite() && c.isApprox(c.transpose()) &&
+        Eigen::LLT<Eigen::Matrix3d>(c).info() == Eigen::Success && c.determinant() > 0)
+      << "TeamEstimator::Solve: odometry needs a finite twist and a positive definite covariance";
+  return SolveAt(now, &odometry);
+}
+
+TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometry) {
   TeamEstimate out;
   out.stamp = now;
   out.self.robot = {self_id_, Pose2(), model_.robots.at(self_id_).footprint};
   out.self.stamp = now;
   EstimatorSummary& summary = out.summary;
+  const bool moving = options_.motion == MotionModel::kConstantVelocity;
+  summary.motion = options_.motion;
+  summary.odometry = moving && odometry;
 
   const std::vector<Bearing> bearings =
       ei::SelectBearings(model_, buffer_, now, options_, &summary);
@@ -672,14 +883,48 @@ TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
                                          now >= previous_->stamp
                                      ? &*previous_
                                      : nullptr;
-  const std::vector<View> views = LocalViews(model_, bearings);
+  // Seeds from the newest detection per (observer, target): an observer's
+  // older views of a moving target disagree with its present pose.
+  std::vector<Bearing> newest;
+  std::copy_if(bearings.begin(), bearings.end(), std::back_inserter(newest),
+               [](const Bearing& b) { return b.newest; });
+  const std::vector<View> views = LocalViews(model_, newest);
   State state = Seed(self_id_, model_, views, options_, previous);
   std::vector<Term> terms = MakeTerms(self_id_, model_, bearings, state, now, options_, &summary);
+
+  // Eq. (M2): priors, and the velocities start at their means.
+  VelocityPriors priors;
+  if (moving) {
+    const double elapsed = previous ? ToSeconds(now - previous->stamp) : 0.0;
+    const Eigen::Vector3d acceleration(options_.acceleration_sigma, options_.acceleration_sigma,
+                                       options_.angular_acceleration_sigma);
+    const Eigen::Vector3d robot_sigma(options_.robot_speed_sigma, options_.robot_speed_sigma,
+                                      options_.robot_turn_rate_sigma);
+    const Eigen::Vector3d object_sigma(options_.object_speed_sigma, options_.object_speed_sigma,
+                                       options_.object_turn_rate_sigma);
+    auto add_robot = [&](int k, const std::optional<BodyVelocity>& before) {
+      priors.robot[k] = PriorAfter(before, elapsed, robot_sigma, acceleration);
+      priors.robot_cost[k] = std::make_unique<VelocityPrior>(priors.robot[k]);
+      state.velocity[k] = priors.robot[k].twist;
+    };
+    add_robot(self_id_, previous ? previous->self_velocity : std::nullopt);
+    for (const auto& [k, p] : state.robots) {
+      const NeighbourEstimate* n = previous ? previous->Find(k) : nullptr;
+      add_robot(k, n ? n->velocity : std::nullopt);
+    }
+    if (state.object) {
+      priors.object = PriorAfter(previous ? previous->object_velocity : std::nullopt, elapsed,
+                                 object_sigma, acceleration);
+      priors.object_cost = std::make_unique<VelocityPrior>(*priors.object);
+      state.object_velocity = priors.object->twist;
+    }
+    if (odometry) priors.odometry_cost = std::make_unique<VelocityPrior>(*odometry);
+  }
 
   ceres::SubsetManifold fixed_heading(3, {2});
   const std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options_);
   auto problem = std::make_unique<ceres::Problem>(ProblemOptions());
-  Build(self_id_, &terms, &state, loss.get(), &fixed_heading, problem.get());
+  Build(self_id_, &terms, &state, loss.get(), &fixed_heading, priors, problem.get());
 
   // Warm start: the previous estimate as a second seed, kept when its robust
   // cost is lower (it is in robot i's frame of the previous stamp; the seed
@@ -737,7 +982,13 @@ TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
     if (!observing.count(it->first)) state.heading_free.erase(it->first);
     it = involved.count(it->first) ? std::next(it) : state.robots.erase(it);
   }
-  if (!object_seen) state.object.reset();
+  std::erase_if(state.velocity, [&](const auto& kv) {
+    return kv.first != self_id_ && !state.robots.count(kv.first);
+  });
+  if (!object_seen) {
+    state.object.reset();
+    state.object_velocity.reset();
+  }
   for (Term& t : terms) {
     // Terms whose observer lost its heading cannot be used either.
     if (t.inlier && t.bearing->observer != self_id_ &&
@@ -751,7 +1002,7 @@ TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
   if (any) {
     problem = std::make_unique<ceres::Problem>(ProblemOptions());
     ceres::LossFunction* final_loss = options_.refine_after_gating ? nullptr : loss.get();
-    Build(self_id_, &terms, &state, final_loss, &fixed_heading, problem.get());
+    Build(self_id_, &terms, &state, final_loss, &fixed_heading, priors, problem.get());
     summary.iterations +=
         RunSolver(options_.max_iterations, problem.get(), nullptr, &summary.final_cost);
   }
@@ -769,6 +1020,12 @@ TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
     }
     if (state.object && problem->HasParameterBlock(state.object->data())) {
       blocks.push_back(state.object->data());
+    }
+    for (auto& [k, v] : state.velocity) {
+      if (problem->HasParameterBlock(v.data())) blocks.push_back(v.data());
+    }
+    if (state.object_velocity && problem->HasParameterBlock(state.object_velocity->data())) {
+      blocks.push_back(state.object_velocity->data());
     }
     ceres::Covariance::Options co;
     co.algorithm_type = ceres::DENSE_SVD;
@@ -822,6 +1079,22 @@ TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
     }
   }
 
+  // A velocity no used term involves keeps its prior (robot i's fused with
+  // its odometry); a solved one without covariance keeps the prior's.
+  auto velocity_of = [&](PoseVec* v, const BodyVelocity& prior) {
+    if (!any || !problem->HasParameterBlock(v->data())) return prior;
+    BodyVelocity out_v;
+    out_v.twist = *v;
+    const auto it = covariance.find(v->data());
+    out_v.covariance = it != covariance.end() ? it->second : prior.covariance;
+    return out_v;
+  };
+  if (moving) {
+    const BodyVelocity& self_prior = priors.robot.at(self_id_);
+    out.self_velocity = velocity_of(&state.velocity.at(self_id_),
+                                    odometry ? Fuse(self_prior, *odometry) : self_prior);
+  }
+
   for (auto& [k, p] : state.robots) {
     if (!problem->HasParameterBlock(p.data())) continue;
     NeighbourEstimate n;
@@ -829,6 +1102,7 @@ TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
     n.estimate.robot = {k, Pose2(p.x(), p.y(), WrapAngle(p.z())), model_.robots.at(k).footprint};
     n.estimate.covariance = covariance_of(p.data(), n.heading_observed);
     n.estimate.stamp = robot_stamp[k];
+    if (moving) n.velocity = velocity_of(&state.velocity.at(k), priors.robot.at(k));
     out.neighbours.push_back(n);
   }
   if (state.object && problem->HasParameterBlock(state.object->data())) {
@@ -845,6 +1119,7 @@ TeamEstimate TeamEstimator::Solve(Nanoseconds now) {
                                                      : Nanoseconds{0};
     out.object = e;
     out.object_fresh = true;
+    if (moving) out.object_velocity = velocity_of(&*state.object_velocity, *priors.object);
   } else if (previous_ && previous_->object) {
     out.object = previous_->object;
     out.object_covariance = previous_->object_covariance;

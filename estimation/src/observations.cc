@@ -76,6 +76,12 @@ bool EstimatorOptions::IsValid(std::string* error) const {
   for (double v :
        {robot_speed_sigma, robot_turn_rate_sigma, object_speed_sigma, object_turn_rate_sigma}) {
     if (!(v >= 0) || !std::isfinite(v)) return fail("speed and turn-rate sigmas: must be >= 0");
+    if (motion == MotionModel::kConstantVelocity && !(v > 0)) {
+      return fail("speed and turn-rate sigmas: must be > 0 with constant velocity");
+    }
+  }
+  for (double v : {acceleration_sigma, angular_acceleration_sigma}) {
+    if (!(v >= 0) || !std::isfinite(v)) return fail("acceleration sigmas: must be >= 0");
   }
   if (!(max_warm_start_age >= Nanoseconds::zero())) {
     return fail("max_warm_start_age: must be >= 0");
@@ -88,9 +94,11 @@ bool EstimatorOptions::IsValid(std::string* error) const {
 
 std::string EstimatorSummary::BriefReport() const {
   std::ostringstream s;
-  s << "multi-eyed stereo: " << used_bearings << " bearings, " << used_ranges << " ranges, "
-    << rejected_outliers << " outliers, cost " << initial_cost << " -> " << final_cost << " in "
-    << iterations << " iterations" << (warm_started ? " (warm)" : "")
+  s << "multi-eyed stereo ("
+    << (motion == MotionModel::kConstantVelocity ? "constant velocity" : "ageing")
+    << (odometry ? ", odometry" : "") << "): " << used_bearings << " bearings, " << used_ranges
+    << " ranges, " << rejected_outliers << " outliers, cost " << initial_cost << " -> "
+    << final_cost << " in " << iterations << " iterations" << (warm_started ? " (warm)" : "")
     << (covariance_ok ? "" : ", no covariance");
   return s.str();
 }
@@ -186,7 +194,7 @@ std::vector<Bearing> SelectBearings(const TeamModel& model,
     Nanoseconds newest = list.front().first;
     for (const auto& [stamp, d] : list) newest = std::max(newest, stamp);
     for (const auto& [stamp, d] : list) {
-      if (stamp != newest) {
+      if (stamp != newest && options.motion == MotionModel::kAgeing) {
         ++summary->superseded;
         continue;
       }
@@ -198,6 +206,7 @@ std::vector<Bearing> SelectBearings(const TeamModel& model,
         b.corner = static_cast<int>(k);
         b.group = group;
         b.stamp = stamp;
+        b.newest = stamp == newest;
         b.bearing = d->bearings[k].normalized();
         b.covariance = d->bearing_covariances[k];
         if (d->kind == Detection::Kind::kCollar && d->range) {

@@ -23,6 +23,7 @@ struct Bearing {
   int corner = 0;  // 0..3 for a tag corner, 0 for a collar
   int group = 0;   // index of its detection among the selected ones
   Nanoseconds stamp{0};
+  bool newest = true;                 // of its (observer, kind, target)
   Eigen::Vector3d bearing;            // unit, camera frame
   Eigen::Matrix3d covariance;         // [rad^2]
   std::optional<double> range;        // collars only [m]
@@ -31,8 +32,8 @@ struct Bearing {
 
 // The frames within [now - window, now], each detection checked (finite unit
 // bearings, finite symmetric covariance, known ids, the right corner count),
-// the newest detection(s) kept per (observer, kind, target). Counts every
-// refusal into *summary.
+// the newest detection(s) kept per (observer, kind, target), or with
+// kConstantVelocity all of them. Counts every refusal into *summary.
 std::vector<Bearing> SelectBearings(const TeamModel& model,
                                     const std::vector<FrameDetections>& frames, Nanoseconds now,
                                     const EstimatorOptions& options, EstimatorSummary* summary);

@@ -28,7 +28,46 @@ void AddBearing(const Eigen::Vector3d& point_in_camera, const SyntheticNoise& no
                                    (Eigen::Matrix3d::Identity() - b * b.transpose()));
 }
 
+// Where a body at `pose` with constant body velocity `v` is dt later: a
+// turn about its instantaneous centre of rotation (a straight line when v
+// does not turn).
+Pose2 Drive(const Pose2& pose, const Eigen::Vector3d& v, double dt) {
+  const Vec2 velocity_in_world = Rotate(Vec2(v.x(), v.y()), pose.theta);
+  if (std::abs(v.z()) < 1e-12) return Pose2(pose.t + dt * velocity_in_world, pose.theta);
+  // The centre: v = omega x (p - c), so p - c = velocity rotated by -90 deg / omega.
+  const Vec2 from_centre = Vec2(velocity_in_world.y(), -velocity_in_world.x()) / v.z();
+  const Vec2 centre = pose.t - from_centre;
+  return Pose2(centre + Rotate(from_centre, v.z() * dt), pose.theta + v.z() * dt);
+}
+
 }  // namespace
+
+TeamTruth Moved(const TeamTruth& truth, double dt) {
+  TeamTruth moved = truth;
+  for (auto& [id, pose] : moved.world_from_robot) {
+    const auto v = truth.robot_velocity.find(id);
+    if (v != truth.robot_velocity.end()) pose = Drive(pose, v->second, dt);
+  }
+  if (moved.world_from_object) {
+    moved.world_from_object = Drive(*moved.world_from_object, truth.object_velocity, dt);
+  }
+  return moved;
+}
+
+std::vector<FrameDetections> SimulateDetections(const TeamModel& model, const TeamTruth& truth,
+                                                Nanoseconds stamp, const std::map<int, double>& age,
+                                                const SyntheticNoise& noise, std::mt19937_64* rng) {
+  std::vector<FrameDetections> frames;
+  for (const auto& [id, unused] : truth.world_from_robot) {
+    const auto a = age.find(id);
+    const double dt = a == age.end() ? 0.0 : a->second;
+    for (FrameDetections& f :
+         SimulateDetections(model, Moved(truth, -dt), stamp - FromSeconds(dt), noise, rng)) {
+      if (f.observer == id) frames.push_back(std::move(f));
+    }
+  }
+  return frames;
+}
 
 std::vector<FrameDetections> SimulateDetections(const TeamModel& model, const TeamTruth& truth,
                                                 Nanoseconds stamp, const SyntheticNoise& noise,

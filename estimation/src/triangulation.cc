@@ -40,8 +40,11 @@ TeamEstimate LinearTriangulation(int self_id, const TeamModel& model,
   out.stamp = now;
   out.self.robot = {self_id, Pose2(), model.robots.at(self_id).footprint};
   out.self.stamp = now;
+  // No motion model: the newest detection per (observer, target) only.
+  EstimatorOptions newest_only = options;
+  newest_only.motion = MotionModel::kAgeing;
   const std::vector<Bearing> bearings =
-      ei::SelectBearings(model, frames, now, options, &out.summary);
+      ei::SelectBearings(model, frames, now, newest_only, &out.summary);
 
   std::map<int, PoseVec> pose{{self_id, PoseVec::Zero()}};
   std::map<int, Eigen::Vector2d> position{{self_id, Eigen::Vector2d::Zero()}};

@@ -534,5 +534,225 @@ TEST(Estimator, WarmStartReachesTheSameEstimate) {
   EXPECT_LE(second.summary.iterations, first.summary.iterations);
 }
 
+// Moving scenes: every robot drives at `speed` in a random direction of its
+// body frame turning at +-turn_rate, the object likewise (eq. M1's constant
+// body velocity: the truth moves on circles, synthetic.h's Moved).
+TeamTruth MakeMovingTruth(int robots, double speed, double turn_rate, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  TeamTruth truth = MakeTruth(robots, rng);
+  auto velocity = [&] {
+    const double heading = 2 * M_PI * u(*rng);
+    return Eigen::Vector3d(speed * std::cos(heading), speed * std::sin(heading),
+                           u(*rng) < 0.5 ? turn_rate : -turn_rate);
+  };
+  for (int id = 1; id <= robots; ++id) truth.robot_velocity[id] = velocity();
+  truth.object_velocity = velocity();
+  return truth;
+}
+
+// What robot `self` holds at kNow of a team moving as `truth` says at kNow:
+// its own frames 0 and 0.1 s old, each neighbour's 0.1-0.19 s old (late on
+// the network) and one 0.1 s before that; all inside the 0.3 s window.
+// Bearing noise drawn from noise_rng (nullptr: exact bearings).
+std::vector<FrameDetections> MovingFrames(const TeamModel& model, const TeamTruth& truth, int self,
+                                          std::mt19937_64* noise_rng, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  std::map<int, double> age;
+  for (const auto& [id, pose] : truth.world_from_robot) {
+    age[id] = id == self ? 0.0 : 0.1 + 0.09 * u(*rng);
+  }
+  std::map<int, double> older = age;
+  for (auto& [id, a] : older) a += 0.1;
+  std::vector<FrameDetections> frames = SimulateDetections(model, truth, kNow, age, {}, noise_rng);
+  for (FrameDetections& f : SimulateDetections(model, truth, kNow, older, {}, noise_rng)) {
+    frames.push_back(std::move(f));
+  }
+  return frames;
+}
+
+EstimatorOptions ConstantVelocity() {
+  EstimatorOptions o;
+  o.motion = MotionModel::kConstantVelocity;
+  return o;
+}
+
+TEST(Synthetic, MovedFollowsTheConstantBodyVelocity) {
+  TeamTruth truth;
+  truth.world_from_robot[1] = Pose2(1, 2, 0.5);
+  truth.robot_velocity[1] = Eigen::Vector3d(0.2, 0.1, 0.3);
+  truth.world_from_object = Pose2(0, 0, 0);
+  truth.object_velocity = Eigen::Vector3d(0.2, 0, 0);
+  // Integrated in small steps of body-frame motion: the same arc.
+  Pose2 p = truth.world_from_robot[1];
+  const int steps = 100000;
+  for (int k = 0; k < steps; ++k) {
+    const double h = 1.0 / steps;
+    p = p * Pose2(Vec2(0.2 * h, 0.1 * h), 0.3 * h);
+  }
+  const TeamTruth later = Moved(truth, 1.0);
+  EXPECT_LT(PoseError(later.world_from_robot.at(1), p).norm(), 1e-5);
+  EXPECT_LT(PoseError(*later.world_from_object, Pose2(0.2, 0, 0)).norm(), 1e-12);
+  EXPECT_LT(
+      PoseError(Moved(later, -1.0).world_from_robot.at(1), truth.world_from_robot.at(1)).norm(),
+      1e-12);
+}
+
+// Without noise and under exact constant velocity the model explains every
+// bearing: with robot i's odometry (the gauge) and priors too weak to pull,
+// every pose and velocity is recovered exactly. Ageing is off by mm.
+TEST(ConstantVelocity, ExactWithoutNoiseWhileMoving) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(21);
+  EstimatorOptions options = ConstantVelocity();
+  options.robot_speed_sigma = options.object_speed_sigma = 1000;
+  options.robot_turn_rate_sigma = options.object_turn_rate_sigma = 1000;
+  double ageing_worst = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    const TeamTruth truth = MakeMovingTruth(4, 0.2, 0.3, &rng);
+    const auto frames = MovingFrames(model, truth, 1, nullptr, &rng);
+    BodyVelocity odometry;
+    odometry.twist = truth.robot_velocity.at(1);
+    odometry.covariance = Eigen::Vector3d(0.01, 0.01, 0.02).cwiseAbs2().asDiagonal();
+    TeamEstimator estimator(1, model, options);
+    const TeamEstimate e = estimator.Update(kNow, frames, odometry);
+    SCOPED_TRACE("trial " + std::to_string(trial) + ": " + e.summary.FullReport());
+    ExpectRecovers(e, truth, 1, 1e-6);
+    EXPECT_EQ(e.summary.rejected_outliers, 0);
+    EXPECT_EQ(e.summary.superseded, 0);
+    EXPECT_TRUE(e.summary.odometry);
+    EXPECT_NE(e.summary.BriefReport().find("constant velocity"), std::string::npos);
+    for (const NeighbourEstimate& n : e.neighbours) {
+      ASSERT_TRUE(n.velocity);
+      EXPECT_LT((n.velocity->twist - truth.robot_velocity.at(n.estimate.robot.id)).norm(), 1e-5);
+    }
+    ASSERT_TRUE(e.object_velocity && e.self_velocity);
+    EXPECT_LT((e.object_velocity->twist - truth.object_velocity).norm(), 1e-5);
+    EXPECT_LT((e.self_velocity->twist - truth.robot_velocity.at(1)).norm(), 1e-5);
+    const TeamEstimate aged = TeamEstimator(1, model).Update(kNow, frames);
+    ageing_worst = std::max(
+        ageing_worst,
+        (ObjectPose(*aged.object).t - Relative(truth, 1, *truth.world_from_object).t).norm());
+  }
+  std::printf("[ motion exact ] ageing's worst object position error: %.2f cm\n",
+              100 * ageing_worst);
+  EXPECT_GT(ageing_worst, 0.003);
+}
+
+// Bias: noise-free bearings of moving scenes, the models' errors against the
+// truth (median and 95th percentile over the trials, robot i's estimate).
+struct Bias {
+  std::vector<double> position, theta;  // object [m], [rad]
+  std::vector<double> robot;            // neighbours' positions [m]
+};
+
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(q * (v.size() - 1))];
+}
+
+// Default speed sigmas, the object's raised to the scene's 0.2 m/s.
+EstimatorOptions MovingOptions(MotionModel motion) {
+  EstimatorOptions o;
+  o.motion = motion;
+  o.object_speed_sigma = 0.2;
+  o.acceleration_sigma = 0.01;
+  o.angular_acceleration_sigma = 0.01;
+  return o;
+}
+
+TEST(ConstantVelocity, BiasMuchSmallerThanAgeing) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(22);
+  Bias ageing, cv;
+  for (int trial = 0; trial < 100; ++trial) {
+    const TeamTruth truth = MakeMovingTruth(4, 0.2, 0.3, &rng);
+    const auto frames = MovingFrames(model, truth, 1, nullptr, &rng);
+    for (auto [motion, bias] : {std::pair{MotionModel::kAgeing, &ageing},
+                                std::pair{MotionModel::kConstantVelocity, &cv}}) {
+      const TeamEstimate e = TeamEstimator(1, model, MovingOptions(motion)).Update(kNow, frames);
+      ASSERT_TRUE(e.object);
+      const Eigen::Vector3d err =
+          PoseError(ObjectPose(*e.object), Relative(truth, 1, *truth.world_from_object));
+      bias->position.push_back(err.head<2>().norm());
+      bias->theta.push_back(std::abs(err.z()));
+      for (const NeighbourEstimate& n : e.neighbours) {
+        bias->robot.push_back((n.estimate.robot.pose.t -
+                               Relative(truth, 1, truth.world_from_robot.at(n.estimate.robot.id)).t)
+                                  .norm());
+      }
+    }
+  }
+  std::printf(
+      "[ motion bias ] 100 scenes at 0.2 m/s, 0.3 rad/s, neighbours 0.1-0.19 s late, no noise: "
+      "object position median/p95 ageing %.2f/%.2f cm, constant velocity %.3f/%.3f cm; "
+      "orientation ageing %.3f/%.3f deg, constant velocity %.4f/%.4f deg; neighbours ageing "
+      "%.2f/%.2f cm, constant velocity %.3f/%.3f cm\n",
+      100 * Quantile(ageing.position, 0.5), 100 * Quantile(ageing.position, 0.95),
+      100 * Quantile(cv.position, 0.5), 100 * Quantile(cv.position, 0.95),
+      180 / M_PI * Quantile(ageing.theta, 0.5), 180 / M_PI * Quantile(ageing.theta, 0.95),
+      180 / M_PI * Quantile(cv.theta, 0.5), 180 / M_PI * Quantile(cv.theta, 0.95),
+      100 * Quantile(ageing.robot, 0.5), 100 * Quantile(ageing.robot, 0.95),
+      100 * Quantile(cv.robot, 0.5), 100 * Quantile(cv.robot, 0.95));
+  EXPECT_LT(Quantile(cv.position, 0.5), 0.2 * Quantile(ageing.position, 0.5));
+  EXPECT_LT(Quantile(cv.theta, 0.5), 0.2 * Quantile(ageing.theta, 0.5));
+  EXPECT_LT(Quantile(cv.robot, 0.5), 0.2 * Quantile(ageing.robot, 0.5));
+}
+
+// Noisy bearings of moving scenes, one solve each: NEES of the neighbours and
+// the object and coverage of the orientation bound, per model. 1000 trials:
+// the standard errors are as in ConsistentWithNoise.
+struct MovingConsistency {
+  double robot_nees = 0, object_nees = 0, coverage = 0, object_rmse = 0, theta_rmse = 0;
+};
+
+MovingConsistency RunMoving(int trials, const EstimatorOptions& options, uint64_t seed) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(seed), noise_rng(seed + 1);
+  MovingConsistency c;
+  int robot_terms = 0, covered = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    const TeamTruth truth = MakeMovingTruth(4, 0.2, 0.3, &rng);
+    const auto frames = MovingFrames(model, truth, 1, &noise_rng, &rng);
+    const TeamEstimate e = TeamEstimator(1, model, options).Update(kNow, frames);
+    EXPECT_TRUE(e.summary.covariance_ok);
+    for (const NeighbourEstimate& n : e.neighbours) {
+      const Eigen::Vector3d err =
+          PoseError(n.estimate.robot.pose,
+                    Relative(truth, 1, truth.world_from_robot.at(n.estimate.robot.id)));
+      c.robot_nees += err.dot(n.estimate.covariance.inverse() * err);
+      ++robot_terms;
+    }
+    const Eigen::Vector3d err =
+        PoseError(ObjectPose(*e.object), Relative(truth, 1, *truth.world_from_object));
+    c.object_nees += err.dot(e.object_covariance.inverse() * err);
+    c.object_rmse += err.head<2>().squaredNorm();
+    c.theta_rmse += err.z() * err.z();
+    covered += std::abs(err.z()) <= 1.96 * e.object->sigma_theta;
+  }
+  c.robot_nees /= robot_terms;
+  c.object_nees /= trials;
+  c.coverage = static_cast<double>(covered) / trials;
+  c.object_rmse = std::sqrt(c.object_rmse / trials);
+  c.theta_rmse = std::sqrt(c.theta_rmse / trials);
+  return c;
+}
+
+TEST(ConstantVelocity, ConsistentWithNoiseWhileMoving) {
+  const MovingConsistency cv = RunMoving(1000, MovingOptions(MotionModel::kConstantVelocity), 23);
+  const MovingConsistency ageing = RunMoving(1000, MovingOptions(MotionModel::kAgeing), 23);
+  for (const auto& [name, c] : {std::pair{"constant velocity", cv}, std::pair{"ageing", ageing}}) {
+    std::printf(
+        "[ motion consistency ] %s, 1000 moving scenes, sigma 0.004 rad: NEES robots %.3f, "
+        "object %.3f (dof 3), theta within 1.96 sigma %.1f%%; object RMSE %.2f cm %.3f deg\n",
+        name, c.robot_nees, c.object_nees, 100 * c.coverage, 100 * c.object_rmse,
+        180 / M_PI * c.theta_rmse);
+  }
+  EXPECT_NEAR(cv.robot_nees, 3.0, 0.3);
+  EXPECT_NEAR(cv.object_nees, 3.0, 0.35);
+  EXPECT_GE(cv.coverage, 0.93);
+  EXPECT_LT(cv.object_rmse, ageing.object_rmse);
+  EXPECT_LT(cv.theta_rmse, ageing.theta_rmse);
+}
+
 }  // namespace
 }  // namespace corral

@@ -50,6 +50,26 @@ std::map<int, std::array<Eigen::Vector3d, 4>> PrismTagCorners(const ConvexPolygo
 
 enum class RobustLoss { kTrivial, kHuber, kCauchy };
 
+// How observations older than the reference stamp are used (estimator.cc).
+enum class MotionModel {
+  // As if taken at the reference stamp, their covariance grown by the motion
+  // the entities may have made meanwhile (eq. A1); only the newest detection
+  // per (observer, target).
+  kAgeing,
+  // Every entity (robot i too) has a constant body velocity; an observation
+  // dt old predicts from the poses propagated back by dt (eq. M1), and every
+  // frame in the window is used (an observer's older frames are what make
+  // the velocities observable). What constant velocity leaves unexplained is
+  // aged by the acceleration sigmas (eq. A2).
+  kConstantVelocity,
+};
+
+// A planar body-frame velocity with its covariance.
+struct BodyVelocity {
+  Eigen::Vector3d twist = Eigen::Vector3d::Zero();  // (vx, vy, omega) [m/s, m/s, rad/s]
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+};
+
 struct EstimatorOptions {
   // Observations older than this before the reference stamp are dropped.
   Nanoseconds window = FromSeconds(0.3);
@@ -70,17 +90,23 @@ struct EstimatorOptions {
   // range independently (e.g. from the band's apparent height).
   bool collar_range_residuals = false;
   double min_bearing_sigma = 1e-4;  // floor added to every bearing sigma [rad]
-  // Ageing: an observation dt [s] older than the reference stamp is treated
-  // as taken at it, its bearing covariance grown by the motion the entities
-  // may have made meanwhile (robot i's frame is its pose at the reference
-  // stamp, so its own older frames age too). See estimator.cc, eq. (A1).
+  MotionModel motion = MotionModel::kAgeing;
+  // The entities' speeds and turn rates, per axis: kAgeing's motion bound
+  // (eq. A1; robot i's frame is its pose at the reference stamp, so its own
+  // older frames age too); kConstantVelocity's zero-mean velocity priors and
+  // the spread its velocities revert to (eq. M2), so there they must be > 0.
   double robot_speed_sigma = 0.15;      // [m/s]
   double robot_turn_rate_sigma = 0.5;   // [rad/s]
   double object_speed_sigma = 0.1;      // [m/s]
   double object_turn_rate_sigma = 0.5;  // [rad/s]
+  // kConstantVelocity: the velocities drift by white acceleration of these
+  // spectral densities' square roots (eqs. M2, A2).
+  double acceleration_sigma = 0.3;          // [m/s^1.5]
+  double angular_acceleration_sigma = 1.0;  // [rad/s^1.5]
   // Seed each solve from the previous estimate as well as from scratch and
-  // keep whichever seed has the lower robust cost; a previous estimate older
-  // than max_warm_start_age is ignored.
+  // keep whichever seed has the lower robust cost, and (kConstantVelocity)
+  // take its velocities as priors; a previous estimate older than
+  // max_warm_start_age is ignored.
   bool warm_start = true;
   Nanoseconds max_warm_start_age = FromSeconds(1.0);
   // Initialization: a detection agrees with a candidate placement when each
@@ -96,7 +122,9 @@ struct EstimatorOptions {
 };
 
 struct EstimatorSummary {
-  int iterations = 0;  // Levenberg-Marquardt iterations, both solves
+  MotionModel motion = MotionModel::kAgeing;  // the model that ran
+  bool odometry = false;                      // robot i's own velocity was given
+  int iterations = 0;                         // Levenberg-Marquardt iterations, both solves
   double initial_cost = 0.0;
   double final_cost = 0.0;    // 0.5 * sum of squared whitened residuals of the used ones
   bool warm_started = false;  // the previous estimate won the seed comparison
@@ -108,7 +136,7 @@ struct EstimatorSummary {
   int rejected_unknown = 0;  // unknown observer, robot or tag id; a robot seeing itself
   int rejected_future = 0;   // frame stamped after the reference stamp
   int dropped_stale = 0;     // frame older than the window
-  int superseded = 0;        // an older detection of the same (observer, target)
+  int superseded = 0;        // an older detection of the same (observer, target) (kAgeing)
   int ignored_goal = 0;      // goal detections (not used yet)
   int unplaced = 0;          // bearings whose observer or target could not be placed
   bool covariance_ok = false;
@@ -125,6 +153,8 @@ struct NeighbourEstimate {
   // then unobserved, held from the previous estimate (or 0), and its
   // covariance's theta variance is pi^2 / 3 (uniform).
   bool heading_observed = true;
+  // kConstantVelocity: robot j's body velocity at the stamp.
+  std::optional<BodyVelocity> velocity;
 };
 
 struct TeamEstimate {
@@ -137,6 +167,10 @@ struct TeamEstimate {
   std::optional<ObjectEstimate> object;
   bool object_fresh = false;
   Eigen::Matrix3d object_covariance = Eigen::Matrix3d::Zero();  // (x, y, theta)
+  // kConstantVelocity: robot i's and the (fresh) object's body velocities at
+  // the stamp.
+  std::optional<BodyVelocity> self_velocity;
+  std::optional<BodyVelocity> object_velocity;
   EstimatorSummary summary;
 
   // The neighbours as the controller takes them (ControllerInput::others).
@@ -160,9 +194,16 @@ class TeamEstimator {
   // stamped after `now` rejected. Never fails: what could not be estimated is
   // absent, and the summary says why.
   TeamEstimate Solve(Nanoseconds now);
+  // The same with robot i's own body velocity at `now`, measured (odometry)
+  // or commanded, as kConstantVelocity's measurement of it (the gauge's
+  // prior; kAgeing ignores it). Precondition: finite twist, symmetric
+  // positive definite covariance.
+  TeamEstimate Solve(Nanoseconds now, const BodyVelocity& odometry);
 
-  // Add(frame) for each, then Solve(now).
+  // Add(frame) for each, then Solve.
   TeamEstimate Update(Nanoseconds now, const std::vector<FrameDetections>& frames);
+  TeamEstimate Update(Nanoseconds now, const std::vector<FrameDetections>& frames,
+                      const BodyVelocity& odometry);
 
   int self_id() const { return self_id_; }
   const TeamModel& model() const { return model_; }
@@ -171,6 +212,8 @@ class TeamEstimator {
   void Reset();
 
  private:
+  TeamEstimate SolveAt(Nanoseconds now, const BodyVelocity* odometry);
+
   int self_id_;
   TeamModel model_;
   EstimatorOptions options_;
@@ -178,7 +221,8 @@ class TeamEstimator {
   std::optional<TeamEstimate> previous_;
 };
 
-// The baseline: the same bearings (same window and validation), no
+// The baseline: the same bearings (same window and validation; the newest
+// detection per observer and target whatever options.motion says), no
 // iterations, no covariance. Neighbours: robot i's collar ray meets the
 // collar's height plane (or the range when given), headings from their
 // bearings back to known robots; robots i does not see: linear least-squares

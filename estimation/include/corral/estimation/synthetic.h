@@ -16,7 +16,15 @@ namespace corral {
 struct TeamTruth {
   std::map<int, Pose2> world_from_robot;
   std::optional<Pose2> world_from_object;
+  // Constant body-frame velocities (vx, vy, omega) [m/s, m/s, rad/s]; a robot
+  // absent here is at rest.
+  std::map<int, Eigen::Vector3d> robot_velocity;
+  Eigen::Vector3d object_velocity = Eigen::Vector3d::Zero();
 };
+
+// The team dt [s] later (earlier when negative): every pose carried along
+// the circle (or line) its constant body velocity drives it on.
+TeamTruth Moved(const TeamTruth& truth, double dt);
 
 struct SyntheticNoise {
   double bearing_sigma = 0.004;  // per tangent axis [rad]
@@ -34,5 +42,11 @@ struct SyntheticNoise {
 std::vector<FrameDetections> SimulateDetections(const TeamModel& model, const TeamTruth& truth,
                                                 Nanoseconds stamp, const SyntheticNoise& noise,
                                                 std::mt19937_64* rng);
+
+// The same with each robot's frame taken age[robot] [s] before `stamp` (0
+// when absent), of the team Moved back by that age.
+std::vector<FrameDetections> SimulateDetections(const TeamModel& model, const TeamTruth& truth,
+                                                Nanoseconds stamp, const std::map<int, double>& age,
+                                                const SyntheticNoise& noise, std::mt19937_64* rng);
 
 }  // namespace corral
