@@ -650,7 +650,9 @@ double Quantile(std::vector<double> v, double q) {
   return v[static_cast<size_t>(q * (v.size() - 1))];
 }
 
-// Default speed sigmas, the object's raised to the scene's 0.2 m/s.
+// The options that describe the moving scenes: default speed sigmas, the
+// object's raised to its 0.2 m/s, and (the velocities being exactly
+// constant) small acceleration sigmas.
 EstimatorOptions MovingOptions(MotionModel motion) {
   EstimatorOptions o;
   o.motion = motion;
@@ -752,6 +754,91 @@ TEST(ConstantVelocity, ConsistentWithNoiseWhileMoving) {
   EXPECT_GE(cv.coverage, 0.93);
   EXPECT_LT(cv.object_rmse, ageing.object_rmse);
   EXPECT_LT(cv.theta_rmse, ageing.theta_rmse);
+}
+
+// A run: robot 1 solves at each of its 10 Hz frames while the team moves,
+// its neighbours' frames reaching it 0.1 s late; the previous solve warm
+// starts the next (and, with constant velocity, gives its velocity priors).
+// Scored over steps 10-29 of 30, 12 runs. The acceleration sigmas allow for
+// motion these scenes do not have, so NEES may fall below 3, not above.
+struct RunScore {
+  std::vector<double> position, theta;  // object errors [m], [rad]
+  double object_nees = 0, robot_nees = 0, coverage = 0;
+};
+
+RunScore RunSequences(const EstimatorOptions& options, uint64_t seed) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(seed), noise_rng(seed + 1);
+  RunScore score;
+  int objects = 0, robots = 0, covered = 0;
+  for (int run = 0; run < 12; ++run) {
+    const TeamTruth start = MakeMovingTruth(4, 0.2, 0.3, &rng);
+    TeamEstimator estimator(1, model, options);
+    std::vector<FrameDetections> late;
+    for (int step = 0; step < 30; ++step) {
+      const Nanoseconds now = kNow + step * FromSeconds(0.1);
+      const TeamTruth truth = Moved(start, 0.1 * step);
+      for (const FrameDetections& f : late) estimator.Add(f);
+      late.clear();
+      for (FrameDetections& f : SimulateDetections(model, truth, now, {}, &noise_rng)) {
+        if (f.observer == 1) {
+          estimator.Add(f);
+        } else {
+          late.push_back(std::move(f));
+        }
+      }
+      const TeamEstimate e = estimator.Solve(now);
+      if (step < 10 || !e.object || !e.object_fresh) continue;
+      const Eigen::Vector3d err =
+          PoseError(ObjectPose(*e.object), Relative(truth, 1, *truth.world_from_object));
+      score.position.push_back(err.head<2>().norm());
+      score.theta.push_back(std::abs(err.z()));
+      score.object_nees += err.dot(e.object_covariance.inverse() * err);
+      covered += std::abs(err.z()) <= 1.96 * e.object->sigma_theta;
+      ++objects;
+      for (const NeighbourEstimate& n : e.neighbours) {
+        if (!n.heading_observed) continue;
+        const Eigen::Vector3d r =
+            PoseError(n.estimate.robot.pose,
+                      Relative(truth, 1, truth.world_from_robot.at(n.estimate.robot.id)));
+        score.robot_nees += r.dot(n.estimate.covariance.inverse() * r);
+        ++robots;
+      }
+    }
+  }
+  score.object_nees /= objects;
+  score.robot_nees /= robots;
+  score.coverage = static_cast<double>(covered) / objects;
+  return score;
+}
+
+// With the default acceleration sigmas: a warm start's velocity priors carry
+// information from frames still in the window, which the process noise has
+// to cover (with MovingOptions' 0.01 the runs' NEES are 3.9 and 4.7).
+TEST(ConstantVelocity, RunsWithLateNeighboursStayConsistent) {
+  EstimatorOptions warm = MovingOptions(MotionModel::kConstantVelocity);
+  warm.acceleration_sigma = EstimatorOptions().acceleration_sigma;
+  warm.angular_acceleration_sigma = EstimatorOptions().angular_acceleration_sigma;
+  EstimatorOptions cold = warm;
+  cold.warm_start = false;
+  const RunScore cv = RunSequences(warm, 31);
+  const RunScore cv_cold = RunSequences(cold, 31);
+  const RunScore ageing = RunSequences(MovingOptions(MotionModel::kAgeing), 31);
+  for (const auto& [name, r] :
+       {std::pair{"constant velocity", &cv},
+        std::pair{"constant velocity, no warm start", &cv_cold}, std::pair{"ageing", &ageing}}) {
+    std::printf(
+        "[ motion runs ] %s: object position median/p95 %.2f/%.2f cm, orientation %.3f/%.3f "
+        "deg; NEES object %.2f, robots %.2f; coverage %.1f%%\n",
+        name, 100 * Quantile(r->position, 0.5), 100 * Quantile(r->position, 0.95),
+        180 / M_PI * Quantile(r->theta, 0.5), 180 / M_PI * Quantile(r->theta, 0.95), r->object_nees,
+        r->robot_nees, 100 * r->coverage);
+  }
+  EXPECT_LT(cv.object_nees, 3.5);
+  EXPECT_LT(cv.robot_nees, 3.5);
+  EXPECT_GE(cv.coverage, 0.93);
+  EXPECT_LT(Quantile(cv.position, 0.5), 0.8 * Quantile(ageing.position, 0.5));
+  EXPECT_LT(Quantile(cv.theta, 0.5), 0.6 * Quantile(ageing.theta, 0.5));
 }
 
 }  // namespace

@@ -100,9 +100,10 @@ struct EstimatorOptions {
   double object_speed_sigma = 0.1;      // [m/s]
   double object_turn_rate_sigma = 0.5;  // [rad/s]
   // kConstantVelocity: the velocities drift by white acceleration of these
-  // spectral densities' square roots (eqs. M2, A2).
-  double acceleration_sigma = 0.3;          // [m/s^1.5]
-  double angular_acceleration_sigma = 1.0;  // [rad/s^1.5]
+  // spectral densities' square roots (eqs. M2, A2); datasets/sample's robots
+  // and object show 0.03-0.04 m/s^1.5 and 0.1 rad/s^1.5.
+  double acceleration_sigma = 0.1;          // [m/s^1.5]
+  double angular_acceleration_sigma = 0.3;  // [rad/s^1.5]
   // Seed each solve from the previous estimate as well as from scratch and
   // keep whichever seed has the lower robust cost, and (kConstantVelocity)
   // take its velocities as priors; a previous estimate older than
