@@ -33,7 +33,10 @@
 // over the elapsed time D, mean A xi and covariance A C A + S (I - A^2),
 // A = exp(-D / tau), tau = 2 S / q per axis (q the acceleration sigma
 // squared: white acceleration, so the velocity reverts to the spread S).
-// Each entity's prior is its own marginal (no cross terms).
+// Each entity's prior is its own marginal (no cross terms). A warm prior
+// holds information from frames still in the window, counted again; the
+// acceleration's process noise has to cover that (with white acceleration of
+// 0.01 the synthetic runs' NEES reach 4-5, with the defaults they stay <= 3).
 // A2: what constant velocity leaves unexplained over dt, the random walk's
 // position spread q dt^3 / 3, ages the bearing as A1 with v^2 -> q_v dt / 3
 // and w^2 -> q_w dt / 3.

@@ -120,6 +120,15 @@ TEST(TeamModel, IsValidNamesTheField) {
   options.max_seeds = 0;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("max_seeds"), std::string::npos) << error;
+  options = {};
+  options.robot_speed_sigma = 0;  // a constant-velocity prior needs a spread
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("constant velocity"), std::string::npos) << error;
+  options.motion = MotionModel::kAgeing;
+  EXPECT_TRUE(options.IsValid(&error)) << error;
+  options.acceleration_sigma = -1;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("acceleration"), std::string::npos) << error;
 }
 
 class Recovery : public ::testing::TestWithParam<std::tuple<int, int>> {};
@@ -434,7 +443,9 @@ TEST(Estimator, OlderDetectionsOfTheSameTargetAreSupersededAndAged) {
   const TeamTruth truth = MakeTruth(4, &rng);
   TeamTruth moved = truth;
   for (auto& [id, p] : moved.world_from_robot) p.t += Vec2(0.02, 0.01);
-  TeamEstimator estimator(1, model);
+  EstimatorOptions ageing;
+  ageing.motion = MotionModel::kAgeing;
+  TeamEstimator estimator(1, model, ageing);
   for (const auto& f : SimulateDetections(model, moved, kNow - FromSeconds(0.1), {}, nullptr)) {
     estimator.Add(f);
   }
@@ -443,15 +454,41 @@ TEST(Estimator, OlderDetectionsOfTheSameTargetAreSupersededAndAged) {
   EXPECT_GT(e.summary.superseded, 0);
   ExpectRecovers(e, truth, 1, 1e-6);
 
-  // The same frames 0.2 s old: same poses, wider covariance (ageing, eq. A1).
+  // The same frames 0.2 s old: same poses, wider covariance (ageing, eq. A1;
+  // constant velocity, eq. M1 with the zero-mean priors of M2).
   const auto frames = SimulateDetections(model, truth, kNow, {}, nullptr);
-  const TeamEstimate fresh = TeamEstimator(1, model).Update(kNow, frames);
-  const TeamEstimate aged = TeamEstimator(1, model).Update(kNow + FromSeconds(0.2), frames);
-  ExpectRecovers(aged, truth, 1, 1e-6);
-  EXPECT_GT(aged.object->sigma_theta, 1.5 * fresh.object->sigma_theta);
-  EXPECT_GT(aged.Find(2)->estimate.covariance.trace(),
-            2 * fresh.Find(2)->estimate.covariance.trace());
-  EXPECT_EQ(aged.object->theta_stamp, kNow);
+  for (MotionModel motion : {MotionModel::kAgeing, MotionModel::kConstantVelocity}) {
+    EstimatorOptions options;
+    options.motion = motion;
+    const TeamEstimate fresh = TeamEstimator(1, model, options).Update(kNow, frames);
+    const TeamEstimate aged =
+        TeamEstimator(1, model, options).Update(kNow + FromSeconds(0.2), frames);
+    SCOPED_TRACE(aged.summary.BriefReport());
+    ExpectRecovers(aged, truth, 1, 1e-6);
+    EXPECT_GT(aged.object->sigma_theta, 1.5 * fresh.object->sigma_theta);
+    EXPECT_GT(aged.Find(2)->estimate.covariance.trace(),
+              2 * fresh.Find(2)->estimate.covariance.trace());
+    EXPECT_EQ(aged.object->theta_stamp, kNow);
+  }
+}
+
+// Frames all at the reference stamp involve no velocity: both models solve
+// the same problem.
+TEST(ConstantVelocity, StillFramesAtTheStampGiveAgeingsAnswer) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(15);
+  EstimatorOptions ageing;
+  ageing.motion = MotionModel::kAgeing;
+  for (int trial = 0; trial < 20; ++trial) {
+    const auto frames = SimulateDetections(model, MakeTruth(4, &rng), kNow, {}, &rng);
+    const TeamEstimate a = TeamEstimator(1, model, ageing).Update(kNow, frames);
+    const TeamEstimate c = TeamEstimator(1, model).Update(kNow, frames);
+    EXPECT_EQ(c.summary.motion, MotionModel::kConstantVelocity);
+    EXPECT_LT(PoseError(ObjectPose(*c.object), ObjectPose(*a.object)).norm(), 1e-9);
+    EXPECT_LT((c.object_covariance - a.object_covariance).norm(), 1e-9);
+    ASSERT_TRUE(c.self_velocity);
+    EXPECT_LT(c.self_velocity->twist.norm(), 1e-12);  // the prior: nothing observed it
+  }
 }
 
 TEST(Estimator, BadInputIsRejectedAndCounted) {

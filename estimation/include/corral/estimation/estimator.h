@@ -90,7 +90,9 @@ struct EstimatorOptions {
   // range independently (e.g. from the band's apparent height).
   bool collar_range_residuals = false;
   double min_bearing_sigma = 1e-4;  // floor added to every bearing sigma [rad]
-  MotionModel motion = MotionModel::kAgeing;
+  // Constant velocity: on datasets/sample as accurate as ageing with no
+  // delay and 2.6x better at the 95th percentile with neighbours 0.1 s late.
+  MotionModel motion = MotionModel::kConstantVelocity;
   // The entities' speeds and turn rates, per axis: kAgeing's motion bound
   // (eq. A1; robot i's frame is its pose at the reference stamp, so its own
   // older frames age too); kConstantVelocity's zero-mean velocity priors and
