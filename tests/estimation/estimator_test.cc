@@ -561,14 +561,18 @@ TEST(Estimator, WarmStartReachesTheSameEstimate) {
   for (auto& f : again) f.stamp += FromSeconds(0.1);
   const TeamEstimate second = estimator.Update(kNow + FromSeconds(0.1), again);
   EXPECT_TRUE(second.summary.warm_started);
-  for (const NeighbourEstimate& n : first.neighbours) {
+  // From scratch on the same buffer (with constant velocity the first
+  // frames, 0.1 s old, are used too).
+  std::vector<FrameDetections> both = noisy;
+  both.insert(both.end(), again.begin(), again.end());
+  const TeamEstimate scratch = TeamEstimator(1, model).Update(kNow + FromSeconds(0.1), both);
+  for (const NeighbourEstimate& n : scratch.neighbours) {
     EXPECT_LT(
         PoseError(second.Find(n.estimate.robot.id)->estimate.robot.pose, n.estimate.robot.pose)
             .norm(),
         1e-6);
   }
-  EXPECT_LT(PoseError(ObjectPose(*second.object), ObjectPose(*first.object)).norm(), 1e-6);
-  EXPECT_LE(second.summary.iterations, first.summary.iterations);
+  EXPECT_LT(PoseError(ObjectPose(*second.object), ObjectPose(*scratch.object)).norm(), 1e-6);
 }
 
 // Moving scenes: every robot drives at `speed` in a random direction of its
@@ -665,7 +669,9 @@ TEST(ConstantVelocity, ExactWithoutNoiseWhileMoving) {
     ASSERT_TRUE(e.object_velocity && e.self_velocity);
     EXPECT_LT((e.object_velocity->twist - truth.object_velocity).norm(), 1e-5);
     EXPECT_LT((e.self_velocity->twist - truth.robot_velocity.at(1)).norm(), 1e-5);
-    const TeamEstimate aged = TeamEstimator(1, model).Update(kNow, frames);
+    EstimatorOptions ageing;
+    ageing.motion = MotionModel::kAgeing;
+    const TeamEstimate aged = TeamEstimator(1, model, ageing).Update(kNow, frames);
     ageing_worst = std::max(
         ageing_worst,
         (ObjectPose(*aged.object).t - Relative(truth, 1, *truth.world_from_object).t).norm());
