@@ -193,8 +193,8 @@ class TeamEstimator {
   void Add(const FrameDetections& frame);
 
   // Solves at reference stamp `now` over the buffered frames within the
-  // window (newest detection per observer and target, aged to `now`), frames
-  // stamped after `now` rejected. Never fails: what could not be estimated is
+  // window (options.motion says how older ones are used), frames stamped
+  // after `now` rejected. Never fails: what could not be estimated is
   // absent, and the summary says why.
   TeamEstimate Solve(Nanoseconds now);
   // The same with robot i's own body velocity at `now`, measured (odometry)
