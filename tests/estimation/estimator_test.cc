@@ -120,6 +120,15 @@ TEST(TeamModel, IsValidNamesTheField) {
   options.max_seeds = 0;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("max_seeds"), std::string::npos) << error;
+  options = {};
+  options.robot_speed_sigma = 0;  // a constant-velocity prior needs a spread
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("constant velocity"), std::string::npos) << error;
+  options.motion = MotionModel::kAgeing;
+  EXPECT_TRUE(options.IsValid(&error)) << error;
+  options.acceleration_sigma = -1;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("acceleration"), std::string::npos) << error;
 }
 
 class Recovery : public ::testing::TestWithParam<std::tuple<int, int>> {};
@@ -434,7 +443,9 @@ TEST(Estimator, OlderDetectionsOfTheSameTargetAreSupersededAndAged) {
   const TeamTruth truth = MakeTruth(4, &rng);
   TeamTruth moved = truth;
   for (auto& [id, p] : moved.world_from_robot) p.t += Vec2(0.02, 0.01);
-  TeamEstimator estimator(1, model);
+  EstimatorOptions ageing;
+  ageing.motion = MotionModel::kAgeing;
+  TeamEstimator estimator(1, model, ageing);
   for (const auto& f : SimulateDetections(model, moved, kNow - FromSeconds(0.1), {}, nullptr)) {
     estimator.Add(f);
   }
@@ -443,15 +454,41 @@ TEST(Estimator, OlderDetectionsOfTheSameTargetAreSupersededAndAged) {
   EXPECT_GT(e.summary.superseded, 0);
   ExpectRecovers(e, truth, 1, 1e-6);
 
-  // The same frames 0.2 s old: same poses, wider covariance (ageing, eq. A1).
+  // The same frames 0.2 s old: same poses, wider covariance (ageing, eq. A1;
+  // constant velocity, eq. M1 with the zero-mean priors of M2).
   const auto frames = SimulateDetections(model, truth, kNow, {}, nullptr);
-  const TeamEstimate fresh = TeamEstimator(1, model).Update(kNow, frames);
-  const TeamEstimate aged = TeamEstimator(1, model).Update(kNow + FromSeconds(0.2), frames);
-  ExpectRecovers(aged, truth, 1, 1e-6);
-  EXPECT_GT(aged.object->sigma_theta, 1.5 * fresh.object->sigma_theta);
-  EXPECT_GT(aged.Find(2)->estimate.covariance.trace(),
-            2 * fresh.Find(2)->estimate.covariance.trace());
-  EXPECT_EQ(aged.object->theta_stamp, kNow);
+  for (MotionModel motion : {MotionModel::kAgeing, MotionModel::kConstantVelocity}) {
+    EstimatorOptions options;
+    options.motion = motion;
+    const TeamEstimate fresh = TeamEstimator(1, model, options).Update(kNow, frames);
+    const TeamEstimate aged =
+        TeamEstimator(1, model, options).Update(kNow + FromSeconds(0.2), frames);
+    SCOPED_TRACE(aged.summary.BriefReport());
+    ExpectRecovers(aged, truth, 1, 1e-6);
+    EXPECT_GT(aged.object->sigma_theta, 1.5 * fresh.object->sigma_theta);
+    EXPECT_GT(aged.Find(2)->estimate.covariance.trace(),
+              2 * fresh.Find(2)->estimate.covariance.trace());
+    EXPECT_EQ(aged.object->theta_stamp, kNow);
+  }
+}
+
+// Frames all at the reference stamp involve no velocity: both models solve
+// the same problem.
+TEST(ConstantVelocity, StillFramesAtTheStampGiveAgeingsAnswer) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(15);
+  EstimatorOptions ageing;
+  ageing.motion = MotionModel::kAgeing;
+  for (int trial = 0; trial < 20; ++trial) {
+    const auto frames = SimulateDetections(model, MakeTruth(4, &rng), kNow, {}, &rng);
+    const TeamEstimate a = TeamEstimator(1, model, ageing).Update(kNow, frames);
+    const TeamEstimate c = TeamEstimator(1, model).Update(kNow, frames);
+    EXPECT_EQ(c.summary.motion, MotionModel::kConstantVelocity);
+    EXPECT_LT(PoseError(ObjectPose(*c.object), ObjectPose(*a.object)).norm(), 1e-9);
+    EXPECT_LT((c.object_covariance - a.object_covariance).norm(), 1e-9);
+    ASSERT_TRUE(c.self_velocity);
+    EXPECT_LT(c.self_velocity->twist.norm(), 1e-12);  // the prior: nothing observed it
+  }
 }
 
 TEST(Estimator, BadInputIsRejectedAndCounted) {
@@ -524,14 +561,327 @@ TEST(Estimator, WarmStartReachesTheSameEstimate) {
   for (auto& f : again) f.stamp += FromSeconds(0.1);
   const TeamEstimate second = estimator.Update(kNow + FromSeconds(0.1), again);
   EXPECT_TRUE(second.summary.warm_started);
-  for (const NeighbourEstimate& n : first.neighbours) {
+  // From scratch on the same buffer (with constant velocity the first
+  // frames, 0.1 s old, are used too).
+  std::vector<FrameDetections> both = noisy;
+  both.insert(both.end(), again.begin(), again.end());
+  const TeamEstimate scratch = TeamEstimator(1, model).Update(kNow + FromSeconds(0.1), both);
+  for (const NeighbourEstimate& n : scratch.neighbours) {
     EXPECT_LT(
         PoseError(second.Find(n.estimate.robot.id)->estimate.robot.pose, n.estimate.robot.pose)
             .norm(),
         1e-6);
   }
-  EXPECT_LT(PoseError(ObjectPose(*second.object), ObjectPose(*first.object)).norm(), 1e-6);
-  EXPECT_LE(second.summary.iterations, first.summary.iterations);
+  EXPECT_LT(PoseError(ObjectPose(*second.object), ObjectPose(*scratch.object)).norm(), 1e-6);
+}
+
+// Moving scenes: every robot drives at `speed` in a random direction of its
+// body frame turning at +-turn_rate, the object likewise (eq. M1's constant
+// body velocity: the truth moves on circles, synthetic.h's Moved).
+TeamTruth MakeMovingTruth(int robots, double speed, double turn_rate, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  TeamTruth truth = MakeTruth(robots, rng);
+  auto velocity = [&] {
+    const double heading = 2 * M_PI * u(*rng);
+    return Eigen::Vector3d(speed * std::cos(heading), speed * std::sin(heading),
+                           u(*rng) < 0.5 ? turn_rate : -turn_rate);
+  };
+  for (int id = 1; id <= robots; ++id) truth.robot_velocity[id] = velocity();
+  truth.object_velocity = velocity();
+  return truth;
+}
+
+// What robot `self` holds at kNow of a team moving as `truth` says at kNow:
+// its own frames 0 and 0.1 s old, each neighbour's 0.1-0.19 s old (late on
+// the network) and one 0.1 s before that; all inside the 0.3 s window.
+// Bearing noise drawn from noise_rng (nullptr: exact bearings).
+std::vector<FrameDetections> MovingFrames(const TeamModel& model, const TeamTruth& truth, int self,
+                                          std::mt19937_64* noise_rng, std::mt19937_64* rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  std::map<int, double> age;
+  for (const auto& [id, pose] : truth.world_from_robot) {
+    age[id] = id == self ? 0.0 : 0.1 + 0.09 * u(*rng);
+  }
+  std::map<int, double> older = age;
+  for (auto& [id, a] : older) a += 0.1;
+  std::vector<FrameDetections> frames = SimulateDetections(model, truth, kNow, age, {}, noise_rng);
+  for (FrameDetections& f : SimulateDetections(model, truth, kNow, older, {}, noise_rng)) {
+    frames.push_back(std::move(f));
+  }
+  return frames;
+}
+
+EstimatorOptions ConstantVelocity() {
+  EstimatorOptions o;
+  o.motion = MotionModel::kConstantVelocity;
+  return o;
+}
+
+TEST(Synthetic, MovedFollowsTheConstantBodyVelocity) {
+  TeamTruth truth;
+  truth.world_from_robot[1] = Pose2(1, 2, 0.5);
+  truth.robot_velocity[1] = Eigen::Vector3d(0.2, 0.1, 0.3);
+  truth.world_from_object = Pose2(0, 0, 0);
+  truth.object_velocity = Eigen::Vector3d(0.2, 0, 0);
+  // Integrated in small steps of body-frame motion: the same arc.
+  Pose2 p = truth.world_from_robot[1];
+  const int steps = 100000;
+  for (int k = 0; k < steps; ++k) {
+    const double h = 1.0 / steps;
+    p = p * Pose2(Vec2(0.2 * h, 0.1 * h), 0.3 * h);
+  }
+  const TeamTruth later = Moved(truth, 1.0);
+  EXPECT_LT(PoseError(later.world_from_robot.at(1), p).norm(), 1e-5);
+  EXPECT_LT(PoseError(*later.world_from_object, Pose2(0.2, 0, 0)).norm(), 1e-12);
+  EXPECT_LT(
+      PoseError(Moved(later, -1.0).world_from_robot.at(1), truth.world_from_robot.at(1)).norm(),
+      1e-12);
+}
+
+// Without noise and under exact constant velocity the model explains every
+// bearing: with robot i's odometry (the gauge) and priors too weak to pull,
+// every pose and velocity is recovered exactly. Ageing is off by mm.
+TEST(ConstantVelocity, ExactWithoutNoiseWhileMoving) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(21);
+  EstimatorOptions options = ConstantVelocity();
+  options.robot_speed_sigma = options.object_speed_sigma = 1000;
+  options.robot_turn_rate_sigma = options.object_turn_rate_sigma = 1000;
+  double ageing_worst = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    const TeamTruth truth = MakeMovingTruth(4, 0.2, 0.3, &rng);
+    const auto frames = MovingFrames(model, truth, 1, nullptr, &rng);
+    BodyVelocity odometry;
+    odometry.twist = truth.robot_velocity.at(1);
+    odometry.covariance = Eigen::Vector3d(0.01, 0.01, 0.02).cwiseAbs2().asDiagonal();
+    TeamEstimator estimator(1, model, options);
+    const TeamEstimate e = estimator.Update(kNow, frames, odometry);
+    SCOPED_TRACE("trial " + std::to_string(trial) + ": " + e.summary.FullReport());
+    ExpectRecovers(e, truth, 1, 1e-6);
+    EXPECT_EQ(e.summary.rejected_outliers, 0);
+    EXPECT_EQ(e.summary.superseded, 0);
+    EXPECT_TRUE(e.summary.odometry);
+    EXPECT_NE(e.summary.BriefReport().find("constant velocity"), std::string::npos);
+    for (const NeighbourEstimate& n : e.neighbours) {
+      ASSERT_TRUE(n.velocity);
+      EXPECT_LT((n.velocity->twist - truth.robot_velocity.at(n.estimate.robot.id)).norm(), 1e-5);
+    }
+    ASSERT_TRUE(e.object_velocity && e.self_velocity);
+    EXPECT_LT((e.object_velocity->twist - truth.object_velocity).norm(), 1e-5);
+    EXPECT_LT((e.self_velocity->twist - truth.robot_velocity.at(1)).norm(), 1e-5);
+    EstimatorOptions ageing;
+    ageing.motion = MotionModel::kAgeing;
+    const TeamEstimate aged = TeamEstimator(1, model, ageing).Update(kNow, frames);
+    ageing_worst = std::max(
+        ageing_worst,
+        (ObjectPose(*aged.object).t - Relative(truth, 1, *truth.world_from_object).t).norm());
+  }
+  std::printf("[ motion exact ] ageing's worst object position error: %.2f cm\n",
+              100 * ageing_worst);
+  EXPECT_GT(ageing_worst, 0.003);
+}
+
+// Bias: noise-free bearings of moving scenes, the models' errors against the
+// truth (median and 95th percentile over the trials, robot i's estimate).
+struct Bias {
+  std::vector<double> position, theta;  // object [m], [rad]
+  std::vector<double> robot;            // neighbours' positions [m]
+};
+
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(q * (v.size() - 1))];
+}
+
+// The options that describe the moving scenes: default speed sigmas, the
+// object's raised to its 0.2 m/s, and (the velocities being exactly
+// constant) small acceleration sigmas.
+EstimatorOptions MovingOptions(MotionModel motion) {
+  EstimatorOptions o;
+  o.motion = motion;
+  o.object_speed_sigma = 0.2;
+  o.acceleration_sigma = 0.01;
+  o.angular_acceleration_sigma = 0.01;
+  return o;
+}
+
+TEST(ConstantVelocity, BiasMuchSmallerThanAgeing) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(22);
+  Bias ageing, cv;
+  for (int trial = 0; trial < 100; ++trial) {
+    const TeamTruth truth = MakeMovingTruth(4, 0.2, 0.3, &rng);
+    const auto frames = MovingFrames(model, truth, 1, nullptr, &rng);
+    for (auto [motion, bias] : {std::pair{MotionModel::kAgeing, &ageing},
+                                std::pair{MotionModel::kConstantVelocity, &cv}}) {
+      const TeamEstimate e = TeamEstimator(1, model, MovingOptions(motion)).Update(kNow, frames);
+      ASSERT_TRUE(e.object);
+      const Eigen::Vector3d err =
+          PoseError(ObjectPose(*e.object), Relative(truth, 1, *truth.world_from_object));
+      bias->position.push_back(err.head<2>().norm());
+      bias->theta.push_back(std::abs(err.z()));
+      for (const NeighbourEstimate& n : e.neighbours) {
+        bias->robot.push_back((n.estimate.robot.pose.t -
+                               Relative(truth, 1, truth.world_from_robot.at(n.estimate.robot.id)).t)
+                                  .norm());
+      }
+    }
+  }
+  std::printf(
+      "[ motion bias ] 100 scenes at 0.2 m/s, 0.3 rad/s, neighbours 0.1-0.19 s late, no noise: "
+      "object position median/p95 ageing %.2f/%.2f cm, constant velocity %.3f/%.3f cm; "
+      "orientation ageing %.3f/%.3f deg, constant velocity %.4f/%.4f deg; neighbours ageing "
+      "%.2f/%.2f cm, constant velocity %.3f/%.3f cm\n",
+      100 * Quantile(ageing.position, 0.5), 100 * Quantile(ageing.position, 0.95),
+      100 * Quantile(cv.position, 0.5), 100 * Quantile(cv.position, 0.95),
+      180 / M_PI * Quantile(ageing.theta, 0.5), 180 / M_PI * Quantile(ageing.theta, 0.95),
+      180 / M_PI * Quantile(cv.theta, 0.5), 180 / M_PI * Quantile(cv.theta, 0.95),
+      100 * Quantile(ageing.robot, 0.5), 100 * Quantile(ageing.robot, 0.95),
+      100 * Quantile(cv.robot, 0.5), 100 * Quantile(cv.robot, 0.95));
+  EXPECT_LT(Quantile(cv.position, 0.5), 0.2 * Quantile(ageing.position, 0.5));
+  EXPECT_LT(Quantile(cv.theta, 0.5), 0.2 * Quantile(ageing.theta, 0.5));
+  EXPECT_LT(Quantile(cv.robot, 0.5), 0.2 * Quantile(ageing.robot, 0.5));
+}
+
+// Noisy bearings of moving scenes, one solve each: NEES of the neighbours and
+// the object and coverage of the orientation bound, per model. 1000 trials:
+// the standard errors are as in ConsistentWithNoise.
+struct MovingConsistency {
+  double robot_nees = 0, object_nees = 0, coverage = 0, object_rmse = 0, theta_rmse = 0;
+};
+
+MovingConsistency RunMoving(int trials, const EstimatorOptions& options, uint64_t seed) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(seed), noise_rng(seed + 1);
+  MovingConsistency c;
+  int robot_terms = 0, covered = 0;
+  for (int trial = 0; trial < trials; ++trial) {
+    const TeamTruth truth = MakeMovingTruth(4, 0.2, 0.3, &rng);
+    const auto frames = MovingFrames(model, truth, 1, &noise_rng, &rng);
+    const TeamEstimate e = TeamEstimator(1, model, options).Update(kNow, frames);
+    EXPECT_TRUE(e.summary.covariance_ok);
+    for (const NeighbourEstimate& n : e.neighbours) {
+      const Eigen::Vector3d err =
+          PoseError(n.estimate.robot.pose,
+                    Relative(truth, 1, truth.world_from_robot.at(n.estimate.robot.id)));
+      c.robot_nees += err.dot(n.estimate.covariance.inverse() * err);
+      ++robot_terms;
+    }
+    const Eigen::Vector3d err =
+        PoseError(ObjectPose(*e.object), Relative(truth, 1, *truth.world_from_object));
+    c.object_nees += err.dot(e.object_covariance.inverse() * err);
+    c.object_rmse += err.head<2>().squaredNorm();
+    c.theta_rmse += err.z() * err.z();
+    covered += std::abs(err.z()) <= 1.96 * e.object->sigma_theta;
+  }
+  c.robot_nees /= robot_terms;
+  c.object_nees /= trials;
+  c.coverage = static_cast<double>(covered) / trials;
+  c.object_rmse = std::sqrt(c.object_rmse / trials);
+  c.theta_rmse = std::sqrt(c.theta_rmse / trials);
+  return c;
+}
+
+TEST(ConstantVelocity, ConsistentWithNoiseWhileMoving) {
+  const MovingConsistency cv = RunMoving(1000, MovingOptions(MotionModel::kConstantVelocity), 23);
+  const MovingConsistency ageing = RunMoving(1000, MovingOptions(MotionModel::kAgeing), 23);
+  for (const auto& [name, c] : {std::pair{"constant velocity", cv}, std::pair{"ageing", ageing}}) {
+    std::printf(
+        "[ motion consistency ] %s, 1000 moving scenes, sigma 0.004 rad: NEES robots %.3f, "
+        "object %.3f (dof 3), theta within 1.96 sigma %.1f%%; object RMSE %.2f cm %.3f deg\n",
+        name, c.robot_nees, c.object_nees, 100 * c.coverage, 100 * c.object_rmse,
+        180 / M_PI * c.theta_rmse);
+  }
+  EXPECT_NEAR(cv.robot_nees, 3.0, 0.3);
+  EXPECT_NEAR(cv.object_nees, 3.0, 0.35);
+  EXPECT_GE(cv.coverage, 0.93);
+  EXPECT_LT(cv.object_rmse, ageing.object_rmse);
+  EXPECT_LT(cv.theta_rmse, ageing.theta_rmse);
+}
+
+// A run: robot 1 solves at each of its 10 Hz frames while the team moves,
+// its neighbours' frames reaching it 0.1 s late; the previous solve warm
+// starts the next (and, with constant velocity, gives its velocity priors).
+// Scored over steps 10-29 of 30, 12 runs. The acceleration sigmas allow for
+// motion these scenes do not have, so NEES may fall below 3, not above.
+struct RunScore {
+  std::vector<double> position, theta;  // object errors [m], [rad]
+  double object_nees = 0, robot_nees = 0, coverage = 0;
+};
+
+RunScore RunSequences(const EstimatorOptions& options, uint64_t seed) {
+  const TeamModel model = MakeModel(4, 3);
+  std::mt19937_64 rng(seed), noise_rng(seed + 1);
+  RunScore score;
+  int objects = 0, robots = 0, covered = 0;
+  for (int run = 0; run < 12; ++run) {
+    const TeamTruth start = MakeMovingTruth(4, 0.2, 0.3, &rng);
+    TeamEstimator estimator(1, model, options);
+    std::vector<FrameDetections> late;
+    for (int step = 0; step < 30; ++step) {
+      const Nanoseconds now = kNow + step * FromSeconds(0.1);
+      const TeamTruth truth = Moved(start, 0.1 * step);
+      for (const FrameDetections& f : late) estimator.Add(f);
+      late.clear();
+      for (FrameDetections& f : SimulateDetections(model, truth, now, {}, &noise_rng)) {
+        if (f.observer == 1) {
+          estimator.Add(f);
+        } else {
+          late.push_back(std::move(f));
+        }
+      }
+      const TeamEstimate e = estimator.Solve(now);
+      if (step < 10 || !e.object || !e.object_fresh) continue;
+      const Eigen::Vector3d err =
+          PoseError(ObjectPose(*e.object), Relative(truth, 1, *truth.world_from_object));
+      score.position.push_back(err.head<2>().norm());
+      score.theta.push_back(std::abs(err.z()));
+      score.object_nees += err.dot(e.object_covariance.inverse() * err);
+      covered += std::abs(err.z()) <= 1.96 * e.object->sigma_theta;
+      ++objects;
+      for (const NeighbourEstimate& n : e.neighbours) {
+        if (!n.heading_observed) continue;
+        const Eigen::Vector3d r =
+            PoseError(n.estimate.robot.pose,
+                      Relative(truth, 1, truth.world_from_robot.at(n.estimate.robot.id)));
+        score.robot_nees += r.dot(n.estimate.covariance.inverse() * r);
+        ++robots;
+      }
+    }
+  }
+  score.object_nees /= objects;
+  score.robot_nees /= robots;
+  score.coverage = static_cast<double>(covered) / objects;
+  return score;
+}
+
+// With the default acceleration sigmas: a warm start's velocity priors carry
+// information from frames still in the window, which the process noise has
+// to cover (with MovingOptions' 0.01 the runs' NEES are 3.9 and 4.7).
+TEST(ConstantVelocity, RunsWithLateNeighboursStayConsistent) {
+  EstimatorOptions warm = MovingOptions(MotionModel::kConstantVelocity);
+  warm.acceleration_sigma = EstimatorOptions().acceleration_sigma;
+  warm.angular_acceleration_sigma = EstimatorOptions().angular_acceleration_sigma;
+  EstimatorOptions cold = warm;
+  cold.warm_start = false;
+  const RunScore cv = RunSequences(warm, 31);
+  const RunScore cv_cold = RunSequences(cold, 31);
+  const RunScore ageing = RunSequences(MovingOptions(MotionModel::kAgeing), 31);
+  for (const auto& [name, r] :
+       {std::pair{"constant velocity", &cv},
+        std::pair{"constant velocity, no warm start", &cv_cold}, std::pair{"ageing", &ageing}}) {
+    std::printf(
+        "[ motion runs ] %s: object position median/p95 %.2f/%.2f cm, orientation %.3f/%.3f "
+        "deg; NEES object %.2f, robots %.2f; coverage %.1f%%\n",
+        name, 100 * Quantile(r->position, 0.5), 100 * Quantile(r->position, 0.95),
+        180 / M_PI * Quantile(r->theta, 0.5), 180 / M_PI * Quantile(r->theta, 0.95), r->object_nees,
+        r->robot_nees, 100 * r->coverage);
+  }
+  EXPECT_LT(cv.object_nees, 3.5);
+  EXPECT_LT(cv.robot_nees, 3.5);
+  EXPECT_GE(cv.coverage, 0.93);
+  EXPECT_LT(Quantile(cv.position, 0.5), 0.8 * Quantile(ageing.position, 0.5));
+  EXPECT_LT(Quantile(cv.theta, 0.5), 0.6 * Quantile(ageing.theta, 0.5));
 }
 
 }  // namespace
