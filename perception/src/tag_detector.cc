@@ -5,9 +5,14 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <utility>
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
 
 namespace corral {
 namespace {
@@ -99,23 +104,131 @@ float QuadDecimate(double f, double quad_resolution, float least) {
   return std::max(factor, least);
 }
 
-// The camera's pixel seen by each view pixel, as cv::remap's fixed-point
-// maps; pixels the camera does not see map outside the image.
-void BuildMaps(const Camera& camera, const TagView& view, cv::Mat* map1, cv::Mat* map2) {
-  cv::Mat map_x(view.height, view.width, CV_32FC1), map_y(view.height, view.width, CV_32FC1);
+// The camera's pixel seen by each view pixel, resampled bilinearly as
+// cv::remap does with its fixed-point maps (convertMaps to CV_16SC2, 1/32
+// pixel, INTER_LINEAR, BORDER_CONSTANT black), to the same grey levels: the
+// grey image's index of the pixel's 2 x 2 neighbourhood and the lower right
+// neighbour's weights fx | fy << 8 [1/32]. A neighbourhood that leaves the
+// image goes to the view's edge list with its four neighbours (index -1:
+// outside, black); pixels the camera does not see get offset -1 (black).
+void BuildTables(const Camera& camera, const TagView& view, std::vector<int32_t>* offset,
+                 std::vector<uint16_t>* weight, std::vector<EdgePixel>* edges) {
+  offset->assign(static_cast<size_t>(view.width) * view.height, -1);
+  weight->assign(offset->size(), 0);
+  edges->clear();
   for (int v = 0; v < view.height; ++v) {
     for (int u = 0; u < view.width; ++u) {
       const Eigen::Vector3d ray((u - view.cu) / view.fu, (v - view.cv) / view.fv, 1);
       Eigen::Vector2d px;
-      if (!camera.Project(view.cam_from_view * ray, &px) || !InImage(camera, px)) {
-        px = Eigen::Vector2d(-10, -10);
+      if (!camera.Project(view.cam_from_view * ray, &px) || !InImage(camera, px)) continue;
+      // As convertMaps: the float map rounded to 1/32 pixel.
+      const long ix = std::lrint(static_cast<float>(px.x()) * 32.0f);
+      const long iy = std::lrint(static_cast<float>(px.y()) * 32.0f);
+      const int x0 = static_cast<int>(ix >> 5), y0 = static_cast<int>(iy >> 5);
+      const int fx = static_cast<int>(ix & 31), fy = static_cast<int>(iy & 31);
+      const int k = v * view.width + u;
+      // 4 bytes from the neighbourhood's lower row must lie in the image.
+      const bool inside = x0 >= 0 && y0 >= 0 && x0 + 1 < camera.width && y0 + 1 < camera.height &&
+                          (y0 + 1) * camera.width + x0 + 4 <= camera.width * camera.height;
+      if (inside) {
+        (*offset)[k] = y0 * camera.width + x0;
+        (*weight)[k] = static_cast<uint16_t>(fx | fy << 8);
+        continue;
       }
-      map_x.at<float>(v, u) = static_cast<float>(px.x());
-      map_y.at<float>(v, u) = static_cast<float>(px.y());
+      EdgePixel e;
+      e.index = k;
+      for (int n = 0; n < 4; ++n) {
+        const int x = x0 + (n & 1), y = y0 + (n >> 1);
+        const bool inside = x >= 0 && y >= 0 && x < camera.width && y < camera.height;
+        e.neighbour[n] = inside ? y * camera.width + x : -1;
+        e.weight[n] = static_cast<int16_t>(((n & 1) ? fx : 32 - fx) * ((n >> 1) ? fy : 32 - fy));
+      }
+      edges->push_back(e);
     }
   }
-  cv::convertMaps(map_x, map_y, *map1, *map2, CV_16SC2);
 }
+
+// One row of a view from a continuous grey image of width `stride`; edge
+// pixels come out black (EdgePixel fixes them).
+void ResampleRowScalar(const uint8_t* gray, int stride, const int32_t* offset,
+                       const uint16_t* weight, int n, uint8_t* out) {
+  for (int u = 0; u < n; ++u) {
+    const int32_t o = offset[u];
+    if (o < 0) {
+      out[u] = 0;
+      continue;
+    }
+    const int fx = weight[u] & 0xff, fy = weight[u] >> 8;
+    const uint8_t* p = gray + o;
+    // (sum of neighbour * (32 - fx or fx) * (32 - fy or fy) + 512) >> 10,
+    // cv::remap's sum with its weights of 1/32768.
+    const int top = (p[0] << 5) + (p[1] - p[0]) * fx;
+    const int bottom = (p[stride] << 5) + (p[stride + 1] - p[stride]) * fx;
+    out[u] = static_cast<uint8_t>(((top << 5) + (bottom - top) * fy + 512) >> 10);
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// The same, 8 pixels at a time with AVX2 gathers (4 bytes from each
+// neighbourhood's rows: BuildTables leaves the last 3 pixels of the image to
+// the edge list so that no gather reads past it).
+__attribute__((target("avx2"))) void ResampleRowAvx2(const uint8_t* gray, int stride,
+                                                     const int32_t* offset,
+                                                     const uint16_t* weight, int n, uint8_t* out) {
+  const __m256i bytes = _mm256_set1_epi32(0xff), zero = _mm256_setzero_si256();
+  const __m256i round = _mm256_set1_epi32(512);
+  int u = 0;
+  for (; u + 8 <= n; u += 8) {
+    const __m256i o = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(offset + u));
+    const __m256i seen = _mm256_cmpgt_epi32(o, _mm256_set1_epi32(-1));
+    const __m256i safe = _mm256_and_si256(o, seen);  // unseen pixels read pixel 0
+    const __m256i top_row =
+        _mm256_i32gather_epi32(reinterpret_cast<const int*>(gray), safe, 1);
+    const __m256i bottom_row =
+        _mm256_i32gather_epi32(reinterpret_cast<const int*>(gray + stride), safe, 1);
+    const __m256i w = _mm256_cvtepu16_epi32(
+        _mm_loadu_si128(reinterpret_cast<const __m128i*>(weight + u)));
+    const __m256i fx = _mm256_and_si256(w, bytes), fy = _mm256_srli_epi32(w, 8);
+    const __m256i p00 = _mm256_and_si256(top_row, bytes);
+    const __m256i p01 = _mm256_and_si256(_mm256_srli_epi32(top_row, 8), bytes);
+    const __m256i p10 = _mm256_and_si256(bottom_row, bytes);
+    const __m256i p11 = _mm256_and_si256(_mm256_srli_epi32(bottom_row, 8), bytes);
+    const __m256i top = _mm256_add_epi32(_mm256_slli_epi32(p00, 5),
+                                         _mm256_mullo_epi32(_mm256_sub_epi32(p01, p00), fx));
+    const __m256i bottom = _mm256_add_epi32(_mm256_slli_epi32(p10, 5),
+                                            _mm256_mullo_epi32(_mm256_sub_epi32(p11, p10), fx));
+    __m256i v = _mm256_add_epi32(_mm256_slli_epi32(top, 5),
+                                 _mm256_mullo_epi32(_mm256_sub_epi32(bottom, top), fy));
+    v = _mm256_srli_epi32(_mm256_add_epi32(v, round), 10);
+    v = _mm256_and_si256(v, seen);
+    // 8 x int32 (0..255) -> 8 bytes.
+    const __m256i words = _mm256_packus_epi32(v, zero);        // per 128-bit lane
+    const __m256i grey = _mm256_packus_epi16(words, zero);     // 4 bytes per lane
+    const uint32_t lo = static_cast<uint32_t>(_mm256_extract_epi32(grey, 0));
+    const uint32_t hi = static_cast<uint32_t>(_mm256_extract_epi32(grey, 4));
+    std::memcpy(out + u, &lo, 4);
+    std::memcpy(out + u + 4, &hi, 4);
+  }
+  ResampleRowScalar(gray, stride, offset + u, weight + u, n - u, out + u);
+}
+
+bool HasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#endif
+
+void ResampleRow(const uint8_t* gray, int stride, const int32_t* offset, const uint16_t* weight,
+                 int n, uint8_t* out) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (HasAvx2()) return ResampleRowAvx2(gray, stride, offset, weight, n, out);
+#endif
+  ResampleRowScalar(gray, stride, offset, weight, n, out);
+}
+
+// The library's threshold tiles (4 quad pixels) in view pixels: windows
+// aligned to them see the same tiles, and so the same quads, as the view.
+int TileGrid(float quad_decimate) { return static_cast<int>(std::lround(4 * quad_decimate)); }
 
 // Bilinear grey level at (x, y) (pixel centres at integers); nothing
 // outside the image.
@@ -182,6 +295,7 @@ struct Candidate {
   double size = 0;         // largest angle between two corners [rad]
   double off_axis = 0;     // angle of the centre from its view's axis [rad]
   int view = -1;           // index into views_, -1 the image itself
+  int window = 0;          // which library call of its view found it
 };
 
 }  // namespace
@@ -246,6 +360,11 @@ bool TagDetector::Options::IsValid(std::string* error) const {
   }
   if (!(pixel_sigma > 0) || !std::isfinite(pixel_sigma)) return fail("pixel_sigma must be > 0");
   if (!(max_refine_px > 0)) return fail("max_refine_px must be > 0");
+  if (tracking.full_scan_interval < 1) return fail("tracking.full_scan_interval must be >= 1");
+  if (!(tracking.margin_deg >= 0 && tracking.margin_deg <= 90) ||
+      !(tracking.margin_tag >= 0 && tracking.margin_tag <= 10)) {
+    return fail("tracking margins must lie in [0, 90] deg and [0, 10] tag sizes");
+  }
   return library.IsValid(error);
 }
 
@@ -308,7 +427,7 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
   }
   std::vector<Tables> tables(views.size());
   for (size_t i = 0; i < views.size(); ++i) {
-    BuildMaps(camera, views[i], &tables[i].map1, &tables[i].map2);
+    BuildTables(camera, views[i], &tables[i].offset, &tables[i].weight, &tables[i].edges);
   }
   return TagDetector(camera, options, std::move(*library), std::move(views), std::move(tables));
 }
@@ -332,8 +451,8 @@ std::optional<TagDetector::Rectified> TagDetector::Rectify(const cv::Mat& image,
   return out;
 }
 
-bool TagDetector::RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
-                              std::string* error) const {
+bool TagDetector::Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray,
+                       std::string* error) const {
   if (image.empty()) {
     *error = "empty image";
     return false;
@@ -350,39 +469,128 @@ bool TagDetector::RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectif
              std::to_string(camera_.height);
     return false;
   }
+  if (image.channels() == 1 && image.isContinuous()) {
+    *gray = image;
+    return true;
+  }
   if (image.channels() == 1) {
-    out->gray = image;
+    image.copyTo(*gray_buffer);
   } else {
     cv::cvtColor(image, *gray_buffer,
                  image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
-    out->gray = *gray_buffer;
   }
+  *gray = *gray_buffer;
+  return true;
+}
+
+void TagDetector::Resample(const cv::Mat& gray, size_t i, const cv::Rect& rect,
+                           cv::Mat* view) const {
+  const TagView& v = views_[i];
+  view->create(v.height, v.width, CV_8UC1);
+  const Tables& t = tables_[i];
+  for (int y = rect.y; y < rect.y + rect.height; ++y) {
+    const size_t k = static_cast<size_t>(y) * v.width + rect.x;
+    ResampleRow(gray.data, camera_.width, &t.offset[k], &t.weight[k], rect.width,
+                view->ptr<uint8_t>(y) + rect.x);
+  }
+  for (const EdgePixel& e : t.edges) {
+    const int u = e.index % v.width, w = e.index / v.width;
+    if (!rect.contains(cv::Point(u, w))) continue;
+    int sum = 0;
+    for (int n = 0; n < 4; ++n) {
+      if (e.neighbour[n] >= 0) sum += gray.data[e.neighbour[n]] * e.weight[n];
+    }
+    view->at<uint8_t>(w, u) = static_cast<uint8_t>((sum + 512) >> 10);
+  }
+}
+
+bool TagDetector::RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
+                              std::string* error) const {
+  if (!Gray(image, gray_buffer, &out->gray, error)) return false;
   out->views.resize(views_.size());
   for (size_t i = 0; i < views_.size(); ++i) {
-    cv::remap(out->gray, out->views[i], tables_[i].map1, tables_[i].map2, cv::INTER_LINEAR,
-              cv::BORDER_CONSTANT, cv::Scalar(0));
+    Resample(out->gray, i, cv::Rect(0, 0, views_[i].width, views_[i].height), &out->views[i]);
   }
   return true;
 }
 
+void TagDetector::ResetTracking() const {
+  tracked_.clear();
+  frames_since_full_ = 0;
+}
+
+std::vector<std::vector<cv::Rect>> TagDetector::TrackingWindows() const {
+  std::vector<std::vector<cv::Rect>> windows(views_.size());
+  const double margin = options_.tracking.margin_deg * kDegree;
+  for (size_t i = 0; i < views_.size(); ++i) {
+    const TagView& v = views_[i];
+    const int grid = TileGrid(v.quad_decimate);
+    const cv::Rect whole(0, 0, v.width, v.height);
+    std::vector<cv::Rect>& rects = windows[i];
+    for (const Tracked& t : tracked_) {
+      double u0 = 1e30, u1 = -1e30, v0 = 1e30, v1 = -1e30;
+      bool in_front = true;
+      for (const Eigen::Vector3d& b : t.bearings) {
+        const Eigen::Vector3d p = v.cam_from_view.transpose() * b;
+        if (!(p.z() > 0.1)) {  // behind the view or more than 84 deg off its axis
+          in_front = false;
+          break;
+        }
+        const double u = v.fu * p.x() / p.z() + v.cu, w = v.fv * p.y() / p.z() + v.cv;
+        u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, w), v1 = std::max(v1, w);
+      }
+      if (!in_front) continue;
+      // Motion and tag size in view pixels; at least 3 tiles, so that the
+      // tiles the library's threshold sees around the tag are the view's.
+      const double pad = std::max({v.fu * std::tan(margin) +
+                                       options_.tracking.margin_tag * std::max(u1 - u0, v1 - v0),
+                                   3.0 * grid});
+      const double x0 = std::floor((u0 - pad) / grid) * grid,
+                   y0 = std::floor((v0 - pad) / grid) * grid;
+      const double x1 = std::ceil((u1 + pad) / grid) * grid,
+                   y1 = std::ceil((v1 + pad) / grid) * grid;
+      if (x1 <= 0 || y1 <= 0 || x0 >= v.width || y0 >= v.height) continue;
+      const int ix0 = static_cast<int>(std::max(0.0, x0)), iy0 = static_cast<int>(std::max(0.0, y0));
+      const int ix1 = static_cast<int>(std::min<double>(v.width, x1)),
+                iy1 = static_cast<int>(std::min<double>(v.height, y1));
+      rects.emplace_back(ix0, iy0, ix1 - ix0, iy1 - iy0);
+    }
+    // Overlapping windows become their bounding box (still on the grid, or
+    // at the view's edge), until none overlap: no quad is searched twice.
+    for (bool merged = true; merged;) {
+      merged = false;
+      for (size_t a = 0; a < rects.size() && !merged; ++a) {
+        for (size_t b = a + 1; b < rects.size() && !merged; ++b) {
+          if ((rects[a] & rects[b]).area() > 0) {
+            rects[a] = (rects[a] | rects[b]) & whole;
+            rects.erase(rects.begin() + static_cast<std::ptrdiff_t>(b));
+            merged = true;
+          }
+        }
+      }
+    }
+  }
+  return windows;
+}
+
 std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
                                                           std::string* error) const {
-  if (!RectifyInto(image, &scratch_gray_, &scratch_, error)) return std::nullopt;
-  const Rectified* rectified = &scratch_;
-  const cv::Mat& gray = rectified->gray;
+  cv::Mat gray;
+  if (!Gray(image, &scratch_gray_, &gray, error)) return std::nullopt;
   const double sigma = options_.pixel_sigma;
   const int bits = library_.family_border_bits();
 
   std::vector<Candidate> candidates;
-  // Maps one library tag (found in view `view`, -1 the image itself) to a
-  // candidate; drops it when a corner leaves the camera's valid region.
-  auto add = [&](const LibraryTag& tag, int view) {
+  // Maps one library tag (found in `found_in`, at `origin` of view `view`,
+  // -1 the image itself) to a candidate; drops it when a corner leaves the
+  // camera's valid region.
+  auto add = [&](const LibraryTag& tag, const cv::Mat& found_in, const cv::Point& origin, int view,
+                 int window) {
     if (tag.hamming > options_.library.max_hamming ||
         tag.decision_margin < options_.min_decision_margin) {
       return;
     }
-    const std::optional<double> contrast =
-        TagContrast(view < 0 ? gray : rectified->views[view], tag, bits);
+    const std::optional<double> contrast = TagContrast(found_in, tag, bits);
     if (contrast &&
         !(*contrast > 0 && tag.decision_margin >= options_.min_relative_margin * *contrast)) {
       return;
@@ -395,7 +603,9 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     d.family = library_.family_name();
     d.quality = tag.decision_margin;
     for (const Eigen::Vector2d& lib_px : tag.corners_px) {
-      const Eigen::Vector2d found = lib_px - Eigen::Vector2d(0.5, 0.5);  // pixel centres at (u, v)
+      // Pixel centres at (u, v), in the view (or image).
+      const Eigen::Vector2d found = lib_px - Eigen::Vector2d(0.5, 0.5) +
+                                    Eigen::Vector2d(origin.x, origin.y);
       Eigen::Vector3d bearing;
       Eigen::Vector2d px;
       Eigen::Matrix<double, 2, 3> d_px_d_p;
@@ -430,39 +640,93 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       }
     }
     c.view = view;
+    c.window = window;
     c.off_axis =
         view < 0
             ? 0
             : std::acos(std::clamp(c.centre.dot(views_[view].cam_from_view.col(2)), -1.0, 1.0));
     candidates.push_back(std::move(c));
   };
-  if (views_.empty()) {
-    for (const LibraryTag& tag : library_.Detect(gray)) add(tag, -1);
-  } else {
+  // The library on one view's rectangle (resampled first), its tags added.
+  scratch_.views.resize(views_.size());
+  double searched = 0;
+  auto search = [&](size_t i, const cv::Rect& rect, int window) {
+    Resample(gray, i, rect, &scratch_.views[i]);
+    const cv::Mat part = scratch_.views[i](rect);
+    searched += rect.area();
+    for (const LibraryTag& tag :
+         library_.Detect(part, views_[i].quad_decimate, views_[i].refine_edges)) {
+      add(tag, part, rect.tl(), static_cast<int>(i), window);
+    }
+  };
+  // One tag seen in two views (or two windows of one view): same id,
+  // centres closer than half the tag. Within one search of a view the
+  // library reports each quad once, and equal ids there are distinct tags
+  // (the real test photos hold many id 0 tags).
+  auto finish = [&]() {
+    std::sort(candidates.begin(), candidates.end(),
+              [](const Candidate& a, const Candidate& b) { return a.off_axis < b.off_axis; });
+    std::vector<Detection> tags;
+    std::vector<const Candidate*> kept;
+    for (const Candidate& c : candidates) {
+      const bool seen = std::any_of(kept.begin(), kept.end(), [&](const Candidate* k) {
+        return (k->view != c.view || k->window != c.window) &&
+               k->detection.target == c.detection.target &&
+               std::acos(std::clamp(k->centre.dot(c.centre), -1.0, 1.0)) <
+                   0.5 * std::min(k->size, c.size);
+      });
+      if (!seen) kept.push_back(&c);
+    }
+    for (const Candidate* c : kept) tags.push_back(c->detection);
+    return tags;
+  };
+
+  std::vector<Detection> tags;
+  stats_ = FrameStats{};
+  const bool track = options_.tracking.enabled && !views_.empty() && !tracked_.empty() &&
+                     frames_since_full_ + 1 < options_.tracking.full_scan_interval;
+  bool whole = !track;
+  if (track) {
+    const std::vector<std::vector<cv::Rect>> windows = TrackingWindows();
     for (size_t i = 0; i < views_.size(); ++i) {
-      for (const LibraryTag& tag :
-           library_.Detect(rectified->views[i], views_[i].quad_decimate, views_[i].refine_edges)) {
-        add(tag, static_cast<int>(i));
+      for (size_t w = 0; w < windows[i].size(); ++w) search(i, windows[i][w], static_cast<int>(w));
+      stats_.windows += static_cast<int>(windows[i].size());
+    }
+    tags = finish();
+    // Every tracked tag found again, near where it was?
+    for (const Tracked& t : tracked_) {
+      const bool found = std::any_of(tags.begin(), tags.end(), [&](const Detection& d) {
+        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+        for (const Eigen::Vector3d& b : d.bearings) centre += b;
+        return d.target == t.id &&
+               std::acos(std::clamp(centre.normalized().dot(t.centre), -1.0, 1.0)) <
+                   t.size + options_.tracking.margin_deg * kDegree;
+      });
+      if (!found) {
+        whole = true;
+        stats_.rescanned = true;
+        break;
       }
     }
+    stats_.full_scan = false;
   }
-
-  // One tag seen in two views: same id, centres closer than half the tag.
-  // Within one view the library reports each quad once, and equal ids there
-  // are distinct tags (the real test photos hold many id 0 tags).
-  std::sort(candidates.begin(), candidates.end(),
-            [](const Candidate& a, const Candidate& b) { return a.off_axis < b.off_axis; });
-  std::vector<Detection> tags;
-  std::vector<const Candidate*> kept;
-  for (const Candidate& c : candidates) {
-    const bool seen = std::any_of(kept.begin(), kept.end(), [&](const Candidate* k) {
-      return k->view != c.view && k->detection.target == c.detection.target &&
-             std::acos(std::clamp(k->centre.dot(c.centre), -1.0, 1.0)) <
-                 0.5 * std::min(k->size, c.size);
-    });
-    if (!seen) kept.push_back(&c);
+  if (whole) {
+    candidates.clear();
+    if (views_.empty()) {
+      searched += gray.total();
+      for (const LibraryTag& tag : library_.Detect(gray)) add(tag, gray, cv::Point(0, 0), -1, 0);
+    } else {
+      for (size_t i = 0; i < views_.size(); ++i) {
+        search(i, cv::Rect(0, 0, views_[i].width, views_[i].height), 0);
+      }
+    }
+    tags = finish();
+    stats_.full_scan = true;
+    frames_since_full_ = 0;
+  } else {
+    ++frames_since_full_;
   }
-  for (const Candidate* c : kept) tags.push_back(c->detection);
+  stats_.view_pixels = searched;
 
   if (options_.refine_corners) {
     for (Detection& d : tags) {
@@ -500,7 +764,26 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     const Eigen::Vector2d &pa = a.pixels[0], &pb = b.pixels[0];
     return pa.x() != pb.x() ? pa.x() < pb.x() : pa.y() < pb.y();
   });
-  scratch_.gray.release();  // a grey input is the caller's: not kept
+  if (options_.tracking.enabled) {
+    tracked_.clear();
+    for (const Detection& d : tags) {
+      Tracked t;
+      t.id = d.target;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (int m = 0; m < 4; ++m) {
+        t.bearings[m] = d.bearings[m];
+        sum += d.bearings[m];
+      }
+      t.centre = sum.normalized();
+      for (int a = 0; a < 4; ++a) {
+        for (int b = a + 1; b < 4; ++b) {
+          t.size = std::max(t.size,
+                            std::acos(std::clamp(t.bearings[a].dot(t.bearings[b]), -1.0, 1.0)));
+        }
+      }
+      tracked_.push_back(t);
+    }
+  }
   return tags;
 }
 

@@ -6,7 +6,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <chrono>
+#include <cstdint>
 #include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
@@ -17,6 +19,15 @@
 #include "corral/perception/detection.h"
 
 namespace corral {
+
+// A view pixel whose bilinear neighbourhood leaves the image: its index in
+// the view (row-major), its neighbours' indices in the grey image (-1:
+// outside, black) and weights [1/1024].
+struct EdgePixel {
+  int index = 0;
+  std::array<int32_t, 4> neighbour{};
+  std::array<int16_t, 4> weight{};
+};
 
 // A virtual pinhole view of the camera: view pixel (u, v) (its centre at
 // (u, v)) looks along cam_from_view * ((u - cu) / fu, (v - cv) / fv, 1).
@@ -30,9 +41,10 @@ struct TagView {
 };
 
 // Finds AprilTags in the images of one camera. Construction precomputes the
-// remap tables of the views, so a detector is made once per camera and
+// resampling tables of the views, so a detector is made once per camera and
 // reused for every frame. Detect is const but not reentrant: it and the
-// library's detector keep scratch buffers, so use one detector per thread.
+// library's detector keep scratch buffers (and, with tracking, the last
+// frame's tags), so use one detector per thread.
 // The library's settings the detector starts from: full-resolution quads
 // without edge refinement and 2 bits corrected (the library's own test
 // settings) find every tag of the real photos, the 15 px ones too;
@@ -119,6 +131,26 @@ class TagDetector {
     // propagated to the bearing covariance.
     double pixel_sigma = 0.5;
 
+    // Tracking (views only; off: every frame is searched whole). After a
+    // frame with tags, the next searches only windows of the views around
+    // them: each tag's corners in every view, dilated by margin_deg of
+    // motion and margin_tag of the tag's size, widened to the library's
+    // tile grid (4 cells of the view's quad decimation) so that a tag in a
+    // window is found with exactly the corners a full search gives. When a
+    // tracked tag is not found again, the frame is searched whole at once;
+    // a frame without tags, and every full_scan_interval-th frame, are
+    // searched whole, so a tag entering where none was tracked is found
+    // within full_scan_interval frames. Detect then depends on the frames
+    // before: give each detector the frames of one camera in order, or call
+    // ResetTracking between unrelated images.
+    struct Tracking {
+      bool enabled = false;
+      int full_scan_interval = 10;  // [frames], 1: every frame whole
+      double margin_deg = 4;        // [deg]
+      double margin_tag = 0.5;      // [1]
+    };
+    Tracking tracking;
+
     bool IsValid(std::string* error) const;
   };
 
@@ -145,8 +177,10 @@ class TagDetector {
   // bearings in the camera frame, rank-2 bearing covariances [rad^2] from
   // pixel_sigma, and quality = decision margin. A tag seen in two views is
   // reported once, from the view whose axis is nearer the tag's centre.
-  // Nothing, with the reason in *error, for an empty image, another type or
-  // another size.
+  // With tracking on, the views are searched only around the last frame's
+  // tags when it had some (Options::tracking). Nothing, with the reason in
+  // *error, for an empty image, another type or another size (the tracked
+  // tags are kept).
   std::optional<std::vector<Detection>> Detect(const cv::Mat& image, std::string* error) const;
 
   // Detect into a frame: sets its stamp and observer and replaces its tag
@@ -164,26 +198,68 @@ class TagDetector {
   };
   std::optional<Rectified> Rectify(const cv::Mat& image, std::string* error) const;
 
+  // How the last Detect searched: whole (every view) or in windows around
+  // the tracked tags; rescanned: windows first, then whole because a
+  // tracked tag was not found again.
+  struct FrameStats {
+    bool full_scan = true;
+    bool rescanned = false;
+    int windows = 0;         // library calls on windows (0 for a full scan)
+    double view_pixels = 0;  // view pixels resampled and searched
+  };
+  const FrameStats& last_frame() const { return stats_; }
+  // Forgets the tracked tags: the next Detect searches the whole image.
+  void ResetTracking() const;
+
  private:
-  struct Tables {  // cv::remap's fixed-point maps of a view (CV_16SC2, CV_16UC1)
-    cv::Mat map1, map2;
+  // The resampling of a view (cv::remap's bilinear fixed point): per view
+  // pixel (row-major) the grey image's index of the top-left pixel of its
+  // 2 x 2 neighbourhood (-1: not seen, or an edge pixel) and the weights of
+  // the right and lower neighbours, fx | fy << 8 [1/32]; the pixels whose
+  // neighbourhood leaves the image, each with its four neighbours.
+  struct Tables {
+    std::vector<int32_t> offset;
+    std::vector<uint16_t> weight;
+    std::vector<EdgePixel> edges;
+  };
+  // One tag of the last frame, as tracking predicts it.
+  struct Tracked {
+    int id = 0;
+    std::array<Eigen::Vector3d, 4> bearings;
+    Eigen::Vector3d centre = Eigen::Vector3d::UnitZ();
+    double size = 0;  // [rad]
   };
   TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
               std::vector<TagView> views, std::vector<Tables> tables);
+  // The grey image of a valid image, continuous (into *gray_buffer when it
+  // is converted or copied); false with the reason otherwise.
+  bool Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray, std::string* error) const;
+  // Resamples the rectangle `rect` of view i from a grey image into *view
+  // (allocated at the view's size).
+  void Resample(const cv::Mat& gray, size_t i, const cv::Rect& rect, cv::Mat* view) const;
   // Rectify into *out, the grey conversion into *gray_buffer, reusing the
   // buffers of earlier calls.
   bool RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
                    std::string* error) const;
+  // The windows of each view that tracking searches: around the tracked
+  // tags, on the library's tile grid, overlapping ones merged.
+  std::vector<std::vector<cv::Rect>> TrackingWindows() const;
   Camera camera_;
   Options options_;
   AprilTagLibrary library_;
   std::vector<TagView> views_;
-  std::vector<Tables> tables_;  // remap maps, one per view
+  std::vector<Tables> tables_;  // resampling, one per view
   // Detect's grey image and views, kept so that each frame reuses their
   // memory (the 1.4 Mpx of views at 1024 x 768) instead of faulting in new
-  // pages; scratch only, no frame's result depends on an earlier frame.
+  // pages; scratch only: without tracking no frame's result depends on an
+  // earlier frame.
   mutable cv::Mat scratch_gray_;
   mutable Rectified scratch_;
+  // Tracking: the last frame's tags and the frames searched in windows
+  // since the last full search.
+  mutable std::vector<Tracked> tracked_;
+  mutable int frames_since_full_ = 0;
+  mutable FrameStats stats_;
 };
 
 // The covariance [rad^2] of the unit bearing of a pixel with isotropic

@@ -1,0 +1,245 @@
+// The tag detector's resampling against cv::remap, and tracking (searching
+// only around the last frame's tags) against full searches on rendered
+// sequences: the same tags with the same corners, a tag appearing where
+// none was tracked found within full_scan_interval frames, a jump found in
+// the same frame.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <map>
+#include <opencv2/imgproc.hpp>
+
+#include "corral/perception/tag_detector.h"
+#include "perception/tag_test_scene.h"
+
+namespace corral {
+namespace {
+
+using namespace tag_test;
+
+TagDetector MakeDetector(const Camera& camera, const TagDetector::Options& options = {}) {
+  std::string error;
+  std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
+  if (!detector) ADD_FAILURE() << error;
+  return std::move(*detector);
+}
+
+std::vector<Detection> DetectOrFail(const TagDetector& detector, const cv::Mat& image) {
+  std::string error;
+  std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
+  if (!tags) ADD_FAILURE() << error;
+  return tags ? *tags : std::vector<Detection>{};
+}
+
+TagDetector::Options Tracking(int interval) {
+  TagDetector::Options o;
+  o.tracking.enabled = true;
+  o.tracking.full_scan_interval = interval;
+  return o;
+}
+
+// The views are cv::remap of the grey image with the float maps of each
+// view pixel's camera pixel (convertMaps to CV_16SC2, bilinear, black
+// border): the same grey levels, every pixel.
+TEST(TagDetectorResampling, SameGreyLevelsAsCvRemap) {
+  for (const auto& [w, h] : {std::pair{1024, 768}, std::pair{640, 480}}) {
+    const Camera camera = OmniCamera(w, h);
+    const TagDetector detector = MakeDetector(camera);
+    RenderOptions render;
+    render.supersampling = 1;
+    render.noise_sigma = 6;
+    const Renderer renderer(MakeRenderCamera(camera), render);
+    const cv::Mat image = renderer.Render(SquareWorld(0.9, 1.0, 0.4), WorldFromCamera()).image;
+    std::string error;
+    const std::optional<TagDetector::Rectified> r = detector.Rectify(image, &error);
+    ASSERT_TRUE(r) << error;
+    ASSERT_EQ(r->views.size(), detector.views().size());
+    for (size_t i = 0; i < r->views.size(); ++i) {
+      const TagView& view = detector.views()[i];
+      cv::Mat map_x(view.height, view.width, CV_32FC1), map_y(view.height, view.width, CV_32FC1);
+      for (int v = 0; v < view.height; ++v) {
+        for (int u = 0; u < view.width; ++u) {
+          const Eigen::Vector3d ray((u - view.cu) / view.fu, (v - view.cv) / view.fv, 1);
+          Eigen::Vector2d px;
+          if (!camera.Project(view.cam_from_view * ray, &px) || px.x() < -0.5 || px.y() < -0.5 ||
+              px.x() > w - 0.5 || px.y() > h - 0.5) {
+            px = Eigen::Vector2d(-10, -10);
+          }
+          map_x.at<float>(v, u) = static_cast<float>(px.x());
+          map_y.at<float>(v, u) = static_cast<float>(px.y());
+        }
+      }
+      cv::Mat map1, map2, expected, diff;
+      cv::convertMaps(map_x, map_y, map1, map2, CV_16SC2);
+      cv::remap(r->gray, expected, map1, map2, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                cv::Scalar(0));
+      cv::absdiff(expected, r->views[i], diff);
+      EXPECT_EQ(cv::countNonZero(diff), 0) << w << "x" << h << " view " << i;
+    }
+  }
+}
+
+// The largest distance between the corners of two detections of one tag
+// [pixel]; infinite for different tags.
+double CornerDistance(const Detection& a, const Detection& b) {
+  if (a.target != b.target || a.pixels.size() != 4 || b.pixels.size() != 4) return INFINITY;
+  double worst = 0;
+  for (int m = 0; m < 4; ++m) worst = std::max(worst, (a.pixels[m] - b.pixels[m]).norm());
+  return worst;
+}
+
+// A robot turning and driving past the object while the object turns:
+// tracking reports every tag a full search of the same frame reports, with
+// the same corners, in the frames it searches only in windows, and it
+// searches far fewer pixels there. The same corners up to the library's
+// float arithmetic: a window's coordinates are offset from the view's, so
+// its sums round differently (1e-5 pixel; the sort of a quad's edge points
+// may then tie-break differently, a few hundredths of a pixel, once in a
+// while).
+TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
+  for (const auto& [w, h] : {std::pair{1024, 768}, std::pair{640, 480}}) {
+    SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h));
+    const Camera camera = OmniCamera(w, h);
+    const TagDetector full = MakeDetector(camera);
+    const TagDetector tracking = MakeDetector(camera, Tracking(10));
+    RenderOptions render;
+    render.supersampling = 1;
+    render.noise_sigma = 2;
+    const Renderer renderer(MakeRenderCamera(camera), render);
+    int frames = 0, windowed = 0, rescanned = 0, tags = 0, off = 0;
+    double full_pixels = 0, windowed_pixels = 0, worst = 0;
+    std::vector<Detection> last;
+    for (int k = 0; k < 24; ++k, ++frames) {
+      // 10 Hz: the robot turns 0.4 rad/s, the object (two faces seen) comes
+      // from 2.0 m to 0.6 m and turns 0.3 rad/s.
+      const double azimuth = 0.6 + 0.01 * k;
+      const RenderWorld world =
+          SquareWorld(2.0 - 0.06 * k, azimuth, azimuth + kPi / 4 - 0.3 + 0.03 * k);
+      const Eigen::Isometry3d world_from_camera = WorldFromCamera(0.3 + 0.04 * k);
+      const cv::Mat image = renderer.Render(world, world_from_camera, -1, k).image;
+      const std::vector<Detection> expected = DetectOrFail(full, image);
+      const std::vector<Detection> got = DetectOrFail(tracking, image);
+      const TagDetector::FrameStats& stats = tracking.last_frame();
+      full_pixels += full.last_frame().view_pixels;
+      ASSERT_EQ(got.size(), expected.size()) << "frame " << k;
+      for (size_t i = 0; i < got.size(); ++i) {
+        const double d = CornerDistance(got[i], expected[i]);
+        ASSERT_LT(d, 0.05) << "frame " << k << " tag " << got[i].target;
+        worst = std::max(worst, d);
+        off += d > 1e-4;
+      }
+      tags += static_cast<int>(expected.size());
+      if (!stats.full_scan) {
+        ++windowed;
+        windowed_pixels += stats.view_pixels;
+      }
+      if (stats.rescanned) {
+        // Only when a tag of the last frame is really gone from this one.
+        ++rescanned;
+        EXPECT_TRUE(std::any_of(last.begin(), last.end(), [&](const Detection& t) {
+          return std::none_of(expected.begin(), expected.end(),
+                              [&](const Detection& e) { return e.target == t.target; });
+        })) << "frame " << k << ": searched again, whole, though every tag was still there";
+      }
+      last = got;
+    }
+    std::printf(
+        "%dx%d: %d frames, %d tags, %d searched in windows (%.1f %% of the view pixels), %d "
+        "again whole; corners off a full search's by %.1g pixel at most, %d of %d by more than "
+        "1e-4\n",
+        w, h, frames, tags, windowed, 100 * windowed_pixels / (full_pixels / frames) / windowed,
+        rescanned, worst, off, 4 * tags);
+    EXPECT_GE(tags, 3 * frames / 2);
+    EXPECT_GE(windowed, frames * 3 / 4);
+    EXPECT_LT(windowed_pixels / windowed, 0.25 * full_pixels / frames);
+  }
+}
+
+// The object: a bar 1.4 m long with tag 5 on its end face (face 1) and tag
+// 7 on its long face (face 0), about 20 deg apart as the camera at the
+// origin sees them, both at 50..60 deg incidence; face 0 bare until
+// `uncovered`. `turned`: the whole scene turned half a turn about the camera.
+RenderWorld Bar(bool uncovered, bool turned = false) {
+  RenderWorld world = SquareWorld(1.0, 0.5, 0.0);
+  world.robots.clear();  // nothing in front of the tags
+  RenderObject& o = *world.object;
+  std::string error;
+  o.polygon = *ConvexPolygon::Create(
+      {Vec2(-0.7, -0.12), Vec2(0.7, -0.12), Vec2(0.7, 0.12), Vec2(-0.7, 0.12)}, &error);
+  o.world_from_object = turned ? Pose2(1.62, -1.04, kPi) : Pose2(-1.62, 1.04, 0.0);
+  o.tag_ids = {uncovered ? 7 : -1, 5, -1, -1};
+  return world;
+}
+
+// A tag appearing where no tag is tracked (its face was bare) is found at
+// the next full search, within full_scan_interval frames; a tracked tag
+// that jumps farther than the windows reach is found in the same frame (the
+// frame is searched again, whole).
+TEST(TagDetectorTracking, NewTagsWithinTheIntervalAndJumpsAtOnce) {
+  const Camera camera = OmniCamera(1024, 768);
+  constexpr int kInterval = 5;
+  const TagDetector tracking = MakeDetector(camera, Tracking(kInterval));
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  auto ids = [](const std::vector<Detection>& tags) {
+    std::vector<int> out;
+    for (const Detection& d : tags) out.push_back(d.target);
+    return out;
+  };
+  constexpr int kUncovered = 2;
+  int found_at = -1;
+  for (int k = 0; k < 2 * kInterval + 2 && found_at < 0; ++k) {
+    const cv::Mat image = renderer.Render(Bar(k >= kUncovered), WorldFromCamera(), -1, k).image;
+    const std::vector<int> got = ids(DetectOrFail(tracking, image));
+    ASSERT_FALSE(got.empty()) << "frame " << k;
+    EXPECT_EQ(got.front(), 5) << "frame " << k;
+    if (k == 0) {
+      EXPECT_TRUE(tracking.last_frame().full_scan);
+    } else if (k < kInterval) {
+      EXPECT_FALSE(tracking.last_frame().full_scan) << "frame " << k;
+    }
+    if (std::count(got.begin(), got.end(), 7)) {
+      found_at = k;
+      EXPECT_TRUE(tracking.last_frame().full_scan) << "found by a window: the test is too easy";
+    }
+  }
+  ASSERT_GE(found_at, kUncovered) << "tag 7 never found";
+  EXPECT_LT(found_at - kUncovered, kInterval);
+  EXPECT_EQ(found_at, kInterval) << "at the first full search after it appeared";
+
+  // The bar jumps 3.8 m: both tags are lost to their windows, and found again
+  // in the same frame by the whole search.
+  const cv::Mat image = renderer.Render(Bar(true, true), WorldFromCamera(), -1, 99).image;
+  EXPECT_EQ(ids(DetectOrFail(tracking, image)), (std::vector<int>{5, 7}));
+  EXPECT_TRUE(tracking.last_frame().rescanned);
+  EXPECT_TRUE(tracking.last_frame().full_scan);
+
+  // ResetTracking: the next frame is searched whole; no tracking: always.
+  tracking.ResetTracking();
+  DetectOrFail(tracking, image);
+  EXPECT_TRUE(tracking.last_frame().full_scan);
+  EXPECT_FALSE(tracking.last_frame().rescanned);
+  const TagDetector plain = MakeDetector(camera);
+  for (int k = 0; k < 3; ++k) {
+    DetectOrFail(plain, image);
+    EXPECT_TRUE(plain.last_frame().full_scan);
+    EXPECT_EQ(plain.last_frame().windows, 0);
+  }
+}
+
+TEST(TagDetectorTracking, InvalidOptionsSayWhy) {
+  const Camera camera = OmniCamera(640, 480);
+  TagDetector::Options o;
+  o.tracking.full_scan_interval = 0;
+  std::string error;
+  EXPECT_FALSE(TagDetector::Create(camera, o, &error));
+  EXPECT_NE(error.find("full_scan_interval"), std::string::npos) << error;
+  o = {};
+  o.tracking.margin_deg = -1;
+  EXPECT_FALSE(TagDetector::Create(camera, o, &error));
+  EXPECT_NE(error.find("margins"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace corral
