@@ -4,8 +4,12 @@
 // `corral detect` does; BM_DetectTags the tag detector alone; beside them the
 // peer baseline BM_LibraryOnViews runs the AprilTag library's own
 // apriltag_detector_detect on the same rectified views (TagDetector::Rectify,
-// made once outside the loop). The ratios ours / library are printed after
-// the table. Arguments: the thread count (the library's nthreads and
+// made once outside the loop). BM_DetectFrameTracked is BM_DetectFrame with
+// tracking on (as `corral replay` runs it), over and over on the frame: 9
+// frames in 10 search windows around the last frame's tags, the 10th every
+// view; its peer BM_LibraryTracked runs the library on the same windows of
+// the premade views (every view every 10th iteration). The ratios ours /
+// library are printed after the table. Arguments: the thread count (the library's nthreads and
 // OpenCV's; 1 is the one-core figure) and the library's quad_decimate, the
 // least of every view's (1, the default: each view's own from
 // quad_resolution; 2, with refine_edges, the faster setting that loses
@@ -68,6 +72,8 @@ RenderWorld BenchWorld() {
 struct Fixture {
   cv::Mat image;
   std::optional<TagDetector> tags;
+  std::optional<TagDetector> tracked;  // tracking on
+  std::vector<TagDetector::Window> windows;  // what tracking searches on this frame
   std::optional<CollarDetector> collars;
   std::optional<TagDetector::Rectified> rectified;
   std::string error;  // why a part could not be made
@@ -92,6 +98,13 @@ const Fixture& GetFixture(const benchmark::State& state) {
   f.tags = TagDetector::Create(OmniCamera(), tag_options, &f.error);
   if (!f.tags) return f;
   f.rectified = f.tags->Rectify(f.image, &f.error);
+  tag_options.tracking.enabled = true;
+  f.tracked = TagDetector::Create(OmniCamera(), tag_options, &f.error);
+  for (int k = 0; k < 2 && f.tracked; ++k) {
+    if (!f.tracked->Detect(f.image, &f.error)) f.tracked.reset();
+  }
+  if (!f.tracked) return f;
+  f.windows = f.tracked->last_frame().windows;
   std::vector<CollarSpec> specs;
   for (int i = 0; i < 5; ++i) {
     CollarSpec s;
@@ -132,6 +145,37 @@ void BM_DetectFrame(benchmark::State& state) {
   state.counters["collars"] = static_cast<double>(collars.size());
 }
 BENCHMARK(BM_DetectFrame)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
+// BM_DetectFrame with tracking.
+void BM_DetectFrameTracked(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.tracked || !f.collars || !f.rectified) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  FrameDetections frame;
+  std::vector<Detection> collars;
+  std::string error;
+  int whole = 0, frames = 0;
+  for (auto _ : state) {
+    if (!f.tracked->DetectFrame(f.image, std::chrono::nanoseconds(0), 1, &frame, &error) ||
+        !f.collars->Detect(f.image, &collars, &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    whole += f.tracked->last_frame().full_scan;
+    ++frames;
+    frame.detections.insert(frame.detections.end(), collars.begin(), collars.end());
+    benchmark::DoNotOptimize(frame.detections.data());
+  }
+  int tags = 0;
+  for (const Detection& d : frame.detections) tags += d.kind == Detection::Kind::kTag;
+  state.counters["tags"] = tags;
+  state.counters["collars"] = static_cast<double>(collars.size());
+  state.counters["whole"] = frames ? static_cast<double>(whole) / frames : 0;
+  state.counters["windows"] = static_cast<double>(f.windows.size());
+}
+BENCHMARK(BM_DetectFrameTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
 void BM_DetectTags(benchmark::State& state) {
   const Fixture& f = GetFixture(state);
@@ -187,6 +231,44 @@ void BM_LibraryOnViews(benchmark::State& state) {
 }
 BENCHMARK(BM_LibraryOnViews)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
+// The peer of BM_DetectFrameTracked: the library on the windows tracking
+// searches, of the premade views, and on every view each 10th iteration.
+void BM_LibraryTracked(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.tracked || !f.rectified) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  apriltag_detector_t* detector = f.tags->library().detector();
+  const std::vector<TagView>& views = f.tags->views();
+  std::vector<TagDetector::Window> all;
+  for (size_t i = 0; i < views.size(); ++i) {
+    all.push_back({static_cast<int>(i), cv::Rect(0, 0, views[i].width, views[i].height)});
+  }
+  int raw = 0;
+  int64_t k = 0;
+  for (auto _ : state) {
+    raw = 0;
+    for (const TagDetector::Window& w : k++ % 10 == 0 ? all : f.windows) {
+      const cv::Mat view = f.rectified->views[w.view](w.rect);
+      detector->quad_decimate = views[w.view].quad_decimate;
+      detector->refine_edges = views[w.view].refine_edges;
+      image_u8_t image{view.cols, view.rows, static_cast<int32_t>(view.step[0]),
+                       const_cast<uint8_t*>(view.ptr<uint8_t>())};
+      zarray_t* detections = apriltag_detector_detect(detector, &image);
+      raw += zarray_size(detections);
+      apriltag_detections_destroy(detections);
+    }
+    benchmark::DoNotOptimize(raw);
+  }
+  double pixels = 0;
+  for (const TagDetector::Window& w : f.windows) pixels += w.rect.area();
+  state.counters["windows"] = static_cast<double>(f.windows.size());
+  state.counters["window_Mpx"] = pixels * 1e-6;
+  state.counters["raw_tags"] = raw;
+}
+BENCHMARK(BM_LibraryTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
 // Where the overhead goes: grey conversion and remapping into the views.
 void BM_Rectify(benchmark::State& state) {
   const Fixture& f = GetFixture(state);
@@ -222,14 +304,18 @@ class RatioReporter : public benchmark::ConsoleReporter {
   }
   void Finalize() override {
     ConsoleReporter::Finalize();
-    const std::string library = "BM_LibraryOnViews/";
-    for (const auto& [name, ours] : times_) {
-      if (name.rfind(library, 0) == 0 || name.rfind("BM_Rectify/", 0) == 0) continue;
-      const std::string peer = library + name.substr(name.find('/') + 1);
+    auto print = [&](const std::string& name, const Time& ours, const std::string& peer) {
       if (const auto lib = times_.find(peer); lib != times_.end()) {
         std::printf("ratio %s / %s = %.3f real, %.3f cpu\n", name.c_str(), peer.c_str(),
                     ours.real / lib->second.real, ours.cpu / lib->second.cpu);
       }
+    };
+    for (const auto& [name, ours] : times_) {
+      if (name.rfind("BM_Library", 0) == 0 || name.rfind("BM_Rectify/", 0) == 0) continue;
+      const std::string args = name.substr(name.find('/') + 1);
+      const bool tracked = name.rfind("BM_DetectFrameTracked/", 0) == 0;
+      print(name, ours, "BM_LibraryOnViews/" + args);
+      if (tracked) print(name, ours, "BM_LibraryTracked/" + args);
     }
   }
 

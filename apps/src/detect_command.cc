@@ -179,6 +179,8 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
   options.tags.family = command.family;
   options.tags.library.quad_decimate = static_cast<float>(command.tag_decimate);
   options.tags.library.refine_edges = command.tag_decimate > 1;  // edges back to full resolution
+  // Unrelated images by default: each searched whole.
+  options.tags.tracking.enabled = command.tracking;
   const std::optional<Eyes> eyes =
       Eyes::Create(camera, mount, team ? &*team : nullptr, command.robot, options, &error);
   if (!eyes) {

@@ -188,6 +188,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                    "full); 1: each view's own, 1.5..2 at 1024x768, full at 640x480")
       ->check(CLI::Range(1, 4))
       ->capture_default_str();
+  detect_app->add_flag("--tracking", detect.tracking,
+                       "The images are one camera's frames in order: search each around the "
+                       "last one's tags (every 10th frame, and when a tag is lost, whole)");
   detect_app->add_flag("--json", detect.json,
                        "One JSON line per image: image, tags (family, id, corners_px, bearings), "
                        "collars (robot, center_px, bearing, range), goal");
@@ -225,6 +228,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                    "2.5x faster at 640x480 and loses far tags")
       ->check(CLI::Range(1, 4))
       ->capture_default_str();
+  replay_app->add_flag("!--no-tracking", replay.tracking,
+                       "Search every frame whole for tags, not only around the last frame's "
+                       "(same tags and corners, slower)");
   replay_app->add_flag("--progress", replay.progress,
                        "Progress on stderr even when it is not a terminal");
 

@@ -6,6 +6,10 @@
 #include <apriltag/tag25h9.h>
 #include <apriltag/tag36h11.h>
 
+#include <algorithm>
+#include <cmath>
+#include <opencv2/core.hpp>
+
 namespace corral {
 namespace {
 
@@ -108,9 +112,22 @@ std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray, float quad_
   if (gray.empty() || gray.type() != CV_8UC1) return tags;
   detector_->quad_decimate = quad_decimate;
   detector_->refine_edges = refine_edges;
+  // The library's cluster pools (do_gradient_clusters: 2048 entries per
+  // 5120 quad pixels, rounded down) have no room in an image of fewer quad
+  // pixels, and it writes past them: such images are searched with their
+  // last row and column repeated to 80 x 80 quad pixels (coordinates kept).
+  const double d = std::max(1.0f, quad_decimate);
+  const int least = static_cast<int>(std::ceil(80 * d));
+  cv::Mat padded;
+  const cv::Mat* in = &gray;
+  if (gray.cols * gray.rows < 6000 * d * d) {
+    cv::copyMakeBorder(gray, padded, 0, std::max(0, least - gray.rows), 0,
+                       std::max(0, least - gray.cols), cv::BORDER_REPLICATE);
+    in = &padded;
+  }
   // The library only reads the pixels; rows may be padded (step).
-  image_u8_t image{gray.cols, gray.rows, static_cast<int32_t>(gray.step[0]),
-                   const_cast<uint8_t*>(gray.ptr<uint8_t>())};
+  image_u8_t image{in->cols, in->rows, static_cast<int32_t>(in->step[0]),
+                   const_cast<uint8_t*>(in->ptr<uint8_t>())};
   const std::unique_ptr<zarray_t, DetectionsDeleter> detections(
       apriltag_detector_detect(detector_.get(), &image));
   tags.reserve(zarray_size(detections.get()));

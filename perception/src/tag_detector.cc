@@ -550,9 +550,26 @@ std::vector<std::vector<cv::Rect>> TagDetector::TrackingWindows() const {
       const double x1 = std::ceil((u1 + pad) / grid) * grid,
                    y1 = std::ceil((v1 + pad) / grid) * grid;
       if (x1 <= 0 || y1 <= 0 || x0 >= v.width || y0 >= v.height) continue;
-      const int ix0 = static_cast<int>(std::max(0.0, x0)), iy0 = static_cast<int>(std::max(0.0, y0));
-      const int ix1 = static_cast<int>(std::min<double>(v.width, x1)),
-                iy1 = static_cast<int>(std::min<double>(v.height, y1));
+      int ix0 = static_cast<int>(std::max(0.0, x0)), iy0 = static_cast<int>(std::max(0.0, y0));
+      int ix1 = static_cast<int>(std::min<double>(v.width, x1)),
+          iy1 = static_cast<int>(std::min<double>(v.height, y1));
+      // At least 20 tiles (80 quad pixels) each way, grown into the view on
+      // the grid: the library needs 5120 quad pixels (AprilTagLibrary::Detect).
+      const int least = 20 * grid;
+      if (ix1 - ix0 < least) {
+        if (ix0 == 0) {
+          ix1 = std::min(v.width, least);
+        } else {
+          ix0 = std::max(0, (ix1 - least) / grid * grid);
+        }
+      }
+      if (iy1 - iy0 < least) {
+        if (iy0 == 0) {
+          iy1 = std::min(v.height, least);
+        } else {
+          iy0 = std::max(0, (iy1 - least) / grid * grid);
+        }
+      }
       rects.emplace_back(ix0, iy0, ix1 - ix0, iy1 - iy0);
     }
     // Overlapping windows become their bounding box (still on the grid, or
@@ -689,8 +706,10 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
   if (track) {
     const std::vector<std::vector<cv::Rect>> windows = TrackingWindows();
     for (size_t i = 0; i < views_.size(); ++i) {
-      for (size_t w = 0; w < windows[i].size(); ++w) search(i, windows[i][w], static_cast<int>(w));
-      stats_.windows += static_cast<int>(windows[i].size());
+      for (size_t w = 0; w < windows[i].size(); ++w) {
+        search(i, windows[i][w], static_cast<int>(w));
+        stats_.windows.push_back({static_cast<int>(i), windows[i][w]});
+      }
     }
     tags = finish();
     // Every tracked tag found again, near where it was?
@@ -722,6 +741,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     }
     tags = finish();
     stats_.full_scan = true;
+    stats_.windows.clear();
     frames_since_full_ = 0;
   } else {
     ++frames_since_full_;

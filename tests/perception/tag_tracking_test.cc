@@ -95,7 +95,10 @@ double CornerDistance(const Detection& a, const Detection& b) {
 // float arithmetic: a window's coordinates are offset from the view's, so
 // its sums round differently (1e-5 pixel; the sort of a quad's edge points
 // may then tie-break differently, a few hundredths of a pixel, once in a
-// while).
+// while). A window may also find a tag the full search misses, where the
+// tag's border region joins something outside the window in the view (a
+// shadow, a robot) and the library's cluster is no longer a quad: such a
+// tag must be right.
 TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
   for (const auto& [w, h] : {std::pair{1024, 768}, std::pair{640, 480}}) {
     SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h));
@@ -106,7 +109,7 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
     render.supersampling = 1;
     render.noise_sigma = 2;
     const Renderer renderer(MakeRenderCamera(camera), render);
-    int frames = 0, windowed = 0, rescanned = 0, tags = 0, off = 0;
+    int frames = 0, windowed = 0, rescanned = 0, tags = 0, off = 0, extra = 0;
     double full_pixels = 0, windowed_pixels = 0, worst = 0;
     std::vector<Detection> last;
     for (int k = 0; k < 24; ++k, ++frames) {
@@ -116,15 +119,28 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
       const RenderWorld world =
           SquareWorld(2.0 - 0.06 * k, azimuth, azimuth + kPi / 4 - 0.3 + 0.03 * k);
       const Eigen::Isometry3d world_from_camera = WorldFromCamera(0.3 + 0.04 * k);
-      const cv::Mat image = renderer.Render(world, world_from_camera, -1, k).image;
-      const std::vector<Detection> expected = DetectOrFail(full, image);
-      const std::vector<Detection> got = DetectOrFail(tracking, image);
+      const RenderedFrame frame = renderer.Render(world, world_from_camera, -1, k);
+      const std::vector<Detection> expected = DetectOrFail(full, frame.image);
+      const std::vector<Detection> got = DetectOrFail(tracking, frame.image);
       const TagDetector::FrameStats& stats = tracking.last_frame();
       full_pixels += full.last_frame().view_pixels;
-      ASSERT_EQ(got.size(), expected.size()) << "frame " << k;
-      for (size_t i = 0; i < got.size(); ++i) {
-        const double d = CornerDistance(got[i], expected[i]);
-        ASSERT_LT(d, 0.05) << "frame " << k << " tag " << got[i].target;
+      for (const Detection& e : expected) {
+        EXPECT_TRUE(std::any_of(got.begin(), got.end(),
+                                [&](const Detection& g) { return g.target == e.target; }))
+            << "frame " << k << ": tag " << e.target << " lost";
+      }
+      for (const Detection& g : got) {
+        double d = INFINITY;
+        for (const Detection& e : expected) d = std::min(d, CornerDistance(g, e));
+        if (std::isinf(d)) {
+          // Found in a window only: right, where it is.
+          ++extra;
+          const Score s = ScoreFrame({g}, VisibleTags(frame, world_from_camera));
+          EXPECT_EQ(s.correct, 1) << "frame " << k << ": tag " << g.target << " wrong";
+          std::printf("frame %d: tag %d found by its window only\n", k, g.target);
+          continue;
+        }
+        ASSERT_LT(d, 0.05) << "frame " << k << " tag " << g.target;
         worst = std::max(worst, d);
         off += d > 1e-4;
       }
@@ -146,9 +162,10 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
     std::printf(
         "%dx%d: %d frames, %d tags, %d searched in windows (%.1f %% of the view pixels), %d "
         "again whole; corners off a full search's by %.1g pixel at most, %d of %d by more than "
-        "1e-4\n",
+        "1e-4; %d more found\n",
         w, h, frames, tags, windowed, 100 * windowed_pixels / (full_pixels / frames) / windowed,
-        rescanned, worst, off, 4 * tags);
+        rescanned, worst, off, 4 * tags, extra);
+    EXPECT_LE(extra, frames / 10);
     EXPECT_GE(tags, 3 * frames / 2);
     EXPECT_GE(windowed, frames * 3 / 4);
     EXPECT_LT(windowed_pixels / windowed, 0.25 * full_pixels / frames);
@@ -224,7 +241,7 @@ TEST(TagDetectorTracking, NewTagsWithinTheIntervalAndJumpsAtOnce) {
   for (int k = 0; k < 3; ++k) {
     DetectOrFail(plain, image);
     EXPECT_TRUE(plain.last_frame().full_scan);
-    EXPECT_EQ(plain.last_frame().windows, 0);
+    EXPECT_TRUE(plain.last_frame().windows.empty());
   }
 }
 

@@ -100,6 +100,9 @@ struct DetectCommand {
   int robot = -1;                   // the observer (its collar is not looked for); -1 none
   std::string family = "tag36h11";  // without a team
   int tag_decimate = 1;             // the AprilTag library's quad_decimate
+  // Tag tracking: the images are one camera's frames in order (each
+  // searched around the tags of the one before, every 10th whole).
+  bool tracking = false;
   bool json = false;
   std::optional<std::filesystem::path> draw;  // overlay PNGs, one per image
   // "X,Y,W,H": print the HSV range of the dominant colour in this pixel
@@ -121,6 +124,7 @@ struct ReplayCommand {
   std::optional<std::filesystem::path> video;  // camera views beside a top-down view, MP4
   double share_delay = 0.0;                    // neighbours' detections arrive late [s]
   int tag_decimate = 1;   // the AprilTag library's quad_decimate: 2 is ~2.5x faster, loses far tags
+  bool tracking = true;   // tag tracking (TagDetector::Options::tracking); false: every frame whole
   bool progress = false;  // a progress bar on stderr even when it is not a terminal
 };
 

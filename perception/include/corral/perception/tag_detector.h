@@ -201,11 +201,15 @@ class TagDetector {
   // How the last Detect searched: whole (every view) or in windows around
   // the tracked tags; rescanned: windows first, then whole because a
   // tracked tag was not found again.
+  struct Window {
+    int view = 0;  // index into views()
+    cv::Rect rect;
+  };
   struct FrameStats {
     bool full_scan = true;
     bool rescanned = false;
-    int windows = 0;         // library calls on windows (0 for a full scan)
-    double view_pixels = 0;  // view pixels resampled and searched
+    std::vector<Window> windows;  // searched by the library (none for a full scan)
+    double view_pixels = 0;       // view pixels resampled and searched
   };
   const FrameStats& last_frame() const { return stats_; }
   // Forgets the tracked tags: the next Detect searches the whole image.

@@ -34,8 +34,17 @@ std::optional<GoalSpec> GoalMarkerSpec(const Team& team);
 // down-looking camera.
 TeamModel MakeTeamModel(const Team& team, const std::map<int, Eigen::Isometry3d>& mounts);
 
+// A robot's eyes see one camera's frames in order, so its tag detector
+// tracks (TagDetector::Options::tracking): same tags and corners, a tag
+// appearing away from the tracked ones found within 10 frames.
+inline TagDetector::Options EyesTagDefaults() {
+  TagDetector::Options o;
+  o.tracking.enabled = true;
+  return o;
+}
+
 struct EyesOptions {
-  TagDetector::Options tags;
+  TagDetector::Options tags = EyesTagDefaults();
   CollarDetector::Options collars;
 };
 
@@ -50,13 +59,16 @@ class Eyes {
                                     int observer, const EyesOptions& options, std::string* error);
 
   // Every detection in one 8-bit image of the camera's size: tags, then
-  // collars and the goal. False, with the reason in *error and *frame
+  // collars and the goal. With tag tracking (the default) the frames must
+  // come in order; ResetTracking before an unrelated one. False, with the reason in *error and *frame
   // unchanged, for an image the tag detector refuses. Collars need colour:
   // on a grey image (one channel, or B = G = R everywhere) the tags are kept
   // and the collar detector's reason goes to *collar_note when given.
   bool See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
            std::string* collar_note = nullptr) const;
 
+  void ResetTracking() const { tags_.ResetTracking(); }
+  const TagDetector& tag_detector() const { return tags_; }
   const Camera& camera() const { return tags_.camera(); }
   int observer() const { return observer_; }
   bool looks_for_collars() const { return collars_.has_value(); }
