@@ -217,11 +217,12 @@ TEST_F(NodeTest, ALiveRunIsRecordedFromTheFramesTheNodesSend) {
   const std::string tag = net::TestTag(84);
   const fs::path recording = root_ / "recording";
   ChildProcess recorder({recording.string(), "--team", (kSample / "team.yaml").string(), "--camera",
-                         "network", "--domain", domain, "--loopback", tag, "--world-timeout", "3"},
+                         "network", "--domain", domain, "--loopback", tag, "--world-timeout", "10"},
                         root_ / "record.out", "record", root_ / "record.err");
   ASSERT_TRUE(recorder.started());
   // At the recording's own rate (every node encodes its frames as well), 5 s
-  // ahead: five participants discover each other on a loaded machine.
+  // ahead: five participants discover each other on a loaded machine. The
+  // recorder waits 10 s for a frame (from its start, then after each frame).
   const auto nodes = StartSampleTeam(root_, domain, tag, std::chrono::milliseconds(5000), {}, "1");
   const auto deadline = Clock::now() + std::chrono::seconds(60);
   int sent = 0;
