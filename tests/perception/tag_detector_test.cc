@@ -26,20 +26,6 @@ namespace {
 namespace fs = std::filesystem;
 using namespace tag_test;
 
-TagDetector MakeDetector(const Camera& camera, const TagDetector::Options& options = {}) {
-  std::string error;
-  std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
-  if (!detector) ADD_FAILURE() << error;
-  return std::move(*detector);
-}
-
-std::vector<Detection> DetectOrFail(const TagDetector& detector, const cv::Mat& image) {
-  std::string error;
-  std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
-  if (!tags) ADD_FAILURE() << error;
-  return tags ? *tags : std::vector<Detection>{};
-}
-
 struct Band {
   double lo, hi;  // [m]
   Score score;

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -151,6 +152,22 @@ inline double Percentile(std::vector<double> v, double q) {
 inline double Recall(const Score& s) { return s.expected ? double(s.found) / s.expected : 1; }
 inline double Precision(const Score& s) {
   return s.detections ? double(s.correct) / s.detections : 1;
+}
+
+// A detector of `camera`, failing the test when it cannot be made.
+inline TagDetector MakeDetector(const Camera& camera, const TagDetector::Options& options = {}) {
+  std::string error;
+  std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
+  if (!detector) ADD_FAILURE() << error;
+  return std::move(*detector);
+}
+
+// The tags of `image`, none (and a failure) when it cannot be read.
+inline std::vector<Detection> DetectOrFail(const TagDetector& detector, const cv::Mat& image) {
+  std::string error;
+  std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
+  if (!tags) ADD_FAILURE() << error;
+  return tags ? *tags : std::vector<Detection>{};
 }
 
 }  // namespace corral::tag_test

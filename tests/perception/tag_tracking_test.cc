@@ -17,20 +17,6 @@ namespace {
 
 using namespace tag_test;
 
-TagDetector MakeDetector(const Camera& camera, const TagDetector::Options& options = {}) {
-  std::string error;
-  std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
-  if (!detector) ADD_FAILURE() << error;
-  return std::move(*detector);
-}
-
-std::vector<Detection> DetectOrFail(const TagDetector& detector, const cv::Mat& image) {
-  std::string error;
-  std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
-  if (!tags) ADD_FAILURE() << error;
-  return tags ? *tags : std::vector<Detection>{};
-}
-
 TagDetector::Options Tracking(int interval) {
   TagDetector::Options o;
   o.tracking.enabled = true;
@@ -152,10 +138,13 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
       if (stats.rescanned) {
         // Only when a tag of the last frame is really gone from this one.
         ++rescanned;
-        EXPECT_TRUE(std::any_of(last.begin(), last.end(), [&](const Detection& t) {
-          return std::none_of(expected.begin(), expected.end(),
-                              [&](const Detection& e) { return e.target == t.target; });
-        })) << "frame " << k << ": searched again, whole, though every tag was still there";
+        EXPECT_TRUE(std::any_of(last.begin(), last.end(),
+                                [&](const Detection& t) {
+                                  return std::none_of(
+                                      expected.begin(), expected.end(),
+                                      [&](const Detection& e) { return e.target == t.target; });
+                                }))
+            << "frame " << k << ": searched again, whole, though every tag was still there";
       }
       last = got;
     }
