@@ -72,7 +72,7 @@ RenderWorld BenchWorld() {
 struct Fixture {
   cv::Mat image;
   std::optional<TagDetector> tags;
-  std::optional<TagDetector> tracked;  // tracking on
+  std::optional<TagDetector> tracked;        // tracking on
   std::vector<TagDetector::Window> windows;  // what tracking searches on this frame
   std::optional<CollarDetector> collars;
   std::optional<TagDetector::Rectified> rectified;
@@ -121,28 +121,42 @@ void Arguments(benchmark::internal::Benchmark* b) {
   b->ArgNames({"threads", "decimate"})->Args({1, 1})->Args({2, 1})->Args({1, 2});
 }
 
+// Tags and collars of the frame per iteration, with `tags` (full searches,
+// or tracking); counters: what was found and, tracking, the share of frames
+// searched whole.
+void DetectFrames(benchmark::State& state, const Fixture& f, const TagDetector& tags) {
+  FrameDetections frame;
+  std::vector<Detection> collars;
+  std::string error;
+  int whole = 0, frames = 0;
+  for (auto _ : state) {
+    if (!tags.DetectFrame(f.image, std::chrono::nanoseconds(0), 1, &frame, &error) ||
+        !f.collars->Detect(f.image, &collars, &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    whole += tags.last_frame().full_scan;
+    ++frames;
+    frame.detections.insert(frame.detections.end(), collars.begin(), collars.end());
+    benchmark::DoNotOptimize(frame.detections.data());
+  }
+  int found = 0;
+  for (const Detection& d : frame.detections) found += d.kind == Detection::Kind::kTag;
+  state.counters["tags"] = found;
+  state.counters["collars"] = static_cast<double>(collars.size());
+  if (&tags == &*f.tracked) {
+    state.counters["whole"] = frames ? static_cast<double>(whole) / frames : 0;
+    state.counters["windows"] = static_cast<double>(f.windows.size());
+  }
+}
+
 void BM_DetectFrame(benchmark::State& state) {
   const Fixture& f = GetFixture(state);
   if (!f.tags || !f.collars || !f.rectified) {
     state.SkipWithError(f.error.c_str());
     return;
   }
-  FrameDetections frame;
-  std::vector<Detection> collars;
-  std::string error;
-  for (auto _ : state) {
-    if (!f.tags->DetectFrame(f.image, std::chrono::nanoseconds(0), 1, &frame, &error) ||
-        !f.collars->Detect(f.image, &collars, &error)) {
-      state.SkipWithError(error.c_str());
-      break;
-    }
-    frame.detections.insert(frame.detections.end(), collars.begin(), collars.end());
-    benchmark::DoNotOptimize(frame.detections.data());
-  }
-  int tags = 0;
-  for (const Detection& d : frame.detections) tags += d.kind == Detection::Kind::kTag;
-  state.counters["tags"] = tags;
-  state.counters["collars"] = static_cast<double>(collars.size());
+  DetectFrames(state, f, *f.tags);
 }
 BENCHMARK(BM_DetectFrame)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
@@ -153,27 +167,7 @@ void BM_DetectFrameTracked(benchmark::State& state) {
     state.SkipWithError(f.error.c_str());
     return;
   }
-  FrameDetections frame;
-  std::vector<Detection> collars;
-  std::string error;
-  int whole = 0, frames = 0;
-  for (auto _ : state) {
-    if (!f.tracked->DetectFrame(f.image, std::chrono::nanoseconds(0), 1, &frame, &error) ||
-        !f.collars->Detect(f.image, &collars, &error)) {
-      state.SkipWithError(error.c_str());
-      break;
-    }
-    whole += f.tracked->last_frame().full_scan;
-    ++frames;
-    frame.detections.insert(frame.detections.end(), collars.begin(), collars.end());
-    benchmark::DoNotOptimize(frame.detections.data());
-  }
-  int tags = 0;
-  for (const Detection& d : frame.detections) tags += d.kind == Detection::Kind::kTag;
-  state.counters["tags"] = tags;
-  state.counters["collars"] = static_cast<double>(collars.size());
-  state.counters["whole"] = frames ? static_cast<double>(whole) / frames : 0;
-  state.counters["windows"] = static_cast<double>(f.windows.size());
+  DetectFrames(state, f, *f.tracked);
 }
 BENCHMARK(BM_DetectFrameTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
