@@ -19,11 +19,19 @@ function(corral_add_test module name)
   add_executable(${name}_test ${CMAKE_SOURCE_DIR}/tests/${module}/${name}_test.cc)
   target_link_libraries(${name}_test PRIVATE corral::${module} ${ARG_LIBS} GTest::gmock GTest::gtest_main)
   target_include_directories(${name}_test PRIVATE ${CMAKE_SOURCE_DIR}/tests)
-  set(properties LABELS "${module};${ARG_LABELS}")
+  gtest_discover_tests(${name}_test TEST_LIST ${name}_test_TESTS DISCOVERY_TIMEOUT 60)
+  # The properties go in a CTest include file of our own, read after the
+  # discovered tests: gtest_discover_tests' PROPERTIES flattens list values,
+  # which split "module;slow" and dropped the RESOURCE_LOCK after it.
+  set(labels ${module} ${ARG_LABELS})
+  set(properties "LABELS \"${labels}\"")
   if(ARG_LOCK)
-    list(APPEND properties RESOURCE_LOCK ${ARG_LOCK})
+    string(APPEND properties " RESOURCE_LOCK ${ARG_LOCK}")
   endif()
-  gtest_discover_tests(${name}_test
-    PROPERTIES ${properties}
-    DISCOVERY_TIMEOUT 60)
+  set(file "${CMAKE_CURRENT_BINARY_DIR}/${name}_test_properties.cmake")
+  file(WRITE "${file}"
+    "if(${name}_test_TESTS)\n"
+    "  set_tests_properties(\${${name}_test_TESTS} PROPERTIES ${properties})\n"
+    "endif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${file}")
 endfunction()

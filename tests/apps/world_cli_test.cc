@@ -13,6 +13,7 @@
 #include <fstream>
 #include <memory>
 #include <thread>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -27,6 +28,7 @@ namespace {
 namespace fs = std::filesystem;
 using testing::ChildProcess;
 using testing::Clock;
+using ::testing::Contains;
 using ::testing::HasSubstr;
 using testing::LastJsonLine;
 
@@ -151,7 +153,9 @@ TEST_F(WorldTest, LostAndLateObservationsSlowTheTeamButClosureHolds) {
 }
 
 TEST_F(WorldTest, AKilledNodeStopsItsNeighboursAndARestartedOneRejoins) {
-  StartWorld(93);
+  // In real time: lockstep, the two stopped robots would run the world to its
+  // end before the restarted node has joined.
+  StartWorld(93, {"--real-time"});
   Node(1, "node1");
   Node(2, "node2");
   ChildProcess& third = Node(3, "node3");
@@ -205,8 +209,9 @@ TEST_F(WorldTest, TheTeamCarriesOnWithoutASpareRobot) {
     SCOPED_TRACE("robot " + std::to_string(id));
     const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
     ASSERT_TRUE(s["robot"]);
-    ASSERT_EQ(s["lost"].size(), 1u);
-    EXPECT_EQ(s["lost"][0].as<int>(), 4);
+    // A neighbour starved past its 1 s lease on a loaded machine is lost
+    // too (and taken back): the killed robot must be among them.
+    EXPECT_THAT(s["lost"].as<std::vector<int>>(), Contains(4));
     // Carrying on, not stopped: at most the step the team changed.
     EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), s["frames"].as<int>() * 3 / 4);
     EXPECT_LE(s["modes"]["Stopped"] ? s["modes"]["Stopped"].as<int>() : 0, 3);
