@@ -568,7 +568,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   std::set<int> heard;
   std::vector<double> object_cm, object_deg, latency_ms;
   std::map<std::string, int> modes;
-  int frames_done = 0, object_frames = 0, caged = 0;
+  int frames_done = 0, object_frames = 0, caged = 0, blocked = 0;
   std::optional<Vec2> goal;
   NodeFrame f;
   std::string source_error;
@@ -603,8 +603,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       in.now = f.stamp;
       in.self.robot = {command.id, Pose2(), estimator.model().robots.at(command.id).footprint};
       in.self.stamp = f.stamp;
+      // A lost robot's body stays where it stopped (its neighbours still see
+      // it): no longer part of the cage, an obstacle in its way.
       for (const RobotEstimate& other : estimate.Others()) {
-        if (!lost.count(other.robot.id)) in.others.push_back(other);
+        (lost.count(other.robot.id) ? in.obstacles : in.others).push_back(other);
       }
       in.object = *estimate.object;
       in.goal = goal.value_or(in.object.position);
@@ -624,6 +626,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       images->Send(f.stamp, f.image);
     }
     ++modes[u ? ToString(u->mode) : "Stopped"];
+    blocked += u && u->blocked_by >= 0;
     caged += u && u->closure_achieved;
     if (!estimate.object || !estimate.object_fresh) continue;
     ++object_frames;
@@ -673,7 +676,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     j.Key("p95").Number(latency.p95).EndObject();
     j.Key("lost").BeginArray();
     for (int id : ever_lost) j.Int(id);
-    j.EndArray();
+    j.EndArray().Key("blocked").Int(blocked);
     if (command.fault_drop > 0) j.Key("injected_drops").Int(injected_drops);
     j.Key("modes").BeginObject();
     for (const auto& [mode, n] : modes) j.Key(mode).Int(n);
@@ -684,7 +687,9 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         << " published, " << filter.accepted() << " received (" << filter.dropped().BriefReport()
         << "), heard " << heard.size() << " neighbour(s), object in " << object_frames
         << " frames (median error " << cm.median << " cm, " << deg.median << " deg), closure in "
-        << caged << ", frame to command " << latency.median << " ms median"
+        << caged;
+    if (blocked) out << ", held before an obstacle in " << blocked;
+    out << ", frame to command " << latency.median << " ms median"
         << (g_stop ? ", stopped by a signal" : "") << "\n";
   }
   return source_error.empty() ? kExitOk : kExitFailure;

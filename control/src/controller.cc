@@ -64,6 +64,8 @@ bool ControllerOptions::IsValid(std::string* error) const {
   if (!(max_speed > 0.0)) return fail("max_speed must be positive");
   if (!(enclose_standoff >= 0.0)) return fail("enclose_standoff must not be negative");
   if (!(enclose_gain > 0.0)) return fail("enclose_gain must be positive");
+  if (!(obstacle_horizon >= 0.0)) return fail("obstacle_horizon must not be negative");
+  if (!(obstacle_clearance >= 0.0)) return fail("obstacle_clearance must not be negative");
   return closure.IsValid(error);
 }
 
@@ -83,6 +85,33 @@ RotationInterval OrientationInterval(const ObjectEstimate& object, Nanoseconds n
   const double dt = age + options.control_period;
   return RotationInterval::Around(object.theta,
                                   options.k_sigma * object.sigma_theta + dt * options.omega_max);
+}
+
+int ObstacleAhead(const std::vector<PlacedFootprint>& bodies, const Vec2& velocity,
+                  const std::vector<RobotEstimate>& obstacles, const ControllerOptions& options) {
+  const double length = velocity.norm() * options.obstacle_horizon;  // [m]
+  if (!(length > 0.0)) return -1;
+  const Vec2 along = velocity / velocity.norm();
+  // Distance is 1-Lipschitz in translation: samples `step` apart see the
+  // swept distance to within step / 2.
+  const double step = 0.5 * std::max(options.obstacle_clearance, 1e-3);
+  const int samples = static_cast<int>(std::ceil(length / step));
+  for (const RobotEstimate& obstacle : obstacles) {
+    const RoundedConvex there = obstacle.robot.footprint.At(obstacle.robot.pose);
+    // sqrt(trace) bounds the largest standard deviation of the position.
+    const double sigma =
+        std::sqrt(std::max(0.0, obstacle.covariance.topLeftCorner<2, 2>().trace()));
+    const double margin = options.obstacle_clearance + options.k_sigma * sigma;
+    for (const PlacedFootprint& body : bodies) {
+      const double now = Closest(body.footprint.At(body.pose), there).distance;
+      for (int k = 1; k <= samples; ++k) {
+        const Pose2 ahead(body.pose.t + std::min(length, k * step) * along, body.pose.theta);
+        const double d = Closest(body.footprint.At(ahead), there).distance;
+        if (d < margin && d < now) return obstacle.robot.id;
+      }
+    }
+  }
+  return -1;
 }
 
 ClosureController::ClosureController(ObjectModel object, ControllerOptions options)
@@ -172,6 +201,16 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
     case Mode::kGoToGoal:
       out.u = options_.k2 * out.u_T;  // eq. (6)
       break;
+  }
+  if (mode_ != Mode::kEnclose && !input.obstacles.empty()) {
+    // The whole cage moves with the object at about k2 u_T: every robot
+    // tests every body, so the team stops together.
+    std::vector<PlacedFootprint> bodies{
+        {object_.shape(), Pose2(input.object.position, input.object.theta)},
+        {input.self.robot.footprint, input.self.robot.pose}};
+    for (const RobotEstimate& o : input.others) bodies.push_back({o.robot.footprint, o.robot.pose});
+    out.blocked_by = ObstacleAhead(bodies, options_.k2 * out.u_T, input.obstacles, options_);
+    if (out.blocked_by >= 0) out.u = Vec2::Zero();
   }
   out.u = Saturate(out.u, options_.max_speed);
   return out;

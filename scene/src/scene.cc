@@ -408,10 +408,11 @@ class DocumentParser {
 
   void ParseController(const YAML::Node& node, Scenario* s) const {
     if (!node.IsMap()) Fail(node, "controller", "expected a mapping of k1, k2, delta1, ...");
-    const auto keys = Keys(node, "controller",
-                           {"k1", "k2", "delta1", "delta2", "k_sigma", "omega_max", "control_rate",
-                            "max_speed", "method", "goal_speed", "goal_slowdown",
-                            "enclose_standoff", "enclose_gain", "widen_with_age"});
+    const auto keys =
+        Keys(node, "controller",
+             {"k1", "k2", "delta1", "delta2", "k_sigma", "omega_max", "control_rate", "max_speed",
+              "method", "goal_speed", "goal_slowdown", "enclose_standoff", "enclose_gain",
+              "widen_with_age", "obstacle_horizon", "obstacle_clearance"});
     ControllerOptions& c = s->controller;
     for (const auto& [key, slot] :
          {std::pair{"k1", &c.k1}, std::pair{"k2", &c.k2}, std::pair{"delta1", &c.delta1},
@@ -420,6 +421,8 @@ class DocumentParser {
           std::pair{"goal_speed", &c.goal_speed}, std::pair{"goal_slowdown", &c.goal_slowdown},
           std::pair{"enclose_standoff", &c.enclose_standoff},
           std::pair{"enclose_gain", &c.enclose_gain},
+          std::pair{"obstacle_horizon", &c.obstacle_horizon},
+          std::pair{"obstacle_clearance", &c.obstacle_clearance},
           std::pair{"control_rate", &s->control_rate}}) {
       if (keys.count(key)) *slot = Number(node[key], std::string("controller.") + key);
     }

@@ -60,6 +60,20 @@ class WorldTest : public testing::CommandTest {
     EXPECT_TRUE(nodes_.back()->started());
     return *nodes_.back();
   }
+  // Whether the world's progress line (--progress) reached `seconds`
+  // simulated within `timeout`.
+  bool WorldReached(int seconds, std::chrono::seconds timeout) {
+    const std::string line = " " + std::to_string(seconds) + " of ";
+    const auto deadline = Clock::now() + timeout;
+    while (Clock::now() < deadline) {
+      std::ifstream in(root_ / "world.err");
+      if (std::string(std::istreambuf_iterator<char>(in), {}).find(line) != std::string::npos) {
+        return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    return false;
+  }
   // The world's summary once it exits by the deadline (and every node after it).
   YAML::Node WorldResult(std::chrono::seconds timeout) {
     const auto deadline = Clock::now() + timeout;
@@ -193,15 +207,7 @@ TEST_F(WorldTest, AKilledNodeStopsItsNeighboursAndARestartedOneRejoins) {
 TEST_F(WorldTest, TheTeamCarriesOnWithoutASpareRobot) {
   StartWorld(96, {"--progress"}, kData / "world_octagon6.yaml");
   for (int id = 1; id <= 6; ++id) Node(id, "node" + std::to_string(id));
-  // Two simulated seconds into the run (the world's progress line).
-  const auto deadline = Clock::now() + std::chrono::seconds(120);
-  std::string progress;
-  while (progress.find(" 2 of ") == std::string::npos && Clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    std::ifstream in(root_ / "world.err");
-    progress.assign(std::istreambuf_iterator<char>(in), {});
-  }
-  ASSERT_NE(progress.find(" 2 of "), std::string::npos) << "the world did not reach 2 s";
+  ASSERT_TRUE(WorldReached(2, std::chrono::seconds(120))) << "the world did not reach 2 s";
   nodes_[3]->Signal(SIGKILL);
   const YAML::Node w = WorldResult(std::chrono::seconds(240));
   ExpectCarriedToTheGoal(w);
@@ -216,6 +222,35 @@ TEST_F(WorldTest, TheTeamCarriesOnWithoutASpareRobot) {
     EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), s["frames"].as<int>() * 3 / 4);
     EXPECT_LE(s["modes"]["Stopped"] ? s["modes"]["Stopped"].as<int>() : 0, 3);
   }
+}
+
+// A lost robot in the object's path: robot 1 of the same team stands in
+// front of the octagon on its way to the goal (+x). The five left still
+// cage the object, and stop there rather than push it into the standing
+// body (before, they did: 313 steps of claimed but broken closure, and the
+// object escaped at 6.1 s simulated).
+TEST_F(WorldTest, TheTeamStopsBeforeALostRobotInItsPath) {
+  StartWorld(97, {"--progress", "--duration", "8"}, kData / "world_octagon6.yaml");
+  for (int id = 1; id <= 6; ++id) Node(id, "node" + std::to_string(id));
+  ASSERT_TRUE(WorldReached(2, std::chrono::seconds(120))) << "the world did not reach 2 s";
+  nodes_[0]->Signal(SIGKILL);
+  const YAML::Node w = WorldResult(std::chrono::seconds(240));
+  ASSERT_TRUE(w["success"]) << "no world summary";
+  EXPECT_FALSE(w["success"].as<bool>());  // held, short of the goal
+  EXPECT_FALSE(w["escaped"].as<bool>());
+  EXPECT_EQ(w["closure_lost_steps"].as<int>(), 0);
+  for (int id = 2; id <= 6; ++id) {
+    SCOPED_TRACE("robot " + std::to_string(id));
+    const YAML::Node s = LastJsonLine(root_ / ("node" + std::to_string(id) + ".out"));
+    ASSERT_TRUE(s["robot"]);
+    EXPECT_THAT(s["lost"].as<std::vector<int>>(), Contains(1));
+    // Held from soon after the loss to the end (6 s simulated, 60 frames).
+    EXPECT_GT(s["blocked"].as<int>(), 40);
+    std::cout << "robot " << id << ": held in " << s["blocked"] << " of " << s["frames"]
+              << " frames\n";
+  }
+  std::cout << "world: closure lost " << w["closure_lost_steps"] << " steps, min margin "
+            << w["min_margin"] << " m, escaped " << w["escaped"] << "\n";
 }
 
 // DDS Security end to end: the world with its own credentials and the nodes

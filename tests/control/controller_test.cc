@@ -1,6 +1,6 @@
 // Tests of the switched controller: Propositions 4 and 5 numerically over many
 // seeds (holonomic robots, noise-free), the mode switching of Figure 8, the
-// age-widened interval and the unicycle tracker.
+// age-widened interval, the stop before an obstacle and the unicycle tracker.
 #include "corral/control/controller.h"
 
 #include <gtest/gtest.h>
@@ -191,6 +191,78 @@ TEST(Controller, GoalVelocityHasAUniqueZeroAtTheGoal) {
   EXPECT_LT(GoalVelocity(Vec2(1.1, 2), goal, o).norm(), o.goal_speed);
 }
 
+// Circles, where the swept distance has a closed form: d(s) = |p + s a - q|
+// - r_b - r_o is convex in s, so the body approaches the obstacle on
+// (0, s*] with s* = (q - p).a, and is blocked iff s* > 0 and
+// d(min(s*, L)) < margin. Cases within the sampling's resolution of the
+// decision are left out.
+TEST(Controller, ObstacleAheadMatchesTheSweptDistanceOfCircles) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  ControllerOptions o;
+  const double step = 0.5 * o.obstacle_clearance;
+  int blocked = 0, clear = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const double rb = 0.05 + 0.3 * u(rng), ro = 0.05 + 0.1 * u(rng);
+    const Vec2 p(u(rng) - 0.5, u(rng) - 0.5), q(2 * u(rng) - 1, 2 * u(rng) - 1);
+    const double heading = 2 * std::numbers::pi * u(rng), speed = 0.05 + 0.25 * u(rng);
+    const Vec2 a(std::cos(heading), std::sin(heading));
+    const double sigma = u(rng) < 0.5 ? 0.0 : 0.05 * u(rng);
+    RobotEstimate obstacle{{7, Pose2(q, 0.0), Footprint::Circle(ro)}, Eigen::Matrix3d::Zero(), {}};
+    obstacle.covariance(0, 0) = obstacle.covariance(1, 1) = sigma * sigma;
+    const double margin = o.obstacle_clearance + o.k_sigma * std::sqrt(2.0) * sigma;
+    const double length = speed * o.obstacle_horizon;
+    const double s_star = (q - p).dot(a);
+    const double d_min = (p + std::clamp(s_star, 0.0, length) * a - q).norm() - rb - ro;
+    if (std::abs(d_min - margin) < step || (s_star > 0.0 && s_star < step)) continue;
+    const bool expected = s_star > 0.0 && d_min < margin;
+    const int got =
+        ObstacleAhead({{Footprint::Circle(rb), Pose2(p, heading)}}, speed * a, {obstacle}, o);
+    EXPECT_EQ(got, expected ? 7 : -1) << "trial " << trial << " s* " << s_star << " d " << d_min;
+    (expected ? blocked : clear) += 1;
+  }
+  EXPECT_GT(blocked, 200);
+  EXPECT_GT(clear, 200);
+}
+
+// The carrying team of ModesFollowFigure8 (GoToGoal toward +x): robot 1
+// leads at (0.95, 0); a lost robot's body (r 0.08) stands in its way.
+TEST(Controller, CarryingStopsBeforeAnObstacleAhead) {
+  const ObjectModel square(Footprint::Polygon(Box(0.5, 0.5)));
+  const ControllerOptions options;
+  std::vector<Robot> robots;
+  for (int i = 0; i < 4; ++i) {
+    const double a = std::numbers::pi / 2 * i;
+    robots.push_back({i + 1, Pose2(0.95 * std::cos(a), 0.95 * std::sin(a), 0), Footprint::Point()});
+  }
+  auto step = [&](int input, const Vec2& at, double sigma = 0.0) {
+    ClosureController c(square, options);
+    ControllerInput in = TruthInputs(robots, 0.0, Vec2(3, 0), Nanoseconds(0))[input];
+    RobotEstimate body{{9, Pose2(at, 0.0), Footprint::Circle(0.08)}, Eigen::Matrix3d::Zero(), {}};
+    body.covariance(0, 0) = body.covariance(1, 1) = sigma * sigma;
+    in.obstacles.push_back(body);
+    return c.Step(in);
+  };
+  // 0.17 m ahead of robot 1, which moves 0.2 m in the horizon: every robot
+  // of the team stops, not only the one in front.
+  for (int i = 0; i < 4; ++i) {
+    const ControllerOutput out = step(i, Vec2(1.2, 0.0));
+    EXPECT_EQ(out.mode, Mode::kGoToGoal) << i;
+    EXPECT_EQ(out.blocked_by, 9) << i;
+    EXPECT_EQ(out.u, Vec2::Zero()) << i;
+  }
+  // Behind the team, or beyond the horizon: carrying on.
+  for (const Vec2& at : {Vec2(-1.2, 0.0), Vec2(1.6, 0.0), Vec2(1.2, 0.5)}) {
+    const ControllerOutput out = step(0, at);
+    EXPECT_EQ(out.blocked_by, -1) << at.transpose();
+    EXPECT_TRUE(out.u.isApprox(options.k2 * out.u_T)) << at.transpose();
+  }
+  // 0.12 m short of the clearance after the horizon: blocked only when its
+  // position is uncertain (k_sigma sqrt(2) 0.05 = 0.14 m more margin).
+  EXPECT_EQ(step(0, Vec2(1.35, 0.0)).blocked_by, -1);
+  EXPECT_EQ(step(0, Vec2(1.35, 0.0), 0.05).blocked_by, 9);
+}
+
 TEST(Controller, OptionsValidate) {
   std::string error;
   ControllerOptions o;
@@ -198,6 +270,10 @@ TEST(Controller, OptionsValidate) {
   o.delta2 = o.delta1 + 0.01;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("delta2 < delta1"), std::string::npos);
+  o = ControllerOptions();
+  o.obstacle_horizon = -1.0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("obstacle_horizon"), std::string::npos);
 }
 
 TEST(Unicycle, TracksTheLookaheadPointVelocity) {

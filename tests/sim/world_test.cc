@@ -58,7 +58,7 @@ robots:
   - {id: 1, pose: [0.5, 0], footprint: point, model: unicycle, limits: {max_speed: 0.2, max_turn_rate: 1.5, max_accel: 0.5, lookahead: 0.05}}
   - {id: 2, pose: [-0.5, 0], footprint: point, limits: {max_speed: 0.25}}
 goal: [1, 1]
-controller: {k1: 0.2, k2: 0.8, delta1: -0.03, delta2: -0.1, k_sigma: 3, omega_max: 0.7, control_rate: 25, max_speed: 0.4, method: virtual, widen_with_age: false}
+controller: {k1: 0.2, k2: 0.8, delta1: -0.03, delta2: -0.1, k_sigma: 3, omega_max: 0.7, control_rate: 25, max_speed: 0.4, method: virtual, widen_with_age: false, obstacle_horizon: 1.5, obstacle_clearance: 0.05}
 duration: 12
 noise: {position_sigma: 0.01, theta_sigma: 0.03, latency: 0.1, orientation_rate: 2, range: 3}
 adversary: {speed: 0.07, spin: 0.2, max_accel: 1.5, avoid_radius: 0.4}
@@ -74,6 +74,8 @@ start_jitter: 0.02
   EXPECT_EQ(s.controller.k1, 0.2);
   EXPECT_EQ(s.controller.closure.method, PolygonMethod::kVirtualPoints);
   EXPECT_FALSE(s.controller.widen_with_age);
+  EXPECT_EQ(s.controller.obstacle_horizon, 1.5);
+  EXPECT_EQ(s.controller.obstacle_clearance, 0.05);
   EXPECT_DOUBLE_EQ(s.controller.control_period, 0.04);
   EXPECT_EQ(s.noise.latency, 0.1);
   EXPECT_EQ(s.noise.range, 3.0);
@@ -98,6 +100,8 @@ robots: [{id: 1, pose: [0.6, 0], footprint: point}, {id: 2, pose: [-0.6, 0], foo
       {"goal: [1, 0]\ncontroller: {delta1: -0.1, delta2: -0.05}\n", "controller",
        "delta2 < delta1"},
       {"goal: [1, 0]\ncontroller: {method: magic}\n", "controller.method", "exact or virtual"},
+      {"goal: [1, 0]\ncontroller: {obstacle_clearance: -0.1}\n", "controller",
+       "obstacle_clearance must not be negative"},
       {"goal: [1, 0]\ncontroller: {control_rate: 30}\n", "physics_rate", "whole multiple"},
       {"goal: [1, 0]\nnoise: {latency: -0.1}\n", "noise.latency", "must not be negative"},
       {"goal: [1, 0]\nnoise: {position_sigma: x}\n", "noise.position_sigma", "expected a number"},

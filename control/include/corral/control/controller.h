@@ -61,6 +61,12 @@ struct ControllerOptions {
   // DESIGN.md §1 extends it); false keeps dT = control_period, the fixed
   // interval that stale estimates defeat (a baseline for tests).
   bool widen_with_age = true;
+  // Obstacles (a lost robot's body where it stopped): while carrying, the team
+  // stops when the object or any robot, moved on along k2 u_T for this long
+  // [s], would come nearer an obstacle than obstacle_clearance [m] plus
+  // k_sigma sqrt(tr Sigma_xy) (Sigma_xy: the obstacle's position covariance).
+  double obstacle_horizon = 2.0;
+  double obstacle_clearance = 0.03;
   ClosureOptions closure;
 
   bool IsValid(std::string* error) const;
@@ -71,6 +77,8 @@ struct ControllerInput {
   Nanoseconds now{0};
   RobotEstimate self;
   std::vector<RobotEstimate> others;  // the robots it can see or hear of
+  // Bodies that no longer act: the team must not carry the object into them.
+  std::vector<RobotEstimate> obstacles;
   ObjectEstimate object;
   Vec2 goal = Vec2::Zero();  // the object's goal position [m]
 };
@@ -85,7 +93,9 @@ struct ControllerOutput {
   int a = 0;                      // eq. (4)'s coefficient for the right neighbour: -1, 0 or 1
   int b = 0;                      // ... for the left neighbour
   bool closure_achieved = false;  // own constraints and the ring, this step
-  Vec2 u_T = Vec2::Zero();        // eq. (3)
+  // Carrying toward an obstacle (ControllerOptions::obstacle_horizon): u = 0.
+  int blocked_by = -1;      // the obstacle's robot id
+  Vec2 u_T = Vec2::Zero();  // eq. (3)
 };
 
 // u_T = -grad phi (eq. 3) for phi with its unique minimum at the goal: the
@@ -97,6 +107,19 @@ Vec2 GoalVelocity(const Vec2& position, const Vec2& goal, const ControllerOption
 // dT = control_period when !options.widen_with_age).
 RotationInterval OrientationInterval(const ObjectEstimate& object, Nanoseconds now,
                                      const ControllerOptions& options);
+
+// A body kept clear of obstacles: its footprint where it stands.
+struct PlacedFootprint {
+  Footprint footprint;
+  Pose2 pose;
+};
+
+// The id of the first obstacle that one of `bodies`, moved on at `velocity`
+// [m/s] for options.obstacle_horizon, approaches nearer than
+// obstacle_clearance + k_sigma sqrt(tr Sigma_xy); -1 if none. A body moving
+// away from an obstacle it already touches is not blocked.
+int ObstacleAhead(const std::vector<PlacedFootprint>& bodies, const Vec2& velocity,
+                  const std::vector<RobotEstimate>& obstacles, const ControllerOptions& options);
 
 // One robot's controller. It knows the object's shape (Section 4); its only
 // state is its mode.
