@@ -70,6 +70,12 @@ std::string Table(std::map<int, RobotView>& robots, Clock::time_point now) {
                   r.Rate(now), r.OrientationAge(),
                   std::chrono::duration<double>(now - r.last).count(), r.Lost(now) ? "  LOST" : "");
     s += line;
+    if (r.status && r.status->blocked_by >= 0) {
+      // Ahead of the team, the body of a lost robot: it holds still, caged.
+      std::string held = "  HELD before robot ";
+      held += std::to_string(r.status->blocked_by);
+      s.insert(s.size() - 1, held);
+    }
   }
   return s;
 }
@@ -178,6 +184,7 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
       j.Key("obs_rate_hz").Number(r.Rate(now));
       j.Key("mode").String(r.status ? r.status->mode : "");
       j.Key("closure").Bool(r.status && r.status->closure_satisfied);
+      j.Key("blocked_by").Int(r.status ? r.status->blocked_by : -1);
       j.Key("lost").Bool(r.Lost(now)).EndObject();
       out << j.str() << "\n";
     }

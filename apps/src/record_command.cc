@@ -252,7 +252,8 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
   std::string obs_csv = "#timestamp [ns],observer,kind,target,point,u,v,bx,by,bz,range,quality\n";
   std::string est_csv =
       "#timestamp [ns],robot,entity,x,y,theta,var_x,var_y,var_theta,stamp [ns],fresh\n";
-  std::string status_csv = "#timestamp [ns],robot,mode,closure,active_constraint,margins\n";
+  std::string status_csv =
+      "#timestamp [ns],robot,mode,closure,active_constraint,margins,blocked_by\n";
   std::string cmd_csv = "#timestamp [ns],robot,vx,vy,omega\n";
   ObservationFilter::Options filter_options;
   filter_options.team = ids;
@@ -371,7 +372,8 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
           }
           status_csv += std::to_string(v->stamp.count()) + "," + std::to_string(v->robot) + "," +
                         v->mode + "," + (v->closure_satisfied ? "1" : "0") + "," +
-                        std::to_string(v->active_constraint) + "," + margins + "\n";
+                        std::to_string(v->active_constraint) + "," + margins + "," +
+                        std::to_string(v->blocked_by) + "\n";
         },
         256);
     commands->Take(

@@ -36,6 +36,7 @@ void StatusMessage::Assign(int robot, Nanoseconds stamp, uint32_t seq,
   sample_.header = Header(robot, stamp, seq);
   sample_.mode = output ? ModeOf(output->mode) : corral_MODE_STOPPED;
   sample_.active_constraint = -1;
+  sample_.blocked_by = -1;
   sample_.margins._buffer = margins_.data();
   sample_.margins._maximum = static_cast<uint32_t>(margins_.size());
   sample_.margins._release = false;
@@ -51,6 +52,7 @@ void StatusMessage::Assign(int robot, Nanoseconds stamp, uint32_t seq,
   sample_.margins._length = n;
   sample_.active_constraint = output->closure.active().constraint;
   sample_.closure_satisfied = output->closure_achieved;
+  sample_.blocked_by = output->blocked_by;
 }
 
 corral_VelocityCommand MakeCommand(int robot, Nanoseconds stamp, uint32_t seq,
@@ -117,6 +119,11 @@ std::optional<StatusView> ReadStatus(const corral_RobotStatus& status, const std
   }
   v.active_constraint = status.active_constraint;
   v.closure_satisfied = status.closure_satisfied;
+  if (status.blocked_by != -1 &&
+      (status.blocked_by < 0 || !known(static_cast<uint32_t>(status.blocked_by)))) {
+    return fail("blocked_by: robot " + std::to_string(status.blocked_by) + " not in the team");
+  }
+  v.blocked_by = status.blocked_by;
   return v;
 }
 

@@ -39,6 +39,14 @@ TEST(Status, AControllerOutputReadsBack) {
   EXPECT_EQ(v->margins[1], (std::pair<int, double>{2, -0.01}));
   EXPECT_EQ(v->active_constraint, 5);
   EXPECT_TRUE(v->closure_satisfied);
+  EXPECT_EQ(v->blocked_by, -1);
+  ControllerOutput held = u;
+  held.blocked_by = 3;
+  held.u = Vec2::Zero();
+  m.Assign(1, Nanoseconds(124), 8, &held);
+  const std::optional<StatusView> h = ReadStatus(m.sample(), {1, 2, 3}, &error);
+  ASSERT_TRUE(h) << error;
+  EXPECT_EQ(h->blocked_by, 3);
 
   const corral_VelocityCommand c = MakeCommand(1, Nanoseconds(123), 7, &u);
   EXPECT_EQ(c.robot_id, 1u);
@@ -83,6 +91,7 @@ TEST(Status, WithoutAnOutputTheRobotIsStopped) {
   EXPECT_FALSE(v->controller_mode);
   EXPECT_TRUE(v->margins.empty());
   EXPECT_FALSE(v->closure_satisfied);
+  EXPECT_EQ(v->blocked_by, -1);
 }
 
 TEST(Status, MalformedStatusesAreRefusedWithTheField) {
@@ -110,6 +119,11 @@ TEST(Status, MalformedStatusesAreRefusedWithTheField) {
   s = m.sample();
   s.margins._buffer = bad;
   refused(s, {1, 2, 3}, "not finite");
+  for (int32_t obstacle : {4, -2}) {
+    s = m.sample();
+    s.blocked_by = obstacle;
+    refused(s, {1, 2, 3}, "blocked_by: robot " + std::to_string(obstacle));
+  }
 }
 
 }  // namespace

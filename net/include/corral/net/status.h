@@ -45,12 +45,13 @@ struct StatusView {
   std::vector<std::pair<int, double>> margins;  // (neighbour id, margin [m])
   int active_constraint = -1;
   bool closure_satisfied = false;
+  int blocked_by = -1;  // the obstacle it holds still before (ControllerOutput::blocked_by)
 };
 
 // Nothing, with the field and reason in *error, for a status whose key and
 // header disagree, whose robot or neighbour is not in `team` (empty: any
-// id), whose mode is
-// unknown or whose margin is not finite.
+// id), whose mode is unknown, whose margin is not finite or whose obstacle
+// is not in `team`.
 std::optional<StatusView> ReadStatus(const corral_RobotStatus& status, const std::vector<int>& team,
                                      std::string* error);
 
