@@ -1,7 +1,8 @@
 # corral_datasets: the recorded-dataset format of DESIGN.md §5 (read, write,
-# check). OpenCV's core is public (frames are cv::Mat); yaml-cpp is private.
+# check) and its frames decoded ahead on a thread (frame_reader.h). OpenCV's core is public (frames are cv::Mat); yaml-cpp is private.
 add_library(corral_datasets
   src/dataset.cc
+  src/frame_reader.cc
   src/writer.cc)
 add_library(corral::datasets ALIAS corral_datasets)
 target_include_directories(corral_datasets PUBLIC

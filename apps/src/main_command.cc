@@ -231,6 +231,12 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   replay_app->add_flag("!--no-tracking", replay.tracking,
                        "Search every frame whole for tags, not only around the last frame's "
                        "(same tags and corners, slower)");
+  replay_app
+      ->add_option("--prefetch", replay.prefetch,
+                   "Decode this many frames ahead on a second thread [frames]; 0: decode on the "
+                   "replay's own thread (one core)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   replay_app->add_flag("--progress", replay.progress,
                        "Progress on stderr even when it is not a terminal");
 

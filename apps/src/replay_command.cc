@@ -89,6 +89,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   options.eyes.tags.library.refine_edges =
       command.tag_decimate > 1;  // edges back to full resolution
   options.eyes.tags.tracking.enabled = command.tracking;
+  options.frames.prefetch = command.prefetch;
   options.keep_steps = command.plot || command.video;
   const bool bar = command.progress || ::isatty(STDERR_FILENO);
   const auto progress = [&](size_t done, size_t total) {

@@ -8,9 +8,10 @@
 #include <deque>
 #include <map>
 #include <numbers>
-#include <opencv2/imgcodecs.hpp>
 
+#include "corral/control/check.h"
 #include "corral/control/oracle.h"
+#include "corral/datasets/frame_reader.h"
 #include "corral/perception/camchain.h"
 #include "corral/sim/world.h"
 
@@ -107,7 +108,7 @@ bool ReplayOptions::IsValid(std::string* error) const {
     *error = "contact_tolerance: must be >= 0 [m]";
     return false;
   }
-  return estimator.IsValid(error) && controller.IsValid(error);
+  return frames.IsValid(error) && estimator.IsValid(error) && controller.IsValid(error);
 }
 
 std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
@@ -160,6 +161,8 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
 
   std::vector<CameraFrame> frames;
   for (Dataset::Stream s = dataset.MergedFrames(); auto f = s.Next();) frames.push_back(*f);
+  // Decoded ahead (options.frames.prefetch) in the order they are processed.
+  FrameReader reader(frames, options.frames);
   const Nanoseconds share_delay = FromSeconds(options.share_delay);
   // What each scored robot has been sent and not yet received.
   std::map<int, std::deque<FrameDetections>> in_flight;
@@ -178,11 +181,13 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     for (size_t k = begin; k < end; ++k) {
       const CameraFrame& f = frames[k];
       const Clock::time_point t0 = Clock::now();
-      cv::Mat image = cv::imread(f.image.string(), cv::IMREAD_COLOR);
-      if (image.empty()) {
-        *error = f.image.string() + ": cannot be read as an image";
+      std::optional<DecodedFrame> decoded = reader.Next();
+      CORRAL_CHECK(decoded && decoded->frame.image == f.image, "the reader's frames are in order");
+      if (!decoded->error.empty()) {
+        *error = decoded->error;
         return std::nullopt;
       }
+      cv::Mat image = std::move(decoded->image);
       FrameDetections d;
       if (!eyes.at(f.robot).See(image, f.stamp, &d, error)) {
         *error = f.image.string() + ": " + *error;

@@ -125,6 +125,7 @@ struct ReplayCommand {
   double share_delay = 0.0;                    // neighbours' detections arrive late [s]
   int tag_decimate = 1;   // the AprilTag library's quad_decimate: 2 is ~2.5x faster, loses far tags
   bool tracking = true;   // tag tracking (TagDetector::Options::tracking); false: every frame whole
+  int prefetch = 4;       // frames decoded ahead on a second thread; 0: on the replay's own
   bool progress = false;  // a progress bar on stderr even when it is not a terminal
 };
 

@@ -13,6 +13,7 @@
 
 #include "corral/control/controller.h"
 #include "corral/datasets/dataset.h"
+#include "corral/datasets/frame_reader.h"
 #include "corral/estimation/estimator.h"
 #include "corral/pipeline/eyes.h"
 #include "corral/scene/team.h"
@@ -33,6 +34,9 @@ struct ReplayOptions {
   // poses touch (as corral simulate's) [m].
   double contact_tolerance = 0.01;
   bool keep_steps = false;  // ReplayReport::steps, for pictures
+  // The frames' PNGs decoded this many ahead on a second thread (the same
+  // images); prefetch 0 decodes each on the replay's own thread.
+  FrameReader::Options frames;
 
   bool IsValid(std::string* error) const;
 };

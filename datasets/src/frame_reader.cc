@@ -1,0 +1,86 @@
+// Frames decoded in order, inline or by a bounded read-ahead thread.
+#include "corral/datasets/frame_reader.h"
+
+#include <algorithm>
+#include <utility>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "corral/control/check.h"
+
+namespace corral {
+
+DecodedFrame DecodeFrame(const CameraFrame& frame) {
+  DecodedFrame d;
+  d.frame = frame;
+  d.image = cv::imread(frame.image.string(), cv::IMREAD_COLOR);
+  if (d.image.empty()) d.error = frame.image.string() + ": cannot be read as an image";
+  return d;
+}
+
+bool FrameReader::Options::IsValid(std::string* error) const {
+  if (prefetch < 0) {
+    *error = "prefetch: must be >= 0 [frames]";
+    return false;
+  }
+  return true;
+}
+
+FrameReader::FrameReader(std::vector<CameraFrame> frames, const Options& options)
+    : frames_(std::move(frames)), prefetch_(static_cast<size_t>(std::max(options.prefetch, 0))) {
+  std::string error;
+  CORRAL_CHECK(options.IsValid(&error), error.c_str());
+  if (prefetch_ > 0) thread_ = std::jthread([this](std::stop_token stop) { Run(stop); });
+}
+
+FrameReader::~FrameReader() {
+  if (thread_.joinable()) {
+    thread_.request_stop();
+    changed_.notify_all();
+    thread_.join();
+  }
+}
+
+void FrameReader::Run(std::stop_token stop) {
+  for (const CameraFrame& frame : frames_) {
+    {
+      std::unique_lock lock(mutex_);
+      if (!changed_.wait(lock, stop, [&] { return ready_.size() < prefetch_; })) return;
+    }
+    DecodedFrame d = DecodeFrame(frame);
+    const bool failed = !d.error.empty();
+    {
+      std::lock_guard lock(mutex_);
+      ready_.push_back(std::move(d));
+      if (failed) producer_done_ = true;
+    }
+    changed_.notify_all();
+    if (failed) return;
+  }
+  {
+    std::lock_guard lock(mutex_);
+    producer_done_ = true;
+  }
+  changed_.notify_all();
+}
+
+std::optional<DecodedFrame> FrameReader::Next() {
+  if (failed_ || next_ >= frames_.size()) return std::nullopt;
+  DecodedFrame d;
+  if (prefetch_ == 0) {
+    d = DecodeFrame(frames_[next_]);
+  } else {
+    std::unique_lock lock(mutex_);
+    changed_.wait(lock, [&] { return !ready_.empty() || producer_done_; });
+    if (ready_.empty()) return std::nullopt;
+    d = std::move(ready_.front());
+    ready_.pop_front();
+    lock.unlock();
+    changed_.notify_all();
+  }
+  ++next_;
+  failed_ = !d.error.empty();
+  return d;
+}
+
+}  // namespace corral

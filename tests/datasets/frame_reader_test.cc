@@ -1,0 +1,124 @@
+// Tests of the frame reader: with any read-ahead the frames come in order
+// and decode to the same pixels as cv::imread, a broken or truncated PNG
+// mid-dataset gives the error naming its file and ends the frames there, and
+// a reader left before its end stops its thread.
+#include "corral/datasets/frame_reader.h"
+
+#include <unistd.h>
+
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+constexpr int kFrames = 12;
+
+class FrameReaderTest : public ::testing::TestWithParam<int> {
+ protected:
+  void SetUp() override {
+    root_ =
+        fs::temp_directory_path() /
+        ("corral-frame-reader-" + std::to_string(::getpid()) + "-" + std::to_string(GetParam()) +
+         "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+    // Two robots interleaved, every image different (random pixels, seeded
+    // by the frame's index).
+    for (int k = 0; k < kFrames; ++k) {
+      cv::Mat m(48, 64, CV_8UC3);
+      cv::RNG(k).fill(m, cv::RNG::UNIFORM, 0, 256);
+      CameraFrame f{1 + k % 2, Nanoseconds(100'000'000LL * (k / 2)),
+                    root_ / (std::to_string(k) + ".png")};
+      ASSERT_TRUE(cv::imwrite(f.image.string(), m));
+      frames_.push_back(f);
+    }
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  FrameReader::Options Options() const {
+    FrameReader::Options o;
+    o.prefetch = GetParam();
+    return o;
+  }
+
+  fs::path root_;
+  std::vector<CameraFrame> frames_;
+};
+
+TEST_P(FrameReaderTest, FramesComeInOrderWithImreadsPixels) {
+  FrameReader reader(frames_, Options());
+  EXPECT_EQ(reader.size(), frames_.size());
+  for (const CameraFrame& expected : frames_) {
+    std::optional<DecodedFrame> d = reader.Next();
+    ASSERT_TRUE(d);
+    EXPECT_EQ(d->frame.image, expected.image);
+    EXPECT_EQ(d->frame.robot, expected.robot);
+    EXPECT_EQ(d->frame.stamp, expected.stamp);
+    EXPECT_TRUE(d->error.empty()) << d->error;
+    const cv::Mat truth = cv::imread(expected.image.string(), cv::IMREAD_COLOR);
+    ASSERT_EQ(d->image.type(), CV_8UC3);
+    ASSERT_EQ(d->image.size(), truth.size());
+    EXPECT_EQ(cv::norm(d->image, truth, cv::NORM_INF), 0.0) << expected.image;
+  }
+  EXPECT_FALSE(reader.Next());
+  EXPECT_FALSE(reader.Next());
+}
+
+TEST_P(FrameReaderTest, ABrokenFrameEndsTheFramesNamingItsFile) {
+  // Frame 5 is not a PNG at all; frame 8, later, is a PNG cut in half.
+  std::ofstream(frames_[5].image, std::ios::binary | std::ios::trunc) << "broken";
+  const uintmax_t size = fs::file_size(frames_[8].image);
+  fs::resize_file(frames_[8].image, size / 2);
+  for (int broken : {5, 8}) {
+    SCOPED_TRACE("frame " + std::to_string(broken));
+    std::vector<CameraFrame> frames = frames_;
+    if (broken == 8) frames.erase(frames.begin() + 5);  // only the truncated one
+    const int at = broken == 8 ? 7 : 5;
+    FrameReader reader(frames, Options());
+    for (int k = 0; k < at; ++k) {
+      std::optional<DecodedFrame> d = reader.Next();
+      ASSERT_TRUE(d);
+      EXPECT_TRUE(d->error.empty()) << d->error;
+      EXPECT_FALSE(d->image.empty());
+    }
+    std::optional<DecodedFrame> bad = reader.Next();
+    ASSERT_TRUE(bad);
+    EXPECT_TRUE(bad->image.empty());
+    EXPECT_EQ(bad->error, frames_[broken].image.string() + ": cannot be read as an image");
+    EXPECT_EQ(bad->error, DecodeFrame(frames_[broken]).error);
+    EXPECT_FALSE(reader.Next());
+  }
+}
+
+TEST_P(FrameReaderTest, AReaderLeftEarlyStops) {
+  for (int taken = 0; taken < 3; ++taken) {
+    FrameReader reader(frames_, Options());
+    for (int k = 0; k < taken; ++k) ASSERT_TRUE(reader.Next());
+  }  // each destructor returns: its thread was waiting for room, or decoding
+  SUCCEED();
+}
+
+TEST(FrameReader, NoFramesAndBadOptions) {
+  FrameReader::Options o;
+  FrameReader empty({}, o);
+  EXPECT_FALSE(empty.Next());
+  std::string error;
+  o.prefetch = -1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("prefetch"));
+  EXPECT_DEATH(FrameReader({}, o), "prefetch");
+}
+
+// 0: decoded inline; 1: the tightest queue; 4: the default; 100: more room
+// than frames.
+INSTANTIATE_TEST_SUITE_P(Prefetch, FrameReaderTest, ::testing::Values(0, 1, 4, 100));
+
+}  // namespace
+}  // namespace corral
