@@ -36,6 +36,8 @@ std::string ScoreJson(const ReplayScore& s, const ReplayReport* summary_of) {
     j.Key("robots").Int(static_cast<long long>(summary_of->robots.size()));
     j.Key("duration_s").Number(summary_of->duration_s);
     j.Key("realtime_factor").Number(summary_of->realtime_factor);
+    j.Key("cpu_realtime_factor").Number(summary_of->cpu_realtime_factor);
+    j.Key("decode_cpu_s").Number(summary_of->decode_cpu_s);
     j.EndObject();
   }
   j.EndObject();

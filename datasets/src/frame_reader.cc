@@ -1,6 +1,8 @@
 // Frames decoded in order, inline or by a bounded read-ahead thread.
 #include "corral/datasets/frame_reader.h"
 
+#include <time.h>
+
 #include <algorithm>
 #include <utility>
 
@@ -9,6 +11,12 @@
 #include "corral/control/check.h"
 
 namespace corral {
+
+double ThreadCpuSeconds() {
+  timespec t{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 DecodedFrame DecodeFrame(const CameraFrame& frame) {
   DecodedFrame d;
@@ -53,6 +61,7 @@ void FrameReader::Run(std::stop_token stop) {
       std::lock_guard lock(mutex_);
       ready_.push_back(std::move(d));
       if (failed) producer_done_ = true;
+      thread_cpu_s_ = ThreadCpuSeconds();
     }
     changed_.notify_all();
     if (failed) return;
@@ -62,6 +71,11 @@ void FrameReader::Run(std::stop_token stop) {
     producer_done_ = true;
   }
   changed_.notify_all();
+}
+
+double FrameReader::thread_cpu_seconds() const {
+  std::lock_guard lock(mutex_);
+  return thread_cpu_s_;
 }
 
 std::optional<DecodedFrame> FrameReader::Next() {

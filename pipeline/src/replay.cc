@@ -161,8 +161,6 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
 
   std::vector<CameraFrame> frames;
   for (Dataset::Stream s = dataset.MergedFrames(); auto f = s.Next();) frames.push_back(*f);
-  // Decoded ahead (options.frames.prefetch) in the order they are processed.
-  FrameReader reader(frames, options.frames);
   const Nanoseconds share_delay = FromSeconds(options.share_delay);
   // What each scored robot has been sent and not yet received.
   std::map<int, std::deque<FrameDetections>> in_flight;
@@ -170,6 +168,10 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
   std::map<int, std::optional<Vec2>> goals;
   ReplayReport report;
   const Clock::time_point start = Clock::now();
+  const double cpu_start = ThreadCpuSeconds();
+  // Decoded ahead (options.frames.prefetch) in the order they are processed;
+  // started with the clock.
+  FrameReader reader(frames, options.frames);
   size_t done = 0;
   for (size_t begin = 0; begin < frames.size();) {
     // One instant: every frame of this stamp is seen before anyone solves.
@@ -297,6 +299,8 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     begin = end;
   }
   const double wall = Elapsed(start);
+  report.cpu_s = ThreadCpuSeconds() - cpu_start;
+  report.decode_cpu_s = reader.thread_cpu_seconds();
   Samples all;
   for (int id : scored) {
     report.robots.push_back(samples[id].Score(id));
@@ -312,6 +316,7 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
                             : 0.0;
   report.duration_s = summary.duration_s + period;
   report.realtime_factor = wall > 0 ? report.duration_s / wall : NAN;
+  report.cpu_realtime_factor = report.cpu_s > 0 ? report.duration_s / report.cpu_s : NAN;
   return report;
 }
 

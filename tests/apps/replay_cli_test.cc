@@ -53,6 +53,9 @@ TEST_F(ReplayCli, TheSampleMeetsItsTargetsAndDrawsItsPictures) {
   EXPECT_EQ(summary["frames"].as<int>(), 300);
   EXPECT_EQ(summary["robots"].as<int>(), 3);
   EXPECT_NEAR(summary["duration_s"].as<double>(), 10.0, 1e-9);
+  EXPECT_GT(summary["realtime_factor"].as<double>(), 0.0);
+  EXPECT_GT(summary["cpu_realtime_factor"].as<double>(), 0.0);
+  EXPECT_GT(summary["decode_cpu_s"].as<double>(), 0.0);  // the prefetch thread's, by default
   EXPECT_TRUE(fs::file_size(plot) > 10000);
 }
 
@@ -78,6 +81,19 @@ TEST_F(ReplayCli, OneRobotAndBadDatasets) {
   std::ofstream(copy / "robot2/mav0/cam0/data/3000000000.png", std::ios::trunc) << "broken";
   EXPECT_EQ(Run({"replay", copy.string(), "--robot", "1"}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("3000000000.png: cannot be read as an image"));
+  // The same without the prefetch thread; and a PNG cut short, the same.
+  EXPECT_EQ(Run({"replay", copy.string(), "--robot", "1", "--prefetch", "0"}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("3000000000.png: cannot be read as an image"));
+  fs::copy_file(kSample / "robot2/mav0/cam0/data/3000000000.png",
+                copy / "robot2/mav0/cam0/data/3000000000.png",
+                fs::copy_options::overwrite_existing);
+  fs::resize_file(copy / "robot2/mav0/cam0/data/3000000000.png",
+                  fs::file_size(kSample / "robot2/mav0/cam0/data/3000000000.png") / 2);
+  for (const char* prefetch : {"0", "4"}) {
+    EXPECT_EQ(Run({"replay", copy.string(), "--robot", "1", "--prefetch", prefetch}), kExitRefused);
+    EXPECT_THAT(err_.str(), HasSubstr("3000000000.png: cannot be read as an image"));
+  }
+  EXPECT_NE(Run({"replay", copy.string(), "--prefetch", "-1"}), kExitOk);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <opencv2/core.hpp>
 
 #include "corral/pipeline/eyes.h"
 #include "corral/pipeline/replay.h"
@@ -90,6 +91,75 @@ TEST(Pipeline, LateSharingStillScoresEveryFrame) {
   options.share_delay = -1;
   EXPECT_FALSE(Replay(*dataset, SampleTeam(), options, nullptr, &error));
   EXPECT_NE(error.find("share_delay"), std::string::npos);
+}
+
+// Decoding the frames ahead on a second thread changes where the decoding
+// runs, nothing else: every image and detection the same to the last bit,
+// every count and verdict the same. The estimates agree to 1e-9, not to the
+// last bit: two replays in one process with the same options already differ
+// there (the estimator's floating-point sums are not reproducible run to
+// run).
+TEST(Pipeline, PrefetchChangesOnlyWhereTheDecodingRuns) {
+  std::vector<DatasetProblem> problems;
+  const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
+  ASSERT_TRUE(dataset);
+  constexpr double kTolerance = 1e-9;  // [cm], [deg], [m], [rad], NEES
+  std::optional<ReplayReport> reports[2];
+  for (int k = 0; k < 2; ++k) {
+    ReplayOptions options;
+    options.keep_steps = true;
+    options.frames.prefetch = k == 0 ? 0 : 2;
+    std::string error;
+    reports[k] = Replay(*dataset, SampleTeam(), options, nullptr, &error);
+    ASSERT_TRUE(reports[k]) << error;
+  }
+  const ReplayReport &inline_decoded = *reports[0], &prefetched = *reports[1];
+  EXPECT_EQ(inline_decoded.decode_cpu_s, 0.0);
+  EXPECT_GT(prefetched.decode_cpu_s, 0.0);
+  EXPECT_GT(inline_decoded.cpu_realtime_factor, 0.0);
+  EXPECT_GT(prefetched.cpu_realtime_factor, 0.0);
+  ASSERT_EQ(inline_decoded.robots.size(), prefetched.robots.size());
+  std::vector<ReplayScore> a = inline_decoded.robots, b = prefetched.robots;
+  a.push_back(inline_decoded.summary);
+  b.push_back(prefetched.summary);
+  for (size_t i = 0; i < a.size(); ++i) {
+    SCOPED_TRACE("robot " + std::to_string(a[i].robot));
+    EXPECT_EQ(a[i].robot, b[i].robot);
+    EXPECT_EQ(a[i].frames, b[i].frames);
+    for (auto p :
+         {&ReplayScore::position_err_cm, &ReplayScore::orientation_err_deg,
+          &ReplayScore::object_position_err_cm, &ReplayScore::object_orientation_err_deg}) {
+      EXPECT_NEAR((a[i].*p).median, (b[i].*p).median, kTolerance);
+      EXPECT_NEAR((a[i].*p).p95, (b[i].*p).p95, kTolerance);
+      EXPECT_EQ((a[i].*p).count, (b[i].*p).count);
+    }
+    EXPECT_EQ(a[i].object_frames, b[i].object_frames);
+    EXPECT_EQ(a[i].bound_coverage, b[i].bound_coverage);
+    EXPECT_NEAR(a[i].object_nees, b[i].object_nees, kTolerance);
+    EXPECT_EQ(a[i].closure_agreement, b[i].closure_agreement);
+    EXPECT_EQ(a[i].false_caged, b[i].false_caged);
+    EXPECT_EQ(a[i].caged_frames, b[i].caged_frames);
+  }
+  ASSERT_EQ(inline_decoded.steps.size(), prefetched.steps.size());
+  for (size_t i = 0; i < inline_decoded.steps.size(); ++i) {
+    const ReplayStep &x = inline_decoded.steps[i], &y = prefetched.steps[i];
+    ASSERT_EQ(x.robot, y.robot);
+    ASSERT_EQ(x.stamp, y.stamp);
+    ASSERT_EQ(cv::norm(x.image, y.image, cv::NORM_INF), 0.0);
+    ASSERT_EQ(x.detections.detections.size(), y.detections.detections.size());
+    for (size_t d = 0; d < x.detections.detections.size(); ++d) {
+      ASSERT_EQ(x.detections.detections[d].bearings, y.detections.detections[d].bearings);
+    }
+    ASSERT_EQ(x.estimate.object.has_value(), y.estimate.object.has_value());
+    if (x.estimate.object) {
+      ASSERT_LT((x.estimate.object->position - y.estimate.object->position).norm(), kTolerance);
+      ASSERT_NEAR(x.estimate.object->theta, y.estimate.object->theta, kTolerance);
+    }
+    ASSERT_EQ(x.control.has_value(), y.control.has_value());
+    if (x.control) {
+      ASSERT_EQ(x.control->closure_achieved, y.control->closure_achieved);
+    }
+  }
 }
 
 // Without the near ring of tag views only robot 1 sees a tag on the sample

@@ -19,6 +19,9 @@
 namespace corral {
 
 // One frame with its image, or why the image could not be had.
+// The calling thread's CPU time [s] (CLOCK_THREAD_CPUTIME_ID).
+double ThreadCpuSeconds();
+
 struct DecodedFrame {
   CameraFrame frame;
   cv::Mat image;      // 8-bit BGR (cv::IMREAD_COLOR); empty when error is set
@@ -52,6 +55,8 @@ class FrameReader {
   std::optional<DecodedFrame> Next();
 
   size_t size() const { return frames_.size(); }
+  // CPU time the read-ahead thread has spent so far [s]; 0 without one.
+  double thread_cpu_seconds() const;
 
  private:
   void Run(std::stop_token stop);
@@ -61,10 +66,11 @@ class FrameReader {
   size_t next_ = 0;  // the caller's next frame (sequential) or count taken (prefetch)
   bool failed_ = false;
 
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   std::condition_variable_any changed_;
   std::deque<DecodedFrame> ready_;  // decoded, not yet taken; at most prefetch_
   bool producer_done_ = false;      // every frame decoded, or one failed
+  double thread_cpu_s_ = 0;         // of the read-ahead thread [s]
   std::jthread thread_;             // last: started after the members it uses
 };
 

@@ -89,8 +89,15 @@ struct ReplayScore {
 struct ReplayReport {
   std::vector<ReplayScore> robots;
   ReplayScore summary;
-  double duration_s = 0;          // of the dataset
-  double realtime_factor = 0;     // duration / wall time of the whole replay
+  double duration_s = 0;       // of the dataset
+  double realtime_factor = 0;  // duration / wall time of the whole replay
+  // CPU time of the replay's own thread (all processing, and the decoding
+  // without prefetch) [s], and duration over it: the factor on one core of
+  // its own, whatever else the machine runs. decode_cpu_s: the prefetch
+  // thread's CPU time [s] (0 without it).
+  double cpu_s = 0;
+  double cpu_realtime_factor = 0;
+  double decode_cpu_s = 0;
   std::vector<ReplayStep> steps;  // with keep_steps, in stamp order
 };
 
