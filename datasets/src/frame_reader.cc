@@ -21,7 +21,11 @@ double ThreadCpuSeconds() {
 DecodedFrame DecodeFrame(const CameraFrame& frame) {
   DecodedFrame d;
   d.frame = frame;
-  d.image = cv::imread(frame.image.string(), cv::IMREAD_COLOR);
+  try {
+    d.image = cv::imread(frame.image.string(), cv::IMREAD_COLOR);
+  } catch (const cv::Exception&) {
+    d.image.release();  // a decoder that throws: unreadable, as one that returns nothing
+  }
   if (d.image.empty()) d.error = frame.image.string() + ": cannot be read as an image";
   return d;
 }
