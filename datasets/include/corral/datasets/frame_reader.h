@@ -18,10 +18,10 @@
 
 namespace corral {
 
-// One frame with its image, or why the image could not be had.
 // The calling thread's CPU time [s] (CLOCK_THREAD_CPUTIME_ID).
 double ThreadCpuSeconds();
 
+// One frame with its image, or why the image could not be had.
 struct DecodedFrame {
   CameraFrame frame;
   cv::Mat image;      // 8-bit BGR (cv::IMREAD_COLOR); empty when error is set
