@@ -36,6 +36,8 @@ std::string ScoreJson(const ReplayScore& s, const ReplayReport* summary_of) {
     j.Key("robots").Int(static_cast<long long>(summary_of->robots.size()));
     j.Key("duration_s").Number(summary_of->duration_s);
     j.Key("realtime_factor").Number(summary_of->realtime_factor);
+    j.Key("cpu_realtime_factor").Number(summary_of->cpu_realtime_factor);
+    j.Key("decode_cpu_s").Number(summary_of->decode_cpu_s);
     j.EndObject();
   }
   j.EndObject();
@@ -89,6 +91,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   options.eyes.tags.library.refine_edges =
       command.tag_decimate > 1;  // edges back to full resolution
   options.eyes.tags.tracking.enabled = command.tracking;
+  options.frames.prefetch = command.prefetch;
   options.keep_steps = command.plot || command.video;
   const bool bar = command.progress || ::isatty(STDERR_FILENO);
   const auto progress = [&](size_t done, size_t total) {

@@ -8,9 +8,10 @@
 #include <deque>
 #include <map>
 #include <numbers>
-#include <opencv2/imgcodecs.hpp>
 
+#include "corral/control/check.h"
 #include "corral/control/oracle.h"
+#include "corral/datasets/frame_reader.h"
 #include "corral/perception/camchain.h"
 #include "corral/sim/world.h"
 
@@ -107,7 +108,7 @@ bool ReplayOptions::IsValid(std::string* error) const {
     *error = "contact_tolerance: must be >= 0 [m]";
     return false;
   }
-  return estimator.IsValid(error) && controller.IsValid(error);
+  return frames.IsValid(error) && estimator.IsValid(error) && controller.IsValid(error);
 }
 
 std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
@@ -167,6 +168,10 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
   std::map<int, std::optional<Vec2>> goals;
   ReplayReport report;
   const Clock::time_point start = Clock::now();
+  const double cpu_start = ThreadCpuSeconds();
+  // Decoded ahead (options.frames.prefetch) in the order they are processed;
+  // started with the clock.
+  FrameReader reader(frames, options.frames);
   size_t done = 0;
   for (size_t begin = 0; begin < frames.size();) {
     // One instant: every frame of this stamp is seen before anyone solves.
@@ -178,11 +183,13 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     for (size_t k = begin; k < end; ++k) {
       const CameraFrame& f = frames[k];
       const Clock::time_point t0 = Clock::now();
-      cv::Mat image = cv::imread(f.image.string(), cv::IMREAD_COLOR);
-      if (image.empty()) {
-        *error = f.image.string() + ": cannot be read as an image";
+      std::optional<DecodedFrame> decoded = reader.Next();
+      CORRAL_CHECK(decoded && decoded->frame.image == f.image, "the reader's frames are in order");
+      if (!decoded->error.empty()) {
+        *error = decoded->error;
         return std::nullopt;
       }
+      cv::Mat image = std::move(decoded->image);
       FrameDetections d;
       if (!eyes.at(f.robot).See(image, f.stamp, &d, error)) {
         *error = f.image.string() + ": " + *error;
@@ -292,6 +299,8 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     begin = end;
   }
   const double wall = Elapsed(start);
+  report.cpu_s = ThreadCpuSeconds() - cpu_start;
+  report.decode_cpu_s = reader.thread_cpu_seconds();
   Samples all;
   for (int id : scored) {
     report.robots.push_back(samples[id].Score(id));
@@ -307,6 +316,7 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
                             : 0.0;
   report.duration_s = summary.duration_s + period;
   report.realtime_factor = wall > 0 ? report.duration_s / wall : NAN;
+  report.cpu_realtime_factor = report.cpu_s > 0 ? report.duration_s / report.cpu_s : NAN;
   return report;
 }
 

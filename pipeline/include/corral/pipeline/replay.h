@@ -13,6 +13,7 @@
 
 #include "corral/control/controller.h"
 #include "corral/datasets/dataset.h"
+#include "corral/datasets/frame_reader.h"
 #include "corral/estimation/estimator.h"
 #include "corral/pipeline/eyes.h"
 #include "corral/scene/team.h"
@@ -33,6 +34,9 @@ struct ReplayOptions {
   // poses touch (as corral simulate's) [m].
   double contact_tolerance = 0.01;
   bool keep_steps = false;  // ReplayReport::steps, for pictures
+  // The frames' PNGs decoded this many ahead on a second thread (the same
+  // images); prefetch 0 decodes each on the replay's own thread.
+  FrameReader::Options frames;
 
   bool IsValid(std::string* error) const;
 };
@@ -85,8 +89,15 @@ struct ReplayScore {
 struct ReplayReport {
   std::vector<ReplayScore> robots;
   ReplayScore summary;
-  double duration_s = 0;          // of the dataset
-  double realtime_factor = 0;     // duration / wall time of the whole replay
+  double duration_s = 0;       // of the dataset
+  double realtime_factor = 0;  // duration / wall time of the whole replay
+  // CPU time of the replay's own thread (all processing, and the decoding
+  // without prefetch) [s], and duration over it: the factor on one core of
+  // its own, whatever else the machine runs. decode_cpu_s: the prefetch
+  // thread's CPU time [s] (0 without it).
+  double cpu_s = 0;
+  double cpu_realtime_factor = 0;
+  double decode_cpu_s = 0;
   std::vector<ReplayStep> steps;  // with keep_steps, in stamp order
 };
 
