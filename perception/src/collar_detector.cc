@@ -14,6 +14,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "colour_prefilter.h"
+
 namespace corral {
 namespace {
 
@@ -342,10 +344,14 @@ struct CollarDetector::Impl {
   Camera camera;
   Eigen::Matrix3d level_from_cam;  // rotation of T_BS
   Options options;
-  std::vector<Target> targets;     // collars in spec order, then the goal
-  cv::Rect roi;                    // bounding box of the elevation mask
-  std::vector<PixelRay> rays;      // per ROI pixel; w = 0 outside the mask
+  std::vector<Target> targets;  // collars in spec order, then the goal
+  cv::Rect roi;                 // bounding box of the elevation mask
+  std::vector<PixelRay> rays;   // per ROI pixel; w = 0 outside the mask
+  // Per ROI row, the spans (image columns) that hold its pixels of w > 0,
+  // gaps of fewer than kSpanGap pixels closed.
+  std::vector<std::vector<internal::Span>> spans;
   float s_floor = 1, v_floor = 1;  // loosest saturation and value over the ranges
+  internal::PassFloor pass_floor;  // LeastPassing(s_floor, 255 v_floor)
 };
 
 CollarDetector::CollarDetector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -458,6 +464,8 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
     impl->v_floor = std::min(impl->v_floor, static_cast<float>(t.bounds.v_min));
   }
 
+  impl->pass_floor = internal::LeastPassing(impl->s_floor, impl->v_floor * 255.f);
+
   // The elevation mask and its bounding box.
   const int w = camera.width, h = camera.height;
   std::vector<uint8_t> mask(static_cast<size_t>(w) * h, 0);
@@ -509,6 +517,19 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
                    static_cast<float>(omega)};
     }
   }
+  impl->spans.resize(roi.height);
+  constexpr int kSpanGap = 16;
+  for (int y = 0; y < roi.height; ++y) {
+    std::vector<internal::Span>& row = impl->spans[y];
+    for (int x = 0; x < roi.width; ++x) {
+      if (!(impl->rays[static_cast<size_t>(y) * roi.width + x].w > 0)) continue;
+      if (!row.empty() && roi.x + x - row.back().x1 <= kSpanGap) {
+        row.back().x1 = roi.x + x;
+      } else {
+        row.push_back({roi.x + x, roi.x + x});
+      }
+    }
+  }
   return CollarDetector(std::move(impl));
 }
 
@@ -542,47 +563,68 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
   // nearest centre hue when several do), collected as runs per row.
   const int nt = static_cast<int>(m.targets.size());
   const cv::Rect& roi = m.roi;
+  // Only the spans' pixels are smoothed and classified: the others have no
+  // solid angle and are never labelled.
   cv::Mat smoothed;
+  int smoothed_x0 = 0;  // the image column of smoothed's first
   if (o.smoothing_px > 0) {
-    const int k = 2 * o.smoothing_px + 1;
-    cv::blur(bgr(roi), smoothed, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+    internal::BoxBlurSpans(bgr, roi.y, m.spans, o.smoothing_px, &smoothed);
   } else {
     smoothed = bgr(roi);
+    smoothed_x0 = roi.x;
   }
   std::vector<Run> runs;
   std::vector<int> row_start(roi.height + 1, 0);
   const float v_floor = m.v_floor * 255.f;
   for (int y = 0; y < roi.height; ++y) {
     row_start[y] = static_cast<int>(runs.size());
-    const uint8_t* row = smoothed.ptr<uint8_t>(y);
+    // ROI coordinates from here on.
+    const uint8_t* row = smoothed.ptr<uint8_t>(y) + 3 * (roi.x - smoothed_x0);
     const PixelRay* ray = m.rays.data() + static_cast<size_t>(y) * roi.width;
-    int open = -1, open_label = -1;
-    for (int x = 0; x < roi.width; ++x) {
-      int label = -1;
-      const int b = row[3 * x], g = row[3 * x + 1], r = row[3 * x + 2];
-      const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
-      if (ray[x].w > 0 && static_cast<float>(mx) >= v_floor &&
-          static_cast<float>(mx - mn) >= m.s_floor * static_cast<float>(mx) && mx > mn) {
-        const float hue = Hue(r, g, b, mx, mn);
-        const double s = static_cast<double>(mx - mn) / mx, v = mx / 255.0;
-        double best = 1e9;
-        for (int k = 0; k < nt; ++k) {
-          if (!m.targets[k].bounds.Contains(hue, s, v)) continue;
-          const double d = std::abs(HueDiff(hue, m.targets[k].hue_centre));
-          if (d < best) {
-            best = d;
-            label = k;
+    for (const internal::Span& span : m.spans[y]) {
+      const int x0 = span.x0 - roi.x, x1 = span.x1 - roi.x;
+      int open = -1, open_label = -1;
+      int tested_until = x0;  // pixels before it go through the test below
+      for (int x = x0; x <= x1; ++x) {
+        // Runs of pixels that cannot pass the test below are skipped whole;
+        // where a block may pass, its pixels are tested one by one.
+        if (x >= tested_until) {
+          const int skip = internal::SkipFailing(row + 3 * x, x1 + 1 - x, m.pass_floor);
+          if (skip > 0) {
+            if (open_label >= 0) runs.push_back({y, open, x - 1, open_label});
+            open = x;
+            open_label = -1;
+            x += skip - 1;
+            continue;
+          }
+          tested_until = x + internal::kSkipBlock;
+        }
+        int label = -1;
+        const int b = row[3 * x], g = row[3 * x + 1], r = row[3 * x + 2];
+        const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
+        if (ray[x].w > 0 && static_cast<float>(mx) >= v_floor &&
+            static_cast<float>(mx - mn) >= m.s_floor * static_cast<float>(mx) && mx > mn) {
+          const float hue = Hue(r, g, b, mx, mn);
+          const double s = static_cast<double>(mx - mn) / mx, v = mx / 255.0;
+          double best = 1e9;
+          for (int k = 0; k < nt; ++k) {
+            if (!m.targets[k].bounds.Contains(hue, s, v)) continue;
+            const double d = std::abs(HueDiff(hue, m.targets[k].hue_centre));
+            if (d < best) {
+              best = d;
+              label = k;
+            }
           }
         }
+        if (label != open_label) {
+          if (open_label >= 0) runs.push_back({y, open, x - 1, open_label});
+          open = x;
+          open_label = label;
+        }
+        if (label >= 0) ++sum.candidate_pixels;
       }
-      if (label != open_label) {
-        if (open_label >= 0) runs.push_back({y, open, x - 1, open_label});
-        open = x;
-        open_label = label;
-      }
-      if (label >= 0) ++sum.candidate_pixels;
+      if (open_label >= 0) runs.push_back({y, open, x1, open_label});
     }
-    if (open_label >= 0) runs.push_back({y, open, roi.width - 1, open_label});
   }
   row_start[roi.height] = static_cast<int>(runs.size());
 
