@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -104,16 +106,20 @@ struct Span {
 // count, rounded to nearest) but only at those pixels. spans[y] are the
 // spans of image row y0 + y, their x in [0, image.cols); row y of *out
 // (image.cols wide, CV_8UC3, allocated) holds them, its other pixels
-// undefined. Precondition: radius >= 1, rows y0 .. y0 + spans.size() - 1
+// undefined. Precondition: 1 <= radius <= 8, rows y0 .. y0 + spans.size() - 1
 // in the image.
 inline void BoxBlurSpans(const cv::Mat& image, int y0, const std::vector<std::vector<Span>>& spans,
                          int radius, cv::Mat* out) {
-  CV_Assert(image.type() == CV_8UC3 && radius >= 1 && y0 >= 0 &&
-            y0 + static_cast<int>(spans.size()) <= image.rows);
+  if (!(image.type() == CV_8UC3 && radius >= 1 && radius <= 8 && y0 >= 0 &&
+        y0 + static_cast<int>(spans.size()) <= image.rows)) {
+    std::fprintf(stderr,
+                 "BoxBlurSpans: needs a CV_8UC3 image, radius in 1..8 and rows inside it\n");
+    std::abort();
+  }
   out->create(static_cast<int>(spans.size()), image.cols, CV_8UC3);
   const int k = 2 * radius + 1;
   const float inverse = 1.0f / static_cast<float>(k * k);
-  std::vector<uint16_t> column;  // per byte: the sum over k rows (at most 255 * 81 at radius 4)
+  std::vector<uint16_t> column;  // per byte: the sum over k rows (< 2^16)
   std::vector<uint32_t> box;
   std::vector<const uint8_t*> rows(k);
   for (int y = 0; y < static_cast<int>(spans.size()); ++y) {

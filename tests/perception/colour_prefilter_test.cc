@@ -119,7 +119,7 @@ TEST(ColourPrefilter, BoxBlurSpansEqualsCvBlur) {
     const int x = static_cast<int>(rng() % w), y = static_cast<int>(rng() % h);
     const cv::Rect roi(x, y, 1 + static_cast<int>(rng() % (w - x)),
                        1 + static_cast<int>(rng() % (h - y)));
-    const int radius = 1 + trial % 3;
+    const int radius = 1 + trial % 5;  // smoothing_px 1..5
     cv::Mat expected;
     cv::blur(image(roi), expected, cv::Size(2 * radius + 1, 2 * radius + 1), cv::Point(-1, -1),
              cv::BORDER_REPLICATE);
