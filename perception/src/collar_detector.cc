@@ -563,15 +563,14 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
   // nearest centre hue when several do), collected as runs per row.
   const int nt = static_cast<int>(m.targets.size());
   const cv::Rect& roi = m.roi;
-  // Only the spans' pixels are smoothed and classified: the others have no
-  // solid angle and are never labelled.
+  // Only the spans' pixels are classified: the others have no solid angle
+  // and are never labelled.
   cv::Mat smoothed;
-  int smoothed_x0 = 0;  // the image column of smoothed's first
   if (o.smoothing_px > 0) {
-    internal::BoxBlurSpans(bgr, roi.y, m.spans, o.smoothing_px, &smoothed);
+    const int k = 2 * o.smoothing_px + 1;
+    cv::blur(bgr(roi), smoothed, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REPLICATE);
   } else {
     smoothed = bgr(roi);
-    smoothed_x0 = roi.x;
   }
   std::vector<Run> runs;
   std::vector<int> row_start(roi.height + 1, 0);
@@ -579,7 +578,7 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
   for (int y = 0; y < roi.height; ++y) {
     row_start[y] = static_cast<int>(runs.size());
     // ROI coordinates from here on.
-    const uint8_t* row = smoothed.ptr<uint8_t>(y) + 3 * (roi.x - smoothed_x0);
+    const uint8_t* row = smoothed.ptr<uint8_t>(y);
     const PixelRay* ray = m.rays.data() + static_cast<size_t>(y) * roi.width;
     for (const internal::Span& span : m.spans[y]) {
       const int x0 = span.x0 - roi.x, x1 = span.x1 - roi.x;

@@ -1,18 +1,12 @@
-// The colour collar detector's per-pixel stage, made cheap: the box
-// smoothing of the pixels it classifies only (cv::blur's grey levels), and a
-// vectorized pre-test of which pixels of a BGR row certainly fail the
-// saturation and value floors of every colour range, so that Detect
-// classifies only the others one by one.
+// The colour collar detector's pre-test, vectorized: which pixels of a BGR
+// row certainly fail the saturation and value floors of every colour range,
+// so that Detect classifies only the others one by one; and the spans of a
+// row it classifies.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
-#include <cstdlib>
-#include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <emmintrin.h>
@@ -99,71 +93,5 @@ inline int SkipFailing(const uint8_t*, int, const PassFloor&) { return 0; }
 struct Span {
   int x0 = 0, x1 = 0;  // x1 inclusive [pixel]
 };
-
-// The mean of the (2 radius + 1)^2 box around each pixel of `spans` of a
-// CV_8UC3 image, the image's edge pixels repeated beyond it: cv::blur with
-// BORDER_REPLICATE on the whole image, its grey levels (the sum over the box
-// count, rounded to nearest) but only at those pixels. spans[y] are the
-// spans of image row y0 + y, their x in [0, image.cols); row y of *out
-// (image.cols wide, CV_8UC3, allocated) holds them, its other pixels
-// undefined. Precondition: 1 <= radius <= 8, rows y0 .. y0 + spans.size() - 1
-// in the image.
-inline void BoxBlurSpans(const cv::Mat& image, int y0, const std::vector<std::vector<Span>>& spans,
-                         int radius, cv::Mat* out) {
-  if (!(image.type() == CV_8UC3 && radius >= 1 && radius <= 8 && y0 >= 0 &&
-        y0 + static_cast<int>(spans.size()) <= image.rows)) {
-    std::fprintf(stderr,
-                 "BoxBlurSpans: needs a CV_8UC3 image, radius in 1..8 and rows inside it\n");
-    std::abort();
-  }
-  out->create(static_cast<int>(spans.size()), image.cols, CV_8UC3);
-  const int k = 2 * radius + 1;
-  const float inverse = 1.0f / static_cast<float>(k * k);
-  std::vector<uint16_t> column;  // per byte: the sum over k rows (< 2^16)
-  std::vector<uint32_t> box;
-  std::vector<const uint8_t*> rows(k);
-  for (int y = 0; y < static_cast<int>(spans.size()); ++y) {
-    for (int d = 0; d < k; ++d)
-      rows[d] = image.ptr<uint8_t>(std::clamp(y0 + y + d - radius, 0, image.rows - 1));
-    uint8_t* dst = out->ptr<uint8_t>(y);
-    for (const Span& span : spans[y]) {
-      // Columns span.x0 - radius .. span.x1 + radius, clamped to the image.
-      const int a = std::max(0, span.x0 - radius), b = std::min(image.cols - 1, span.x1 + radius);
-      const int left = a - (span.x0 - radius), n = span.x1 - span.x0 + 1 + 2 * radius;
-      column.assign(3 * static_cast<size_t>(n), 0);
-      uint16_t* c = column.data() + 3 * left;
-      const int bytes = 3 * (b - a + 1);
-      for (int d = 0; d < k; ++d) {
-        const uint8_t* r = rows[d] + 3 * a;
-        for (int i = 0; i < bytes; ++i) c[i] = static_cast<uint16_t>(c[i] + r[i]);
-      }
-      for (int i = 0; i < 3 * left; ++i) column[i] = c[i % 3];
-      for (int i = 3 * left + bytes; i < 3 * n; ++i)
-        column[i] = column[3 * left + bytes - 3 + i % 3];
-      const int out_bytes = 3 * (span.x1 - span.x0 + 1);
-      uint8_t* o = dst + 3 * span.x0;
-      if (radius == 1) {
-        // The default, in 16 bits: round(s / 9) = (s + 4) 7282 >> 16 for
-        // every s <= 9 * 255 (checked exhaustively by the tests).
-        const uint16_t* s = column.data();
-        for (int i = 0; i < out_bytes; ++i) {
-          const uint32_t sum = static_cast<uint32_t>(s[i] + s[i + 3] + s[i + 6]) + 4;
-          o[i] = static_cast<uint8_t>((sum * 7282u) >> 16);
-        }
-        continue;
-      }
-      box.assign(out_bytes, 0);
-      for (int d = 0; d < k; ++d) {
-        const uint16_t* s = column.data() + 3 * d;
-        for (int i = 0; i < out_bytes; ++i) box[i] += s[i];
-      }
-      // Rounded to nearest in float: a sum over an odd count is never half
-      // way, and float's error stays far below the 1 / (2 area) between.
-      for (int i = 0; i < out_bytes; ++i) {
-        o[i] = static_cast<uint8_t>(static_cast<int>(static_cast<float>(box[i]) * inverse + 0.5f));
-      }
-    }
-  }
-}
 
 }  // namespace corral::internal

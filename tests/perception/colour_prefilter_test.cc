@@ -1,7 +1,6 @@
-// The collar detector's per-pixel stage against what it stands in for: the
-// span box smoothing against cv::blur on the detector's region of interest,
-// the vectorized pre-test against the per-pixel test (the floors it derives
-// admit every pixel that test passes, the pixels it skips all fail it).
+// The collar detector's vectorized pre-test against the per-pixel test it
+// stands in for: the floors it derives admit every pixel that test passes,
+// and the pixels it skips all fail that test.
 #include "colour_prefilter.h"
 
 #include <gtest/gtest.h>
@@ -10,9 +9,6 @@
 #include <cstdint>
 #include <random>
 #include <vector>
-
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 namespace corral::internal {
 namespace {
@@ -103,73 +99,6 @@ TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
   if (kSkipVectorized) {
     EXPECT_GT(skipped, 0);
     EXPECT_GT(stops, 0);
-  }
-}
-
-// cv::blur with BORDER_REPLICATE on a region of interest (which reads the
-// image's pixels around the region, repeating only the image's edge), as
-// CollarDetector::Detect ran it, at every pixel of random spans of the region.
-TEST(ColourPrefilter, BoxBlurSpansEqualsCvBlur) {
-  std::mt19937 rng(11);
-  int compared = 0;
-  for (int trial = 0; trial < 200; ++trial) {
-    const int w = 8 + static_cast<int>(rng() % 120), h = 6 + static_cast<int>(rng() % 90);
-    cv::Mat image(h, w, CV_8UC3);
-    cv::randu(image, 0, 256);
-    const int x = static_cast<int>(rng() % w), y = static_cast<int>(rng() % h);
-    const cv::Rect roi(x, y, 1 + static_cast<int>(rng() % (w - x)),
-                       1 + static_cast<int>(rng() % (h - y)));
-    const int radius = 1 + trial % 5;  // smoothing_px 1..5
-    cv::Mat expected;
-    cv::blur(image(roi), expected, cv::Size(2 * radius + 1, 2 * radius + 1), cv::Point(-1, -1),
-             cv::BORDER_REPLICATE);
-    std::vector<std::vector<Span>> spans(roi.height);
-    for (std::vector<Span>& row : spans) {
-      for (int a = roi.x; a < roi.x + roi.width;) {
-        const int b = std::min(roi.x + roi.width - 1, a + static_cast<int>(rng() % 40));
-        if (rng() % 3) row.push_back({a, b});
-        a = b + 1 + static_cast<int>(rng() % 5);
-      }
-    }
-    cv::Mat smoothed;
-    BoxBlurSpans(image, roi.y, spans, radius, &smoothed);
-    ASSERT_EQ(smoothed.rows, roi.height);
-    ASSERT_EQ(smoothed.cols, w);
-    for (int r = 0; r < roi.height; ++r) {
-      for (const Span& span : spans[r]) {
-        for (int c = span.x0; c <= span.x1; ++c) {
-          ASSERT_EQ(smoothed.at<cv::Vec3b>(r, c), expected.at<cv::Vec3b>(r, c - roi.x))
-              << "trial " << trial << " pixel " << c << ", " << roi.y + r;
-          ++compared;
-        }
-      }
-    }
-  }
-  EXPECT_GT(compared, 10000);
-}
-
-// Every 3 x 3 sum through BoxBlurSpans: a uniform image of each grey level
-// g gives g, and a single bright pixel of level v over 0 gives round(v / 9),
-// the sums 0..9 * 255 all reached as g * 9 and v.
-TEST(ColourPrefilter, BoxBlurSpansRoundsEverySumToNearest) {
-  const std::vector<std::vector<Span>> spans(3, std::vector<Span>{{0, 4}});
-  cv::Mat smoothed;
-  for (int g = 0; g < 256; ++g) {
-    const cv::Mat uniform(3, 5, CV_8UC3, cv::Scalar(g, g, g));
-    BoxBlurSpans(uniform, 0, spans, 1, &smoothed);
-    ASSERT_EQ(smoothed.at<cv::Vec3b>(1, 2), cv::Vec3b(g, g, g));
-  }
-  for (int sum = 0; sum <= 9 * 255; ++sum) {
-    // A 3 x 3 image whose nine pixels sum to `sum` in each channel.
-    cv::Mat image(3, 3, CV_8UC3, cv::Scalar(0, 0, 0));
-    for (int i = 0, left = sum; i < 9; ++i) {
-      const int v = std::min(left, 255);
-      image.at<cv::Vec3b>(i / 3, i % 3) = cv::Vec3b(v, v, v);
-      left -= v;
-    }
-    BoxBlurSpans(image, 0, std::vector<std::vector<Span>>{{}, {{1, 1}}, {}}, 1, &smoothed);
-    const int expected = (2 * sum + 9) / 18;
-    ASSERT_EQ(smoothed.at<cv::Vec3b>(1, 1)[0], expected) << "sum " << sum;
   }
 }
 
