@@ -1,0 +1,97 @@
+// The colour collar detector's pre-test, vectorized: which pixels of a BGR
+// row certainly fail the saturation and value floors of every colour range,
+// so that Detect classifies only the others one by one; and the spans of a
+// row it classifies.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <emmintrin.h>
+#endif
+
+namespace corral::internal {
+
+// Necessary conditions for an 8-bit pixel to pass CollarDetector::Detect's
+// pre-test (value >= v_floor [grey levels] and spread = max - min >=
+// s_floor * max, both in float, and spread > 0): max >= PassFloor::max,
+// spread >= PassFloor::spread and 256 spread >= PassFloor::saturation_256 *
+// max, the last with s_floor rounded down by more than float's error.
+struct PassFloor {
+  int max = 256;           // 256: no pixel passes
+  int spread = 256;        // [1, 255] when some pixel passes
+  int saturation_256 = 0;  // [0, 255]
+};
+inline PassFloor LeastPassing(float s_floor, float v_floor) {
+  PassFloor f;
+  for (int mx = 1; mx < 256; ++mx) {
+    if (!(static_cast<float>(mx) >= v_floor)) continue;
+    f.max = std::min(f.max, mx);
+    for (int d = 1; d <= mx; ++d) {
+      if (static_cast<float>(d) >= s_floor * static_cast<float>(mx)) {
+        f.spread = std::min(f.spread, d);
+        break;
+      }
+    }
+  }
+  f.saturation_256 = std::clamp(static_cast<int>(std::floor(s_floor * 256.0)) - 1, 0, 255);
+  return f;
+}
+
+// The number of pixels from the start of a BGR row that certainly fail the
+// pre-test (PassFloor's conditions), checked kSkipBlock at a time, up to `n`
+// pixels; reads at most the row's 3 n bytes.
+#if defined(__x86_64__) && defined(__GNUC__)
+constexpr bool kSkipVectorized = true;
+constexpr int kSkipBlock = 5;  // pixels per 16-byte SSE2 window
+inline int SkipFailing(const uint8_t* bgr, int n, const PassFloor& f) {
+  if (f.max > 255 || f.spread > 255) return n;
+  const __m128i floor_max = _mm_set1_epi8(static_cast<char>(f.max));
+  const __m128i floor_spread = _mm_set1_epi8(static_cast<char>(f.spread));
+  const __m128i saturation = _mm_set1_epi16(static_cast<int16_t>(f.saturation_256));
+  const __m128i zero = _mm_setzero_si128();
+  constexpr int kPixelStarts = 0x1249;  // bytes 0, 3, 6, 9, 12
+  int x = 0;
+  // Bytes 3 x .. 3 x + 17 of the loads lie in the row.
+  for (; x + kSkipBlock + 1 <= n; x += kSkipBlock) {
+    const uint8_t* p = bgr + 3 * x;
+    const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+    const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 1));
+    const __m128i c = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 2));
+    // At byte k: the max, min and spread of bytes k..k+2 (a pixel at k = 3 i).
+    const __m128i mx = _mm_max_epu8(_mm_max_epu8(a, b), c);
+    const __m128i mn = _mm_min_epu8(_mm_min_epu8(a, b), c);
+    const __m128i spread = _mm_subs_epu8(mx, mn);
+    // x >= t as max(x, t) == x, unsigned.
+    const __m128i bright = _mm_cmpeq_epi8(_mm_max_epu8(mx, floor_max), mx);
+    const __m128i spread_ok = _mm_cmpeq_epi8(_mm_max_epu8(spread, floor_spread), spread);
+    // 256 spread >= saturation_256 max in 16 bits (both < 2^16), a >= b as
+    // subs(b, a) == 0.
+    const __m128i lo =
+        _mm_cmpeq_epi16(_mm_subs_epu16(_mm_mullo_epi16(_mm_unpacklo_epi8(mx, zero), saturation),
+                                       _mm_slli_epi16(_mm_unpacklo_epi8(spread, zero), 8)),
+                        zero);
+    const __m128i hi =
+        _mm_cmpeq_epi16(_mm_subs_epu16(_mm_mullo_epi16(_mm_unpackhi_epi8(mx, zero), saturation),
+                                       _mm_slli_epi16(_mm_unpackhi_epi8(spread, zero), 8)),
+                        zero);
+    const __m128i saturated = _mm_packs_epi16(lo, hi);
+    const __m128i pass = _mm_and_si128(_mm_and_si128(bright, spread_ok), saturated);
+    if (_mm_movemask_epi8(pass) & kPixelStarts) break;
+  }
+  return x;
+}
+#else
+constexpr bool kSkipVectorized = false;
+constexpr int kSkipBlock = 1;
+inline int SkipFailing(const uint8_t*, int, const PassFloor&) { return 0; }
+#endif
+
+// A run of pixels [x0, x1] of one image row.
+struct Span {
+  int x0 = 0, x1 = 0;  // x1 inclusive [pixel]
+};
+
+}  // namespace corral::internal

@@ -1,0 +1,106 @@
+// The collar detector's vectorized pre-test against the per-pixel test it
+// stands in for: the floors it derives admit every pixel that test passes,
+// and the pixels it skips all fail that test.
+#include "colour_prefilter.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+namespace corral::internal {
+namespace {
+
+// CollarDetector::Detect's test of one pixel, without the elevation mask.
+bool Passes(int b, int g, int r, float s_floor, float v_floor) {
+  const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
+  return static_cast<float>(mx) >= v_floor &&
+         static_cast<float>(mx - mn) >= s_floor * static_cast<float>(mx) && mx > mn;
+}
+
+struct Floors {
+  float s, v;  // s_floor [1], v_floor [grey levels]
+};
+const Floors kFloors[] = {
+    {0.3f, 0.06f * 255}, {0.5625f, 0.06f * 255}, {0.0f, 0.0f}, {1.0f, 254.5f}, {0.3f, 255.5f}};
+
+TEST(ColourPrefilter, FloorsAdmitEveryPassingPixelAndAreTight) {
+  for (const Floors& f : kFloors) {
+    const PassFloor floor = LeastPassing(f.s, f.v);
+    bool max_reached = false, spread_reached = false;
+    for (int mx = 0; mx < 256; ++mx) {
+      for (int mn = 0; mn <= mx; ++mn) {
+        if (!Passes(mn, mn, mx, f.s, f.v)) continue;
+        EXPECT_GE(mx, floor.max) << f.s << " " << f.v;
+        EXPECT_GE(mx - mn, floor.spread) << f.s << " " << f.v;
+        EXPECT_GE(256 * (mx - mn), floor.saturation_256 * mx) << f.s << " " << f.v;
+        max_reached = max_reached || mx == floor.max;
+        spread_reached = spread_reached || mx - mn == floor.spread;
+      }
+    }
+    if (floor.max <= 255) {
+      EXPECT_TRUE(max_reached && spread_reached) << f.s << " " << f.v;
+    } else {
+      EXPECT_FALSE(max_reached || spread_reached) << f.s << " " << f.v;
+    }
+  }
+  EXPECT_EQ(LeastPassing(0.3f, 255.5f).max, 256);
+}
+
+// Rows of grey pixels with a few coloured and bright ones: every skipped
+// pixel fails the test, and a scan stops only at a block that holds a pixel
+// over both floors, or near the row's end.
+TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> level(0, 255), noise(-6, 6), length(1, 200);
+  std::uniform_real_distribution<double> unit(0, 1);
+  int skipped = 0, stops = 0;
+  for (const Floors& f : kFloors) {
+    const PassFloor floor = LeastPassing(f.s, f.v);
+    for (int trial = 0; trial < 400; ++trial) {
+      const int n = length(rng);
+      std::vector<uint8_t> row(3 * static_cast<size_t>(n));
+      const double coloured = unit(rng) * 0.05;
+      for (int x = 0; x < n; ++x) {
+        const int grey = level(rng);
+        for (int c = 0; c < 3; ++c) {
+          const int v = unit(rng) < coloured ? level(rng) : grey + noise(rng);
+          row[3 * x + c] = static_cast<uint8_t>(std::clamp(v, 0, 255));
+        }
+      }
+      // Scan as Detect does: skip, then test a block one by one.
+      for (int x = 0; x < n;) {
+        const int skip = SkipFailing(row.data() + 3 * x, n - x, floor);
+        ASSERT_GE(skip, 0);
+        ASSERT_LE(skip, n - x);
+        for (int k = x; k < x + skip; ++k) {
+          ASSERT_FALSE(Passes(row[3 * k], row[3 * k + 1], row[3 * k + 2], f.s, f.v))
+              << "pixel " << k << " of " << n;
+        }
+        skipped += skip;
+        x += skip;
+        if (x >= n) break;
+        bool over = false;
+        for (int k = x; k < std::min(n, x + kSkipBlock); ++k) {
+          const int b = row[3 * k], g = row[3 * k + 1], r = row[3 * k + 2];
+          const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
+          over = over || (mx >= floor.max && mx - mn >= floor.spread &&
+                          256 * (mx - mn) >= floor.saturation_256 * mx);
+        }
+        EXPECT_TRUE(!kSkipVectorized || over || x + kSkipBlock + 1 > n)
+            << "stopped at " << x << " of " << n;
+        stops += over;
+        x += kSkipBlock;
+      }
+    }
+  }
+  if (kSkipVectorized) {
+    EXPECT_GT(skipped, 0);
+    EXPECT_GT(stops, 0);
+  }
+}
+
+}  // namespace
+}  // namespace corral::internal
