@@ -17,20 +17,20 @@
 #include <apriltag/apriltag.h>
 #include <benchmark/benchmark.h>
 
-#include <unistd.h>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <numbers>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "corral/calib/extrinsics.h"
 #include "corral/perception/collar_detector.h"
 #include "corral/perception/tag_detector.h"
 #include "corral/sim/renderer.h"
+#include "ratio_reporter.h"
 
 namespace corral {
 namespace {
@@ -278,57 +278,22 @@ void BM_Rectify(benchmark::State& state) {
 }
 BENCHMARK(BM_Rectify)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
-// The console table (coloured on a terminal), then ours / library for
-// each argument set, of real and of CPU time (the main thread's: on a
-// loaded machine the one-thread CPU ratio is the steadier figure). With
-// --benchmark_repetitions the ratios are of the medians.
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  RatioReporter() : ConsoleReporter(isatty(fileno(stdout)) ? OO_ColorTabular : OO_Tabular) {}
-  void ReportRuns(const std::vector<Run>& runs) override {
-    ConsoleReporter::ReportRuns(runs);
-    for (const Run& run : runs) {
-      if (run.error_occurred) continue;
-      const bool median = run.run_type == Run::RT_Aggregate && run.aggregate_name == "median";
-      if (run.run_type != Run::RT_Iteration && !median) continue;
-      Time& t = times_[run.run_name.str()];
-      if (t.median && !median) continue;
-      t = {run.GetAdjustedRealTime(), run.GetAdjustedCPUTime(), median};
-    }
-  }
-  void Finalize() override {
-    ConsoleReporter::Finalize();
-    auto print = [&](const std::string& name, const Time& ours, const std::string& peer) {
-      if (const auto lib = times_.find(peer); lib != times_.end()) {
-        std::printf("ratio %s / %s = %.3f real, %.3f cpu\n", name.c_str(), peer.c_str(),
-                    ours.real / lib->second.real, ours.cpu / lib->second.cpu);
-      }
-    };
-    for (const auto& [name, ours] : times_) {
-      if (name.rfind("BM_Library", 0) == 0 || name.rfind("BM_Rectify/", 0) == 0) continue;
-      const std::string args = name.substr(name.find('/') + 1);
-      const bool tracked = name.rfind("BM_DetectFrameTracked/", 0) == 0;
-      print(name, ours, "BM_LibraryOnViews/" + args);
-      if (tracked) print(name, ours, "BM_LibraryTracked/" + args);
-    }
-  }
-
- private:
-  struct Time {
-    double real = 0, cpu = 0;  // per iteration, in the table's unit
-    bool median = false;       // of repetitions, else of the one run
-  };
-  std::map<std::string, Time> times_;  // by name without the aggregate suffix
-};
-
 }  // namespace
 }  // namespace corral
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  corral::RatioReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  benchmark::Shutdown();
-  return 0;
+  // Ours over the library on the same views (and, tracked, on the same
+  // windows), for each argument set.
+  return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>& measured) {
+    std::vector<std::pair<std::string, std::string>> pairs;
+    for (const std::string& name : measured) {
+      if (name.rfind("BM_Library", 0) == 0 || name.rfind("BM_Rectify/", 0) == 0) continue;
+      const std::string args = name.substr(name.find('/') + 1);
+      pairs.emplace_back(name, "BM_LibraryOnViews/" + args);
+      if (name.rfind("BM_DetectFrameTracked/", 0) == 0) {
+        pairs.emplace_back(name, "BM_LibraryTracked/" + args);
+      }
+    }
+    return pairs;
+  });
 }

@@ -10,15 +10,16 @@
 // and of prefetch to none.
 #include <benchmark/benchmark.h>
 
-#include <unistd.h>
 #include <cstdio>
 #include <cstdlib>
-#include <map>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "corral/datasets/frame_reader.h"
 #include "corral/pipeline/replay.h"
+#include "ratio_reporter.h"
 
 namespace corral {
 namespace {
@@ -95,48 +96,15 @@ void BM_DecodeFrames(benchmark::State& state) {
 }
 BENCHMARK(BM_DecodeFrames)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecond);
 
-// The console table, then the ratios (real and main-thread CPU time).
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  RatioReporter() : ConsoleReporter(isatty(fileno(stdout)) ? OO_ColorTabular : OO_Tabular) {}
-  void ReportRuns(const std::vector<Run>& runs) override {
-    ConsoleReporter::ReportRuns(runs);
-    for (const Run& run : runs) {
-      if (run.error_occurred || run.run_type != Run::RT_Iteration) continue;
-      const std::string& args = run.run_name.args;
-      times_[run.run_name.function_name + (args.empty() ? "" : "/" + args)] = {
-          run.GetAdjustedRealTime(), run.GetAdjustedCPUTime()};
-    }
-  }
-  void Finalize() override {
-    ConsoleReporter::Finalize();
-    auto print = [&](const std::string& a, const std::string& b) {
-      const auto x = times_.find(a), y = times_.find(b);
-      if (x == times_.end() || y == times_.end()) return;
-      std::printf("ratio %s / %s = %.3f real, %.3f cpu\n", a.c_str(), b.c_str(),
-                  x->second.real / y->second.real, x->second.cpu / y->second.cpu);
-    };
-    std::printf("dataset %s\n", DatasetDir().string().c_str());
-    print("BM_Replay/prefetch:0", "BM_DecodeFrames");
-    print("BM_Replay/prefetch:4", "BM_DecodeFrames");
-    print("BM_Replay/prefetch:4", "BM_Replay/prefetch:0");
-  }
-
- private:
-  struct Time {
-    double real = 0, cpu = 0;  // per iteration, in the table's unit
-  };
-  std::map<std::string, Time> times_;  // by name and arguments
-};
-
 }  // namespace
 }  // namespace corral
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  corral::RatioReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  benchmark::Shutdown();
-  return 0;
+  std::printf("dataset %s\n", corral::DatasetDir().string().c_str());
+  return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>&) {
+    return std::vector<std::pair<std::string, std::string>>{
+        {"BM_Replay/prefetch:0", "BM_DecodeFrames"},
+        {"BM_Replay/prefetch:4", "BM_DecodeFrames"},
+        {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"}};
+  });
 }
