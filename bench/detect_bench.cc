@@ -191,6 +191,19 @@ void BM_DetectTags(benchmark::State& state) {
 }
 BENCHMARK(BM_DetectTags)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
+// The library's own detection on a view (or a window of one) at the view's
+// decimation: the number of tags it finds.
+int LibraryDetect(apriltag_detector_t* detector, const cv::Mat& view, const TagView& settings) {
+  detector->quad_decimate = settings.quad_decimate;
+  detector->refine_edges = settings.refine_edges;
+  image_u8_t image{view.cols, view.rows, static_cast<int32_t>(view.step[0]),
+                   const_cast<uint8_t*>(view.ptr<uint8_t>())};
+  zarray_t* detections = apriltag_detector_detect(detector, &image);
+  const int found = zarray_size(detections);
+  apriltag_detections_destroy(detections);
+  return found;
+}
+
 // The peer baseline: the library's detector (the same settings, the
 // detector's own and each view's quad_decimate and refine_edges) on the same
 // views, whose remapping is not timed.
@@ -206,14 +219,7 @@ void BM_LibraryOnViews(benchmark::State& state) {
   for (auto _ : state) {
     raw = 0;
     for (size_t i = 0; i < views.size(); ++i) {
-      const cv::Mat& view = f.rectified->views[i];
-      detector->quad_decimate = views[i].quad_decimate;
-      detector->refine_edges = views[i].refine_edges;
-      image_u8_t image{view.cols, view.rows, static_cast<int32_t>(view.step[0]),
-                       const_cast<uint8_t*>(view.ptr<uint8_t>())};
-      zarray_t* detections = apriltag_detector_detect(detector, &image);
-      raw += zarray_size(detections);
-      apriltag_detections_destroy(detections);
+      raw += LibraryDetect(detector, f.rectified->views[i], views[i]);
     }
     benchmark::DoNotOptimize(raw);
   }
@@ -244,14 +250,7 @@ void BM_LibraryTracked(benchmark::State& state) {
   for (auto _ : state) {
     raw = 0;
     for (const TagDetector::Window& w : k++ % 10 == 0 ? all : f.windows) {
-      const cv::Mat view = f.rectified->views[w.view](w.rect);
-      detector->quad_decimate = views[w.view].quad_decimate;
-      detector->refine_edges = views[w.view].refine_edges;
-      image_u8_t image{view.cols, view.rows, static_cast<int32_t>(view.step[0]),
-                       const_cast<uint8_t*>(view.ptr<uint8_t>())};
-      zarray_t* detections = apriltag_detector_detect(detector, &image);
-      raw += zarray_size(detections);
-      apriltag_detections_destroy(detections);
+      raw += LibraryDetect(detector, f.rectified->views[w.view](w.rect), views[w.view]);
     }
     benchmark::DoNotOptimize(raw);
   }
