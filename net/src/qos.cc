@@ -83,19 +83,11 @@ QosOptions CommandQosOptions() {
   return o;
 }
 
-QosOptions WorldTruthQosOptions() {
-  QosOptions o;
-  o.reliable = true;
-  o.history_depth = 1;
-  o.liveliness_lease = milliseconds(1000);
-  return o;
-}
+QosOptions WorldTruthQosOptions() { return StatusQosOptions(); }
 
 QosOptions CameraImageQosOptions() {
-  QosOptions o;
-  o.reliable = true;
+  QosOptions o = StatusQosOptions();
   o.history_depth = 8;
-  o.liveliness_lease = milliseconds(1000);
   return o;
 }
 
