@@ -1,7 +1,10 @@
 // The whole calibration on the real catadioptric images of ../shared/data
 // (omnidir-catadioptric-checkerboard, 15 of 18 images with a full board):
 // Corral's Calibrate (Ceres, robust loss, outlier rounds, covariance) beside
-// cv::omnidir::calibrate on the same detected corners, in one binary.
+// cv::omnidir::calibrate on the same detected corners, in one binary:
+// BM_Calibrate/select chooses the distortion terms by 5-fold
+// cross-validation (the default; 20 refits more), BM_Calibrate/all fits all
+// four as cv::omnidir does.
 // Corners are detected once, outside the timed loops.
 #include <benchmark/benchmark.h>
 
@@ -46,6 +49,7 @@ void BM_Calibrate(benchmark::State& state) {
   CalibrationOptions options;
   options.width = 1280;
   options.height = 960;
+  options.distortion = state.range(0) ? DistortionTerms::kSelect : DistortionTerms::kAll;
   double rms = 0;
   for (auto _ : state) {
     const CalibrationResult r = Calibrate(Views(), options);
@@ -56,7 +60,7 @@ void BM_Calibrate(benchmark::State& state) {
   state.counters["rms_px"] = rms;
   state.counters["views"] = static_cast<double>(Views().size());
 }
-BENCHMARK(BM_Calibrate)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Calibrate)->ArgName("select")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_OpencvOmnidirCalibrate(benchmark::State& state) {
   if (Views().size() < 10) {

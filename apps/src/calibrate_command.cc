@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -147,7 +148,10 @@ std::string CalibrationJson(const CalibrationResult& result, const std::vector<s
   Numbers(json, result.stddev, 0, n);
   json.Key("distortion");
   Numbers(json, result.stddev, n, static_cast<int>(p.size()));
-  json.EndObject().EndObject();
+  json.EndObject();
+  if (result.camera.ModelName() == "omni")
+    json.Key("distortion_terms").String(Name(result.distortion));
+  json.EndObject();
   return json.str();
 }
 
@@ -161,6 +165,17 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     err << "error: --model: unknown model '" << command.model << "' (omni or ds)\n";
     return kExitRefused;
   }
+  const std::map<std::string, DistortionTerms> terms = {{"select", DistortionTerms::kSelect},
+                                                        {"all", DistortionTerms::kAll},
+                                                        {"radial", DistortionTerms::kRadial},
+                                                        {"k1", DistortionTerms::kK1},
+                                                        {"none", DistortionTerms::kNone}};
+  if (!terms.count(command.distortion)) {
+    err << "error: --distortion: unknown terms '" << command.distortion
+        << "' (select, all, radial, k1 or none)\n";
+    return kExitRefused;
+  }
+  options.distortion = terms.at(command.distortion);
   CalibrationTarget target;
   std::string error;
   if (!LoadTarget(command.target, &target, &error)) {

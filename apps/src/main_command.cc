@@ -89,6 +89,11 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->required();
   calibrate_app->add_option("--model", calibrate.model, "Camera model: omni or ds")
       ->capture_default_str();
+  calibrate_app
+      ->add_option("--distortion", calibrate.distortion,
+                   "The omni model's distortion terms: select (chosen by cross-validation over "
+                   "the images), all (k1 k2 p1 p2), radial (k1 k2), k1 or none")
+      ->capture_default_str();
   calibrate_app->add_option("--target", calibrate.target, "Kalibr target YAML (checkerboard)")
       ->required();
   calibrate_app->add_option("--out", calibrate.out, "Kalibr camchain YAML to write")
@@ -97,7 +102,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                             "Report PNG: corner coverage, residual vectors, per-image RMS [px]");
   calibrate_app->add_flag("--json", calibrate.json,
                           "One JSON line: model, rms_px, images_used, images_rejected, "
-                          "intrinsics, distortion, stddev (summary to stderr)");
+                          "intrinsics, distortion, stddev, distortion_terms (summary to stderr)");
 
   ExtrinsicsCommand extrinsics;
   CLI::App* extrinsics_app = app.add_subcommand(

@@ -121,6 +121,15 @@ ceres::Solver::Options SolverOptions() {
   return o;
 }
 
+// The refits of the distortion selection compare mean squared errors that
+// differ by a percent or more: a relative cost change of 1e-8 is converged.
+ceres::Solver::Options SelectionSolverOptions() {
+  ceres::Solver::Options o = SolverOptions();
+  o.function_tolerance = 1e-8;
+  o.parameter_tolerance = 1e-8;
+  return o;
+}
+
 // Model-specific choices: the parameters at the initial focal length gamma
 // (both models reduce to the unified model with xi = 1, no distortion), which
 // stay fixed in the first stage, and the bounds.
@@ -140,6 +149,20 @@ struct ModelTraits<UnifiedCamera> {
     problem->SetParameterLowerBound(p, 0, 0.0);
     problem->SetParameterUpperBound(p, 0, 20.0);
   }
+  // The distortion terms held at 0 by each set, simplest last.
+  static std::vector<int> Held(DistortionTerms terms) {
+    switch (terms) {
+      case DistortionTerms::kRadial:
+        return {7, 8};
+      case DistortionTerms::kK1:
+        return {6, 7, 8};
+      case DistortionTerms::kNone:
+        return {5, 6, 7, 8};
+      default:
+        return {};
+    }
+  }
+  static constexpr bool kHasDistortion = true;
 };
 
 template <>
@@ -152,6 +175,8 @@ struct ModelTraits<DoubleSphereCamera> {
     return p;
   }
   static std::vector<int> FirstStageFixed() { return {0, 1}; }
+  static std::vector<int> Held(DistortionTerms) { return {}; }
+  static constexpr bool kHasDistortion = false;
   static void Bound(ceres::Problem* problem, double* p) {
     problem->SetParameterLowerBound(p, 0, -1.0 + 1e-9);
     problem->SetParameterUpperBound(p, 0, 1.0);
@@ -217,6 +242,10 @@ class Calibrator {
       used_.push_back(true);
     }
     if (!Initialize(&result)) return result;
+    if (ModelTraits<Model>::kHasDistortion && options_.distortion != DistortionTerms::kSelect) {
+      result.distortion = options_.distortion;
+      held_ = ModelTraits<Model>::Held(options_.distortion);
+    }
     // Stage 1: xi = 1 (and no distortion) held, focal lengths, centre, poses.
     Solve(true, HuberScale());
     for (int round = 0;; ++round) {
@@ -232,6 +261,9 @@ class Calibrator {
       Fill(&result);
       return result;
     }
+    if (ModelTraits<Model>::kHasDistortion && options_.distortion == DistortionTerms::kSelect) {
+      SelectDistortion(&result);
+    }
     // Final: plain least squares on the inliers, so the covariance is that
     // of the estimate reported.
     ceres::Problem problem;
@@ -239,12 +271,12 @@ class Calibrator {
     ceres::Solver::Summary summary;
     ceres::Solve(SolverOptions(), &problem, &summary);
     Fill(&result);
-    const int p = N + 6 * CountUsed();
+    const int p = N - static_cast<int>(held_.size()) + 6 * CountUsed();
     const int n = 2 * CountInliers();
     result.sigma_px = std::sqrt(2 * summary.final_cost / std::max(1, n - p));
     Eigen::MatrixXd cov;
     std::vector<bool> singular;
-    if (!IntrinsicsCovariance(&problem, &cov, &singular)) {
+    if (!IntrinsicsCovariance(&cov, &singular)) {
       result.error =
           "degenerate views: the intrinsics are not determined (rank-deficient covariance); "
           "show the target at more distances, tilts and image positions";
@@ -301,8 +333,12 @@ class Calibrator {
   // move along it get an infinite standard deviation (*singular lists
   // them), and functions of the projection such as f / (1 + xi) keep a
   // finite one. False when the views do not determine the projection.
-  bool IntrinsicsCovariance(ceres::Problem* problem, Eigen::MatrixXd* cov,
-                            std::vector<bool>* singular) {
+  //
+  // The distortion terms held at 0 are known, not estimated: their rows
+  // and columns are left out, and their covariance is 0.
+  bool IntrinsicsCovariance(Eigen::MatrixXd* cov, std::vector<bool>* singular) {
+    ceres::Problem problem;
+    Build(&problem, false, nullptr, /*hold=*/false);
     ceres::Problem::EvaluateOptions eo;
     eo.parameter_blocks.push_back(intrinsics_.data());
     for (size_t v = 0; v < views_.size(); ++v) {
@@ -310,20 +346,28 @@ class Calibrator {
     }
     eo.apply_loss_function = false;
     ceres::CRSMatrix crs;
-    if (!problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return false;
+    if (!problem.Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return false;
     const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor>> jacobian(
         crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()), crs.rows.data(),
         crs.cols.data(), crs.values.data());
-    const Eigen::MatrixXd h = Eigen::MatrixXd(jacobian.transpose() * jacobian);
+    std::vector<int> free;  // the estimated columns: free intrinsics, then the poses
+    for (int i = 0; i < crs.num_cols; ++i) {
+      if (i >= N || std::find(held_.begin(), held_.end(), i) == held_.end()) free.push_back(i);
+    }
+    const int nf = N - static_cast<int>(held_.size());
+    const Eigen::MatrixXd full = Eigen::MatrixXd(jacobian.transpose() * jacobian);
+    const Eigen::MatrixXd h = full(free, free);
     const Eigen::VectorXd diag = h.diagonal();
     if (!(diag.minCoeff() > 0)) return false;
     const Eigen::VectorXd s = diag.cwiseSqrt().cwiseInverse();
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(s.asDiagonal() * h * s.asDiagonal());
     if (eig.info() != Eigen::Success) return false;
     const Eigen::VectorXd lambda = eig.eigenvalues();  // increasing
-    const Eigen::MatrixXd top = eig.eigenvectors().topRows(N);
+    const Eigen::MatrixXd top = eig.eigenvectors().topRows(nf);
+    const std::vector<int> free_intrinsics(free.begin(), free.begin() + nf);
     // The camera's Jacobian over a grid of image points, in scaled units.
-    const Eigen::MatrixXd camera = CameraJacobian() * s.head<N>().asDiagonal();
+    const Eigen::MatrixXd camera =
+        CameraJacobian()(Eigen::all, free_intrinsics) * s.head(nf).asDiagonal();
     const double camera_norm = camera.norm();
     Eigen::VectorXd inverse = lambda.cwiseInverse();
     singular->assign(N, false);
@@ -336,10 +380,14 @@ class Calibrator {
         return false;
       }
       inverse[k] = 0;
-      for (int i = 0; i < N; ++i) (*singular)[i] = (*singular)[i] || std::abs(v[i]) > 1e-3;
+      for (int i = 0; i < nf; ++i) {
+        (*singular)[free[i]] = (*singular)[free[i]] || std::abs(v[i]) > 1e-3;
+      }
     }
-    *cov = s.head<N>().asDiagonal() * top * inverse.asDiagonal() * top.transpose() *
-           s.head<N>().asDiagonal();
+    cov->setZero(N, N);
+    (*cov)(free_intrinsics, free_intrinsics) = s.head(nf).asDiagonal() * top *
+                                               inverse.asDiagonal() * top.transpose() *
+                                               s.head(nf).asDiagonal();
     return cov->allFinite();
   }
 
@@ -410,7 +458,9 @@ class Calibrator {
   }
 
   // Adds the inlier corners of the used views; with `loss`, a Huber loss.
-  void Build(ceres::Problem* problem, bool first_stage, ceres::LossFunction* loss) {
+  // With `hold`, the held distortion terms stay constant.
+  void Build(ceres::Problem* problem, bool first_stage, ceres::LossFunction* loss,
+             bool hold = true) {
     problem->AddParameterBlock(intrinsics_.data(), N);
     for (size_t v = 0; v < views_.size(); ++v) {
       if (!used_[v]) continue;
@@ -422,10 +472,108 @@ class Calibrator {
       }
     }
     ModelTraits<Model>::Bound(problem, intrinsics_.data());
-    if (first_stage) {
-      problem->SetManifold(intrinsics_.data(),
-                           new ceres::SubsetManifold(N, ModelTraits<Model>::FirstStageFixed()));
+    std::vector<int> constant = first_stage ? ModelTraits<Model>::FirstStageFixed() : held_;
+    if (first_stage) constant.insert(constant.end(), held_.begin(), held_.end());
+    std::sort(constant.begin(), constant.end());
+    constant.erase(std::unique(constant.begin(), constant.end()), constant.end());
+    if (hold && !constant.empty()) {
+      problem->SetManifold(intrinsics_.data(), new ceres::SubsetManifold(N, constant));
     }
+  }
+
+  // DistortionTerms::kSelect (see Calibrate): cross-validation over the used
+  // views of every set from all four terms to none, refitted from the
+  // current solution; sets held_ and the result's record of it.
+  void SelectDistortion(CalibrationResult* result) {
+    std::vector<size_t> used;
+    for (size_t v = 0; v < views_.size(); ++v) {
+      if (used_[v]) used.push_back(v);
+    }
+    // Folds by the views' corners, not their order.
+    std::sort(used.begin(), used.end(), [&](size_t a, size_t b) {
+      return std::lexicographical_compare(
+          views_[a].corners_px.begin(), views_[a].corners_px.end(), views_[b].corners_px.begin(),
+          views_[b].corners_px.end(), [](const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+            return p.x() < q.x() || (p.x() == q.x() && p.y() < q.y());
+          });
+    });
+    const int folds = std::min<int>(options_.selection_folds, static_cast<int>(used.size()));
+    const std::array<double, N> intrinsics = intrinsics_;
+    const std::vector<PoseParams> poses = poses_;
+    constexpr DistortionTerms kSets[] = {DistortionTerms::kAll, DistortionTerms::kRadial,
+                                         DistortionTerms::kK1, DistortionTerms::kNone};
+    // mse[s][k]: held-out mean squared error of used[k] under set s [pixel^2].
+    std::vector<std::vector<double>> mse;
+    for (const DistortionTerms terms : kSets) {
+      held_ = ModelTraits<Model>::Held(terms);
+      std::vector<double> e(used.size(), 0.0);
+      double ss = 0;
+      int n = 0;
+      for (int fold = 0; fold < folds; ++fold) {
+        intrinsics_ = intrinsics;
+        for (const int i : held_) intrinsics_[i] = 0;
+        poses_ = poses;
+        for (size_t k = fold; k < used.size(); k += folds) used_[used[k]] = false;
+        ceres::Problem problem;
+        Build(&problem, false, nullptr);
+        ceres::Solver::Summary summary;
+        ceres::Solve(SelectionSolverOptions(), &problem, &summary);
+        for (size_t k = fold; k < used.size(); k += folds) {
+          used_[used[k]] = true;
+          int corners = 0;
+          e[k] = HeldOutSquaredError(used[k], &corners);
+          ss += e[k];
+          n += corners;
+          e[k] /= std::max(1, corners);
+        }
+      }
+      result->distortion_candidates.push_back({terms, std::sqrt(ss / std::max(1, n))});
+      mse.push_back(std::move(e));
+    }
+    intrinsics_ = intrinsics;
+    poses_ = poses;
+    const auto mean = [](const std::vector<double>& x) {
+      return std::accumulate(x.begin(), x.end(), 0.0) / x.size();
+    };
+    size_t best = 0;
+    for (size_t s = 1; s < mse.size(); ++s) {
+      if (mean(mse[s]) < mean(mse[best])) best = s;
+    }
+    size_t chosen = best;
+    for (size_t s = mse.size(); s-- > best + 1;) {
+      std::vector<double> d(used.size());
+      for (size_t k = 0; k < used.size(); ++k) d[k] = mse[s][k] - mse[best][k];
+      const double m = mean(d);
+      double var = 0;
+      for (const double x : d) var += (x - m) * (x - m);
+      const double se = std::sqrt(var / std::max<size_t>(1, d.size() - 1) / d.size());
+      if (m <= se) {
+        chosen = s;
+        break;
+      }
+    }
+    result->distortion = kSets[chosen];
+    held_ = ModelTraits<Model>::Held(kSets[chosen]);
+    for (const int i : held_) intrinsics_[i] = 0;
+  }
+
+  // Sum of squared residuals [pixel^2] of view v's inlier corners under the
+  // current intrinsics, its pose refitted alone; their count in *corners.
+  double HeldOutSquaredError(size_t v, int* corners) {
+    ceres::Problem problem;
+    for (size_t i = 0; i < views_[v].corners_px.size(); ++i) {
+      if (!inlier_[v][i]) continue;
+      problem.AddResidualBlock(
+          ReprojectionError<Model>::Create(views_[v].points_in_target[i], views_[v].corners_px[i]),
+          nullptr, intrinsics_.data(), poses_[v].data());
+    }
+    problem.SetParameterBlockConstant(intrinsics_.data());
+    ceres::Solver::Options o = SelectionSolverOptions();
+    o.linear_solver_type = ceres::DENSE_QR;
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem, &summary);
+    *corners = problem.NumResidualBlocks();
+    return 2 * summary.final_cost;
   }
 
   void Solve(bool first_stage, double huber) {
@@ -569,6 +717,7 @@ class Calibrator {
   std::vector<PoseParams> poses_;
   std::vector<std::vector<bool>> inlier_;
   std::vector<bool> used_;
+  std::vector<int> held_;  // distortion terms held at 0 (DistortionTerms)
 };
 
 template <template <typename> class Model>
@@ -596,6 +745,22 @@ bool RefinePose(const Model<double>& model, const TargetView& view, Eigen::Isome
 
 }  // namespace
 
+const char* Name(DistortionTerms terms) {
+  switch (terms) {
+    case DistortionTerms::kSelect:
+      return "select";
+    case DistortionTerms::kAll:
+      return "k1 k2 p1 p2";
+    case DistortionTerms::kRadial:
+      return "k1 k2";
+    case DistortionTerms::kK1:
+      return "k1";
+    case DistortionTerms::kNone:
+      return "none";
+  }
+  return "?";
+}
+
 bool CalibrationOptions::IsValid(std::string* error) const {
   if (width <= 0 || height <= 0) {
     *error = "image size must be positive";
@@ -608,6 +773,10 @@ bool CalibrationOptions::IsValid(std::string* error) const {
   if (!(corner_sigmas > 0 && view_sigmas > 0 && view_ratio >= 1 && max_outlier_fraction > 0 &&
         max_outlier_fraction <= 1 && max_rejection_rounds >= 1 && max_relative_focal_stddev > 0)) {
     *error = "rejection thresholds out of range";
+    return false;
+  }
+  if (selection_folds < 2) {
+    *error = "selection_folds must be at least 2";
     return false;
   }
   return true;
@@ -737,6 +906,15 @@ std::string CalibrationResult::BriefReport() const {
 std::string CalibrationResult::FullReport() const {
   std::string out = BriefReport() + "\n";
   if (success && !note.empty()) out += "  note: " + note + "\n";
+  if (success && camera.ModelName() == "omni") {
+    out += std::string("  distortion terms: ") + Name(distortion);
+    for (size_t i = 0; i < distortion_candidates.size(); ++i) {
+      out += i ? ", " : " (cross-validated RMS: ";
+      out += Name(distortion_candidates[i].terms);
+      out += Format(" %.4f px", distortion_candidates[i].held_out_rms_px);
+    }
+    out += distortion_candidates.empty() ? "\n" : ")\n";
+  }
   if (success) {
     const bool omni = camera.ModelName() == "omni";
     const char* const omni_names[] = {"xi", "fu", "fv", "pu", "pv", "k1", "k2", "p1", "p2"};

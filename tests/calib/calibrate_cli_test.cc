@@ -72,6 +72,13 @@ TEST_F(CalibrateCliTest, BadInputIsRefusedAndWritesNothing) {
   EXPECT_TRUE(NothingWritten());
 
   args = Base();
+  args.insert(args.end(), {"--distortion", "cubic", blank.string()});
+  EXPECT_EQ(Run(args), kExitRefused);
+  EXPECT_NE(err_.str().find("--distortion: unknown terms 'cubic'"), std::string::npos)
+      << err_.str();
+  EXPECT_TRUE(NothingWritten());
+
+  args = Base();
   args.push_back((dir_ / "not-an-image.jpg").string());
   EXPECT_EQ(Run(args), kExitRefused);
   EXPECT_NE(err_.str().find("not-an-image.jpg: cannot read the image"), std::string::npos)
@@ -145,7 +152,8 @@ TEST_F(CalibrateCliTest, CalibratesTheCatadioptricImages) {
   for (const char* key :
        {"\"model\":\"omni\"", "\"rms_px\":", "\"images_used\":7",
         "\"images_rejected\":[{\"image\":\"5.jpg\",\"reason\":\"target not found\"}]",
-        "\"intrinsics\":[", "\"distortion\":[", "\"stddev\":{\"intrinsics\":["}) {
+        "\"intrinsics\":[", "\"distortion\":[", "\"stddev\":{\"intrinsics\":[",
+        "\"distortion_terms\":\"k1 k2 p1 p2\"}"}) {
     const size_t found = json.find(key, at);
     ASSERT_NE(found, std::string::npos) << key << " in " << json;
     at = found;

@@ -102,11 +102,13 @@ CalibrationOptions OptionsFor(const Camera& camera) {
   return o;
 }
 
-// Every estimated parameter within k reported standard deviations of truth.
+// Every estimated parameter within k reported standard deviations of truth;
+// a term held at 0 (standard deviation 0) must be 0 in the truth.
 ::testing::AssertionResult WithinSigmas(const CalibrationResult& r, const Camera& truth, double k) {
   if (!r.success) return ::testing::AssertionFailure() << r.error;
   const Eigen::VectorXd est = r.camera.Params(), exp = truth.Params();
   for (int i = 0; i < est.size(); ++i) {
+    if (r.stddev[i] == 0 && est[i] == 0 && exp[i] == 0) continue;
     if (!(r.stddev[i] > 0) || std::abs(est[i] - exp[i]) > k * r.stddev[i]) {
       return ::testing::AssertionFailure()
              << "parameter " << i << ": " << est[i] << " vs truth " << exp[i] << " (stddev "
@@ -172,6 +174,60 @@ TEST_P(SyntheticCalibration, RejectsGrossOutliersAndIgnoresOrder) {
 INSTANTIATE_TEST_SUITE_P(Models, SyntheticCalibration, ::testing::Values(0, 1),
                          [](const auto& info) { return std::string(info.param ? "ds" : "omni"); });
 
+// The cross-validated choice of the unified model's distortion terms keeps
+// the terms a camera has and drops those it lacks: a catadioptric camera
+// with all four terms, the same with k1 alone (k1 = -0.05: 2.4 px at the
+// image corners, far above the 0.3 px noise), the same without distortion.
+TEST(DistortionSelection, KeepsTheTermsTheCameraHasAndDropsTheOthers) {
+  struct Case {
+    Eigen::Vector4d distortion;  // k1 k2 p1 p2
+    DistortionTerms expected;
+  };
+  for (const Case& c :
+       {Case{{-0.0083, 0.0118, 0.0228, -0.0042}, DistortionTerms::kAll},
+        Case{{-0.05, 0, 0, 0}, DistortionTerms::kK1}, Case{{0, 0, 0, 0}, DistortionTerms::kNone}}) {
+    SCOPED_TRACE(Name(c.expected));
+    UnifiedCamera<double>::Params p = Catadioptric().Params();
+    p.tail<4>() = c.distortion;
+    const Camera truth{UnifiedCamera<double>(p), 1280, 960};
+    const auto views = SyntheticViews(truth, 20, 0.3, 0.7, 2.3, 11);
+    const CalibrationResult r = Calibrate(views, OptionsFor(truth));
+    ASSERT_TRUE(r.success) << r.error;
+    EXPECT_EQ(r.distortion, c.expected) << r.FullReport();
+    ASSERT_EQ(r.distortion_candidates.size(), 4u);
+    EXPECT_TRUE(WithinSigmas(r, truth, 3.0)) << r.FullReport();
+    // The candidates' held-out RMS against the noise's: per corner 0.3
+    // sqrt(2) px, less the 6 of 108 degrees of freedom each held-out
+    // view's own pose takes. No set fits below it; the true one within 5%.
+    const double floor = 0.3 * std::sqrt(2.0) * std::sqrt(1 - 6.0 / 108);
+    for (const DistortionCandidate& d : r.distortion_candidates) {
+      EXPECT_GT(d.held_out_rms_px, 0.95 * floor) << Name(d.terms);
+      if (d.terms == c.expected) {
+        EXPECT_LT(d.held_out_rms_px, 1.05 * floor);
+      }
+    }
+  }
+}
+
+// Terms held by choice: exactly 0 with standard deviation 0, the others
+// estimated; no selection is run.
+TEST(DistortionSelection, HeldTermsStayZero) {
+  const Camera camera = Catadioptric();
+  CalibrationOptions o = OptionsFor(camera);
+  o.distortion = DistortionTerms::kRadial;
+  const CalibrationResult r = Calibrate(SyntheticViews(camera, 12, 0.3, 0.7, 2.3, 12), o);
+  ASSERT_TRUE(r.success) << r.error;
+  EXPECT_EQ(r.distortion, DistortionTerms::kRadial);
+  EXPECT_TRUE(r.distortion_candidates.empty());
+  const Eigen::VectorXd p = r.camera.Params();
+  EXPECT_EQ(p[7], 0.0);
+  EXPECT_EQ(p[8], 0.0);
+  EXPECT_EQ(r.stddev[7], 0.0);
+  EXPECT_EQ(r.stddev[8], 0.0);
+  for (int i = 0; i < 7; ++i) EXPECT_GT(r.stddev[i], 0) << i;
+  EXPECT_NE(p[6], 0.0);
+}
+
 TEST(CalibrateBadInput, TooFewAndDegenerateViewsAreRefused) {
   const Camera camera = Catadioptric();
   auto views = SyntheticViews(camera, 3, 0.3, 0.7, 2.3, 5);
@@ -190,6 +246,12 @@ TEST(CalibrateBadInput, TooFewAndDegenerateViewsAreRefused) {
   r = Calibrate(SyntheticViews(camera, 6, 0.3, 0.7, 2.3, 6), bad);
   EXPECT_FALSE(r.success);
   EXPECT_NE(r.error.find("image size"), std::string::npos) << r.error;
+
+  bad = OptionsFor(camera);
+  bad.selection_folds = 1;
+  r = Calibrate(SyntheticViews(camera, 6, 0.3, 0.7, 2.3, 6), bad);
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.error.find("selection_folds"), std::string::npos) << r.error;
 }
 
 TEST(TargetPose, DltRecoversThePoseFromExactBearings) {

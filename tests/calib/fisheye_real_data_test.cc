@@ -248,22 +248,17 @@ HeldOut CrossValidate(const std::vector<TargetView>& views, const Set& set,
 
 // The unified model: Corral and cv::omnidir fit the same model, so Corral's
 // held-out RMS must be no worse (1% for the different rejection and
-// stopping rules; unified_ratio where a case documents why not). Double
+// stopping rules). Double
 // sphere has 6 parameters to cv::omnidir's 9 and contains its undistorted
 // unified model (alpha = 0, xi <= 1): no worse than that one. Prints the
 // three, and the fits on the training views.
-void ExpectHeldOutNoWorse(const HeldOut& h, CalibrationModel model, double unified_ratio = 1.01) {
+void ExpectHeldOutNoWorse(const HeldOut& h, CalibrationModel model) {
   std::cout << "held-out RMS " << Name(model) << ": corral " << h.corral << " px, cv::omnidir "
             << h.opencv << " px, cv::omnidir without distortion " << h.opencv_undistorted
             << " px; on the training views: corral " << h.corral_fit << " px, cv::omnidir "
             << h.opencv_fit << " px\n";
   if (model == CalibrationModel::kUnified) {
-    EXPECT_LE(h.corral, h.opencv * unified_ratio);
-    // A wider bound only holds while Corral is the better least-squares
-    // fit, i.e. while the gap is cv::omnidir stopping short, not Corral.
-    if (unified_ratio > 1.01) {
-      EXPECT_LE(h.corral_fit, h.opencv_fit);
-    }
+    EXPECT_LE(h.corral, h.opencv * 1.01);
   } else {
     EXPECT_LE(h.corral, h.opencv_undistorted * 1.01);
   }
@@ -286,7 +281,7 @@ CalibrationResult CalibrateOrderFree(const std::vector<TargetView>& views, const
   // must still come out the same, to 1e-4 relative.
   for (int i = 0; i < d.size(); ++i) {
     const double p = all.camera.Params()[i];
-    EXPECT_LT(std::abs(d[i]), std::isfinite(all.stddev[i]) ? 1e-3 * all.stddev[i]
+    EXPECT_LE(std::abs(d[i]), std::isfinite(all.stddev[i]) ? 1e-3 * all.stddev[i]
                                                            : 1e-4 * std::max(1.0, std::abs(p)))
         << i;
   }
@@ -337,8 +332,6 @@ struct JyCamera {
   std::string name;  // "left" or "right": the XML file and the image folder
   double fx, fy, cx, cy;
   double rms;  // [pixel], cv::fisheye's
-  // Corral's unified-model held-out RMS against cv::omnidir's (see kJyRight).
-  double unified_held_out_ratio;
 };
 
 // left: the values OpenCV's test_fisheye.cpp asserts (older constants),
@@ -347,21 +340,14 @@ struct JyCamera {
 // right camera only from the stereo fit, K2_correct = (560.395, 561.902,
 // 678.972, 380.401), which the rig's constraint pulls 0.7% and 3 px away).
 //
-// Issue 4's held-out condition is not met on the right camera with the
-// unified model: Corral 0.3240 px to cv::omnidir's 0.3173 (2.1% worse;
-// 0.2911 to 0.2881 with all 34 views in the folds). Corral's fit is the
-// least-squares optimum there: on the training views of every fold it fits
-// better than cv::omnidir (0.2780 / 0.3050 / 0.3000 px to 0.2809 / 0.3101 /
-// 0.3031), and Ceres started from cv::omnidir's fit converges to Corral's
-// (xi 3.2-4.8, k2 5.7-48). The unified model is nearly flat along f, xi and
-// k2 on this lens and cv::omnidir stops at xi 0.70-0.77, short of the
-// optimum, where it happens to generalize better: the least-squares fit
-// with xi held at any value from 0.75 to 4 reaches 0.3180-0.3245 px held
-// out, none as low as 0.3173. Meeting the condition would take a prior on
-// xi, which Corral does not have; 3% bounds the gap meanwhile. Double
-// sphere meets it (0.3049 px to the undistorted unified model's 0.3057).
-const JyCamera kJyLeft{"left", 558.478, 560.507, 620.459, 381.939, 0.263782587133549, 1.01};
-const JyCamera kJyRight{"right", 556.612, 557.652, 680.426, 377.288, 0.28288, 1.03};
+// On the right camera all four distortion terms overfit: with them Corral's
+// least-squares fit reached 0.3240 px held out to cv::omnidir's 0.3173
+// (xi 3.2-4.8 and k2 5.7-48 over the folds, the unified model nearly flat
+// along f, xi and k2 on this lens), though it fit the training views
+// better. The cross-validated choice of terms (DistortionTerms::kSelect)
+// drops p1 and p2 there: 0.3062 px.
+const JyCamera kJyLeft{"left", 558.478, 560.507, 620.459, 381.939, 0.263782587133549};
+const JyCamera kJyRight{"right", 556.612, 557.652, 680.426, 377.288, 0.28288};
 
 struct JyCase {
   JyCamera camera;
@@ -383,7 +369,7 @@ TEST_P(FisheyeStereoModels, HeldOutErrorNoWorseThanOpencvAndReferenceValues) {
   std::vector<TargetView> half;
   for (size_t v = 0; v < views.size(); v += 2) half.push_back(views[v]);
   const HeldOut h = CrossValidate(half, set, model);
-  ExpectHeldOutNoWorse(h, model, ref.unified_held_out_ratio);
+  ExpectHeldOutNoWorse(h, model);
 
   const CalibrationResult all = CalibrateOrderFree(views, set, model);
   ASSERT_TRUE(all.success);

@@ -290,7 +290,10 @@ std::string TrialsJson(const TrialsSummary& summary);
 std::string ClosureJson(const Scene& scene, const SceneClosure& closure);
 
 struct CalibrateCommand {
-  std::string model = "omni";    // omni (unified + radtan) or ds (double sphere)
+  std::string model = "omni";  // omni (unified + radtan) or ds (double sphere)
+  // The unified model's distortion terms: select (by cross-validation),
+  // all, radial, k1 or none (DistortionTerms).
+  std::string distortion = "select";
   std::filesystem::path target;  // Kalibr target YAML
   std::vector<std::filesystem::path> images;
   std::filesystem::path out = "camchain.yaml";  // Kalibr camchain, written atomically
@@ -309,7 +312,9 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
 // The JSON line of `corral calibrate --json` (no newline): {"model",
 // "rms_px", "images_used" (count), "images_rejected": [{"image", "reason"}],
 // "intrinsics" (camchain order), "distortion", "stddev": {"intrinsics",
-// "distortion"}}; pixels. images[i] and rejections[i] ("" when used) per input image.
+// "distortion"}, "distortion_terms" (the unified model's terms fitted, e.g.
+// "k1 k2"; absent for double sphere)}; pixels. images[i] and rejections[i] ("" when used) per input
+// image.
 std::string CalibrationJson(const CalibrationResult& result, const std::vector<std::string>& images,
                             const std::vector<std::string>& rejections);
 

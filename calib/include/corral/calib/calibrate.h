@@ -2,8 +2,9 @@
 // sphere model) from views of a planar target: initialization by a search
 // over the generalized focal length, Ceres bundle adjustment of the
 // intrinsics and every view's target pose with a Huber loss, rejection of
-// outlier corners and views by robust statistics, and standard deviations of
-// the intrinsics from ceres::Covariance.
+// outlier corners and views by robust statistics, the unified model's
+// distortion terms chosen by cross-validation over the views, and standard
+// deviations of the intrinsics from the Gauss-Newton covariance.
 #pragma once
 
 #include <Eigen/Core>
@@ -32,6 +33,16 @@ void ToOpencvPoints(const std::vector<TargetView>& views, std::vector<cv::Mat>* 
 
 enum class CalibrationModel { kUnified, kDoubleSphere };
 
+// The unified model's radial-tangential terms that are fitted, the others
+// held at 0 (as cv::omnidir's CALIB_FIX_K1 ... CALIB_FIX_P2): all four
+// (k1 k2 p1 p2), radial (k1 k2), k1 alone, or none. kSelect chooses among
+// these nested sets by cross-validation over the views (see Calibrate).
+// Double sphere has no such terms.
+enum class DistortionTerms { kSelect, kAll, kRadial, kK1, kNone };
+
+// "k1 k2 p1 p2", "k1 k2", "k1", "none"; "select" for kSelect.
+const char* Name(DistortionTerms terms);
+
 struct CalibrationOptions {
   CalibrationModel model = CalibrationModel::kUnified;
   int width = 0;                 // image size [pixel]
@@ -57,6 +68,8 @@ struct CalibrationOptions {
   // standard deviation of an axial focal length f / (1 + xi) (the scale at
   // the image centre) exceeds this fraction of its value.
   double max_relative_focal_stddev = 0.05;
+  DistortionTerms distortion = DistortionTerms::kSelect;
+  int selection_folds = 5;  // of the cross-validation that kSelect runs
 
   bool IsValid(std::string* error) const;
 };
@@ -75,13 +88,26 @@ struct ViewResult {
   std::vector<bool> inlier;
 };
 
+// One candidate set of distortion terms of the selection: its
+// cross-validated RMS [pixel] over the held-out views' inlier corners.
+struct DistortionCandidate {
+  DistortionTerms terms = DistortionTerms::kAll;
+  double held_out_rms_px = 0;
+};
+
 struct CalibrationResult {
   bool success = false;
   std::string error;  // when !success
   Camera camera;
   // Per parameter, in the camchain's order; infinite for parameters that a
-  // singularity of the model leaves undetermined (see note).
+  // singularity of the model leaves undetermined (see note), 0 for the
+  // distortion terms held at 0.
   Eigen::VectorXd stddev;
+  // The unified model's distortion terms fitted (kAll for double sphere,
+  // which has none), and with DistortionTerms::kSelect every candidate,
+  // from all four terms to none.
+  DistortionTerms distortion = DistortionTerms::kAll;
+  std::vector<DistortionCandidate> distortion_candidates;
   std::string note;     // a caveat of a successful result; empty when none
   double rms_px = 0;    // over all inlier corners of the used views
   double sigma_px = 0;  // residual standard deviation, sqrt(SSR / (2n - p))
@@ -98,6 +124,17 @@ struct CalibrationResult {
 // failure (too few views, no initialization, degenerate views whose
 // covariance is rank deficient) comes back in result.error. The result does
 // not depend on the order of the views (up to round-off).
+//
+// DistortionTerms::kSelect (the default): after outlier rejection with all
+// four terms, each candidate set is refitted with selection_folds folds of
+// the used views held out in turn (folds by a content order of the views,
+// so independent of their order) and scored by each held-out view's mean
+// squared error under its own best pose. The simplest set whose mean
+// exceeds the best one's by at most one standard error of the paired
+// per-view differences is fitted (the one-standard-error rule). On the
+// fisheye lens of opencv-fisheye-stereo-jy (right camera) all four terms
+// overfit: xi, k1 and k2 trade along a ridge, and the tangential terms
+// raised the held-out RMS from 0.306 to 0.324 px.
 CalibrationResult Calibrate(const std::vector<TargetView>& views,
                             const CalibrationOptions& options);
 
