@@ -567,6 +567,11 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   std::signal(SIGTERM, OnSignal);
   std::set<int> heard;
   std::vector<double> object_cm, object_deg, latency_ms;
+  // Per frame, the stages between the frame and its command [ms].
+  const std::vector<std::string> stage_names = {"tags",     "collars", "receive",
+                                                "estimate", "control", "publish"};
+  std::map<std::string, std::vector<double>> stage_ms;
+  int whole_tag_searches = 0;
   std::map<std::string, int> modes;
   int frames_done = 0, object_frames = 0, caged = 0, blocked = 0;
   std::optional<Vec2> goal;
@@ -576,10 +581,20 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   while (source->Next(receive, &f, &source_error)) {
     const auto captured = Steady::now();
     FrameDetections own;
-    if (!eyes->See(f.image, f.stamp, &own, &error)) {
+    Eyes::SeeTimes see;
+    if (!eyes->See(f.image, f.stamp, &own, &error, nullptr, &see)) {
       err << "frame " << f.stamp.count() << ": " << error << "\n";
       return kExitFailure;
     }
+    stage_ms["tags"].push_back(see.tags_ms);
+    stage_ms["collars"].push_back(see.collars_ms);
+    whole_tag_searches += eyes->tag_detector().last_frame().full_scan;
+    auto lap = Steady::now();
+    auto stage = [&](const std::string& name) {
+      const auto now = Steady::now();
+      stage_ms[name].push_back(Milliseconds(now - lap));
+      lap = now;
+    };
     if (drop(rng)) {
       ++injected_drops;
     } else {
@@ -588,6 +603,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
           own);
     }
     receive();
+    stage("receive");
     estimator.Add(own);
     const TeamEstimate estimate = estimator.Solve(f.stamp);
     estimate_message.Assign(command.id, static_cast<uint32_t>(frames_done), estimate);
@@ -597,6 +613,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     for (const NeighbourEstimate& n : estimate.neighbours) heard.insert(n.estimate.robot.id);
     if (std::optional<Vec2> g = GoalInRobotFrame(own, mounts.at(command.id))) goal = g;
     ++frames_done;
+    stage("estimate");
     std::optional<ControllerOutput> u;
     if (estimate.object) {
       ControllerInput in;
@@ -619,7 +636,9 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       u = controller.Step(in);
       if (!lost.empty() && !u->closure_achieved) u.reset();  // stop: the cage needs the lost
     }
+    stage("control");
     report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr);
+    stage("publish");
     latency_ms.push_back(Milliseconds(Steady::now() - captured));
     if (image_writer->MatchedReaders() > 0) {  // someone records
       if (!images) images.emplace(*image_writer, command.id, sensor, err);
@@ -674,6 +693,13 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     j.Key("p95").Number(deg.p95).EndObject();
     j.Key("frame_to_command_ms").BeginObject().Key("median").Number(latency.median);
     j.Key("p95").Number(latency.p95).EndObject();
+    j.Key("stages_ms").BeginObject();
+    for (const std::string& name : stage_names) {
+      const Percentiles p = ComputePercentiles(stage_ms[name]);
+      j.Key(name).BeginObject().Key("median").Number(p.median).Key("p95").Number(p.p95);
+      j.EndObject();
+    }
+    j.EndObject().Key("whole_tag_searches").Int(whole_tag_searches);
     j.Key("lost").BeginArray();
     for (int id : ever_lost) j.Int(id);
     j.EndArray().Key("blocked").Int(blocked);

@@ -1,6 +1,7 @@
 // Team file -> detector settings, and one camera's detections.
 #include "corral/pipeline/eyes.h"
 
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
@@ -95,14 +96,21 @@ std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& 
 }
 
 bool Eyes::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
-               std::string* collar_note) const {
+               std::string* collar_note, SeeTimes* times) const {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
   std::optional<std::vector<Detection>> tags = tags_.Detect(image, error);
   if (!tags) return false;
+  const auto tagged = Clock::now();
   std::vector<Detection> collars;
   std::string why = "a grey image has no collar colours";
   if (collars_ && (image.channels() != 3 || !collars_->Detect(image, &collars, &why))) {
     collars.clear();
     if (collar_note) *collar_note = why;
+  }
+  if (times) {
+    times->tags_ms = std::chrono::duration<double, std::milli>(tagged - start).count();
+    times->collars_ms = std::chrono::duration<double, std::milli>(Clock::now() - tagged).count();
   }
   frame->stamp = stamp;
   frame->observer = observer_;

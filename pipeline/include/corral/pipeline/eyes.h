@@ -60,12 +60,15 @@ class Eyes {
 
   // Every detection in one 8-bit image of the camera's size: tags, then
   // collars and the goal. With tag tracking (the default) the frames must
-  // come in order; ResetTracking before an unrelated one. False, with the reason in *error and *frame
-  // unchanged, for an image the tag detector refuses. Collars need colour:
-  // on a grey image (one channel, or B = G = R everywhere) the tags are kept
-  // and the collar detector's reason goes to *collar_note when given.
+  // come in order; ResetTracking before an unrelated one. False, with the reason in *error and
+  // *frame unchanged, for an image the tag detector refuses. Collars need colour: on a grey image
+  // (one channel, or B = G = R everywhere) the tags are kept and the collar detector's reason goes
+  // to *collar_note when given. With `times`, how long the tags and the collars took [ms].
+  struct SeeTimes {
+    double tags_ms = 0, collars_ms = 0;
+  };
   bool See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
-           std::string* collar_note = nullptr) const;
+           std::string* collar_note = nullptr, SeeTimes* times = nullptr) const;
 
   void ResetTracking() const { tags_.ResetTracking(); }
   const TagDetector& tag_detector() const { return tags_; }
