@@ -275,6 +275,13 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   node_app
+      ->add_option("--tag-search-lag", node.tag_search_lag,
+                   "The whole tag searches on a worker thread, their tags tracked this many "
+                   "frames after the frame they search; 0: in the frame, which then waits "
+                   "[frames]")
+      ->check(CLI::Range(0, 10))
+      ->capture_default_str();
+  node_app
       ->add_option("--fault-drop", node.fault_drop,
                    "Testing: never send this fraction of own observations")
       ->check(CLI::Range(0.0, 1.0));
@@ -284,8 +291,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->check(CLI::Range(0.0, 10000.0));
   node_app->add_flag("--json", node.json,
                      "A summary JSON line at the end: robot, frames, published, received, "
-                     "dropped, neighbours, object_frames, errors, frame_to_command_ms, modes, "
-                     "stopped");
+                     "dropped, neighbours, object_frames, errors, frame_to_command_ms, stages_ms, "
+                     "whole_tag_searches, modes, stopped");
 
   WorldCommand world;
   CLI::App* world_app = app.add_subcommand(

@@ -433,8 +433,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       return kExitRefused;
     }
   }
+  EyesOptions eyes_options;
+  eyes_options.tag_search_lag = command.tag_search_lag;
   const std::optional<Eyes> eyes =
-      Eyes::Create(*camera, mounts.at(command.id), &team, command.id, {}, &error);
+      Eyes::Create(*camera, mounts.at(command.id), &team, command.id, eyes_options, &error);
   if (!eyes) {
     err << error << "\n";
     return kExitRefused;
@@ -568,8 +570,9 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   std::set<int> heard;
   std::vector<double> object_cm, object_deg, latency_ms;
   // Per frame, the stages between the frame and its command [ms].
-  const std::vector<std::string> stage_names = {"tags",     "collars", "receive",
-                                                "estimate", "control", "publish"};
+  // With tag_search_lag, how long a frame waited for a late whole search.
+  const std::vector<std::string> stage_names = {"tags",     "tag_search_wait", "collars", "receive",
+                                                "estimate", "control",         "publish"};
   std::map<std::string, std::vector<double>> stage_ms;
   int whole_tag_searches = 0;
   std::map<std::string, int> modes;
@@ -588,7 +591,12 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     }
     stage_ms["tags"].push_back(see.tags_ms);
     stage_ms["collars"].push_back(see.collars_ms);
-    whole_tag_searches += eyes->tag_detector().last_frame().full_scan;
+    if (const AsyncTagDetector* async = eyes->async_tag_detector()) {
+      whole_tag_searches += async->last_frame().started;
+      stage_ms["tag_search_wait"].push_back(async->last_frame().waited_ms);
+    } else {
+      whole_tag_searches += eyes->tag_detector().last_frame().full_scan;
+    }
     auto lap = Steady::now();
     auto stage = [&](const std::string& name) {
       const auto now = Steady::now();

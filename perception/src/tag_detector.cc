@@ -173,8 +173,8 @@ void ResampleRowScalar(const uint8_t* gray, int stride, const int32_t* offset,
 // neighbourhood's rows: BuildTables leaves the last 3 pixels of the image to
 // the edge list so that no gather reads past it).
 __attribute__((target("avx2"))) void ResampleRowAvx2(const uint8_t* gray, int stride,
-                                                     const int32_t* offset,
-                                                     const uint16_t* weight, int n, uint8_t* out) {
+                                                     const int32_t* offset, const uint16_t* weight,
+                                                     int n, uint8_t* out) {
   const __m256i bytes = _mm256_set1_epi32(0xff), zero = _mm256_setzero_si256();
   const __m256i round = _mm256_set1_epi32(512);
   int u = 0;
@@ -182,12 +182,11 @@ __attribute__((target("avx2"))) void ResampleRowAvx2(const uint8_t* gray, int st
     const __m256i o = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(offset + u));
     const __m256i seen = _mm256_cmpgt_epi32(o, _mm256_set1_epi32(-1));
     const __m256i safe = _mm256_and_si256(o, seen);  // unseen pixels read pixel 0
-    const __m256i top_row =
-        _mm256_i32gather_epi32(reinterpret_cast<const int*>(gray), safe, 1);
+    const __m256i top_row = _mm256_i32gather_epi32(reinterpret_cast<const int*>(gray), safe, 1);
     const __m256i bottom_row =
         _mm256_i32gather_epi32(reinterpret_cast<const int*>(gray + stride), safe, 1);
-    const __m256i w = _mm256_cvtepu16_epi32(
-        _mm_loadu_si128(reinterpret_cast<const __m128i*>(weight + u)));
+    const __m256i w =
+        _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(weight + u)));
     const __m256i fx = _mm256_and_si256(w, bytes), fy = _mm256_srli_epi32(w, 8);
     const __m256i p00 = _mm256_and_si256(top_row, bytes);
     const __m256i p01 = _mm256_and_si256(_mm256_srli_epi32(top_row, 8), bytes);
@@ -202,8 +201,8 @@ __attribute__((target("avx2"))) void ResampleRowAvx2(const uint8_t* gray, int st
     v = _mm256_srli_epi32(_mm256_add_epi32(v, round), 10);
     v = _mm256_and_si256(v, seen);
     // 8 x int32 (0..255) -> 8 bytes.
-    const __m256i words = _mm256_packus_epi32(v, zero);        // per 128-bit lane
-    const __m256i grey = _mm256_packus_epi16(words, zero);     // 4 bytes per lane
+    const __m256i words = _mm256_packus_epi32(v, zero);     // per 128-bit lane
+    const __m256i grey = _mm256_packus_epi16(words, zero);  // 4 bytes per lane
     const uint32_t lo = static_cast<uint32_t>(_mm256_extract_epi32(grey, 0));
     const uint32_t hi = static_cast<uint32_t>(_mm256_extract_epi32(grey, 4));
     std::memcpy(out + u, &lo, 4);
@@ -519,6 +518,39 @@ void TagDetector::ResetTracking() const {
   frames_since_full_ = 0;
 }
 
+TagDetector::Tracked TagDetector::MakeTracked(const Detection& d) {
+  Tracked t;
+  t.id = d.target;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int m = 0; m < 4; ++m) {
+    t.bearings[m] = d.bearings[m];
+    sum += d.bearings[m];
+  }
+  t.centre = sum.normalized();
+  for (int a = 0; a < 4; ++a) {
+    for (int b = a + 1; b < 4; ++b) {
+      t.size = std::max(t.size, std::acos(std::clamp(t.bearings[a].dot(t.bearings[b]), -1.0, 1.0)));
+    }
+  }
+  return t;
+}
+
+void TagDetector::Track(const std::vector<Detection>& tags) const {
+  if (!options_.tracking.enabled) return;
+  const size_t known = tracked_.size();
+  for (const Detection& d : tags) {
+    if (d.kind != Detection::Kind::kTag || d.bearings.size() != 4) continue;
+    const Tracked t = MakeTracked(d);
+    const bool tracked = std::any_of(
+        tracked_.begin(), tracked_.begin() + static_cast<std::ptrdiff_t>(known),
+        [&](const Tracked& k) {
+          return k.id == t.id && std::acos(std::clamp(k.centre.dot(t.centre), -1.0, 1.0)) <
+                                     0.5 * std::min(k.size, t.size);
+        });
+    if (!tracked) tracked_.push_back(t);
+  }
+}
+
 std::vector<std::vector<cv::Rect>> TagDetector::TrackingWindows() const {
   std::vector<std::vector<cv::Rect>> windows(views_.size());
   const double margin = options_.tracking.margin_deg * kDegree;
@@ -542,9 +574,9 @@ std::vector<std::vector<cv::Rect>> TagDetector::TrackingWindows() const {
       if (!in_front) continue;
       // Motion and tag size in view pixels; at least 3 tiles, so that the
       // tiles the library's threshold sees around the tag are the view's.
-      const double pad = std::max({v.fu * std::tan(margin) +
-                                       options_.tracking.margin_tag * std::max(u1 - u0, v1 - v0),
-                                   3.0 * grid});
+      const double pad = std::max(
+          {v.fu * std::tan(margin) + options_.tracking.margin_tag * std::max(u1 - u0, v1 - v0),
+           3.0 * grid});
       const double x0 = std::floor((u0 - pad) / grid) * grid,
                    y0 = std::floor((v0 - pad) / grid) * grid;
       const double x1 = std::ceil((u1 + pad) / grid) * grid,
@@ -621,8 +653,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     d.quality = tag.decision_margin;
     for (const Eigen::Vector2d& lib_px : tag.corners_px) {
       // Pixel centres at (u, v), in the view (or image).
-      const Eigen::Vector2d found = lib_px - Eigen::Vector2d(0.5, 0.5) +
-                                    Eigen::Vector2d(origin.x, origin.y);
+      const Eigen::Vector2d found =
+          lib_px - Eigen::Vector2d(0.5, 0.5) + Eigen::Vector2d(origin.x, origin.y);
       Eigen::Vector3d bearing;
       Eigen::Vector2d px;
       Eigen::Matrix<double, 2, 3> d_px_d_p;
@@ -700,8 +732,10 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
 
   std::vector<Detection> tags;
   stats_ = FrameStats{};
-  const bool track = options_.tracking.enabled && !views_.empty() && !tracked_.empty() &&
-                     frames_since_full_ + 1 < options_.tracking.full_scan_interval;
+  const bool track =
+      options_.tracking.enabled && !views_.empty() &&
+      (!options_.tracking.whole_search ||
+       (!tracked_.empty() && frames_since_full_ + 1 < options_.tracking.full_scan_interval));
   bool whole = !track;
   if (track) {
     const std::vector<std::vector<cv::Rect>> windows = TrackingWindows();
@@ -721,11 +755,11 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
                std::acos(std::clamp(centre.normalized().dot(t.centre), -1.0, 1.0)) <
                    t.size + options_.tracking.margin_deg * kDegree;
       });
-      if (!found) {
-        whole = true;
-        stats_.rescanned = true;
-        break;
-      }
+      stats_.lost += !found;
+    }
+    if (stats_.lost > 0 && options_.tracking.whole_search) {
+      whole = true;
+      stats_.rescanned = true;
     }
     stats_.full_scan = false;
   }
@@ -786,23 +820,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
   });
   if (options_.tracking.enabled) {
     tracked_.clear();
-    for (const Detection& d : tags) {
-      Tracked t;
-      t.id = d.target;
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      for (int m = 0; m < 4; ++m) {
-        t.bearings[m] = d.bearings[m];
-        sum += d.bearings[m];
-      }
-      t.centre = sum.normalized();
-      for (int a = 0; a < 4; ++a) {
-        for (int b = a + 1; b < 4; ++b) {
-          t.size = std::max(t.size,
-                            std::acos(std::clamp(t.bearings[a].dot(t.bearings[b]), -1.0, 1.0)));
-        }
-      }
-      tracked_.push_back(t);
-    }
+    for (const Detection& d : tags) tracked_.push_back(MakeTracked(d));
   }
   return tags;
 }

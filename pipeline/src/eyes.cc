@@ -84,22 +84,38 @@ std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& 
                                  std::string* error) {
   TagDetector::Options tag_options = options.tags;
   if (team) tag_options.family = team->object.tags.family;
-  std::optional<TagDetector> tags = TagDetector::Create(camera, tag_options, error);
-  if (!tags) return std::nullopt;
+  std::optional<TagDetector> tags;
+  std::optional<AsyncTagDetector> async_tags;
+  if (options.tag_search_lag > 0) {
+    AsyncTagDetector::Options async;
+    async.detector = tag_options;
+    async.merge_lag = options.tag_search_lag;
+    async_tags = AsyncTagDetector::Create(camera, async, error);
+    if (!async_tags) return std::nullopt;
+  } else {
+    tags = TagDetector::Create(camera, tag_options, error);
+    if (!tags) return std::nullopt;
+  }
   std::optional<CollarDetector> collars;
   if (team) {
     collars = CollarDetector::Create(camera, robot_from_camera, CollarSpecs(*team, observer),
                                      GoalMarkerSpec(*team), options.collars, error);
     if (!collars) return std::nullopt;
   }
-  return Eyes(observer, *std::move(tags), std::move(collars));
+  return Eyes(observer, std::move(tags), std::move(async_tags), std::move(collars));
+}
+
+void Eyes::ResetTracking() const {
+  if (async_tags_) async_tags_->ResetTracking();
+  if (tags_) tags_->ResetTracking();
 }
 
 bool Eyes::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
                std::string* collar_note, SeeTimes* times) const {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
-  std::optional<std::vector<Detection>> tags = tags_.Detect(image, error);
+  std::optional<std::vector<Detection>> tags =
+      async_tags_ ? async_tags_->Detect(image, error) : tags_->Detect(image, error);
   if (!tags) return false;
   const auto tagged = Clock::now();
   std::vector<Detection> collars;

@@ -170,4 +170,20 @@ inline std::vector<Detection> DetectOrFail(const TagDetector& detector, const cv
   return tags ? *tags : std::vector<Detection>{};
 }
 
+// The object: a bar 1.4 m long with tag 5 on its end face (face 1) and tag
+// 7 on its long face (face 0), about 20 deg apart as the camera at the
+// origin sees them, both at 50..60 deg incidence; face 0 bare until
+// `uncovered`. `turned`: the whole scene turned half a turn about the camera.
+inline RenderWorld Bar(bool uncovered, bool turned = false) {
+  RenderWorld world = SquareWorld(1.0, 0.5, 0.0);
+  world.robots.clear();  // nothing in front of the tags
+  RenderObject& o = *world.object;
+  std::string error;
+  o.polygon = *ConvexPolygon::Create(
+      {Vec2(-0.7, -0.12), Vec2(0.7, -0.12), Vec2(0.7, 0.12), Vec2(-0.7, 0.12)}, &error);
+  o.world_from_object = turned ? Pose2(1.62, -1.04, kPi) : Pose2(-1.62, 1.04, 0.0);
+  o.tag_ids = {uncovered ? 7 : -1, 5, -1, -1};
+  return world;
+}
+
 }  // namespace corral::tag_test

@@ -161,22 +161,6 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
   }
 }
 
-// The object: a bar 1.4 m long with tag 5 on its end face (face 1) and tag
-// 7 on its long face (face 0), about 20 deg apart as the camera at the
-// origin sees them, both at 50..60 deg incidence; face 0 bare until
-// `uncovered`. `turned`: the whole scene turned half a turn about the camera.
-RenderWorld Bar(bool uncovered, bool turned = false) {
-  RenderWorld world = SquareWorld(1.0, 0.5, 0.0);
-  world.robots.clear();  // nothing in front of the tags
-  RenderObject& o = *world.object;
-  std::string error;
-  o.polygon = *ConvexPolygon::Create(
-      {Vec2(-0.7, -0.12), Vec2(0.7, -0.12), Vec2(0.7, 0.12), Vec2(-0.7, 0.12)}, &error);
-  o.world_from_object = turned ? Pose2(1.62, -1.04, kPi) : Pose2(-1.62, 1.04, 0.0);
-  o.tag_ids = {uncovered ? 7 : -1, 5, -1, -1};
-  return world;
-}
-
 // A tag appearing where no tag is tracked (its face was bare) is found at
 // the next full search, within full_scan_interval frames; a tracked tag
 // that jumps farther than the windows reach is found in the same frame (the

@@ -157,6 +157,10 @@ struct NodeCommand {
   // the robot's own observations is never sent, the rest held back this long.
   double fault_drop = 0.0;
   double fault_delay_ms = 0.0;
+  // The whole tag searches on a worker thread, joining tracking this many
+  // frames after the frame they search (EyesOptions::tag_search_lag); 0: in
+  // the frame, which then waits for them [frames].
+  int tag_search_lag = 3;
   bool json = false;
 };
 

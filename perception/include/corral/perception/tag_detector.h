@@ -142,9 +142,13 @@ class TagDetector {
     // searched whole, so a tag entering where none was tracked is found
     // within full_scan_interval frames. Detect then depends on the frames
     // before: give each detector the frames of one camera in order, or call
-    // ResetTracking between unrelated images.
+    // ResetTracking between unrelated images. whole_search = false: a frame
+    // is never searched whole here, only in the windows (none when nothing
+    // is tracked), and the tags a search elsewhere finds join tracking
+    // through Track (AsyncTagDetector searches whole on a thread of its own).
     struct Tracking {
       bool enabled = false;
+      bool whole_search = true;
       int full_scan_interval = 10;  // [frames], 1: every frame whole
       double margin_deg = 4;        // [deg]
       double margin_tag = 0.5;      // [1]
@@ -208,12 +212,17 @@ class TagDetector {
   struct FrameStats {
     bool full_scan = true;
     bool rescanned = false;
+    int lost = 0;                 // tracked tags not found again in the windows
     std::vector<Window> windows;  // searched by the library (none for a full scan)
     double view_pixels = 0;       // view pixels resampled and searched
   };
   const FrameStats& last_frame() const { return stats_; }
   // Forgets the tracked tags: the next Detect searches the whole image.
   void ResetTracking() const;
+  // Tracking on: the tags of `tags` (kind kTag, 4 bearings, as Detect gives
+  // them) that no tracked tag of the same id overlaps join the tracked ones,
+  // so the next Detect searches around them too.
+  void Track(const std::vector<Detection>& tags) const;
 
  private:
   // The resampling of a view (cv::remap's bilinear fixed point): per view
@@ -233,6 +242,7 @@ class TagDetector {
     Eigen::Vector3d centre = Eigen::Vector3d::UnitZ();
     double size = 0;  // [rad]
   };
+  static Tracked MakeTracked(const Detection& tag);
   TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
               std::vector<TagView> views, std::vector<Tables> tables);
   // The grey image of a valid image, continuous (into *gray_buffer when it

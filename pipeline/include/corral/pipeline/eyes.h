@@ -13,6 +13,7 @@
 
 #include "corral/control/controller.h"
 #include "corral/estimation/estimator.h"
+#include "corral/perception/async_tag_detector.h"
 #include "corral/perception/collar_detector.h"
 #include "corral/perception/detection.h"
 #include "corral/perception/tag_detector.h"
@@ -45,6 +46,11 @@ inline TagDetector::Options EyesTagDefaults() {
 
 struct EyesOptions {
   TagDetector::Options tags = EyesTagDefaults();
+  // > 0: the whole tag searches run on a worker thread (AsyncTagDetector)
+  // and join tracking this many frames after the frame they search, so no
+  // frame waits for one; 0: in the frame that needs them. Either way the
+  // tags depend on the frames alone.
+  int tag_search_lag = 0;  // [frames]
   CollarDetector::Options collars;
 };
 
@@ -70,17 +76,27 @@ class Eyes {
   bool See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
            std::string* collar_note = nullptr, SeeTimes* times = nullptr) const;
 
-  void ResetTracking() const { tags_.ResetTracking(); }
-  const TagDetector& tag_detector() const { return tags_; }
-  const Camera& camera() const { return tags_.camera(); }
+  void ResetTracking() const;
+  // The detector of the frames (with tag_search_lag, the tracking one).
+  const TagDetector& tag_detector() const { return async_tags_ ? async_tags_->tracker() : *tags_; }
+  // With tag_search_lag, the asynchronous detector; else null.
+  const AsyncTagDetector* async_tag_detector() const {
+    return async_tags_ ? &*async_tags_ : nullptr;
+  }
+  const Camera& camera() const { return tag_detector().camera(); }
   int observer() const { return observer_; }
   bool looks_for_collars() const { return collars_.has_value(); }
 
  private:
-  Eyes(int observer, TagDetector tags, std::optional<CollarDetector> collars)
-      : observer_(observer), tags_(std::move(tags)), collars_(std::move(collars)) {}
+  Eyes(int observer, std::optional<TagDetector> tags, std::optional<AsyncTagDetector> async_tags,
+       std::optional<CollarDetector> collars)
+      : observer_(observer),
+        tags_(std::move(tags)),
+        async_tags_(std::move(async_tags)),
+        collars_(std::move(collars)) {}
   int observer_;
-  TagDetector tags_;
+  std::optional<TagDetector> tags_;  // one of the two
+  std::optional<AsyncTagDetector> async_tags_;
   std::optional<CollarDetector> collars_;
 };
 
