@@ -159,8 +159,9 @@ struct NodeCommand {
   double fault_delay_ms = 0.0;
   // The whole tag searches on a worker thread, joining tracking this many
   // frames after the frame they search (EyesOptions::tag_search_lag); 0: in
-  // the frame, which then waits for them [frames].
-  int tag_search_lag = 3;
+  // the frame, which then waits for them [frames]. Off by default: with it a
+  // tag seen only now and then (far, steep) is reported in fewer frames.
+  int tag_search_lag = 0;
   bool json = false;
 };
 
