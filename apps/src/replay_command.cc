@@ -38,6 +38,11 @@ std::string ScoreJson(const ReplayScore& s, const ReplayReport* summary_of) {
     j.Key("realtime_factor").Number(summary_of->realtime_factor);
     j.Key("cpu_realtime_factor").Number(summary_of->cpu_realtime_factor);
     j.Key("decode_cpu_s").Number(summary_of->decode_cpu_s);
+    j.Key("stage_cpu_s").BeginObject();
+    j.Key("read").Number(summary_of->read_cpu_s);
+    j.Key("perception").Number(summary_of->perception_cpu_s);
+    j.Key("estimation").Number(summary_of->estimation_cpu_s);
+    j.EndObject();
     j.EndObject();
   }
   j.EndObject();

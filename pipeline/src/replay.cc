@@ -183,7 +183,10 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     for (size_t k = begin; k < end; ++k) {
       const CameraFrame& f = frames[k];
       const Clock::time_point t0 = Clock::now();
+      const double cpu_read = ThreadCpuSeconds();
       std::optional<DecodedFrame> decoded = reader.Next();
+      const double cpu_seen = ThreadCpuSeconds();
+      report.read_cpu_s += cpu_seen - cpu_read;
       CORRAL_CHECK(decoded && decoded->frame.image == f.image, "the reader's frames are in order");
       if (!decoded->error.empty()) {
         *error = decoded->error;
@@ -195,6 +198,7 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
         *error = f.image.string() + ": " + *error;
         return std::nullopt;
       }
+      report.perception_cpu_s += ThreadCpuSeconds() - cpu_seen;
       if (estimators.count(f.robot)) samples[f.robot].seconds += Elapsed(t0);
       for (const auto& [id, unused] : estimators) {
         if (id != f.robot) in_flight[id].push_back(d);
@@ -221,6 +225,7 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
       const auto own = seen.find(id);
       if (own == seen.end()) continue;  // solved at its own frames only
       const Clock::time_point t0 = Clock::now();
+      const double cpu_solve = ThreadCpuSeconds();
       estimator.Add(own->second);
       std::deque<FrameDetections>& queue = in_flight[id];
       while (!queue.empty() && queue.front().stamp + share_delay <= now) {
@@ -243,6 +248,7 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
         in.goal = step.goal.value_or(in.object.position);
         step.control = controllers.at(id).Step(in);
       }
+      report.estimation_cpu_s += ThreadCpuSeconds() - cpu_solve;
       Samples& s = samples[id];
       s.seconds += Elapsed(t0);
       ++s.frames;

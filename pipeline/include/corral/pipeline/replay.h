@@ -98,6 +98,13 @@ struct ReplayReport {
   double cpu_s = 0;
   double cpu_realtime_factor = 0;
   double decode_cpu_s = 0;
+  // The replay thread's CPU time by stage [s]: reading frames (the decoding
+  // itself without prefetch), perception (tags and collars), and the
+  // estimator with the closure test and the controller. The rest of cpu_s
+  // is the scoring against ground truth.
+  double read_cpu_s = 0;
+  double perception_cpu_s = 0;
+  double estimation_cpu_s = 0;
   std::vector<ReplayStep> steps;  // with keep_steps, in stamp order
 };
 
