@@ -39,6 +39,8 @@ corral_require(Ceres libceres-dev 2)
 corral_require(apriltag libapriltag-dev)
 corral_require(CycloneDDS "cyclonedds-dev cyclonedds-tools" 0.10)
 corral_require(OpenSSL libssl-dev 3)
+# zlib: already OpenCV's (PNG) dependency; the dataset frames' decoder uses it directly.
+corral_require(ZLIB zlib1g-dev)
 
 add_subdirectory(control)
 add_subdirectory(scene)

@@ -3,7 +3,8 @@
 // --size 1024x768`): BM_Replay/prefetch:0 decodes every PNG on the replay's
 // thread, BM_Replay/prefetch:4 four frames ahead on a second thread (the
 // default); their peer BM_DecodeFrames decodes the same frames in the same
-// order and does nothing else. Real time is the wall time of a whole replay,
+// order and does nothing else, and its own peer BM_ImreadFrames decodes them
+// with cv::imread (the frame reader's decoder against OpenCV's). Real time is the wall time of a whole replay,
 // CPU time the main thread's (one core's work: with prefetch the decoding is
 // not in it). The counter realtime_factor is the dataset's duration over the
 // wall time. After the table: the ratios of each replay to the bare decoding
@@ -16,6 +17,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include "corral/datasets/frame_reader.h"
 #include "corral/pipeline/replay.h"
@@ -96,6 +99,22 @@ void BM_DecodeFrames(benchmark::State& state) {
 }
 BENCHMARK(BM_DecodeFrames)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecond);
 
+// The peer of BM_DecodeFrames: the same frames through cv::imread.
+void BM_ImreadFrames(benchmark::State& state) {
+  const Fixture& f = GetFixture();
+  if (!f.dataset) return state.SkipWithError(f.error.c_str());
+  std::vector<CameraFrame> frames;
+  for (Dataset::Stream s = f.dataset->MergedFrames(); auto fr = s.Next();) frames.push_back(*fr);
+  for (auto _ : state) {
+    for (const CameraFrame& frame : frames) {
+      const cv::Mat image = cv::imread(frame.image.string(), cv::IMREAD_COLOR);
+      if (image.empty()) return state.SkipWithError(frame.image.string().c_str());
+      benchmark::DoNotOptimize(image.data);
+    }
+  }
+}
+BENCHMARK(BM_ImreadFrames)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecond);
+
 }  // namespace
 }  // namespace corral
 
@@ -105,6 +124,7 @@ int main(int argc, char** argv) {
     return std::vector<std::pair<std::string, std::string>>{
         {"BM_Replay/prefetch:0", "BM_DecodeFrames"},
         {"BM_Replay/prefetch:4", "BM_DecodeFrames"},
-        {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"}};
+        {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"},
+        {"BM_DecodeFrames", "BM_ImreadFrames"}};
   });
 }

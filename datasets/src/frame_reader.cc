@@ -4,11 +4,14 @@
 #include <time.h>
 
 #include <algorithm>
+#include <fstream>
+#include <iterator>
 #include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "corral/control/check.h"
+#include "png_rgb.h"
 
 namespace corral {
 
@@ -21,10 +24,19 @@ double ThreadCpuSeconds() {
 DecodedFrame DecodeFrame(const CameraFrame& frame) {
   DecodedFrame d;
   d.frame = frame;
-  try {
-    d.image = cv::imread(frame.image.string(), cv::IMREAD_COLOR);
-  } catch (const cv::Exception&) {
-    d.image.release();  // a decoder that throws: unreadable, as one that returns nothing
+  // The datasets' 8-bit RGB PNGs without libpng's and cv::imread's layers;
+  // any other file, or a broken one, through cv::imread as before.
+  std::ifstream in(frame.image, std::ios::binary | std::ios::ate);
+  std::vector<uint8_t> bytes(in ? static_cast<size_t>(std::max<std::streamoff>(in.tellg(), 0)) : 0);
+  in.seekg(0);
+  in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  if (!in || !internal::DecodePngRgb(bytes, &d.image)) {
+    d.image.release();
+    try {
+      d.image = cv::imread(frame.image.string(), cv::IMREAD_COLOR);
+    } catch (const cv::Exception&) {
+      d.image.release();  // a decoder that throws: unreadable, as one that returns nothing
+    }
   }
   if (d.image.empty()) d.error = frame.image.string() + ": cannot be read as an image";
   return d;

@@ -1,0 +1,24 @@
+// A PNG decoder for the frames datasets hold (8-bit RGB, not interlaced:
+// what DatasetWriter and cv::imwrite write for BGR images), straight from
+// zlib into the frame's BGR rows, one row at a time (issue 7: decoding was
+// the largest cost of a one-core replay at 1024 x 768).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+namespace corral::internal {
+
+// Decodes the bytes of a PNG file into *bgr, CV_8UC3, the pixels cv::imread
+// gives with IMREAD_COLOR (*bgr is reallocated only when its size or type
+// differ). Every chunk's CRC and the zlib stream's Adler-32 are checked.
+// Besides IHDR, IDAT and IEND only metadata that cannot change a pixel
+// (tEXt, zTXt, iTXt, tIME, pHYs) is allowed. false for any other PNG (other
+// depths or colour types, interlacing, a palette, transparency, colour
+// management), for anything but a PNG, and for broken data: the caller then
+// decodes the file with a full decoder, which says what is wrong.
+bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr);
+
+}  // namespace corral::internal
