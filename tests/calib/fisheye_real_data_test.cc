@@ -6,23 +6,18 @@
 // (3-fold cross-validation), order independence, and the comparable parts of
 // the reference values of each SOURCE.md.
 //
-// omnidir-multicam-randompattern is not covered: its targets are a random
-// dot pattern, which Corral does not detect (checkerboards and aprilgrids
-// only), and its references are one run of cv::multicalib's per-camera
-// initialization (SOURCE.md: "sensitive to the OpenCV version"). On cam0,
-// with cv::randpattern's matches (24 s for 15 images) the same binary's
-// cv::omnidir gives xi 0.445, K (578.7, 578.8, 417.5, 224.4), RMS 0.889 px
-// (17 s) where SOURCE.md has xi 0.397, K (558.9, 558.8, 415.2, 223.9); Corral
-// fits 0.805 px with the axial focal length f / (1 + xi) at 401.6 to their
-// 400.5 and 400.1, principal point (414.8, 223.1). A test would take
-// minutes per camera.
+// And camera 0 of omnidir-multicam-randompattern (a random-dot pattern,
+// which Corral does not detect): the matches of OpenCV's random-pattern
+// finder serve as the corners of both fits.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <opencv2/ccalib/omnidir.hpp>
+#include <opencv2/ccalib/randpattern.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
@@ -37,6 +32,7 @@ namespace fs = std::filesystem;
 
 const fs::path kJy = fs::path(CORRAL_DATA_DIR) / "opencv-fisheye-stereo-jy";
 const fs::path kUrban = fs::path(CORRAL_DATA_DIR) / "ocamcalib-urban-fisheye";
+const fs::path kMulticam = fs::path(CORRAL_DATA_DIR) / "omnidir-multicam-randompattern";
 
 #define SKIP_WITHOUT(file)                                                          \
   do {                                                                              \
@@ -462,6 +458,80 @@ INSTANTIATE_TEST_SUITE_P(Lenses, UrbanFisheye,
                            return "Fisheye" + std::to_string(info.param.lens) + "_" +
                                   Name(info.param.model);
                          });
+
+}  // namespace
+}  // namespace corral
+
+namespace corral {
+namespace {
+
+// Camera 0's images of omnidir-multicam-randompattern ("0-<stamp>.jpg", 15)
+// matched against the pattern by cv::randpattern::RandomPatternCornerFinder
+// (AKAZE features, at least 25 matches per image, SOURCE.md's setting; the
+// pattern 800 x 600 units); the images it matches, in name order.
+std::vector<TargetView> RandomPatternViews() {
+  const fs::path dir = kMulticam / "images_omnidir";
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("0-", 0) == 0) names.push_back(name);
+  }
+  std::sort(names.begin(), names.end());
+  cv::randpattern::RandomPatternCornerFinder finder(800, 600, 25);
+  finder.loadPattern(cv::imread((dir / "pattern_small.jpg").string(), cv::IMREAD_GRAYSCALE));
+  std::vector<TargetView> views;
+  for (const std::string& name : names) {
+    const cv::Mat gray = cv::imread((dir / name).string(), cv::IMREAD_GRAYSCALE);
+    TargetView view{name, {}, {}};
+    for (const cv::Mat& m : finder.computeObjectImagePointsForSingle(gray)) {
+      cv::Mat points;
+      m.convertTo(points, CV_64F);
+      points = points.reshape(1, static_cast<int>(points.total()));
+      for (int i = 0; i < points.rows; ++i) {
+        if (points.cols == 2)
+          view.corners_px.emplace_back(points.at<double>(i, 0), points.at<double>(i, 1));
+        if (points.cols == 3) {
+          view.points_in_target.emplace_back(points.at<double>(i, 0), points.at<double>(i, 1),
+                                             points.at<double>(i, 2));
+        }
+      }
+    }
+    if (view.corners_px.size() >= 25 && view.corners_px.size() == view.points_in_target.size()) {
+      views.push_back(std::move(view));
+    } else {
+      std::cout << name << ": " << view.corners_px.size() << " matches, not used\n";
+    }
+  }
+  return views;
+}
+
+// SOURCE.md's reference is one run of cv::multicalib's per-camera omnidir
+// initialization (Debian's OpenCV): xi 0.397, K (558.9, 558.8, 415.2,
+// 223.9), so the axial focal length f / (1 + xi) is 400.1 and 400.0. The
+// unified model trades f against xi along a ridge, so the axial focal
+// length (1%) and the principal point (3 px) are compared; the matches carry
+// feature-matching outliers, which Corral rejects and cv::omnidir fits.
+TEST(RandomPatternCamera0, HeldOutErrorNoWorseThanOpencvAndReferenceValues) {
+  SKIP_WITHOUT(kMulticam / "images_omnidir" / "pattern_small.jpg");
+  const Timer timer;
+  const Set set{"multicam-cam0", 856, 480};
+  const std::vector<TargetView> views = RandomPatternViews();
+  std::cout << "random-pattern matches in " << views.size() << " images, " << timer.Seconds()
+            << " s\n";
+  ASSERT_GE(views.size(), 12u);
+  const HeldOut h = CrossValidate(views, set, CalibrationModel::kUnified);
+  ExpectHeldOutNoWorse(h, CalibrationModel::kUnified);
+  const CalibrationResult all = CalibrateOrderFree(views, set, CalibrationModel::kUnified);
+  ASSERT_TRUE(all.success);
+  std::cout << set.name << ": axial focal " << AxialFocal(all.camera, 0) << ", "
+            << AxialFocal(all.camera, 1) << ", principal point "
+            << PrincipalPoint(all.camera).transpose() << "\n";
+  EXPECT_NEAR(AxialFocal(all.camera, 0), 558.9 / 1.397, 0.01 * 400.1);
+  EXPECT_NEAR(AxialFocal(all.camera, 1), 558.8 / 1.397, 0.01 * 400.0);
+  EXPECT_NEAR(PrincipalPoint(all.camera)[0], 415.2, 3);
+  EXPECT_NEAR(PrincipalPoint(all.camera)[1], 223.9, 3);
+  Report("test time", timer.Seconds());
+}
 
 }  // namespace
 }  // namespace corral
