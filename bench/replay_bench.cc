@@ -4,11 +4,10 @@
 // thread, BM_Replay/prefetch:4 four frames ahead on a second thread (the
 // default); their peer BM_DecodeFrames decodes the same frames in the same
 // order and does nothing else, and its own peer BM_ImreadFrames decodes them
-// with cv::imread (the frame reader's decoder against OpenCV's). Real time is the wall time of a whole replay,
-// CPU time the main thread's (one core's work: with prefetch the decoding is
-// not in it). The counter realtime_factor is the dataset's duration over the
-// wall time. After the table: the ratios of each replay to the bare decoding
-// and of prefetch to none.
+// with cv::imread (the frame reader's decoder against OpenCV's). Real time is the wall time of a
+// whole replay, CPU time the main thread's (one core's work: with prefetch the decoding is not in
+// it). The counter realtime_factor is the dataset's duration over the wall time. After the table:
+// the ratios of each replay to the bare decoding and of prefetch to none.
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -83,12 +82,18 @@ BENCHMARK(BM_Replay)
     ->UseRealTime()
     ->Unit(benchmark::kSecond);
 
+// Every camera frame of the dataset in the order the replay reads them.
+std::vector<CameraFrame> ReplayOrder(const Dataset& dataset) {
+  std::vector<CameraFrame> frames;
+  for (Dataset::Stream s = dataset.MergedFrames(); auto fr = s.Next();) frames.push_back(*fr);
+  return frames;
+}
+
 // The peer: every frame of the replay decoded in its order, nothing else.
 void BM_DecodeFrames(benchmark::State& state) {
   const Fixture& f = GetFixture();
   if (!f.dataset) return state.SkipWithError(f.error.c_str());
-  std::vector<CameraFrame> frames;
-  for (Dataset::Stream s = f.dataset->MergedFrames(); auto fr = s.Next();) frames.push_back(*fr);
+  const std::vector<CameraFrame> frames = ReplayOrder(*f.dataset);
   for (auto _ : state) {
     for (const CameraFrame& frame : frames) {
       DecodedFrame d = DecodeFrame(frame);
@@ -103,8 +108,7 @@ BENCHMARK(BM_DecodeFrames)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecon
 void BM_ImreadFrames(benchmark::State& state) {
   const Fixture& f = GetFixture();
   if (!f.dataset) return state.SkipWithError(f.error.c_str());
-  std::vector<CameraFrame> frames;
-  for (Dataset::Stream s = f.dataset->MergedFrames(); auto fr = s.Next();) frames.push_back(*fr);
+  const std::vector<CameraFrame> frames = ReplayOrder(*f.dataset);
   for (auto _ : state) {
     for (const CameraFrame& frame : frames) {
       const cv::Mat image = cv::imread(frame.image.string(), cv::IMREAD_COLOR);
