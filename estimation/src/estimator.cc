@@ -669,22 +669,64 @@ std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
   return terms;
 }
 
+// The Ceres parameter blocks of a State, in one array in a fixed order: the
+// robots' poses by id, the object's, the velocities by id, the object's.
+// Ceres orders blocks by address (ceres::Covariance sorts them so), which
+// changes its round-off; in map nodes, wherever the heap put them, two equal
+// solves in one process differed in the last bits.
+class Blocks {
+ public:
+  explicit Blocks(const State& state) {
+    int n = 0;
+    for (const auto& [k, p] : state.robots) robot_[k] = 3 * n++;
+    if (state.object) object_ = 3 * n++;
+    for (const auto& [k, v] : state.velocity) velocity_[k] = 3 * n++;
+    if (state.object_velocity) object_velocity_ = 3 * n++;
+    values_.resize(3 * n);
+    Load(state);
+  }
+  double* robot(int k) { return &values_[robot_.at(k)]; }
+  double* velocity(int k) { return &values_[velocity_.at(k)]; }
+  double* object() { return &values_[object_]; }
+  double* object_velocity() { return &values_[object_velocity_]; }
+
+  // Copies the values of the blocks the state still holds in or out.
+  void Load(const State& state) {
+    for (const auto& [k, p] : state.robots) Map(robot(k)) = p;
+    if (state.object) Map(object()) = *state.object;
+    for (const auto& [k, v] : state.velocity) Map(velocity(k)) = v;
+    if (state.object_velocity) Map(object_velocity()) = *state.object_velocity;
+  }
+  void Store(State* state) {
+    for (auto& [k, p] : state->robots) p = Map(robot(k));
+    if (state->object) *state->object = Map(object());
+    for (auto& [k, v] : state->velocity) v = Map(velocity(k));
+    if (state->object_velocity) *state->object_velocity = Map(object_velocity());
+  }
+
+ private:
+  static Eigen::Map<PoseVec> Map(double* p) { return Eigen::Map<PoseVec>(p); }
+  std::vector<double> values_;
+  std::map<int, int> robot_, velocity_;  // offsets into values_
+  int object_ = -1, object_velocity_ = -1;
+};
+
 // The parameter blocks of one term, in the cost function's order: each
 // end's pose (none for robot i), followed by its velocity when it moves.
-std::vector<double*> BlocksOf(int self_id, const Term& t, State* state) {
+std::vector<double*> BlocksOf(int self_id, const Term& t, Blocks* blocks) {
   const bool moving = t.dt > 0;
   const int observer = t.bearing->observer, target = t.bearing->target;
-  std::vector<double*> blocks;
-  if (observer != self_id) blocks.push_back(state->robots.at(observer).data());
-  if (moving) blocks.push_back(state->velocity.at(observer).data());
+  std::vector<double*> out;
+  if (observer != self_id) out.push_back(blocks->robot(observer));
+  if (moving) out.push_back(blocks->velocity(observer));
   if (t.object_target) {
-    blocks.push_back(state->object->data());
-    if (moving) blocks.push_back(state->object_velocity->data());
+    out.push_back(blocks->object());
+    if (moving) out.push_back(blocks->object_velocity());
   } else {
-    if (target != self_id) blocks.push_back(state->robots.at(target).data());
-    if (moving) blocks.push_back(state->velocity.at(target).data());
+    if (target != self_id) out.push_back(blocks->robot(target));
+    if (moving) out.push_back(blocks->velocity(target));
   }
-  return blocks;
+  return out;
 }
 
 // r = W (v - mean), W^T W = covariance^-1: a velocity's prior (eq. M2) or
@@ -760,26 +802,28 @@ ceres::Problem::Options ProblemOptions() {
 
 // Adds the inlier terms, and the priors of the velocities they involve;
 // robots whose heading is not estimated keep theta.
-void Build(int self_id, std::vector<Term>* terms, State* state, ceres::LossFunction* loss,
-           ceres::Manifold* fixed_heading, const VelocityPriors& priors, ceres::Problem* problem) {
+void Build(int self_id, std::vector<Term>* terms, const State& state, Blocks* blocks,
+           ceres::LossFunction* loss, ceres::Manifold* fixed_heading, const VelocityPriors& priors,
+           ceres::Problem* problem) {
   for (Term& t : *terms) {
     if (!t.inlier) continue;
-    t.id = problem->AddResidualBlock(t.cost.get(), loss, BlocksOf(self_id, t, state));
+    t.id = problem->AddResidualBlock(t.cost.get(), loss, BlocksOf(self_id, t, blocks));
   }
-  for (auto& [k, p] : state->robots) {
-    if (problem->HasParameterBlock(p.data()) && !state->heading_free.count(k)) {
-      problem->SetManifold(p.data(), fixed_heading);
+  for (const auto& [k, p] : state.robots) {
+    if (problem->HasParameterBlock(blocks->robot(k)) && !state.heading_free.count(k)) {
+      problem->SetManifold(blocks->robot(k), fixed_heading);
     }
   }
-  for (auto& [k, v] : state->velocity) {
-    if (!problem->HasParameterBlock(v.data())) continue;
-    problem->AddResidualBlock(priors.robot_cost.at(k).get(), nullptr, v.data());
+  for (const auto& [k, v] : state.velocity) {
+    double* block = blocks->velocity(k);
+    if (!problem->HasParameterBlock(block)) continue;
+    problem->AddResidualBlock(priors.robot_cost.at(k).get(), nullptr, block);
     if (k == self_id && priors.odometry_cost) {
-      problem->AddResidualBlock(priors.odometry_cost.get(), nullptr, v.data());
+      problem->AddResidualBlock(priors.odometry_cost.get(), nullptr, block);
     }
   }
-  if (state->object_velocity && problem->HasParameterBlock(state->object_velocity->data())) {
-    problem->AddResidualBlock(priors.object_cost.get(), nullptr, state->object_velocity->data());
+  if (state.object_velocity && problem->HasParameterBlock(blocks->object_velocity())) {
+    problem->AddResidualBlock(priors.object_cost.get(), nullptr, blocks->object_velocity());
   }
 }
 
@@ -926,8 +970,9 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
 
   ceres::SubsetManifold fixed_heading(3, {2});
   const std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options_);
+  Blocks blocks(state);
   auto problem = std::make_unique<ceres::Problem>(ProblemOptions());
-  Build(self_id_, &terms, &state, loss.get(), &fixed_heading, priors, problem.get());
+  Build(self_id_, &terms, state, &blocks, loss.get(), &fixed_heading, priors, problem.get());
 
   // Warm start: the previous estimate as a second seed, kept when its robust
   // cost is lower (it is in robot i's frame of the previous stamp; the seed
@@ -943,19 +988,18 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
     }
     const State scratch = state;
     const double scratch_cost = Cost(problem.get());
-    for (auto& [k, p] : state.robots) p = warm.robots.at(k);
-    if (state.object) *state.object = *warm.object;
+    blocks.Load(warm);
     if (Cost(problem.get()) < scratch_cost) {
       summary.warm_started = true;
     } else {
-      for (auto& [k, p] : state.robots) p = scratch.robots.at(k);
-      if (state.object) *state.object = *scratch.object;
+      blocks.Load(scratch);
     }
   }
 
   if (problem->NumResidualBlocks() > 0) {
     summary.iterations += RunSolver(options_.max_iterations, problem.get(), &summary.initial_cost,
                                     &summary.final_cost);
+    blocks.Store(&state);
     // Gate on the whitened squared norm, without the loss.
     for (Term& t : terms) {
       double cost = 0;
@@ -1005,9 +1049,10 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
   if (any) {
     problem = std::make_unique<ceres::Problem>(ProblemOptions());
     ceres::LossFunction* final_loss = options_.refine_after_gating ? nullptr : loss.get();
-    Build(self_id_, &terms, &state, final_loss, &fixed_heading, priors, problem.get());
+    Build(self_id_, &terms, state, &blocks, final_loss, &fixed_heading, priors, problem.get());
     summary.iterations +=
         RunSolver(options_.max_iterations, problem.get(), nullptr, &summary.final_cost);
+    blocks.Store(&state);
   }
   for (const Term& t : terms) {
     if (!t.inlier) continue;
@@ -1017,28 +1062,23 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
   // Covariance of every pose block (ambient 3x3; a held heading gets zero).
   std::map<const double*, Eigen::Matrix3d> covariance;
   if (any && options_.compute_covariance) {
-    std::vector<const double*> blocks;
-    for (auto& [k, p] : state.robots) {
-      if (problem->HasParameterBlock(p.data())) blocks.push_back(p.data());
-    }
-    if (state.object && problem->HasParameterBlock(state.object->data())) {
-      blocks.push_back(state.object->data());
-    }
-    for (auto& [k, v] : state.velocity) {
-      if (problem->HasParameterBlock(v.data())) blocks.push_back(v.data());
-    }
-    if (state.object_velocity && problem->HasParameterBlock(state.object_velocity->data())) {
-      blocks.push_back(state.object_velocity->data());
-    }
+    std::vector<const double*> solved;
+    auto add = [&](const double* b) {
+      if (problem->HasParameterBlock(b)) solved.push_back(b);
+    };
+    for (const auto& [k, p] : state.robots) add(blocks.robot(k));
+    if (state.object) add(blocks.object());
+    for (const auto& [k, v] : state.velocity) add(blocks.velocity(k));
+    if (state.object_velocity) add(blocks.object_velocity());
     ceres::Covariance::Options co;
     co.algorithm_type = ceres::DENSE_SVD;
     co.num_threads = 1;
     ceres::Covariance cov(co);
     std::vector<std::pair<const double*, const double*>> pairs;
-    for (const double* b : blocks) pairs.push_back({b, b});
+    for (const double* b : solved) pairs.push_back({b, b});
     summary.covariance_ok = cov.Compute(pairs, problem.get());
     if (summary.covariance_ok) {
-      for (const double* b : blocks) {
+      for (const double* b : solved) {
         Eigen::Matrix<double, 3, 3, Eigen::RowMajor> c;
         cov.GetCovarianceBlock(b, b, c.data());
         covariance[b] = c;
@@ -1084,36 +1124,37 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
 
   // A velocity no used term involves keeps its prior (robot i's fused with
   // its odometry); a solved one without covariance keeps the prior's.
-  auto velocity_of = [&](PoseVec* v, const BodyVelocity& prior) {
-    if (!any || !problem->HasParameterBlock(v->data())) return prior;
+  auto velocity_of = [&](const PoseVec& v, double* block, const BodyVelocity& prior) {
+    if (!any || !problem->HasParameterBlock(block)) return prior;
     BodyVelocity out_v;
-    out_v.twist = *v;
-    const auto it = covariance.find(v->data());
+    out_v.twist = v;
+    const auto it = covariance.find(block);
     out_v.covariance = it != covariance.end() ? it->second : prior.covariance;
     return out_v;
   };
   if (moving) {
     const BodyVelocity& self_prior = priors.robot.at(self_id_);
-    out.self_velocity = velocity_of(&state.velocity.at(self_id_),
+    out.self_velocity = velocity_of(state.velocity.at(self_id_), blocks.velocity(self_id_),
                                     odometry ? Fuse(self_prior, *odometry) : self_prior);
   }
 
   for (auto& [k, p] : state.robots) {
-    if (!problem->HasParameterBlock(p.data())) continue;
+    if (!problem->HasParameterBlock(blocks.robot(k))) continue;
     NeighbourEstimate n;
     n.heading_observed = state.heading_free.count(k) > 0;
     n.estimate.robot = {k, Pose2(p.x(), p.y(), WrapAngle(p.z())), model_.robots.at(k).footprint};
-    n.estimate.covariance = covariance_of(p.data(), n.heading_observed);
+    n.estimate.covariance = covariance_of(blocks.robot(k), n.heading_observed);
     n.estimate.stamp = robot_stamp[k];
-    if (moving) n.velocity = velocity_of(&state.velocity.at(k), priors.robot.at(k));
+    if (moving)
+      n.velocity = velocity_of(state.velocity.at(k), blocks.velocity(k), priors.robot.at(k));
     out.neighbours.push_back(n);
   }
-  if (state.object && problem->HasParameterBlock(state.object->data())) {
+  if (state.object && problem->HasParameterBlock(blocks.object())) {
     const PoseVec& o = *state.object;
     ObjectEstimate e;
     e.position = o.head<2>();
     e.theta = WrapAngle(o.z());
-    out.object_covariance = covariance_of(o.data(), true);
+    out.object_covariance = covariance_of(blocks.object(), true);
     e.position_covariance = out.object_covariance.topLeftCorner<2, 2>();
     e.sigma_theta = std::sqrt(out.object_covariance(2, 2));
     e.stamp = object_stamp;
@@ -1122,7 +1163,10 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
                                                      : Nanoseconds{0};
     out.object = e;
     out.object_fresh = true;
-    if (moving) out.object_velocity = velocity_of(&*state.object_velocity, *priors.object);
+    if (moving) {
+      out.object_velocity =
+          velocity_of(*state.object_velocity, blocks.object_velocity(), *priors.object);
+    }
   } else if (previous_ && previous_->object) {
     out.object = previous_->object;
     out.object_covariance = previous_->object_covariance;

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <memory>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -882,6 +884,56 @@ TEST(ConstantVelocity, RunsWithLateNeighboursStayConsistent) {
   EXPECT_GE(cv.coverage, 0.93);
   EXPECT_LT(Quantile(cv.position, 0.5), 0.8 * Quantile(ageing.position, 0.5));
   EXPECT_LT(Quantile(cv.theta, 0.5), 0.6 * Quantile(ageing.theta, 0.5));
+}
+
+// Every number of an estimate, in a fixed order, for bitwise comparison.
+std::vector<double> Numbers(const TeamEstimate& e) {
+  std::vector<double> v;
+  auto add = [&](const auto& m) { v.insert(v.end(), m.data(), m.data() + m.size()); };
+  for (const NeighbourEstimate& n : e.neighbours) {
+    v.insert(v.end(), {n.estimate.robot.pose.t.x(), n.estimate.robot.pose.t.y(),
+                       n.estimate.robot.pose.theta});
+    add(n.estimate.covariance);
+    if (n.velocity) add(n.velocity->twist), add(n.velocity->covariance);
+  }
+  if (e.object)
+    v.insert(v.end(), {e.object->position.x(), e.object->position.y(), e.object->theta});
+  add(e.object_covariance);
+  for (const auto& b : {e.self_velocity, e.object_velocity}) {
+    if (b) add(b->twist), add(b->covariance);
+  }
+  v.insert(v.end(), {e.summary.initial_cost, e.summary.final_cost});
+  return v;
+}
+
+// The same Update twice in one process gives the same bits, however the heap
+// lies: the first estimator and some blocks stay allocated meanwhile, so the
+// second's parameter blocks land at other (and differently ordered) addresses.
+TEST(Estimator, UpdateIsBitwiseRepeatableWithinAProcess) {
+  const TeamModel model = MakeModel(4, 4);
+  std::mt19937_64 rng(41), noise(42);
+  for (const MotionModel motion : {MotionModel::kAgeing, MotionModel::kConstantVelocity}) {
+    EstimatorOptions options;
+    options.motion = motion;
+    for (int trial = 0; trial < 10; ++trial) {
+      const TeamTruth truth = MakeMovingTruth(4, 0.2, 0.3, &rng);
+      const auto frames = MovingFrames(model, truth, 1, &noise, &rng);
+      TeamEstimator first(1, model, options);
+      const TeamEstimate a = first.Update(kNow, frames);
+      std::vector<std::unique_ptr<double[]>> clutter;
+      for (int k = 0; k < 64 + trial; ++k) clutter.emplace_back(new double[3 + k % 7]);
+      TeamEstimator second(1, model, options);
+      const TeamEstimate b = second.Update(kNow, frames);
+      const std::vector<double> x = Numbers(a), y = Numbers(b);
+      ASSERT_EQ(x.size(), y.size());
+      ASSERT_GT(x.size(), 20u);
+      for (size_t k = 0; k < x.size(); ++k) {
+        EXPECT_EQ(std::memcmp(&x[k], &y[k], sizeof(double)), 0)
+            << "motion " << static_cast<int>(motion) << " trial " << trial << " number " << k
+            << ": " << x[k] << " vs " << y[k];
+      }
+    }
+  }
 }
 
 }  // namespace
