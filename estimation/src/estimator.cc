@@ -46,6 +46,8 @@
 #include <iterator>
 #include <memory>
 #include <set>
+#include <tuple>
+#include <type_traits>
 
 #include <ceres/ceres.h>
 #include <Eigen/Eigenvalues>
@@ -143,94 +145,52 @@ void Earlier(const T* pose, const T* velocity, double dt, T* out) {
   out[2] = pose[2] + th;
 }
 
-// Robot i (the identity) is the only constant pose: as observer or as target.
-template <class Model>
-struct SelfObserver {
+// A model between an observer and a target, each a pose block or robot i's
+// identity pose (the only constant one), at an observation dt old: with
+// kMoving each end's pose is followed by its entity's velocity block, robot
+// i's too (eq. M1). The blocks come in BlocksOf's order, then the residuals.
+template <class Model, bool kObserverPose, bool kTargetPose, bool kMoving>
+struct Ends {
   Model model;
-  template <typename T>
-  bool operator()(const T* target, T* r) const {
+  double dt = 0;
+
+  template <typename... A>
+  bool operator()(A... a) const {
+    using T = std::remove_const_t<std::remove_pointer_t<std::tuple_element_t<0, std::tuple<A...>>>>;
+    const std::array<const T*, sizeof...(A)> block{a...};
     const T identity[3] = {T(0), T(0), T(0)};
-    return model(identity, target, r);
-  }
-};
-template <class Model>
-struct SelfTarget {
-  Model model;
-  template <typename T>
-  bool operator()(const T* observer, T* r) const {
-    const T identity[3] = {T(0), T(0), T(0)};
-    return model(observer, identity, r);
+    int k = 0;
+    auto at_observation = [&](bool has_pose, T* earlier) {
+      const T* pose = has_pose ? block[k++] : identity;
+      if (!kMoving) return pose;
+      Earlier(pose, block[k++], dt, earlier);
+      return static_cast<const T*>(earlier);
+    };
+    T o[3], t[3];
+    const T* observer = at_observation(kObserverPose, o);
+    const T* target = at_observation(kTargetPose, t);
+    return model(observer, target, std::get<sizeof...(A) - 1>(std::tie(a...)));
   }
 };
 
-// A model at an observation dt old (eq. M1): each pose is followed by its
-// entity's velocity; robot i has a velocity block but no pose block.
-template <class Model>
-struct Moving {
-  Model model;
-  double dt = 0;
-  template <typename T>
-  bool operator()(const T* observer, const T* observer_velocity, const T* target,
-                  const T* target_velocity, T* r) const {
-    T o[3], t[3];
-    Earlier(observer, observer_velocity, dt, o);
-    Earlier(target, target_velocity, dt, t);
-    return model(o, t, r);
-  }
-};
-template <class Model>
-struct MovingSelfObserver {
-  Model model;
-  double dt = 0;
-  template <typename T>
-  bool operator()(const T* self_velocity, const T* target, const T* target_velocity, T* r) const {
-    const T identity[3] = {T(0), T(0), T(0)};
-    T o[3], t[3];
-    Earlier(identity, self_velocity, dt, o);
-    Earlier(target, target_velocity, dt, t);
-    return model(o, t, r);
-  }
-};
-template <class Model>
-struct MovingSelfTarget {
-  Model model;
-  double dt = 0;
-  template <typename T>
-  bool operator()(const T* observer, const T* observer_velocity, const T* self_velocity,
-                  T* r) const {
-    const T identity[3] = {T(0), T(0), T(0)};
-    T o[3], t[3];
-    Earlier(observer, observer_velocity, dt, o);
-    Earlier(identity, self_velocity, dt, t);
-    return model(o, t, r);
-  }
-};
+template <class Model, bool kObserverPose, bool kTargetPose, bool kMoving, int... kBlockSizes>
+ceres::CostFunction* MakeEnds(const Model& model, double dt) {
+  using F = Ends<Model, kObserverPose, kTargetPose, kMoving>;
+  return new ceres::AutoDiffCostFunction<F, Model::kResiduals, kBlockSizes...>(new F{model, dt});
+}
 
 // dt > 0: the moving forms (blocks as BlocksOf orders them).
 template <class Model>
 ceres::CostFunction* MakeCost(const Model& model, bool observer_is_self, bool target_is_self,
                               double dt) {
-  constexpr int k = Model::kResiduals;
   if (dt > 0) {
-    if (observer_is_self) {
-      return new ceres::AutoDiffCostFunction<MovingSelfObserver<Model>, k, 3, 3, 3>(
-          new MovingSelfObserver<Model>{model, dt});
-    }
-    if (target_is_self) {
-      return new ceres::AutoDiffCostFunction<MovingSelfTarget<Model>, k, 3, 3, 3>(
-          new MovingSelfTarget<Model>{model, dt});
-    }
-    return new ceres::AutoDiffCostFunction<Moving<Model>, k, 3, 3, 3, 3>(
-        new Moving<Model>{model, dt});
+    if (observer_is_self) return MakeEnds<Model, false, true, true, 3, 3, 3>(model, dt);
+    if (target_is_self) return MakeEnds<Model, true, false, true, 3, 3, 3>(model, dt);
+    return MakeEnds<Model, true, true, true, 3, 3, 3, 3>(model, dt);
   }
-  if (observer_is_self) {
-    return new ceres::AutoDiffCostFunction<SelfObserver<Model>, k, 3>(
-        new SelfObserver<Model>{model});
-  }
-  if (target_is_self) {
-    return new ceres::AutoDiffCostFunction<SelfTarget<Model>, k, 3>(new SelfTarget<Model>{model});
-  }
-  return new ceres::AutoDiffCostFunction<Model, k, 3, 3>(new Model(model));
+  if (observer_is_self) return MakeEnds<Model, false, true, false, 3>(model, dt);
+  if (target_is_self) return MakeEnds<Model, true, false, false, 3>(model, dt);
+  return MakeEnds<Model, true, true, false, 3, 3>(model, dt);
 }
 
 struct State {
