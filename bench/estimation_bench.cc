@@ -4,19 +4,24 @@
 // update. Each benchmark also reports its errors over the same scenes (median
 // and 95th percentile of the object's position [cm] and orientation [deg], and
 // of the neighbours' positions [cm]), so the comparison is a ratio of time and
-// of accuracy measured in one run. Argument: the motion model (0 ageing, 1
-// constant velocity). The Moving scenes drive every robot and the object at
-// 0.2 m/s turning at 0.3 rad/s, each neighbour's frame 0.1-0.19 s older than
-// robot 1's (one frame each).
+// of accuracy measured in one run, and the binary ends with each estimator
+// benchmark's time over the baseline's on the same scenes. Argument: the
+// motion model (0 ageing, 1 constant velocity). The Moving scenes drive every
+// robot and the object at 0.2 m/s turning at 0.3 rad/s, each neighbour's
+// frame 0.1-0.19 s older than robot 1's (one frame each).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "corral/estimation/estimator.h"
 #include "corral/estimation/synthetic.h"
+#include "ratio_reporter.h"
 
 namespace corral {
 namespace {
@@ -174,4 +179,16 @@ BENCHMARK(BM_LinearTriangulationMoving)->Unit(benchmark::kMicrosecond);
 }  // namespace
 }  // namespace corral
 
-BENCHMARK_MAIN();
+// Ratios of each estimator benchmark over the baseline on the same scenes.
+int main(int argc, char** argv) {
+  return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>& measured) {
+    std::vector<std::pair<std::string, std::string>> pairs;
+    for (const std::string& name : measured) {
+      if (name.rfind("BM_Estimator", 0) != 0) continue;
+      const bool moving = name.find("Moving") != std::string::npos ||
+                          name.find("WithoutCovariance") != std::string::npos;
+      pairs.push_back({name, moving ? "BM_LinearTriangulationMoving" : "BM_LinearTriangulation"});
+    }
+    return pairs;
+  });
+}
