@@ -237,6 +237,11 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                        "Search every frame whole for tags, not only around the last frame's "
                        "(same tags and corners, slower)");
   replay_app
+      ->add_option("--tag-keep-lost", replay.tag_keep_lost,
+                   "A tracked tag not found again stays tracked this many frames before it is "
+                   "dropped and the frame searched whole (default: the detector's) [frames]")
+      ->check(CLI::Range(0, 10));
+  replay_app
       ->add_option("--prefetch", replay.prefetch,
                    "Decode this many frames ahead on a second thread [frames]; 0: decode on the "
                    "replay's own thread (one core)")
@@ -286,6 +291,11 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                    "[frames]")
       ->check(CLI::Range(0, 10))
       ->capture_default_str();
+  node_app
+      ->add_option("--tag-keep-lost", node.tag_keep_lost,
+                   "A tracked tag not found again stays tracked this many frames before it is "
+                   "dropped and the frame searched whole (default: the detector's) [frames]")
+      ->check(CLI::Range(0, 10));
   node_app
       ->add_option("--fault-drop", node.fault_drop,
                    "Testing: never send this fraction of own observations")

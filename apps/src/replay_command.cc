@@ -43,6 +43,7 @@ std::string ScoreJson(const ReplayScore& s, const ReplayReport* summary_of) {
     j.Key("perception").Number(summary_of->perception_cpu_s);
     j.Key("estimation").Number(summary_of->estimation_cpu_s);
     j.EndObject();
+    j.Key("whole_tag_searches").Int(summary_of->whole_tag_searches);
     j.EndObject();
   }
   j.EndObject();
@@ -96,6 +97,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   options.eyes.tags.library.refine_edges =
       command.tag_decimate > 1;  // edges back to full resolution
   options.eyes.tags.tracking.enabled = command.tracking;
+  if (command.tag_keep_lost) options.eyes.tags.tracking.keep_lost = *command.tag_keep_lost;
   options.frames.prefetch = command.prefetch;
   options.keep_steps = command.plot || command.video;
   const bool bar = command.progress || ::isatty(STDERR_FILENO);

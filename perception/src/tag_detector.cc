@@ -364,6 +364,9 @@ bool TagDetector::Options::IsValid(std::string* error) const {
       !(tracking.margin_tag >= 0 && tracking.margin_tag <= 10)) {
     return fail("tracking margins must lie in [0, 90] deg and [0, 10] tag sizes");
   }
+  if (!(tracking.keep_lost >= 0 && tracking.keep_lost <= tracking.full_scan_interval)) {
+    return fail("tracking.keep_lost must lie in 0..tracking.full_scan_interval");
+  }
   return library.IsValid(error);
 }
 
@@ -518,6 +521,12 @@ void TagDetector::ResetTracking() const {
   frames_since_full_ = 0;
 }
 
+// Beyond 60 deg a window covers its whole view anyway (the views are at
+// most 90 deg wide), and tan stays finite.
+double TagDetector::Tracked::Margin(double margin_deg) const {
+  return std::min(margin_deg * (missed + 1), 60.0) * kDegree;
+}
+
 TagDetector::Tracked TagDetector::MakeTracked(const Detection& d) {
   Tracked t;
   t.id = d.target;
@@ -541,25 +550,38 @@ void TagDetector::Track(const std::vector<Detection>& tags) const {
   for (const Detection& d : tags) {
     if (d.kind != Detection::Kind::kTag || d.bearings.size() != 4) continue;
     const Tracked t = MakeTracked(d);
-    const bool tracked = std::any_of(
+    const auto same = std::find_if(
         tracked_.begin(), tracked_.begin() + static_cast<std::ptrdiff_t>(known),
         [&](const Tracked& k) {
           return k.id == t.id && std::acos(std::clamp(k.centre.dot(t.centre), -1.0, 1.0)) <
                                      0.5 * std::min(k.size, t.size);
         });
-    if (!tracked) tracked_.push_back(t);
+    if (same == tracked_.begin() + static_cast<std::ptrdiff_t>(known)) {
+      tracked_.push_back(t);
+    } else if (same->missed > 0) {
+      *same = t;
+    }
   }
+}
+
+bool TagDetector::Seen(const Tracked& t, const std::vector<Detection>& tags) const {
+  return std::any_of(tags.begin(), tags.end(), [&](const Detection& d) {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& b : d.bearings) centre += b;
+    return d.target == t.id && std::acos(std::clamp(centre.normalized().dot(t.centre), -1.0, 1.0)) <
+                                   t.size + t.Margin(options_.tracking.margin_deg);
+  });
 }
 
 std::vector<std::vector<cv::Rect>> TagDetector::TrackingWindows() const {
   std::vector<std::vector<cv::Rect>> windows(views_.size());
-  const double margin = options_.tracking.margin_deg * kDegree;
   for (size_t i = 0; i < views_.size(); ++i) {
     const TagView& v = views_[i];
     const int grid = TileGrid(v.quad_decimate);
     const cv::Rect whole(0, 0, v.width, v.height);
     std::vector<cv::Rect>& rects = windows[i];
     for (const Tracked& t : tracked_) {
+      const double margin = t.Margin(options_.tracking.margin_deg);
       double u0 = 1e30, u1 = -1e30, v0 = 1e30, v1 = -1e30;
       bool in_front = true;
       for (const Eigen::Vector3d& b : t.bearings) {
@@ -746,18 +768,12 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       }
     }
     tags = finish();
-    // Every tracked tag found again, near where it was?
     for (const Tracked& t : tracked_) {
-      const bool found = std::any_of(tags.begin(), tags.end(), [&](const Detection& d) {
-        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-        for (const Eigen::Vector3d& b : d.bearings) centre += b;
-        return d.target == t.id &&
-               std::acos(std::clamp(centre.normalized().dot(t.centre), -1.0, 1.0)) <
-                   t.size + options_.tracking.margin_deg * kDegree;
-      });
-      stats_.lost += !found;
+      if (Seen(t, tags)) continue;
+      ++stats_.lost;
+      stats_.dropped += t.missed + 1 > options_.tracking.keep_lost;
     }
-    if (stats_.lost > 0 && options_.tracking.whole_search) {
+    if (stats_.dropped > 0 && options_.tracking.whole_search) {
       whole = true;
       stats_.rescanned = true;
     }
@@ -819,8 +835,15 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     return pa.x() != pb.x() ? pa.x() < pb.x() : pa.y() < pb.y();
   });
   if (options_.tracking.enabled) {
-    tracked_.clear();
-    for (const Detection& d : tags) tracked_.push_back(MakeTracked(d));
+    // The tags found, then those missed for at most keep_lost frames.
+    std::vector<Tracked> next;
+    for (const Detection& d : tags) next.push_back(MakeTracked(d));
+    for (Tracked& t : tracked_) {
+      if (Seen(t, tags)) continue;
+      if (++t.missed <= options_.tracking.keep_lost) next.push_back(t);
+    }
+    tracked_ = std::move(next);
+    stats_.tracked = static_cast<int>(tracked_.size());
   }
   return tags;
 }

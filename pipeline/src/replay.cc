@@ -199,6 +199,11 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
         return std::nullopt;
       }
       report.perception_cpu_s += ThreadCpuSeconds() - cpu_seen;
+      if (const AsyncTagDetector* async = eyes.at(f.robot).async_tag_detector()) {
+        report.whole_tag_searches += async->last_frame().started;
+      } else {
+        report.whole_tag_searches += eyes.at(f.robot).tag_detector().last_frame().full_scan;
+      }
       if (estimators.count(f.robot)) samples[f.robot].seconds += Elapsed(t0);
       for (const auto& [id, unused] : estimators) {
         if (id != f.robot) in_flight[id].push_back(d);

@@ -2,7 +2,7 @@
 // on rendered sequences: the same tags with the same corners once tracked,
 // a tag appearing away from the tracked ones reported within
 // full_scan_interval + merge_lag frames, a jump found again merge_lag frames
-// later, the frames' tags the same on every run.
+// after its tags are dropped, the frames' tags the same on every run.
 #include "corral/perception/async_tag_detector.h"
 
 #include <gtest/gtest.h>
@@ -16,9 +16,11 @@ namespace {
 
 using namespace tag_test;
 
-AsyncTagDetector MakeAsync(const Camera& camera, int interval, int lag) {
+AsyncTagDetector MakeAsync(const Camera& camera, int interval, int lag,
+                           int keep_lost = TagDetector::Options{}.tracking.keep_lost) {
   AsyncTagDetector::Options o;
   o.detector.tracking.full_scan_interval = interval;
+  o.detector.tracking.keep_lost = keep_lost;
   o.merge_lag = lag;
   std::string error;
   std::optional<AsyncTagDetector> d = AsyncTagDetector::Create(camera, o, &error);
@@ -127,12 +129,13 @@ TEST(AsyncTagDetector, SameTagsAndCornersAsAWholeSearch) {
 // tag_tracking_test's bar: tag 5 seen from the first frame, tag 7 uncovered
 // at frame 2. Whole searches start at frames 0 and 5 (full_scan_interval)
 // and join 2 frames later: tag 5 from frame 2, tag 7 from frame 7, within
-// the bound. A jump beyond the windows loses both; they are back merge_lag
-// frames later.
+// the bound. A jump beyond the windows loses both; kept one frame
+// (keep_lost 1), they are dropped the next, which starts a whole search:
+// they are back merge_lag frames after that.
 TEST(AsyncTagDetector, NewTagsWithinTheBoundAndJumpsAfterTheLag) {
   const Camera camera = OmniCamera(1024, 768);
   constexpr int kInterval = 5, kLag = 2, kUncovered = 2;
-  const AsyncTagDetector async = MakeAsync(camera, kInterval, kLag);
+  const AsyncTagDetector async = MakeAsync(camera, kInterval, kLag, /*keep_lost=*/1);
   RenderOptions render;
   render.supersampling = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
@@ -155,13 +158,14 @@ TEST(AsyncTagDetector, NewTagsWithinTheBoundAndJumpsAfterTheLag) {
   EXPECT_EQ(found_at, kInterval + kLag) << "when the first whole search after it joins";
 
   const cv::Mat jumped = renderer.Render(Bar(true, true), WorldFromCamera(), -1, 99).image;
-  for (int k = 0; k <= kLag; ++k) {
+  for (int k = 0; k <= 1 + kLag; ++k) {
     const std::vector<int> got = Ids(DetectOrFail(async, jumped));
-    if (k == 0) {
+    if (k <= 1) {
       EXPECT_TRUE(got.empty());
       EXPECT_EQ(async.tracker().last_frame().lost, 2);
-      EXPECT_TRUE(async.last_frame().started) << "a lost tag starts a whole search";
-    } else if (k == kLag) {
+      EXPECT_EQ(async.tracker().last_frame().dropped, 2 * k);
+      EXPECT_EQ(async.last_frame().started, k == 1) << "a dropped tag starts a whole search";
+    } else if (k == 1 + kLag) {
       EXPECT_TRUE(async.last_frame().merged);
       EXPECT_EQ(got, (std::vector<int>{5, 7}));
     }

@@ -1,11 +1,13 @@
 // The tag detector's resampling against cv::remap, and tracking (searching
 // only around the last frame's tags) against full searches on rendered
 // sequences: the same tags with the same corners, a tag appearing where
-// none was tracked found within full_scan_interval frames, a jump found in
-// the same frame.
+// none was tracked found within full_scan_interval frames, a tag hidden for
+// up to keep_lost frames found again in its windows, a jump found in the
+// frame its tags are dropped.
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <deque>
 #include <map>
 #include <opencv2/imgproc.hpp>
 
@@ -17,10 +19,12 @@ namespace {
 
 using namespace tag_test;
 
-TagDetector::Options Tracking(int interval) {
+TagDetector::Options Tracking(int interval,
+                              int keep_lost = TagDetector::Options{}.tracking.keep_lost) {
   TagDetector::Options o;
   o.tracking.enabled = true;
   o.tracking.full_scan_interval = interval;
+  o.tracking.keep_lost = keep_lost;
   return o;
 }
 
@@ -97,7 +101,9 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
     const Renderer renderer(MakeRenderCamera(camera), render);
     int frames = 0, windowed = 0, rescanned = 0, tags = 0, off = 0, extra = 0;
     double full_pixels = 0, windowed_pixels = 0, worst = 0;
-    std::vector<Detection> last;
+    // The tags reported in the last keep_lost + 1 frames: those still tracked.
+    const int keep_lost = tracking.options().tracking.keep_lost;
+    std::deque<std::vector<Detection>> last;
     for (int k = 0; k < 24; ++k, ++frames) {
       // 10 Hz: the robot turns 0.4 rad/s, the object (two faces seen) comes
       // from 2.0 m to 0.6 m and turns 0.3 rad/s.
@@ -136,9 +142,11 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
         windowed_pixels += stats.view_pixels;
       }
       if (stats.rescanned) {
-        // Only when a tag of the last frame is really gone from this one.
+        // Only when a tag is dropped: one reported keep_lost + 1 frames ago
+        // (the oldest still tracked) and really gone from this frame.
         ++rescanned;
-        EXPECT_TRUE(std::any_of(last.begin(), last.end(),
+        ASSERT_EQ(static_cast<int>(last.size()), keep_lost + 1) << "frame " << k;
+        EXPECT_TRUE(std::any_of(last.front().begin(), last.front().end(),
                                 [&](const Detection& t) {
                                   return std::none_of(
                                       expected.begin(), expected.end(),
@@ -146,7 +154,8 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
                                 }))
             << "frame " << k << ": searched again, whole, though every tag was still there";
       }
-      last = got;
+      last.push_back(got);
+      if (static_cast<int>(last.size()) > keep_lost + 1) last.pop_front();
     }
     std::printf(
         "%dx%d: %d frames, %d tags, %d searched in windows (%.1f %% of the view pixels), %d "
@@ -161,60 +170,134 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
   }
 }
 
+std::vector<int> Ids(const std::vector<Detection>& tags) {
+  std::vector<int> out;
+  for (const Detection& d : tags) out.push_back(d.target);
+  return out;
+}
+
 // A tag appearing where no tag is tracked (its face was bare) is found at
-// the next full search, within full_scan_interval frames; a tracked tag
-// that jumps farther than the windows reach is found in the same frame (the
-// frame is searched again, whole).
-TEST(TagDetectorTracking, NewTagsWithinTheIntervalAndJumpsAtOnce) {
+// the next full search, within full_scan_interval frames, whatever
+// keep_lost; a tracked tag that jumps farther than the windows reach is
+// found in the frame it is dropped: at once with keep_lost 0 (the frame is
+// searched again, whole), keep_lost frames later otherwise.
+TEST(TagDetectorTracking, NewTagsWithinTheIntervalAndJumpsWhenDropped) {
   const Camera camera = OmniCamera(1024, 768);
   constexpr int kInterval = 5;
-  const TagDetector tracking = MakeDetector(camera, Tracking(kInterval));
   RenderOptions render;
   render.supersampling = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
-  auto ids = [](const std::vector<Detection>& tags) {
-    std::vector<int> out;
-    for (const Detection& d : tags) out.push_back(d.target);
-    return out;
-  };
-  constexpr int kUncovered = 2;
-  int found_at = -1;
-  for (int k = 0; k < 2 * kInterval + 2 && found_at < 0; ++k) {
-    const cv::Mat image = renderer.Render(Bar(k >= kUncovered), WorldFromCamera(), -1, k).image;
-    const std::vector<int> got = ids(DetectOrFail(tracking, image));
-    ASSERT_FALSE(got.empty()) << "frame " << k;
-    EXPECT_EQ(got.front(), 5) << "frame " << k;
-    if (k == 0) {
-      EXPECT_TRUE(tracking.last_frame().full_scan);
-    } else if (k < kInterval) {
-      EXPECT_FALSE(tracking.last_frame().full_scan) << "frame " << k;
+  for (const int keep_lost : {0, 2}) {
+    SCOPED_TRACE("keep_lost " + std::to_string(keep_lost));
+    const TagDetector tracking = MakeDetector(camera, Tracking(kInterval, keep_lost));
+    constexpr int kUncovered = 2;
+    int found_at = -1;
+    for (int k = 0; k < 2 * kInterval + 2 && found_at < 0; ++k) {
+      const cv::Mat image = renderer.Render(Bar(k >= kUncovered), WorldFromCamera(), -1, k).image;
+      const std::vector<int> got = Ids(DetectOrFail(tracking, image));
+      ASSERT_FALSE(got.empty()) << "frame " << k;
+      EXPECT_EQ(got.front(), 5) << "frame " << k;
+      if (k == 0) {
+        EXPECT_TRUE(tracking.last_frame().full_scan);
+      } else if (k < kInterval) {
+        EXPECT_FALSE(tracking.last_frame().full_scan) << "frame " << k;
+      }
+      if (std::count(got.begin(), got.end(), 7)) {
+        found_at = k;
+        EXPECT_TRUE(tracking.last_frame().full_scan) << "found by a window: the test is too easy";
+      }
     }
-    if (std::count(got.begin(), got.end(), 7)) {
-      found_at = k;
-      EXPECT_TRUE(tracking.last_frame().full_scan) << "found by a window: the test is too easy";
+    ASSERT_GE(found_at, kUncovered) << "tag 7 never found";
+    EXPECT_LT(found_at - kUncovered, kInterval);
+    EXPECT_EQ(found_at, kInterval) << "at the first full search after it appeared";
+
+    // The bar jumps 3.8 m: both tags are lost to their windows, kept
+    // keep_lost frames, then dropped and found again in that frame by the
+    // whole search.
+    const cv::Mat image = renderer.Render(Bar(true, true), WorldFromCamera(), -1, 99).image;
+    for (int j = 0; j <= keep_lost; ++j) {
+      const std::vector<int> got = Ids(DetectOrFail(tracking, image));
+      const TagDetector::FrameStats& stats = tracking.last_frame();
+      EXPECT_EQ(stats.lost, 2) << "jumped frame " << j;
+      if (j < keep_lost) {
+        EXPECT_TRUE(got.empty()) << "jumped frame " << j;
+        EXPECT_FALSE(stats.full_scan) << "jumped frame " << j;
+        EXPECT_EQ(stats.dropped, 0) << "jumped frame " << j;
+        EXPECT_EQ(stats.tracked, 2) << "jumped frame " << j << ": kept, though none was found";
+      } else {
+        EXPECT_EQ(got, (std::vector<int>{5, 7}));
+        EXPECT_EQ(stats.dropped, 2);
+        EXPECT_TRUE(stats.rescanned);
+        EXPECT_TRUE(stats.full_scan);
+      }
     }
+
+    // ResetTracking: the next frame is searched whole.
+    tracking.ResetTracking();
+    DetectOrFail(tracking, image);
+    EXPECT_TRUE(tracking.last_frame().full_scan);
+    EXPECT_FALSE(tracking.last_frame().rescanned);
   }
-  ASSERT_GE(found_at, kUncovered) << "tag 7 never found";
-  EXPECT_LT(found_at - kUncovered, kInterval);
-  EXPECT_EQ(found_at, kInterval) << "at the first full search after it appeared";
-
-  // The bar jumps 3.8 m: both tags are lost to their windows, and found again
-  // in the same frame by the whole search.
+  // No tracking: always whole.
   const cv::Mat image = renderer.Render(Bar(true, true), WorldFromCamera(), -1, 99).image;
-  EXPECT_EQ(ids(DetectOrFail(tracking, image)), (std::vector<int>{5, 7}));
-  EXPECT_TRUE(tracking.last_frame().rescanned);
-  EXPECT_TRUE(tracking.last_frame().full_scan);
-
-  // ResetTracking: the next frame is searched whole; no tracking: always.
-  tracking.ResetTracking();
-  DetectOrFail(tracking, image);
-  EXPECT_TRUE(tracking.last_frame().full_scan);
-  EXPECT_FALSE(tracking.last_frame().rescanned);
   const TagDetector plain = MakeDetector(camera);
   for (int k = 0; k < 3; ++k) {
     DetectOrFail(plain, image);
     EXPECT_TRUE(plain.last_frame().full_scan);
     EXPECT_TRUE(plain.last_frame().windows.empty());
+  }
+}
+
+// The bar's tag 7 hidden (its face bare) for `hidden` frames while tag 5
+// stays in view, then shown again. Hidden for at most keep_lost frames, tag
+// 7 stays tracked: every frame is searched in windows only, and tag 7 is
+// found again in its windows when it is back. Hidden one frame longer, it
+// is dropped (the frame searched whole at once), and when it is back no
+// window reaches it: it waits for the next periodic whole search.
+TEST(TagDetectorTracking, KeepLostTagsFoundAgainInTheirWindows) {
+  const Camera camera = OmniCamera(1024, 768);
+  constexpr int kInterval = 10, kKeep = 2;
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  for (int hidden = 1; hidden <= kKeep + 1; ++hidden) {
+    SCOPED_TRACE("hidden " + std::to_string(hidden) + " frames");
+    const TagDetector tracking = MakeDetector(camera, Tracking(kInterval, kKeep));
+    int k = 0;
+    EXPECT_EQ(
+        Ids(DetectOrFail(tracking, renderer.Render(Bar(true), WorldFromCamera(), -1, k++).image)),
+        (std::vector<int>{5, 7}));
+    EXPECT_TRUE(tracking.last_frame().full_scan);
+    for (int j = 1; j <= hidden; ++j, ++k) {
+      const std::vector<int> got =
+          Ids(DetectOrFail(tracking, renderer.Render(Bar(false), WorldFromCamera(), -1, k).image));
+      const TagDetector::FrameStats& stats = tracking.last_frame();
+      EXPECT_EQ(got, (std::vector<int>{5})) << "hidden frame " << j;
+      EXPECT_EQ(stats.lost, 1) << "hidden frame " << j;
+      if (j <= kKeep) {
+        EXPECT_FALSE(stats.full_scan) << "hidden frame " << j;
+        EXPECT_EQ(stats.dropped, 0) << "hidden frame " << j;
+        EXPECT_EQ(stats.tracked, 2) << "hidden frame " << j;
+      } else {
+        EXPECT_EQ(stats.dropped, 1) << "hidden frame " << j;
+        EXPECT_TRUE(stats.rescanned) << "hidden frame " << j;
+        EXPECT_EQ(stats.tracked, 1) << "hidden frame " << j;
+      }
+    }
+    // Back: found in its windows when kept; else only at the periodic whole
+    // search, full_scan_interval frames after the last one.
+    const int whole_at = hidden <= kKeep ? -1 : hidden + kInterval;
+    for (; k <= hidden + kInterval; ++k) {
+      const std::vector<int> got =
+          Ids(DetectOrFail(tracking, renderer.Render(Bar(true), WorldFromCamera(), -1, k).image));
+      const bool full = tracking.last_frame().full_scan;
+      EXPECT_EQ(full, k == whole_at || (hidden <= kKeep && k == kInterval)) << "frame " << k;
+      if (hidden <= kKeep || k == whole_at) {
+        EXPECT_EQ(got, (std::vector<int>{5, 7})) << "frame " << k;
+      } else {
+        EXPECT_EQ(got, (std::vector<int>{5})) << "frame " << k << ": found by a window";
+      }
+    }
   }
 }
 
@@ -229,6 +312,15 @@ TEST(TagDetectorTracking, InvalidOptionsSayWhy) {
   o.tracking.margin_deg = -1;
   EXPECT_FALSE(TagDetector::Create(camera, o, &error));
   EXPECT_NE(error.find("margins"), std::string::npos) << error;
+  for (const int keep_lost : {-1, 11}) {
+    o = {};
+    o.tracking.keep_lost = keep_lost;  // full_scan_interval 10
+    EXPECT_FALSE(TagDetector::Create(camera, o, &error)) << keep_lost;
+    EXPECT_NE(error.find("keep_lost"), std::string::npos) << error;
+  }
+  o = {};
+  o.tracking.keep_lost = 10;
+  EXPECT_TRUE(TagDetector::Create(camera, o, &error)) << error;
 }
 
 }  // namespace

@@ -123,8 +123,11 @@ struct ReplayCommand {
   std::optional<std::filesystem::path> plot;   // errors and verdicts against time, PNG
   std::optional<std::filesystem::path> video;  // camera views beside a top-down view, MP4
   double share_delay = 0.0;                    // neighbours' detections arrive late [s]
-  int tag_decimate = 1;   // the AprilTag library's quad_decimate: 2 is ~2.5x faster, loses far tags
-  bool tracking = true;   // tag tracking (TagDetector::Options::tracking); false: every frame whole
+  int tag_decimate = 1;  // the AprilTag library's quad_decimate: 2 is ~2.5x faster, loses far tags
+  bool tracking = true;  // tag tracking (TagDetector::Options::tracking); false: every frame whole
+  // Frames a tracked tag stays tracked though not found (Tracking::keep_lost);
+  // absent: the detector's default [frames].
+  std::optional<int> tag_keep_lost;
   int prefetch = 4;       // frames decoded ahead on a second thread; 0: on the replay's own
   bool progress = false;  // a progress bar on stderr even when it is not a terminal
 };
@@ -162,6 +165,8 @@ struct NodeCommand {
   // the frame, which then waits for them [frames]. Off by default: with it a
   // tag seen only now and then (far, steep) is reported in fewer frames.
   int tag_search_lag = 0;
+  // As ReplayCommand::tag_keep_lost.
+  std::optional<int> tag_keep_lost;
   bool json = false;
 };
 

@@ -27,7 +27,8 @@ class AsyncTagDetector {
     // before that frame's windows are searched (the frame waits for it if
     // the worker is late) [frames], 1..full_scan_interval. A whole search
     // starts on the first frame, when nothing is tracked, when a tracked tag
-    // is lost and every full_scan_interval frames, each once the previous
+    // is dropped (tracking.keep_lost) and every full_scan_interval frames,
+    // each once the previous
     // one has joined; so a tag that appears away from the tracked ones is
     // reported within full_scan_interval + merge_lag frames.
     int merge_lag = 3;

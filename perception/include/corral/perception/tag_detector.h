@@ -136,11 +136,16 @@ class TagDetector {
     // them: each tag's corners in every view, dilated by margin_deg of
     // motion and margin_tag of the tag's size, widened to the library's
     // tile grid (4 cells of the view's quad decimation) so that a tag in a
-    // window is found with exactly the corners a full search gives. When a
-    // tracked tag is not found again, the frame is searched whole at once;
-    // a frame without tags, and every full_scan_interval-th frame, are
-    // searched whole, so a tag entering where none was tracked is found
-    // within full_scan_interval frames. Detect then depends on the frames
+    // window is found with exactly the corners a full search gives. A
+    // tracked tag not found again stays tracked, where it was last seen
+    // with margin_deg grown by one margin_deg per frame missed, for up to
+    // keep_lost frames (a tag that flickers is not lost), then is dropped;
+    // when one is dropped the frame is searched whole at once (a tag that
+    // jumped is found keep_lost + 1 frames later, or at the next periodic
+    // whole search). A frame after which nothing is tracked, and every
+    // full_scan_interval-th frame, are searched whole, so a tag entering
+    // where none was tracked is found within full_scan_interval frames
+    // whatever keep_lost is. Detect then depends on the frames
     // before: give each detector the frames of one camera in order, or call
     // ResetTracking between unrelated images. whole_search = false: a frame
     // is never searched whole here, only in the windows (none when nothing
@@ -152,6 +157,7 @@ class TagDetector {
       int full_scan_interval = 10;  // [frames], 1: every frame whole
       double margin_deg = 4;        // [deg]
       double margin_tag = 0.5;      // [1]
+      int keep_lost = 2;            // [frames], 0..full_scan_interval; 0: dropped when missed
     };
     Tracking tracking;
 
@@ -204,7 +210,7 @@ class TagDetector {
 
   // How the last Detect searched: whole (every view) or in windows around
   // the tracked tags; rescanned: windows first, then whole because a
-  // tracked tag was not found again.
+  // tracked tag was dropped (missed for more than keep_lost frames).
   struct Window {
     int view = 0;  // index into views()
     cv::Rect rect;
@@ -213,6 +219,8 @@ class TagDetector {
     bool full_scan = true;
     bool rescanned = false;
     int lost = 0;                 // tracked tags not found again in the windows
+    int dropped = 0;              // of those, missed more than keep_lost frames: no longer tracked
+    int tracked = 0;              // tags tracked for the next frame (found, or missed but kept)
     std::vector<Window> windows;  // searched by the library (none for a full scan)
     double view_pixels = 0;       // view pixels resampled and searched
   };
@@ -221,7 +229,8 @@ class TagDetector {
   void ResetTracking() const;
   // Tracking on: the tags of `tags` (kind kTag, 4 bearings, as Detect gives
   // them) that no tracked tag of the same id overlaps join the tracked ones,
-  // so the next Detect searches around them too.
+  // so the next Detect searches around them too; one that overlaps a tag
+  // tracked though missed replaces it (seen, no longer missed).
   void Track(const std::vector<Detection>& tags) const;
 
  private:
@@ -235,12 +244,15 @@ class TagDetector {
     std::vector<uint16_t> weight;
     std::vector<EdgePixel> edges;
   };
-  // One tag of the last frame, as tracking predicts it.
+  // One tracked tag, where it was last seen.
   struct Tracked {
     int id = 0;
     std::array<Eigen::Vector3d, 4> bearings;
     Eigen::Vector3d centre = Eigen::Vector3d::UnitZ();
     double size = 0;  // [rad]
+    int missed = 0;   // frames since it was last seen [frames]
+    // The motion allowed since it was seen: margin_deg per frame [rad].
+    double Margin(double margin_deg) const;
   };
   static Tracked MakeTracked(const Detection& tag);
   TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
@@ -255,6 +267,9 @@ class TagDetector {
   // buffers of earlier calls.
   bool RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
                    std::string* error) const;
+  // Whether `tags` hold the tracked tag t again: same id, centre within its
+  // size and margin of where it was last seen.
+  bool Seen(const Tracked& t, const std::vector<Detection>& tags) const;
   // The windows of each view that tracking searches: around the tracked
   // tags, on the library's tile grid, overlapping ones merged.
   std::vector<std::vector<cv::Rect>> TrackingWindows() const;

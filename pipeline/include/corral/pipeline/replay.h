@@ -105,6 +105,8 @@ struct ReplayReport {
   double read_cpu_s = 0;
   double perception_cpu_s = 0;
   double estimation_cpu_s = 0;
+  // Frames whose tags were searched whole, every view (all robots).
+  int whole_tag_searches = 0;
   std::vector<ReplayStep> steps;  // with keep_steps, in stamp order
 };
 
