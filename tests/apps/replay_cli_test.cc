@@ -56,6 +56,9 @@ TEST_F(ReplayCli, TheSampleMeetsItsTargetsAndDrawsItsPictures) {
   EXPECT_GT(summary["realtime_factor"].as<double>(), 0.0);
   EXPECT_GT(summary["cpu_realtime_factor"].as<double>(), 0.0);
   EXPECT_GT(summary["decode_cpu_s"].as<double>(), 0.0);  // the prefetch thread's, by default
+  // Tag tracking: each robot's first frame whole, most frames in windows.
+  EXPECT_GE(summary["whole_tag_searches"].as<int>(), 3);
+  EXPECT_LT(summary["whole_tag_searches"].as<int>(), 300 / 3);
   EXPECT_TRUE(fs::file_size(plot) > 10000);
 }
 
@@ -94,6 +97,7 @@ TEST_F(ReplayCli, OneRobotAndBadDatasets) {
     EXPECT_THAT(err_.str(), HasSubstr("3000000000.png: cannot be read as an image"));
   }
   EXPECT_NE(Run({"replay", copy.string(), "--prefetch", "-1"}), kExitOk);
+  EXPECT_NE(Run({"replay", copy.string(), "--tag-keep-lost", "11"}), kExitOk);
 }
 
 }  // namespace
