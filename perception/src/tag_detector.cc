@@ -313,6 +313,10 @@ Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
   return pixel_sigma * pixel_sigma * d_b_d_px * d_b_d_px.transpose();
 }
 
+std::vector<TagDetector::Options::Ring> TagDetector::Options::DefaultRings() {
+  return {{8, 60, 28, 12, 1.05, 220, 0}, {7, 80, 66, 45, 0.75, 80, 0.5}};
+}
+
 bool TagDetector::Options::IsValid(std::string* error) const {
   auto fail = [&](const std::string& why) {
     *error = why;
@@ -325,43 +329,27 @@ bool TagDetector::Options::IsValid(std::string* error) const {
   if (!(min_relative_margin >= 0 && min_relative_margin < 1)) {
     return fail("min_relative_margin must lie in [0, 1)");
   }
-  if (view_count < 1 || view_count > 64) return fail("view_count must lie in 1..64");
-  if (!(view_horizontal_fov_deg > 0 && view_horizontal_fov_deg < 150) ||
-      !(view_vertical_fov_deg > 0 && view_vertical_fov_deg < 150)) {
-    return fail("view fields of view must lie in (0, 150) deg");
-  }
-  if (view_count * view_horizontal_fov_deg < 360) {
-    return fail("view_count * view_horizontal_fov_deg must cover 360 deg");
-  }
-  if (near_view_count < 0 || near_view_count > 64) {
-    return fail("near_view_count must lie in 0..64");
-  }
-  if (near_view_count > 0) {
-    if (!(near_view_horizontal_fov_deg > 0 && near_view_horizontal_fov_deg < 150) ||
-        !(near_view_vertical_fov_deg > 0 && near_view_vertical_fov_deg < 150)) {
-      return fail("near view fields of view must lie in (0, 150) deg");
+  if (rings.empty()) return fail("rings: at least one ring of views");
+  for (size_t i = 0; i < rings.size(); ++i) {
+    const Ring& r = rings[i];
+    const std::string name = "rings[" + std::to_string(i) + "].";
+    if (r.count < 1 || r.count > 64) return fail(name + "count must lie in 1..64");
+    if (!(r.horizontal_fov_deg > 0 && r.horizontal_fov_deg < 150) ||
+        !(r.vertical_fov_deg > 0 && r.vertical_fov_deg < 150)) {
+      return fail(name + "horizontal_fov_deg and vertical_fov_deg must lie in (0, 150) deg");
     }
-    if (near_view_count * near_view_horizontal_fov_deg < 360) {
-      return fail("near_view_count * near_view_horizontal_fov_deg must cover 360 deg");
+    if (!(r.tilt_deg >= -90 && r.tilt_deg <= 90))
+      return fail(name + "tilt_deg must lie in [-90, 90]");
+    if (std::abs(r.tilt_deg) == 90) {
+      if (r.count != 1) return fail(name + "count must be 1 along the optical axis (tilt_deg 90)");
+    } else if (r.count * r.horizontal_fov_deg < 360) {
+      return fail(name + "count * horizontal_fov_deg must cover 360 deg");
     }
-    if (!(near_view_tilt_deg >= -90 && near_view_tilt_deg <= 90)) {
-      return fail("near_view_tilt_deg must lie in [-90, 90]");
+    if (!(r.resolution >= 0.25 && r.resolution <= 4)) {
+      return fail(name + "resolution must lie in [0.25, 4]");
     }
-  }
-  if (!(view_tilt_deg >= -90 && view_tilt_deg <= 90)) {
-    return fail("view_tilt_deg must lie in [-90, 90]");
-  }
-  if (!(axis_view_fov_deg >= 0 && axis_view_fov_deg < 150)) {
-    return fail("axis_view_fov_deg must lie in [0, 150) deg");
-  }
-  if (!(view_resolution >= 0.25 && view_resolution <= 4)) {
-    return fail("view_resolution must lie in [0.25, 4]");
-  }
-  if (!(near_view_resolution >= 0.25 && near_view_resolution <= 4)) {
-    return fail("near_view_resolution must lie in [0.25, 4]");
-  }
-  if (!(quad_resolution >= 0) || !(near_quad_resolution >= 0)) {
-    return fail("quad_resolution and near_quad_resolution must be >= 0");
+    if (!(r.quad_resolution >= 0)) return fail(name + "quad_resolution must be >= 0");
+    if (!(r.phase >= 0 && r.phase < 1)) return fail(name + "phase must lie in [0, 1)");
   }
   if (view_threads < 1 || view_threads > 64) return fail("view_threads must lie in 1..64");
   if (!(pixel_sigma > 0) || !std::isfinite(pixel_sigma)) return fail("pixel_sigma must be > 0");
@@ -397,40 +385,23 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
                        camera.height, options.library.quad_decimate, options.library.refine_edges});
     }
   } else if (options.rectify) {
-    // A ring of views at `tilt` below the horizon; the near ring is turned
-    // by half a step so its seams fall mid-view of the first.
-    auto add_view = [&](TagView view, double quad_resolution) {
-      view.quad_decimate = QuadDecimate(view.fu, quad_resolution, options.library.quad_decimate);
-      view.refine_edges = options.library.refine_edges || view.quad_decimate > 1;
-      views.push_back(view);
-    };
-    auto ring = [&](int count, double tilt_deg, double hfov_deg, double vfov_deg, double resolution,
-                    double quad_resolution, double phase) {
-      const double tilt = tilt_deg * kDegree;
-      for (int i = 0; i < count; ++i) {
-        const double azimuth = 2 * std::numbers::pi * (i + phase) / count;
+    for (const Options::Ring& ring : options.rings) {
+      const double tilt = ring.tilt_deg * kDegree;
+      for (int i = 0; i < ring.count; ++i) {
+        const double azimuth = 2 * std::numbers::pi * (i + ring.phase) / ring.count;
         const Eigen::Vector3d axis(std::cos(tilt) * std::cos(azimuth),
                                    std::cos(tilt) * std::sin(azimuth), std::sin(tilt));
-        if (auto view =
-                MakeView(camera, axis, hfov_deg * kDegree, vfov_deg * kDegree, resolution)) {
-          add_view(*view, quad_resolution);
-        }
-      }
-    };
-    ring(options.view_count, options.view_tilt_deg, options.view_horizontal_fov_deg,
-         options.view_vertical_fov_deg, options.view_resolution, options.quad_resolution, 0.0);
-    ring(options.near_view_count, options.near_view_tilt_deg, options.near_view_horizontal_fov_deg,
-         options.near_view_vertical_fov_deg, options.near_view_resolution,
-         options.near_quad_resolution, 0.5);
-    if (options.axis_view_fov_deg > 0) {
-      const double fov = options.axis_view_fov_deg * kDegree;
-      if (auto view =
-              MakeView(camera, Eigen::Vector3d::UnitZ(), fov, fov, options.view_resolution)) {
-        add_view(*view, options.quad_resolution);
+        std::optional<TagView> view = MakeView(camera, axis, ring.horizontal_fov_deg * kDegree,
+                                               ring.vertical_fov_deg * kDegree, ring.resolution);
+        if (!view) continue;
+        view->quad_decimate =
+            QuadDecimate(view->fu, ring.quad_resolution, options.library.quad_decimate);
+        view->refine_edges = options.library.refine_edges || view->quad_decimate > 1;
+        views.push_back(*view);
       }
     }
     if (views.empty()) {
-      *error = "no view is seen by the camera (check view_tilt_deg)";
+      *error = "no view is seen by the camera (check the rings' tilt_deg)";
       return std::nullopt;
     }
   }

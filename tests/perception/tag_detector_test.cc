@@ -399,7 +399,7 @@ TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
     for (size_t i = 0; i < detector.views().size(); ++i) {
       const TagView& view = detector.views()[i];
       EXPECT_EQ(view.refine_edges, view.quad_decimate > 1);
-      near_and_decimate.insert({static_cast<int>(i) >= options.view_count, view.quad_decimate});
+      near_and_decimate.insert({static_cast<int>(i) >= options.rings[0].count, view.quad_decimate});
     }
     return near_and_decimate;
   };
@@ -410,7 +410,7 @@ TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   o.library.quad_decimate = 2;
   EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 2.0f}, {true, 2.0f}}));
   o = {};
-  o.quad_resolution = o.near_quad_resolution = 0;
+  for (TagDetector::Options::Ring& ring : o.rings) ring.quad_resolution = 0;
   EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 1.0f}, {true, 1.0f}}));
 }
 
@@ -519,15 +519,26 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   o.family = "t36h11";  // Kalibr's spelling is for target files only
   refused(o, camera, "unsupported tag family");
   o = {};
-  o.view_count = 0;
-  refused(o, camera, "view_count");
+  o.rings.clear();
+  refused(o, camera, "at least one ring");
   o = {};
-  o.view_count = 4;
-  o.view_horizontal_fov_deg = 80;
-  refused(o, camera, "cover 360");
+  o.rings[0].count = 0;
+  refused(o, camera, "rings[0].count");
   o = {};
-  o.view_vertical_fov_deg = 180;
-  refused(o, camera, "fields of view");
+  o.rings[0].count = 4;
+  o.rings[0].horizontal_fov_deg = 80;
+  refused(o, camera, "rings[0].count * horizontal_fov_deg must cover 360");
+  o = {};
+  o.rings[1].vertical_fov_deg = 180;
+  refused(o, camera, "rings[1].horizontal_fov_deg and vertical_fov_deg");
+  o = {};
+  o.rings[1].tilt_deg = 90;  // along the optical axis: one view
+  refused(o, camera, "rings[1].count must be 1");
+  o.rings[1].count = 1;
+  EXPECT_TRUE(o.IsValid(&error)) << error;
+  o = {};
+  o.rings[1].phase = 1;
+  refused(o, camera, "rings[1].phase");
   o = {};
   o.pixel_sigma = 0;
   refused(o, camera, "pixel_sigma");
@@ -547,18 +558,18 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   o.min_relative_margin = 1;
   refused(o, camera, "min_relative_margin");
   o = {};
-  o.view_tilt_deg = -89;  // every view looks behind the camera
-  o.near_view_count = 0;
+  o.rings = {o.rings[0]};
+  o.rings[0].tilt_deg = -89;  // every view looks behind the camera
   refused(o, camera, "no view");
   o = {};
-  o.near_view_count = 3;  // 3 x 90 deg leaves gaps
-  refused(o, camera, "near_view_count");
+  o.rings[1].count = 3;  // 3 x 80 deg leaves gaps
+  refused(o, camera, "rings[1].count * horizontal_fov_deg");
   o = {};
-  o.near_view_resolution = 0.1;
-  refused(o, camera, "near_view_resolution");
+  o.rings[1].resolution = 0.1;
+  refused(o, camera, "rings[1].resolution");
   o = {};
-  o.near_quad_resolution = -1;
-  refused(o, camera, "quad_resolution");
+  o.rings[1].quad_resolution = -1;
+  refused(o, camera, "rings[1].quad_resolution");
   refused({}, Camera{camera.model, 0, 0}, "image size");
   UnifiedCamera<double>::Params p;
   p << 1, 0, 300, 320, 240, 0, 0, 0, 0;

@@ -173,9 +173,7 @@ TEST(Pipeline, HiddenCollarsKeepTheOrientationBoundHonest) {
   const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
   ASSERT_TRUE(dataset);
   ReplayOptions options;
-  options.eyes.tags.near_view_count = 0;
-  options.eyes.tags.view_tilt_deg = 22;
-  options.eyes.tags.view_vertical_fov_deg = 56;
+  options.eyes.tags.rings = {{8, 60, 56, 22, 1, 220, 0}};  // one ring to 50 deg below the horizon
   std::string error;
   const std::optional<ReplayReport> report =
       Replay(*dataset, SampleTeam(), options, nullptr, &error);

@@ -75,48 +75,56 @@ class TagDetector {
 
     // Views. rectify = false, or a pinhole camera without distortion, runs
     // the library on the image itself. A pinhole camera with distortion gets
-    // one undistorted view with its own intrinsics. Other cameras get
-    // view_count perspective views whose axes point view_tilt_deg below the
-    // plane orthogonal to the optical axis (the horizon of a down-looking
-    // camera; below = toward the optical axis) at azimuths 360 / view_count
-    // apart; neighbours overlap by view_horizontal_fov_deg - 360 /
-    // view_count, which should exceed the largest tag's angular size.
+    // one undistorted view with its own intrinsics. Other cameras get the
+    // views of `rings`.
     bool rectify = true;
-    int view_count = 8;
-    double view_horizontal_fov_deg = 60;
-    double view_vertical_fov_deg = 42;
-    double view_tilt_deg = 15;
-    // A second ring, steeper, for tags close to a down-looking camera: a
-    // 0.15 m tag 0.2..0.4 m from a camera 0.45 m up spans 40..65 deg below
-    // the horizon, beyond the first ring. Close tags are large, so the ring
-    // needs less than the camera's resolution (near_view_resolution, as
-    // view_resolution). near_view_count = 0: none.
-    int near_view_count = 6;
-    double near_view_horizontal_fov_deg = 90;
-    double near_view_vertical_fov_deg = 52;
-    double near_view_tilt_deg = 50;
-    double near_view_resolution = 0.75;
-    // Also a view along the optical axis of this field of view [deg] (0:
-    // none), for tags straight ahead of a forward-looking fisheye.
-    double axis_view_fov_deg = 0;
-    // The views' focal length relative to the camera's finest angular
-    // resolution over each view [1]: 1 keeps every original pixel's detail.
-    double view_resolution = 1.0;
-    // The ring and axis views find quads at about quad_resolution [pixel /
-    // rad] (near_quad_resolution in the near ring, whose tags are large): a
-    // view's quad_decimate is its focal length over that, rounded down to 1,
+    // A ring of `count` perspective views whose axes point tilt_deg below
+    // the plane orthogonal to the optical axis (the horizon of a
+    // down-looking camera; below = toward the optical axis) at azimuths 360
+    // / count apart, turned by `phase` of that step. Neighbours overlap by
+    // horizontal_fov_deg - 360 / count, and a ring overlaps the next one
+    // down by the one's lower edge below the other's upper edge (both edges
+    // bow toward the horizon between the axes); each overlap should exceed
+    // the angular size of the largest tag there. tilt_deg = 90: one view
+    // along the optical axis (count 1), for tags straight ahead of a
+    // forward-looking fisheye.
+    // resolution: the views' focal length relative to the camera's finest
+    // angular resolution over each view [1]; 1 keeps every original pixel's
+    // detail.
+    // quad_resolution: the views find quads at about this [pixel / rad]: a
+    // view's quad_decimate is its focal length over it, rounded down to 1,
     // 1.5, 2, 3 or 4 (the library's factors), and at least
     // library.quad_decimate; 0 keeps library.quad_decimate. A decimated view
     // snaps its quads' edges to the view's gradients (refine_edges), which
     // also halves the corner error of rendered tags; at full resolution
     // that loses thin, steeply seen tags, so those views keep
-    // library.refine_edges. The defaults decimate by 1.5 and 2 at 1024 x 768
-    // (the library 3x faster; a 0.15 m tag 3 m away keeps 13 px in the quad
-    // image, but a few steeply seen or very noisy tags are lost) and not at
-    // 640 x 480. The image itself and a pinhole's undistorted view keep the
-    // library's settings.
-    double quad_resolution = 220;      // [pixel / rad]
-    double near_quad_resolution = 80;  // [pixel / rad]
+    // library.refine_edges.
+    struct Ring {
+      int count = 8;
+      double horizontal_fov_deg = 60;  // [deg]
+      double vertical_fov_deg = 42;    // [deg]
+      double tilt_deg = 15;            // [deg]
+      double resolution = 1;           // [1]
+      double quad_resolution = 220;    // [pixel / rad]
+      double phase = 0;                // [1], of 360 / count
+    };
+    std::vector<Ring> rings = DefaultRings();
+    // The defaults, for a down-looking camera 0.45 m above the floor and
+    // 0.15 m tags centred 0.125 m up (DESIGN.md's robots and object). The
+    // library's time goes with the quad image's pixels, so each ring holds
+    // only the tags it must, at the resolution they need: a tag d [m] away
+    // spans about 0.15 / d rad, its black square from atan(0.25 / d) to
+    // atan(0.40 / d) below the horizon. The far ring, 8 views 60 x 28 deg at
+    // 12 deg: from the image's edge (2 deg above the horizon) to 24 deg
+    // below at its worst azimuth, so it holds every tag at least 0.9 m away,
+    // at 1.05 of the camera's resolution (at 1024 x 768 quads decimated by
+    // 1.5, 260 pixel / rad: a tag 3 m away keeps 13 px). The near ring, 7
+    // views 80 x 66 deg at 45 deg, turned half a step: 12..77 deg below, so
+    // it holds every tag within 1.18 m and the foot of one beside the robot
+    // (0.12 m from the axis: 74 deg), at 0.75 of the camera's resolution
+    // (quads decimated by 2, 96 pixel / rad: a tag 1.18 m away keeps 12
+    // px). At 640 x 480 no view is decimated.
+    static std::vector<Ring> DefaultRings();
 
     // The library's settings: TagLibraryDefaults() unless changed.
     AprilTagLibrary::Options library = TagLibraryDefaults();
