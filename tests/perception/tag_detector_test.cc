@@ -414,6 +414,58 @@ TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 1.0f}, {true, 1.0f}}));
 }
 
+// The default rings hold every tag whole where the header says, by geometry
+// alone: a 0.15 m tag facing the camera (0.45 m up) d m away, its black
+// square 0.05..0.20 m up widened by 0.01 m (the white the library needs
+// beyond the edge), at every azimuth, has all four corners inside one view:
+// of the far ring from 0.95 m on, of the near ring up to 1.1 m, of either
+// from 0.35 m (nearer, a face-on tag is wider than the near views' overlap).
+TEST(TagDetectorTest, DefaultRingsHoldEveryTagWhole) {
+  const TagDetector detector = MakeDetector(OmniCamera(1024, 768));
+  const TagDetector::Options o;
+  ASSERT_EQ(o.rings.size(), 2u);
+  const int far_views = o.rings[0].count;
+  ASSERT_EQ(detector.views().size(), static_cast<size_t>(far_views + o.rings[1].count));
+  auto inside = [](const TagView& v, const Eigen::Vector3d& p_cam) {
+    const Eigen::Vector3d p = v.cam_from_view.transpose() * p_cam;
+    if (!(p.z() > 0)) return false;
+    const double u = v.fu * p.x() / p.z() + v.cu, w = v.fv * p.y() / p.z() + v.cv;
+    return u >= 0 && u <= v.width - 1 && w >= 0 && w <= v.height - 1;
+  };
+  // Which ring holds the tag: bit 0 the far ring, bit 1 the near ring.
+  auto held_by = [&](double d, double azimuth) {
+    const Eigen::Vector3d centre(d * std::cos(azimuth), d * std::sin(azimuth), 0);
+    const Eigen::Vector3d along(-std::sin(azimuth), std::cos(azimuth), 0);
+    std::array<Eigen::Vector3d, 4> corners;
+    for (int m = 0; m < 4; ++m) {
+      const double s = (m & 1) ? 0.085 : -0.085, z = (m & 2) ? 0.21 : 0.04;
+      corners[m] = centre + s * along + Eigen::Vector3d(0, 0, kCameraHeight - z);  // z down
+    }
+    int rings = 0;
+    for (size_t i = 0; i < detector.views().size(); ++i) {
+      if (std::all_of(corners.begin(), corners.end(),
+                      [&](const Eigen::Vector3d& c) { return inside(detector.views()[i], c); })) {
+        rings |= static_cast<int>(i) < far_views ? 1 : 2;
+      }
+    }
+    return rings;
+  };
+  int placements = 0;
+  for (double d = 0.35; d <= 3.0 + 1e-9; d += 0.05) {
+    for (int a = 0; a < 720; ++a, ++placements) {
+      const int rings = held_by(d, a * kPi / 360);
+      ASSERT_NE(rings, 0) << d << " m at " << a / 2.0 << " deg";
+      if (d >= 0.95) {
+        ASSERT_TRUE(rings & 1) << d << " m at " << a / 2.0 << " deg, far ring";
+      }
+      if (d <= 1.1) {
+        ASSERT_TRUE(rings & 2) << d << " m at " << a / 2.0 << " deg, near ring";
+      }
+    }
+  }
+  EXPECT_EQ(placements, 54 * 720);
+}
+
 TEST(TagDetectorTest, DetectFrameReplacesTagsKeepsOthers) {
   const Camera camera = OmniCamera(640, 480);
   const TagDetector detector = MakeDetector(camera);

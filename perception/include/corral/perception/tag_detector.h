@@ -114,16 +114,19 @@ class TagDetector {
     // library's time goes with the quad image's pixels, so each ring holds
     // only the tags it must, at the resolution they need: a tag d [m] away
     // spans about 0.15 / d rad, its black square from atan(0.25 / d) to
-    // atan(0.40 / d) below the horizon. The far ring, 8 views 60 x 28 deg at
+    // atan(0.40 / d) below the horizon. The far ring, 8 views 58 x 28 deg at
     // 12 deg: from the image's edge (2 deg above the horizon) to 24 deg
-    // below at its worst azimuth, so it holds every tag at least 0.9 m away,
-    // at 1.05 of the camera's resolution (at 1024 x 768 quads decimated by
-    // 1.5, 260 pixel / rad: a tag 3 m away keeps 13 px). The near ring, 7
-    // views 80 x 66 deg at 45 deg, turned half a step: 12..77 deg below, so
-    // it holds every tag within 1.18 m and the foot of one beside the robot
-    // (0.12 m from the axis: 74 deg), at 0.75 of the camera's resolution
-    // (quads decimated by 2, 96 pixel / rad: a tag 1.18 m away keeps 12
-    // px). At 640 x 480 no view is decimated.
+    // below at its worst azimuth (neighbours overlap by 13 deg), so it holds
+    // every tag from 0.95 m on whole, with 1 cm of white around its black
+    // square, at 1.05 of the camera's resolution (at 1024 x 768 quads
+    // decimated by 1.5, 260 pixel / rad: a tag 3 m away keeps 13 px). The
+    // near ring, 7 views 80 x 66 deg at 45 deg, turned half a step: 12..76
+    // deg below, so it holds every tag from 0.35 m (nearer, a face-on tag
+    // is wider than the overlap) to 1.1 m and the foot of one beside the
+    // robot (0.12 m from the axis: 74 deg), at 0.75 of the camera's
+    // resolution (quads decimated by 2, 96 pixel / rad: a tag 1.1 m away
+    // keeps 13 px). At 640 x 480 no view is decimated. Tested by geometry
+    // in TagDetectorTest.DefaultRingsHoldEveryTagWhole.
     static std::vector<Ring> DefaultRings();
 
     // The library's settings: TagLibraryDefaults() unless changed.
