@@ -338,8 +338,9 @@ bool TagDetector::Options::IsValid(std::string* error) const {
         !(r.vertical_fov_deg > 0 && r.vertical_fov_deg < 150)) {
       return fail(name + "horizontal_fov_deg and vertical_fov_deg must lie in (0, 150) deg");
     }
-    if (!(r.tilt_deg >= -90 && r.tilt_deg <= 90))
+    if (!(r.tilt_deg >= -90 && r.tilt_deg <= 90)) {
       return fail(name + "tilt_deg must lie in [-90, 90]");
+    }
     if (std::abs(r.tilt_deg) == 90) {
       if (r.count != 1) return fail(name + "count must be 1 along the optical axis (tilt_deg 90)");
     } else if (r.count * r.horizontal_fov_deg < 360) {

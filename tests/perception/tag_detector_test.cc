@@ -588,6 +588,11 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   refused(o, camera, "rings[1].count must be 1");
   o.rings[1].count = 1;
   EXPECT_TRUE(o.IsValid(&error)) << error;
+  {
+    const TagDetector axis = MakeDetector(camera, o);  // the far ring and one view down the axis
+    ASSERT_EQ(axis.views().size(), static_cast<size_t>(o.rings[0].count + 1));
+    EXPECT_NEAR(axis.views().back().cam_from_view.col(2).z(), 1, 1e-12);
+  }
   o = {};
   o.rings[1].phase = 1;
   refused(o, camera, "rings[1].phase");
