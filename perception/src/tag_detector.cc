@@ -314,7 +314,7 @@ Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
 }
 
 std::vector<TagDetector::Options::Ring> TagDetector::Options::DefaultRings() {
-  return {{8, 58, 28, 12, 1.05, 220, 0}, {7, 80, 66, 45, 0.75, 80, 0.5}};
+  return {{8, 58, 28, 12, 1.05, 220, 0}, {7, 80, 70, 46, 0.75, 80, 0.5}};
 }
 
 bool TagDetector::Options::IsValid(std::string* error) const {

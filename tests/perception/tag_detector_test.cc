@@ -419,7 +419,7 @@ TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
 // square 0.05..0.20 m up widened by 0.01 m (the white the library needs
 // beyond the edge), at every azimuth, has all four corners inside one view:
 // of the far ring from 0.95 m on, of the near ring up to 1.1 m, of either
-// from 0.35 m (nearer, a face-on tag is wider than the near views' overlap).
+// from 0.15 m (beside the robot: 59 deg wide, down to 70 deg below).
 TEST(TagDetectorTest, DefaultRingsHoldEveryTagWhole) {
   const TagDetector detector = MakeDetector(OmniCamera(1024, 768));
   const TagDetector::Options o;
@@ -451,7 +451,7 @@ TEST(TagDetectorTest, DefaultRingsHoldEveryTagWhole) {
     return rings;
   };
   int placements = 0;
-  for (double d = 0.35; d <= 3.0 + 1e-9; d += 0.05) {
+  for (double d = 0.15; d <= 3.0 + 1e-9; d += 0.05) {
     for (int a = 0; a < 720; ++a, ++placements) {
       const int rings = held_by(d, a * kPi / 360);
       ASSERT_NE(rings, 0) << d << " m at " << a / 2.0 << " deg";
@@ -463,7 +463,7 @@ TEST(TagDetectorTest, DefaultRingsHoldEveryTagWhole) {
       }
     }
   }
-  EXPECT_EQ(placements, 54 * 720);
+  EXPECT_EQ(placements, 58 * 720);
 }
 
 TEST(TagDetectorTest, DetectFrameReplacesTagsKeepsOthers) {

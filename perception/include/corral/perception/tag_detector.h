@@ -120,10 +120,10 @@ class TagDetector {
     // every tag from 0.95 m on whole, with 1 cm of white around its black
     // square, at 1.05 of the camera's resolution (at 1024 x 768 quads
     // decimated by 1.5, 260 pixel / rad: a tag 3 m away keeps 13 px). The
-    // near ring, 7 views 80 x 66 deg at 45 deg, turned half a step: 12..76
-    // deg below, so it holds every tag from 0.35 m (nearer, a face-on tag
-    // is wider than the overlap) to 1.1 m and the foot of one beside the
-    // robot (0.12 m from the axis: 74 deg), at 0.75 of the camera's
+    // near ring, 7 views 80 x 70 deg at 46 deg, turned half a step: 11..80
+    // deg below, so it holds every tag up to 1.1 m, down to one facing the
+    // camera from 0.15 m, beside the robot (caging robots see their tags
+    // 75 deg below the horizon and 50 deg wide), at 0.75 of the camera's
     // resolution (quads decimated by 2, 96 pixel / rad: a tag 1.1 m away
     // keeps 13 px). At 640 x 480 no view is decimated. Tested by geometry
     // in TagDetectorTest.DefaultRingsHoldEveryTagWhole.
