@@ -66,7 +66,8 @@ std::optional<double> Resolution(const Camera& camera, const Eigen::Vector3d& be
 // angle alpha from its axis, matches the camera's finest over the view.
 // Nothing when no part of it is seen by the camera.
 std::optional<TagView> MakeView(const Camera& camera, const Eigen::Vector3d& axis,
-                                double horizontal_fov, double vertical_fov, double scale) {
+                                double horizontal_fov, double vertical_fov, double scale,
+                                double max_density) {
   Eigen::Vector3d down = Eigen::Vector3d::UnitZ() - axis.z() * axis;
   if (down.norm() < 1e-6) down = Eigen::Vector3d::UnitY() - axis.y() * axis;  // along the axis
   TagView view;
@@ -85,6 +86,7 @@ std::optional<TagView> MakeView(const Camera& camera, const Eigen::Vector3d& axi
   }
   if (!(f > 0)) return std::nullopt;
   f *= scale;
+  if (max_density > 0) f = std::min(f, max_density);
   view.fu = view.fv = f;
   view.width = static_cast<int>(std::ceil(2 * f * tx));
   view.height = static_cast<int>(std::ceil(2 * f * ty));
@@ -314,7 +316,7 @@ Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
 }
 
 std::vector<TagDetector::Options::Ring> TagDetector::Options::DefaultRings() {
-  return {{8, 58, 28, 12, 1.05, 220, 0}, {7, 80, 70, 46, 0.75, 80, 0.5}};
+  return {{8, 58, 28, 12, 1.05, 220, 0, 0}, {7, 80, 70, 46, 1, 143, 0.5, 143}};
 }
 
 bool TagDetector::Options::IsValid(std::string* error) const {
@@ -351,6 +353,9 @@ bool TagDetector::Options::IsValid(std::string* error) const {
     }
     if (!(r.quad_resolution >= 0)) return fail(name + "quad_resolution must be >= 0");
     if (!(r.phase >= 0 && r.phase < 1)) return fail(name + "phase must lie in [0, 1)");
+    if (!(r.max_density >= 0 && std::isfinite(r.max_density))) {
+      return fail(name + "max_density must be >= 0 (0: none)");
+    }
   }
   if (view_threads < 1 || view_threads > 64) return fail("view_threads must lie in 1..64");
   if (!(pixel_sigma > 0) || !std::isfinite(pixel_sigma)) return fail("pixel_sigma must be > 0");
@@ -392,8 +397,9 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
         const double azimuth = 2 * std::numbers::pi * (i + ring.phase) / ring.count;
         const Eigen::Vector3d axis(std::cos(tilt) * std::cos(azimuth),
                                    std::cos(tilt) * std::sin(azimuth), std::sin(tilt));
-        std::optional<TagView> view = MakeView(camera, axis, ring.horizontal_fov_deg * kDegree,
-                                               ring.vertical_fov_deg * kDegree, ring.resolution);
+        std::optional<TagView> view =
+            MakeView(camera, axis, ring.horizontal_fov_deg * kDegree,
+                     ring.vertical_fov_deg * kDegree, ring.resolution, ring.max_density);
         if (!view) continue;
         view->quad_decimate =
             QuadDecimate(view->fu, ring.quad_resolution, options.library.quad_decimate);

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <set>
@@ -389,9 +390,11 @@ TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
 }
 
 // Each ring view finds quads at about its quad resolution: decimated at
-// 1024 x 768 (1.5 in the far ring, 2 in the near), not at 640 x 480; never
-// below library.quad_decimate; quad_resolution 0 keeps the library's. The
-// decimated views refine their edges, the others not (the defaults').
+// 1024 x 768 in the far ring (1.5), not in the near ring (its views capped at
+// 143 pixel / rad at both sizes, and its quads with them), and not at 640 x
+// 480; never below library.quad_decimate; quad_resolution 0 keeps the
+// library's. The decimated views refine their edges, the others not (the
+// defaults'). A ring's max_density caps its views' focal length.
 TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   auto decimations = [](const Camera& camera, const TagDetector::Options& options) {
     std::set<std::pair<bool, float>> near_and_decimate;
@@ -405,8 +408,15 @@ TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   };
   using Set = std::set<std::pair<bool, float>>;
   TagDetector::Options o;
-  EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 1.5f}, {true, 2.0f}}));
+  EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 1.5f}, {true, 1.0f}}));
   EXPECT_EQ(decimations(OmniCamera(640, 480), o), (Set{{false, 1.0f}, {true, 1.0f}}));
+  for (const int width : {640, 1024}) {
+    const TagDetector detector = MakeDetector(OmniCamera(width, width * 3 / 4), o);
+    for (size_t i = 0; i < detector.views().size(); ++i) {
+      const bool near = static_cast<int>(i) >= o.rings[0].count;
+      EXPECT_EQ(detector.views()[i].fu == o.rings[1].max_density, near) << width << " view " << i;
+    }
+  }
   o.library.quad_decimate = 2;
   EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 2.0f}, {true, 2.0f}}));
   o = {};
@@ -627,6 +637,11 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   o = {};
   o.rings[1].quad_resolution = -1;
   refused(o, camera, "rings[1].quad_resolution");
+  o = {};
+  o.rings[0].max_density = std::numeric_limits<double>::quiet_NaN();
+  refused(o, camera, "rings[0].max_density");
+  o.rings[0].max_density = -1;
+  refused(o, camera, "rings[0].max_density");
   refused({}, Camera{camera.model, 0, 0}, "image size");
   UnifiedCamera<double>::Params p;
   p << 1, 0, 300, 320, 240, 0, 0, 0, 0;

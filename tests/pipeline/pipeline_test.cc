@@ -9,6 +9,7 @@
 
 #include "corral/pipeline/eyes.h"
 #include "corral/pipeline/replay.h"
+#include "corral/pipeline/sim_camera.h"
 
 namespace corral {
 namespace {
@@ -173,7 +174,8 @@ TEST(Pipeline, HiddenCollarsKeepTheOrientationBoundHonest) {
   const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
   ASSERT_TRUE(dataset);
   ReplayOptions options;
-  options.eyes.tags.rings = {{8, 60, 56, 22, 1, 220, 0}};  // one ring to 50 deg below the horizon
+  options.eyes.tags.rings = {
+      {8, 60, 56, 22, 1, 220, 0, 0}};  // one ring to 50 deg below the horizon
   std::string error;
   const std::optional<ReplayReport> report =
       Replay(*dataset, SampleTeam(), options, nullptr, &error);
@@ -184,6 +186,43 @@ TEST(Pipeline, HiddenCollarsKeepTheOrientationBoundHonest) {
     EXPECT_GE(s.bound_coverage, 0.9);
     EXPECT_LT(s.object_nees, 6.0);
     EXPECT_EQ(s.false_caged, 0);
+  }
+}
+
+// Where the sample (and tests/apps' closed-loop world) starts, each robot
+// sees the object's face before it 0.45..0.6 m away and nearly edge-on: for
+// robots 2 and 3 a sliver about 6 deg wide, 22..37 deg below the horizon,
+// in the near ring. With that ring at 0.75 of a 640 x 480 camera's
+// resolution (119 pixel / rad), or at 127 pixel / rad, they found it in none
+// of these frames, and the closed loop set off half a second late with
+// robot 1 alone: with 20% of the observations lost and the rest 100 ms late
+// (WorldTest.LostAndLateObservations) robot 1 pushed the object out of the
+// unfinished cage, or the team lost closure, in 4 of 18 runs at 119 pixel /
+// rad and 1 of 10 at 127 (0 of 10 at 143, the default).
+TEST(Pipeline, EveryRobotSeesATagWhereTheSampleStarts) {
+  const Team team = SampleTeam();
+  std::map<int, Pose2> robots;
+  for (const Robot& r : team.scene.robots) robots[r.id] = r.pose;
+  std::string error;
+  for (const Robot& r : team.scene.robots) {
+    SCOPED_TRACE("robot " + std::to_string(r.id));
+    const std::optional<SimCamera> camera =
+        SimCamera::Create(team, r.id, 640, 480, SimCameraOptions(team), &error);
+    ASSERT_TRUE(camera) << error;
+    const std::optional<TagDetector> detector = TagDetector::Create(camera->camera(), {}, &error);
+    ASSERT_TRUE(detector) << error;
+    int frames_with_tag = 0;
+    constexpr int kFrames = 10;  // the same poses, each frame's own noise
+    for (int k = 0; k < kFrames; ++k) {
+      cv::Mat image;
+      ASSERT_TRUE(
+          camera->Render(FromSeconds(0.1 * k), team.scene.object_pose, robots, &image, &error))
+          << error;
+      const std::optional<std::vector<Detection>> tags = detector->Detect(image, &error);
+      ASSERT_TRUE(tags) << error;
+      frames_with_tag += !tags->empty();
+    }
+    EXPECT_GE(frames_with_tag, kFrames - 1);
   }
 }
 

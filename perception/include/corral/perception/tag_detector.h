@@ -90,7 +90,9 @@ class TagDetector {
     // forward-looking fisheye.
     // resolution: the views' focal length relative to the camera's finest
     // angular resolution over each view [1]; 1 keeps every original pixel's
-    // detail.
+    // detail. max_density caps that focal length [pixel / rad], so a ring
+    // whose tags need a fixed density keeps the whole camera's detail on a
+    // small image and no more than it needs on a large one.
     // quad_resolution: the views find quads at about this [pixel / rad]: a
     // view's quad_decimate is its focal length over it, rounded down to 1,
     // 1.5, 2, 3 or 4 (the library's factors), and at least
@@ -107,6 +109,7 @@ class TagDetector {
       double resolution = 1;           // [1]
       double quad_resolution = 220;    // [pixel / rad]
       double phase = 0;                // [1], of 360 / count
+      double max_density = 0;          // [pixel / rad]; 0: none
     };
     std::vector<Ring> rings = DefaultRings();
     // The defaults, for a down-looking camera 0.45 m above the floor and
@@ -123,10 +126,14 @@ class TagDetector {
     // near ring, 7 views 80 x 70 deg at 46 deg, turned half a step: 11..80
     // deg below, so it holds every tag up to 1.1 m, down to one facing the
     // camera from 0.15 m, beside the robot (caging robots see their tags
-    // 75 deg below the horizon and 50 deg wide), at 0.75 of the camera's
-    // resolution (quads decimated by 2, 96 pixel / rad: a tag 1.1 m away
-    // keeps 13 px). At 640 x 480 no view is decimated. Tested by geometry
-    // in TagDetectorTest.DefaultRingsHoldEveryTagWhole.
+    // 75 deg below the horizon and 50 deg wide), at 143 pixel / rad, quads
+    // too (0.56 of the camera's resolution at 1024 x 768, 0.9 at 640 x 480):
+    // a face seen nearly edge-on 0.5 m away, as robots setting out to cage
+    // see it, is a sliver a few degrees wide whose quad is lost at 119-127
+    // pixel / rad and decimated quads (tested by
+    // Pipeline.EveryRobotSeesATagWhereTheSampleStarts). At 640 x 480 no view
+    // is decimated. Tested by geometry in
+    // TagDetectorTest.DefaultRingsHoldEveryTagWhole.
     static std::vector<Ring> DefaultRings();
 
     // The library's settings: TagLibraryDefaults() unless changed.
