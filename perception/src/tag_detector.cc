@@ -63,7 +63,8 @@ std::optional<double> Resolution(const Camera& camera, const Eigen::Vector3d& be
 // A view of the given fields of view [rad] along the unit axis (camera
 // frame), image y toward the optical axis (down for a down-looking camera),
 // with the focal length at which its coarsest resolution, f cos(alpha) at
-// angle alpha from its axis, matches the camera's finest over the view.
+// angle alpha from its axis, matches the camera's finest over the view,
+// times `scale` and at most max_density [pixel / rad] (0: no cap).
 // Nothing when no part of it is seen by the camera.
 std::optional<TagView> MakeView(const Camera& camera, const Eigen::Vector3d& axis,
                                 double horizontal_fov, double vertical_fov, double scale,
