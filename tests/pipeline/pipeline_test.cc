@@ -197,7 +197,7 @@ TEST(Pipeline, HiddenCollarsKeepTheOrientationBoundHonest) {
 // of these frames, and the closed loop set off half a second late with
 // robot 1 alone: with 20% of the observations lost and the rest 100 ms late
 // (WorldTest.LostAndLateObservations) robot 1 pushed the object out of the
-// unfinished cage, or the team lost closure, in 4 of 18 runs at 119 pixel /
+// unfinished cage, or the team lost closure, in 6 of 27 runs at 119 pixel /
 // rad and 1 of 10 at 127 (0 of 10 at 143, the default).
 TEST(Pipeline, EveryRobotSeesATagWhereTheSampleStarts) {
   const Team team = SampleTeam();
