@@ -208,6 +208,57 @@ TEST(TagDetectorSweep, Exposure) {
        }});
 }
 
+// Faces seen obliquely, as robots setting out to cage see the object's: the
+// box 0.45..1 m away turned in 4 deg steps, each whole tag scored in its
+// band of incidence (between the face's normal and the line of sight), at
+// both sizes. Recall holds to 70 deg and falls beyond: the sweep shows where
+// (the table it prints). At 70..80 deg the default rings find 10 of 28 at
+// 640 x 480 and 18 of 28 at 1024 x 768 (with the near ring at 0.75 of the
+// camera's resolution, 7 and 11). Pipeline.EveryRobotSeesATagWhereTheSampleStarts
+// checks the one edge-on view the closed loop needs.
+TEST(TagDetectorSweep, Incidence) {
+  struct Band {
+    double lo, hi;
+    int expected = 0, found = 0;
+  };
+  for (const int width : {640, 1024}) {
+    const Camera camera = OmniCamera(width, width * 3 / 4);
+    const TagDetector detector = MakeDetector(camera);
+    RenderOptions render;
+    render.supersampling = 1;
+    const Renderer renderer(MakeRenderCamera(camera), render);
+    const Eigen::Isometry3d world_from_camera = WorldFromCamera();
+    std::vector<Band> bands = {{0, 60}, {60, 70}, {70, 75}, {75, 80}, {80, 85}};
+    int seed = 0;
+    for (const double range : {0.45, 0.55, 0.65, 0.8, 1.0}) {
+      for (int turn = 0; turn < 24; ++turn) {
+        const double azimuth = 0.4 + 2.1 * turn;
+        const RenderWorld world = SquareWorld(range, azimuth, azimuth + turn * 4 * kPi / 180);
+        const RenderedFrame frame = renderer.Render(world, world_from_camera, -1, ++seed);
+        const std::vector<Detection> tags = DetectOrFail(detector, frame.image);
+        const std::map<int, VisibleTag> visible = VisibleTags(frame, world_from_camera);
+        EXPECT_EQ(ScoreFrame(tags, visible).false_ids, 0);
+        for (const auto& [id, tag] : visible) {
+          const Score s = ScoreFrame(tags, {{id, tag}}, 90);
+          for (Band& b : bands) {
+            if (tag.incidence_deg < b.lo || tag.incidence_deg >= b.hi) continue;
+            ++b.expected;
+            b.found += s.found;
+          }
+        }
+      }
+    }
+    std::printf("%dx%d, 0.45..1 m\n  incidence [deg]  recall\n", camera.width, camera.height);
+    for (const Band& b : bands) {
+      std::printf("  %2.0f-%2.0f            %3d/%-3d\n", b.lo, b.hi, b.found, b.expected);
+    }
+    auto recall = [](const Band& b) { return b.expected ? double(b.found) / b.expected : NAN; };
+    EXPECT_GE(recall(bands[0]), 0.98) << width;
+    EXPECT_GE(recall(bands[1]), 0.85) << width;
+    EXPECT_LT(recall(bands.back()), 0.5) << width << ": the sweep must reach where detection fails";
+  }
+}
+
 // Each camera model sees the object through its views: a unified camera
 // with distortion and a double sphere fisheye, both looking down.
 TEST(TagDetectorRendered, EveryOmniModel) {
