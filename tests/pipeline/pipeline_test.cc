@@ -3,6 +3,7 @@
 // replay of the shipped sample with shared detections arriving late.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <opencv2/core.hpp>
@@ -174,8 +175,8 @@ TEST(Pipeline, HiddenCollarsKeepTheOrientationBoundHonest) {
   const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
   ASSERT_TRUE(dataset);
   ReplayOptions options;
-  options.eyes.tags.rings = {
-      {8, 60, 56, 22, 1, 220, 0, 0}};  // one ring to 50 deg below the horizon
+  // One ring, to 50 deg below the horizon.
+  options.eyes.tags.rings = {{8, 60, 56, 22, 1, 220, 0, 0}};
   std::string error;
   const std::optional<ReplayReport> report =
       Replay(*dataset, SampleTeam(), options, nullptr, &error);
@@ -221,6 +222,11 @@ TEST(Pipeline, EveryRobotSeesATagWhereTheSampleStarts) {
       const std::optional<std::vector<Detection>> tags = detector->Detect(image, &error);
       ASSERT_TRUE(tags) << error;
       frames_with_tag += !tags->empty();
+      for (const Detection& d : *tags) {
+        EXPECT_NE(std::find(team.object.tags.ids.begin(), team.object.tags.ids.end(), d.target),
+                  team.object.tags.ids.end())
+            << "tag " << d.target << " is not the object's";
+      }
     }
     EXPECT_GE(frames_with_tag, kFrames - 1);
   }
