@@ -1,6 +1,7 @@
 // The pipeline's glue: team file -> detector specs and estimator model
-// (checked against the estimator's own prism geometry), percentiles, and a
-// replay of the shipped sample with shared detections arriving late.
+// (checked against the estimator's own prism geometry), percentiles, a
+// replay of the shipped sample with shared detections arriving late, and
+// each robot's simulated camera seeing a tag where the sample starts.
 #include <gtest/gtest.h>
 
 #include <algorithm>
