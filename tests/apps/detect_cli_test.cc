@@ -68,12 +68,12 @@ TEST_F(DetectCli, MatchesTheRenderersAnnotationsOnTheSample) {
     for (int c = 0; c < 4; ++c) {
       const auto it = truth.find({"tag", id, c});
       ASSERT_NE(it, truth.end()) << "tag " << id << " is not in the annotations";
-      // Within 1.5 px: the tag, 41 deg below the horizon, is found in a
-      // near ring view at 0.75 of the camera's resolution without
-      // decimation (corner p95 0.155 deg at 640 x 480, 0.6 px; one corner
-      // here 1.01 px; TagDetectorRendered.BearingsAt640x480).
-      EXPECT_NEAR(tag["corners_px"][c][0].as<double>(), it->second.first, 1.5);
-      EXPECT_NEAR(tag["corners_px"][c][1].as<double>(), it->second.second, 1.5);
+      // Within 1 px: the tag, 41 deg below the horizon, is found in a near
+      // ring view at 143 pixel / rad (0.9 of the camera's resolution),
+      // without decimation (corner p95 0.134 deg at 640 x 480, 0.5 px,
+      // TagDetectorRendered.BearingsAt640x480; here 0.41 px at most).
+      EXPECT_NEAR(tag["corners_px"][c][0].as<double>(), it->second.first, 1.0);
+      EXPECT_NEAR(tag["corners_px"][c][1].as<double>(), it->second.second, 1.0);
       const YAML::Node b = tag["bearings"][c];
       EXPECT_NEAR(std::hypot(b[0].as<double>(), b[1].as<double>(), b[2].as<double>()), 1, 1e-8);
     }

@@ -310,7 +310,7 @@ class TagDetector {
   std::vector<TagView> views_;
   std::shared_ptr<const std::vector<Tables>> tables_;  // resampling, one per view; Twin's shared
   // Detect's grey image and views, kept so that each frame reuses their
-  // memory (the 1.2 Mpx of views at 1024 x 768) instead of faulting in new
+  // memory (the 1.0 Mpx of views at 1024 x 768) instead of faulting in new
   // pages; scratch only: without tracking no frame's result depends on an
   // earlier frame.
   mutable cv::Mat scratch_gray_;
