@@ -2,6 +2,8 @@
 #include "corral/control/footprint.h"
 
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "corral/control/check.h"
 
@@ -21,6 +23,30 @@ RoundedConvex Footprint::At(const Pose2& world_from_body) const {
 }
 
 double Footprint::Reach() const { return polygon_ ? polygon_->MaxRadius() : radius_; }
+
+Footprint ShrinkFootprint(const Footprint& f, double t) {
+  switch (f.kind()) {
+    case Footprint::Kind::kPoint:
+      return f;
+    case Footprint::Kind::kCircle:
+      return f.radius() > t ? Footprint::Circle(f.radius() - t) : Footprint::Point();
+    case Footprint::Kind::kPolygon:
+      break;
+  }
+  const ConvexPolygon& p = *f.polygon();
+  const std::vector<HalfPlane> planes = p.HalfPlanes();
+  std::vector<Vec2> vertices;
+  for (int i = 0; i < p.size(); ++i) {
+    const HalfPlane& a = planes[p.Index(i - 1)];
+    const HalfPlane& b = planes[i];
+    const double det = Cross(a.normal, b.normal);
+    const double oa = a.offset - t, ob = b.offset - t;
+    vertices.push_back(
+        Vec2(oa * b.normal.y() - ob * a.normal.y(), ob * a.normal.x() - oa * b.normal.x()) / det);
+  }
+  auto shrunk = ConvexPolygon::Create(std::move(vertices), nullptr);
+  return shrunk ? Footprint::Polygon(*std::move(shrunk)) : Footprint::Point();
+}
 
 const char* ToString(Footprint::Kind kind) {
   switch (kind) {

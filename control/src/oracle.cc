@@ -261,6 +261,34 @@ OracleSlice OracleCagedAt(const ObjectModel& object, const Pose2& object_pose,
   return result;
 }
 
+std::vector<Robot> ReleaseContacts(const ObjectModel& object, const Pose2& object_pose,
+                                   std::vector<Robot> robots, double max_depth,
+                                   const OracleOptions& options) {
+  CheckOptions(options);
+  const RoundedConvex body = object.At(object_pose);
+  // The slice's polygons contain each circle (or rounded part) with an
+  // overshoot of r (1 / cos(pi / n) - 1); clear it, and 0.1 mm more.
+  const double overshoot = 1.0 / std::cos(std::numbers::pi / options.circle_segments) - 1.0;
+  for (Robot& r : robots) {
+    const RoundedConvex placed = r.footprint.At(r.pose);
+    const double clearance = 1e-4 + overshoot * (placed.radius + body.radius);
+    const double distance = Closest(placed, body).distance;  // < 0: the depth of the contact
+    if (distance < clearance && distance >= -max_depth) {
+      r.footprint = ShrinkFootprint(r.footprint, clearance - distance);
+    }
+  }
+  return robots;
+}
+
+OracleSlice OracleCagedInContact(const ObjectModel& object, const Pose2& object_pose,
+                                 const std::vector<Robot>& robots, double max_depth,
+                                 const OracleOptions& options) {
+  const OracleSlice slice = OracleCagedAt(object, object_pose, robots, options);
+  if (!slice.object_in_collision) return slice;
+  return OracleCagedAt(object, object_pose,
+                       ReleaseContacts(object, object_pose, robots, max_depth, options), options);
+}
+
 bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
                      const std::vector<Robot>& robots, const RotationInterval& interval,
                      const OracleOptions& options) {

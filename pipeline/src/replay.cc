@@ -156,8 +156,7 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     footprints.emplace(id, model.robots.at(id).footprint);
   }
   // The oracle's robots: ground-truth poses filled in per instant.
-  std::vector<Robot> truth = team.scene.robots, shrunk = team.scene.robots;
-  for (Robot& r : shrunk) r.footprint = ShrinkFootprint(r.footprint, options.contact_tolerance);
+  std::vector<Robot> truth = team.scene.robots;
 
   std::vector<CameraFrame> frames;
   for (Dataset::Stream s = dataset.MergedFrames(); auto f = s.Next();) frames.push_back(*f);
@@ -217,15 +216,11 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     for (size_t i = 0; i < truth.size() && truth_ok; ++i) {
       const std::optional<Pose2> p = dataset.GroundTruthAt(Entity(truth[i].id), now);
       truth_ok = p.has_value();
-      if (p) truth[i].pose = shrunk[i].pose = *p;
+      if (p) truth[i].pose = *p;
     }
-    bool oracle_caged = false;
-    if (truth_ok) {
-      const OracleSlice slice = OracleCagedAt(object_model, *object_truth, truth);
-      oracle_caged = slice.object_in_collision
-                         ? OracleCagedAt(object_model, *object_truth, shrunk).caged
-                         : slice.caged;
-    }
+    const bool oracle_caged =
+        truth_ok &&
+        OracleCagedInContact(object_model, *object_truth, truth, options.contact_tolerance).caged;
     for (auto& [id, estimator] : estimators) {
       const auto own = seen.find(id);
       if (own == seen.end()) continue;  // solved at its own frames only

@@ -66,34 +66,6 @@ double FootprintArea(const Footprint& f) {
   return std::numbers::pi * r * r;
 }
 
-}  // namespace
-
-Footprint ShrinkFootprint(const Footprint& f, double t) {
-  switch (f.kind()) {
-    case Footprint::Kind::kPoint:
-      return f;
-    case Footprint::Kind::kCircle:
-      return f.radius() > t ? Footprint::Circle(f.radius() - t) : Footprint::Point();
-    case Footprint::Kind::kPolygon:
-      break;
-  }
-  const ConvexPolygon& p = *f.polygon();
-  const std::vector<HalfPlane> planes = p.HalfPlanes();
-  std::vector<Vec2> vertices;
-  for (int i = 0; i < p.size(); ++i) {
-    const HalfPlane& a = planes[p.Index(i - 1)];
-    const HalfPlane& b = planes[i];
-    const double det = Cross(a.normal, b.normal);
-    const double oa = a.offset - t, ob = b.offset - t;
-    vertices.push_back(
-        Vec2(oa * b.normal.y() - ob * a.normal.y(), ob * a.normal.x() - oa * b.normal.x()) / det);
-  }
-  auto shrunk = ConvexPolygon::Create(std::move(vertices), nullptr);
-  return shrunk ? Footprint::Polygon(*std::move(shrunk)) : Footprint::Point();
-}
-
-namespace {
-
 struct Snapshot {
   Nanoseconds t{0};
   Pose2 object;
@@ -129,7 +101,6 @@ struct World::Impl {
   std::vector<std::pair<Vec2, Mode>> external;  // World::Command's, per robot
   std::vector<UnicycleCommand> unicycle;        // (v, omega) of the last control step
   std::vector<Robot> truth;                     // ids, footprints, poses kept current
-  std::vector<Robot> shrunk;                    // the oracle's retry footprints
   // What the controllers are told of each robot: for a polygonal unicycle
   // the reference point it tracks u at (`lookahead` ahead of the axle), with
   // the footprint re-expressed about it, so eq. (4)-(6)'s q_i is the point
@@ -213,9 +184,6 @@ struct World::Impl {
       AddFootprintFixtures(body, r.footprint, fixture);
       robots.push_back(body);
       truth.push_back(r);
-      Robot small = r;
-      small.footprint = ShrinkFootprint(r.footprint, options.contact_tolerance);
-      shrunk.push_back(small);
       controllers.emplace_back(object_model, controller);
       const RobotModel& model = scenario.models[i];
       if (model.kind == RobotModel::Kind::kUnicycle &&
@@ -251,7 +219,6 @@ struct World::Impl {
     Snapshot s{Now(), BodyPose(object), {}};
     for (size_t i = 0; i < robots.size(); ++i) {
       truth[i].pose = BodyPose(robots[i]);
-      shrunk[i].pose = truth[i].pose;
       s.robots.push_back(truth[i].pose);
     }
     if (step % orientation_every == 0) orientation_samples.push_back({s.t, s.object.theta});
@@ -404,10 +371,9 @@ struct World::Impl {
   }
 
   bool OracleCaged(const Pose2& object_pose) const {
-    const OracleSlice slice =
-        OracleCagedAt(object_model, object_pose, truth, options.oracle_options);
-    if (!slice.object_in_collision) return slice.caged;
-    return OracleCagedAt(object_model, object_pose, shrunk, options.oracle_options).caged;
+    return OracleCagedInContact(object_model, object_pose, truth, options.contact_tolerance,
+                                options.oracle_options)
+        .caged;
   }
 
   // The object outside the closed loop through the robots, taken in their

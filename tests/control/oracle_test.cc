@@ -3,6 +3,7 @@
 #include "corral/control/oracle.h"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 #include <string>
@@ -380,6 +381,140 @@ TEST(OracleCagedOver, AThinWallMovingFasterThanItsThicknessHolds) {
 TEST(OracleCagedOverDeathTest, AnIntervalWithoutTheObjectsOrientationAborts) {
   EXPECT_DEATH(OracleCagedOver(Square(), Pose2(), FourPoints(0.9), {0.1, 0.2}),
                "must contain the object's orientation");
+}
+
+TEST(ShrinkFootprint, IsInsideTheOriginal) {
+  const Footprint box = Footprint::Polygon(
+      *ConvexPolygon::Create({{-0.1, -0.06}, {0.1, -0.06}, {0.1, 0.06}, {-0.1, 0.06}}, nullptr));
+  const Footprint small = ShrinkFootprint(box, 0.01);
+  ASSERT_EQ(small.kind(), Footprint::Kind::kPolygon);
+  EXPECT_NEAR(small.polygon()->Area(), 0.18 * 0.10, 1e-12);
+  EXPECT_EQ(ShrinkFootprint(Footprint::Circle(0.05), 0.01).radius(), 0.04);
+  EXPECT_EQ(ShrinkFootprint(Footprint::Circle(0.005), 0.01).kind(), Footprint::Kind::kPoint);
+  EXPECT_EQ(ShrinkFootprint(Footprint::Point(), 0.01).kind(), Footprint::Kind::kPoint);
+}
+
+// Four circle robots (r = 0.1) at a = 1.137 around the square: neighbours'
+// grown squares are sqrt(2) (a - 1) = 0.194 m apart at the corners, less than
+// 2r = 0.2, so the square is caged with gaps closed by 6 mm. Pushed 3 mm into
+// robot 1, its position lies inside C_OBJ_1: releasing robot 1 alone by its
+// depth keeps every gap closed; shrinking every robot by 1 cm opens them all.
+TEST(OracleCagedInContact, AContactCostsOnlyItsOwnDepth) {
+  const double a = 1.137, r = 0.1, depth = 0.003;
+  const std::vector<Robot> robots = FourCircles(a, r);
+  const Pose2 pushed(a - r - 0.5 + depth, 0.0, 0.0);
+  ASSERT_TRUE(OracleCagedAt(Square(), pushed, robots).object_in_collision);
+
+  const std::vector<Robot> released = ReleaseContacts(Square(), pushed, robots, 0.01);
+  ASSERT_EQ(released.size(), 4u);
+  // Cleared by 0.1 mm beyond the 64-gon's overshoot of the circle.
+  const double clearance = 1e-4 + r * (1 / std::cos(kPi / 64) - 1);
+  EXPECT_NEAR(released[0].footprint.radius(), r - depth - clearance, 1e-12);
+  for (int i = 1; i < 4; ++i) EXPECT_EQ(released[i].footprint.radius(), r) << "robot " << i + 1;
+  const OracleSlice slice = OracleCagedInContact(Square(), pushed, robots, 0.01);
+  EXPECT_TRUE(slice.caged);
+  EXPECT_FALSE(slice.object_in_collision);
+
+  std::vector<Robot> flat = robots;
+  for (Robot& robot : flat) robot.footprint = ShrinkFootprint(robot.footprint, 0.01);
+  EXPECT_FALSE(OracleCagedAt(Square(), pushed, flat).caged);
+  // The true shapes agree once the object is moved back off robot 1.
+  EXPECT_TRUE(OracleCagedAt(Square(), Pose2(pushed.t.x() - 2 * depth, 0.0, 0.0), robots).caged);
+
+  // Deeper than max_depth: a collision, not a contact.
+  const OracleSlice deep = OracleCagedInContact(Square(), pushed, robots, 0.002);
+  EXPECT_TRUE(deep.object_in_collision);
+  EXPECT_FALSE(deep.caged);
+  EXPECT_EQ(ReleaseContacts(Square(), pushed, robots, 0.002)[0].footprint.radius(), r);
+}
+
+TEST(OracleCagedInContact, AFreeObjectIsTheSliceVerdict) {
+  for (const double a : {0.7, 1.1, 1.2}) {
+    const std::vector<Robot> robots = FourCircles(a, 0.1);
+    EXPECT_EQ(OracleCagedInContact(Square(), Pose2(), robots, 0.01).caged,
+              OracleCagedAt(Square(), Pose2(), robots).caged)
+        << a;
+  }
+}
+
+// Random scenes (as below) with one robot pushed 0.5-5 mm into the object and
+// no other within 1 cm of it. Released, that robot clears the object and the
+// rest keep their shapes; a cage found is one the true shapes have once the
+// object is moved 2 mm clear of the contact; and it is found wherever
+// shrinking every robot by 1 cm finds one, and in more scenes.
+TEST(OracleProperty, ReleasedContactsAreSoundAndTighterThanAFlatShrink) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double max_depth = 0.006;
+  int scenes = 0, caged = 0, flat_caged = 0;
+  for (int scene = 0; scene < 400; ++scene) {
+    std::vector<Vec2> points;
+    for (int k = 0; k < 6; ++k) points.emplace_back(unit(rng) - 0.5, unit(rng) - 0.5);
+    const auto hull = ConvexPolygon::Hull(points);
+    if (!hull || hull->Area() < 0.05) continue;
+    const ObjectModel object(Footprint::Polygon(*hull));
+    const Pose2 pose(unit(rng), unit(rng), kPi * (2 * unit(rng) - 1));
+    const RoundedConvex body = object.At(pose);
+    const int n = 6 + static_cast<int>(unit(rng) * 5);
+    std::vector<Robot> robots;
+    for (int i = 0; i < n; ++i) {
+      const double angle = 2 * kPi * (i + 0.3 * unit(rng)) / n;
+      const double range = 0.45 + 0.4 * unit(rng);
+      Robot robot =
+          PointRobot(i, pose.t.x() + range * std::cos(angle), pose.t.y() + range * std::sin(angle));
+      robot.pose.theta = 2 * kPi * unit(rng);
+      robot.footprint = i % 2 ? Footprint::Circle(0.03 + 0.07 * unit(rng))
+                              : Footprint::Polygon(Rectangle(0.08, 0.04));
+      robots.push_back(robot);
+    }
+    // Robot k moved along the closest points' line to `depth` inside.
+    const int k = static_cast<int>(unit(rng) * n);
+    const ClosestPoints before = Closest(robots[k].footprint.At(robots[k].pose), body);
+    if (before.distance <= 0) continue;
+    const double depth = 0.0005 + 0.0045 * unit(rng);
+    const Vec2 normal = (before.point_b - before.point_a).normalized();  // robot to object
+    robots[k].pose.t += (before.distance + depth) * normal;
+    const double distance = Closest(robots[k].footprint.At(robots[k].pose), body).distance;
+    bool others_clear = true;
+    for (int i = 0; i < n; ++i) {
+      if (i != k)
+        others_clear &= Closest(robots[i].footprint.At(robots[i].pose), body).distance > 0.01;
+    }
+    if (!others_clear || distance > -0.0004) continue;
+    ++scenes;
+    SCOPED_TRACE("scene " + std::to_string(scene) + ", depth " + std::to_string(-distance));
+    ASSERT_TRUE(OracleCagedAt(object, pose, robots).object_in_collision);
+
+    const std::vector<Robot> released = ReleaseContacts(object, pose, robots, max_depth);
+    EXPECT_GT(Closest(released[k].footprint.At(released[k].pose), body).distance, 0.0);
+    for (int i = 0; i < n; ++i) {
+      if (i == k) continue;
+      EXPECT_EQ(released[i].footprint.kind(), robots[i].footprint.kind());
+      EXPECT_EQ(released[i].footprint.radius(), robots[i].footprint.radius());
+      if (robots[i].footprint.polygon()) {
+        EXPECT_EQ(released[i].footprint.polygon()->Area(), robots[i].footprint.polygon()->Area());
+      }
+    }
+    const OracleSlice slice = OracleCagedInContact(object, pose, robots, max_depth);
+    EXPECT_FALSE(slice.object_in_collision);
+    caged += slice.caged;
+    if (slice.caged) {
+      const Pose2 clear(pose.t + (-distance + 0.002) * normal, pose.theta);
+      EXPECT_TRUE(OracleCagedAt(object, clear, robots).caged);
+    }
+    std::vector<Robot> flat = robots;
+    for (Robot& r : flat) r.footprint = ShrinkFootprint(r.footprint, 0.01);
+    const bool flat_cage = OracleCagedAt(object, pose, flat).caged;
+    flat_caged += flat_cage;
+    EXPECT_TRUE(!flat_cage || slice.caged);
+  }
+  std::printf(
+      "%d scenes with a contact: %d caged with the contact released, %d with every robot "
+      "1 cm smaller\n",
+      scenes, caged, flat_caged);
+  EXPECT_GT(scenes, 100);
+  EXPECT_GT(flat_caged, 20);
+  EXPECT_GT(caged, flat_caged);
 }
 
 // Random scenes: 6-10 robots of every footprint kind around a random convex

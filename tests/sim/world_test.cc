@@ -169,17 +169,6 @@ TEST(World, TheSameSeedGivesTheSameRun) {
   EXPECT_NE(a.frames.back().object.t, c.frames.back().object.t);
 }
 
-TEST(World, ShrunkFootprintsAreInsideTheOriginals) {
-  const Footprint box = Footprint::Polygon(
-      *ConvexPolygon::Create({{-0.1, -0.06}, {0.1, -0.06}, {0.1, 0.06}, {-0.1, 0.06}}, nullptr));
-  const Footprint small = ShrinkFootprint(box, 0.01);
-  ASSERT_EQ(small.kind(), Footprint::Kind::kPolygon);
-  EXPECT_NEAR(small.polygon()->Area(), 0.18 * 0.10, 1e-12);
-  EXPECT_EQ(ShrinkFootprint(Footprint::Circle(0.05), 0.01).radius(), 0.04);
-  EXPECT_EQ(ShrinkFootprint(Footprint::Circle(0.005), 0.01).kind(), Footprint::Kind::kPoint);
-  EXPECT_EQ(ShrinkFootprint(Footprint::Point(), 0.01).kind(), Footprint::Kind::kPoint);
-}
-
 TEST(World, RecordsAFramePerControlStepAndStopsAtTheGoal) {
   const Scenario s = Parse(kTriangle);
   SimOptions options;

@@ -185,11 +185,11 @@ void DrawSnapshot(cairo_t* cr, const View& v, const Scenario& s, const ObjectMod
   OracleRegions regions = OracleRegionsAt(object, f.object, robots);
   if (regions.closure_region.empty() && f.caged) {
     // Pushed: the object touches a robot, so C_cls is drawn as the oracle
-    // judged it, with footprints shrunk by SimOptions::contact_tolerance.
-    std::vector<Robot> shrunk = robots;
-    for (Robot& r : shrunk)
-      r.footprint = ShrinkFootprint(r.footprint, SimOptions{}.contact_tolerance);
-    regions.closure_region = OracleRegionsAt(object, f.object, shrunk).closure_region;
+    // judged it, with the touching robots shrunk (OracleCagedInContact).
+    regions.closure_region =
+        OracleRegionsAt(object, f.object,
+                        ReleaseContacts(object, f.object, robots, SimOptions{}.contact_tolerance))
+            .closure_region;
   }
   if (!regions.closure_region.empty()) {
     SetColour(cr, kClosure, 0.55);

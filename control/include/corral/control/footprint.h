@@ -53,6 +53,10 @@ class Footprint {
   std::optional<ConvexPolygon> polygon_;
 };
 
+// The footprint shrunk by t [m]: polygon edges moved inward, a circle's
+// radius reduced; a point when nothing is left (or for a point).
+Footprint ShrinkFootprint(const Footprint& footprint, double t);
+
 const char* ToString(Footprint::Kind kind);
 
 }  // namespace corral

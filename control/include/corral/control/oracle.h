@@ -34,6 +34,26 @@ struct OracleSlice {
 OracleSlice OracleCagedAt(const ObjectModel& object, const Pose2& object_pose,
                           const std::vector<Robot>& robots, const OracleOptions& options = {});
 
+// A pushed object touches robots, and physics engines keep touching shapes
+// overlapping (Box2D by up to b2_linearSlop, 5 mm), so its position lies
+// just inside some C_OBJ_i, where a slice has no answer. This asks the slice
+// again with each robot that reaches into the object by at most max_depth [m]
+// (or lies nearer it than the polygons' overshoot of circles) shrunk until it
+// clears the object; robots not touching it keep their size. Smaller robots
+// cage less, so a cage found this way is one the true shapes have, and a
+// contact costs only its own depth: shrinking every robot by a fixed
+// tolerance instead widens every gap of the ring by twice it.
+// object_in_collision: still so after the contacts are released (a robot
+// deeper than max_depth).
+OracleSlice OracleCagedInContact(const ObjectModel& object, const Pose2& object_pose,
+                                 const std::vector<Robot>& robots, double max_depth,
+                                 const OracleOptions& options = {});
+
+// The robots OracleCagedInContact judges with.
+std::vector<Robot> ReleaseContacts(const ObjectModel& object, const Pose2& object_pose,
+                                   std::vector<Robot> robots, double max_depth,
+                                   const OracleOptions& options = {});
+
 // Over [theta_min, theta_max]: the component of free (x, y, theta) space that
 // holds the object's configuration is bounded. Flooded across sampled slices;
 // a slice the object cannot reach (the robots block that rotation) is not an

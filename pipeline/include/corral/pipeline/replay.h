@@ -30,8 +30,8 @@ struct ReplayOptions {
   double share_delay = 0.0;
   // The orientation bound scored: theta_o +- bound_k sigma (1.96: 95%).
   double bound_k = 1.96;
-  // The oracle retries with footprints shrunk by this when the recorded
-  // poses touch (as corral simulate's) [m].
+  // Recorded robots reaching into the object by at most this much [m] touch
+  // it (as corral world's do), and the oracle shrinks them by their depth.
   double contact_tolerance = 0.01;
   bool keep_steps = false;  // ReplayReport::steps, for pictures
   // The frames' PNGs decoded this many ahead on a second thread (the same

@@ -21,9 +21,8 @@ struct SimOptions {
   bool oracle = true;  // evaluate the exact oracle every physics step (off: benchmarks)
   // Box2D keeps touching shapes overlapping by up to b2_linearSlop (5 mm) for
   // circles, so a pushed object's position can sit just inside a C_OBJ_i.
-  // When the oracle finds it in collision, it is asked again with every robot
-  // footprint shrunk by this much [m]: smaller robots cage less, so the
-  // retry never reports a cage the true shapes lack.
+  // Robots reaching into the object by at most this much [m] are touching it:
+  // the oracle shrinks them by their depth (OracleCagedInContact).
   double contact_tolerance = 0.01;
   // escaped: the object outside the ring of robots and the oracle not caged
   // for this long without a break [s].
@@ -89,10 +88,6 @@ struct TrialsSummary {
   std::vector<RobotStats> robots;  // mean shares and mean switches (rounded down)
   double steps_per_s = 0.0;        // mean
 };
-
-// The footprint shrunk by t [m]: polygon edges moved inward, a circle's
-// radius reduced; a point when nothing is left (or for a point).
-Footprint ShrinkFootprint(const Footprint& footprint, double t);
 
 TrialsSummary Summarize(const std::vector<SimResult>& results, uint64_t first_seed);
 
