@@ -186,6 +186,17 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
   } else {
     out.closure_achieved = true;
   }
+  // The claim is Proposition 1 on this robot's estimates of the whole ring:
+  // its own constraints steer it (eqs. 4-6), but a gap between two others is
+  // a gap all the same.
+  for (int j = 0; j < n && out.closure_achieved; ++j) {
+    const int a = order[j], b = order[(j + 1) % n];
+    if (a == 0 || b == 0) continue;  // this robot's own pairs, tested above
+    out.closure_achieved =
+        RobotPairConstraint(object_, team[a].footprint.At(team[a].pose),
+                            team[b].footprint.At(team[b].pose), out.interval, options_.closure)
+            .satisfied();
+  }
   if (mode_ != Mode::kEnclose) {
     mode_ = (out.a != 0 || out.b != 0) ? Mode::kMaintainClosure : Mode::kGoToGoal;
   }

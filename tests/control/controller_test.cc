@@ -166,6 +166,33 @@ TEST(Controller, ModesFollowFigure8) {
   EXPECT_EQ(out.a, 1);
 }
 
+// Robot 1's own pairs closed, robot 3's across the square open: robot 1 keeps
+// its mode (its constraints steer it), but claims no closure until that gap
+// closes too.
+TEST(Controller, TheClaimNeedsEveryPairOfTheEstimatedRing) {
+  const ObjectModel square(Footprint::Polygon(Box(0.5, 0.5)));
+  ClosureController c(square, ControllerOptions());
+  // Point robots' grown squares overlap iff they are less than 1 m apart in
+  // x and in y (corner to corner along the diagonal).
+  std::vector<Robot> robots = {{1, Pose2(0.9, 0.0, 0), Footprint::Point()},
+                               {2, Pose2(0.0, 0.9, 0), Footprint::Point()},
+                               {3, Pose2(-0.9, 0.0, 0), Footprint::Point()},
+                               {4, Pose2(0.0, -0.9, 0), Footprint::Point()}};
+  ControllerOutput out = c.Step(TruthInputs(robots, 0.0, Vec2(3, 0), Nanoseconds(0))[0]);
+  ASSERT_TRUE(out.closure_achieved);
+  robots[2].pose.t = Vec2(-1.2, 0.0);  // 1.2 m from 2 and 4 in x: two gaps
+  std::vector<ControllerInput> inputs = TruthInputs(robots, 0.0, Vec2(3, 0), Nanoseconds(0));
+  inputs[0].object.position = Vec2::Zero();
+  out = c.Step(inputs[0]);
+  EXPECT_TRUE(out.closure.satisfied());
+  EXPECT_NE(out.mode, Mode::kEnclose);
+  EXPECT_FALSE(out.closure_achieved);
+  robots[2].pose.t = Vec2(-0.9, 0.0);
+  inputs = TruthInputs(robots, 0.0, Vec2(3, 0), Nanoseconds(0));
+  inputs[0].object.position = Vec2::Zero();
+  EXPECT_TRUE(c.Step(inputs[0]).closure_achieved);
+}
+
 TEST(Controller, IntervalWidensWithTheEstimateAge) {
   ControllerOptions o;
   o.k_sigma = 2.0;

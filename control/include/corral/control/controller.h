@@ -90,9 +90,12 @@ struct ControllerOutput {
   int left_id = -1;           // the neighbours this robot tested against
   int right_id = -1;
   RobotClosure closure;
-  int a = 0;                      // eq. (4)'s coefficient for the right neighbour: -1, 0 or 1
-  int b = 0;                      // ... for the left neighbour
-  bool closure_achieved = false;  // own constraints and the ring, this step
+  int a = 0;  // eq. (4)'s coefficient for the right neighbour: -1, 0 or 1
+  int b = 0;  // ... for the left neighbour
+  // Closure as this robot estimates it, this step: its own constraints and the
+  // ring check (the switch into MaintainClosure), and every other consecutive
+  // pair of its estimated ring.
+  bool closure_achieved = false;
   // Carrying toward an obstacle (ControllerOptions::obstacle_horizon): u = 0.
   int blocked_by = -1;      // the obstacle's robot id
   Vec2 u_T = Vec2::Zero();  // eq. (3)
