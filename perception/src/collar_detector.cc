@@ -719,6 +719,8 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
       Appearance seen;
       double range;
       double occluded_t;  // [rad], see below
+      double occluded_e;  // [rad], see below
+      double depression;  // [rad], the band's centre's (corrected)
     };
     std::optional<Candidate> best;
     for (size_t a = 0; a < ids.size(); ++a) {
@@ -784,7 +786,40 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
       constexpr double kClean = 0.9;
       const double hidden = std::max(0.0, 1.0 - area_ratio / kClean);
       const double occluded_t = 0.5 * hidden * std::sqrt(12.0) * want->sigma_t;
-      best = Candidate{mo, seen, *range, occluded_t};
+      // A collar hidden from below (by the object or a lower body in front;
+      // nothing hangs over a collar, so its top edge stays) is seen thinner
+      // than predicted, its centre too high and its range too long: the
+      // visible part's centre lies (1 - f) H / 2 above the band's, f the
+      // visible fraction of the band's angular height H = sqrt(12) sigma_e
+      // (clean bands are seen at kCleanHeight of it: edge pixels fall outside
+      // the colour range). The depression is corrected by that, twice (H
+      // depends on the range), and half the correction kept as a standard
+      // deviation. Seen: hidden by the object, f = 0.7, the range 3 cm long.
+      // Area hidden beyond what the height explains may be a lower corner
+      // (cut diagonally by a nearer edge): it could lift the centre by up to
+      // half its share of H, a quarter of it kept as a standard deviation.
+      constexpr double kCleanHeight = 0.955;
+      double corrected = *range, depression = seen.depression, occluded_e = 0.0;
+      if (t.kind == Detection::Kind::kCollar) {
+        double f = 1.0, full = std::sqrt(want->sigma_e * want->sigma_e + quant), shift = 0.0;
+        for (int it = 0; it < 2; ++it) {
+          if (it > 0) {
+            const Appearance at = t.Predict(corrected);
+            full = std::sqrt(at.sigma_e * at.sigma_e + quant);
+          }
+          f = std::min(1.0, seen.sigma_e / (kCleanHeight * full));
+          const double s = 0.5 * (1.0 - f) * std::sqrt(12.0) * full;
+          if (s == 0.0) break;
+          const std::optional<double> r = t.RangeFor(seen.depression + s);
+          if (!r) break;
+          shift = s;
+          corrected = *r;
+          depression = seen.depression + s;
+        }
+        const double unexplained = std::max(0.0, 1.0 - area_ratio / (kClean * f));
+        occluded_e = std::hypot(0.5 * shift, 0.25 * unexplained * std::sqrt(12.0) * full);
+      }
+      best = Candidate{mo, seen, corrected, occluded_t, occluded_e, depression};
     }
     if (!best) continue;
 
@@ -817,11 +852,13 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
     const Eigen::Vector3d across = tangent.cross(b_level).normalized();
     const Eigen::Vector3d tangent_cam = m.level_from_cam.transpose() * tangent;
     cov += best->occluded_t * best->occluded_t * tangent_cam * tangent_cam.transpose();
+    const Eigen::Vector3d across_cam = m.level_from_cam.transpose() * across;
+    cov += best->occluded_e * best->occluded_e * across_cam * across_cam.transpose();
     // range_sigma: the elevation part of that covariance through dR/ddepression.
     const double sigma_dep = std::sqrt(
         std::max(0.0, across.dot(m.level_from_cam * cov * m.level_from_cam.transpose() * across)));
     const double dd = 1e-3;
-    const double dep = best->seen.depression;
+    const double dep = best->depression;
     const double r_lo = t.RangeFor(dep + dd).value_or(range),
                  r_hi = t.RangeFor(dep - dd).value_or(range);
     const double d_range_d_dep = (r_hi - r_lo) / (2 * dd);

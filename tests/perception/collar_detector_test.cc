@@ -370,6 +370,68 @@ TEST(CollarDetectorTest, BearingsAndRangesMatchTheRenderer640) {
   }
 }
 
+// The closed loop's carrying pose: the observer touching the back face of the
+// world test's triangle (0.2 m tall), a robot beyond its tip 0.6-0.8 m away,
+// the lower part of its collar (0.15-0.22 m) hidden behind the object's top.
+// Its range comes within 8 mm and 2 range_sigma of the truth, and within
+// 8 mm of the range with the object gone (seen: 0.45 cm, 1.05 sigma, 0.56 cm;
+// without the band's height used: 1.07 cm, 3.4 sigma, 1.26 cm).
+TEST(CollarDetectorTest, ACollarHiddenFromBelowKeepsItsRange) {
+  for (const auto& [w, h] : {std::pair{640, 480}, std::pair{1024, 768}}) {
+    SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h));
+    const Camera camera = OmniCamera(w, h);
+    const Renderer renderer(MakeRenderCamera(camera), RenderOptions());
+    RenderWorld world;
+    RenderObject object;
+    std::string error;
+    object.polygon = *ConvexPolygon::Create({{0.3, 0.0}, {-0.15, 0.26}, {-0.15, -0.26}}, &error);
+    world.object = object;
+    RenderRobot observer, other;
+    observer.id = 1;
+    observer.footprint = other.footprint = Footprint::Circle(0.1);
+    observer.robot_from_camera = other.robot_from_camera = DownLookingMount(kMount, 0);
+    observer.world_from_robot = Pose2(-0.26, 0.0, 0.0);
+    other.id = 2;
+    other.collar = kCollars[1];
+    world.robots = {observer, other};
+    const CollarDetector detector = MakeDetector(camera, world);
+    std::vector<double> err_cm, z, err_open_cm;
+    int hidden = 0;
+    for (const double x : {0.42, 0.46, 0.50, 0.54}) {
+      for (const double y : {-0.12, -0.04, 0.04, 0.12}) {
+        world.robots[1].world_from_robot = Pose2(x, y, 0.0);
+        const double truth = (Vec2(x, y) - observer.world_from_robot.t).norm();
+        std::optional<double> range[2];
+        for (const bool with_object : {true, false}) {
+          RenderWorld scene = world;
+          if (!with_object) scene.object.reset();
+          const RenderedFrame frame = renderer.RenderRobotView(scene, 1, 7);
+          std::vector<Detection> detections;
+          ASSERT_TRUE(detector.Detect(frame.image, &detections, &error)) << error;
+          for (const Detection& d : detections) {
+            if (d.kind != Detection::Kind::kCollar || d.target != 2) continue;
+            range[with_object] = *d.range;
+            if (with_object) z.push_back(std::abs(*d.range - truth) / *d.range_sigma);
+          }
+        }
+        if (!range[1] || !range[0]) continue;
+        ++hidden;  // found with the object and without
+        err_cm.push_back(100 * std::abs(*range[1] - truth));
+        err_open_cm.push_back(100 * std::abs(*range[1] - *range[0]));
+      }
+    }
+    std::printf(
+        "%dx%d: %d of 16 partly hidden collars found; range error median %.2f max %.2f cm, "
+        "|err| / sigma max %.2f; against the open view max %.2f cm\n",
+        w, h, hidden, Percentile(err_cm, 50), Percentile(err_cm, 100), Percentile(z, 100),
+        Percentile(err_open_cm, 100));
+    EXPECT_GE(hidden, 12);
+    EXPECT_LT(Percentile(err_cm, 100), 0.8);
+    EXPECT_LT(Percentile(z, 100), 2.0);
+    EXPECT_LT(Percentile(err_open_cm, 100), 0.8);
+  }
+}
+
 // Exposure, noise and blur sweeps at 1024 x 768, each axis from mild to
 // severe: every level up to the axis's stated limit must hold (recall >= 0.9,
 // precision >= 0.97, no wrong id, median bearing error < 0.5 deg); beyond it
