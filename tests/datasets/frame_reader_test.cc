@@ -6,6 +6,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include <gmock/gmock.h>
@@ -23,10 +24,12 @@ constexpr int kFrames = 12;
 class FrameReaderTest : public ::testing::TestWithParam<int> {
  protected:
   void SetUp() override {
-    root_ =
-        fs::temp_directory_path() /
-        ("corral-frame-reader-" + std::to_string(::getpid()) + "-" + std::to_string(GetParam()) +
-         "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    // A parameterized test's name ends in "/<index>": one folder, not two
+    // (TearDown would remove only the inner one).
+    std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::replace(name.begin(), name.end(), '/', '-');
+    root_ = fs::temp_directory_path() / ("corral-frame-reader-" + std::to_string(::getpid()) + "-" +
+                                         std::to_string(GetParam()) + "-" + name);
     fs::remove_all(root_);
     fs::create_directories(root_);
     // Two robots interleaved, every image different (random pixels, seeded
