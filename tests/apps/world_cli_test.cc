@@ -120,12 +120,13 @@ TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoalAndTheRecordingReplays) {
     EXPECT_EQ(s["neighbours"].size(), 2u);
     EXPECT_EQ(s["lost"].size(), 0u);
     EXPECT_GE(s["received"].as<int>(), 2 * s["frames"].as<int>() - 10);
-    // Loose bounds: the loop is under test here, not the estimator (whose
-    // targets replay_cli_test checks). Seen: 0.1-0.2 cm and 0.3 deg for
-    // robots 1 and 3; robot 2, whose view of the tags is the most oblique,
-    // 0.8-1.4 cm and 0.8-1.1 deg (640x480, one ray per pixel).
-    EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
-    EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 2.0);
+    // The loop is under test here more than the estimator (whose targets
+    // replay_cli_test checks). Seen in 8 runs (640x480, one ray per pixel):
+    // 0.06-0.22 cm and 0.13-0.34 deg. Robot 2, which sees no tag while it
+    // pushes, was 0.8-1.4 cm and 0.8-1.1 deg while the collar ranges behind
+    // the object came out 1-3 cm long (CollarDetector, hidden from below).
+    EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 0.6);
+    EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 0.8);
     EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), steps / 2);
   }
 
