@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <string>
 
@@ -437,6 +438,39 @@ TEST(OracleCagedInContact, AFreeObjectIsTheSliceVerdict) {
   }
 }
 
+// A random convex object of at least 0.05 m^2 at a random pose, and 6-10
+// robots 0.45-0.85 m around it in counter-clockwise order, robot i's
+// footprint footprint(i) (which may draw from rng); nullopt for a hull too
+// small.
+struct RandomRing {
+  ObjectModel object;
+  Pose2 pose;
+  std::vector<Robot> robots;
+};
+
+template <typename MakeFootprint>
+std::optional<RandomRing> MakeRandomRing(std::mt19937& rng, MakeFootprint footprint) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<Vec2> points;
+  for (int k = 0; k < 6; ++k) points.emplace_back(unit(rng) - 0.5, unit(rng) - 0.5);
+  const auto hull = ConvexPolygon::Hull(points);
+  if (!hull || hull->Area() < 0.05) return std::nullopt;
+  RandomRing ring{ObjectModel(Footprint::Polygon(*hull)),
+                  Pose2(unit(rng), unit(rng), kPi * (2 * unit(rng) - 1)),
+                  {}};
+  const int n = 6 + static_cast<int>(unit(rng) * 5);
+  for (int i = 0; i < n; ++i) {
+    const double angle = 2 * kPi * (i + 0.3 * unit(rng)) / n;
+    const double range = 0.45 + 0.4 * unit(rng);
+    Robot robot = PointRobot(i, ring.pose.t.x() + range * std::cos(angle),
+                             ring.pose.t.y() + range * std::sin(angle));
+    robot.pose.theta = 2 * kPi * unit(rng);
+    robot.footprint = footprint(i);
+    ring.robots.push_back(robot);
+  }
+  return ring;
+}
+
 // Random scenes (as below) with one robot pushed 0.5-5 mm into the object and
 // no other within 1 cm of it. Released, that robot clears the object and the
 // rest keep their shapes; a cage found is one the true shapes have once the
@@ -448,25 +482,16 @@ TEST(OracleProperty, ReleasedContactsAreSoundAndTighterThanAFlatShrink) {
   const double max_depth = 0.006;
   int scenes = 0, caged = 0, flat_caged = 0;
   for (int scene = 0; scene < 400; ++scene) {
-    std::vector<Vec2> points;
-    for (int k = 0; k < 6; ++k) points.emplace_back(unit(rng) - 0.5, unit(rng) - 0.5);
-    const auto hull = ConvexPolygon::Hull(points);
-    if (!hull || hull->Area() < 0.05) continue;
-    const ObjectModel object(Footprint::Polygon(*hull));
-    const Pose2 pose(unit(rng), unit(rng), kPi * (2 * unit(rng) - 1));
+    std::optional<RandomRing> ring = MakeRandomRing(rng, [&](int i) {
+      return i % 2 ? Footprint::Circle(0.03 + 0.07 * unit(rng))
+                   : Footprint::Polygon(Rectangle(0.08, 0.04));
+    });
+    if (!ring) continue;
+    const ObjectModel& object = ring->object;
+    const Pose2 pose = ring->pose;
+    std::vector<Robot>& robots = ring->robots;
+    const int n = static_cast<int>(robots.size());
     const RoundedConvex body = object.At(pose);
-    const int n = 6 + static_cast<int>(unit(rng) * 5);
-    std::vector<Robot> robots;
-    for (int i = 0; i < n; ++i) {
-      const double angle = 2 * kPi * (i + 0.3 * unit(rng)) / n;
-      const double range = 0.45 + 0.4 * unit(rng);
-      Robot robot =
-          PointRobot(i, pose.t.x() + range * std::cos(angle), pose.t.y() + range * std::sin(angle));
-      robot.pose.theta = 2 * kPi * unit(rng);
-      robot.footprint = i % 2 ? Footprint::Circle(0.03 + 0.07 * unit(rng))
-                              : Footprint::Polygon(Rectangle(0.08, 0.04));
-      robots.push_back(robot);
-    }
     // Robot k moved along the closest points' line to `depth` inside.
     const int k = static_cast<int>(unit(rng) * n);
     const ClosestPoints before = Closest(robots[k].footprint.At(robots[k].pose), body);
@@ -526,24 +551,15 @@ TEST(OracleProperty, RandomScenesAreConsistent) {
   int caged = 0;
   int free = 0;
   for (int scene = 0; scene < 200; ++scene) {
-    std::vector<Vec2> points;
-    for (int k = 0; k < 6; ++k) points.emplace_back(unit(rng) - 0.5, unit(rng) - 0.5);
-    const auto hull = ConvexPolygon::Hull(points);
-    if (!hull || hull->Area() < 0.05) continue;
-    const ObjectModel object(Footprint::Polygon(*hull));
-    const Pose2 pose(unit(rng), unit(rng), kPi * (2 * unit(rng) - 1));
-    const int n = 6 + static_cast<int>(unit(rng) * 5);
-    std::vector<Robot> robots;
-    for (int i = 0; i < n; ++i) {
-      const double angle = 2 * kPi * (i + 0.3 * unit(rng)) / n;
-      const double range = 0.45 + 0.4 * unit(rng);
-      Robot robot =
-          PointRobot(i, pose.t.x() + range * std::cos(angle), pose.t.y() + range * std::sin(angle));
-      robot.pose.theta = 2 * kPi * unit(rng);
-      if (i % 3 == 1) robot.footprint = Footprint::Circle(0.02 + 0.05 * unit(rng));
-      if (i % 3 == 2) robot.footprint = Footprint::Polygon(Rectangle(0.08, 0.04));
-      robots.push_back(robot);
-    }
+    const std::optional<RandomRing> ring = MakeRandomRing(rng, [&](int i) {
+      if (i % 3 == 1) return Footprint::Circle(0.02 + 0.05 * unit(rng));
+      if (i % 3 == 2) return Footprint::Polygon(Rectangle(0.08, 0.04));
+      return Footprint::Point();
+    });
+    if (!ring) continue;
+    const ObjectModel& object = ring->object;
+    const Pose2& pose = ring->pose;
+    const std::vector<Robot>& robots = ring->robots;
     const OracleSlice slice = OracleCagedAt(object, pose, robots);
     (slice.caged ? caged : free) += 1;
     EXPECT_FALSE(slice.caged && slice.object_in_collision) << "scene " << scene;
