@@ -4,7 +4,8 @@
 // `corral detect` does; BM_DetectTags the tag detector alone; beside them the
 // peer baseline BM_LibraryOnViews runs the AprilTag library's own
 // apriltag_detector_detect on the same rectified views (TagDetector::Rectify,
-// made once outside the loop). BM_DetectFrameTracked is BM_DetectFrame with
+// made once outside the loop) with the same settings, the frame's
+// min_white_black_diff too. BM_DetectFrameTracked is BM_DetectFrame with
 // tracking on (as `corral replay` runs it), over and over on the frame: 9
 // frames in 10 search windows around the last frame's tags, the 10th every
 // view; its peer BM_LibraryTracked runs the library on the same windows of
@@ -82,7 +83,8 @@ struct Fixture {
   std::vector<TagDetector::Window> windows;  // what tracking searches on this frame
   std::optional<CollarDetector> collars;
   std::optional<TagDetector::Rectified> rectified;
-  std::string error;  // why a part could not be made
+  int white_black_diff = 0;  // the frame's level (TagDetector::FrameStats), the library's too
+  std::string error;         // why a part could not be made
 };
 
 const Fixture& GetFixture(const benchmark::State& state) {
@@ -104,6 +106,8 @@ const Fixture& GetFixture(const benchmark::State& state) {
   f.tags = TagDetector::Create(OmniCamera(), tag_options, &f.error);
   if (!f.tags) return f;
   f.rectified = f.tags->Rectify(f.image, &f.error);
+  if (!f.tags->Detect(f.image, &f.error)) return f;
+  f.white_black_diff = f.tags->last_frame().white_black_diff;
   tag_options.tracking.enabled = true;
   f.tracked = TagDetector::Create(OmniCamera(), tag_options, &f.error);
   for (int k = 0; k < 2 && f.tracked; ++k) {
@@ -198,10 +202,12 @@ void BM_DetectTags(benchmark::State& state) {
 BENCHMARK(BM_DetectTags)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
 // The library's own detection on a view (or a window of one) at the view's
-// decimation: the number of tags it finds.
-int LibraryDetect(apriltag_detector_t* detector, const cv::Mat& view, const TagView& settings) {
+// decimation and the frame's min_white_black_diff: the number of tags it finds.
+int LibraryDetect(apriltag_detector_t* detector, const cv::Mat& view, const TagView& settings,
+                  int white_black_diff) {
   detector->quad_decimate = settings.quad_decimate;
   detector->refine_edges = settings.refine_edges;
+  detector->qtp.min_white_black_diff = white_black_diff;
   image_u8_t image{view.cols, view.rows, static_cast<int32_t>(view.step[0]),
                    const_cast<uint8_t*>(view.ptr<uint8_t>())};
   zarray_t* detections = apriltag_detector_detect(detector, &image);
@@ -226,13 +232,14 @@ void BM_LibraryOnViews(benchmark::State& state) {
   for (auto _ : state) {
     raw = 0;
     for (size_t i = 0; i < views.size(); ++i) {
-      raw += LibraryDetect(detector, f.rectified->views[i], views[i]);
+      raw += LibraryDetect(detector, f.rectified->views[i], views[i], f.white_black_diff);
     }
     benchmark::DoNotOptimize(raw);
   }
   double pixels = 0;
   for (const cv::Mat& view : f.rectified->views) pixels += view.total();
   state.counters["views"] = static_cast<double>(f.rectified->views.size());
+  state.counters["white_black_diff"] = f.white_black_diff;
   state.counters["view_Mpx"] = pixels * 1e-6;
   state.counters["raw_tags"] = raw;
 }
@@ -258,7 +265,8 @@ void BM_LibraryTracked(benchmark::State& state) {
   for (auto _ : state) {
     raw = 0;
     for (const TagDetector::Window& w : k++ % 10 == 0 ? all : f.windows) {
-      raw += LibraryDetect(detector, f.rectified->views[w.view](w.rect), views[w.view]);
+      raw += LibraryDetect(detector, f.rectified->views[w.view](w.rect), views[w.view],
+                           f.white_black_diff);
     }
     benchmark::DoNotOptimize(raw);
   }

@@ -21,6 +21,15 @@ void AddTagThreads(CLI::App* app, int* threads) {
       ->capture_default_str();
 }
 
+void AddTagContrast(CLI::App* app, double* contrast) {
+  app->add_option("--tag-contrast", *contrast,
+                  "Look for tag outlines only where the grey levels around span at least this "
+                  "fraction of the frame's spread (1st to 99th percentile); 0: 5 grey levels "
+                  "everywhere, the AprilTag library's own (slower, for a tag in deep shadow)")
+      ->check(CLI::Range(0.0, 0.99))
+      ->capture_default_str();
+}
+
 void AddTagKeepLost(CLI::App* app, std::optional<int>* keep_lost) {
   app->add_option("--tag-keep-lost", *keep_lost,
                   "A tracked tag not found again stays tracked this many frames before it is "
@@ -215,6 +224,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->check(CLI::Range(1, 4))
       ->capture_default_str();
   AddTagThreads(detect_app, &detect.tag_threads);
+  AddTagContrast(detect_app, &detect.tag_contrast);
   detect_app->add_flag("--tracking", detect.tracking,
                        "The images are one camera's frames in order: search each around the "
                        "last one's tags (every 10th frame, and when a tag is lost, whole)");
@@ -260,6 +270,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                        "(same tags and corners, slower)");
   AddTagKeepLost(replay_app, &replay.tag_keep_lost);
   AddTagThreads(replay_app, &replay.tag_threads);
+  AddTagContrast(replay_app, &replay.tag_contrast);
   replay_app
       ->add_option("--prefetch", replay.prefetch,
                    "Decode this many frames ahead on a second thread [frames]; 0: decode on the "
@@ -312,6 +323,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->capture_default_str();
   AddTagKeepLost(node_app, &node.tag_keep_lost);
   AddTagThreads(node_app, &node.tag_threads);
+  AddTagContrast(node_app, &node.tag_contrast);
   node_app
       ->add_option("--fault-drop", node.fault_drop,
                    "Testing: never send this fraction of own observations")

@@ -437,6 +437,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   eyes_options.tag_search_lag = command.tag_search_lag;
   if (command.tag_keep_lost) eyes_options.tags.tracking.keep_lost = *command.tag_keep_lost;
   eyes_options.tags.view_threads = command.tag_threads;
+  eyes_options.tags.relative_white_black_diff = command.tag_contrast;
   const std::optional<Eyes> eyes =
       Eyes::Create(*camera, mounts.at(command.id), &team, command.id, eyes_options, &error);
   if (!eyes) {

@@ -99,6 +99,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   options.eyes.tags.tracking.enabled = command.tracking;
   if (command.tag_keep_lost) options.eyes.tags.tracking.keep_lost = *command.tag_keep_lost;
   options.eyes.tags.view_threads = command.tag_threads;
+  options.eyes.tags.relative_white_black_diff = command.tag_contrast;
   options.frames.prefetch = command.prefetch;
   options.keep_steps = command.plot || command.video;
   const bool bar = command.progress || ::isatty(STDERR_FILENO);

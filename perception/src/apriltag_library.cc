@@ -42,6 +42,7 @@ void Configure(const AprilTagLibrary::Options& options, apriltag_detector_t* d) 
   d->nthreads = options.threads;
   d->decode_sharpening = options.decode_sharpening;
   d->qtp.deglitch = options.deglitch;
+  d->qtp.min_white_black_diff = options.min_white_black_diff;
 }
 
 struct DetectionsDeleter {
@@ -65,10 +66,11 @@ void AprilTagLibrary::SharedDetectorDeleter::operator()(apriltag_detector* detec
 
 bool AprilTagLibrary::Options::IsValid(std::string* error) const {
   if (!(quad_decimate >= 1) || !(quad_sigma >= 0) || threads < 1 || !(decode_sharpening >= 0) ||
-      max_hamming < 0 || max_hamming > 3) {
+      max_hamming < 0 || max_hamming > 3 || min_white_black_diff < 0 ||
+      min_white_black_diff > 255) {
     *error =
-        "need quad_decimate >= 1, quad_sigma >= 0, threads >= 1, decode_sharpening >= 0 and "
-        "max_hamming in 0..3";
+        "need quad_decimate >= 1, quad_sigma >= 0, threads >= 1, decode_sharpening >= 0, "
+        "max_hamming in 0..3 and min_white_black_diff in 0..255";
     return false;
   }
   return true;
@@ -130,16 +132,17 @@ int AprilTagLibrary::family_codes() const { return static_cast<int>(core_->famil
 int AprilTagLibrary::family_border_bits() const { return core_->family->width_at_border; }
 
 std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray) const {
-  return Detect(gray, options_.quad_decimate, options_.refine_edges);
+  return Detect(gray, options_.quad_decimate, options_.refine_edges, options_.min_white_black_diff);
 }
 
 std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray, float quad_decimate,
-                                                bool refine_edges) const {
+                                                bool refine_edges, int min_white_black_diff) const {
   std::vector<LibraryTag> tags;
   if (gray.empty() || gray.type() != CV_8UC1) return tags;
   apriltag_detector_t* detector = this->detector();
   detector->quad_decimate = quad_decimate;
   detector->refine_edges = refine_edges;
+  detector->qtp.min_white_black_diff = min_white_black_diff;
   // The library's cluster pools (do_gradient_clusters: 2048 entries per
   // 5120 quad pixels, rounded down) have no room in an image of fewer quad
   // pixels, and it writes past them: such images are searched with their

@@ -332,6 +332,9 @@ bool TagDetector::Options::IsValid(std::string* error) const {
   if (!(min_relative_margin >= 0 && min_relative_margin < 1)) {
     return fail("min_relative_margin must lie in [0, 1)");
   }
+  if (!(relative_white_black_diff >= 0 && relative_white_black_diff < 1)) {
+    return fail("relative_white_black_diff must lie in [0, 1)");
+  }
   if (rings.empty()) return fail("rings: at least one ring of views");
   for (size_t i = 0; i < rings.size(); ++i) {
     const Ring& r = rings[i];
@@ -416,6 +419,12 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
   std::vector<Tables> tables(views.size());
   for (size_t i = 0; i < views.size(); ++i) {
     BuildTables(camera, views[i], &tables[i].offset, &tables[i].weight, &tables[i].edges);
+    for (int v = 4; v < views[i].height; v += 8) {
+      for (int u = 4; u < views[i].width; u += 8) {
+        const int32_t o = tables[i].offset[static_cast<size_t>(v) * views[i].width + u];
+        if (o >= 0) tables[i].samples.push_back(o);
+      }
+    }
   }
   // The image itself is one search: no helper threads.
   std::vector<AprilTagLibrary> helpers;
@@ -564,6 +573,31 @@ void TagDetector::Track(const std::vector<Detection>& tags) const {
       *same = t;
     }
   }
+}
+
+int TagDetector::WhiteBlackDiff(const cv::Mat& gray) const {
+  const int least = options_.library.min_white_black_diff;
+  if (!(options_.relative_white_black_diff > 0)) return least;
+  std::array<int, 256> histogram{};
+  int n = 0;
+  if (views_.empty()) {
+    for (int v = 4; v < gray.rows; v += 8) {
+      for (int u = 4; u < gray.cols; u += 8, ++n) ++histogram[gray.at<uint8_t>(v, u)];
+    }
+  } else {
+    for (const Tables& t : *tables_) {
+      for (const int32_t o : t.samples) ++histogram[gray.data[o]];
+      n += static_cast<int>(t.samples.size());
+    }
+  }
+  // The grey levels below which lie 1 % and above which lie 1 % of the samples.
+  const int tail = n / 100;
+  int lo = 0, hi = 255;
+  for (int c = histogram[0]; c <= tail && lo < 255;) c += histogram[++lo];
+  for (int c = histogram[255]; c <= tail && hi > 0;) c += histogram[--hi];
+  const double spread = std::max(0, hi - lo);
+  return std::max(least,
+                  static_cast<int>(std::lround(options_.relative_white_black_diff * spread)));
 }
 
 bool TagDetector::Seen(const Tracked& t, const std::vector<Detection>& tags) const {
@@ -746,7 +780,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
           Search& s = searches[k];
           Resample(gray, s.view, s.rect, &scratch_.views[s.view]);
           const TagView& v = views_[s.view];
-          s.tags = library.Detect(scratch_.views[s.view](s.rect), v.quad_decimate, v.refine_edges);
+          s.tags = library.Detect(scratch_.views[s.view](s.rect), v.quad_decimate, v.refine_edges,
+                                  stats_.white_black_diff);
         }
       }
     };
@@ -789,6 +824,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
 
   std::vector<Detection> tags;
   stats_ = FrameStats{};
+  stats_.white_black_diff = WhiteBlackDiff(gray);
   const bool track =
       options_.tracking.enabled && !views_.empty() &&
       (!options_.tracking.whole_search ||
@@ -820,7 +856,11 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     candidates.clear();
     if (views_.empty()) {
       searched += gray.total();
-      for (const LibraryTag& tag : library_.Detect(gray)) add(tag, gray, cv::Point(0, 0), -1, 0);
+      for (const LibraryTag& tag :
+           library_.Detect(gray, options_.library.quad_decimate, options_.library.refine_edges,
+                           stats_.white_black_diff)) {
+        add(tag, gray, cv::Point(0, 0), -1, 0);
+      }
     } else {
       std::vector<Search> searches;
       for (size_t i = 0; i < views_.size(); ++i) {

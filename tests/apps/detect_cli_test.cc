@@ -127,6 +127,26 @@ TEST_F(DetectCli, LearnColourFindsTheCollarsHue) {
   EXPECT_THAT(err_.str(), HasSubstr("is not X,Y,W,H"));
 }
 
+// --tag-contrast: where the library looks, not what it finds; out of range
+// refused.
+TEST_F(DetectCli, TagContrastKeepsTheSamplesTags) {
+  std::vector<std::string> outputs;
+  for (const char* contrast : {"0", "0.15", "0.3"}) {
+    ASSERT_EQ(Run({"detect", "--camera", Sensor(2).string(), "--json", "--tag-contrast", contrast,
+                   Frame(2, "0").string(), Frame(2, "5000000000").string()}),
+              kExitOk)
+        << err_.str();
+    outputs.push_back(out_.str());
+  }
+  EXPECT_THAT(outputs[0], HasSubstr("\"tags\":[{"));
+  EXPECT_EQ(outputs[1], outputs[0]);
+  EXPECT_EQ(outputs[2], outputs[0]);
+  EXPECT_NE(Run({"detect", "--camera", Sensor(2).string(), "--tag-contrast", "1",
+                 Frame(2, "0").string()}),
+            kExitOk);
+  EXPECT_THAT(err_.str(), HasSubstr("--tag-contrast"));
+}
+
 TEST_F(DetectCli, BadInputIsNamedAndTheRestIsStillAnswered) {
   const fs::path text = root_ / "not-an-image.png";
   std::ofstream(text) << "hello";

@@ -421,14 +421,15 @@ TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
     std::string error;
     const std::optional<TagDetector::Rectified> r = detector.Rectify(frame.image, &error);
     ASSERT_TRUE(r) << error;
+    const std::vector<Detection> tags = DetectOrFail(detector, frame.image);
     for (size_t i = 0; i < r->views.size(); ++i) {
       const TagView& view = detector.views()[i];
       for (const LibraryTag& t :
-           detector.library().Detect(r->views[i], view.quad_decimate, view.refine_edges)) {
+           detector.library().Detect(r->views[i], view.quad_decimate, view.refine_edges,
+                                     detector.last_frame().white_black_diff)) {
         raw += t.decision_margin >= detector.options().min_decision_margin;
       }
     }
-    const std::vector<Detection> tags = DetectOrFail(detector, frame.image);
     std::map<int, int> per_id;
     for (const Detection& d : tags) EXPECT_EQ(++per_id[d.target], 1);
     const Score s = ScoreFrame(tags, VisibleTags(frame, WorldFromCamera()));
@@ -446,6 +447,126 @@ TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
 // 480; never below library.quad_decimate; quad_resolution 0 keeps the
 // library's. The decimated views refine their edges, the others not (the
 // defaults'). A ring's max_density caps its views' focal length.
+// The grey image of a rendered frame.
+cv::Mat Grey(const cv::Mat& bgr) {
+  cv::Mat grey;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  return grey;
+}
+
+// The library's level per frame is relative_white_black_diff of the spread
+// of what the views see (oracle: the 1st to 99th percentile of every seen
+// view pixel, not the detector's sparse samples), so it follows the
+// exposure down to the library's own level.
+TEST(TagDetectorTest, WhiteBlackDiffFollowsTheFramesSpread) {
+  const Camera camera = OmniCamera(1024, 768);
+  const TagDetector detector = MakeDetector(camera);
+  TagDetector::Options fixed;
+  fixed.relative_white_black_diff = 0;
+  fixed.library.min_white_black_diff = 9;
+  const TagDetector fixed_detector = MakeDetector(camera, fixed);
+  int previous = 0;
+  for (const double exposure : {2.0, 1.0, 0.5, 0.25, 0.1}) {
+    RenderOptions render;
+    render.exposure = exposure;
+    render.noise_sigma = 1;
+    const Renderer renderer(MakeRenderCamera(camera), render);
+    const cv::Mat image =
+        renderer.Render(SquareWorld(1.2, 0.7, 0.3), WorldFromCamera(), -1, 5).image;
+    std::string error;
+    const std::optional<TagDetector::Rectified> r = detector.Rectify(image, &error);
+    ASSERT_TRUE(r) << error;
+    std::vector<int> seen;  // unseen view pixels are black; the render's darkest grey is above 0
+    for (const cv::Mat& view : r->views) {
+      for (auto it = view.begin<uint8_t>(); it != view.end<uint8_t>(); ++it) {
+        if (*it > 0) seen.push_back(*it);
+      }
+    }
+    std::sort(seen.begin(), seen.end());
+    const double spread = seen[seen.size() * 99 / 100] - seen[seen.size() / 100];
+    const std::vector<Detection> tags = DetectOrFail(detector, image);
+    const int level = detector.last_frame().white_black_diff;
+    std::printf("exposure %.2f: spread %.0f, level %d, %zu tags\n", exposure, spread, level,
+                tags.size());
+    EXPECT_NEAR(level, std::max(5.0, 0.15 * spread), 1.5) << exposure;
+    EXPECT_FALSE(tags.empty()) << exposure;
+    if (exposure < 2) {
+      EXPECT_LE(level, previous) << exposure;
+    }
+    previous = level;
+    DetectOrFail(fixed_detector, image);
+    EXPECT_EQ(fixed_detector.last_frame().white_black_diff, 9);
+  }
+  EXPECT_EQ(previous, 5) << "at a gain of 0.1 the library's own level";
+}
+
+// The level leaves out texture, not tags: on rendered frames at both sizes
+// the default finds every tag the library's fixed level 5 finds, with the
+// same corners; a tag dimmed to a tenth of the frame's spread is where it
+// stops (found at the fixed level, not at 0.15).
+TEST(TagDetectorRendered, TheFramesLevelKeepsEveryTagButADimOne) {
+  TagDetector::Options fixed;
+  fixed.relative_white_black_diff = 0;
+  for (const int width : {640, 1024}) {
+    const Camera camera = OmniCamera(width, width * 3 / 4);
+    const TagDetector relative = MakeDetector(camera), absolute = MakeDetector(camera, fixed);
+    RenderOptions render;
+    render.noise_sigma = 2;
+    const Renderer renderer(MakeRenderCamera(camera), render);
+    int compared = 0;
+    for (int k = 0; k < 8; ++k) {
+      const cv::Mat image =
+          renderer.Render(SquareWorld(0.6 + 0.3 * k, 0.8 * k, 0.5 * k), WorldFromCamera(), -1, k)
+              .image;
+      const std::vector<Detection> a = DetectOrFail(relative, image),
+                                   b = DetectOrFail(absolute, image);
+      EXPECT_GT(relative.last_frame().white_black_diff, 5) << "the test must raise the level";
+      ASSERT_EQ(a.size(), b.size()) << width << " scene " << k;
+      for (size_t i = 0; i < a.size(); ++i) {
+        EXPECT_EQ(a[i].target, b[i].target);
+        for (int m = 0; m < 4; ++m) EXPECT_LT((a[i].pixels[m] - b[i].pixels[m]).norm(), 0.01);
+        ++compared;
+      }
+    }
+    EXPECT_GE(compared, 10) << width;
+  }
+
+  // The tag most nearly facing the camera 0.9 m away, its surroundings'
+  // contrast cut to a sixth about their mean (the frame's spread stays the
+  // floor's).
+  const Camera camera = OmniCamera(1024, 768);
+  const TagDetector relative = MakeDetector(camera), absolute = MakeDetector(camera, fixed);
+  RenderOptions render;
+  render.noise_sigma = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  const RenderedFrame frame =
+      renderer.Render(SquareWorld(1.05, 0.3, 0.3), WorldFromCamera(), -1, 3);
+  const std::map<int, VisibleTag> visible = VisibleTags(frame, WorldFromCamera());
+  ASSERT_FALSE(visible.empty());
+  const VisibleTag& dim = std::min_element(visible.begin(), visible.end(), [](auto& a, auto& b) {
+                            return a.second.incidence_deg < b.second.incidence_deg;
+                          })->second;
+  std::vector<cv::Point> corners;
+  for (const Eigen::Vector2d& px : dim.px) corners.emplace_back(px.x(), px.y());
+  cv::Rect box = cv::boundingRect(corners);
+  const int pad = std::max(box.width, box.height) / 3;
+  box = cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) &
+        cv::Rect(0, 0, camera.width, camera.height);
+  cv::Mat grey = Grey(frame.image);
+  cv::Mat part = grey(box);
+  const double mean = cv::mean(part)[0];
+  part.convertTo(part, CV_8U, 1.0 / 6, mean * 5 / 6);
+  auto found = [&](const std::vector<Detection>& tags) {
+    return std::any_of(tags.begin(), tags.end(),
+                       [&](const Detection& d) { return d.target == dim.id; });
+  };
+  EXPECT_TRUE(found(DetectOrFail(absolute, Grey(frame.image))));
+  EXPECT_TRUE(found(DetectOrFail(relative, Grey(frame.image))));
+  EXPECT_TRUE(found(DetectOrFail(absolute, grey))) << "the dimmed tag is still a tag";
+  EXPECT_FALSE(found(DetectOrFail(relative, grey)))
+      << "level " << relative.last_frame().white_black_diff;
+}
+
 TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   auto decimations = [](const Camera& camera, const TagDetector::Options& options) {
     std::set<std::pair<bool, float>> near_and_decimate;
@@ -675,6 +796,16 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   o = {};
   o.min_relative_margin = 1;
   refused(o, camera, "min_relative_margin");
+  o = {};
+  o.relative_white_black_diff = 1;
+  refused(o, camera, "relative_white_black_diff");
+  o.relative_white_black_diff = std::numeric_limits<double>::quiet_NaN();
+  refused(o, camera, "relative_white_black_diff");
+  o = {};
+  o.library.min_white_black_diff = 256;
+  refused(o, camera, "min_white_black_diff");
+  o.library.min_white_black_diff = -1;
+  refused(o, camera, "min_white_black_diff");
   o = {};
   o.rings = {o.rings[0]};
   o.rings[0].tilt_deg = -89;  // every view looks behind the camera

@@ -101,6 +101,7 @@ struct DetectCommand {
   std::string family = "tag36h11";  // without a team
   int tag_decimate = 1;             // the AprilTag library's quad_decimate
   int tag_threads = 1;              // threads searching the tag views (view_threads)
+  double tag_contrast = 0.15;       // TagDetector::Options::relative_white_black_diff [1]
   // Tag tracking: the images are one camera's frames in order (each
   // searched around the tags of the one before, every 10th whole).
   bool tracking = false;
@@ -132,6 +133,9 @@ struct ReplayCommand {
   // Threads searching the tag views (TagDetector::Options::view_threads);
   // the tags do not depend on it.
   int tag_threads = 1;
+  // Quad finding where the grey levels span this fraction of the frame's
+  // spread (TagDetector::Options::relative_white_black_diff) [1].
+  double tag_contrast = 0.15;
   int prefetch = 4;       // frames decoded ahead on a second thread; 0: on the replay's own
   bool progress = false;  // a progress bar on stderr even when it is not a terminal
 };
@@ -175,6 +179,7 @@ struct NodeCommand {
   std::optional<int> tag_keep_lost;
   // As ReplayCommand::tag_threads: 2 halves a whole search's time.
   int tag_threads = 2;
+  double tag_contrast = 0.15;  // as ReplayCommand::tag_contrast [1]
   bool json = false;
 };
 

@@ -42,6 +42,10 @@ class AprilTagLibrary {
     // qtp.deglitch: a 3x3 closing of the thresholded image, for targets
     // whose squares touch the tag corners (Kalibr's aprilgrid).
     bool deglitch = false;
+    // qtp.min_white_black_diff: pixels whose 12 x 12 quad-pixel neighbourhood
+    // (3 x 3 of the threshold's 4 x 4 tiles) spans fewer grey levels than
+    // this are left out of quad finding [grey levels]; 0..255.
+    int min_white_black_diff = 5;
     // bits_corrected of apriltag_detector_add_family_bits: codes up to this
     // far from a family code decode; 0..3 (more costs much memory).
     int max_hamming = 2;
@@ -71,8 +75,10 @@ class AprilTagLibrary {
   // an empty image or another type.
   std::vector<LibraryTag> Detect(const cv::Mat& gray) const;
   // The same with this image's quad_decimate (1, 1.5 or an integer, the
-  // factors the library supports) and refine_edges instead of the options'.
-  std::vector<LibraryTag> Detect(const cv::Mat& gray, float quad_decimate, bool refine_edges) const;
+  // factors the library supports), refine_edges and min_white_black_diff
+  // instead of the options'.
+  std::vector<LibraryTag> Detect(const cv::Mat& gray, float quad_decimate, bool refine_edges,
+                                 int min_white_black_diff) const;
 
   // A detector of its own, for another thread, with these options and
   // this one's family, whose decode table (tens of MB and a tenth of a

@@ -72,6 +72,19 @@ class TagDetector {
     // image) is judged by the margin alone.
     double min_decision_margin = 3;
     double min_relative_margin = 0.2;
+    // Quad finding leaves out what cannot be a tag's border: pixels whose
+    // neighbourhood spans fewer grey levels than this fraction of the
+    // frame's spread, its 1st to 99th percentile over what the views see
+    // (sampled every 8 view pixels each way), and never fewer than
+    // library.min_white_black_diff [1]. That per-frame level is the
+    // library's min_white_black_diff for the frame. A tag's contrast is
+    // 0.30..0.71 of the spread in every rendered and real test image (the
+    // least under noise sigma 32..64 and in the real photos' shadows); the
+    // rendered floor's tile texture spans less, and at 0.15 the library
+    // does 0.68 of its work on the benchmark's frame. Unlike a fixed level
+    // it follows the exposure: at a gain of 0.1 the level falls to the
+    // library's own. 0: library.min_white_black_diff alone.
+    double relative_white_black_diff = 0.15;
 
     // Views. rectify = false, or a pinhole camera without distortion, runs
     // the library on the image itself. A pinhole camera with distortion gets
@@ -252,6 +265,7 @@ class TagDetector {
     int tracked = 0;              // tags tracked for the next frame (found, or missed but kept)
     std::vector<Window> windows;  // searched by the library (none for a full scan)
     double view_pixels = 0;       // view pixels resampled and searched
+    int white_black_diff = 0;     // the library's min_white_black_diff [grey levels]
   };
   const FrameStats& last_frame() const { return stats_; }
   // Forgets the tracked tags: the next Detect searches the whole image.
@@ -268,10 +282,13 @@ class TagDetector {
   // 2 x 2 neighbourhood (-1: not seen, or an edge pixel) and the weights of
   // the right and lower neighbours, fx | fy << 8 [1/32]; the pixels whose
   // neighbourhood leaves the image, each with its four neighbours.
+  // And the grey image's indices of every 8th seen view pixel each way,
+  // whose grey levels give the frame's spread.
   struct Tables {
     std::vector<int32_t> offset;
     std::vector<uint16_t> weight;
     std::vector<EdgePixel> edges;
+    std::vector<int32_t> samples;
   };
   // One tracked tag, where it was last seen.
   struct Tracked {
@@ -297,6 +314,9 @@ class TagDetector {
   // buffers of earlier calls.
   bool RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
                    std::string* error) const;
+  // The library's min_white_black_diff for a grey image of the camera
+  // (Options::relative_white_black_diff).
+  int WhiteBlackDiff(const cv::Mat& gray) const;
   // Whether `tags` hold the tracked tag t again: same id, centre within its
   // size and margin of where it was last seen.
   bool Seen(const Tracked& t, const std::vector<Detection>& tags) const;
