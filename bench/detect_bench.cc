@@ -5,7 +5,9 @@
 // peer baseline BM_LibraryOnViews runs the AprilTag library's own
 // apriltag_detector_detect on the same rectified views (TagDetector::Rectify,
 // made once outside the loop) with the same settings, the frame's
-// min_white_black_diff too. BM_DetectFrameTracked is BM_DetectFrame with
+// min_white_black_diff too; BM_DetectFrameFixedLevel is BM_DetectFrame at
+// the library's fixed level (relative_white_black_diff 0), and its ratio
+// the frame's level's saving. BM_DetectFrameTracked is BM_DetectFrame with
 // tracking on (as `corral replay` runs it), over and over on the frame: 9
 // frames in 10 search windows around the last frame's tags, the 10th every
 // view; its peer BM_LibraryTracked runs the library on the same windows of
@@ -80,6 +82,7 @@ struct Fixture {
   cv::Mat image;
   std::optional<TagDetector> tags;
   std::optional<TagDetector> tracked;        // tracking on
+  std::optional<TagDetector> fixed_level;    // relative_white_black_diff 0: the library's 5
   std::vector<TagDetector::Window> windows;  // what tracking searches on this frame
   std::optional<CollarDetector> collars;
   std::optional<TagDetector::Rectified> rectified;
@@ -108,6 +111,10 @@ const Fixture& GetFixture(const benchmark::State& state) {
   f.rectified = f.tags->Rectify(f.image, &f.error);
   if (!f.tags->Detect(f.image, &f.error)) return f;
   f.white_black_diff = f.tags->last_frame().white_black_diff;
+  TagDetector::Options fixed_options = tag_options;
+  fixed_options.relative_white_black_diff = 0;
+  f.fixed_level = TagDetector::Create(OmniCamera(), fixed_options, &f.error);
+  if (!f.fixed_level) return f;
   tag_options.tracking.enabled = true;
   f.tracked = TagDetector::Create(OmniCamera(), tag_options, &f.error);
   for (int k = 0; k < 2 && f.tracked; ++k) {
@@ -169,6 +176,21 @@ void BM_DetectFrame(benchmark::State& state) {
   DetectFrames(state, f, *f.tags);
 }
 BENCHMARK(BM_DetectFrame)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
+// BM_DetectFrame at the library's own fixed level (--tag-contrast 0): the
+// same tags, and the work the frame's level saves.
+void BM_DetectFrameFixedLevel(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.fixed_level || !f.collars) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  DetectFrames(state, f, *f.fixed_level);
+}
+BENCHMARK(BM_DetectFrameFixedLevel)
+    ->ArgNames({"threads", "decimate"})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond);
 
 // BM_DetectFrame with tracking.
 void BM_DetectFrameTracked(benchmark::State& state) {
@@ -394,6 +416,10 @@ int main(int argc, char** argv) {
       }
       if (name.rfind("BM_Library", 0) == 0 || name.rfind("BM_Rectify/", 0) == 0) continue;
       const std::string args = name.substr(name.find('/') + 1);
+      if (name.rfind("BM_DetectFrameFixedLevel/", 0) == 0) {
+        pairs.emplace_back("BM_DetectFrame/" + args, name);
+        continue;
+      }
       pairs.emplace_back(name, "BM_LibraryOnViews/" + args);
       if (name.rfind("BM_DetectFrameTracked/", 0) == 0) {
         pairs.emplace_back(name, "BM_LibraryTracked/" + args);
