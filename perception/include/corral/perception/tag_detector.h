@@ -79,11 +79,12 @@ class TagDetector {
     // library.min_white_black_diff [1]. That per-frame level is the
     // library's min_white_black_diff for the frame. A tag's contrast is
     // 0.30..0.71 of the spread in every rendered and real test image (the
-    // least under noise sigma 32..64 and in the real photos' shadows); the
-    // rendered floor's tile texture spans less, and at 0.15 the library
-    // does 0.68 of its work on the benchmark's frame. Unlike a fixed level
-    // it follows the exposure: at a gain of 0.1 the level falls to the
-    // library's own. 0: library.min_white_black_diff alone.
+    // least under heavy noise, which widens the spread, and in the real
+    // photos' shadows); the rendered floor's tile texture spans less, and
+    // at 0.15 the library does 0.67 of its work on the benchmark's frame.
+    // Unlike a fixed level it follows the exposure: at a gain of 0.1 the
+    // level falls to the library's own. 0: library.min_white_black_diff
+    // alone.
     double relative_white_black_diff = 0.15;
 
     // Views. rectify = false, or a pinhole camera without distortion, runs
