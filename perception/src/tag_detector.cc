@@ -417,14 +417,18 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
     }
   }
   std::vector<Tables> tables(views.size());
+  std::vector<int32_t> spread_samples;
   for (size_t i = 0; i < views.size(); ++i) {
     BuildTables(camera, views[i], &tables[i].offset, &tables[i].weight, &tables[i].edges);
     for (int v = 4; v < views[i].height; v += 8) {
       for (int u = 4; u < views[i].width; u += 8) {
         const int32_t o = tables[i].offset[static_cast<size_t>(v) * views[i].width + u];
-        if (o >= 0) tables[i].samples.push_back(o);
+        if (o >= 0) spread_samples.push_back(o);
       }
     }
+  }
+  for (int v = 4; views.empty() && v < camera.height; v += 8) {
+    for (int u = 4; u < camera.width; u += 8) spread_samples.push_back(v * camera.width + u);
   }
   // The image itself is one search: no helper threads.
   std::vector<AprilTagLibrary> helpers;
@@ -432,7 +436,8 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
     helpers.push_back(library->Share());
   }
   return TagDetector(camera, options, std::move(*library), std::move(helpers), std::move(views),
-                     std::make_shared<const std::vector<Tables>>(std::move(tables)));
+                     std::make_shared<const std::vector<Tables>>(std::move(tables)),
+                     std::move(spread_samples));
 }
 
 TagDetector TagDetector::Twin(const Options::Tracking& tracking) const {
@@ -440,18 +445,21 @@ TagDetector TagDetector::Twin(const Options::Tracking& tracking) const {
   options.tracking = tracking;
   std::vector<AprilTagLibrary> helpers;
   for (const AprilTagLibrary& h : helpers_) helpers.push_back(h.Share());
-  return TagDetector(camera_, options, library_.Share(), std::move(helpers), views_, tables_);
+  return TagDetector(camera_, options, library_.Share(), std::move(helpers), views_, tables_,
+                     spread_samples_);
 }
 
 TagDetector::TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
                          std::vector<AprilTagLibrary> helpers, std::vector<TagView> views,
-                         std::shared_ptr<const std::vector<Tables>> tables)
+                         std::shared_ptr<const std::vector<Tables>> tables,
+                         std::vector<int32_t> spread_samples)
     : camera_(camera),
       options_(options),
       library_(std::move(library)),
       helpers_(std::move(helpers)),
       views_(std::move(views)),
-      tables_(std::move(tables)) {}
+      tables_(std::move(tables)),
+      spread_samples_(std::move(spread_samples)) {}
 TagDetector::TagDetector(TagDetector&&) noexcept = default;
 TagDetector& TagDetector::operator=(TagDetector&&) noexcept = default;
 TagDetector::~TagDetector() = default;
@@ -579,19 +587,9 @@ int TagDetector::WhiteBlackDiff(const cv::Mat& gray) const {
   const int least = options_.library.min_white_black_diff;
   if (!(options_.relative_white_black_diff > 0)) return least;
   std::array<int, 256> histogram{};
-  int n = 0;
-  if (views_.empty()) {
-    for (int v = 4; v < gray.rows; v += 8) {
-      for (int u = 4; u < gray.cols; u += 8, ++n) ++histogram[gray.at<uint8_t>(v, u)];
-    }
-  } else {
-    for (const Tables& t : *tables_) {
-      for (const int32_t o : t.samples) ++histogram[gray.data[o]];
-      n += static_cast<int>(t.samples.size());
-    }
-  }
+  for (const int32_t o : spread_samples_) ++histogram[gray.data[o]];
   // The grey levels below which lie 1 % and above which lie 1 % of the samples.
-  const int tail = n / 100;
+  const int tail = static_cast<int>(spread_samples_.size() / 100);
   int lo = 0, hi = 255;
   for (int c = histogram[0]; c <= tail && lo < 255;) c += histogram[++lo];
   for (int c = histogram[255]; c <= tail && hi > 0;) c += histogram[--hi];

@@ -283,13 +283,10 @@ class TagDetector {
   // 2 x 2 neighbourhood (-1: not seen, or an edge pixel) and the weights of
   // the right and lower neighbours, fx | fy << 8 [1/32]; the pixels whose
   // neighbourhood leaves the image, each with its four neighbours.
-  // And the grey image's indices of every 8th seen view pixel each way,
-  // whose grey levels give the frame's spread.
   struct Tables {
     std::vector<int32_t> offset;
     std::vector<uint16_t> weight;
     std::vector<EdgePixel> edges;
-    std::vector<int32_t> samples;
   };
   // One tracked tag, where it was last seen.
   struct Tracked {
@@ -304,7 +301,8 @@ class TagDetector {
   static Tracked MakeTracked(const Detection& tag);
   TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
               std::vector<AprilTagLibrary> helpers, std::vector<TagView> views,
-              std::shared_ptr<const std::vector<Tables>> tables);
+              std::shared_ptr<const std::vector<Tables>> tables,
+              std::vector<int32_t> spread_samples);
   // The grey image of a valid image, continuous (into *gray_buffer when it
   // is converted or copied); false with the reason otherwise.
   bool Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray, std::string* error) const;
@@ -330,6 +328,9 @@ class TagDetector {
   std::vector<AprilTagLibrary> helpers_;  // view_threads - 1, for the other threads
   std::vector<TagView> views_;
   std::shared_ptr<const std::vector<Tables>> tables_;  // resampling, one per view; Twin's shared
+  // The grey image's indices whose levels give the frame's spread: every 8th
+  // seen pixel each way of the views (of the image when there are none).
+  std::vector<int32_t> spread_samples_;
   // Detect's grey image and views, kept so that each frame reuses their
   // memory (the 1.0 Mpx of views at 1024 x 768) instead of faulting in new
   // pages; scratch only: without tracking no frame's result depends on an
