@@ -66,6 +66,8 @@ bool ControllerOptions::IsValid(std::string* error) const {
   if (!(enclose_gain > 0.0)) return fail("enclose_gain must be positive");
   if (!(obstacle_horizon >= 0.0)) return fail("obstacle_horizon must not be negative");
   if (!(obstacle_clearance >= 0.0)) return fail("obstacle_clearance must not be negative");
+  if (!(neighbour_k_sigma >= 0.0)) return fail("neighbour_k_sigma must not be negative");
+  if (!(max_neighbour_age > 0.0)) return fail("max_neighbour_age must be positive");
   return closure.IsValid(error);
 }
 
@@ -76,6 +78,12 @@ Vec2 GoalVelocity(const Vec2& position, const Vec2& goal, const ControllerOption
   const double r = e.norm();
   if (r == 0.0) return Vec2::Zero();
   return e * (options.goal_speed / std::max(r, options.goal_slowdown));
+}
+
+double PairConstraintSigma(const RobotEstimate& a, const RobotEstimate& b, const Vec2& n) {
+  const Eigen::Matrix2d sigma =
+      a.covariance.topLeftCorner<2, 2>() + b.covariance.topLeftCorner<2, 2>();
+  return std::sqrt(std::max(0.0, n.dot(sigma * n)));
 }
 
 RotationInterval OrientationInterval(const ObjectEstimate& object, Nanoseconds now,
@@ -118,6 +126,13 @@ ClosureController::ClosureController(ObjectModel object, ControllerOptions optio
     : object_(std::move(object)), options_(std::move(options)) {
   std::string error;
   CORRAL_CHECK(options_.IsValid(&error), error.c_str());
+}
+
+void ClosureController::Vouch(const RobotEstimate& a, const RobotEstimate& b, Nanoseconds now,
+                              PairConstraint* g) const {
+  g->value += options_.neighbour_k_sigma * PairConstraintSigma(a, b, g->d_value_d_qi);
+  const Nanoseconds max_age = FromSeconds(options_.max_neighbour_age);
+  if (now - a.stamp > max_age || now - b.stamp > max_age) g->value = std::max(g->value, 0.0);
 }
 
 Vec2 ClosureController::EnclosePotential(const ControllerInput& input, const RobotEstimate& left,
@@ -167,6 +182,11 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
   out.closure =
       TestRobot(object_, self, team[left].footprint.At(team[left].pose),
                 team[right].footprint.At(team[right].pose), out.interval, options_.closure);
+  // Robot i's own pose is its frame's origin: only the neighbour can be stale.
+  RobotEstimate self_now = input.self;
+  self_now.stamp = input.now;
+  Vouch(self_now, left_estimate, input.now, &out.closure.left);
+  Vouch(self_now, right_estimate, input.now, &out.closure.right);
   out.a = Coefficient(out.closure.right.value, options_);
   out.b = Coefficient(out.closure.left.value, options_);
   // Eq. (4)'s constraint term: unit gradients of the closest boundaries
@@ -192,10 +212,11 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
   for (int j = 0; j < n && out.closure_achieved; ++j) {
     const int a = order[j], b = order[(j + 1) % n];
     if (a == 0 || b == 0) continue;  // this robot's own pairs, tested above
-    out.closure_achieved =
+    PairConstraint g =
         RobotPairConstraint(object_, team[a].footprint.At(team[a].pose),
-                            team[b].footprint.At(team[b].pose), out.interval, options_.closure)
-            .satisfied();
+                            team[b].footprint.At(team[b].pose), out.interval, options_.closure);
+    Vouch(input.others[a - 1], input.others[b - 1], input.now, &g);
+    out.closure_achieved = g.satisfied();
   }
   if (mode_ != Mode::kEnclose) {
     mode_ = (out.a != 0 || out.b != 0) ? Mode::kMaintainClosure : Mode::kGoToGoal;

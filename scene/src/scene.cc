@@ -412,7 +412,8 @@ class DocumentParser {
         Keys(node, "controller",
              {"k1", "k2", "delta1", "delta2", "k_sigma", "omega_max", "control_rate", "max_speed",
               "method", "goal_speed", "goal_slowdown", "enclose_standoff", "enclose_gain",
-              "widen_with_age", "obstacle_horizon", "obstacle_clearance"});
+              "widen_with_age", "obstacle_horizon", "obstacle_clearance", "neighbour_k_sigma",
+              "max_neighbour_age"});
     ControllerOptions& c = s->controller;
     for (const auto& [key, slot] :
          {std::pair{"k1", &c.k1}, std::pair{"k2", &c.k2}, std::pair{"delta1", &c.delta1},
@@ -423,6 +424,8 @@ class DocumentParser {
           std::pair{"enclose_gain", &c.enclose_gain},
           std::pair{"obstacle_horizon", &c.obstacle_horizon},
           std::pair{"obstacle_clearance", &c.obstacle_clearance},
+          std::pair{"neighbour_k_sigma", &c.neighbour_k_sigma},
+          std::pair{"max_neighbour_age", &c.max_neighbour_age},
           std::pair{"control_rate", &s->control_rate}}) {
       if (keys.count(key)) *slot = Number(node[key], std::string("controller.") + key);
     }

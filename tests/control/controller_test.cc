@@ -193,6 +193,127 @@ TEST(Controller, TheClaimNeedsEveryPairOfTheEstimatedRing) {
   EXPECT_TRUE(c.Step(inputs[0]).closure_achieved);
 }
 
+// A ring of four point robots around the unit square, neighbours 0.97 m apart
+// in x and y: every pair closed by 3 cm.
+std::vector<Robot> SquareRing() {
+  return {{1, Pose2(0.97, 0.0, 0), Footprint::Point()},
+          {2, Pose2(0.0, 0.97, 0), Footprint::Point()},
+          {3, Pose2(-0.97, 0.0, 0), Footprint::Point()},
+          {4, Pose2(0.0, -0.97, 0), Footprint::Point()}};
+}
+
+// Robot 1's view with robot `id` known to sigma [m] per axis.
+ControllerInput WithSigma(const std::vector<Robot>& robots, int id, double sigma) {
+  ControllerInput in = TruthInputs(robots, 0.0, Vec2(3, 0), Nanoseconds(0))[0];
+  in.object.position = Vec2::Zero();
+  for (RobotEstimate& o : in.others) {
+    if (o.robot.id == id)
+      o.covariance.topLeftCorner<2, 2>() = sigma * sigma * Eigen::Matrix2d::Identity();
+  }
+  return in;
+}
+
+// Closed by 3 cm: a neighbour known to 2 cm still holds (one sigma), one known
+// to 4 cm does not: robot 1 re-encloses. The same uncertainty on a robot across
+// the square leaves robot 1's own pairs alone but withholds the claim.
+TEST(Controller, UncertainNeighboursOnlyUnderClaim) {
+  const ObjectModel square(Footprint::Polygon(Box(0.5, 0.5)));
+  ControllerOptions options;
+  ASSERT_EQ(options.neighbour_k_sigma, 1.0);
+  options.omega_max = 0.0;  // one slice: g is the Euclidean signed distance
+  const std::vector<Robot> robots = SquareRing();
+  {
+    ClosureController c(square, options);
+    const ControllerOutput out = c.Step(WithSigma(robots, 2, 0.0));
+    EXPECT_TRUE(out.closure_achieved);
+    EXPECT_NEAR(out.closure.right.value, -0.03, 1e-9);
+  }
+  {
+    ClosureController c(square, options);
+    const ControllerOutput out = c.Step(WithSigma(robots, 2, 0.02));
+    EXPECT_TRUE(out.closure_achieved);
+    EXPECT_NEAR(out.closure.right.value, -0.03 + 0.02, 1e-9);
+  }
+  {
+    ClosureController c(square, options);
+    const ControllerOutput out = c.Step(WithSigma(robots, 2, 0.04));
+    EXPECT_FALSE(out.closure_achieved);
+    EXPECT_EQ(out.mode, Mode::kEnclose);
+    EXPECT_EQ(out.a, 1);  // the uncertain side pulls robot 1 in
+  }
+  {
+    ClosureController c(square, options);
+    const ControllerOutput out = c.Step(WithSigma(robots, 3, 0.04));
+    EXPECT_TRUE(out.closure.satisfied());
+    EXPECT_FALSE(out.closure_achieved);
+  }
+  options.neighbour_k_sigma = 0.0;  // the estimates taken as exact: claimed
+  ClosureController c(square, options);
+  EXPECT_TRUE(c.Step(WithSigma(robots, 2, 0.04)).closure_achieved);
+}
+
+// A neighbour not observed for longer than max_neighbour_age holds no
+// constraint, however well it was placed.
+TEST(Controller, AStaleNeighbourHoldsNoConstraint) {
+  const ObjectModel square(Footprint::Polygon(Box(0.5, 0.5)));
+  ControllerOptions options;
+  options.omega_max = 0.0;
+  options.max_neighbour_age = 0.5;
+  const std::vector<Robot> robots = SquareRing();
+  for (const int id : {2, 3}) {
+    SCOPED_TRACE("stale robot " + std::to_string(id));
+    ClosureController c(square, options);
+    ControllerInput in = WithSigma(robots, id, 0.0);
+    in.now = FromSeconds(10.0);
+    in.self.stamp = in.now;
+    in.object.stamp = in.object.theta_stamp = in.now;
+    for (RobotEstimate& o : in.others)
+      o.stamp = in.now - (o.robot.id == id ? FromSeconds(0.6) : Nanoseconds(0));
+    EXPECT_FALSE(c.Step(in).closure_achieved);
+    for (RobotEstimate& o : in.others) o.stamp = in.now - FromSeconds(0.4);
+    EXPECT_TRUE(c.Step(in).closure_achieved);
+  }
+}
+
+// sigma_g against an independent oracle: the spread of g over sampled
+// neighbour positions (small errors, where g is linear), for point and
+// polygonal robots and random covariances.
+TEST(Controller, PairConstraintSigmaMatchesSampledSpread) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const ObjectModel object(Footprint::Polygon(testing::RandomConvexPolygon(rng, 5)));
+  for (int trial = 0; trial < 20; ++trial) {
+    const Footprint f = trial % 2 ? Footprint::Polygon(Box(0.06, 0.04)) : Footprint::Circle(0.05);
+    const double a = 2 * std::numbers::pi * u(rng);
+    const double r = object.shape().Reach() + 0.1;
+    const RobotEstimate self{{1, Pose2(r, 0.0, 0.0), f}, Eigen::Matrix3d::Zero(), Nanoseconds(0)};
+    RobotEstimate other{{2, Pose2(r * std::cos(a), r * std::sin(a), u(rng)), f},
+                        Eigen::Matrix3d::Zero(),
+                        Nanoseconds(0)};
+    Eigen::Matrix2d l;
+    l << 1e-3 * (0.2 + u(rng)), 0.0, 1e-3 * (u(rng) - 0.5), 1e-3 * (0.2 + u(rng));
+    other.covariance.topLeftCorner<2, 2>() = l * l.transpose();
+    const RotationInterval interval = RotationInterval::Fixed(0.1);
+    const PairConstraint g =
+        RobotPairConstraint(object, self.robot.footprint.At(self.robot.pose),
+                            other.robot.footprint.At(other.robot.pose), interval);
+    std::vector<double> samples;
+    for (int k = 0; k < 400; ++k) {
+      Pose2 p = other.robot.pose;
+      p.t += l * Vec2(gauss(rng), gauss(rng));
+      samples.push_back(RobotPairConstraint(object, self.robot.footprint.At(self.robot.pose),
+                                            other.robot.footprint.At(p), interval)
+                            .value);
+    }
+    double mean = 0.0, var = 0.0;
+    for (double s : samples) mean += s / samples.size();
+    for (double s : samples) var += (s - mean) * (s - mean) / (samples.size() - 1);
+    const double sigma = PairConstraintSigma(self, other, g.d_value_d_qi);
+    EXPECT_NEAR(sigma, std::sqrt(var), 0.15 * sigma + 2e-5) << "trial " << trial;
+  }
+}
+
 TEST(Controller, IntervalWidensWithTheEstimateAge) {
   ControllerOptions o;
   o.k_sigma = 2.0;
@@ -301,6 +422,14 @@ TEST(Controller, OptionsValidate) {
   o.obstacle_horizon = -1.0;
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_NE(error.find("obstacle_horizon"), std::string::npos);
+  o = ControllerOptions();
+  o.neighbour_k_sigma = -1.0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("neighbour_k_sigma"), std::string::npos);
+  o = ControllerOptions();
+  o.max_neighbour_age = 0.0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("max_neighbour_age"), std::string::npos);
 }
 
 TEST(Unicycle, TracksTheLookaheadPointVelocity) {

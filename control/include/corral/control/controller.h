@@ -67,6 +67,14 @@ struct ControllerOptions {
   // k_sigma sqrt(tr Sigma_xy) (Sigma_xy: the obstacle's position covariance).
   double obstacle_horizon = 2.0;
   double obstacle_clearance = 0.03;
+  // A pair constraint counts as g + neighbour_k_sigma sigma_g, sigma_g the
+  // standard deviation of g to first order in both robots' position errors
+  // (PairConstraintSigma), so that uncertain estimates can only under-claim
+  // closure and pull the robots closer.
+  double neighbour_k_sigma = 1.0;
+  // A robot whose newest observation (RobotEstimate::stamp) is older than
+  // this [s] holds no constraint: every pair it is in counts as open.
+  double max_neighbour_age = 1.0;
   ClosureOptions closure;
 
   bool IsValid(std::string* error) const;
@@ -105,6 +113,12 @@ struct ControllerOutput {
 // object's estimated position is driven straight at it, slowing near it.
 Vec2 GoalVelocity(const Vec2& position, const Vec2& goal, const ControllerOptions& options);
 
+// sigma_g = sqrt(n^T (Sigma_a + Sigma_b) n) [m] for a pair constraint whose
+// gradient w.r.t. robot a's position is n (w.r.t. b's it is -n, Lemma 2):
+// the first-order standard deviation of g from the two estimates' position
+// covariances (their top-left 2x2 blocks), assumed independent.
+double PairConstraintSigma(const RobotEstimate& a, const RobotEstimate& b, const Vec2& n);
+
 // The rotation interval a robot uses: b = k_sigma sigma_theta + dT omega_max,
 // dT = (now - theta_stamp) + control_period (Section 3.3, widened by age;
 // dT = control_period when !options.widen_with_age).
@@ -138,6 +152,11 @@ class ClosureController {
   const ObjectModel& object() const { return object_; }
 
  private:
+  // g as this robot can vouch for it between the estimates a and b: raised by
+  // neighbour_k_sigma sigma_g, and to at least 0 (open) when either is older
+  // than max_neighbour_age at `now`.
+  void Vouch(const RobotEstimate& a, const RobotEstimate& b, Nanoseconds now,
+             PairConstraint* g) const;
   // Enclose's potential field: hug the object, spread evenly in angle.
   Vec2 EnclosePotential(const ControllerInput& input, const RobotEstimate& left,
                         const RobotEstimate& right) const;
