@@ -10,7 +10,8 @@ add_library(corral_estimation
   src/covariance.cc
   src/seed.cc
   src/triangulation.cc
-  src/synthetic.cc)
+  src/synthetic.cc
+  src/goal_tracker.cc)
 add_library(corral::estimation ALIAS corral_estimation)
 target_include_directories(corral_estimation PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

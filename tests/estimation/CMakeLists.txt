@@ -8,3 +8,4 @@ target_include_directories(covariance_test PRIVATE ${CMAKE_SOURCE_DIR}/estimatio
 # The seed search (estimation/src/seed.h) against a reference copy of it.
 corral_add_test(estimation seed)
 target_include_directories(seed_test PRIVATE ${CMAKE_SOURCE_DIR}/estimation/src)
+corral_add_test(estimation goal_tracker)
