@@ -26,6 +26,7 @@
 
 #include "corral/apps/commands.h"
 #include "corral/datasets/dataset.h"
+#include "corral/estimation/goal_tracker.h"
 #include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
 #include "corral/net/liveness.h"
@@ -445,6 +446,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     return kExitRefused;
   }
   TeamEstimator estimator(command.id, MakeTeamModel(team, mounts));
+  GoalTracker goal_tracker(command.id, estimator.model());
   if (!simulated && sensor.rate_hz > 0) controller_options.control_period = 1.0 / sensor.rate_hz;
   ClosureController controller(ObjectModel(team.scene.object), controller_options);
 
@@ -558,6 +560,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       if (!info.valid_data || s.robot_id == static_cast<uint32_t>(command.id)) return;
       if (std::optional<FrameDetections> f = filter.Accept(s, source->Now())) {
         lost.erase(f->observer);  // a restarted node is back
+        goal_tracker.Add(*f);
         estimator.Add(*f);
       }
     });
@@ -580,7 +583,9 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   int whole_tag_searches = 0;
   std::map<std::string, int> modes;
   int frames_done = 0, object_frames = 0, caged = 0, blocked = 0;
-  std::optional<Vec2> goal;
+  // The velocity this robot last commanded, in its own frame: the motion its
+  // goal estimate is carried through between sightings.
+  std::optional<BodyVelocity> commanded;
   NodeFrame f;
   std::string source_error;
   const auto started = Steady::now();
@@ -616,13 +621,15 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     receive();
     stage("receive");
     estimator.Add(own);
+    goal_tracker.Add(own);
     const TeamEstimate estimate = estimator.Solve(f.stamp);
+    const std::optional<GoalEstimate>& goal =
+        goal_tracker.Update(estimate, commanded ? &*commanded : nullptr);
     estimate_message.Assign(command.id, static_cast<uint32_t>(frames_done), estimate);
     if (!estimate_writer->Write(estimate_message.sample(), &error)) {
       err << "publishing the estimate: " << error << "\n";
     }
     for (const NeighbourEstimate& n : estimate.neighbours) heard.insert(n.estimate.robot.id);
-    if (std::optional<Vec2> g = GoalInRobotFrame(own, mounts.at(command.id))) goal = g;
     ++frames_done;
     stage("estimate");
     std::optional<ControllerOutput> u;
@@ -637,7 +644,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         (lost.count(other.robot.id) ? in.obstacles : in.others).push_back(other);
       }
       in.object = *estimate.object;
-      in.goal = goal.value_or(in.object.position);
+      in.goal = goal ? goal->position : in.object.position;
       if (lost != controller_lost) {
         // The team changed: back to Enclose, whose ring check (Figure 8)
         // decides afresh whether the robots left still cage the object.
@@ -646,6 +653,12 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       }
       u = controller.Step(in);
       if (!lost.empty() && !u->closure_achieved) u.reset();  // stop: the cage needs the lost
+    }
+    if (u) {
+      commanded.emplace();
+      commanded->twist << u->u.x(), u->u.y(), 0.0;
+    } else {
+      commanded.reset();
     }
     stage("control");
     report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr);
