@@ -27,7 +27,11 @@ void Robots(JsonWriter& json, const std::vector<RobotStats>& robots) {
     for (Mode m : {Mode::kEnclose, Mode::kMaintainClosure, Mode::kGoToGoal}) {
       json.Key(ToString(m)).Number(r.mode_share[static_cast<int>(m)]);
     }
-    json.EndObject().Key("switches").Int(r.switches).EndObject();
+    json.EndObject().Key("switches").Int(r.switches);
+    if (r.goal_seen >= 0.0) {
+      json.Key("goal_seen").Number(r.goal_seen).Key("goal_shared").Number(r.goal_shared);
+    }
+    json.EndObject();
   }
   json.EndArray();
 }
@@ -49,7 +53,9 @@ void PrintSimulation(const SimResult& r, std::ostream& out) {
       << Seconds(r.time_to_goal) << "; closure at " << Seconds(r.time_to_closure)
       << "; closure lost " << r.closure_lost_steps << " of " << r.steps << " steps"
       << (r.escaped ? "; the object ESCAPED" : "") << "; min margin "
-      << (std::isnan(r.min_margin) ? "-" : margin) << "\n";
+      << (std::isnan(r.min_margin) ? "-" : margin);
+  for (size_t k = 0; k < r.risks.size(); ++k) out << (k ? ", " : "; RISKY: ") << r.risks[k];
+  out << "\n";
   char line[160];
   std::snprintf(line, sizeof(line), "  %6s %-9s %8s %16s %9s %9s\n", "robot", "model", "Enclose",
                 "MaintainClosure", "GoToGoal", "switches");
@@ -97,6 +103,9 @@ std::string SimulationJson(const SimResult& r) {
   json.Key("closure_achieved").Bool(r.closure_achieved).Key("time_to_closure");
   Time(json, r.time_to_closure);
   json.Key("min_margin").Number(r.min_margin);
+  json.Key("risky").Bool(!r.risks.empty()).Key("risks").BeginArray();
+  for (const std::string& risk : r.risks) json.String(risk);
+  json.EndArray();
   Robots(json, r.robots);
   json.Key("steps_per_s").Number(r.steps_per_s).EndObject();
   return json.str();

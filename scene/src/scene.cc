@@ -451,8 +451,9 @@ class DocumentParser {
   void ParseNoise(const YAML::Node& node, SensingNoise* n) const {
     if (!node.IsMap())
       Fail(node, "noise", "expected a mapping of position_sigma, theta_sigma, ...");
-    const auto keys = Keys(
-        node, "noise", {"position_sigma", "theta_sigma", "latency", "orientation_rate", "range"});
+    const auto keys = Keys(node, "noise",
+                           {"position_sigma", "theta_sigma", "latency", "orientation_rate", "range",
+                            "occlusion", "dropout", "goal_range", "bias_sigma"});
     for (const auto& [key, slot, unit] :
          {std::tuple{"position_sigma", &n->position_sigma, "[m]"},
           std::tuple{"theta_sigma", &n->theta_sigma, "[rad]"},
@@ -461,6 +462,17 @@ class DocumentParser {
       if (keys.count(key)) *slot = Positive(node[key], std::string("noise.") + key, unit, true);
     }
     if (keys.count("range")) n->range = Positive(node["range"], "noise.range", "[m]");
+    if (keys.count("occlusion")) n->occlusion = Boolean(node["occlusion"], "noise.occlusion");
+    if (keys.count("dropout")) {
+      n->dropout = Positive(node["dropout"], "noise.dropout", "(a probability)", true);
+      if (!(n->dropout < 1.0)) Fail(node["dropout"], "noise.dropout", "must be below 1");
+    }
+    if (keys.count("goal_range")) {
+      n->goal_range = Positive(node["goal_range"], "noise.goal_range", "[m]");
+    }
+    if (keys.count("bias_sigma")) {
+      n->bias_sigma = Positive(node["bias_sigma"], "noise.bias_sigma", "[m]", true);
+    }
   }
 
   void ParseAdversary(const YAML::Node& node, AdversaryOptions* a) const {

@@ -8,8 +8,10 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <functional>
 #include <limits>
 #include <numbers>
+#include <numeric>
 #include <random>
 #include <tuple>
 
@@ -108,7 +110,17 @@ struct World::Impl {
   std::vector<Footprint> controller_footprints;
   std::vector<double> reference_offsets;  // [m] ahead of the body origin
   std::vector<OrientationBelief> beliefs;
-  std::deque<Snapshot> history;  // the last `latency` of ground truth
+  // The live sensing model (SensingNoise::occlusion, dropout, goal_range,
+  // bias_sigma), drawn from its own generator so that scenarios without it
+  // draw the same noise as before.
+  std::mt19937_64 sensing_rng;
+  std::vector<int> component;              // per robot: its linked group this step
+  std::vector<bool> goal_known;            // per robot
+  std::vector<std::vector<Vec2>> bias;     // [i][k]: i's error of k [m]
+  std::vector<int64_t> own_goal_steps;     // control steps a robot saw the goal itself
+  std::vector<int64_t> shared_goal_steps;  // ... knew it only from others
+  std::vector<double> first_goal_sighting;  // [s], the robot's own; -1: none yet
+  std::deque<Snapshot> history;            // the last `latency` of ground truth
   std::deque<OrientationSample> orientation_samples;
 
   int64_t step = 0;
@@ -126,7 +138,11 @@ struct World::Impl {
   int64_t control_steps = 0;
 
   Impl(const Scenario& s, uint64_t seed, const SimOptions& o)
-      : scenario(s), options(o), object_model(s.scene.object), rng(seed) {
+      : scenario(s),
+        options(o),
+        object_model(s.scene.object),
+        rng(seed),
+        sensing_rng(seed ^ 0x5e4c1d9b2a7f3e61ULL) {
     const Scene& scene = scenario.scene;
     CORRAL_CHECK(scene.goal.has_value(), "a scenario has a goal");
     CORRAL_CHECK(scenario.models.size() == scene.robots.size(), "one model per robot");
@@ -202,6 +218,18 @@ struct World::Impl {
     external.assign(n, {Vec2::Zero(), Mode::kEnclose});
     unicycle.assign(n, UnicycleCommand{});
     beliefs.assign(n, OrientationBelief{});
+    component.assign(n, 0);
+    goal_known.assign(n, std::isinf(scenario.noise.goal_range));
+    own_goal_steps.assign(n, 0);
+    shared_goal_steps.assign(n, 0);
+    first_goal_sighting.assign(n, -1.0);
+    bias.assign(n, std::vector<Vec2>(n, Vec2::Zero()));
+    if (scenario.noise.bias_sigma > 0.0) {
+      std::normal_distribution<double> g(0.0, scenario.noise.bias_sigma);
+      for (auto& row : bias) {
+        for (Vec2& b : row) b = Vec2(g(sensing_rng), g(sensing_rng));
+      }
+    }
     mode_steps.assign(n, {0, 0, 0});
     switches.assign(n, 0);
     result.name = scene.name;
@@ -228,6 +256,81 @@ struct World::Impl {
 
   Vec2 Noise2(double sigma) { return sigma * Vec2(gauss(rng), gauss(rng)); }
 
+  // Whether the segment from (a, za) to (b, zb) [m] clears the prisms of the
+  // object (unless skip_object) and of every robot but those skipped: where
+  // it runs below a prism's top, sampled every centimetre.
+  bool SightLine(const Snapshot& seen, const Vec2& a, double za, const Vec2& b, double zb,
+                 size_t skip1, size_t skip2) const {
+    const SensingNoise& noise = scenario.noise;
+    const auto clear_of = [&](const RoundedConvex& body, double top) {
+      // z(s) = za + (zb - za) s <= top on [s0, s1].
+      double s0 = 0.0, s1 = 1.0;
+      if (za > top && zb > top) return true;
+      if (za > top) s0 = (za - top) / (za - zb);
+      if (zb > top) s1 = (top - za) / (zb - za);
+      const int samples = 1 + static_cast<int>(std::ceil((b - a).norm() * (s1 - s0) / 0.01));
+      for (int k = 0; k <= samples; ++k) {
+        const double t = s0 + (s1 - s0) * k / samples;
+        if (body.SignedDistance(a + t * (b - a)) < 0.0) return false;
+      }
+      return true;
+    };
+    if (!clear_of(object_model.At(seen.object), noise.object_height)) return false;
+    for (size_t j = 0; j < truth.size(); ++j) {
+      if (j == skip1 || j == skip2) continue;
+      if (!clear_of(truth[j].footprint.At(seen.robots[j]), noise.robot_height)) return false;
+    }
+    return true;
+  }
+
+  // The linked groups of this step (SensingNoise::occlusion): robots that see
+  // each other's collars, less the sight lines dropped, and transitively;
+  // then which groups have sighted the goal.
+  void LinkRobots(const Snapshot& seen) {
+    const SensingNoise& noise = scenario.noise;
+    const size_t n = truth.size();
+    if (!noise.occlusion && noise.dropout == 0.0 && std::isinf(noise.goal_range)) {
+      component.assign(n, 0);  // one group: noise.range alone limits the view
+      return;
+    }
+    std::iota(component.begin(), component.end(), 0);
+    std::function<int(int)> root = [&](int i) {
+      return component[i] == i ? i : component[i] = root(component[i]);
+    };
+    std::bernoulli_distribution drop(noise.dropout);
+    for (size_t i = 0; i < n; ++i) {
+      for (size_t k = i + 1; k < n; ++k) {
+        const Vec2 a = seen.robots[i].t, b = seen.robots[k].t;
+        if ((a - b).norm() > noise.range) continue;
+        if (noise.dropout > 0.0 && drop(sensing_rng)) continue;
+        // Either robot's camera on the other's collar.
+        if (noise.occlusion &&
+            !SightLine(seen, a, noise.camera_height, b, noise.collar_height, i, k) &&
+            !SightLine(seen, b, noise.camera_height, a, noise.collar_height, i, k)) {
+          continue;
+        }
+        component[root(static_cast<int>(i))] = root(static_cast<int>(k));
+      }
+    }
+    for (size_t i = 0; i < n; ++i) component[i] = root(static_cast<int>(i));
+    if (std::isinf(noise.goal_range)) return;
+    const Vec2 goal = *scenario.scene.goal;
+    std::vector<bool> sees(n, false), group_sees(n, false);
+    for (size_t i = 0; i < n; ++i) {
+      const Vec2 p = seen.robots[i].t;
+      sees[i] = (goal - p).norm() <= noise.goal_range &&
+                (!noise.occlusion || SightLine(seen, p, noise.camera_height, goal, 0.0, i, i)) &&
+                !(noise.dropout > 0.0 && drop(sensing_rng));
+      if (sees[i]) group_sees[component[i]] = true;
+    }
+    for (size_t i = 0; i < n; ++i) {
+      if (group_sees[component[i]]) goal_known[i] = true;
+      own_goal_steps[i] += sees[i];
+      if (sees[i] && first_goal_sighting[i] < 0.0) first_goal_sighting[i] = ToSeconds(Now());
+      shared_goal_steps[i] += !sees[i] && group_sees[component[i]];
+    }
+  }
+
   // One robot's estimates, built from the delayed truth plus noise (never the
   // truth itself): the sigma it reports is the sigma drawn with.
   ControllerInput Sense(size_t i, const Snapshot& seen) {
@@ -239,8 +342,8 @@ struct World::Impl {
     const auto estimate = [&](size_t k) {
       RobotEstimate e;
       e.robot = {truth[k].id, seen.robots[k], controller_footprints[k]};
-      e.robot.pose.t =
-          seen.robots[k] * Vec2(reference_offsets[k], 0.0) + Noise2(noise.position_sigma);
+      e.robot.pose.t = seen.robots[k] * Vec2(reference_offsets[k], 0.0) +
+                       Noise2(noise.position_sigma) + bias[i][k];
       e.robot.pose.theta += noise.theta_sigma * gauss(rng);
       e.covariance = Eigen::Vector3d(var, var, noise.theta_sigma * noise.theta_sigma).asDiagonal();
       e.stamp = seen.t;
@@ -250,6 +353,7 @@ struct World::Impl {
     for (size_t k = 0; k < robots.size(); ++k) {
       if (k == i) continue;
       if ((seen.robots[k].t - seen.robots[i].t).norm() > noise.range) continue;
+      if (component[k] != component[i]) continue;
       in.others.push_back(estimate(k));
     }
     in.object.position = seen.object.t + Noise2(noise.position_sigma);
@@ -268,11 +372,13 @@ struct World::Impl {
     in.object.theta = belief.theta;
     in.object.sigma_theta = noise.theta_sigma;
     in.object.theta_stamp = belief.stamp;
+    if (!goal_known[i]) in.goal = in.object.position;  // holds until the goal is known
     return in;
   }
 
   void Control() {
     const Snapshot& seen = history.front();  // `latency` old (or the start)
+    if (!options.external_control) LinkRobots(seen);
     for (size_t i = 0; i < robots.size(); ++i) {
       Vec2 u;
       Mode mode;
@@ -462,7 +568,18 @@ struct World::Impl {
             control_steps > 0 ? static_cast<double>(mode_steps[i][m]) / control_steps : 0.0;
       }
       stats.switches = switches[i];
+      if (!std::isinf(scenario.noise.goal_range) && control_steps > 0) {
+        stats.goal_seen = static_cast<double>(own_goal_steps[i]) / control_steps;
+        stats.goal_shared = static_cast<double>(shared_goal_steps[i]) / control_steps;
+      }
       r.robots.push_back(stats);
+    }
+    if (!r.success || r.closure_lost_steps > 0 || r.escaped) r.risks.push_back("failed");
+    if (!std::isnan(r.min_margin) && r.min_margin < options.risk_margin)
+      r.risks.push_back("margin");
+    if (std::any_of(r.robots.begin(), r.robots.end(),
+                    [](const RobotStats& s) { return s.goal_seen >= 0.0 && s.goal_seen < 0.5; })) {
+      r.risks.push_back("goal");
     }
     return r;
   }

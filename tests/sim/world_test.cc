@@ -1,5 +1,5 @@
 // The simulator's contracts: scenario defaults and refusals, determinism for
-// a seed, the oracle's contact tolerance.
+// a seed, the oracle's contact tolerance, the live sensing model.
 #include "corral/sim/world.h"
 
 #include <gmock/gmock.h>
@@ -193,6 +193,61 @@ void RunCommanded(World& world, double seconds, const Vec2& u, Mode mode) {
     }
     world.Step();
   }
+}
+
+TEST(Scenario, ReadsTheLiveSensingKeys) {
+  const Scenario s = Parse(std::string(kTriangle) +
+                           "noise: {occlusion: true, dropout: 0.2, goal_range: 2.5, "
+                           "bias_sigma: 0.004}\n");
+  EXPECT_TRUE(s.noise.occlusion);
+  EXPECT_DOUBLE_EQ(s.noise.dropout, 0.2);
+  EXPECT_DOUBLE_EQ(s.noise.goal_range, 2.5);
+  EXPECT_DOUBLE_EQ(s.noise.bias_sigma, 0.004);
+  EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {dropout: 1}\n").Message(),
+              HasSubstr("noise.dropout"));
+  EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {goal_range: -1}\n").Message(),
+              HasSubstr("noise.goal_range"));
+  EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {occlusion: 3}\n").Message(),
+              HasSubstr("noise.occlusion"));
+}
+
+// A goal no robot can see: the team closes and holds (u_T = 0) without losing
+// closure, fails to reach it, and the run says why; seen from afar, the same
+// team carries the object there on sightings it shares.
+TEST(World, ATeamThatNeverSeesTheGoalHoldsClosure) {
+  Scenario s = Parse(std::string(kTriangle) + "duration: 20\n");
+  s.noise.occlusion = true;
+  s.noise.goal_range = 0.05;
+  const SimResult blind = Simulate(s, 1);
+  EXPECT_FALSE(blind.success);
+  EXPECT_TRUE(blind.closure_achieved);
+  EXPECT_EQ(blind.closure_lost_steps, 0);
+  EXPECT_FALSE(blind.escaped);
+  EXPECT_THAT(blind.risks, ::testing::ElementsAre("failed", "goal"));
+  for (const RobotStats& r : blind.robots) EXPECT_EQ(r.goal_seen, 0.0);
+  s.noise.goal_range = 5.0;
+  const SimResult seen = Simulate(s, 1);
+  EXPECT_TRUE(seen.success);
+  EXPECT_TRUE(seen.risks.empty()) << seen.risks.front();
+  for (const RobotStats& r : seen.robots) EXPECT_GT(r.goal_seen + r.goal_shared, 0.8);
+}
+
+// The live sensing model draws from a generator of its own: a scenario that
+// does not use it runs as before, one that does is still one run per seed.
+TEST(World, TheLiveSensingModelIsDeterministicAndApart) {
+  const std::string noise =
+      "noise: {position_sigma: 0.005, theta_sigma: 0.02, latency: 0.05}\nstart_jitter: 0.05\n";
+  Scenario plain = Parse(std::string(kTriangle) + noise);
+  Scenario live = plain;
+  live.noise.occlusion = true;  // nothing hides anything in this open triangle
+  SimOptions options;
+  options.record = true;
+  ExpectSameRun(Simulate(plain, 3, options), Simulate(live, 3, options));
+  live.noise.dropout = 0.3;
+  live.noise.bias_sigma = 0.003;
+  const SimResult a = Simulate(live, 3, options), b = Simulate(live, 3, options);
+  ExpectSameRun(a, b);
+  EXPECT_NE(a.frames.back().object.t, Simulate(plain, 3, options).frames.back().object.t);
 }
 
 TEST(World, ExternallyCommandedRobotsFollowTheirCommands) {

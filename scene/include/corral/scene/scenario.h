@@ -36,6 +36,27 @@ struct SensingNoise {
   // Robots farther than this [m] are not seen (a decentralized team's local
   // view); the default sees the whole team.
   double range = std::numeric_limits<double>::infinity();
+  // The live pipeline's visibility (occlusion: true): robot i estimates robot
+  // k only while a chain of robots that see each other links them (each
+  // robot shares what it sees), a sight line from a camera to a collar being
+  // blocked by the object's prism or another robot's. The heights are the
+  // team file's defaults [m].
+  bool occlusion = false;
+  double camera_height = 0.45;
+  double collar_height = 0.185;
+  double object_height = 0.2;
+  double robot_height = 0.3;
+  // Each control step each sight line is missed with this probability (a
+  // detector's dropout).
+  double dropout = 0.0;
+  // The goal marker is seen by a robot within goal_range [m] whose sight line
+  // to it clears the object and the robots; a robot knows the goal from the
+  // first sighting by a robot linked to it (shared sightings, carried through
+  // its own motion) and until then holds (u_T = 0). Infinity: always known.
+  double goal_range = std::numeric_limits<double>::infinity();
+  // A constant error of each robot's estimate of each other robot, drawn once
+  // per run and ordered pair, this sigma per axis [m].
+  double bias_sigma = 0.0;
 };
 
 // An object that drives itself (adversary:, the paper's Extension 5): toward

@@ -31,6 +31,9 @@ struct SimOptions {
   // The robots follow World::Command (robot nodes over DDS, `corral world`)
   // instead of their own controllers on simulated estimates.
   bool external_control = false;
+  // SimResult::risks' "margin": a closed run whose smallest truth clearance
+  // fell below this [m].
+  double risk_margin = 0.005;
   OracleOptions oracle_options;
 };
 
@@ -48,6 +51,11 @@ struct RobotStats {
   RobotModel::Kind model = RobotModel::Kind::kHolonomic;
   std::array<double, 3> mode_share{};  // of control steps, indexed by Mode
   int switches = 0;                    // mode changes
+  // With a finite SensingNoise::goal_range: the shares of control steps in
+  // which the robot saw the goal itself, and knew it only from its group's
+  // sightings; -1 when the goal is always known.
+  double goal_seen = -1.0;
+  double goal_shared = -1.0;
 };
 
 struct SimResult {
@@ -67,6 +75,12 @@ struct SimResult {
   // neighbours, as `corral closure` reports margins but negated). Positive:
   // every constraint held with that much room; NaN when never closed.
   double min_margin = 0.0;
+  // What makes the run fragile on live sensing, worst first: "failed" (no
+  // goal, closure lost or escaped), "margin" (min_margin below
+  // SimOptions::risk_margin), "goal" (a robot had not seen the goal itself
+  // when the team closed: it sets out to carry on its team's shared
+  // sightings alone). Empty: not risky.
+  std::vector<std::string> risks;
   std::vector<RobotStats> robots;
   double steps_per_s = 0.0;   // wall clock: the one non-deterministic number
   std::vector<Frame> frames;  // with SimOptions::record
