@@ -23,3 +23,28 @@ target_compile_definitions(world_cli_test PRIVATE
 add_dependencies(world_cli_test corral)
 corral_add_test(apps keys_cli LIBS corral::net OpenSSL::Crypto)
 target_compile_definitions(keys_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The live battery (scripts/live-sweep): `corral world` and one `corral node
+# --camera sim` per robot, the real pipeline in the loop, on scenarios the
+# controller was not tuned on (ids neither 1..N nor in ring order, robots
+# hidden behind the object), with the CPU oversubscribed and a node paused.
+# Each run must reach the goal with no step of claimed but broken closure.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  set(_live ${PROJECT_SOURCE_DIR}/tests/apps/data/live)
+  set(_shipped ${PROJECT_SOURCE_DIR}/examples/scenarios)
+  foreach(run
+      "rectangle-4-circles|${_shipped}/rectangle-4-circles.yaml|--seed|1"
+      "pentagon-5-points|${_shipped}/pentagon-5-points.yaml|--seed|2"
+      "hexagon-4-shuffled-busy|${_live}/hexagon-4-shuffled.yaml|--seed|1|--busy|2"
+      "octagon-6-hidden-paused|${_live}/octagon-6-hidden.yaml|--seed|1|--pause|14:8:1.5")
+    string(REPLACE "|" ";" fields "${run}")
+    list(POP_FRONT fields name scenario)
+    add_test(NAME LiveBattery.${name}
+      COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/live-sweep ${scenario}
+              --trials 1 --corral $<TARGET_FILE:corral> --run-timeout 540 ${fields})
+    set_tests_properties(LiveBattery.${name} PROPERTIES
+      LABELS "apps;slow;live" RESOURCE_LOCK team_processes TIMEOUT 600)
+  endforeach()
+else()
+  message(STATUS "python3 not found: the live battery (scripts/live-sweep) is left out")
+endif()
