@@ -1,9 +1,11 @@
 // Closed loop (label slow): every shipped scenario reaches its goal with zero
 // closure-lost steps over 20 seeds at its stated noise, the adversary never
-// escapes, and stale orientation estimates defeat a fixed rotation interval
-// but not the age-widened one.
+// escapes, stale orientation estimates defeat a fixed rotation interval
+// but not the age-widened one, and the live battery's scenarios under the
+// live sensing model.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -55,7 +57,8 @@ INSTANTIATE_TEST_SUITE_P(Examples, ShippedScenario,
 // the robots hold constraints at an orientation the object left long ago.
 // A triangle spinning at `spin` [rad/s] inside five robots whose orientation
 // estimate arrives every 1 / orientation_rate s; with `adversary_speed` > 0 it
-// also drives itself toward the widest gap.
+// also drives itself toward the widest gap. Neighbour positions are taken as
+// exact (neighbour_k_sigma 0), so that the orientation interval alone decides.
 std::string Stale(bool widen, double orientation_rate, double spin, double omega_max,
                   double adversary_speed) {
   char text[1024];
@@ -72,7 +75,7 @@ goal: [2.5, 0.0]
 duration: 60
 adversary: {speed: %g, spin: %g}
 noise: {position_sigma: 0.003, theta_sigma: 0.01, latency: 0.05, orientation_rate: %g}
-controller: {omega_max: %g, widen_with_age: %s}
+controller: {omega_max: %g, widen_with_age: %s, neighbour_k_sigma: 0}
 )",
                 adversary_speed, spin, orientation_rate, omega_max, widen ? "true" : "false");
   return text;
@@ -122,6 +125,58 @@ TEST(StaleOrientation, AFixedIntervalLetsTheAdversaryEscapeTheAgeWidenedOneDoesN
               seeds, widened.escaped, seeds);
   EXPECT_GE(fixed.escaped, 3);
   EXPECT_EQ(widened.escaped, 0);
+}
+
+}  // namespace
+}  // namespace corral
+
+namespace corral {
+namespace {
+
+// The live sensing model as the real pipeline shows it on renders: robots
+// behind the object or others are seen only through shared detections, one
+// sight line in ten is missed, the goal marker is found out to 2.7 m (seen at
+// 2.33 and 2.36 m, missed at 3.18 and 3.30 m on the first frame of
+// hexagon-4-shuffled), neighbour estimates 3 mm off for a whole run.
+void LiveNoise(Scenario* s) {
+  s->noise.occlusion = true;
+  s->noise.dropout = 0.1;
+  s->noise.goal_range = 2.7;
+  s->noise.bias_sigma = 0.003;
+  s->noise.position_sigma = 0.003;
+  s->noise.theta_sigma = 0.01;
+  s->noise.latency = 0.05;
+}
+
+// The live battery's scenarios (tests/apps/CMakeLists.txt) over two seeds:
+// each reaches the goal without losing closure, and the runs that failed live
+// before robots shared their goal sightings (rectangle-4-circles, seeds 1 and
+// 2: two robots never saw the marker past the object) are called risky for
+// that reason.
+TEST(LiveSensing, TheLiveBatteryCompletesAndItsFragileRunsAreFlagged) {
+  const std::string dir = std::string(CORRAL_SOURCE_DIR);
+  for (const std::string& file : {dir + "/examples/scenarios/rectangle-4-circles.yaml",
+                                  dir + "/examples/scenarios/pentagon-5-points.yaml",
+                                  dir + "/tests/apps/data/live/hexagon-4-shuffled.yaml",
+                                  dir + "/tests/apps/data/live/octagon-6-hidden.yaml"}) {
+    Scenario s = Load(file);
+    LiveNoise(&s);
+    for (uint64_t seed : {1, 2}) {
+      const SimResult r = Simulate(s, seed);
+      SCOPED_TRACE(s.scene.name + " seed " + std::to_string(seed));
+      EXPECT_TRUE(r.success);
+      EXPECT_EQ(r.closure_lost_steps, 0);
+      EXPECT_FALSE(r.escaped);
+      std::string risks;
+      for (const std::string& k : r.risks) risks += " " + k;
+      std::printf("%s seed %d: goal at %.2f s, min margin %.4f m, risks:%s\n", s.scene.name.c_str(),
+                  static_cast<int>(seed), r.time_to_goal, r.min_margin,
+                  risks.empty() ? " none" : risks.c_str());
+      if (s.scene.name == "rectangle-4-circles") {
+        EXPECT_NE(std::find(r.risks.begin(), r.risks.end(), "goal"), r.risks.end());
+      }
+    }
+  }
 }
 
 }  // namespace
