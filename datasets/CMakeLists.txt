@@ -1,9 +1,13 @@
 # corral_datasets: the recorded-dataset format of DESIGN.md §5 (read, write,
-# check) and its frames decoded ahead on a thread (frame_reader.h). OpenCV's core is public (frames are cv::Mat); yaml-cpp and
+# check), its frames decoded ahead on a thread (frame_reader.h), and MCAP
+# files with ROS 2 CDR messages (mcap.h, ros2_messages.h). OpenCV's core is public (frames are cv::Mat); yaml-cpp and
 # zlib (the frames' own PNG decoder, src/png_rgb.h) are private.
 add_library(corral_datasets
   src/dataset.cc
   src/frame_reader.cc
+  src/mcap_dataset.cc
+  src/mcap_format.cc
+  src/mcap_messages.cc
   src/png_rgb.cc
   src/writer.cc)
 add_library(corral::datasets ALIAS corral_datasets)

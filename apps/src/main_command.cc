@@ -440,8 +440,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   keys_app->add_flag("--force", keys.force, "Replace an existing DIR");
 
   DatasetCommand dataset;
-  CLI::App* dataset_app =
-      app.add_subcommand("dataset", "Validate or summarize a recorded dataset (DESIGN.md §5).");
+  CLI::App* dataset_app = app.add_subcommand(
+      "dataset", "Validate, summarize, export or import a recorded dataset (DESIGN.md §5).");
   dataset_app->require_subcommand(1, 1);
   CLI::App* check_app = dataset_app->add_subcommand(
       "check",
@@ -453,6 +453,36 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
     sub->add_option("DIR", dataset.dir, "Dataset folder")->required();
     sub->add_flag("--json", dataset.json, "One JSON line instead of text");
   }
+  DatasetExportCommand dataset_export;
+  CLI::App* export_app = dataset_app->add_subcommand(
+      "export",
+      "Write DIR as an MCAP file (rosbag2's storage, profile ros2, ros2msg schemas, cdr "
+      "messages) that Foxglove and `ros2 bag` open: per robot /robot<ID>/image_raw/compressed "
+      "(the PNG frames unchanged) and /robot<ID>/camera_info, ground truth on "
+      "/groundtruth/<entity> (PoseStamped), team.yaml and the sensors as attachments. Written "
+      "atomically; exit status 2 for an unusable DIR or an existing FILE.");
+  export_app->add_option("DIR", dataset_export.dir, "Dataset folder")->required();
+  export_app->add_option("--mcap", dataset_export.mcap, "MCAP file to write (must not exist)")
+      ->required();
+  export_app->add_flag("--progress", dataset_export.progress,
+                       "Progress on stderr even when it is not a terminal");
+  DatasetImportCommand dataset_import;
+  CLI::App* import_app = dataset_app->add_subcommand(
+      "import",
+      "Turn an MCAP recording (rosbag2's, or an export's) into a dataset: one image topic per "
+      "robot, /robot<ID>/image_raw (Image mono8, rgb8, bgr8) or /robot<ID>/image_raw/compressed "
+      "(png, jpeg), optional /groundtruth/<entity> PoseStamped. An export's file needs no "
+      "--team or --camera. Exit status 2 for bad input, with nothing written.");
+  import_app->add_option("FILE", dataset_import.file, "MCAP file")->required();
+  import_app->add_option("--out", dataset_import.out, "Dataset folder to write (must not exist)")
+      ->required();
+  import_app->add_option("--team", dataset_import.team,
+                         "Team file or scenario (default: the file's corral/team.yaml)");
+  import_app->add_option("--camera", dataset_import.cameras,
+                         "ID=sensor.yaml for robot ID, or one sensor.yaml for every robot "
+                         "(default: the file's sensors, else a pinhole camera_info)");
+  import_app->add_flag("--progress", dataset_import.progress,
+                       "Progress on stderr even when it is not a terminal");
 
   try {
     app.parse(argc, argv);
@@ -482,6 +512,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   if (keys_app->parsed()) return RunKeys(keys, out, err);
   if (check_app->parsed()) return RunDatasetCheck(dataset, out, err);
   if (info_app->parsed()) return RunDatasetInfo(dataset, out, err);
+  if (export_app->parsed()) return RunDatasetExport(dataset_export, out, err);
+  if (import_app->parsed()) return RunDatasetImport(dataset_import, out, err);
   return RunDemo(demo, out, err);
 }
 

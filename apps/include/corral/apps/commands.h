@@ -292,6 +292,29 @@ int RunDatasetCheck(const DatasetCommand& command, std::ostream& out, std::ostre
 // `corral dataset info`: robots, duration, frame rates and gaps.
 int RunDatasetInfo(const DatasetCommand& command, std::ostream& out, std::ostream& err);
 
+struct DatasetExportCommand {
+  std::filesystem::path dir;   // a recorded dataset (DESIGN.md §5)
+  std::filesystem::path mcap;  // the MCAP file to write (must not exist)
+  bool progress = false;       // a progress bar on stderr even when it is not a terminal
+};
+
+// `corral dataset export DIR --mcap FILE`: the dataset as a rosbag2-style
+// MCAP file (ExportMcap in corral/datasets/mcap.h); kExitRefused for an
+// unusable dataset or an existing FILE.
+int RunDatasetExport(const DatasetExportCommand& command, std::ostream& out, std::ostream& err);
+
+struct DatasetImportCommand {
+  std::filesystem::path file;                 // an MCAP recording
+  std::filesystem::path out;                  // the dataset folder to write (must not exist)
+  std::optional<std::filesystem::path> team;  // team.yaml or a scenario
+  std::vector<std::string> cameras;           // ID=sensor.yaml, or one sensor.yaml for all
+  bool progress = false;
+};
+
+// `corral dataset import FILE --out DIR`: an MCAP recording into a dataset
+// (ImportMcap); kExitRefused for bad input, with nothing written.
+int RunDatasetImport(const DatasetImportCommand& command, std::ostream& out, std::ostream& err);
+
 // The JSON line of one run (no newline): {"name", "seed", "success",
 // "time_to_goal", "time", "steps", "closure_lost_steps", "escaped",
 // "closure_achieved", "time_to_closure", "min_margin", "robots": [{"id",
