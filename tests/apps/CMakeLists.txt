@@ -3,6 +3,7 @@ target_compile_definitions(cli_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CORRAL_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/scene/data")
 corral_add_test(apps dataset_cli LIBS corral::datasets)
+target_compile_definitions(dataset_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(apps render_cli LIBS corral::datasets)
 target_compile_definitions(render_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(apps sample LIBS corral::datasets corral::scene LABELS slow)
