@@ -2,7 +2,7 @@ corral_add_test(apps cli LIBS GTest::gmock)
 target_compile_definitions(cli_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CORRAL_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/scene/data")
-corral_add_test(apps dataset_cli LIBS corral::datasets)
+corral_add_test(apps dataset_cli LIBS corral::datasets opencv_imgcodecs)
 target_compile_definitions(dataset_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(apps render_cli LIBS corral::datasets)
 target_compile_definitions(render_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -5,6 +5,8 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "command_test.h"
 #include "corral/datasets/dataset.h"
@@ -287,6 +289,71 @@ TEST_F(DatasetImportCli, RefusesMissingTeamCameraAndBadOptions) {
             0)
       << err_.str();
   EXPECT_EQ(Bytes(CameraFolder(out, 1) / "data" / "5.png"), image.data);
+}
+
+TEST_F(DatasetImportCli, TakesJpegFramesAndAPinholeCameraInfo) {
+  const fs::path p = root_ / "bag.mcap";
+  std::string error;
+  auto w = McapWriter::Create(p, {}, &error);
+  ASSERT_TRUE(w) << error;
+  const uint16_t image_schema = w->AddSchema(ros2::CompressedImage::kName, "ros2msg",
+                                             ros2::Definition(ros2::CompressedImage{}));
+  const uint16_t info_schema =
+      w->AddSchema(ros2::CameraInfo::kName, "ros2msg", ros2::Definition(ros2::CameraInfo{}));
+  std::map<int, std::pair<uint16_t, uint16_t>> channels;
+  for (int robot : {4, 7}) {
+    const std::string ns = "/robot" + std::to_string(robot);
+    channels[robot] = {w->AddChannel(image_schema, ns + "/image_raw/compressed", "cdr"),
+                       w->AddChannel(info_schema, ns + "/camera_info", "cdr")};
+  }
+  cv::Mat picture(24, 32, CV_8UC3);
+  for (int y = 0; y < 24; ++y) {
+    for (int x = 0; x < 32; ++x) picture.at<cv::Vec3b>(y, x) = cv::Vec3b(8 * x, 10 * y, 128);
+  }
+  std::vector<uint8_t> jpeg;
+  ASSERT_TRUE(cv::imencode(".jpg", picture, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95}));
+  for (int k = 0; k < 5; ++k) {
+    for (const auto& [robot, ids] : channels) {
+      const uint64_t t = 1'000'000'000 + 200'000'000ull * k;  // 5 Hz
+      ros2::CompressedImage m;
+      m.header.stamp = ros2::ToTime(Nanoseconds(t));
+      m.format = "rgb8; jpeg compressed bgr8";
+      m.data = jpeg;
+      w->AddMessage(ids.first, t, t, ros2::Encode(m));
+      ros2::CameraInfo c;
+      c.header = m.header;
+      c.width = 32;
+      c.height = 24;
+      c.distortion_model = "plumb_bob";
+      c.d = {-0.1, 0.01, 0.001, -0.002, 0};
+      c.k = {40, 0, 15.5, 0, 41, 11.5, 0, 0, 1};
+      w->AddMessage(ids.second, t, t, ros2::Encode(c));
+    }
+  }
+  ASSERT_TRUE(w->Finish(&error)) << error;
+  const fs::path out = root_ / "jpeg";
+  ASSERT_EQ(Run({"dataset", "import", p.string(), "--out", out.string(), "--team",
+                 (dir_ / "team.yaml").string()}),
+            0)
+      << err_.str();
+  EXPECT_EQ(Run({"dataset", "check", out.string()}), 0) << err_.str();
+  std::vector<DatasetProblem> problems;
+  const auto d = Dataset::Open(out, &problems);
+  ASSERT_TRUE(d) << (problems.empty() ? "" : problems[0].Message());
+  const CameraSensor& s = d->Sensor(4);
+  EXPECT_EQ(s.camera_model, "pinhole");
+  EXPECT_EQ(s.intrinsics, (std::vector<double>{40, 41, 15.5, 11.5}));
+  EXPECT_EQ(s.distortion_model, "radtan");
+  EXPECT_EQ(s.distortion_coefficients, (std::vector<double>{-0.1, 0.01, 0.001, -0.002}));
+  EXPECT_NEAR(s.rate_hz, 5.0, 1e-9);
+  ASSERT_EQ(d->Frames(4).size(), 5u);
+  EXPECT_EQ(d->Frames(4)[2].stamp, Nanoseconds(1'400'000'000));
+  // The JPEG decoded once and kept losslessly: the frame is the decoded JPEG.
+  const cv::Mat frame = cv::imread(d->Frames(4)[2].image.string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat decoded = cv::imdecode(jpeg, cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(frame.size(), decoded.size());
+  EXPECT_EQ(cv::norm(frame, decoded, cv::NORM_INF), 0.0);
+  EXPECT_LT(cv::norm(frame, picture, cv::NORM_INF), 40.0);  // and near the picture
 }
 
 }  // namespace
