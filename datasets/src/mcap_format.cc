@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <bit>
 #include <cstring>
+#include <set>
 
 #include "corral/datasets/mcap.h"
 
@@ -459,6 +460,7 @@ class Scanner {
     }
     const uint64_t data_end = !has_footer ? size_ : summary_start ? summary_start : footer_at;
     if (!ScanData(data_end)) return false;
+    if (!Consistent()) return false;
     if (!has_footer) {
       return Fail("Footer", size_,
                   "missing: the file ends without a footer and the closing magic (truncated?)");
@@ -482,6 +484,26 @@ class Scanner {
     file_.seekg(static_cast<std::streamoff>(at));
     file_.read(reinterpret_cast<char*>(into.data()), static_cast<std::streamsize>(into.size()));
     return static_cast<uint64_t>(file_.gcount()) == into.size();
+  }
+
+  // The summary agrees with the data section: every chunk index points at
+  // a chunk, and the statistics count what is there.
+  bool Consistent() {
+    for (const auto& [index_at, chunk_at] : indexed_chunks_) {
+      if (!chunks_.count(chunk_at)) {
+        return Fail("ChunkIndex", index_at,
+                    "points at byte " + std::to_string(chunk_at) + ", where no Chunk starts");
+      }
+    }
+    if (const auto& s = summary_->statistics) {
+      if (s->message_count != messages_ || s->chunk_count != summary_->chunks) {
+        return Fail("Statistics", statistics_at_,
+                    "count " + std::to_string(s->message_count) + " messages in " +
+                        std::to_string(s->chunk_count) + " chunks, the data section holds " +
+                        std::to_string(messages_) + " in " + std::to_string(summary_->chunks));
+      }
+    }
+    return true;
   }
 
   bool ReadSummary(uint64_t start, uint64_t footer_at, uint32_t crc,
@@ -520,7 +542,13 @@ class Scanner {
         st.channel_message_counts = in.Map<uint16_t, uint64_t>("channel_message_counts");
         if (!in.ok()) return FieldFail(op, start + at, in);
         summary_->statistics = st;
+        statistics_at_ = start + at;
       } else if (op == kChunkIndex) {
+        in.Get<uint64_t>("message_start_time");
+        in.Get<uint64_t>("message_end_time");
+        const uint64_t chunk_at = in.Get<uint64_t>("chunk_start_offset");
+        if (!in.ok()) return FieldFail(op, start + at, in);
+        indexed_chunks_.emplace_back(start + at, chunk_at);
         ++summary_->chunk_indexes;
       } else if (op == kAttachmentIndex) {
         ++summary_->attachment_indexes;
@@ -646,6 +674,7 @@ class Scanner {
                   "CRC mismatch (stored " + Hex(stored) + ", computed " + Hex(computed) + ")");
     }
     ++summary_->chunks;
+    chunks_.insert(at);
     in_chunk_ = " of the Chunk at byte " + std::to_string(at);
     for (size_t r = 0; r < records.size();) {
       if (records.size() - r < 9) return Fail("record", r, "cut short");
@@ -707,6 +736,7 @@ class Scanner {
         return Fail("Message", at,
                     "channel " + std::to_string(m.channel_id) + " is not defined before it");
       }
+      ++messages_;
       if (!visitor_ || !visitor_->message) return true;
       return Visit(visitor_->message(m, c->second, &why_),
                    "Message " + std::to_string(m.sequence) + " on " + c->second.topic, at);
@@ -728,7 +758,11 @@ class Scanner {
   std::map<uint16_t, McapSchema> schemas_;
   std::map<uint16_t, McapChannel> channels_;
   std::string why_;
-  std::string in_chunk_;  // where a record inside a chunk lies, for messages
+  std::string in_chunk_;       // where a record inside a chunk lies, for messages
+  std::set<uint64_t> chunks_;  // where each chunk starts
+  std::vector<std::pair<uint64_t, uint64_t>> indexed_chunks_;  // (index at, chunk at)
+  uint64_t messages_ = 0;
+  uint64_t statistics_at_ = 0;
 };
 
 }  // namespace

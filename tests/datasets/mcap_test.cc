@@ -317,6 +317,44 @@ TEST_F(Mcap, RefusesABadSummaryCrc) {
   EXPECT_THAT(error, HasSubstr("summary CRC mismatch"));
 }
 
+// The summary's records: (opcode, offset of the record) from the footer.
+std::vector<std::pair<uint8_t, size_t>> SummaryRecords(const std::vector<uint8_t>& f) {
+  uint64_t start = 0;
+  std::memcpy(&start, &f[f.size() - 8 - 20], 8);
+  std::vector<std::pair<uint8_t, size_t>> records;
+  for (size_t at = start; at < f.size() - 8 - 29;) {
+    uint64_t len = 0;
+    std::memcpy(&len, &f[at + 1], 8);
+    records.emplace_back(f[at], at);
+    at += 9 + len;
+  }
+  return records;
+}
+
+TEST_F(Mcap, RefusesASummaryThatDisagreesWithTheData) {
+  const fs::path p = WriteSample(300, 20);
+  const auto good = Load(p);
+  std::string error;
+  int altered = 0;
+  for (const auto& [op, at] : SummaryRecords(good)) {
+    if (op != 0x0B && op != 0x08) continue;
+    ++altered;
+    auto bytes = good;
+    // Statistics: message_count + 1; ChunkIndex: chunk_start_offset + 1.
+    ++bytes[at + 9 + (op == 0x0B ? 0 : 16)];
+    std::memset(&bytes[bytes.size() - 8 - 4], 0, 4);  // summary_crc 0: not checked
+    Save(p, bytes);
+    EXPECT_FALSE(ReadAll(p, &error)) << int{op};
+    EXPECT_THAT(
+        error,
+        HasSubstr(op == 0x0B ? "Statistics at byte " + std::to_string(at) + ": count 21 messages"
+                             : "ChunkIndex at byte " + std::to_string(at) + ": points at byte"));
+  }
+  EXPECT_GT(altered, 3);  // the statistics and several chunk indexes
+  Save(p, good);
+  EXPECT_TRUE(ReadAll(p, &error)) << error;
+}
+
 TEST_F(Mcap, RefusesACompressedChunk) {
   Save(dir_ / "zstd.mcap", HandMadeFile("zstd"));
   std::string error;

@@ -167,10 +167,11 @@ struct McapSummary {
 // largest record), checking as it goes: both magics, every record's length,
 // the CRCs of chunks, attachments, the data section and the summary (those
 // that are not 0, which the specification allows), that every message names
-// a known channel and every channel a known schema (or 0), and that the
-// footer points at a summary made of records. On failure: false, with
-// "FILE: RECORD at byte OFFSET: REASON" in error. Chunks must be
-// uncompressed; zstd and lz4 chunks are refused as such.
+// a known channel and every channel a known schema (or 0), that the
+// footer points at a summary made of records, that every chunk index points
+// at a chunk and that the statistics count the messages and chunks there are. On failure: false,
+// with "FILE: RECORD at byte OFFSET: REASON" in error. Chunks must be uncompressed; zstd and lz4
+// chunks are refused as such.
 bool ReadMcap(const std::filesystem::path& path, const McapVisitor& visitor, McapSummary* summary,
               std::string* error);
 
