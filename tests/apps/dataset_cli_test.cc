@@ -101,8 +101,11 @@ const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
 
 TEST_F(DatasetCli, SampleRoundTripsThroughMcapByteForByte) {
   const fs::path mcap = root_ / "sample.mcap", back = root_ / "back";
-  ASSERT_EQ(Run({"dataset", "export", kSample.string(), "--mcap", mcap.string()}), 0) << err_.str();
+  ASSERT_EQ(Run({"dataset", "export", kSample.string(), "--mcap", mcap.string(), "--progress"}), 0)
+      << err_.str();
   EXPECT_THAT(out_.str(), HasSubstr("300 frames, 400 ground-truth poses"));
+  EXPECT_THAT(err_.str(), HasSubstr("] 150/300 frames"));
+  EXPECT_THAT(err_.str(), HasSubstr("] 300/300 frames\n"));
   ASSERT_EQ(Run({"dataset", "import", mcap.string(), "--out", back.string()}), 0) << err_.str();
   EXPECT_THAT(out_.str(), HasSubstr("300 frames"));
   EXPECT_EQ(Run({"dataset", "check", back.string()}), 0) << err_.str();
