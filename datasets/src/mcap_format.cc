@@ -8,6 +8,7 @@
 #include <cstring>
 #include <set>
 
+#include "corral/control/check.h"
 #include "corral/datasets/mcap.h"
 
 namespace corral {
@@ -251,6 +252,7 @@ uint16_t McapWriter::AddSchema(const std::string& name, const std::string& encod
 uint16_t McapWriter::AddChannel(uint16_t schema_id, const std::string& topic,
                                 const std::string& message_encoding,
                                 const std::map<std::string, std::string>& metadata) {
+  CORRAL_CHECK(schema_id <= schemas_.size(), "McapWriter::AddChannel: unknown schema id");
   McapChannel ch{static_cast<uint16_t>(channels_.size() + 1), schema_id, topic, message_encoding,
                  metadata};
   Out c;
@@ -262,6 +264,8 @@ uint16_t McapWriter::AddChannel(uint16_t schema_id, const std::string& topic,
 
 void McapWriter::AddMessage(uint16_t channel_id, uint64_t log_time, uint64_t publish_time,
                             std::span<const uint8_t> data) {
+  CORRAL_CHECK(channel_id >= 1 && channel_id <= channels_.size(),
+               "McapWriter::AddMessage: unknown channel id");
   if (chunk_.empty()) {
     chunk_start_ = chunk_end_ = log_time;
   } else {

@@ -401,13 +401,21 @@ TEST_F(Mcap, VisitorRefusalCarriesTheRecord) {
   EXPECT_THAT(error, HasSubstr(": no thanks"));
 }
 
+TEST_F(Mcap, WriterChecksItsIds) {
+  std::string error;
+  auto w = McapWriter::Create(dir_ / "ids.mcap", {}, &error);
+  ASSERT_TRUE(w) << error;
+  EXPECT_DEATH(w->AddMessage(1, 0, 0, std::vector<uint8_t>{}), "unknown channel id");
+  EXPECT_DEATH(w->AddChannel(1, "/x", "cdr"), "unknown schema id");
+}
+
 TEST_F(Mcap, WriterIsAtomicAndNeverOverwrites) {
   const fs::path p = dir_ / "out.mcap";
   std::string error;
   {
     auto w = McapWriter::Create(p, {}, &error);
     ASSERT_TRUE(w) << error;
-    w->AddMessage(0, 1, 1, std::vector<uint8_t>{1});
+    w->AddMessage(w->AddChannel(0, "/x", "cdr"), 1, 1, std::vector<uint8_t>{1});
     EXPECT_TRUE(fs::exists(w->temporary_path()));
     EXPECT_FALSE(fs::exists(p));
   }

@@ -87,12 +87,14 @@ class McapWriter {
   McapWriter& operator=(McapWriter&&) = delete;
   ~McapWriter();
 
-  // Ids are given in order from 1.
+  // Ids are given in order from 1; a channel's schema id is one AddSchema
+  // gave, or 0 for none (checked).
   uint16_t AddSchema(const std::string& name, const std::string& encoding, const std::string& data);
   uint16_t AddChannel(uint16_t schema_id, const std::string& topic,
                       const std::string& message_encoding,
                       const std::map<std::string, std::string>& metadata = {});
-  // Each channel's messages get sequence numbers 0, 1, ... in call order.
+  // channel_id: one AddChannel gave (checked). Each channel's messages get
+  // sequence numbers 0, 1, ... in call order.
   void AddMessage(uint16_t channel_id, uint64_t log_time, uint64_t publish_time,
                   std::span<const uint8_t> data);
   // Closes the open chunk first: attachments lie between chunks.
