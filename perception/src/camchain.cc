@@ -106,12 +106,18 @@ class Reader {
     const std::string coeffs_field =
         p + (kalibr_key ? "distortion_coeffs" : "distortion_coefficients");
     std::vector<double> k(4, 0.0);
-    if (distortion == "radtan") {
-      if (!coeffs) Fail(cam, p + "distortion_coeffs", "missing (distortion_model is radtan)");
+    if (distortion == "radtan" || distortion == "equidistant") {
+      if (!coeffs) {
+        Fail(cam, p + "distortion_coeffs", "missing (distortion_model is " + distortion + ")");
+      }
       k = Numbers(coeffs, coeffs_field, 4);
     } else if (distortion != "none") {
       Fail(cam["distortion_model"], p + "distortion_model",
-           "unsupported '" + distortion + "' (supported: radtan, none)");
+           "unsupported '" + distortion + "' (supported: radtan, equidistant, none)");
+    }
+    if (distortion == "equidistant" && model != "pinhole") {
+      Fail(cam["distortion_model"], p + "distortion_model",
+           "equidistant goes with camera_model pinhole, got " + model);
     }
     const YAML::Node intrinsics = Required(cam, "intrinsics", p);
     Camera camera;
@@ -127,14 +133,26 @@ class Reader {
       const std::vector<double> v = Numbers(intrinsics, p + "intrinsics", 6);
       camera.model = DoubleSphereCamera<double>(
           Eigen::Map<const DoubleSphereCamera<double>::Params>(v.data()));
+    } else if (model == "eucm") {
+      if (distortion != "none") {
+        Fail(cam["distortion_model"], p + "distortion_model", "eucm takes none, got " + distortion);
+      }
+      const std::vector<double> v = Numbers(intrinsics, p + "intrinsics", 6);
+      camera.model = EucmCamera<double>(Eigen::Map<const EucmCamera<double>::Params>(v.data()));
     } else if (model == "pinhole") {
       const std::vector<double> v = Numbers(intrinsics, p + "intrinsics", 4);
-      PinholeRadtanCamera<double>::Params params;
-      params << v[0], v[1], v[2], v[3], k[0], k[1], k[2], k[3];
-      camera.model = PinholeRadtanCamera<double>(params);
+      if (distortion == "equidistant") {
+        KannalaBrandtCamera<double>::Params params;
+        params << v[0], v[1], v[2], v[3], k[0], k[1], k[2], k[3];
+        camera.model = KannalaBrandtCamera<double>(params);
+      } else {
+        PinholeRadtanCamera<double>::Params params;
+        params << v[0], v[1], v[2], v[3], k[0], k[1], k[2], k[3];
+        camera.model = PinholeRadtanCamera<double>(params);
+      }
     } else {
       Fail(cam["camera_model"], p + "camera_model",
-           "unsupported '" + model + "' (supported: omni, ds, pinhole)");
+           "unsupported '" + model + "' (supported: omni, ds, eucm, pinhole)");
     }
     std::string why;
     if (!ParamsValid(camera.model, &why)) Fail(intrinsics, p + "intrinsics", why);
@@ -216,10 +234,13 @@ std::string CamchainYaml(const std::vector<NamedCamera>& cameras) {
     const Camera& c = nc.camera;
     const Eigen::VectorXd p = c.Params();
     out += nc.name + ":\n";
-    out += "  camera_model: " + std::string(c.ModelName()) + "\n";
+    // Kalibr names Kannala-Brandt pinhole + equidistant.
+    const bool kb = std::holds_alternative<KannalaBrandtCamera<double>>(c.model);
+    out += "  camera_model: " + std::string(kb ? "pinhole" : c.ModelName()) + "\n";
     int n_intrinsics = 4, n_distortion = 4;
     if (std::holds_alternative<UnifiedCamera<double>>(c.model)) n_intrinsics = 5;
-    if (std::holds_alternative<DoubleSphereCamera<double>>(c.model)) {
+    if (std::holds_alternative<DoubleSphereCamera<double>>(c.model) ||
+        std::holds_alternative<EucmCamera<double>>(c.model)) {
       n_intrinsics = 6;
       n_distortion = 0;
     }
@@ -227,8 +248,8 @@ std::string CamchainYaml(const std::vector<NamedCamera>& cameras) {
     if (n_distortion) {
       // Kalibr reads distortion_coeffs; DESIGN.md §5 names distortion_coefficients.
       const std::string k = List(p, n_intrinsics, n_distortion);
-      out += "  distortion_model: radtan\n  distortion_coeffs: " + k +
-             "\n  distortion_coefficients: " + k + "\n";
+      out += std::string("  distortion_model: ") + (kb ? "equidistant" : "radtan") +
+             "\n  distortion_coeffs: " + k + "\n  distortion_coefficients: " + k + "\n";
     } else {
       out += "  distortion_model: none\n  distortion_coeffs: []\n";
     }

@@ -54,6 +54,16 @@ bool ParamsValid(const CameraModel& model, std::string* error) {
       *error = Describe("alpha", p[1]) + ": must lie in [0, 1]";
       return false;
     }
+  } else if (std::holds_alternative<EucmCamera<double>>(model)) {
+    fu = 2;
+    if (!(p[0] >= 0 && p[0] <= 1)) {
+      *error = Describe("alpha", p[0]) + ": must lie in [0, 1]";
+      return false;
+    }
+    if (!(p[1] > 0)) {
+      *error = Describe("beta", p[1]) + ": must be > 0";
+      return false;
+    }
   }
   if (!(p[fu] > 0 && p[fu + 1] > 0)) {
     *error = Describe("fu", p[fu]) + ", " + Describe("fv", p[fu + 1]) + ": must be > 0";

@@ -43,7 +43,7 @@ class CamchainTest : public ::testing::Test {
   fs::path dir_;
 };
 
-std::vector<NamedCamera> ThreeCameras() {
+std::vector<NamedCamera> FiveCameras() {
   UnifiedCamera<double>::Params omni;
   omni << 1.05343, 408.9113574019831, 410.4878218607378, 630.2804046001243, 431.9173219995887,
       -0.008287863437777166, 0.01177892568193207, 0.02282460697780795, -0.004184916118489851;
@@ -51,19 +51,28 @@ std::vector<NamedCamera> ThreeCameras() {
   ds << -0.17213, 0.59312, 158.286, 158.274, 254.961, 256.889;
   PinholeRadtanCamera<double>::Params pin;
   pin << 458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05;
+  // basalt-camera-calib/SOURCE.md: T265 cam0 (kb4) and TUM-VI cam0 (eucm).
+  KannalaBrandtCamera<double>::Params kb;
+  kb << 286.60144163375526, 286.4617087423328, 422.2765876951761, 395.2246466040553,
+      -0.006762412326815424, 0.045170283325720005, -0.043515167278210636, 0.008374959821591333;
+  EucmCamera<double>::Params eucm;
+  eucm << 0.6291060881178562, 1.0418067381860868, 191.14799836282189, 191.13150963902818,
+      254.9585771534443, 256.88154645599448;
   return {{"cam0", {UnifiedCamera<double>(omni), 1280, 960}},
           {"cam1", {DoubleSphereCamera<double>(ds), 512, 512}},
-          {"cam2", {PinholeRadtanCamera<double>(pin), 752, 480}}};
+          {"cam2", {PinholeRadtanCamera<double>(pin), 752, 480}},
+          {"cam3", {KannalaBrandtCamera<double>(kb), 848, 800}},
+          {"cam4", {EucmCamera<double>(eucm), 512, 512}}};
 }
 
 TEST_F(CamchainTest, SaveThenLoadGivesTheSameDoubles) {
-  const auto cams = ThreeCameras();
+  const auto cams = FiveCameras();
   std::string error;
   ASSERT_TRUE(SaveCamchain(dir_ / "camchain.yaml", cams, &error)) << error;
   std::vector<NamedCamera> back;
   ASSERT_TRUE(LoadCamchain(dir_ / "camchain.yaml", &back, &error)) << error;
-  ASSERT_EQ(back.size(), 3u);
-  for (size_t i = 0; i < 3; ++i) {
+  ASSERT_EQ(back.size(), 5u);
+  for (size_t i = 0; i < 5; ++i) {
     EXPECT_EQ(back[i].name, cams[i].name);
     EXPECT_EQ(back[i].camera.ModelName(), cams[i].camera.ModelName());
     EXPECT_EQ(back[i].camera.Params(), cams[i].camera.Params());
@@ -72,6 +81,48 @@ TEST_F(CamchainTest, SaveThenLoadGivesTheSameDoubles) {
   }
   // Only the file itself is left: no temporary.
   EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 1);
+  // Kannala-Brandt is written as Kalibr writes it: pinhole + equidistant.
+  const std::string text = CamchainYaml({cams[3]});
+  EXPECT_NE(text.find("camera_model: pinhole\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("distortion_model: equidistant\n"), std::string::npos) << text;
+  EXPECT_NE(CamchainYaml({cams[4]}).find("camera_model: eucm\n"), std::string::npos);
+}
+
+// Kalibr's pinhole-equi and eucm camchains as Kalibr writes them (its
+// documented format; the values of basalt-camera-calib's T265 and TUM-VI).
+TEST_F(CamchainTest, ReadsKalibrEquidistantAndEucm) {
+  const std::string kalibr =
+      "cam0:\n  cam_overlaps: [1]\n  camera_model: pinhole\n"
+      "  distortion_coeffs: [-0.006762412326815424, 0.045170283325720005, "
+      "-0.043515167278210636, 0.008374959821591333]\n"
+      "  distortion_model: equidistant\n"
+      "  intrinsics: [286.60144163375526, 286.4617087423328, 422.2765876951761, "
+      "395.2246466040553]\n"
+      "  resolution: [848, 800]\n  rostopic: /cam0/image_raw\n"
+      "cam1:\n  camera_model: eucm\n  distortion_coeffs: []\n  distortion_model: none\n"
+      "  intrinsics: [0.6291060881178562, 1.0418067381860868, 191.14799836282189, "
+      "191.13150963902818, 254.9585771534443, 256.88154645599448]\n"
+      "  resolution: [512, 512]\n";
+  std::vector<NamedCamera> cams;
+  std::string error;
+  ASSERT_TRUE(LoadCamchain(Write("k.yaml", kalibr), &cams, &error)) << error;
+  ASSERT_EQ(cams.size(), 2u);
+  const auto* kb = std::get_if<KannalaBrandtCamera<double>>(&cams[0].camera.model);
+  ASSERT_NE(kb, nullptr);
+  EXPECT_EQ(kb->params(), FiveCameras()[3].camera.Params());
+  EXPECT_EQ(cams[0].camera.width, 848);
+  const auto* eucm = std::get_if<EucmCamera<double>>(&cams[1].camera.model);
+  ASSERT_NE(eucm, nullptr);
+  EXPECT_EQ(eucm->params(), FiveCameras()[4].camera.Params());
+  // A sensor.yaml with the equidistant model at the top level.
+  const std::string sensor =
+      "sensor_type: camera\ncamera_model: pinhole\nintrinsics: [300, 300, 320, 240]\n"
+      "distortion_model: equidistant\ndistortion_coefficients: [0.01, -0.002, 0.0003, 0]\n"
+      "resolution: [640, 480]\n";
+  ASSERT_TRUE(LoadCamchain(Write("sensor.yaml", sensor), &cams, &error)) << error;
+  ASSERT_EQ(cams.size(), 1u);
+  EXPECT_EQ(cams[0].camera.ModelName(), "kb");
+  EXPECT_EQ(cams[0].camera.Params()[5], -0.002);
 }
 
 TEST_F(CamchainTest, ReadsKalibrFilesAndSensorYaml) {
@@ -108,15 +159,32 @@ TEST_F(CamchainTest, BadFilesNameFileFieldAndReason) {
     std::string text, field, reason;
   } cases[] = {
       {"cam0:\n  intrinsics: [1, 2, 3, 4, 5]\n", "cam0.camera_model", "missing"},
-      {"cam0:\n  camera_model: eucm\n  intrinsics: [1, 2, 3, 4, 5, 6]\n", "cam0.camera_model",
-       "unsupported 'eucm'"},
+      {"cam0:\n  camera_model: kb4\n  intrinsics: [1, 2, 3, 4]\n", "cam0.camera_model",
+       "unsupported 'kb4'"},
+      {"cam0:\n  camera_model: eucm\n  intrinsics: [0.6, 1, 300, 300, 320, 240]\n"
+       "  distortion_model: radtan\n  distortion_coeffs: [0, 0, 0, 0]\n",
+       "cam0.distortion_model", "eucm takes none"},
+      {"cam0:\n  camera_model: eucm\n  intrinsics: [0.6, 0, 300, 300, 320, 240]\n",
+       "cam0.intrinsics", "beta"},
+      {"cam0:\n  camera_model: eucm\n  intrinsics: [0.6, 1, 300, 300, 320]\n", "cam0.intrinsics",
+       "expected 6 numbers, got 5"},
+      {"cam0:\n  camera_model: pinhole\n  intrinsics: [300, 300, 320, 240]\n"
+       "  distortion_model: equidistant\n",
+       "cam0.distortion_coeffs", "missing (distortion_model is equidistant)"},
+      {"cam0:\n  camera_model: pinhole\n  intrinsics: [300, 300, 320, 240]\n"
+       "  distortion_model: equidistant\n  distortion_coeffs: [0.1, 0.01]\n",
+       "cam0.distortion_coeffs", "expected 4 numbers, got 2"},
+      {"cam0:\n  camera_model: pinhole\n  intrinsics: [300, 300, 320, 240]\n"
+       "  distortion_model: fov\n  distortion_coeffs: [0.9]\n",
+       "cam0.distortion_model", "unsupported 'fov'"},
       {head + "[1, 400, 400, 320]\n", "cam0.intrinsics", "expected 5 numbers, got 4"},
       {head + "[1, 400, x, 320, 240]\n", "cam0.intrinsics[2]", "expected a number"},
       {head + "[-1, 400, 400, 320, 240]\n", "cam0.intrinsics", "xi"},
       {head + "[1, 400, 400, 320, 240]\n  distortion_model: radtan\n", "cam0.distortion_coeffs",
        "missing"},
-      {head + "[1, 400, 400, 320, 240]\n  distortion_model: equidistant\n", "cam0.distortion_model",
-       "unsupported 'equidistant'"},
+      {head + "[1, 400, 400, 320, 240]\n  distortion_model: equidistant\n"
+              "  distortion_coeffs: [0, 0, 0, 0]\n",
+       "cam0.distortion_model", "equidistant goes with camera_model pinhole"},
       {head + "[1, 400, 400, 320, 240]\n  resolution: [640.5, 480]\n", "cam0.resolution",
        "positive integers"},
       {"foo: 1\n", "cam0", "missing"},
@@ -137,13 +205,13 @@ TEST_F(CamchainTest, BadFilesNameFileFieldAndReason) {
 TEST_F(CamchainTest, AFailedSaveLeavesTheOldFileWhole) {
   const fs::path path = dir_ / "camchain.yaml";
   std::string error;
-  ASSERT_TRUE(SaveCamchain(path, ThreeCameras(), &error)) << error;
+  ASSERT_TRUE(SaveCamchain(path, FiveCameras(), &error)) << error;
   std::ifstream in(path);
   const std::string before((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  EXPECT_FALSE(SaveCamchain(dir_ / "no-such-dir" / "camchain.yaml", ThreeCameras(), &error));
+  EXPECT_FALSE(SaveCamchain(dir_ / "no-such-dir" / "camchain.yaml", FiveCameras(), &error));
   EXPECT_NE(error.find("no-such-dir"), std::string::npos) << error;
   // Overwriting replaces the whole file.
-  auto one = ThreeCameras();
+  auto one = FiveCameras();
   one.resize(1);
   ASSERT_TRUE(SaveCamchain(path, one, &error)) << error;
   std::vector<NamedCamera> back;

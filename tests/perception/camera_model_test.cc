@@ -1,10 +1,19 @@
 // One battery for every camera model (round trips, Jacobians against central
-// differences, invalid inputs), and the unified and pinhole models against
-// OpenCV's projectPoints as an independent oracle.
+// differences, invalid inputs); the unified and pinhole models against
+// OpenCV's projectPoints and Kannala-Brandt against cv::fisheye as
+// independent oracles; and the published TUM-VI double sphere and EUCM
+// calibrations of one lens against each other.
 #include <gtest/gtest.h>
 
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Geometry>
+
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <limits>
+#include <numbers>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/ccalib/omnidir.hpp>
 #include <random>
@@ -72,6 +81,36 @@ std::vector<Case<PinholeRadtanCamera<double>>> Cases() {
   return {{"euroc", euroc, 752, 480, 0.99},
           {"no_distortion", none, 640, 480, 0.99},
           {"barrel", barrel, 640, 480, 0.7}};
+}
+
+template <>
+std::vector<Case<KannalaBrandtCamera<double>>> Cases() {
+  using P = KannalaBrandtCamera<double>::Params;
+  P t265, equidistant, fold;
+  // basalt-camera-calib/SOURCE.md: RealSense T265 cam0 (kb4).
+  t265 << 286.60144163375526, 286.4617087423328, 422.2765876951761, 395.2246466040553,
+      -0.006762412326815424, 0.045170283325720005, -0.043515167278210636, 0.008374959821591333;
+  equidistant << 200, 205, 320, 240, 0, 0, 0, 0;  // theta up to pi: the whole sphere but -z
+  // d' = 1 - 0.3 theta^2 vanishes at theta = 1/sqrt(0.3) = 1.826 rad: a fold inside the image.
+  fold << 300, 300, 320, 240, -0.1, 0, 0, 0;
+  return {{"t265", t265, 848, 800, 0.99},
+          {"equidistant", equidistant, 640, 480, 0.99},
+          {"fold", fold, 640, 480, 0.5}};
+}
+
+template <>
+std::vector<Case<EucmCamera<double>>> Cases() {
+  using P = EucmCamera<double>::Params;
+  P tumvi, euroc, low_alpha;
+  // basalt-camera-calib/SOURCE.md: TUM-VI and EuRoC cam0 (eucm).
+  tumvi << 0.6291060881178562, 1.0418067381860868, 191.14799836282189, 191.13150963902818,
+      254.9585771534443, 256.88154645599448;
+  euroc << 0.5903365915227143, 1.127468196965374, 460.76484651566466, 459.4051018049483,
+      365.8937161309615, 249.33499869752444;
+  low_alpha << 0.4, 1.5, 250, 255, 320, 240;
+  return {{"tumvi", tumvi, 512, 512, 0.9},
+          {"euroc", euroc, 752, 480, 0.99},
+          {"alpha_0.4", low_alpha, 640, 480, 0.99}};
 }
 
 // Within the image grown by its size on every side: where pixel values stay
@@ -174,8 +213,9 @@ template <typename Model>
 template <typename Model>
 class CameraModelTest : public ::testing::Test {};
 
-using Models = ::testing::Types<UnifiedCamera<double>, DoubleSphereCamera<double>,
-                                PinholeRadtanCamera<double>>;
+using Models =
+    ::testing::Types<UnifiedCamera<double>, DoubleSphereCamera<double>, PinholeRadtanCamera<double>,
+                     KannalaBrandtCamera<double>, EucmCamera<double>>;
 TYPED_TEST_SUITE(CameraModelTest, Models);
 
 // project(unproject(px)) = px to 1e-9 px on a 2-px grid over the image,
@@ -284,6 +324,32 @@ TEST(CameraModelBounds, ModelsWithABoundedImageRefuseFarPixels) {
   EXPECT_FALSE(PinholeRadtanCamera<double>(barrel.params).Unproject({320 + 5000, 240}, &b));
   Eigen::Vector2d px;
   EXPECT_FALSE(PinholeRadtanCamera<double>(barrel.params).Project({1.2, 0, 1}, &px));
+  // alpha > 1/2: r^2 <= 1 / (beta (2 alpha - 1)), here 1.928 (368.5 px).
+  const auto eucm = Cases<EucmCamera<double>>()[0];
+  const EucmCamera<double> tumvi_eucm(eucm.params);
+  EXPECT_TRUE(tumvi_eucm.Unproject({254.959 + 360, 256.882}, &b));
+  EXPECT_FALSE(tumvi_eucm.Unproject({254.959 + 375, 256.882}, &b));
+  // alpha <= 1/2: points with z <= -alpha / (1 - alpha) d do not project.
+  const EucmCamera<double> low(Cases<EucmCamera<double>>()[2].params);
+  const double w = 0.4 / 0.6, beta = 1.5;
+  const double z_edge = -w * std::sqrt(beta / (1 - w * w));  // z = -w d at x = 1, y = 0
+  EXPECT_TRUE(low.Project({1, 0, z_edge + 1e-6}, &px));
+  EXPECT_FALSE(low.Project({1, 0, z_edge - 1e-6}, &px));
+  // Kannala-Brandt: the fold of d at theta = 1 / sqrt(0.3); the equidistant
+  // lens takes every direction but the -z axis.
+  const KannalaBrandtCamera<double> fold(Cases<KannalaBrandtCamera<double>>()[2].params);
+  const double theta_fold = 1 / std::sqrt(0.3);
+  EXPECT_NEAR(fold.MaxTheta(), theta_fold, 1e-12);
+  EXPECT_TRUE(fold.Project({std::sin(theta_fold - 1e-6), 0, std::cos(theta_fold - 1e-6)}, &px));
+  EXPECT_FALSE(fold.Project({std::sin(theta_fold + 1e-6), 0, std::cos(theta_fold + 1e-6)}, &px));
+  const double edge_px = 300 * theta_fold * (1 - 0.1 * theta_fold * theta_fold);  // d(fold) f
+  EXPECT_TRUE(fold.Unproject({320 + edge_px - 1e-3, 240}, &b));
+  EXPECT_FALSE(fold.Unproject({320 + edge_px + 1e-3, 240}, &b));
+  const KannalaBrandtCamera<double> equi(Cases<KannalaBrandtCamera<double>>()[1].params);
+  EXPECT_EQ(equi.MaxTheta(), std::numbers::pi);
+  EXPECT_TRUE(equi.Project({1e-3, 0, -1}, &px));
+  EXPECT_NEAR(px[0], 320 + 200 * (std::numbers::pi - 1e-3), 1e-6);
+  EXPECT_FALSE(equi.Unproject({320 + 200 * std::numbers::pi + 1e-3, 240}, &b));
 }
 
 TEST(CameraModelBounds, RadtanFoldIsWhereTheRadialDerivativeVanishes) {
@@ -394,6 +460,156 @@ TEST(CameraModelOracle, PinholeMatchesOpencvProjectPoints) {
   EXPECT_LT(worst, 1e-9);
 }
 
+// Kannala-Brandt against cv::fisheye (the same model, OpenCV's own code):
+// projectPoints on directions in front of the camera (cv::fisheye takes z >
+// 0), undistortPoints on pixels over the image.
+TEST(CameraModelOracle, KannalaBrandtMatchesOpencvFisheye) {
+  for (const auto& c : Cases<KannalaBrandtCamera<double>>()) {
+    SCOPED_TRACE(c.name);
+    const KannalaBrandtCamera<double> model(c.params);
+    const auto& q = c.params;
+    const cv::Matx33d K(q[0], 0, q[2], 0, q[1], q[3], 0, 0, 1);
+    const cv::Vec4d D(q[4], q[5], q[6], q[7]);
+    std::vector<cv::Vec3d> points;
+    for (const Eigen::Vector3d& d : SphereDirections(2000, 13)) {
+      Eigen::Vector2d px;
+      if (d[2] > 0.05 && model.Project(d, &px) && NearImage(px, c.width, c.height)) {
+        points.emplace_back(d[0], d[1], d[2]);
+      }
+    }
+    ASSERT_GT(points.size(), 500u);
+    std::vector<cv::Vec2d> expected;
+    cv::fisheye::projectPoints(points, expected, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, D);
+    double worst = 0;
+    for (size_t i = 0; i < points.size(); ++i) {
+      Eigen::Vector2d px;
+      ASSERT_TRUE(model.Project({points[i][0], points[i][1], points[i][2]}, &px));
+      worst = std::max(worst, (px - Eigen::Vector2d(expected[i][0], expected[i][1])).norm());
+    }
+    EXPECT_LT(worst, 1e-9);
+    // Unprojection: pixels on a 16-px grid whose bearing lies in front of
+    // the camera (z > 0.05), compared as normalized points (x / z, y / z).
+    std::vector<cv::Vec2d> pixels;
+    std::vector<Eigen::Vector3d> bearings;
+    for (double v = 0; v < c.height; v += 16) {
+      for (double u = 0; u < c.width; u += 16) {
+        Eigen::Vector3d b;
+        if (model.Unproject({u + 0.5, v + 0.5}, &b) && b[2] > 0.05) {
+          pixels.emplace_back(u + 0.5, v + 0.5);
+          bearings.push_back(b);
+        }
+      }
+    }
+    ASSERT_GT(pixels.size(), 200u);
+    std::vector<cv::Vec2d> normalized;
+    cv::fisheye::undistortPoints(
+        pixels, normalized, K, D, cv::noArray(), cv::noArray(),
+        cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-14));
+    double worst_angle = 0;
+    for (size_t i = 0; i < pixels.size(); ++i) {
+      const Eigen::Vector3d theirs =
+          Eigen::Vector3d(normalized[i][0], normalized[i][1], 1).normalized();
+      worst_angle = std::max(worst_angle, std::acos(std::min(1.0, theirs.dot(bearings[i]))));
+    }
+    EXPECT_LT(worst_angle, 1e-7) << "rad";
+  }
+}
+
+// The published TUM-VI calibrations of basalt-camera-calib describe the same
+// lens in two models, each in its own camera frame (T_imu_cam differs by the
+// fits' small rotation): a point in the IMU frame, seen by both, lands on
+// the same pixel to within about a pixel over the whole image, and to half a
+// pixel within the lens's 195 degrees. Cereal JSON, which yaml-cpp reads as
+// YAML.
+TEST(CameraModelPublished, TumviDoubleSphereAndEucmAgree) {
+  const std::filesystem::path dir = std::filesystem::path(CORRAL_DATA_DIR) / "basalt-camera-calib";
+  const std::filesystem::path ds_file = dir / "tumvi_512_ds_calib.json";
+  const std::filesystem::path eucm_file = dir / "tumvi_512_eucm_calib.json";
+  if (!std::filesystem::exists(ds_file) || !std::filesystem::exists(eucm_file)) {
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << dir;
+    GTEST_SKIP() << "test data missing: " << dir << " (set CORRAL_DATA_DIR)";
+  }
+  const YAML::Node ds_root = YAML::LoadFile(ds_file.string())["value0"];
+  const YAML::Node eucm_root = YAML::LoadFile(eucm_file.string())["value0"];
+  for (int cam = 0; cam < 2; ++cam) {
+    SCOPED_TRACE("cam" + std::to_string(cam));
+    const YAML::Node di = ds_root["intrinsics"][cam];
+    const YAML::Node ei = eucm_root["intrinsics"][cam];
+    ASSERT_EQ(di["camera_type"].as<std::string>(), "ds");
+    ASSERT_EQ(ei["camera_type"].as<std::string>(), "eucm");
+    const YAML::Node d = di["intrinsics"], e = ei["intrinsics"];
+    DoubleSphereCamera<double>::Params dp;
+    dp << d["xi"].as<double>(), d["alpha"].as<double>(), d["fx"].as<double>(), d["fy"].as<double>(),
+        d["cx"].as<double>(), d["cy"].as<double>();
+    EucmCamera<double>::Params ep;
+    ep << e["alpha"].as<double>(), e["beta"].as<double>(), e["fx"].as<double>(),
+        e["fy"].as<double>(), e["cx"].as<double>(), e["cy"].as<double>();
+    const DoubleSphereCamera<double> ds(dp);
+    const EucmCamera<double> eucm(ep);
+    std::string error;
+    ASSERT_TRUE(ParamsValid(ds, &error)) << error;
+    ASSERT_TRUE(ParamsValid(eucm, &error)) << error;
+    const auto rotation = [](const YAML::Node& t) {
+      return Eigen::Quaterniond(t["qw"].as<double>(), t["qx"].as<double>(), t["qy"].as<double>(),
+                                t["qz"].as<double>())
+          .normalized()
+          .toRotationMatrix();
+    };
+    // Directions only (the lens is central): R_eucm_ds = R_imu_eucm^T R_imu_ds.
+    const Eigen::Matrix3d eucm_from_ds =
+        rotation(eucm_root["T_imu_cam"][cam]).transpose() * rotation(ds_root["T_imu_cam"][cam]);
+    // Every pixel of a 4-px grid inside the image circle both cover: its DS
+    // bearing, carried into the EUCM frame, projected by EUCM.
+    const int size = 512;
+    // SOURCE.md: a ~195 degree lens; the image's corners lie beyond its
+    // circle, where both models only extrapolate.
+    constexpr double kHalfFovDeg = 97.5;
+    double max_px = 0, ss = 0, max_angle_deg = 0, fov_deg = 0;
+    double max_in_fov_px = 0, ss_in_fov = 0;
+    int n = 0, n_in_fov = 0;
+    for (int v = 0; v < size; v += 4) {
+      for (int u = 0; u < size; u += 4) {
+        const Eigen::Vector2d px(u + 0.5, v + 0.5);
+        Eigen::Vector3d b, check;
+        Eigen::Vector2d back;
+        if (!ds.Unproject(px, &b) || !eucm.Unproject(px, &check)) continue;
+        ASSERT_TRUE(eucm.Project(eucm_from_ds * b, &back)) << px.transpose();
+        const double e2 = (back - px).squaredNorm();
+        ss += e2;
+        ++n;
+        max_px = std::max(max_px, std::sqrt(e2));
+        const double off_axis_deg = std::acos(b[2]) * 180 / std::numbers::pi;
+        fov_deg = std::max(fov_deg, off_axis_deg);
+        if (off_axis_deg <= kHalfFovDeg) {
+          max_in_fov_px = std::max(max_in_fov_px, std::sqrt(e2));
+          ss_in_fov += e2;
+          ++n_in_fov;
+        }
+        max_angle_deg = std::max(max_angle_deg,
+                                 std::acos(std::min(1.0, (b.dot(check)))) * 180 / std::numbers::pi);
+      }
+    }
+    const double rms = std::sqrt(ss / n);
+    const double frames_deg = Eigen::AngleAxisd(eucm_from_ds).angle() * 180 / std::numbers::pi;
+    const double rms_in_fov = std::sqrt(ss_in_fov / n_in_fov);
+    std::printf(
+        "cam%d: %d pixels up to %.1f deg from the axis: DS -> EUCM max %.3f px, RMS %.3f px "
+        "(frames %.4f deg apart, aligned by T_imu_cam); bearings of one pixel up to %.4f deg "
+        "apart; the %d pixels within %.1f deg: max %.3f px, "
+        "RMS %.3f px\n",
+        cam, n, fov_deg, max_px, rms, frames_deg, max_angle_deg, n_in_fov, kHalfFovDeg,
+        max_in_fov_px, rms_in_fov);
+    EXPECT_GT(n, 0.6 * (size / 4) * (size / 4));
+    EXPECT_GT(fov_deg, 90);
+    EXPECT_GT(n_in_fov, 0.9 * n);
+    EXPECT_LT(max_in_fov_px, 0.5);
+    EXPECT_LT(rms_in_fov, 0.1);
+    EXPECT_LT(max_px, 1.5);  // the image's corners too
+    EXPECT_LT(rms, 0.2);
+  }
+}
+
 TEST(CameraTest, DispatchesToTheModelAndChecksParameters) {
   Camera camera;
   camera.model = DoubleSphereCamera<double>(Cases<DoubleSphereCamera<double>>()[0].params);
@@ -414,6 +630,27 @@ TEST(CameraTest, DispatchesToTheModelAndChecksParameters) {
   neg[2] = -1;
   EXPECT_FALSE(ParamsValid(UnifiedCamera<double>(neg), &error));
   EXPECT_NE(error.find("fv"), std::string::npos) << error;
+  EucmCamera<double>::Params eucm = Cases<EucmCamera<double>>()[0].params;
+  EXPECT_TRUE(ParamsValid(EucmCamera<double>(eucm), &error));
+  eucm[1] = 0;
+  EXPECT_FALSE(ParamsValid(EucmCamera<double>(eucm), &error));
+  EXPECT_NE(error.find("beta"), std::string::npos) << error;
+  eucm[1] = 1;
+  eucm[0] = -0.1;
+  EXPECT_FALSE(ParamsValid(EucmCamera<double>(eucm), &error));
+  EXPECT_NE(error.find("alpha"), std::string::npos) << error;
+  KannalaBrandtCamera<double>::Params kb = Cases<KannalaBrandtCamera<double>>()[0].params;
+  camera.model = KannalaBrandtCamera<double>(kb);
+  EXPECT_EQ(camera.ModelName(), "kb");
+  EXPECT_EQ(camera.Params().size(), 8);
+  EXPECT_TRUE(ParamsValid(camera.model, &error));
+  kb[0] = 0;
+  EXPECT_FALSE(ParamsValid(KannalaBrandtCamera<double>(kb), &error));
+  EXPECT_NE(error.find("fu"), std::string::npos) << error;
+  kb[0] = 300;
+  kb[6] = kNaN;
+  EXPECT_FALSE(ParamsValid(KannalaBrandtCamera<double>(kb), &error));
+  EXPECT_NE(error.find("finite"), std::string::npos) << error;
 }
 
 }  // namespace

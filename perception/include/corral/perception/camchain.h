@@ -17,9 +17,10 @@ struct NamedCamera {
 
 // Reads every camN entry of a Kalibr camchain (or a sensor.yaml, whose model
 // keys sit at the top level; its entry is named "cam0"). Models: omni with
-// radtan or none, ds with none, pinhole with radtan or none; intrinsics
-// [xi, fu, fv, pu, pv] / [xi, alpha, fu, fv, pu, pv] / [fu, fv, pu, pv];
-// distortion in distortion_coeffs (Kalibr) or distortion_coefficients.
+// radtan or none, ds and eucm with none, pinhole with radtan, equidistant
+// (Kannala-Brandt, k1..k4) or none; intrinsics [xi, fu, fv, pu, pv] / [xi,
+// alpha, fu, fv, pu, pv] / [alpha, beta, fu, fv, pu, pv] / [fu, fv, pu,
+// pv]; distortion in distortion_coeffs (Kalibr) or distortion_coefficients.
 // False with "FILE: FIELD: REASON" in *error for anything else.
 bool LoadCamchain(const std::filesystem::path& path, std::vector<NamedCamera>* cameras,
                   std::string* error);

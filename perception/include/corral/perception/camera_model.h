@@ -1,6 +1,7 @@
-// Camera models for omnidirectional and rectified views: the unified model
-// (Mei) with radial-tangential distortion, the double sphere model and
-// pinhole-radtan. Each projects a point in the camera frame to a pixel and
+// Camera models for omnidirectional, fisheye and rectified views: the unified
+// model (Mei) with radial-tangential distortion, the double sphere model,
+// pinhole-radtan, Kannala-Brandt (equidistant) and the enhanced unified
+// model (EUCM). Each projects a point in the camera frame to a pixel and
 // unprojects a pixel to a unit bearing, with analytic Jacobians, and reports
 // (never returns NaN for) inputs outside its valid region.
 //
@@ -15,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -444,9 +446,279 @@ class PinholeRadtanCamera {
   Params params_;
 };
 
+namespace camera_internal {
+
+// Kannala-Brandt's radial map d(theta) = theta (1 + k1 theta^2 + k2 theta^4
+// + k3 theta^6 + k4 theta^8) and its derivative d'(theta) = 1 + 3 k1 theta^2
+// + 5 k2 theta^4 + 7 k3 theta^6 + 9 k4 theta^8 (Kannala and Brandt, PAMI
+// 2006, eq. 6). k points at {k1, k2, k3, k4}.
+template <typename T>
+T KannalaBrandtRadius(const T* k, const T& theta) {
+  const T t2 = theta * theta;
+  return theta * (T(1) + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3]))));
+}
+
+template <typename T>
+T KannalaBrandtSlope(const T* k, const T& theta) {
+  const T t2 = theta * theta;
+  return T(1) + t2 * (T(3) * k[0] + t2 * (T(5) * k[1] + t2 * (T(7) * k[2] + t2 * T(9) * k[3])));
+}
+
+// The largest angle from the optical axis [rad] up to which d(theta)
+// increases: the first zero of d' in (0, pi], else pi. Beyond it the lens
+// map folds over (two angles share a radius) and cannot be inverted. The
+// zero is bracketed on a grid of 256 steps over [0, pi] and bisected to
+// 1e-15 rad.
+inline double KannalaBrandtMaxTheta(const double* k) {
+  constexpr int kSteps = 256;
+  double lo = 0;
+  for (int i = 1; i <= kSteps; ++i) {
+    const double hi = std::numbers::pi * i / kSteps;
+    if (KannalaBrandtSlope(k, hi) > 0) {
+      lo = hi;
+      continue;
+    }
+    double a = lo, b = hi;
+    for (int j = 0; j < 60 && b - a > 1e-15; ++j) {  // 60 halvings of pi / 256 reach round-off
+      const double mid = 0.5 * (a + b);
+      (KannalaBrandtSlope(k, mid) > 0 ? a : b) = mid;
+    }
+    return a;
+  }
+  return std::numbers::pi;
+}
+
+}  // namespace camera_internal
+
+// The Kannala-Brandt (equidistant) fisheye model (Kannala and Brandt, PAMI
+// 2006; Kalibr's pinhole + equidistant, OpenCV's cv::fisheye, Basalt's kb4).
+// Parameters [fu, fv, pu, pv, k1, k2, k3, k4]:
+//   theta = atan2(|(x, y)|, z),  d = theta (1 + k1 theta^2 + ... + k4 theta^8),
+//   px = (fu d x / |(x, y)| + pu, fv d y / |(x, y)| + pv).
+// Valid points: theta below the first fold of d (KannalaBrandtMaxTheta, at
+// most pi); valid pixels: those with a radius d(theta) reached below it.
+template <typename Scalar>
+class KannalaBrandtCamera {
+ public:
+  static constexpr int kNumParams = 8;
+  static constexpr std::string_view kName = "kb";
+  using Vec2 = Eigen::Matrix<Scalar, 2, 1>;
+  using Vec3 = Eigen::Matrix<Scalar, 3, 1>;
+  using Params = Eigen::Matrix<Scalar, kNumParams, 1>;
+
+  explicit KannalaBrandtCamera(const Params& params) : params_(params) {
+    const double k[4] = {camera_internal::ToDouble(params[4]), camera_internal::ToDouble(params[5]),
+                         camera_internal::ToDouble(params[6]),
+                         camera_internal::ToDouble(params[7])};
+    max_theta_ = camera_internal::KannalaBrandtMaxTheta(k);
+  }
+
+  const Params& params() const { return params_; }
+
+  // The angle from the optical axis [rad] below which points project.
+  double MaxTheta() const { return max_theta_; }
+
+  // px [pixel] of point_in_cam; false outside the valid region.
+  bool Project(const Vec3& point_in_cam, Vec2* px, Eigen::Matrix<Scalar, 2, 3>* d_px_d_p = nullptr,
+               Eigen::Matrix<Scalar, 2, kNumParams>* d_px_d_params = nullptr) const {
+    using std::atan2;
+    using std::sqrt;
+    const Scalar x = point_in_cam[0], y = point_in_cam[1], z = point_in_cam[2];
+    const Scalar r2 = x * x + y * y;
+    const Scalar rho2 = r2 + z * z;
+    if (!camera_internal::IsFinite(rho2) || !(rho2 > Scalar(0))) return false;
+    const Scalar* k = params_.data() + 4;
+    const Scalar &fu = params_[0], &fv = params_[1];
+    if (!(r2 > Scalar(1e-24) * rho2)) {
+      // On the axis (theta < 1e-12 rad): d / r = 1 / z to within theta^2,
+      // the pinhole's projection and Jacobian; the k terms' derivatives
+      // vanish there.
+      if (!(z > Scalar(0))) return false;
+      const Scalar mx = x / z, my = y / z;
+      (*px)[0] = fu * mx + params_[2];
+      (*px)[1] = fv * my + params_[3];
+      if (d_px_d_p) {
+        *d_px_d_p << fu / z, Scalar(0), -fu * mx / z, Scalar(0), fv / z, -fv * my / z;
+      }
+      if (d_px_d_params) {
+        d_px_d_params->setZero();
+        (*d_px_d_params)(0, 0) = mx;
+        (*d_px_d_params)(1, 1) = my;
+        (*d_px_d_params)(0, 2) = Scalar(1);
+        (*d_px_d_params)(1, 3) = Scalar(1);
+      }
+      return true;
+    }
+    const Scalar r = sqrt(r2);
+    const Scalar theta = atan2(r, z);
+    if (!(theta < Scalar(max_theta_))) return false;
+    const Scalar d = camera_internal::KannalaBrandtRadius(k, theta);
+    const Scalar g = d / r;  // [1 / unit of p]
+    const Scalar mx = g * x, my = g * y;
+    (*px)[0] = fu * mx + params_[2];
+    (*px)[1] = fv * my + params_[3];
+    if (d_px_d_p) {
+      // dtheta/dp = (z x / r, z y / r, -r) / rho^2, so with
+      // a = (d' z / rho^2 - g) / r^2: dg/dp = (a x, a y, -d' / rho^2).
+      const Scalar d_slope = camera_internal::KannalaBrandtSlope(k, theta);
+      const Scalar a = (d_slope * z / rho2 - g) / r2;
+      const Scalar d_g_d_z = -d_slope / rho2;
+      *d_px_d_p << fu * (g + a * x * x), fu * a * x * y, fu * x * d_g_d_z,  //
+          fv * a * x * y, fv * (g + a * y * y), fv * y * d_g_d_z;
+    }
+    if (d_px_d_params) {
+      d_px_d_params->setZero();
+      (*d_px_d_params)(0, 0) = mx;
+      (*d_px_d_params)(1, 1) = my;
+      (*d_px_d_params)(0, 2) = Scalar(1);
+      (*d_px_d_params)(1, 3) = Scalar(1);
+      const Scalar t2 = theta * theta;
+      Scalar power = theta * t2;  // theta^3, theta^5, theta^7, theta^9
+      for (int i = 0; i < 4; ++i) {
+        (*d_px_d_params)(0, 4 + i) = fu * x / r * power;
+        (*d_px_d_params)(1, 4 + i) = fv * y / r * power;
+        power *= t2;
+      }
+    }
+    return true;
+  }
+
+  // The unit bearing of px [pixel]: d(theta) = |md| solved for theta in
+  // [0, MaxTheta) by Newton safeguarded with bisection (d increases there),
+  // to 1e-15 rad; false when |md| is beyond d(MaxTheta).
+  bool Unproject(const Vec2& px, Vec3* bearing) const {
+    if (!px.allFinite()) return false;
+    const Eigen::Vector2d md((px[0] - params_[2]) / params_[0], (px[1] - params_[3]) / params_[1]);
+    const double rd = md.norm();
+    if (!std::isfinite(rd)) return false;
+    if (rd == 0) {
+      *bearing = Vec3(0, 0, 1);
+      return true;
+    }
+    const double* k = params_.data() + 4;
+    double lo = 0, hi = max_theta_;
+    if (!(camera_internal::KannalaBrandtRadius(k, hi) > rd)) return false;
+    double theta = std::min(rd, 0.5 * hi);
+    for (int i = 0; i < 100; ++i) {
+      const double f = camera_internal::KannalaBrandtRadius(k, theta) - rd;
+      if (f == 0) break;
+      (f > 0 ? hi : lo) = theta;
+      const double slope = camera_internal::KannalaBrandtSlope(k, theta);
+      double next = theta - f / slope;
+      if (!(slope > 0 && next > lo && next < hi)) next = 0.5 * (lo + hi);
+      const double step = std::abs(next - theta);
+      theta = next;
+      if (step < 1e-15 || hi - lo < 1e-15) break;
+    }
+    if (!(theta < max_theta_)) return false;
+    const double s = std::sin(theta) / rd;
+    *bearing = Vec3(s * md[0], s * md[1], std::cos(theta));
+    return true;
+  }
+
+ private:
+  Params params_;
+  double max_theta_;  // [rad]
+};
+
+// The enhanced unified camera model (Khomutenko, Garcia and Martinet, RA-L
+// 2016; Kalibr's and Basalt's eucm). Parameters [alpha, beta, fu, fv, pu,
+// pv] (alpha in [0, 1], beta > 0):
+//   d = sqrt(beta (x^2 + y^2) + z^2),  s = alpha d + (1 - alpha) z,
+//   px = (fu x / s + pu, fv y / s + pv).
+// It is the unified model with xi = alpha / (1 - alpha) on an ellipsoid
+// (beta = 1: the sphere). Valid points: z > -w d with w = alpha / (1 -
+// alpha) for alpha <= 1/2 (where s reaches 0) and (1 - alpha) / alpha
+// beyond (where the projection folds); valid pixels: r^2 <= 1 / (beta (2
+// alpha - 1)) when alpha > 1/2.
+template <typename Scalar>
+class EucmCamera {
+ public:
+  static constexpr int kNumParams = 6;
+  static constexpr std::string_view kName = "eucm";
+  using Vec2 = Eigen::Matrix<Scalar, 2, 1>;
+  using Vec3 = Eigen::Matrix<Scalar, 3, 1>;
+  using Params = Eigen::Matrix<Scalar, kNumParams, 1>;
+
+  explicit EucmCamera(const Params& params) : params_(params) {}
+
+  const Params& params() const { return params_; }
+
+  // px [pixel] of point_in_cam; false outside the valid region.
+  bool Project(const Vec3& point_in_cam, Vec2* px, Eigen::Matrix<Scalar, 2, 3>* d_px_d_p = nullptr,
+               Eigen::Matrix<Scalar, 2, kNumParams>* d_px_d_params = nullptr) const {
+    using std::sqrt;
+    const Scalar &alpha = params_[0], &beta = params_[1];
+    const Scalar x = point_in_cam[0], y = point_in_cam[1], z = point_in_cam[2];
+    const Scalar r2 = x * x + y * y;
+    if (!camera_internal::IsFinite(Scalar(r2 + z * z)) || !(r2 + z * z > Scalar(0))) return false;
+    if (!(alpha >= Scalar(0) && alpha <= Scalar(1) && beta > Scalar(0))) return false;
+    const Scalar d = sqrt(beta * r2 + z * z);
+    if (!(z > -W() * d)) return false;
+    const Scalar s = alpha * d + (Scalar(1) - alpha) * z;
+    if (!(s > Scalar(0))) return false;
+    const Scalar mx = x / s, my = y / s;
+    (*px)[0] = params_[2] * mx + params_[4];
+    (*px)[1] = params_[3] * my + params_[5];
+    if (d_px_d_p) {
+      // ds/dp = alpha (beta x, beta y, z) / d + (0, 0, 1 - alpha).
+      const Vec3 d_s_d_p =
+          alpha * Vec3(beta * x, beta * y, z) / d + Vec3(Scalar(0), Scalar(0), Scalar(1) - alpha);
+      d_px_d_p->row(0) = -params_[2] * mx / s * d_s_d_p.transpose();
+      d_px_d_p->row(1) = -params_[3] * my / s * d_s_d_p.transpose();
+      (*d_px_d_p)(0, 0) += params_[2] / s;
+      (*d_px_d_p)(1, 1) += params_[3] / s;
+    }
+    if (d_px_d_params) {
+      const Scalar d_s_d_alpha = d - z;
+      const Scalar d_s_d_beta = alpha * r2 / (Scalar(2) * d);
+      d_px_d_params->setZero();
+      (*d_px_d_params)(0, 0) = -params_[2] * mx / s * d_s_d_alpha;
+      (*d_px_d_params)(1, 0) = -params_[3] * my / s * d_s_d_alpha;
+      (*d_px_d_params)(0, 1) = -params_[2] * mx / s * d_s_d_beta;
+      (*d_px_d_params)(1, 1) = -params_[3] * my / s * d_s_d_beta;
+      (*d_px_d_params)(0, 2) = mx;
+      (*d_px_d_params)(1, 3) = my;
+      (*d_px_d_params)(0, 4) = Scalar(1);
+      (*d_px_d_params)(1, 5) = Scalar(1);
+    }
+    return true;
+  }
+
+  // The unit bearing of px [pixel]: with m = (px - p) / f and r^2 = |m|^2,
+  //   mz = (1 - beta alpha^2 r^2) / (alpha sqrt(1 - (2 alpha - 1) beta r^2) + 1 - alpha),
+  // the root of alpha d + (1 - alpha) z = 1 at (mx, my); false outside the
+  // valid pixel region or when (mx, my, mz) is not a valid point.
+  bool Unproject(const Vec2& px, Vec3* bearing) const {
+    const Scalar alpha = params_[0], beta = params_[1];
+    if (!px.allFinite() || !(alpha >= 0 && alpha <= 1 && beta > 0)) return false;
+    const Scalar mx = (px[0] - params_[4]) / params_[2];
+    const Scalar my = (px[1] - params_[5]) / params_[3];
+    const Scalar r2 = mx * mx + my * my;
+    const Scalar disc = 1 - (2 * alpha - 1) * beta * r2;
+    if (!(disc >= 0) || !std::isfinite(r2)) return false;
+    const Scalar mz = (1 - beta * alpha * alpha * r2) / (alpha * std::sqrt(disc) + 1 - alpha);
+    const Vec3 p(mx, my, mz);
+    const Scalar d = std::sqrt(beta * r2 + mz * mz);
+    const Scalar norm = p.norm();
+    if (!(norm > 0) || !std::isfinite(norm) || !(mz > -W() * d)) return false;
+    *bearing = p / norm;
+    return true;
+  }
+
+ private:
+  // The bound of the valid points, z > -w d.
+  Scalar W() const {
+    const Scalar& alpha = params_[0];
+    return alpha <= Scalar(0.5) ? alpha / (Scalar(1) - alpha) : (Scalar(1) - alpha) / alpha;
+  }
+  Params params_;
+};
+
 // One of the models with its image size: what a camchain entry holds.
 using CameraModel =
-    std::variant<UnifiedCamera<double>, DoubleSphereCamera<double>, PinholeRadtanCamera<double>>;
+    std::variant<UnifiedCamera<double>, DoubleSphereCamera<double>, PinholeRadtanCamera<double>,
+                 KannalaBrandtCamera<double>, EucmCamera<double>>;
 
 struct Camera {
   CameraModel model = UnifiedCamera<double>(UnifiedCamera<double>::Params::Zero());
@@ -457,14 +729,18 @@ struct Camera {
   bool Project(const Eigen::Vector3d& point_in_cam, Eigen::Vector2d* px) const;
   // As the model's Unproject.
   bool Unproject(const Eigen::Vector2d& px, Eigen::Vector3d* bearing) const;
-  // Kalibr's camera_model name: "omni", "ds" or "pinhole".
+  // The model's short name, as `corral calibrate --model` takes it: "omni",
+  // "ds", "pinhole" (pinhole-radtan), "kb" (Kalibr's pinhole + equidistant)
+  // or "eucm". Kalibr's camera_model is the same but for kb.
   std::string_view ModelName() const;
   // The model's parameter vector (Kalibr's order).
   Eigen::VectorXd Params() const;
 };
 
 // Whether the parameters describe a camera (finite, positive focal lengths;
-// omni: xi >= 0; ds: xi in (-1, 1], alpha in [0, 1]); else says why.
+// omni: xi >= 0; ds: xi in (-1, 1], alpha in [0, 1]; eucm: alpha in [0, 1],
+// beta > 0; kb: any finite k1..k4, the valid field of view being where d
+// increases); else says why.
 bool ParamsValid(const CameraModel& model, std::string* error);
 
 }  // namespace corral
