@@ -1,5 +1,5 @@
-// `corral calibrate`: intrinsic calibration of an omnidirectional camera from
-// checkerboard images, written as a Kalibr camchain, with a summary, a JSON
+// `corral calibrate`: intrinsic calibration of an omnidirectional or fisheye
+// camera from target images, written as a Kalibr camchain, with a summary, a JSON
 // line (DESIGN.md §5) and a report picture.
 #include <algorithm>
 #include <cmath>
@@ -22,7 +22,12 @@ namespace {
 
 // Number of camchain intrinsics per model; the remaining parameters are the
 // distortion coefficients.
-int IntrinsicCount(const Camera& camera) { return camera.ModelName() == "omni" ? 5 : 6; }
+int IntrinsicCount(const Camera& camera) {
+  const std::string_view name = camera.ModelName();
+  if (name == "omni") return 5;
+  if (name == "ds" || name == "eucm") return 6;
+  return 4;  // kb, pinhole: [fu, fv, pu, pv], then k1..k4
+}
 
 void Numbers(JsonWriter& json, const Eigen::VectorXd& v, int begin, int end) {
   json.BeginArray();
@@ -161,8 +166,12 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     options.model = CalibrationModel::kUnified;
   } else if (command.model == "ds") {
     options.model = CalibrationModel::kDoubleSphere;
+  } else if (command.model == "kb") {
+    options.model = CalibrationModel::kKannalaBrandt;
+  } else if (command.model == "eucm") {
+    options.model = CalibrationModel::kEucm;
   } else {
-    err << "error: --model: unknown model '" << command.model << "' (omni or ds)\n";
+    err << "error: --model: unknown model '" << command.model << "' (omni, ds, kb or eucm)\n";
     return kExitRefused;
   }
   const std::map<std::string, DistortionTerms> terms = {{"select", DistortionTerms::kSelect},

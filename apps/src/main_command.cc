@@ -112,12 +112,15 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   CalibrateCommand calibrate;
   CLI::App* calibrate_app = app.add_subcommand(
       "calibrate",
-      "Calibrate an omnidirectional camera (unified/Mei or double sphere model) from images of a "
-      "checkerboard; writes a Kalibr camchain. Exit status 2 for bad input, 1 when the "
+      "Calibrate an omnidirectional or fisheye camera (unified/Mei, double sphere, "
+      "Kannala-Brandt or EUCM model) from images of a checkerboard or AprilGrid; writes a Kalibr "
+      "camchain. Exit status 2 for bad input, 1 when the "
       "calibration fails.");
   calibrate_app->add_option("IMAGES", calibrate.images, "Images of the target (all one size)")
       ->required();
-  calibrate_app->add_option("--model", calibrate.model, "Camera model: omni or ds")
+  calibrate_app
+      ->add_option("--model", calibrate.model,
+                   "Camera model: omni, ds, kb (Kannala-Brandt, Kalibr's pinhole-equi) or eucm")
       ->capture_default_str();
   calibrate_app
       ->add_option("--distortion", calibrate.distortion,

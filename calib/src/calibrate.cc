@@ -163,6 +163,7 @@ struct ModelTraits<UnifiedCamera> {
     }
   }
   static constexpr bool kHasDistortion = true;
+  static constexpr bool kAxialOverOnePlusXi = true;
 };
 
 template <>
@@ -177,11 +178,50 @@ struct ModelTraits<DoubleSphereCamera> {
   static std::vector<int> FirstStageFixed() { return {0, 1}; }
   static std::vector<int> Held(DistortionTerms) { return {}; }
   static constexpr bool kHasDistortion = false;
+  static constexpr bool kAxialOverOnePlusXi = true;
   static void Bound(ceres::Problem* problem, double* p) {
     problem->SetParameterLowerBound(p, 0, -1.0 + 1e-9);
     problem->SetParameterUpperBound(p, 0, 1.0);
     problem->SetParameterLowerBound(p, 1, 0.0);
     problem->SetParameterUpperBound(p, 1, 1.0);
+  }
+};
+
+template <>
+struct ModelTraits<KannalaBrandtCamera> {
+  static constexpr int kFocal = 0;
+  // Equidistant (k = 0) at the unified model's axial focal length gamma / 2.
+  static Eigen::VectorXd Initial(double gamma, double cx, double cy) {
+    Eigen::VectorXd p(8);
+    p << gamma / 2, gamma / 2, cx, cy, 0, 0, 0, 0;
+    return p;
+  }
+  static std::vector<int> FirstStageFixed() { return {4, 5, 6, 7}; }
+  // k1..k4 are all fitted, as Kalibr and cv::fisheye::calibrate do.
+  static std::vector<int> Held(DistortionTerms) { return {}; }
+  static constexpr bool kHasDistortion = false;
+  static constexpr bool kAxialOverOnePlusXi = false;
+  static void Bound(ceres::Problem*, double*) {}
+};
+
+template <>
+struct ModelTraits<EucmCamera> {
+  static constexpr int kFocal = 2;
+  // EUCM with beta = 1 is the unified model with xi = alpha / (1 - alpha)
+  // and f = f_eucm (1 + xi): xi = 1 is alpha = 1/2, f_eucm = gamma / 2.
+  static Eigen::VectorXd Initial(double gamma, double cx, double cy) {
+    Eigen::VectorXd p(6);
+    p << 0.5, 1.0, gamma / 2, gamma / 2, cx, cy;
+    return p;
+  }
+  static std::vector<int> FirstStageFixed() { return {0, 1}; }
+  static std::vector<int> Held(DistortionTerms) { return {}; }
+  static constexpr bool kHasDistortion = false;
+  static constexpr bool kAxialOverOnePlusXi = false;
+  static void Bound(ceres::Problem* problem, double* p) {
+    problem->SetParameterLowerBound(p, 0, 0.0);
+    problem->SetParameterUpperBound(p, 0, 1.0);
+    problem->SetParameterLowerBound(p, 1, 1e-9);
   }
 };
 
@@ -288,20 +328,22 @@ class Calibrator {
     }
     if (std::count(singular.begin(), singular.end(), true)) {
       result.note =
-          "the fit lies on a singularity of the model (double sphere: xi = 0), where "
-          "parameters trade without changing the projection; their standard deviations are "
-          "infinite, the projection is determined";
+          "the fit lies on a singularity of the model (double sphere: xi = 0; eucm: alpha = 0), "
+          "where parameters trade without changing the projection; their standard deviations "
+          "are infinite, the projection is determined";
     }
-    // The axial focal length g = f / (1 + xi), the scale at the image centre
-    // of both models, is what the views must determine: on a fisheye lens
+    // The axial focal length, the scale at the image centre, is what the
+    // views must determine: g = f / (1 + xi) for the unified and double
+    // sphere models, g = f for Kannala-Brandt and EUCM. On a fisheye lens
     // the unified model's f and xi trade along a ridge (f uncertain to 10%
     // on opencv-fisheye-stereo-jy, g to 0.2%) with the projection fixed.
     const int fu = ModelTraits<Model>::kFocal;
     double relative = 0;
     for (const int f : {fu, fu + 1}) {
-      const double xi = intrinsics_[0], g = intrinsics_[f] / (1 + xi);
+      const double xi = ModelTraits<Model>::kAxialOverOnePlusXi ? intrinsics_[0] : 0.0;
+      const double g = intrinsics_[f] / (1 + xi);
       Eigen::Matrix<double, N, 1> dg = Eigen::Matrix<double, N, 1>::Zero();
-      dg[0] = -g / (1 + xi);
+      if (ModelTraits<Model>::kAxialOverOnePlusXi) dg[0] = -g / (1 + xi);
       dg[f] = 1 / (1 + xi);
       const double sigma_g = std::sqrt(dg.dot(cov * dg)) * result.sigma_px;
       relative = std::max(relative, sigma_g / g);
@@ -745,6 +787,15 @@ bool RefinePose(const Model<double>& model, const TargetView& view, Eigen::Isome
 
 }  // namespace
 
+std::vector<std::string> ParamNames(const Camera& camera) {
+  const std::string_view name = camera.ModelName();
+  if (name == "omni") return {"xi", "fu", "fv", "pu", "pv", "k1", "k2", "p1", "p2"};
+  if (name == "ds") return {"xi", "alpha", "fu", "fv", "pu", "pv"};
+  if (name == "eucm") return {"alpha", "beta", "fu", "fv", "pu", "pv"};
+  if (name == "kb") return {"fu", "fv", "pu", "pv", "k1", "k2", "k3", "k4"};
+  return {"fu", "fv", "pu", "pv", "k1", "k2", "p1", "p2"};
+}
+
 const char* Name(DistortionTerms terms) {
   switch (terms) {
     case DistortionTerms::kSelect:
@@ -845,16 +896,7 @@ bool EstimateTargetPose(const Camera& camera, const TargetView& view,
     return false;
   }
   return std::visit(
-      [&](const auto& model) -> bool {
-        using M = std::decay_t<decltype(model)>;
-        if constexpr (std::is_same_v<M, UnifiedCamera<double>>) {
-          return RefinePose<UnifiedCamera>(model, view, cam_from_target, rms_px);
-        } else if constexpr (std::is_same_v<M, DoubleSphereCamera<double>>) {
-          return RefinePose<DoubleSphereCamera>(model, view, cam_from_target, rms_px);
-        } else {
-          return RefinePose<PinholeRadtanCamera>(model, view, cam_from_target, rms_px);
-        }
-      },
+      [&](const auto& model) { return RefinePose(model, view, cam_from_target, rms_px); },
       camera.model);
 }
 
@@ -891,10 +933,18 @@ CalibrationResult Calibrate(const std::vector<TargetView>& views,
                    std::to_string(options.min_views) + ")";
     return result;
   }
-  if (options.model == CalibrationModel::kUnified) {
-    return Calibrator<UnifiedCamera>(views, options).Run();
+  switch (options.model) {
+    case CalibrationModel::kUnified:
+      return Calibrator<UnifiedCamera>(views, options).Run();
+    case CalibrationModel::kDoubleSphere:
+      return Calibrator<DoubleSphereCamera>(views, options).Run();
+    case CalibrationModel::kKannalaBrandt:
+      return Calibrator<KannalaBrandtCamera>(views, options).Run();
+    case CalibrationModel::kEucm:
+      return Calibrator<EucmCamera>(views, options).Run();
   }
-  return Calibrator<DoubleSphereCamera>(views, options).Run();
+  result.error = "unknown calibration model";
+  return result;
 }
 
 std::string CalibrationResult::BriefReport() const {
@@ -916,14 +966,12 @@ std::string CalibrationResult::FullReport() const {
     out += distortion_candidates.empty() ? "\n" : ")\n";
   }
   if (success) {
-    const bool omni = camera.ModelName() == "omni";
-    const char* const omni_names[] = {"xi", "fu", "fv", "pu", "pv", "k1", "k2", "p1", "p2"};
-    const char* const ds_names[] = {"xi", "alpha", "fu", "fv", "pu", "pv"};
+    const std::vector<std::string> names = ParamNames(camera);
     const Eigen::VectorXd p = camera.Params();
     for (int i = 0; i < p.size(); ++i) {
       char line[128];
-      std::snprintf(line, sizeof(line), "  %-6s %14.6f +- %.6f\n",
-                    omni ? omni_names[i] : ds_names[i], p[i], stddev[i]);
+      std::snprintf(line, sizeof(line), "  %-6s %14.6f +- %.6f\n", names[i].c_str(), p[i],
+                    stddev[i]);
       out += line;
     }
   }

@@ -19,7 +19,7 @@ namespace corral {
 namespace fs = std::filesystem;
 namespace {
 
-const std::set<std::string> kModels = {"omni", "ds", "pinhole"};
+const std::set<std::string> kModels = {"omni", "ds", "eucm", "pinhole"};
 
 // Collects problems for one file.
 class Problems {
@@ -128,7 +128,7 @@ std::optional<CameraSensor> ReadSensor(const fs::path& path, Problems* p) {
     s.camera_model = root["camera_model"] ? root["camera_model"].as<std::string>() : "";
     if (!kModels.count(s.camera_model)) {
       fail(root["camera_model"],
-           "camera_model: '" + s.camera_model + "' is not omni, ds or pinhole");
+           "camera_model: '" + s.camera_model + "' is not omni, ds, eucm or pinhole");
     } else if (numbers(root["intrinsics"], "intrinsics", &s.intrinsics) &&
                static_cast<int>(s.intrinsics.size()) != IntrinsicsCount(s.camera_model)) {
       fail(root["intrinsics"], "intrinsics: " + s.camera_model + " takes " +
@@ -137,17 +137,17 @@ std::optional<CameraSensor> ReadSensor(const fs::path& path, Problems* p) {
     }
     s.distortion_model =
         root["distortion_model"] ? root["distortion_model"].as<std::string>() : "none";
-    if (s.distortion_model == "radtan") {
+    if (s.distortion_model == "radtan" || s.distortion_model == "equidistant") {
       // DESIGN.md's key, or Kalibr's own.
       const char* key =
           root["distortion_coefficients"] ? "distortion_coefficients" : "distortion_coeffs";
       if (numbers(root[key], key, &s.distortion_coefficients) &&
           s.distortion_coefficients.size() != 4) {
-        fail(root[key], std::string(key) + ": radtan takes 4 values");
+        fail(root[key], std::string(key) + ": " + s.distortion_model + " takes 4 values");
       }
     } else if (s.distortion_model != "none") {
       fail(root["distortion_model"],
-           "distortion_model: '" + s.distortion_model + "' is not radtan or none");
+           "distortion_model: '" + s.distortion_model + "' is not radtan, equidistant or none");
     }
     std::vector<double> res;
     if (numbers(root["resolution"], "resolution", &res)) {
@@ -208,7 +208,7 @@ fs::path CameraFolder(const fs::path& dir, int robot) {
 
 int IntrinsicsCount(const std::string& camera_model) {
   if (camera_model == "omni") return 5;
-  if (camera_model == "ds") return 6;
+  if (camera_model == "ds" || camera_model == "eucm") return 6;
   if (camera_model == "pinhole") return 4;
   return 0;
 }

@@ -68,7 +68,8 @@ std::optional<ImageView> ReadImage(const corral_CameraImage& s, const std::vecto
                             strnlen(s.distortion_model, sizeof(s.distortion_model)));
   if (IntrinsicsCount(c.camera_model) == 0)
     return fail("camera_model: unknown '" + c.camera_model + "'");
-  if (c.distortion_model != "radtan" && c.distortion_model != "none") {
+  if (c.distortion_model != "radtan" && c.distortion_model != "equidistant" &&
+      c.distortion_model != "none") {
     return fail("distortion_model: unknown '" + c.distortion_model + "'");
   }
   if (s.intrinsics._length != static_cast<uint32_t>(IntrinsicsCount(c.camera_model))) {

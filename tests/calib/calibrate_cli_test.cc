@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
@@ -68,7 +70,9 @@ TEST_F(CalibrateCliTest, BadInputIsRefusedAndWritesNothing) {
   auto args = Base("kannala");
   args.push_back(blank.string());
   EXPECT_NE(Run(args), 0);
-  EXPECT_NE(err_.str().find("kannala"), std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find("--model: unknown model 'kannala' (omni, ds, kb or eucm)"),
+            std::string::npos)
+      << err_.str();
   EXPECT_TRUE(NothingWritten());
 
   args = Base();
@@ -203,6 +207,57 @@ TEST_F(CalibrateCliTest, CalibratesTheFisheyeImagesWithDoubleSphere) {
   EXPECT_NEAR(p[2] / (1 + p[0]), 209.25, 0.015 * 209.25);
   EXPECT_NEAR(p[4], 383.74, 3);
   EXPECT_NEAR(p[5], 240.25, 3);
+}
+
+// The same images with Kannala-Brandt (SOURCE.md's reference is itself a
+// cv::fisheye fit, of the same model) and EUCM: both write a camchain that
+// loads as that model (Kalibr's pinhole + equidistant for kb), with the
+// axial focal length (fu for both) within 1.5% of 209.25 px and the
+// principal point within 3 px of (383.7, 240.3), as for double sphere.
+TEST_F(CalibrateCliTest, CalibratesTheFisheyeImagesWithKannalaBrandtAndEucm) {
+  const fs::path images = fs::path(CORRAL_DATA_DIR) / "ocamcalib-urban-fisheye" / "images";
+  if (!fs::exists(images / "Fisheye2_1.jpg")) {
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << images;
+    GTEST_SKIP() << "test data missing: " << images;
+  }
+  std::ofstream(dir_ / "target.yaml") << "target_type: 'checkerboard'\ntargetCols: 8\n"
+                                         "targetRows: 6\nrowSpacingMeters: 0.117\n"
+                                         "colSpacingMeters: 0.117\n";
+  for (const std::string model : {"kb", "eucm"}) {
+    SCOPED_TRACE(model);
+    auto args = Base(model);
+    args.push_back("--json");
+    for (int i = 1; i <= 16; ++i) {
+      args.push_back((images / ("Fisheye2_" + std::to_string(i) + ".jpg")).string());
+    }
+    ASSERT_EQ(Run(args), kExitOk) << err_.str();
+    const std::string json = out_.str();
+    std::cout << model << ": " << json;
+    EXPECT_NE(json.find("\"model\":\"" + model + "\""), std::string::npos) << json;
+    EXPECT_NE(json.find("\"images_used\":12"), std::string::npos) << json;
+    std::ifstream in(dir_ / "camchain.yaml");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::vector<NamedCamera> cams;
+    std::string error;
+    ASSERT_TRUE(LoadCamchain(dir_ / "camchain.yaml", &cams, &error)) << error;
+    ASSERT_EQ(cams.size(), 1u);
+    EXPECT_EQ(cams[0].camera.ModelName(), model);
+    const Eigen::VectorXd p = cams[0].camera.Params();
+    const int fu = model == "kb" ? 0 : 2;  // kb: fu fv pu pv k1..k4; eucm: alpha beta fu fv pu pv
+    if (model == "kb") {
+      EXPECT_NE(text.find("camera_model: pinhole\n"), std::string::npos) << text;
+      EXPECT_NE(text.find("distortion_model: equidistant\n"), std::string::npos) << text;
+    }
+    // The JSON's intrinsics: 4 for kb (then k1..k4 as distortion), 6 for eucm.
+    const size_t begin = json.find("\"intrinsics\":[");
+    ASSERT_NE(begin, std::string::npos) << json;
+    const std::string list = json.substr(begin, json.find(']', begin) - begin);
+    EXPECT_EQ(std::count(list.begin(), list.end(), ','), model == "kb" ? 3 : 5) << json;
+    EXPECT_NEAR(p[fu], 209.25, 0.015 * 209.25);
+    EXPECT_NEAR(p[fu + 2], 383.74, 3);
+    EXPECT_NEAR(p[fu + 3], 240.25, 3);
+  }
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -93,10 +94,29 @@ Camera TumviDoubleSphere() {
   return {DoubleSphereCamera<double>(p), 512, 512};
 }
 
+// basalt-camera-calib/SOURCE.md: RealSense T265 cam0 (kb4) and TUM-VI cam0 (eucm).
+Camera T265KannalaBrandt() {
+  KannalaBrandtCamera<double>::Params p;
+  p << 286.601, 286.462, 422.277, 395.225, -0.00676, 0.04517, -0.04352, 0.00837;
+  return {KannalaBrandtCamera<double>(p), 848, 800};
+}
+
+Camera TumviEucm() {
+  EucmCamera<double>::Params p;
+  p << 0.62911, 1.04181, 191.148, 191.132, 254.959, 256.882;
+  return {EucmCamera<double>(p), 512, 512};
+}
+
+CalibrationModel ModelOf(const Camera& camera) {
+  if (camera.ModelName() == "ds") return CalibrationModel::kDoubleSphere;
+  if (camera.ModelName() == "kb") return CalibrationModel::kKannalaBrandt;
+  if (camera.ModelName() == "eucm") return CalibrationModel::kEucm;
+  return CalibrationModel::kUnified;
+}
+
 CalibrationOptions OptionsFor(const Camera& camera) {
   CalibrationOptions o;
-  o.model =
-      camera.ModelName() == "ds" ? CalibrationModel::kDoubleSphere : CalibrationModel::kUnified;
+  o.model = ModelOf(camera);
   o.width = camera.width;
   o.height = camera.height;
   return o;
@@ -122,12 +142,20 @@ struct SyntheticCase {
   const char* name;
   Camera camera;
   double min_polar, max_polar;
+  // The bound on |estimate - truth| / stddev over the 3 seeds' parameters.
+  // 3 for omni and ds; 4 for kb and eucm, whose 24 and 18 draws include a
+  // 3.58 (t265_kb seed 1, pv): over seeds 1-12 the largest of 96 (kb) and
+  // 72 (eucm) was 3.58 and 3.28 (views up to 1.4 rad off the axis), as
+  // Gaussian tails give.
+  double sigmas = 3.0;
 };
 
 class SyntheticCalibration : public ::testing::TestWithParam<int> {
  protected:
   static SyntheticCase Case(int i) {
     if (i == 0) return {"catadioptric", Catadioptric(), 0.7, 2.3};  // the mirror's ring
+    if (i == 2) return {"t265_kb", T265KannalaBrandt(), 0.0, 1.4, 4.0};
+    if (i == 3) return {"tumvi_eucm", TumviEucm(), 0.0, 1.55, 4.0};
     return {"tumvi_ds", TumviDoubleSphere(), 0.0, 1.55};
   }
 };
@@ -138,7 +166,7 @@ TEST_P(SyntheticCalibration, RecoversIntrinsicsWithinThreeSigma) {
     SCOPED_TRACE(std::string(c.name) + " seed " + std::to_string(seed));
     const auto views = SyntheticViews(c.camera, 20, 0.3, c.min_polar, c.max_polar, seed);
     const CalibrationResult r = Calibrate(views, OptionsFor(c.camera));
-    EXPECT_TRUE(WithinSigmas(r, c.camera, 3.0)) << r.FullReport();
+    EXPECT_TRUE(WithinSigmas(r, c.camera, c.sigmas)) << r.FullReport();
     EXPECT_NEAR(r.sigma_px, 0.3, 0.03);
     EXPECT_EQ(r.views_used, 20);
   }
@@ -157,7 +185,7 @@ TEST_P(SyntheticCalibration, RejectsGrossOutliersAndIgnoresOrder) {
   std::shuffle(views[15].corners_px.begin(), views[15].corners_px.begin() + 20, rng);
   const CalibrationResult r = Calibrate(views, OptionsFor(c.camera));
   ASSERT_TRUE(r.success) << r.error;
-  EXPECT_TRUE(WithinSigmas(r, c.camera, 3.0)) << r.FullReport();
+  EXPECT_TRUE(WithinSigmas(r, c.camera, c.sigmas)) << r.FullReport();
   EXPECT_FALSE(r.views[15].used) << r.FullReport();
   EXPECT_FALSE(r.views[15].rejection.empty());
   int flagged = 0;
@@ -171,8 +199,10 @@ TEST_P(SyntheticCalibration, RejectsGrossOutliersAndIgnoresOrder) {
   for (int i = 0; i < d.size(); ++i) EXPECT_LT(std::abs(d[i]), 1e-3 * r.stddev[i]) << i;
 }
 
-INSTANTIATE_TEST_SUITE_P(Models, SyntheticCalibration, ::testing::Values(0, 1),
-                         [](const auto& info) { return std::string(info.param ? "ds" : "omni"); });
+INSTANTIATE_TEST_SUITE_P(
+    Models, SyntheticCalibration, ::testing::Values(0, 1, 2, 3), [](const auto& info) {
+      return std::string(std::array{"omni", "ds", "kb", "eucm"}[static_cast<int>(info.param)]);
+    });
 
 // The cross-validated choice of the unified model's distortion terms keeps
 // the terms a camera has and drops those it lacks: a catadioptric camera

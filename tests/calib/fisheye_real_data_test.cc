@@ -16,6 +16,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/ccalib/omnidir.hpp>
 #include <opencv2/ccalib/randpattern.hpp>
 #include <opencv2/core.hpp>
@@ -56,7 +57,19 @@ CalibrationOptions Options(const Set& set, CalibrationModel model) {
   return o;
 }
 
-const char* Name(CalibrationModel m) { return m == CalibrationModel::kUnified ? "omni" : "ds"; }
+const char* Name(CalibrationModel m) {
+  switch (m) {
+    case CalibrationModel::kUnified:
+      return "omni";
+    case CalibrationModel::kDoubleSphere:
+      return "ds";
+    case CalibrationModel::kKannalaBrandt:
+      return "kb";
+    case CalibrationModel::kEucm:
+      return "eucm";
+  }
+  return "?";
+}
 
 // The published corners of one camera of the rig ("left" or "right"): 34
 // views of the 8x6 board, image_k of <camera>.xml with the points of
@@ -404,6 +417,69 @@ INSTANTIATE_TEST_SUITE_P(Cameras, FisheyeStereoModels,
                          [](const auto& info) {
                            return info.param.camera.name + "_" + Name(info.param.model);
                          });
+
+// Kannala-Brandt is the model cv::fisheye fits: Corral's bundle adjustment
+// (--model kb) and cv::fisheye::calibrate (CALIB_FIX_SKEW, extrinsics
+// recomputed, as SOURCE.md's reference) on the same 34 views of published
+// corners must reach the same least-squares fit: the same RMS to 1%, the
+// focal lengths and principal point within 3 of Corral's standard
+// deviations or 0.1 px, and the same pixel for every ray of the image to
+// 0.1 px.
+class FisheyeStereoKannalaBrandt : public ::testing::TestWithParam<JyCamera> {};
+
+TEST_P(FisheyeStereoKannalaBrandt, AgreesWithOpencvFisheyeCalibrate) {
+  const JyCamera ref = GetParam();
+  SKIP_WITHOUT(kJy / (ref.name + ".xml"));
+  const Timer timer;
+  const Set set{"jy-" + ref.name, 1280, 800};
+  const auto views = JyPublishedViews(ref.name);
+  const CalibrationResult r = Calibrate(views, Options(set, CalibrationModel::kKannalaBrandt));
+  ASSERT_TRUE(r.success) << r.error;
+  std::cout << set.name << " kb: " << r.FullReport();
+  std::vector<cv::Mat> object, image;
+  ToOpencvPoints(views, &object, &image);
+  cv::Matx33d K;
+  cv::Vec4d D;
+  std::vector<cv::Vec3d> rvecs, tvecs;
+  const double opencv_rms = cv::fisheye::calibrate(
+      object, image, cv::Size(set.width, set.height), K, D, rvecs, tvecs,
+      cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_FIX_SKEW,
+      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12));
+  KannalaBrandtCamera<double>::Params q;
+  q << K(0, 0), K(1, 1), K(0, 2), K(1, 2), D[0], D[1], D[2], D[3];
+  const KannalaBrandtCamera<double> opencv(q);
+  const Eigen::VectorXd p = r.camera.Params();
+  std::cout << "cv::fisheye: RMS " << opencv_rms << " px, " << q.transpose() << "; corral RMS "
+            << r.rms_px << " px, " << p.transpose() << "\n";
+  EXPECT_EQ(r.views_used, 34);
+  EXPECT_NEAR(r.rms_px, opencv_rms, 0.01 * opencv_rms);
+  EXPECT_NEAR(opencv_rms, ref.rms, 0.01 * ref.rms);  // SOURCE.md's fit, reproduced
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(p[i], q[i], std::max(0.1, 3 * r.stddev[i])) << ParamNames(r.camera)[i];
+  }
+  // The same ray, both fits: every pixel of a 16-px grid unprojected by
+  // cv::fisheye's parameters, projected by Corral's.
+  double worst = 0;
+  int n = 0;
+  for (int v = 0; v < set.height; v += 16) {
+    for (int u = 0; u < set.width; u += 16) {
+      Eigen::Vector3d b;
+      Eigen::Vector2d back;
+      if (!opencv.Unproject({u + 0.5, v + 0.5}, &b)) continue;
+      ASSERT_TRUE(r.camera.Project(b, &back));
+      worst = std::max(worst, (back - Eigen::Vector2d(u + 0.5, v + 0.5)).norm());
+      ++n;
+    }
+  }
+  std::cout << set.name << ": largest pixel difference between the two fits " << worst
+            << " px over " << n << " pixels\n";
+  EXPECT_EQ(n, (set.width / 16) * (set.height / 16));
+  EXPECT_LT(worst, 0.1);
+  Report("test time", timer.Seconds());
+}
+
+INSTANTIATE_TEST_SUITE_P(Cameras, FisheyeStereoKannalaBrandt, ::testing::Values(kJyLeft, kJyRight),
+                         [](const auto& info) { return info.param.name; });
 
 struct UrbanCase {
   int lens;

@@ -1,10 +1,9 @@
-// Intrinsic calibration of an omnidirectional camera (unified or double
-// sphere model) from views of a planar target: initialization by a search
-// over the generalized focal length, Ceres bundle adjustment of the
-// intrinsics and every view's target pose with a Huber loss, rejection of
-// outlier corners and views by robust statistics, the unified model's
-// distortion terms chosen by cross-validation over the views, and standard
-// deviations of the intrinsics from the Gauss-Newton covariance.
+// Intrinsic calibration of an omnidirectional or fisheye camera (unified,
+// double sphere, Kannala-Brandt or EUCM model) from views of a planar target: initialization by a
+// search over the generalized focal length, Ceres bundle adjustment of the intrinsics and every
+// view's target pose with a Huber loss, rejection of outlier corners and views by robust
+// statistics, the unified model's distortion terms chosen by cross-validation over the views, and
+// standard deviations of the intrinsics from the Gauss-Newton covariance.
 #pragma once
 
 #include <Eigen/Core>
@@ -31,17 +30,21 @@ struct TargetView {
 void ToOpencvPoints(const std::vector<TargetView>& views, std::vector<cv::Mat>* object_points,
                     std::vector<cv::Mat>* image_points);
 
-enum class CalibrationModel { kUnified, kDoubleSphere };
+enum class CalibrationModel { kUnified, kDoubleSphere, kKannalaBrandt, kEucm };
 
 // The unified model's radial-tangential terms that are fitted, the others
 // held at 0 (as cv::omnidir's CALIB_FIX_K1 ... CALIB_FIX_P2): all four
 // (k1 k2 p1 p2), radial (k1 k2), k1 alone, or none. kSelect chooses among
 // these nested sets by cross-validation over the views (see Calibrate).
-// Double sphere has no such terms.
+// The other models have no such choice (Kannala-Brandt fits all of k1..k4).
 enum class DistortionTerms { kSelect, kAll, kRadial, kK1, kNone };
 
 // "k1 k2 p1 p2", "k1 k2", "k1", "none"; "select" for kSelect.
 const char* Name(DistortionTerms terms);
+
+// The names of the camera's parameters in the camchain's order, as the
+// reports print them ("xi", "fu", ..., "k4").
+std::vector<std::string> ParamNames(const Camera& camera);
 
 struct CalibrationOptions {
   CalibrationModel model = CalibrationModel::kUnified;
@@ -103,8 +106,8 @@ struct CalibrationResult {
   // singularity of the model leaves undetermined (see note), 0 for the
   // distortion terms held at 0.
   Eigen::VectorXd stddev;
-  // The unified model's distortion terms fitted (kAll for double sphere,
-  // which has none), and with DistortionTerms::kSelect every candidate,
+  // The unified model's distortion terms fitted (kAll for the other models,
+  // which have no choice of terms), and with DistortionTerms::kSelect every candidate,
   // from all four terms to none.
   DistortionTerms distortion = DistortionTerms::kAll;
   std::vector<DistortionCandidate> distortion_candidates;

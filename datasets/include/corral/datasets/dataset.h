@@ -22,9 +22,9 @@ namespace corral {
 
 // robot<ID>/mav0/cam0/sensor.yaml: EuRoC's keys plus Kalibr's model keys.
 struct CameraSensor {
-  std::string camera_model = "omni";      // omni | ds | pinhole
+  std::string camera_model = "omni";      // omni | ds | eucm | pinhole
   std::vector<double> intrinsics;         // Kalibr's order for the model
-  std::string distortion_model = "none";  // radtan | none
+  std::string distortion_model = "none";  // radtan | equidistant (pinhole only) | none
   std::vector<double> distortion_coefficients;
   int width = 0;  // [px]
   int height = 0;
