@@ -281,8 +281,29 @@ TEST_F(DatasetTest, SensorFieldsAreChecked) {
   ExpectProblem(dir, yaml, 2, "T_BS: must be 4 x 4");
   ExpectProblem(dir, yaml, 3, "rate_hz: must be a positive number");
   ExpectProblem(dir, yaml, 4, "whole pixels");
-  ExpectProblem(dir, yaml, 5, "'fisheye' is not omni, ds or pinhole");
-  ExpectProblem(dir, yaml, 6, "'equi' is not radtan or none");
+  ExpectProblem(dir, yaml, 5, "'fisheye' is not omni, ds, eucm or pinhole");
+  ExpectProblem(dir, yaml, 6, "'equi' is not radtan, equidistant or none");
+}
+
+// The fisheye models of Kalibr camchains: eucm (6 intrinsics, no
+// distortion) and pinhole + equidistant (Kannala-Brandt, 4 coefficients).
+TEST_F(DatasetTest, EucmAndEquidistantSensorsAreAccepted) {
+  const fs::path dir = WriteGood();
+  const fs::path yaml = CameraFolder(dir, 1) / "sensor.yaml";
+  std::string text = Read(yaml);
+  text = text.substr(0, text.find("camera_model:"));  // the model keys come last
+  Rewrite(yaml, text + "camera_model: eucm\nintrinsics: [0.6, 1.1, 300, 300, 320, 240]\n");
+  EXPECT_TRUE(CheckDataset(dir).empty());
+  Rewrite(yaml, text +
+                    "camera_model: pinhole\nintrinsics: [300, 300, 320, 240]\n"
+                    "distortion_model: equidistant\ndistortion_coefficients: [0.1, 0, 0, 0]\n");
+  EXPECT_TRUE(CheckDataset(dir).empty());
+  Rewrite(yaml, text +
+                    "camera_model: pinhole\nintrinsics: [300, 300, 320, 240]\n"
+                    "distortion_model: equidistant\ndistortion_coefficients: [0.1, 0]\n");
+  EXPECT_FALSE(CheckDataset(dir).empty());
+  Rewrite(yaml, text + "camera_model: eucm\nintrinsics: [0.6, 1.1, 300, 300, 320]\n");
+  EXPECT_FALSE(CheckDataset(dir).empty());
 }
 
 TEST_F(DatasetTest, KalibrsDistortionKeyIsReadToo) {
