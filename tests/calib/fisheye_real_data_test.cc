@@ -425,6 +425,8 @@ INSTANTIATE_TEST_SUITE_P(Cameras, FisheyeStereoModels,
 // focal lengths and principal point within 3 of Corral's standard
 // deviations or 0.1 px, and the same pixel for every ray of the image to
 // 0.1 px.
+void PrintTo(const JyCamera& c, std::ostream* os) { *os << c.name; }
+
 class FisheyeStereoKannalaBrandt : public ::testing::TestWithParam<JyCamera> {};
 
 TEST_P(FisheyeStereoKannalaBrandt, AgreesWithOpencvFisheyeCalibrate) {
