@@ -296,16 +296,22 @@ bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
                "the rotation interval must contain the object's orientation");
   CheckOptions(options);
   const std::vector<RoundedConvex> placed = PlaceRobots(robots);
+  // A full turn or more: the slices of one turn, theta - pi up to (not
+  // including) theta + pi, the last one joined to the first across the turn
+  // (C_OBJ_i has period 2 pi in theta).
+  const bool full_turn = interval.IsFullTurn();
   int own = 0;
-  const std::vector<double> thetas =
-      SliceAngles(interval, object_pose.theta, options.slices_per_radian, &own);
+  std::vector<double> thetas = SliceAngles(interval.ClampedToOneTurn(object_pose.theta),
+                                           object_pose.theta, options.slices_per_radian, &own);
+  if (full_turn) thetas.pop_back();
   const int n = static_cast<int>(thetas.size());
 
   // Slices and the obstacles swept between neighbours (steps[s]: from slice s
-  // to s + 1) are built on first use, at most once; reached[s][c]: cell c of
-  // slice s belongs to the object's component of free (x, y, theta) space.
+  // to s + 1, and with a full turn from the last to the first) are built on
+  // first use, at most once; reached[s][c]: cell c of slice s belongs to the
+  // object's component of free (x, y, theta) space.
   std::vector<std::optional<Slice>> slices(n);
-  std::vector<std::optional<MultiPolygon>> steps(n - 1);
+  std::vector<std::optional<MultiPolygon>> steps(full_turn ? n : n - 1);
   std::vector<std::vector<char>> reached(n);
   const auto slice_at = [&](int s) -> const Slice& {
     if (!slices[s]) {
@@ -315,7 +321,10 @@ bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
     return *slices[s];
   };
   const auto step_at = [&](int s) -> const MultiPolygon& {
-    if (!steps[s]) steps[s] = SweptObstacle(object, thetas[s], thetas[s + 1], placed, options);
+    if (!steps[s]) {
+      const double next = s + 1 < n ? thetas[s + 1] : thetas[0] + 2.0 * std::numbers::pi;
+      steps[s] = SweptObstacle(object, thetas[s], next, placed, options);
+    }
     return *steps[s];
   };
 
@@ -326,8 +335,15 @@ bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
   while (!frontier.empty()) {
     const auto [s, c] = frontier.front();
     frontier.pop_front();
-    for (const int t : {s - 1, s + 1}) {
-      if (t < 0 || t >= n) continue;
+    for (const int direction : {-1, 1}) {
+      int t = s + direction;
+      if (full_turn) {
+        t = (t + n) % n;
+      } else if (t < 0 || t >= n) {
+        continue;
+      }
+      // The step between s and t: s's own going up, t's coming down.
+      const int step = direction > 0 ? s : t;
       const Slice& next = slice_at(t);
       // Where the cell stays free while the object turns to slice t: from
       // there it can turn in place, so every piece joins a real component
@@ -335,7 +351,7 @@ bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
       // A cell the swept obstacle covers leaves nothing: the robots block
       // that rotation, no escape.
       MultiPolygon pieces;
-      bg::difference(slices[s]->cells[c], step_at(std::min(s, t)), pieces);
+      bg::difference(slices[s]->cells[c], step_at(step), pieces);
       for (const Polygon& piece : pieces) {
         if (bg::area(piece) <= options.min_region_area) continue;
         const int cell = next.Locate(InteriorPoint(piece));

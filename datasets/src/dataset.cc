@@ -299,6 +299,13 @@ std::optional<Dataset> Dataset::Open(const fs::path& dir, std::vector<DatasetPro
         cp.Add(line,
                "timestamp " + f[0] + " is earlier than line " + std::to_string(last_line) + "'s");
       }
+      // A frame's name is relative to data/ and stays under it.
+      const fs::path name = fs::path(f[1]).lexically_normal();
+      if (fs::path(f[1]).is_absolute() || name.empty() || name == "." || *name.begin() == "..") {
+        cp.Add(line, "frame '" + f[1] + "' leads out of the dataset (a frame is a file under " +
+                         (cam / "data").string() + ")");
+        return;
+      }
       seen[*t] = line;
       last = std::max(last, *t);
       last_line = line;
@@ -402,13 +409,26 @@ std::optional<CameraFrame> Dataset::Stream::Next() {
   return *best;
 }
 
+std::string FrameFileProblem(const fs::path& image) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(image, ec);
+  if (status.type() == fs::file_type::not_found) return "is missing";
+  if (ec) return "cannot be resolved: " + ec.message();
+  if (status.type() == fs::file_type::directory) return "is a directory";
+  if (status.type() != fs::file_type::regular) return "is not a regular file";
+  return "";
+}
+
 std::vector<DatasetProblem> CheckDataset(const fs::path& dir) {
   std::vector<DatasetProblem> problems;
   const auto d = Dataset::Open(dir, &problems);
   if (!d) return problems;
+  std::error_code ec;
+  const fs::path root = fs::canonical(d->dir(), ec);
   for (int id : d->Robots()) {
     const CameraSensor& s = d->Sensor(id);
     const fs::path csv = CameraFolder(d->dir(), id) / "data.csv";
+    const fs::path data = CameraFolder(d->dir(), id) / "data";
     // The line of each frame in data.csv, for the report.
     std::map<std::string, int> line_of;
     std::ifstream in(csv);
@@ -418,10 +438,18 @@ std::vector<DatasetProblem> CheckDataset(const fs::path& dir) {
       if (f.size() == 2) line_of[f[1]] = line;
     }
     for (const CameraFrame& f : d->Frames(id)) {
-      const std::string name = f.image.filename().string();
+      const std::string name = f.image.lexically_relative(data).string();
       const int at = line_of[name];
-      if (!fs::exists(f.image)) {
-        problems.push_back({csv, at, "frame " + name + " is missing"});
+      if (const std::string why = FrameFileProblem(f.image); !why.empty()) {
+        problems.push_back({csv, at, "frame " + name + " " + why});
+        continue;
+      }
+      // Symbolic links may not lead out of the dataset either.
+      const fs::path target = fs::canonical(f.image, ec);
+      const auto [end, _] = std::mismatch(root.begin(), root.end(), target.begin(), target.end());
+      if (ec || end != root.end()) {
+        problems.push_back(
+            {csv, at, "frame " + name + " leads out of the dataset (to " + target.string() + ")"});
         continue;
       }
       const cv::Mat img = cv::imread(f.image.string(), cv::IMREAD_UNCHANGED);

@@ -24,6 +24,12 @@ double ThreadCpuSeconds() {
 DecodedFrame DecodeFrame(const CameraFrame& frame) {
   DecodedFrame d;
   d.frame = frame;
+  // Only a regular file is opened: a directory or a FIFO never reaches the
+  // decoders (nor blocks the reader).
+  if (const std::string why = FrameFileProblem(frame.image); !why.empty()) {
+    d.error = frame.image.string() + ": " + why;
+    return d;
+  }
   // The datasets' 8-bit RGB PNGs without libpng's and cv::imread's layers;
   // any other file, or a broken one, through cv::imread as before.
   std::ifstream in(frame.image, std::ios::binary | std::ios::ate);

@@ -118,6 +118,7 @@ class DocumentParser {
     if (scenario_) {
       if (!scene.goal) Fail(root, "goal", "missing required field: a scenario needs a goal [m]");
       ParseScenario(root, keys, scenario_);
+      CheckStart(root["robots"], scene);
     }
     if (team_) ParseTeam(root, keys, scene);
     return scene;
@@ -314,6 +315,35 @@ class DocumentParser {
     }
   }
 
+  // A simulation starts from bodies that do not overlap: no robot reaching
+  // into the object, no two robots overlapping or on one position (touching
+  // is allowed).
+  void CheckStart(const YAML::Node& robots, const Scene& scene) const {
+    const RoundedConvex object = scene.object.At(scene.object_pose);
+    std::vector<RoundedConvex> placed;
+    for (const Robot& r : scene.robots) placed.push_back(r.footprint.At(r.pose));
+    for (size_t i = 0; i < placed.size(); ++i) {
+      const std::string field = "robots[" + std::to_string(i) + "].pose";
+      const double into_object = Closest(placed[i], object).distance;
+      if (into_object < 0.0) {
+        std::ostringstream why;
+        why << "robot " << scene.robots[i].id << " starts inside the object (by " << -into_object
+            << " m): a simulation starts without overlaps";
+        Fail(robots[i]["pose"], field, why.str());
+      }
+      for (size_t j = 0; j < i; ++j) {
+        const double apart = Closest(placed[i], placed[j]).distance;
+        if (apart < 0.0 || scene.robots[i].pose.t == scene.robots[j].pose.t) {
+          std::ostringstream why;
+          why << "robot " << scene.robots[i].id << " starts on robot " << scene.robots[j].id
+              << " (robots[" << j << "], overlapping by " << std::max(-apart, 0.0)
+              << " m): a simulation starts without overlaps";
+          Fail(robots[i]["pose"], field, why.str());
+        }
+      }
+    }
+  }
+
   void ParseRotation(const YAML::Node& node, Scene* scene) const {
     if (!node.IsMap()) Fail(node, "rotation", "expected {theta_range: [a, b]} or {omega_max, dt}");
     const auto keys = Keys(node, "rotation", {"theta_range", "omega_max", "dt"});
@@ -336,7 +366,7 @@ class DocumentParser {
             << theta << " rad (object.pose[2]); the range holds absolute orientations";
         Fail(r, "rotation.theta_range", why.str());
       }
-      scene->rotation = interval;
+      scene->rotation = ClampToOneTurn(interval, theta, r, "rotation.theta_range");
       return;
     }
     const double omega_max = Number(Required(node, "omega_max", "rotation"), "rotation.omega_max");
@@ -344,7 +374,20 @@ class DocumentParser {
     if (omega_max < 0.0)
       Fail(node["omega_max"], "rotation.omega_max", "must not be negative [rad/s]");
     if (dt < 0.0) Fail(node["dt"], "rotation.dt", "must not be negative [s]");
-    scene->rotation = RotationInterval::Around(theta, omega_max * dt);
+    scene->rotation =
+        ClampToOneTurn(RotationInterval::Around(theta, omega_max * dt), theta, node, "rotation");
+  }
+
+  // An interval of a full turn (2 pi rad) or more allows every orientation:
+  // [theta - pi, theta + pi], with a warning that says so.
+  RotationInterval ClampToOneTurn(const RotationInterval& interval, double theta,
+                                  const YAML::Node& at, const std::string& field) const {
+    if (!interval.IsFullTurn()) return interval;
+    std::ostringstream why;
+    why << "the interval is " << interval.Width()
+        << " rad wide, a full turn or more: any orientation, taken as [theta - pi, theta + pi]";
+    Warn(at, field, why.str());
+    return interval.ClampedToOneTurn(theta);
   }
 
   void ParseExpect(const YAML::Node& node, SceneExpectation* expect) const {
@@ -489,6 +532,23 @@ class DocumentParser {
           std::tuple{"friction", &s->friction, "(a Coulomb coefficient)", true},
           std::tuple{"start_jitter", &s->start_jitter, "[m]", true}}) {
       if (keys.count(key)) *slot = Positive(root[key], key, unit, zero_ok);
+    }
+    const YAML::Node rate_at = keys.count("physics_rate") ? root["physics_rate"] : root;
+    if (s->physics_rate > kMaxPhysicsRate) {
+      std::ostringstream why;
+      why << "at most " << kMaxPhysicsRate << " [Hz], got " << s->physics_rate;
+      Fail(rate_at, "physics_rate", why.str());
+    }
+    if (s->duration * s->physics_rate > kMaxPhysicsSteps) {
+      std::ostringstream why;
+      why << "duration x physics_rate is " << s->duration * s->physics_rate
+          << " physics steps, more than " << kMaxPhysicsSteps
+          << ": shorten duration or lower physics_rate";
+      Fail(keys.count("duration") ? root["duration"] : rate_at, "duration", why.str());
+    }
+    if (s->noise.orientation_rate > 0.0 && s->noise.orientation_rate * s->duration < 1.0) {
+      Fail(root["noise"]["orientation_rate"], "noise.orientation_rate",
+           "must be 0 (every control step) or at least 1 / duration [Hz]");
     }
     const double ratio = s->physics_rate / s->control_rate;
     if (std::abs(ratio - std::round(ratio)) > 1e-9 || ratio < 1.0) {

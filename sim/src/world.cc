@@ -118,6 +118,8 @@ struct World::Impl {
   int latency_steps = 0;
   bool done = false;
   double not_caged_outside_since = -1.0;
+  // The oracle has caged the object at some step: only then can it escape.
+  bool ever_caged = false;
   bool last_caged = false;
 
   SimResult result;
@@ -420,7 +422,8 @@ struct World::Impl {
     if (options.oracle) {
       last_caged = OracleCaged(object_pose);
       if (!last_caged && !AnyEnclosing()) ++result.closure_lost_steps;
-      if (!last_caged && OutsideRing(object_pose.t)) {
+      ever_caged = ever_caged || last_caged;
+      if (ever_caged && !last_caged && OutsideRing(object_pose.t)) {
         if (not_caged_outside_since < 0.0) not_caged_outside_since = t;
         if (t - not_caged_outside_since >= options.escape_hold) result.escaped = true;
       } else {

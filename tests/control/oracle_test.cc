@@ -283,6 +283,30 @@ TEST(OracleCagedOver, RobotsThatBlockRotationStillCage) {
   EXPECT_TRUE(OracleCagedAt(Stick(), Pose2(0.0, 0.0, 0.2), box).object_in_collision);
 }
 
+// A full turn or more is any orientation: one turn of slices closed on
+// itself, whatever the width (no slice count that overflows), and the verdict
+// of exactly one turn.
+TEST(OracleCagedOver, AnIntervalOfMoreThanATurnIsOneTurn) {
+  const std::vector<Robot> slotted = SlottedBox(1.2, 1.2);
+  const std::vector<Robot> low = SlottedBox(1.1, 0.2);
+  std::vector<Robot> ring;
+  for (int k = 0; k < 8; ++k) {
+    ring.push_back(PointRobot(k + 1, 0.75 * std::cos(k * kPi / 4), 0.75 * std::sin(k * kPi / 4)));
+  }
+  for (const RotationInterval& wide :
+       {RotationInterval{-1e10, 1e10}, RotationInterval::Around(0.0, 1e6),
+        RotationInterval::Around(0.0, kPi)}) {
+    EXPECT_FALSE(OracleCagedOver(Stick(), Pose2(), slotted, wide)) << wide.Width();
+    EXPECT_TRUE(OracleCagedOver(Stick(), Pose2(), low, wide)) << wide.Width();
+    // Eight points on the circle of radius 0.75 m, outside the square's
+    // circumradius 0.707 m and 0.574 m apart, narrower than its width 1 m:
+    // it turns freely and stays caged, so the flood goes all the way round,
+    // across the turn's seam, and holds.
+    EXPECT_TRUE(OracleCagedOver(Square(), Pose2(0.0, 0.0, 0.3), ring, wide)) << wide.Width();
+    EXPECT_FALSE(OracleCagedOver(Square(), Pose2(), FourPoints(0.9), wide)) << wide.Width();
+  }
+}
+
 TEST(OracleCagedOver, ASingleSliceIsTheSliceVerdict) {
   for (const double a : {0.45, 0.9, 1.1}) {
     EXPECT_EQ(OracleCagedOver(Square(), Pose2(), FourPoints(a), RotationInterval::Fixed(0.0)),

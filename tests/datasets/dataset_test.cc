@@ -11,6 +11,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <opencv2/imgcodecs.hpp>
 
 namespace corral {
@@ -243,6 +244,36 @@ TEST_F(DatasetTest, UnsortedAndDuplicateTimestamps) {
           "1100000000,1200000000.png\n");
   ExpectProblem(dir, csv, 3, "earlier than line 2");
   ExpectProblem(dir, csv, 4, "duplicate timestamp 1100000000 (first on line 2)");
+}
+
+// Only regular files inside the dataset are frames: a symbolic link loop, a
+// directory and a FIFO are reported (the FIFO never opened, so the check
+// cannot block), and so is a frame whose name or link leads out.
+TEST_F(DatasetTest, FramesThatAreNotRegularFilesInsideTheDataset) {
+  const fs::path dir = WriteGood();
+  const fs::path data = CameraFolder(dir, 1) / "data";
+  fs::remove(data / "1000000000.png");
+  fs::create_symlink("1000000000.png", data / "1000000000.png");
+  fs::remove(data / "1100000000.png");
+  fs::create_directory(data / "1100000000.png");
+  fs::remove(data / "1200000000.png");
+  ASSERT_EQ(::mkfifo((data / "1200000000.png").c_str(), 0600), 0);
+  fs::remove(data / "1400000000.png");
+  fs::create_symlink("/etc/passwd", data / "1400000000.png");
+  const fs::path csv = CameraFolder(dir, 1) / "data.csv";
+  ExpectProblem(dir, csv, 2, "frame 1000000000.png cannot be resolved: ");
+  ExpectProblem(dir, csv, 3, "frame 1100000000.png is a directory");
+  ExpectProblem(dir, csv, 4, "frame 1200000000.png is not a regular file");
+  ExpectProblem(dir, csv, 5, "frame 1400000000.png leads out of the dataset (to /etc/passwd)");
+  // A name that climbs out is refused when the dataset is opened.
+  const fs::path csv2 = CameraFolder(dir, 2) / "data.csv";
+  Rewrite(csv2,
+          "#timestamp [ns],filename\n1030000000,../../../../../etc/passwd\n"
+          "1130000000,/etc/passwd\n1230000000,1230000000.png\n");
+  std::vector<DatasetProblem> problems;
+  EXPECT_FALSE(Dataset::Open(dir, &problems));
+  ExpectProblem(dir, csv2, 2, "frame '../../../../../etc/passwd' leads out of the dataset");
+  ExpectProblem(dir, csv2, 3, "frame '/etc/passwd' leads out of the dataset");
 }
 
 TEST_F(DatasetTest, MalformedCsv) {

@@ -11,6 +11,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <opencv2/imgcodecs.hpp>
 
 namespace corral {
@@ -98,6 +99,29 @@ TEST_P(FrameReaderTest, ABrokenFrameEndsTheFramesNamingItsFile) {
     EXPECT_EQ(bad->error, DecodeFrame(frames_[broken]).error);
     EXPECT_FALSE(reader.Next());
   }
+}
+
+// A frame that is a directory, a FIFO or a symbolic link loop is an error
+// naming the file and why, never opened (a FIFO would block, a directory
+// reads as a file of absurd size).
+TEST_P(FrameReaderTest, AFrameThatIsNotARegularFileIsAnError) {
+  fs::remove(frames_[3].image);
+  fs::create_directory(frames_[3].image);
+  fs::remove(frames_[4].image);
+  ASSERT_EQ(::mkfifo(frames_[4].image.c_str(), 0600), 0);
+  fs::remove(frames_[6].image);
+  fs::create_symlink(frames_[6].image.filename(), frames_[6].image);
+  EXPECT_EQ(DecodeFrame(frames_[3]).error, frames_[3].image.string() + ": is a directory");
+  EXPECT_EQ(DecodeFrame(frames_[4]).error, frames_[4].image.string() + ": is not a regular file");
+  EXPECT_THAT(DecodeFrame(frames_[6]).error,
+              HasSubstr(frames_[6].image.string() + ": cannot be resolved: "));
+  FrameReader reader(frames_, Options());
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(reader.Next());
+  std::optional<DecodedFrame> bad = reader.Next();
+  ASSERT_TRUE(bad);
+  EXPECT_TRUE(bad->image.empty());
+  EXPECT_EQ(bad->error, frames_[3].image.string() + ": is a directory");
+  EXPECT_FALSE(reader.Next());
 }
 
 TEST_P(FrameReaderTest, AReaderLeftEarlyStops) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <string>
 
 #include "corral/scene/scene_closure.h"
@@ -14,6 +15,8 @@ namespace corral {
 namespace {
 
 using ::testing::HasSubstr;
+
+constexpr double kPi = std::numbers::pi;
 
 std::string Data(const std::string& name) { return std::string(CORRAL_TEST_DATA) + "/" + name; }
 
@@ -94,6 +97,40 @@ rotation: {theta_range: [0.3, 0.3]}
   EXPECT_FALSE(s.goal);
   EXPECT_DOUBLE_EQ(s.Interval().theta_min, 0.3);
   EXPECT_DOUBLE_EQ(s.Interval().theta_max, 0.3);
+}
+
+// A full turn or more is any orientation: [theta - pi, theta + pi], with a
+// warning naming the field, however wide the interval was written.
+TEST(Scene, AnIntervalOfAFullTurnOrMoreIsClampedWithAWarning) {
+  const auto docs = ParseScenes(R"(
+object: {circle: 0.1, pose: [0, 0, 0.25]}
+robots: [{id: 1, pose: [0.3, 0], footprint: point}, {id: 2, pose: [-0.3, 0], footprint: point}]
+rotation: {omega_max: 1, dt: 1e10}
+---
+object: {circle: 0.1, pose: [0, 0, 0.25]}
+robots: [{id: 1, pose: [0.3, 0], footprint: point}, {id: 2, pose: [-0.3, 0], footprint: point}]
+rotation: {theta_range: [-1e10, 1e10]}
+---
+object: {circle: 0.1, pose: [0, 0, 0.25]}
+robots: [{id: 1, pose: [0.3, 0], footprint: point}, {id: 2, pose: [-0.3, 0], footprint: point}]
+rotation: {theta_range: [-3, 3]}
+)",
+                                "wide.yaml");
+  ASSERT_EQ(docs.size(), 3u);
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(docs[k].scene) << docs[k].error->Message();
+    ASSERT_TRUE(docs[k].scene->rotation);
+    EXPECT_NEAR(docs[k].scene->rotation->theta_min, 0.25 - kPi, 1e-12);
+    EXPECT_NEAR(docs[k].scene->rotation->theta_max, 0.25 + kPi, 1e-12);
+    ASSERT_EQ(docs[k].warnings.size(), 1u);
+    EXPECT_EQ(docs[k].warnings[0].field, k == 0 ? "rotation" : "rotation.theta_range");
+    EXPECT_THAT(docs[k].warnings[0].Message(), HasSubstr("full turn"));
+  }
+  // Narrower than a turn: kept as written, without a word.
+  ASSERT_TRUE(docs[2].scene) << docs[2].error->Message();
+  EXPECT_DOUBLE_EQ(docs[2].scene->rotation->theta_min, -3.0);
+  EXPECT_DOUBLE_EQ(docs[2].scene->rotation->theta_max, 3.0);
+  EXPECT_TRUE(docs[2].warnings.empty());
 }
 
 TEST(Scene, IntervalIsTheObjectSliceWithoutRotation) {

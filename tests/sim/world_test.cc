@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 namespace corral {
 namespace {
@@ -107,6 +108,12 @@ robots: [{id: 1, pose: [0.6, 0], footprint: point}, {id: 2, pose: [-0.6, 0], foo
       {"goal: [1, 0]\nnoise: {position_sigma: x}\n", "noise.position_sigma", "expected a number"},
       {"goal: [1, 0]\nadversary: {speed: .nan}\n", "adversary.speed", "finite"},
       {"goal: [1, 0]\nfriction: -0.2\n", "friction", "must not be negative"},
+      {"goal: [1, 0]\nphysics_rate: 1e7\n", "physics_rate", "at most 10000 [Hz], got 1e+07"},
+      {"goal: [1, 0]\nphysics_rate: 10000\nduration: 2000\n", "duration",
+       "2e+07 physics steps, more than 1e+07"},
+      {"goal: [1, 0]\nduration: 1e300\n", "duration", "more than 1e+07"},
+      {"goal: [1, 0]\nnoise: {orientation_rate: 1e-300}\n", "noise.orientation_rate",
+       "at least 1 / duration"},
   };
   for (const Case& c : cases) {
     const SceneError e = Refusal(robots + c.extra);
@@ -214,6 +221,94 @@ TEST(World, ExternallyCommandedRobotsFollowTheirCommands) {
     EXPECT_EQ(world.RobotPoses()[i].theta, before[i].theta);
   }
   for (const RobotStats& r : world.Result().robots) EXPECT_EQ(r.mode_share[0], 1.0);
+}
+
+TEST(Scenario, AStartWithOverlapsIsRefused) {
+  const std::string object = R"(
+object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
+goal: [1, 0]
+)";
+  const SceneError inside = Refusal(object + R"(robots:
+  - {id: 1, pose: [0.6, 0], footprint: point}
+  - {id: 2, pose: [0.05, 0.02], footprint: point}
+  - {id: 3, pose: [-0.3, -0.6], footprint: point}
+)");
+  EXPECT_EQ(inside.field, "robots[1].pose");
+  EXPECT_THAT(inside.reason, HasSubstr("robot 2 starts inside the object"));
+  EXPECT_EQ(inside.line, 6);
+  const SceneError same = Refusal(object + R"(robots:
+  - {id: 1, pose: [0.6, 0], footprint: point}
+  - {id: 2, pose: [-0.4, 0.5], footprint: point}
+  - {id: 3, pose: [0.6, 0, 1.0], footprint: point}
+)");
+  EXPECT_EQ(same.field, "robots[2].pose");
+  EXPECT_THAT(same.reason, HasSubstr("robot 3 starts on robot 1 (robots[0]"));
+  const SceneError overlapping = Refusal(object + R"(robots:
+  - {id: 1, pose: [0.6, 0], footprint: {circle: 0.1}}
+  - {id: 2, pose: [0.75, 0], footprint: {circle: 0.1}}
+)");
+  EXPECT_EQ(overlapping.field, "robots[1].pose");
+  EXPECT_THAT(overlapping.reason, HasSubstr("overlapping by 0.05 m"));
+  // Touching is no overlap: circles of 0.1 m, 0.2 m apart.
+  Parse(object + R"(robots:
+  - {id: 1, pose: [0.6, 0], footprint: {circle: 0.1}}
+  - {id: 2, pose: [0.8, 0], footprint: {circle: 0.1}}
+)");
+}
+
+// The start and rate checks refuse none of the shipped scenarios.
+TEST(Scenario, EveryShippedScenarioIsAccepted) {
+  int scenarios = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(CORRAL_SOURCE_DIR) +
+                                                               "/examples/scenarios")) {
+    for (const ScenarioDocument& doc : LoadScenarios(entry.path())) {
+      EXPECT_FALSE(doc.error) << doc.error->Message();
+      ++scenarios;
+    }
+  }
+  EXPECT_GE(scenarios, 6);
+}
+
+// An escape follows a cage: robots that start on one side of the object never
+// caged it, so however long it sits outside their ring it has not escaped;
+// the same object caged and then left behind by its robots has.
+TEST(World, OnlyACagedObjectCanEscape) {
+  Scenario one_side = Parse(R"(
+object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.6, 0.3], footprint: {circle: 0.05}}
+  - {id: 2, pose: [0.6, 0.0], footprint: {circle: 0.05}}
+  - {id: 3, pose: [0.6, -0.3], footprint: {circle: 0.05}}
+goal: [-3.0, 0.0]
+duration: 2
+)");
+  const SimResult never = Simulate(one_side, 1);
+  EXPECT_FALSE(never.escaped);
+  EXPECT_FALSE(never.success);
+
+  const Scenario tight = Parse(R"(
+object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.105, 0.182], footprint: {circle: 0.05}}
+  - {id: 2, pose: [-0.21, 0.0], footprint: {circle: 0.05}}
+  - {id: 3, pose: [0.105, -0.182], footprint: {circle: 0.05}}
+goal: [1.0, 0.0]
+)");
+  SimOptions options;
+  options.external_control = true;
+  World world(tight, 1, options);
+  // Robots 1 and 3 leave to the right; robot 2 goes round the object's top
+  // and follows: from t = 2 s every robot is right of the object.
+  while (!world.Done() && world.time() < 4.0) {
+    if (world.ControlDue()) {
+      const bool up = world.time() < 1.0;
+      world.Command(0, Vec2(0.5, 0.5), Mode::kMaintainClosure);
+      world.Command(1, up ? Vec2(0.0, 0.5) : Vec2(0.5, 0.0), Mode::kMaintainClosure);
+      world.Command(2, Vec2(0.5, -0.5), Mode::kMaintainClosure);
+    }
+    world.Step();
+  }
+  EXPECT_TRUE(world.Result().escaped);
 }
 
 TEST(World, ClosureLostCountsOnlyTheStepsTheRobotsClaimClosure) {

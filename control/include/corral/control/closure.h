@@ -4,6 +4,7 @@
 // polygonal robots (Section 3.4), per robot and for the team.
 #pragma once
 
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,14 @@ struct RotationInterval {
   }
   double Width() const { return theta_max - theta_min; }
   bool Contains(double theta) const { return theta >= theta_min && theta <= theta_max; }
+  // A full turn (2 pi rad) or more: every orientation is reachable.
+  bool IsFullTurn() const { return Width() >= 2.0 * std::numbers::pi; }
+  // The same set of orientations as a full turn at most wide: a full turn
+  // or more becomes [theta - pi, theta + pi] (theta the object's orientation),
+  // anything narrower is returned unchanged.
+  RotationInterval ClampedToOneTurn(double theta) const {
+    return IsFullTurn() ? Around(theta, std::numbers::pi) : *this;
+  }
 };
 
 // The object O in its body frame and what every robot precomputes from it

@@ -60,8 +60,9 @@ std::vector<Robot> ReleaseContacts(const ObjectModel& object, const Pose2& objec
 // escape. Neighbouring slices connect only through positions free while the
 // object turns between them (each C_OBJ_i's sweep bounded by the hull of its
 // two ends grown by rho (1 - cos(step / 2))), so a reported escape is real;
-// with coarse slices a narrow escape may be missed. Preconditions: interval
-// contains object_pose.theta; options.IsValid().
+// with coarse slices a narrow escape may be missed. An interval of a full
+// turn or more is any orientation: one turn of slices, closed on itself.
+// Preconditions: interval contains object_pose.theta; options.IsValid().
 bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
                      const std::vector<Robot>& robots, const RotationInterval& interval,
                      const OracleOptions& options = {});

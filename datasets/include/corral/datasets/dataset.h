@@ -115,7 +115,14 @@ class Dataset {
   std::vector<GroundTruthSample> ground_truth_;  // sorted by entity, then stamp
 };
 
-// Every problem: unreadable or missing frames, unsorted or duplicate stamps,
+// Why `image` cannot be a frame, or "" when it can: a frame is a regular
+// file (symbolic links followed). Otherwise "is missing", "is a directory",
+// "is not a regular file" (a FIFO, socket or device, which is never opened,
+// so nothing blocks) or "cannot be resolved: REASON" (a symbolic link loop).
+std::string FrameFileProblem(const std::filesystem::path& image);
+
+// Every problem: unreadable or missing frames, frames that are not regular
+// files or lead out of the dataset, unsorted or duplicate stamps,
 // images whose size differs from sensor.yaml, robots that team.yaml does not
 // list (and listed robots without a recording), malformed CSV or YAML.
 std::vector<DatasetProblem> CheckDataset(const std::filesystem::path& dir);

@@ -47,6 +47,12 @@ struct AdversaryOptions {
   double avoid_radius = 0.3;  // robots nearer than this [m] push its heading away
 };
 
+// What a scenario may ask of the simulator: Box2D steps at most this often
+// [Hz], and at most this many of them in one run (duration x physics_rate),
+// so that a run ends within hours at worst.
+inline constexpr double kMaxPhysicsRate = 1e4;
+inline constexpr double kMaxPhysicsSteps = 1e7;
+
 struct Scenario {
   Scene scene;  // scene.goal is set
   ControllerOptions controller;

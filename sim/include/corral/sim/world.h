@@ -24,8 +24,9 @@ struct SimOptions {
   // Robots reaching into the object by at most this much [m] are touching it:
   // the oracle shrinks them by their depth (OracleCagedInContact).
   double contact_tolerance = 0.01;
-  // escaped: the object outside the ring of robots and the oracle not caged
-  // for this long without a break [s].
+  // escaped: after the oracle has caged the object at least once, the object
+  // outside the ring of robots and the oracle not caged for this long
+  // without a break [s].
   double escape_hold = 0.5;
   bool record = false;  // keep a Frame per control step (for plots and video)
   // The robots follow World::Command (robot nodes over DDS, `corral world`)
