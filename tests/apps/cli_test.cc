@@ -292,6 +292,50 @@ TEST_F(CliTest, RefusedDocumentGivesStatusTwoAndTheOthersAreAnswered) {
   EXPECT_THAT(err, HasSubstr("missing required field"));
 }
 
+// Intervals far wider than a turn are any orientation: every document is
+// answered, as one turn would be, with a warning that says so.
+TEST_F(CliTest, ClosureAnswersAnIntervalFarWiderThanATurn) {
+  const std::string figure3 = R"(object:
+  polygon: [[0.22, 0.0], [0.08, 0.2], [-0.17, 0.14], [-0.19, -0.1], [0.03, -0.2]]
+  pose: [0.0, 0.0, 0.0]
+robots:
+  - {id: 1, pose: [0.222, 0.104], footprint: point}
+  - {id: 2, pose: [-0.088, 0.218], footprint: point}
+  - {id: 3, pose: [-0.234, -0.072], footprint: point}
+  - {id: 4, pose: [0.073, -0.223], footprint: point}
+)";
+  const fs::path file = dir_ / "wide.yaml";
+  std::ofstream(file) << "name: rate\n"
+                      << figure3 << "rotation: {omega_max: 1, dt: 1e10}\n---\nname: range\n"
+                      << figure3 << "rotation: {theta_range: [-1e10, 1e10]}\n---\nname: turn\n"
+                      << figure3 << "rotation: {theta_range: [-3.14159265358979, 3.1416]}\n"
+                      << "---\nname: circle\nobject: {circle: 0.1, pose: [0, 0, 0]}\n"
+                      << "robots: [{id: 1, pose: [0.3, 0], footprint: point},"
+                      << " {id: 2, pose: [-0.3, 0], footprint: point}]\n"
+                      << "rotation: {omega_max: 1, dt: 1e10}\n";
+  ClosureCommand c;
+  c.file = file;
+  c.json = true;
+  ASSERT_EQ(Closure(c), kExitOk) << err_.str();
+  const auto lines = JsonLines(out_.str());
+  ASSERT_EQ(lines.size(), 4u) << err_.str();
+  for (size_t k = 0; k < 2; ++k) {
+    EXPECT_EQ(lines[k]["caged"].boolean, lines[2]["caged"].boolean) << k;
+    EXPECT_EQ(lines[k]["exact"].boolean, lines[2]["exact"].boolean) << k;
+    EXPECT_EQ(lines[k]["exact_interval"].boolean, lines[2]["exact_interval"].boolean) << k;
+    for (size_t r = 0; r < 4; ++r) {
+      EXPECT_NEAR(lines[k]["robots"].array[r]["margin"].number,
+                  lines[2]["robots"].array[r]["margin"].number, 1e-9);
+    }
+  }
+  EXPECT_FALSE(lines[3]["caged"].boolean);  // two points never cage
+  const std::string err = err_.str();
+  EXPECT_THAT(err, HasSubstr("document 1: rotation: "));
+  EXPECT_THAT(err, HasSubstr("document 2: rotation.theta_range: "));
+  EXPECT_THAT(err, HasSubstr("document 4: rotation: "));
+  EXPECT_THAT(err, HasSubstr("full turn"));
+}
+
 TEST_F(CliTest, EveryBadInputIsRefusedWithStatusTwo) {
   for (const char* file :
        {"missing-field.yaml", "non-convex.yaml", "clockwise.yaml", "duplicate-id.yaml",
