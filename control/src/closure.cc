@@ -313,6 +313,14 @@ std::optional<Vec2> InteriorWitness(const RoundedConvex& a, const RoundedConvex&
 
 Vec2 InteriorPoint(const RoundedConvex& s) { return s.core ? s.core->Centroid() : s.centre; }
 
+// The set moved by `offset` [m].
+RoundedConvex Shifted(const RoundedConvex& s, const Vec2& offset) {
+  RoundedConvex moved = s;
+  moved.centre += offset;
+  if (moved.core) moved.core = moved.core->Translated(offset);
+  return moved;
+}
+
 }  // namespace
 
 ObjectModel::ObjectModel(Footprint shape) : shape_(std::move(shape)) {
@@ -378,9 +386,13 @@ PairConstraint PointPairConstraint(const ObjectModel& object, const Vec2& d, dou
   return ArcConstraint(object, d, total, interval, options.tie_tolerance);
 }
 
-PairConstraint RobotPairConstraint(const ObjectModel& object, const RoundedConvex& self,
-                                   const RoundedConvex& neighbour, const RotationInterval& interval,
+PairConstraint RobotPairConstraint(const ObjectModel& object, const RoundedConvex& self_in_world,
+                                   const RoundedConvex& neighbour_in_world,
+                                   const RotationInterval& interval,
                                    const ClosureOptions& options) {
+  // Only the relative position matters: self's reference point at 0.
+  const RoundedConvex self = Shifted(self_in_world, -self_in_world.centre);
+  const RoundedConvex neighbour = Shifted(neighbour_in_world, -self_in_world.centre);
   const double radius = self.radius + neighbour.radius;
   if (!self.core && !neighbour.core) {
     return PointPairConstraint(object, neighbour.centre - self.centre, radius, interval, options);
@@ -473,11 +485,13 @@ bool RingEnclosesObject(const ObjectModel& object, const Pose2& object_pose,
                         const std::vector<Robot>& robots, const std::vector<int>& ccw_order) {
   const int n = static_cast<int>(ccw_order.size());
   if (n < 2) return false;
+  // Relative to the object's position, which is then 0.
   std::vector<RoundedConvex> c_obj;
   c_obj.reserve(n);
   for (int i : ccw_order) {
-    c_obj.push_back(CObj(object, object_pose.theta, robots[i].footprint.At(robots[i].pose)));
-    if (c_obj.back().SignedDistance(object_pose.t) < 0.0) return false;
+    const Pose2 pose(robots[i].pose.t - object_pose.t, robots[i].pose.theta);
+    c_obj.push_back(CObj(object, object_pose.theta, robots[i].footprint.At(pose)));
+    if (c_obj.back().SignedDistance(Vec2::Zero()) < 0.0) return false;
   }
   // The closed curve through each C_OBJ_i and a witness of each overlap lies
   // in the interior of the union; winding around q means q is in a bounded
@@ -490,7 +504,7 @@ bool RingEnclosesObject(const ObjectModel& object, const Pose2& object_pose,
     loop.push_back(InteriorPoint(c_obj[k]));
     loop.push_back(*w);
   }
-  return WindingNumber(loop, object_pose.t) != 0;
+  return WindingNumber(loop, Vec2::Zero()) != 0;
 }
 
 TeamClosure TestTeam(const ObjectModel& object, const Pose2& object_pose,
@@ -502,8 +516,13 @@ TeamClosure TestTeam(const ObjectModel& object, const Pose2& object_pose,
   TeamClosure team;
   const std::vector<int> order = CounterClockwiseOrder(robots, object_pose.t);
   const int n = static_cast<int>(order.size());
+  // Relative to the object's position: coordinates of the scene's size,
+  // wherever the scene is in the world.
   std::vector<RoundedConvex> placed(robots.size());
-  for (size_t i = 0; i < robots.size(); ++i) placed[i] = robots[i].footprint.At(robots[i].pose);
+  for (size_t i = 0; i < robots.size(); ++i) {
+    placed[i] =
+        robots[i].footprint.At(Pose2(robots[i].pose.t - object_pose.t, robots[i].pose.theta));
+  }
   team.all_satisfied = true;
   for (int k = 0; k < n; ++k) {
     TeamRobotVerdict v;

@@ -92,10 +92,13 @@ Polygon ToPolygon(const RoundedConvex& set, int n) {
   return polygon;
 }
 
-std::vector<Vec2> ToVec2(const Ring& ring) {
+// The ring's points moved by `offset` [m].
+std::vector<Vec2> ToVec2(const Ring& ring, const Vec2& offset) {
   std::vector<Vec2> points;
   // Closed ring: the last point repeats the first.
-  for (std::size_t i = 0; i + 1 < ring.size(); ++i) points.emplace_back(ring[i].x, ring[i].y);
+  for (std::size_t i = 0; i + 1 < ring.size(); ++i) {
+    points.push_back(Vec2(ring[i].x, ring[i].y) + offset);
+  }
   return points;
 }
 
@@ -143,11 +146,15 @@ struct Slice {
   }
 };
 
-// The robots placed in the world frame, once per query.
-std::vector<RoundedConvex> PlaceRobots(const std::vector<Robot>& robots) {
+// The robots placed once per query in the world frame translated to put
+// `origin` (the object's position) at 0: the polygon overlays then see
+// coordinates of the scene's own size, wherever the scene is in the world.
+std::vector<RoundedConvex> PlaceRobots(const std::vector<Robot>& robots, const Vec2& origin) {
   std::vector<RoundedConvex> placed;
   placed.reserve(robots.size());
-  for (const Robot& robot : robots) placed.push_back(robot.footprint.At(robot.pose));
+  for (const Robot& robot : robots) {
+    placed.push_back(robot.footprint.At(Pose2(robot.pose.t - origin, robot.pose.theta)));
+  }
   return placed;
 }
 
@@ -253,8 +260,9 @@ bool OracleOptions::IsValid(std::string* error) const {
 OracleSlice OracleCagedAt(const ObjectModel& object, const Pose2& object_pose,
                           const std::vector<Robot>& robots, const OracleOptions& options) {
   CheckOptions(options);
-  const Slice slice = MakeSlice(object, object_pose.theta, PlaceRobots(robots), options);
-  const Point position{object_pose.t.x(), object_pose.t.y()};
+  const Slice slice =
+      MakeSlice(object, object_pose.theta, PlaceRobots(robots, object_pose.t), options);
+  const Point position{0.0, 0.0};
   OracleSlice result;
   result.object_in_collision = bg::within(position, slice.obstacle);
   result.caged = slice.Locate(position) >= 0;
@@ -265,12 +273,13 @@ std::vector<Robot> ReleaseContacts(const ObjectModel& object, const Pose2& objec
                                    std::vector<Robot> robots, double max_depth,
                                    const OracleOptions& options) {
   CheckOptions(options);
-  const RoundedConvex body = object.At(object_pose);
+  const Pose2 at_origin(0.0, 0.0, object_pose.theta);
+  const RoundedConvex body = object.At(at_origin);
   // The slice's polygons contain each circle (or rounded part) with an
   // overshoot of r (1 / cos(pi / n) - 1); clear it, and 0.1 mm more.
   const double overshoot = 1.0 / std::cos(std::numbers::pi / options.circle_segments) - 1.0;
   for (Robot& r : robots) {
-    const RoundedConvex placed = r.footprint.At(r.pose);
+    const RoundedConvex placed = r.footprint.At(Pose2(r.pose.t - object_pose.t, r.pose.theta));
     const double clearance = 1e-4 + overshoot * (placed.radius + body.radius);
     const double distance = Closest(placed, body).distance;  // < 0: the depth of the contact
     if (distance < clearance && distance >= -max_depth) {
@@ -295,7 +304,7 @@ bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
   CORRAL_CHECK(interval.Contains(object_pose.theta),
                "the rotation interval must contain the object's orientation");
   CheckOptions(options);
-  const std::vector<RoundedConvex> placed = PlaceRobots(robots);
+  const std::vector<RoundedConvex> placed = PlaceRobots(robots, object_pose.t);
   // A full turn or more: the slices of one turn, theta - pi up to (not
   // including) theta + pi, the last one joined to the first across the turn
   // (C_OBJ_i has period 2 pi in theta).
@@ -328,7 +337,7 @@ bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
     return *steps[s];
   };
 
-  const int start = slice_at(own).Locate(Point{object_pose.t.x(), object_pose.t.y()});
+  const int start = slice_at(own).Locate(Point{0.0, 0.0});
   if (start < 0) return false;
   reached[own][start] = 1;
   std::deque<std::pair<int, int>> frontier = {{own, start}};
@@ -369,15 +378,16 @@ bool OracleCagedOver(const ObjectModel& object, const Pose2& object_pose,
 OracleRegions OracleRegionsAt(const ObjectModel& object, const Pose2& object_pose,
                               const std::vector<Robot>& robots, const OracleOptions& options) {
   CheckOptions(options);
-  const Slice slice = MakeSlice(object, object_pose.theta, PlaceRobots(robots), options);
+  const Vec2& origin = object_pose.t;
+  const Slice slice = MakeSlice(object, object_pose.theta, PlaceRobots(robots, origin), options);
   OracleRegions regions;
   for (const Polygon& part : slice.obstacle) {
-    regions.outers.push_back(ToVec2(part.outer()));
+    regions.outers.push_back(ToVec2(part.outer(), origin));
     std::vector<std::vector<Vec2>>& holes = regions.holes.emplace_back();
-    for (const Ring& inner : part.inners()) holes.push_back(ToVec2(inner));
+    for (const Ring& inner : part.inners()) holes.push_back(ToVec2(inner, origin));
   }
-  const int cell = slice.Locate(Point{object_pose.t.x(), object_pose.t.y()});
-  if (cell >= 0) regions.closure_region = ToVec2(slice.cells[cell].outer());
+  const int cell = slice.Locate(Point{0.0, 0.0});
+  if (cell >= 0) regions.closure_region = ToVec2(slice.cells[cell].outer(), origin);
   return regions;
 }
 

@@ -298,6 +298,9 @@ class DocumentParser {
       Robot robot;
       const YAML::Node id = Required(entry, "id", field);
       robot.id = Integer(id, field + ".id");
+      // One rule for every command: the id names the robot's credentials and
+      // dataset folders (robot<ID>), which `corral keys` makes for ids >= 1.
+      if (robot.id < 1) Fail(id, field + ".id", "a robot id is an integer >= 1");
       const auto [it, inserted] = index_of_id.emplace(robot.id, i);
       if (!inserted) {
         Fail(id, field + ".id",
@@ -319,9 +322,14 @@ class DocumentParser {
   // into the object, no two robots overlapping or on one position (touching
   // is allowed).
   void CheckStart(const YAML::Node& robots, const Scene& scene) const {
-    const RoundedConvex object = scene.object.At(scene.object_pose);
+    // Relative to the object's position, so that the verdict does not depend
+    // on where the scene is in the world.
+    const Vec2& origin = scene.object_pose.t;
+    const RoundedConvex object = scene.object.At(Pose2(0.0, 0.0, scene.object_pose.theta));
     std::vector<RoundedConvex> placed;
-    for (const Robot& r : scene.robots) placed.push_back(r.footprint.At(r.pose));
+    for (const Robot& r : scene.robots) {
+      placed.push_back(r.footprint.At(Pose2(r.pose.t - origin, r.pose.theta)));
+    }
     for (size_t i = 0; i < placed.size(); ++i) {
       const std::string field = "robots[" + std::to_string(i) + "].pose";
       const double into_object = Closest(placed[i], object).distance;

@@ -118,6 +118,10 @@ struct World::Impl {
   int latency_steps = 0;
   bool done = false;
   double not_caged_outside_since = -1.0;
+  // Where Box2D's origin is in the world: the object's start. Box2D works in
+  // float, whose step at 1e4 m is 1 mm; relative to the object the scene
+  // keeps its precision wherever it is [m].
+  Vec2 origin = Vec2::Zero();
   // The oracle has caged the object at some step: only then can it escape.
   bool ever_caged = false;
   bool last_caged = false;
@@ -131,6 +135,7 @@ struct World::Impl {
       : scenario(s), options(o), object_model(s.scene.object), rng(seed) {
     const Scene& scene = scenario.scene;
     CORRAL_CHECK(scene.goal.has_value(), "a scenario has a goal");
+    origin = scene.object_pose.t;
     CORRAL_CHECK(scenario.models.size() == scene.robots.size(), "one model per robot");
     dt = 1.0 / scenario.physics_rate;
     control_every =
@@ -149,7 +154,7 @@ struct World::Impl {
     b2Body* ground = world.CreateBody(&ground_def);
     b2BodyDef object_def;
     object_def.type = b2_dynamicBody;
-    object_def.position = B2(scene.object_pose.t);
+    object_def.position = B2(scene.object_pose.t - origin);
     object_def.angle = static_cast<float>(scene.object_pose.theta);
     object = world.CreateBody(&object_def);
     b2FixtureDef object_fixture;
@@ -178,7 +183,7 @@ struct World::Impl {
       }
       b2BodyDef def;
       def.type = b2_kinematicBody;
-      def.position = B2(r.pose.t);
+      def.position = B2(r.pose.t - origin);
       def.angle = static_cast<float>(r.pose.theta);
       b2Body* body = world.CreateBody(&def);
       b2FixtureDef fixture;
@@ -214,7 +219,9 @@ struct World::Impl {
 
   Nanoseconds Now() const { return FromSeconds(step * dt); }
 
-  Pose2 BodyPose(const b2Body* b) const { return Pose2(Eig(b->GetPosition()), b->GetAngle()); }
+  Pose2 BodyPose(const b2Body* b) const {
+    return Pose2(Eig(b->GetPosition()) + origin, b->GetAngle());
+  }
 
   // Ground truth into the history (sensing reads it back `latency` later).
   void RecordTruth() {
@@ -335,7 +342,7 @@ struct World::Impl {
   // the robots, pushed away from the robots within avoid_radius.
   void DriveAdversary() {
     const AdversaryOptions& a = *scenario.adversary;
-    const Vec2 p = Eig(object->GetPosition());
+    const Vec2 p = BodyPose(object).t;
     std::vector<double> angles;
     Vec2 away = Vec2::Zero();
     for (const Robot& r : truth) {

@@ -7,6 +7,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <sstream>
+#include <utility>
 
 namespace corral {
 namespace {
@@ -309,6 +311,38 @@ goal: [1.0, 0.0]
     world.Step();
   }
   EXPECT_TRUE(world.Result().escaped);
+}
+
+// Where the scenario is in the world changes nothing that matters: kTriangle
+// written at map-like coordinates (object, robots and goal moved alike) is
+// read, closed and carried to the goal as at the origin.
+TEST(World, AMovedScenarioRunsAsAtTheOrigin) {
+  const SimResult here = Simulate(Parse(kTriangle), 1);
+  ASSERT_TRUE(here.success);
+  for (const auto& [dx, dy] : {std::pair{1e4, 0.0}, std::pair{5e5, 4.5e6}, std::pair{-1e7, 1e7}}) {
+    std::ostringstream text;
+    text.precision(17);
+    const auto at = [&](double x, double y) {
+      std::ostringstream p;
+      p.precision(17);
+      p << "[" << x + dx << ", " << y + dy;
+      return p.str();
+    };
+    text << "object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: " << at(0, 0)
+         << ", 0]}\nrobots:\n"
+         << "  - {id: 1, pose: " << at(0.6, 0.1) << "], footprint: {circle: 0.05}}\n"
+         << "  - {id: 2, pose: " << at(-0.4, 0.5) << "], footprint: {circle: 0.05}}\n"
+         << "  - {id: 3, pose: " << at(-0.3, -0.6) << "], footprint: {circle: 0.05}}\n"
+         << "goal: " << at(1.0, 0.0) << "]\n";
+    const SimResult there = Simulate(Parse(text.str()), 1);
+    SCOPED_TRACE("moved by (" + std::to_string(dx) + ", " + std::to_string(dy) + ") m");
+    EXPECT_TRUE(there.success);
+    EXPECT_FALSE(there.escaped);
+    EXPECT_EQ(there.closure_lost_steps, 0);
+    EXPECT_NEAR(there.time_to_goal, here.time_to_goal, 0.05);
+    EXPECT_NEAR(there.time_to_closure, here.time_to_closure, 0.05);
+    EXPECT_NEAR(there.min_margin, here.min_margin, 1e-3);
+  }
 }
 
 TEST(World, ClosureLostCountsOnlyTheStepsTheRobotsClaimClosure) {
