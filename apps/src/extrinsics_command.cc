@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <limits>
 
 #include <opencv2/imgcodecs.hpp>
@@ -19,6 +20,10 @@ namespace corral {
 namespace {
 
 namespace fs = std::filesystem;
+
+// A mount fit whose corners miss by more than this RMS [px] has failed: a
+// calibrated camera and true target poses fit to a fraction of a pixel.
+constexpr double kMaxMountRmsPx = 3.0;
 
 struct ViewSpec {
   fs::path image;
@@ -61,12 +66,16 @@ bool LoadViews(const fs::path& path, std::vector<ViewSpec>* views, std::string* 
   return true;
 }
 
-// The sensor.yaml text with T_BS replaced (other keys kept, comments not).
+// The sensor.yaml text with T_BS replaced: the lines of its T_BS entry (the
+// key at column 0 and the indented lines after it) give way to the new one,
+// or it is appended; every other line, comments included, stays as it was.
+// The result is read back: the same keys with the same values, and the new
+// T_BS.
 bool WithMount(const fs::path& sensor, const Eigen::Isometry3d& robot_from_camera,
                std::string* text, std::string* error) {
   try {
-    YAML::Node root = YAML::LoadFile(sensor.string());
-    if (!root["camera_model"]) {
+    const YAML::Node before = YAML::LoadFile(sensor.string());
+    if (!before.IsMap() || !before["camera_model"]) {
       *error = sensor.string() + ": not a sensor.yaml (T_BS lives there, not in a camchain)";
       return false;
     }
@@ -75,13 +84,56 @@ bool WithMount(const fs::path& sensor, const Eigen::Isometry3d& robot_from_camer
       for (int c = 0; c < 4; ++c) data.push_back(robot_from_camera.matrix()(r, c));
     }
     data.SetStyle(YAML::EmitterStyle::Flow);
-    root["T_BS"]["cols"] = 4;
-    root["T_BS"]["rows"] = 4;
-    root["T_BS"]["data"] = data;
-    YAML::Emitter out;
-    out.SetDoublePrecision(17);
-    out << root;
-    *text = std::string(out.c_str()) + "\n";
+    YAML::Node entry;
+    entry["T_BS"]["cols"] = 4;
+    entry["T_BS"]["rows"] = 4;
+    entry["T_BS"]["data"] = data;
+    YAML::Emitter emitted;
+    emitted.SetDoublePrecision(17);
+    emitted << entry;
+    const std::string replacement = std::string(emitted.c_str()) + "\n";
+
+    std::ifstream in(sensor, std::ios::binary);
+    std::string line;
+    std::string result;
+    bool replaced = false, inside = false;
+    while (std::getline(in, line)) {
+      if (inside && !line.empty() && (line[0] == ' ' || line[0] == '\t')) continue;
+      inside = false;
+      if (!replaced && line.rfind("T_BS:", 0) == 0) {
+        result += replacement;
+        replaced = inside = true;
+        continue;
+      }
+      result += line + "\n";
+    }
+    if (!replaced) result += replacement;
+
+    const YAML::Node after = YAML::Load(result);
+    bool same = after.IsMap() && after.size() == before.size() + (before["T_BS"] ? 0 : 1);
+    for (const auto& kv : before) {
+      const std::string key = kv.first.as<std::string>();
+      if (key == "T_BS") continue;
+      YAML::Emitter a, b;
+      a << kv.second;
+      b << after[key];
+      same = same && std::string(a.c_str()) == b.c_str();
+    }
+    std::vector<double> written;
+    if (after["T_BS"] && after["T_BS"]["data"])
+      written = after["T_BS"]["data"].as<std::vector<double>>();
+    same = same && written.size() == 16;
+    for (size_t i = 0; same && i < 16; ++i) {
+      same = written[i] ==
+             robot_from_camera.matrix()(static_cast<int>(i / 4), static_cast<int>(i % 4));
+    }
+    if (!same) {
+      *error = sensor.string() +
+               ": T_BS could not be replaced in place (its layout is not "
+               "'T_BS:' at column 0 with indented lines after it); not rewritten";
+      return false;
+    }
+    *text = std::move(result);
   } catch (const YAML::Exception& e) {
     *error = sensor.string() + ": " + e.msg;
     return false;
@@ -112,6 +164,13 @@ int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, 
     const cv::Mat gray = cv::imread(s.image.string(), cv::IMREAD_GRAYSCALE);
     if (gray.empty()) {
       err << "error: " << s.image.string() << ": cannot read the image\n";
+      return kExitRefused;
+    }
+    const Camera& camera = cameras[0].camera;
+    if (camera.width > 0 && (gray.cols != camera.width || gray.rows != camera.height)) {
+      err << "error: " << s.image.string() << ": is " << gray.cols << "x" << gray.rows << ", "
+          << command.camera.string() << " says " << camera.width << "x" << camera.height
+          << " (resolution)\n";
       return kExitRefused;
     }
     std::vector<Eigen::Vector2d> corners;
@@ -163,6 +222,15 @@ int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, 
   const auto mount = EstimateMount(cameras[0].camera, views, command.initial_height, &error);
   if (!mount) {
     err << "error: " << error << "\n";
+    return kExitFailure;
+  }
+  if (!(mount->rms_px <= kMaxMountRmsPx)) {
+    char why[256];
+    std::snprintf(why, sizeof(why),
+                  "the fit failed: RMS %.3g px over %d corners, more than %.3g px (do the views' "
+                  "target_pose and the camera match the images?); %s not rewritten",
+                  mount->rms_px, mount->corners, kMaxMountRmsPx, command.camera.string().c_str());
+    err << "error: " << why << "\n";
     return kExitFailure;
   }
   std::string text;

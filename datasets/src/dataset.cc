@@ -276,6 +276,7 @@ std::optional<Dataset> Dataset::Open(const fs::path& dir, std::vector<DatasetPro
       cp.Add(0, "missing");
       continue;
     }
+    const size_t csv_problems_before = out.size();
     std::map<int64_t, int> seen;  // stamp -> line
     int64_t last = std::numeric_limits<int64_t>::min();
     int last_line = 0;
@@ -313,6 +314,7 @@ std::optional<Dataset> Dataset::Open(const fs::path& dir, std::vector<DatasetPro
     });
     std::sort(frames.begin(), frames.end(),
               [](const CameraFrame& a, const CameraFrame& b) { return a.stamp < b.stamp; });
+    if (frames.empty() && csv_problems_before == out.size()) cp.Add(0, "lists no frames");
   }
   for (int id : team) {
     if (!recorded.count(id)) {

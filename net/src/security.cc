@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <openssl/pem.h>
+#include <openssl/pkcs7.h>
 
 #include "openssl_util.h"
 
@@ -37,6 +38,34 @@ std::optional<ssl::Cert> ReadCertificate(const fs::path& path, std::string* erro
     return std::nullopt;
   }
   return cert;
+}
+
+// Whether `path` is an S/MIME document (governance or permissions) signed by
+// `ca` itself, with its content unchanged since: the signer is looked for
+// among `ca` alone (PKCS7_NOINTERN), so a document signed by any other
+// certificate, even one it carries, is refused.
+bool SignedBy(const fs::path& path, const fs::path& ca_path, X509* ca, std::string* error) {
+  ssl::Bio in = OpenFile(path);
+  BIO* content = nullptr;
+  ssl::Pkcs7 p7(in ? SMIME_read_PKCS7(in.get(), &content) : nullptr);
+  ssl::Bio content_holder(content);
+  if (!p7) {
+    *error = path.string() + ": not an S/MIME signed document: " + ssl::LastError();
+    return false;
+  }
+  ssl::Store store(X509_STORE_new());
+  STACK_OF(X509)* signers = sk_X509_new_null();
+  ssl::Bio sink(BIO_new(BIO_s_null()));
+  const bool ok = store && signers && sink && sk_X509_push(signers, ca) > 0 &&
+                  PKCS7_verify(p7.get(), signers, store.get(), content, sink.get(),
+                               PKCS7_NOINTERN | PKCS7_NOVERIFY) == 1;
+  sk_X509_free(signers);
+  if (!ok) {
+    *error = path.string() + ": not signed by " + ca_path.string() +
+             " (signed by another CA, or altered since): " + ssl::LastError();
+    return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -88,6 +117,10 @@ std::optional<Credentials> Credentials::Find(const fs::path& dir, const std::str
   if (X509_verify_cert(context.get()) != 1) {
     *error = c.certificate.string() + ": not a valid certificate of " + c.ca.string() + ": " +
              X509_verify_cert_error_string(X509_STORE_CTX_get_error(context.get()));
+    return std::nullopt;
+  }
+  if (!SignedBy(c.governance, c.ca, ca->get(), error) ||
+      !SignedBy(c.permissions, c.ca, ca->get(), error)) {
     return std::nullopt;
   }
   ssl::Bio key_in = OpenFile(c.private_key);

@@ -1,6 +1,7 @@
 // Kalibr camchain YAML and OpenCV omnidir sample YAML, read with yaml-cpp.
 #include "corral/perception/camchain.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
@@ -246,6 +247,9 @@ bool WriteFileAtomically(const fs::path& path, const std::string& text, std::str
              std::strerror(errno);
     return false;
   }
+  // A file rewritten keeps its permissions (mkstemp's are 0600).
+  struct stat existing {};
+  if (::stat(path.c_str(), &existing) == 0) ::fchmod(fd, existing.st_mode & 07777);
   size_t written = 0;
   while (written < text.size()) {
     const ssize_t n = ::write(fd, text.data() + written, text.size() - written);

@@ -2,6 +2,7 @@
 // checkerboard seen by a down-looking omnidirectional camera.
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -112,6 +113,72 @@ TEST_F(ExtrinsicsCli, RecoversTheMountAndWritesItIntoSensorYaml) {
   std::string error;
   std::vector<NamedCamera> cameras;
   EXPECT_TRUE(LoadCamchain(root_ / "sensor.yaml", &cameras, &error)) << error;
+}
+
+std::string ReadAll(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// A rewrite replaces T_BS alone: the file's comments, other lines and
+// permissions stay.
+TEST_F(ExtrinsicsCli, KeepsTheSensorFilesCommentsAndMode) {
+  WriteInputs(0.45, 0.3);
+  const fs::path sensor = root_ / "sensor.yaml";
+  const std::string original = ReadAll(sensor);
+  std::ofstream(sensor, std::ios::trunc) << "# robot 3's camera, mounted 2026-12-01\n"
+                                         << original << "# end of file\n";
+  fs::permissions(sensor, fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read |
+                              fs::perms::others_read);
+  ASSERT_EQ(Run(Args()), 0) << err_.str();
+  const std::string text = ReadAll(sensor);
+  EXPECT_EQ(text.rfind("# robot 3's camera, mounted 2026-12-01\nsensor_type: camera\nT_BS:\n", 0),
+            0u)
+      << text;
+  EXPECT_NE(text.find("\nrate_hz: 10\nresolution: [1024, 768]\ncamera_model: omni\n"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("\n# end of file\n"), std::string::npos) << text;
+  EXPECT_EQ(fs::status(sensor).permissions() & fs::perms::all,
+            fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read |
+                fs::perms::others_read);
+  const Eigen::Matrix4d truth = DownLookingMount(0.45, 0.3).matrix();
+  const YAML::Node data = YAML::LoadFile(sensor.string())["T_BS"]["data"];
+  ASSERT_EQ(data.size(), 16u);
+  for (int i = 0; i < 16; ++i) EXPECT_NEAR(data[i].as<double>(), truth(i / 4, i % 4), 0.01) << i;
+}
+
+// A view of another size than sensor.yaml's is refused up front, a fit whose
+// RMS says it failed is refused after: sensor.yaml is never rewritten.
+TEST_F(ExtrinsicsCli, RefusesAWrongSizedViewAndAFailedFit) {
+  WriteInputs(0.45, 0.3);
+  const fs::path sensor = root_ / "sensor.yaml";
+  const std::string original = ReadAll(sensor);
+  const fs::path view = root_ / "view1.png";
+  const cv::Mat full = cv::imread(view.string(), cv::IMREAD_GRAYSCALE);
+  cv::imwrite(view.string(), full(cv::Rect(0, 0, 800, 600)).clone());
+  EXPECT_EQ(Run(Args()), 2);
+  EXPECT_NE(err_.str().find(view.string() + ": is 800x600, " + sensor.string() + " says 1024x768"),
+            std::string::npos)
+      << err_.str();
+  EXPECT_EQ(ReadAll(sensor), original);
+
+  // The right images with the target poses of other views: no mount fits.
+  WriteInputs(0.45, 0.3);
+  std::string views = ReadAll(root_ / "views.yaml");
+  const auto swap = [&](const std::string& a, const std::string& b) {
+    const size_t i = views.find(a);
+    ASSERT_NE(i, std::string::npos);
+    views.replace(i, a.size(), b);
+  };
+  swap("view0.png", "viewX.png");
+  swap("view1.png", "view0.png");
+  swap("viewX.png", "view1.png");
+  std::ofstream(root_ / "views.yaml", std::ios::trunc) << views;
+  EXPECT_EQ(Run(Args()), 1);
+  EXPECT_NE(err_.str().find("the fit failed: RMS "), std::string::npos) << err_.str();
+  EXPECT_NE(err_.str().find(sensor.string() + " not rewritten"), std::string::npos) << err_.str();
+  EXPECT_EQ(ReadAll(sensor), original);
 }
 
 TEST_F(ExtrinsicsCli, RefusesBadViews) {

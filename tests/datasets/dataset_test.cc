@@ -276,6 +276,16 @@ TEST_F(DatasetTest, FramesThatAreNotRegularFilesInsideTheDataset) {
   ExpectProblem(dir, csv2, 3, "frame '/etc/passwd' leads out of the dataset");
 }
 
+// A robot whose data.csv lists no frame is a problem, not a robot that
+// scores nothing.
+TEST_F(DatasetTest, ARobotWithoutFrames) {
+  const fs::path dir = WriteGood();
+  const fs::path csv = CameraFolder(dir, 2) / "data.csv";
+  Rewrite(csv, "#timestamp [ns],filename\n");
+  ExpectProblem(dir, csv, 0, "lists no frames");
+  EXPECT_FALSE(Dataset::Open(dir, nullptr));
+}
+
 TEST_F(DatasetTest, MalformedCsv) {
   const fs::path dir = WriteGood();
   const fs::path csv = CameraFolder(dir, 2) / "data.csv";

@@ -6,6 +6,8 @@
 // other, so they were on the domain all along. Every wait is bounded.
 #include <chrono>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -84,22 +86,50 @@ TEST_F(SecurityTest, FindNamesTheMissingOrWrongFile) {
   EXPECT_EQ(files, 6);
 }
 
-TEST_F(SecurityTest, CycloneRefusesPermissionsSignedByAnotherCa) {
+// Governance and permissions signed by another CA, or altered after
+// signing, are refused before DDS sees them, naming the file; the good
+// identity still joins a secure domain.
+TEST_F(SecurityTest, FindRefusesForeignOrTamperedSignedDocuments) {
   const int salt = ::testing::UnitTest::GetInstance()->random_seed() + 51;
   std::string error;
   // A's robot 1 certificate and key, but B's (validly signed, by the wrong
-  // CA) permissions: only DDS checks that signature.
+  // CA) permissions.
   fs::copy_file(team_b() / "robot1" / "permissions.p7s", team_a() / "robot1" / "permissions.p7s",
                 fs::copy_options::overwrite_existing);
-  const auto bad = Credentials::Find(team_a(), "robot1", &error);
-  ASSERT_TRUE(bad) << error;
-  const auto good = Credentials::Find(team_a(), "robot2", &error);
+  EXPECT_FALSE(Credentials::Find(team_a(), "robot1", &error));
+  EXPECT_NE(error.find("robot1/permissions.p7s: not signed by " +
+                       fs::absolute(team_a() / "ca.pem").string()),
+            std::string::npos)
+      << error;
+  // A's robot 2 permissions with one letter of the signed text changed.
+  const fs::path permissions = team_a() / "robot2" / "permissions.p7s";
+  std::string text;
+  {
+    std::ifstream in(permissions, std::ios::binary);
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const size_t deny = text.find("<default>DENY</default>");
+  ASSERT_NE(deny, std::string::npos);
+  text.replace(deny, 23, "<default>ALLOW</default");
+  std::ofstream(permissions, std::ios::binary | std::ios::trunc) << text;
+  EXPECT_FALSE(Credentials::Find(team_a(), "robot2", &error));
+  EXPECT_NE(error.find("robot2/permissions.p7s: not signed by"), std::string::npos) << error;
+  // B's governance in A's folder: every identity is refused, naming it.
+  fs::copy_file(team_a() / "governance.p7s", root_ / "governance.p7s");
+  fs::copy_file(team_b() / "governance.p7s", team_a() / "governance.p7s",
+                fs::copy_options::overwrite_existing);
+  EXPECT_FALSE(Credentials::Find(team_a(), "robot3", &error));
+  EXPECT_NE(error.find("governance.p7s: not signed by"), std::string::npos) << error;
+  // A file that is no S/MIME document at all.
+  std::ofstream(team_a() / "governance.p7s", std::ios::trunc) << "not signed\n";
+  EXPECT_FALSE(Credentials::Find(team_a(), "robot3", &error));
+  EXPECT_NE(error.find("governance.p7s: not an S/MIME signed document"), std::string::npos)
+      << error;
+  // Put back, robot 3's own files join a secure domain.
+  fs::copy_file(root_ / "governance.p7s", team_a() / "governance.p7s",
+                fs::copy_options::overwrite_existing);
+  const auto good = Credentials::Find(team_a(), "robot3", &error);
   ASSERT_TRUE(good) << error;
-  // The bad one first: Cyclone's access control keeps the permissions of a
-  // domain's first participant for every later one in the process.
-  std::optional<Domain> domain;
-  EXPECT_FALSE(JoinDomain(TestDomainId(salt), TestTag(salt), &domain, &error, &*bad));
-  EXPECT_NE(error.find("robot1/cert.pem"), std::string::npos) << error;
   Qos qos;
   good->Apply(qos.get());
   EXPECT_TRUE(Participant::Create(TestDomainId(salt), &error, qos.get())) << error;

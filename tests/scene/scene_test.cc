@@ -133,6 +133,21 @@ rotation: {theta_range: [-3, 3]}
   EXPECT_TRUE(docs[2].warnings.empty());
 }
 
+// Robot ids follow one rule everywhere (keys, datasets, DDS): >= 1.
+TEST(Scene, ARobotIdBelowOneIsRefused) {
+  for (const char* id : {"-7", "0"}) {
+    const auto docs = ParseScenes(std::string(R"(
+object: {circle: 0.1, pose: [0, 0, 0]}
+robots: [{id: 1, pose: [0.3, 0], footprint: point}, {id: )") +
+                                      id + ", pose: [-0.3, 0], footprint: point}]\n",
+                                  "ids.yaml");
+    ASSERT_EQ(docs.size(), 1u);
+    ASSERT_TRUE(docs[0].error) << id;
+    EXPECT_EQ(docs[0].error->field, "robots[1].id");
+    EXPECT_THAT(docs[0].error->reason, HasSubstr("a robot id is an integer >= 1")) << id;
+  }
+}
+
 TEST(Scene, IntervalIsTheObjectSliceWithoutRotation) {
   Scene s;
   s.object_pose = Pose2(0, 0, 0.7);

@@ -46,7 +46,8 @@ struct Credentials {
 
   // The files of identity `name` in `dir`, checked before DDS sees them: each
   // present and readable, the certificate signed by ca.pem and valid now, the
-  // key its own, and the plugins installed. Nothing, with *error naming the
+  // key its own, governance.p7s and permissions.p7s signed by ca.pem and
+  // unchanged since, and the plugins installed. Nothing, with *error naming the
   // file and the reason, otherwise.
   static std::optional<Credentials> Find(const std::filesystem::path& dir, const std::string& name,
                                          std::string* error);
