@@ -232,8 +232,13 @@ int RunWorld(const WorldCommand& command, std::ostream& out, std::ostream& err) 
       err << "error: " << error << "\n";
     }
   }
+  if (g_stop) err << "interrupted by a signal at " << world.time() << " s simulated\n";
   if (command.json) {
-    out << SimulationJson(result) << "\n";
+    // A run cut short says so, as node's "stopped" does: the same object
+    // with "interrupted": true last.
+    std::string json = SimulationJson(result);
+    if (g_stop) json.insert(json.rfind('}'), ",\"interrupted\":true");
+    out << json << "\n";
   } else {
     PrintSimulation(result, out);
   }

@@ -288,6 +288,22 @@ TEST_F(WorldTest, AWorldWithoutNodesSaysWhichRobotsNeverAnswered) {
   EXPECT_THAT(text, HasSubstr("robot(s) 1, 2, 3 did not answer within 1 s"));
 }
 
+// Stopped by SIGINT while it waits for its robots, the world's summary says
+// it was interrupted (and stderr says when).
+TEST_F(WorldTest, AnInterruptedWorldSaysSo) {
+  StartWorld(95, {"--join-timeout", "60"});
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  world_->Signal(SIGINT);
+  EXPECT_EQ(world_->WaitUntil(Clock::now() + std::chrono::seconds(20)), kExitOk);
+  const YAML::Node w = LastJsonLine(root_ / "world.out");
+  ASSERT_TRUE(w["interrupted"]) << "no \"interrupted\" in the summary";
+  EXPECT_TRUE(w["interrupted"].as<bool>());
+  EXPECT_FALSE(w["success"].as<bool>());
+  std::ifstream err(root_ / "world.err");
+  const std::string text((std::istreambuf_iterator<char>(err)), {});
+  EXPECT_THAT(text, HasSubstr("interrupted by a signal at 0 s simulated"));
+}
+
 TEST_F(WorldTest, BadArgumentsAreRefusedWithTheReason) {
   EXPECT_EQ(Run({"world", (root_ / "none.yaml").string()}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("none.yaml"));
