@@ -4,6 +4,7 @@
 add_library(corral_viz
   src/closure_plot.cc
   src/figure.cc
+  src/output_path.cc
   src/trajectory_plot.cc
   src/video.cc)
 add_library(corral::viz ALIAS corral_viz)

@@ -12,6 +12,7 @@
 #include "corral/calib/calibrate.h"
 #include "corral/calib/target.h"
 #include "corral/perception/camchain.h"
+#include "corral/viz/output_path.h"
 #include "json_writer.h"
 
 namespace corral {
@@ -156,6 +157,7 @@ std::string CalibrationJson(const CalibrationResult& result, const std::vector<s
 }
 
 int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostream& err) {
+  if (!CheckOutputPath(command.report, "--report", {".png"}, err)) return kExitRefused;
   CalibrationOptions options;
   if (command.model == "omni") {
     options.model = CalibrationModel::kUnified;

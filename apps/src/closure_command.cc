@@ -8,6 +8,7 @@
 #include "corral/apps/commands.h"
 #include "corral/control/oracle.h"
 #include "corral/viz/closure_plot.h"
+#include "corral/viz/output_path.h"
 #include "json_writer.h"
 
 namespace corral {
@@ -111,6 +112,7 @@ std::string ClosureJson(const Scene& scene, const SceneClosure& closure) {
 }
 
 int RunClosure(const ClosureCommand& command, std::ostream& out, std::ostream& err) {
+  if (!CheckOutputPath(command.plot, "--plot", {".png", ".svg"}, err)) return kExitRefused;
   ClosureOptions options;
   options.method = command.method;
   const std::vector<SceneDocument> docs = LoadScenes(command.file);

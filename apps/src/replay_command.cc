@@ -6,6 +6,7 @@
 #include "corral/apps/commands.h"
 #include "corral/datasets/dataset.h"
 #include "corral/pipeline/replay.h"
+#include "corral/viz/output_path.h"
 #include "json_writer.h"
 #include "replay_pictures.h"
 
@@ -65,6 +66,7 @@ std::string ScoreLine(const ReplayScore& s) {
 }  // namespace
 
 int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err) {
+  if (!CheckOutputPath(command.plot, "--plot", {".png"}, err)) return kExitRefused;
   std::filesystem::path dir = command.dataset;
   if (dir.empty()) {
     dir = std::filesystem::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";

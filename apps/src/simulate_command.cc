@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "corral/apps/commands.h"
+#include "corral/viz/output_path.h"
 #include "corral/viz/trajectory_plot.h"
 #include "json_writer.h"
 
@@ -121,6 +122,7 @@ std::string TrialsJson(const TrialsSummary& s) {
 }
 
 int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream& err) {
+  if (!CheckOutputPath(command.plot, "--plot", {".png", ".svg"}, err)) return kExitRefused;
   if (command.trials < 1) {
     err << "error: --trials must be at least 1\n";
     return kExitRefused;

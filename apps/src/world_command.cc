@@ -19,6 +19,7 @@
 #include "corral/net/status.h"
 #include "corral/net/topics.h"
 #include "corral/net/world_truth.h"
+#include "corral/viz/output_path.h"
 #include "corral/viz/trajectory_plot.h"
 #include "security_option.h"
 
@@ -46,6 +47,7 @@ std::string List(const std::vector<int>& ids) {
 }  // namespace
 
 int RunWorld(const WorldCommand& command, std::ostream& out, std::ostream& err) {
+  if (!CheckOutputPath(command.plot, "--plot", {".png", ".svg"}, err)) return kExitRefused;
   const std::vector<ScenarioDocument> docs = LoadScenarios(command.file);
   for (const ScenarioDocument& d : docs) {
     for (const SceneError& w : d.warnings) err << "warning: " << w.Message() << "\n";

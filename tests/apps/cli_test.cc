@@ -392,13 +392,34 @@ TEST_F(CliTest, PlotPerDocumentAndBadExtension) {
   EXPECT_FALSE(fs::exists(dir_ / "scene-2.png"));
   ExpectPng(dir_ / "scene-3.png");
 
+  // A format or a folder that cannot be written is refused before any work:
+  // no verdict printed, no file.
   c.file = Example("figure3.yaml");
   c.plot = dir_ / "figure.jpg";
-  EXPECT_EQ(Closure(c), kExitFailure);
-  EXPECT_THAT(err_.str(), HasSubstr(".png or .svg"));
+  EXPECT_EQ(Closure(c), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("--plot: " + (dir_ / "figure.jpg").string() +
+                                    ": writes .png or .svg only, not '.jpg'"));
+  EXPECT_EQ(out_.str(), "");
+  EXPECT_FALSE(fs::exists(dir_ / "figure.jpg"));
   c.plot = dir_ / "no-such-dir" / "figure.png";
-  EXPECT_EQ(Closure(c), kExitFailure);
-  EXPECT_THAT(err_.str(), HasSubstr("cannot write"));
+  EXPECT_EQ(Closure(c), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("cannot write: no folder"));
+  EXPECT_EQ(out_.str(), "");
+  // The same check before `simulate`, `replay` and `calibrate` do their work.
+  EXPECT_EQ(Main({"simulate", Example("scenarios/triangle-3-rect.yaml"), "--plot",
+                  (dir_ / "run.jpg").string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("writes .png or .svg only, not '.jpg'"));
+  EXPECT_EQ(Main({"replay", "--plot", (dir_ / "replay.svg").string()}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("writes .png only, not '.svg'"));
+  EXPECT_EQ(Main({"calibrate", "--model", "omni", "--target", Example("figure3.yaml"),
+                  Example("figure3.yaml"), "--report", (dir_ / "report.jpg").string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("--report: " + (dir_ / "report.jpg").string() +
+                                    ": writes .png only, not '.jpg'"));
+  for (const char* name : {"run.jpg", "replay.svg", "report.jpg"}) {
+    EXPECT_FALSE(fs::exists(dir_ / name)) << name;
+  }
 }
 
 TEST_F(CliTest, JsonEscapesNames) {

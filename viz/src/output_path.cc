@@ -1,0 +1,39 @@
+// Output paths checked up front.
+#include "corral/viz/output_path.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <string>
+
+namespace corral {
+
+bool CheckOutputPath(const std::optional<std::filesystem::path>& path, const char* option,
+                     std::initializer_list<const char*> extensions, std::ostream& err) {
+  namespace fs = std::filesystem;
+  if (!path) return true;
+  const auto fail = [&](const std::string& why) {
+    err << "error: " << option << ": " << path->string() << ": " << why << "\n";
+    return false;
+  };
+  std::string extension = path->extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (std::none_of(extensions.begin(), extensions.end(),
+                   [&](const char* e) { return extension == e; })) {
+    std::string formats;
+    for (const char* e : extensions) formats += (formats.empty() ? "" : " or ") + std::string(e);
+    return fail("writes " + formats + " only, not '" + path->extension().string() + "'");
+  }
+  std::error_code ec;
+  if (fs::is_directory(*path, ec)) return fail("is a folder");
+  const fs::path folder = path->parent_path().empty() ? fs::path(".") : path->parent_path();
+  if (!fs::is_directory(folder, ec)) return fail("cannot write: no folder " + folder.string());
+  if (::access(folder.c_str(), W_OK) != 0) {
+    return fail("cannot write: folder " + folder.string() + " is not writable");
+  }
+  return true;
+}
+
+}  // namespace corral
