@@ -11,4 +11,4 @@ target_include_directories(corral_datasets PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_datasets
   PUBLIC corral::control opencv_core
-  PRIVATE corral::scene opencv_imgcodecs yaml-cpp ZLIB::ZLIB)
+  PRIVATE corral::perception corral::scene opencv_imgcodecs yaml-cpp ZLIB::ZLIB)

@@ -13,6 +13,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "corral/perception/camchain.h"
 #include "corral/scene/scene.h"
 
 namespace corral {
@@ -429,6 +430,14 @@ std::vector<DatasetProblem> CheckDataset(const fs::path& dir) {
   const fs::path root = fs::canonical(d->dir(), ec);
   for (int id : d->Robots()) {
     const CameraSensor& s = d->Sensor(id);
+    // The camera as replay and detect read it, with their rules.
+    const fs::path sensor = CameraFolder(d->dir(), id) / "sensor.yaml";
+    std::vector<NamedCamera> cameras;
+    if (std::string why; !LoadCamchain(sensor, &cameras, &why)) {
+      const std::string prefix = sensor.string() + ": ";
+      if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
+      problems.push_back({sensor, 0, why});
+    }
     const fs::path csv = CameraFolder(d->dir(), id) / "data.csv";
     const fs::path data = CameraFolder(d->dir(), id) / "data";
     // The line of each frame in data.csv, for the report.

@@ -286,6 +286,22 @@ TEST_F(DatasetTest, ARobotWithoutFrames) {
   EXPECT_FALSE(Dataset::Open(dir, nullptr));
 }
 
+// `check` applies the camera rules replay and detect read sensor.yaml with:
+// a negative focal length, an omni xi below 0.
+TEST_F(DatasetTest, CameraParametersTheReadersRefuse) {
+  for (const std::string& intrinsics :
+       {std::string("[1.05, -300.0, 301.0, 32.0, 24.0]"), std::string("[-5, 300, 301, 32, 24]")}) {
+    const fs::path dir = WriteGood("cam" + std::to_string(intrinsics.size()));
+    const fs::path sensor = CameraFolder(dir, 1) / "sensor.yaml";
+    std::string text = Read(sensor);
+    const size_t at = text.find("intrinsics: ");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, text.find('\n', at) - at, "intrinsics: " + intrinsics);
+    Rewrite(sensor, text);
+    ExpectProblem(dir, sensor, 0, "intrinsics");
+  }
+}
+
 TEST_F(DatasetTest, MalformedCsv) {
   const fs::path dir = WriteGood();
   const fs::path csv = CameraFolder(dir, 2) / "data.csv";
