@@ -10,6 +10,7 @@
 #include "corral/datasets/dataset.h"
 #include "corral/perception/camchain.h"
 #include "corral/pipeline/eyes.h"
+#include "corral/viz/output_path.h"
 #include "json_writer.h"
 
 namespace corral {
@@ -139,6 +140,7 @@ int LearnColourFromImage(const DetectCommand& command, std::ostream& out, std::o
 
 int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err) {
   if (command.learn_colour) return LearnColourFromImage(command, out, err);
+  if (!CheckOverlayNames(command.draw, command.images, "--draw", err)) return kExitRefused;
   std::string error;
   std::vector<NamedCamera> cameras;
   if (!LoadCamchain(command.camera, &cameras, &error)) {

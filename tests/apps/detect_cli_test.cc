@@ -104,6 +104,20 @@ TEST_F(DetectCli, WithoutATeamOnlyTagsAndOverlaysAreWritten) {
   EXPECT_TRUE(fs::exists(draw / "5000000000.png"));
 }
 
+// Two images with one file stem would overwrite one overlay with the other:
+// refused before any work, naming both.
+TEST_F(DetectCli, OverlaysThatWouldOverwriteEachOtherAreRefused) {
+  const fs::path draw = root_ / "overlays";
+  EXPECT_EQ(Run({"detect", "--camera", Sensor(1).string(), Frame(1, "0").string(),
+                 Frame(2, "0").string(), "--draw", draw.string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(),
+              HasSubstr("--draw: " + Frame(1, "0").string() + " and " + Frame(2, "0").string() +
+                        " would both be drawn to " + (draw / "0.png").string()));
+  EXPECT_EQ(out_.str(), "");
+  EXPECT_FALSE(fs::exists(draw));
+}
+
 TEST_F(DetectCli, LearnColourFindsTheCollarsHue) {
   // Robot 2's blue collar (40, 90, 220) around its annotated centre in robot
   // 1's first frame.

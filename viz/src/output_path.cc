@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <map>
 #include <string>
 
 namespace corral {
@@ -32,6 +33,23 @@ bool CheckOutputPath(const std::optional<std::filesystem::path>& path, const cha
   if (!fs::is_directory(folder, ec)) return fail("cannot write: no folder " + folder.string());
   if (::access(folder.c_str(), W_OK) != 0) {
     return fail("cannot write: folder " + folder.string() + " is not writable");
+  }
+  return true;
+}
+
+bool CheckOverlayNames(const std::optional<std::filesystem::path>& folder,
+                       const std::vector<std::filesystem::path>& inputs, const char* option,
+                       std::ostream& err) {
+  if (!folder) return true;
+  std::map<std::string, const std::filesystem::path*> first_of;
+  for (const std::filesystem::path& input : inputs) {
+    const auto [it, inserted] = first_of.emplace(input.stem().string(), &input);
+    if (!inserted) {
+      err << "error: " << option << ": " << it->second->string() << " and " << input.string()
+          << " would both be drawn to " << (*folder / (it->first + ".png")).string()
+          << " (overlays are named by the image's file stem)\n";
+      return false;
+    }
   }
   return true;
 }

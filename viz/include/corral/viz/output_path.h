@@ -6,6 +6,7 @@
 #include <initializer_list>
 #include <optional>
 #include <ostream>
+#include <vector>
 
 namespace corral {
 
@@ -15,5 +16,13 @@ namespace corral {
 // REASON" on `err`.
 bool CheckOutputPath(const std::optional<std::filesystem::path>& path, const char* option,
                      std::initializer_list<const char*> extensions, std::ostream& err);
+
+// True when `folder` is absent, or the overlays FOLDER/STEM.png of `inputs`
+// are distinct files (no two inputs share a file stem, which would overwrite
+// one overlay with the other). Otherwise false, naming both inputs on `err`
+// as "error: OPTION: ...".
+bool CheckOverlayNames(const std::optional<std::filesystem::path>& folder,
+                       const std::vector<std::filesystem::path>& inputs, const char* option,
+                       std::ostream& err);
 
 }  // namespace corral
