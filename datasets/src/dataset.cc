@@ -13,6 +13,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "corral/perception/camchain.h"
 #include "corral/scene/scene.h"
 
 namespace corral {
@@ -276,6 +277,7 @@ std::optional<Dataset> Dataset::Open(const fs::path& dir, std::vector<DatasetPro
       cp.Add(0, "missing");
       continue;
     }
+    const size_t csv_problems_before = out.size();
     std::map<int64_t, int> seen;  // stamp -> line
     int64_t last = std::numeric_limits<int64_t>::min();
     int last_line = 0;
@@ -299,6 +301,13 @@ std::optional<Dataset> Dataset::Open(const fs::path& dir, std::vector<DatasetPro
         cp.Add(line,
                "timestamp " + f[0] + " is earlier than line " + std::to_string(last_line) + "'s");
       }
+      // A frame's name is relative to data/ and stays under it.
+      const fs::path name = fs::path(f[1]).lexically_normal();
+      if (fs::path(f[1]).is_absolute() || name.empty() || name == "." || *name.begin() == "..") {
+        cp.Add(line, "frame '" + f[1] + "' leads out of the dataset (a frame is a file under " +
+                         (cam / "data").string() + ")");
+        return;
+      }
       seen[*t] = line;
       last = std::max(last, *t);
       last_line = line;
@@ -306,6 +315,7 @@ std::optional<Dataset> Dataset::Open(const fs::path& dir, std::vector<DatasetPro
     });
     std::sort(frames.begin(), frames.end(),
               [](const CameraFrame& a, const CameraFrame& b) { return a.stamp < b.stamp; });
+    if (frames.empty() && csv_problems_before == out.size()) cp.Add(0, "lists no frames");
   }
   for (int id : team) {
     if (!recorded.count(id)) {
@@ -402,13 +412,34 @@ std::optional<CameraFrame> Dataset::Stream::Next() {
   return *best;
 }
 
+std::string FrameFileProblem(const fs::path& image) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(image, ec);
+  if (status.type() == fs::file_type::not_found) return "is missing";
+  if (ec) return "cannot be resolved: " + ec.message();
+  if (status.type() == fs::file_type::directory) return "is a directory";
+  if (status.type() != fs::file_type::regular) return "is not a regular file";
+  return "";
+}
+
 std::vector<DatasetProblem> CheckDataset(const fs::path& dir) {
   std::vector<DatasetProblem> problems;
   const auto d = Dataset::Open(dir, &problems);
   if (!d) return problems;
+  std::error_code ec;
+  const fs::path root = fs::canonical(d->dir(), ec);
   for (int id : d->Robots()) {
     const CameraSensor& s = d->Sensor(id);
+    // The camera as replay and detect read it, with their rules.
+    const fs::path sensor = CameraFolder(d->dir(), id) / "sensor.yaml";
+    std::vector<NamedCamera> cameras;
+    if (std::string why; !LoadCamchain(sensor, &cameras, &why)) {
+      const std::string prefix = sensor.string() + ": ";
+      if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
+      problems.push_back({sensor, 0, why});
+    }
     const fs::path csv = CameraFolder(d->dir(), id) / "data.csv";
+    const fs::path data = CameraFolder(d->dir(), id) / "data";
     // The line of each frame in data.csv, for the report.
     std::map<std::string, int> line_of;
     std::ifstream in(csv);
@@ -418,10 +449,18 @@ std::vector<DatasetProblem> CheckDataset(const fs::path& dir) {
       if (f.size() == 2) line_of[f[1]] = line;
     }
     for (const CameraFrame& f : d->Frames(id)) {
-      const std::string name = f.image.filename().string();
+      const std::string name = f.image.lexically_relative(data).string();
       const int at = line_of[name];
-      if (!fs::exists(f.image)) {
-        problems.push_back({csv, at, "frame " + name + " is missing"});
+      if (const std::string why = FrameFileProblem(f.image); !why.empty()) {
+        problems.push_back({csv, at, "frame " + name + " " + why});
+        continue;
+      }
+      // Symbolic links may not lead out of the dataset either.
+      const fs::path target = fs::canonical(f.image, ec);
+      const auto [end, _] = std::mismatch(root.begin(), root.end(), target.begin(), target.end());
+      if (ec || end != root.end()) {
+        problems.push_back(
+            {csv, at, "frame " + name + " leads out of the dataset (to " + target.string() + ")"});
         continue;
       }
       const cv::Mat img = cv::imread(f.image.string(), cv::IMREAD_UNCHANGED);

@@ -11,6 +11,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <opencv2/imgcodecs.hpp>
 
 namespace corral {
@@ -243,6 +244,62 @@ TEST_F(DatasetTest, UnsortedAndDuplicateTimestamps) {
           "1100000000,1200000000.png\n");
   ExpectProblem(dir, csv, 3, "earlier than line 2");
   ExpectProblem(dir, csv, 4, "duplicate timestamp 1100000000 (first on line 2)");
+}
+
+// Only regular files inside the dataset are frames: a symbolic link loop, a
+// directory and a FIFO are reported (the FIFO never opened, so the check
+// cannot block), and so is a frame whose name or link leads out.
+TEST_F(DatasetTest, FramesThatAreNotRegularFilesInsideTheDataset) {
+  const fs::path dir = WriteGood();
+  const fs::path data = CameraFolder(dir, 1) / "data";
+  fs::remove(data / "1000000000.png");
+  fs::create_symlink("1000000000.png", data / "1000000000.png");
+  fs::remove(data / "1100000000.png");
+  fs::create_directory(data / "1100000000.png");
+  fs::remove(data / "1200000000.png");
+  ASSERT_EQ(::mkfifo((data / "1200000000.png").c_str(), 0600), 0);
+  fs::remove(data / "1400000000.png");
+  fs::create_symlink("/etc/passwd", data / "1400000000.png");
+  const fs::path csv = CameraFolder(dir, 1) / "data.csv";
+  ExpectProblem(dir, csv, 2, "frame 1000000000.png cannot be resolved: ");
+  ExpectProblem(dir, csv, 3, "frame 1100000000.png is a directory");
+  ExpectProblem(dir, csv, 4, "frame 1200000000.png is not a regular file");
+  ExpectProblem(dir, csv, 5, "frame 1400000000.png leads out of the dataset (to /etc/passwd)");
+  // A name that climbs out is refused when the dataset is opened.
+  const fs::path csv2 = CameraFolder(dir, 2) / "data.csv";
+  Rewrite(csv2,
+          "#timestamp [ns],filename\n1030000000,../../../../../etc/passwd\n"
+          "1130000000,/etc/passwd\n1230000000,1230000000.png\n");
+  std::vector<DatasetProblem> problems;
+  EXPECT_FALSE(Dataset::Open(dir, &problems));
+  ExpectProblem(dir, csv2, 2, "frame '../../../../../etc/passwd' leads out of the dataset");
+  ExpectProblem(dir, csv2, 3, "frame '/etc/passwd' leads out of the dataset");
+}
+
+// A robot whose data.csv lists no frame is a problem, not a robot that
+// scores nothing.
+TEST_F(DatasetTest, ARobotWithoutFrames) {
+  const fs::path dir = WriteGood();
+  const fs::path csv = CameraFolder(dir, 2) / "data.csv";
+  Rewrite(csv, "#timestamp [ns],filename\n");
+  ExpectProblem(dir, csv, 0, "lists no frames");
+  EXPECT_FALSE(Dataset::Open(dir, nullptr));
+}
+
+// `check` applies the camera rules replay and detect read sensor.yaml with:
+// a negative focal length, an omni xi below 0.
+TEST_F(DatasetTest, CameraParametersTheReadersRefuse) {
+  for (const std::string& intrinsics :
+       {std::string("[1.05, -300.0, 301.0, 32.0, 24.0]"), std::string("[-5, 300, 301, 32, 24]")}) {
+    const fs::path dir = WriteGood("cam" + std::to_string(intrinsics.size()));
+    const fs::path sensor = CameraFolder(dir, 1) / "sensor.yaml";
+    std::string text = Read(sensor);
+    const size_t at = text.find("intrinsics: ");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, text.find('\n', at) - at, "intrinsics: " + intrinsics);
+    Rewrite(sensor, text);
+    ExpectProblem(dir, sensor, 0, "intrinsics");
+  }
 }
 
 TEST_F(DatasetTest, MalformedCsv) {
