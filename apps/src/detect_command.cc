@@ -8,7 +8,9 @@
 #include "corral/apps/commands.h"
 #include "corral/calib/extrinsics.h"
 #include "corral/datasets/dataset.h"
+#include "corral/perception/apriltag_library.h"
 #include "corral/perception/camchain.h"
+#include "corral/perception/tag_detector.h"
 #include "corral/pipeline/eyes.h"
 #include "json_writer.h"
 
@@ -83,6 +85,35 @@ std::string FrameLine(const std::string& image, const FrameDetections& frame) {
   line += ", " + std::to_string(n_collars) + " collar(s)";
   if (n_collars) line += " (" + collars + ")";
   return line + goal;
+}
+
+// --family NAME[:BORDER]: an AprilTag family (tag36h11, tag25h9, tag16h5 or
+// Kalibr's t36h11, t25h9, t16h5) and the width of its tags' black border in
+// bits, 1 (the AprilTag layout, the default) or 2 (Kalibr's printed grids,
+// searched with AprilTagLibrary::Options::part_squares).
+bool ParseFamily(const std::string& spec, std::string* family, int* border_bits,
+                 std::string* error) {
+  const size_t colon = spec.find(':');
+  std::string name = spec.substr(0, colon);
+  *border_bits = 1;
+  if (colon != std::string::npos) {
+    const std::string border = spec.substr(colon + 1);
+    if (border != "1" && border != "2") {
+      *error = "'" + spec + "': unsupported border '" + border +
+               "' (1: the AprilTag layout, 2: Kalibr's, e.g. tag36h11:2)";
+      return false;
+    }
+    *border_bits = border[0] - '0';
+  }
+  if (!AprilTagLibrary::FamilySupported(name)) {
+    *error = "'" + spec + "': unsupported family '" + name +
+             "' (tag36h11, tag25h9, tag16h5 or Kalibr's t36h11, t25h9, t16h5, optionally "
+             "followed by :1 or :2, the black border's width in bits)";
+    return false;
+  }
+  if (name.rfind("tag", 0) != 0) name = "tag" + name.substr(1);  // Kalibr's spelling
+  *family = name;
+  return true;
 }
 
 // "X,Y,W,H" in pixels.
@@ -163,20 +194,35 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
     }
   }
   // The mount: the sensor.yaml's T_BS, else the team file's camera of
-  // --robot, else the renderer's default; only collar ranges depend on it.
-  Eigen::Isometry3d mount = DownLookingMount(0.45, 0.0);
+  // --robot, else none known. The tag views follow it (RingsForMount: a
+  // camera that looks down at a known height is searched where the object's
+  // tags can be, any other over its whole field of view); collar ranges
+  // assume the renderer's default mount when none is known.
+  std::optional<Eigen::Isometry3d> known_mount;
   std::vector<DatasetProblem> problems;
   if (const std::optional<CameraSensor> sensor = LoadSensor(command.camera, &problems)) {
-    mount = sensor->RobotFromCamera();
+    known_mount = sensor->RobotFromCamera();
   } else if (team && command.robot >= 0) {
     const RobotLook* look = team->Robot(command.robot);
-    mount = DownLookingMount(look->camera_height, look->camera_yaw);
+    known_mount = DownLookingMount(look->camera_height, look->camera_yaw);
   } else if (team) {
     err << "note: " << command.camera.string()
         << " has no T_BS; collar ranges assume a down-looking camera 0.45 m up\n";
   }
+  const Eigen::Isometry3d mount = known_mount.value_or(DownLookingMount(0.45, 0.0));
   EyesOptions options;
-  options.tags.family = command.family;
+  if (!ParseFamily(command.family, &options.tags.family, &options.tags.library.border_bits,
+                   &error)) {
+    err << "--family: " << error << "\n";
+    return kExitRefused;
+  }
+  // Kalibr's two-bit tags come on its aprilgrid, with its gap squares.
+  options.tags.library.part_squares = options.tags.library.border_bits == 2;
+  if (!ParamsValid(camera.model, &error)) {
+    err << command.camera.string() << ": " << error << "\n";
+    return kExitRefused;
+  }
+  options.tags.rings = RingsForMount(camera, known_mount);
   options.tags.library.quad_decimate = static_cast<float>(command.tag_decimate);
   options.tags.library.refine_edges = command.tag_decimate > 1;  // edges back to full resolution
   // Unrelated images by default: each searched whole.

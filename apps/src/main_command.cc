@@ -214,8 +214,12 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   detect_app->add_option("--robot", detect.robot,
                          "The camera's robot (its own collar is not looked for; its camera "
                          "mount when CAM has no T_BS)");
-  detect_app->add_option("--family", detect.family, "Tag family without --team")
-      ->check(CLI::IsMember({"tag36h11", "tag25h9", "tag16h5"}))
+  detect_app
+      ->add_option("--family", detect.family,
+                   "Tag family without --team, NAME[:BORDER]: tag36h11, tag25h9, tag16h5 (or "
+                   "Kalibr's t36h11, t25h9, t16h5), and the black border's width in bits, 1 "
+                   "(the AprilTag layout) or 2 (as Kalibr prints its aprilgrid), e.g. "
+                   "t36h11:2")
       ->capture_default_str();
   detect_app
       ->add_option("--tag-decimate", detect.tag_decimate,

@@ -98,6 +98,19 @@ bool LoadTarget(const std::filesystem::path& path, CalibrationTarget* target, st
         return fail("tagFamily", "unsupported '" + t.tag_family + "' (t36h11, t25h9 or t16h5)");
       }
     }
+    if (const YAML::Node border = root["blackTagBorder"]) {
+      int bits = 0;
+      try {
+        bits = border.as<int>();
+      } catch (const YAML::BadConversion&) {
+        return fail("blackTagBorder", "expected an integer (1 or 2 bits)");
+      }
+      if (bits != 1 && bits != 2) {
+        return fail("blackTagBorder", "unsupported " + std::to_string(bits) +
+                                          " (1: the AprilTag layout, 2: Kalibr's)");
+      }
+      t.tag_border_bits = bits;
+    }
   } else {
     return fail("target_type", "unsupported '" + name + "' (checkerboard or aprilgrid)");
   }
@@ -117,7 +130,8 @@ std::string TargetYaml(const CalibrationTarget& target) {
   } else {
     out << "target_type: 'aprilgrid'\ntagCols: " << target.cols << "\ntagRows: " << target.rows
         << "\ntagSize: " << target.tag_size << "\ntagSpacing: " << target.tag_spacing
-        << "\ntagFamily: '" << target.tag_family << "'\n";
+        << "\ntagFamily: '" << target.tag_family << "'\nblackTagBorder: " << target.tag_border_bits
+        << "\n";
   }
   return out.str();
 }
@@ -187,8 +201,16 @@ std::optional<AprilgridDetector> AprilgridDetector::Create(const CalibrationTarg
     *error = "unsupported tag family '" + target.tag_family + "' (t36h11, t25h9 or t16h5)";
     return std::nullopt;
   }
+  if (target.tag_border_bits != 1 && target.tag_border_bits != 2) {
+    *error = "unsupported tag border of " + std::to_string(target.tag_border_bits) +
+             " bits (1: the AprilTag layout, 2: Kalibr's)";
+    return std::nullopt;
+  }
   if (!options.IsValid(error)) return std::nullopt;
   AprilTagLibrary::Options library_options;
+  library_options.border_bits = target.tag_border_bits;
+  // Kalibr's print: its gap squares merge with the tags in real images.
+  library_options.part_squares = target.tag_border_bits == 2;
   library_options.quad_decimate = options.quad_decimate;
   library_options.refine_edges = options.refine_edges;
   library_options.threads = options.threads;

@@ -66,15 +66,30 @@ std::optional<double> Resolution(const Camera& camera, const Eigen::Vector3d& be
 // angle alpha from its axis, matches the camera's finest over the view,
 // times `scale` and at most max_density [pixel / rad] (0: no cap).
 // Nothing when no part of it is seen by the camera.
+// The rotation cam_from_view of a view along the unit axis, its image y
+// toward the optical axis (MakeView).
+Eigen::Matrix3d ViewFrame(const Eigen::Vector3d& axis) {
+  Eigen::Vector3d down = Eigen::Vector3d::UnitZ() - axis.z() * axis;
+  if (down.norm() < 1e-6) down = Eigen::Vector3d::UnitY() - axis.y() * axis;  // along the axis
+  Eigen::Matrix3d r;
+  r.col(1) = down.normalized();
+  r.col(2) = axis;
+  r.col(0) = r.col(1).cross(axis);
+  return r;
+}
+
+// The axis of view i of a ring (camera frame).
+Eigen::Vector3d RingAxis(const TagDetector::Options::Ring& ring, int i) {
+  const double tilt = ring.tilt_deg * kDegree;
+  const double azimuth = 2 * std::numbers::pi * (i + ring.phase) / ring.count;
+  return {std::cos(tilt) * std::cos(azimuth), std::cos(tilt) * std::sin(azimuth), std::sin(tilt)};
+}
+
 std::optional<TagView> MakeView(const Camera& camera, const Eigen::Vector3d& axis,
                                 double horizontal_fov, double vertical_fov, double scale,
                                 double max_density) {
-  Eigen::Vector3d down = Eigen::Vector3d::UnitZ() - axis.z() * axis;
-  if (down.norm() < 1e-6) down = Eigen::Vector3d::UnitY() - axis.y() * axis;  // along the axis
   TagView view;
-  view.cam_from_view.col(1) = down.normalized();
-  view.cam_from_view.col(2) = axis;
-  view.cam_from_view.col(0) = view.cam_from_view.col(1).cross(axis);
+  view.cam_from_view = ViewFrame(axis);
   const double tx = std::tan(horizontal_fov / 2), ty = std::tan(vertical_fov / 2);
   double f = 0;
   constexpr int kSamples = 16;
@@ -306,7 +321,139 @@ struct Candidate {
   int window = 0;          // which library call of its view found it
 };
 
+// How far the unit bearing lies inside a view of half-widths tan_x, tan_y
+// (tangents of half its fields of view) turned by cam_from_view: the least
+// angle between the bearing and the planes of the view's four edges [rad],
+// negative outside. A cap of directions of angular radius r around the
+// bearing lies whole in the view iff this is >= r.
+double ViewMargin(const Eigen::Matrix3d& cam_from_view, double tan_x, double tan_y,
+                  const Eigen::Vector3d& bearing) {
+  const Eigen::Vector3d p = cam_from_view.transpose() * bearing;
+  if (!(p.z() > 0)) return -std::numbers::pi;
+  // Inward unit normals of the planes x = +-tan_x z and y = +-tan_y z.
+  const double nx = 1 / std::hypot(1.0, tan_x), ny = 1 / std::hypot(1.0, tan_y);
+  const double m = std::min({(tan_x * p.z() - p.x()) * nx, (tan_x * p.z() + p.x()) * nx,
+                             (tan_y * p.z() - p.y()) * ny, (tan_y * p.z() + p.y()) * ny});
+  return std::asin(std::clamp(m, -1.0, 1.0));
+}
+
+// The largest polar angle [deg] up to which every direction from polar
+// angle `from` on keeps `margin` [rad] inside one of the ring's views,
+// scanned at 0.5 deg steps and checked at 1 deg steps of azimuth between
+// the axes of two neighbouring views (the others are farther), up to
+// `limit`; nothing when the direction at `from` does not.
+std::optional<double> RingReach(const TagDetector::Options::Ring& ring, double from, double limit,
+                                double margin) {
+  const Eigen::Vector3d a0 = RingAxis(ring, 0), a1 = RingAxis(ring, ring.count > 1 ? 1 : 0);
+  const Eigen::Matrix3d r0 = ViewFrame(a0), r1 = ViewFrame(a1);
+  const double tx = std::tan(ring.horizontal_fov_deg * kDegree / 2);
+  const double ty = std::tan(ring.vertical_fov_deg * kDegree / 2);
+  const double az0 = std::atan2(a0.y(), a0.x());
+  const double step = 2 * std::numbers::pi / ring.count;
+  const int n_azimuth = std::max(1, static_cast<int>(std::ceil(step / kDegree)));
+  std::optional<double> reach;
+  for (double polar = from; polar <= limit + 1e-9; polar += 0.5) {
+    const double st = std::sin(polar * kDegree), ct = std::cos(polar * kDegree);
+    for (int k = 0; k <= n_azimuth; ++k) {
+      const double az = az0 + step * k / n_azimuth;
+      const Eigen::Vector3d b(st * std::cos(az), st * std::sin(az), ct);
+      if (std::max(ViewMargin(r0, tx, ty, b), ViewMargin(r1, tx, ty, b)) < margin) return reach;
+    }
+    reach = polar;
+  }
+  return reach;
+}
+
 }  // namespace
+
+double MaxRayAngle(const Camera& camera) {
+  double widest = 0;
+  auto consider = [&](int u, int v) {
+    const Eigen::Vector2d px(u, v);
+    Eigen::Vector3d bearing;
+    Eigen::Vector2d back;
+    if (!camera.Unproject(px, &bearing) || !camera.Project(bearing, &back) ||
+        !((back - px).norm() <= 0.01)) {
+      return;
+    }
+    widest = std::max(widest, std::acos(std::clamp(bearing.normalized().z(), -1.0, 1.0)));
+  };
+  for (int v = 0; v < camera.height; v += 4) {
+    for (int u = 0; u < camera.width; u += 4) consider(u, v);
+  }
+  for (int u = 0; u < camera.width; ++u) {
+    consider(u, 0);
+    consider(u, camera.height - 1);
+  }
+  for (int v = 0; v < camera.height; ++v) {
+    consider(0, v);
+    consider(camera.width - 1, v);
+  }
+  return widest;
+}
+
+std::vector<TagDetector::Options::Ring> TagDetector::Options::DownLookingRings(double height) {
+  constexpr double kDefaultHeight = 0.45, kTagCentre = 0.125;  // [m]
+  std::vector<Ring> rings = DefaultRings();
+  const double scale = (height - kTagCentre) / (kDefaultHeight - kTagCentre);
+  if (scale == 1) return rings;
+  auto map = [scale](double deg) { return std::atan(std::tan(deg * kDegree) * scale) / kDegree; };
+  for (Ring& r : rings) {
+    const double upper = map(r.tilt_deg - r.vertical_fov_deg / 2);
+    const double lower = map(r.tilt_deg + r.vertical_fov_deg / 2);
+    r.tilt_deg = (upper + lower) / 2;
+    r.vertical_fov_deg = lower - upper;
+  }
+  return rings;
+}
+
+std::vector<TagDetector::Options::Ring> TagDetector::Options::FieldOfViewRings(
+    const Camera& camera) {
+  constexpr double kCentreFov = 70, kRingFov = 60;  // [deg]
+  const double margin = kFieldOfViewTagDeg / 2 * kDegree;
+  const double widest = MaxRayAngle(camera) / kDegree;
+  std::vector<Ring> rings = {{1, kCentreFov, kCentreFov, 90, 1, 0, 0, 0}};
+  // The polar angle up to which every direction is held [deg]: the central
+  // view's inscribed cone less the margin.
+  double held = kCentreFov / 2 - kFieldOfViewTagDeg / 2;
+  const int least = static_cast<int>(std::ceil(360 / kRingFov));
+  // Directions within the margin of the widest ray show no whole tag.
+  while (held < widest - kFieldOfViewTagDeg / 2 && rings.size() < 8) {
+    std::optional<Ring> best;
+    double best_reach = held, best_rate = 0;
+    for (int count = least; count <= least + 8; ++count) {
+      for (double polar = held + kRingFov / 2; polar > held; polar -= 1) {
+        const Ring ring{count, kRingFov, kRingFov, 90 - polar, 1, 0, 0, 0};
+        const std::optional<double> reach = RingReach(ring, held, 180, margin);
+        if (!reach || *reach <= held) continue;
+        const double rate = (*reach - held) / count;
+        if (rate > best_rate) {
+          best = ring;
+          best_reach = *reach;
+          best_rate = rate;
+        }
+      }
+    }
+    if (!best) break;
+    rings.push_back(*best);
+    held = best_reach;
+  }
+  return rings;
+}
+
+std::vector<TagDetector::Options::Ring> RingsForMount(
+    const Camera& camera, const std::optional<Eigen::Isometry3d>& robot_from_camera) {
+  constexpr double kTagTop = 0.2;                  // [m]
+  const double kDownCos = std::cos(25 * kDegree);  // [1]
+  if (robot_from_camera) {
+    const Eigen::Vector3d optical_axis = robot_from_camera->linear().col(2);
+    const double height = robot_from_camera->translation().z();
+    if (optical_axis.z() <= -kDownCos && height > kTagTop) {
+      return TagDetector::Options::DownLookingRings(height);
+    }
+  }
+  return TagDetector::Options::FieldOfViewRings(camera);
+}
 
 Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
                                   const Eigen::Matrix<double, 2, 3>& d_px_d_p, double pixel_sigma) {
@@ -396,13 +543,9 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
     }
   } else if (options.rectify) {
     for (const Options::Ring& ring : options.rings) {
-      const double tilt = ring.tilt_deg * kDegree;
       for (int i = 0; i < ring.count; ++i) {
-        const double azimuth = 2 * std::numbers::pi * (i + ring.phase) / ring.count;
-        const Eigen::Vector3d axis(std::cos(tilt) * std::cos(azimuth),
-                                   std::cos(tilt) * std::sin(azimuth), std::sin(tilt));
         std::optional<TagView> view =
-            MakeView(camera, axis, ring.horizontal_fov_deg * kDegree,
+            MakeView(camera, RingAxis(ring, i), ring.horizontal_fov_deg * kDegree,
                      ring.vertical_fov_deg * kDegree, ring.resolution, ring.max_density);
         if (!view) continue;
         view->quad_decimate =

@@ -19,6 +19,7 @@
 #include <memory>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
 #include <sstream>
@@ -34,8 +35,12 @@ namespace fs = std::filesystem;
 static_assert(!std::is_copy_constructible_v<AprilgridDetector>);
 static_assert(std::is_nothrow_move_constructible_v<AprilgridDetector>);
 
-CalibrationTarget Grid(int cols, int rows, const std::string& family = "t36h11") {
+// A grid of the tests' own drawing: the AprilTag library's tag images, whose
+// black border is one bit wide, unless border_bits says otherwise.
+CalibrationTarget Grid(int cols, int rows, const std::string& family = "t36h11",
+                       int border_bits = 1) {
   CalibrationTarget t;
+  t.tag_border_bits = border_bits;
   t.type = CalibrationTarget::Type::kAprilgrid;
   t.cols = cols;
   t.rows = rows;
@@ -47,7 +52,9 @@ CalibrationTarget Grid(int cols, int rows, const std::string& family = "t36h11")
 
 // The printed sheet of an aprilgrid: its grey level at a point (x, y) of the
 // target frame [m]. Tags from apriltag_to_image, upright with y up the sheet,
-// and Kalibr's black squares in the gaps at the tag corners.
+// their black square widened by a black bit on each side per border bit
+// beyond one (Kalibr's print has 2), and Kalibr's black squares in the gaps
+// at the tag corners.
 class Sheet {
  public:
   explicit Sheet(const CalibrationTarget& target) : target_(target) {
@@ -59,8 +66,17 @@ class Sheet {
     for (int k = 0; k < target.cols * target.rows; ++k) {
       const std::unique_ptr<image_u8_t, void (*)(image_u8_t*)> im(
           apriltag_to_image(family.get(), k), image_u8_destroy);
-      tags_.push_back(cv::Mat(im->height, im->width, CV_8UC1, im->buf, im->stride).clone());
+      const cv::Mat tag(im->height, im->width, CV_8UC1, im->buf, im->stride);
+      const int extra = target.tag_border_bits - 1;
+      cv::Mat square;
+      // Isolated: the black bits added, not the white ring around the square.
+      cv::copyMakeBorder(tag(cv::Rect(border_, border_, width_at_border_, width_at_border_)),
+                         square, extra, extra, extra, extra,
+                         cv::BORDER_CONSTANT | cv::BORDER_ISOLATED, cv::Scalar(0));
+      tags_.push_back(square);
     }
+    width_at_border_ += 2 * (target.tag_border_bits - 1);
+    border_ = 0;
   }
 
   double operator()(double x, double y) const {
@@ -152,13 +168,14 @@ AprilgridDetector MakeDetector(const CalibrationTarget& target,
 
 struct ViewCase {
   const char* family;
-  double roll;    // [rad]
-  double tilt;    // [rad]
-  int min_found;  // of the 30 tags
+  double roll;          // [rad]
+  double tilt;          // [rad]
+  int min_found;        // of the 30 tags
+  int border_bits = 1;  // of the printed tags
 };
 
 void PrintTo(const ViewCase& c, std::ostream* os) {
-  *os << c.family << " roll " << c.roll << " tilt " << c.tilt;
+  *os << c.family << " roll " << c.roll << " tilt " << c.tilt << " border " << c.border_bits;
 }
 
 // The distinct tags behind the corners.
@@ -175,7 +192,7 @@ class SyntheticAprilgridTest : public ::testing::TestWithParam<ViewCase> {};
 
 TEST_P(SyntheticAprilgridTest, EveryCornerLandsOnItsProjection) {
   const ViewCase c = GetParam();
-  const CalibrationTarget target = Grid(6, 5, c.family);
+  const CalibrationTarget target = Grid(6, 5, c.family, c.border_bits);
   const Eigen::Matrix3d H = ViewHomography(target, c.roll, c.tilt);
   const cv::Mat image = Render(Sheet(target), H, 7);
   const auto corners = MakeDetector(target).Detect(image);
@@ -198,11 +215,31 @@ TEST_P(SyntheticAprilgridTest, EveryCornerLandsOnItsProjection) {
   RecordProperty("worst_corner_error_px", std::to_string(worst));
 }
 
-INSTANTIATE_TEST_SUITE_P(Views, SyntheticAprilgridTest,
-                         ::testing::Values(ViewCase{"t36h11", 0, 0, 30},
-                                           ViewCase{"t36h11", 0.5, 0.5, 30},
-                                           ViewCase{"t36h11", std::numbers::pi, 0.3, 27},
-                                           ViewCase{"t25h9", -2.0, 0.6, 30}));
+INSTANTIATE_TEST_SUITE_P(
+    Views, SyntheticAprilgridTest,
+    ::testing::Values(ViewCase{"t36h11", 0, 0, 30}, ViewCase{"t36h11", 0.5, 0.5, 30},
+                      ViewCase{"t36h11", std::numbers::pi, 0.3, 27},
+                      ViewCase{"t25h9", -2.0, 0.6, 30}, ViewCase{"t36h11", 0, 0, 30, 2},
+                      ViewCase{"t36h11", 0.5, 0.5, 30, 2}, ViewCase{"t25h9", -2.0, 0.6, 30, 2}));
+
+// A decoder for one border finds no grid printed with the other: the codes'
+// bits sit a bit off, and of the 30 tags fewer than the 4 a view needs
+// decode by chance.
+TEST(AprilgridDetection, TheBorderMustMatchThePrint) {
+  for (const int printed : {1, 2}) {
+    SCOPED_TRACE(printed);
+    const CalibrationTarget sheet = Grid(6, 5, "t36h11", printed);
+    const cv::Mat image = Render(Sheet(sheet), ViewHomography(sheet, 0.5, 0.5), 11);
+    ASSERT_TRUE(MakeDetector(sheet).Detect(image));
+    const CalibrationTarget other = Grid(6, 5, "t36h11", 3 - printed);
+    int confident = 0;
+    for (const AprilTag& tag : MakeDetector(other).DetectTags(image)) {
+      confident += tag.hamming == 0 && tag.decision_margin >= 40;
+    }
+    EXPECT_LT(confident, 4);
+    EXPECT_FALSE(MakeDetector(other).Detect(image));
+  }
+}
 
 TEST(AprilgridPoints, FollowKalibrsLayout) {
   const CalibrationTarget t = Grid(6, 5);
@@ -258,6 +295,8 @@ TEST(AprilgridDetection, RefusesBadTargetsAndOptions) {
   options.quad_decimate = 0.5;
   EXPECT_FALSE(AprilgridDetector::Create(Grid(6, 6), options, &error));
   EXPECT_NE(error.find("quad_decimate >= 1"), std::string::npos) << error;
+  EXPECT_FALSE(AprilgridDetector::Create(Grid(6, 6, "t36h11", 3), {}, &error));
+  EXPECT_NE(error.find("unsupported tag border of 3 bits"), std::string::npos) << error;
 }
 
 class AprilgridFileTest : public ::testing::Test {
@@ -284,7 +323,7 @@ TEST_F(AprilgridFileTest, YamlRoundTrip) {
   CalibrationTarget grid = Grid(6, 6, "t25h9");
   grid.tag_size = 0.088;
   grid.tag_spacing = 0.3;
-  for (const CalibrationTarget& t : {board, grid, Grid(4, 3)}) {
+  for (const CalibrationTarget& t : {board, grid, Grid(4, 3), Grid(4, 3, "t36h11", 2)}) {
     CalibrationTarget read;
     std::string error;
     ASSERT_TRUE(LoadTarget(Write(TargetYaml(t)), &read, &error)) << error;
@@ -297,6 +336,12 @@ TEST_F(AprilgridFileTest, YamlRoundTrip) {
                          &read, &error))
       << error;
   EXPECT_EQ(read.tag_family, "t36h11");
+  EXPECT_EQ(read.tag_border_bits, 2) << "Kalibr's print without a border key";
+  ASSERT_TRUE(LoadTarget(Write("target_type: aprilgrid\ntagCols: 6\ntagRows: 6\ntagSize: 0.088\n"
+                               "tagSpacing: 0.3\nblackTagBorder: 1\n"),
+                         &read, &error))
+      << error;
+  EXPECT_EQ(read.tag_border_bits, 1);
 }
 
 TEST_F(AprilgridFileTest, BadFamiliesNameFileFieldAndReason) {
@@ -305,6 +350,8 @@ TEST_F(AprilgridFileTest, BadFamiliesNameFileFieldAndReason) {
       {grid + "tagSpacing: 0.3\ntagFamily: t99h1\n", "tagFamily: unsupported 't99h1'"},
       {grid + "tagSpacing: 0.3\ntagFamily: [t36h11]\n", "tagFamily: expected a name"},
       {grid, "tagSpacing: missing"},
+      {grid + "tagSpacing: 0.3\nblackTagBorder: 3\n", "blackTagBorder: unsupported 3"},
+      {grid + "tagSpacing: 0.3\nblackTagBorder: wide\n", "blackTagBorder: expected an integer"},
   };
   for (const auto& [text, message] : cases) {
     CalibrationTarget t;

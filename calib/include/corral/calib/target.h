@@ -26,6 +26,10 @@ struct CalibrationTarget {
   double tag_spacing = 0;  // aprilgrid: gap between tags / tag_size
   // Aprilgrid: Kalibr's tagFamily, one of t36h11, t25h9, t16h5.
   std::string tag_family = "t36h11";
+  // Aprilgrid: the width of the tags' black border [bits] (Kalibr's
+  // blackTagBorder): 2 as Kalibr prints its grids, 1 for the AprilTag 3
+  // library's layout (AprilTagLibrary::Options::border_bits).
+  int tag_border_bits = 2;
 
   // The target's corners in the target frame (z = 0) [m].
   // Checkerboard: the inner corners, x fastest: the order of
@@ -43,8 +47,9 @@ struct CalibrationTarget {
 
 // Reads a Kalibr target YAML (target_type checkerboard: targetCols,
 // targetRows, rowSpacingMeters, colSpacingMeters; aprilgrid: tagCols,
-// tagRows, tagSize, tagSpacing, optional tagFamily, default t36h11). False
-// with "FILE: FIELD: REASON".
+// tagRows, tagSize, tagSpacing, optional tagFamily, default t36h11, and
+// optional blackTagBorder 1 or 2, default 2: without it the grid is read as
+// Kalibr prints and reads it). False with "FILE: FIELD: REASON".
 bool LoadTarget(const std::filesystem::path& path, CalibrationTarget* target, std::string* error);
 
 // The target as Kalibr target YAML, which LoadTarget reads back unchanged.

@@ -49,6 +49,24 @@ class AprilTagLibrary {
     // bits_corrected of apriltag_detector_add_family_bits: codes up to this
     // far from a family code decode; 0..3 (more costs much memory).
     int max_hamming = 2;
+    // Width of the tags' black border [bits]: 1, the layout of the
+    // library's family (apriltag_to_image); 2, Kalibr's, whose aprilgrid
+    // prints the same codes inside a border one bit wider on each side
+    // (Kalibr's blackTagBorder). The library decodes the wider layout
+    // through a family that shares its codes with width_at_border and
+    // total_width 2 bits larger and every bit_x, bit_y 1 larger (bit
+    // coordinates start at the black square's outer corner).
+    int border_bits = 1;
+    // Kalibr's aprilgrid: its black squares in the gaps touch the tags'
+    // corners, and in a real (blurred) image they merge with the tag's black
+    // border into one region that is no quad. With this on, quads are found
+    // and decoded in the image grey-dilated by a 3 x 3 cross (white grows
+    // and black shrinks by max(|n_x|, |n_y|) px across an edge of unit
+    // normal n, which parts them), and each edge of a quad is moved back
+    // out by that much before the corners are intersected, so the corners
+    // are the undilated image's. Costs the tags whose data bits are under
+    // about 3 px.
+    bool part_squares = false;
 
     bool IsValid(std::string* error) const;
   };
@@ -69,6 +87,7 @@ class AprilTagLibrary {
   const std::string& family_name() const { return family_name_; }
   int family_codes() const;        // ids 0..family_codes() - 1
   int family_border_bits() const;  // width_at_border: the black square's edge [bits]
+  int border_bits() const { return options_.border_bits; }  // Options::border_bits
 
   // Every tag of the family the library finds in an 8-bit grayscale image
   // (CV_8UC1, any row step), unfiltered, in the library's order; nothing for
@@ -89,26 +108,16 @@ class AprilTagLibrary {
 
   // The library's detector, for callers that run apriltag_detector_detect
   // themselves (benchmarks). Owned by this object.
-  apriltag_detector* detector() const { return shared_ ? shared_.get() : core_->detector.get(); }
+  apriltag_detector* detector() const;
 
  private:
-  struct FamilyDeleter {
-    void (*destroy)(apriltag_family*);
-    void operator()(apriltag_family* family) const;
-  };
-  struct DetectorDeleter {
-    void operator()(apriltag_detector* detector) const;
-  };
   // Destroys a Share()d detector without the family's decode table.
   struct SharedDetectorDeleter {
     void operator()(apriltag_detector* detector) const;
   };
-  // The family and the detector that built its decode table (whose destroy
-  // frees it), declared first: the detector reads the family until destroyed.
-  struct Core {
-    std::unique_ptr<apriltag_family, FamilyDeleter> family;
-    std::unique_ptr<apriltag_detector, DetectorDeleter> detector;
-  };
+  // The family (the library's, or its widened layout) and the detector that
+  // built its decode table.
+  struct Core;
   AprilTagLibrary() = default;
   std::string family_name_;
   Options options_;

@@ -1,11 +1,13 @@
 // AprilTag detection in omnidirectional (and pinhole) images: the image is
-// resampled into virtual perspective views around the horizon, where tags
-// look as the library expects (straight edges), and the tags found there are
+// resampled into virtual perspective views (around the horizon for a
+// down-looking camera, over the whole field of view for any other), where
+// tags look as the library expects (straight edges), and the tags found there are
 // mapped back to original-image pixels and to unit bearings in the camera
 // frame with covariance.
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <array>
 #include <chrono>
 #include <cstdint>
@@ -60,7 +62,8 @@ inline AprilTagLibrary::Options TagLibraryDefaults() {
 class TagDetector {
  public:
   struct Options {
-    // AprilTag family of the tags: tag36h11, tag25h9 or tag16h5.
+    // AprilTag family of the tags: tag36h11, tag25h9 or tag16h5 (its black
+    // border's width: library.border_bits).
     std::string family = "tag36h11";
     // Tags decoded with less confidence are dropped: the library's decision
     // margin [grey levels], and that margin over the tag's contrast (its
@@ -125,6 +128,9 @@ class TagDetector {
       double phase = 0;                // [1], of 360 / count
       double max_density = 0;          // [pixel / rad]; 0: none
     };
+    // RingsForMount chooses them from the camera's mount: DownLookingRings
+    // for a camera looking down at a known height, FieldOfViewRings for any
+    // other.
     std::vector<Ring> rings = DefaultRings();
     // The defaults, for a down-looking camera 0.45 m above the floor and
     // 0.15 m tags centred 0.125 m up (DESIGN.md's robots and object). The
@@ -149,6 +155,26 @@ class TagDetector {
     // is decimated. Tested by geometry in
     // TagDetectorTest.DefaultRingsHoldEveryTagWhole.
     static std::vector<Ring> DefaultRings();
+    // DefaultRings for a down-looking camera `height` [m] above the floor
+    // (> 0.2 m, the tags' top): each view's upper and lower edge, t degrees
+    // below the horizon for the default camera, moves to t' with tan t' =
+    // tan t (height - 0.125) / (0.45 - 0.125), the angle at which the
+    // default camera's tag centre seen at t appears from this height; the
+    // views' axes sit midway. Azimuths, widths and densities are kept.
+    // DefaultRings() itself at 0.45 m.
+    static std::vector<Ring> DownLookingRings(double height);
+    // Rings that cover the camera's whole valid field of view in any
+    // direction: a view along the optical axis (70 x 70 deg) and rings of
+    // 60 x 60 deg views around it out to the widest ray the camera sees
+    // (MaxRayAngle), placed so that every tag up to kFieldOfViewTagDeg
+    // across whose centre the camera sees lies whole in one view, at the
+    // camera's full resolution and without decimated quads. Each ring is
+    // the one of fewest views per degree of field of view gained whose
+    // every direction at the polar angles it adds keeps kFieldOfViewTagDeg
+    // / 2 from its views' edges (checked at 1 deg steps of azimuth and 0.5
+    // deg of polar angle). Precondition: ParamsValid(camera.model).
+    static constexpr double kFieldOfViewTagDeg = 20;  // [deg]
+    static std::vector<Ring> FieldOfViewRings(const Camera& camera);
 
     // The library's settings: TagLibraryDefaults() unless changed.
     AprilTagLibrary::Options library = TagLibraryDefaults();
@@ -343,6 +369,19 @@ class TagDetector {
   mutable int frames_since_full_ = 0;
   mutable FrameStats stats_;
 };
+
+// The largest angle between the optical axis and a ray the camera sees
+// [rad]: over the unprojections of every 4th image pixel each way and every
+// pixel on the image's border whose bearing projects back to the pixel
+// within 0.01 px. 0 when none does.
+double MaxRayAngle(const Camera& camera);
+
+// The views a camera needs on its mount (robot frame z up): DownLookingRings
+// of the mount's height when its optical axis is within 25 deg of straight
+// down and it is more than 0.2 m up (the tags' top), else (forward, upward,
+// tilted, or no mount known) FieldOfViewRings.
+std::vector<TagDetector::Options::Ring> RingsForMount(
+    const Camera& camera, const std::optional<Eigen::Isometry3d>& robot_from_camera);
 
 // The covariance [rad^2] of the unit bearing of a pixel with isotropic
 // standard deviation pixel_sigma [pixel], given the Jacobian d_px_d_p of the
