@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "corral/apps/commands.h"
 #include "corral/calib/extrinsics.h"
@@ -245,7 +246,11 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
   }
   int refused = 0;
   for (const std::filesystem::path& path : command.images) {
-    const cv::Mat image = cv::imread(path.string(), cv::IMREAD_COLOR);
+    // Tags alone are found in the decoder's own grey image, as the AprilTag
+    // library's reference reads its test photos: a JPEG decoded to colour
+    // and converted to grey rounds its levels differently, enough to move a
+    // real photo's corners by tenths of a pixel. Collars need the colour.
+    const cv::Mat image = cv::imread(path.string(), team ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
     FrameDetections frame;
     std::string collar_note;
     if (image.empty()) {
@@ -270,7 +275,9 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
         << "\n";
     if (command.draw) {
       const std::filesystem::path png = *command.draw / (path.stem().string() + ".png");
-      if (!cv::imwrite(png.string(), DrawDetections(image, frame))) {
+      cv::Mat colour = image;
+      if (image.channels() == 1) cv::cvtColor(image, colour, cv::COLOR_GRAY2BGR);
+      if (!cv::imwrite(png.string(), DrawDetections(colour, frame))) {
         err << png.string() << ": cannot be written\n";
         return kExitFailure;
       }

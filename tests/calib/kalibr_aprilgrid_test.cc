@@ -439,5 +439,110 @@ TEST_F(KalibrAprilgridCli, CalibrateFindsTheGridInEveryFrame) {
               err_.str().c_str());
 }
 
+// The AprilTag project's real photos with a plain pinhole sensor.yaml (f =
+// 600 px, principal point at the image centre, no distortion: the library
+// runs on the image itself): `corral detect` matches every ground-truth tag,
+// and its worst corner is no worse than the library's own on the same
+// photos. The ground truth is in the library's pixel convention (a pixel's
+// centre at +0.5), corral's at integers.
+TEST_F(KalibrAprilgridCli, PlainPinholeCornersAreTheLibrarys) {
+  const fs::path set = fs::path(CORRAL_DATA_DIR) / "apriltag-testdata";
+  const char* const names[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c",
+                               "34139872896_defdb2f8d9_c"};
+  if (!fs::exists(set / (std::string(names[0]) + ".txt"))) {
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << set;
+    GTEST_SKIP() << "test data missing: " << set;
+  }
+  std::ofstream(dir_ / "sensor.yaml")
+      << "camera_model: pinhole\nintrinsics: [600, 600, 399, 266]\ndistortion_model: none\n"
+         "distortion_coefficients: []\nresolution: [799, 533]\n";
+  CalibrationTarget one;
+  one.type = CalibrationTarget::Type::kAprilgrid;
+  one.cols = one.rows = 1;
+  one.tag_size = 0.1;
+  one.tag_spacing = 0.3;
+  one.tag_border_bits = 1;
+  AprilgridDetector::Options reference;  // the library's own test settings
+  reference.refine_edges = false;
+  reference.deglitch = false;
+  std::string error;
+  const std::optional<AprilgridDetector> library =
+      AprilgridDetector::Create(one, reference, &error);
+  ASSERT_TRUE(library) << error;
+  double worst = 0, library_worst = 0;  // per coordinate [pixel]
+  int truths = 0, matched = 0;
+  for (const char* name : names) {
+    SCOPED_TRACE(name);
+    const fs::path image = set / (std::string(name) + ".jpg");
+    ASSERT_EQ(
+        Run({"detect", "--camera", (dir_ / "sensor.yaml").string(), "--json", image.string()}),
+        kExitOk)
+        << err_.str();
+    const YAML::Node line = YAML::Load(out_.str());
+    const std::vector<AprilTag> own =
+        library->DetectTags(cv::imread(image.string(), cv::IMREAD_GRAYSCALE));
+    std::ifstream in(set / (std::string(name) + ".txt"));
+    std::string text;
+    while (std::getline(in, text)) {
+      if (text.empty()) continue;
+      for (char& ch : text) {
+        if (ch == ',' || ch == '(' || ch == ')') ch = ' ';
+      }
+      std::istringstream fields(text);
+      int id = 0;
+      std::array<Eigen::Vector2d, 4> truth;
+      fields >> id;
+      for (auto& c : truth) fields >> c.x() >> c.y();
+      ASSERT_TRUE(fields) << text;
+      ++truths;
+      // The nearest detection of the id, by its worst corner coordinate.
+      auto nearest = [&](auto corner_of, size_t n) {
+        double best = std::numeric_limits<double>::infinity();
+        for (size_t k = 0; k < n; ++k) {
+          std::optional<double> e = corner_of(k, id, truth);
+          if (e) best = std::min(best, *e);
+        }
+        return best;
+      };
+      const double corral = nearest(
+          [&](size_t k, int want,
+              const std::array<Eigen::Vector2d, 4>& t) -> std::optional<double> {
+            const YAML::Node tag = line["tags"][k];
+            if (tag["id"].as<int>() != want) return std::nullopt;
+            double e = 0;
+            for (int m = 0; m < 4; ++m) {
+              const Eigen::Vector2d p(tag["corners_px"][m][0].as<double>() + 0.5,
+                                      tag["corners_px"][m][1].as<double>() + 0.5);
+              e = std::max(e, (p - t[m]).cwiseAbs().maxCoeff());
+            }
+            return e;
+          },
+          line["tags"].size());
+      const double lib = nearest(
+          [&](size_t k, int want,
+              const std::array<Eigen::Vector2d, 4>& t) -> std::optional<double> {
+            if (own[k].id != want) return std::nullopt;
+            double e = 0;
+            for (int m = 0; m < 4; ++m) {
+              e = std::max(e, (own[k].corners_px[m] - t[m]).cwiseAbs().maxCoeff());
+            }
+            return e;
+          },
+          own.size());
+      EXPECT_LT(corral, 1.0) << "tag " << id << " of " << text << " not matched";
+      if (corral < 1.0) ++matched;
+      worst = std::max(worst, corral);
+      library_worst = std::max(library_worst, lib);
+    }
+  }
+  EXPECT_EQ(truths, 47);
+  EXPECT_EQ(matched, truths);
+  // corral's JSON gives pixels to 1e-4 px.
+  EXPECT_LE(worst, library_worst + 1e-4) << "the library alone: " << library_worst;
+  std::printf("apriltag-testdata: %d of %d tags, worst corner %.4f px (the library %.4f px)\n",
+              matched, truths, worst, library_worst);
+}
+
 }  // namespace
 }  // namespace corral

@@ -14,6 +14,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <numbers>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <set>
@@ -1002,6 +1003,135 @@ TEST(TagDetectorRealData, OfficialBitmapsDecodeWithTheirIds) {
     }
     EXPECT_EQ(decoded, set.ids);
   }
+}
+
+// Without a down-looking mount the views cover the camera's whole field of
+// view: every direction the camera sees, up to 10 deg inside its widest ray
+// (MaxRayAngle), has a 20 deg tag around it whole in one view, checked
+// independently of the ring placement: 16 directions on the tag's rim (10
+// deg from the centre) must project inside one view's image. Cameras
+// forward-looking fisheyes of both omni models at two resolutions, a wide
+// one much narrower, and one whose principal point is far off centre.
+TEST(TagDetectorViews, FieldOfViewRingsHoldEveryTagTheCameraSees) {
+  UnifiedCamera<double>::Params unified;
+  unified << 0.9, 340, 342, 511.2, 383.9, -0.05, 0.01, 0.0004, -0.0002;
+  UnifiedCamera<double>::Params narrow;
+  narrow << 0.3, 500, 500, 319.5, 239.5, 0, 0, 0, 0;
+  DoubleSphereCamera<double>::Params tumvi, tumvi_512, off_centre;
+  tumvi << -0.172, 0.593, 316.6, 316.5, 510.4, 514.8;
+  tumvi_512 << -0.172, 0.593, 158.3, 158.3, 255.0, 256.9;
+  off_centre << -0.2, 0.58, 150, 150, 250, 150;
+  const Camera cameras[] = {{UnifiedCamera<double>(unified), 1024, 768},
+                            {UnifiedCamera<double>(narrow), 640, 480},
+                            {DoubleSphereCamera<double>(tumvi), 1024, 1024},
+                            {DoubleSphereCamera<double>(tumvi_512), 512, 512},
+                            {DoubleSphereCamera<double>(off_centre), 640, 360}};
+  constexpr double kRim = 10 * std::numbers::pi / 180;
+  for (const Camera& camera : cameras) {
+    SCOPED_TRACE(std::string(camera.ModelName()) + " " + std::to_string(camera.width));
+    TagDetector::Options options;
+    options.rings = TagDetector::Options::FieldOfViewRings(camera);
+    std::string error;
+    const std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
+    ASSERT_TRUE(detector) << error;
+    const double widest = MaxRayAngle(camera);
+    ASSERT_GT(widest, 0.5);
+    int checked = 0, held = 0;
+    for (int v = 0; v < camera.height; v += 16) {
+      for (int u = 0; u < camera.width; u += 16) {
+        Eigen::Vector3d centre;
+        if (!camera.Unproject(Eigen::Vector2d(u, v), &centre)) continue;
+        centre.normalize();
+        if (std::acos(centre.z()) > widest - kRim) continue;
+        ++checked;
+        const Eigen::Matrix<double, 3, 2> t = [&] {
+          const Eigen::Vector3d helper =
+              std::abs(centre.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+          Eigen::Matrix<double, 3, 2> basis;
+          basis.col(0) = centre.cross(helper).normalized();
+          basis.col(1) = centre.cross(basis.col(0));
+          return basis;
+        }();
+        const bool whole = std::any_of(
+            detector->views().begin(), detector->views().end(), [&](const TagView& view) {
+              for (int k = 0; k < 16; ++k) {
+                const double a = 2 * std::numbers::pi * k / 16;
+                const Eigen::Vector3d rim =
+                    std::cos(kRim) * centre +
+                    std::sin(kRim) * (std::cos(a) * t.col(0) + std::sin(a) * t.col(1));
+                const Eigen::Vector3d p = view.cam_from_view.transpose() * rim;
+                if (!(p.z() > 0)) return false;
+                const double x = view.fu * p.x() / p.z() + view.cu;
+                const double y = view.fv * p.y() / p.z() + view.cv;
+                if (x < -0.5 || y < -0.5 || x > view.width - 0.5 || y > view.height - 0.5) {
+                  return false;
+                }
+              }
+              return true;
+            });
+        held += whole;
+        EXPECT_TRUE(whole) << "pixel " << u << ", " << v;
+        if (!whole) break;
+      }
+    }
+    EXPECT_GT(checked, 100);
+    EXPECT_EQ(held, checked);
+    RecordProperty("views_" + std::to_string(camera.width),
+                   static_cast<int>(detector->views().size()));
+  }
+}
+
+// The mount decides: looking down at 0.45 m gives the default rings exactly,
+// at another height rings whose edges move with tan t' = tan t (h - 0.125) /
+// 0.325 (the higher camera sees the same tags steeper); forward, upward,
+// tilted, too low or no mount known: the whole field of view.
+TEST(TagDetectorViews, RingsFollowTheMount) {
+  DoubleSphereCamera<double>::Params ds;
+  ds << -0.2, 0.58, 290, 290, 511.5, 383.5;
+  const Camera camera{DoubleSphereCamera<double>(ds), 1024, 768};
+  auto same = [](const std::vector<TagDetector::Options::Ring>& a,
+                 const std::vector<TagDetector::Options::Ring>& b) {
+    if (a.size() != b.size()) return false;
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (a[i].count != b[i].count || a[i].tilt_deg != b[i].tilt_deg ||
+          a[i].vertical_fov_deg != b[i].vertical_fov_deg ||
+          a[i].horizontal_fov_deg != b[i].horizontal_fov_deg) {
+        return false;
+      }
+    }
+    return true;
+  };
+  auto mount = [](double height, const Eigen::Matrix3d& rotation) {
+    Eigen::Isometry3d m = Eigen::Isometry3d::Identity();
+    m.linear() = rotation;
+    m.translation() = Eigen::Vector3d(0, 0, height);
+    return m;
+  };
+  const Eigen::Matrix3d down = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  const auto field = TagDetector::Options::FieldOfViewRings(camera);
+  EXPECT_TRUE(same(RingsForMount(camera, mount(0.45, down)), TagDetector::Options::DefaultRings()));
+  const auto high = RingsForMount(camera, mount(0.9, down));
+  ASSERT_EQ(high.size(), 2u);
+  const auto base = TagDetector::Options::DefaultRings();
+  for (size_t i = 0; i < 2; ++i) {
+    // The lower edge, t + V / 2 below the horizon, as the relation moves it.
+    const double lower = (base[i].tilt_deg + base[i].vertical_fov_deg / 2) * std::numbers::pi / 180;
+    const double expected =
+        std::atan(std::tan(lower) * (0.9 - 0.125) / 0.325) * 180 / std::numbers::pi;
+    EXPECT_NEAR(high[i].tilt_deg + high[i].vertical_fov_deg / 2, expected, 1e-9);
+    EXPECT_GT(high[i].tilt_deg, base[i].tilt_deg);
+    EXPECT_EQ(high[i].count, base[i].count);
+  }
+  const Eigen::Matrix3d forward =
+      Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Matrix3d tilted =
+      Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitX()).toRotationMatrix() * down;
+  EXPECT_TRUE(same(RingsForMount(camera, mount(0.45, forward)), field));
+  EXPECT_TRUE(same(RingsForMount(camera, mount(0.45, Eigen::Matrix3d::Identity())), field));
+  EXPECT_TRUE(same(RingsForMount(camera, mount(0.45, tilted)), field));
+  EXPECT_TRUE(same(RingsForMount(camera, mount(0.15, down)), field));
+  EXPECT_TRUE(same(RingsForMount(camera, std::nullopt), field));
+  EXPECT_EQ(field.front().tilt_deg, 90);
 }
 
 }  // namespace
