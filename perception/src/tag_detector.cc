@@ -60,12 +60,6 @@ std::optional<double> Resolution(const Camera& camera, const Eigen::Vector3d& be
   return std::sqrt(half_trace + disc);
 }
 
-// A view of the given fields of view [rad] along the unit axis (camera
-// frame), image y toward the optical axis (down for a down-looking camera),
-// with the focal length at which its coarsest resolution, f cos(alpha) at
-// angle alpha from its axis, matches the camera's finest over the view,
-// times `scale` and at most max_density [pixel / rad] (0: no cap).
-// Nothing when no part of it is seen by the camera.
 // The rotation cam_from_view of a view along the unit axis, its image y
 // toward the optical axis (MakeView).
 Eigen::Matrix3d ViewFrame(const Eigen::Vector3d& axis) {
@@ -85,6 +79,12 @@ Eigen::Vector3d RingAxis(const TagDetector::Options::Ring& ring, int i) {
   return {std::cos(tilt) * std::cos(azimuth), std::cos(tilt) * std::sin(azimuth), std::sin(tilt)};
 }
 
+// A view of the given fields of view [rad] along the unit axis (camera
+// frame), image y toward the optical axis (down for a down-looking camera),
+// with the focal length at which its coarsest resolution, f cos(alpha) at
+// angle alpha from its axis, matches the camera's finest over the view,
+// times `scale` and at most max_density [pixel / rad] (0: no cap).
+// Nothing when no part of it is seen by the camera.
 std::optional<TagView> MakeView(const Camera& camera, const Eigen::Vector3d& axis,
                                 double horizontal_fov, double vertical_fov, double scale,
                                 double max_density) {
