@@ -27,8 +27,10 @@ struct CalibrationTarget {
   // Aprilgrid: Kalibr's tagFamily, one of t36h11, t25h9, t16h5.
   std::string tag_family = "t36h11";
   // Aprilgrid: the width of the tags' black border [bits] (Kalibr's
-  // blackTagBorder): 2 as Kalibr prints its grids, 1 for the AprilTag 3
-  // library's layout (AprilTagLibrary::Options::border_bits).
+  // blackTagBorder): 2 as Kalibr prints its grids, whose gap squares the
+  // detector then parts from the tags (AprilTagLibrary::Options::
+  // part_squares); 1 for the AprilTag 3 library's layout
+  // (AprilTagLibrary::Options::border_bits).
   int tag_border_bits = 2;
 
   // The target's corners in the target frame (z = 0) [m].
