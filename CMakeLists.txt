@@ -41,6 +41,15 @@ corral_require(CycloneDDS "cyclonedds-dev cyclonedds-tools" 0.10)
 corral_require(OpenSSL libssl-dev 3)
 # zlib: already OpenCV's (PNG) dependency; the dataset frames' decoder uses it directly.
 corral_require(ZLIB zlib1g-dev)
+# libdeflate: the dataset frames' decoder inflates a PNG's whole zlib stream
+# with it. Debian's 1.14 ships a pkg-config file and no CMake config.
+corral_require(PkgConfig pkg-config)
+pkg_check_modules(LIBDEFLATE QUIET IMPORTED_TARGET libdeflate>=1.10)
+if(NOT LIBDEFLATE_FOUND)
+  message(FATAL_ERROR
+    "Corral needs libdeflate >= 1.10: install it with `sudo apt-get install libdeflate-dev` "
+    "(or run the first Quick start command of README.md).")
+endif()
 
 add_subdirectory(control)
 add_subdirectory(scene)

@@ -1,6 +1,6 @@
 # corral_datasets: the recorded-dataset format of DESIGN.md §5 (read, write,
-# check) and its frames decoded ahead on a thread (frame_reader.h). OpenCV's core is public (frames are cv::Mat); yaml-cpp and
-# zlib (the frames' own PNG decoder, src/png_rgb.h) are private.
+# check) and its frames decoded ahead on a thread (frame_reader.h). OpenCV's core is public (frames are cv::Mat); yaml-cpp,
+# libdeflate and zlib (the frames' own PNG decoder, src/png_rgb.h) are private.
 add_library(corral_datasets
   src/dataset.cc
   src/frame_reader.cc
@@ -11,4 +11,4 @@ target_include_directories(corral_datasets PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_datasets
   PUBLIC corral::control opencv_core
-  PRIVATE corral::scene opencv_imgcodecs yaml-cpp ZLIB::ZLIB)
+  PRIVATE corral::scene opencv_imgcodecs yaml-cpp PkgConfig::LIBDEFLATE ZLIB::ZLIB)

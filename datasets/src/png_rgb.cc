@@ -1,6 +1,8 @@
-// 8-bit RGB PNG -> BGR cv::Mat with zlib, a band of rows at a time (PNG spec, ISO/IEC 15948).
+// 8-bit RGB PNG -> BGR cv::Mat (PNG spec, ISO/IEC 15948): the zlib stream
+// inflated whole by libdeflate, or by zlib a band of rows at a time.
 #include "png_rgb.h"
 
+#include <libdeflate.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -159,26 +161,124 @@ struct InflateEnd {
   void operator()(z_stream* z) const { inflateEnd(z); }
 };
 
+struct FreeDecompressor {
+  void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
+};
+
+// The filtered rows (a filter byte and 3 * width bytes each) of a PNG whose
+// IHDR and zlib header have been checked.
+struct Image {
+  const uint8_t* zlib_data = nullptr;  // the zlib stream: header, deflate data, Adler-32
+  size_t zlib_size = 0;
+  int width = 0, height = 0;
+  size_t width_bytes = 0;  // 1 + 3 * width
+};
+
+// The largest filtered image inflated whole [bytes]: a 3840 x 2160 frame
+// (25 MB) is; larger ones go through zlib's bands, whose buffers stay small.
+constexpr size_t kMaxWholeBytes = size_t{32} << 20;
+
+// Unfilters `rows` rows from `filtered` into *bgr from row y0 on.
+bool UnfilterRows(const uint8_t* filtered, int y0, int rows, const Image& im,
+                  const std::vector<uint8_t>& zeros, cv::Mat* bgr) {
+  for (int i = 0; i < rows; ++i) {
+    const int y = y0 + i;
+    const uint8_t* in = filtered + static_cast<size_t>(i) * im.width_bytes;
+    const uint8_t* prior = y == 0 ? zeros.data() : bgr->ptr<uint8_t>(y - 1);
+    if (!UnfilterToBgr(in[0], in + 1, prior, bgr->ptr<uint8_t>(y), static_cast<size_t>(im.width))) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// The whole stream in one libdeflate call into a buffer of exactly the
+// image's filtered size: libdeflate checks the Adler-32, fails when the data
+// hold more (INSUFFICIENT_SPACE), and says when they hold less
+// (actual_out < size). Bytes after the Adler-32 are ignored, as zlib's path
+// ignores them.
+bool InflateWhole(const Image& im, const std::vector<uint8_t>& zeros, cv::Mat* bgr) {
+  thread_local std::unique_ptr<libdeflate_decompressor, FreeDecompressor> decompressor(
+      libdeflate_alloc_decompressor());
+  thread_local std::vector<uint8_t> filtered;
+  if (!decompressor) return false;
+  const size_t size = static_cast<size_t>(im.height) * im.width_bytes;
+  if (filtered.size() < size) filtered.resize(size);
+  size_t in_used = 0, out_used = 0;
+  if (libdeflate_zlib_decompress_ex(decompressor.get(), im.zlib_data, im.zlib_size, filtered.data(),
+                                    size, &in_used, &out_used) != LIBDEFLATE_SUCCESS ||
+      out_used != size) {
+    return false;
+  }
+  return UnfilterRows(filtered.data(), 0, im.height, im, zeros, bgr);
+}
+
+// The stream through zlib's inflate() a band of rows at a time, the Adler-32
+// checked here.
+bool InflateBands(const Image& im, const std::vector<uint8_t>& zeros, cv::Mat* bgr) {
+  if (im.zlib_size > std::numeric_limits<uInt>::max()) return false;
+  // The deflate data between header and Adler-32 inflated raw, so that the
+  // checksum is ours (Adler32) rather than zlib's.
+  std::unique_ptr<z_stream, InflateEnd> z;
+  z_stream stream{};
+  if (inflateInit2(&stream, -15) != Z_OK) return false;
+  z.reset(&stream);
+  stream.next_in = const_cast<Bytef*>(im.zlib_data + 2);
+  stream.avail_in = static_cast<uInt>(im.zlib_size - 2);
+
+  // Whole bands of rows per inflate() call, not one: zlib's fast loop needs
+  // 258 bytes of room, and every call copies its output into the window.
+  // The band is this thread's from the frames before, as a new one can come
+  // from mmap() and fault in every page.
+  thread_local std::vector<uint8_t> band;
+  const size_t band_rows =
+      std::clamp<size_t>(kBandBytes / im.width_bytes, 1, static_cast<size_t>(im.height));
+  if (band.size() < band_rows * im.width_bytes) band.resize(band_rows * im.width_bytes);
+  uint32_t adler = 1;
+  for (int y0 = 0; y0 < im.height; y0 += static_cast<int>(band_rows)) {
+    const int rows = std::min(static_cast<int>(band_rows), im.height - y0);
+    const size_t size = static_cast<size_t>(rows) * im.width_bytes;
+    stream.next_out = band.data();
+    stream.avail_out = static_cast<uInt>(size);
+    // Z_OK with room left is progress; Z_BUF_ERROR, none: the data ended.
+    while (stream.avail_out > 0) {
+      const int r = inflate(&stream, Z_NO_FLUSH);
+      if (r == Z_STREAM_END && stream.avail_out > 0) return false;
+      if (r != Z_OK && r != Z_STREAM_END) return false;
+    }
+    adler = Adler32(adler, band.data(), size);
+    if (!UnfilterRows(band.data(), y0, rows, im, zeros, bgr)) return false;
+  }
+  // The deflate data's end, with no byte more, then the Adler-32 (big endian).
+  uint8_t spare = 0;
+  stream.next_out = &spare;
+  stream.avail_out = 1;
+  if (inflate(&stream, Z_FINISH) != Z_STREAM_END || stream.avail_out != 1) return false;
+  return stream.avail_in >= 4 && Be32(stream.next_in) == adler;
+}
+
 }  // namespace
 
-bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr) {
+bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr, PngInflater inflater) {
   static constexpr uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   if (bytes.size() < 8 || !std::equal(kSignature, kSignature + 8, bytes.begin())) {
     return false;
   }
   // The chunks, each CRC checked; IDAT's data is kept in order.
+  const bool zlib = inflater == PngInflater::kZlib;
   std::vector<Chunk> idat;
-  int width = 0, height = 0;
+  Image im;
   bool ended = false;
   for (size_t at = 8; !ended;) {
     if (bytes.size() - at < 12) return false;
     const uint32_t size = Be32(&bytes[at]);
     if (size > bytes.size() - at - 12) return false;
     Chunk c{Be32(&bytes[at + 4]), &bytes[at + 8], size};
-    const uLong crc = crc32(0, &bytes[at + 4], size + 4);
+    const uint32_t crc = zlib ? static_cast<uint32_t>(crc32(0, &bytes[at + 4], size + 4))
+                              : libdeflate_crc32(0, &bytes[at + 4], size + 4);
     if (crc != Be32(&bytes[at + 8 + size])) return false;
     at += 12 + size;
-    const bool first = width == 0;
+    const bool first = im.width == 0;
     if (first != (c.type == Tag("IHDR"))) return false;  // IHDR first, once
     if (c.type == Tag("IHDR")) {
       // width, height, bit depth 8, colour type 2 (RGB), compression,
@@ -189,8 +289,8 @@ bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr) {
       }
       const uint32_t w = Be32(c.data), h = Be32(c.data + 4);
       if (w == 0 || h == 0 || w > (1u << 16) || h > (1u << 16)) return false;
-      width = static_cast<int>(w);
-      height = static_cast<int>(h);
+      im.width = static_cast<int>(w);
+      im.height = static_cast<int>(h);
     } else if (c.type == Tag("IDAT")) {
       idat.push_back(c);
     } else if (c.type == Tag("IEND")) {
@@ -203,78 +303,40 @@ bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr) {
   if (idat.empty()) return false;
 
   // The zlib stream (RFC 1950): the IDAT chunks' data end to end, in one
-  // piece (copied together when there are several: inflate() returns at the
-  // end of its input, and after each return it reaches back into the output
-  // through its window, 15% slower on cv::imwrite's 8 KiB chunks).
-  // Buffers of about a megabyte: this thread's from the frames before, as
-  // new ones can come from mmap() and fault in every page (7 ms a frame with
-  // a 1 MiB band).
-  thread_local std::vector<uint8_t> joined, band;
-  const uint8_t* zlib_data = idat[0].data;
-  size_t zlib_size = idat[0].size;
+  // piece (copied together when there are several: libdeflate takes one
+  // buffer; zlib's inflate() returns at the end of its input, and after each
+  // return it reaches back into the output through its window, 15% slower on
+  // cv::imwrite's 8 KiB chunks). The buffer is this thread's from the frames
+  // before, as a new one can come from mmap() and fault in every page.
+  thread_local std::vector<uint8_t> joined;
+  im.zlib_data = idat[0].data;
+  im.zlib_size = idat[0].size;
   if (idat.size() > 1) {
-    zlib_size = 0;
-    for (const Chunk& c : idat) zlib_size += c.size;
-    if (joined.size() < zlib_size) joined.resize(zlib_size);
+    im.zlib_size = 0;
+    for (const Chunk& c : idat) im.zlib_size += c.size;
+    if (joined.size() < im.zlib_size) joined.resize(im.zlib_size);
     size_t at = 0;
     for (const Chunk& c : idat) {
       std::copy(c.data, c.data + c.size, joined.data() + at);
       at += c.size;
     }
-    zlib_data = joined.data();
+    im.zlib_data = joined.data();
   }
   // CMF and FLG: deflate with a window of at most 32 KiB, no preset
   // dictionary, and the check bits; 4 bytes of Adler-32 at the end.
-  if (zlib_size < 2 + 4 || zlib_size > std::numeric_limits<uInt>::max()) return false;
-  const uint32_t cmf = zlib_data[0], flg = zlib_data[1];
+  if (im.zlib_size < 2 + 4) return false;
+  const uint32_t cmf = im.zlib_data[0], flg = im.zlib_data[1];
   if ((cmf & 0x0f) != 8 || (cmf >> 4) > 7 || (flg & 0x20) || (cmf << 8 | flg) % 31 != 0) {
     return false;
   }
-  // The deflate data between header and Adler-32 inflated raw, so that the
-  // checksum is ours (Adler32) rather than zlib's.
-  std::unique_ptr<z_stream, InflateEnd> z;
-  z_stream stream{};
-  if (inflateInit2(&stream, -15) != Z_OK) return false;
-  z.reset(&stream);
-  stream.next_in = const_cast<Bytef*>(zlib_data + 2);
-  stream.avail_in = static_cast<uInt>(zlib_size - 2);
 
-  bgr->create(height, width, CV_8UC3);
-  const size_t width_bytes = 1 + 3 * static_cast<size_t>(width);  // filter byte and RGB
-  // Whole bands of rows per inflate() call, not one: zlib's fast loop needs
-  // 258 bytes of room, and every call copies its output into the window.
-  const size_t band_rows =
-      std::clamp<size_t>(kBandBytes / width_bytes, 1, static_cast<size_t>(height));
-  if (band.size() < band_rows * width_bytes) band.resize(band_rows * width_bytes);
-  const std::vector<uint8_t> zeros(3 * static_cast<size_t>(width), 0);  // above the first row
-  uint32_t adler = 1;
-  for (int y0 = 0; y0 < height; y0 += static_cast<int>(band_rows)) {
-    const int rows = std::min(static_cast<int>(band_rows), height - y0);
-    const size_t size = static_cast<size_t>(rows) * width_bytes;
-    stream.next_out = band.data();
-    stream.avail_out = static_cast<uInt>(size);
-    // Z_OK with room left is progress; Z_BUF_ERROR, none: the data ended.
-    while (stream.avail_out > 0) {
-      const int r = inflate(&stream, Z_NO_FLUSH);
-      if (r == Z_STREAM_END && stream.avail_out > 0) return false;
-      if (r != Z_OK && r != Z_STREAM_END) return false;
-    }
-    adler = Adler32(adler, band.data(), size);
-    for (int i = 0; i < rows; ++i) {
-      const int y = y0 + i;
-      const uint8_t* in = band.data() + static_cast<size_t>(i) * width_bytes;
-      const uint8_t* prior = y == 0 ? zeros.data() : bgr->ptr<uint8_t>(y - 1);
-      if (!UnfilterToBgr(in[0], in + 1, prior, bgr->ptr<uint8_t>(y), static_cast<size_t>(width))) {
-        return false;
-      }
-    }
+  bgr->create(im.height, im.width, CV_8UC3);
+  im.width_bytes = 1 + 3 * static_cast<size_t>(im.width);                  // filter byte and RGB
+  const std::vector<uint8_t> zeros(3 * static_cast<size_t>(im.width), 0);  // above the first row
+  if (!zlib && static_cast<size_t>(im.height) * im.width_bytes <= kMaxWholeBytes) {
+    return InflateWhole(im, zeros, bgr);
   }
-  // The deflate data's end, with no byte more, then the Adler-32 (big endian).
-  uint8_t spare = 0;
-  stream.next_out = &spare;
-  stream.avail_out = 1;
-  if (inflate(&stream, Z_FINISH) != Z_STREAM_END || stream.avail_out != 1) return false;
-  return stream.avail_in >= 4 && Be32(stream.next_in) == adler;
+  return InflateBands(im, zeros, bgr);
 }
 
 }  // namespace corral::internal

@@ -1,7 +1,10 @@
 // A PNG decoder for the frames datasets hold (8-bit RGB, not interlaced:
-// what DatasetWriter and cv::imwrite write for BGR images), from zlib a band
-// of rows at a time, each row unfiltered straight into the frame's BGR row
-// (issue 7: decoding was the largest cost of a one-core replay at 1024 x 768).
+// what DatasetWriter and cv::imwrite write for BGR images), each row
+// unfiltered straight into the frame's BGR row. The zlib stream is inflated
+// whole by libdeflate (the common case: decoding is the largest cost of a
+// one-core replay at 1024 x 768 without it), or by zlib a band of rows at a
+// time, for frames too large to inflate whole and as the peer the two are
+// checked and measured against.
 #pragma once
 
 #include <cstdint>
@@ -11,16 +14,28 @@
 
 namespace corral::internal {
 
+// Who inflates the zlib stream of the IDAT chunks.
+enum class PngInflater {
+  // libdeflate, the whole stream in one call (filtered images up to 32 MiB;
+  // larger ones through zlib's bands); chunk CRCs with libdeflate_crc32.
+  kLibdeflate,
+  // zlib's inflate(), a band of rows (256 KiB) per call; CRCs with zlib's crc32.
+  kZlib,
+};
+
 // Decodes the bytes of a PNG file into *bgr, CV_8UC3, the pixels cv::imread
 // gives with IMREAD_COLOR (*bgr is reallocated only when its size or type
-// differ). Every chunk's CRC and the zlib stream's Adler-32 are checked.
-// Besides IHDR, IDAT and IEND only metadata that cannot change a pixel
-// (tEXt, zTXt, iTXt, tIME, pHYs) is allowed. false for any other PNG (other
-// depths or colour types, interlacing, a palette, transparency, colour
-// management), for anything but a PNG, and for broken data: the caller then
-// decodes the file with a full decoder, which says what is wrong. Keeps its
-// buffers (the IDAT data joined, a band of rows: about 1.3 MB for 1024 x 768)
-// per thread from one call to the next.
-bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr);
+// differ); both inflaters give the same pixels and the same verdicts.
+// Every chunk's CRC and the zlib stream's Adler-32 are checked. Besides
+// IHDR, IDAT and IEND only metadata that cannot change a pixel (tEXt, zTXt,
+// iTXt, tIME, pHYs) is allowed. false for any other PNG (other depths or
+// colour types, interlacing, a palette, transparency, colour management),
+// for anything but a PNG, and for broken data: the caller then decodes the
+// file with a full decoder, which says what is wrong. Keeps its buffers (the
+// IDAT data joined, the filtered image: about 2.4 MB for 1024 x 768 with
+// libdeflate, a band of 256 KiB with zlib) per thread from one call to the
+// next.
+bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr,
+                  PngInflater inflater = PngInflater::kLibdeflate);
 
 }  // namespace corral::internal

@@ -3,12 +3,17 @@
 // every row filter occurs, and every zlib strategy OpenCV writes; and files
 // from a small encoder here that picks each row's filter, for every filter on
 // odd widths); any other PNG, and broken data, it declines (false) for
-// cv::imread to handle.
+// cv::imread to handle. Its two inflaters, libdeflate whole and zlib in
+// bands, give the same verdicts and pixels on all of these and on every
+// frame of the shipped sample.
 #include <gtest/gtest.h>
 #include <zlib.h>
 
 #include <algorithm>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -270,6 +275,136 @@ TEST(PngRgbTest, DeclinesBrokenStreamsUnderGoodCrcs) {
     }
   }
   EXPECT_LE(accepted, 3) << "of " << 3 * idat_size;
+}
+
+// Both inflaters on one file: the same verdict, and where it is true the
+// same pixels; false where they differ in anything.
+bool InflatersAgree(const std::vector<uint8_t>& png) {
+  cv::Mat whole, bands;
+  const bool a = DecodePngRgb(png, &whole, PngInflater::kLibdeflate);
+  const bool b = DecodePngRgb(png, &bands, PngInflater::kZlib);
+  return a == b && (!a || Same(whole, bands));
+}
+
+// Odd files for both inflaters: every filter on odd widths, IDAT chunks of
+// 1 byte, every deflate level and OpenCV strategy, stored blocks, and the
+// kinds the decoder declines (grey, 16-bit, alpha, interlaced) and broken
+// data (every cut, flipped bits under good CRCs, a longer or shorter stream
+// than the image, bytes after the Adler-32).
+TEST(PngRgbTest, InflatersAgreeOnOddFiles) {
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> files;
+  for (int width : {1, 2, 3, 7, 33}) {
+    for (int filter = 0; filter <= 4; ++filter) {
+      files.emplace_back("width " + std::to_string(width) + " filter " + std::to_string(filter),
+                         EncodeWithFilters(RandomImage(width, 9, width * 5 + filter), {filter}));
+    }
+  }
+  for (int level : {0, 1, 6, 9}) {
+    files.emplace_back("level " + std::to_string(level) + ", 1-byte IDATs",
+                       EncodeWithFilters(TestImage(33, 17, level), {0, 1, 2, 3, 4}, level, 1));
+    for (int strategy : {cv::IMWRITE_PNG_STRATEGY_DEFAULT, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY,
+                         cv::IMWRITE_PNG_STRATEGY_RLE, cv::IMWRITE_PNG_STRATEGY_FIXED}) {
+      files.emplace_back(
+          "imencode level " + std::to_string(level) + " strategy " + std::to_string(strategy),
+          Encode(TestImage(203, 77, level + strategy),
+                 {cv::IMWRITE_PNG_COMPRESSION, level, cv::IMWRITE_PNG_STRATEGY, strategy}));
+    }
+  }
+  cv::Mat grey, bgra, deep;
+  cv::cvtColor(TestImage(40, 30, 2), grey, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(TestImage(40, 30, 3), bgra, cv::COLOR_BGR2BGRA);
+  TestImage(40, 30, 4).convertTo(deep, CV_16UC3, 250);
+  files.emplace_back("grey", Encode(grey));
+  files.emplace_back("alpha", Encode(bgra));
+  files.emplace_back("16-bit", Encode(deep));
+  // Interlace method 1 (Adam7) in IHDR, its CRC made good again.
+  std::vector<uint8_t> interlaced = EncodeWithFilters(TestImage(9, 8, 5), {0});
+  interlaced[8 + 8 + 12] = 1;
+  const uint32_t ihdr_crc = static_cast<uint32_t>(crc32(0, interlaced.data() + 12, 17));
+  for (int k = 0; k < 4; ++k) interlaced[29 + k] = static_cast<uint8_t>(ihdr_crc >> (24 - 8 * k));
+  files.emplace_back("interlaced", interlaced);
+
+  const std::vector<uint8_t> small = EncodeWithFilters(RandomImage(7, 5, 11), {0, 1, 2, 3, 4});
+  for (size_t keep = 0; keep < small.size(); ++keep) {
+    files.emplace_back("cut at " + std::to_string(keep),
+                       std::vector<uint8_t>(small.begin(), small.begin() + keep));
+  }
+  constexpr size_t kIdat = 8 + 25 + 8;
+  const size_t idat_size = small.size() - kIdat - 4 - 12;
+  // The IDAT chunk with new data, its length and CRC made good.
+  const auto with_idat = [&](std::vector<uint8_t> data) {
+    std::vector<uint8_t> png(small.begin(), small.begin() + kIdat - 8);
+    PutChunk("IDAT", data, &png);
+    PutChunk("IEND", {}, &png);
+    return png;
+  };
+  const std::vector<uint8_t> stream(small.begin() + kIdat, small.begin() + kIdat + idat_size);
+  for (size_t i = 0; i < idat_size; ++i) {
+    for (int bit : {0, 3, 7}) {
+      std::vector<uint8_t> broken = stream;
+      broken[i] ^= static_cast<uint8_t>(1 << bit);
+      files.emplace_back("byte " + std::to_string(i) + " bit " + std::to_string(bit),
+                         with_idat(broken));
+    }
+  }
+  std::vector<uint8_t> trailing = stream;
+  trailing.insert(trailing.end(), {1, 2, 3});
+  files.emplace_back("bytes after the Adler-32", with_idat(trailing));
+  // The stream of a taller and of a shorter image under this IHDR.
+  const std::vector<uint8_t> taller = EncodeWithFilters(RandomImage(7, 6, 11), {0});
+  const std::vector<uint8_t> shorter = EncodeWithFilters(RandomImage(7, 4, 11), {0});
+  for (const auto* other : {&taller, &shorter}) {
+    const size_t size = other->size() - kIdat - 4 - 12;
+    files.emplace_back(
+        other == &taller ? "longer stream" : "shorter stream",
+        with_idat(std::vector<uint8_t>(other->begin() + kIdat, other->begin() + kIdat + size)));
+  }
+
+  int decoded = 0;
+  for (const auto& [what, png] : files) {
+    EXPECT_TRUE(InflatersAgree(png)) << what;
+    cv::Mat out;
+    decoded += DecodePngRgb(png, &out) ? 1 : 0;
+  }
+  // Every image written whole (25 filter files, 20 level files) and the one
+  // with trailing bytes; none of the declined kinds, cuts or wrong lengths,
+  // at most 3 flips (those zlib never reads).
+  EXPECT_GE(decoded, 25 + 20 + 1);
+  EXPECT_LE(decoded, 25 + 20 + 1 + 3);
+}
+
+// A frame too large to inflate whole (65536 x 171: 33.6 MB filtered) goes
+// through zlib's bands with either inflater, the same pixels.
+TEST(PngRgbTest, InflatesFramesTooLargeForOneBufferInBands) {
+  const cv::Mat large(171, 65536, CV_8UC3, cv::Scalar(7, 99, 201));
+  const std::vector<uint8_t> png = EncodeWithFilters(large, {0, 1, 2}, 1);
+  cv::Mat whole, bands;
+  ASSERT_TRUE(DecodePngRgb(png, &whole, PngInflater::kLibdeflate));
+  ASSERT_TRUE(DecodePngRgb(png, &bands, PngInflater::kZlib));
+  EXPECT_TRUE(Same(whole, large));
+  EXPECT_TRUE(Same(bands, large));
+}
+
+// Every frame of the shipped sample (three robots, 100 frames each): both
+// inflaters decode it, to cv::imread's pixels.
+TEST(PngRgbTest, InflatersGiveImreadsPixelsOnEverySampleFrame) {
+  namespace fs = std::filesystem;
+  const fs::path sample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
+  int frames = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(sample)) {
+    if (entry.path().extension() != ".png") continue;
+    std::ifstream in(entry.path(), std::ios::binary);
+    const std::vector<uint8_t> png((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+    const cv::Mat reference = cv::imread(entry.path().string(), cv::IMREAD_COLOR);
+    cv::Mat whole, bands;
+    ASSERT_TRUE(DecodePngRgb(png, &whole, PngInflater::kLibdeflate)) << entry.path();
+    ASSERT_TRUE(DecodePngRgb(png, &bands, PngInflater::kZlib)) << entry.path();
+    EXPECT_TRUE(Same(whole, reference)) << entry.path();
+    EXPECT_TRUE(Same(bands, reference)) << entry.path();
+    ++frames;
+  }
+  EXPECT_EQ(frames, 300);
 }
 
 }  // namespace
