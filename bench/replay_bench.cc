@@ -1,24 +1,40 @@
-// Benchmarks of `corral replay` on a dataset (the shipped sample, or the
-// folder in CORRAL_REPLAY_DATASET, e.g. one made with `corral render ...
-// --size 1024x768`): BM_Replay/prefetch:0 decodes every PNG on the replay's
-// thread, BM_Replay/prefetch:4 four frames ahead on a second thread (the
-// default); their peer BM_DecodeFrames decodes the same frames in the same
-// order and does nothing else, and its own peer BM_ImreadFrames decodes them
-// with cv::imread (the frame reader's decoder against OpenCV's). Real time is the wall time of a
-// whole replay, CPU time the main thread's (one core's work: with prefetch the decoding is not in
-// it). The counter realtime_factor is the dataset's duration over the wall time. After the table:
-// the ratios of each replay to the bare decoding and of prefetch to none.
+// Benchmarks of `corral replay` on four robots at 1024 x 768: the dataset is
+// rendered once by the project's renderer, in process, as `corral render
+// examples/scenarios/rectangle-4-circles.yaml --size 1024x768 --duration 10`
+// (10 Hz, 400 frames) into the build tree, and kept there for the next run;
+// CORRAL_REPLAY_DATASET names another dataset instead (e.g. datasets/sample).
+// BM_Replay/prefetch:0 decodes every PNG on the replay's thread, one core's
+// whole job; BM_Replay/prefetch:4 four frames ahead on a second thread (the
+// default). Real time is the wall time of a whole replay, CPU time the
+// replay thread's. Counters: realtime_factor (the dataset's duration over
+// the wall time), cpu_realtime_factor (over the replay thread's CPU time:
+// the factor on one core of its own, whatever else the machine runs), and
+// that CPU time by stage [s]: read_cpu_s (reading and, without prefetch,
+// decoding the frames), perception_cpu_s (tags and collars),
+// estimation_cpu_s (estimator, closure test, controller), rest_cpu_s (the
+// scoring against ground truth and the replay's own bookkeeping).
+// The decoders on the same frames in the replay's order, nothing else:
+// BM_DecodeFrames (the frame reader's DecodeFrame, what the replay runs),
+// BM_DecodePng/libdeflate and its peer BM_DecodePng/zlib (the file read,
+// then the decoder with each inflater), and BM_ImreadFrames (cv::imread).
+// After the table: the ratios of the decoders to their peers and of each
+// replay to its bare decoding.
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "../datasets/src/png_rgb.h"
+#include "corral/apps/commands.h"
 #include "corral/datasets/frame_reader.h"
 #include "corral/pipeline/replay.h"
 #include "ratio_reporter.h"
@@ -28,29 +44,49 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path DatasetDir() {
-  const char* dir = std::getenv("CORRAL_REPLAY_DATASET");
-  return dir && *dir ? fs::path(dir) : fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
-}
+// The rendered dataset's folder in the build tree.
+const fs::path kRendered = fs::path(CORRAL_BENCH_DATA_DIR) / "rectangle-4-circles-1024x768-10s";
 
 struct Fixture {
+  fs::path dir;
   std::optional<Dataset> dataset;
   std::optional<Team> team;
   std::string error;  // why the dataset could not be used
 };
 
+// The dataset in CORRAL_REPLAY_DATASET, or the rendered one (rendered when
+// it is not there yet: DatasetWriter writes the folder whole or not at all).
+fs::path DatasetDir(std::string* error) {
+  const char* dir = std::getenv("CORRAL_REPLAY_DATASET");
+  if (dir && *dir) return dir;
+  if (fs::exists(kRendered)) return kRendered;
+  std::fprintf(stderr, "rendering %s (once)\n", kRendered.string().c_str());
+  fs::create_directories(kRendered.parent_path());
+  RenderCommand render;
+  render.file = fs::path(CORRAL_SOURCE_DIR) / "examples" / "scenarios" / "rectangle-4-circles.yaml";
+  render.out = kRendered;
+  render.width = 1024;
+  render.height = 768;
+  render.duration = 10.0;
+  std::ostringstream out, err;
+  if (RunRender(render, out, err) != kExitOk) *error = "corral render: " + err.str();
+  return kRendered;
+}
+
 const Fixture& GetFixture() {
   static const Fixture f = [] {
     Fixture f;
+    f.dir = DatasetDir(&f.error);
+    if (!f.error.empty()) return f;
     std::vector<DatasetProblem> problems;
-    f.dataset = Dataset::Open(DatasetDir(), &problems);
+    f.dataset = Dataset::Open(f.dir, &problems);
     if (!f.dataset) {
-      f.error = problems.empty() ? DatasetDir().string() : problems[0].Message();
+      f.error = problems.empty() ? f.dir.string() : problems[0].Message();
       return f;
     }
-    std::vector<TeamDocument> teams = LoadTeams(DatasetDir() / "team.yaml");
+    std::vector<TeamDocument> teams = LoadTeams(f.dir / "team.yaml");
     if (teams.empty() || !teams[0].team) {
-      f.error = (DatasetDir() / "team.yaml").string() + ": no team";
+      f.error = (f.dir / "team.yaml").string() + ": no team";
       return f;
     }
     f.team = *teams[0].team;
@@ -65,14 +101,23 @@ void BM_Replay(benchmark::State& state) {
   if (!f.team) return state.SkipWithError(f.error.c_str());
   ReplayOptions options;
   options.frames.prefetch = static_cast<int>(state.range(0));
-  double realtime_factor = 0;
+  ReplayReport last;
   for (auto _ : state) {
     std::string error;
-    const std::optional<ReplayReport> r = Replay(*f.dataset, *f.team, options, nullptr, &error);
+    std::optional<ReplayReport> r = Replay(*f.dataset, *f.team, options, nullptr, &error);
     if (!r) return state.SkipWithError(error.c_str());
-    realtime_factor = r->realtime_factor;
+    last = std::move(*r);
   }
-  state.counters["realtime_factor"] = realtime_factor;
+  state.counters["realtime_factor"] = last.realtime_factor;
+  state.counters["cpu_realtime_factor"] = last.cpu_realtime_factor;
+  state.counters["read_cpu_s"] = last.read_cpu_s;
+  state.counters["perception_cpu_s"] = last.perception_cpu_s;
+  state.counters["estimation_cpu_s"] = last.estimation_cpu_s;
+  state.counters["rest_cpu_s"] =
+      last.cpu_s - last.read_cpu_s - last.perception_cpu_s - last.estimation_cpu_s;
+  state.counters["decode_thread_cpu_s"] = last.decode_cpu_s;
+  state.counters["duration_s"] = last.duration_s;
+  state.counters["frames"] = last.summary.frames;
 }
 BENCHMARK(BM_Replay)
     ->ArgName("prefetch")
@@ -89,7 +134,7 @@ std::vector<CameraFrame> ReplayOrder(const Dataset& dataset) {
   return frames;
 }
 
-// The peer: every frame of the replay decoded in its order, nothing else.
+// Every frame of the replay through DecodeFrame in its order, nothing else.
 void BM_DecodeFrames(benchmark::State& state) {
   const Fixture& f = GetFixture();
   if (!f.dataset) return state.SkipWithError(f.error.c_str());
@@ -101,10 +146,41 @@ void BM_DecodeFrames(benchmark::State& state) {
       benchmark::DoNotOptimize(d.image.data);
     }
   }
+  state.counters["frames"] = static_cast<double>(frames.size());
 }
 BENCHMARK(BM_DecodeFrames)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecond);
 
-// The peer of BM_DecodeFrames: the same frames through cv::imread.
+// The same frames, each file read whole and decoded with one inflater: 0
+// libdeflate, 1 zlib (the peer).
+void BM_DecodePng(benchmark::State& state) {
+  const Fixture& f = GetFixture();
+  if (!f.dataset) return state.SkipWithError(f.error.c_str());
+  const std::vector<CameraFrame> frames = ReplayOrder(*f.dataset);
+  const internal::PngInflater inflater =
+      state.range(0) ? internal::PngInflater::kZlib : internal::PngInflater::kLibdeflate;
+  cv::Mat image;
+  for (auto _ : state) {
+    for (const CameraFrame& frame : frames) {
+      std::ifstream in(frame.image, std::ios::binary);
+      const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                       std::istreambuf_iterator<char>());
+      image.release();  // a new image per frame, as DecodeFrame gives
+      if (!internal::DecodePngRgb(bytes, &image, inflater)) {
+        return state.SkipWithError((frame.image.string() + ": not decoded").c_str());
+      }
+      benchmark::DoNotOptimize(image.data);
+    }
+  }
+}
+BENCHMARK(BM_DecodePng)
+    ->ArgName("zlib")
+    ->Arg(0)
+    ->Arg(1)
+    ->Iterations(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kSecond);
+
+// The same frames through cv::imread.
 void BM_ImreadFrames(benchmark::State& state) {
   const Fixture& f = GetFixture();
   if (!f.dataset) return state.SkipWithError(f.error.c_str());
@@ -123,12 +199,12 @@ BENCHMARK(BM_ImreadFrames)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecon
 }  // namespace corral
 
 int main(int argc, char** argv) {
-  std::printf("dataset %s\n", corral::DatasetDir().string().c_str());
+  std::printf("dataset %s\n", corral::GetFixture().dir.string().c_str());
   return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>&) {
     return std::vector<std::pair<std::string, std::string>>{
+        {"BM_DecodePng/zlib:0", "BM_DecodePng/zlib:1"},
+        {"BM_DecodeFrames", "BM_ImreadFrames"},
         {"BM_Replay/prefetch:0", "BM_DecodeFrames"},
-        {"BM_Replay/prefetch:4", "BM_DecodeFrames"},
-        {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"},
-        {"BM_DecodeFrames", "BM_ImreadFrames"}};
+        {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"}};
   });
 }
