@@ -21,10 +21,10 @@
 // replay to its bare decoding.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <iterator>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -161,9 +161,11 @@ void BM_DecodePng(benchmark::State& state) {
   cv::Mat image;
   for (auto _ : state) {
     for (const CameraFrame& frame : frames) {
-      std::ifstream in(frame.image, std::ios::binary);
-      const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                       std::istreambuf_iterator<char>());
+      // Read as DecodeFrame reads it: one read() of the whole file.
+      std::ifstream in(frame.image, std::ios::binary | std::ios::ate);
+      std::vector<uint8_t> bytes(static_cast<size_t>(std::max<std::streamoff>(in.tellg(), 0)));
+      in.seekg(0);
+      in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
       image.release();  // a new image per frame, as DecodeFrame gives
       if (!internal::DecodePngRgb(bytes, &image, inflater)) {
         return state.SkipWithError((frame.image.string() + ": not decoded").c_str());
