@@ -183,7 +183,7 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
   options.tags.tracking.enabled = command.tracking;
   options.tags.view_threads = command.tag_threads;
   options.tags.relative_white_black_diff = command.tag_contrast;
-  const std::optional<Eyes> eyes =
+  std::optional<Eyes> eyes =
       Eyes::Create(camera, mount, team ? &*team : nullptr, command.robot, options, &error);
   if (!eyes) {
     err << command.camera.string() << ": " << error << "\n";

@@ -325,6 +325,12 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   AddTagThreads(node_app, &node.tag_threads);
   AddTagContrast(node_app, &node.tag_contrast);
   node_app
+      ->add_option("--share-delay", node.share_delay,
+                   "Use a neighbour's detections only from this long after their stamp, as "
+                   "`corral replay --share-delay` does [s]")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  node_app
       ->add_option("--fault-drop", node.fault_drop,
                    "Testing: never send this fraction of own observations")
       ->check(CLI::Range(0.0, 1.0));
@@ -335,7 +341,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   node_app->add_flag("--json", node.json,
                      "A summary JSON line at the end: robot, frames, published, received, "
                      "dropped, neighbours, object_frames, errors, frame_to_command_ms, stages_ms, "
-                     "whole_tag_searches, modes, stopped");
+                     "whole_tag_searches, lost, blocked, stopped_for_lost, goal, modes, stopped");
 
   WorldCommand world;
   CLI::App* world_app = app.add_subcommand(

@@ -19,7 +19,6 @@
 #include <mutex>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/videoio.hpp>
 #include <random>
 #include <set>
 #include <thread>
@@ -35,8 +34,9 @@
 #include "corral/net/topics.h"
 #include "corral/net/world_truth.h"
 #include "corral/perception/camchain.h"
-#include "corral/pipeline/eyes.h"
+#include "corral/pipeline/frame_source.h"
 #include "corral/pipeline/replay.h"
+#include "corral/pipeline/robot_pipeline.h"
 #include "corral/pipeline/sim_camera.h"
 #include "corral/scene/scenario.h"
 #include "json_writer.h"
@@ -48,206 +48,11 @@ namespace {
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
-using WallClock = std::chrono::system_clock;
 using Steady = std::chrono::steady_clock;
-
-Nanoseconds WallNow() {
-  return std::chrono::duration_cast<Nanoseconds>(WallClock::now().time_since_epoch());
-}
 
 double Milliseconds(Steady::duration d) {
   return std::chrono::duration<double, std::milli>(d).count();
 }
-
-// One camera frame and, when the source knows it, the truth at its stamp.
-struct NodeFrame {
-  Nanoseconds stamp{0};
-  cv::Mat image;
-  std::optional<Pose2> self;    // the robot in the world
-  std::optional<Pose2> object;  // the object in the world
-};
-
-// Where a node's frames come from.
-class FrameSource {
- public:
-  virtual ~FrameSource() = default;
-  // The next frame into *frame, calling idle() while it waits. False at the
-  // end (with *error empty) or on a failure (*error says why).
-  virtual bool Next(const std::function<void()>& idle, NodeFrame* frame, std::string* error) = 0;
-  // The clock the frames' stamps are on, now.
-  virtual Nanoseconds Now() const = 0;
-};
-
-// A robot's recording, frame k due at start + (stamp_k - stamp_0) / speed,
-// as are the neighbours' frames, whose nodes share the start.
-class DatasetSource : public FrameSource {
- public:
-  DatasetSource(const Dataset& dataset, int id, Nanoseconds start, double speed)
-      : dataset_(dataset),
-        frames_(dataset.Frames(id)),
-        self_("robot" + std::to_string(id)),
-        t0_(frames_.empty() ? Nanoseconds(0) : frames_.front().stamp),
-        start_(start),
-        speed_(speed) {}
-
-  bool Next(const std::function<void()>& idle, NodeFrame* frame, std::string* error) override {
-    error->clear();
-    if (next_ == frames_.size()) return false;
-    const CameraFrame& f = frames_[next_++];
-    const Nanoseconds due =
-        start_ + Nanoseconds(static_cast<int64_t>((f.stamp - t0_).count() / speed_));
-    while (!g_stop && WallNow() < due) {
-      idle();
-      std::this_thread::sleep_for(
-          std::min<Nanoseconds>(due - WallNow(), std::chrono::milliseconds(5)));
-    }
-    if (g_stop) return false;
-    frame->stamp = f.stamp;
-    frame->image = cv::imread(f.image.string(), cv::IMREAD_COLOR);
-    if (frame->image.empty()) {
-      *error = f.image.string() + ": cannot be read as an image";
-      return false;
-    }
-    frame->self = dataset_.GroundTruthAt(self_, f.stamp);
-    frame->object = dataset_.GroundTruthAt("object", f.stamp);
-    return true;
-  }
-
-  Nanoseconds Now() const override {
-    return t0_ + Nanoseconds(static_cast<int64_t>((WallNow() - start_).count() * speed_));
-  }
-
- private:
-  const Dataset& dataset_;
-  const std::vector<CameraFrame>& frames_;
-  const std::string self_;
-  const Nanoseconds t0_, start_;
-  const double speed_;
-  size_t next_ = 0;
-};
-
-// The robot's camera rendered from each new WorldTruth the world publishes
-// (one per control step; the world waits for this robot's command before it
-// steps, so simulated time runs as fast as the team computes). Ends when the
-// world says the run is over, or after `timeout` without a new truth.
-class SimSource : public FrameSource {
- public:
-  SimSource(SimCamera camera, const net::Reader<corral_WorldTruth>& reader, std::vector<int> team,
-            int id, std::chrono::milliseconds timeout)
-      : camera_(std::move(camera)),
-        reader_(reader),
-        team_(std::move(team)),
-        id_(id),
-        timeout_(timeout) {}
-
-  bool Next(const std::function<void()>& idle, NodeFrame* frame, std::string* error) override {
-    error->clear();
-    const auto waiting_since = Steady::now();
-    while (!g_stop && !done_) {
-      std::optional<net::TruthView> newest;
-      reader_.Take([&](const corral_WorldTruth& s, const dds_sample_info_t& info) {
-        if (!info.valid_data) return;
-        std::string why;
-        std::optional<net::TruthView> v = net::ReadTruth(s, team_, &why);
-        if (!v) {
-          ++refused_;
-          return;
-        }
-        if (v->stamp > last_ && (!newest || v->stamp > newest->stamp)) newest = std::move(v);
-      });
-      if (newest) {
-        last_ = newest->stamp;
-        done_ = newest->done;
-        if (done_) return false;
-        if (!camera_.Render(newest->stamp, newest->object, newest->robots, &frame->image, error)) {
-          return false;
-        }
-        frame->stamp = newest->stamp;
-        frame->self = newest->robots.at(id_);
-        frame->object = newest->object;
-        return true;
-      }
-      if (Steady::now() - waiting_since > timeout_) {
-        *error = "no new world truth on " +
-                 std::string(net::TopicTraits<corral_WorldTruth>::kName) + " for " +
-                 std::to_string(timeout_.count() / 1000) +
-                 " s (is `corral world` running on this domain?)";
-        return false;
-      }
-      idle();
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-    return false;
-  }
-
-  Nanoseconds Now() const override { return last_; }
-  int refused() const { return refused_; }
-
- private:
-  SimCamera camera_;
-  const net::Reader<corral_WorldTruth>& reader_;
-  const std::vector<int> team_;
-  const int id_;
-  const std::chrono::milliseconds timeout_;
-  Nanoseconds last_{-1};
-  bool done_ = false;
-  int refused_ = 0;
-};
-
-// A live camera through Video4Linux2 (OpenCV's V4L2 backend), at the size
-// and rate of its sensor.yaml. A frame's stamp is the wall-clock time the
-// driver stamped its buffer (the neighbours' clocks must agree: NTP or PTP).
-class V4l2Source : public FrameSource {
- public:
-  static std::unique_ptr<V4l2Source> Open(const std::string& device, const CameraSensor& sensor,
-                                          std::string* error) {
-    auto source = std::unique_ptr<V4l2Source>(new V4l2Source(device));
-    cv::VideoCapture& c = source->capture_;
-    if (!c.open(device, cv::CAP_V4L2) || !c.isOpened()) {
-      *error = device +
-               ": cannot be opened as a V4L2 camera (is it there, and may this user "
-               "read it?)";
-      return nullptr;
-    }
-    c.set(cv::CAP_PROP_FRAME_WIDTH, sensor.width);
-    c.set(cv::CAP_PROP_FRAME_HEIGHT, sensor.height);
-    if (sensor.rate_hz > 0) c.set(cv::CAP_PROP_FPS, sensor.rate_hz);
-    const int width = static_cast<int>(c.get(cv::CAP_PROP_FRAME_WIDTH));
-    const int height = static_cast<int>(c.get(cv::CAP_PROP_FRAME_HEIGHT));
-    if (width != sensor.width || height != sensor.height) {
-      *error = device + ": delivers " + std::to_string(width) + "x" + std::to_string(height) +
-               ", its sensor.yaml says " + std::to_string(sensor.width) + "x" +
-               std::to_string(sensor.height) + " (calibrate at the size the camera streams)";
-      return nullptr;
-    }
-    return source;
-  }
-
-  bool Next(const std::function<void()>& idle, NodeFrame* frame, std::string* error) override {
-    error->clear();
-    idle();
-    if (g_stop) return false;
-    if (!capture_.read(frame->image) || frame->image.empty()) {
-      *error = device_ + ": no frame (disconnected?)";
-      return false;
-    }
-    // V4L2 stamps buffers on the monotonic clock (steady_clock here) [ms]; a
-    // stamp that is not recent is not trusted and the frame is stamped now.
-    const Nanoseconds now = WallNow();
-    const double age_ms =
-        std::chrono::duration<double, std::milli>(Steady::now().time_since_epoch()).count() -
-        capture_.get(cv::CAP_PROP_POS_MSEC);
-    frame->stamp =
-        age_ms >= 0 && age_ms < 1000 ? now - Nanoseconds(static_cast<int64_t>(age_ms * 1e6)) : now;
-    return true;
-  }
-  Nanoseconds Now() const override { return WallNow(); }
-
- private:
-  explicit V4l2Source(std::string device) : device_(std::move(device)) {}
-  const std::string device_;
-  cv::VideoCapture capture_;
-};
 
 // Sends the robot's frames to a recorder on a thread of its own (PNG
 // encoding takes longer than the rest of a frame's work at 1024x768), so
@@ -327,24 +132,18 @@ class ImageSender {
 }  // namespace
 
 int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
-  const std::string dataset_prefix = "dataset:", v4l2_prefix = "v4l2:";
-  const bool simulated = command.camera.rfind("sim", 0) == 0;
-  const bool live = command.camera.rfind(v4l2_prefix, 0) == 0;
-  const std::optional<std::pair<int, int>> sim_size = SimCameraSize(command.camera);
-  if (simulated && !sim_size) {
-    err << "--camera " << command.camera
-        << ": the size is not WIDTHxHEIGHT of at least 16x16, e.g. sim:1024x768\n";
+  std::string error;
+  const std::optional<CameraSpec> spec = ParseCameraSpec(command.camera, &error);
+  if (!spec) {
+    err << error << "\n";
     return kExitRefused;
   }
-  if (!simulated && !live && command.camera.rfind(dataset_prefix, 0) != 0) {
-    err << "--camera " << command.camera
-        << ": not dataset:DIR, sim, sim:WIDTHxHEIGHT or v4l2:DEVICE\n";
-    return kExitRefused;
-  }
+  const bool simulated = spec->kind == CameraSpec::Kind::kSim;
+  const bool live = spec->kind == CameraSpec::Kind::kV4l2;
   std::optional<Dataset> dataset;
   std::filesystem::path dir;
-  if (!simulated && !live) {
-    dir = command.camera.substr(dataset_prefix.size());
+  if (spec->kind == CameraSpec::Kind::kDataset) {
+    dir = spec->path;
     std::vector<DatasetProblem> problems;
     dataset = Dataset::Open(dir, &problems);
     if (!dataset) {
@@ -378,32 +177,32 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         << (dataset ? " and " + dir.string() : "") << "\n";
     return kExitRefused;
   }
+  RobotPipelineOptions robot;
+  robot.id = command.id;
+  robot.team = team;
+  robot.share_delay = command.share_delay;
   // A scenario's controller settings when the team file is one; dT's period
   // is the camera's (eq. 14: a frame's estimate stands until the next).
-  ControllerOptions controller_options;
   double sim_rate_hz = 10.0;
   if (const auto scenarios = LoadScenarios(team_file);
       scenarios.size() == 1 && scenarios[0].scenario) {
-    controller_options = scenarios[0].scenario->controller;
+    robot.controller = scenarios[0].scenario->controller;
     sim_rate_hz = scenarios[0].scenario->control_rate;
   }
-  std::string error;
-  std::optional<Camera> camera;
   std::optional<SimCamera> sim_camera;
   CameraSensor sensor;  // this robot's, for the frames it shares with a recorder
-  std::map<int, Eigen::Isometry3d> mounts;  // the others' from the team file when simulated
+  std::filesystem::path sensor_file = team_file;  // where the camera and mounts come from
   if (!simulated) {
-    const std::filesystem::path sensor_file =
-        live ? *command.sensor : CameraFolder(dir, command.id) / "sensor.yaml";
+    sensor_file = live ? *command.sensor : CameraFolder(dir, command.id) / "sensor.yaml";
     std::vector<NamedCamera> cameras;
     if (!LoadCamchain(sensor_file, &cameras, &error)) {
       err << error << "\n";
       return kExitRefused;
     }
-    camera = cameras.front().camera;
+    robot.camera = cameras.front().camera;
     if (dataset) {
       sensor = dataset->Sensor(command.id);
-      for (int id : ids) mounts[id] = dataset->Sensor(id).RobotFromCamera();
+      for (int id : ids) robot.mounts[id] = dataset->Sensor(id).RobotFromCamera();
     } else {
       std::vector<DatasetProblem> problems;
       const std::optional<CameraSensor> s = LoadSensor(sensor_file, &problems);
@@ -412,41 +211,43 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         return kExitRefused;
       }
       sensor = *s;
-      mounts[command.id] = sensor.RobotFromCamera();
+      robot.mounts[command.id] = sensor.RobotFromCamera();
     }
+    if (sensor.rate_hz > 0) robot.controller.control_period = 1.0 / sensor.rate_hz;
   } else {
-    sim_camera = SimCamera::Create(team, command.id, sim_size->first, sim_size->second,
+    sim_camera = SimCamera::Create(team, command.id, spec->width, spec->height,
                                    SimCameraOptions(team), &error);
     if (!sim_camera) {
       err << team_file.string() << ": " << error << "\n";
       return kExitRefused;
     }
-    camera = sim_camera->camera();
+    robot.camera = sim_camera->camera();
     sensor = sim_camera->Sensor(sim_rate_hz);
-    mounts[command.id] = sim_camera->robot_from_camera();
+    robot.mounts[command.id] = sim_camera->robot_from_camera();
   }
-  std::unique_ptr<FrameSource> live_source;
+  std::unique_ptr<FrameSource> source;
   if (live) {
-    live_source = V4l2Source::Open(command.camera.substr(v4l2_prefix.size()), sensor, &error);
-    if (!live_source) {
+    source = OpenV4l2Source(spec->path, sensor, &error);
+    if (!source) {
       err << "--camera " << command.camera << ": " << error << "\n";
       return kExitRefused;
     }
   }
-  EyesOptions eyes_options;
-  eyes_options.tag_search_lag = command.tag_search_lag;
-  if (command.tag_keep_lost) eyes_options.tags.tracking.keep_lost = *command.tag_keep_lost;
-  eyes_options.tags.view_threads = command.tag_threads;
-  eyes_options.tags.relative_white_black_diff = command.tag_contrast;
-  const std::optional<Eyes> eyes =
-      Eyes::Create(*camera, mounts.at(command.id), &team, command.id, eyes_options, &error);
-  if (!eyes) {
-    err << error << "\n";
+  robot.eyes.tag_search_lag = command.tag_search_lag;
+  if (command.tag_keep_lost) robot.eyes.tags.tracking.keep_lost = *command.tag_keep_lost;
+  robot.eyes.tags.view_threads = command.tag_threads;
+  robot.eyes.tags.relative_white_black_diff = command.tag_contrast;
+  // The files the robot's model comes from, named with its reasons.
+  const std::filesystem::path model_from = simulated ? team_file : dataset ? dir : sensor_file;
+  if (!robot.IsValid(&error)) {
+    err << model_from.string() << ": " << error << "\n";
     return kExitRefused;
   }
-  TeamEstimator estimator(command.id, MakeTeamModel(team, mounts));
-  if (!simulated && sensor.rate_hz > 0) controller_options.control_period = 1.0 / sensor.rate_hz;
-  ClosureController controller(ObjectModel(team.scene.object), controller_options);
+  std::optional<RobotPipeline> pipeline = RobotPipeline::Create(robot, &error);
+  if (!pipeline) {
+    err << model_from.string() << ": " << error << "\n";
+    return kExitRefused;
+  }
 
   // The network.
   using namespace corral::net;
@@ -507,19 +308,34 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     }
   };
 
-  std::unique_ptr<FrameSource> source;
-  SimSource* sim_source = nullptr;
+  int truth_refused = 0;  // world truths that failed their checks
   if (dataset) {
-    const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallNow();
-    source = std::make_unique<DatasetSource>(*dataset, command.id, start, command.speed);
-  } else if (live) {
-    source = std::move(live_source);
-  } else {
-    auto s = std::make_unique<SimSource>(
-        std::move(*sim_camera), *truth_reader, ids, command.id,
+    const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallClockNow();
+    FrameReader::Options reader;
+    reader.prefetch = 1;  // the next frame decoded while this one is worked on
+    source = MakeDatasetSource(*dataset, command.id, start, command.speed, reader);
+  } else if (simulated) {
+    Nanoseconds last{-1};
+    TruthPoll poll = [&truth_reader, &ids, &truth_refused, last]() mutable {
+      std::optional<TruthInstant> newest;
+      truth_reader->Take([&](const corral_WorldTruth& s, const dds_sample_info_t& info) {
+        if (!info.valid_data) return;
+        std::string why;
+        std::optional<net::TruthView> v = net::ReadTruth(s, ids, &why);
+        if (!v) {
+          ++truth_refused;
+          return;
+        }
+        if (v->stamp > last && (!newest || v->stamp > newest->stamp)) {
+          newest = TruthInstant{v->stamp, v->object, std::move(v->robots), v->done};
+        }
+      });
+      if (newest) last = newest->stamp;
+      return newest;
+    };
+    source = MakeSimSource(
+        std::move(*sim_camera), std::move(poll),
         std::chrono::milliseconds(static_cast<int64_t>(1000 * command.world_timeout)));
-    sim_source = s.get();
-    source = std::move(s);
   }
   ObservationFilter::Options filter_options;
   filter_options.team = ids;
@@ -530,7 +346,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   // Neighbours whose node is gone (liveliness lost): they no longer act, so
   // the team carries on only while closure holds without them.
   RobotLiveness liveness;
-  std::set<int> lost, ever_lost, controller_lost;
+  std::set<int> lost, ever_lost;
   // Own observations on their way out: fault injection drops a fraction and
   // holds the rest back (loss and delay where netem is not available).
   std::mt19937_64 rng(static_cast<uint64_t>(command.id));
@@ -558,7 +374,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       if (!info.valid_data || s.robot_id == static_cast<uint32_t>(command.id)) return;
       if (std::optional<FrameDetections> f = filter.Accept(s, source->Now())) {
         lost.erase(f->observer);  // a restarted node is back
-        estimator.Add(*f);
+        pipeline->Receive(*f);
       }
     });
     for (uint32_t id : liveness.Poll(reader->get())) {
@@ -578,27 +394,30 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
                                                 "estimate", "control",         "publish"};
   std::map<std::string, std::vector<double>> stage_ms;
   int whole_tag_searches = 0;
-  std::map<std::string, int> modes;
-  int frames_done = 0, object_frames = 0, caged = 0, blocked = 0;
-  std::optional<Vec2> goal;
-  NodeFrame f;
+  std::map<std::string, int> modes, goals;
+  int frames_done = 0, object_frames = 0, caged = 0, blocked = 0, stopped_for_lost = 0;
+  SourceFrame f;
   std::string source_error;
+  const auto idle = [&] {
+    receive();
+    return !g_stop;
+  };
   const auto started = Steady::now();
-  while (source->Next(receive, &f, &source_error)) {
+  while (source->Next(idle, &f, &source_error)) {
     const auto captured = Steady::now();
     FrameDetections own;
     Eyes::SeeTimes see;
-    if (!eyes->See(f.image, f.stamp, &own, &error, nullptr, &see)) {
+    if (!pipeline->See(f.image, f.stamp, &own, &error, &see)) {
       err << "frame " << f.stamp.count() << ": " << error << "\n";
       return kExitFailure;
     }
     stage_ms["tags"].push_back(see.tags_ms);
     stage_ms["collars"].push_back(see.collars_ms);
-    if (const AsyncTagDetector* async = eyes->async_tag_detector()) {
+    if (const AsyncTagDetector* async = pipeline->eyes().async_tag_detector()) {
       whole_tag_searches += async->last_frame().started;
       stage_ms["tag_search_wait"].push_back(async->last_frame().waited_ms);
     } else {
-      whole_tag_searches += eyes->tag_detector().last_frame().full_scan;
+      whole_tag_searches += pipeline->eyes().tag_detector().last_frame().full_scan;
     }
     auto lap = Steady::now();
     auto stage = [&](const std::string& name) {
@@ -615,39 +434,21 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     }
     receive();
     stage("receive");
-    estimator.Add(own);
-    const TeamEstimate estimate = estimator.Solve(f.stamp);
+    pipeline->SetLost(lost);
+    const RobotStep step = pipeline->Step(f.stamp, own);
+    const TeamEstimate& estimate = step.estimate;
+    const std::optional<ControllerOutput>& u = step.control;
+    stage_ms["estimate"].push_back(step.times.estimate_ms);
+    stage_ms["control"].push_back(step.times.control_ms);
     estimate_message.Assign(command.id, static_cast<uint32_t>(frames_done), estimate);
     if (!estimate_writer->Write(estimate_message.sample(), &error)) {
       err << "publishing the estimate: " << error << "\n";
     }
     for (const NeighbourEstimate& n : estimate.neighbours) heard.insert(n.estimate.robot.id);
-    if (std::optional<Vec2> g = GoalInRobotFrame(own, mounts.at(command.id))) goal = g;
     ++frames_done;
-    stage("estimate");
-    std::optional<ControllerOutput> u;
-    if (estimate.object) {
-      ControllerInput in;
-      in.now = f.stamp;
-      in.self.robot = {command.id, Pose2(), estimator.model().robots.at(command.id).footprint};
-      in.self.stamp = f.stamp;
-      // A lost robot's body stays where it stopped (its neighbours still see
-      // it): no longer part of the cage, an obstacle in its way.
-      for (const RobotEstimate& other : estimate.Others()) {
-        (lost.count(other.robot.id) ? in.obstacles : in.others).push_back(other);
-      }
-      in.object = *estimate.object;
-      in.goal = goal.value_or(in.object.position);
-      if (lost != controller_lost) {
-        // The team changed: back to Enclose, whose ring check (Figure 8)
-        // decides afresh whether the robots left still cage the object.
-        controller = ClosureController(ObjectModel(team.scene.object), controller_options);
-        controller_lost = lost;
-      }
-      u = controller.Step(in);
-      if (!lost.empty() && !u->closure_achieved) u.reset();  // stop: the cage needs the lost
-    }
-    stage("control");
+    ++goals[ToString(step.goal_source)];
+    stopped_for_lost += step.stopped_for_lost;
+    lap = Steady::now();
     report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr);
     stage("publish");
     latency_ms.push_back(Milliseconds(Steady::now() - captured));
@@ -691,7 +492,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       }
     }
     j.EndObject();
-    if (sim_source) j.Key("truth_refused").Int(sim_source->refused());
+    if (simulated) j.Key("truth_refused").Int(truth_refused);
     if (images) {
       j.Key("images_sent").Int(images->sent()).Key("images_skipped").Int(images->skipped());
     }
@@ -713,7 +514,11 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     j.EndObject().Key("whole_tag_searches").Int(whole_tag_searches);
     j.Key("lost").BeginArray();
     for (int id : ever_lost) j.Int(id);
-    j.EndArray().Key("blocked").Int(blocked);
+    j.EndArray().Key("blocked").Int(blocked).Key("stopped_for_lost").Int(stopped_for_lost);
+    // Frames by where their goal came from ("none": closure held, not carried).
+    j.Key("goal").BeginObject();
+    for (const auto& [source, n] : goals) j.Key(source).Int(n);
+    j.EndObject();
     if (command.fault_drop > 0) j.Key("injected_drops").Int(injected_drops);
     j.Key("modes").BeginObject();
     for (const auto& [mode, n] : modes) j.Key(mode).Int(n);
@@ -726,6 +531,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         << " frames (median error " << cm.median << " cm, " << deg.median << " deg), closure in "
         << caged;
     if (blocked) out << ", held before an obstacle in " << blocked;
+    if (goals.count("none")) out << ", no goal known in " << goals["none"];
     out << ", frame to command " << latency.median << " ms median"
         << (g_stop ? ", stopped by a signal" : "") << "\n";
   }

@@ -105,13 +105,13 @@ std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& 
   return Eyes(observer, std::move(tags), std::move(async_tags), std::move(collars));
 }
 
-void Eyes::ResetTracking() const {
+void Eyes::ResetTracking() {
   if (async_tags_) async_tags_->ResetTracking();
   if (tags_) tags_->ResetTracking();
 }
 
 bool Eyes::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
-               std::string* collar_note, SeeTimes* times) const {
+               std::string* collar_note, SeeTimes* times) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   std::optional<std::vector<Detection>> tags =

@@ -5,14 +5,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <deque>
 #include <map>
 #include <numbers>
+#include <set>
 
 #include "corral/control/check.h"
 #include "corral/control/oracle.h"
 #include "corral/datasets/frame_reader.h"
 #include "corral/perception/camchain.h"
+#include "corral/pipeline/robot_pipeline.h"
 #include "corral/sim/world.h"
 
 namespace corral {
@@ -117,8 +118,13 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
                                    std::string* error) {
   if (!options.IsValid(error)) return std::nullopt;
   const std::vector<int> ids = dataset.Robots();
-  std::map<int, Eigen::Isometry3d> mounts;
-  std::map<int, Eyes> eyes;
+  RobotPipelineOptions robot;
+  robot.team = team;
+  robot.eyes = options.eyes;
+  robot.estimator = options.estimator;
+  robot.controller = options.controller;
+  robot.share_delay = options.share_delay;
+  std::map<int, Camera> cameras;
   for (int id : ids) {
     if (!team.Robot(id)) {
       *error = (dataset.dir() / "team.yaml").string() + ": robots: no robot " + std::to_string(id) +
@@ -126,16 +132,10 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
       return std::nullopt;
     }
     const std::filesystem::path sensor = CameraFolder(dataset.dir(), id) / "sensor.yaml";
-    std::vector<NamedCamera> cameras;
-    if (!LoadCamchain(sensor, &cameras, error)) return std::nullopt;
-    mounts[id] = dataset.Sensor(id).RobotFromCamera();
-    std::optional<Eyes> e =
-        Eyes::Create(cameras.front().camera, mounts[id], &team, id, options.eyes, error);
-    if (!e) {
-      *error = sensor.string() + ": " + *error;
-      return std::nullopt;
-    }
-    eyes.emplace(id, *std::move(e));
+    std::vector<NamedCamera> chain;
+    if (!LoadCamchain(sensor, &chain, error)) return std::nullopt;
+    cameras.emplace(id, chain.front().camera);
+    robot.mounts[id] = dataset.Sensor(id).RobotFromCamera();
   }
   std::vector<int> scored = options.robots.empty() ? ids : options.robots;
   for (int id : scored) {
@@ -144,27 +144,30 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
       return std::nullopt;
     }
   }
-  const TeamModel model = MakeTeamModel(team, mounts);
-  if (!model.IsValid(error)) return std::nullopt;
-  const ObjectModel object_model(team.scene.object);
-  std::map<int, TeamEstimator> estimators;
-  std::map<int, ClosureController> controllers;
-  std::map<int, Footprint> footprints;
-  for (int id : scored) {
-    estimators.emplace(id, TeamEstimator(id, model, options.estimator));
-    controllers.emplace(id, ClosureController(object_model, options.controller));
-    footprints.emplace(id, model.robots.at(id).footprint);
+  // Every recorded robot sees; the scored ones also solve and control.
+  const std::set<int> stepping(scored.begin(), scored.end());
+  std::map<int, RobotPipeline> robots;
+  for (int id : ids) {
+    robot.id = id;
+    robot.camera = cameras.at(id);
+    if (!robot.IsValid(error)) {
+      *error = dataset.dir().string() + ": robot " + std::to_string(id) + ": " + *error;
+      return std::nullopt;
+    }
+    std::optional<RobotPipeline> p = RobotPipeline::Create(robot, error);
+    if (!p) {
+      *error = (CameraFolder(dataset.dir(), id) / "sensor.yaml").string() + ": " + *error;
+      return std::nullopt;
+    }
+    robots.emplace(id, *std::move(p));
   }
+  const ObjectModel object_model(team.scene.object);
   // The oracle's robots: ground-truth poses filled in per instant.
   std::vector<Robot> truth = team.scene.robots;
 
   std::vector<CameraFrame> frames;
   for (Dataset::Stream s = dataset.MergedFrames(); auto f = s.Next();) frames.push_back(*f);
-  const Nanoseconds share_delay = FromSeconds(options.share_delay);
-  // What each scored robot has been sent and not yet received.
-  std::map<int, std::deque<FrameDetections>> in_flight;
   std::map<int, Samples> samples;
-  std::map<int, std::optional<Vec2>> goals;
   ReplayReport report;
   const Clock::time_point start = Clock::now();
   const double cpu_start = ThreadCpuSeconds();
@@ -193,19 +196,20 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
       }
       cv::Mat image = std::move(decoded->image);
       FrameDetections d;
-      if (!eyes.at(f.robot).See(image, f.stamp, &d, error)) {
+      RobotPipeline& observer = robots.at(f.robot);
+      if (!observer.See(image, f.stamp, &d, error)) {
         *error = f.image.string() + ": " + *error;
         return std::nullopt;
       }
       report.perception_cpu_s += ThreadCpuSeconds() - cpu_seen;
-      if (const AsyncTagDetector* async = eyes.at(f.robot).async_tag_detector()) {
+      if (const AsyncTagDetector* async = observer.eyes().async_tag_detector()) {
         report.whole_tag_searches += async->last_frame().started;
       } else {
-        report.whole_tag_searches += eyes.at(f.robot).tag_detector().last_frame().full_scan;
+        report.whole_tag_searches += observer.eyes().tag_detector().last_frame().full_scan;
       }
-      if (estimators.count(f.robot)) samples[f.robot].seconds += Elapsed(t0);
-      for (const auto& [id, unused] : estimators) {
-        if (id != f.robot) in_flight[id].push_back(d);
+      if (stepping.count(f.robot)) samples[f.robot].seconds += Elapsed(t0);
+      for (int id : stepping) {
+        if (id != f.robot) robots.at(id).Receive(d);
       }
       if (options.keep_steps) images[f.robot] = std::move(image);
       seen[f.robot] = std::move(d);
@@ -221,33 +225,19 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     const bool oracle_caged =
         truth_ok &&
         OracleCagedInContact(object_model, *object_truth, truth, options.contact_tolerance).caged;
-    for (auto& [id, estimator] : estimators) {
+    for (int id : stepping) {
       const auto own = seen.find(id);
       if (own == seen.end()) continue;  // solved at its own frames only
       const Clock::time_point t0 = Clock::now();
       const double cpu_solve = ThreadCpuSeconds();
-      estimator.Add(own->second);
-      std::deque<FrameDetections>& queue = in_flight[id];
-      while (!queue.empty() && queue.front().stamp + share_delay <= now) {
-        estimator.Add(queue.front());
-        queue.pop_front();
-      }
+      RobotStep robot_step = robots.at(id).Step(now, own->second);
       ReplayStep step;
       step.robot = id;
       step.stamp = now;
-      step.estimate = estimator.Solve(now);
-      if (std::optional<Vec2> g = GoalInRobotFrame(own->second, mounts.at(id))) goals[id] = g;
-      step.goal = goals[id];
-      if (step.estimate.object) {
-        ControllerInput in;
-        in.now = now;
-        in.self.robot = {id, Pose2(), footprints.at(id)};
-        in.self.stamp = now;
-        in.others = step.estimate.Others();
-        in.object = *step.estimate.object;
-        in.goal = step.goal.value_or(in.object.position);
-        step.control = controllers.at(id).Step(in);
-      }
+      step.estimate = std::move(robot_step.estimate);
+      step.control = robot_step.control;
+      step.goal = robot_step.goal;
+      step.goal_source = robot_step.goal_source;
       report.estimation_cpu_s += ThreadCpuSeconds() - cpu_solve;
       Samples& s = samples[id];
       s.seconds += Elapsed(t0);

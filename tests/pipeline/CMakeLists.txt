@@ -1,2 +1,6 @@
 corral_add_test(pipeline pipeline LIBS corral::pipeline corral::datasets)
 target_compile_definitions(pipeline_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+corral_add_test(pipeline robot_pipeline LIBS corral::datasets)
+target_compile_definitions(robot_pipeline_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+corral_add_test(pipeline frame_source LIBS corral::datasets)
+target_compile_definitions(frame_source_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -180,6 +180,9 @@ struct NodeCommand {
   // As ReplayCommand::tag_threads: 2 halves a whole search's time.
   int tag_threads = 2;
   double tag_contrast = 0.15;  // as ReplayCommand::tag_contrast [1]
+  // A neighbour's detections are used from this long after their stamp
+  // (RobotPipelineOptions::share_delay); as ReplayCommand::share_delay [s].
+  double share_delay = 0.0;
   bool json = false;
 };
 

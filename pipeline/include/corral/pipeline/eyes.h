@@ -74,9 +74,9 @@ class Eyes {
     double tags_ms = 0, collars_ms = 0;
   };
   bool See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,
-           std::string* collar_note = nullptr, SeeTimes* times = nullptr) const;
+           std::string* collar_note = nullptr, SeeTimes* times = nullptr);
 
-  void ResetTracking() const;
+  void ResetTracking();
   // The detector of the frames (with tag_search_lag, the tracking one).
   const TagDetector& tag_detector() const { return async_tags_ ? async_tags_->tracker() : *tags_; }
   // With tag_search_lag, the asynchronous detector; else null.

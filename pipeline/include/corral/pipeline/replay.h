@@ -16,6 +16,7 @@
 #include "corral/datasets/frame_reader.h"
 #include "corral/estimation/estimator.h"
 #include "corral/pipeline/eyes.h"
+#include "corral/pipeline/robot_pipeline.h"
 #include "corral/scene/team.h"
 
 namespace corral {
@@ -49,8 +50,9 @@ struct ReplayStep {
   FrameDetections detections;
   TeamEstimate estimate;
   std::optional<ControllerOutput> control;  // absent until the object is estimated
-  std::optional<Vec2> goal;                 // in the robot's frame, from the goal marker
-  bool oracle_caged = false;                // on ground truth
+  std::optional<Vec2> goal;                 // in the robot's frame, carried from the last sighting
+  GoalSource goal_source = GoalSource::kNone;
+  bool oracle_caged = false;  // on ground truth
   bool has_truth = false;
   std::optional<Pose2> world_from_robot;  // ground truth of the robot
   // estimate - truth of a fresh object estimate: x, y [m] in the robot's

@@ -47,6 +47,7 @@ class SimCamera {
   static std::optional<SimCamera> Create(const Team& team, int id, int width, int height,
                                          const RenderOptions& options, std::string* error);
 
+  int id() const { return id_; }  // the robot whose camera this is
   const Camera& camera() const { return camera_; }
   const Eigen::Isometry3d& robot_from_camera() const { return robot_from_camera_; }
   CameraSensor Sensor(double rate_hz) const;

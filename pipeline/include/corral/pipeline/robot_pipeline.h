@@ -1,0 +1,162 @@
+// One robot's on-board loop, as `corral node` runs it live and `corral
+// replay` runs it for every robot of a recording: its own frames through its
+// eyes, its own and its neighbours' detections into its estimator, the goal
+// carried through its own motion, the controller (Section 4, Figure 8) and
+// the lost-neighbour policy. It knows nothing of the network or of ground
+// truth: callers route detections and score the results.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "corral/control/controller.h"
+#include "corral/estimation/estimator.h"
+#include "corral/perception/camera_model.h"
+#include "corral/perception/detection.h"
+#include "corral/pipeline/eyes.h"
+#include "corral/scene/team.h"
+
+namespace corral {
+
+// The goal marker's centre in the robot's own frame, carried through the
+// robot's motion from its last sighting: the paper assumes each robot knows
+// where the goal is relative to itself (Section 4, eq. 3), and the robot
+// keeps moving after it last saw the marker.
+class GoalTracker {
+ public:
+  // The goal seen at `stamp` at `goal` in the robot's frame of that instant [m].
+  void Sight(Nanoseconds stamp, const Vec2& goal);
+  // The robot moved from the last update to `stamp` at the constant body
+  // twist (vx, vy, omega) [m/s, m/s, rad/s]; the goal is brought into the
+  // robot's frame at `stamp` (the SE(2) exponential of twist * dt). Before
+  // the first sighting only the time is kept; a stamp not after the last
+  // update moves nothing.
+  void Move(Nanoseconds stamp, const Eigen::Vector3d& twist);
+
+  // Nothing until the goal has been seen.
+  const std::optional<Vec2>& goal() const { return goal_; }
+  // When it was last seen, and when last moved to.
+  Nanoseconds sighted() const { return sighted_; }
+  Nanoseconds stamp() const { return stamp_; }
+
+ private:
+  std::optional<Vec2> goal_;
+  Nanoseconds sighted_{0};
+  std::optional<Nanoseconds> updated_;
+  Nanoseconds stamp_{0};
+};
+
+// Where a step's goal came from.
+enum class GoalSource {
+  kNone,     // never seen: the robot holds closure (MaintainClosure) instead of carrying
+  kSighted,  // the marker in this step's own frame
+  kCarried,  // an earlier sighting carried through the robot's motion
+};
+const char* ToString(GoalSource source);
+
+struct RobotPipelineOptions {
+  int id = 0;  // the robot this pipeline runs on
+  Team team;   // the team file: looks, footprints, the object and its tags
+  // This robot's camera (its sensor.yaml's calibration).
+  std::optional<Camera> camera;
+  // T_BS (robot_from_camera) per robot; robots missing here get the team
+  // file's down-looking mount. Must hold `id`.
+  std::map<int, Eigen::Isometry3d> mounts;
+  EyesOptions eyes;
+  EstimatorOptions estimator;
+  ControllerOptions controller;
+  // A neighbour's detections are used from this long after their stamp (the
+  // network as modelled); they wait in the pipeline until then [s].
+  double share_delay = 0.0;
+
+  // Whether the pipeline can be built: the robot is in the team and has a
+  // mount and a camera, the team model the estimator starts from is valid
+  // (rigid mounts, finite collar heights, tags), and the estimator's and the
+  // controller's options are. The reason names the field.
+  bool IsValid(std::string* error) const;
+};
+
+// Time spent by a step's stages [ms] (steady clock).
+struct StageTimes {
+  double tags_ms = 0, collars_ms = 0;  // from See
+  double estimate_ms = 0, control_ms = 0;
+};
+
+// One step of the loop.
+struct RobotStep {
+  Nanoseconds stamp{0};
+  TeamEstimate estimate;
+  // Absent until the object is estimated, and while the lost-neighbour
+  // policy stops the robot (a lost neighbour and no closure without it):
+  // then the command is zero.
+  std::optional<ControllerOutput> control;
+  std::optional<Vec2> goal;  // in the robot's frame at `stamp`, as the controller used it
+  GoalSource goal_source = GoalSource::kNone;
+  bool stopped_for_lost = false;  // the policy withheld the command
+  int shared_frames = 0;          // neighbours' frames that joined the estimator this step
+  StageTimes times;
+};
+
+class RobotPipeline {
+ public:
+  // Nothing, with the reason in *error, when !options.IsValid() or a
+  // detector refuses the camera, mount or settings.
+  static std::optional<RobotPipeline> Create(const RobotPipelineOptions& options,
+                                             std::string* error);
+
+  // The robot's own frame at `stamp` through its eyes (Eyes::See): the
+  // detections it shares and later passes to Step. Frames in order.
+  bool See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* own, std::string* error,
+           Eyes::SeeTimes* times = nullptr);
+
+  // A neighbour's frame of detections, held until its stamp + share_delay.
+  void Receive(const FrameDetections& shared);
+
+  // The neighbours whose nodes are gone: their bodies become obstacles, and
+  // when the set changes the controller restarts in Enclose, whose ring
+  // check decides afresh whether the robots left still cage the object.
+  void SetLost(std::set<int> lost) { lost_ = std::move(lost); }
+  const std::set<int>& lost() const { return lost_; }
+
+  // One control step at `now` on the robot's own detections of that
+  // instant: the own frame, then every held neighbour frame now due, into
+  // the estimator; the solve (with the measured odometry when given, the
+  // robot's own body velocity at `now`); the goal carried through the
+  // motion since the previous step (odometry when given, else the velocity
+  // commanded at the previous step) and replaced by a sighting in `own`;
+  // the controller and the lost-neighbour policy.
+  RobotStep Step(Nanoseconds now, const FrameDetections& own,
+                 const std::optional<BodyVelocity>& odometry = std::nullopt);
+
+  int id() const { return id_; }
+  const Eyes& eyes() const { return eyes_; }
+  const TeamEstimator& estimator() const { return estimator_; }
+  const Eigen::Isometry3d& robot_from_camera() const { return robot_from_camera_; }
+  const GoalTracker& goal_tracker() const { return goal_; }
+
+ private:
+  RobotPipeline(int id, Eyes eyes, TeamEstimator estimator, ObjectModel object,
+                ControllerOptions controller_options, const Eigen::Isometry3d& robot_from_camera,
+                Nanoseconds share_delay);
+
+  int id_;
+  Eyes eyes_;
+  TeamEstimator estimator_;
+  ObjectModel object_;
+  ControllerOptions controller_options_;
+  ClosureController controller_;
+  Eigen::Isometry3d robot_from_camera_;
+  Nanoseconds share_delay_;
+  std::vector<FrameDetections> held_;  // neighbours' frames not yet due, in arrival order
+  std::set<int> lost_, controller_lost_;
+  GoalTracker goal_;
+  Vec2 commanded_ = Vec2::Zero();  // the last command [m/s], the motion until the next step
+};
+
+}  // namespace corral

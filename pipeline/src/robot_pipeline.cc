@@ -1,0 +1,172 @@
+// One robot's loop: eyes, estimator, goal, controller, lost-neighbour policy.
+#include "corral/pipeline/robot_pipeline.h"
+
+#include <chrono>
+#include <cmath>
+
+namespace corral {
+namespace {
+
+using Steady = std::chrono::steady_clock;
+
+double MillisecondsSince(Steady::time_point since) {
+  return std::chrono::duration<double, std::milli>(Steady::now() - since).count();
+}
+
+// The robot's pose after dt [s] at the constant body twist (vx, vy, omega),
+// in its frame at the start: the SE(2) exponential of twist * dt.
+Pose2 Exponential(const Eigen::Vector3d& twist, double dt) {
+  const double phi = twist.z() * dt;
+  const Vec2 v = twist.head<2>() * dt;
+  if (std::abs(phi) < 1e-9) return Pose2(v, phi);
+  const double s = std::sin(phi) / phi, c = (1.0 - std::cos(phi)) / phi;
+  return Pose2(Vec2(s * v.x() - c * v.y(), c * v.x() + s * v.y()), phi);
+}
+
+}  // namespace
+
+void GoalTracker::Sight(Nanoseconds stamp, const Vec2& goal) {
+  goal_ = goal;
+  sighted_ = stamp;
+  updated_ = stamp;
+  stamp_ = stamp;
+}
+
+void GoalTracker::Move(Nanoseconds stamp, const Eigen::Vector3d& twist) {
+  if (updated_ && stamp <= *updated_) return;
+  if (goal_ && updated_) {
+    *goal_ = Exponential(twist, ToSeconds(stamp - *updated_)).Inverse() * *goal_;
+  }
+  updated_ = stamp;
+  stamp_ = stamp;
+}
+
+const char* ToString(GoalSource source) {
+  switch (source) {
+    case GoalSource::kNone:
+      return "none";
+    case GoalSource::kSighted:
+      return "sighted";
+    case GoalSource::kCarried:
+      return "carried";
+  }
+  return "?";
+}
+
+bool RobotPipelineOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& why) {
+    *error = why;
+    return false;
+  };
+  if (!team.Robot(id)) return fail("id: robot " + std::to_string(id) + " is not in the team");
+  if (!camera) return fail("camera: robot " + std::to_string(id) + " has no camera");
+  if (!mounts.count(id)) return fail("mounts: no camera mount for robot " + std::to_string(id));
+  for (const auto& [robot, mount] : mounts) {
+    if (!team.Robot(robot)) {
+      return fail("mounts: robot " + std::to_string(robot) + " is not in the team");
+    }
+  }
+  if (eyes.tag_search_lag < 0) return fail("eyes.tag_search_lag: must be >= 0 [frames]");
+  if (!(share_delay >= 0) || !std::isfinite(share_delay)) {
+    return fail("share_delay: must be a finite delay >= 0 [s]");
+  }
+  std::string why;
+  if (!MakeTeamModel(team, mounts).IsValid(&why)) return fail("team model: " + why);
+  if (!estimator.IsValid(&why)) return fail("estimator: " + why);
+  if (!controller.IsValid(&why)) return fail("controller: " + why);
+  return true;
+}
+
+std::optional<RobotPipeline> RobotPipeline::Create(const RobotPipelineOptions& options,
+                                                   std::string* error) {
+  if (!options.IsValid(error)) return std::nullopt;
+  const Eigen::Isometry3d& mount = options.mounts.at(options.id);
+  std::optional<Eyes> eyes =
+      Eyes::Create(*options.camera, mount, &options.team, options.id, options.eyes, error);
+  if (!eyes) return std::nullopt;
+  return RobotPipeline(
+      options.id, *std::move(eyes),
+      TeamEstimator(options.id, MakeTeamModel(options.team, options.mounts), options.estimator),
+      ObjectModel(options.team.scene.object), options.controller, mount,
+      FromSeconds(options.share_delay));
+}
+
+RobotPipeline::RobotPipeline(int id, Eyes eyes, TeamEstimator estimator, ObjectModel object,
+                             ControllerOptions controller_options,
+                             const Eigen::Isometry3d& robot_from_camera, Nanoseconds share_delay)
+    : id_(id),
+      eyes_(std::move(eyes)),
+      estimator_(std::move(estimator)),
+      object_(object),
+      controller_options_(controller_options),
+      controller_(object_, controller_options_),
+      robot_from_camera_(robot_from_camera),
+      share_delay_(share_delay) {}
+
+bool RobotPipeline::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* own,
+                        std::string* error, Eyes::SeeTimes* times) {
+  return eyes_.See(image, stamp, own, error, nullptr, times);
+}
+
+void RobotPipeline::Receive(const FrameDetections& shared) { held_.push_back(shared); }
+
+RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
+                              const std::optional<BodyVelocity>& odometry) {
+  RobotStep step;
+  step.stamp = now;
+  const Steady::time_point t0 = Steady::now();
+  estimator_.Add(own);
+  std::erase_if(held_, [&](const FrameDetections& f) {
+    if (f.stamp + share_delay_ > now) return false;
+    estimator_.Add(f);
+    ++step.shared_frames;
+    return true;
+  });
+  step.estimate = odometry ? estimator_.Solve(now, *odometry) : estimator_.Solve(now);
+  step.times.estimate_ms = MillisecondsSince(t0);
+
+  const Steady::time_point t1 = Steady::now();
+  // The motion since the previous step: measured, or the command that was
+  // in force (the controller's u is the body's planar velocity, no turn).
+  goal_.Move(now,
+             odometry ? odometry->twist : Eigen::Vector3d(commanded_.x(), commanded_.y(), 0.0));
+  if (std::optional<Vec2> g = GoalInRobotFrame(own, robot_from_camera_)) {
+    goal_.Sight(now, *g);
+    step.goal_source = GoalSource::kSighted;
+  } else if (goal_.goal()) {
+    step.goal_source = GoalSource::kCarried;
+  }
+  step.goal = goal_.goal();
+  commanded_ = Vec2::Zero();
+  if (step.estimate.object) {
+    ControllerInput in;
+    in.now = now;
+    in.self.robot = {id_, Pose2(), estimator_.model().robots.at(id_).footprint};
+    in.self.stamp = now;
+    // A lost robot's body stays where it stopped (its neighbours still see
+    // it): no longer part of the cage, an obstacle in its way.
+    for (const RobotEstimate& other : step.estimate.Others()) {
+      (lost_.count(other.robot.id) ? in.obstacles : in.others).push_back(other);
+    }
+    in.object = *step.estimate.object;
+    // No goal: u_T = 0 (eq. 3 at its minimum), so eq. (5) holds closure and
+    // nothing carries the object toward a goal the robot does not know.
+    in.goal = step.goal.value_or(in.object.position);
+    if (lost_ != controller_lost_) {
+      controller_ = ClosureController(object_, controller_options_);
+      controller_lost_ = lost_;
+    }
+    ControllerOutput u = controller_.Step(in);
+    if (!step.goal && u.mode == Mode::kGoToGoal) u.mode = Mode::kMaintainClosure;
+    if (!lost_.empty() && !u.closure_achieved) {
+      step.stopped_for_lost = true;  // stop: the cage needs the lost
+    } else {
+      commanded_ = u.u;
+      step.control = u;
+    }
+  }
+  step.times.control_ms = MillisecondsSince(t1);
+  return step;
+}
+
+}  // namespace corral

@@ -1,0 +1,328 @@
+// One robot's loop: the goal carried through the robot's motion (against
+// small-step integration and against the commands the robot gave), a robot
+// without a goal holding closure, the lost-neighbour policy, the share
+// delay, and options that refuse a bad team or sensor with the reason.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "corral/datasets/dataset.h"
+#include "corral/datasets/frame_reader.h"
+#include "corral/perception/camchain.h"
+#include "corral/pipeline/robot_pipeline.h"
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
+
+// The robot's pose after `dt` at `twist`, by many small steps (the oracle
+// for the closed-form exponential).
+Pose2 Integrate(const Eigen::Vector3d& twist, double dt) {
+  const int n = 20000;
+  const double h = dt / n;
+  Pose2 pose;
+  for (int k = 0; k < n; ++k) pose = pose * Pose2(twist.x() * h, twist.y() * h, twist.z() * h);
+  return pose;
+}
+
+TEST(GoalTracker, NothingUntilTheGoalIsSeen) {
+  GoalTracker g;
+  g.Move(FromSeconds(1), Eigen::Vector3d(0.1, 0, 0));
+  EXPECT_FALSE(g.goal());
+  g.Sight(FromSeconds(2), Vec2(1, 0));
+  ASSERT_TRUE(g.goal());
+  EXPECT_EQ(g.sighted(), FromSeconds(2));
+  // A stamp not after the last update moves nothing.
+  g.Move(FromSeconds(2), Eigen::Vector3d(5, 5, 1));
+  EXPECT_EQ(*g.goal(), Vec2(1, 0));
+}
+
+TEST(GoalTracker, KnownAnswers) {
+  GoalTracker g;
+  g.Sight(Nanoseconds(0), Vec2(1, 0));
+  g.Move(FromSeconds(1), Eigen::Vector3d(0.1, 0, 0));  // 10 cm toward it
+  EXPECT_NEAR(g.goal()->x(), 0.9, 1e-12);
+  EXPECT_NEAR(g.goal()->y(), 0.0, 1e-12);
+  g.Move(FromSeconds(2), Eigen::Vector3d(0, 0, std::numbers::pi / 2));  // a quarter turn left
+  EXPECT_NEAR(g.goal()->x(), 0.0, 1e-12);
+  EXPECT_NEAR(g.goal()->y(), -0.9, 1e-12);  // now on its right
+  EXPECT_EQ(g.stamp(), FromSeconds(2));
+  EXPECT_EQ(g.sighted(), Nanoseconds(0));
+}
+
+TEST(GoalTracker, CarriedAsSmallStepIntegrationCarriesIt) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> speed(-0.3, 0.3), turn(-1.5, 1.5), dt(0.01, 2.0),
+      where(-3, 3);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Vec2 goal(where(rng), where(rng));
+    const Eigen::Vector3d twist(speed(rng), speed(rng), turn(rng));
+    const double t = dt(rng);
+    GoalTracker g;
+    g.Sight(FromSeconds(1), goal);
+    g.Move(FromSeconds(1 + t), twist);
+    const Vec2 expected = Integrate(twist, t).Inverse() * goal;
+    EXPECT_LT((*g.goal() - expected).norm(), 1e-4) << "trial " << trial;
+  }
+}
+
+// The sample's robot `id` with the sample's cameras and mounts.
+RobotPipelineOptions SampleOptions(const Dataset& dataset, int id) {
+  RobotPipelineOptions o;
+  std::vector<TeamDocument> docs = LoadTeams(kSample / "team.yaml");
+  EXPECT_TRUE(!docs.empty() && docs[0].team);
+  o.team = *docs[0].team;
+  o.id = id;
+  std::vector<NamedCamera> cameras;
+  std::string error;
+  EXPECT_TRUE(LoadCamchain(CameraFolder(kSample, id) / "sensor.yaml", &cameras, &error)) << error;
+  o.camera = cameras.front().camera;
+  for (int r : dataset.Robots()) o.mounts[r] = dataset.Sensor(r).RobotFromCamera();
+  return o;
+}
+
+// A goal detection at `floor` (robot frame, on the floor) for a camera at `mount`.
+Detection GoalAt(const Vec2& floor, const Eigen::Isometry3d& mount) {
+  Detection d;
+  d.kind = Detection::Kind::kGoal;
+  const Eigen::Vector3d ray = Eigen::Vector3d(floor.x(), floor.y(), 0) - mount.translation();
+  d.bearings = {mount.linear().transpose() * ray.normalized()};
+  d.pixels = {Eigen::Vector2d(0, 0)};
+  return d;
+}
+
+// Every robot's detections of the sample, frame by frame (robot -> frames),
+// seen once for all the tests that step a robot on them.
+class SamplePipeline : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    std::vector<DatasetProblem> problems;
+    dataset_ = Dataset::Open(kSample, &problems);
+    if (!dataset_) return;
+    for (int id : dataset_->Robots()) {
+      std::string error;
+      std::optional<RobotPipeline> p = RobotPipeline::Create(SampleOptions(*dataset_, id), &error);
+      if (!p) return;
+      for (const CameraFrame& f : dataset_->Frames(id)) {
+        const DecodedFrame d = DecodeFrame(f);
+        FrameDetections own;
+        if (!p->See(d.image, f.stamp, &own, &error)) return;
+        // The robot never sees its goal here: the test's own sightings only.
+        std::erase_if(own.detections,
+                      [](const Detection& x) { return x.kind == Detection::Kind::kGoal; });
+        seen_[id].push_back(std::move(own));
+      }
+    }
+  }
+  void SetUp() override {
+    ASSERT_TRUE(dataset_);
+    for (int id : dataset_->Robots()) {
+      ASSERT_EQ(seen_[id].size(), dataset_->Frames(id).size()) << "robot " << id << " unseen";
+    }
+  }
+  static const std::map<int, std::vector<FrameDetections>>& SeeAll() { return seen_; }
+  static std::optional<Dataset> dataset_;
+  static std::map<int, std::vector<FrameDetections>> seen_;
+};
+std::optional<Dataset> SamplePipeline::dataset_;
+std::map<int, std::vector<FrameDetections>> SamplePipeline::seen_;
+
+TEST_F(SamplePipeline, WithoutAGoalTheRobotHoldsClosureAndSaysSo) {
+  const auto& seen = SeeAll();
+  std::string error;
+  std::optional<RobotPipeline> robot = RobotPipeline::Create(SampleOptions(*dataset_, 1), &error);
+  ASSERT_TRUE(robot) << error;
+  // The same estimates through a bare controller given the object's own
+  // position as its goal: it claims GoToGoal, which drives nowhere.
+  ClosureController bare(ObjectModel(SampleOptions(*dataset_, 1).team.scene.object));
+  int controlled = 0, bare_go_to_goal = 0;
+  const std::vector<FrameDetections>& own = seen.at(1);
+  for (size_t k = 0; k < own.size(); ++k) {
+    for (int id : {2, 3}) robot->Receive(seen.at(id)[k]);
+    const RobotStep step = robot->Step(own[k].stamp, own[k]);
+    EXPECT_EQ(step.goal_source, GoalSource::kNone);
+    EXPECT_FALSE(step.goal);
+    if (!step.control) continue;
+    ++controlled;
+    EXPECT_NE(step.control->mode, Mode::kGoToGoal) << "frame " << k;
+    EXPECT_EQ(step.control->u_T, Vec2::Zero());
+    ControllerInput in;
+    in.now = step.stamp;
+    in.self.robot = {1, Pose2(), robot->estimator().model().robots.at(1).footprint};
+    in.self.stamp = step.stamp;
+    in.others = step.estimate.Others();
+    in.object = *step.estimate.object;
+    in.goal = in.object.position;
+    const ControllerOutput u = bare.Step(in);
+    bare_go_to_goal += u.mode == Mode::kGoToGoal;
+    EXPECT_EQ(u.closure_achieved, step.control->closure_achieved) << "frame " << k;
+  }
+  EXPECT_GT(controlled, 50);
+  EXPECT_GT(bare_go_to_goal, 0);  // the frames where the robot would have claimed to carry
+}
+
+TEST_F(SamplePipeline, TheGoalMovesWithTheCommandsTheRobotGave) {
+  const auto& seen = SeeAll();
+  RobotPipelineOptions options = SampleOptions(*dataset_, 1);
+  std::string error;
+  std::optional<RobotPipeline> robot = RobotPipeline::Create(options, &error);
+  ASSERT_TRUE(robot) << error;
+  const std::vector<FrameDetections>& own = seen.at(1);
+  std::optional<Vec2> goal;  // the oracle: the sighting minus the commands' displacement
+  Vec2 previous_u = Vec2::Zero();
+  Nanoseconds previous_stamp{0};
+  int carried = 0, moved = 0;
+  for (size_t k = 0; k < own.size(); ++k) {
+    for (int id : {2, 3}) robot->Receive(seen.at(id)[k]);
+    FrameDetections frame = own[k];
+    if (k == 5) frame.detections.push_back(GoalAt(Vec2(2.0, 0.5), options.mounts.at(1)));
+    const RobotStep step = robot->Step(frame.stamp, frame);
+    if (goal) goal = *goal - previous_u * ToSeconds(step.stamp - previous_stamp);
+    if (k == 5) {
+      ASSERT_EQ(step.goal_source, GoalSource::kSighted);
+      goal = Vec2(2.0, 0.5);
+      EXPECT_LT((*step.goal - *goal).norm(), 1e-9);
+    } else if (k > 5) {
+      ASSERT_EQ(step.goal_source, GoalSource::kCarried);
+      EXPECT_LT((*step.goal - *goal).norm(), 1e-9) << "frame " << k;
+      ++carried;
+      moved += (*step.goal - Vec2(2.0, 0.5)).norm() > 1e-3;
+    }
+    previous_u = step.control ? step.control->u : Vec2::Zero();
+    previous_stamp = step.stamp;
+  }
+  EXPECT_GT(carried, 50);
+  EXPECT_GT(moved, 0);  // a fixed point would fail the comparison above
+}
+
+TEST(RobotPipelineGoal, OdometryCarriesTheGoalWithoutAnyDetection) {
+  std::vector<DatasetProblem> problems;
+  const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
+  ASSERT_TRUE(dataset);
+  const RobotPipelineOptions options = SampleOptions(*dataset, 2);
+  std::string error;
+  std::optional<RobotPipeline> robot = RobotPipeline::Create(options, &error);
+  ASSERT_TRUE(robot) << error;
+  FrameDetections sighting;
+  sighting.observer = 2;
+  sighting.stamp = FromSeconds(1);
+  sighting.detections = {GoalAt(Vec2(1.5, -0.4), options.mounts.at(2))};
+  RobotStep step = robot->Step(sighting.stamp, sighting);
+  ASSERT_TRUE(step.goal);
+  EXPECT_LT((*step.goal - Vec2(1.5, -0.4)).norm(), 1e-9);
+  EXPECT_EQ(step.goal_source, GoalSource::kSighted);
+  EXPECT_FALSE(step.control);  // no object: no command
+  BodyVelocity odometry;
+  odometry.twist = Eigen::Vector3d(0.2, 0.05, 0.3);
+  odometry.covariance = 1e-4 * Eigen::Matrix3d::Identity();
+  FrameDetections nothing;
+  nothing.observer = 2;
+  nothing.stamp = FromSeconds(1.5);
+  step = robot->Step(nothing.stamp, nothing, odometry);
+  EXPECT_EQ(step.goal_source, GoalSource::kCarried);
+  const Vec2 expected = Integrate(odometry.twist, 0.5).Inverse() * Vec2(1.5, -0.4);
+  EXPECT_LT((*step.goal - expected).norm(), 1e-4);
+  EXPECT_GT((*step.goal - Vec2(1.5, -0.4)).norm(), 0.05);
+}
+
+TEST_F(SamplePipeline, ALostNeighbourIsAnObstacleAndWithoutClosureTheRobotStops) {
+  const auto& seen = SeeAll();
+  std::string error;
+  std::optional<RobotPipeline> robot = RobotPipeline::Create(SampleOptions(*dataset_, 1), &error);
+  ASSERT_TRUE(robot) << error;
+  robot->SetLost({3});
+  int stopped = 0, controlled = 0;
+  const std::vector<FrameDetections>& own = seen.at(1);
+  for (size_t k = 0; k < own.size(); ++k) {
+    for (int id : {2, 3}) robot->Receive(seen.at(id)[k]);
+    const RobotStep step = robot->Step(own[k].stamp, own[k]);
+    if (step.stopped_for_lost) {
+      ++stopped;
+      EXPECT_FALSE(step.control);
+    }
+    if (!step.control) continue;
+    ++controlled;
+    EXPECT_TRUE(step.control->closure_achieved);  // carried on only while closure holds
+    EXPECT_NE(step.control->left_id, 3);
+    EXPECT_NE(step.control->right_id, 3);
+  }
+  // Two robots cannot cage the triangle: the robot stops.
+  EXPECT_GT(stopped, 50);
+}
+
+TEST(RobotPipelineShare, NeighboursFramesWaitForTheShareDelay) {
+  std::vector<DatasetProblem> problems;
+  const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
+  ASSERT_TRUE(dataset);
+  RobotPipelineOptions options = SampleOptions(*dataset, 1);
+  options.share_delay = 0.25;
+  std::string error;
+  std::optional<RobotPipeline> robot = RobotPipeline::Create(options, &error);
+  ASSERT_TRUE(robot) << error;
+  for (int k = 0; k < 4; ++k) {
+    FrameDetections f;
+    f.observer = 2;
+    f.stamp = FromSeconds(0.1 * k);
+    robot->Receive(f);
+  }
+  FrameDetections own;
+  own.observer = 1;
+  // Due at 0.25 s: the frames of 0 s only; at 0.45 s those of 0.1 and 0.2 s.
+  own.stamp = FromSeconds(0.25);
+  EXPECT_EQ(robot->Step(own.stamp, own).shared_frames, 1);
+  own.stamp = FromSeconds(0.45);
+  EXPECT_EQ(robot->Step(own.stamp, own).shared_frames, 2);
+  own.stamp = FromSeconds(0.5);
+  EXPECT_EQ(robot->Step(own.stamp, own).shared_frames, 0);
+  own.stamp = FromSeconds(0.55);
+  EXPECT_EQ(robot->Step(own.stamp, own).shared_frames, 1);
+}
+
+TEST(RobotPipelineOptions, BadTeamsAndSensorsAreRefusedWithTheReason) {
+  std::vector<DatasetProblem> problems;
+  const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
+  ASSERT_TRUE(dataset);
+  const RobotPipelineOptions good = SampleOptions(*dataset, 1);
+  std::string error;
+  ASSERT_TRUE(good.IsValid(&error)) << error;
+  auto refused = [&](const RobotPipelineOptions& o, const std::string& reason) {
+    std::string why;
+    EXPECT_FALSE(o.IsValid(&why));
+    EXPECT_NE(why.find(reason), std::string::npos) << why;
+    // Create refuses the same way instead of aborting on a precondition.
+    std::string create_why;
+    EXPECT_FALSE(RobotPipeline::Create(o, &create_why));
+    EXPECT_EQ(create_why, why);
+  };
+  RobotPipelineOptions o = good;
+  o.id = 9;
+  refused(o, "id: robot 9 is not in the team");
+  o = good;
+  o.camera.reset();
+  refused(o, "camera");
+  o = good;
+  o.mounts.erase(1);
+  refused(o, "mounts: no camera mount for robot 1");
+  o = good;
+  o.mounts[2].linear() *= 2.0;  // a sensor.yaml whose T_BS is not rigid
+  refused(o, "team model: robots[2].robot_from_camera: not a rigid transform");
+  o = good;
+  o.team.robots[2].collar.z0 = std::nan("");  // a team file's collar without a height
+  refused(o, "team model: robots[3].collar_height: not finite");
+  o = good;
+  o.share_delay = -1;
+  refused(o, "share_delay");
+  o = good;
+  o.controller.k2 = -1;
+  refused(o, "controller:");
+  o = good;
+  o.estimator.window = Nanoseconds(-1);
+  refused(o, "estimator:");
+}
+
+}  // namespace
+}  // namespace corral
