@@ -23,3 +23,8 @@ target_compile_definitions(world_cli_test PRIVATE
 add_dependencies(world_cli_test corral)
 corral_add_test(apps keys_cli LIBS corral::net OpenSSL::Crypto)
 target_compile_definitions(keys_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+corral_add_test(apps equivalence LIBS GTest::gmock yaml-cpp corral::net corral::pipeline LABELS slow
+                LOCK team_processes)
+target_compile_definitions(equivalence_test PRIVATE
+  CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
+add_dependencies(equivalence_test corral)
