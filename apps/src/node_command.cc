@@ -226,13 +226,6 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     robot.mounts[command.id] = sim_camera->robot_from_camera();
   }
   std::unique_ptr<FrameSource> source;
-  if (live) {
-    source = OpenV4l2Source(spec->path, sensor, &error);
-    if (!source) {
-      err << "--camera " << command.camera << ": " << error << "\n";
-      return kExitRefused;
-    }
-  }
   robot.eyes.tag_search_lag = command.tag_search_lag;
   if (command.tag_keep_lost) robot.eyes.tags.tracking.keep_lost = *command.tag_keep_lost;
   robot.eyes.tags.view_threads = command.tag_threads;
@@ -247,6 +240,14 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   if (!pipeline) {
     err << model_from.string() << ": " << error << "\n";
     return kExitRefused;
+  }
+  // The camera opens only once its files have passed.
+  if (live) {
+    source = OpenV4l2Source(spec->path, sensor, &error);
+    if (!source) {
+      err << "--camera " << command.camera << ": " << error << "\n";
+      return kExitRefused;
+    }
   }
 
   // The network.

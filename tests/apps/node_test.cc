@@ -9,6 +9,7 @@
 #include <chrono>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -89,7 +90,15 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
     EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
     EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
     EXPECT_GT(s["caged_frames"].as<int>(), 50);
-    EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), 50);
+    // Carrying while the goal is known (seen, or carried through the robot's
+    // own motion since), holding closure while it is not.
+    auto count = [](const YAML::Node& n) { return n ? n.as<int>() : 0; };
+    EXPECT_GT(count(s["goal"]["sighted"]), 0);
+    EXPECT_LE(count(s["modes"]["GoToGoal"]),
+              count(s["goal"]["sighted"]) + count(s["goal"]["carried"]));
+    EXPECT_GT(count(s["modes"]["GoToGoal"]) + count(s["modes"]["MaintainClosure"]), 50);
+    EXPECT_EQ(count(s["goal"]["sighted"]) + count(s["goal"]["carried"]) + count(s["goal"]["none"]),
+              100);
     EXPECT_FALSE(s["stopped"].as<bool>());
   }
   ASSERT_EQ(monitor.WaitUntil(deadline), 0);
@@ -107,7 +116,8 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
     EXPECT_LT(m["orientation_age_s"].as<double>(), 0.5);
     // The sample ends carrying the object; a node whose neighbour ended
     // first has stopped for it.
-    EXPECT_THAT(m["mode"].as<std::string>(), ::testing::AnyOf("GoToGoal", "Stopped"));
+    EXPECT_THAT(m["mode"].as<std::string>(),
+                ::testing::AnyOf("GoToGoal", "MaintainClosure", "Stopped"));
     EXPECT_TRUE(m["lost"].as<bool>());  // the nodes ended before the monitor
   }
   EXPECT_EQ(robots, 3);
@@ -288,6 +298,23 @@ TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
                  (root_ / "none.yaml").string()}),
             kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("none.yaml"));
+  // A sensor.yaml whose T_BS is not a rigid transform: refused with the
+  // reason before the camera is opened, never a failed precondition.
+  {
+    std::ifstream in(sensor);
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string yaml = text.str();
+    const std::string rigid = "data: [1, -0, -0, 0,";
+    ASSERT_NE(yaml.find(rigid), std::string::npos);
+    yaml.replace(yaml.find(rigid), rigid.size(), "data: [2, -0, -0, 0,");
+    std::ofstream(root_ / "scaled.yaml") << yaml;
+  }
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "v4l2:" + (root_ / "video9").string(), "--team",
+                 team, "--sensor", (root_ / "scaled.yaml").string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("scaled.yaml: team model: robots[1].robot_from_camera: not a "
+                                    "rigid transform"));
   EXPECT_EQ(Run({"node", "--id", "9", "--camera", "dataset:" + kSample.string()}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("--id 9"));
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "dataset:" + (root_ / "none").string()}),
