@@ -474,6 +474,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   if (images) images->Close();
+  if (simulated && source_error.rfind("no new world truth", 0) == 0) {
+    source_error += std::string(" on ") + net::TopicTraits<corral_WorldTruth>::kName +
+                    " (is `corral world` running on this domain?)";
+  }
   if (!source_error.empty()) err << "robot " << command.id << ": " << source_error << "\n";
   const double seconds = std::chrono::duration<double>(Steady::now() - started).count();
   const Percentiles cm = ComputePercentiles(object_cm), deg = ComputePercentiles(object_deg);

@@ -84,7 +84,8 @@ std::unique_ptr<FrameSource> MakeSimSource(SimCamera camera, TruthPoll poll,
 
 // A live camera through Video4Linux2 (OpenCV's V4L2 backend) at the size
 // and rate of its sensor.yaml; a frame's stamp is the wall-clock time the
-// driver stamped its buffer. Nothing, with the reason (naming the device),
+// driver stamped its buffer (the neighbours' clocks must agree: NTP or
+// PTP). Nothing, with the reason (naming the device),
 // when it cannot be opened or streams another size.
 std::unique_ptr<FrameSource> OpenV4l2Source(const std::string& device, const CameraSensor& sensor,
                                             std::string* error);

@@ -1,9 +1,9 @@
-// The main job on a recorded dataset (issue 7): every robot's frames through
-// its own eyes, every robot's estimator fed with its own detections and
-// those its neighbours share, the closure test and the controller run open
-// loop on the estimates (commands computed and logged, not applied), and
-// everything scored against the dataset's ground truth and the exact caging
-// oracle.
+// The main job on a recorded dataset: one RobotPipeline per robot
+// (robot_pipeline.h, the loop `corral node` runs) fed with its own frames
+// and the detections its neighbours share, the closure test and the
+// controller run open loop on the estimates (commands computed and logged,
+// not applied), and everything scored against the dataset's ground truth
+// and the exact caging oracle.
 #pragma once
 
 #include <functional>
