@@ -26,6 +26,7 @@
 #include "corral/net/status.h"
 #include "corral/net/topics.h"
 #include "corral/net/world_truth.h"
+#include "corral/pipeline/frame_source.h"
 #include "corral/pipeline/sim_camera.h"
 #include "corral/scene/scenario.h"
 #include "security_option.h"
@@ -156,8 +157,10 @@ class FrameWriter {
 
 int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err) {
   const bool network = command.camera == "network";
-  const std::optional<std::pair<int, int>> size = SimCameraSize(command.camera);
-  if (!network && !size) {
+  std::string error;
+  const std::optional<CameraSpec> spec =
+      network ? std::nullopt : ParseCameraSpec(command.camera, &error);
+  if (!network && (!spec || spec->kind != CameraSpec::Kind::kSim)) {
     err << "--camera " << command.camera << ": not sim, sim:WIDTHxHEIGHT or network\n";
     return kExitRefused;
   }
@@ -171,12 +174,11 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
   const Team& team = *teams[0].team;
   std::vector<int> ids;
   std::map<int, SimCamera> cameras;
-  std::string error;
   for (const RobotLook& look : team.robots) {
     ids.push_back(look.id);
     if (network) continue;
     std::optional<SimCamera> c =
-        SimCamera::Create(team, look.id, size->first, size->second, SimCameraOptions(team), &error);
+        SimCamera::Create(team, look.id, spec->width, spec->height, SimCameraOptions(team), &error);
     if (!c) {
       err << command.team.string() << ": " << error << "\n";
       return kExitRefused;
