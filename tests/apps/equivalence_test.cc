@@ -83,8 +83,8 @@ TEST_F(EquivalenceTest, ReplayAndOneNodePerRobotAgreeFrameByFrame) {
   // the neighbours before their next frame) from a start 8 s ahead: every
   // node discovers every other before the first frame, whose detections
   // would otherwise be lost and leave the estimators' motion priors apart.
-  const std::string domain = std::to_string(net::TestDomainId(91));
-  const std::string tag = net::TestTag(91);
+  const std::string domain = std::to_string(net::TestDomainId(89));
+  const std::string tag = net::TestTag(89);
   std::optional<net::Domain> dds;
   std::optional<net::Participant> participant =
       net::JoinDomain(static_cast<uint32_t>(std::stoul(domain)), tag, &dds, &error);
