@@ -49,3 +49,8 @@ if(Python3_Interpreter_FOUND)
 else()
   message(STATUS "python3 not found: the live battery (scripts/live-sweep) is left out")
 endif()
+corral_add_test(apps equivalence LIBS GTest::gmock yaml-cpp corral::net corral::pipeline LABELS slow
+                LOCK team_processes)
+target_compile_definitions(equivalence_test PRIVATE
+  CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
+add_dependencies(equivalence_test corral)

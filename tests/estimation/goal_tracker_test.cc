@@ -136,6 +136,29 @@ TEST(GoalTracker, TheGoalMovesWithTheRobotBetweenSightings) {
   }
 }
 
+// The closed-form SE(2) motion against many small steps, over random twists,
+// durations and goals.
+TEST(GoalTracker, CarriedAsSmallStepIntegrationCarriesIt) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> speed(-0.3, 0.3), turn(-1.5, 1.5), dt(0.01, 2.0),
+      where(-3, 3);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Vec2 goal(where(rng), where(rng));
+    const Eigen::Vector3d twist(speed(rng), speed(rng), turn(rng));
+    const double t = dt(rng);
+    GoalTracker tracker(1, MakeModel(1, 4));
+    tracker.Add(Sighting(1, Pose2(), goal, FromSeconds(1)));
+    ASSERT_TRUE(tracker.Update(EstimateOf(1, {{1, Pose2()}}, FromSeconds(1))));
+    BodyVelocity v;
+    v.twist = twist;
+    tracker.Update(EstimateOf(1, {{1, Pose2()}}, FromSeconds(1 + t)), &v);
+    Pose2 pose;
+    const int n = 20000;
+    for (int k = 0; k < n; ++k) pose = pose * Pose2(twist.head<2>() * t / n, twist.z() * t / n);
+    EXPECT_LT((tracker.goal()->position - pose.Inverse() * goal).norm(), 1e-4) << "trial " << trial;
+  }
+}
+
 // Four robots around the object, two of which see the goal through bearings
 // blurred by 2 mrad, every neighbour estimate off by 5 mm and 3 mrad (one
 // sigma, as its covariance says): every robot's goal, taken to the world, lies
