@@ -182,11 +182,15 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
   out.closure =
       TestRobot(object_, self, team[left].footprint.At(team[left].pose),
                 team[right].footprint.At(team[right].pose), out.interval, options_.closure);
-  // Robot i's own pose is its frame's origin: only the neighbour can be stale.
+  // What the claim and the mode switches use; eq. (4)'s coefficients keep
+  // the constraints themselves, so uncertainty never squeezes the robots
+  // harder against the object. Robot i's own pose is its frame's origin:
+  // only the neighbour can be stale.
   RobotEstimate self_now = input.self;
   self_now.stamp = input.now;
-  Vouch(self_now, left_estimate, input.now, &out.closure.left);
-  Vouch(self_now, right_estimate, input.now, &out.closure.right);
+  out.vouched = out.closure;
+  Vouch(self_now, left_estimate, input.now, &out.vouched.left);
+  Vouch(self_now, right_estimate, input.now, &out.vouched.right);
   out.a = Coefficient(out.closure.right.value, options_);
   out.b = Coefficient(out.closure.left.value, options_);
   // Eq. (4)'s constraint term: unit gradients of the closest boundaries
@@ -198,10 +202,10 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
   // only while enclosing, to decide the switch into MaintainClosure.
   if (mode_ == Mode::kEnclose) {
     out.closure_achieved =
-        out.closure.satisfied() &&
+        out.vouched.satisfied() &&
         RingEnclosesObject(object_, Pose2(input.object.position, input.object.theta), team, order);
     if (out.closure_achieved) mode_ = Mode::kMaintainClosure;
-  } else if (!out.closure.satisfied()) {
+  } else if (!out.vouched.satisfied()) {
     mode_ = Mode::kEnclose;  // this robot's view of closure is lost: re-enclose
   } else {
     out.closure_achieved = true;

@@ -214,7 +214,8 @@ ControllerInput WithSigma(const std::vector<Robot>& robots, int id, double sigma
 }
 
 // Closed by 3 cm: a neighbour known to 2 cm still holds (one sigma), one known
-// to 4 cm does not: robot 1 re-encloses. The same uncertainty on a robot across
+// to 4 cm does not: robot 1 claims nothing and re-encloses, but its motion
+// follows g itself, so it squeezes no harder. The same uncertainty on a robot across
 // the square leaves robot 1's own pairs alone but withholds the claim.
 TEST(Controller, UncertainNeighboursOnlyUnderClaim) {
   const ObjectModel square(Footprint::Polygon(Box(0.5, 0.5)));
@@ -227,24 +228,27 @@ TEST(Controller, UncertainNeighboursOnlyUnderClaim) {
     const ControllerOutput out = c.Step(WithSigma(robots, 2, 0.0));
     EXPECT_TRUE(out.closure_achieved);
     EXPECT_NEAR(out.closure.right.value, -0.03, 1e-9);
+    EXPECT_NEAR(out.vouched.right.value, -0.03, 1e-9);
   }
   {
     ClosureController c(square, options);
     const ControllerOutput out = c.Step(WithSigma(robots, 2, 0.02));
     EXPECT_TRUE(out.closure_achieved);
-    EXPECT_NEAR(out.closure.right.value, -0.03 + 0.02, 1e-9);
+    EXPECT_NEAR(out.closure.right.value, -0.03, 1e-9);  // the motion's g: unchanged
+    EXPECT_NEAR(out.vouched.right.value, -0.03 + 0.02, 1e-9);
   }
   {
     ClosureController c(square, options);
     const ControllerOutput out = c.Step(WithSigma(robots, 2, 0.04));
     EXPECT_FALSE(out.closure_achieved);
     EXPECT_EQ(out.mode, Mode::kEnclose);
-    EXPECT_EQ(out.a, 1);  // the uncertain side pulls robot 1 in
+    EXPECT_EQ(out.a, 0);  // g itself is in the safe band: no harder squeeze
+    EXPECT_FALSE(out.vouched.satisfied());
   }
   {
     ClosureController c(square, options);
     const ControllerOutput out = c.Step(WithSigma(robots, 3, 0.04));
-    EXPECT_TRUE(out.closure.satisfied());
+    EXPECT_TRUE(out.vouched.satisfied());
     EXPECT_FALSE(out.closure_achieved);
   }
   options.neighbour_k_sigma = 0.0;  // the estimates taken as exact: claimed

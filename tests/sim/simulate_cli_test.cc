@@ -103,7 +103,7 @@ TEST(SimulateCli, PlotAndVideoAreWritten) {
   EXPECT_EQ(
       Main({"simulate", Scenario("pentagon-5-points.yaml"), "--plot", (dir / "run.jpg").string()},
            &out, &err),
-      kExitFailure);
+      kExitRefused);
   EXPECT_THAT(err, HasSubstr(".png or .svg"));
   fs::remove_all(dir);
 }
