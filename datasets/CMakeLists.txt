@@ -1,5 +1,5 @@
-# corral_datasets: the recorded-dataset format of DESIGN.md §5 (read, write,
-# check), its frames decoded ahead on a thread (frame_reader.h), and MCAP
+# corral_datasets: the recorded-dataset format (docs/design.md, Formats): read,
+# write, check; its frames decoded ahead on a thread (frame_reader.h), and MCAP
 # files with ROS 2 CDR messages (mcap.h, ros2_messages.h). OpenCV's core is
 # public (frames are cv::Mat); yaml-cpp, libdeflate and zlib (the frames' own
 # PNG decoder, src/png_rgb.h; zlib also for MCAP's CRC-32) are private.

@@ -1,4 +1,4 @@
-# corral_scene: scene files (DESIGN.md §5) read with yaml-cpp, and their
+# corral_scene: scene files (docs/design.md, Formats) read with yaml-cpp, and their
 # closure verdicts. yaml-cpp stays private: no public header includes it.
 add_library(corral_scene
   src/scene.cc

@@ -1,6 +1,6 @@
 // `corral calibrate`: intrinsic calibration of an omnidirectional or fisheye
 // camera from target images, written as a Kalibr camchain, with a summary, a JSON
-// line (DESIGN.md §5) and a report picture.
+// line (docs/design.md, Formats) and a report picture.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>

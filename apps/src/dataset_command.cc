@@ -1,5 +1,5 @@
 // `corral dataset check`, `info`, `export` and `import`: validate, summarize
-// and convert a recorded dataset (DESIGN.md §5) to and from MCAP.
+// and convert a recorded dataset (docs/design.md, Formats) to and from MCAP.
 #include <unistd.h>
 
 #include <chrono>

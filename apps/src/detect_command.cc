@@ -1,5 +1,5 @@
 // `corral detect`: tags, collars and the goal marker in images of one camera,
-// as the JSON lines of DESIGN.md §5 and overlays; `--learn-colour` measures
+// as JSON lines (docs/design.md, Formats) and overlays; `--learn-colour` measures
 // an HSV range for the team file.
 #include <cstdio>
 #include <fstream>

@@ -248,7 +248,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       "replay",
       "Run a recorded dataset (default: datasets/sample) through every robot's perception, "
       "multi-eyed stereo, closure test and controller (open loop), scored against ground truth.");
-  replay_app->add_option("DATASET", replay.dataset, "Dataset folder (DESIGN.md §5)");
+  replay_app->add_option("DATASET", replay.dataset, "Dataset folder (docs/design.md, Formats)");
   replay_app->add_option("--robot", replay.robot, "Score this robot only (default: all)");
   replay_app->add_flag("--json", replay.json,
                        "One JSON line per robot: robot, frames, position_err_cm, "
@@ -454,7 +454,7 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
 
   DatasetCommand dataset;
   CLI::App* dataset_app = app.add_subcommand(
-      "dataset", "Validate, summarize, export or import a recorded dataset (DESIGN.md §5).");
+      "dataset", "Validate, summarize, export or import a dataset (docs/design.md, Formats).");
   dataset_app->require_subcommand(1, 1);
   CLI::App* check_app = dataset_app->add_subcommand(
       "check",

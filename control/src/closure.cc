@@ -161,7 +161,7 @@ PairConstraint ArcConstraint(const ObjectModel& object, const Vec2& d, double ra
   const Vec2 radial = d / rho;
   auto in_arc = [&](const Vec2& n) { return n.dot(u_mid) >= cos_half; };
 
-  // g_j^Theta = |d| max over the arc of cos(s - a_j) - h_j (DESIGN.md §4).
+  // g_j^Theta = |d| max over the arc of cos(s - a_j) - h_j (docs/design.md, Closure geometry).
   Argmax edges(tie_tolerance);
   for (int j = 0; j < e; ++j) {
     const Vec2& n = normals[j];

@@ -1,4 +1,4 @@
-// The exact caging oracle (DESIGN.md §4): the union of all C_OBJ_i (eq. 2)
+// The exact caging oracle (docs/design.md, Closure geometry): the union of all C_OBJ_i (eq. 2)
 // with Boost.Geometry, one orientation slice at a time, and a flood of the
 // free region holding the object across neighbouring slices, through the
 // positions that stay free while the object turns from one to the next.

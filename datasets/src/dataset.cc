@@ -139,7 +139,7 @@ std::optional<CameraSensor> ReadSensor(const fs::path& path, Problems* p) {
     s.distortion_model =
         root["distortion_model"] ? root["distortion_model"].as<std::string>() : "none";
     if (s.distortion_model == "radtan" || s.distortion_model == "equidistant") {
-      // DESIGN.md's key, or Kalibr's own.
+      // The key of docs/design.md, Formats, or Kalibr's own.
       const char* key =
           root["distortion_coefficients"] ? "distortion_coefficients" : "distortion_coeffs";
       if (numbers(root[key], key, &s.distortion_coefficients) &&

@@ -1,5 +1,5 @@
 // A recorded dataset exported to an MCAP file and imported from one, with
-// the ROS 2 topic map of DESIGN.md §5.
+// the ROS 2 topic map of docs/design.md, Formats.
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -88,7 +88,7 @@ std::optional<CameraSensor> SensorOf(const ros2::CameraInfo& info) {
   return s;
 }
 
-// The planar pose of DESIGN.md §5 as a PoseStamped: yaw about z.
+// The planar pose (docs/design.md, Formats) as a PoseStamped: yaw about z.
 ros2::PoseStamped PoseOf(const GroundTruthSample& g) {
   ros2::PoseStamped p;
   p.header.stamp = ros2::ToTime(g.stamp);

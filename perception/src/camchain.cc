@@ -100,7 +100,7 @@ class Reader {
     if (const YAML::Node d = cam["distortion_model"]) {
       distortion = String(d, p + "distortion_model");
     }
-    // Kalibr's key, or DESIGN.md §5's.
+    // Kalibr's key, or that of docs/design.md, Formats.
     const YAML::Node kalibr_coeffs = cam["distortion_coeffs"];
     const bool kalibr_key = kalibr_coeffs.IsDefined();
     const YAML::Node coeffs = kalibr_key ? kalibr_coeffs : cam["distortion_coefficients"];
@@ -247,7 +247,7 @@ std::string CamchainYaml(const std::vector<NamedCamera>& cameras) {
     }
     out += "  intrinsics: " + List(p, 0, n_intrinsics) + "\n";
     if (n_distortion) {
-      // Kalibr reads distortion_coeffs; DESIGN.md §5 names distortion_coefficients.
+      // Kalibr reads distortion_coeffs; docs/design.md (Formats) names distortion_coefficients.
       const std::string k = List(p, n_intrinsics, n_distortion);
       out += std::string("  distortion_model: ") + (kb ? "equidistant" : "radtan") +
              "\n  distortion_coeffs: " + k + "\n  distortion_coefficients: " + k + "\n";

@@ -1,4 +1,4 @@
-// Reads and validates scene files with yaml-cpp (DESIGN.md §5).
+// Reads and validates scene files with yaml-cpp (docs/design.md, Formats).
 #include "corral/scene/scene.h"
 
 #include <yaml-cpp/yaml.h>
@@ -20,7 +20,7 @@
 namespace corral {
 namespace {
 
-// Keys that scenario and team files add to a scene (DESIGN.md §5); a scene
+// Keys that scenario and team files add to a scene (docs/design.md, Formats); a scene
 // reader ignores them without a warning.
 const std::set<std::string> kScenarioKeys = {
     "controller", "duration",     "noise",        "adversary",      "object_mass",

@@ -1,4 +1,4 @@
-// `corral replay` on the shipped sample: the JSON lines of DESIGN.md §5 with
+// `corral replay` on the shipped sample: the JSON lines (docs/design.md, Formats) with
 // the targets where the sample can show them, pictures, and bad
 // datasets. One replay (about 15 s) is shared by the checks of its output.
 #include <yaml-cpp/yaml.h>

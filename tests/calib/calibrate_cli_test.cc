@@ -1,6 +1,6 @@
 // `corral calibrate`: bad input gets a clear error and writes nothing; on
 // the real catadioptric images it writes a loadable camchain, the report and
-// the JSON line of DESIGN.md §5.
+// the JSON line (docs/design.md, Formats).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -150,7 +150,7 @@ TEST_F(CalibrateCliTest, CalibratesTheCatadioptricImages) {
   }
   ASSERT_EQ(Run(args), kExitOk) << err_.str();
   const std::string json = out_.str();
-  // One line on stdout, the keys of DESIGN.md §5 in order.
+  // One line on stdout, the keys (docs/design.md, Formats) in order.
   EXPECT_EQ(std::count(json.begin(), json.end(), '\n'), 1);
   size_t at = 0;
   for (const char* key :

@@ -1,4 +1,4 @@
-// Tests of the exact caging oracle (DESIGN.md §4) on scenes whose answers are
+// Tests of the exact caging oracle (docs/design.md, Closure geometry) on scenes whose answers are
 // worked out by hand, and its invariants on random scenes.
 #include "corral/control/oracle.h"
 

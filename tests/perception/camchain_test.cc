@@ -142,7 +142,7 @@ TEST_F(CamchainTest, ReadsKalibrFilesAndSensorYaml) {
   ASSERT_EQ(cams.size(), 2u);
   EXPECT_EQ(cams[0].camera.ModelName(), "ds");
   EXPECT_EQ(cams[1].camera.Params()[8], 0.0002);
-  // A EuRoC-style sensor.yaml with the model keys at the top level (DESIGN.md §5).
+  // A EuRoC-style sensor.yaml with the model keys at the top level (docs/design.md, Formats).
   const std::string sensor =
       "sensor_type: camera\nrate_hz: 20\nresolution: [640, 480]\ncamera_model: pinhole\n"
       "intrinsics: [500, 500, 320, 240]\ndistortion_model: radtan\n"

@@ -51,7 +51,7 @@ struct DemoCommand {
 int RunDemo(const DemoCommand& command, std::ostream& out, std::ostream& err);
 
 struct SimulateCommand {
-  std::filesystem::path file;  // a scenario file (a scene with a goal, DESIGN.md §5)
+  std::filesystem::path file;  // a scenario file (a scene with a goal, docs/design.md, Formats)
   bool json = false;           // one JSON line per document instead of a summary
   uint64_t seed = 1;           // the first seed; trial k uses seed + k
   int trials = 1;
@@ -87,7 +87,7 @@ struct RenderCommand {
 
 // `corral render`: runs the scenario in closed loop and renders every robot's
 // down-looking omnidirectional camera (unified model, xi = 1, mounted as the
-// team file says) at `fps` into a dataset (DESIGN.md §5) with the complete
+// team file says) at `fps` into a dataset (docs/design.md, Formats) with the complete
 // team.yaml, ground truth and annotations.csv (the exact pixel of every
 // visible tag corner and collar centre). The same command and scenario give
 // the same bytes.
@@ -113,7 +113,7 @@ struct DetectCommand {
 };
 
 // `corral detect`: tags (and with a team, collars and the goal marker) in
-// every image; one JSON line per image as DESIGN.md §5 lists (an unreadable
+// every image; one JSON line per image as docs/design.md, Formats, lists them (an unreadable
 // or refused image gets {"image", "error"}). kExitRefused when any input was
 // refused, the others are still answered.
 int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err);
@@ -142,7 +142,7 @@ struct ReplayCommand {
 
 // `corral replay`: the recorded dataset through every robot's perception,
 // estimation, closure test and controller (open loop), scored against ground
-// truth: one line (JSON line, DESIGN.md §5) per robot and a summary.
+// truth: one line (JSON line, docs/design.md, Formats) per robot and a summary.
 // kExitRefused for an unusable dataset, kExitFailure when a picture could
 // not be written.
 int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err);
@@ -153,7 +153,7 @@ struct NodeCommand {
   // `corral world`'s truth) or v4l2:DEVICE (a live camera, e.g. /dev/video0).
   std::string camera;
   std::optional<std::filesystem::path> team;  // default DIR/team.yaml; required with sim, v4l2
-  // v4l2: the camera's sensor.yaml (calibration, T_BS, rate; DESIGN.md §5).
+  // v4l2: the camera's sensor.yaml (calibration, T_BS, rate; docs/design.md, Formats).
   std::optional<std::filesystem::path> sensor;
   uint32_t domain = 0;  // DDS domain id
   // Cyclone configured for this machine alone (127.0.0.1, no multicast),
@@ -195,7 +195,7 @@ struct NodeCommand {
 int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err);
 
 struct WorldCommand {
-  std::filesystem::path file;               // a scenario file (DESIGN.md §5), one document
+  std::filesystem::path file;               // one scenario document (docs/design.md, Formats)
   uint32_t domain = 0;                      // DDS domain id
   std::optional<std::string> loopback_tag;  // as NodeCommand's
   // DDS Security with the world's credentials from this folder (`corral keys`).
@@ -234,7 +234,7 @@ struct RecordCommand {
   bool progress = false;
 };
 
-// `corral record`: a run on a DDS network into a dataset (DESIGN.md §5) that
+// `corral record`: a run on a DDS network into a dataset (docs/design.md, Formats) that
 // `corral replay` reads: every robot's camera (simulated: at every world
 // truth, rendered as its node renders it, the same image, with ground truth;
 // network: the PNG frames live nodes send while it listens, and ground truth
@@ -285,7 +285,7 @@ struct ExtrinsicsCommand {
 int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, std::ostream& err);
 
 struct DatasetCommand {
-  std::filesystem::path dir;  // a recorded dataset (DESIGN.md §5)
+  std::filesystem::path dir;  // a recorded dataset (docs/design.md, Formats)
   bool json = false;
 };
 
@@ -296,7 +296,7 @@ int RunDatasetCheck(const DatasetCommand& command, std::ostream& out, std::ostre
 int RunDatasetInfo(const DatasetCommand& command, std::ostream& out, std::ostream& err);
 
 struct DatasetExportCommand {
-  std::filesystem::path dir;   // a recorded dataset (DESIGN.md §5)
+  std::filesystem::path dir;   // a recorded dataset (docs/design.md, Formats)
   std::filesystem::path mcap;  // the MCAP file to write (must not exist)
   bool progress = false;       // a progress bar on stderr even when it is not a terminal
 };
@@ -332,7 +332,7 @@ void PrintSimulation(const SimResult& result, std::ostream& out);
 // switches), "steps_per_s"}.
 std::string TrialsJson(const TrialsSummary& summary);
 
-// The JSON line of DESIGN.md §5 for one answered scene (no newline):
+// The JSON line (docs/design.md, Formats) for one answered scene (no newline):
 // {"name", "caged", "exact", "exact_interval", "robots": [{"id", "left",
 // "right", "satisfied", "margin"}]}, robots in counter-clockwise order,
 // margins in metres.
@@ -347,7 +347,7 @@ struct CalibrateCommand {
   std::vector<std::filesystem::path> images;
   std::filesystem::path out = "camchain.yaml";  // Kalibr camchain, written atomically
   std::optional<std::filesystem::path> report;  // PNG: coverage, residuals, per-image RMS
-  bool json = false;  // the JSON line of DESIGN.md §5 on stdout; the summary goes to stderr
+  bool json = false;  // the JSON line (docs/design.md, Formats) on stdout; the summary to stderr
 };
 
 // `corral calibrate`: detects the target in every image ([k/N] on stderr),

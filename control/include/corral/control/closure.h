@@ -120,8 +120,8 @@ struct PairConstraint {
 // The point-robot constraint (robots grown by their radii, Section 3.5):
 // d = p_k - p_i [m] in the world frame, radius = r_i + r_k [m]. Exact: value is
 // max over theta in the interval of the signed distance of d to the boundary
-// of D_theta (+) B(radius) (DESIGN.md §4's arc formula), so for a single slice
-// it is the Euclidean signed distance.
+// of D_theta (+) B(radius) (the arc formula of docs/design.md, Closure geometry), so for a single
+// slice it is the Euclidean signed distance.
 PairConstraint PointPairConstraint(const ObjectModel& object, const Vec2& d, double radius,
                                    const RotationInterval& interval,
                                    const ClosureOptions& options = {});

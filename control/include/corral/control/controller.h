@@ -58,7 +58,7 @@ struct ControllerOptions {
   double enclose_standoff = 0.02;
   double enclose_gain = 1.0;  // [1/s]
   // dT grows with the age of the newest orientation estimate (Section 3.3 as
-  // DESIGN.md §1 extends it); false keeps dT = control_period, the fixed
+  // docs/design.md, Closure geometry, extends it); false keeps dT = control_period, the fixed
   // interval that stale estimates defeat (a baseline for tests).
   bool widen_with_age = true;
   // Obstacles (a lost robot's body where it stopped): while carrying, the team

@@ -1,4 +1,4 @@
-// The exact caging oracle, for evaluation only (DESIGN.md §4): global, slow,
+// The exact caging oracle, for evaluation only (docs/design.md, Closure geometry): global, slow,
 // and never used by a robot. It answers whether the object is caged by the
 // union of all C_OBJ_i, in one orientation slice or over an interval.
 #pragma once

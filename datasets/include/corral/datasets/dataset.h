@@ -1,4 +1,4 @@
-// Recorded camera datasets (DESIGN.md §5): an EuRoC/ASL-like folder with a
+// Recorded camera datasets (docs/design.md, Formats): an EuRoC/ASL-like folder with a
 // team file, one EuRoC sequence per robot and optional ground truth. Read
 // with streaming iteration and random access by time, written atomically,
 // and checked with a report of every problem by file and line.
@@ -157,7 +157,7 @@ bool PngSize(const std::vector<uint8_t>& png, int* width, int* height);
 
 class DatasetWriter {
  public:
-  // team_yaml: the team file's text (a scene document, DESIGN.md §5).
+  // team_yaml: the team file's text (a scene document, docs/design.md, Formats).
   // Fails when dir exists (nothing is overwritten). png_compression: zlib's
   // level 0-9 for the frames (9 smallest; 1 several times faster, for
   // writers that must keep up with a live run).

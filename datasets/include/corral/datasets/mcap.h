@@ -4,8 +4,8 @@
 // message indexes, attachments, a summary (schemas, channels, statistics,
 // chunk and attachment indexes, summary offsets) and the footer, with zlib's
 // CRC-32 over chunks, attachments, the data section and the summary. And a
-// recorded dataset (DESIGN.md §5) exported to and imported from such a file
-// with the ROS 2 topic map of DESIGN.md §5 (profile `ros2`, schemas
+// recorded dataset (docs/design.md, Formats) exported to and imported from such a file
+// with the ROS 2 topic map (docs/design.md, Formats; profile `ros2`, schemas
 // `ros2msg`, messages `cdr`, see ros2_messages.h).
 #pragma once
 

@@ -1,4 +1,4 @@
-// The ROS 2 messages a Corral MCAP file carries (DESIGN.md §5), encoded as
+// The ROS 2 messages a Corral MCAP file carries (docs/design.md, Formats), encoded as
 // rosbag2 stores them: little-endian XCDR1 (plain CDR) behind the 4-byte
 // encapsulation header 0x00 0x01 0x00 0x00, every primitive aligned to its
 // size counted from the byte after that header, strings as a uint32 length

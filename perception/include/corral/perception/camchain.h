@@ -1,4 +1,4 @@
-// Calibration files: Kalibr camchain YAML (DESIGN.md §5) read and written,
+// Calibration files: Kalibr camchain YAML (docs/design.md, Formats) read and written,
 // and the YAML that OpenCV's omnidir calibration sample writes, read.
 #pragma once
 

@@ -133,7 +133,7 @@ class TagDetector {
     // other.
     std::vector<Ring> rings = DefaultRings();
     // The defaults, for a down-looking camera 0.45 m above the floor and
-    // 0.15 m tags centred 0.125 m up (DESIGN.md's robots and object). The
+    // 0.15 m tags centred 0.125 m up (the nominal robots and object, docs/design.md, Formats). The
     // library's time goes with the quad image's pixels, so each ring holds
     // only the tags it must, at the resolution they need: a tag d [m] away
     // spans about 0.15 / d rad, its black square from atan(0.25 / d) to

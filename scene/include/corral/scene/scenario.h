@@ -1,4 +1,4 @@
-// Scenario files for `corral simulate` (DESIGN.md §5): a scene with a goal,
+// Scenario files for `corral simulate` (docs/design.md, Formats): a scene with a goal,
 // plus the controller, robot models, sensing noise, physics and an optional
 // adversary, every one of them with a default.
 #pragma once

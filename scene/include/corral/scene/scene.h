@@ -1,4 +1,4 @@
-// Scene files (DESIGN.md §5): an object, a team of robots, an optional
+// Scene files (docs/design.md, Formats): an object, a team of robots, an optional
 // rotation interval and goal, read from YAML documents and validated, with
 // errors that name the file, the document, the field and the reason.
 #pragma once

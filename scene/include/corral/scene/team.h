@@ -1,4 +1,4 @@
-// Team files (DESIGN.md §5): a scene whose robots also carry their look (body
+// Team files (docs/design.md, Formats): a scene whose robots also carry their look (body
 // height, collar colour and band, camera mount) and whose object carries its
 // tag layout, so the renderer draws what the detectors look for. Every key has
 // a default, so any scene or scenario file is also a team file.
