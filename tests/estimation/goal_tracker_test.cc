@@ -105,7 +105,7 @@ TEST(GoalTracker, AGoalOnlyANeighbourSeesIsShared) {
 // with the twist the robot really drove, it stays on the true goal.
 TEST(GoalTracker, TheGoalMovesWithTheRobotBetweenSightings) {
   const Vec2 goal(2.0, 1.0);
-  for (const Eigen::Vector3d twist :
+  for (const Eigen::Vector3d& twist :
        {Eigen::Vector3d(0.1, 0.0, 0.0), Eigen::Vector3d(0.08, -0.03, 0.3)}) {
     Pose2 pose(0.2, -0.3, 0.5);
     GoalTracker tracker(1, MakeModel(1, 4));
