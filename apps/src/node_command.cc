@@ -387,7 +387,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  std::set<int> heard;
+  // The neighbours closure was withheld for (RobotStep::unheard).
+  std::set<int> unheard;
   std::vector<double> object_cm, object_deg, latency_ms;
   // Per frame, the stages between the frame and its command [ms].
   // With tag_search_lag, how long a frame waited for a late whole search.
@@ -396,7 +397,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   std::map<std::string, std::vector<double>> stage_ms;
   int whole_tag_searches = 0;
   std::map<std::string, int> modes, goals;
-  int frames_done = 0, object_frames = 0, caged = 0, blocked = 0, stopped_for_lost = 0;
+  int frames_done = 0, object_frames = 0, caged = 0, blocked = 0, stopped_for_lost = 0,
+      stopped_for_unheard = 0;
   SourceFrame f;
   std::string source_error;
   const auto idle = [&] {
@@ -445,10 +447,11 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     if (!estimate_writer->Write(estimate_message.sample(), &error)) {
       err << "publishing the estimate: " << error << "\n";
     }
-    for (const NeighbourEstimate& n : estimate.neighbours) heard.insert(n.estimate.robot.id);
     ++frames_done;
     ++goals[ToString(step.goal_source)];
     stopped_for_lost += step.stopped_for_lost;
+    stopped_for_unheard += step.stopped_for_unheard;
+    unheard.insert(step.unheard.begin(), step.unheard.end());
     lap = Steady::now();
     report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr);
     stage("publish");
@@ -480,6 +483,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   }
   if (!source_error.empty()) err << "robot " << command.id << ": " << source_error << "\n";
   const double seconds = std::chrono::duration<double>(Steady::now() - started).count();
+  // Neighbours heard: those whose frames reached the estimator, never the
+  // ones only seen.
+  const std::set<int>& heard = pipeline->heard();
+  for (int id : heard) unheard.erase(id);
   const Percentiles cm = ComputePercentiles(object_cm), deg = ComputePercentiles(object_deg);
   const Percentiles latency = ComputePercentiles(latency_ms);
   if (command.json) {
@@ -520,6 +527,11 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     j.Key("lost").BeginArray();
     for (int id : ever_lost) j.Int(id);
     j.EndArray().Key("blocked").Int(blocked).Key("stopped_for_lost").Int(stopped_for_lost);
+    // Closure is claimed only on neighbours heard from: the frames stopped
+    // because the ring held robots never heard, and those still unheard.
+    j.Key("stopped_for_unheard").Int(stopped_for_unheard).Key("unheard").BeginArray();
+    for (int id : unheard) j.Int(id);
+    j.EndArray();
     // Frames by where their goal came from ("none": closure held, not carried).
     j.Key("goal").BeginObject();
     for (const auto& [source, n] : goals) j.Key(source).Int(n);
@@ -537,6 +549,11 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         << caged;
     if (blocked) out << ", held before an obstacle in " << blocked;
     if (goals.count("none")) out << ", no goal known in " << goals["none"];
+    if (stopped_for_unheard) {
+      out << ", stopped in " << stopped_for_unheard << " with closure found but never heard from";
+      for (int id : unheard) out << " robot " << id;
+      out << " (closure is claimed only on neighbours heard from)";
+    }
     out << ", frame to command " << latency.median << " ms median"
         << (g_stop ? ", stopped by a signal" : "") << "\n";
   }

@@ -1,6 +1,7 @@
 // One robot's loop: eyes, estimator, goal, controller, lost-neighbour policy.
 #include "corral/pipeline/robot_pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -98,6 +99,7 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
     if (f.stamp + share_delay_ > now) return false;
     estimator_.Add(f);
     goal_.Add(f);
+    heard_.insert(f.observer);
     ++step.shared_frames;
     return true;
   });
@@ -144,7 +146,14 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
     }
     ControllerOutput u = controller_.Step(in);
     if (!step.goal && u.mode == Mode::kGoToGoal) u.mode = Mode::kMaintainClosure;
-    if (!lost_.empty() && !u.closure_achieved) {
+    for (const RobotEstimate& other : in.others) {
+      if (!heard_.count(other.robot.id)) step.unheard.push_back(other.robot.id);
+    }
+    std::sort(step.unheard.begin(), step.unheard.end());
+    // Holding or carrying is acting on closure too, whatever this step's check.
+    if (!step.unheard.empty() && (u.closure_achieved || u.mode != Mode::kEnclose)) {
+      step.stopped_for_unheard = true;
+    } else if (!lost_.empty() && !u.closure_achieved) {
       step.stopped_for_lost = true;  // stop: the cage needs the lost
     } else {
       commanded_ = u.u;

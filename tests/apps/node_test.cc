@@ -175,6 +175,44 @@ TEST_F(NodeTest, MalformedSamplesFromAnotherProcessAreCountedAndNeverUsed) {
   EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
 }
 
+// Alone on its domain, robot 1's camera still shows both neighbours (the
+// sample's), but nobody runs them: it hears no one, says so, and never
+// claims closure on them nor carries the object.
+TEST_F(NodeTest, ALoneNodeNeverClaimsClosureOnNeighboursItHasNotHeard) {
+  const fs::path out = root_ / "node.out";
+  ChildProcess node({"--id", "1", "--camera", "dataset:" + kSample.string(), "--domain",
+                     std::to_string(net::TestDomainId(85)), "--loopback", net::TestTag(85),
+                     "--speed", "4", "--json"},
+                    out);
+  ASSERT_TRUE(node.started());
+  ASSERT_EQ(node.WaitUntil(Clock::now() + std::chrono::seconds(40)), 0);
+  const YAML::Node s = LastJsonLine(out);
+  ASSERT_TRUE(s["robot"]);
+  EXPECT_EQ(s["frames"].as<int>(), 100);
+  EXPECT_EQ(s["received"].as<int>(), 0);
+  EXPECT_EQ(s["neighbours"].size(), 0u);  // heard: frames received, not robots estimated
+  EXPECT_GE(s["object_frames"].as<int>(), 90);
+  EXPECT_EQ(s["caged_frames"].as<int>(), 0);
+  EXPECT_FALSE(s["modes"]["GoToGoal"]);
+  EXPECT_FALSE(s["modes"]["MaintainClosure"]);
+  ASSERT_TRUE(s["stopped_for_unheard"]);
+  EXPECT_GT(s["stopped_for_unheard"].as<int>(), 0);
+  ASSERT_TRUE(s["unheard"]);
+  ASSERT_EQ(s["unheard"].size(), 2u);
+  EXPECT_EQ(s["unheard"][0].as<int>(), 2);
+  EXPECT_EQ(s["unheard"][1].as<int>(), 3);
+  // The same in words.
+  ASSERT_EQ(
+      Run({"node", "--id", "1", "--camera", "dataset:" + kSample.string(), "--domain",
+           std::to_string(net::TestDomainId(85)), "--loopback", net::TestTag(85), "--speed", "4"}),
+      kExitOk)
+      << err_.str();
+  EXPECT_THAT(out_.str(), HasSubstr("0 received"));
+  EXPECT_THAT(out_.str(), HasSubstr("heard 0 neighbour(s)"));
+  EXPECT_THAT(out_.str(), HasSubstr("closure in 0,"));
+  EXPECT_THAT(out_.str(), HasSubstr("never heard from robot 2 robot 3"));
+}
+
 // Lines of `corral monitor --json`, one per robot it saw.
 std::vector<YAML::Node> MonitorLines(const fs::path& out) {
   std::ifstream in(out);

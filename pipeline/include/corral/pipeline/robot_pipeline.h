@@ -73,7 +73,16 @@ struct RobotStep {
   std::optional<Vec2> goal;  // in the robot's frame at `stamp`, as the controller used it
   GoalSource goal_source = GoalSource::kNone;
   bool stopped_for_lost = false;  // the policy withheld the command
-  int shared_frames = 0;          // neighbours' frames that joined the estimator this step
+  // Closure is never claimed on a neighbour this robot has not heard from
+  // (no frame of its detections received), however well its own camera
+  // shows it: seeing a body does not say that it runs the controller and
+  // holds its place in the cage. A step whose controller found closure, or
+  // holds or carries (MaintainClosure, GoToGoal), with such neighbours among
+  // the robots it estimates withholds the command (control absent, zero
+  // velocity); they are named here, in ascending id order, at every step.
+  std::vector<int> unheard;
+  bool stopped_for_unheard = false;
+  int shared_frames = 0;  // neighbours' frames that joined the estimator this step
   StageTimes times;
 };
 
@@ -97,6 +106,8 @@ class RobotPipeline {
   // check decides afresh whether the robots left still cage the object.
   void SetLost(std::set<int> lost) { lost_ = std::move(lost); }
   const std::set<int>& lost() const { return lost_; }
+  // The neighbours at least one of whose frames has joined the estimator.
+  const std::set<int>& heard() const { return heard_; }
 
   // One control step at `now` on the robot's own detections of that
   // instant: the own frame, then every held neighbour frame now due, into
@@ -104,7 +115,8 @@ class RobotPipeline {
   // robot's own body velocity at `now`); the goal carried through the
   // motion since the previous step (odometry when given, else the velocity
   // commanded at the previous step) and replaced by a sighting in `own`;
-  // the controller and the lost-neighbour policy.
+  // the controller, the rule on unheard neighbours (RobotStep::unheard) and
+  // the lost-neighbour policy.
   RobotStep Step(Nanoseconds now, const FrameDetections& own,
                  const std::optional<BodyVelocity>& odometry = std::nullopt);
 
@@ -129,6 +141,7 @@ class RobotPipeline {
   Nanoseconds share_delay_;
   std::vector<FrameDetections> held_;  // neighbours' frames not yet due, in arrival order
   std::set<int> lost_, controller_lost_;
+  std::set<int> heard_;
   GoalTracker goal_;
   Vec2 commanded_ = Vec2::Zero();  // the last command [m/s], the motion until the next step
 };
