@@ -45,6 +45,9 @@ std::string ScoreJson(const ReplayScore& s, const ReplayReport* summary_of) {
     j.Key("estimation").Number(summary_of->estimation_cpu_s);
     j.EndObject();
     j.Key("whole_tag_searches").Int(summary_of->whole_tag_searches);
+    j.Key("warnings").BeginArray();
+    for (const std::string& w : summary_of->warnings) j.String(w);
+    j.EndArray();
     j.EndObject();
   }
   j.EndObject();
@@ -117,6 +120,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
     err << error << "\n";
     return kExitRefused;
   }
+  for (const std::string& w : report->warnings) err << "warning: " << w << "\n";
   if (command.json) {
     for (const ReplayScore& s : report->robots) out << ScoreJson(s, nullptr) << "\n";
     out << ScoreJson(report->summary, &*report) << "\n";

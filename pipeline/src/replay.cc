@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numbers>
 #include <set>
@@ -74,6 +75,95 @@ struct Samples {
 
 std::string Entity(int robot) { return "robot" + std::to_string(robot); }
 
+std::string Seconds(Nanoseconds t) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.3f", ToSeconds(t));
+  return text;
+}
+
+// The checks on the recording before it is run: nothing, with the reason,
+// when the robots' recordings share no instant; else the warnings.
+bool CheckConsistency(const Dataset& dataset, const Team& team, const ReplayOptions& options,
+                      std::vector<std::string>* warnings, std::string* error) {
+  const std::vector<int> ids = dataset.Robots();
+  auto data_csv = [&](int id) { return (CameraFolder(dataset.dir(), id) / "data.csv").string(); };
+  // The robots' spans, robot by robot.
+  std::map<int, std::pair<Nanoseconds, Nanoseconds>> spans;
+  for (int id : ids) {
+    const std::vector<CameraFrame>& f = dataset.Frames(id);
+    if (!f.empty()) spans[id] = {f.front().stamp, f.back().stamp};
+  }
+  const Nanoseconds skew = FromSeconds(options.clock_skew_warning);
+  for (auto a = spans.begin(); a != spans.end(); ++a) {
+    for (auto b = std::next(a); b != spans.end(); ++b) {
+      const auto& [a_first, a_last] = a->second;
+      const auto& [b_first, b_last] = b->second;
+      const std::string both = data_csv(b->first) + ": stamps " + Seconds(b_first) + " to " +
+                               Seconds(b_last) + " s, robot " + std::to_string(a->first) + "'s " +
+                               Seconds(a_first) + " to " + Seconds(a_last) + " s";
+      if (a_first > b_last || b_first > a_last) {
+        *error = both +
+                 ": the recordings do not overlap (are the robots' clocks apart?): no instant "
+                 "to score them together at";
+        return false;
+      }
+      if (std::abs((a_first - b_first).count()) > skew.count() ||
+          std::abs((a_last - b_last).count()) > skew.count()) {
+        warnings->push_back(both + ": they start or end more than " + Seconds(skew) +
+                            " s apart: the robots' clocks may disagree");
+      }
+    }
+  }
+  for (int id : ids) {
+    const Eigen::Vector3d axis = dataset.Sensor(id).RobotFromCamera().linear().col(2);
+    if (axis.z() > 0) {
+      char text[160];
+      std::snprintf(text, sizeof(text),
+                    ": T_BS: the camera looks up (its optical axis has z = %.2f in the robot "
+                    "frame, z up): the floor, the object and the robots are behind it",
+                    axis.z());
+      warnings->push_back((CameraFolder(dataset.dir(), id) / "sensor.yaml").string() + text);
+    }
+  }
+  if (dataset.GroundTruth().empty()) return true;
+  const std::string truth_csv = (dataset.dir() / "groundtruth.csv").string();
+  // The stamps of each entity's rows.
+  std::map<std::string, std::vector<Nanoseconds>> rows;
+  for (const GroundTruthSample& g : dataset.GroundTruth()) rows[g.entity].push_back(g.stamp);
+  std::vector<std::string> entities = {"object"};
+  for (const Robot& r : team.scene.robots) entities.push_back(Entity(r.id));
+  // The shortest frame period of any robot: truth sampled sparser than it
+  // is interpolated between its rows at the frames in between.
+  double frame_period = 0;
+  for (int id : ids) {
+    const std::vector<CameraFrame>& f = dataset.Frames(id);
+    if (f.size() < 2) continue;
+    const double period = ToSeconds(f.back().stamp - f.front().stamp) / (f.size() - 1);
+    if (frame_period == 0 || period < frame_period) frame_period = period;
+  }
+  for (const std::string& entity : entities) {
+    const auto found = rows.find(entity);
+    if (found == rows.end()) {
+      warnings->push_back(truth_csv + ": no rows for " + entity + ", which " +
+                          (entity == "object" ? "the team file has" : "is in the team file") +
+                          ": its errors and the oracle's verdict are not scored");
+      continue;
+    }
+    const std::vector<Nanoseconds>& t = found->second;
+    if (t.size() < 2 || frame_period == 0) continue;
+    const double period = ToSeconds(t.back() - t.front()) / (t.size() - 1);
+    if (period > 1.5 * frame_period) {
+      char text[160];
+      std::snprintf(text, sizeof(text),
+                    ": %s sampled every %.3f s, the frames every %.3f s: its truth at most "
+                    "frames is interpolated",
+                    entity.c_str(), period, frame_period);
+      warnings->push_back(truth_csv + text);
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 Percentiles ComputePercentiles(std::vector<double> values) {
@@ -105,6 +195,10 @@ bool ReplayOptions::IsValid(std::string* error) const {
     *error = "bound_k: must be positive";
     return false;
   }
+  if (!(clock_skew_warning >= 0) || !std::isfinite(clock_skew_warning)) {
+    *error = "clock_skew_warning: must be a finite time >= 0 [s]";
+    return false;
+  }
   if (!(contact_tolerance >= 0)) {
     *error = "contact_tolerance: must be >= 0 [m]";
     return false;
@@ -117,6 +211,8 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
                                    const std::function<void(size_t, size_t)>& progress,
                                    std::string* error) {
   if (!options.IsValid(error)) return std::nullopt;
+  ReplayReport report;
+  if (!CheckConsistency(dataset, team, options, &report.warnings, error)) return std::nullopt;
   const std::vector<int> ids = dataset.Robots();
   RobotPipelineOptions robot;
   robot.team = team;
@@ -168,7 +264,8 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
   std::vector<CameraFrame> frames;
   for (Dataset::Stream s = dataset.MergedFrames(); auto f = s.Next();) frames.push_back(*f);
   std::map<int, Samples> samples;
-  ReplayReport report;
+  std::set<int> team_tags, foreign_tags;
+  for (const ObjectTag& t : ObjectTags(team)) team_tags.insert(t.id);
   const Clock::time_point start = Clock::now();
   const double cpu_start = ThreadCpuSeconds();
   // Decoded ahead (options.frames.prefetch) in the order they are processed;
@@ -208,6 +305,11 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
         report.whole_tag_searches += observer.eyes().tag_detector().last_frame().full_scan;
       }
       if (stepping.count(f.robot)) samples[f.robot].seconds += Elapsed(t0);
+      for (const Detection& detection : d.detections) {
+        if (detection.kind == Detection::Kind::kTag && !team_tags.count(detection.target)) {
+          foreign_tags.insert(detection.target);
+        }
+      }
       for (int id : stepping) {
         if (id != f.robot) robots.at(id).Receive(d);
       }
@@ -295,6 +397,13 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     begin = end;
   }
   const double wall = Elapsed(start);
+  if (!foreign_tags.empty()) {
+    std::string list;
+    for (int id : foreign_tags) list += (list.empty() ? "" : ", ") + std::to_string(id);
+    report.warnings.push_back((dataset.dir() / "team.yaml").string() +
+                              ": object.tags.ids: tags seen with ids it does not have (" + list +
+                              "): they were left out of the estimates");
+  }
   report.cpu_s = ThreadCpuSeconds() - cpu_start;
   report.decode_cpu_s = reader.thread_cpu_seconds();
   Samples all;

@@ -4,6 +4,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <fstream>
+#include <functional>
+#include <sstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -60,6 +62,109 @@ TEST_F(ReplayCli, TheSampleMeetsItsTargetsAndDrawsItsPictures) {
   EXPECT_GE(summary["whole_tag_searches"].as<int>(), 3);
   EXPECT_LT(summary["whole_tag_searches"].as<int>(), 300 / 3);
   EXPECT_TRUE(fs::file_size(plot) > 10000);
+  // The sample is consistent: nothing to warn of.
+  ASSERT_TRUE(summary["warnings"] && summary["warnings"].IsSequence());
+  EXPECT_EQ(summary["warnings"].size(), 0u);
+  EXPECT_THAT(err_.str(), ::testing::Not(HasSubstr("warning:")));
+}
+
+// A file of the copy rewritten: every occurrence of `from` by `to`.
+void Rewrite(const fs::path& file, const std::string& from, const std::string& to) {
+  std::ifstream in(file);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string s = text.str();
+  ASSERT_NE(s.find(from), std::string::npos) << file << " has no " << from;
+  for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) {
+    s.replace(at, from.size(), to);
+  }
+  std::ofstream(file, std::ios::trunc) << s;
+}
+
+// The rows of a CSV file kept where keep(line) says so (the header always).
+void KeepRows(const fs::path& file, const std::function<bool(const std::string&)>& keep) {
+  std::ifstream in(file);
+  std::string kept, line;
+  for (bool header = true; std::getline(in, line); header = false) {
+    if (header || keep(line)) kept += line + "\n";
+  }
+  in.close();
+  std::ofstream(file, std::ios::trunc) << kept;
+}
+
+TEST_F(ReplayCli, InconsistentDataIsWarnedOfOrRefused) {
+  // The warnings of `replay --json` on a copy of the sample that `edit`
+  // broke, and its stderr.
+  auto warnings = [&](const std::string& name, const std::function<void(const fs::path&)>& edit) {
+    const fs::path copy = root_ / name;
+    fs::copy(kSample, copy, fs::copy_options::recursive);
+    edit(copy);
+    std::vector<std::string> found;
+    EXPECT_EQ(Run({"replay", copy.string(), "--robot", "1", "--json"}), kExitOk) << err_.str();
+    const YAML::Node s = YAML::Load(out_.str().substr(out_.str().rfind("{\"summary\"")));
+    for (const YAML::Node& w : s["summary"]["warnings"]) found.push_back(w.as<std::string>());
+    for (const std::string& w : found) EXPECT_THAT(err_.str(), HasSubstr("warning: " + w));
+    return found;
+  };
+  using ::testing::Contains;
+  using ::testing::SizeIs;
+  // Ground truth missing an entity.
+  EXPECT_THAT(warnings("no-robot3",
+                       [](const fs::path& d) {
+                         KeepRows(d / "groundtruth.csv", [](const std::string& l) {
+                           return l.find(",robot3,") == std::string::npos;
+                         });
+                       }),
+              Contains(HasSubstr("groundtruth.csv: no rows for robot3")));
+  // Ground truth every second, frames every 0.1 s.
+  EXPECT_THAT(warnings("sparse",
+                       [](const fs::path& d) {
+                         KeepRows(d / "groundtruth.csv", [](const std::string& l) {
+                           return l.rfind("0,", 0) == 0 || l.find("000000000,") == 1 ||
+                                  l.find("000000000,") == 2;
+                         });
+                       }),
+              Contains(HasSubstr("object sampled every 1.000 s, the frames every 0.100 s: its "
+                                 "truth at most frames is interpolated")));
+  // Robot 3's camera turned to look up.
+  EXPECT_THAT(warnings("up",
+                       [](const fs::path& d) {
+                         Rewrite(d / "robot3/mav0/cam0/sensor.yaml",
+                                 "data: [1, -0, -0, 0, 0, -1, -0, 0, 0, -0, -1,",
+                                 "data: [1, -0, -0, 0, 0, 1, -0, 0, 0, -0, 1,");
+                       }),
+              Contains(HasSubstr("robot3/mav0/cam0/sensor.yaml: T_BS: the camera looks up")));
+  // The object's tag 2 not in the team file.
+  EXPECT_THAT(warnings("tags",
+                       [](const fs::path& d) {
+                         Rewrite(d / "team.yaml", "ids: [0, 1, 2]", "ids: [0, 1, 7]");
+                       }),
+              Contains(HasSubstr("team.yaml: object.tags.ids: tags seen with ids it does not "
+                                 "have (2)")));
+  // Robot 3's clock 5 s ahead: overlapping, warned of.
+  const auto shifted = [](const fs::path& d, int64_t by_ns) {
+    std::ifstream in(d / "robot3/mav0/cam0/data.csv");
+    std::string rows, line;
+    std::getline(in, line);
+    rows = line + "\n";
+    while (std::getline(in, line)) {
+      const size_t comma = line.find(',');
+      rows += std::to_string(std::stoll(line.substr(0, comma)) + by_ns) + line.substr(comma) + "\n";
+    }
+    in.close();
+    std::ofstream(d / "robot3/mav0/cam0/data.csv", std::ios::trunc) << rows;
+  };
+  EXPECT_THAT(warnings("skew", [&](const fs::path& d) { shifted(d, 5'000'000'000); }),
+              Contains(HasSubstr("robot3/mav0/cam0/data.csv: stamps 5.000 to 14.900 s, robot 1's "
+                                 "0.000 to 9.900 s: they start or end more than 1.000 s apart")));
+  // An hour ahead: nothing to score together; refused.
+  const fs::path hour = root_ / "hour";
+  fs::copy(kSample, hour, fs::copy_options::recursive);
+  shifted(hour, 3'600'000'000'000);
+  EXPECT_EQ(Run({"replay", hour.string(), "--json"}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("robot3/mav0/cam0/data.csv: stamps 3600.000 to 3609.900 s, "
+                                    "robot 1's 0.000 to 9.900 s: the recordings do not overlap"));
+  EXPECT_EQ(out_.str(), "");
 }
 
 TEST_F(ReplayCli, OneRobotAndBadDatasets) {

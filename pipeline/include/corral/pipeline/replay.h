@@ -35,6 +35,10 @@ struct ReplayOptions {
   // it (as corral world's do), and the oracle shrinks them by their depth.
   double contact_tolerance = 0.01;
   bool keep_steps = false;  // ReplayReport::steps, for pictures
+  // Robots whose first (or last) frames lie further apart than this [s] are
+  // warned of: their clocks may disagree, and every cross-robot score with
+  // them (shared detections, ground truth at their stamps) with it.
+  double clock_skew_warning = 1.0;
   // The frames' PNGs decoded this many ahead on a second thread (the same
   // images); prefetch 0 decodes each on the replay's own thread.
   FrameReader::Options frames;
@@ -110,12 +114,19 @@ struct ReplayReport {
   // Frames whose tags were searched whole, every view (all robots).
   int whole_tag_searches = 0;
   std::vector<ReplayStep> steps;  // with keep_steps, in stamp order
+  // What makes the scores doubtful, each naming the file and the reason:
+  // robots' clocks apart, ground truth missing an entity or sparser than
+  // the frames (interpolated), a camera looking up, tags seen whose ids the
+  // team file does not have. Empty for a consistent dataset.
+  std::vector<std::string> warnings;
 };
 
 // Runs the dataset. `team` is the dataset's team.yaml; progress is called
 // after every frame with (done, total). Nothing, with the reason, when a
 // camera file or a detector refuses its settings; an unreadable frame is
-// reported through *error and stops the replay (nothing half-scored).
+// reported through *error and stops the replay (nothing half-scored), and
+// so are robots whose recordings do not overlap in time (no instant to
+// score them together at).
 std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
                                    const ReplayOptions& options,
                                    const std::function<void(size_t, size_t)>& progress,
