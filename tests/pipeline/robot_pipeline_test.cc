@@ -1,7 +1,8 @@
 // One robot's loop: the goal carried through the robot's motion (against
 // small-step integration and against the commands the robot gave), a goal
 // only a neighbour sees, a robot
-// without a goal holding closure, the lost-neighbour policy, the share
+// without a goal holding closure, closure only on neighbours heard from,
+// the lost-neighbour policy, the share
 // delay, and options that refuse a bad team or sensor with the reason.
 #include <gtest/gtest.h>
 
@@ -247,6 +248,42 @@ TEST_F(SamplePipeline, ALostNeighbourIsAnObstacleAndWithoutClosureTheRobotStops)
   }
   // Two robots cannot cage the triangle: the robot stops.
   EXPECT_GT(stopped, 50);
+}
+
+TEST_F(SamplePipeline, ClosureIsClaimedOnlyOnNeighboursHeardFrom) {
+  const auto& seen = SeeAll();
+  std::string error;
+  std::optional<RobotPipeline> robot = RobotPipeline::Create(SampleOptions(*dataset_, 1), &error);
+  ASSERT_TRUE(robot) << error;
+  // Robot 3 heard from frame 50 on only; robot 1's camera shows it throughout.
+  const std::vector<FrameDetections>& own = seen.at(1);
+  int stopped = 0, caged_unheard = 0, caged_heard = 0;
+  for (size_t k = 0; k < own.size(); ++k) {
+    robot->Receive(seen.at(2)[k]);
+    if (k >= 50) robot->Receive(seen.at(3)[k]);
+    const RobotStep step = robot->Step(own[k].stamp, own[k]);
+    const bool caged = step.control && step.control->closure_achieved;
+    if (k < 50) {
+      EXPECT_EQ(robot->heard(), std::set<int>({2})) << "frame " << k;
+      caged_unheard += caged;
+      if (step.control) {
+        EXPECT_EQ(step.control->mode, Mode::kEnclose) << "frame " << k;
+      }
+      if (step.stopped_for_unheard) {
+        ++stopped;
+        EXPECT_FALSE(step.control);
+        EXPECT_EQ(step.unheard, std::vector<int>({3}));
+      }
+    } else {
+      EXPECT_EQ(robot->heard(), std::set<int>({2, 3})) << "frame " << k;
+      EXPECT_FALSE(step.stopped_for_unheard) << "frame " << k;
+      EXPECT_TRUE(step.unheard.empty());
+      caged_heard += caged;
+    }
+  }
+  EXPECT_EQ(caged_unheard, 0);
+  EXPECT_GT(stopped, 0);       // closure found with robot 3 unheard, and withheld
+  EXPECT_GT(caged_heard, 40);  // claimed once robot 3 is heard
 }
 
 TEST(RobotPipelineShare, NeighboursFramesWaitForTheShareDelay) {
