@@ -182,9 +182,9 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
   out.closure =
       TestRobot(object_, self, team[left].footprint.At(team[left].pose),
                 team[right].footprint.At(team[right].pose), out.interval, options_.closure);
-  // What the claim and the mode switches use; eq. (4)'s coefficients keep
-  // the constraints themselves, so uncertainty never squeezes the robots
-  // harder against the object. Robot i's own pose is its frame's origin:
+  // What the claim uses; the modes and eq. (4)'s coefficients keep the
+  // constraints themselves, so uncertainty changes no motion (a tighter g
+  // in the coefficients squeezed robots into the object). Robot i's own pose is its frame's origin:
   // only the neighbour can be stale.
   RobotEstimate self_now = input.self;
   self_now.stamp = input.now;
@@ -201,14 +201,15 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
   // Figure 8. The ring check needs the whole team's estimates, so it runs
   // only while enclosing, to decide the switch into MaintainClosure.
   if (mode_ == Mode::kEnclose) {
-    out.closure_achieved =
-        out.vouched.satisfied() &&
+    const bool closed =
+        out.closure.satisfied() &&
         RingEnclosesObject(object_, Pose2(input.object.position, input.object.theta), team, order);
-    if (out.closure_achieved) mode_ = Mode::kMaintainClosure;
-  } else if (!out.vouched.satisfied()) {
+    if (closed) mode_ = Mode::kMaintainClosure;
+    out.closure_achieved = closed && out.vouched.satisfied();
+  } else if (!out.closure.satisfied()) {
     mode_ = Mode::kEnclose;  // this robot's view of closure is lost: re-enclose
   } else {
-    out.closure_achieved = true;
+    out.closure_achieved = out.vouched.satisfied();
   }
   // The claim is Proposition 1 on this robot's estimates of the whole ring:
   // its own constraints steer it (eqs. 4-6), but a gap between two others is

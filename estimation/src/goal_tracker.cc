@@ -113,6 +113,8 @@ const std::optional<GoalEstimate>& GoalTracker::Update(const TeamEstimate& estim
         r * goal_->covariance * r.transpose() + dt * dt * var_motion * Eigen::Matrix2d::Identity();
     if (motion) goal_->covariance += dt * dt * motion->covariance.topLeftCorner<2, 2>();
     goal_->stamp = now;
+    goal_->sightings = 0;
+    goal_->rejected = 0;
   }
   // Every observer's newest sighting in the window, in robot i's frame now.
   struct Sighting {

@@ -214,8 +214,8 @@ ControllerInput WithSigma(const std::vector<Robot>& robots, int id, double sigma
 }
 
 // Closed by 3 cm: a neighbour known to 2 cm still holds (one sigma), one known
-// to 4 cm does not: robot 1 claims nothing and re-encloses, but its motion
-// follows g itself, so it squeezes no harder. The same uncertainty on a robot across
+// to 4 cm does not: robot 1 claims nothing, but its modes and motion follow g
+// itself, so it squeezes no harder. The same uncertainty on a robot across
 // the square leaves robot 1's own pairs alone but withholds the claim.
 TEST(Controller, UncertainNeighboursOnlyUnderClaim) {
   const ObjectModel square(Footprint::Polygon(Box(0.5, 0.5)));
@@ -241,8 +241,8 @@ TEST(Controller, UncertainNeighboursOnlyUnderClaim) {
     ClosureController c(square, options);
     const ControllerOutput out = c.Step(WithSigma(robots, 2, 0.04));
     EXPECT_FALSE(out.closure_achieved);
-    EXPECT_EQ(out.mode, Mode::kEnclose);
-    EXPECT_EQ(out.a, 0);  // g itself is in the safe band: no harder squeeze
+    EXPECT_NE(out.mode, Mode::kEnclose);  // the modes follow g itself
+    EXPECT_EQ(out.a, 0);                  // in the safe band: no harder squeeze
     EXPECT_FALSE(out.vouched.satisfied());
   }
   {

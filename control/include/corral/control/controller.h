@@ -67,11 +67,11 @@ struct ControllerOptions {
   // k_sigma sqrt(tr Sigma_xy) (Sigma_xy: the obstacle's position covariance).
   double obstacle_horizon = 2.0;
   double obstacle_clearance = 0.03;
-  // For the closure claim and the mode switches, a pair constraint counts as
-  // g + neighbour_k_sigma sigma_g, sigma_g the standard deviation of g to
-  // first order in both robots' position errors (PairConstraintSigma), so
-  // that uncertain estimates can only under-claim closure. The motion (eq. 4's
-  // coefficients) keeps g itself.
+  // For the closure claim a pair constraint counts as g + neighbour_k_sigma
+  // sigma_g, sigma_g the standard deviation of g to first order in both
+  // robots' position errors (PairConstraintSigma), so that uncertain
+  // estimates can only under-claim closure. The modes and the motion (eq.
+  // 4) keep g itself.
   double neighbour_k_sigma = 1.0;
   // A robot whose newest observation (RobotEstimate::stamp) is older than
   // this [s] holds no constraint: every pair it is in counts as open.
@@ -100,7 +100,7 @@ struct ControllerOutput {
   int right_id = -1;
   RobotClosure closure;  // the constraints on the estimates; eq. (4)'s a and b
   // The same as this robot can vouch for them (neighbour_k_sigma,
-  // max_neighbour_age): what its claim and its mode switches use.
+  // max_neighbour_age): what its claim (closure_achieved) uses.
   RobotClosure vouched;
   int a = 0;  // eq. (4)'s coefficient for the right neighbour: -1, 0 or 1
   int b = 0;  // ... for the left neighbour
