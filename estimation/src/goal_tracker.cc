@@ -123,6 +123,7 @@ const std::optional<GoalEstimate>& GoalTracker::Update(const TeamEstimate& estim
     Nanoseconds stamp;
   };
   std::vector<Sighting> sightings;
+  std::vector<int> used;  // each sighting is fused once
   for (auto it = sightings_.begin(); it != sightings_.end();) {
     const auto& [stamp, detection] = it->second;
     if (stamp < now - options_.window) {
@@ -162,46 +163,52 @@ const std::optional<GoalEstimate>& GoalTracker::Update(const TeamEstimate& estim
     const double floor = options_.min_sighting_sigma;
     s.r += (floor * floor + age * age * var_motion) * Eigen::Matrix2d::Identity();
     sightings.push_back(s);
+    used.push_back(observer);
   }
+  for (int observer : used) sightings_.erase(observer);
   if (sightings.empty()) return goal_;
-  GoalEstimate next;
-  bool have_prior = false;
-  if (goal_) {
-    next = *goal_;
-    have_prior = true;
-  }
-  next.stamp = now;
-  next.sightings = 0;
-  next.rejected = 0;
-  for (const Sighting& s : sightings) {
-    if (!have_prior) {
-      next.position = s.z;
-      next.covariance = s.r;
+  // Sequential Kalman updates from `prior` (none: the first sighting starts
+  // the estimate), each sighting gated against the estimate so far.
+  auto fuse = [&](const std::optional<GoalEstimate>& prior) {
+    GoalEstimate next;
+    bool have_prior = false;
+    if (prior) {
+      next = *prior;
       have_prior = true;
-    } else {
-      const Eigen::Matrix2d innovation_cov = next.covariance + s.r;
-      const Vec2 innovation = s.z - next.position;
-      const Eigen::LDLT<Eigen::Matrix2d> ldlt(innovation_cov);
-      if (innovation.dot(ldlt.solve(innovation)) > options_.outlier_chi2) {
-        ++next.rejected;
-        continue;
-      }
-      const Eigen::Matrix2d gain = next.covariance * innovation_cov.inverse();
-      next.position += gain * innovation;
-      next.covariance = (Eigen::Matrix2d::Identity() - gain) * next.covariance;
-      next.covariance = 0.5 * (next.covariance + next.covariance.transpose()).eval();
     }
-    ++next.sightings;
-    next.sighting_stamp = std::max(next.sighting_stamp, s.stamp);
-  }
+    next.stamp = now;
+    next.sightings = 0;
+    next.rejected = 0;
+    for (const Sighting& s : sightings) {
+      if (!have_prior) {
+        next.position = s.z;
+        next.covariance = s.r;
+        have_prior = true;
+      } else {
+        const Eigen::Matrix2d innovation_cov = next.covariance + s.r;
+        const Vec2 innovation = s.z - next.position;
+        const Eigen::LDLT<Eigen::Matrix2d> ldlt(innovation_cov);
+        if (innovation.dot(ldlt.solve(innovation)) > options_.outlier_chi2) {
+          ++next.rejected;
+          continue;
+        }
+        const Eigen::Matrix2d gain = next.covariance * innovation_cov.inverse();
+        next.position += gain * innovation;
+        next.covariance = (Eigen::Matrix2d::Identity() - gain) * next.covariance;
+        next.covariance = 0.5 * (next.covariance + next.covariance.transpose()).eval();
+      }
+      ++next.sightings;
+      next.sighting_stamp = std::max(next.sighting_stamp, s.stamp);
+    }
+    return next;
+  };
+  GoalEstimate next = fuse(goal_);
   // Every sighting disagrees with the carried goal: the carried one is what
   // drifted (a motion it was not told of), so start again from the sightings.
   if (next.sightings == 0 && goal_) {
     const int rejected = next.rejected;
-    goal_.reset();
-    Update(estimate, motion);
-    if (goal_) goal_->rejected = rejected;
-    return goal_;
+    next = fuse(std::nullopt);
+    next.rejected = rejected;
   }
   goal_ = next;
   return goal_;

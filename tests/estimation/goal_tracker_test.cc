@@ -125,7 +125,8 @@ TEST(GoalTracker, TheGoalMovesWithTheRobotBetweenSightings) {
     }
     const GoalEstimate& g = *tracker.goal();
     EXPECT_LT((g.position - pose.Inverse() * goal).norm(), 2e-4) << twist.transpose();
-    EXPECT_EQ(g.sightings, 1);  // the one sighting, long ago
+    EXPECT_EQ(g.sightings, 0);  // carried: the one sighting was long ago
+    EXPECT_EQ(g.sighting_stamp, Nanoseconds(0));
     EXPECT_GT(g.covariance.trace(), 0.0);
     // Without the motion the goal would have stayed where it was seen.
     GoalTracker still(1, MakeModel(1, 4));
@@ -220,6 +221,22 @@ TEST(GoalTracker, AWrongSightingIsRejected) {
   for (int id : {1, 2, 3}) tracker.Add(Sighting(id, world.at(id), goal + Vec2(1.0, 0.0), t, 0.002));
   EXPECT_LT((tracker.Update(EstimateOf(1, world, t))->position - goal - Vec2(1.0, 0.0)).norm(),
             0.01);
+}
+
+// A sighting is one measurement: fused once, however long it stays in the
+// window, so updates without a new one only grow the covariance.
+TEST(GoalTracker, ASightingIsFusedOnce) {
+  GoalTracker tracker(1, MakeModel(1, 4));
+  tracker.Add(Sighting(1, Pose2(), Vec2(2.0, 0.5), Nanoseconds(0), 0.002));
+  const GoalEstimate first = *tracker.Update(EstimateOf(1, {{1, Pose2()}}, Nanoseconds(0)));
+  EXPECT_EQ(first.sightings, 1);
+  double trace = first.covariance.trace();
+  for (int k = 1; k <= 4; ++k) {
+    const GoalEstimate g = *tracker.Update(EstimateOf(1, {{1, Pose2()}}, FromSeconds(0.05 * k)));
+    EXPECT_EQ(g.sightings, 0);
+    EXPECT_GT(g.covariance.trace(), trace);
+    trace = g.covariance.trace();
+  }
 }
 
 TEST(GoalTracker, OptionsValidate) {

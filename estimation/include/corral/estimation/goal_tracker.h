@@ -56,15 +56,15 @@ class GoalTracker {
   GoalTracker(int self_id, TeamModel model, GoalTrackerOptions options = {});
 
   // Buffers the newest goal detection of a frame (own or a neighbour's);
-  // frames without one are ignored.
+  // frames without one are ignored. Each sighting is fused by one Update.
   void Add(const FrameDetections& frame);
 
   // The goal at estimate.stamp in robot i's frame there: the previous goal
   // carried through robot i's own body velocity since the previous update
   // (`motion`: odometry or the command it followed; nullptr: none known),
-  // fused with the newest buffered sighting of every observer i can place
-  // (itself, or a neighbour of `estimate`) within the window. Nothing until
-  // some robot has seen the goal.
+  // fused with the newest buffered, not yet fused sighting of every observer
+  // i can place (itself, or a neighbour of `estimate`) within the window.
+  // Nothing until some robot has seen the goal.
   const std::optional<GoalEstimate>& Update(const TeamEstimate& estimate,
                                             const BodyVelocity* motion = nullptr);
 
