@@ -186,8 +186,15 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   double sim_rate_hz = 10.0;
   if (const auto scenarios = LoadScenarios(team_file);
       scenarios.size() == 1 && scenarios[0].scenario) {
-    robot.controller = scenarios[0].scenario->controller;
-    sim_rate_hz = scenarios[0].scenario->control_rate;
+    const Scenario& scenario = *scenarios[0].scenario;
+    robot.controller = scenario.controller;
+    sim_rate_hz = scenario.control_rate;
+    for (size_t k = 0; k < scenario.scene.robots.size(); ++k) {
+      if (scenario.scene.robots[k].id == command.id &&
+          scenario.models[k].kind == RobotModel::Kind::kUnicycle) {
+        robot.unicycle = scenario.models[k].limits;
+      }
+    }
   }
   std::optional<SimCamera> sim_camera;
   CameraSensor sensor;  // this robot's, for the frames it shares with a recorder

@@ -92,6 +92,15 @@ void GoalTracker::Add(const FrameDetections& frame) {
   }
 }
 
+void GoalTracker::Seed(Nanoseconds stamp, const Vec2& goal, const Eigen::Matrix2d& covariance) {
+  if (goal_) return;
+  goal_.emplace();
+  goal_->position = goal;
+  goal_->covariance = covariance;
+  goal_->stamp = stamp;
+  goal_->sighting_stamp = stamp;
+}
+
 void GoalTracker::Reset() {
   sightings_.clear();
   goal_.reset();

@@ -24,6 +24,8 @@ const char* ToString(GoalSource source) {
       return "sighted";
     case GoalSource::kShared:
       return "shared";
+    case GoalSource::kTeamFile:
+      return "team_file";
     case GoalSource::kCarried:
       return "carried";
   }
@@ -61,11 +63,16 @@ std::optional<RobotPipeline> RobotPipeline::Create(const RobotPipelineOptions& o
   std::optional<Eyes> eyes =
       Eyes::Create(*options.camera, mount, &options.team, options.id, options.eyes, error);
   if (!eyes) return std::nullopt;
-  return RobotPipeline(
+  RobotPipeline robot(
       options.id, *std::move(eyes),
       TeamEstimator(options.id, MakeTeamModel(options.team, options.mounts), options.estimator),
       ObjectModel(options.team.scene.object), options.controller, mount,
       FromSeconds(options.share_delay));
+  robot.unicycle_ = options.unicycle;
+  if (options.goal_from_team_file && options.team.scene.goal) {
+    robot.goal_in_object_ = options.team.scene.object_pose.Inverse() * *options.team.scene.goal;
+  }
+  return robot;
 }
 
 RobotPipeline::RobotPipeline(int id, Eyes eyes, TeamEstimator estimator, ObjectModel object,
@@ -112,14 +119,33 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
   BodyVelocity motion;
   if (odometry) {
     motion = *odometry;
+  } else if (unicycle_) {
+    const double dt = stepped_ ? std::max(0.0, ToSeconds(now - *stepped_)) : 0.0;
+    tracked_ = TrackVelocity(Pose2(), commanded_, tracked_, dt, *unicycle_);
+    motion.twist << tracked_.v, 0.0, tracked_.omega;
   } else {
     motion.twist << commanded_.x(), commanded_.y(), 0.0;
+  }
+  stepped_ = now;
+  bool seeded = false;
+  if (goal_in_object_ && !goal_.goal() && step.estimate.object && step.estimate.object_fresh) {
+    // g = t + R(theta) g_o: its covariance from the object's (x, y, theta).
+    const ObjectEstimate& o = *step.estimate.object;
+    const Pose2 robot_from_object(o.position, o.theta);
+    const Vec2 arm = Rotate(*goal_in_object_, o.theta);
+    Eigen::Matrix<double, 2, 3> j;
+    j << 1.0, 0.0, -arm.y(), 0.0, 1.0, arm.x();
+    goal_.Seed(now, robot_from_object * *goal_in_object_,
+               j * step.estimate.object_covariance * j.transpose());
+    seeded = true;
   }
   const std::optional<GoalEstimate>& goal = goal_.Update(step.estimate, &motion);
   if (goal) {
     step.goal = goal->position;
     if (GoalInRobotFrame(own, robot_from_camera_)) {
       step.goal_source = GoalSource::kSighted;
+    } else if (seeded && goal->sightings == 0) {
+      step.goal_source = GoalSource::kTeamFile;
     } else {
       step.goal_source =
           goal->sightings > 0 && goal->stamp == now ? GoalSource::kShared : GoalSource::kCarried;

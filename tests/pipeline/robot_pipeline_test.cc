@@ -95,7 +95,9 @@ std::map<int, std::vector<FrameDetections>> SamplePipeline::seen_;
 TEST_F(SamplePipeline, WithoutAGoalTheRobotHoldsClosureAndSaysSo) {
   const auto& seen = SeeAll();
   std::string error;
-  std::optional<RobotPipeline> robot = RobotPipeline::Create(SampleOptions(*dataset_, 1), &error);
+  RobotPipelineOptions no_goal = SampleOptions(*dataset_, 1);
+  no_goal.goal_from_team_file = false;  // no marker seen, no goal given
+  std::optional<RobotPipeline> robot = RobotPipeline::Create(no_goal, &error);
   ASSERT_TRUE(robot) << error;
   // The same estimates through a bare controller given the object's own
   // position as its goal: it claims GoToGoal, which drives nowhere.
@@ -223,6 +225,34 @@ TEST_F(SamplePipeline, AGoalOnlyANeighbourSeesIsUsed) {
     ++shared;
   }
   EXPECT_GT(shared, 20);
+}
+
+// No robot sees the marker: the team file's goal, read relative to the
+// object's start pose, is placed through the robot's first object estimate,
+// where the ground truth puts the goal in the robot's frame.
+TEST_F(SamplePipeline, TheTeamFilesGoalIsPlacedThroughTheObject) {
+  const auto& seen = SeeAll();
+  const RobotPipelineOptions options = SampleOptions(*dataset_, 2);
+  ASSERT_TRUE(options.team.scene.goal);
+  std::string error;
+  std::optional<RobotPipeline> robot = RobotPipeline::Create(options, &error);
+  ASSERT_TRUE(robot) << error;
+  const std::vector<CameraFrame> frames = dataset_->Frames(2);
+  for (size_t k = 0; k < seen.at(2).size(); ++k) {
+    for (int id : {1, 3}) robot->Receive(seen.at(id)[k]);
+    const RobotStep step = robot->Step(seen.at(2)[k].stamp, seen.at(2)[k]);
+    if (!step.goal) {
+      EXPECT_FALSE(step.estimate.object && step.estimate.object_fresh) << "frame " << k;
+      continue;
+    }
+    EXPECT_EQ(step.goal_source, GoalSource::kTeamFile);
+    const std::optional<Pose2> world_from_robot = dataset_->GroundTruthAt("robot2", step.stamp);
+    ASSERT_TRUE(world_from_robot);
+    const Vec2 truth = world_from_robot->Inverse() * *options.team.scene.goal;
+    EXPECT_LT((*step.goal - truth).norm(), 0.03) << "frame " << k;
+    return;
+  }
+  FAIL() << "the object was never estimated";
 }
 
 TEST_F(SamplePipeline, ALostNeighbourIsAnObstacleAndWithoutClosureTheRobotStops) {

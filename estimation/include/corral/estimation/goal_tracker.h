@@ -68,6 +68,11 @@ class GoalTracker {
   const std::optional<GoalEstimate>& Update(const TeamEstimate& estimate,
                                             const BodyVelocity* motion = nullptr);
 
+  // Starts the estimate at `goal` (robot i's frame at `stamp`) with that
+  // covariance, when there is none yet: a goal given in a frame the team
+  // shares rather than sighted. Later sightings refine or replace it.
+  void Seed(Nanoseconds stamp, const Vec2& goal, const Eigen::Matrix2d& covariance);
+
   const std::optional<GoalEstimate>& goal() const { return goal_; }
   void Reset();
 

@@ -27,10 +27,11 @@ namespace corral {
 
 // Where a step's goal came from.
 enum class GoalSource {
-  kNone,     // never seen: the robot holds closure (MaintainClosure) instead of carrying
-  kSighted,  // the marker in this step's own frame
-  kShared,   // neighbours' sightings, brought in through the robot's estimates of them
-  kCarried,  // earlier sightings carried through the robot's motion
+  kNone,      // never seen: the robot holds closure (MaintainClosure) instead of carrying
+  kSighted,   // the marker in this step's own frame
+  kShared,    // neighbours' sightings, brought in through the robot's estimates of them
+  kTeamFile,  // the team file's goal, placed through the robot's first object estimate
+  kCarried,   // earlier sightings carried through the robot's motion
 };
 const char* ToString(GoalSource source);
 
@@ -48,6 +49,17 @@ struct RobotPipelineOptions {
   // A neighbour's detections are used from this long after their stamp (the
   // network as modelled); they wait in the pipeline until then [s].
   double share_delay = 0.0;
+  // The team file's goal (scene.goal, world frame) read relative to the
+  // object's pose there (scene.object_pose): at the first fresh estimate of
+  // the object the goal starts at robot_from_object * object_from_world *
+  // goal, so a team that sees no marker still shares one goal (it must then
+  // see the object before it moves). False: sightings alone.
+  bool goal_from_team_file = true;
+  // A unicycle robot tracks u at a point limits.lookahead ahead of its axle
+  // (TrackVelocity, as corral world drives it): its own motion between steps,
+  // through which the goal is carried, is then the (v, omega) that gives.
+  // Absent: holonomic, the body moves at u.
+  std::optional<UnicycleLimits> unicycle;
 
   // Whether the pipeline can be built: the robot is in the team and has a
   // mount and a camera, the team model the estimator starts from is valid
@@ -144,6 +156,10 @@ class RobotPipeline {
   std::set<int> heard_;
   GoalTracker goal_;
   Vec2 commanded_ = Vec2::Zero();  // the last command [m/s], the motion until the next step
+  std::optional<UnicycleLimits> unicycle_;
+  std::optional<Vec2> goal_in_object_;  // the team file's goal in the object's start frame
+  UnicycleCommand tracked_;             // a unicycle's (v, omega) at the previous step
+  std::optional<Nanoseconds> stepped_;  // the previous step's stamp
 };
 
 }  // namespace corral
