@@ -36,6 +36,9 @@ if(Python3_Interpreter_FOUND)
   foreach(run
       "rectangle-4-circles|${_shipped}/rectangle-4-circles.yaml|--seed|1"
       "pentagon-5-points|${_shipped}/pentagon-5-points.yaml|--seed|2"
+      "triangle-3-rect|${_shipped}/triangle-3-rect.yaml|--seed|1"
+      "unicycle-4-square|${_shipped}/unicycle-4-square.yaml|--seed|1"
+      "bar-8-mixed|${_live}/bar-8-mixed.yaml|--seed|1"
       "hexagon-4-shuffled-busy|${_live}/hexagon-4-shuffled.yaml|--seed|1|--busy|2"
       "octagon-6-hidden-paused|${_live}/octagon-6-hidden.yaml|--seed|1|--pause|14:8:1.5")
     string(REPLACE "|" ";" fields "${run}")
