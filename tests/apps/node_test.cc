@@ -90,17 +90,16 @@ TEST_F(NodeTest, ThreeRobotsShareObservationsOverDds) {
     EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 2.0);
     EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 1.0);
     EXPECT_GT(s["caged_frames"].as<int>(), 50);
-    // Carrying while the goal is known (seen, or carried through the robot's
-    // own motion since), holding closure while it is not.
+    // Carrying while the goal is known (seen, shared, from the team file, or
+    // carried through the robot's own motion since), holding closure while
+    // it is not.
     auto count = [](const YAML::Node& n) { return n ? n.as<int>() : 0; };
     EXPECT_GT(count(s["goal"]["sighted"]), 0);
-    EXPECT_LE(
-        count(s["modes"]["GoToGoal"]),
-        count(s["goal"]["sighted"]) + count(s["goal"]["shared"]) + count(s["goal"]["carried"]));
+    const int known = count(s["goal"]["sighted"]) + count(s["goal"]["shared"]) +
+                      count(s["goal"]["team_file"]) + count(s["goal"]["carried"]);
+    EXPECT_LE(count(s["modes"]["GoToGoal"]), known);
     EXPECT_GT(count(s["modes"]["GoToGoal"]) + count(s["modes"]["MaintainClosure"]), 50);
-    EXPECT_EQ(count(s["goal"]["sighted"]) + count(s["goal"]["shared"]) +
-                  count(s["goal"]["carried"]) + count(s["goal"]["none"]),
-              100);
+    EXPECT_EQ(known + count(s["goal"]["none"]), 100);
     EXPECT_FALSE(s["stopped"].as<bool>());
   }
   ASSERT_EQ(monitor.WaitUntil(deadline), 0);
