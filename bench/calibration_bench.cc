@@ -1,5 +1,5 @@
-// The whole calibration on the real catadioptric images of ../shared/data
-// (omnidir-catadioptric-checkerboard, 15 of 18 images with a full board):
+// The whole calibration on the real catadioptric image set found through
+// CORRAL_DATA_DIR (omnidir-catadioptric-checkerboard, 15 of 18 images with a full board):
 // Corral's Calibrate (Ceres, robust loss, outlier rounds, covariance) beside
 // cv::omnidir::calibrate on the same detected corners, in one binary:
 // BM_Calibrate/select chooses the distortion terms by 5-fold

@@ -112,7 +112,7 @@ bool UnfilterToBgr(int filter, const uint8_t* in, const uint8_t* prior, uint8_t*
 
 // The Adler-32 of p[0, n) continued from `adler` (RFC 1950 section 8.2), as
 // zlib's adler32() gives it. SSE2 where there is (x86-64's baseline): 16
-// bytes a step, 6x zlib's bytewise loop (0.7 -> 0.12 ms a 1024 x 768 frame).
+// bytes a step instead of zlib's one.
 uint32_t Adler32(uint32_t adler, const uint8_t* p, size_t n) {
 #if defined(__x86_64__) && defined(__GNUC__)
   constexpr uint32_t kMod = 65521;

@@ -229,8 +229,8 @@ __attribute__((target("avx2"))) void ResampleRowAvx2(const uint8_t* gray, int st
     std::memcpy(out + u + 4, &hi, 4);
   }
   // GCC (12) tail-calls the scalar rest without a vzeroupper, and with the
-  // ymm upper halves left dirty the SSE code after it ran about twice as slow
-  // (the collar detector's classification in a replay: 0.55 -> 0.27 s).
+  // ymm upper halves left dirty the SSE code that runs after it is slowed
+  // (the AVX-SSE transition penalty).
   _mm256_zeroupper();
   ResampleRowScalar(gray, stride, offset + u, weight + u, n - u, out + u);
 }

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "corral/calib/extrinsics.h"
+#include "corral/estimation/goal_tracker.h"
 
 namespace corral {
 namespace {
@@ -138,12 +139,7 @@ bool Eyes::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, 
 std::optional<Vec2> GoalInRobotFrame(const FrameDetections& frame,
                                      const Eigen::Isometry3d& robot_from_camera) {
   for (const Detection& d : frame.detections) {
-    if (d.kind != Detection::Kind::kGoal || d.bearings.empty()) continue;
-    const Eigen::Vector3d ray = robot_from_camera.linear() * d.bearings[0];
-    const double height = robot_from_camera.translation().z();
-    if (!(ray.z() < -1e-6)) continue;  // at or above the horizon: no floor point
-    const Eigen::Vector3d p = robot_from_camera.translation() + ray * (height / -ray.z());
-    return Vec2(p.x(), p.y());
+    if (std::optional<Vec2> p = GoalOnFloor(d, robot_from_camera)) return p;
   }
   return std::nullopt;
 }

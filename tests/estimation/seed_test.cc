@@ -1,5 +1,5 @@
 // The seed search (seed.h) against ReferenceSeed, the search as it was before
-// it was made cheaper (issue 7), on random synthetic teams: the seeds, and so
+// it was made cheaper, on random synthetic teams: the seeds, and so
 // every estimate, must be bit for bit the same.
 #include "seed.h"
 

@@ -1,6 +1,6 @@
 // A dataset's frames decoded in order, optionally on a second thread a few
-// frames ahead of the one being processed (issue 7: PNG decoding was a third
-// of `corral replay`'s time).
+// frames ahead of the one being processed, so that decoding PNGs overlaps the
+// perception of the frame before.
 #pragma once
 
 #include <condition_variable>

@@ -1,4 +1,4 @@
-// QoS presets of Corral's topics (issue 8, docs/design.md, Formats): per-robot state
+// QoS presets of Corral's topics (docs/design.md, Formats): per-robot state
 // (observations, estimates) best-effort and keep-last, with a deadline that
 // flags a silent neighbour and a lifespan that discards stale samples; status
 // and commands reliable; all with automatic liveliness on a lease, so a lost

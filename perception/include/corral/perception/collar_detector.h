@@ -1,5 +1,5 @@
-// Colour-collar and goal-marker detection in omnidirectional images (issue 6,
-// paper Section 6: robots wear coloured collars, the goal is marked by a
+// Colour-collar and goal-marker detection in omnidirectional images
+// (paper Section 6: robots wear coloured collars, the goal is marked by a
 // colour): hue/saturation segmentation, connected components, rejection by
 // size, shape and elevation, and for each robot one bearing to its vertical
 // axis at mid-band height with a range from the band's known height.

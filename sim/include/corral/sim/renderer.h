@@ -1,4 +1,4 @@
-// The synthetic camera renderer of issue 5: what each robot's (omnidirectional)
+// The synthetic camera renderer: what each robot's (omnidirectional)
 // camera sees of a world state, by per-pixel ray casting through the camera
 // model, with the exact pixel of every visible tag corner and collar centre.
 // World frame: z up, the floor at z = 0; lengths in metres.
