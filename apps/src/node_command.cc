@@ -412,6 +412,26 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     receive();
     return !g_stop;
   };
+  // Simulated time starts once the team has met. The world steps as soon as
+  // every robot answers it, so a robot that answers before its teammates'
+  // observation readers and writers match its own loses its first frames to
+  // them (discovery under DDS Security takes seconds on a loaded machine).
+  // Counts include this node's own reader and writer. Bounded by
+  // --world-timeout: a teammate never started is the world's to report.
+  if (simulated) {
+    const auto until = Steady::now() + std::chrono::milliseconds(
+                                           static_cast<int64_t>(1000 * command.world_timeout));
+    const int team = static_cast<int>(ids.size());
+    while (!g_stop && Steady::now() < until &&
+           (writer->MatchedReaders() < team || reader->MatchedWriters() < team)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (writer->MatchedReaders() < team || reader->MatchedWriters() < team) {
+      err << "robot " << command.id << ": went on after " << command.world_timeout
+          << " s with observations matched to " << writer->MatchedReaders() - 1 << " and from "
+          << reader->MatchedWriters() - 1 << " of " << team - 1 << " teammates\n";
+    }
+  }
   const auto started = Steady::now();
   while (source->Next(idle, &f, &source_error)) {
     const auto captured = Steady::now();

@@ -276,7 +276,11 @@ TEST_F(WorldTest, ASecureWorldAndTeamCloseTheLoop) {
     EXPECT_GE(s["frames"].as<int>(), 28);  // one per 0.1 s step
     EXPECT_EQ(s["neighbours"].size(), 2u);
     EXPECT_EQ(s["dropped"].as<int>(), 0);
-    EXPECT_GE(s["received"].as<int>(), 2 * s["frames"].as<int>() - 10);
+    // Every neighbour's frame but the last one or two in flight at the end:
+    // the nodes start the world's clock only once they have met.
+    EXPECT_GE(s["received"].as<int>(), 2 * s["frames"].as<int>() - 4);
+    std::cout << "robot " << id << ": received " << s["received"] << " of "
+              << 2 * s["frames"].as<int>() << " neighbour frames\n";
   }
 }
 
