@@ -70,6 +70,10 @@ std::string Table(std::map<int, RobotView>& robots, Clock::time_point now) {
                   r.Rate(now), r.OrientationAge(),
                   std::chrono::duration<double>(now - r.last).count(), r.Lost(now) ? "  LOST" : "");
     s += line;
+    if (r.status && r.status->controller_mode && !r.status->goal_known) {
+      // Caged but no goal estimate: it holds closure rather than carry.
+      s.insert(s.size() - 1, "  NO GOAL");
+    }
     if (r.status && r.status->blocked_by >= 0) {
       // Ahead of the team, the body of a lost robot: it holds still, caged.
       std::string held = "  HELD before robot ";
@@ -185,6 +189,7 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
       j.Key("mode").String(r.status ? r.status->mode : "");
       j.Key("closure").Bool(r.status && r.status->closure_satisfied);
       j.Key("blocked_by").Int(r.status ? r.status->blocked_by : -1);
+      j.Key("goal_known").Bool(r.status && r.status->goal_known);
       j.Key("lost").Bool(r.Lost(now)).EndObject();
       out << j.str() << "\n";
     }

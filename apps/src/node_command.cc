@@ -308,8 +308,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   std::optional<ImageSender> images;
   // Status and command of this frame: mode STOPPED and zero velocity until
   // the object has been estimated.
-  auto report = [&](Nanoseconds stamp, uint32_t seq, const ControllerOutput* u) {
-    status.Assign(command.id, stamp, seq, u);
+  auto report = [&](Nanoseconds stamp, uint32_t seq, const ControllerOutput* u, bool goal_known) {
+    status.Assign(command.id, stamp, seq, u, goal_known);
     if (!status_writer->Write(status.sample(), &error) ||
         !command_writer->Write(MakeCommand(command.id, stamp, seq, u), &error)) {
       err << "publishing the status: " << error << "\n";
@@ -480,7 +480,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     stopped_for_unheard += step.stopped_for_unheard;
     unheard.insert(step.unheard.begin(), step.unheard.end());
     lap = Steady::now();
-    report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr);
+    report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr,
+           step.goal_source != GoalSource::kNone);
     stage("publish");
     latency_ms.push_back(Milliseconds(Steady::now() - captured));
     if (image_writer->MatchedReaders() > 0) {  // someone records

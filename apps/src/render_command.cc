@@ -38,8 +38,9 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
   }
   Scenario scenario = *docs[0].scenario;
   const Team team = *LoadTeams(command.file)[0].team;  // the scenario parsed, so does the team
-  if (!scenario.scene.object.polygon()) {
-    err << command.file.string() << ": object: render needs a polygonal object (tags on faces)\n";
+  if (!TaggedPolygon(team)) {
+    err << command.file.string()
+        << ": object: render needs an object with a body (a polygon or a circle)\n";
     return kExitRefused;
   }
   if (command.duration) scenario.duration = *command.duration;

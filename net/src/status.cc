@@ -30,13 +30,14 @@ corral_ControlMode ModeOf(Mode mode) {
 }  // namespace
 
 void StatusMessage::Assign(int robot, Nanoseconds stamp, uint32_t seq,
-                           const ControllerOutput* output) {
+                           const ControllerOutput* output, bool goal_known) {
   sample_ = {};
   sample_.robot_id = static_cast<uint32_t>(robot);
   sample_.header = Header(robot, stamp, seq);
   sample_.mode = output ? ModeOf(output->mode) : corral_MODE_STOPPED;
   sample_.active_constraint = -1;
   sample_.blocked_by = -1;
+  sample_.goal_known = goal_known;
   sample_.margins._buffer = margins_.data();
   sample_.margins._maximum = static_cast<uint32_t>(margins_.size());
   sample_.margins._release = false;
@@ -124,6 +125,7 @@ std::optional<StatusView> ReadStatus(const corral_RobotStatus& status, const std
     return fail("blocked_by: robot " + std::to_string(status.blocked_by) + " not in the team");
   }
   v.blocked_by = status.blocked_by;
+  v.goal_known = status.goal_known;
   return v;
 }
 

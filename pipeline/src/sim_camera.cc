@@ -12,7 +12,7 @@ RenderWorld TeamRenderWorld(const Team& team, const RenderFloor& floor, const Po
   RenderWorld w;
   w.floor = floor;
   RenderObject& o = w.object.emplace();
-  o.polygon = *team.scene.object.polygon();
+  o.polygon = *TaggedPolygon(team);
   o.world_from_object = object;
   o.height = team.object.height;
   o.colour = team.object.colour;
@@ -84,8 +84,8 @@ std::optional<SimCamera> SimCamera::Create(const Team& team, int id, int width, 
     *error = "robot " + std::to_string(id) + ": not in the team";
     return std::nullopt;
   }
-  if (!team.scene.object.polygon()) {
-    *error = "object: a simulated camera needs a polygonal object (tags on faces)";
+  if (!TaggedPolygon(team)) {
+    *error = "object: a simulated camera needs an object with a body (a polygon or a circle)";
     return std::nullopt;
   }
   if (width < 16 || height < 16) {

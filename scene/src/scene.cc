@@ -648,6 +648,9 @@ class DocumentParser {
     return look;
   }
 
+  // The faces of a circular object's tag polygon unless its ids say otherwise.
+  static constexpr int kCircleFaces = 8;
+
   // The default layout: a tag centred on every face, sized to the shortest.
   static TagLayout DefaultTags(const ConvexPolygon& polygon, double height) {
     TagLayout tags;
@@ -662,12 +665,25 @@ class DocumentParser {
   void ParseObjectLook(const YAML::Node& node, const Scene& scene, ObjectLook* look) const {
     if (node["height"]) look->height = Positive(node["height"], "object.height", "[m]");
     if (node["colour"]) look->colour = Colour(node["colour"], "object.colour");
-    const auto& polygon = scene.object.polygon();
     const YAML::Node t = node["tags"];
-    if (!polygon) {
-      if (t) Fail(t, "object.tags", "tags need a polygonal object (one per face)");
+    if (scene.object.kind() == Footprint::Kind::kPoint) {
+      if (t) Fail(t, "object.tags", "tags need an object with a body (a polygon or a circle)");
       return;
     }
+    // A circle wears its tags on the inscribed regular polygon (TaggedPolygon):
+    // one face per id given, else kCircleFaces.
+    int circle_faces = kCircleFaces;
+    if (!scene.object.polygon() && t && t.IsMap() && t["ids"] && t["ids"].IsSequence()) {
+      circle_faces = static_cast<int>(t["ids"].size());
+      if (circle_faces < 3) {
+        Fail(t["ids"], "object.tags.ids",
+             "a circular object wears its tags on an inscribed polygon: at least 3 ids (faces), "
+             "-1 for a bare face");
+      }
+    }
+    const std::optional<ConvexPolygon> polygon =
+        scene.object.polygon() ? *scene.object.polygon()
+                               : ConvexPolygon::Regular(circle_faces, scene.object.radius());
     look->tags = DefaultTags(*polygon, look->height);
     if (!t) return;
     if (!t.IsMap()) Fail(t, "object.tags", "expected {family, size, margin, ids: [...]}");

@@ -52,12 +52,20 @@ const RobotLook* Team::Robot(int id) const {
   return nullptr;
 }
 
+std::optional<ConvexPolygon> TaggedPolygon(const Team& team) {
+  const Footprint& object = team.scene.object;
+  if (object.polygon()) return *object.polygon();
+  const int faces = static_cast<int>(team.object.tags.ids.size());
+  if (object.kind() != Footprint::Kind::kCircle || faces < 3) return std::nullopt;
+  return ConvexPolygon::Regular(faces, object.radius());
+}
+
 std::vector<ObjectTag> ObjectTags(const Team& team) {
   // Tag coordinates of corner c (apriltag.c): x right, y down on the tag.
   static constexpr int kCornerX[4] = {-1, 1, 1, -1};
   static constexpr int kCornerY[4] = {1, 1, -1, -1};
   std::vector<ObjectTag> tags;
-  const auto& polygon = team.scene.object.polygon();
+  const std::optional<ConvexPolygon> polygon = TaggedPolygon(team);
   if (!polygon) return tags;
   const TagLayout& layout = team.object.tags;
   for (int f = 0; f < polygon->size() && f < static_cast<int>(layout.ids.size()); ++f) {
@@ -88,7 +96,7 @@ std::string TeamYaml(const Team& team) {
   y << "  pose: " << PoseYaml(s.object_pose) << "\n";
   y << "  height: " << Num(team.object.height) << "\n";
   y << "  colour: " << Colour(team.object.colour) << "\n";
-  if (s.object.polygon()) {
+  if (TaggedPolygon(team)) {
     const TagLayout& t = team.object.tags;
     y << "  tags: {family: " << t.family << ", size: " << Num(t.size)
       << ", margin: " << Num(t.margin) << ", ids: [";

@@ -26,7 +26,7 @@ ControllerOutput Output() {
 TEST(Status, AControllerOutputReadsBack) {
   const ControllerOutput u = Output();
   StatusMessage m;
-  m.Assign(1, Nanoseconds(123), 7, &u);
+  m.Assign(1, Nanoseconds(123), 7, &u, true);
   std::string error;
   const std::optional<StatusView> v = ReadStatus(m.sample(), {1, 2, 3}, &error);
   ASSERT_TRUE(v) << error;
@@ -40,13 +40,15 @@ TEST(Status, AControllerOutputReadsBack) {
   EXPECT_EQ(v->active_constraint, 5);
   EXPECT_TRUE(v->closure_satisfied);
   EXPECT_EQ(v->blocked_by, -1);
+  EXPECT_TRUE(v->goal_known);
   ControllerOutput held = u;
   held.blocked_by = 3;
   held.u = Vec2::Zero();
-  m.Assign(1, Nanoseconds(124), 8, &held);
+  m.Assign(1, Nanoseconds(124), 8, &held, false);
   const std::optional<StatusView> h = ReadStatus(m.sample(), {1, 2, 3}, &error);
   ASSERT_TRUE(h) << error;
   EXPECT_EQ(h->blocked_by, 3);
+  EXPECT_FALSE(h->goal_known);  // holds closure: no goal to carry to
 
   const corral_VelocityCommand c = MakeCommand(1, Nanoseconds(123), 7, &u);
   EXPECT_EQ(c.robot_id, 1u);
@@ -83,7 +85,7 @@ TEST(Status, MalformedCommandsAreRefusedWithTheField) {
 
 TEST(Status, WithoutAnOutputTheRobotIsStopped) {
   StatusMessage m;
-  m.Assign(2, Nanoseconds(5), 0, nullptr);
+  m.Assign(2, Nanoseconds(5), 0, nullptr, false);
   std::string error;
   const std::optional<StatusView> v = ReadStatus(m.sample(), {}, &error);  // any id
   ASSERT_TRUE(v) << error;
@@ -103,7 +105,7 @@ TEST(Status, MalformedStatusesAreRefusedWithTheField) {
     EXPECT_NE(error.find(field), std::string::npos) << error;
   };
   StatusMessage m;
-  m.Assign(1, Nanoseconds(1), 0, &u);
+  m.Assign(1, Nanoseconds(1), 0, &u, true);
   corral_RobotStatus s = m.sample();
   refused(s, {1, 2}, "margins: robot 3");  // a neighbour outside the team
   s.header.robot_id = 2;

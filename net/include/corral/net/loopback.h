@@ -21,8 +21,10 @@ struct LoopbackOptions {
   // The participant lease, after which a silent (killed) process's entities
   // are dropped by its peers. Cyclone's default is 10 s.
   std::chrono::milliseconds participant_lease{2000};
-  // Processes per machine on this domain (each takes one participant index).
-  int max_processes = 10;
+  // Processes per machine on this domain (each takes one participant index):
+  // the largest shipped team (20 robots), its world, a recorder and monitors.
+  // Each SPDP round sends one datagram per index.
+  int max_processes = 32;
 };
 
 // A configuration XML for Domain::Create or the CYCLONEDDS_URI variable.

@@ -15,15 +15,17 @@
 namespace corral::net {
 
 // The status of robot `robot` at `stamp`: its mode, the margins with its
-// left and right neighbours (eqs. 10-13) and the active constraint; mode
-// STOPPED without a controller output (no object estimate yet). The sample
-// points into this object: keep it alive until the write returns.
+// left and right neighbours (eqs. 10-13), the active constraint and whether
+// it knows where the goal is; mode STOPPED without a controller output (no
+// object estimate yet). The sample points into this object: keep it alive
+// until the write returns.
 class StatusMessage {
  public:
   StatusMessage() = default;
   StatusMessage(const StatusMessage&) = delete;
   StatusMessage& operator=(const StatusMessage&) = delete;
-  void Assign(int robot, Nanoseconds stamp, uint32_t seq, const ControllerOutput* output);
+  void Assign(int robot, Nanoseconds stamp, uint32_t seq, const ControllerOutput* output,
+              bool goal_known);
   const corral_RobotStatus& sample() const { return sample_; }
 
  private:
@@ -45,7 +47,8 @@ struct StatusView {
   std::vector<std::pair<int, double>> margins;  // (neighbour id, margin [m])
   int active_constraint = -1;
   bool closure_satisfied = false;
-  int blocked_by = -1;  // the obstacle it holds still before (ControllerOutput::blocked_by)
+  int blocked_by = -1;      // the obstacle it holds still before (ControllerOutput::blocked_by)
+  bool goal_known = false;  // false: it holds closure rather than carry
 };
 
 // Nothing, with the field and reason in *error, for a status whose key and

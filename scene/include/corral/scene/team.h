@@ -55,7 +55,8 @@ struct RobotLook {
 };
 
 // `object.tags: {family, size, margin, ids: [...]}`: ids[i] is the tag
-// centred on face i (vertex i to i + 1, body frame), -1 for a bare face.
+// centred on face i (vertex i to i + 1, body frame), -1 for a bare face. The
+// faces are those of TaggedPolygon.
 struct TagLayout {
   std::string family = "tag36h11";
   double size = 0.1;     // the tag's black square edge (AprilTag's tagsize) [m]
@@ -66,7 +67,7 @@ struct TagLayout {
 struct ObjectLook {
   double height = 0.2;  // `object.height`: the prism [m]
   Rgb colour{200, 170, 90};
-  TagLayout tags;  // empty ids for a circular object
+  TagLayout tags;
 };
 
 // `goal_marker: {radius, rgb}`: a disc painted on the floor at the goal.
@@ -84,6 +85,13 @@ struct Team {
   // The look of robot `id`, nullptr when there is none.
   const RobotLook* Robot(int id) const;
 };
+
+// The prism the object's tags sit on and the renderer draws, body frame: the
+// object's polygon; for a circular object the regular polygon inscribed in
+// its circle, one face per tags.ids entry, vertex 0 on +x (a round body
+// wearing flat tag plates: faces at most r (1 - cos(pi / n)) inside the
+// circle the physics and the closure test use); nullopt for a point object.
+std::optional<ConvexPolygon> TaggedPolygon(const Team& team);
 
 // The 4 corners of a tag in the object's body frame [m], in the AprilTag
 // library's order (apriltag_detection_t::p): seen from outside the face,
