@@ -35,6 +35,8 @@ if(Python3_Interpreter_FOUND)
   set(_shipped ${PROJECT_SOURCE_DIR}/examples/scenarios)
   foreach(run
       "rectangle-4-circles|${_shipped}/rectangle-4-circles.yaml|--seed|1"
+      "rectangle-4-circles-s2|${_shipped}/rectangle-4-circles.yaml|--seed|2"
+      "adversary-4-nomad|${_shipped}/adversary-4-nomad.yaml|--seed|1"
       "pentagon-5-points|${_shipped}/pentagon-5-points.yaml|--seed|2"
       "triangle-3-rect|${_shipped}/triangle-3-rect.yaml|--seed|1"
       "unicycle-4-square|${_shipped}/unicycle-4-square.yaml|--seed|1"

@@ -5,6 +5,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <numbers>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -128,6 +131,46 @@ TEST(Team, TagCornersSitOnTheirFaces) {
                                   .cross(t.corners_in_object[2] - t.corners_in_object[1]);
     EXPECT_GT(n.dot(outward), 0);
   }
+}
+
+// A round object wears flat tag plates on the regular polygon inscribed in
+// its circle: 8 by default, or one face per id given; the writer keeps them.
+TEST(Team, ACircularObjectWearsItsTagsOnAnInscribedPolygon) {
+  const std::string robots = R"(robots:
+  - {id: 1, pose: [0.6, 0, 0], footprint: {circle: 0.1}}
+  - {id: 2, pose: [-0.6, 0, 0], footprint: {circle: 0.1}}
+)";
+  const Team team = ParseOne("object: {circle: 0.25, pose: [0, 0, 0]}\n" + robots);
+  const std::optional<ConvexPolygon> p = TaggedPolygon(team);
+  ASSERT_TRUE(p);
+  ASSERT_EQ(p->size(), 8);
+  for (const Vec2& v : p->vertices()) EXPECT_NEAR(v.norm(), 0.25, 1e-12);
+  EXPECT_NEAR(p->vertex(0).y(), 0, 1e-12);
+  EXPECT_EQ(team.object.tags.ids, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7}));
+  const double face = 2 * 0.25 * std::sin(std::numbers::pi / 8);
+  EXPECT_NEAR(team.object.tags.size, std::min(face, team.object.height) / 1.4, 1e-12);
+  const auto tags = ObjectTags(team);
+  ASSERT_EQ(tags.size(), 8u);
+  for (const ObjectTag& t : tags) {
+    // Every corner on its face: at the face's distance from the centre along
+    // the face normal, inside the circle.
+    const double normal_angle = (2 * t.face + 1) * std::numbers::pi / 8;
+    const Vec2 n(std::cos(normal_angle), std::sin(normal_angle));
+    for (const auto& c : t.corners_in_object) {
+      EXPECT_NEAR(c.head<2>().dot(n), 0.25 * std::cos(std::numbers::pi / 8), 1e-12);
+      EXPECT_LT(c.head<2>().norm(), 0.25);
+    }
+  }
+  EXPECT_EQ(TeamYaml(ParseOne(TeamYaml(team))), TeamYaml(team));
+
+  const Team six = ParseOne(
+      "object: {circle: 0.25, pose: [0, 0, 0], tags: {ids: [5, -1, 7, 8, -1, 9]}}\n" + robots);
+  ASSERT_EQ(TaggedPolygon(six)->size(), 6);
+  EXPECT_EQ(ObjectTags(six).size(), 4u);
+  const SceneError two =
+      RefusalOf("object: {circle: 0.25, pose: [0, 0, 0], tags: {ids: [1, 2]}}\n" + robots);
+  EXPECT_EQ(two.field, "object.tags.ids");
+  EXPECT_THAT(two.reason, HasSubstr("at least 3"));
 }
 
 TEST(Team, RefusalsNameTheField) {
