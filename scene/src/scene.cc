@@ -502,9 +502,10 @@ class DocumentParser {
   void ParseNoise(const YAML::Node& node, SensingNoise* n) const {
     if (!node.IsMap())
       Fail(node, "noise", "expected a mapping of position_sigma, theta_sigma, ...");
-    const auto keys = Keys(node, "noise",
-                           {"position_sigma", "theta_sigma", "latency", "orientation_rate", "range",
-                            "occlusion", "dropout", "goal_range", "bias_sigma"});
+    const auto keys =
+        Keys(node, "noise",
+             {"position_sigma", "theta_sigma", "latency", "orientation_rate", "range", "occlusion",
+              "dropout", "goal_range", "bias_sigma", "goal_from_team_file"});
     for (const auto& [key, slot, unit] :
          {std::tuple{"position_sigma", &n->position_sigma, "[m]"},
           std::tuple{"theta_sigma", &n->theta_sigma, "[rad]"},
@@ -523,6 +524,9 @@ class DocumentParser {
     }
     if (keys.count("bias_sigma")) {
       n->bias_sigma = Positive(node["bias_sigma"], "noise.bias_sigma", "[m]", true);
+    }
+    if (keys.count("goal_from_team_file")) {
+      n->goal_from_team_file = Boolean(node["goal_from_team_file"], "noise.goal_from_team_file");
     }
   }
 

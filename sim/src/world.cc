@@ -12,6 +12,7 @@
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <tuple>
 
@@ -114,13 +115,14 @@ struct World::Impl {
   // bias_sigma), drawn from its own generator so that scenarios without it
   // draw the same noise as before.
   std::mt19937_64 sensing_rng;
-  std::vector<int> component;              // per robot: its linked group this step
-  std::vector<bool> goal_known;            // per robot
-  std::vector<std::vector<Vec2>> bias;     // [i][k]: i's error of k [m]
-  std::vector<int64_t> own_goal_steps;     // control steps a robot saw the goal itself
-  std::vector<int64_t> shared_goal_steps;  // ... knew it only from others
-  std::vector<double> first_goal_sighting;  // [s], the robot's own; -1: none yet
-  std::deque<Snapshot> history;            // the last `latency` of ground truth
+  std::vector<int> component;                       // per robot: its linked group this step
+  std::vector<bool> goal_known;                     // per robot
+  std::vector<std::optional<Vec2>> team_file_goal;  // per robot, goal_from_team_file
+  std::vector<std::vector<Vec2>> bias;              // [i][k]: i's error of k [m]
+  std::vector<int64_t> own_goal_steps;              // control steps a robot saw the goal itself
+  std::vector<int64_t> shared_goal_steps;           // ... knew it only from others
+  std::vector<double> first_goal_sighting;          // [s], the robot's own; -1: none yet
+  std::deque<Snapshot> history;                     // the last `latency` of ground truth
   std::deque<OrientationSample> orientation_samples;
 
   int64_t step = 0;
@@ -227,6 +229,7 @@ struct World::Impl {
     beliefs.assign(n, OrientationBelief{});
     component.assign(n, 0);
     goal_known.assign(n, std::isinf(scenario.noise.goal_range));
+    team_file_goal.assign(n, std::nullopt);
     own_goal_steps.assign(n, 0);
     shared_goal_steps.assign(n, 0);
     first_goal_sighting.assign(n, -1.0);
@@ -381,7 +384,16 @@ struct World::Impl {
     in.object.theta = belief.theta;
     in.object.sigma_theta = noise.theta_sigma;
     in.object.theta_stamp = belief.stamp;
-    if (!goal_known[i]) in.goal = in.object.position;  // holds until the goal is known
+    if (!goal_known[i] && noise.goal_from_team_file) {
+      if (!team_file_goal[i]) {
+        const Pose2 first(in.object.position,
+                          seen.object.theta + noise.theta_sigma * gauss(sensing_rng));
+        team_file_goal[i] = first * (scenario.scene.object_pose.Inverse() * *scenario.scene.goal);
+      }
+      in.goal = *team_file_goal[i];
+    } else if (!goal_known[i]) {
+      in.goal = in.object.position;  // holds until the goal is known
+    }
     return in;
   }
 

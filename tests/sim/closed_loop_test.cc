@@ -146,6 +146,29 @@ void LiveNoise(Scenario* s) {
   s->noise.position_sigma = 0.003;
   s->noise.theta_sigma = 0.01;
   s->noise.latency = 0.05;
+  s->noise.goal_from_team_file = true;  // as `corral node` by default
+}
+
+// The shipped unicycle team's goal is 3.2 m from the object, 2.7-3.9 m from
+// its robots: live, none of them saw the marker, and holding for want of a
+// sighting the team never got there (before the node read the team file's
+// goal). Sightings within 2 m reproduce that; placing the team file's goal
+// through the first object estimate, the team gets there.
+TEST(LiveSensing, AGoalNeverSeenIsTakenFromTheTeamFile) {
+  Scenario s = Load(std::string(CORRAL_SOURCE_DIR) + "/examples/scenarios/unicycle-4-square.yaml");
+  LiveNoise(&s);
+  s.noise.goal_range = 2.0;
+  s.noise.goal_from_team_file = false;
+  const SimResult held = Simulate(s, 1);
+  EXPECT_FALSE(held.success);
+  EXPECT_EQ(held.closure_lost_steps, 0);
+  for (const RobotStats& r : held.robots) EXPECT_EQ(r.goal_seen, 0.0);
+  s.noise.goal_from_team_file = true;
+  const SimResult carried = Simulate(s, 1);
+  EXPECT_TRUE(carried.success);
+  EXPECT_EQ(carried.closure_lost_steps, 0);
+  std::printf("held: success %d; from the team file: goal at %.2f s\n", held.success,
+              carried.time_to_goal);
 }
 
 // The live battery's scenarios (tests/apps/CMakeLists.txt) over two seeds:

@@ -207,11 +207,15 @@ void RunCommanded(World& world, double seconds, const Vec2& u, Mode mode) {
 TEST(Scenario, ReadsTheLiveSensingKeys) {
   const Scenario s = Parse(std::string(kTriangle) +
                            "noise: {occlusion: true, dropout: 0.2, goal_range: 2.5, "
-                           "bias_sigma: 0.004}\n");
+                           "bias_sigma: 0.004, goal_from_team_file: true}\n");
   EXPECT_TRUE(s.noise.occlusion);
   EXPECT_DOUBLE_EQ(s.noise.dropout, 0.2);
   EXPECT_DOUBLE_EQ(s.noise.goal_range, 2.5);
   EXPECT_DOUBLE_EQ(s.noise.bias_sigma, 0.004);
+  EXPECT_TRUE(s.noise.goal_from_team_file);
+  EXPECT_FALSE(Parse(kTriangle).noise.goal_from_team_file);
+  EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {goal_from_team_file: 2}\n").Message(),
+              HasSubstr("noise.goal_from_team_file"));
   EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {dropout: 1}\n").Message(),
               HasSubstr("noise.dropout"));
   EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {goal_range: -1}\n").Message(),

@@ -54,6 +54,11 @@ struct SensingNoise {
   // first sighting by a robot linked to it (shared sightings, carried through
   // its own motion) and until then holds (u_T = 0). Infinity: always known.
   double goal_range = std::numeric_limits<double>::infinity();
+  // Until it knows the goal from a sighting, a robot places the scenario's
+  // goal, read relative to the object's start pose, through its first
+  // estimate of the object (`corral node`'s goal_from_team_file), so the goal
+  // it carries toward is off by that estimate's error; false: it holds.
+  bool goal_from_team_file = false;
   // A constant error of each robot's estimate of each other robot, drawn once
   // per run and ordered pair, this sigma per axis [m].
   double bias_sigma = 0.0;
