@@ -203,6 +203,64 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->capture_default_str();
   render_app->add_flag("--progress", render.progress,
                        "Progress on stderr even when it is not a terminal");
+  render_app
+      ->add_option("--renderer", render.renderer,
+                   "ours, or povray: POV-Ray 3.7 (Debian's povray, run as a subprocess) through an "
+                   "equidistant fisheye on the same mount, with an area light, a furnished room, "
+                   "the robot's own body and mast; --noise, --blur and --vignetting (relative to "
+                   "the image circle) are added after")
+      ->check(CLI::IsMember({"ours", "povray"}))
+      ->capture_default_str();
+  render_app
+      ->add_option("--fisheye-angle", render.fisheye_angle,
+                   "povray: the lens's field of view across its image circle, whose "
+                   "diameter is the image height [deg]")
+      ->capture_default_str();
+  render_app->add_option("--calibration", render.calibration,
+                         "povray: the camchain `corral calibrate` wrote (cam0), written as every "
+                         "sensor.yaml; default the true lens (Kannala-Brandt, k1..k4 = 0)");
+  render_app->add_option("--threads", render.threads, "povray: render threads")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+
+  RenderBoardCommand board;
+  std::string board_size = "640x480";
+  CLI::App* board_app = app.add_subcommand(
+      "render-board",
+      "Render a checkerboard TARGET at --views poses in front of the POV-Ray fisheye lens of "
+      "`corral render --renderer povray` into a new folder of PNGs (view_000.png, ...) with the "
+      "true lens as true_camchain.yaml; `corral calibrate` takes the PNGs.");
+  board_app->add_option("TARGET", board.target, "Kalibr target YAML (checkerboard)")->required();
+  board_app->add_option("--out", board.out, "Folder to create (never overwritten)")->required();
+  board_app->add_option("--views", board.views, "Board poses")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  board_app->add_option("--size", board_size, "Image size WxH [px]")->capture_default_str();
+  board_app
+      ->add_option("--fisheye-angle", board.fisheye_angle,
+                   "The lens's field of view across its image circle [deg]")
+      ->capture_default_str();
+  board_app
+      ->add_option("--max-off-axis", board.max_off_axis,
+                   "The farthest board centre from the optical axis [deg]")
+      ->check(CLI::Range(0.0, 150.0))
+      ->capture_default_str();
+  board_app->add_option("--noise", board.noise_sigma, "Image noise sigma [grey levels]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  board_app->add_option("--blur", board.blur_sigma, "Gaussian blur sigma [px]; 0 none")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  board_app
+      ->add_option("--vignetting", board.vignetting,
+                   "Brightness loss at the image circle's edge [0, 1)")
+      ->check(CLI::Range(0.0, 0.99))
+      ->capture_default_str();
+  board_app->add_option("--seed", board.seed, "Seed of the poses and the noise")
+      ->capture_default_str();
+  board_app->add_option("--threads", board.threads, "povray render threads")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
 
   DetectCommand detect;
   CLI::App* detect_app = app.add_subcommand(
@@ -515,6 +573,14 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       return kExitRefused;
     }
     return RunRender(render, out, err);
+  }
+  if (board_app->parsed()) {
+    if (std::sscanf(board_size.c_str(), "%dx%d", &board.width, &board.height) != 2 ||
+        board.width < 16 || board.height < 16 || board.width > 8192 || board.height > 8192) {
+      err << "--size: '" << board_size << "' is not WxH with 16 <= W, H <= 8192\n";
+      return kExitRefused;
+    }
+    return RunRenderBoard(board, out, err);
   }
   if (detect_app->parsed()) return RunDetect(detect, out, err);
   if (replay_app->parsed()) return RunReplay(replay, out, err);

@@ -83,14 +83,44 @@ struct RenderCommand {
   double floor_cell = 0.25;    // the floor checkerboard's cell [m]
   uint64_t seed = 1;
   bool progress = false;  // progress on stderr even when it is not a terminal
+  // "ours" (the ray caster in sim/renderer.h) or "povray" (POV-Ray 3.7 through
+  // its equidistant fisheye, sim/povray.h).
+  std::string renderer = "ours";
+  double fisheye_angle = 200;  // povray: the lens's field of view [deg]
+  // povray: a camchain (what `corral calibrate` wrote) whose cam0 every
+  // sensor.yaml gets; empty: the true lens, exactly (Kannala-Brandt, k = 0).
+  std::filesystem::path calibration;
+  int threads = 1;  // povray: its render threads
 };
+
+// `corral render-board`: a checkerboard target at `views` poses in front of
+// the POV-Ray fisheye lens, one PNG per view in a new folder `out`, with the
+// true lens as a camchain (true_camchain.yaml) beside them.
+struct RenderBoardCommand {
+  std::filesystem::path target;  // Kalibr target YAML (checkerboard)
+  std::filesystem::path out;     // the folder to create (never overwritten)
+  int views = 24;
+  int width = 640;  // [px]
+  int height = 480;
+  double fisheye_angle = 200;  // [deg]
+  double max_off_axis = 70;    // the farthest board centre from the optical axis [deg]
+  double noise_sigma = 1.0;    // [grey levels]
+  double blur_sigma = 0.5;     // [px]
+  double vignetting = 0.15;    // relative brightness loss at the image circle's edge
+  uint64_t seed = 1;
+  int threads = 1;
+};
+int RunRenderBoard(const RenderBoardCommand& command, std::ostream& out, std::ostream& err);
 
 // `corral render`: runs the scenario in closed loop and renders every robot's
 // down-looking omnidirectional camera (unified model, xi = 1, mounted as the
 // team file says) at `fps` into a dataset (docs/design.md, Formats) with the complete
 // team.yaml, ground truth and annotations.csv (the exact pixel of every
 // visible tag corner and collar centre). The same command and scenario give
-// the same bytes.
+// the same bytes. With renderer "povray" the frames come from POV-Ray (area
+// light, room, furniture, the robot's own body and mast) through an
+// equidistant fisheye on the same mount, with vignetting, blur and noise
+// added after; progress on stderr.
 int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err);
 
 struct DetectCommand {
