@@ -5,3 +5,4 @@ target_compile_definitions(simulate_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJEC
 corral_add_test(sim closed_loop LABELS slow)
 target_compile_definitions(closed_loop_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(sim renderer LIBS apriltag::apriltag opencv_imgproc)
+corral_add_test(sim povray LIBS opencv_imgproc)

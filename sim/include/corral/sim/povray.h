@@ -73,10 +73,10 @@ struct PovStyle {
   // sampled light_samples x light_samples (adaptive), and a shadowless fill.
   Vec2 light_xy = Vec2(0, 0);
   double light_size = 1.2;  // [m]
-  int light_samples = 4;
+  int light_samples = 3;
   double ambient = 0.12;  // every surface's ambient term
   // POV-Ray's adaptive anti-aliasing (+A threshold, +R depth); 0 none.
-  double antialias = 0.1;
+  double antialias = 0.2;
   int antialias_depth = 2;
   // The camera robot's mast from its body's top to just below the camera.
   double mast_radius = 0.012;  // [m]
