@@ -358,6 +358,14 @@ int RunRenderBoard(const RenderBoardCommand& command, std::ostream& out, std::os
     err << command.out.string() << ": exists (render-board never overwrites)\n";
     return kExitRefused;
   }
+  const std::vector<Eigen::Isometry3d> poses =
+      TargetViewPoses(target, lens, command.views, command.seed, command.max_off_axis);
+  if (static_cast<int>(poses.size()) < command.views) {
+    err << command.target.string() << ": only " << poses.size() << " of " << command.views
+        << " board poses keep every corner inside the lens's image; a smaller board or a wider "
+           "lens\n";
+    return kExitRefused;
+  }
   const auto povray = FindPovray(&error);
   if (!povray) {
     err << error << "\n";
@@ -375,14 +383,6 @@ int RunRenderBoard(const RenderBoardCommand& command, std::ostream& out, std::os
   if (!work) {
     err << error << "\n";
     return kExitFailure;
-  }
-  const std::vector<Eigen::Isometry3d> poses =
-      TargetViewPoses(target, lens, command.views, command.seed, command.max_off_axis);
-  if (static_cast<int>(poses.size()) < command.views) {
-    err << command.target.string() << ": only " << poses.size() << " of " << command.views
-        << " board poses keep every corner inside the lens's image; a smaller board or a wider "
-           "lens\n";
-    return kExitRefused;
   }
   PovStyle style;
   const LensEffects effects{command.vignetting, command.blur_sigma, command.noise_sigma};

@@ -57,3 +57,8 @@ corral_add_test(apps equivalence LIBS GTest::gmock yaml-cpp corral::net corral::
 target_compile_definitions(equivalence_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
 add_dependencies(equivalence_test corral)
+# The third-party-renderer chain: POV-Ray board views -> calibrate -> a team
+# rendered by POV-Ray with the calibrated sensor.yaml -> replay (about 3 min
+# of CPU; needs povray, skips without it but under CI=true).
+corral_add_test(apps povray_chain LIBS GTest::gmock yaml-cpp corral::sim LABELS slow)
+target_compile_definitions(povray_chain_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
