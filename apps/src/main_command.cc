@@ -208,7 +208,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                    "ours, or povray: POV-Ray 3.7 (Debian's povray, run as a subprocess) through an "
                    "equidistant fisheye on the same mount, with an area light, a furnished room, "
                    "the robot's own body and mast; --noise, --blur and --vignetting (relative to "
-                   "the image circle) are added after")
+                   "the image circle) are added after, --supersampling, --exposure and "
+                   "--floor-jitter are ours only")
       ->check(CLI::IsMember({"ours", "povray"}))
       ->capture_default_str();
   render_app

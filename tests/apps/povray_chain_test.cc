@@ -48,7 +48,7 @@ class PovrayChain : public testing::CommandTest {
                 << r["orientation_err_deg"]["median"].as<double>() << ", "
                 << r["bound_coverage"].as<double>() << ", " << r["object_nees"].as<double>() << ", "
                 << r["false_caged"].as<int>() << "\n";
-      EXPECT_EQ(r["frames"].as<int>(), all ? 100 : 25);
+      EXPECT_EQ(r["frames"].as<int>(), all ? 96 : 24);
       EXPECT_LT(r["position_err_cm"]["median"].as<double>(), 2.0);
       EXPECT_LT(r["orientation_err_deg"]["median"].as<double>(), 1.0);
       EXPECT_EQ(r["false_caged"].as<int>(), 0);
@@ -107,7 +107,7 @@ TEST_F(PovrayChain, BoardViewsCalibrateTheLensAndTheTeamReplaysWithinTheSampleTa
                                      "--target",        board.string(), "--out",
                                      camchain.string(), "--json"};
     args.insert(args.end(), images.begin(), images.end());
-    EXPECT_NE(Run(args), kExitOk) << err_.str();
+    EXPECT_EQ(Run(args), kExitOk) << err_.str();
     const YAML::Node j = LastJsonLine(out_.str());
     std::cout << model << ": rms " << j["rms_px"].as<double>() << " px, "
               << j["images_used"].as<int>() << " of 24 views\n";
@@ -128,7 +128,7 @@ TEST_F(PovrayChain, BoardViewsCalibrateTheLensAndTheTeamReplaysWithinTheSampleTa
   EXPECT_NEAR(kb_params[3], true_params[3], 0.5);
 
   // 3. The team rendered with the calibrated ds sensor.yaml: four robots
-  // around a hexagon, 25 instants.
+  // around a hexagon, 24 instants (t = 0 to 2.3 s).
   const fs::path team = root_ / "team";
   ASSERT_EQ(
       Run({"render",

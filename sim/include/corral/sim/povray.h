@@ -118,9 +118,11 @@ std::string PovTargetScene(const CalibrationTarget& target,
 
 // `views` poses of the target in front of the lens, spread over its field of
 // view: the target spanning 60-85 deg, its centre in a direction up to
-// max_off_axis_deg from the optical axis (evenly over that cap), tilted up to 35 deg
-// and turned about its normal, every inner corner inside the image circle
-// with a margin; deterministic in seed.
+// max_off_axis_deg from the optical axis (evenly over that cap), facing the
+// lens (its z away from the camera), tilted up to 35 deg about its x and y
+// axes and turned up to 30 deg about z, every inner corner 4 deg inside the
+// image circle and 8 px inside the image. Fewer poses than `views` when some
+// cannot be placed (a target too large for the lens); deterministic in seed.
 std::vector<Eigen::Isometry3d> TargetViewPoses(const CalibrationTarget& target,
                                                const PovFisheye& lens, int views, uint64_t seed,
                                                double max_off_axis_deg = 70);
