@@ -18,7 +18,10 @@
 // quad_decimate, the
 // least of every view's (1, the default: each view's own from
 // quad_resolution; 2, with refine_edges, the faster setting that loses
-// small tags).
+// small tags). BM_DetectTagsTracked and BM_DetectCollars are the tracked
+// frame's two parts, the tags (ratio over BM_LibraryTracked: our tag
+// path's own cost) and the collars (over BM_LibraryTracked too: what the
+// collars add to the frame's ratio).
 #include <apriltag/apriltag.h>
 #include <benchmark/benchmark.h>
 
@@ -202,6 +205,56 @@ void BM_DetectFrameTracked(benchmark::State& state) {
   DetectFrames(state, f, *f.tracked);
 }
 BENCHMARK(BM_DetectFrameTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
+// BM_DetectFrameTracked's parts: its tag detection alone (the peer
+// BM_LibraryTracked's counterpart: grey conversion, resampling, the library,
+// bearings and covariances, tracking's bookkeeping) and its collar detection
+// alone (the colour frame's collars, which the library's peer does not do).
+void BM_DetectTagsTracked(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.tracked || !f.rectified) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  std::optional<std::vector<Detection>> tags;
+  std::string error;
+  int whole = 0, frames = 0;
+  for (auto _ : state) {
+    tags = f.tracked->Detect(f.image, &error);
+    if (!tags) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    whole += f.tracked->last_frame().full_scan;
+    ++frames;
+    benchmark::DoNotOptimize(tags->data());
+  }
+  state.counters["tags"] = tags ? static_cast<double>(tags->size()) : 0;
+  state.counters["whole"] = frames ? static_cast<double>(whole) / frames : 0;
+}
+BENCHMARK(BM_DetectTagsTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+
+void BM_DetectCollars(benchmark::State& state) {
+  const Fixture& f = GetFixture(state);
+  if (!f.collars) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  std::vector<Detection> collars;
+  std::string error;
+  for (auto _ : state) {
+    if (!f.collars->Detect(f.image, &collars, &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    benchmark::DoNotOptimize(collars.data());
+  }
+  state.counters["collars"] = static_cast<double>(collars.size());
+}
+BENCHMARK(BM_DetectCollars)
+    ->ArgNames({"threads", "decimate"})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_DetectTags(benchmark::State& state) {
   const Fixture& f = GetFixture(state);
@@ -414,15 +467,24 @@ int main(int argc, char** argv) {
         if (name != "BM_FrameLoopTags/mode:0") pairs.emplace_back(name, "BM_FrameLoopTags/mode:0");
         continue;
       }
-      if (name.rfind("BM_Library", 0) == 0 || name.rfind("BM_Rectify/", 0) == 0) continue;
+      if (name.rfind("BM_Library", 0) == 0 || name.rfind("BM_Rectify/", 0) == 0 ||
+          name.rfind("BM_DetectCollars/", 0) == 0) {
+        continue;
+      }
       const std::string args = name.substr(name.find('/') + 1);
       if (name.rfind("BM_DetectFrameFixedLevel/", 0) == 0) {
         pairs.emplace_back("BM_DetectFrame/" + args, name);
         continue;
       }
+      if (name.rfind("BM_DetectTagsTracked/", 0) == 0) {
+        pairs.emplace_back(name, "BM_LibraryTracked/" + args);
+        continue;
+      }
       pairs.emplace_back(name, "BM_LibraryOnViews/" + args);
       if (name.rfind("BM_DetectFrameTracked/", 0) == 0) {
         pairs.emplace_back(name, "BM_LibraryTracked/" + args);
+        // The collars' share of the tracked frame, over the library's time.
+        pairs.emplace_back("BM_DetectCollars/" + args, "BM_LibraryTracked/" + args);
       }
     }
     return pairs;

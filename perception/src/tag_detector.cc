@@ -12,6 +12,8 @@
 #include <thread>
 #include <utility>
 
+#include "grey_level.h"
+
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #endif
@@ -131,11 +133,21 @@ float QuadDecimate(double f, double quad_resolution, float least) {
 // neighbour's weights fx | fy << 8 [1/32]. A neighbourhood that leaves the
 // image goes to the view's edge list with its four neighbours (index -1:
 // outside, black); pixels the camera does not see get offset -1 (black).
-void BuildTables(const Camera& camera, const TagView& view, std::vector<int32_t>* offset,
-                 std::vector<uint16_t>* weight, std::vector<EdgePixel>* edges) {
+void BuildTables(const Camera& camera, const TagView& view, int tile, std::vector<int32_t>* offset,
+                 std::vector<uint16_t>* weight, std::vector<EdgePixel>* edges,
+                 std::vector<cv::Rect>* source, int* source_cols) {
   offset->assign(static_cast<size_t>(view.width) * view.height, -1);
   weight->assign(offset->size(), 0);
   edges->clear();
+  *source_cols = (view.width + tile - 1) / tile;
+  source->assign(static_cast<size_t>(*source_cols) * ((view.height + tile - 1) / tile), cv::Rect());
+  const cv::Rect image(0, 0, camera.width, camera.height);
+  // The grey pixels (x, y) .. (x + w - 1, y + h - 1) join view pixel (u, v)'s tile.
+  auto reads = [&](int u, int v, int x, int y, int w, int h) {
+    cv::Rect& r = (*source)[static_cast<size_t>(v / tile) * *source_cols + u / tile];
+    const cv::Rect pixels = cv::Rect(x, y, w, h) & image;
+    r = r.empty() ? pixels : r | pixels;
+  };
   for (int v = 0; v < view.height; ++v) {
     for (int u = 0; u < view.width; ++u) {
       const Eigen::Vector3d ray((u - view.cu) / view.fu, (v - view.cv) / view.fv, 1);
@@ -153,6 +165,7 @@ void BuildTables(const Camera& camera, const TagView& view, std::vector<int32_t>
       if (inside) {
         (*offset)[k] = y0 * camera.width + x0;
         (*weight)[k] = static_cast<uint16_t>(fx | fy << 8);
+        reads(u, v, x0, y0, 4, 2);  // ResampleRowAvx2 gathers 4 bytes a row
         continue;
       }
       EdgePixel e;
@@ -161,6 +174,7 @@ void BuildTables(const Camera& camera, const TagView& view, std::vector<int32_t>
         const int x = x0 + (n & 1), y = y0 + (n >> 1);
         const bool inside = x >= 0 && y >= 0 && x < camera.width && y < camera.height;
         e.neighbour[n] = inside ? y * camera.width + x : -1;
+        if (inside) reads(u, v, x, y, 1, 1);
         e.weight[n] = static_cast<int16_t>(((n & 1) ? fx : 32 - fx) * ((n >> 1) ? fy : 32 - fy));
       }
       edges->push_back(e);
@@ -562,7 +576,8 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
   std::vector<Tables> tables(views.size());
   std::vector<int32_t> spread_samples;
   for (size_t i = 0; i < views.size(); ++i) {
-    BuildTables(camera, views[i], &tables[i].offset, &tables[i].weight, &tables[i].edges);
+    BuildTables(camera, views[i], kSourceTile, &tables[i].offset, &tables[i].weight,
+                &tables[i].edges, &tables[i].source, &tables[i].source_cols);
     for (int v = 4; v < views[i].height; v += 8) {
       for (int u = 4; u < views[i].width; u += 8) {
         const int32_t o = tables[i].offset[static_cast<size_t>(v) * views[i].width + u];
@@ -573,6 +588,8 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
   for (int v = 4; views.empty() && v < camera.height; v += 8) {
     for (int u = 4; u < camera.width; u += 8) spread_samples.push_back(v * camera.width + u);
   }
+  // In memory order: the histogram does not depend on it, the reads stream.
+  std::sort(spread_samples.begin(), spread_samples.end());
   // The image itself is one search: no helper threads.
   std::vector<AprilTagLibrary> helpers;
   for (int t = 1; t < options.view_threads && views.size() > 1; ++t) {
@@ -615,8 +632,7 @@ std::optional<TagDetector::Rectified> TagDetector::Rectify(const cv::Mat& image,
   return out;
 }
 
-bool TagDetector::Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray,
-                       std::string* error) const {
+bool TagDetector::Valid(const cv::Mat& image, std::string* error) const {
   if (image.empty()) {
     *error = "empty image";
     return false;
@@ -633,6 +649,12 @@ bool TagDetector::Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray
              std::to_string(camera_.height);
     return false;
   }
+  return true;
+}
+
+bool TagDetector::Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray,
+                       std::string* error) const {
+  if (!Valid(image, error)) return false;
   if (image.channels() == 1 && image.isContinuous()) {
     *gray = image;
     return true;
@@ -676,6 +698,18 @@ bool TagDetector::RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectif
     Resample(out->gray, i, cv::Rect(0, 0, views_[i].width, views_[i].height), &out->views[i]);
   }
   return true;
+}
+
+cv::Rect TagDetector::SourceRect(size_t i, const cv::Rect& rect) const {
+  const Tables& t = (*tables_)[i];
+  cv::Rect source;
+  for (int ty = rect.y / kSourceTile; ty <= (rect.br().y - 1) / kSourceTile; ++ty) {
+    for (int tx = rect.x / kSourceTile; tx <= (rect.br().x - 1) / kSourceTile; ++tx) {
+      const cv::Rect& r = t.source[static_cast<size_t>(ty) * t.source_cols + tx];
+      if (!r.empty()) source = source.empty() ? r : source | r;
+    }
+  }
+  return source;
 }
 
 void TagDetector::ResetTracking() const {
@@ -726,11 +760,20 @@ void TagDetector::Track(const std::vector<Detection>& tags) const {
   }
 }
 
-int TagDetector::WhiteBlackDiff(const cv::Mat& gray) const {
+int TagDetector::WhiteBlackDiff(const cv::Mat& image) const {
   const int least = options_.library.min_white_black_diff;
   if (!(options_.relative_white_black_diff > 0)) return least;
   std::array<int, 256> histogram{};
-  for (const int32_t o : spread_samples_) ++histogram[gray.data[o]];
+  const uint8_t* data = image.data;
+  if (image.channels() == 1) {
+    for (const int32_t o : spread_samples_) ++histogram[data[o]];
+  } else {
+    const size_t channels = static_cast<size_t>(image.channels());
+    for (const int32_t o : spread_samples_) {
+      const uint8_t* p = data + channels * static_cast<size_t>(o);
+      ++histogram[internal::GreyLevel(p[0], p[1], p[2])];
+    }
+  }
   // The grey levels below which lie 1 % and above which lie 1 % of the samples.
   const int tail = static_cast<int>(spread_samples_.size() / 100);
   int lo = 0, hi = 255;
@@ -823,8 +866,23 @@ std::vector<std::vector<cv::Rect>> TagDetector::TrackingWindows() const {
 
 std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
                                                           std::string* error) const {
+  if (!Valid(image, error)) return std::nullopt;
+  const bool track =
+      options_.tracking.enabled && !views_.empty() &&
+      (!options_.tracking.whole_search ||
+       (!tracked_.empty() && frames_since_full_ + 1 < options_.tracking.full_scan_interval));
+  // A colour frame searched in windows is made grey only where the windows'
+  // resampling reads it (cv::cvtColor is per pixel, so those pixels are the
+  // whole conversion's); the rest of the grey image is left stale.
+  const bool partial_gray =
+      track && image.channels() != 1 && image.isContinuous() && !options_.refine_corners;
   cv::Mat gray;
-  if (!Gray(image, &scratch_gray_, &gray, error)) return std::nullopt;
+  if (partial_gray) {
+    scratch_gray_.create(image.rows, image.cols, CV_8UC1);
+    gray = scratch_gray_;
+  } else if (!Gray(image, &scratch_gray_, &gray, error)) {
+    return std::nullopt;
+  }
   const double sigma = options_.pixel_sigma;
   const int bits = library_.family_border_bits();
 
@@ -965,11 +1023,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
 
   std::vector<Detection> tags;
   stats_ = FrameStats{};
-  stats_.white_black_diff = WhiteBlackDiff(gray);
-  const bool track =
-      options_.tracking.enabled && !views_.empty() &&
-      (!options_.tracking.whole_search ||
-       (!tracked_.empty() && frames_since_full_ + 1 < options_.tracking.full_scan_interval));
+  stats_.white_black_diff = WhiteBlackDiff(partial_gray ? image : gray);
   bool whole = !track;
   if (track) {
     const std::vector<std::vector<cv::Rect>> windows = TrackingWindows();
@@ -978,6 +1032,12 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       for (size_t w = 0; w < windows[i].size(); ++w) {
         searches.push_back({i, windows[i][w], static_cast<int>(w), {}});
         stats_.windows.push_back({static_cast<int>(i), windows[i][w]});
+        if (!partial_gray) continue;
+        const cv::Rect source = SourceRect(i, windows[i][w]);
+        if (source.empty()) continue;
+        cv::Mat part = gray(source);
+        cv::cvtColor(image(source), part,
+                     image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
       }
     }
     run(searches, false);  // a few small windows: threads would cost more than they save
@@ -995,6 +1055,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
   }
   if (whole) {
     candidates.clear();
+    if (partial_gray && !Gray(image, &scratch_gray_, &gray, error)) return std::nullopt;
     if (views_.empty()) {
       searched += gray.total();
       for (const LibraryTag& tag :

@@ -9,3 +9,6 @@ corral_add_test(perception async_tag_detector LIBS corral::sim corral::calib ope
 # The collar detector's private pre-test (perception/src/colour_prefilter.h).
 corral_add_test(perception colour_prefilter LIBS opencv_imgproc)
 target_include_directories(colour_prefilter_test PRIVATE ${CMAKE_SOURCE_DIR}/perception/src)
+# The tag detector's private single-pixel grey level (perception/src/grey_level.h).
+corral_add_test(perception grey_level LIBS opencv_imgproc)
+target_include_directories(grey_level_test PRIVATE ${CMAKE_SOURCE_DIR}/perception/src)

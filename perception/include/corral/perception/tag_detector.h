@@ -309,10 +309,16 @@ class TagDetector {
   // 2 x 2 neighbourhood (-1: not seen, or an edge pixel) and the weights of
   // the right and lower neighbours, fx | fy << 8 [1/32]; the pixels whose
   // neighbourhood leaves the image, each with its four neighbours.
+  // source: per tile of kSourceTile x kSourceTile view pixels (row-major,
+  // source_cols tiles a row) the rectangle of the grey image its pixels read
+  // (empty: none), so that a window's grey pixels can be made alone.
+  static constexpr int kSourceTile = 16;  // [view pixels]
   struct Tables {
     std::vector<int32_t> offset;
     std::vector<uint16_t> weight;
     std::vector<EdgePixel> edges;
+    std::vector<cv::Rect> source;
+    int source_cols = 0;
   };
   // One tracked tag, where it was last seen.
   struct Tracked {
@@ -329,6 +335,8 @@ class TagDetector {
               std::vector<AprilTagLibrary> helpers, std::vector<TagView> views,
               std::shared_ptr<const std::vector<Tables>> tables,
               std::vector<int32_t> spread_samples);
+  // Whether Detect accepts the image; false with the reason otherwise.
+  bool Valid(const cv::Mat& image, std::string* error) const;
   // The grey image of a valid image, continuous (into *gray_buffer when it
   // is converted or copied); false with the reason otherwise.
   bool Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray, std::string* error) const;
@@ -339,9 +347,12 @@ class TagDetector {
   // buffers of earlier calls.
   bool RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
                    std::string* error) const;
-  // The library's min_white_black_diff for a grey image of the camera
+  // The library's min_white_black_diff for a valid, continuous image of the
+  // camera, grey or colour (its samples' grey levels as cv::cvtColor's)
   // (Options::relative_white_black_diff).
-  int WhiteBlackDiff(const cv::Mat& gray) const;
+  int WhiteBlackDiff(const cv::Mat& image) const;
+  // The rectangle of the grey image that resampling `rect` of view i reads.
+  cv::Rect SourceRect(size_t i, const cv::Rect& rect) const;
   // Whether `tags` hold the tracked tag t again: same id, centre within its
   // size and margin of where it was last seen.
   bool Seen(const Tracked& t, const std::vector<Detection>& tags) const;
@@ -355,7 +366,8 @@ class TagDetector {
   std::vector<TagView> views_;
   std::shared_ptr<const std::vector<Tables>> tables_;  // resampling, one per view; Twin's shared
   // The grey image's indices whose levels give the frame's spread: every 8th
-  // seen pixel each way of the views (of the image when there are none).
+  // seen pixel each way of the views (of the image when there are none), in
+  // memory order.
   std::vector<int32_t> spread_samples_;
   // Detect's grey image and views, kept so that each frame reuses their
   // memory (the 1.0 Mpx of views at 1024 x 768) instead of faulting in new
