@@ -10,6 +10,10 @@
 // processes (the pong side is this binary re-executed with --pong, as
 // Cyclone's ddsperf ping/pong runs), so the two-process figures compare with
 // `ddsperf ping` / `ddsperf pong` on the same machine.
+// The parts (BM_Part*, a 40-bearing and an empty frame each): our Assign and
+// Accept, and Cyclone's own write (CDR serialisation) and write plus take
+// (deserialisation into the loaned sample) in one process, so that the round
+// trip's payload cost splits into ours and DDS's.
 // Throughput (BM_ObservationThroughputTwoProcess, BM_MinimalThroughputTwoProcess):
 // bursts of kBurst frames to the other process, which answers only the last
 // of each, so the rate is one-way frames delivered per second (items/s),
@@ -302,6 +306,119 @@ void BM_ObservationConvert(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ObservationConvert)->Unit(benchmark::kMicrosecond);
+
+// The round trip's parts, one at a time, for a frame of state.range(0) tags
+// (10: BM_ObservationRoundTrip's 40 bearings, 0: the minimal frame): a round
+// trip runs each twice, once per side, but for our Assign and Accept, once.
+// BM_PartAssign: our conversion and checks into the C sample.
+void BM_PartAssign(benchmark::State& state) {
+  const FrameDetections frame = BenchFrame(static_cast<int>(state.range(0)));
+  ObservationsMessage message;
+  std::string error;
+  for (auto _ : state) {
+    if (!message.Assign(frame, 0, &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    benchmark::DoNotOptimize(message.sample());
+  }
+}
+BENCHMARK(BM_PartAssign)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
+
+// BM_PartAccept: the receiver's checks and conversion back, with the
+// FrameDetections' allocation.
+void BM_PartAccept(benchmark::State& state) {
+  const FrameDetections frame = BenchFrame(static_cast<int>(state.range(0)));
+  ObservationFilter::Options options;
+  options.team = {1};
+  ObservationFilter filter(options);
+  ObservationsMessage message;
+  std::string error;
+  if (!message.Assign(frame, 0, &error)) {
+    state.SkipWithError(error.c_str());
+    return;
+  }
+  for (auto _ : state) {
+    auto back = filter.Accept(message.sample(), frame.stamp);
+    benchmark::DoNotOptimize(back);
+  }
+}
+BENCHMARK(BM_PartAccept)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
+
+// Cyclone's own per-message work in one process, no network: BM_PartWrite
+// writes to a topic no reader matches (the CDR serialisation and the
+// writer's bookkeeping); BM_PartWriteTake writes to a reader of the same
+// participant and takes the sample (serialisation, local delivery, the
+// take's deserialisation into a loaned sample with its sequences, and the
+// loan's return).
+struct LocalSide {
+  std::optional<Domain> domain;
+  std::optional<Participant> participant;
+  std::optional<Topic<corral_Observations>> topic;
+  std::optional<Writer<corral_Observations>> writer;
+  std::optional<Reader<corral_Observations>> reader;
+};
+
+bool MakeLocal(bool with_reader, LocalSide* side, std::string* error) {
+  LoopbackOptions loopback;
+  loopback.tag = TestTag(240 + with_reader);
+  const uint32_t id = TestDomainId(240 + with_reader);
+  side->domain = Domain::Create(id, LoopbackConfig(loopback), error);
+  if (side->domain) side->participant = Participant::Create(id, error);
+  if (side->participant) {
+    side->topic = Topic<corral_Observations>::Create(*side->participant, error, kPing);
+  }
+  if (side->topic) {
+    side->writer =
+        Writer<corral_Observations>::Create(*side->participant, *side->topic, error, BenchQos());
+  }
+  if (side->writer && with_reader) {
+    side->reader =
+        Reader<corral_Observations>::Create(*side->participant, *side->topic, error, BenchQos());
+    if (!side->reader) return false;
+    const auto deadline = Clock::now() + milliseconds(5000);
+    while (side->writer->MatchedReaders() < 1) {
+      if (Clock::now() > deadline) {
+        *error = "the local reader was not matched within 5 s";
+        return false;
+      }
+      std::this_thread::sleep_for(milliseconds(5));
+    }
+  }
+  return side->writer.has_value();
+}
+
+void LocalWrites(benchmark::State& state, bool take) {
+  const FrameDetections frame = BenchFrame(static_cast<int>(state.range(0)));
+  LocalSide side;
+  ObservationsMessage message;
+  std::string error;
+  if (!MakeLocal(take, &side, &error) || !message.Assign(frame, 0, &error)) {
+    state.SkipWithError(("setup: " + error).c_str());
+    return;
+  }
+  for (auto _ : state) {
+    if (!side.writer->Write(message.sample(), &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    if (!take) continue;
+    int got = 0;
+    for (int tries = 0; got == 0 && tries < 1000; ++tries) {
+      got = side.reader->Take([](const corral_Observations& s, const dds_sample_info_t&) {
+        benchmark::DoNotOptimize(s.detections._length);
+      });
+    }
+    if (got == 0) {
+      state.SkipWithError("the local reader received nothing");
+      break;
+    }
+  }
+}
+void BM_PartWrite(benchmark::State& state) { LocalWrites(state, false); }
+void BM_PartWriteTake(benchmark::State& state) { LocalWrites(state, true); }
+BENCHMARK(BM_PartWrite)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PartWriteTake)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
 
 void BM_ObservationRoundTrip(benchmark::State& state) { InProcess(state, 10); }
 void BM_MinimalRoundTrip(benchmark::State& state) { InProcess(state, 0); }
