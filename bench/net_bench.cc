@@ -31,11 +31,13 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
 #include "corral/net/topics.h"
+#include "ratio_reporter.h"
 
 namespace corral::net {
 namespace {
@@ -415,6 +417,40 @@ void LocalWrites(benchmark::State& state, bool take) {
     }
   }
 }
+// BM_PartWriteTake's peer, the take as a loan (Cyclone allocates the
+// sample's sequences in each take and frees them with the loan), which
+// Reader::Take did before it kept its own samples.
+void BM_PartWriteTakeLoaned(benchmark::State& state) {
+  const FrameDetections frame = BenchFrame(static_cast<int>(state.range(0)));
+  LocalSide side;
+  ObservationsMessage message;
+  std::string error;
+  if (!MakeLocal(true, &side, &error) || !message.Assign(frame, 0, &error)) {
+    state.SkipWithError(("setup: " + error).c_str());
+    return;
+  }
+  for (auto _ : state) {
+    if (!side.writer->Write(message.sample(), &error)) {
+      state.SkipWithError(error.c_str());
+      break;
+    }
+    void* samples[1] = {nullptr};
+    dds_sample_info_t info;
+    dds_return_t got = 0;
+    for (int tries = 0; got == 0 && tries < 1000; ++tries) {
+      got = dds_take(side.reader->get(), samples, &info, 1, 1);
+    }
+    if (got <= 0) {
+      state.SkipWithError("the local reader received nothing");
+      break;
+    }
+    benchmark::DoNotOptimize(
+        static_cast<const corral_Observations*>(samples[0])->detections._length);
+    dds_return_loan(side.reader->get(), samples, got);
+  }
+}
+BENCHMARK(BM_PartWriteTakeLoaned)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
+
 void BM_PartWrite(benchmark::State& state) { LocalWrites(state, false); }
 void BM_PartWriteTake(benchmark::State& state) { LocalWrites(state, true); }
 BENCHMARK(BM_PartWrite)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
@@ -467,9 +503,18 @@ int main(int argc, char** argv) {
     return corral::net::RunPong(static_cast<uint32_t>(std::atoi(argv[2])), argv[3],
                                 static_cast<uint32_t>(std::max(1, std::atoi(argv[4]))));
   }
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
+  // The 40-bearing frame over the empty one, and the take into the reader's
+  // own samples over the loan.
+  return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>& measured) {
+    std::vector<std::pair<std::string, std::string>> pairs;
+    for (const std::string& name : measured) {
+      if (name.rfind("BM_Observation", 0) == 0 && name.find("Convert") == std::string::npos) {
+        pairs.emplace_back(name, "BM_Minimal" + name.substr(std::string("BM_Observation").size()));
+      }
+      if (name.rfind("BM_PartWriteTake/", 0) == 0) {
+        pairs.emplace_back(name, "BM_PartWriteTakeLoaned/" + name.substr(name.find('/') + 1));
+      }
+    }
+    return pairs;
+  });
 }

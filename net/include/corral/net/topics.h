@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -137,18 +138,21 @@ class Reader {
     return Reader(std::move(reader), Entity(c));
   }
 
-  // Takes up to `max` samples (loaned, returned before this returns) and calls
-  // on_sample(const T&, const dds_sample_info_t&) for each. info.instance_state
+  // Takes up to `max` samples and calls on_sample(const T&, const
+  // dds_sample_info_t&) for each; a sample is valid during its call only (it
+  // is deserialised into the reader's own samples, whose sequences keep their
+  // buffers from one take to the next instead of being allocated per take:
+  // memory up to kBatch samples of the largest sizes taken). info.instance_state
   // is NOT_ALIVE_NO_WRITERS once the instance's (robot's) writer was lost, on
   // its unread samples or, when none is left, on a sample with
   // !info.valid_data that carries only the key (robot_id). Returns the number
   // taken, or -1 with *error.
   template <class F>
   int Take(F&& on_sample, int max = 16, std::string* error = nullptr) const {
-    constexpr int kBatch = 16;
     int total = 0;
     while (total < max) {
-      void* samples[kBatch] = {};
+      void* samples[kBatch];
+      for (int i = 0; i < kBatch; ++i) samples[i] = &samples_[i];
       dds_sample_info_t infos[kBatch];
       const int want = std::min(kBatch, max - total);
       const dds_return_t n = dds_take(entity_.get(), samples, infos, static_cast<size_t>(want),
@@ -157,8 +161,7 @@ class Reader {
         if (error) *error = DdsError(std::string("taking ") + TopicTraits<T>::kName, n);
         return -1;
       }
-      for (int i = 0; i < n; ++i) on_sample(*static_cast<const T*>(samples[i]), infos[i]);
-      if (n > 0) dds_return_loan(entity_.get(), samples, n);
+      for (int i = 0; i < n; ++i) on_sample(samples_[i], infos[i]);
       total += n;
       if (n < want) break;
     }
@@ -190,10 +193,21 @@ class Reader {
   dds_entity_t condition() const { return condition_.get(); }
 
  private:
+  static constexpr int kBatch = 16;  // samples per dds_take
+  // The samples Take deserialises into, zeroed at first; frees their contents.
+  struct FreeSamples {
+    void operator()(T* samples) const {
+      for (int i = 0; i < kBatch; ++i) {
+        dds_sample_free(&samples[i], TopicTraits<T>::Descriptor(), DDS_FREE_CONTENTS);
+      }
+      delete[] samples;
+    }
+  };
   Reader(Entity reader, Entity condition)
-      : entity_(std::move(reader)), condition_(std::move(condition)) {}
+      : entity_(std::move(reader)), condition_(std::move(condition)), samples_(new T[kBatch]()) {}
   Entity entity_;
   Entity condition_;  // a child of entity_; declared after it, so deleted first
+  std::unique_ptr<T[], FreeSamples> samples_;
 };
 
 }  // namespace corral::net
