@@ -10,3 +10,14 @@ target_link_libraries(corral_idl
   PRIVATE corral_idl_generated)
 target_include_directories(corral_idl PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}>)
 set_target_properties(corral_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# corral_ros2_idl: the ROS 2 messages of ros2_msgs.idl (rmw_cyclonedds's type
+# names and wire format), compiled the same way.
+idlc_generate(TARGET corral_ros2_idl_generated FILES ${CMAKE_CURRENT_SOURCE_DIR}/ros2_msgs.idl)
+add_library(corral_ros2_idl STATIC)
+add_library(corral::ros2_idl ALIAS corral_ros2_idl)
+target_link_libraries(corral_ros2_idl
+  PUBLIC CycloneDDS::ddsc
+  PRIVATE corral_ros2_idl_generated)
+target_include_directories(corral_ros2_idl PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}>)
+set_target_properties(corral_ros2_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -3,7 +3,8 @@
 # loopback configuration), DDS Security (credentials made with OpenSSL's
 # libcrypto, kept private) and the FrameDetections <-> Observations conversion
 # with its receiver-side validation; camera frames for recording (datasets'
-# CameraSensor travels with them). corral_idl (and so ddsc) is public: the
+# CameraSensor travels with them); ROS 2's messages, names and QoS (ros2.h,
+# over corral_ros2_idl, decoding images with OpenCV). corral_idl (and so ddsc) is public: the
 # headers take the generated C types; perception is public for detection.h.
 add_library(corral_net
   src/entity.cc
@@ -16,14 +17,15 @@ add_library(corral_net
   src/estimate.cc
   src/camera_image.cc
   src/credentials.cc
-  src/security.cc)
+  src/security.cc
+  src/ros2.cc)
 add_library(corral::net ALIAS corral_net)
 target_include_directories(corral_net PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_net
-  PUBLIC corral::idl corral::perception corral::control corral::estimation corral::datasets
+  PUBLIC corral::idl corral::ros2_idl corral::perception corral::control corral::estimation corral::datasets
          Eigen3::Eigen)
-target_link_libraries(corral_net PRIVATE OpenSSL::Crypto)
+target_link_libraries(corral_net PRIVATE OpenSSL::Crypto opencv_imgproc opencv_imgcodecs)
 # Cyclone loads its security plugins at run time; Debian keeps them off the
 # library path, so participants name them by the full path CycloneDDS exports.
 target_compile_definitions(corral_net PRIVATE

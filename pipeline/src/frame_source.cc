@@ -1,4 +1,4 @@
-// The camera sources: dataset, simulated, V4L2; the `--camera` spec.
+// The camera sources: dataset, simulated, V4L2, ROS 2 topic; the `--camera` spec.
 #include "corral/pipeline/frame_source.h"
 
 #include <algorithm>
@@ -146,6 +146,49 @@ class V4l2Source : public FrameSource {
   cv::VideoCapture capture_;
 };
 
+class TopicSource : public FrameSource {
+ public:
+  TopicSource(std::string topic, FramePoll poll, std::chrono::milliseconds timeout)
+      : topic_(std::move(topic)), poll_(std::move(poll)), timeout_(timeout) {}
+
+  bool Next(const std::function<bool()>& idle, SourceFrame* frame, std::string* error) override {
+    error->clear();
+    const Steady::time_point waiting_since = Steady::now();
+    for (;;) {
+      std::optional<TopicFrame> f = poll_(error);
+      if (!error->empty()) {
+        *error = topic_ + ": " + *error;
+        return false;
+      }
+      if (f && (!last_ || f->stamp > *last_)) {
+        last_ = f->stamp;
+        frame->stamp = f->stamp;
+        frame->image = std::move(f->image);
+        frame->self.reset();
+        frame->object.reset();
+        return true;
+      }
+      if (f) continue;  // not newer than the last: skipped
+      if (Steady::now() - waiting_since > timeout_) {
+        if (!last_) {
+          *error = topic_ + ": no image for " + std::to_string(timeout_.count() / 1000.0) + " s";
+        }
+        return false;
+      }
+      if (!idle()) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
+
+  Nanoseconds Now() const override { return WallClockNow(); }
+
+ private:
+  const std::string topic_;
+  FramePoll poll_;
+  const std::chrono::milliseconds timeout_;
+  std::optional<Nanoseconds> last_;
+};
+
 }  // namespace
 
 Nanoseconds WallClockNow() {
@@ -175,6 +218,14 @@ std::optional<CameraSpec> ParseCameraSpec(const std::string& spec, std::string* 
     c.path = *device;
     return c;
   }
+  if (const std::optional<std::string> topic = after("ros2:")) {
+    if (topic->empty() || topic->front() != '/') {
+      return fail("no absolute topic after ros2:, e.g. ros2:/robot3/image_raw");
+    }
+    c.kind = CameraSpec::Kind::kRos2;
+    c.path = *topic;
+    return c;
+  }
   if (spec == "sim" || spec.rfind("sim:", 0) == 0) {
     const std::optional<std::pair<int, int>> size = SimCameraSize(spec);
     if (!size) return fail("the size is not WIDTHxHEIGHT of at least 16x16, e.g. sim:1024x768");
@@ -183,7 +234,7 @@ std::optional<CameraSpec> ParseCameraSpec(const std::string& spec, std::string* 
     c.height = size->second;
     return c;
   }
-  return fail("not dataset:DIR, sim, sim:WIDTHxHEIGHT or v4l2:DEVICE");
+  return fail("not dataset:DIR, sim, sim:WIDTHxHEIGHT, v4l2:DEVICE or ros2:TOPIC");
 }
 
 std::unique_ptr<FrameSource> MakeDatasetSource(const Dataset& dataset, int id, Nanoseconds start,
@@ -195,6 +246,11 @@ std::unique_ptr<FrameSource> MakeDatasetSource(const Dataset& dataset, int id, N
 std::unique_ptr<FrameSource> MakeSimSource(SimCamera camera, TruthPoll poll,
                                            std::chrono::milliseconds timeout) {
   return std::make_unique<SimSource>(std::move(camera), std::move(poll), timeout);
+}
+
+std::unique_ptr<FrameSource> MakeTopicSource(std::string topic, FramePoll poll,
+                                             std::chrono::milliseconds timeout) {
+  return std::make_unique<TopicSource>(std::move(topic), std::move(poll), timeout);
 }
 
 std::unique_ptr<FrameSource> OpenV4l2Source(const std::string& device, const CameraSensor& sensor,

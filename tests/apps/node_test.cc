@@ -320,7 +320,8 @@ TEST_F(NodeTest, ALiveRunIsRecordedFromTheFramesTheNodesSend) {
 
 TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "usb0"}), kExitRefused);
-  EXPECT_THAT(err_.str(), HasSubstr("not dataset:DIR, sim, sim:WIDTHxHEIGHT or v4l2:DEVICE"));
+  EXPECT_THAT(err_.str(),
+              HasSubstr("not dataset:DIR, sim, sim:WIDTHxHEIGHT, v4l2:DEVICE or ros2:TOPIC"));
   // A live camera needs its team and calibration, and a device that opens.
   const std::string team = (kSample / "team.yaml").string();
   const std::string sensor = (kSample / "robot1/mav0/cam0/sensor.yaml").string();

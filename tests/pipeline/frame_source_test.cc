@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <deque>
 #include <opencv2/core.hpp>
 
 #include "corral/pipeline/frame_source.h"
@@ -34,11 +35,17 @@ TEST(CameraSpec, TheFormsItTakes) {
   ASSERT_TRUE(c) << error;
   EXPECT_EQ(c->width, 1024);
   EXPECT_EQ(c->height, 768);
+  c = ParseCameraSpec("ros2:/robot3/image_raw", &error);
+  ASSERT_TRUE(c) << error;
+  EXPECT_EQ(c->kind, CameraSpec::Kind::kRos2);
+  EXPECT_EQ(c->path, "/robot3/image_raw");
 }
 
 TEST(CameraSpec, RefusalsQuoteTheSpecAndSayWhy) {
   const std::vector<std::pair<std::string, std::string>> bad = {
-      {"usb0", "not dataset:DIR, sim, sim:WIDTHxHEIGHT or v4l2:DEVICE"},
+      {"usb0", "not dataset:DIR, sim, sim:WIDTHxHEIGHT, v4l2:DEVICE or ros2:TOPIC"},
+      {"ros2:", "no absolute topic"},
+      {"ros2:robot3/image_raw", "no absolute topic"},
       {"dataset:", "no dataset folder"},
       {"v4l2:", "no device"},
       {"sim:15x480", "WIDTHxHEIGHT of at least 16x16"},
@@ -53,6 +60,61 @@ TEST(CameraSpec, RefusalsQuoteTheSpecAndSayWhy) {
     EXPECT_EQ(error.rfind("--camera " + spec + ": ", 0), 0u) << error;
     EXPECT_NE(error.find(reason), std::string::npos) << error;
   }
+}
+
+// The topic source hands out what its poll gives, in stamp order, ends after
+// a silence once frames came, fails on a silence before any or on a bad
+// frame, and gives up waiting when idle() says so.
+TEST(TopicSource, FramesInStampOrderAndTheEndsOfTheStream) {
+  std::deque<TopicFrame> queue;
+  std::string poll_error;
+  auto poll = [&](std::string* error) -> std::optional<TopicFrame> {
+    if (!poll_error.empty()) {
+      *error = poll_error;
+      return std::nullopt;
+    }
+    if (queue.empty()) return std::nullopt;
+    TopicFrame f = queue.front();
+    queue.pop_front();
+    return f;
+  };
+  const auto frame = [](int64_t stamp) {
+    return TopicFrame{Nanoseconds(stamp), cv::Mat(4, 6, CV_8UC3, cv::Scalar(1, 2, 3))};
+  };
+  for (int64_t stamp : {10, 20, 20, 15, 30}) queue.push_back(frame(stamp));
+  std::unique_ptr<FrameSource> source =
+      MakeTopicSource("/robot1/image_raw", poll, std::chrono::milliseconds(50));
+  const auto idle = [] { return true; };
+  SourceFrame f;
+  std::string error;
+  std::vector<int64_t> stamps;
+  while (source->Next(idle, &f, &error)) {
+    stamps.push_back(f.stamp.count());
+    EXPECT_EQ(f.image.cols, 6);
+    EXPECT_FALSE(f.self);
+  }
+  EXPECT_EQ(error, "") << "a silence after frames ends the stream";
+  EXPECT_EQ(stamps, (std::vector<int64_t>{10, 20, 30}));
+  const Nanoseconds now = WallClockNow();
+  EXPECT_LT(std::chrono::abs(source->Now() - now), std::chrono::seconds(1));
+
+  source = MakeTopicSource("/robot1/image_raw", poll, std::chrono::milliseconds(20));
+  EXPECT_FALSE(source->Next(idle, &f, &error));
+  EXPECT_NE(error.find("/robot1/image_raw: no image for"), std::string::npos) << error;
+
+  queue.push_back(frame(5));
+  poll_error = "encoding: 'yuv422' is not read";
+  source = MakeTopicSource("/robot1/image_raw", poll, std::chrono::milliseconds(20));
+  EXPECT_FALSE(source->Next(idle, &f, &error));
+  EXPECT_EQ(error, "/robot1/image_raw: encoding: 'yuv422' is not read");
+
+  poll_error.clear();
+  queue.clear();
+  source = MakeTopicSource("/robot1/image_raw", poll, std::chrono::seconds(10));
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_FALSE(source->Next([] { return false; }, &f, &error));
+  EXPECT_EQ(error, "");
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(1));
 }
 
 class DatasetSourceTest : public ::testing::Test {

@@ -1,7 +1,8 @@
 // Where a robot's camera frames come from, behind one interface: a recorded
 // dataset played at its own timestamps, a camera simulated from the world's
 // truth (handed in through a callback, so this module never depends on the
-// network), or a live V4L2 camera; and the `--camera` spec that names one,
+// network), a ROS 2 image topic (taken and decoded by the network side, also
+// handed in through a callback), or a live V4L2 camera; and the `--camera` spec that names one,
 // parsed here alone. A new source is one more FrameSource subclass, one more
 // CameraSpec::Kind and one more branch of ParseCameraSpec.
 #pragma once
@@ -42,18 +43,19 @@ class FrameSource {
 
 // A parsed `--camera` spec.
 struct CameraSpec {
-  enum class Kind { kDataset, kSim, kV4l2 };
+  enum class Kind { kDataset, kSim, kV4l2, kRos2 };
   Kind kind = Kind::kDataset;
-  std::string path;  // dataset: the folder; v4l2: the device
+  std::string path;  // dataset: the folder; v4l2: the device; ros2: the topic
   // sim: the image size [px], each at least 16.
   int width = 640;
   int height = 480;
 };
 
-// "dataset:DIR", "sim" (640x480), "sim:WIDTHxHEIGHT" or "v4l2:DEVICE".
+// "dataset:DIR", "sim" (640x480), "sim:WIDTHxHEIGHT", "v4l2:DEVICE" or
+// "ros2:TOPIC" (an absolute ROS 2 topic name, e.g. ros2:/robot3/image_raw).
 // Nothing, with the reason in *error (the spec quoted), for anything else,
-// an empty DIR or DEVICE, or a size that is not WIDTHxHEIGHT of at least
-// 16x16.
+// an empty DIR or DEVICE, a TOPIC not starting with '/', or a size that is
+// not WIDTHxHEIGHT of at least 16x16.
 std::optional<CameraSpec> ParseCameraSpec(const std::string& spec, std::string* error);
 
 // Robot `id`'s recording, frame k due on the wall clock (system_clock, Unix
@@ -89,6 +91,25 @@ std::unique_ptr<FrameSource> MakeSimSource(SimCamera camera, TruthPoll poll,
 // when it cannot be opened or streams another size.
 std::unique_ptr<FrameSource> OpenV4l2Source(const std::string& device, const CameraSensor& sensor,
                                             std::string* error);
+
+// A frame that has arrived on a topic, decoded to 8-bit BGR, stamped by its
+// message.
+struct TopicFrame {
+  Nanoseconds stamp{0};
+  cv::Mat image;
+};
+// The oldest frame that has arrived and not been handed out; nothing, with
+// *error empty, while none waits; nothing with the reason when the topic
+// delivered something that cannot be used (the source then fails).
+using FramePoll = std::function<std::optional<TopicFrame>(std::string* error)>;
+
+// The frames `poll` hands out from ROS 2 topic `topic` (named in messages),
+// in stamp order: a frame not newer than the previous one is skipped. Fails
+// when no frame comes within `timeout` of the start; after the first frame,
+// `timeout` without one ends the stream (the driver stopped). Stamps and
+// Now() are on the wall clock, as ROS 2 drivers stamp.
+std::unique_ptr<FrameSource> MakeTopicSource(std::string topic, FramePoll poll,
+                                             std::chrono::milliseconds timeout);
 
 // The wall clock the dataset and V4L2 sources pace and stamp by [ns since
 // the Unix epoch].
