@@ -12,6 +12,7 @@ add_library(corral_apps
   src/main_command.cc
   src/monitor_command.cc
   src/node_command.cc
+  src/node_ros2.cc
   src/record_command.cc
   src/render_command.cc
   src/replay_command.cc

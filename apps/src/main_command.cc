@@ -296,14 +296,26 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
   node_app
       ->add_option("--camera", node.camera,
                    "dataset:DIR (the robot's recording in DIR), sim / sim:WIDTHxHEIGHT (default "
-                   "640x480): rendered from the truth `corral world` publishes, or v4l2:DEVICE "
-                   "(a live camera, e.g. v4l2:/dev/video0)")
+                   "640x480): rendered from the truth `corral world` publishes, v4l2:DEVICE "
+                   "(a live camera, e.g. v4l2:/dev/video0) or ros2:TOPIC (a ROS 2 camera "
+                   "driver's sensor_msgs/Image topic, e.g. ros2:/robot3/image_raw; "
+                   "CompressedImage png/jpeg when TOPIC ends in /compressed)")
       ->required();
   node_app->add_option("--team", node.team,
-                       "team.yaml or the scenario (default: the dataset's; required with sim and "
-                       "v4l2)");
+                       "team.yaml or the scenario (default: the dataset's; required with sim, "
+                       "v4l2 and ros2)");
   node_app->add_option("--sensor", node.sensor,
-                       "v4l2: the camera's sensor.yaml (its calibration, T_BS and rate)");
+                       "v4l2, ros2: the camera's sensor.yaml (its calibration, T_BS and rate)");
+  node_app->add_flag("--ros2", node.ros2,
+                     "Also publish for ROS 2: the command as geometry_msgs/Twist on NS/cmd_vel, "
+                     "the estimates as PoseWithCovarianceStamped on NS/object/pose and "
+                     "NS/robot<J>/pose, the status as DiagnosticArray on /diagnostics");
+  node_app->add_option(
+      "--ros-namespace", node.ros_namespace,
+      "NS: the ROS 2 namespace of --ros2's topics and frame ids (default /robot<ID>)");
+  node_app->add_option("--odom", node.odom,
+                       "TOPIC: a ROS 2 nav_msgs/Odometry topic whose twist (the robot's body "
+                       "velocity) enters the estimator's motion model");
   node_app->add_option("--domain", node.domain, "DDS domain id")
       ->check(CLI::Range(0, 232))
       ->capture_default_str();
@@ -318,7 +330,8 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->capture_default_str();
   node_app
       ->add_option("--world-timeout", node.world_timeout,
-                   "sim: stop after this long without a new world truth [s]")
+                   "sim: stop after this long without a new world truth; ros2: without an "
+                   "image (an error before the first) [s]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   node_app

@@ -7,6 +7,8 @@
 // robot would on board; its estimate, status (mode, margins, closure) and
 // velocity command go out on corral/team_estimate, corral/status and
 // corral/cmd_vel, and its frames on corral/camera while someone records.
+// With --ros2 it also speaks ROS 2 (node_ros2.h); its camera may be a ROS 2
+// image topic and its odometry a ROS 2 Odometry topic.
 #include <unistd.h>
 
 #include <atomic>
@@ -40,6 +42,7 @@
 #include "corral/pipeline/sim_camera.h"
 #include "corral/scene/scenario.h"
 #include "json_writer.h"
+#include "node_ros2.h"
 #include "security_option.h"
 
 namespace corral {
@@ -140,6 +143,20 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   }
   const bool simulated = spec->kind == CameraSpec::Kind::kSim;
   const bool live = spec->kind == CameraSpec::Kind::kV4l2;
+  const bool ros2_camera = spec->kind == CameraSpec::Kind::kRos2;
+  const std::string ros_namespace =
+      command.ros_namespace.value_or("/robot" + std::to_string(command.id));
+  if (!net::ros2::IsValidName(ros_namespace, &error, true)) {
+    err << "--ros-namespace: " << error << "\n";
+    return kExitRefused;
+  }
+  for (const std::string* topic :
+       {ros2_camera ? &spec->path : nullptr, command.odom ? &*command.odom : nullptr}) {
+    if (topic && !net::ros2::IsValidName(*topic, &error)) {
+      err << (topic == &spec->path ? "--camera: " : "--odom: ") << error << "\n";
+      return kExitRefused;
+    }
+  }
   std::optional<Dataset> dataset;
   std::filesystem::path dir;
   if (spec->kind == CameraSpec::Kind::kDataset) {
@@ -156,7 +173,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
         << ": needs --team (the team file, or the scenario `corral world` runs)\n";
     return kExitRefused;
   }
-  if (live && !command.sensor) {
+  if ((live || ros2_camera) && !command.sensor) {
     err << "--camera " << command.camera
         << ": needs --sensor (the camera's sensor.yaml: calibration, T_BS, rate)\n";
     return kExitRefused;
@@ -200,7 +217,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   CameraSensor sensor;  // this robot's, for the frames it shares with a recorder
   std::filesystem::path sensor_file = team_file;  // where the camera and mounts come from
   if (!simulated) {
-    sensor_file = live ? *command.sensor : CameraFolder(dir, command.id) / "sensor.yaml";
+    sensor_file =
+        live || ros2_camera ? *command.sensor : CameraFolder(dir, command.id) / "sensor.yaml";
     std::vector<NamedCamera> cameras;
     if (!LoadCamchain(sensor_file, &cameras, &error)) {
       err << error << "\n";
@@ -302,6 +320,31 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   if (!image_writer || (simulated && !truth_reader)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
+  }
+  std::unique_ptr<NodeRos2> ros2;
+  if (command.ros2 || command.odom || ros2_camera) {
+    NodeRos2Options o;
+    o.id = command.id;
+    o.team = ids;
+    o.ros_namespace = ros_namespace;
+    o.publish = command.ros2;
+    o.unicycle = robot.unicycle;
+    o.control_period = robot.controller.control_period;
+    o.odom = command.odom;
+    ros2 = NodeRos2::Create(*participant, o, &error);
+    if (!ros2) {
+      err << "ROS 2: " << error << "\n";
+      return kExitFailure;
+    }
+  }
+  if (ros2_camera) {
+    source = ros2->OpenCamera(
+        *participant, spec->path, sensor.width, sensor.height,
+        std::chrono::milliseconds(static_cast<int64_t>(1000 * command.world_timeout)), &error);
+    if (!source) {
+      err << "--camera " << command.camera << ": " << error << "\n";
+      return kExitFailure;
+    }
   }
   StatusMessage status;
   EstimateMessage estimate_message;
@@ -465,7 +508,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     receive();
     stage("receive");
     pipeline->SetLost(lost);
-    const RobotStep step = pipeline->Step(f.stamp, own);
+    const RobotStep step = pipeline->Step(f.stamp, own, ros2 ? ros2->Odometry(err) : std::nullopt);
     const TeamEstimate& estimate = step.estimate;
     const std::optional<ControllerOutput>& u = step.control;
     stage_ms["estimate"].push_back(step.times.estimate_ms);
@@ -481,6 +524,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     unheard.insert(step.unheard.begin(), step.unheard.end());
     lap = Steady::now();
     report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr);
+    if (ros2) ros2->Publish(step, err);
     stage("publish");
     latency_ms.push_back(Milliseconds(Steady::now() - captured));
     if (image_writer->MatchedReaders() > 0) {  // someone records
@@ -532,6 +576,10 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     }
     j.EndObject();
     if (simulated) j.Key("truth_refused").Int(truth_refused);
+    if (command.odom) {
+      j.Key("odometry_used").Int(ros2->odometry_used());
+      j.Key("odometry_refused").Int(ros2->odometry_refused());
+    }
     if (images) {
       j.Key("images_sent").Int(images->sent()).Key("images_skipped").Int(images->skipped());
     }

@@ -114,9 +114,11 @@ std::optional<Endpoint> Endpoint::Create(const Participant& participant,
                                          std::string* error) {
   const std::optional<std::string> dds_name = DdsTopicName(ros_name, error);
   if (!dds_name) return std::nullopt;
+  // The topic keeps the default QoS, so one participant may hold readers and
+  // writers of either profile on it; the endpoints carry the profile.
   const Qos qos = MakeQos(profile);
   const dds_entity_t t =
-      dds_create_topic(participant.get(), descriptor, dds_name->c_str(), qos.get(), nullptr);
+      dds_create_topic(participant.get(), descriptor, dds_name->c_str(), nullptr, nullptr);
   if (t < 0) {
     if (error) *error = DdsError("creating topic " + *dds_name, t);
     return std::nullopt;

@@ -57,3 +57,10 @@ corral_add_test(apps equivalence LIBS GTest::gmock yaml-cpp corral::net corral::
 target_compile_definitions(equivalence_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
 add_dependencies(equivalence_test corral)
+# A node driven as a ROS 2 system drives it (this test its camera driver and
+# listener, on rt/ topics).
+corral_add_test(apps ros2_node LIBS yaml-cpp corral::net corral::datasets LABELS slow
+                LOCK team_processes)
+target_compile_definitions(ros2_node_test PRIVATE
+  CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
+add_dependencies(ros2_node_test corral)

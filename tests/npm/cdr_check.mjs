@@ -2,7 +2,8 @@
 // DIR holds, per message type NAME, NAME.msg (Corral's ros2msg definition),
 // NAME.json (the message's fields) and NAME.cdr (Corral's encoding). For each
 // this decodes NAME.cdr with the definition parsed by @foxglove/rosmsg and
-// compares every field with NAME.json, then encodes NAME.json into
+// compares every field with NAME.json (no bytes left over but the padding
+// the encapsulation header announces), then encodes NAME.json into
 // NAME.theirs.cdr for Corral's decoder to read back.
 // Usage: node cdr_check.mjs DIR NAME...; exit status 1 with the first mismatch.
 import { parse } from "@foxglove/rosmsg";
@@ -71,8 +72,12 @@ for (const name of names) {
     console.error(`${name}.cdr decoded: ${d}`);
     process.exit(1);
   }
-  if (reader.lastReadHadTrailingBytes()) {
-    console.error(`${name}.cdr: trailing bytes after the message`);
+  // Trailing bytes only as the padding to 4 bytes that the encapsulation
+  // header's options announce in their low two bits (DDS-XTypes 7.6.3.1.2).
+  const trailing = ours.length - reader.lastReadByteLength();
+  const padding = ours[3] & 3;
+  if (trailing !== 0 && (trailing !== padding || ours.subarray(ours.length - trailing).some((b) => b !== 0))) {
+    console.error(`${name}.cdr: ${trailing} trailing bytes after the message (options announce ${padding})`);
     process.exit(1);
   }
   const theirs = new MessageWriter(defs).writeMessage(typed(want, defs, ""));

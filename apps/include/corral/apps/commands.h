@@ -150,11 +150,23 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
 struct NodeCommand {
   int id = 0;  // the robot
   // dataset:DIR, sim / sim:WIDTHxHEIGHT (default 640x480: rendered from
-  // `corral world`'s truth) or v4l2:DEVICE (a live camera, e.g. /dev/video0).
+  // `corral world`'s truth), v4l2:DEVICE (a live camera, e.g. /dev/video0)
+  // or ros2:TOPIC (a ROS 2 image topic: sensor_msgs/Image, or
+  // CompressedImage when TOPIC ends in /compressed).
   std::string camera;
-  std::optional<std::filesystem::path> team;  // default DIR/team.yaml; required with sim, v4l2
-  // v4l2: the camera's sensor.yaml (calibration, T_BS, rate; docs/design.md, Formats).
+  // Default DIR/team.yaml; required with sim, v4l2, ros2.
+  std::optional<std::filesystem::path> team;
+  // v4l2, ros2: the camera's sensor.yaml (calibration, T_BS, rate;
+  // docs/design.md, Formats).
   std::optional<std::filesystem::path> sensor;
+  // Also speak ROS 2 (net/ros2.h): the command as geometry_msgs/Twist on
+  // <ns>/cmd_vel, the estimates as PoseWithCovarianceStamped, the status on
+  // /diagnostics.
+  bool ros2 = false;
+  std::optional<std::string> ros_namespace;  // default /robot<ID>
+  // A ROS 2 nav_msgs/Odometry topic whose twist is the robot's own velocity
+  // in the estimator's motion model.
+  std::optional<std::string> odom;
   uint32_t domain = 0;  // DDS domain id
   // Cyclone configured for this machine alone (127.0.0.1, no multicast),
   // discovering only participants with the same tag; absent: CYCLONEDDS_URI.
@@ -163,7 +175,9 @@ struct NodeCommand {
   std::optional<std::filesystem::path> security;
   std::optional<int64_t> start_ns;  // wall-clock start (Unix epoch) shared by a team's nodes
   double speed = 1.0;               // dataset seconds per wall-clock second
-  double world_timeout = 30.0;      // sim: stop after this long without a new world truth [s]
+  // sim: stop after this long without a new world truth; ros2: without an
+  // image (an error before the first) [s].
+  double world_timeout = 30.0;
   // Fault injection for tests where netem is not available: this fraction of
   // the robot's own observations is never sent, the rest held back this long.
   double fault_drop = 0.0;
