@@ -171,7 +171,7 @@ class TopicSource : public FrameSource {
       if (f) continue;  // not newer than the last: skipped
       if (Steady::now() - waiting_since > timeout_) {
         if (!last_) {
-          *error = topic_ + ": no image for " + std::to_string(timeout_.count() / 1000.0) + " s";
+          *error = topic_ + ": no image for " + std::to_string(timeout_.count()) + " ms";
         }
         return false;
       }

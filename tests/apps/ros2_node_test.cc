@@ -5,17 +5,21 @@
 // `corral node --ros2 --camera ros2:/robot1/image_raw` runs on them, and the
 // test listens on rt/robot1/cmd_vel (Twist), the pose topics and
 // /diagnostics. The estimates are checked against the sample's ground truth
-// at their stamps. Bounded: 40 frames, every wait with a deadline.
+// at their stamps. Bounded: 40 frames, every wait with a deadline. Also a
+// node on a CompressedImage topic, a camera in an encoding it does not
+// read, and the refusals of the ROS 2 options.
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <thread>
 
 #include <gtest/gtest.h>
 
 #include "child_process.h"
+#include "command_test.h"
 #include "corral/datasets/dataset.h"
 #include "corral/datasets/frame_reader.h"
 #include "corral/net/loopback.h"
@@ -221,6 +225,131 @@ TEST(Ros2Node, DrivenByARos2CameraItPublishesCommandsAndEstimates) {
   ASSERT_EQ(static_cast<int>(statuses.size()), frames_done);
   for (const std::string& s : statuses) {
     EXPECT_EQ(s.rfind("corral: robot1|robot1|mode=", 0), 0u) << s;
+  }
+}
+
+// A node on a CompressedImage topic (image_transport's /compressed, PNG as
+// the sample stores it), and a camera in an encoding it does not read.
+class Ros2NodeCamera : public CommandTest {
+ protected:
+  void SetUp() override {
+    CommandTest::SetUp();
+    salt_ = ::testing::UnitTest::GetInstance()->random_seed() + 140;
+    std::string error;
+    participant_ = JoinDomain(TestDomainId(salt_), TestTag(salt_), &domain_, &error);
+    ASSERT_TRUE(participant_) << error;
+  }
+  // `corral node` on robot 1's camera `topic`, stdout and stderr in files.
+  std::unique_ptr<ChildProcess> Start(const std::string& topic) {
+    return std::make_unique<ChildProcess>(
+        std::vector<std::string>{"--id", "1", "--camera", "ros2:" + topic, "--team",
+                                 (kSample / "team.yaml").string(), "--sensor",
+                                 (CameraFolder(kSample, 1) / "sensor.yaml").string(), "--ros2",
+                                 "--domain", std::to_string(TestDomainId(salt_)), "--loopback",
+                                 TestTag(salt_), "--world-timeout", "2", "--json"},
+        root_ / "out.json", "node", root_ / "err.txt");
+  }
+  template <class W>
+  bool Matched(const W& writer) {
+    const auto until = Clock::now() + std::chrono::seconds(30);
+    while (Clock::now() < until && writer.MatchedReaders() < 1) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    // The node's reader learns of the writer on its own: a little later.
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    return writer.MatchedReaders() >= 1;
+  }
+  std::string Text(const std::string& name) {
+    std::ifstream in(root_ / name);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  }
+  int salt_ = 0;
+  std::optional<Domain> domain_;
+  std::optional<Participant> participant_;
+};
+
+TEST_F(Ros2NodeCamera, CompressedPngFrames) {
+  std::string error;
+  auto camera = Writer<sensor_msgs_msg_dds__CompressedImage_>::Create(
+      *participant_, "/robot1/image_raw/compressed", Profile::kDefault, &error);
+  auto cmd_vel = Reader<geometry_msgs_msg_dds__Twist_>::Create(*participant_, "/robot1/cmd_vel",
+                                                               Profile::kDefault, &error);
+  ASSERT_TRUE(camera && cmd_vel) << error;
+  auto node = Start("/robot1/image_raw/compressed");
+  ASSERT_TRUE(Matched(*camera)) << Text("err.txt");
+  std::vector<DatasetProblem> problems;
+  const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);
+  ASSERT_TRUE(dataset);
+  constexpr int kFrames = 10;
+  ImageMessage message;
+  int commands = 0;
+  const Nanoseconds base = Now();
+  for (int k = 0; k < kFrames; ++k) {
+    const CameraFrame& f = dataset->Frames(1)[static_cast<size_t>(k)];
+    std::ifstream in(f.image, std::ios::binary);
+    const std::vector<uint8_t> png{std::istreambuf_iterator<char>(in),
+                                   std::istreambuf_iterator<char>()};
+    message.AssignCompressed(base + (f.stamp - dataset->Frames(1)[0].stamp), "robot1/camera",
+                             "bgr8; png compressed bgr8", png);
+    ASSERT_TRUE(camera->Write(message.compressed(), &error)) << error;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    commands += cmd_vel->Take([](const geometry_msgs_msg_dds__Twist_&) {});
+  }
+  int status = -1;
+  for (const auto until = Clock::now() + std::chrono::seconds(30);
+       status < 0 && Clock::now() < until;) {
+    commands += cmd_vel->Take([](const geometry_msgs_msg_dds__Twist_&) {});
+    status = node->WaitUntil(Clock::now() + std::chrono::milliseconds(20));
+  }
+  commands += cmd_vel->Take([](const geometry_msgs_msg_dds__Twist_&) {});
+  ASSERT_EQ(status, 0) << Text("err.txt");
+  const YAML::Node summary = YAML::Load(Text("out.json"));
+  const int frames = summary["frames"].as<int>();
+  EXPECT_GE(frames, kFrames - 2) << Text("out.json");
+  EXPECT_LE(frames, kFrames) << Text("out.json");
+  EXPECT_EQ(commands, frames);
+}
+
+TEST_F(Ros2NodeCamera, AnEncodingItDoesNotReadIsNamed) {
+  std::string error;
+  auto camera = Writer<sensor_msgs_msg_dds__Image_>::Create(*participant_, "/robot1/image_raw",
+                                                            Profile::kDefault, &error);
+  ASSERT_TRUE(camera) << error;
+  auto node = Start("/robot1/image_raw");
+  ASSERT_TRUE(Matched(*camera)) << Text("err.txt");
+  ImageMessage message;
+  const std::vector<uint8_t> yuv(640 * 480 * 2, 128);
+  message.AssignRaw(Now(), "robot1/camera", "yuv422", 640, 480, 1280, yuv);
+  int status = -1;
+  for (const auto until = Clock::now() + std::chrono::seconds(30);
+       status < 0 && Clock::now() < until;) {
+    ASSERT_TRUE(camera->Write(message.raw(), &error)) << error;
+    status = node->WaitUntil(Clock::now() + std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(status, kExitFailure);
+  EXPECT_NE(Text("err.txt").find("/robot1/image_raw: encoding: 'yuv422' is not read"),
+            std::string::npos)
+      << Text("err.txt");
+}
+
+TEST_F(CommandTest, Ros2OptionsAreRefusedWithTheReason) {
+  const std::string team = (kSample / "team.yaml").string();
+  const std::string sensor = (CameraFolder(kSample, 1) / "sensor.yaml").string();
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
+      {{"--camera", "ros2:/robot1/image-raw", "--team", team, "--sensor", sensor},
+       "--camera: ROS name '/robot1/image-raw': character '-'"},
+      {{"--camera", "ros2:/robot1/image_raw", "--team", team}, "needs --sensor"},
+      {{"--camera", "ros2:/robot1/image_raw", "--sensor", sensor}, "needs --team"},
+      {{"--camera", "dataset:" + kSample.string(), "--ros2", "--ros-namespace", "robot1"},
+       "--ros-namespace: ROS name 'robot1': not absolute"},
+      {{"--camera", "dataset:" + kSample.string(), "--odom", "/robot1/odom/"},
+       "--odom: ROS name '/robot1/odom/': ends with '/'"},
+  };
+  for (const auto& [args, why] : bad) {
+    std::vector<std::string> all = {"node", "--id", "1"};
+    all.insert(all.end(), args.begin(), args.end());
+    EXPECT_EQ(Run(all), kExitRefused) << why;
+    EXPECT_NE(err_.str().find(why), std::string::npos) << err_.str();
   }
 }
 

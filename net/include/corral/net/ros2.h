@@ -145,10 +145,11 @@ class Reader {
     return Reader(std::move(*e));
   }
   // Takes up to `max` samples and calls on_sample(const T&) for each valid
-  // one, oldest first. The number taken, or -1 with *error.
+  // one, oldest first (state changes, e.g. a writer gone, are taken too and
+  // skipped). The number of valid samples, or -1 with *error.
   template <class F>
   int Take(F&& on_sample, int max = 16, std::string* error = nullptr) const {
-    int total = 0;
+    int total = 0, valid = 0;
     while (total < max) {
       void* samples[1] = {};
       dds_sample_info_t info;
@@ -158,11 +159,14 @@ class Reader {
         return -1;
       }
       if (n == 0) break;
-      if (info.valid_data) on_sample(*static_cast<const T*>(samples[0]));
+      if (info.valid_data) {
+        on_sample(*static_cast<const T*>(samples[0]));
+        ++valid;
+      }
       dds_return_loan(endpoint_.get(), samples, n);
       ++total;
     }
-    return total;
+    return valid;
   }
   int MatchedWriters() const { return endpoint_.Matched(); }
   dds_entity_t get() const { return endpoint_.get(); }
