@@ -248,7 +248,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       "replay",
       "Run a recorded dataset (default: datasets/sample) through every robot's perception, "
       "multi-eyed stereo, closure test and controller (open loop), scored against ground truth.");
-  replay_app->add_option("DATASET", replay.dataset, "Dataset folder (docs/design.md, Formats)");
+  replay_app->add_option("DATASET", replay.dataset,
+                         "Dataset folder (docs/design.md, Formats), or an MCAP file that "
+                         "`corral dataset export` wrote (imported on the fly)");
   replay_app->add_option("--robot", replay.robot, "Score this robot only (default: all)");
   replay_app->add_flag("--json", replay.json,
                        "One JSON line per robot: robot, frames, position_err_cm, "
@@ -427,6 +429,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                    "Stop after this long without a new world truth (network: frame) [s]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  record_app->add_option("--mcap", record.mcap,
+                         "FILE.mcap: also the finished dataset as MCAP, as `corral dataset "
+                         "export` writes it (must not exist)");
   record_app->add_flag("--progress", record.progress,
                        "Progress on stderr even when it is not a terminal");
 

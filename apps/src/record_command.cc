@@ -19,6 +19,7 @@
 #include <variant>
 
 #include "corral/apps/commands.h"
+#include "corral/datasets/mcap.h"
 #include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
 #include "corral/net/loopback.h"
@@ -29,6 +30,7 @@
 #include "corral/pipeline/frame_source.h"
 #include "corral/pipeline/sim_camera.h"
 #include "corral/scene/scenario.h"
+#include "corral/viz/output_path.h"
 #include "security_option.h"
 
 namespace corral {
@@ -158,6 +160,11 @@ class FrameWriter {
 int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err) {
   const bool network = command.camera == "network";
   std::string error;
+  if (!CheckOutputPath(command.mcap, "--mcap", {".mcap"}, err)) return kExitRefused;
+  if (command.mcap && std::filesystem::exists(*command.mcap)) {
+    err << "--mcap " << command.mcap->string() << ": exists (nothing is overwritten)\n";
+    return kExitRefused;
+  }
   const std::optional<CameraSpec> spec =
       network ? std::nullopt : ParseCameraSpec(command.camera, &error);
   if (!network && (!spec || spec->kind != CameraSpec::Kind::kSim)) {
@@ -432,6 +439,16 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
               ? ", " + std::to_string(filter.dropped().Total() + refused) + " samples refused"
               : "")
       << (g_stop ? ", stopped by a signal" : "") << "\n";
+  // The dataset as MCAP too, once it is complete (as `corral dataset export`).
+  if (command.mcap) {
+    McapTransferSummary summary;
+    if (!ExportMcap(command.out, *command.mcap, McapExportOptions{}, &summary, &error)) {
+      err << error << "\n";
+      return kExitFailure;
+    }
+    out << command.mcap->string() << ": " << summary.frames << " frames, " << summary.bytes
+        << " bytes\n";
+  }
   return kExitOk;
 }
 

@@ -5,6 +5,7 @@
 
 #include "corral/apps/commands.h"
 #include "corral/datasets/dataset.h"
+#include "corral/datasets/mcap.h"
 #include "corral/pipeline/replay.h"
 #include "corral/viz/output_path.h"
 #include "json_writer.h"
@@ -66,6 +67,22 @@ std::string ScoreLine(const ReplayScore& s) {
   return line;
 }
 
+// A folder removed with everything in it when the owner goes.
+class TemporaryFolder {
+ public:
+  explicit TemporaryFolder(std::filesystem::path path) : path_(std::move(path)) {}
+  ~TemporaryFolder() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path_, ignored);
+  }
+  TemporaryFolder(const TemporaryFolder&) = delete;
+  TemporaryFolder& operator=(const TemporaryFolder&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
 }  // namespace
 
 int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err) {
@@ -74,6 +91,25 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   if (dir.empty()) {
     dir = std::filesystem::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
     if (!std::filesystem::is_directory(dir)) dir = "datasets/sample";
+  }
+  // An MCAP file (a `corral dataset export`, whose attachments carry the
+  // team file and sensors) is imported into a temporary dataset first.
+  std::optional<TemporaryFolder> imported;
+  if (dir.extension() == ".mcap" && !std::filesystem::is_directory(dir)) {
+    imported.emplace(std::filesystem::temp_directory_path() /
+                     ("corral-replay-" + std::to_string(::getpid())));
+    std::filesystem::remove_all(imported->path());
+    McapTransferSummary summary;
+    std::string error;
+    if (!ImportMcap(dir, imported->path(), McapImportOptions{}, &summary, &error)) {
+      err << error << "\n";
+      err << dir.string()
+          << ": not replayed; a recording without Corral's attachments needs `corral dataset "
+             "import FILE --out DIR --team ... --camera ...` first\n";
+      return kExitRefused;
+    }
+    err << dir.string() << ": " << summary.frames << " frames imported\n";
+    dir = imported->path();
   }
   std::vector<DatasetProblem> problems;
   const std::optional<Dataset> dataset = Dataset::Open(dir, &problems);

@@ -64,3 +64,5 @@ corral_add_test(apps ros2_node LIBS yaml-cpp corral::net corral::datasets LABELS
 target_compile_definitions(ros2_node_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
 add_dependencies(ros2_node_test corral)
+corral_add_test(apps mcap_cli LIBS GTest::gmock yaml-cpp LABELS slow)
+target_compile_definitions(mcap_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -262,14 +262,17 @@ TEST_F(NodeTest, SecureTeamIsHiddenFromAMonitorWithoutCredentials) {
 // Recording a live run: `corral record --camera network` hears the frames
 // the nodes send while it listens (their recordings stand in for live
 // cameras) and writes them as they came: the same pixels, the same sensors,
-// a dataset that replays (unscored: a live run has no ground truth).
+// a dataset that replays (unscored: a live run has no ground truth), and
+// with --mcap the same as MCAP.
 TEST_F(NodeTest, ALiveRunIsRecordedFromTheFramesTheNodesSend) {
   const std::string domain = std::to_string(net::TestDomainId(84));
   const std::string tag = net::TestTag(84);
   const fs::path recording = root_ / "recording";
-  ChildProcess recorder({recording.string(), "--team", (kSample / "team.yaml").string(), "--camera",
-                         "network", "--domain", domain, "--loopback", tag, "--world-timeout", "10"},
-                        root_ / "record.out", "record", root_ / "record.err");
+  const fs::path mcap = root_ / "recording.mcap";
+  ChildProcess recorder(
+      {recording.string(), "--team", (kSample / "team.yaml").string(), "--camera", "network",
+       "--domain", domain, "--loopback", tag, "--world-timeout", "10", "--mcap", mcap.string()},
+      root_ / "record.out", "record", root_ / "record.err");
   ASSERT_TRUE(recorder.started());
   // At the recording's own rate (every node encodes its frames as well), 5 s
   // ahead: five participants discover each other on a loaded machine. The
@@ -316,6 +319,16 @@ TEST_F(NodeTest, ALiveRunIsRecordedFromTheFramesTheNodesSend) {
   EXPECT_EQ(r["summary"]["frames"].as<int>(), recorded);
   EXPECT_GT(r["summary"]["caged_frames"].as<int>(), 150);
   EXPECT_TRUE(r["summary"]["closure_agreement"].IsNull());
+  // --mcap: the same recording as MCAP, which imports back to every frame.
+  ASSERT_EQ(Run({"dataset", "import", mcap.string(), "--out", (root_ / "back").string()}), 0)
+      << err_.str();
+  ASSERT_EQ(Run({"dataset", "check", (root_ / "back").string()}), 0) << err_.str();
+  int imported = 0;
+  for (int id = 1; id <= 3; ++id) {
+    const fs::path data = root_ / "back" / ("robot" + std::to_string(id)) / "mav0/cam0/data";
+    for (const auto& entry : fs::directory_iterator(data)) imported += entry.is_regular_file();
+  }
+  EXPECT_EQ(imported, recorded);
 }
 
 TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {

@@ -119,8 +119,9 @@ struct DetectCommand {
 int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err);
 
 struct ReplayCommand {
-  std::filesystem::path dataset;  // empty: the source tree's datasets/sample
-  int robot = -1;                 // score this robot only; -1 all
+  // Empty: the source tree's datasets/sample; FILE.mcap: imported first.
+  std::filesystem::path dataset;
+  int robot = -1;  // score this robot only; -1 all
   bool json = false;
   std::optional<std::filesystem::path> plot;   // errors and verdicts against time, PNG
   std::optional<std::filesystem::path> video;  // camera views beside a top-down view, MP4
@@ -246,6 +247,8 @@ struct RecordCommand {
   std::optional<double> duration;  // stop after this long [s]; default: the world's end
   double world_timeout = 30.0;     // stop after this long without a new truth (network: frame) [s]
   bool progress = false;
+  // Also the finished dataset as MCAP (as `corral dataset export`); must not exist.
+  std::optional<std::filesystem::path> mcap;
 };
 
 // `corral record`: a run on a DDS network into a dataset (docs/design.md, Formats) that
