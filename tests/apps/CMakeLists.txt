@@ -64,3 +64,12 @@ add_dependencies(equivalence_test corral)
 # of CPU; needs povray, skips without it but under CI=true).
 corral_add_test(apps povray_chain LIBS GTest::gmock yaml-cpp corral::sim LABELS slow)
 target_compile_definitions(povray_chain_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# A node driven as a ROS 2 system drives it (this test its camera driver and
+# listener, on rt/ topics).
+corral_add_test(apps ros2_node LIBS yaml-cpp corral::net corral::datasets LABELS slow
+                LOCK team_processes)
+target_compile_definitions(ros2_node_test PRIVATE
+  CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
+add_dependencies(ros2_node_test corral)
+corral_add_test(apps mcap_cli LIBS GTest::gmock yaml-cpp LABELS slow)
+target_compile_definitions(mcap_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

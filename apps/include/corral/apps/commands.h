@@ -149,8 +149,9 @@ struct DetectCommand {
 int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err);
 
 struct ReplayCommand {
-  std::filesystem::path dataset;  // empty: the source tree's datasets/sample
-  int robot = -1;                 // score this robot only; -1 all
+  // Empty: the source tree's datasets/sample; FILE.mcap: imported first.
+  std::filesystem::path dataset;
+  int robot = -1;  // score this robot only; -1 all
   bool json = false;
   std::optional<std::filesystem::path> plot;   // errors and verdicts against time, PNG
   std::optional<std::filesystem::path> video;  // camera views beside a top-down view, MP4
@@ -180,11 +181,23 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
 struct NodeCommand {
   int id = 0;  // the robot
   // dataset:DIR, sim / sim:WIDTHxHEIGHT (default 640x480: rendered from
-  // `corral world`'s truth) or v4l2:DEVICE (a live camera, e.g. /dev/video0).
+  // `corral world`'s truth), v4l2:DEVICE (a live camera, e.g. /dev/video0)
+  // or ros2:TOPIC (a ROS 2 image topic: sensor_msgs/Image, or
+  // CompressedImage when TOPIC ends in /compressed).
   std::string camera;
-  std::optional<std::filesystem::path> team;  // default DIR/team.yaml; required with sim, v4l2
-  // v4l2: the camera's sensor.yaml (calibration, T_BS, rate; docs/design.md, Formats).
+  // Default DIR/team.yaml; required with sim, v4l2, ros2.
+  std::optional<std::filesystem::path> team;
+  // v4l2, ros2: the camera's sensor.yaml (calibration, T_BS, rate;
+  // docs/design.md, Formats).
   std::optional<std::filesystem::path> sensor;
+  // Also speak ROS 2 (net/ros2.h): the command as geometry_msgs/Twist on
+  // <ns>/cmd_vel, the estimates as PoseWithCovarianceStamped, the status on
+  // /diagnostics.
+  bool ros2 = false;
+  std::optional<std::string> ros_namespace;  // default /robot<ID>
+  // A ROS 2 nav_msgs/Odometry topic whose twist is the robot's own velocity
+  // in the estimator's motion model.
+  std::optional<std::string> odom;
   uint32_t domain = 0;  // DDS domain id
   // Cyclone configured for this machine alone (127.0.0.1, no multicast),
   // discovering only participants with the same tag; absent: CYCLONEDDS_URI.
@@ -193,7 +206,9 @@ struct NodeCommand {
   std::optional<std::filesystem::path> security;
   std::optional<int64_t> start_ns;  // wall-clock start (Unix epoch) shared by a team's nodes
   double speed = 1.0;               // dataset seconds per wall-clock second
-  double world_timeout = 30.0;      // sim: stop after this long without a new world truth [s]
+  // sim: stop after this long without a new world truth; ros2: without an
+  // image (an error before the first) [s].
+  double world_timeout = 30.0;
   // Fault injection for tests where netem is not available: this fraction of
   // the robot's own observations is never sent, the rest held back this long.
   double fault_drop = 0.0;
@@ -262,6 +277,8 @@ struct RecordCommand {
   std::optional<double> duration;  // stop after this long [s]; default: the world's end
   double world_timeout = 30.0;     // stop after this long without a new truth (network: frame) [s]
   bool progress = false;
+  // Also the finished dataset as MCAP (as `corral dataset export`); must not exist.
+  std::optional<std::filesystem::path> mcap;
 };
 
 // `corral record`: a run on a DDS network into a dataset (docs/design.md, Formats) that
