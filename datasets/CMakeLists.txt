@@ -16,5 +16,5 @@ target_include_directories(corral_datasets PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_datasets
   PUBLIC corral::control opencv_core
-  PRIVATE corral::perception corral::scene opencv_imgcodecs yaml-cpp PkgConfig::LIBDEFLATE
+  PRIVATE corral::calib corral::perception corral::scene opencv_imgcodecs yaml-cpp PkgConfig::LIBDEFLATE
           ZLIB::ZLIB)

@@ -163,11 +163,7 @@ int RunDemo(const DemoCommand& command, std::ostream& out, std::ostream& err) {
     return kExitFailure;
   }
   std::sort(files.begin(), files.end());
-  fs::create_directories(command.out_dir, ec);
-  if (ec) {
-    err << "error: " << command.out_dir.string() << ": cannot create: " << ec.message() << "\n";
-    return kExitFailure;
-  }
+  if (!MakeOutputFolder(command.out_dir, "--out", err)) return kExitRefused;
   ClosureOptions options;
   options.method = command.method;
   bool refused = false, failed = false;

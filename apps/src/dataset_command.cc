@@ -9,12 +9,26 @@
 #include "corral/apps/commands.h"
 #include "corral/datasets/dataset.h"
 #include "corral/datasets/mcap.h"
+#include "corral/pipeline/replay.h"
+#include "corral/scene/team.h"
 #include "json_writer.h"
 
 namespace corral {
 
 int RunDatasetCheck(const DatasetCommand& command, std::ostream& out, std::ostream& err) {
-  const std::vector<DatasetProblem> problems = CheckDataset(command.dir);
+  std::vector<DatasetProblem> problems = CheckDataset(command.dir);
+  if (problems.empty()) {
+    // Every file passes: what replay (and node, one robot of it) refuses
+    // before its first frame is still a problem.
+    const std::optional<Dataset> dataset = Dataset::Open(command.dir, &problems);
+    const std::vector<TeamDocument> teams = LoadTeams(dataset->dir() / "team.yaml");
+    std::vector<std::string> warnings;
+    std::string why;
+    if (!CanReplay(*dataset, *teams.at(0).team, ReplayOptions{}, &warnings, &why)) {
+      problems.push_back({{}, 0, why});
+    }
+    for (const std::string& w : warnings) err << "warning: " << w << "\n";
+  }
   for (const DatasetProblem& p : problems) err << p.Message() << "\n";
   if (command.json) {
     JsonWriter j;

@@ -1,6 +1,7 @@
 // `corral detect`: tags, collars and the goal marker in images of one camera,
 // as JSON lines (docs/design.md, Formats) and overlays; `--learn-colour` measures
 // an HSV range for the team file.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -205,6 +206,16 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
   std::vector<DatasetProblem> problems;
   if (const std::optional<CameraSensor> sensor = LoadSensor(command.camera, &problems)) {
     known_mount = sensor->RobotFromCamera();
+  } else if (const auto bad_mount = std::find_if(problems.begin(), problems.end(),
+                                                 [](const DatasetProblem& p) {
+                                                   return p.message.rfind("T_BS", 0) == 0 &&
+                                                          p.message.find("missing") ==
+                                                              std::string::npos;
+                                                 });
+             bad_mount != problems.end()) {
+    // A T_BS that is there but unusable is refused, not taken for none.
+    err << bad_mount->Message() << "\n";
+    return kExitRefused;
   } else if (team && command.robot >= 0) {
     const RobotLook* look = team->Robot(command.robot);
     known_mount = DownLookingMount(look->camera_height, look->camera_yaw);
@@ -226,6 +237,7 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
     return kExitRefused;
   }
   options.tags.rings = RingsForMount(camera, known_mount);
+  options.views_from_mount = false;  // the mount may be unknown here
   options.tags.library.quad_decimate = static_cast<float>(command.tag_decimate);
   options.tags.library.refine_edges = command.tag_decimate > 1;  // edges back to full resolution
   // Unrelated images by default: each searched whole.

@@ -76,7 +76,10 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       "demo", "Run the closure test on the shipped example scenes and draw a figure of each.");
   demo_app->add_option("--examples", demo.examples,
                        "Folder of scene files *.yaml [default: the source tree's examples/]");
-  demo_app->add_option("--out", demo.out_dir, "Folder for the figures (PNG)")
+  demo_app
+      ->add_option("--out", demo.out_dir,
+                   "Folder for the figures (PNG), made with its parents if absent; figures of "
+                   "the same names in it are replaced")
       ->capture_default_str();
   demo_app->add_option("--method", demo_method, method_help)
       ->check(CLI::IsMember({"exact", "virtual"}))
@@ -258,8 +261,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
                          "PNG: the object's errors with the orientation bound, and closure "
                          "verdicts against the oracle, over time per robot");
   replay_app->add_option("--video", replay.video,
-                         "MP4: each robot's camera with detections beside a top-down view of "
-                         "its estimates (needs the ffmpeg executable)");
+                         "OUT.mp4: each robot's camera with detections beside a top-down view of "
+                         "its estimates (needs the ffmpeg executable; checked before the replay, "
+                         "written whole or not at all)");
   replay_app
       ->add_option("--share-delay", replay.share_delay,
                    "Neighbours' detections reach a robot this late [s]")
@@ -491,9 +495,11 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->required();
   import_app->add_option("--team", dataset_import.team,
                          "Team file or scenario (default: the file's corral/team.yaml)");
-  import_app->add_option("--camera", dataset_import.cameras,
-                         "ID=sensor.yaml for robot ID, or one sensor.yaml for every robot "
-                         "(default: the file's sensors, else a pinhole camera_info)");
+  import_app->add_option(
+      "--camera", dataset_import.cameras,
+      "ID=sensor.yaml for robot ID, or one sensor.yaml for every robot "
+      "(default: the file's sensors, else a pinhole camera_info on the team file's "
+      "camera mount)");
   import_app->add_flag("--progress", dataset_import.progress,
                        "Progress on stderr even when it is not a terminal");
 

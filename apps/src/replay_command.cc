@@ -70,6 +70,7 @@ std::string ScoreLine(const ReplayScore& s) {
 
 int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err) {
   if (!CheckOutputPath(command.plot, "--plot", {".png"}, err)) return kExitRefused;
+  if (!CheckVideoPath(command.video, "--video", err)) return kExitRefused;
   std::filesystem::path dir = command.dataset;
   if (dir.empty()) {
     dir = std::filesystem::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";

@@ -132,6 +132,7 @@ std::string TrialsJson(const TrialsSummary& s) {
 
 int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream& err) {
   if (!CheckOutputPath(command.plot, "--plot", {".png", ".svg"}, err)) return kExitRefused;
+  if (!CheckVideoPath(command.video, "--video", err)) return kExitRefused;
   if (command.trials < 1) {
     err << "error: --trials must be at least 1\n";
     return kExitRefused;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -15,12 +16,17 @@
 
 #include "corral/perception/camchain.h"
 #include "corral/scene/scene.h"
+#include "corral/scene/team.h"
 
 namespace corral {
 namespace fs = std::filesystem;
 namespace {
 
 const std::set<std::string> kModels = {"omni", "ds", "eucm", "pinhole"};
+
+// T_BS's rotation may differ from an orthonormal one by this much per entry
+// of R^T R - I, and its determinant from 1: the detectors' tolerance.
+constexpr double kRigidTolerance = 1e-6;
 
 // Collects problems for one file.
 class Problems {
@@ -85,6 +91,31 @@ void ReadCsv(const fs::path& path, Problems* problems, Row row) {
 }
 
 int Line(const YAML::Node& node) { return node.Mark().line >= 0 ? node.Mark().line + 1 : 0; }
+
+// Why a row-major 4x4 is not a rigid transform [R t; 0 0 0 1] (R^T R = I and
+// det R = 1 within kRigidTolerance, as the detectors require), or "".
+std::string RigidProblem(const std::array<double, 16>& m) {
+  const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> t(m.data());
+  const Eigen::Matrix3d r = t.topLeftCorner<3, 3>();
+  const double orthogonality =
+      (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  char text[160];
+  if ((t.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > kRigidTolerance) {
+    return "the last row must be [0, 0, 0, 1]";
+  }
+  if (!(orthogonality <= kRigidTolerance)) {
+    std::snprintf(text, sizeof(text),
+                  "the rotation is not orthonormal (R^T R differs from I by %.3g, more than %g)",
+                  orthogonality, kRigidTolerance);
+    return text;
+  }
+  if (const double det = r.determinant(); !(std::abs(det - 1) <= kRigidTolerance)) {
+    std::snprintf(text, sizeof(text),
+                  "the rotation's determinant is %.6g, not 1 (a reflection, not a rotation)", det);
+    return text;
+  }
+  return "";
+}
 
 std::optional<CameraSensor> ReadSensor(const fs::path& path, Problems* p) {
   YAML::Node root;
@@ -177,6 +208,9 @@ std::optional<CameraSensor> ReadSensor(const fs::path& path, Problems* p) {
         fail(t["data"], "T_BS.data: needs 16 numbers, got " + std::to_string(data.size()));
       } else {
         std::copy(data.begin(), data.end(), s.T_BS.begin());
+        if (const std::string why = RigidProblem(s.T_BS); !why.empty()) {
+          fail(t["data"], "T_BS.data: " + why);
+        }
       }
     }
   } catch (const YAML::Exception& e) {
@@ -215,6 +249,7 @@ int IntrinsicsCount(const std::string& camera_model) {
 }
 
 std::string DatasetProblem::Message() const {
+  if (file.empty()) return message;
   std::string m = file.string();
   if (line > 0) m.append(":").append(std::to_string(line));
   return m.append(": ").append(message);
@@ -237,15 +272,16 @@ std::optional<Dataset> Dataset::Open(const fs::path& dir, std::vector<DatasetPro
   if (!fs::exists(team_file)) {
     out.push_back({team_file, 0, "missing"});
   } else {
-    const auto docs = LoadScenes(team_file);
-    for (const SceneDocument& doc : docs) {
+    // Read as replay and node read it: the scene and the team's looks.
+    const auto docs = LoadTeams(team_file);
+    for (const TeamDocument& doc : docs) {
       if (doc.error) {
         std::string m = "document " + std::to_string(doc.error->document) + ": ";
         if (!doc.error->field.empty()) m.append(doc.error->field).append(": ");
         out.push_back({team_file, doc.error->line, m.append(doc.error->reason)});
         team_refused = true;
-      } else if (doc.scene) {
-        for (const Robot& r : doc.scene->robots) team.insert(r.id);
+      } else if (doc.team) {
+        for (const Robot& r : doc.team->scene.robots) team.insert(r.id);
       }
     }
     if (docs.size() > 1) {
@@ -447,6 +483,16 @@ std::vector<DatasetProblem> CheckDataset(const fs::path& dir) {
     for (int line = 1; std::getline(in, text); ++line) {
       const auto f = SplitCsv(Trim(text));
       if (f.size() == 2) line_of[f[1]] = line;
+    }
+    // The collar detector of every robot's eyes measures ranges from the
+    // camera's height above the floor.
+    if (const double height = s.RobotFromCamera().translation().z(); !(height > 0)) {
+      char text[160];
+      std::snprintf(text, sizeof(text),
+                    "T_BS: the camera is at z = %g m, not above the floor (robot frame z up "
+                    "from the floor; replay and node need z > 0)",
+                    height);
+      problems.push_back({sensor, 0, text});
     }
     for (const CameraFrame& f : d->Frames(id)) {
       const std::string name = f.image.lexically_relative(data).string();

@@ -10,8 +10,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "corral/calib/extrinsics.h"
 #include "corral/datasets/mcap.h"
 #include "corral/datasets/ros2_messages.h"
+#include "corral/scene/team.h"
 
 namespace corral {
 namespace fs = std::filesystem;
@@ -471,6 +473,16 @@ bool ImportMcap(const fs::path& file, const fs::path& out_dir, const McapImportO
                                  i->second.distortion_model +
                                  "' is not plain pinhole; give --camera " + std::to_string(robot) +
                                  "=sensor.yaml");
+      }
+      // A CameraInfo says nothing of the mount: the team file's camera
+      // (robots[].camera, down-looking at its height), as replay assumes for
+      // a robot without T_BS.
+      const std::vector<TeamDocument> teams = ParseTeams(team, "team.yaml");
+      if (const RobotLook* look =
+              !teams.empty() && teams[0].team ? teams[0].team->Robot(robot) : nullptr) {
+        const Eigen::Isometry3d mount = DownLookingMount(look->camera_height, look->camera_yaw);
+        Eigen::Map<Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(sensor->T_BS.data()) =
+            mount.matrix();
       }
       sensor->rate_hz = span.frames > 1 && span.last > span.first
                             ? static_cast<double>(span.frames - 1) * 1e9 /

@@ -17,6 +17,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
+std::string Format(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.17g", v);
+  return buf;
+}
+
 // Thrown inside the readers, turned into the `error` string at their edge.
 struct FileError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -122,8 +128,9 @@ class Reader {
     }
     const YAML::Node intrinsics = Required(cam, "intrinsics", p);
     Camera camera;
+    std::vector<double> v;  // Kalibr's intrinsics, the principal point last
     if (model == "omni") {
-      const std::vector<double> v = Numbers(intrinsics, p + "intrinsics", 5);
+      v = Numbers(intrinsics, p + "intrinsics", 5);
       UnifiedCamera<double>::Params params;
       params << v[0], v[1], v[2], v[3], v[4], k[0], k[1], k[2], k[3];
       camera.model = UnifiedCamera<double>(params);
@@ -131,17 +138,17 @@ class Reader {
       if (distortion != "none") {
         Fail(cam["distortion_model"], p + "distortion_model", "ds takes none, got " + distortion);
       }
-      const std::vector<double> v = Numbers(intrinsics, p + "intrinsics", 6);
+      v = Numbers(intrinsics, p + "intrinsics", 6);
       camera.model = DoubleSphereCamera<double>(
           Eigen::Map<const DoubleSphereCamera<double>::Params>(v.data()));
     } else if (model == "eucm") {
       if (distortion != "none") {
         Fail(cam["distortion_model"], p + "distortion_model", "eucm takes none, got " + distortion);
       }
-      const std::vector<double> v = Numbers(intrinsics, p + "intrinsics", 6);
+      v = Numbers(intrinsics, p + "intrinsics", 6);
       camera.model = EucmCamera<double>(Eigen::Map<const EucmCamera<double>::Params>(v.data()));
     } else if (model == "pinhole") {
-      const std::vector<double> v = Numbers(intrinsics, p + "intrinsics", 4);
+      v = Numbers(intrinsics, p + "intrinsics", 4);
       if (distortion == "equidistant") {
         KannalaBrandtCamera<double>::Params params;
         params << v[0], v[1], v[2], v[3], k[0], k[1], k[2], k[3];
@@ -164,6 +171,15 @@ class Reader {
       }
       camera.width = static_cast<int>(wh[0]);
       camera.height = static_cast<int>(wh[1]);
+      // The optical axis meets the image: a principal point outside it is a
+      // calibration of another resolution or a swapped pair.
+      const double pu = v[v.size() - 2], pv = v.back();
+      if (!(pu >= 0 && pu <= wh[0] && pv >= 0 && pv <= wh[1])) {
+        Fail(intrinsics, p + "intrinsics",
+             "principal point (" + Format(pu) + ", " + Format(pv) + ") px is off the " +
+                 std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+                 " image of resolution");
+      }
     }
     return camera;
   }
@@ -187,12 +203,6 @@ YAML::Node ParseYaml(const std::string& text, const std::string& file) {
     throw FileError(file + ":" + std::to_string(e.mark.line + 1) + ":" +
                     std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
   }
-}
-
-std::string Format(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.17g", v);
-  return buf;
 }
 
 std::string List(const Eigen::VectorXd& v, int begin, int count) {

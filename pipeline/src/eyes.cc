@@ -85,6 +85,7 @@ std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& 
                                  std::string* error) {
   TagDetector::Options tag_options = options.tags;
   if (team) tag_options.family = team->object.tags.family;
+  if (options.views_from_mount) tag_options.rings = RingsForMount(camera, robot_from_camera);
   std::optional<TagDetector> tags;
   std::optional<AsyncTagDetector> async_tags;
   if (options.tag_search_lag > 0) {

@@ -206,13 +206,18 @@ bool ReplayOptions::IsValid(std::string* error) const {
   return frames.IsValid(error) && estimator.IsValid(error) && controller.IsValid(error);
 }
 
-std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
-                                   const ReplayOptions& options,
-                                   const std::function<void(size_t, size_t)>& progress,
-                                   std::string* error) {
+namespace {
+
+// Every recorded robot's pipeline, built as Replay runs it; the robots it
+// scores in *scored. Nothing, with the reason, when the options, the
+// recording's consistency, a camera file or a detector refuse.
+std::optional<std::map<int, RobotPipeline>> BuildPipelines(const Dataset& dataset, const Team& team,
+                                                           const ReplayOptions& options,
+                                                           std::vector<int>* scored,
+                                                           std::vector<std::string>* warnings,
+                                                           std::string* error) {
   if (!options.IsValid(error)) return std::nullopt;
-  ReplayReport report;
-  if (!CheckConsistency(dataset, team, options, &report.warnings, error)) return std::nullopt;
+  if (!CheckConsistency(dataset, team, options, warnings, error)) return std::nullopt;
   const std::vector<int> ids = dataset.Robots();
   RobotPipelineOptions robot;
   robot.team = team;
@@ -233,15 +238,14 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     cameras.emplace(id, chain.front().camera);
     robot.mounts[id] = dataset.Sensor(id).RobotFromCamera();
   }
-  std::vector<int> scored = options.robots.empty() ? ids : options.robots;
-  for (int id : scored) {
+  *scored = options.robots.empty() ? ids : options.robots;
+  for (int id : *scored) {
     if (!std::count(ids.begin(), ids.end(), id)) {
       *error = dataset.dir().string() + ": has no recording of robot " + std::to_string(id);
       return std::nullopt;
     }
   }
   // Every recorded robot sees; the scored ones also solve and control.
-  const std::set<int> stepping(scored.begin(), scored.end());
   std::map<int, RobotPipeline> robots;
   for (int id : ids) {
     robot.id = id;
@@ -257,6 +261,28 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     }
     robots.emplace(id, *std::move(p));
   }
+  return robots;
+}
+
+}  // namespace
+
+bool CanReplay(const Dataset& dataset, const Team& team, const ReplayOptions& options,
+               std::vector<std::string>* warnings, std::string* error) {
+  std::vector<int> scored;
+  return BuildPipelines(dataset, team, options, &scored, warnings, error).has_value();
+}
+
+std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
+                                   const ReplayOptions& options,
+                                   const std::function<void(size_t, size_t)>& progress,
+                                   std::string* error) {
+  ReplayReport report;
+  std::vector<int> scored;
+  std::optional<std::map<int, RobotPipeline>> built =
+      BuildPipelines(dataset, team, options, &scored, &report.warnings, error);
+  if (!built) return std::nullopt;
+  std::map<int, RobotPipeline>& robots = *built;
+  const std::set<int> stepping(scored.begin(), scored.end());
   const ObjectModel object_model(team.scene.object);
   // The oracle's robots: ground-truth poses filled in per instant.
   std::vector<Robot> truth = team.scene.robots;

@@ -34,10 +34,11 @@ robots:
         &error);
     ASSERT_TRUE(w) << error;
     CameraSensor s;
-    s.intrinsics = {1.0, 100, 100, 16, 12};
+    s.intrinsics = {1.0, 11.5, 11.5, 15.5, 11.5};  // the sample's lens at 32x24
     s.width = 32;
     s.height = 24;
     s.rate_hz = 10;
+    s.T_BS = {1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 0.45, 0, 0, 0, 1};  // down-looking, 0.45 m up
     for (int robot : {4, 7}) {
       ASSERT_TRUE(w->AddRobot(robot, s, &error)) << error;
       for (int k = 0; k < 4; ++k) {
@@ -339,11 +340,17 @@ TEST_F(DatasetImportCli, TakesJpegFramesAndAPinholeCameraInfo) {
                  (dir_ / "team.yaml").string()}),
             0)
       << err_.str();
-  EXPECT_EQ(Run({"dataset", "check", out.string()}), 0) << err_.str();
+  // Every file is valid; `dataset check` also says that no robot could be
+  // replayed: a 43 deg pinhole looking straight down sees no collar.
+  EXPECT_TRUE(CheckDataset(out).empty());
+  EXPECT_EQ(Run({"dataset", "check", out.string()}), 1);
+  EXPECT_THAT(err_.str(), HasSubstr("no pixel sees the elevations where the targets can appear"));
   std::vector<DatasetProblem> problems;
   const auto d = Dataset::Open(out, &problems);
   ASSERT_TRUE(d) << (problems.empty() ? "" : problems[0].Message());
   const CameraSensor& s = d->Sensor(4);
+  // The mount: the team file's default camera, down-looking 0.45 m up.
+  EXPECT_EQ(s.T_BS, (std::array<double, 16>{1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 0.45, 0, 0, 0, 1}));
   EXPECT_EQ(s.camera_model, "pinhole");
   EXPECT_EQ(s.intrinsics, (std::vector<double>{40, 41, 15.5, 11.5}));
   EXPECT_EQ(s.distortion_model, "radtan");

@@ -349,14 +349,14 @@ TEST_F(DatasetTest, EucmAndEquidistantSensorsAreAccepted) {
   const fs::path yaml = CameraFolder(dir, 1) / "sensor.yaml";
   std::string text = Read(yaml);
   text = text.substr(0, text.find("camera_model:"));  // the model keys come last
-  Rewrite(yaml, text + "camera_model: eucm\nintrinsics: [0.6, 1.1, 300, 300, 320, 240]\n");
+  Rewrite(yaml, text + "camera_model: eucm\nintrinsics: [0.6, 1.1, 300, 300, 32, 24]\n");
   EXPECT_TRUE(CheckDataset(dir).empty());
   Rewrite(yaml, text +
-                    "camera_model: pinhole\nintrinsics: [300, 300, 320, 240]\n"
+                    "camera_model: pinhole\nintrinsics: [300, 300, 32, 24]\n"
                     "distortion_model: equidistant\ndistortion_coefficients: [0.1, 0, 0, 0]\n");
   EXPECT_TRUE(CheckDataset(dir).empty());
   Rewrite(yaml, text +
-                    "camera_model: pinhole\nintrinsics: [300, 300, 320, 240]\n"
+                    "camera_model: pinhole\nintrinsics: [300, 300, 32, 24]\n"
                     "distortion_model: equidistant\ndistortion_coefficients: [0.1, 0]\n");
   EXPECT_FALSE(CheckDataset(dir).empty());
   Rewrite(yaml, text + "camera_model: eucm\nintrinsics: [0.6, 1.1, 300, 300, 320]\n");

@@ -8,6 +8,8 @@
 #include <map>
 #include <string>
 
+#include "corral/viz/video.h"
+
 namespace corral {
 
 bool CheckOutputPath(const std::optional<std::filesystem::path>& path, const char* option,
@@ -34,6 +36,36 @@ bool CheckOutputPath(const std::optional<std::filesystem::path>& path, const cha
   if (::access(folder.c_str(), W_OK) != 0) {
     return fail("cannot write: folder " + folder.string() + " is not writable");
   }
+  return true;
+}
+
+bool CheckVideoPath(const std::optional<std::filesystem::path>& path, const char* option,
+                    std::ostream& err) {
+  if (!CheckOutputPath(path, option, {".mp4"}, err)) return false;
+  std::string why;
+  if (path && !VideoWriter::Available(&why)) {
+    err << "error: " << option << ": " << path->string() << ": " << why << "\n";
+    return false;
+  }
+  return true;
+}
+
+bool MakeOutputFolder(const std::filesystem::path& folder, const char* option, std::ostream& err) {
+  namespace fs = std::filesystem;
+  const auto fail = [&](const std::string& why) {
+    err << "error: " << option << ": " << folder.string() << ": " << why << "\n";
+    return false;
+  };
+  std::error_code ec;
+  const fs::file_status status = fs::status(folder, ec);
+  if (status.type() == fs::file_type::not_found) {
+    if (!fs::create_directories(folder, ec) || ec) return fail("cannot create: " + ec.message());
+  } else if (ec) {
+    return fail("cannot be resolved: " + ec.message());
+  } else if (status.type() != fs::file_type::directory) {
+    return fail("is a file, not a folder");
+  }
+  if (::access(folder.c_str(), W_OK | X_OK) != 0) return fail("the folder is not writable");
   return true;
 }
 

@@ -24,6 +24,9 @@ std::string FindFfmpeg() {
   return "";
 }
 
+constexpr const char* kNoFfmpeg =
+    "the ffmpeg executable is not on PATH: install it (sudo apt-get install ffmpeg)";
+
 std::string ShellQuote(const std::string& s) {
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
@@ -31,6 +34,12 @@ std::string ShellQuote(const std::string& s) {
 }
 
 }  // namespace
+
+bool VideoWriter::Available(std::string* error) {
+  if (!FindFfmpeg().empty()) return true;
+  *error = kNoFfmpeg;
+  return false;
+}
 
 std::optional<VideoWriter> VideoWriter::Open(const std::filesystem::path& path, int width,
                                              int height, int fps, PixelFormat format,
@@ -47,7 +56,7 @@ std::optional<VideoWriter> VideoWriter::Open(const std::filesystem::path& path, 
   }
   const std::string ffmpeg = FindFfmpeg();
   if (ffmpeg.empty()) {
-    return fail("the ffmpeg executable is not on PATH: install it (sudo apt-get install ffmpeg)");
+    return fail(kNoFfmpeg);
   }
   const std::filesystem::path tmp = viz::TempBeside(path);
   const std::string command =

@@ -47,7 +47,8 @@ struct DemoCommand {
 
 // `corral demo`: the closure test on every example scene, with a figure each;
 // checks every verdict the scenes' `expect:` names (kExitFailure on a
-// mismatch).
+// mismatch). kExitRefused, before any scene is run, when out_dir names a
+// file or cannot be made or written (MakeOutputFolder).
 int RunDemo(const DemoCommand& command, std::ostream& out, std::ostream& err);
 
 struct SimulateCommand {

@@ -60,17 +60,19 @@ struct GroundTruthSample {
 };
 
 // A problem found in a dataset: the file, the 1-based line (0 for the whole
-// file) and what is wrong.
+// file) and what is wrong. A problem without a file names its files in the
+// message.
 struct DatasetProblem {
   std::filesystem::path file;
   int line = 0;
   std::string message;
 
-  std::string Message() const;  // "FILE:LINE: MESSAGE"
+  std::string Message() const;  // "FILE:LINE: MESSAGE"; MESSAGE alone without a file
 };
 
 // Reads one sensor.yaml; nothing, with every problem by file and line, when
-// it is unreadable or incomplete.
+// it is unreadable or incomplete, or its T_BS is not a rigid transform
+// (rotation orthonormal with determinant 1 within 1e-6, last row 0 0 0 1).
 std::optional<CameraSensor> LoadSensor(const std::filesystem::path& path,
                                        std::vector<DatasetProblem>* problems);
 
@@ -124,7 +126,10 @@ std::string FrameFileProblem(const std::filesystem::path& image);
 // Every problem: unreadable or missing frames, frames that are not regular
 // files or lead out of the dataset, unsorted or duplicate stamps,
 // images whose size differs from sensor.yaml, robots that team.yaml does not
-// list (and listed robots without a recording), malformed CSV or YAML.
+// list (and listed robots without a recording), malformed CSV or YAML, a
+// team file the team reader refuses, a camera file LoadCamchain refuses
+// (intrinsics out of range, a principal point off the image), a T_BS that
+// is not rigid or puts the camera at or below the floor.
 std::vector<DatasetProblem> CheckDataset(const std::filesystem::path& dir);
 
 // What `corral dataset info` prints.

@@ -46,6 +46,11 @@ inline TagDetector::Options EyesTagDefaults() {
 
 struct EyesOptions {
   TagDetector::Options tags = EyesTagDefaults();
+  // The tag views chosen from the camera and its mount (RingsForMount: the
+  // down-looking rings of the mount's height when it looks down, else the
+  // camera's whole field of view), in place of tags.rings. False: tags.rings
+  // as given (a caller that knows no mount chooses them itself).
+  bool views_from_mount = true;
   // > 0: the whole tag searches run on a worker thread (AsyncTagDetector)
   // and join tracking this many frames after the frame they search, so no
   // frame waits for one; 0: in the frame that needs them. Either way the
@@ -58,8 +63,9 @@ class Eyes {
  public:
   // Without a team only tags are looked for (family from options.tags).
   // With one, the tag family is the team's, and the collars of every other
-  // robot and the goal marker are looked for. Nothing, with the reason in
-  // *error, when a detector refuses the camera, mount or settings.
+  // robot and the goal marker are looked for. The tag views follow
+  // robot_from_camera (options.views_from_mount). Nothing, with the reason
+  // in *error, when a detector refuses the camera, mount or settings.
   static std::optional<Eyes> Create(const Camera& camera,
                                     const Eigen::Isometry3d& robot_from_camera, const Team* team,
                                     int observer, const EyesOptions& options, std::string* error);

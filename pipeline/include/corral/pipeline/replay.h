@@ -132,4 +132,13 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
                                    const std::function<void(size_t, size_t)>& progress,
                                    std::string* error);
 
+// Whether Replay would start on `dataset`: the checks it makes before the
+// first frame (the options, overlapping recordings, every recorded robot in
+// the team, each camera file, and every robot's pipeline built as Replay
+// builds it, so its detectors accept the camera and mount). False with
+// Replay's reason; the warnings Replay would give before its first frame
+// in *warnings. Reads no frame.
+bool CanReplay(const Dataset& dataset, const Team& team, const ReplayOptions& options,
+               std::vector<std::string>* warnings, std::string* error);
+
 }  // namespace corral

@@ -20,6 +20,8 @@ class VideoWriter {
   // the size is odd or ffmpeg is not on PATH or does not start.
   static std::optional<VideoWriter> Open(const std::filesystem::path& path, int width, int height,
                                          int fps, PixelFormat format, std::string* error);
+  // True when the ffmpeg executable is on PATH; else false with the reason.
+  static bool Available(std::string* error);
   VideoWriter(VideoWriter&& other) noexcept;
   VideoWriter& operator=(VideoWriter&&) = delete;
   ~VideoWriter();  // without Finish: the temporary file is removed

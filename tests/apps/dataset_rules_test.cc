@@ -1,0 +1,156 @@
+// `corral dataset check` refuses what the readers refuse: each rule on a copy
+// of the shipped sample with one file edited, and the same problem named by
+// check, by replay and (for a camera file) by detect and node's reader.
+#include <fstream>
+#include <functional>
+#include <sstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "command_test.h"
+#include "corral/datasets/dataset.h"
+#include "corral/perception/camchain.h"
+
+namespace corral {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
+
+// Replaces every `from` in `file` by `to`; fails when there is none.
+void Rewrite(const fs::path& file, const std::string& from, const std::string& to) {
+  std::ifstream in(file);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string s = text.str();
+  ASSERT_NE(s.find(from), std::string::npos) << file << " has no " << from;
+  for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) {
+    s.replace(at, from.size(), to);
+  }
+  in.close();
+  std::ofstream(file, std::ios::trunc) << s;
+}
+
+class DatasetRules : public testing::CommandTest {
+ protected:
+  // The sample with its first 10 frames per robot (a second of it).
+  void SetUp() override {
+    CommandTest::SetUp();
+    dir_ = root_ / "sample";
+    fs::copy(kSample, dir_, fs::copy_options::recursive);
+    for (int robot : {1, 2, 3}) {
+      const fs::path csv = CameraFolder(dir_, robot) / "data.csv";
+      std::ifstream in(csv);
+      std::string kept, line;
+      for (int n = 0; n < 11 && std::getline(in, line); ++n) kept += line + "\n";
+      in.close();
+      std::ofstream(csv, std::ios::trunc) << kept;
+    }
+  }
+
+  fs::path Sensor(int robot) const { return CameraFolder(dir_, robot) / "sensor.yaml"; }
+
+  // check fails and names `file` and `reason`; replay refuses with the reason.
+  void ExpectRefused(const fs::path& file, const std::string& reason) {
+    EXPECT_EQ(Run({"dataset", "check", dir_.string()}), kExitFailure) << out_.str();
+    EXPECT_THAT(err_.str(), HasSubstr(file.string())) << reason;
+    EXPECT_THAT(err_.str(), HasSubstr(reason));
+    EXPECT_EQ(Run({"replay", dir_.string()}), kExitRefused) << out_.str();
+    EXPECT_THAT(err_.str(), HasSubstr(file.string())) << reason;
+    EXPECT_THAT(err_.str(), HasSubstr(reason));
+  }
+
+  // detect with robot 2's camera file on its first frame refuses, naming
+  // it; so do the readers node takes a live camera's sensor.yaml with (its
+  // model, then its T_BS and rate).
+  void ExpectDetectRefuses(const std::string& reason) {
+    EXPECT_EQ(Run({"detect", "--camera", Sensor(2).string(),
+                   (CameraFolder(dir_, 2) / "data" / "0.png").string()}),
+              kExitRefused)
+        << out_.str();
+    EXPECT_THAT(err_.str(), HasSubstr(Sensor(2).string()));
+    EXPECT_THAT(err_.str(), HasSubstr(reason));
+    std::vector<NamedCamera> cameras;
+    std::string error;
+    std::vector<DatasetProblem> problems;
+    EXPECT_FALSE(LoadCamchain(Sensor(2), &cameras, &error) &&
+                 LoadSensor(Sensor(2), &problems).has_value())
+        << reason;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(DatasetRules, TheTrimmedSampleIsAcceptedByCheckAndReplay) {
+  EXPECT_EQ(Run({"dataset", "check", dir_.string()}), kExitOk) << err_.str();
+  EXPECT_EQ(Run({"replay", dir_.string()}), kExitOk) << err_.str();
+  EXPECT_EQ(Run({"detect", "--camera", Sensor(2).string(),
+                 (CameraFolder(dir_, 2) / "data" / "0.png").string()}),
+            kExitOk)
+      << err_.str();
+}
+
+// A rotation scaled by 1.1 in one column: not orthonormal.
+TEST_F(DatasetRules, ANonOrthonormalMount) {
+  Rewrite(Sensor(2), "data: [1, -0, -0, 0,", "data: [1.1, -0, -0, 0,");
+  ExpectRefused(Sensor(2), "T_BS.data: the rotation is not orthonormal");
+  ExpectDetectRefuses("the rotation is not orthonormal");
+}
+
+// diag(1, 1, -1): orthonormal, but a reflection (det -1).
+TEST_F(DatasetRules, AReflectedMount) {
+  Rewrite(Sensor(2), "data: [1, -0, -0, 0, 0, -1,", "data: [1, -0, -0, 0, 0, 1,");
+  ExpectRefused(Sensor(2), "T_BS.data: the rotation's determinant is -1");
+  ExpectDetectRefuses("determinant is -1");
+}
+
+TEST_F(DatasetRules, AMountWithoutTheRigidLastRow) {
+  Rewrite(Sensor(2), "0, 0, 0, 1]", "0, 0, 0.5, 1]");
+  ExpectRefused(Sensor(2), "T_BS.data: the last row must be [0, 0, 0, 1]");
+}
+
+TEST_F(DatasetRules, APrincipalPointOffTheImage) {
+  Rewrite(Sensor(2), "319.5, 239.5]", "319.5, 939.5]");
+  ExpectRefused(Sensor(2), "principal point (319.5, 939.5) px is off the 640x480 image");
+  ExpectDetectRefuses("is off the 640x480 image");
+}
+
+TEST_F(DatasetRules, ACameraBelowTheFloor) {
+  Rewrite(Sensor(3), "-1, 0.45000000000000001,", "-1, -0.05,");
+  EXPECT_EQ(Run({"dataset", "check", dir_.string()}), kExitFailure);
+  EXPECT_THAT(err_.str(), HasSubstr(Sensor(3).string() +
+                                    ": T_BS: the camera is at z = -0.05 m, not above the floor"));
+  EXPECT_EQ(Run({"replay", dir_.string()}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr(Sensor(3).string()));
+  EXPECT_THAT(err_.str(), HasSubstr("the camera must be above the floor"));
+}
+
+// A team key only the team reader reads (the collar band above the body).
+TEST_F(DatasetRules, ATeamFileTheTeamReaderRefuses) {
+  Rewrite(dir_ / "team.yaml", "z: [0.15, 0.22]}\n    camera: {height: 0.45, yaw: 0}\n  - id: 3",
+          "z: [0.15, 0.35]}\n    camera: {height: 0.45, yaw: 0}\n  - id: 3");
+  ExpectRefused(dir_ / "team.yaml", "the band's top 0.35");
+}
+
+// Robot 3's clock an hour ahead: no instant to score the robots together at.
+TEST_F(DatasetRules, RecordingsThatDoNotOverlap) {
+  const fs::path csv = CameraFolder(dir_, 3) / "data.csv";
+  std::ifstream in(csv);
+  std::string shifted, line;
+  std::getline(in, line);
+  shifted = line + "\n";
+  while (std::getline(in, line)) {
+    const size_t comma = line.find(',');
+    shifted += std::to_string(std::stoll(line.substr(0, comma)) + 3'600'000'000'000) +
+               line.substr(comma) + "\n";
+  }
+  in.close();
+  std::ofstream(csv, std::ios::trunc) << shifted;
+  ExpectRefused(csv, "the recordings do not overlap");
+}
+
+}  // namespace
+}  // namespace corral
