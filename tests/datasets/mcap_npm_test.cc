@@ -103,6 +103,7 @@ robots:
   small.width = width;
   small.height = height;
   small.rate_hz = 10;
+  small.T_BS = {1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 0.45, 0, 0, 0, 1};  // down-looking, 0.45 m up
   options.camera = small;
   CameraSensor big = small;
   big.width = 640;
