@@ -244,8 +244,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     return kExitRefused;
   }
   std::optional<RobotPipeline> pipeline = RobotPipeline::Create(robot, &error);
-  if (!pipeline) {
-    err << model_from.string() << ": " << error << "\n";
+  if (!pipeline) {  // its detectors refuse its own camera or mount
+    err << sensor_file.string() << ": " << error << "\n";
     return kExitRefused;
   }
   // The camera opens only once its files have passed.

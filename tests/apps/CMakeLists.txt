@@ -4,7 +4,7 @@ target_compile_definitions(cli_test PRIVATE
   CORRAL_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/scene/data")
 corral_add_test(apps dataset_cli LIBS corral::datasets opencv_imgcodecs)
 target_compile_definitions(dataset_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-corral_add_test(apps dataset_rules LIBS GTest::gmock corral::datasets corral::perception)
+corral_add_test(apps dataset_rules LIBS GTest::gmock corral::datasets corral::perception corral::net)
 target_compile_definitions(dataset_rules_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(apps output_paths LIBS GTest::gmock)
 target_compile_definitions(output_paths_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,6 +1,6 @@
 // `corral dataset check` refuses what the readers refuse: each rule on a copy
 // of the shipped sample with one file edited, and the same problem named by
-// check, by replay and (for a camera file) by detect and node's reader.
+// check, by replay and (for a camera file) by detect and node.
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -10,6 +10,7 @@
 
 #include "command_test.h"
 #include "corral/datasets/dataset.h"
+#include "corral/net/loopback.h"
 #include "corral/perception/camchain.h"
 
 namespace corral {
@@ -81,6 +82,18 @@ class DatasetRules : public testing::CommandTest {
         << reason;
   }
 
+  // node on robot `robot`'s recording refuses before it joins a network (a
+  // domain and loopback tag of this test's own, should it not).
+  void ExpectNodeRefuses(int robot, const std::string& reason) {
+    EXPECT_EQ(
+        Run({"node", "--id", std::to_string(robot), "--camera", "dataset:" + dir_.string(),
+             "--domain", std::to_string(net::TestDomainId(67)), "--loopback", net::TestTag(67)}),
+        kExitRefused)
+        << out_.str();
+    EXPECT_THAT(err_.str(), HasSubstr(Sensor(robot).string()));
+    EXPECT_THAT(err_.str(), HasSubstr(reason));
+  }
+
   fs::path dir_;
 };
 
@@ -98,6 +111,7 @@ TEST_F(DatasetRules, ANonOrthonormalMount) {
   Rewrite(Sensor(2), "data: [1, -0, -0, 0,", "data: [1.1, -0, -0, 0,");
   ExpectRefused(Sensor(2), "T_BS.data: the rotation is not orthonormal");
   ExpectDetectRefuses("the rotation is not orthonormal");
+  ExpectNodeRefuses(2, "the rotation is not orthonormal");
 }
 
 // diag(1, 1, -1): orthonormal, but a reflection (det -1).
@@ -105,6 +119,7 @@ TEST_F(DatasetRules, AReflectedMount) {
   Rewrite(Sensor(2), "data: [1, -0, -0, 0, 0, -1,", "data: [1, -0, -0, 0, 0, 1,");
   ExpectRefused(Sensor(2), "T_BS.data: the rotation's determinant is -1");
   ExpectDetectRefuses("determinant is -1");
+  ExpectNodeRefuses(2, "determinant is -1");
 }
 
 TEST_F(DatasetRules, AMountWithoutTheRigidLastRow) {
@@ -116,6 +131,7 @@ TEST_F(DatasetRules, APrincipalPointOffTheImage) {
   Rewrite(Sensor(2), "319.5, 239.5]", "319.5, 939.5]");
   ExpectRefused(Sensor(2), "principal point (319.5, 939.5) px is off the 640x480 image");
   ExpectDetectRefuses("is off the 640x480 image");
+  ExpectNodeRefuses(2, "is off the 640x480 image");
 }
 
 TEST_F(DatasetRules, ACameraBelowTheFloor) {
@@ -126,6 +142,7 @@ TEST_F(DatasetRules, ACameraBelowTheFloor) {
   EXPECT_EQ(Run({"replay", dir_.string()}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr(Sensor(3).string()));
   EXPECT_THAT(err_.str(), HasSubstr("the camera must be above the floor"));
+  ExpectNodeRefuses(3, "the camera must be above the floor");
 }
 
 // A team key only the team reader reads (the collar band above the body).
