@@ -352,8 +352,7 @@ TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "v4l2:" + (root_ / "video9").string(), "--team",
                  team, "--sensor", (root_ / "scaled.yaml").string()}),
             kExitRefused);
-  EXPECT_THAT(err_.str(), HasSubstr("scaled.yaml: team model: robots[1].robot_from_camera: not a "
-                                    "rigid transform"));
+  EXPECT_THAT(err_.str(), HasSubstr("scaled.yaml:7: T_BS.data: the rotation is not orthonormal"));
   EXPECT_EQ(Run({"node", "--id", "9", "--camera", "dataset:" + kSample.string()}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("--id 9"));
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "dataset:" + (root_ / "none").string()}),
