@@ -1,12 +1,16 @@
 // `corral calibrate`: intrinsic calibration of an omnidirectional or fisheye
 // camera from target images, written as a Kalibr camchain, with a summary, a JSON
 // line (docs/design.md, Formats) and a report picture.
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "corral/apps/commands.h"
 #include "corral/calib/calibrate.h"
@@ -187,8 +191,36 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     return kExitRefused;
   }
   options.distortion = terms.at(command.distortion);
-  CalibrationTarget target;
   std::string error;
+  std::string sensor_text;
+  std::optional<std::pair<int, int>> sensor_size;  // the sensor.yaml's resolution
+  if (command.sensor) {
+    // Refused before the work: a sensor.yaml that cannot be read.
+    std::ifstream in(*command.sensor, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    YAML::Node root;
+    try {
+      root = YAML::Load(text.str());
+    } catch (const YAML::Exception& e) {
+      err << "error: --sensor: " << command.sensor->string() << ": " << e.msg << "\n";
+      return kExitRefused;
+    }
+    if (!in || !root.IsMap() || !root["sensor_type"]) {
+      err << "error: --sensor: " << command.sensor->string()
+          << ": not a readable sensor.yaml (sensor_type missing)\n";
+      return kExitRefused;
+    }
+    sensor_text = text.str();
+    const YAML::Node res = root["resolution"];
+    if (res && (!res.IsSequence() || res.size() != 2)) {
+      err << "error: --sensor: " << command.sensor->string()
+          << ": resolution: expected [width, height]\n";
+      return kExitRefused;
+    }
+    if (res) sensor_size = {res[0].as<int>(-1), res[1].as<int>(-1)};
+  }
+  CalibrationTarget target;
   if (!LoadTarget(command.target, &target, &error)) {
     err << "error: " << error << "\n";
     return kExitRefused;
@@ -242,6 +274,12 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     err << "error: the target was found in none of the " << n << " images\n";
     return kExitFailure;
   }
+  if (sensor_size && *sensor_size != std::pair(options.width, options.height)) {
+    err << "error: --sensor: " << command.sensor->string() << ": resolution " << sensor_size->first
+        << "x" << sensor_size->second << " differs from the images' " << options.width << "x"
+        << options.height << "\n";
+    return kExitRefused;
+  }
   err << "calibrating the " << command.model << " model on " << views.size() << " images\n";
   const CalibrationResult result = Calibrate(views, options);
   for (size_t v = 0; v < views.size(); ++v) {
@@ -267,6 +305,14 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     return kExitFailure;
   }
   summary << "camchain: " << command.out.string() << "\n";
+  if (command.sensor) {
+    if (!WriteFileAtomically(*command.sensor, SensorYamlWithCamera(sensor_text, result.camera),
+                             &error)) {
+      err << "error: " << error << "\n";
+      return kExitFailure;
+    }
+    summary << "sensor: " << command.sensor->string() << "\n";
+  }
   if (command.report) {
     if (!WriteReport(*command.report, ReportImage(result, views), &error)) {
       err << "error: " << error << "\n";

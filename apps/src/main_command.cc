@@ -131,6 +131,9 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->required();
   calibrate_app->add_option("--out", calibrate.out, "Kalibr camchain YAML to write")
       ->capture_default_str();
+  calibrate_app->add_option("--sensor", calibrate.sensor,
+                            "Also write the fit (model, RMS [px], intrinsics' covariance) into "
+                            "this existing sensor.yaml, keeping its T_BS and other keys");
   calibrate_app->add_option("--report", calibrate.report,
                             "Report PNG: corner coverage, residual vectors, per-image RMS [px]");
   calibrate_app->add_flag("--json", calibrate.json,

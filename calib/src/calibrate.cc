@@ -326,6 +326,12 @@ class Calibrator {
     for (int i = 0; i < N; ++i) {
       if (singular[i]) result.stddev[i] = std::numeric_limits<double>::infinity();
     }
+    // The covariance of the parameters [their units^2]: J^T J's inverse
+    // scaled by the residual variance, what the bearings' uncertainty
+    // carries (CalibrationPixelCovariance).
+    result.covariance = cov * (result.sigma_px * result.sigma_px);
+    result.camera.calibration.rms_px = result.rms_px;
+    result.camera.calibration.covariance = result.covariance;
     if (std::count(singular.begin(), singular.end(), true)) {
       result.note =
           "the fit lies on a singularity of the model (double sphere: xi = 0; eucm: alpha = 0), "

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -28,11 +29,16 @@ class Reader {
 
   [[noreturn]] void Fail(const YAML::Node& at, const std::string& field,
                          const std::string& reason) const {
+    Fail(at, field + ": " + reason);
+  }
+
+  // `message` is "FIELD: REASON".
+  [[noreturn]] void Fail(const YAML::Node& at, const std::string& message) const {
     std::string where = file_;
     const YAML::Mark mark = at.IsDefined() ? at.Mark() : YAML::Mark::null_mark();
     if (mark.line >= 0)
       where += ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
-    throw FileError(where + ": " + field + ": " + reason);
+    throw FileError(where + ": " + message);
   }
 
   YAML::Node Required(const YAML::Node& map, const std::string& key,
@@ -165,7 +171,36 @@ class Reader {
       camera.width = static_cast<int>(wh[0]);
       camera.height = static_cast<int>(wh[1]);
     }
+    camera.calibration = ParseCalibration(cam, p, static_cast<int>(camera.Params().size()));
     return camera;
+  }
+
+  // calibration_rms_px and intrinsics_covariance (a list of rows), both
+  // optional.
+  CameraCalibration ParseCalibration(const YAML::Node& cam, const std::string& p,
+                                     int num_params) const {
+    CameraCalibration c;
+    if (const YAML::Node rms = cam["calibration_rms_px"]) {
+      c.rms_px = Number(rms, p + "calibration_rms_px");
+      if (!(c.rms_px >= 0)) Fail(rms, p + "calibration_rms_px", "must be >= 0 [pixel]");
+    }
+    const YAML::Node cov = cam["intrinsics_covariance"];
+    if (!cov) return c;
+    const std::string field = p + "intrinsics_covariance";
+    const size_t n = static_cast<size_t>(num_params);
+    if (!cov.IsSequence() || cov.size() != n) {
+      Fail(cov, field,
+           "expected " + std::to_string(n) + " rows of " + std::to_string(n) +
+               " numbers (one per parameter: intrinsics, then distortion coefficients)");
+    }
+    c.covariance.resize(num_params, num_params);
+    for (size_t i = 0; i < n; ++i) {
+      const std::vector<double> row = Numbers(cov[i], field + "[" + std::to_string(i) + "]", n);
+      for (size_t j = 0; j < n; ++j) c.covariance(i, j) = row[j];
+    }
+    std::string why;
+    if (!CalibrationValid(c, num_params, &why)) Fail(cov, p + why);
+    return c;
   }
 
  private:
@@ -229,34 +264,81 @@ bool LoadCamchain(const fs::path& path, std::vector<NamedCamera>* cameras, std::
   }
 }
 
-std::string CamchainYaml(const std::vector<NamedCamera>& cameras) {
+std::string CalibrationYaml(const CameraCalibration& calibration, const std::string& indent) {
   std::string out;
-  for (const NamedCamera& nc : cameras) {
-    const Camera& c = nc.camera;
-    const Eigen::VectorXd p = c.Params();
-    out += nc.name + ":\n";
-    // Kalibr names Kannala-Brandt pinhole + equidistant.
-    const bool kb = std::holds_alternative<KannalaBrandtCamera<double>>(c.model);
-    out += "  camera_model: " + std::string(kb ? "pinhole" : c.ModelName()) + "\n";
-    int n_intrinsics = 4, n_distortion = 4;
-    if (std::holds_alternative<UnifiedCamera<double>>(c.model)) n_intrinsics = 5;
-    if (std::holds_alternative<DoubleSphereCamera<double>>(c.model) ||
-        std::holds_alternative<EucmCamera<double>>(c.model)) {
-      n_intrinsics = 6;
-      n_distortion = 0;
+  if (calibration.rms_px >= 0) {
+    out += indent + "calibration_rms_px: " + Format(calibration.rms_px) + "\n";
+  }
+  const Eigen::MatrixXd& c = calibration.covariance;
+  if (c.size()) {
+    out += indent + "intrinsics_covariance:\n";
+    for (Eigen::Index i = 0; i < c.rows(); ++i) {
+      out += indent + "  - " + List(c.row(i).transpose(), 0, static_cast<int>(c.cols())) + "\n";
     }
-    out += "  intrinsics: " + List(p, 0, n_intrinsics) + "\n";
-    if (n_distortion) {
-      // Kalibr reads distortion_coeffs; docs/design.md (Formats) names distortion_coefficients.
-      const std::string k = List(p, n_intrinsics, n_distortion);
-      out += std::string("  distortion_model: ") + (kb ? "equidistant" : "radtan") +
-             "\n  distortion_coeffs: " + k + "\n  distortion_coefficients: " + k + "\n";
-    } else {
-      out += "  distortion_model: none\n  distortion_coeffs: []\n";
-    }
-    out += "  resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
   }
   return out;
+}
+
+namespace {
+
+// One camera's keys (model, intrinsics, distortion, resolution,
+// calibration), each line starting with `indent`.
+std::string CameraYaml(const Camera& c, const std::string& indent) {
+  const Eigen::VectorXd p = c.Params();
+  // Kalibr names Kannala-Brandt pinhole + equidistant.
+  const bool kb = std::holds_alternative<KannalaBrandtCamera<double>>(c.model);
+  std::string out = indent + "camera_model: " + std::string(kb ? "pinhole" : c.ModelName()) + "\n";
+  int n_intrinsics = 4, n_distortion = 4;
+  if (std::holds_alternative<UnifiedCamera<double>>(c.model)) n_intrinsics = 5;
+  if (std::holds_alternative<DoubleSphereCamera<double>>(c.model) ||
+      std::holds_alternative<EucmCamera<double>>(c.model)) {
+    n_intrinsics = 6;
+    n_distortion = 0;
+  }
+  out += indent + "intrinsics: " + List(p, 0, n_intrinsics) + "\n";
+  if (n_distortion) {
+    // Kalibr reads distortion_coeffs; docs/design.md (Formats) names distortion_coefficients.
+    const std::string k = List(p, n_intrinsics, n_distortion);
+    out += indent + "distortion_model: " + (kb ? "equidistant" : "radtan") + "\n" + indent +
+           "distortion_coeffs: " + k + "\n" + indent + "distortion_coefficients: " + k + "\n";
+  } else {
+    out += indent + "distortion_model: none\n" + indent + "distortion_coeffs: []\n";
+  }
+  out +=
+      indent + "resolution: [" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]\n";
+  return out + CalibrationYaml(c.calibration, indent);
+}
+
+}  // namespace
+
+std::string CamchainYaml(const std::vector<NamedCamera>& cameras) {
+  std::string out;
+  for (const NamedCamera& nc : cameras) out += nc.name + ":\n" + CameraYaml(nc.camera, "  ");
+  return out;
+}
+
+std::string SensorYamlWithCamera(const std::string& sensor_text, const Camera& camera) {
+  static const std::set<std::string> kReplaced = {"camera_model",
+                                                  "intrinsics",
+                                                  "distortion_model",
+                                                  "distortion_coeffs",
+                                                  "distortion_coefficients",
+                                                  "resolution",
+                                                  "calibration_rms_px",
+                                                  "intrinsics_covariance"};
+  std::string out;
+  std::istringstream lines(sensor_text);
+  bool skipping = false;
+  for (std::string line; std::getline(lines, line);) {
+    // An entry's continuation: indented, or a block sequence's "- " item.
+    const bool continuation = !line.empty() && (line[0] == ' ' || line[0] == '-');
+    if (!continuation) {
+      const size_t colon = line.find(':');
+      skipping = colon != std::string::npos && kReplaced.count(line.substr(0, colon)) > 0;
+    }
+    if (!skipping) out += line + "\n";
+  }
+  return out + CameraYaml(camera, "");
 }
 
 bool WriteFileAtomically(const fs::path& path, const std::string& text, std::string* error) {

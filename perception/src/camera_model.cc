@@ -1,7 +1,10 @@
 // The type-erased Camera: dispatch to the model it holds, parameter checks.
 #include "corral/perception/camera_model.h"
 
+#include <Eigen/Eigenvalues>
+#include <cmath>
 #include <cstdio>
+#include <type_traits>
 
 namespace corral {
 namespace {
@@ -20,6 +23,86 @@ bool Camera::Project(const Eigen::Vector3d& point_in_cam, Eigen::Vector2d* px) c
 
 bool Camera::Unproject(const Eigen::Vector2d& px, Eigen::Vector3d* bearing) const {
   return std::visit([&](const auto& m) { return m.Unproject(px, bearing); }, model);
+}
+
+bool Camera::ProjectWithJacobians(const Eigen::Vector3d& point_in_cam, Eigen::Vector2d* px,
+                                  Eigen::Matrix<double, 2, 3>* d_px_d_p,
+                                  Eigen::MatrixXd* d_px_d_params) const {
+  return std::visit(
+      [&](const auto& m) {
+        constexpr int n = std::decay_t<decltype(m)>::kNumParams;
+        Eigen::Matrix<double, 2, n> d_params;
+        if (!m.Project(point_in_cam, px, d_px_d_p, d_px_d_params ? &d_params : nullptr)) {
+          return false;
+        }
+        if (d_px_d_params) *d_px_d_params = d_params;
+        return true;
+      },
+      model);
+}
+
+bool CalibrationPixelCovariance(const Camera& camera, const Eigen::Vector3d& point_in_cam,
+                                Eigen::Matrix2d* covariance,
+                                Eigen::Matrix<double, 2, 3>* d_px_d_p) {
+  const Eigen::MatrixXd& sigma = camera.calibration.covariance;
+  Eigen::Vector2d px;
+  Eigen::MatrixXd d_px_d_params;
+  if (!camera.ProjectWithJacobians(point_in_cam, &px, d_px_d_p,
+                                   sigma.size() ? &d_px_d_params : nullptr)) {
+    return false;
+  }
+  const double rms =
+      camera.calibration.rms_px >= 0 ? camera.calibration.rms_px : kDefaultCalibrationRmsPx;
+  *covariance = rms * rms * Eigen::Matrix2d::Identity();
+  if (sigma.size()) *covariance += d_px_d_params * sigma * d_px_d_params.transpose();
+  return true;
+}
+
+bool CalibrationValid(const CameraCalibration& calibration, int num_params, std::string* error) {
+  if (!std::isfinite(calibration.rms_px)) {
+    *error = "calibration_rms_px: must be finite";
+    return false;
+  }
+  const Eigen::MatrixXd& c = calibration.covariance;
+  if (c.size() == 0) return true;
+  auto at = [](Eigen::Index i, Eigen::Index j) {
+    return "intrinsics_covariance[" + std::to_string(i) + "][" + std::to_string(j) + "]";
+  };
+  if (c.rows() != num_params || c.cols() != num_params) {
+    *error = "intrinsics_covariance: expected " + std::to_string(num_params) + " x " +
+             std::to_string(num_params) + " (one row per parameter), got " +
+             std::to_string(c.rows()) + " x " + std::to_string(c.cols());
+    return false;
+  }
+  for (Eigen::Index i = 0; i < c.rows(); ++i) {
+    for (Eigen::Index j = 0; j < c.cols(); ++j) {
+      if (!std::isfinite(c(i, j))) {
+        *error = at(i, j) + ": must be finite";
+        return false;
+      }
+    }
+    if (c(i, i) < 0) {
+      *error = Describe(at(i, i).c_str(), c(i, i)) + ": a variance must be >= 0";
+      return false;
+    }
+  }
+  const double tol = 1e-9 * c.diagonal().maxCoeff();
+  for (Eigen::Index i = 0; i < c.rows(); ++i) {
+    for (Eigen::Index j = i + 1; j < c.cols(); ++j) {
+      if (std::abs(c(i, j) - c(j, i)) > tol) {
+        *error = Describe(at(i, j).c_str(), c(i, j)) + ", " + Describe(at(j, i).c_str(), c(j, i)) +
+                 ": not symmetric";
+        return false;
+      }
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(c);
+  if (eig.info() != Eigen::Success || eig.eigenvalues().minCoeff() < -tol) {
+    *error = Describe("intrinsics_covariance: smallest eigenvalue", eig.eigenvalues().minCoeff()) +
+             ": not positive semidefinite";
+    return false;
+  }
+  return true;
 }
 
 std::string_view Camera::ModelName() const {

@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 
 #include "colour_prefilter.h"
+#include "corral/perception/tag_detector.h"
 
 namespace corral {
 namespace {
@@ -834,7 +835,8 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
     Eigen::Vector2d px;
     if (!m.camera.Project(bearing, &px)) px = best->moments.px_sum / best->moments.pixels;
     // Bearing covariance: centre_sigma_px through the local pixel -> bearing
-    // Jacobian, projected onto the plane orthogonal to the bearing (rank 2).
+    // Jacobian, projected onto the plane orthogonal to the bearing (rank 2),
+    // plus what the camera's calibration adds there.
     Eigen::Vector3d bu, bv, b0;
     Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
     if (m.camera.Unproject(px, &b0) && m.camera.Unproject(px + Eigen::Vector2d(1, 0), &bu) &&
@@ -847,6 +849,7 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
       const double s = o.centre_sigma_px * std::sqrt(best->moments.weight / best->moments.pixels);
       cov = s * s * (Eigen::Matrix3d::Identity() - bearing * bearing.transpose());
     }
+    cov += CalibrationBearingCovariance(m.camera, bearing);
     const Eigen::Vector3d b_level = m.level_from_cam * bearing;
     const Eigen::Vector3d tangent(-std::sin(az), std::cos(az), 0);
     const Eigen::Vector3d across = tangent.cross(b_level).normalized();

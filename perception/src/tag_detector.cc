@@ -463,6 +463,31 @@ Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
   return pixel_sigma * pixel_sigma * d_b_d_px * d_b_d_px.transpose();
 }
 
+Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
+                                  const Eigen::Matrix<double, 2, 3>& d_px_d_p,
+                                  const Eigen::Matrix2d& pixel_covariance) {
+  const Eigen::Matrix<double, 3, 2> t = TangentBasis(bearing);
+  const Eigen::Matrix2d a = d_px_d_p * t;
+  const Eigen::Matrix<double, 3, 2> d_b_d_px = t * a.inverse();
+  return d_b_d_px * pixel_covariance * d_b_d_px.transpose();
+}
+
+Eigen::Matrix3d CalibrationBearingCovariance(const Camera& camera, const Eigen::Vector3d& bearing) {
+  Eigen::Matrix2d pixel_covariance;
+  Eigen::Matrix<double, 2, 3> d_px_d_p;
+  if (!CalibrationPixelCovariance(camera, bearing, &pixel_covariance, &d_px_d_p)) {
+    return Eigen::Matrix3d::Zero();
+  }
+  return BearingCovariance(bearing, d_px_d_p, pixel_covariance);
+}
+
+Eigen::Matrix3d DetectionBearingCovariance(const Camera& camera, const Eigen::Vector3d& bearing,
+                                           const Eigen::Matrix<double, 2, 3>& d_px_d_p,
+                                           double pixel_sigma) {
+  return BearingCovariance(bearing, d_px_d_p, pixel_sigma) +
+         CalibrationBearingCovariance(camera, bearing);
+}
+
 std::vector<TagDetector::Options::Ring> TagDetector::Options::DefaultRings() {
   return {{8, 58, 28, 12, 1.05, 220, 0, 0}, {7, 80, 70, 46, 1, 143, 0.5, 143}};
 }
@@ -876,7 +901,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       }
       d.pixels.push_back(px);
       d.bearings.push_back(bearing);
-      d.bearing_covariances.push_back(BearingCovariance(bearing, d_px_d_p, sigma));
+      d.bearing_covariances.push_back(
+          DetectionBearingCovariance(camera_, bearing, d_px_d_p, sigma));
     }
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (const Eigen::Vector3d& b : d.bearings) sum += b;
@@ -1044,7 +1070,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
         }
         d.pixels[m] = px;
         d.bearings[m] = bearing;
-        d.bearing_covariances[m] = BearingCovariance(bearing, d_px_d_p, sigma);
+        d.bearing_covariances[m] = DetectionBearingCovariance(camera_, bearing, d_px_d_p, sigma);
       }
     }
   }

@@ -57,3 +57,5 @@ corral_add_test(apps equivalence LIBS GTest::gmock yaml-cpp corral::net corral::
 target_compile_definitions(equivalence_test PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" CORRAL_BINARY="$<TARGET_FILE:corral>")
 add_dependencies(equivalence_test corral)
+corral_add_test(apps miscalibrated_lens LIBS corral::calib corral::sim yaml-cpp LABELS slow)
+target_compile_definitions(miscalibrated_lens_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

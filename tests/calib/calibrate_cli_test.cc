@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -142,12 +143,31 @@ TEST_F(CalibrateCliTest, CalibratesTheCatadioptricImages) {
     if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << kImages;
     GTEST_SKIP() << "test data missing: " << kImages;
   }
+  // A robot's sensor.yaml that --sensor rewrites: its mount, rate and
+  // comment stay, the model and calibration keys become the fit's.
+  const std::string mount =
+      "# robot 4's camera\nsensor_type: camera\nT_BS:\n  cols: 4\n  rows: 4\n"
+      "  data: [1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 0.5, 0, 0, 0, 1]\nrate_hz: 10\n";
+  const fs::path sensor = dir_ / "sensor.yaml";
+  std::ofstream(sensor) << mount
+                        << "resolution: [640, 480]\ncamera_model: omni\n"
+                           "intrinsics: [1, 300, 300, 320, 240]\ncalibration_rms_px: 9\n";
   auto args = Base();
   args.push_back("--json");
   for (const char* name :
        {"1.jpg", "3.jpg", "5.jpg", "7.jpg", "11.jpg", "13.jpg", "15.jpg", "17.jpg"}) {
     args.push_back((kImages / name).string());
   }
+  args.insert(args.end(), {"--sensor", sensor.string()});
+  // Its size is not the images': refused, nothing written.
+  ASSERT_EQ(Run(args), kExitRefused) << err_.str();
+  EXPECT_NE(err_.str().find("resolution 640x480 differs from the images' 1280x960"),
+            std::string::npos)
+      << err_.str();
+  EXPECT_TRUE(NothingWritten());
+  std::ofstream(sensor) << mount
+                        << "resolution: [1280, 960]\ncamera_model: omni\n"
+                           "intrinsics: [1, 300, 300, 320, 240]\ncalibration_rms_px: 9\n";
   ASSERT_EQ(Run(args), kExitOk) << err_.str();
   const std::string json = out_.str();
   // One line on stdout, the keys (docs/design.md, Formats) in order.
@@ -171,6 +191,24 @@ TEST_F(CalibrateCliTest, CalibratesTheCatadioptricImages) {
   const Eigen::VectorXd p = cams[0].camera.Params();
   EXPECT_NEAR(p[1] / (1 + p[0]), 198.8, 3.0);
   EXPECT_FALSE(cv::imread((dir_ / "report.png").string()).empty());
+  // The camchain carries the fit's RMS and the parameters' covariance, whose
+  // diagonal is the square of the reported standard deviations.
+  const CameraCalibration& cal = cams[0].camera.calibration;
+  EXPECT_GT(cal.rms_px, 0.2);
+  EXPECT_LT(cal.rms_px, 0.6);
+  ASSERT_EQ(cal.covariance.rows(), 9);
+  EXPECT_NEAR(std::sqrt(cal.covariance(0, 0)), 0.007, 0.005);  // xi +- 0.007 (README)
+  for (int i = 0; i < 9; ++i) EXPECT_GE(cal.covariance(i, i), 0.0) << i;
+  // The sensor.yaml: the same camera, its mount and comment as they were.
+  std::vector<NamedCamera> from_sensor;
+  ASSERT_TRUE(LoadCamchain(sensor, &from_sensor, &error)) << error;
+  EXPECT_EQ(from_sensor[0].camera.Params(), p);
+  EXPECT_TRUE(from_sensor[0].camera.calibration == cal);
+  std::ifstream in(sensor);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text.rfind(mount, 0), 0u) << text;
+  EXPECT_EQ(text.find("calibration_rms_px: 9"), std::string::npos) << text;
+  EXPECT_EQ(text.find("intrinsics: [1, 300"), std::string::npos) << text;
 }
 
 // End to end on the 180-degree circular images of ocamcalib-urban-fisheye

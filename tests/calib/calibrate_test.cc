@@ -260,7 +260,7 @@ TEST(DistortionSelection, HeldTermsStayZero) {
 
 TEST(CalibrateBadInput, TooFewAndDegenerateViewsAreRefused) {
   const Camera camera = Catadioptric();
-  auto views = SyntheticViews(camera, 3, 0.3, 0.7, 2.3, 5);
+  auto views = SyntheticViews(camera, 2, 0.3, 0.7, 2.3, 5);
   CalibrationResult r = Calibrate(views, OptionsFor(camera));
   EXPECT_FALSE(r.success);
   EXPECT_NE(r.error.find("too few"), std::string::npos) << r.error;

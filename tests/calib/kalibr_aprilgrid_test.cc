@@ -31,6 +31,7 @@
 
 #include "corral/apps/commands.h"
 #include "corral/calib/target.h"
+#include "corral/perception/camchain.h"
 #include "corral/perception/tag_detector.h"
 
 namespace corral {
@@ -412,7 +413,12 @@ TEST_F(KalibrAprilgridCli, BadFamiliesAreRefused) {
 }
 
 // Kalibr's target YAML without a border key: the grid as Kalibr prints it,
-// found in every frame.
+// found in every frame, and the double sphere fitted from those three
+// views: 6 intrinsics and 18 pose parameters against 2 x (144 + 65 + 96)
+// corner coordinates spread from the centre to the edge of the ~195 deg
+// lens, so the fit is well posed. It agrees with the published TUM-VI
+// calibration (camera 0 or 1: these frames may be either), and the
+// camchain carries the fit's RMS and the intrinsics' covariance.
 TEST_F(KalibrAprilgridCli, CalibrateFindsTheGridInEveryFrame) {
   REQUIRE_DATA();
   std::ofstream(dir_ / "aprilgrid.yaml")
@@ -437,6 +443,40 @@ TEST_F(KalibrAprilgridCli, CalibrateFindsTheGridInEveryFrame) {
   }
   std::printf("corral calibrate --model ds on the three frames: exit %d\n%s", status,
               err_.str().c_str());
+  ASSERT_EQ(status, kExitOk) << err_.str();
+  std::vector<NamedCamera> cams;
+  std::string error;
+  ASSERT_TRUE(LoadCamchain(dir_ / "camchain.yaml", &cams, &error)) << error;
+  ASSERT_EQ(cams.size(), 1u);
+  const Camera& fit = cams[0].camera;
+  const CameraCalibration& cal = fit.calibration;
+  EXPECT_GT(cal.rms_px, 0.0);
+  EXPECT_LT(cal.rms_px, 0.5);
+  ASSERT_EQ(cal.covariance.rows(), 6);
+  const Eigen::VectorXd p = fit.Params();
+  const char* names[] = {"xi", "alpha", "fu", "fv", "pu", "pv"};
+  // The fitted pixel of every published ray within 97.5 deg of the axis.
+  double worst[2] = {0, 0};
+  for (int i = 0; i < 2; ++i) {
+    const Camera published = TumviCamera(i);
+    for (int u = 16; u < 1024; u += 32) {
+      for (int v = 16; v < 1024; v += 32) {
+        Eigen::Vector3d b;
+        Eigen::Vector2d px;
+        if (!published.Unproject({u, v}, &b) || b.z() < std::cos(97.5 * kDegree)) continue;
+        if (fit.Project(b, &px)) worst[i] = std::max(worst[i], (px - Eigen::Vector2d(u, v)).norm());
+      }
+    }
+    const std::array<double, 6> ref = TumviIntrinsics(i);
+    for (int k = 0; k < 6; ++k) {
+      std::printf("  %-5s fitted %10.4f +- %.4f, published camera %d %10.4f\n", names[k], p[k],
+                  std::sqrt(cal.covariance(k, k)), i, ref[k]);
+    }
+    std::printf("  RMS %.3f px; largest pixel difference from camera %d's: %.2f px\n",
+                cal.rms_px, i, worst[i]);
+  }
+  // Either published camera describes the lens to a few pixels over its field.
+  EXPECT_LT(std::min(worst[0], worst[1]), 6.0);
 }
 
 // The AprilTag project's real photos with a plain pinhole sensor.yaml (f =

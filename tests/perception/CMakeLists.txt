@@ -1,6 +1,7 @@
 corral_add_test(perception camera_model LIBS opencv_core opencv_calib3d opencv_ccalib yaml-cpp)
 target_compile_definitions(camera_model_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")
 corral_add_test(perception camchain LIBS opencv_core)
+corral_add_test(perception bearing_covariance)
 corral_add_test(perception collar_detector LIBS corral::sim corral::calib opencv_core opencv_imgproc)
 corral_add_test(perception tag_detector LIBS corral::sim corral::calib opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(tag_detector_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")

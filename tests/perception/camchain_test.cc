@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/core.hpp>
@@ -86,6 +87,92 @@ TEST_F(CamchainTest, SaveThenLoadGivesTheSameDoubles) {
   EXPECT_NE(text.find("camera_model: pinhole\n"), std::string::npos) << text;
   EXPECT_NE(text.find("distortion_model: equidistant\n"), std::string::npos) << text;
   EXPECT_NE(CamchainYaml({cams[4]}).find("camera_model: eucm\n"), std::string::npos);
+}
+
+// A random symmetric positive definite n x n covariance, entries of order
+// scale^2.
+Eigen::MatrixXd RandomCovariance(int n, double scale, unsigned seed) {
+  std::srand(seed);
+  const Eigen::MatrixXd a = scale * Eigen::MatrixXd::Random(n, n);
+  return a * a.transpose() + scale * scale * Eigen::MatrixXd::Identity(n, n);
+}
+
+// The calibration keys (RMS residual, parameter covariance) of every model
+// survive a save and a load to the last bit, in a camchain and in a
+// sensor.yaml; a camera without them loads without them.
+TEST_F(CamchainTest, CalibrationKeysRoundTrip) {
+  auto cams = FiveCameras();
+  for (size_t i = 0; i < cams.size(); ++i) {
+    Camera& c = cams[i].camera;
+    c.calibration.rms_px = 0.1 + 0.0123456789012345 * static_cast<double>(i);
+    c.calibration.covariance =
+        RandomCovariance(static_cast<int>(c.Params().size()), 0.01, static_cast<unsigned>(i + 1));
+  }
+  cams[2].camera.calibration = {};  // none: the floor applies
+  std::string error;
+  ASSERT_TRUE(SaveCamchain(dir_ / "camchain.yaml", cams, &error)) << error;
+  std::vector<NamedCamera> back;
+  ASSERT_TRUE(LoadCamchain(dir_ / "camchain.yaml", &back, &error)) << error;
+  ASSERT_EQ(back.size(), cams.size());
+  for (size_t i = 0; i < cams.size(); ++i) {
+    EXPECT_TRUE(back[i].camera.calibration == cams[i].camera.calibration) << i;
+    EXPECT_EQ(back[i].camera.Params(), cams[i].camera.Params());
+  }
+  EXPECT_LT(back[2].camera.calibration.rms_px, 0);
+  EXPECT_EQ(back[2].camera.calibration.covariance.size(), 0);
+
+  // A sensor.yaml holds the same keys at its top level.
+  const std::string sensor =
+      "sensor_type: camera\nrate_hz: 10\ncamera_model: ds\n"
+      "intrinsics: [-0.17213, 0.59312, 158.286, 158.274, 254.961, 256.889]\n"
+      "resolution: [512, 512]\n" +
+      CalibrationYaml(cams[1].camera.calibration, "");
+  ASSERT_TRUE(LoadCamchain(Write("sensor.yaml", sensor), &back, &error)) << error;
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_TRUE(back[0].camera.calibration == cams[1].camera.calibration);
+}
+
+// Hand-edited calibration keys that do not describe a covariance are
+// refused with the file, the field and the reason.
+TEST_F(CamchainTest, BadCalibrationKeysAreRefused) {
+  const std::string head =
+      "cam0:\n  camera_model: eucm\n  intrinsics: [0.6, 1, 300, 300, 320, 240]\n";
+  auto rows = [](const Eigen::MatrixXd& c) {
+    std::string out = "  intrinsics_covariance:\n";
+    for (int i = 0; i < c.rows(); ++i) {
+      out += "    - [";
+      for (int j = 0; j < c.cols(); ++j) out += (j ? ", " : "") + std::to_string(c(i, j));
+      out += "]\n";
+    }
+    return out;
+  };
+  const Eigen::MatrixXd good = Eigen::MatrixXd::Identity(6, 6) * 0.5;
+  ASSERT_EQ(LoadError(head + rows(good)), "");
+  Eigen::MatrixXd negative = good;
+  negative(2, 2) = -0.25;
+  Eigen::MatrixXd asymmetric = good;
+  asymmetric(1, 4) = 0.1;
+  Eigen::MatrixXd indefinite = good;
+  indefinite(0, 1) = indefinite(1, 0) = 2;
+  struct Bad {
+    std::string text, field, reason;
+  } cases[] = {
+      {head + rows(negative), "cam0.intrinsics_covariance[2][2]", "a variance must be >= 0"},
+      {head + rows(asymmetric), "cam0.intrinsics_covariance[1][4]", "not symmetric"},
+      {head + rows(indefinite), "cam0.intrinsics_covariance", "not positive semidefinite"},
+      {head + rows(Eigen::MatrixXd::Identity(5, 5)), "cam0.intrinsics_covariance", "6 rows"},
+      {head + "  intrinsics_covariance:\n    - [1, 2]\n    - [1]\n    - [1]\n    - [1]\n"
+              "    - [1]\n    - [1]\n",
+       "cam0.intrinsics_covariance[0]", "expected 6 numbers, got 2"},
+      {head + "  calibration_rms_px: -0.1\n", "cam0.calibration_rms_px", "must be >= 0"},
+      {head + "  calibration_rms_px: .nan\n", "cam0.calibration_rms_px", "not finite"},
+  };
+  for (const Bad& b : cases) {
+    const std::string e = LoadError(b.text);
+    EXPECT_NE(e.find((dir_ / "c.yaml").string()), std::string::npos) << e;
+    EXPECT_NE(e.find(b.field), std::string::npos) << b.field << " / " << e;
+    EXPECT_NE(e.find(b.reason), std::string::npos) << b.reason << " / " << e;
+  }
 }
 
 // Kalibr's pinhole-equi and eucm camchains as Kalibr writes them (its

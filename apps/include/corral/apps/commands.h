@@ -346,6 +346,9 @@ struct CalibrateCommand {
   std::filesystem::path target;  // Kalibr target YAML
   std::vector<std::filesystem::path> images;
   std::filesystem::path out = "camchain.yaml";  // Kalibr camchain, written atomically
+  // A robot's sensor.yaml whose model and calibration keys are replaced by
+  // the fit's (SensorYamlWithCamera), atomically; T_BS and the rest kept.
+  std::optional<std::filesystem::path> sensor;
   std::optional<std::filesystem::path> report;  // PNG: coverage, residuals, per-image RMS
   bool json = false;  // the JSON line (docs/design.md, Formats) on stdout; the summary to stderr
 };

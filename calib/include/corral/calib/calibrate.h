@@ -48,9 +48,14 @@ std::vector<std::string> ParamNames(const Camera& camera);
 
 struct CalibrationOptions {
   CalibrationModel model = CalibrationModel::kUnified;
-  int width = 0;                 // image size [pixel]
-  int height = 0;                // [pixel]
-  int min_views = 4;             // usable views needed, after rejection
+  int width = 0;   // image size [pixel]
+  int height = 0;  // [pixel]
+  // Usable views needed, after rejection. Three views of a planar target
+  // determine a pinhole's five intrinsics (Zhang: two constraints per
+  // homography), and a fisheye model's xi / alpha / k terms are fixed by the
+  // curvature of every view's many corners; a set that leaves them
+  // undetermined is refused by the covariance's rank and focal-length tests.
+  int min_views = 3;
   int min_corners_per_view = 8;  // inlier corners a view needs to stay in
   // A corner is an outlier when its residual exceeds corner_sigmas robust
   // standard deviations (1.4826 MAD of all residual components). Real
@@ -106,6 +111,13 @@ struct CalibrationResult {
   // singularity of the model leaves undetermined (see note), 0 for the
   // distortion terms held at 0.
   Eigen::VectorXd stddev;
+  // The parameters' covariance [their units^2], in the camchain's order:
+  // the Gauss-Newton inverse over the intrinsics and the used views' poses
+  // (the intrinsics' block, the poses marginalized) times sigma_px^2; 0 in
+  // the rows and columns of held terms and along a singularity of the model
+  // (which leaves the projection unchanged). camera.calibration carries it
+  // with rms_px.
+  Eigen::MatrixXd covariance;
   // The unified model's distortion terms fitted (kAll for the other models,
   // which have no choice of terms), and with DistortionTerms::kSelect every candidate,
   // from all four terms to none.

@@ -20,10 +20,25 @@ struct NamedCamera {
 // radtan or none, ds and eucm with none, pinhole with radtan, equidistant
 // (Kannala-Brandt, k1..k4) or none; intrinsics [xi, fu, fv, pu, pv] / [xi,
 // alpha, fu, fv, pu, pv] / [alpha, beta, fu, fv, pu, pv] / [fu, fv, pu,
-// pv]; distortion in distortion_coeffs (Kalibr) or distortion_coefficients.
+// pv]; distortion in distortion_coeffs (Kalibr) or distortion_coefficients;
+// optional calibration_rms_px and intrinsics_covariance (CalibrationValid).
 // False with "FILE: FIELD: REASON" in *error for anything else.
 bool LoadCamchain(const std::filesystem::path& path, std::vector<NamedCamera>* cameras,
                   std::string* error);
+
+// The calibration keys of docs/design.md, Formats (calibration_rms_px when
+// known, intrinsics_covariance as one list per row when known), each line
+// starting with `indent`: what CamchainYaml writes into every camN entry
+// and what a sensor.yaml holds at its top level. Empty when nothing is known.
+std::string CalibrationYaml(const CameraCalibration& calibration, const std::string& indent);
+
+// A sensor.yaml's text with `camera` in it: the top-level model and
+// calibration keys (camera_model, intrinsics, distortion_model,
+// distortion_coeffs, distortion_coefficients, resolution,
+// calibration_rms_px, intrinsics_covariance; each with its continuation
+// lines) taken out, every other line (T_BS, rate_hz, comments) kept as it
+// is, and the camera's keys appended as CamchainYaml writes them.
+std::string SensorYamlWithCamera(const std::string& sensor_text, const Camera& camera);
 
 // The camchain text of `cameras` (intrinsics written to 17 significant
 // digits, so a load gives back the same doubles).

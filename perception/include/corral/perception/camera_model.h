@@ -20,6 +20,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <variant>
 
 namespace corral {
@@ -720,13 +721,49 @@ using CameraModel =
     std::variant<UnifiedCamera<double>, DoubleSphereCamera<double>, PinholeRadtanCamera<double>,
                  KannalaBrandtCamera<double>, EucmCamera<double>>;
 
+// What a calibration knows of its own accuracy, as `corral calibrate` writes
+// it into a camchain or sensor.yaml (docs/design.md, Formats).
+struct CameraCalibration {
+  // RMS reprojection residual of the fit over its inlier corners [pixel];
+  // negative when the file gives none.
+  double rms_px = -1;
+  // Covariance of the model's parameter vector (Camera::Params(), Kalibr's
+  // order) [units of the parameters squared]: square, symmetric, positive
+  // semidefinite; 0 x 0 when the file gives none.
+  Eigen::MatrixXd covariance;
+
+  bool operator==(const CameraCalibration& other) const {
+    return rms_px == other.rms_px && covariance.rows() == other.covariance.rows() &&
+           covariance.cols() == other.covariance.cols() && covariance == other.covariance;
+  }
+};
+
+// The RMS residual [pixel] assumed for a camera whose file gives none: what
+// a good calibration of a real lens reaches (Kalibr and `corral calibrate`
+// report 0.1-0.4 px on real fisheye boards), so an uncalibrated file is not
+// trusted beyond the detector's own corner noise plus that much.
+inline constexpr double kDefaultCalibrationRmsPx = 0.2;
+
 struct Camera {
+  Camera() = default;
+  Camera(CameraModel model_in, int width_in, int height_in, CameraCalibration calibration_in = {})
+      : model(std::move(model_in)),
+        width(width_in),
+        height(height_in),
+        calibration(std::move(calibration_in)) {}
+
   CameraModel model = UnifiedCamera<double>(UnifiedCamera<double>::Params::Zero());
   int width = 0;   // [pixel]; 0 when unknown
   int height = 0;  // [pixel]; 0 when unknown
+  CameraCalibration calibration;
 
   // As the model's Project, without Jacobians.
   bool Project(const Eigen::Vector3d& point_in_cam, Eigen::Vector2d* px) const;
+  // As the model's Project with both Jacobians: d_px_d_p (2 x 3) and
+  // d_px_d_params (2 x Params().size()); either may be null.
+  bool ProjectWithJacobians(const Eigen::Vector3d& point_in_cam, Eigen::Vector2d* px,
+                            Eigen::Matrix<double, 2, 3>* d_px_d_p,
+                            Eigen::MatrixXd* d_px_d_params) const;
   // As the model's Unproject.
   bool Unproject(const Eigen::Vector2d& px, Eigen::Vector3d* bearing) const;
   // The model's short name, as `corral calibrate --model` takes it: "omni",
@@ -736,6 +773,25 @@ struct Camera {
   // The model's parameter vector (Kalibr's order).
   Eigen::VectorXd Params() const;
 };
+
+// The pixel covariance [pixel^2] that the camera's calibration adds at the
+// image of point_in_cam: rms^2 I + J Sigma J^T, with rms the calibration's
+// RMS residual (kDefaultCalibrationRmsPx when unknown), Sigma its parameter
+// covariance (none when unknown) and J = d px / d params at the point. The
+// residual stands for what the model leaves unexplained on the board, J
+// Sigma J^T for how well the views determine the parameters at that ray
+// (larger where the board was never seen). False when the point does not
+// project; d_px_d_p, when given, receives the projection's Jacobian there.
+bool CalibrationPixelCovariance(const Camera& camera, const Eigen::Vector3d& point_in_cam,
+                                Eigen::Matrix2d* covariance,
+                                Eigen::Matrix<double, 2, 3>* d_px_d_p = nullptr);
+
+// Whether `calibration` fits a camera with `num_params` parameters: rms_px
+// finite (or negative: unknown), the covariance empty or num_params square
+// with finite entries, no negative variance, symmetric to 1e-9 of the
+// largest variance and positive semidefinite to that tolerance; else says
+// which and why ("intrinsics_covariance[2][2] = -1: a variance must be >= 0").
+bool CalibrationValid(const CameraCalibration& calibration, int num_params, std::string* error);
 
 // Whether the parameters describe a camera (finite, positive focal lengths;
 // omni: xi >= 0; ds: xi in (-1, 1], alpha in [0, 1]; eucm: alpha in [0, 1],

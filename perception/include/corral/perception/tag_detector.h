@@ -193,7 +193,8 @@ class TagDetector {
 
     // Standard deviation of a corner in the image it was found in (the view,
     // or the original image when refined or detected directly) [pixel],
-    // propagated to the bearing covariance.
+    // propagated to the bearing covariance, to which the camera's
+    // calibration adds its own (DetectionBearingCovariance).
     double pixel_sigma = 0.5;
 
     // Tracking (views only; off: every frame is searched whole). After a
@@ -391,5 +392,25 @@ std::vector<TagDetector::Options::Ring> RingsForMount(
 // the bearing. Precondition: A invertible.
 Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
                                   const Eigen::Matrix<double, 2, 3>& d_px_d_p, double pixel_sigma);
+
+// As above for a pixel covariance [pixel^2]: T A^-1 C A^-T T^T.
+Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
+                                  const Eigen::Matrix<double, 2, 3>& d_px_d_p,
+                                  const Eigen::Matrix2d& pixel_covariance);
+
+// The covariance [rad^2] the camera's calibration adds to the unit bearing
+// of a point seen at `bearing`: CalibrationPixelCovariance (RMS residual,
+// intrinsics' covariance through d px / d params) propagated through the
+// camera's own projection as BearingCovariance. Zero when the bearing does
+// not project.
+Eigen::Matrix3d CalibrationBearingCovariance(const Camera& camera, const Eigen::Vector3d& bearing);
+
+// The covariance [rad^2] of a detected point's unit bearing: the detector's
+// own isotropic pixel_sigma [pixel] in the image it was found in (d_px_d_p:
+// that image's Jacobian at the bearing, the camera's or a view's) plus
+// CalibrationBearingCovariance.
+Eigen::Matrix3d DetectionBearingCovariance(const Camera& camera, const Eigen::Vector3d& bearing,
+                                           const Eigen::Matrix<double, 2, 3>& d_px_d_p,
+                                           double pixel_sigma);
 
 }  // namespace corral
