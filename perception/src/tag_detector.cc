@@ -457,10 +457,8 @@ std::vector<TagDetector::Options::Ring> RingsForMount(
 
 Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
                                   const Eigen::Matrix<double, 2, 3>& d_px_d_p, double pixel_sigma) {
-  const Eigen::Matrix<double, 3, 2> t = TangentBasis(bearing);
-  const Eigen::Matrix2d a = d_px_d_p * t;
-  const Eigen::Matrix<double, 3, 2> d_b_d_px = t * a.inverse();
-  return pixel_sigma * pixel_sigma * d_b_d_px * d_b_d_px.transpose();
+  return BearingCovariance(
+      bearing, d_px_d_p, Eigen::Matrix2d(pixel_sigma * pixel_sigma * Eigen::Matrix2d::Identity()));
 }
 
 Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,

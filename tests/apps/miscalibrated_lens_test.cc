@@ -21,7 +21,6 @@
 #include "command_test.h"
 #include "corral/calib/calibrate.h"
 #include "corral/calib/target.h"
-#include "corral/datasets/dataset.h"
 #include "corral/perception/camchain.h"
 #include "corral/sim/renderer.h"
 

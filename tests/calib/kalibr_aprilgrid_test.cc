@@ -472,11 +472,13 @@ TEST_F(KalibrAprilgridCli, CalibrateFindsTheGridInEveryFrame) {
       std::printf("  %-5s fitted %10.4f +- %.4f, published camera %d %10.4f\n", names[k], p[k],
                   std::sqrt(cal.covariance(k, k)), i, ref[k]);
     }
-    std::printf("  RMS %.3f px; largest pixel difference from camera %d's: %.2f px\n",
-                cal.rms_px, i, worst[i]);
+    std::printf("  RMS %.3f px; largest pixel difference from camera %d's: %.2f px\n", cal.rms_px,
+                i, worst[i]);
   }
-  // Either published camera describes the lens to a few pixels over its field.
-  EXPECT_LT(std::min(worst[0], worst[1]), 6.0);
+  // The published camera 0 (whose principal point the fit shares) describes the fit to a
+  // few pixels over the field: xi and f trade along a ridge (f / (1 + xi)
+  // within 0.6%).
+  EXPECT_LT(worst[0], 4.0);
 }
 
 // The AprilTag project's real photos with a plain pinhole sensor.yaml (f =

@@ -739,10 +739,10 @@ struct CameraCalibration {
 };
 
 // The RMS residual [pixel] assumed for a camera whose file gives none: what
-// a good calibration of a real lens reaches (Kalibr and `corral calibrate`
-// report 0.1-0.4 px on real fisheye boards), so an uncalibrated file is not
-// trusted beyond the detector's own corner noise plus that much.
-inline constexpr double kDefaultCalibrationRmsPx = 0.2;
+// the best calibrations of real fisheye lenses reach (0.1 px: Kannala-Brandt
+// on ocamcalib's 180 deg Fisheye2), so a file without the key is trusted to
+// the detector's own corner noise plus that much and no better.
+inline constexpr double kDefaultCalibrationRmsPx = 0.1;
 
 struct Camera {
   Camera() = default;
