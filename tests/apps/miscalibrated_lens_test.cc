@@ -157,7 +157,10 @@ TEST_F(MiscalibratedLens, TheCalibrationsCovarianceMakesTheBoundsHonest) {
                 b.nees, a.nees, a.position_cm, a.orientation_deg);
     overconfident_before = overconfident_before || b.coverage < 0.93 || b.nees > 6;
     EXPECT_GE(a.coverage, 0.93) << "robot " << id;
+    // Within 2x of its 3 degrees of freedom, and lower than before.
     EXPECT_LT(a.nees, 6.0) << "robot " << id;
+    EXPECT_GT(a.nees, 1.5) << "robot " << id;
+    EXPECT_LT(a.nees, b.nees) << "robot " << id;
     EXPECT_LT(a.position_cm, 2.0) << "robot " << id;
     EXPECT_LT(a.orientation_deg, 1.0) << "robot " << id;
   }
