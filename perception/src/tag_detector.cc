@@ -471,10 +471,33 @@ std::vector<TagDetector::Options::Ring> RingsForMount(
 
 Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
                                   const Eigen::Matrix<double, 2, 3>& d_px_d_p, double pixel_sigma) {
+  return BearingCovariance(
+      bearing, d_px_d_p, Eigen::Matrix2d(pixel_sigma * pixel_sigma * Eigen::Matrix2d::Identity()));
+}
+
+Eigen::Matrix3d BearingCovariance(const Eigen::Vector3d& bearing,
+                                  const Eigen::Matrix<double, 2, 3>& d_px_d_p,
+                                  const Eigen::Matrix2d& pixel_covariance) {
   const Eigen::Matrix<double, 3, 2> t = TangentBasis(bearing);
   const Eigen::Matrix2d a = d_px_d_p * t;
   const Eigen::Matrix<double, 3, 2> d_b_d_px = t * a.inverse();
-  return pixel_sigma * pixel_sigma * d_b_d_px * d_b_d_px.transpose();
+  return d_b_d_px * pixel_covariance * d_b_d_px.transpose();
+}
+
+Eigen::Matrix3d CalibrationBearingCovariance(const Camera& camera, const Eigen::Vector3d& bearing) {
+  Eigen::Matrix2d pixel_covariance;
+  Eigen::Matrix<double, 2, 3> d_px_d_p;
+  if (!CalibrationPixelCovariance(camera, bearing, &pixel_covariance, &d_px_d_p)) {
+    return Eigen::Matrix3d::Zero();
+  }
+  return BearingCovariance(bearing, d_px_d_p, pixel_covariance);
+}
+
+Eigen::Matrix3d DetectionBearingCovariance(const Camera& camera, const Eigen::Vector3d& bearing,
+                                           const Eigen::Matrix<double, 2, 3>& d_px_d_p,
+                                           double pixel_sigma) {
+  return BearingCovariance(bearing, d_px_d_p, pixel_sigma) +
+         CalibrationBearingCovariance(camera, bearing);
 }
 
 std::vector<TagDetector::Options::Ring> TagDetector::Options::DefaultRings() {
@@ -934,7 +957,8 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       }
       d.pixels.push_back(px);
       d.bearings.push_back(bearing);
-      d.bearing_covariances.push_back(BearingCovariance(bearing, d_px_d_p, sigma));
+      d.bearing_covariances.push_back(
+          DetectionBearingCovariance(camera_, bearing, d_px_d_p, sigma));
     }
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     for (const Eigen::Vector3d& b : d.bearings) sum += b;
@@ -1105,7 +1129,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
         }
         d.pixels[m] = px;
         d.bearings[m] = bearing;
-        d.bearing_covariances[m] = BearingCovariance(bearing, d_px_d_p, sigma);
+        d.bearing_covariances[m] = DetectionBearingCovariance(camera_, bearing, d_px_d_p, sigma);
       }
     }
   }

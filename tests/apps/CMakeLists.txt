@@ -80,3 +80,5 @@ target_compile_definitions(ros2_node_test PRIVATE
 add_dependencies(ros2_node_test corral)
 corral_add_test(apps mcap_cli LIBS GTest::gmock yaml-cpp LABELS slow)
 target_compile_definitions(mcap_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+corral_add_test(apps miscalibrated_lens LIBS corral::calib corral::sim yaml-cpp LABELS slow)
+target_compile_definitions(miscalibrated_lens_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
