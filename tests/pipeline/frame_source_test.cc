@@ -131,13 +131,15 @@ TEST_F(DatasetSourceTest, TheRecordingsFramesAsReplayDecodesThemWithTheirTruth) 
   const int id = 2;
   FrameReader::Options reader;
   reader.prefetch = 2;
+  // The source's clock starts at its creation, so the pacing is measured from
+  // there (the first frame is due at once).
+  const auto start = std::chrono::steady_clock::now();
   std::unique_ptr<FrameSource> source =
       MakeDatasetSource(*dataset_, id, WallClockNow(), 20.0, reader);
   const std::vector<CameraFrame>& frames = dataset_->Frames(id);
   const auto idle = [] { return true; };
   SourceFrame f;
   std::string error;
-  const auto start = std::chrono::steady_clock::now();
   for (size_t k = 0; k < frames.size(); ++k) {
     ASSERT_TRUE(source->Next(idle, &f, &error)) << k << ": " << error;
     EXPECT_EQ(f.stamp, frames[k].stamp);
