@@ -13,6 +13,7 @@ add_library(corral_apps
   src/monitor_command.cc
   src/node_command.cc
   src/node_ros2.cc
+  src/node_trace.cc
   src/record_command.cc
   src/render_command.cc
   src/replay_command.cc

@@ -426,6 +426,10 @@ int RunMain(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       ->add_option("--fault-delay", node.fault_delay_ms,
                    "Testing: send own observations this late [ms]")
       ->check(CLI::Range(0.0, 10000.0));
+  node_app->add_option("--trace", node.trace,
+                       "FILE: one JSON line per control step: t, mode, u, closure, the "
+                       "constraints g_left/g_right and vouched_left/vouched_right [m], goal, "
+                       "object, neighbours, and with --camera sim the truth");
   node_app->add_flag("--json", node.json,
                      "A summary JSON line at the end: robot, frames, published, received, "
                      "dropped, neighbours, object_frames, errors, frame_to_command_ms, stages_ms, "

@@ -43,6 +43,7 @@
 #include "corral/scene/scenario.h"
 #include "json_writer.h"
 #include "node_ros2.h"
+#include "node_trace.h"
 #include "security_option.h"
 
 namespace corral {
@@ -198,6 +199,8 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   robot.id = command.id;
   robot.team = team;
   robot.share_delay = command.share_delay;
+  // This node's commands drive its robot, except a recording's.
+  robot.commanded_motion = !dataset;
   // A scenario's controller settings when the team file is one; dT's period
   // is the camera's (eq. 14: a frame's estimate stands until the next).
   double sim_rate_hz = 10.0;
@@ -207,10 +210,13 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     robot.controller = scenario.controller;
     sim_rate_hz = scenario.control_rate;
     for (size_t k = 0; k < scenario.scene.robots.size(); ++k) {
-      if (scenario.scene.robots[k].id == command.id &&
-          scenario.models[k].kind == RobotModel::Kind::kUnicycle) {
-        robot.unicycle = scenario.models[k].limits;
+      if (scenario.models[k].kind != RobotModel::Kind::kUnicycle) continue;
+      const UnicycleLimits& limits = scenario.models[k].limits;
+      if (scenario.scene.robots[k].id == command.id) {
+        robot.unicycle = limits;
+        robot.controller = ForUnicycle(robot.controller, limits);
       }
+      robot.estimator = ForUnicycles(robot.estimator, limits, 1.0 / scenario.control_rate);
     }
   }
   std::optional<SimCamera> sim_camera;
@@ -359,6 +365,11 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     }
   };
 
+  std::optional<NodeTrace> trace;
+  if (command.trace && !(trace = NodeTrace::Open(*command.trace, &error))) {
+    err << error << "\n";
+    return kExitRefused;
+  }
   int truth_refused = 0;  // world truths that failed their checks
   if (dataset) {
     const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallClockNow();
@@ -509,6 +520,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     stage("receive");
     pipeline->SetLost(lost);
     const RobotStep step = pipeline->Step(f.stamp, own, ros2 ? ros2->Odometry(err) : std::nullopt);
+    if (trace) trace->Write(f, step);
     const TeamEstimate& estimate = step.estimate;
     const std::optional<ControllerOutput>& u = step.control;
     stage_ms["estimate"].push_back(step.times.estimate_ms);

@@ -270,4 +270,11 @@ UnicycleCommand TrackVelocity(const Pose2& pose, const Vec2& u, const UnicycleCo
   return cmd;
 }
 
+ControllerOptions ForUnicycle(ControllerOptions options, const UnicycleLimits& limits) {
+  const double lead = -kUnicycleActiveLead * limits.lookahead;
+  if (lead < options.delta1)
+    options.delta1 = std::max(lead, 0.5 * (options.delta1 + options.delta2));
+  return options;
+}
+
 }  // namespace corral

@@ -32,6 +32,15 @@ const char* ToString(GoalSource source) {
   return "?";
 }
 
+EstimatorOptions ForUnicycles(EstimatorOptions options, const UnicycleLimits& limits,
+                              double control_period) {
+  options.robot_turn_rate_sigma =
+      std::max(options.robot_turn_rate_sigma, 0.5 * limits.max_turn_rate);
+  options.angular_acceleration_sigma = std::max(options.angular_acceleration_sigma,
+                                                limits.max_turn_accel * std::sqrt(control_period));
+  return options;
+}
+
 bool RobotPipelineOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& why) {
     *error = why;
@@ -69,6 +78,8 @@ std::optional<RobotPipeline> RobotPipeline::Create(const RobotPipelineOptions& o
       ObjectModel(options.team.scene.object), options.controller, mount,
       FromSeconds(options.share_delay));
   robot.unicycle_ = options.unicycle;
+  robot.commanded_motion_ = options.commanded_motion;
+  robot.commanded_motion_sigma_ = options.commanded_motion_sigma;
   if (options.goal_from_team_file && options.team.scene.goal) {
     robot.goal_in_object_ = options.team.scene.object_pose.Inverse() * *options.team.scene.goal;
   }
@@ -110,10 +121,6 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
     ++step.shared_frames;
     return true;
   });
-  step.estimate = odometry ? estimator_.Solve(now, *odometry) : estimator_.Solve(now);
-  step.times.estimate_ms = MillisecondsSince(t0);
-
-  const Steady::time_point t1 = Steady::now();
   // The motion since the previous step: measured, or the command that was
   // in force (the controller's u is the body's planar velocity, no turn).
   BodyVelocity motion;
@@ -126,7 +133,19 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
   } else {
     motion.twist << commanded_.x(), commanded_.y(), 0.0;
   }
+  if (odometry) {
+    step.estimate = estimator_.Solve(now, *odometry);
+  } else if (commanded_motion_ && stepped_) {
+    BodyVelocity commanded = motion;
+    commanded.covariance = commanded_motion_sigma_.cwiseAbs2().asDiagonal();
+    step.estimate = estimator_.Solve(now, commanded);
+  } else {
+    step.estimate = estimator_.Solve(now);
+  }
   stepped_ = now;
+  step.times.estimate_ms = MillisecondsSince(t0);
+
+  const Steady::time_point t1 = Steady::now();
   bool seeded = false;
   if (goal_in_object_ && !goal_.goal() && step.estimate.object && step.estimate.object_fresh) {
     // g = t + R(theta) g_o: its covariance from the object's (x, y, theta).

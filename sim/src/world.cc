@@ -209,8 +209,10 @@ struct World::Impl {
       AddFootprintFixtures(body, r.footprint, fixture);
       robots.push_back(body);
       truth.push_back(r);
-      controllers.emplace_back(object_model, controller);
       const RobotModel& model = scenario.models[i];
+      controllers.emplace_back(object_model, model.kind == RobotModel::Kind::kUnicycle
+                                                 ? ForUnicycle(controller, model.limits)
+                                                 : controller);
       if (model.kind == RobotModel::Kind::kUnicycle &&
           r.footprint.kind() == Footprint::Kind::kPolygon) {
         controller_footprints.push_back(Footprint::Polygon(

@@ -229,6 +229,9 @@ struct NodeCommand {
   // A neighbour's detections are used from this long after their stamp
   // (RobotPipelineOptions::share_delay); as ReplayCommand::share_delay [s].
   double share_delay = 0.0;
+  // One JSON line per control step into this file (docs/design.md, Formats:
+  // node trace): mode, command, constraints, estimates, goal and truth.
+  std::optional<std::filesystem::path> trace;
   bool json = false;
 };
 

@@ -193,4 +193,13 @@ Vec2 UnicycleReferencePoint(const Pose2& pose, const UnicycleLimits& limits);
 UnicycleCommand TrackVelocity(const Pose2& pose, const Vec2& u, const UnicycleCommand& previous,
                               double dt, const UnicycleLimits& limits);
 
+// The controller of a unicycle robot: delta1 at most -kUnicycleActiveLead *
+// lookahead. Its body moves at u only along its heading (u . h) h, so while
+// its heading turns toward u it slips sideways from where eqs. (5)-(6) send
+// it, by up to lookahead * sin(heading error); the constraint term has to
+// start acting that much before the boundary (g = 0). Unchanged when
+// delta1 is already lower, and never at or below delta2.
+inline constexpr double kUnicycleActiveLead = 0.4;
+ControllerOptions ForUnicycle(ControllerOptions options, const UnicycleLimits& limits);
+
 }  // namespace corral

@@ -60,6 +60,17 @@ struct RobotPipelineOptions {
   // through which the goal is carried, is then the (v, omega) that gives.
   // Absent: holonomic, the body moves at u.
   std::optional<UnicycleLimits> unicycle;
+  // Without odometry, the body velocity the previous step's command gives
+  // (TrackVelocity's (v, omega) for a unicycle, u for a holonomic robot)
+  // enters the estimator as the measurement of robot i's own velocity
+  // (TeamEstimator::Solve(now, odometry)), with these standard deviations
+  // of (vx, vy, omega) for how well the body follows it [m/s, m/s, rad/s].
+  // Only where the commands drive the robot (`corral node` on a simulated
+  // or live camera): a recording's robots moved by commands of their own.
+  // Without it the estimator's zero-mean velocity prior (robot_turn_rate_sigma)
+  // drags a robot turning fast toward standing still.
+  bool commanded_motion = false;
+  Eigen::Vector3d commanded_motion_sigma{0.05, 0.05, 0.3};
 
   // Whether the pipeline can be built: the robot is in the team and has a
   // mount and a camera, the team model the estimator starts from is valid
@@ -67,6 +78,16 @@ struct RobotPipelineOptions {
   // controller's options are. The reason names the field.
   bool IsValid(std::string* error) const;
 };
+
+// The estimator of a team with unicycles of these limits, controlled every
+// control_period [s]: robot_turn_rate_sigma at least max_turn_rate / 2 and
+// angular_acceleration_sigma at least max_turn_accel sqrt(control_period).
+// A unicycle's turn rate changes by up to max_turn_accel control_period in
+// one step, where the defaults assume a slow random walk (eq. M2); with them
+// a robot turning hard is placed where constant velocity puts it, degrees
+// off, under a sigma ten times too small.
+EstimatorOptions ForUnicycles(EstimatorOptions options, const UnicycleLimits& limits,
+                              double control_period);
 
 // Time spent by a step's stages [ms] (steady clock).
 struct StageTimes {
@@ -160,6 +181,8 @@ class RobotPipeline {
   std::optional<Vec2> goal_in_object_;  // the team file's goal in the object's start frame
   UnicycleCommand tracked_;             // a unicycle's (v, omega) at the previous step
   std::optional<Nanoseconds> stepped_;  // the previous step's stamp
+  bool commanded_motion_ = false;
+  Eigen::Vector3d commanded_motion_sigma_ = Eigen::Vector3d::Zero();
 };
 
 }  // namespace corral
