@@ -51,6 +51,7 @@ if(NOT LIBDEFLATE_FOUND)
     "(or run the first Quick start command of README.md).")
 endif()
 
+add_subdirectory(base)
 add_subdirectory(control)
 add_subdirectory(scene)
 add_subdirectory(datasets)

@@ -24,7 +24,7 @@ target_include_directories(corral_apps PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_apps
   PUBLIC corral::scene corral::control corral::sim corral::calib
-  PRIVATE corral::pipeline corral::net corral::datasets corral::viz CLI11::CLI11 yaml-cpp corral::perception opencv_imgcodecs opencv_imgproc
+  PRIVATE corral::base corral::pipeline corral::net corral::datasets corral::viz CLI11::CLI11 yaml-cpp corral::perception opencv_imgcodecs opencv_imgproc
           opencv_videoio)
 target_compile_definitions(corral_apps PRIVATE
   CORRAL_VERSION="${PROJECT_VERSION}"

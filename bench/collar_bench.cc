@@ -18,8 +18,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "corral/calib/extrinsics.h"
 #include "corral/perception/collar_detector.h"
+#include "corral/perception/mount.h"
 #include "corral/sim/renderer.h"
 #include "ratio_reporter.h"
 

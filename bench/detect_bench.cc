@@ -37,9 +37,9 @@
 #include <utility>
 #include <vector>
 
-#include "corral/calib/extrinsics.h"
 #include "corral/perception/async_tag_detector.h"
 #include "corral/perception/collar_detector.h"
+#include "corral/perception/mount.h"
 #include "corral/perception/tag_detector.h"
 #include "corral/sim/renderer.h"
 #include "ratio_reporter.h"

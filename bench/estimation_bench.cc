@@ -21,6 +21,7 @@
 
 #include "corral/estimation/estimator.h"
 #include "corral/estimation/synthetic.h"
+#include "corral/perception/mount.h"
 #include "ratio_reporter.h"
 
 namespace corral {
@@ -28,13 +29,11 @@ namespace {
 
 constexpr Nanoseconds kNow = std::chrono::seconds(1);
 
-// Our datasets' geometry: calib's DownLookingMount(0.45, 0), collars at
+// Our datasets' geometry: DownLookingMount(0.45, 0), collars at
 // 0.185 m, a 0.2 m tall square of circumradius 0.3 m, one 0.12 m tag a face.
 TeamModel Model() {
   TeamModel model;
-  Eigen::Isometry3d mount = Eigen::Isometry3d::Identity();
-  mount.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
-  mount.translation() = Eigen::Vector3d(0, 0, 0.45);
+  const Eigen::Isometry3d mount = DownLookingMount(0.45, 0);
   for (int id = 1; id <= 4; ++id) model.robots[id] = {mount, 0.185, Footprint::Point()};
   model.object_tags = PrismTagCorners(ConvexPolygon::Regular(4, 0.3), 0.2, {10, 11, 12, 13}, 0.12);
   return model;

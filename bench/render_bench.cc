@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "corral/perception/mount.h"
 #include "corral/sim/renderer.h"
 
 namespace corral {
@@ -22,13 +23,6 @@ Camera OmniCamera() {
   UnifiedCamera<double>::Params p;
   p << 1.0, 380, 380, (kWidth - 1) / 2.0, (kHeight - 1) / 2.0, -0.02, 0.005, 0.0005, -0.0003;
   return {UnifiedCamera<double>(p), kWidth, kHeight};
-}
-
-Eigen::Isometry3d DownLookingMount() {
-  Eigen::Isometry3d robot_from_camera = Eigen::Isometry3d::Identity();
-  robot_from_camera.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
-  robot_from_camera.translation() = Eigen::Vector3d(0, 0, 0.45);
-  return robot_from_camera;
 }
 
 RenderWorld BenchWorld() {
@@ -44,7 +38,7 @@ RenderWorld BenchWorld() {
     r.world_from_robot = Pose2(0.6 * std::cos(a), 0.6 * std::sin(a), a);
     r.footprint = i % 2 ? Footprint::Circle(0.08) : Footprint::Point();
     r.collar = {static_cast<uint8_t>(60 * i), 200, static_cast<uint8_t>(250 - 60 * i)};
-    r.robot_from_camera = DownLookingMount();
+    r.robot_from_camera = DownLookingMount(0.45, 0);
     world.robots.push_back(r);
   }
   world.goal = RenderGoal{Vec2(2, 0), 0.2};
@@ -92,7 +86,7 @@ void BM_RemapFloor(benchmark::State& state) {
   }
   const Camera camera = OmniCamera();
   const Eigen::Isometry3d world_from_camera =
-      Eigen::Isometry3d(Eigen::Translation3d(0.3, 0.2, 0)) * DownLookingMount();
+      Eigen::Isometry3d(Eigen::Translation3d(0.3, 0.2, 0)) * DownLookingMount(0.45, 0);
   cv::Mat map_x(kHeight, kWidth, CV_32F, cv::Scalar(-1)),
       map_y(kHeight, kWidth, CV_32F, cv::Scalar(-1));
   for (int y = 0; y < kHeight; ++y) {

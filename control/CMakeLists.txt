@@ -1,6 +1,7 @@
 # corral_control: convex geometry, the decentralized closure test (paper
-# Sections 2-3) and its exact oracle. Eigen is the only public dependency; the
-# oracle uses header-only Boost.Geometry privately.
+# Sections 2-3), its exact oracle and the switched controller. Eigen and base
+# (the time type in controller.h) are public; the oracle uses header-only
+# Boost.Geometry privately.
 add_library(corral_control
   src/geometry.cc
   src/footprint.cc
@@ -10,4 +11,4 @@ add_library(corral_control
 add_library(corral::control ALIAS corral_control)
 target_include_directories(corral_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(corral_control PUBLIC Eigen3::Eigen PRIVATE Boost::headers)
+target_link_libraries(corral_control PUBLIC corral::base Eigen3::Eigen PRIVATE Boost::headers)

@@ -23,7 +23,7 @@ add_library(corral::net ALIAS corral_net)
 target_include_directories(corral_net PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_net
-  PUBLIC corral::idl corral::ros2_idl corral::perception corral::control corral::estimation corral::datasets
+  PUBLIC corral::base corral::idl corral::ros2_idl corral::perception corral::control corral::estimation corral::datasets
          Eigen3::Eigen)
 target_link_libraries(corral_net PRIVATE OpenSSL::Crypto opencv_imgproc opencv_imgcodecs)
 # Cyclone loads its security plugins at run time; Debian keeps them off the

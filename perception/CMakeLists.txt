@@ -1,12 +1,14 @@
 # corral_perception: camera models (unified/Mei, double sphere, pinhole-radtan),
-# calibration files, the AprilTag and colour-collar detectors. Eigen is public
-# (the models are header templates), so is opencv_core (the detectors take a
-# cv::Mat); yaml-cpp, opencv_imgproc, apriltag and the threads of the
-# asynchronous whole tag search stay private.
+# calibration files, the down-looking camera mount, the AprilTag and
+# colour-collar detectors. Eigen is public (the models are header templates),
+# so is opencv_core (the detectors take a cv::Mat); base (the asynchronous
+# whole tag search's queues), yaml-cpp, opencv_imgproc, apriltag and the
+# threads of the view and whole tag searches stay private.
 find_package(Threads REQUIRED)
 add_library(corral_perception
   src/camera_model.cc
   src/camchain.cc
+  src/mount.cc
   src/apriltag_library.cc
   src/tag_detector.cc
   src/async_tag_detector.cc
@@ -16,4 +18,4 @@ target_include_directories(corral_perception PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_perception
   PUBLIC Eigen3::Eigen opencv_core
-  PRIVATE yaml-cpp opencv_imgproc apriltag::apriltag Threads::Threads)
+  PRIVATE corral::base yaml-cpp opencv_imgproc apriltag::apriltag Threads::Threads)

@@ -14,6 +14,6 @@ add_library(corral::pipeline ALIAS corral_pipeline)
 target_include_directories(corral_pipeline PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_pipeline
-  PUBLIC corral::perception corral::estimation corral::scene corral::control corral::datasets
-         corral::sim opencv_core
-  PRIVATE corral::calib opencv_imgproc opencv_imgcodecs opencv_videoio)
+  PUBLIC corral::base corral::perception corral::estimation corral::scene corral::control
+         corral::datasets corral::sim opencv_core
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_videoio)

@@ -11,4 +11,4 @@ target_include_directories(corral_sim PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_sim
   PUBLIC corral::scene corral::control corral::perception corral::calib opencv_core
-  PRIVATE box2d::box2d opencv_imgproc opencv_imgcodecs apriltag::apriltag apriltag::apriltag-utils)
+  PRIVATE corral::base box2d::box2d opencv_imgproc opencv_imgcodecs apriltag::apriltag apriltag::apriltag-utils)

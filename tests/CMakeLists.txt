@@ -1,4 +1,5 @@
 # One GoogleTest binary per test file, labelled by module (corral_add_test).
+add_subdirectory(base)
 add_subdirectory(control)
 add_subdirectory(scene)
 add_subdirectory(datasets)

@@ -8,10 +8,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "corral/apps/commands.h"
-#include "corral/calib/extrinsics.h"
 #include "corral/datasets/dataset.h"
 #include "corral/perception/apriltag_library.h"
 #include "corral/perception/camchain.h"
+#include "corral/perception/mount.h"
 #include "corral/perception/tag_detector.h"
 #include "corral/pipeline/eyes.h"
 #include "corral/viz/output_path.h"

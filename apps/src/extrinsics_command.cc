@@ -15,6 +15,7 @@
 #include "corral/calib/extrinsics.h"
 #include "corral/calib/target.h"
 #include "corral/perception/camchain.h"
+#include "corral/perception/mount.h"
 
 namespace corral {
 namespace {

@@ -13,12 +13,10 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <csignal>
 #include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
@@ -26,6 +24,8 @@
 #include <thread>
 
 #include "corral/apps/commands.h"
+#include "corral/base/blocking_queue.h"
+#include "corral/base/statistics.h"
 #include "corral/datasets/dataset.h"
 #include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
@@ -37,7 +37,6 @@
 #include "corral/net/world_truth.h"
 #include "corral/perception/camchain.h"
 #include "corral/pipeline/frame_source.h"
-#include "corral/pipeline/replay.h"
 #include "corral/pipeline/robot_pipeline.h"
 #include "corral/pipeline/sim_camera.h"
 #include "corral/scene/scenario.h"
@@ -71,24 +70,14 @@ class ImageSender {
   ~ImageSender() { Close(); }
   // Sends what waits, then stops.
   void Close() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      closed_ = true;
-      ready_.notify_one();
-    }
+    queue_.Close();
     if (thread_.joinable()) thread_.join();
   }
   void Send(Nanoseconds stamp, const cv::Mat& image) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (queue_.size() == kQueue) {
-      queue_.pop_front();
-      ++skipped_;
-    }
-    queue_.emplace_back(stamp, image.clone());
-    ready_.notify_one();
+    queue_.PushDroppingOldest({stamp, image.clone()});
   }
   int sent() const { return sent_; }
-  int skipped() const { return skipped_; }
+  int skipped() const { return static_cast<int>(queue_.dropped()); }
 
  private:
   static constexpr size_t kQueue = 8;
@@ -96,22 +85,13 @@ class ImageSender {
     net::ImageMessage message;
     std::vector<uint8_t> png;
     std::string error;
-    for (;;) {
-      std::pair<Nanoseconds, cv::Mat> frame;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        ready_.wait(lock, [&] { return closed_ || !queue_.empty(); });
-        if (queue_.empty()) return;
-        frame = std::move(queue_.front());
-        queue_.pop_front();
-      }
+    while (std::optional<std::pair<Nanoseconds, cv::Mat>> frame = queue_.Pop()) {
       // Level 1: several times faster than 9 for some 20% more bytes.
-      if (!cv::imencode(".png", frame.second, png, {cv::IMWRITE_PNG_COMPRESSION, 1}) ||
-          !message.Assign(robot_, frame.first, static_cast<uint32_t>(sent_), sensor_, png,
+      if (!cv::imencode(".png", frame->second, png, {cv::IMWRITE_PNG_COMPRESSION, 1}) ||
+          !message.Assign(robot_, frame->first, static_cast<uint32_t>(sent_), sensor_, png,
                           &error) ||
           !writer_.Write(message.sample(), &error)) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        err_ << "robot " << robot_ << ": sending frame " << frame.first.count() << ": " << error
+        err_ << "robot " << robot_ << ": sending frame " << frame->first.count() << ": " << error
              << "\n";
         continue;
       }
@@ -123,12 +103,8 @@ class ImageSender {
   const int robot_;
   const CameraSensor sensor_;
   std::ostream& err_;
-  std::mutex mutex_;
-  std::condition_variable ready_;
-  std::deque<std::pair<Nanoseconds, cv::Mat>> queue_;
-  bool closed_ = false;
+  BlockingQueue<std::pair<Nanoseconds, cv::Mat>> queue_{kQueue};
   std::atomic<int> sent_{0};
-  int skipped_ = 0;
   std::thread thread_;
 };
 

@@ -8,17 +8,15 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <csignal>
 #include <cstdio>
-#include <deque>
 #include <map>
-#include <mutex>
 #include <set>
 #include <thread>
 #include <variant>
 
 #include "corral/apps/commands.h"
+#include "corral/base/blocking_queue.h"
 #include "corral/datasets/mcap.h"
 #include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
@@ -69,23 +67,11 @@ class FrameWriter {
   }
   ~FrameWriter() { Close(); }
 
-  void Push(net::TruthView truth) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    queue_.emplace_back(std::move(truth));
-    ready_.notify_one();
-  }
-  void Push(net::ImageView image) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    queue_.emplace_back(std::move(image));
-    ready_.notify_one();
-  }
+  void Push(net::TruthView truth) { queue_.Push(std::move(truth)); }
+  void Push(net::ImageView image) { queue_.Push(std::move(image)); }
   // Writes what is queued and stops; the error, if any (empty: all written).
   std::string Close() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      closed_ = true;
-      ready_.notify_one();
-    }
+    queue_.Close();
     if (thread_.joinable()) thread_.join();
     return error_;
   }
@@ -94,18 +80,11 @@ class FrameWriter {
   const std::set<int>& robots() const { return robots_; }
 
  private:
+  using Job = std::variant<net::TruthView, net::ImageView>;
   void Run() {
-    for (;;) {
-      std::variant<net::TruthView, net::ImageView> job;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        ready_.wait(lock, [&] { return closed_ || !queue_.empty(); });
-        if (queue_.empty()) return;
-        job = std::move(queue_.front());
-        queue_.pop_front();
-      }
+    while (std::optional<Job> job = queue_.Pop()) {
       if (!error_.empty()) continue;  // drain after a failure
-      if (auto* image = std::get_if<net::ImageView>(&job)) {
+      if (auto* image = std::get_if<net::ImageView>(&*job)) {
         // A robot's first frame brings its sensor; a frame older than its
         // robot's last (reordered in transit) is not kept.
         if (robots_.insert(image->robot).second &&
@@ -121,7 +100,7 @@ class FrameWriter {
         if (progress_) err_ << "\r" << frames_ << " frames" << std::flush;
         continue;
       }
-      const net::TruthView& t = std::get<net::TruthView>(job);
+      const net::TruthView& t = std::get<net::TruthView>(*job);
       writer_.AddGroundTruth({t.stamp, "object", t.object});
       for (const auto& [id, pose] : t.robots) {
         writer_.AddGroundTruth({t.stamp, "robot" + std::to_string(id), pose});
@@ -144,10 +123,8 @@ class FrameWriter {
   const std::map<int, SimCamera>& cameras_;
   const bool progress_;
   std::ostream& err_;
-  std::mutex mutex_;
-  std::condition_variable ready_;
-  std::deque<std::variant<net::TruthView, net::ImageView>> queue_;
-  bool closed_ = false;
+  // Unbounded: the loop taking samples never waits for the writer.
+  BlockingQueue<Job> queue_{BlockingQueue<Job>::kUnbounded};
   std::string error_;
   int frames_ = 0;
   std::set<int> robots_;

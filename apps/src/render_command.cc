@@ -12,7 +12,6 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "corral/apps/commands.h"
-#include "corral/calib/extrinsics.h"
 #include "corral/calib/target.h"
 #include "corral/datasets/dataset.h"
 #include "corral/perception/camchain.h"

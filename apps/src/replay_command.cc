@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "corral/apps/commands.h"
+#include "corral/base/statistics.h"
 #include "corral/datasets/dataset.h"
 #include "corral/datasets/mcap.h"
 #include "corral/pipeline/replay.h"

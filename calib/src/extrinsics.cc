@@ -7,6 +7,8 @@
 #include <limits>
 #include <numbers>
 
+#include "corral/perception/mount.h"
+
 namespace corral {
 namespace {
 
@@ -42,14 +44,6 @@ double Cost(const Camera& camera, const std::vector<MountView>& views, double he
 }
 
 }  // namespace
-
-Eigen::Isometry3d DownLookingMount(double height, double yaw) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-               Eigen::Vector3d(1, -1, -1).asDiagonal();
-  t.translation() = Eigen::Vector3d(0, 0, height);
-  return t;
-}
 
 std::optional<MountEstimate> EstimateMount(const Camera& camera,
                                            const std::vector<MountView>& views,

@@ -7,7 +7,7 @@
 #include <limits>
 #include <numbers>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 #include "geometry_internal.h"
 
 namespace corral {

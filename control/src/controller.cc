@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral {
 namespace {

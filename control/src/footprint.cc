@@ -5,7 +5,7 @@
 #include <utility>
 #include <vector>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral {
 

@@ -21,7 +21,7 @@
 #include <boost/geometry/geometries/polygon.hpp>
 #include <boost/geometry/geometries/register/point.hpp>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral {
 namespace {

@@ -1,8 +1,6 @@
 // Frames decoded in order, inline or by a bounded read-ahead thread.
 #include "corral/datasets/frame_reader.h"
 
-#include <time.h>
-
 #include <algorithm>
 #include <fstream>
 #include <iterator>
@@ -10,16 +8,11 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
+#include "corral/base/cpu_time.h"
 #include "png_rgb.h"
 
 namespace corral {
-
-double ThreadCpuSeconds() {
-  timespec t{};
-  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
 
 DecodedFrame DecodeFrame(const CameraFrame& frame) {
   DecodedFrame d;
@@ -60,45 +53,32 @@ FrameReader::FrameReader(std::vector<CameraFrame> frames, const Options& options
     : frames_(std::move(frames)), prefetch_(static_cast<size_t>(std::max(options.prefetch, 0))) {
   std::string error;
   CORRAL_CHECK(options.IsValid(&error), error.c_str());
-  if (prefetch_ > 0) thread_ = std::jthread([this](std::stop_token stop) { Run(stop); });
+  if (prefetch_ > 0) {
+    ready_.emplace(prefetch_);
+    thread_ = std::thread([this] { Run(); });
+  }
 }
 
 FrameReader::~FrameReader() {
   if (thread_.joinable()) {
-    thread_.request_stop();
-    changed_.notify_all();
+    ready_->Close();  // a thread waiting for room gives up; the frames left are dropped
     thread_.join();
   }
 }
 
-void FrameReader::Run(std::stop_token stop) {
+void FrameReader::Run() {
   for (const CameraFrame& frame : frames_) {
-    {
-      std::unique_lock lock(mutex_);
-      if (!changed_.wait(lock, stop, [&] { return ready_.size() < prefetch_; })) return;
-    }
     DecodedFrame d = DecodeFrame(frame);
     const bool failed = !d.error.empty();
-    {
-      std::lock_guard lock(mutex_);
-      ready_.push_back(std::move(d));
-      if (failed) producer_done_ = true;
-      thread_cpu_s_ = ThreadCpuSeconds();
-    }
-    changed_.notify_all();
-    if (failed) return;
+    // Stored before the frame is handed over: a caller that has the frame
+    // reads a CPU time that includes its decoding.
+    thread_cpu_s_ = ThreadCpuSeconds();
+    if (!ready_->Push(std::move(d)) || failed) break;
   }
-  {
-    std::lock_guard lock(mutex_);
-    producer_done_ = true;
-  }
-  changed_.notify_all();
+  ready_->Close();
 }
 
-double FrameReader::thread_cpu_seconds() const {
-  std::lock_guard lock(mutex_);
-  return thread_cpu_s_;
-}
+double FrameReader::thread_cpu_seconds() const { return thread_cpu_s_; }
 
 std::optional<DecodedFrame> FrameReader::Next() {
   if (failed_ || next_ >= frames_.size()) return std::nullopt;
@@ -106,13 +86,9 @@ std::optional<DecodedFrame> FrameReader::Next() {
   if (prefetch_ == 0) {
     d = DecodeFrame(frames_[next_]);
   } else {
-    std::unique_lock lock(mutex_);
-    changed_.wait(lock, [&] { return !ready_.empty() || producer_done_; });
-    if (ready_.empty()) return std::nullopt;
-    d = std::move(ready_.front());
-    ready_.pop_front();
-    lock.unlock();
-    changed_.notify_all();
+    std::optional<DecodedFrame> ready = ready_->Pop();
+    if (!ready) return std::nullopt;
+    d = *std::move(ready);
   }
   ++next_;
   failed_ = !d.error.empty();

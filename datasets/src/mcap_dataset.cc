@@ -10,9 +10,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "corral/calib/extrinsics.h"
 #include "corral/datasets/mcap.h"
 #include "corral/datasets/ros2_messages.h"
+#include "corral/perception/mount.h"
 #include "corral/scene/team.h"
 
 namespace corral {

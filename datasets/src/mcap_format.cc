@@ -8,7 +8,7 @@
 #include <cstring>
 #include <set>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 #include "corral/datasets/mcap.h"
 
 namespace corral {

@@ -6,7 +6,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral {
 namespace {

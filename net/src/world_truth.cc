@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral::net {
 namespace {

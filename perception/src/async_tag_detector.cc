@@ -2,59 +2,35 @@
 #include "corral/perception/async_tag_detector.h"
 
 #include <chrono>
-#include <condition_variable>
-#include <mutex>
 #include <thread>
+
+#include "corral/base/blocking_queue.h"
 
 namespace corral {
 
 // One whole search at a time: Start hands it a frame, Wait takes its tags.
+// Start is called only when no search is in flight, so neither queue ever
+// holds more than one item and neither side waits for room.
 struct AsyncTagDetector::Worker {
   explicit Worker(TagDetector detector) : whole(std::move(detector)), thread([this] { Run(); }) {}
   ~Worker() {
-    {
-      std::lock_guard<std::mutex> lock(mutex);
-      stop = true;
-    }
-    changed.notify_all();
+    jobs.Close();  // the search in flight, if any, finishes; its tags are dropped
+    results.Close();
     thread.join();
   }
-  void Start(cv::Mat image) {
-    std::lock_guard<std::mutex> lock(mutex);
-    job = std::move(image);
-    has_job = true;
-    done = false;
-    changed.notify_all();
-  }
-  std::vector<Detection> Wait() {
-    std::unique_lock<std::mutex> lock(mutex);
-    changed.wait(lock, [&] { return done; });
-    done = false;
-    return std::move(result);
-  }
+  void Start(cv::Mat image) { jobs.Push(std::move(image)); }
+  std::vector<Detection> Wait() { return *results.Pop(); }
   void Run() {
-    std::unique_lock<std::mutex> lock(mutex);
-    for (;;) {
-      changed.wait(lock, [&] { return stop || has_job; });
-      if (stop) return;
-      const cv::Mat image = std::move(job);
-      has_job = false;
-      lock.unlock();
+    while (std::optional<cv::Mat> image = jobs.Pop()) {
       std::string error;  // the frame's detector accepted the same image
-      std::optional<std::vector<Detection>> tags = whole.Detect(image, &error);
-      lock.lock();
-      result = tags ? *std::move(tags) : std::vector<Detection>{};
-      done = true;
-      changed.notify_all();
+      std::optional<std::vector<Detection>> tags = whole.Detect(*image, &error);
+      if (!results.Push(tags ? *std::move(tags) : std::vector<Detection>{})) return;
     }
   }
 
   TagDetector whole;
-  std::mutex mutex;
-  std::condition_variable changed;
-  cv::Mat job;
-  bool has_job = false, done = false, stop = false;
-  std::vector<Detection> result;
+  BlockingQueue<cv::Mat> jobs{1};
+  BlockingQueue<std::vector<Detection>> results{1};
   std::thread thread;  // last: starts once the rest is built
 };
 
@@ -94,7 +70,7 @@ AsyncTagDetector& AsyncTagDetector::operator=(AsyncTagDetector&&) noexcept = def
 AsyncTagDetector::~AsyncTagDetector() = default;
 
 std::optional<std::vector<Detection>> AsyncTagDetector::Detect(const cv::Mat& image,
-                                                               std::string* error) const {
+                                                               std::string* error) {
   stats_ = FrameStats{};
   if (!worker_) return tracker_.Detect(image, error);
   if (in_flight_since_ >= 0 && frame_ - in_flight_since_ >= options_.merge_lag) {
@@ -119,7 +95,7 @@ std::optional<std::vector<Detection>> AsyncTagDetector::Detect(const cv::Mat& im
   return tags;
 }
 
-void AsyncTagDetector::ResetTracking() const {
+void AsyncTagDetector::ResetTracking() {
   if (worker_ && in_flight_since_ >= 0) worker_->Wait();
   tracker_.ResetTracking();
   frame_ = 0;

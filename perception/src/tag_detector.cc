@@ -735,7 +735,7 @@ cv::Rect TagDetector::SourceRect(size_t i, const cv::Rect& rect) const {
   return source;
 }
 
-void TagDetector::ResetTracking() const {
+void TagDetector::ResetTracking() {
   tracked_.clear();
   frames_since_full_ = 0;
 }
@@ -763,7 +763,7 @@ TagDetector::Tracked TagDetector::MakeTracked(const Detection& d) {
   return t;
 }
 
-void TagDetector::Track(const std::vector<Detection>& tags) const {
+void TagDetector::Track(const std::vector<Detection>& tags) {
   if (!options_.tracking.enabled) return;
   const size_t known = tracked_.size();
   for (const Detection& d : tags) {
@@ -888,7 +888,7 @@ std::vector<std::vector<cv::Rect>> TagDetector::TrackingWindows() const {
 }
 
 std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
-                                                          std::string* error) const {
+                                                          std::string* error) {
   if (!Valid(image, error)) return std::nullopt;
   const bool track =
       options_.tracking.enabled && !views_.empty() &&
@@ -1154,7 +1154,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
 }
 
 bool TagDetector::DetectFrame(const cv::Mat& image, std::chrono::nanoseconds stamp, int observer,
-                              FrameDetections* frame, std::string* error) const {
+                              FrameDetections* frame, std::string* error) {
   std::optional<std::vector<Detection>> tags = Detect(image, error);
   if (!tags) return false;
   frame->stamp = stamp;

@@ -6,8 +6,8 @@
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 
-#include "corral/calib/extrinsics.h"
 #include "corral/estimation/goal_tracker.h"
+#include "corral/perception/mount.h"
 
 namespace corral {
 namespace {

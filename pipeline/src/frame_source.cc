@@ -5,7 +5,7 @@
 #include <opencv2/videoio.hpp>
 #include <thread>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral {
 namespace {

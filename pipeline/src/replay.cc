@@ -10,7 +10,8 @@
 #include <numbers>
 #include <set>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
+#include "corral/base/cpu_time.h"
 #include "corral/control/oracle.h"
 #include "corral/datasets/frame_reader.h"
 #include "corral/perception/camchain.h"
@@ -165,26 +166,6 @@ bool CheckConsistency(const Dataset& dataset, const Team& team, const ReplayOpti
 }
 
 }  // namespace
-
-Percentiles ComputePercentiles(std::vector<double> values) {
-  Percentiles p;
-  p.count = values.size();
-  if (values.empty()) {
-    p.median = p.p95 = NAN;
-    return p;
-  }
-  std::sort(values.begin(), values.end());
-  // Linear interpolation between order statistics (type 7).
-  auto at = [&](double q) {
-    const double h = q * (values.size() - 1);
-    const size_t lo = static_cast<size_t>(std::floor(h));
-    const size_t hi = std::min(lo + 1, values.size() - 1);
-    return values[lo] + (h - lo) * (values[hi] - values[lo]);
-  };
-  p.median = at(0.5);
-  p.p95 = at(0.95);
-  return p;
-}
 
 bool ReplayOptions::IsValid(std::string* error) const {
   if (!(share_delay >= 0) || !std::isfinite(share_delay)) {

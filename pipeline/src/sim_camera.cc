@@ -3,7 +3,7 @@
 
 #include <sstream>
 
-#include "corral/calib/extrinsics.h"
+#include "corral/perception/mount.h"
 
 namespace corral {
 

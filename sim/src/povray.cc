@@ -22,7 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral {
 namespace {
@@ -117,7 +117,7 @@ std::string Texture(const Rgb& c, double diffuse = 0.8, double specular = 0.0) {
 // The tag on face f of the object: a white sheet of the tag with its margin,
 // the black cells 0.3 mm proud of it, on the face's outside.
 std::string PovTag(const RenderObject& o, const ConvexPolygon& world_polygon, int f,
-                      const std::string& family) {
+                   const std::string& family) {
   int border = 0;
   const std::vector<bool> cells = TagCells(family, o.tag_ids[f], &border);
   const Vec2 along = world_polygon.Edge(f).normalized();

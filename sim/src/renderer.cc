@@ -16,7 +16,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral {
 namespace {

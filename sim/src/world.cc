@@ -16,7 +16,7 @@
 #include <random>
 #include <tuple>
 
-#include "corral/control/check.h"
+#include "corral/base/check.h"
 
 namespace corral {
 namespace {

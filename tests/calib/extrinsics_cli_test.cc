@@ -10,8 +10,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "../apps/command_test.h"
-#include "corral/calib/extrinsics.h"
 #include "corral/perception/camchain.h"
+#include "corral/perception/mount.h"
 
 namespace corral {
 namespace {

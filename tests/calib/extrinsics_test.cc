@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "corral/perception/mount.h"
+
 namespace corral {
 namespace {
 
@@ -47,15 +49,6 @@ std::vector<MountView> Views(const Camera& camera, double height, double yaw, do
         FloorBoard(camera, mount, 0.7 * Eigen::Vector2d(std::cos(a), std::sin(a)), a, noise, rng));
   }
   return views;
-}
-
-TEST(DownLookingMount, LooksDownFromItsHeight) {
-  const Eigen::Isometry3d m = DownLookingMount(0.45, 0.0);
-  EXPECT_TRUE((m * Eigen::Vector3d(0, 0, 1)).isApprox(Eigen::Vector3d(0, 0, -0.55)));
-  EXPECT_TRUE(m.linear().col(0).isApprox(Eigen::Vector3d::UnitX()));
-  EXPECT_NEAR(m.linear().determinant(), 1.0, 1e-12);
-  const Eigen::Isometry3d turned = DownLookingMount(0.45, std::numbers::pi / 2);
-  EXPECT_TRUE(turned.linear().col(0).isApprox(Eigen::Vector3d::UnitY()));
 }
 
 TEST(EstimateMount, RecoversTheMountWithoutNoise) {

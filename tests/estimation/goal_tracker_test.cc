@@ -13,10 +13,9 @@
 namespace corral {
 namespace {
 
-using estimation_test::DownLookingMount;
 using estimation_test::MakeModel;
 
-const Eigen::Isometry3d kMount = DownLookingMount(0.45);
+const Eigen::Isometry3d kMount = DownLookingMount(0.45, 0);
 
 // The goal detection robot `observer` at world_from_robot makes of a goal at
 // `goal` (world), its bearing blurred by `sigma` [rad] with that covariance.

@@ -1,29 +1,20 @@
-// The estimator tests' team: our datasets' geometry, kept here so that the
-// tests link the estimation library alone.
+// The estimator tests' team: our datasets' geometry.
 #pragma once
 
 #include <Eigen/Geometry>
 #include <vector>
 
 #include "corral/estimation/synthetic.h"
+#include "corral/perception/mount.h"
 
 namespace corral::estimation_test {
-
-// calib/extrinsics.h's DownLookingMount(height, 0): optical axis down, camera
-// x along the robot's x.
-inline Eigen::Isometry3d DownLookingMount(double height) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
-  t.translation() = Eigen::Vector3d(0, 0, height);
-  return t;
-}
 
 // Cameras 0.45 m up, collars' mid-band 0.185 m, an object of circumradius
 // 0.3 m, 0.2 m tall, one 0.12 m tag per face.
 inline TeamModel MakeModel(int robots, int sides) {
   TeamModel model;
   for (int id = 1; id <= robots; ++id) {
-    model.robots[id].robot_from_camera = DownLookingMount(0.45);
+    model.robots[id].robot_from_camera = DownLookingMount(0.45, 0);
     model.robots[id].collar_height = 0.185;
   }
   std::vector<int> tag_ids;

@@ -22,7 +22,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "corral/calib/extrinsics.h"
+#include "corral/perception/mount.h"
 #include "corral/sim/renderer.h"
 
 namespace corral {

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "corral/calib/extrinsics.h"
+#include "corral/perception/mount.h"
 #include "corral/perception/tag_detector.h"
 #include "corral/sim/renderer.h"
 

@@ -1,5 +1,5 @@
 // The pipeline's glue: team file -> detector specs and estimator model
-// (checked against the estimator's own prism geometry), percentiles, a
+// (checked against the estimator's own prism geometry), a
 // replay of the shipped sample with shared detections arriving late, and
 // each robot's simulated camera seeing a tag where the sample starts.
 #include <gtest/gtest.h>
@@ -63,14 +63,6 @@ TEST(Pipeline, TheTeamModelsTagsAreTheEstimatorsPrismTags) {
   EXPECT_TRUE(model.IsValid(&error)) << error;
   EXPECT_NEAR(model.robots.at(1).robot_from_camera.translation().z(), 0.45, 1e-12);
   EXPECT_NEAR(model.robots.at(1).collar_height, (0.15 + 0.22) / 2, 1e-12);
-}
-
-TEST(Pipeline, PercentilesInterpolateBetweenOrderStatistics) {
-  const Percentiles p = ComputePercentiles({4, 1, 3, 2, 5});
-  EXPECT_DOUBLE_EQ(p.median, 3);
-  EXPECT_DOUBLE_EQ(p.p95, 4.8);  // 0.95 * 4 = 3.8: between 4 and 5
-  EXPECT_EQ(p.count, 5u);
-  EXPECT_TRUE(std::isnan(ComputePercentiles({}).median));
 }
 
 TEST(Pipeline, LateSharingStillScoresEveryFrame) {

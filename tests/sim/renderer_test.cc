@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "corral/perception/mount.h"
+
 namespace corral {
 namespace {
 
@@ -37,14 +39,6 @@ Camera PinholeCamera(double f, int width, int height) {
   return {PinholeRadtanCamera<double>(p), width, height};
 }
 
-// The camera 0.45 m above the robot's origin, optical axis down.
-Eigen::Isometry3d DownLookingMount() {
-  Eigen::Isometry3d robot_from_camera = Eigen::Isometry3d::Identity();
-  robot_from_camera.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
-  robot_from_camera.translation() = Eigen::Vector3d(0, 0, 0.45);
-  return robot_from_camera;
-}
-
 // A triangle (circumradius 0.25 m, faces 0.43 m wide, 0.2 m tall) with tags
 // 3, 7, 11 on faces 0, 1, 2, and a robot squarely in front of each face
 // (0.6 m from the centre, facing normals at 60, 180 and 300 degrees).
@@ -62,7 +56,7 @@ RenderWorld TriangleWorld() {
     r.world_from_robot = Pose2(0.6 * std::cos(a), 0.6 * std::sin(a), a + kPi);
     r.footprint = i == 0 ? Footprint::Point() : Footprint::Circle(0.08);
     r.collar = collars[i];
-    r.robot_from_camera = DownLookingMount();
+    r.robot_from_camera = DownLookingMount(0.45, 0);
     world.robots.push_back(r);
   }
   world.goal = RenderGoal{Vec2(1.5, 0), 0.2};

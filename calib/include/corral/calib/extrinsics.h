@@ -1,6 +1,7 @@
 // Camera-to-robot extrinsics of a vertical omnidirectional camera: its mount
 // height and yaw on the robot, from views of a target at known robot-frame
-// positions, with standard deviations.
+// positions, with standard deviations: the height and yaw of
+// DownLookingMount (perception/mount.h).
 #pragma once
 
 #include <optional>
@@ -12,13 +13,6 @@
 #include "corral/perception/camera_model.h"
 
 namespace corral {
-
-// robot_from_camera for a camera on the robot's vertical axis, `height` [m]
-// above the robot's origin, optical axis down (camera x along the robot's x
-// at yaw 0, camera y along -y), turned by `yaw` [rad] about the vertical:
-// translation (0, 0, height), rotation Rz(yaw) diag(1, -1, -1). This is the
-// mount `corral render` uses at yaw 0.
-Eigen::Isometry3d DownLookingMount(double height, double yaw);
 
 // One image: target corners [px] and the same points in the robot frame [m].
 struct MountView {

@@ -2,23 +2,16 @@
 // MaintainClosure and GoToGoal, each robot from its own estimates only.
 #pragma once
 
-#include <chrono>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "corral/base/time.h"
 #include "corral/control/closure.h"
 
 namespace corral {
-
-// Time since the start of a run, in nanoseconds (converted at the edges).
-using Nanoseconds = std::chrono::nanoseconds;
-inline double ToSeconds(Nanoseconds t) { return std::chrono::duration<double>(t).count(); }
-inline Nanoseconds FromSeconds(double s) {
-  return std::chrono::duration_cast<Nanoseconds>(std::chrono::duration<double>(s));
-}
 
 enum class Mode { kEnclose, kMaintainClosure, kGoToGoal };
 const char* ToString(Mode mode);

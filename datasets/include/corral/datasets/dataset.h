@@ -15,7 +15,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core/mat.hpp>
 
-#include "corral/control/controller.h"
+#include "corral/base/time.h"
 #include "corral/control/geometry.h"
 
 namespace corral {

@@ -3,10 +3,8 @@
 // perception of the frame before.
 #pragma once
 
-#include <condition_variable>
+#include <atomic>
 #include <cstddef>
-#include <deque>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -14,12 +12,10 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "corral/base/blocking_queue.h"
 #include "corral/datasets/dataset.h"
 
 namespace corral {
-
-// The calling thread's CPU time [s] (CLOCK_THREAD_CPUTIME_ID).
-double ThreadCpuSeconds();
 
 // One frame with its image, or why the image could not be had.
 struct DecodedFrame {
@@ -35,7 +31,8 @@ class FrameReader {
  public:
   struct Options {
     // Frames decoded ahead of the one returned, on a thread of the reader's
-    // own; 0: each frame is decoded inside Next(), on the caller's thread.
+    // own: at most this many wait decoded while the thread decodes the next;
+    // 0: each frame is decoded inside Next(), on the caller's thread.
     int prefetch = 4;
 
     bool IsValid(std::string* error) const;
@@ -59,19 +56,18 @@ class FrameReader {
   double thread_cpu_seconds() const;
 
  private:
-  void Run(std::stop_token stop);
+  // The read-ahead thread: decodes the frames into ready_ in order and
+  // closes it after the last one or the first that fails.
+  void Run();
 
   const std::vector<CameraFrame> frames_;
   const size_t prefetch_;
   size_t next_ = 0;  // the caller's next frame (sequential) or count taken (prefetch)
   bool failed_ = false;
 
-  mutable std::mutex mutex_;
-  std::condition_variable_any changed_;
-  std::deque<DecodedFrame> ready_;  // decoded, not yet taken; at most prefetch_
-  bool producer_done_ = false;      // every frame decoded, or one failed
-  double thread_cpu_s_ = 0;         // of the read-ahead thread [s]
-  std::jthread thread_;             // last: started after the members it uses
+  std::optional<BlockingQueue<DecodedFrame>> ready_;  // decoded, not yet taken (prefetch)
+  std::atomic<double> thread_cpu_s_{0};               // of the read-ahead thread [s]
+  std::thread thread_;                                // last: started after the members it uses
 };
 
 }  // namespace corral

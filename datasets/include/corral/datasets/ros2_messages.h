@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "corral/control/controller.h"
+#include "corral/base/time.h"
 
 namespace corral::ros2 {
 

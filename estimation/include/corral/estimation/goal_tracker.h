@@ -11,7 +11,8 @@
 
 #include <Eigen/Core>
 
-#include "corral/control/controller.h"
+#include "corral/base/time.h"
+#include "corral/control/geometry.h"
 #include "corral/estimation/estimator.h"
 #include "corral/perception/detection.h"
 

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "corral.h"
-#include "corral/control/controller.h"
+#include "corral/base/time.h"
 #include "corral/datasets/dataset.h"
 
 namespace corral::net {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "corral.h"
-#include "corral/control/controller.h"
+#include "corral/base/time.h"
 #include "corral/control/geometry.h"
 
 namespace corral::net {

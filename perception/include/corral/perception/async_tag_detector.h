@@ -50,7 +50,7 @@ class AsyncTagDetector {
   // The tags of one frame, as TagDetector::Detect gives them. The frames of
   // one camera in order; the image is copied for the worker. Nothing, with
   // the reason in *error, for an image the detector refuses.
-  std::optional<std::vector<Detection>> Detect(const cv::Mat& image, std::string* error) const;
+  std::optional<std::vector<Detection>> Detect(const cv::Mat& image, std::string* error);
 
   // How the last Detect went: whether a whole search joined tracking (and
   // how long the frame waited for it [ms]), and whether one started.
@@ -63,7 +63,7 @@ class AsyncTagDetector {
 
   // Forgets the tracked tags and the whole search in flight: the next frame
   // starts afresh.
-  void ResetTracking() const;
+  void ResetTracking();
 
  private:
   struct Worker;
@@ -71,10 +71,10 @@ class AsyncTagDetector {
   Options options_;
   TagDetector tracker_;
   std::unique_ptr<Worker> worker_;
-  mutable int64_t frame_ = 0;             // frames detected
-  mutable int64_t in_flight_since_ = -1;  // the frame the running whole search searches
-  mutable int64_t last_start_ = 0;        // the frame the last whole search searched
-  mutable FrameStats stats_;
+  int64_t frame_ = 0;             // frames detected
+  int64_t in_flight_since_ = -1;  // the frame the running whole search searches
+  int64_t last_start_ = 0;        // the frame the last whole search searched
+  FrameStats stats_;
 };
 
 }  // namespace corral

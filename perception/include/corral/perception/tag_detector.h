@@ -45,9 +45,9 @@ struct TagView {
 
 // Finds AprilTags in the images of one camera. Construction precomputes the
 // resampling tables of the views, so a detector is made once per camera and
-// reused for every frame. Detect is const but not reentrant: it and the
-// library's detector keep scratch buffers (and, with tracking, the last
-// frame's tags), so use one detector per thread.
+// reused for every frame. Detect changes the detector: it and the library's
+// detector keep scratch buffers and, with tracking, the last frame's tags, so
+// one detector serves one thread's frames in order.
 // The library's settings the detector starts from: full-resolution quads
 // without edge refinement and 2 bits corrected (the library's own test
 // settings) find every tag of the real photos, the 15 px ones too;
@@ -261,13 +261,13 @@ class TagDetector {
   // tags when it had some (Options::tracking). Nothing, with the reason in
   // *error, for an empty image, another type or another size (the tracked
   // tags are kept).
-  std::optional<std::vector<Detection>> Detect(const cv::Mat& image, std::string* error) const;
+  std::optional<std::vector<Detection>> Detect(const cv::Mat& image, std::string* error);
 
   // Detect into a frame: sets its stamp and observer and replaces its tag
   // detections, keeping those of other kinds. False, with the reason in
   // *error and the frame unchanged, when Detect fails.
   bool DetectFrame(const cv::Mat& image, std::chrono::nanoseconds stamp, int observer,
-                   FrameDetections* frame, std::string* error) const;
+                   FrameDetections* frame, std::string* error);
 
   // The grey image and its views (the library's inputs), in views() order;
   // the views are empty when the library runs on the image itself. Nothing,
@@ -297,12 +297,12 @@ class TagDetector {
   };
   const FrameStats& last_frame() const { return stats_; }
   // Forgets the tracked tags: the next Detect searches the whole image.
-  void ResetTracking() const;
+  void ResetTracking();
   // Tracking on: the tags of `tags` (kind kTag, 4 bearings, as Detect gives
   // them) that no tracked tag of the same id overlaps join the tracked ones,
   // so the next Detect searches around them too; one that overlaps a tag
   // tracked though missed replaces it (seen, no longer missed).
-  void Track(const std::vector<Detection>& tags) const;
+  void Track(const std::vector<Detection>& tags);
 
  private:
   // The resampling of a view (cv::remap's bilinear fixed point): per view
@@ -374,13 +374,13 @@ class TagDetector {
   // memory (the 1.0 Mpx of views at 1024 x 768) instead of faulting in new
   // pages; scratch only: without tracking no frame's result depends on an
   // earlier frame.
-  mutable cv::Mat scratch_gray_;
-  mutable Rectified scratch_;
+  cv::Mat scratch_gray_;
+  Rectified scratch_;
   // Tracking: the last frame's tags and the frames searched in windows
   // since the last full search.
-  mutable std::vector<Tracked> tracked_;
-  mutable int frames_since_full_ = 0;
-  mutable FrameStats stats_;
+  std::vector<Tracked> tracked_;
+  int frames_since_full_ = 0;
+  FrameStats stats_;
 };
 
 // The largest angle between the optical axis and a ray the camera sees

@@ -11,7 +11,8 @@
 #include <Eigen/Geometry>
 #include <opencv2/core/mat.hpp>
 
-#include "corral/control/controller.h"
+#include "corral/base/time.h"
+#include "corral/control/geometry.h"
 #include "corral/estimation/estimator.h"
 #include "corral/perception/async_tag_detector.h"
 #include "corral/perception/collar_detector.h"

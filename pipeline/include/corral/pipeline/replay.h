@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "corral/base/statistics.h"
+#include "corral/base/time.h"
 #include "corral/control/controller.h"
 #include "corral/datasets/dataset.h"
 #include "corral/datasets/frame_reader.h"
@@ -63,14 +65,6 @@ struct ReplayStep {
   // frame, theta [rad].
   std::optional<Eigen::Vector3d> object_error;
 };
-
-// Median and 95th percentile of a sample; NaN when it is empty.
-struct Percentiles {
-  double median = 0.0;
-  double p95 = 0.0;
-  size_t count = 0;
-};
-Percentiles ComputePercentiles(std::vector<double> values);
 
 // The scores of one robot (or of all: the summary).
 struct ReplayScore {

@@ -49,7 +49,7 @@ struct RobotLook {
   CollarLook collar;
   // `robots[].camera: {height, yaw}`: a down-looking camera on the robot's
   // axis at this height above the floor [m], turned by yaw [rad]; sensor.yaml's
-  // T_BS is built from it (calib's DownLookingMount).
+  // T_BS is built from it (perception's DownLookingMount).
   double camera_height = 0.45;
   double camera_yaw = 0.0;
 };

@@ -1,0 +1,14 @@
+// The calling thread's CPU clock.
+#include "corral/base/cpu_time.h"
+
+#include <time.h>
+
+namespace corral {
+
+double ThreadCpuSeconds() {
+  timespec t{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+}  // namespace corral

@@ -1,0 +1,5 @@
+corral_add_test(base check)
+corral_add_test(base time)
+corral_add_test(base statistics)
+corral_add_test(base cpu_time)
+corral_add_test(base blocking_queue)
