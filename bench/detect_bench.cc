@@ -93,7 +93,7 @@ struct Fixture {
   std::string error;         // why a part could not be made
 };
 
-const Fixture& GetFixture(const benchmark::State& state) {
+Fixture& GetFixture(const benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
   const int decimate = static_cast<int>(state.range(1));
   cv::setNumThreads(threads);
@@ -144,7 +144,7 @@ void Arguments(benchmark::internal::Benchmark* b) {
 // Tags and collars of the frame per iteration, with `tags` (full searches,
 // or tracking); counters: what was found and, tracking, the share of frames
 // searched whole.
-void DetectFrames(benchmark::State& state, const Fixture& f, const TagDetector& tags) {
+void DetectFrames(benchmark::State& state, const Fixture& f, TagDetector& tags) {
   FrameDetections frame;
   std::vector<Detection> collars;
   std::string error;
@@ -171,7 +171,7 @@ void DetectFrames(benchmark::State& state, const Fixture& f, const TagDetector& 
 }
 
 void BM_DetectFrame(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.tags || !f.collars || !f.rectified) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -183,7 +183,7 @@ BENCHMARK(BM_DetectFrame)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 // BM_DetectFrame at the library's own fixed level (--tag-contrast 0): the
 // same tags, and the work the frame's level saves.
 void BM_DetectFrameFixedLevel(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.fixed_level || !f.collars) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -197,7 +197,7 @@ BENCHMARK(BM_DetectFrameFixedLevel)
 
 // BM_DetectFrame with tracking.
 void BM_DetectFrameTracked(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.tracked || !f.collars || !f.rectified) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -211,7 +211,7 @@ BENCHMARK(BM_DetectFrameTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond
 // bearings and covariances, tracking's bookkeeping) and its collar detection
 // alone (the colour frame's collars, which the library's peer does not do).
 void BM_DetectTagsTracked(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.tracked || !f.rectified) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -235,7 +235,7 @@ void BM_DetectTagsTracked(benchmark::State& state) {
 BENCHMARK(BM_DetectTagsTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
 void BM_DetectCollars(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.collars) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -257,7 +257,7 @@ BENCHMARK(BM_DetectCollars)
     ->Unit(benchmark::kMillisecond);
 
 void BM_DetectTags(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.tags || !f.rectified) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -295,7 +295,7 @@ int LibraryDetect(apriltag_detector_t* detector, const cv::Mat& view, const TagV
 // detector's own and each view's quad_decimate and refine_edges) on the same
 // views, whose remapping is not timed.
 void BM_LibraryOnViews(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.tags || !f.rectified) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -323,7 +323,7 @@ BENCHMARK(BM_LibraryOnViews)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 // The peer of BM_DetectFrameTracked: the library on the windows tracking
 // searches, of the premade views, and on every view each 10th iteration.
 void BM_LibraryTracked(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.tracked || !f.rectified) {
     state.SkipWithError(f.error.c_str());
     return;
@@ -355,7 +355,7 @@ BENCHMARK(BM_LibraryTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
 // Where the overhead goes: grey conversion and remapping into the views.
 void BM_Rectify(benchmark::State& state) {
-  const Fixture& f = GetFixture(state);
+  Fixture& f = GetFixture(state);
   if (!f.tags) {
     state.SkipWithError(f.error.c_str());
     return;

@@ -113,7 +113,7 @@ std::vector<Detection> DetectGrid(const Camera& camera, const cv::Mat& gray) {
   options.library.part_squares = true;
   options.rings = TagDetector::Options::FieldOfViewRings(camera);
   std::string error;
-  const std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
+  std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
   EXPECT_TRUE(detector) << error;
   if (!detector) return {};
   const std::optional<std::vector<Detection>> tags = detector->Detect(gray, &error);
@@ -322,7 +322,7 @@ TEST(KalibrAprilgrid, TheOneBitLayoutReadsNoneOfTheTumviTags) {
   TagDetector::Options options;
   options.rings = TagDetector::Options::FieldOfViewRings(camera);
   std::string error;
-  const std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
+  std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
   ASSERT_TRUE(detector) << error;
   const auto tags = detector->Detect(Frame(kNames[0]), &error);
   ASSERT_TRUE(tags) << error;

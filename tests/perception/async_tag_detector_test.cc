@@ -28,7 +28,7 @@ AsyncTagDetector MakeAsync(const Camera& camera, int interval, int lag,
   return *std::move(d);
 }
 
-std::vector<Detection> DetectOrFail(const AsyncTagDetector& detector, const cv::Mat& image) {
+std::vector<Detection> DetectOrFail(AsyncTagDetector& detector, const cv::Mat& image) {
   std::string error;
   std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
   EXPECT_TRUE(tags) << error;
@@ -58,7 +58,7 @@ double CornerDistance(const Detection& a, const Detection& b) {
 // bit for bit, whatever the worker's timing.
 TEST(AsyncTagDetector, SameTagsAndCornersAsAWholeSearch) {
   const Camera camera = OmniCamera(1024, 768);
-  const TagDetector whole = MakeDetector(camera);
+  TagDetector whole = MakeDetector(camera);
   constexpr int kInterval = 10, kLag = 3;
   RenderOptions render;
   render.supersampling = 1;
@@ -76,7 +76,7 @@ TEST(AsyncTagDetector, SameTagsAndCornersAsAWholeSearch) {
   }
   std::vector<std::vector<Detection>> first;
   for (int run = 0; run < 2; ++run) {
-    const AsyncTagDetector async = MakeAsync(camera, kInterval, kLag);
+    AsyncTagDetector async = MakeAsync(camera, kInterval, kLag);
     int tags = 0, started = 0, merged = 0;
     for (int k = 0; k < static_cast<int>(frames.size()); ++k) {
       const std::vector<Detection> got = DetectOrFail(async, frames[k].image);
@@ -135,7 +135,7 @@ TEST(AsyncTagDetector, SameTagsAndCornersAsAWholeSearch) {
 TEST(AsyncTagDetector, NewTagsWithinTheBoundAndJumpsAfterTheLag) {
   const Camera camera = OmniCamera(1024, 768);
   constexpr int kInterval = 5, kLag = 2, kUncovered = 2;
-  const AsyncTagDetector async = MakeAsync(camera, kInterval, kLag, /*keep_lost=*/1);
+  AsyncTagDetector async = MakeAsync(camera, kInterval, kLag, /*keep_lost=*/1);
   RenderOptions render;
   render.supersampling = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
@@ -191,7 +191,7 @@ TEST(AsyncTagDetector, RefusesBadOptionsAndImages) {
   EXPECT_FALSE(AsyncTagDetector::Create(camera, o, &error));
   EXPECT_NE(error.find("full_scan_interval"), std::string::npos) << error;
 
-  const AsyncTagDetector async = MakeAsync(camera, 10, 3);
+  AsyncTagDetector async = MakeAsync(camera, 10, 3);
   EXPECT_FALSE(async.Detect(cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), &error));
   EXPECT_FALSE(error.empty());
   EXPECT_FALSE(async.last_frame().started) << "nothing to search";

@@ -37,7 +37,7 @@ struct Band {
 // 0.15 m closer), 3 azimuths each (tags also
 // on the seams between views), scores detection by range band and prints a
 // table; returns the total.
-Score RangeSweep(const Camera& camera, const TagDetector& detector, const char* label,
+Score RangeSweep(const Camera& camera, TagDetector& detector, const char* label,
                  std::vector<Band>* bands_out = nullptr) {
   RenderOptions render;
   const Renderer renderer(MakeRenderCamera(camera), render);
@@ -79,7 +79,7 @@ Score RangeSweep(const Camera& camera, const TagDetector& detector, const char* 
 
 TEST(TagDetectorRendered, BearingsWithinTargetAt1024x768) {
   const Camera camera = OmniCamera(1024, 768);
-  const TagDetector detector = MakeDetector(camera);
+  TagDetector detector = MakeDetector(camera);
   std::vector<Band> bands;
   const Score s = RangeSweep(camera, detector, "views", &bands);
   EXPECT_EQ(s.false_ids, 0);
@@ -95,7 +95,7 @@ TEST(TagDetectorRendered, BearingsWithinTargetAt1024x768) {
 
 TEST(TagDetectorRendered, BearingsAt640x480) {
   const Camera camera = OmniCamera(640, 480);
-  const TagDetector detector = MakeDetector(camera);
+  TagDetector detector = MakeDetector(camera);
   std::vector<Band> bands;
   const Score s = RangeSweep(camera, detector, "views", &bands);
   EXPECT_EQ(s.false_ids, 0);
@@ -112,7 +112,7 @@ TEST(TagDetectorRendered, DirectOnOmniImageForComparison) {
   const Camera camera = OmniCamera(1024, 768);
   TagDetector::Options options;
   options.rectify = false;
-  const TagDetector detector = MakeDetector(camera, options);
+  TagDetector detector = MakeDetector(camera, options);
   const Score s = RangeSweep(camera, detector, "direct");
   EXPECT_EQ(s.false_ids, 0);
 }
@@ -121,7 +121,7 @@ TEST(TagDetectorRendered, RefinedInOriginalImageForComparison) {
   const Camera camera = OmniCamera(1024, 768);
   TagDetector::Options options;
   options.refine_corners = true;
-  const TagDetector detector = MakeDetector(camera, options);
+  TagDetector detector = MakeDetector(camera, options);
   const Score s = RangeSweep(camera, detector, "views + cornerSubPix");
   EXPECT_EQ(s.false_ids, 0);
 }
@@ -143,7 +143,7 @@ struct Impairment {
 // sweep shows where detection degrades.
 void SweepImpairment(const Impairment& impairment) {
   const Camera camera = OmniCamera(1024, 768);
-  const TagDetector detector = MakeDetector(camera);
+  TagDetector detector = MakeDetector(camera);
   const Eigen::Isometry3d world_from_camera = WorldFromCamera();
   std::printf("%s  recall  precision  false ids  median [deg]  p95 [deg]\n", impairment.name);
   std::optional<double> clean_recall, fails_at;
@@ -224,7 +224,7 @@ TEST(TagDetectorSweep, Incidence) {
   };
   for (const int width : {640, 1024}) {
     const Camera camera = OmniCamera(width, width * 3 / 4);
-    const TagDetector detector = MakeDetector(camera);
+    TagDetector detector = MakeDetector(camera);
     RenderOptions render;
     render.supersampling = 1;
     const Renderer renderer(MakeRenderCamera(camera), render);
@@ -270,7 +270,7 @@ TEST(TagDetectorRendered, EveryOmniModel) {
   for (const Camera& camera : {Camera{UnifiedCamera<double>(unified), 1024, 768},
                                Camera{DoubleSphereCamera<double>(ds), 1024, 768}}) {
     SCOPED_TRACE(std::string(camera.ModelName()));
-    const TagDetector detector = MakeDetector(camera);
+    TagDetector detector = MakeDetector(camera);
     RenderOptions render;
     render.supersampling = 1;
     const Renderer renderer(MakeRenderCamera(camera), render);
@@ -302,7 +302,7 @@ TEST(TagDetectorRendered, PinholeCameras) {
     PinholeRadtanCamera<double>::Params p;
     p << 420, 420, 319.5, 239.5, k1, 0.08 * (k1 != 0), 0.001 * (k1 != 0), 0;
     const Camera camera{PinholeRadtanCamera<double>(p), 640, 480};
-    const TagDetector detector = MakeDetector(camera);
+    TagDetector detector = MakeDetector(camera);
     EXPECT_EQ(detector.views().size(), k1 != 0 ? 1u : 0u);
     RenderOptions render;
     render.supersampling = 1;
@@ -333,7 +333,7 @@ TEST(TagDetectorRendered, PixelsBearingsAndCovariancesAgree) {
   const Camera camera = OmniCamera(1024, 768);
   TagDetector::Options options;
   options.pixel_sigma = 0.7;
-  const TagDetector detector = MakeDetector(camera, options);
+  TagDetector detector = MakeDetector(camera, options);
   RenderOptions render;
   render.supersampling = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
@@ -411,7 +411,7 @@ TEST(BearingCovarianceTest, MatchesNumericUnprojection) {
 // A tag in the overlap of two views is found in both and reported once.
 TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
   const Camera camera = OmniCamera(1024, 768);
-  const TagDetector detector = MakeDetector(camera);
+  TagDetector detector = MakeDetector(camera);
   RenderOptions render;
   render.supersampling = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
@@ -461,11 +461,11 @@ cv::Mat Grey(const cv::Mat& bgr) {
 // exposure down to the library's own level.
 TEST(TagDetectorTest, WhiteBlackDiffFollowsTheFramesSpread) {
   const Camera camera = OmniCamera(1024, 768);
-  const TagDetector detector = MakeDetector(camera);
+  TagDetector detector = MakeDetector(camera);
   TagDetector::Options fixed;
   fixed.relative_white_black_diff = 0;
   fixed.library.min_white_black_diff = 9;
-  const TagDetector fixed_detector = MakeDetector(camera, fixed);
+  TagDetector fixed_detector = MakeDetector(camera, fixed);
   int previous = 0;
   for (const double exposure : {2.0, 1.0, 0.5, 0.25, 0.1}) {
     RenderOptions render;
@@ -510,7 +510,7 @@ TEST(TagDetectorRendered, TheFramesLevelKeepsEveryTagButADimOne) {
   fixed.relative_white_black_diff = 0;
   for (const int width : {640, 1024}) {
     const Camera camera = OmniCamera(width, width * 3 / 4);
-    const TagDetector relative = MakeDetector(camera), absolute = MakeDetector(camera, fixed);
+    TagDetector relative = MakeDetector(camera), absolute = MakeDetector(camera, fixed);
     RenderOptions render;
     render.noise_sigma = 2;
     const Renderer renderer(MakeRenderCamera(camera), render);
@@ -536,7 +536,7 @@ TEST(TagDetectorRendered, TheFramesLevelKeepsEveryTagButADimOne) {
   // contrast cut to a sixth about their mean (the frame's spread stays the
   // floor's).
   const Camera camera = OmniCamera(1024, 768);
-  const TagDetector relative = MakeDetector(camera), absolute = MakeDetector(camera, fixed);
+  TagDetector relative = MakeDetector(camera), absolute = MakeDetector(camera, fixed);
   RenderOptions render;
   render.noise_sigma = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
@@ -571,7 +571,7 @@ TEST(TagDetectorRendered, TheFramesLevelKeepsEveryTagButADimOne) {
 TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   auto decimations = [](const Camera& camera, const TagDetector::Options& options) {
     std::set<std::pair<bool, float>> near_and_decimate;
-    const TagDetector detector = MakeDetector(camera, options);
+    TagDetector detector = MakeDetector(camera, options);
     for (size_t i = 0; i < detector.views().size(); ++i) {
       const TagView& view = detector.views()[i];
       EXPECT_EQ(view.refine_edges, view.quad_decimate > 1);
@@ -584,7 +584,7 @@ TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
   EXPECT_EQ(decimations(OmniCamera(1024, 768), o), (Set{{false, 1.5f}, {true, 1.0f}}));
   EXPECT_EQ(decimations(OmniCamera(640, 480), o), (Set{{false, 1.0f}, {true, 1.0f}}));
   for (const int width : {640, 1024}) {
-    const TagDetector detector = MakeDetector(OmniCamera(width, width * 3 / 4), o);
+    TagDetector detector = MakeDetector(OmniCamera(width, width * 3 / 4), o);
     for (size_t i = 0; i < detector.views().size(); ++i) {
       const bool near = static_cast<int>(i) >= o.rings[0].count;
       EXPECT_EQ(detector.views()[i].fu == o.rings[1].max_density, near) << width << " view " << i;
@@ -604,7 +604,7 @@ TEST(TagDetectorTest, QuadDecimationFollowsViewResolution) {
 // of the far ring from 0.95 m on, of the near ring up to 1.1 m, of either
 // from 0.15 m (beside the robot: 59 deg wide, down to 70 deg below).
 TEST(TagDetectorTest, DefaultRingsHoldEveryTagWhole) {
-  const TagDetector detector = MakeDetector(OmniCamera(1024, 768));
+  TagDetector detector = MakeDetector(OmniCamera(1024, 768));
   const TagDetector::Options o;
   ASSERT_EQ(o.rings.size(), 2u);
   const int far_views = o.rings[0].count;
@@ -651,7 +651,7 @@ TEST(TagDetectorTest, DefaultRingsHoldEveryTagWhole) {
 
 TEST(TagDetectorTest, DetectFrameReplacesTagsKeepsOthers) {
   const Camera camera = OmniCamera(640, 480);
-  const TagDetector detector = MakeDetector(camera);
+  TagDetector detector = MakeDetector(camera);
   RenderOptions render;
   render.supersampling = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
@@ -682,7 +682,7 @@ TEST(TagDetectorTest, DetectFrameReplacesTagsKeepsOthers) {
 
 TEST(TagDetectorTest, BadImagesGiveAnErrorNotACrash) {
   const Camera camera = OmniCamera(640, 480);
-  const TagDetector detector = MakeDetector(camera);
+  TagDetector detector = MakeDetector(camera);
   const std::pair<cv::Mat, std::string> cases[] = {
       {cv::Mat(), "empty image"},
       {cv::Mat(480, 640, CV_16UC1, cv::Scalar(1000)), "expected an 8-bit"},
@@ -711,7 +711,7 @@ TEST(TagDetectorTest, BadImagesGiveAnErrorNotACrash) {
 // same tags.
 TEST(TagDetectorTest, ImageFormatsAgree) {
   const Camera camera = OmniCamera(640, 480);
-  const TagDetector detector = MakeDetector(camera);
+  TagDetector detector = MakeDetector(camera);
   RenderOptions render;
   render.supersampling = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
@@ -772,7 +772,7 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
   o.rings[1].count = 1;
   EXPECT_TRUE(o.IsValid(&error)) << error;
   {
-    const TagDetector axis = MakeDetector(camera, o);  // the far ring and one view down the axis
+    TagDetector axis = MakeDetector(camera, o);  // the far ring and one view down the axis
     ASSERT_EQ(axis.views().size(), static_cast<size_t>(o.rings[0].count + 1));
     EXPECT_NEAR(axis.views().back().cam_from_view.col(2).z(), 1, 1e-12);
   }
@@ -888,9 +888,8 @@ TEST(TagDetectorRealData, FindsEveryGroundTruthTag) {
       ASSERT_FALSE(image.empty());
       PinholeRadtanCamera<double>::Params p;
       p << 600, 600, image.cols / 2.0, image.rows / 2.0, 0, 0, 0, 0;
-      const TagDetector detector =
-          MakeDetector({PinholeRadtanCamera<double>(p), image.cols, image.rows},
-                       defaults ? TagDetector::Options{} : reference);
+      TagDetector detector = MakeDetector({PinholeRadtanCamera<double>(p), image.cols, image.rows},
+                                          defaults ? TagDetector::Options{} : reference);
       const std::vector<TruthTag> truth = ReadTruth(kTestData / (std::string(name) + ".txt"));
       ASSERT_FALSE(truth.empty());
       const std::vector<Detection> tags = DetectOrFail(detector, image);
@@ -934,8 +933,7 @@ TEST(TagDetectorRealData, CorruptAndTruncatedFiles) {
   ASSERT_FALSE(whole.empty());
   PinholeRadtanCamera<double>::Params p;
   p << 600, 600, whole.cols / 2.0, whole.rows / 2.0, 0, 0, 0, 0;
-  const TagDetector detector =
-      MakeDetector({PinholeRadtanCamera<double>(p), whole.cols, whole.rows});
+  TagDetector detector = MakeDetector({PinholeRadtanCamera<double>(p), whole.cols, whole.rows});
   std::vector<std::vector<uchar>> files;
   for (const double keep : {0.0, 0.01, 0.3, 0.6, 0.95}) {
     files.emplace_back(bytes.begin(), bytes.begin() + static_cast<long>(keep * bytes.size()));
@@ -1032,7 +1030,7 @@ TEST(TagDetectorViews, FieldOfViewRingsHoldEveryTagTheCameraSees) {
     TagDetector::Options options;
     options.rings = TagDetector::Options::FieldOfViewRings(camera);
     std::string error;
-    const std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
+    std::optional<TagDetector> detector = TagDetector::Create(camera, options, &error);
     ASSERT_TRUE(detector) << error;
     const double widest = MaxRayAngle(camera);
     ASSERT_GT(widest, 0.5);

@@ -163,7 +163,7 @@ inline TagDetector MakeDetector(const Camera& camera, const TagDetector::Options
 }
 
 // The tags of `image`, none (and a failure) when it cannot be read.
-inline std::vector<Detection> DetectOrFail(const TagDetector& detector, const cv::Mat& image) {
+inline std::vector<Detection> DetectOrFail(TagDetector& detector, const cv::Mat& image) {
   std::string error;
   std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
   if (!tags) ADD_FAILURE() << error;

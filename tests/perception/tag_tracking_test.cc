@@ -34,7 +34,7 @@ TagDetector::Options Tracking(int interval,
 TEST(TagDetectorResampling, SameGreyLevelsAsCvRemap) {
   for (const auto& [w, h] : {std::pair{1024, 768}, std::pair{640, 480}}) {
     const Camera camera = OmniCamera(w, h);
-    const TagDetector detector = MakeDetector(camera);
+    TagDetector detector = MakeDetector(camera);
     RenderOptions render;
     render.supersampling = 1;
     render.noise_sigma = 6;
@@ -93,8 +93,8 @@ TEST(TagDetectorTracking, SameTagsAndCornersAsAFullSearch) {
   for (const auto& [w, h] : {std::pair{1024, 768}, std::pair{640, 480}}) {
     SCOPED_TRACE(std::to_string(w) + "x" + std::to_string(h));
     const Camera camera = OmniCamera(w, h);
-    const TagDetector full = MakeDetector(camera);
-    const TagDetector tracking = MakeDetector(camera, Tracking(10));
+    TagDetector full = MakeDetector(camera);
+    TagDetector tracking = MakeDetector(camera, Tracking(10));
     RenderOptions render;
     render.supersampling = 1;
     render.noise_sigma = 2;
@@ -189,7 +189,7 @@ TEST(TagDetectorTracking, NewTagsWithinTheIntervalAndJumpsWhenDropped) {
   const Renderer renderer(MakeRenderCamera(camera), render);
   for (const int keep_lost : {0, 2}) {
     SCOPED_TRACE("keep_lost " + std::to_string(keep_lost));
-    const TagDetector tracking = MakeDetector(camera, Tracking(kInterval, keep_lost));
+    TagDetector tracking = MakeDetector(camera, Tracking(kInterval, keep_lost));
     constexpr int kUncovered = 2;
     int found_at = -1;
     for (int k = 0; k < 2 * kInterval + 2 && found_at < 0; ++k) {
@@ -240,7 +240,7 @@ TEST(TagDetectorTracking, NewTagsWithinTheIntervalAndJumpsWhenDropped) {
   }
   // No tracking: always whole.
   const cv::Mat image = renderer.Render(Bar(true, true), WorldFromCamera(), -1, 99).image;
-  const TagDetector plain = MakeDetector(camera);
+  TagDetector plain = MakeDetector(camera);
   for (int k = 0; k < 3; ++k) {
     DetectOrFail(plain, image);
     EXPECT_TRUE(plain.last_frame().full_scan);
@@ -262,7 +262,7 @@ TEST(TagDetectorTracking, KeepLostTagsFoundAgainInTheirWindows) {
   const Renderer renderer(MakeRenderCamera(camera), render);
   for (int hidden = 1; hidden <= kKeep + 1; ++hidden) {
     SCOPED_TRACE("hidden " + std::to_string(hidden) + " frames");
-    const TagDetector tracking = MakeDetector(camera, Tracking(kInterval, kKeep));
+    TagDetector tracking = MakeDetector(camera, Tracking(kInterval, kKeep));
     int k = 0;
     EXPECT_EQ(
         Ids(DetectOrFail(tracking, renderer.Render(Bar(true), WorldFromCamera(), -1, k++).image)),
@@ -372,7 +372,7 @@ TEST(TagDetectorTwin, SameTagsAsItsOwnDetectorAndOutlivesTheOriginal) {
       renderer.Render(SquareWorld(1.2, 0.7, 0.7 + kPi / 4), WorldFromCamera(), -1, 3);
   TagDetector::Options o;
   o.view_threads = 2;
-  const TagDetector reference = MakeDetector(camera, o);
+  TagDetector reference = MakeDetector(camera, o);
   const std::vector<Detection> expected = DetectOrFail(reference, frame.image);
   ASSERT_GE(expected.size(), 2u);
   std::optional<TagDetector> twin;

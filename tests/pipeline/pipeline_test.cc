@@ -203,7 +203,7 @@ TEST(Pipeline, EveryRobotSeesATagWhereTheSampleStarts) {
     const std::optional<SimCamera> camera =
         SimCamera::Create(team, r.id, 640, 480, SimCameraOptions(team), &error);
     ASSERT_TRUE(camera) << error;
-    const std::optional<TagDetector> detector = TagDetector::Create(camera->camera(), {}, &error);
+    std::optional<TagDetector> detector = TagDetector::Create(camera->camera(), {}, &error);
     ASSERT_TRUE(detector) << error;
     int frames_with_tag = 0;
     constexpr int kFrames = 10;  // the same poses, each frame's own noise
