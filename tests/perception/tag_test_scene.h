@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "corral/calib/extrinsics.h"
+#include "corral/perception/mount.h"
 #include "corral/perception/tag_detector.h"
 #include "corral/sim/renderer.h"
 
@@ -163,7 +163,7 @@ inline TagDetector MakeDetector(const Camera& camera, const TagDetector::Options
 }
 
 // The tags of `image`, none (and a failure) when it cannot be read.
-inline std::vector<Detection> DetectOrFail(const TagDetector& detector, const cv::Mat& image) {
+inline std::vector<Detection> DetectOrFail(TagDetector& detector, const cv::Mat& image) {
   std::string error;
   std::optional<std::vector<Detection>> tags = detector.Detect(image, &error);
   if (!tags) ADD_FAILURE() << error;
