@@ -5,6 +5,7 @@
 add_library(corral_sim
   src/povray.cc
   src/renderer.cc
+  src/tag_family.cc
   src/world.cc)
 add_library(corral::sim ALIAS corral_sim)
 target_include_directories(corral_sim PUBLIC

@@ -5,11 +5,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <apriltag/apriltag.h>
-#include <apriltag/tag16h5.h>
-#include <apriltag/tag25h9.h>
-#include <apriltag/tag36h11.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -23,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "corral/control/check.h"
+#include "tag_family.h"
 
 namespace corral {
 namespace {
@@ -64,36 +60,6 @@ std::string Box(const Vector3d& lo, const Vector3d& hi, const std::string& rest)
   return "box { " + V(lo) + ", " + V(hi) + " " + rest + " }\n";
 }
 
-// The black-bordered square of a tag: width_at_border^2 cells, row by row from
-// the top-left, true for white (apriltag_to_image's pattern).
-std::vector<bool> TagCells(const std::string& family, int id, int* border) {
-  apriltag_family_t* f = nullptr;
-  void (*destroy)(apriltag_family_t*) = nullptr;
-  if (family == "tag36h11") {
-    f = tag36h11_create();
-    destroy = tag36h11_destroy;
-  } else if (family == "tag25h9") {
-    f = tag25h9_create();
-    destroy = tag25h9_destroy;
-  } else {
-    CORRAL_CHECK(family == "tag16h5", family.c_str());
-    f = tag16h5_create();
-    destroy = tag16h5_destroy;
-  }
-  CORRAL_CHECK(id >= 0 && id < static_cast<int>(f->ncodes), "tag id outside the family");
-  image_u8_t* im = apriltag_to_image(f, id);
-  const int w = f->width_at_border, start = (f->total_width - w) / 2;
-  std::vector<bool> cells(w * w);
-  for (int y = 0; y < w; ++y) {
-    for (int x = 0; x < w; ++x)
-      cells[y * w + x] = im->buf[(y + start) * im->stride + x + start] > 127;
-  }
-  image_u8_destroy(im);
-  destroy(f);
-  *border = w;
-  return cells;
-}
-
 // A convex polygon (world, counter-clockwise) extruded over z in [z0, z1],
 // its sides pushed out by `grow` [m]: an intersection of half-spaces.
 std::string Prism(const ConvexPolygon& p, double z0, double z1, double grow,
@@ -117,9 +83,9 @@ std::string Texture(const Rgb& c, double diffuse = 0.8, double specular = 0.0) {
 // The tag on face f of the object: a white sheet of the tag with its margin,
 // the black cells 0.3 mm proud of it, on the face's outside.
 std::string PovTag(const RenderObject& o, const ConvexPolygon& world_polygon, int f,
-                      const std::string& family) {
-  int border = 0;
-  const std::vector<bool> cells = TagCells(family, o.tag_ids[f], &border);
+                   const sim_internal::TagFamily& family) {
+  const int border = family.border();
+  const std::vector<uint8_t> cells = family.Cells(o.tag_ids[f]);
   const Vec2 along = world_polygon.Edge(f).normalized();
   const Vec2 mid = world_polygon.vertex(f) + world_polygon.Edge(f) / 2;
   const Vector3d ex(along.x(), along.y(), 0), ey(0, 0, -1), ez(along.y(), -along.x(), 0);
@@ -382,8 +348,9 @@ std::string PovScene(const RenderWorld& world, const Eigen::Isometry3d& world_fr
     const RenderObject& o = *world.object;
     const ConvexPolygon p = o.polygon.Transformed(o.world_from_object);
     s << Prism(p, 0, o.height, 0, Texture(o.colour, 0.8, 0.05));
+    const sim_internal::TagFamily family(tag_family);
     for (int f = 0; f < p.size() && f < static_cast<int>(o.tag_ids.size()); ++f) {
-      if (o.tag_ids[f] >= 0) s << PovTag(o, p, f, tag_family);
+      if (o.tag_ids[f] >= 0) s << PovTag(o, p, f, family);
     }
   }
   for (const RenderRobot& r : world.robots) s << PovRobot(r, r.id == camera_robot, style);

@@ -9,17 +9,16 @@
 #include <numbers>
 #include <utility>
 
-#include <apriltag/apriltag.h>
-#include <apriltag/tag16h5.h>
-#include <apriltag/tag25h9.h>
-#include <apriltag/tag36h11.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "corral/control/check.h"
+#include "tag_family.h"
 
 namespace corral {
 namespace {
+
+using sim_internal::TagFamily;
 
 constexpr int kTile = 16;  // tile edge for culling [px]
 // Printed tag tones [0, 255] before shading: matte paper and toner.
@@ -95,51 +94,6 @@ struct FloorLook {
   Eigen::Vector2f goal_centre = Eigen::Vector2f::Zero();
   float goal_radius2 = -1;  // no goal
   Eigen::Vector3f goal = Eigen::Vector3f::Zero();
-};
-
-// The owner of an AprilTag family (tagXXhYY_create / _destroy).
-class TagFamily {
- public:
-  static bool Known(const std::string& name) {
-    return name == "tag36h11" || name == "tag25h9" || name == "tag16h5";
-  }
-  explicit TagFamily(const std::string& name) {
-    if (name == "tag36h11") {
-      family_ = tag36h11_create();
-      destroy_ = tag36h11_destroy;
-    } else if (name == "tag25h9") {
-      family_ = tag25h9_create();
-      destroy_ = tag25h9_destroy;
-    } else {
-      CORRAL_CHECK(name == "tag16h5", name.c_str());
-      family_ = tag16h5_create();
-      destroy_ = tag16h5_destroy;
-    }
-  }
-  TagFamily(const TagFamily&) = delete;
-  TagFamily& operator=(const TagFamily&) = delete;
-  ~TagFamily() { destroy_(family_); }
-
-  int codes() const { return static_cast<int>(family_->ncodes); }
-  int border() const { return family_->width_at_border; }
-
-  // The width_at_border^2 cells of the black-bordered square of tag id, row
-  // by row from the top-left, 1 for white (apriltag_to_image's pattern).
-  std::vector<uint8_t> Cells(int id) const {
-    image_u8_t* im = apriltag_to_image(family_, id);
-    const int w = border(), start = (family_->total_width - w) / 2;
-    std::vector<uint8_t> cells(w * w);
-    for (int y = 0; y < w; ++y) {
-      for (int x = 0; x < w; ++x)
-        cells[y * w + x] = im->buf[(y + start) * im->stride + x + start] > 127;
-    }
-    image_u8_destroy(im);
-    return cells;
-  }
-
- private:
-  apriltag_family_t* family_ = nullptr;
-  void (*destroy_)(apriltag_family_t*) = nullptr;
 };
 
 // A vertical solid standing on the floor, z in [0, height]: a prism of a
