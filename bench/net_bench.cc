@@ -390,12 +390,16 @@ bool MakeLocal(bool with_reader, LocalSide* side, std::string* error) {
   return side->writer.has_value();
 }
 
-void LocalWrites(benchmark::State& state, bool take) {
+// Writes one frame of state.range(0) tags per iteration; with a reader,
+// receive(side) then takes it and returns whether a sample came (it is
+// retried up to 1000 times).
+template <typename Receive>
+void LocalWrites(benchmark::State& state, bool with_reader, Receive receive) {
   const FrameDetections frame = BenchFrame(static_cast<int>(state.range(0)));
   LocalSide side;
   ObservationsMessage message;
   std::string error;
-  if (!MakeLocal(take, &side, &error) || !message.Assign(frame, 0, &error)) {
+  if (!MakeLocal(with_reader, &side, &error) || !message.Assign(frame, 0, &error)) {
     state.SkipWithError(("setup: " + error).c_str());
     return;
   }
@@ -404,55 +408,43 @@ void LocalWrites(benchmark::State& state, bool take) {
       state.SkipWithError(error.c_str());
       break;
     }
-    if (!take) continue;
-    int got = 0;
-    for (int tries = 0; got == 0 && tries < 1000; ++tries) {
-      got = side.reader->Take([](const corral_Observations& s, const dds_sample_info_t&) {
-        benchmark::DoNotOptimize(s.detections._length);
-      });
-    }
-    if (got == 0) {
+    if (!with_reader) continue;
+    bool got = false;
+    for (int tries = 0; !got && tries < 1000; ++tries) got = receive(side);
+    if (!got) {
       state.SkipWithError("the local reader received nothing");
       break;
     }
   }
 }
+
+void BM_PartWrite(benchmark::State& state) {
+  LocalWrites(state, false, [](LocalSide&) { return true; });
+}
+
+void BM_PartWriteTake(benchmark::State& state) {
+  LocalWrites(state, true, [](LocalSide& side) {
+    return side.reader->Take([](const corral_Observations& s, const dds_sample_info_t&) {
+      benchmark::DoNotOptimize(s.detections._length);
+    }) > 0;
+  });
+}
+
 // BM_PartWriteTake's peer, the take as a loan (Cyclone allocates the
-// sample's sequences in each take and frees them with the loan), which
-// Reader::Take did before it kept its own samples.
+// sample's sequences in each take and frees them with the loan).
 void BM_PartWriteTakeLoaned(benchmark::State& state) {
-  const FrameDetections frame = BenchFrame(static_cast<int>(state.range(0)));
-  LocalSide side;
-  ObservationsMessage message;
-  std::string error;
-  if (!MakeLocal(true, &side, &error) || !message.Assign(frame, 0, &error)) {
-    state.SkipWithError(("setup: " + error).c_str());
-    return;
-  }
-  for (auto _ : state) {
-    if (!side.writer->Write(message.sample(), &error)) {
-      state.SkipWithError(error.c_str());
-      break;
-    }
+  LocalWrites(state, true, [](LocalSide& side) {
     void* samples[1] = {nullptr};
     dds_sample_info_t info;
-    dds_return_t got = 0;
-    for (int tries = 0; got == 0 && tries < 1000; ++tries) {
-      got = dds_take(side.reader->get(), samples, &info, 1, 1);
-    }
-    if (got <= 0) {
-      state.SkipWithError("the local reader received nothing");
-      break;
-    }
+    const dds_return_t got = dds_take(side.reader->get(), samples, &info, 1, 1);
+    if (got <= 0) return false;
     benchmark::DoNotOptimize(
         static_cast<const corral_Observations*>(samples[0])->detections._length);
     dds_return_loan(side.reader->get(), samples, got);
-  }
+    return true;
+  });
 }
 BENCHMARK(BM_PartWriteTakeLoaned)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
-
-void BM_PartWrite(benchmark::State& state) { LocalWrites(state, false); }
-void BM_PartWriteTake(benchmark::State& state) { LocalWrites(state, true); }
 BENCHMARK(BM_PartWrite)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PartWriteTake)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
 
