@@ -26,6 +26,21 @@ std::string Ids(const std::vector<int>& ids) {
   return s;
 }
 
+// A poll of reader's newest sample, decoded as a width x height frame;
+// reader must outlive it.
+template <typename Image>
+FramePoll PollFrames(const Reader<Image>& reader, int width, int height) {
+  return [&reader, width, height](std::string* why) {
+    std::optional<TopicFrame> f;
+    reader.Take(
+        [&](const Image& s) {
+          if (auto d = DecodeImage(s, width, height, why)) f = TopicFrame{d->stamp, d->bgr};
+        },
+        1, why);
+    return f;
+  };
+}
+
 }  // namespace
 
 std::unique_ptr<NodeRos2> NodeRos2::Create(const net::Participant& participant,
@@ -68,28 +83,12 @@ std::unique_ptr<FrameSource> NodeRos2::OpenCamera(const net::Participant& partic
     compressed_ = Reader<sensor_msgs_msg_dds__CompressedImage_>::Create(
         participant, topic, Profile::kSensorData, error);
     if (!compressed_) return nullptr;
-    poll = [this, width, height](std::string* why) {
-      std::optional<TopicFrame> f;
-      compressed_->Take(
-          [&](const sensor_msgs_msg_dds__CompressedImage_& s) {
-            if (auto d = DecodeImage(s, width, height, why)) f = TopicFrame{d->stamp, d->bgr};
-          },
-          1, why);
-      return f;
-    };
+    poll = PollFrames(*compressed_, width, height);
   } else {
     image_ = Reader<sensor_msgs_msg_dds__Image_>::Create(participant, topic, Profile::kSensorData,
                                                          error);
     if (!image_) return nullptr;
-    poll = [this, width, height](std::string* why) {
-      std::optional<TopicFrame> f;
-      image_->Take(
-          [&](const sensor_msgs_msg_dds__Image_& s) {
-            if (auto d = DecodeImage(s, width, height, why)) f = TopicFrame{d->stamp, d->bgr};
-          },
-          1, why);
-      return f;
-    };
+    poll = PollFrames(*image_, width, height);
   }
   return MakeTopicSource(topic, std::move(poll), timeout);
 }
