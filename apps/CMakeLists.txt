@@ -18,6 +18,7 @@ add_library(corral_apps
   src/replay_command.cc
   src/replay_pictures.cc
   src/simulate_command.cc
+  src/tag_flags.cc
   src/world_command.cc)
 add_library(corral::apps ALIAS corral_apps)
 target_include_directories(corral_apps PUBLIC

@@ -16,6 +16,7 @@
 #include "corral/pipeline/eyes.h"
 #include "corral/viz/output_path.h"
 #include "json_writer.h"
+#include "tag_flags.h"
 
 namespace corral {
 namespace {
@@ -169,43 +170,35 @@ int LearnColourFromImage(const DetectCommand& command, std::ostream& out, std::o
   return kExitOk;
 }
 
-}  // namespace
+// The --team file with --robot in it; false with the reason on err.
+bool LoadDetectTeam(const DetectCommand& command, std::optional<Team>* team, std::ostream& err) {
+  std::vector<TeamDocument> docs = LoadTeams(*command.team);
+  if (docs.empty() || !docs[0].team) {
+    err << (docs.empty() ? command.team->string() + ": no team document" : docs[0].error->Message())
+        << "\n";
+    return false;
+  }
+  *team = *std::move(docs[0].team);
+  if (command.robot >= 0 && !(*team)->Robot(command.robot)) {
+    err << command.team->string() << ": --robot " << command.robot
+        << ": no robot with this id in the team\n";
+    return false;
+  }
+  return true;
+}
 
-int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err) {
-  if (command.learn_colour) return LearnColourFromImage(command, out, err);
-  if (!CheckOverlayNames(command.draw, command.images, "--draw", err)) return kExitRefused;
-  std::string error;
-  std::vector<NamedCamera> cameras;
-  if (!LoadCamchain(command.camera, &cameras, &error)) {
-    err << error << "\n";
-    return kExitRefused;
-  }
-  const Camera& camera = cameras.front().camera;
-  std::optional<Team> team;
-  if (command.team) {
-    std::vector<TeamDocument> docs = LoadTeams(*command.team);
-    if (docs.empty() || !docs[0].team) {
-      err << (docs.empty() ? command.team->string() + ": no team document"
-                           : docs[0].error->Message())
-          << "\n";
-      return kExitRefused;
-    }
-    team = *std::move(docs[0].team);
-    if (command.robot >= 0 && !team->Robot(command.robot)) {
-      err << command.team->string() << ": --robot " << command.robot
-          << ": no robot with this id in the team\n";
-      return kExitRefused;
-    }
-  }
-  // The mount: the sensor.yaml's T_BS, else the team file's camera of
-  // --robot, else none known. The tag views follow it (RingsForMount: a
-  // camera that looks down at a known height is searched where the object's
-  // tags can be, any other over its whole field of view); collar ranges
-  // assume the renderer's default mount when none is known.
-  std::optional<Eigen::Isometry3d> known_mount;
+// The mount: the sensor.yaml's T_BS, else the team file's camera of
+// --robot, else none known. The tag views follow it (RingsForMount: a
+// camera that looks down at a known height is searched where the object's
+// tags can be, any other over its whole field of view); collar ranges
+// assume the renderer's default mount when none is known. False (the reason
+// on err) for a T_BS that is there but unusable: it is refused, not taken
+// for none.
+bool FindMount(const DetectCommand& command, const std::optional<Team>& team,
+               std::optional<Eigen::Isometry3d>* known_mount, std::ostream& err) {
   std::vector<DatasetProblem> problems;
   if (const std::optional<CameraSensor> sensor = LoadSensor(command.camera, &problems)) {
-    known_mount = sensor->RobotFromCamera();
+    *known_mount = sensor->RobotFromCamera();
   } else if (const auto bad_mount = std::find_if(problems.begin(), problems.end(),
                                                  [](const DatasetProblem& p) {
                                                    return p.message.rfind("T_BS", 0) == 0 &&
@@ -213,63 +206,38 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
                                                               std::string::npos;
                                                  });
              bad_mount != problems.end()) {
-    // A T_BS that is there but unusable is refused, not taken for none.
     err << bad_mount->Message() << "\n";
-    return kExitRefused;
+    return false;
   } else if (team && command.robot >= 0) {
     const RobotLook* look = team->Robot(command.robot);
-    known_mount = DownLookingMount(look->camera_height, look->camera_yaw);
+    *known_mount = DownLookingMount(look->camera_height, look->camera_yaw);
   } else if (team) {
     err << "note: " << command.camera.string()
         << " has no T_BS; collar ranges assume a down-looking camera 0.45 m up\n";
   }
-  const Eigen::Isometry3d mount = known_mount.value_or(DownLookingMount(0.45, 0.0));
-  EyesOptions options;
-  if (!ParseFamily(command.family, &options.tags.family, &options.tags.library.border_bits,
-                   &error)) {
-    err << "--family: " << error << "\n";
-    return kExitRefused;
-  }
-  // Kalibr's two-bit tags come on its aprilgrid, with its gap squares.
-  options.tags.library.part_squares = options.tags.library.border_bits == 2;
-  if (!ParamsValid(camera.model, &error)) {
-    err << command.camera.string() << ": " << error << "\n";
-    return kExitRefused;
-  }
-  options.tags.rings = RingsForMount(camera, known_mount);
-  options.views_from_mount = false;  // the mount may be unknown here
-  options.tags.library.quad_decimate = static_cast<float>(command.tag_decimate);
-  options.tags.library.refine_edges = command.tag_decimate > 1;  // edges back to full resolution
-  // Unrelated images by default: each searched whole.
-  options.tags.tracking.enabled = command.tracking;
-  options.tags.view_threads = command.tag_threads;
-  options.tags.relative_white_black_diff = command.tag_contrast;
-  std::optional<Eyes> eyes =
-      Eyes::Create(camera, mount, team ? &*team : nullptr, command.robot, options, &error);
-  if (!eyes) {
-    err << command.camera.string() << ": " << error << "\n";
-    return kExitRefused;
-  }
-  if (command.draw) {
-    std::error_code ec;
-    std::filesystem::create_directories(*command.draw, ec);
-    if (ec) {
-      err << command.draw->string() << ": cannot be created: " << ec.message() << "\n";
-      return kExitFailure;
-    }
-  }
+  return true;
+}
+
+// The detections of every image through `eyes`: a line (JSON line) each on
+// out, an overlay per image into --draw. kExitRefused when an image was
+// unreadable or refused (the others are still answered), kExitFailure when
+// an overlay could not be written.
+int DetectImages(const DetectCommand& command, bool colour_images, Eyes& eyes, std::ostream& out,
+                 std::ostream& err) {
   int refused = 0;
+  std::string error;
   for (const std::filesystem::path& path : command.images) {
     // Tags alone are found in the decoder's own grey image, as the AprilTag
     // library's reference reads its test photos: a JPEG decoded to colour
     // and converted to grey rounds its levels differently, enough to move a
     // real photo's corners by tenths of a pixel. Collars need the colour.
-    const cv::Mat image = cv::imread(path.string(), team ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
+    const cv::Mat image =
+        cv::imread(path.string(), colour_images ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
     FrameDetections frame;
     std::string collar_note;
     if (image.empty()) {
       error = "cannot be read as an image";
-    } else if (!eyes->See(image, Nanoseconds(0), &frame, &error, &collar_note)) {
+    } else if (!eyes.See(image, Nanoseconds(0), &frame, &error, &collar_note)) {
       error = "refused: " + error;
     } else {
       error.clear();
@@ -298,6 +266,55 @@ int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err
     }
   }
   return refused ? kExitRefused : kExitOk;
+}
+
+}  // namespace
+
+int RunDetect(const DetectCommand& command, std::ostream& out, std::ostream& err) {
+  if (command.learn_colour) return LearnColourFromImage(command, out, err);
+  if (!CheckOverlayNames(command.draw, command.images, "--draw", err)) return kExitRefused;
+  std::string error;
+  std::vector<NamedCamera> cameras;
+  if (!LoadCamchain(command.camera, &cameras, &error)) {
+    err << error << "\n";
+    return kExitRefused;
+  }
+  const Camera& camera = cameras.front().camera;
+  std::optional<Team> team;
+  if (command.team && !LoadDetectTeam(command, &team, err)) return kExitRefused;
+  std::optional<Eigen::Isometry3d> known_mount;
+  if (!FindMount(command, team, &known_mount, err)) return kExitRefused;
+  const Eigen::Isometry3d mount = known_mount.value_or(DownLookingMount(0.45, 0.0));
+  EyesOptions options;
+  if (!ParseFamily(command.family, &options.tags.family, &options.tags.library.border_bits,
+                   &error)) {
+    err << "--family: " << error << "\n";
+    return kExitRefused;
+  }
+  // Kalibr's two-bit tags come on its aprilgrid, with its gap squares.
+  options.tags.library.part_squares = options.tags.library.border_bits == 2;
+  if (!ParamsValid(camera.model, &error)) {
+    err << command.camera.string() << ": " << error << "\n";
+    return kExitRefused;
+  }
+  options.tags.rings = RingsForMount(camera, known_mount);
+  options.views_from_mount = false;  // the mount may be unknown here
+  ApplyTagFlags(command.tags, &options.tags);
+  std::optional<Eyes> eyes =
+      Eyes::Create(camera, mount, team ? &*team : nullptr, command.robot, options, &error);
+  if (!eyes) {
+    err << command.camera.string() << ": " << error << "\n";
+    return kExitRefused;
+  }
+  if (command.draw) {
+    std::error_code ec;
+    std::filesystem::create_directories(*command.draw, ec);
+    if (ec) {
+      err << command.draw->string() << ": cannot be created: " << ec.message() << "\n";
+      return kExitFailure;
+    }
+  }
+  return DetectImages(command, team.has_value(), *eyes, out, err);
 }
 
 }  // namespace corral

@@ -44,6 +44,7 @@
 #include "json_writer.h"
 #include "node_ros2.h"
 #include "security_option.h"
+#include "tag_flags.h"
 
 namespace corral {
 namespace {
@@ -252,9 +253,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   }
   std::unique_ptr<FrameSource> source;
   robot.eyes.tag_search_lag = command.tag_search_lag;
-  if (command.tag_keep_lost) robot.eyes.tags.tracking.keep_lost = *command.tag_keep_lost;
-  robot.eyes.tags.view_threads = command.tag_threads;
-  robot.eyes.tags.relative_white_black_diff = command.tag_contrast;
+  ApplyTagFlags(command.tags, &robot.eyes.tags);
   // The files the robot's model comes from, named with its reasons.
   const std::filesystem::path model_from = simulated ? team_file : dataset ? dir : sensor_file;
   if (!robot.IsValid(&error)) {

@@ -10,6 +10,7 @@
 #include "corral/viz/output_path.h"
 #include "json_writer.h"
 #include "replay_pictures.h"
+#include "tag_flags.h"
 
 namespace corral {
 namespace {
@@ -135,13 +136,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   ReplayOptions options;
   if (command.robot >= 0) options.robots = {command.robot};
   options.share_delay = command.share_delay;
-  options.eyes.tags.library.quad_decimate = static_cast<float>(command.tag_decimate);
-  options.eyes.tags.library.refine_edges =
-      command.tag_decimate > 1;  // edges back to full resolution
-  options.eyes.tags.tracking.enabled = command.tracking;
-  if (command.tag_keep_lost) options.eyes.tags.tracking.keep_lost = *command.tag_keep_lost;
-  options.eyes.tags.view_threads = command.tag_threads;
-  options.eyes.tags.relative_white_black_diff = command.tag_contrast;
+  ApplyTagFlags(command.tags, &options.eyes.tags);
   options.frames.prefetch = command.prefetch;
   options.keep_steps = command.plot || command.video;
   const bool bar = command.progress || ::isatty(STDERR_FILENO);

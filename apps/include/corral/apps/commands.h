@@ -124,18 +124,37 @@ int RunRenderBoard(const RenderBoardCommand& command, std::ostream& out, std::os
 // added after; progress on stderr.
 int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err);
 
+// The tag detector's settings on the command line of detect, replay and
+// node (one set of flags, turned into TagDetector::Options in one place).
+struct TagFlags {
+  int decimate = 1;  // the AprilTag library's quad_decimate: 2 is faster, loses far tags
+  // Tag tracking (TagDetector::Options::tracking): each frame searched
+  // around the tags of the one before, every 10th whole; false: every frame
+  // whole.
+  bool tracking = true;
+  // Frames a tracked tag stays tracked though not found (Tracking::keep_lost);
+  // absent: the detector's default [frames].
+  std::optional<int> keep_lost;
+  // Threads searching the tag views (TagDetector::Options::view_threads);
+  // the tags do not depend on it.
+  int threads = 1;
+  // Quad finding where the grey levels span this fraction of the frame's
+  // spread (TagDetector::Options::relative_white_black_diff) [1].
+  double contrast = 0.15;
+};
+
 struct DetectCommand {
   std::filesystem::path camera;  // a sensor.yaml or a Kalibr camchain (its cam0)
   std::vector<std::filesystem::path> images;
   std::optional<std::filesystem::path> team;  // team.yaml: collars, goal marker, tag family
   int robot = -1;                   // the observer (its collar is not looked for); -1 none
   std::string family = "tag36h11";  // without a team
-  int tag_decimate = 1;             // the AprilTag library's quad_decimate
-  int tag_threads = 1;              // threads searching the tag views (view_threads)
-  double tag_contrast = 0.15;       // TagDetector::Options::relative_white_black_diff [1]
-  // Tag tracking: the images are one camera's frames in order (each
-  // searched around the tags of the one before, every 10th whole).
-  bool tracking = false;
+  // Tracking only when the images are one camera's frames in order.
+  TagFlags tags = [] {
+    TagFlags f;
+    f.tracking = false;
+    return f;
+  }();
   bool json = false;
   std::optional<std::filesystem::path> draw;  // overlay PNGs, one per image
   // "X,Y,W,H": print the HSV range of the dominant colour in this pixel
@@ -157,17 +176,7 @@ struct ReplayCommand {
   std::optional<std::filesystem::path> plot;   // errors and verdicts against time, PNG
   std::optional<std::filesystem::path> video;  // camera views beside a top-down view, MP4
   double share_delay = 0.0;                    // neighbours' detections arrive late [s]
-  int tag_decimate = 1;  // the AprilTag library's quad_decimate: 2 is ~2.5x faster, loses far tags
-  bool tracking = true;  // tag tracking (TagDetector::Options::tracking); false: every frame whole
-  // Frames a tracked tag stays tracked though not found (Tracking::keep_lost);
-  // absent: the detector's default [frames].
-  std::optional<int> tag_keep_lost;
-  // Threads searching the tag views (TagDetector::Options::view_threads);
-  // the tags do not depend on it.
-  int tag_threads = 1;
-  // Quad finding where the grey levels span this fraction of the frame's
-  // spread (TagDetector::Options::relative_white_black_diff) [1].
-  double tag_contrast = 0.15;
+  TagFlags tags;
   int prefetch = 4;       // frames decoded ahead on a second thread; 0: on the replay's own
   bool progress = false;  // a progress bar on stderr even when it is not a terminal
 };
@@ -221,11 +230,13 @@ struct NodeCommand {
   // then (far, steep) one frame each time it is found again; 3 cost the
   // sample's robots 3-11 of 100 frames with the object.
   int tag_search_lag = 1;
-  // As ReplayCommand::tag_keep_lost.
-  std::optional<int> tag_keep_lost;
-  // As ReplayCommand::tag_threads: 2 halves a whole search's time.
-  int tag_threads = 2;
-  double tag_contrast = 0.15;  // as ReplayCommand::tag_contrast [1]
+  // A live camera's frames come in order: always tracked. Two threads
+  // halve a whole search's time.
+  TagFlags tags = [] {
+    TagFlags f;
+    f.threads = 2;
+    return f;
+  }();
   // A neighbour's detections are used from this long after their stamp
   // (RobotPipelineOptions::share_delay); as ReplayCommand::share_delay [s].
   double share_delay = 0.0;
