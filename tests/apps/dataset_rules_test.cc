@@ -1,9 +1,7 @@
 // `corral dataset check` refuses what the readers refuse: each rule on a copy
 // of the shipped sample with one file edited, and the same problem named by
 // check, by replay and (for a camera file) by detect and node.
-#include <fstream>
 #include <functional>
-#include <sstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -12,6 +10,7 @@
 #include "corral/datasets/dataset.h"
 #include "corral/net/loopback.h"
 #include "corral/perception/camchain.h"
+#include "file_edit.h"
 
 namespace corral {
 namespace {
@@ -21,19 +20,9 @@ using ::testing::HasSubstr;
 
 const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
 
-// Replaces every `from` in `file` by `to`; fails when there is none.
-void Rewrite(const fs::path& file, const std::string& from, const std::string& to) {
-  std::ifstream in(file);
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string s = text.str();
-  ASSERT_NE(s.find(from), std::string::npos) << file << " has no " << from;
-  for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) {
-    s.replace(at, from.size(), to);
-  }
-  in.close();
-  std::ofstream(file, std::ios::trunc) << s;
-}
+using testing::KeepRows;
+using testing::Rewrite;
+using testing::ShiftStamps;
 
 class DatasetRules : public testing::CommandTest {
  protected:
@@ -43,12 +32,9 @@ class DatasetRules : public testing::CommandTest {
     dir_ = root_ / "sample";
     fs::copy(kSample, dir_, fs::copy_options::recursive);
     for (int robot : {1, 2, 3}) {
-      const fs::path csv = CameraFolder(dir_, robot) / "data.csv";
-      std::ifstream in(csv);
-      std::string kept, line;
-      for (int n = 0; n < 11 && std::getline(in, line); ++n) kept += line + "\n";
-      in.close();
-      std::ofstream(csv, std::ios::trunc) << kept;
+      int rows = 0;
+      KeepRows(CameraFolder(dir_, robot) / "data.csv",
+               [&](const std::string&) { return ++rows <= 10; });
     }
   }
 
@@ -155,17 +141,7 @@ TEST_F(DatasetRules, ATeamFileTheTeamReaderRefuses) {
 // Robot 3's clock an hour ahead: no instant to score the robots together at.
 TEST_F(DatasetRules, RecordingsThatDoNotOverlap) {
   const fs::path csv = CameraFolder(dir_, 3) / "data.csv";
-  std::ifstream in(csv);
-  std::string shifted, line;
-  std::getline(in, line);
-  shifted = line + "\n";
-  while (std::getline(in, line)) {
-    const size_t comma = line.find(',');
-    shifted += std::to_string(std::stoll(line.substr(0, comma)) + 3'600'000'000'000) +
-               line.substr(comma) + "\n";
-  }
-  in.close();
-  std::ofstream(csv, std::ios::trunc) << shifted;
+  ShiftStamps(csv, 3'600'000'000'000);
   ExpectRefused(csv, "the recordings do not overlap");
 }
 

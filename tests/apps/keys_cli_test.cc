@@ -24,6 +24,7 @@
 
 #include "command_test.h"
 #include "corral/net/loopback.h"
+#include "file_edit.h"
 
 namespace corral {
 namespace {
@@ -41,12 +42,7 @@ robots:
   - {id: 7, pose: [-0.3, -0.5, 2.0], footprint: point}
 )";
 
-std::string Slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::ReadText;
 
 std::string WithoutCr(std::string s) {
   s.erase(std::remove(s.begin(), s.end(), '\r'), s.end());
@@ -164,13 +160,13 @@ TEST_F(KeysTest, CertificatesAndSignedDocumentsVerifyAgainstTheCa) {
   StorePtr other_store = TrustOnly(other / "ca.pem");
   ASSERT_TRUE(other_store);
 
-  const std::string governance = Slurp(dir / "governance.xml");
+  const std::string governance = ReadText(dir / "governance.xml");
   EXPECT_THAT(governance, HasSubstr("<allow_unauthenticated_participants>false<"));
   EXPECT_THAT(governance, HasSubstr("<enable_join_access_control>true<"));
   EXPECT_THAT(governance, HasSubstr("<topic_expression>corral/*<"));
   EXPECT_THAT(governance, HasSubstr("<data_protection_kind>ENCRYPT<"));
   EXPECT_THAT(governance, HasSubstr("<min>0</min><max>230</max>"));
-  const std::string governance_p7s = Slurp(dir / "governance.p7s");
+  const std::string governance_p7s = ReadText(dir / "governance.p7s");
   EXPECT_THAT(governance_p7s, HasSubstr("multipart/signed"));
   const auto content = VerifiedContent(store.get(), governance_p7s);
   ASSERT_TRUE(content) << "governance.p7s does not verify against ca.pem";
@@ -206,7 +202,7 @@ TEST_F(KeysTest, CertificatesAndSignedDocumentsVerifyAgainstTheCa) {
     EVP_PKEY_free(key);
     EXPECT_EQ(Mode(dir / name / "key.pem"), 0600u);
 
-    const std::string permissions = Slurp(dir / name / "permissions.xml");
+    const std::string permissions = ReadText(dir / name / "permissions.xml");
     EXPECT_THAT(permissions, HasSubstr("<subject_name>" + Rfc2253(cert.get()) + "</subject_name>"));
     // Each publishes its own topics only; every one subscribes to all.
     const std::string publish =
@@ -222,7 +218,7 @@ TEST_F(KeysTest, CertificatesAndSignedDocumentsVerifyAgainstTheCa) {
       EXPECT_THAT(permissions, HasSubstr(publish));
     }
     EXPECT_THAT(permissions, HasSubstr("<subscribe><topics><topic>corral/*</topic>"));
-    const auto granted = VerifiedContent(store.get(), Slurp(dir / name / "permissions.p7s"));
+    const auto granted = VerifiedContent(store.get(), ReadText(dir / name / "permissions.p7s"));
     ASSERT_TRUE(granted) << "permissions.p7s does not verify against ca.pem";
     EXPECT_EQ(WithoutCr(*granted), permissions);
   }

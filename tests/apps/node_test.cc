@@ -20,6 +20,7 @@
 #include "child_process.h"
 #include "command_test.h"
 #include "corral/net/loopback.h"
+#include "file_edit.h"
 
 namespace corral {
 namespace {
@@ -354,10 +355,7 @@ TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
   // A sensor.yaml whose T_BS is not a rigid transform: refused with the
   // reason before the camera is opened, never a failed precondition.
   {
-    std::ifstream in(sensor);
-    std::stringstream text;
-    text << in.rdbuf();
-    std::string yaml = text.str();
+    std::string yaml = testing::ReadText(sensor);
     const std::string rigid = "data: [1, -0, -0, 0,";
     ASSERT_NE(yaml.find(rigid), std::string::npos);
     yaml.replace(yaml.find(rigid), rigid.size(), "data: [2, -0, -0, 0,");

@@ -16,6 +16,7 @@
 #include "command_test.h"
 #include "corral/perception/camchain.h"
 #include "corral/sim/povray.h"
+#include "file_edit.h"
 
 namespace corral {
 namespace {
@@ -151,10 +152,7 @@ TEST_F(PovrayChain, BoardViewsCalibrateTheLensAndTheTeamReplaysWithinTheSampleTa
   fs::copy(team, team_kb, fs::copy_options::recursive);
   for (const int id : {7, 2, 11, 5}) {
     const fs::path sensor = team_kb / ("robot" + std::to_string(id)) / "mav0/cam0/sensor.yaml";
-    std::ifstream in(sensor);
-    std::stringstream text;
-    text << in.rdbuf();
-    std::string s = text.str();
+    std::string s = testing::ReadText(sensor);
     s.resize(s.find("camera_model:"));
     std::ostringstream keys;
     keys.precision(17);

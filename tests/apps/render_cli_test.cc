@@ -7,6 +7,7 @@
 
 #include "command_test.h"
 #include "corral/datasets/dataset.h"
+#include "file_edit.h"
 
 namespace corral {
 namespace {
@@ -23,10 +24,7 @@ class RenderCli : public testing::CommandTest {
                 "--seed", "3"});
   }
 
-  static std::string Read(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  }
+  static std::string Read(const fs::path& p) { return testing::ReadText(p); }
 };
 
 TEST_F(RenderCli, WritesACheckedDatasetWithAnnotations) {

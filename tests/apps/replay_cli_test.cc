@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "command_test.h"
+#include "file_edit.h"
 
 namespace corral {
 namespace {
@@ -68,29 +69,9 @@ TEST_F(ReplayCli, TheSampleMeetsItsTargetsAndDrawsItsPictures) {
   EXPECT_THAT(err_.str(), ::testing::Not(HasSubstr("warning:")));
 }
 
-// A file of the copy rewritten: every occurrence of `from` by `to`.
-void Rewrite(const fs::path& file, const std::string& from, const std::string& to) {
-  std::ifstream in(file);
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string s = text.str();
-  ASSERT_NE(s.find(from), std::string::npos) << file << " has no " << from;
-  for (size_t at = s.find(from); at != std::string::npos; at = s.find(from, at + to.size())) {
-    s.replace(at, from.size(), to);
-  }
-  std::ofstream(file, std::ios::trunc) << s;
-}
-
-// The rows of a CSV file kept where keep(line) says so (the header always).
-void KeepRows(const fs::path& file, const std::function<bool(const std::string&)>& keep) {
-  std::ifstream in(file);
-  std::string kept, line;
-  for (bool header = true; std::getline(in, line); header = false) {
-    if (header || keep(line)) kept += line + "\n";
-  }
-  in.close();
-  std::ofstream(file, std::ios::trunc) << kept;
-}
+using testing::KeepRows;
+using testing::Rewrite;
+using testing::ShiftStamps;
 
 TEST_F(ReplayCli, InconsistentDataIsWarnedOfOrRefused) {
   // The warnings of `replay --json` on a copy of the sample that `edit`
@@ -143,16 +124,7 @@ TEST_F(ReplayCli, InconsistentDataIsWarnedOfOrRefused) {
                                  "have (2)")));
   // Robot 3's clock 5 s ahead: overlapping, warned of.
   const auto shifted = [](const fs::path& d, int64_t by_ns) {
-    std::ifstream in(d / "robot3/mav0/cam0/data.csv");
-    std::string rows, line;
-    std::getline(in, line);
-    rows = line + "\n";
-    while (std::getline(in, line)) {
-      const size_t comma = line.find(',');
-      rows += std::to_string(std::stoll(line.substr(0, comma)) + by_ns) + line.substr(comma) + "\n";
-    }
-    in.close();
-    std::ofstream(d / "robot3/mav0/cam0/data.csv", std::ios::trunc) << rows;
+    ShiftStamps(d / "robot3/mav0/cam0/data.csv", by_ns);
   };
   EXPECT_THAT(warnings("skew", [&](const fs::path& d) { shifted(d, 5'000'000'000); }),
               Contains(HasSubstr("robot3/mav0/cam0/data.csv: stamps 5.000 to 14.900 s, robot 1's "

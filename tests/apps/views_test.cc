@@ -15,6 +15,7 @@
 #include "corral/perception/tag_detector.h"
 #include "corral/pipeline/replay.h"
 #include "corral/scene/team.h"
+#include "file_edit.h"
 
 namespace corral {
 namespace {
@@ -29,10 +30,7 @@ class Views : public testing::CommandTest {
   // lowered to 0.04-0.11 m, below any camera), rendered for 1 s at 5 Hz into
   // root_/NAME.
   fs::path Render(const std::string& name, double height) {
-    std::ifstream in(kSample / "scenario.yaml");
-    std::stringstream text;
-    text << in.rdbuf();
-    std::string s = text.str();
+    std::string s = testing::ReadText(kSample / "scenario.yaml");
     const std::string circle = "footprint: {circle: 0.1}";
     for (size_t at = s.find(circle); at != std::string::npos; at = s.find(circle, at + 1)) {
       s.insert(at + circle.size(),

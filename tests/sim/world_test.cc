@@ -25,6 +25,18 @@ robots:
 goal: [1.0, 0.0]
 )";
 
+// One robot 1 cm off the middle of each face of kTriangle's object: caged
+// (the faces' normals span the plane; a turning vertex meets a robot).
+const char* kTight = R"(
+name: tight
+object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.105, 0.182], footprint: {circle: 0.05}}
+  - {id: 2, pose: [-0.21, 0.0], footprint: {circle: 0.05}}
+  - {id: 3, pose: [0.105, -0.182], footprint: {circle: 0.05}}
+goal: [1.0, 0.0]
+)";
+
 Scenario Parse(const std::string& text) {
   const auto docs = ParseScenarios(text, "t.yaml");
   EXPECT_EQ(docs.size(), 1u);
@@ -347,14 +359,7 @@ duration: 2
   EXPECT_FALSE(never.escaped);
   EXPECT_FALSE(never.success);
 
-  const Scenario tight = Parse(R"(
-object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
-robots:
-  - {id: 1, pose: [0.105, 0.182], footprint: {circle: 0.05}}
-  - {id: 2, pose: [-0.21, 0.0], footprint: {circle: 0.05}}
-  - {id: 3, pose: [0.105, -0.182], footprint: {circle: 0.05}}
-goal: [1.0, 0.0]
-)");
+  const Scenario tight = Parse(kTight);
   SimOptions options;
   options.external_control = true;
   World world(tight, 1, options);
@@ -405,17 +410,7 @@ TEST(World, AMovedScenarioRunsAsAtTheOrigin) {
 }
 
 TEST(World, ClosureLostCountsOnlyTheStepsTheRobotsClaimClosure) {
-  // One robot 1 cm off the middle of each face of the equilateral triangle:
-  // caged (the faces' normals span the plane; a turning vertex meets a robot).
-  const Scenario s = Parse(R"(
-name: tight
-object: {polygon: [[0.3, 0.0], [-0.15, 0.26], [-0.15, -0.26]], pose: [0, 0, 0]}
-robots:
-  - {id: 1, pose: [0.105, 0.182], footprint: {circle: 0.05}}
-  - {id: 2, pose: [-0.21, 0.0], footprint: {circle: 0.05}}
-  - {id: 3, pose: [0.105, -0.182], footprint: {circle: 0.05}}
-goal: [1.0, 0.0]
-)");
+  const Scenario s = Parse(kTight);  // caged
   SimOptions options;
   options.external_control = true;
   // Robots spreading away open the cage: in Enclose that is no fault, in
