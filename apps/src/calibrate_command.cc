@@ -165,21 +165,20 @@ std::string CalibrationJson(const CalibrationResult& result, const std::vector<s
   return json.str();
 }
 
-int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostream& err) {
-  if (!CheckOutputPath(command.report, "--report", {".png"}, err)) return kExitRefused;
-  CalibrationOptions options;
-  if (command.model == "omni") {
-    options.model = CalibrationModel::kUnified;
-  } else if (command.model == "ds") {
-    options.model = CalibrationModel::kDoubleSphere;
-  } else if (command.model == "kb") {
-    options.model = CalibrationModel::kKannalaBrandt;
-  } else if (command.model == "eucm") {
-    options.model = CalibrationModel::kEucm;
-  } else {
+namespace {
+
+// The model and distortion terms of --model and --distortion; false with
+// the reason on err.
+bool ParseModel(const CalibrateCommand& command, CalibrationOptions* options, std::ostream& err) {
+  const std::map<std::string, CalibrationModel> models = {{"omni", CalibrationModel::kUnified},
+                                                          {"ds", CalibrationModel::kDoubleSphere},
+                                                          {"kb", CalibrationModel::kKannalaBrandt},
+                                                          {"eucm", CalibrationModel::kEucm}};
+  if (!models.count(command.model)) {
     err << "error: --model: unknown model '" << command.model << "' (omni, ds, kb or eucm)\n";
-    return kExitRefused;
+    return false;
   }
+  options->model = models.at(command.model);
   const std::map<std::string, DistortionTerms> terms = {{"select", DistortionTerms::kSelect},
                                                         {"all", DistortionTerms::kAll},
                                                         {"radial", DistortionTerms::kRadial},
@@ -188,37 +187,135 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
   if (!terms.count(command.distortion)) {
     err << "error: --distortion: unknown terms '" << command.distortion
         << "' (select, all, radial, k1 or none)\n";
-    return kExitRefused;
+    return false;
   }
-  options.distortion = terms.at(command.distortion);
+  options->distortion = terms.at(command.distortion);
+  return true;
+}
+
+// The --sensor file's text and resolution, read before the work; false
+// with the reason on err when it is not a readable sensor.yaml.
+bool ReadSensorFile(const fs::path& sensor, std::string* sensor_text,
+                    std::optional<std::pair<int, int>>* sensor_size, std::ostream& err) {
+  std::ifstream in(sensor, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  YAML::Node root;
+  try {
+    root = YAML::Load(text.str());
+  } catch (const YAML::Exception& e) {
+    err << "error: --sensor: " << sensor.string() << ": " << e.msg << "\n";
+    return false;
+  }
+  if (!in || !root.IsMap() || !root["sensor_type"]) {
+    err << "error: --sensor: " << sensor.string()
+        << ": not a readable sensor.yaml (sensor_type missing)\n";
+    return false;
+  }
+  *sensor_text = text.str();
+  const YAML::Node res = root["resolution"];
+  if (res && (!res.IsSequence() || res.size() != 2)) {
+    err << "error: --sensor: " << sensor.string() << ": resolution: expected [width, height]\n";
+    return false;
+  }
+  if (res) *sensor_size = {res[0].as<int>(-1), res[1].as<int>(-1)};
+  return true;
+}
+
+// The target's views in the images, with [k/N] progress on err: per image
+// its file name and, when the target was not found, the rejection; the
+// image index of each view; the images' size into options. A detection
+// failure rejects the image; an unreadable image or a size mismatch refuses
+// the whole run (false, the reason on err).
+bool DetectViews(const std::vector<fs::path>& images, const TargetDetector& detector,
+                 CalibrationOptions* options, std::vector<TargetView>* views,
+                 std::vector<size_t>* view_image, std::vector<std::string>* names,
+                 std::vector<std::string>* rejections, std::ostream& err) {
+  const size_t n = images.size();
+  names->assign(n, "");
+  rejections->assign(n, "");
+  for (size_t k = 0; k < n; ++k) {
+    const fs::path& path = images[k];
+    (*names)[k] = path.filename().string();
+    const cv::Mat gray = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+    if (gray.empty()) {
+      err << "error: " << path.string() << ": cannot read the image\n";
+      return false;
+    }
+    if (options->width == 0) {
+      options->width = gray.cols;
+      options->height = gray.rows;
+    } else if (gray.cols != options->width || gray.rows != options->height) {
+      err << "error: " << path.string() << ": image size " << gray.cols << "x" << gray.rows
+          << " differs from the first image's " << options->width << "x" << options->height << "\n";
+      return false;
+    }
+    std::optional<TargetView> view;
+    if (auto c = detector.Detect(gray)) {
+      view = TargetView{(*names)[k], std::move(c->corners_px), std::move(c->points_in_target)};
+    }
+    err << "[" << k + 1 << "/" << n << "] " << path.string() << ": ";
+    if (!view) {
+      (*rejections)[k] = "target not found";
+      err << "target not found\n";
+      continue;
+    }
+    err << view->corners_px.size() << " corners\n";
+    views->push_back(std::move(*view));
+    view_image->push_back(k);
+  }
+  return true;
+}
+
+// The fit's outputs: the report on `summary`, the camchain, the sensor.yaml
+// and the report picture; false with the reason on err.
+bool WriteCalibration(const CalibrateCommand& command, const CalibrationResult& result,
+                      const std::vector<TargetView>& views, const std::vector<std::string>& names,
+                      const std::vector<std::string>& rejections, const std::string& sensor_text,
+                      std::ostream& summary, std::ostream& err) {
+  summary << result.FullReport();
+  for (size_t k = 0; k < names.size(); ++k) {
+    if (rejections[k] == "target not found") {
+      summary << "  " << names[k]
+              << std::string(names[k].size() < 24 ? 24 - names[k].size() : 0, ' ')
+              << " rejected  target not found\n";
+    }
+  }
+  std::string error;
+  if (!SaveCamchain(command.out, {{"cam0", result.camera}}, &error)) {
+    err << "error: " << error << "\n";
+    return false;
+  }
+  summary << "camchain: " << command.out.string() << "\n";
+  if (command.sensor) {
+    if (!WriteFileAtomically(*command.sensor, SensorYamlWithCamera(sensor_text, result.camera),
+                             &error)) {
+      err << "error: " << error << "\n";
+      return false;
+    }
+    summary << "sensor: " << command.sensor->string() << "\n";
+  }
+  if (command.report) {
+    if (!WriteReport(*command.report, ReportImage(result, views), &error)) {
+      err << "error: " << error << "\n";
+      return false;
+    }
+    summary << "report: " << command.report->string() << "\n";
+  }
+  return true;
+}
+
+}  // namespace
+
+int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostream& err) {
+  if (!CheckOutputPath(command.report, "--report", {".png"}, err)) return kExitRefused;
+  CalibrationOptions options;
+  if (!ParseModel(command, &options, err)) return kExitRefused;
   std::string error;
   std::string sensor_text;
   std::optional<std::pair<int, int>> sensor_size;  // the sensor.yaml's resolution
-  if (command.sensor) {
-    // Refused before the work: a sensor.yaml that cannot be read.
-    std::ifstream in(*command.sensor, std::ios::binary);
-    std::ostringstream text;
-    text << in.rdbuf();
-    YAML::Node root;
-    try {
-      root = YAML::Load(text.str());
-    } catch (const YAML::Exception& e) {
-      err << "error: --sensor: " << command.sensor->string() << ": " << e.msg << "\n";
-      return kExitRefused;
-    }
-    if (!in || !root.IsMap() || !root["sensor_type"]) {
-      err << "error: --sensor: " << command.sensor->string()
-          << ": not a readable sensor.yaml (sensor_type missing)\n";
-      return kExitRefused;
-    }
-    sensor_text = text.str();
-    const YAML::Node res = root["resolution"];
-    if (res && (!res.IsSequence() || res.size() != 2)) {
-      err << "error: --sensor: " << command.sensor->string()
-          << ": resolution: expected [width, height]\n";
-      return kExitRefused;
-    }
-    if (res) sensor_size = {res[0].as<int>(-1), res[1].as<int>(-1)};
+  if (command.sensor && !ReadSensorFile(*command.sensor, &sensor_text, &sensor_size, err)) {
+    return kExitRefused;
   }
   CalibrationTarget target;
   if (!LoadTarget(command.target, &target, &error)) {
@@ -234,44 +331,15 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     err << "error: no images given\n";
     return kExitRefused;
   }
-  // Detection, with [k/N] progress. A detection failure rejects the image;
-  // an unreadable image or a size mismatch refuses the whole run.
-  const size_t n = command.images.size();
   std::vector<TargetView> views;
   std::vector<size_t> view_image;  // image index of each view
-  std::vector<std::string> names(n), rejections(n);
-  for (size_t k = 0; k < n; ++k) {
-    const fs::path& path = command.images[k];
-    names[k] = path.filename().string();
-    const cv::Mat gray = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
-    if (gray.empty()) {
-      err << "error: " << path.string() << ": cannot read the image\n";
-      return kExitRefused;
-    }
-    if (options.width == 0) {
-      options.width = gray.cols;
-      options.height = gray.rows;
-    } else if (gray.cols != options.width || gray.rows != options.height) {
-      err << "error: " << path.string() << ": image size " << gray.cols << "x" << gray.rows
-          << " differs from the first image's " << options.width << "x" << options.height << "\n";
-      return kExitRefused;
-    }
-    std::optional<TargetView> view;
-    if (auto c = detector->Detect(gray)) {
-      view = TargetView{names[k], std::move(c->corners_px), std::move(c->points_in_target)};
-    }
-    err << "[" << k + 1 << "/" << n << "] " << path.string() << ": ";
-    if (!view) {
-      rejections[k] = "target not found";
-      err << "target not found\n";
-      continue;
-    }
-    err << view->corners_px.size() << " corners\n";
-    views.push_back(std::move(*view));
-    view_image.push_back(k);
+  std::vector<std::string> names, rejections;
+  if (!DetectViews(command.images, *detector, &options, &views, &view_image, &names, &rejections,
+                   err)) {
+    return kExitRefused;
   }
   if (views.empty()) {
-    err << "error: the target was found in none of the " << n << " images\n";
+    err << "error: the target was found in none of the " << command.images.size() << " images\n";
     return kExitFailure;
   }
   if (sensor_size && *sensor_size != std::pair(options.width, options.height)) {
@@ -291,34 +359,9 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     err << "error: calibration failed: " << result.error << "\n";
     return kExitFailure;
   }
-  std::ostream& summary = command.json ? err : out;
-  summary << result.FullReport();
-  for (size_t k = 0; k < n; ++k) {
-    if (rejections[k] == "target not found") {
-      summary << "  " << names[k]
-              << std::string(names[k].size() < 24 ? 24 - names[k].size() : 0, ' ')
-              << " rejected  target not found\n";
-    }
-  }
-  if (!SaveCamchain(command.out, {{"cam0", result.camera}}, &error)) {
-    err << "error: " << error << "\n";
+  if (!WriteCalibration(command, result, views, names, rejections, sensor_text,
+                        command.json ? err : out, err)) {
     return kExitFailure;
-  }
-  summary << "camchain: " << command.out.string() << "\n";
-  if (command.sensor) {
-    if (!WriteFileAtomically(*command.sensor, SensorYamlWithCamera(sensor_text, result.camera),
-                             &error)) {
-      err << "error: " << error << "\n";
-      return kExitFailure;
-    }
-    summary << "sensor: " << command.sensor->string() << "\n";
-  }
-  if (command.report) {
-    if (!WriteReport(*command.report, ReportImage(result, views), &error)) {
-      err << "error: " << error << "\n";
-      return kExitFailure;
-    }
-    summary << "report: " << command.report->string() << "\n";
   }
   if (command.json) out << CalibrationJson(result, names, rejections) << "\n";
   return kExitOk;

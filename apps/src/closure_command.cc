@@ -74,8 +74,15 @@ bool Plot(const Scene& scene, const SceneClosure& closure, PolygonMethod method,
   return true;
 }
 
-void PrintWarnings(const SceneDocument& doc, std::ostream& err) {
+// The document's scene, its warnings on err; nothing (the error on err)
+// when the document was refused.
+const Scene* AcceptedScene(const SceneDocument& doc, std::ostream& err) {
   for (const SceneError& w : doc.warnings) err << "warning: " << w.Message() << "\n";
+  if (doc.error) {
+    err << "error: " << doc.error->Message() << "\n";
+    return nullptr;
+  }
+  return &*doc.scene;
 }
 
 }  // namespace
@@ -119,13 +126,12 @@ int RunClosure(const ClosureCommand& command, std::ostream& out, std::ostream& e
   const bool several = docs.size() > 1;
   bool refused = false, failed = false;
   for (const SceneDocument& doc : docs) {
-    PrintWarnings(doc, err);
-    if (doc.error) {
-      err << "error: " << doc.error->Message() << "\n";
+    const Scene* accepted = AcceptedScene(doc, err);
+    if (!accepted) {
       refused = true;
       continue;
     }
-    const Scene& scene = *doc.scene;
+    const Scene& scene = *accepted;
     const SceneClosure closure = EvaluateClosure(scene, options);
     if (command.json) {
       out << ClosureJson(scene, closure) << "\n";
@@ -176,13 +182,12 @@ int RunDemo(const DemoCommand& command, std::ostream& out, std::ostream& err) {
     err << "[" << k + 1 << "/" << files.size() << "] " << files[k].string() << "\n";
     const std::vector<SceneDocument> docs = LoadScenes(files[k]);
     for (const SceneDocument& doc : docs) {
-      PrintWarnings(doc, err);
-      if (doc.error) {
-        err << "error: " << doc.error->Message() << "\n";
+      const Scene* accepted = AcceptedScene(doc, err);
+      if (!accepted) {
         refused = true;
         continue;
       }
-      const Scene& scene = *doc.scene;
+      const Scene& scene = *accepted;
       const SceneClosure closure = EvaluateClosure(scene, options);
       ++scenes;
       caged += closure.team.caged ? 1 : 0;

@@ -141,6 +141,48 @@ bool WithMount(const fs::path& sensor, const Eigen::Isometry3d& robot_from_camer
   return true;
 }
 
+// A view of the target lying flat at s's pose: its points (x, y, 0) turned
+// by yaw, then moved, into the robot frame.
+MountView FlatView(const ViewSpec& s, std::vector<Eigen::Vector2d> corners,
+                   const std::vector<Eigen::Vector3d>& points_in_target) {
+  MountView v;
+  v.corners_px = std::move(corners);
+  const Eigen::Rotation2Dd turn(s.yaw);
+  for (const Eigen::Vector3d& p : points_in_target) {
+    const Eigen::Vector2d xy = turn * p.head<2>() + Eigen::Vector2d(s.x, s.y);
+    v.points_in_robot.emplace_back(xy.x(), xy.y(), 0.0);
+  }
+  return v;
+}
+
+// OpenCV orders a checkerboard's corners from the image alone, so the order
+// may be that of the board turned by a half turn or flipped over (as a
+// board seen from behind); on the floor it lies face up: the one of the
+// four orders of v that this view alone fits best.
+MountView FaceUpOrder(const Camera& camera, const CalibrationTarget& target, const MountView& v,
+                      double initial_height) {
+  const int cols = target.cols, rows = target.rows;
+  double best = std::numeric_limits<double>::infinity();
+  MountView chosen = v;
+  std::string error;
+  for (int flip = 0; flip < 4; ++flip) {
+    MountView candidate = v;
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const int rr = (flip & 1) ? rows - 1 - r : r;
+        const int cc = (flip & 2) ? cols - 1 - c : c;
+        candidate.corners_px[r * cols + c] = v.corners_px[rr * cols + cc];
+      }
+    }
+    const auto fit = EstimateMount(camera, {candidate}, initial_height, &error);
+    if (fit && fit->rms_px < best) {
+      best = fit->rms_px;
+      chosen = std::move(candidate);
+    }
+  }
+  return chosen;
+}
+
 }  // namespace
 
 int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, std::ostream& err) {
@@ -183,39 +225,9 @@ int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, 
         << (corners.empty() ? "target not found" : std::to_string(corners.size()) + " corners")
         << "\n";
     if (corners.empty()) continue;
-    // The target lies flat: its points (x, y, 0) turned by yaw, then moved.
-    MountView v;
-    v.corners_px = corners;
-    const Eigen::Rotation2Dd turn(s.yaw);
-    for (const Eigen::Vector3d& p : points) {
-      const Eigen::Vector2d xy = turn * p.head<2>() + Eigen::Vector2d(s.x, s.y);
-      v.points_in_robot.emplace_back(xy.x(), xy.y(), 0.0);
-    }
+    MountView v = FlatView(s, std::move(corners), points);
     if (target.type == CalibrationTarget::Type::kCheckerboard) {
-      // OpenCV orders a checkerboard's corners from the image alone, so the
-      // order may be that of the board turned by a half turn or flipped over
-      // (as a board seen from behind); on the floor it lies face up: keep
-      // the one of the four orders this view alone fits best.
-      const int cols = target.cols, rows = target.rows;
-      double best = std::numeric_limits<double>::infinity();
-      MountView chosen = v;
-      for (int flip = 0; flip < 4; ++flip) {
-        MountView candidate = v;
-        for (int r = 0; r < rows; ++r) {
-          for (int c = 0; c < cols; ++c) {
-            const int rr = (flip & 1) ? rows - 1 - r : r;
-            const int cc = (flip & 2) ? cols - 1 - c : c;
-            candidate.corners_px[r * cols + c] = v.corners_px[rr * cols + cc];
-          }
-        }
-        const auto fit =
-            EstimateMount(cameras[0].camera, {candidate}, command.initial_height, &error);
-        if (fit && fit->rms_px < best) {
-          best = fit->rms_px;
-          chosen = std::move(candidate);
-        }
-      }
-      v = std::move(chosen);
+      v = FaceUpOrder(cameras[0].camera, target, v, command.initial_height);
     }
     views.push_back(std::move(v));
   }

@@ -84,6 +84,63 @@ std::string Table(std::map<int, RobotView>& robots, Clock::time_point now) {
   return s;
 }
 
+// The monitor's DDS endpoints: observations, statuses and estimates in,
+// a wait set on the three readers. Members are destroyed in the reverse of
+// their creation.
+struct MonitorEndpoints {
+  std::optional<net::Domain> domain;
+  std::optional<net::Participant> participant;
+  std::optional<net::Topic<corral_Observations>> obs_topic;
+  std::optional<net::Reader<corral_Observations>> obs;
+  std::optional<net::Topic<corral_RobotStatus>> status_topic;
+  std::optional<net::Reader<corral_RobotStatus>> status;
+  std::optional<net::Topic<corral_TeamEstimate>> estimate_topic;
+  std::optional<net::Reader<corral_TeamEstimate>> estimates;
+  std::optional<net::WaitSet> waitset;
+};
+
+// Joins command.domain and creates the endpoints; false with *error.
+bool OpenMonitorEndpoints(const MonitorCommand& command, const net::Credentials* credentials,
+                          MonitorEndpoints* e, std::string* error) {
+  using namespace corral::net;
+  e->participant = JoinDomain(command.domain, command.loopback_tag, &e->domain, error, credentials);
+  if (e->participant) e->obs_topic = Topic<corral_Observations>::Create(*e->participant, error);
+  if (e->obs_topic)
+    e->obs = Reader<corral_Observations>::Create(*e->participant, *e->obs_topic, error);
+  if (e->obs) e->status_topic = Topic<corral_RobotStatus>::Create(*e->participant, error);
+  if (e->status_topic) {
+    e->status = Reader<corral_RobotStatus>::Create(*e->participant, *e->status_topic, error);
+  }
+  if (e->status) e->estimate_topic = Topic<corral_TeamEstimate>::Create(*e->participant, error);
+  if (e->estimate_topic) {
+    e->estimates = Reader<corral_TeamEstimate>::Create(*e->participant, *e->estimate_topic, error);
+  }
+  if (e->estimates) e->waitset = WaitSet::Create(*e->participant, error);
+  return e->waitset && e->waitset->Attach(e->obs->condition(), 1, error) &&
+         e->waitset->Attach(e->status->condition(), 2, error) &&
+         e->waitset->Attach(e->estimates->condition(), 3, error);
+}
+
+// Robot id's line of --json at `now` (its rate forgets what is older).
+std::string RobotJson(int id, RobotView& r, Clock::time_point now) {
+  JsonWriter j;
+  j.BeginObject()
+      .Key("robot")
+      .Int(id)
+      .Key("observations")
+      .Int(static_cast<long long>(r.observations));
+  j.Key("statuses").Int(static_cast<long long>(r.statuses));
+  j.Key("estimates").Int(static_cast<long long>(r.estimates));
+  j.Key("orientation_age_s").Number(r.OrientationAge());
+  j.Key("obs_rate_hz").Number(r.Rate(now));
+  j.Key("mode").String(r.status ? r.status->mode : "");
+  j.Key("closure").Bool(r.status && r.status->closure_satisfied);
+  j.Key("blocked_by").Int(r.status ? r.status->blocked_by : -1);
+  j.Key("goal_known").Bool(r.status && r.status->goal_known);
+  j.Key("lost").Bool(r.Lost(now)).EndObject();
+  return j.str();
+}
+
 }  // namespace
 
 int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& err) {
@@ -93,26 +150,8 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
   if (!LoadCredentials(command.security, kMonitorIdentity, command.domain, &credentials, err)) {
     return kExitRefused;
   }
-  std::optional<Domain> domain;
-  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error,
-                                credentials ? &*credentials : nullptr);
-  auto obs_topic =
-      participant ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
-  auto obs = obs_topic ? Reader<corral_Observations>::Create(*participant, *obs_topic, &error)
-                       : std::nullopt;
-  auto status_topic = obs ? Topic<corral_RobotStatus>::Create(*participant, &error) : std::nullopt;
-  auto status = status_topic
-                    ? Reader<corral_RobotStatus>::Create(*participant, *status_topic, &error)
-                    : std::nullopt;
-  auto estimate_topic =
-      status ? Topic<corral_TeamEstimate>::Create(*participant, &error) : std::nullopt;
-  auto estimates = estimate_topic
-                       ? Reader<corral_TeamEstimate>::Create(*participant, *estimate_topic, &error)
-                       : std::nullopt;
-  auto waitset = estimates ? WaitSet::Create(*participant, &error) : std::nullopt;
-  if (!waitset || !waitset->Attach(obs->condition(), 1, &error) ||
-      !waitset->Attach(status->condition(), 2, &error) ||
-      !waitset->Attach(estimates->condition(), 3, &error)) {
+  MonitorEndpoints e;
+  if (!OpenMonitorEndpoints(command, credentials ? &*credentials : nullptr, &e, &error)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
@@ -128,8 +167,8 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
     if (command.duration && now - started > std::chrono::duration<double>(*command.duration)) {
       break;
     }
-    waitset->Wait(std::chrono::milliseconds(100));
-    obs->Take(
+    e.waitset->Wait(std::chrono::milliseconds(100));
+    e.obs->Take(
         [&](const corral_Observations& s, const dds_sample_info_t& info) {
           RobotView& r = robots[static_cast<int>(s.robot_id)];
           if (info.instance_state != DDS_IST_ALIVE) r.writers_gone = true;
@@ -140,7 +179,7 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
           r.recent.push_back(r.last);
         },
         256);
-    status->Take(
+    e.status->Take(
         [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           std::optional<StatusView> v = ReadStatus(s, {}, &error);
@@ -153,7 +192,7 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
           r.status = std::move(v);
         },
         256);
-    estimates->Take(
+    e.estimates->Take(
         [&](const corral_TeamEstimate& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           std::optional<EstimateView> v = ReadEstimate(s, {}, &error);
@@ -175,24 +214,7 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
   }
   const Clock::time_point now = Clock::now();
   if (command.json) {
-    for (auto& [id, r] : robots) {
-      JsonWriter j;
-      j.BeginObject()
-          .Key("robot")
-          .Int(id)
-          .Key("observations")
-          .Int(static_cast<long long>(r.observations));
-      j.Key("statuses").Int(static_cast<long long>(r.statuses));
-      j.Key("estimates").Int(static_cast<long long>(r.estimates));
-      j.Key("orientation_age_s").Number(r.OrientationAge());
-      j.Key("obs_rate_hz").Number(r.Rate(now));
-      j.Key("mode").String(r.status ? r.status->mode : "");
-      j.Key("closure").Bool(r.status && r.status->closure_satisfied);
-      j.Key("blocked_by").Int(r.status ? r.status->blocked_by : -1);
-      j.Key("goal_known").Bool(r.status && r.status->goal_known);
-      j.Key("lost").Bool(r.Lost(now)).EndObject();
-      out << j.str() << "\n";
-    }
+    for (auto& [id, r] : robots) out << RobotJson(id, r, now) << "\n";
   } else {
     out << Table(robots, now);
   }

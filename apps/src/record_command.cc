@@ -155,6 +155,272 @@ class FrameWriter {
   std::thread thread_;
 };
 
+// The recorder's DDS endpoints: a reader per topic, deep (Deep), and with
+// --camera network the camera images. Members are destroyed in the reverse
+// of their creation.
+struct RecordReaders {
+  std::optional<net::Domain> domain;
+  std::optional<net::Participant> participant;
+  std::optional<net::Topic<corral_WorldTruth>> truth_topic;
+  std::optional<net::Reader<corral_WorldTruth>> truths;
+  std::optional<net::Topic<corral_Observations>> obs_topic;
+  std::optional<net::Reader<corral_Observations>> observations;
+  std::optional<net::Topic<corral_TeamEstimate>> est_topic;
+  std::optional<net::Reader<corral_TeamEstimate>> estimates;
+  std::optional<net::Topic<corral_RobotStatus>> status_topic;
+  std::optional<net::Reader<corral_RobotStatus>> statuses;
+  std::optional<net::Topic<corral_VelocityCommand>> cmd_topic;
+  std::optional<net::Reader<corral_VelocityCommand>> commands;
+  std::optional<net::Topic<corral_CameraImage>> image_topic;
+  std::optional<net::Reader<corral_CameraImage>> images;
+};
+
+// The topic of T and a reader of it with `qos`; false with *error.
+template <class T>
+bool OpenReader(const net::Participant& participant, const net::QosOptions& qos,
+                std::optional<net::Topic<T>>* topic, std::optional<net::Reader<T>>* reader,
+                std::string* error) {
+  *topic = net::Topic<T>::Create(participant, error);
+  if (*topic) *reader = net::Reader<T>::Create(participant, **topic, error, qos);
+  return reader->has_value();
+}
+
+// Joins command.domain and creates the readers; false with *error.
+bool OpenRecordReaders(const RecordCommand& command, bool network,
+                       const net::Credentials* credentials, RecordReaders* r, std::string* error) {
+  using namespace corral::net;
+  r->participant = JoinDomain(command.domain, command.loopback_tag, &r->domain, error, credentials);
+  if (!r->participant) return false;
+  const Participant& p = *r->participant;
+  if (!OpenReader(p, Deep<corral_WorldTruth>(), &r->truth_topic, &r->truths, error) ||
+      !OpenReader(p, Deep<corral_Observations>(), &r->obs_topic, &r->observations, error) ||
+      !OpenReader(p, Deep<corral_TeamEstimate>(), &r->est_topic, &r->estimates, error) ||
+      !OpenReader(p, Deep<corral_RobotStatus>(), &r->status_topic, &r->statuses, error) ||
+      !OpenReader(p, Deep<corral_VelocityCommand>(), &r->cmd_topic, &r->commands, error)) {
+    return false;
+  }
+  if (!network) return true;
+  QosOptions image_qos = TopicTraits<corral_CameraImage>::Qos();
+  image_qos.history_depth = 32;  // frames are large; the writer thread keeps up
+  return OpenReader(p, image_qos, &r->image_topic, &r->images, error);
+}
+
+// One CSV per topic at the top level of the dataset: a row per sample (per
+// bearing for observations), and the count of samples refused.
+class TopicCsvs {
+ public:
+  explicit TopicCsvs(std::vector<int> ids) : ids_(std::move(ids)), filter_(FilterOptions(ids_)) {}
+
+  // Takes what the readers received of the four topics.
+  void Take(const RecordReaders& r) {
+    std::string error;
+    r.observations->Take(
+        [&](const corral_Observations& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          if (const std::optional<FrameDetections> f = filter_.Accept(s, Nanoseconds(0))) {
+            AddObservations(*f);
+          }
+        },
+        256);
+    r.estimates->Take(
+        [&](const corral_TeamEstimate& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const std::optional<net::EstimateView> v = net::ReadEstimate(s, ids_, &error);
+          v ? AddEstimate(*v) : void(++refused_);
+        },
+        256);
+    r.statuses->Take(
+        [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const std::optional<net::StatusView> v = net::ReadStatus(s, ids_, &error);
+          v ? AddStatus(*v) : void(++refused_);
+        },
+        256);
+    r.commands->Take(
+        [&](const corral_VelocityCommand& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          const std::optional<net::CommandView> v = net::ReadCommand(s, ids_, &error);
+          if (!v) {
+            ++refused_;
+            return;
+          }
+          cmd_csv_ += std::to_string(v->stamp.count()) + "," + std::to_string(v->robot) + "," +
+                      Num(v->u.x()) + "," + Num(v->u.y()) + "," + Num(v->omega) + "\n";
+        },
+        256);
+  }
+
+  // Adds the four files to `writer`; false with *error.
+  bool AddTo(DatasetWriter& writer, std::string* error) const {
+    for (const auto& [name, text] :
+         {std::pair{"observations.csv", &obs_csv_}, std::pair{"team_estimate.csv", &est_csv_},
+          std::pair{"status.csv", &status_csv_}, std::pair{"cmd_vel.csv", &cmd_csv_}}) {
+      if (!writer.AddTextFile(name, *text, error)) return false;
+    }
+    return true;
+  }
+
+  // Samples refused: malformed, or dropped by the observation filter.
+  int refused() const { return static_cast<int>(filter_.dropped().Total()) + refused_; }
+
+ private:
+  static net::ObservationFilter::Options FilterOptions(const std::vector<int>& ids) {
+    net::ObservationFilter::Options o;
+    o.team = ids;
+    o.future_tolerance = std::chrono::hours(24 * 365);  // stamps are the world's
+    return o;
+  }
+
+  void AddObservations(const FrameDetections& f) {
+    const std::string head =
+        std::to_string(f.stamp.count()) + "," + std::to_string(f.observer) + ",";
+    for (const Detection& d : f.detections) {
+      const char* kind = d.kind == Detection::Kind::kTag      ? "tag"
+                         : d.kind == Detection::Kind::kCollar ? "collar"
+                                                              : "goal";
+      for (size_t k = 0; k < d.bearings.size(); ++k) {
+        obs_csv_ += head + kind + "," + std::to_string(d.target) + "," + std::to_string(k) + "," +
+                    Num(d.pixels[k].x()) + "," + Num(d.pixels[k].y()) + "," +
+                    Num(d.bearings[k].x()) + "," + Num(d.bearings[k].y()) + "," +
+                    Num(d.bearings[k].z()) + "," + (d.range ? Num(*d.range) : "") + "," +
+                    Num(d.quality) + "\n";
+      }
+    }
+  }
+
+  void AddEstimate(const net::EstimateView& v) {
+    const std::string head = std::to_string(v.stamp.count()) + "," + std::to_string(v.robot) + ",";
+    auto row = [&](const std::string& entity, const net::PoseView& p, Nanoseconds stamp,
+                   bool fresh) {
+      est_csv_ += head + entity + "," + Num(p.pose.t.x()) + "," + Num(p.pose.t.y()) + "," +
+                  Num(p.pose.theta) + "," + Num(p.covariance(0, 0)) + "," +
+                  Num(p.covariance(1, 1)) + "," + Num(p.covariance(2, 2)) + "," +
+                  std::to_string(stamp.count()) + "," + (fresh ? "1" : "0") + "\n";
+    };
+    for (const net::NeighbourView& n : v.neighbours) {
+      row("robot" + std::to_string(n.robot), n.estimate, n.stamp, n.heading_observed);
+    }
+    if (v.object) row("object", *v.object, v.object_theta_stamp, v.object_fresh);
+  }
+
+  void AddStatus(const net::StatusView& v) {
+    std::string margins;
+    for (const auto& [n, m] : v.margins) {
+      if (!margins.empty()) margins += ' ';
+      margins += std::to_string(n) + ":" + Num(m);
+    }
+    status_csv_ += std::to_string(v.stamp.count()) + "," + std::to_string(v.robot) + "," + v.mode +
+                   "," + (v.closure_satisfied ? "1" : "0") + "," +
+                   std::to_string(v.active_constraint) + "," + margins + "," +
+                   std::to_string(v.blocked_by) + "\n";
+  }
+
+  std::vector<int> ids_;
+  net::ObservationFilter filter_;
+  int refused_ = 0;
+  std::string obs_csv_ = "#timestamp [ns],observer,kind,target,point,u,v,bx,by,bz,range,quality\n";
+  std::string est_csv_ =
+      "#timestamp [ns],robot,entity,x,y,theta,var_x,var_y,var_theta,stamp [ns],fresh\n";
+  std::string status_csv_ =
+      "#timestamp [ns],robot,mode,closure,active_constraint,margins,blocked_by\n";
+  std::string cmd_csv_ = "#timestamp [ns],robot,vx,vy,omega\n";
+};
+
+// What the recorder heard: world truths (instants, the last stamp) and
+// truths or images refused.
+struct Heard {
+  int refused = 0, instants = 0;
+  Nanoseconds last{-1};
+};
+
+// Takes the truths (or, network, the images) into `renderer` and the topics
+// into `csvs` until the world's run ends, --duration passes, nothing new
+// comes for --world-timeout or a signal.
+Heard Listen(const RecordCommand& command, bool network, const std::vector<int>& ids,
+             const RecordReaders& r, FrameWriter* renderer, TopicCsvs* csvs, std::ostream& err) {
+  Heard h;
+  std::string error;
+  bool done = false;
+  const auto started = Steady::now();
+  auto heard = started;
+  while (!g_stop && !done) {
+    const auto now = Steady::now();
+    if (command.duration && now - started > std::chrono::duration<double>(*command.duration)) {
+      break;
+    }
+    if (now - heard > std::chrono::duration<double>(command.world_timeout)) {
+      err << "no new " << (network ? "frame" : "world truth") << " for " << command.world_timeout
+          << " s; recording what came\n";
+      break;
+    }
+    if (network) {
+      r.images->Take(
+          [&](const corral_CameraImage& s, const dds_sample_info_t& info) {
+            if (!info.valid_data) return;
+            std::optional<net::ImageView> v = net::ReadImage(s, ids, &error);
+            if (!v) {
+              ++h.refused;
+              return;
+            }
+            heard = Steady::now();
+            renderer->Push(std::move(*v));
+          },
+          32);
+    }
+    std::vector<net::TruthView> batch;
+    r.truths->Take(
+        [&](const corral_WorldTruth& s, const dds_sample_info_t& info) {
+          if (!info.valid_data) return;
+          std::optional<net::TruthView> v = net::ReadTruth(s, ids, &error);
+          if (!v) {
+            ++h.refused;
+          } else if (v->stamp > h.last || (v->done && v->stamp == h.last)) {
+            batch.push_back(std::move(*v));
+          }
+        },
+        256);
+    for (net::TruthView& t : batch) {
+      if (!network) heard = Steady::now();
+      done = done || t.done;
+      if (t.stamp <= h.last) continue;  // a resend of the current instant
+      h.last = t.stamp;
+      h.instants += !t.done;
+      renderer->Push(std::move(t));
+    }
+    csvs->Take(r);
+    if (batch.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return h;
+}
+
+// The team of command.team with, unless network, a simulated camera per
+// robot; false (the reason on err) when it is refused.
+bool LoadRecordTeam(const RecordCommand& command, bool network, const CameraSpec* spec,
+                    std::optional<Team>* team, std::vector<int>* ids,
+                    std::map<int, SimCamera>* cameras, std::ostream& err) {
+  std::vector<TeamDocument> teams = LoadTeams(command.team);
+  if (teams.empty() || !teams[0].team) {
+    err << (teams.empty() ? command.team.string() + ": no team document"
+                          : teams[0].error->Message())
+        << "\n";
+    return false;
+  }
+  *team = *teams[0].team;
+  std::string error;
+  for (const RobotLook& look : (*team)->robots) {
+    ids->push_back(look.id);
+    if (network) continue;
+    std::optional<SimCamera> c = SimCamera::Create(**team, look.id, spec->width, spec->height,
+                                                   SimCameraOptions(**team), &error);
+    if (!c) {
+      err << command.team.string() << ": " << error << "\n";
+      return false;
+    }
+    cameras->emplace(look.id, std::move(*c));
+  }
+  return true;
+}
+
 }  // namespace
 
 int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err) {
@@ -171,26 +437,11 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
     err << "--camera " << command.camera << ": not sim, sim:WIDTHxHEIGHT or network\n";
     return kExitRefused;
   }
-  std::vector<TeamDocument> teams = LoadTeams(command.team);
-  if (teams.empty() || !teams[0].team) {
-    err << (teams.empty() ? command.team.string() + ": no team document"
-                          : teams[0].error->Message())
-        << "\n";
-    return kExitRefused;
-  }
-  const Team& team = *teams[0].team;
+  std::optional<Team> team;
   std::vector<int> ids;
   std::map<int, SimCamera> cameras;
-  for (const RobotLook& look : team.robots) {
-    ids.push_back(look.id);
-    if (network) continue;
-    std::optional<SimCamera> c =
-        SimCamera::Create(team, look.id, spec->width, spec->height, SimCameraOptions(team), &error);
-    if (!c) {
-      err << command.team.string() << ": " << error << "\n";
-      return kExitRefused;
-    }
-    cameras.emplace(look.id, std::move(*c));
+  if (!LoadRecordTeam(command, network, spec ? &*spec : nullptr, &team, &ids, &cameras, err)) {
+    return kExitRefused;
   }
   // The camera rate is the world's control rate (one truth per step).
   double rate_hz = 20.0;
@@ -203,7 +454,7 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
     return kExitRefused;
   }
   // Fast PNG: the recorder renders every robot's camera and must keep up.
-  auto writer = DatasetWriter::Create(command.out, TeamYaml(team), &error, 1);
+  auto writer = DatasetWriter::Create(command.out, TeamYaml(*team), &error, 1);
   if (!writer) {
     err << error << "\n";
     return kExitFailure;
@@ -214,197 +465,24 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
       return kExitFailure;
     }
   }
-
-  using namespace corral::net;
-  std::optional<Domain> domain;
-  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error,
-                                credentials ? &*credentials : nullptr);
-  auto truth_topic =
-      participant ? Topic<corral_WorldTruth>::Create(*participant, &error) : std::nullopt;
-  auto truths = truth_topic ? Reader<corral_WorldTruth>::Create(*participant, *truth_topic, &error,
-                                                                Deep<corral_WorldTruth>())
-                            : std::nullopt;
-  auto obs_topic = truths ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
-  auto observations = obs_topic ? Reader<corral_Observations>::Create(
-                                      *participant, *obs_topic, &error, Deep<corral_Observations>())
-                                : std::nullopt;
-  auto est_topic =
-      observations ? Topic<corral_TeamEstimate>::Create(*participant, &error) : std::nullopt;
-  auto estimates = est_topic ? Reader<corral_TeamEstimate>::Create(*participant, *est_topic, &error,
-                                                                   Deep<corral_TeamEstimate>())
-                             : std::nullopt;
-  auto status_topic =
-      estimates ? Topic<corral_RobotStatus>::Create(*participant, &error) : std::nullopt;
-  auto statuses = status_topic
-                      ? Reader<corral_RobotStatus>::Create(*participant, *status_topic, &error,
-                                                           Deep<corral_RobotStatus>())
-                      : std::nullopt;
-  auto cmd_topic =
-      statuses ? Topic<corral_VelocityCommand>::Create(*participant, &error) : std::nullopt;
-  auto commands = cmd_topic ? Reader<corral_VelocityCommand>::Create(
-                                  *participant, *cmd_topic, &error, Deep<corral_VelocityCommand>())
-                            : std::nullopt;
-  auto image_topic =
-      commands && network ? Topic<corral_CameraImage>::Create(*participant, &error) : std::nullopt;
-  QosOptions image_qos = TopicTraits<corral_CameraImage>::Qos();
-  image_qos.history_depth = 32;  // frames are large; the writer thread keeps up
-  auto images = image_topic ? Reader<corral_CameraImage>::Create(*participant, *image_topic, &error,
-                                                                 image_qos)
-                            : std::nullopt;
-  if (!commands || (network && !images)) {
+  RecordReaders r;
+  if (!OpenRecordReaders(command, network, credentials ? &*credentials : nullptr, &r, &error)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
 
-  // One CSV per topic at the top level: a row per sample (per bearing for
-  // observations).
-  std::string obs_csv = "#timestamp [ns],observer,kind,target,point,u,v,bx,by,bz,range,quality\n";
-  std::string est_csv =
-      "#timestamp [ns],robot,entity,x,y,theta,var_x,var_y,var_theta,stamp [ns],fresh\n";
-  std::string status_csv =
-      "#timestamp [ns],robot,mode,closure,active_constraint,margins,blocked_by\n";
-  std::string cmd_csv = "#timestamp [ns],robot,vx,vy,omega\n";
-  ObservationFilter::Options filter_options;
-  filter_options.team = ids;
-  filter_options.future_tolerance = std::chrono::hours(24 * 365);  // stamps are the world's
-  ObservationFilter filter(filter_options);
-  int refused = 0, instants = 0;
-  Nanoseconds last{-1};
-  bool done = false;
-
+  TopicCsvs csvs(ids);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   const bool progress = command.progress || ::isatty(STDERR_FILENO);
   FrameWriter renderer(*writer, cameras, progress, err);
-  const auto started = Steady::now();
-  auto heard = started;
-  while (!g_stop && !done) {
-    const auto now = Steady::now();
-    if (command.duration && now - started > std::chrono::duration<double>(*command.duration)) {
-      break;
-    }
-    if (now - heard > std::chrono::duration<double>(command.world_timeout)) {
-      err << "no new " << (network ? "frame" : "world truth") << " for " << command.world_timeout
-          << " s; recording what came\n";
-      break;
-    }
-    if (network) {
-      images->Take(
-          [&](const corral_CameraImage& s, const dds_sample_info_t& info) {
-            if (!info.valid_data) return;
-            std::optional<ImageView> v = ReadImage(s, ids, &error);
-            if (!v) {
-              ++refused;
-              return;
-            }
-            heard = Steady::now();
-            renderer.Push(std::move(*v));
-          },
-          32);
-    }
-    std::vector<TruthView> batch;
-    truths->Take(
-        [&](const corral_WorldTruth& s, const dds_sample_info_t& info) {
-          if (!info.valid_data) return;
-          std::optional<TruthView> v = ReadTruth(s, ids, &error);
-          if (!v) {
-            ++refused;
-          } else if (v->stamp > last || (v->done && v->stamp == last)) {
-            batch.push_back(std::move(*v));
-          }
-        },
-        256);
-    for (TruthView& t : batch) {
-      if (!network) heard = Steady::now();
-      done = done || t.done;
-      if (t.stamp <= last) continue;  // a resend of the current instant
-      last = t.stamp;
-      instants += !t.done;
-      renderer.Push(std::move(t));
-    }
-    observations->Take(
-        [&](const corral_Observations& s, const dds_sample_info_t& info) {
-          if (!info.valid_data) return;
-          const std::optional<FrameDetections> f = filter.Accept(s, Nanoseconds(0));
-          if (!f) return;
-          const std::string head =
-              std::to_string(f->stamp.count()) + "," + std::to_string(f->observer) + ",";
-          for (const Detection& d : f->detections) {
-            const char* kind = d.kind == Detection::Kind::kTag      ? "tag"
-                               : d.kind == Detection::Kind::kCollar ? "collar"
-                                                                    : "goal";
-            for (size_t k = 0; k < d.bearings.size(); ++k) {
-              obs_csv += head + kind + "," + std::to_string(d.target) + "," + std::to_string(k) +
-                         "," + Num(d.pixels[k].x()) + "," + Num(d.pixels[k].y()) + "," +
-                         Num(d.bearings[k].x()) + "," + Num(d.bearings[k].y()) + "," +
-                         Num(d.bearings[k].z()) + "," + (d.range ? Num(*d.range) : "") + "," +
-                         Num(d.quality) + "\n";
-            }
-          }
-        },
-        256);
-    estimates->Take(
-        [&](const corral_TeamEstimate& s, const dds_sample_info_t& info) {
-          if (!info.valid_data) return;
-          const std::optional<EstimateView> v = ReadEstimate(s, ids, &error);
-          if (!v) {
-            ++refused;
-            return;
-          }
-          const std::string head =
-              std::to_string(v->stamp.count()) + "," + std::to_string(v->robot) + ",";
-          auto row = [&](const std::string& entity, const PoseView& p, Nanoseconds stamp,
-                         bool fresh) {
-            est_csv += head + entity + "," + Num(p.pose.t.x()) + "," + Num(p.pose.t.y()) + "," +
-                       Num(p.pose.theta) + "," + Num(p.covariance(0, 0)) + "," +
-                       Num(p.covariance(1, 1)) + "," + Num(p.covariance(2, 2)) + "," +
-                       std::to_string(stamp.count()) + "," + (fresh ? "1" : "0") + "\n";
-          };
-          for (const NeighbourView& n : v->neighbours) {
-            row("robot" + std::to_string(n.robot), n.estimate, n.stamp, n.heading_observed);
-          }
-          if (v->object) row("object", *v->object, v->object_theta_stamp, v->object_fresh);
-        },
-        256);
-    statuses->Take(
-        [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
-          if (!info.valid_data) return;
-          const std::optional<StatusView> v = ReadStatus(s, ids, &error);
-          if (!v) {
-            ++refused;
-            return;
-          }
-          std::string margins;
-          for (const auto& [n, m] : v->margins) {
-            if (!margins.empty()) margins += ' ';
-            margins += std::to_string(n) + ":" + Num(m);
-          }
-          status_csv += std::to_string(v->stamp.count()) + "," + std::to_string(v->robot) + "," +
-                        v->mode + "," + (v->closure_satisfied ? "1" : "0") + "," +
-                        std::to_string(v->active_constraint) + "," + margins + "," +
-                        std::to_string(v->blocked_by) + "\n";
-        },
-        256);
-    commands->Take(
-        [&](const corral_VelocityCommand& s, const dds_sample_info_t& info) {
-          if (!info.valid_data) return;
-          const std::optional<CommandView> v = ReadCommand(s, ids, &error);
-          if (!v) {
-            ++refused;
-            return;
-          }
-          cmd_csv += std::to_string(v->stamp.count()) + "," + std::to_string(v->robot) + "," +
-                     Num(v->u.x()) + "," + Num(v->u.y()) + "," + Num(v->omega) + "\n";
-        },
-        256);
-    if (batch.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
+  const Heard heard = Listen(command, network, ids, r, &renderer, &csvs, err);
   if (const std::string why = renderer.Close(); !why.empty()) {
     err << why << "\n";
     return kExitFailure;
   }
   if (progress) err << "\n";
-  if (network ? renderer.frames() == 0 : instants == 0) {
+  if (network ? renderer.frames() == 0 : heard.instants == 0) {
     err << "no " << (network ? "camera frame" : "world truth") << " heard on domain "
         << command.domain
         << (network ? " (are the robots' `corral node`s running?)"
@@ -412,15 +490,7 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
         << "; nothing written\n";
     return kExitFailure;
   }
-  for (const auto& [name, text] :
-       {std::pair{"observations.csv", &obs_csv}, std::pair{"team_estimate.csv", &est_csv},
-        std::pair{"status.csv", &status_csv}, std::pair{"cmd_vel.csv", &cmd_csv}}) {
-    if (!writer->AddTextFile(name, *text, &error)) {
-      err << error << "\n";
-      return kExitFailure;
-    }
-  }
-  if (!writer->Finish(&error)) {
+  if (!csvs.AddTo(*writer, &error) || !writer->Finish(&error)) {
     err << error << "\n";
     return kExitFailure;
   }
@@ -430,14 +500,13 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
     for (int id : ids) {
       if (!renderer.robots().count(id)) out << ", none from robot " << id;
     }
-    if (instants > 0) out << ", " << instants << " world truths";
+    if (heard.instants > 0) out << ", " << heard.instants << " world truths";
   } else {
-    out << command.out.string() << ": " << instants << " instants x " << cameras.size()
-        << " robots (" << renderer.frames() << " frames), " << ToSeconds(last) << " s";
+    out << command.out.string() << ": " << heard.instants << " instants x " << cameras.size()
+        << " robots (" << renderer.frames() << " frames), " << ToSeconds(heard.last) << " s";
   }
-  out << (filter.dropped().Total() + refused > 0
-              ? ", " + std::to_string(filter.dropped().Total() + refused) + " samples refused"
-              : "")
+  const int refused = heard.refused + csvs.refused();
+  out << (refused > 0 ? ", " + std::to_string(refused) + " samples refused" : "")
       << (g_stop ? ", stopped by a signal" : "") << "\n";
   // The dataset as MCAP too, once it is complete (as `corral dataset export`).
   if (command.mcap) {

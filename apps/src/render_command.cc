@@ -21,6 +21,7 @@
 #include "corral/sim/povray.h"
 #include "corral/sim/renderer.h"
 #include "corral/sim/world.h"
+#include "scenario_file.h"
 
 namespace corral {
 namespace {
@@ -156,42 +157,140 @@ struct PovrayRig {
   }
 };
 
+// The POV-Ray rig of `corral render --renderer povray` for `scenario`, and
+// the lens its sensor.yaml files give (--calibration's, else the true one);
+// the exit status when it cannot be made, else nothing.
+std::optional<int> MakePovrayRig(const RenderCommand& command, const Scenario& scenario,
+                                 const Team& team, std::optional<PovrayRig>* rig,
+                                 std::optional<Camera>* calibrated, std::ostream& err) {
+  std::string error;
+  const PovFisheye lens{command.width, command.height, command.fisheye_angle};
+  if (!lens.IsValid(&error)) {
+    err << "--fisheye-angle: " << error << "\n";
+    return kExitRefused;
+  }
+  if (!command.calibration.empty()) {
+    std::vector<NamedCamera> cameras;
+    if (!LoadCamchain(command.calibration, &cameras, &error)) {
+      err << error << "\n";
+      return kExitRefused;
+    }
+    const Camera& c = cameras.front().camera;
+    if (c.width != command.width || c.height != command.height) {
+      err << command.calibration.string() << ": " << cameras.front().name << ": resolution "
+          << c.width << "x" << c.height << " is not the rendered " << command.width << "x"
+          << command.height << "\n";
+      return kExitRefused;
+    }
+    *calibrated = c;
+  }
+  const auto found = FindPovray(&error);
+  if (!found) {
+    err << error << "\n";
+    return kExitFailure;
+  }
+  std::vector<Vec2> points;
+  for (const Robot& r : scenario.scene.robots) points.push_back(r.pose.t);
+  points.push_back(scenario.scene.object_pose.t);
+  if (scenario.scene.goal) points.push_back(*scenario.scene.goal);
+  RenderOptions cast;
+  cast.supersampling = 1;
+  cast.tag_family = team.object.tags.family;
+  const Camera truth = PovFisheyeCamera(lens);
+  rig->emplace(PovrayRig{*found, lens, RoomAround(points, 2.0, team.robots.front().collar.colour),
+                         LensEffects{command.vignetting, command.blur_sigma, command.noise_sigma},
+                         command.threads, cast.tag_family, truth,
+                         Renderer(MakeRenderCamera(truth), cast)});
+  return std::nullopt;
+}
+
+// Our renderer's options and floor from the command; false with the reason
+// on err.
+bool MakeRenderOptions(const RenderCommand& command, const Team& team, RenderOptions* options,
+                       RenderFloor* floor, std::ostream& err) {
+  options->supersampling = command.supersampling;
+  options->noise_sigma = command.noise_sigma;
+  options->blur_sigma = command.blur_sigma;
+  options->vignetting = command.vignetting;
+  options->exposure = command.exposure;
+  options->tag_family = team.object.tags.family;
+  floor->jitter = command.floor_jitter;
+  floor->cell = command.floor_cell;
+  std::string error;
+  if (!options->IsValid(&error)) {
+    err << "render options: " << error << "\n";
+    return false;
+  }
+  return true;
+}
+
+// Each robot's sensor.yaml: the down-looking mount at --fps, with `lens`'s
+// model when given (POV-Ray).
+bool AddRobots(const Team& team, const Camera& camera, double fps, const Camera* lens,
+               DatasetWriter* writer, std::string* error) {
+  for (const RobotLook& look : team.robots) {
+    CameraSensor sensor = DownLookingSensor(camera, look, fps);
+    if (lens) {
+      const CameraSensor model = SensorOf(*lens);
+      sensor.camera_model = model.camera_model;
+      sensor.intrinsics = model.intrinsics;
+      sensor.distortion_model = model.distortion_model;
+      sensor.distortion_coefficients = model.distortion_coefficients;
+    }
+    if (!writer->AddRobot(look.id, sensor, error)) return false;
+  }
+  return true;
+}
+
+// One rendered instant per 1 / fps: the indices of the recorded control
+// steps nearest each, without repeats.
+std::vector<size_t> PickFrames(const SimResult& run, double fps) {
+  std::vector<size_t> picks;
+  for (int k = 0;; ++k) {
+    const double t = k / fps;
+    if (run.frames.empty() || t > run.frames.back().t + 1e-9) break;
+    size_t best = 0;
+    for (size_t i = 0; i < run.frames.size(); ++i) {
+      if (std::abs(run.frames[i].t - t) < std::abs(run.frames[best].t - t)) best = i;
+    }
+    if (picks.empty() || best != picks.back()) picks.push_back(best);
+  }
+  return picks;
+}
+
+// annotations.csv's rows of robot id's view at `stamp`.
+std::string AnnotationRows(Nanoseconds stamp, int id, const RenderedFrame& view) {
+  std::string rows;
+  const std::string head = std::to_string(stamp.count()) + "," + std::to_string(id) + ",";
+  for (const TagCornerAnnotation& a : view.tag_corners) {
+    rows += head + "tag," + std::to_string(a.corner.tag_id) + "," +
+            std::to_string(a.corner.corner) + "," + Number(a.px.x()) + "," + Number(a.px.y()) +
+            "\n";
+  }
+  for (const CollarAnnotation& a : view.collars) {
+    rows += head + "collar," + std::to_string(a.robot_id) + ",-1," + Number(a.px.x()) + "," +
+            Number(a.px.y()) + "\n";
+  }
+  return rows;
+}
+
 }  // namespace
 
 int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err) {
-  const auto docs = LoadScenarios(command.file);
-  for (const auto& d : docs) {
-    for (const SceneError& w : d.warnings) err << "warning: " << w.Message() << "\n";
-    if (d.error) err << d.error->Message() << "\n";
-  }
-  if (docs.size() != 1 || !docs[0].scenario) {
-    if (docs.size() > 1) err << command.file.string() << ": render takes one scenario document\n";
-    return kExitRefused;
-  }
-  Scenario scenario = *docs[0].scenario;
+  std::optional<Scenario> scenario = LoadOneScenario(command.file, "render", err);
+  if (!scenario) return kExitRefused;
   const Team team = *LoadTeams(command.file)[0].team;  // the scenario parsed, so does the team
   if (!TaggedPolygon(team)) {
     err << command.file.string()
         << ": object: render needs an object with a body (a polygon or a circle)\n";
     return kExitRefused;
   }
-  if (command.duration) scenario.duration = *command.duration;
+  if (command.duration) scenario->duration = *command.duration;
   const Camera camera = DownLookingOmniCamera(command.width, command.height);
   RenderOptions options;
-  options.supersampling = command.supersampling;
-  options.noise_sigma = command.noise_sigma;
-  options.blur_sigma = command.blur_sigma;
-  options.vignetting = command.vignetting;
-  options.exposure = command.exposure;
-  options.tag_family = team.object.tags.family;
   RenderFloor floor;
-  floor.jitter = command.floor_jitter;
-  floor.cell = command.floor_cell;
+  if (!MakeRenderOptions(command, team, &options, &floor, err)) return kExitRefused;
   std::string error;
-  if (!options.IsValid(&error)) {
-    err << "render options: " << error << "\n";
-    return kExitRefused;
-  }
   const bool povray = command.renderer == "povray";
   if (!povray && command.renderer != "ours") {
     err << "--renderer: '" << command.renderer << "' is not ours or povray\n";
@@ -201,43 +300,9 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
   std::optional<TempDir> work;
   std::optional<Camera> calibrated;
   if (povray) {
-    const PovFisheye lens{command.width, command.height, command.fisheye_angle};
-    if (!lens.IsValid(&error)) {
-      err << "--fisheye-angle: " << error << "\n";
-      return kExitRefused;
+    if (const auto status = MakePovrayRig(command, *scenario, team, &rig, &calibrated, err)) {
+      return *status;
     }
-    if (!command.calibration.empty()) {
-      std::vector<NamedCamera> cameras;
-      if (!LoadCamchain(command.calibration, &cameras, &error)) {
-        err << error << "\n";
-        return kExitRefused;
-      }
-      const Camera& c = cameras.front().camera;
-      if (c.width != command.width || c.height != command.height) {
-        err << command.calibration.string() << ": " << cameras.front().name << ": resolution "
-            << c.width << "x" << c.height << " is not the rendered " << command.width << "x"
-            << command.height << "\n";
-        return kExitRefused;
-      }
-      calibrated = c;
-    }
-    const auto found = FindPovray(&error);
-    if (!found) {
-      err << error << "\n";
-      return kExitFailure;
-    }
-    std::vector<Vec2> points;
-    for (const Robot& r : scenario.scene.robots) points.push_back(r.pose.t);
-    points.push_back(scenario.scene.object_pose.t);
-    if (scenario.scene.goal) points.push_back(*scenario.scene.goal);
-    RenderOptions cast;
-    cast.supersampling = 1;
-    cast.tag_family = options.tag_family;
-    const Camera truth = PovFisheyeCamera(lens);
-    rig.emplace(PovrayRig{*found, lens, RoomAround(points, 2.0, team.robots.front().collar.colour),
-                          LensEffects{command.vignetting, command.blur_sigma, command.noise_sigma},
-                          command.threads, options.tag_family, truth,
-                          Renderer(MakeRenderCamera(truth), cast)});
     work = TempDir::Create(fs::temp_directory_path(), "corral-povray", &error);
     if (!work) {
       err << error << "\n";
@@ -252,33 +317,14 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
   SimOptions sim;
   sim.record = true;
   sim.oracle = false;  // ground truth is what the dataset records
-  const SimResult run = Simulate(scenario, command.seed, sim);
+  const SimResult run = Simulate(*scenario, command.seed, sim);
   const Renderer renderer(MakeRenderCamera(povray ? rig->truth : camera), options);
-  for (const RobotLook& look : team.robots) {
-    CameraSensor sensor = DownLookingSensor(camera, look, command.fps);
-    if (povray) {
-      const CameraSensor lens = SensorOf(calibrated ? *calibrated : rig->truth);
-      sensor.camera_model = lens.camera_model;
-      sensor.intrinsics = lens.intrinsics;
-      sensor.distortion_model = lens.distortion_model;
-      sensor.distortion_coefficients = lens.distortion_coefficients;
-    }
-    if (!writer->AddRobot(look.id, sensor, &error)) {
-      err << error << "\n";
-      return kExitFailure;
-    }
+  const Camera* lens = !povray ? nullptr : calibrated ? &*calibrated : &rig->truth;
+  if (!AddRobots(team, camera, command.fps, lens, &*writer, &error)) {
+    err << error << "\n";
+    return kExitFailure;
   }
-  // One rendered instant per 1 / fps, at the recorded control step nearest it.
-  std::vector<size_t> picks;
-  for (int k = 0;; ++k) {
-    const double t = k / command.fps;
-    if (run.frames.empty() || t > run.frames.back().t + 1e-9) break;
-    size_t best = 0;
-    for (size_t i = 0; i < run.frames.size(); ++i) {
-      if (std::abs(run.frames[i].t - t) < std::abs(run.frames[best].t - t)) best = i;
-    }
-    if (picks.empty() || best != picks.back()) picks.push_back(best);
-  }
+  const std::vector<size_t> picks = PickFrames(run, command.fps);
   std::string annotations = "#timestamp [ns],robot,kind,target,corner,u,v\n";
   const bool tty = ::isatty(STDERR_FILENO);
   for (size_t k = 0; k < picks.size(); ++k) {
@@ -294,8 +340,8 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
       return kExitRefused;
     }
     writer->AddGroundTruth({stamp, "object", f.object});
-    for (size_t i = 0; i < scenario.scene.robots.size(); ++i) {
-      const int id = scenario.scene.robots[i].id;
+    for (size_t i = 0; i < scenario->scene.robots.size(); ++i) {
+      const int id = scenario->scene.robots[i].id;
       writer->AddGroundTruth({stamp, "robot" + std::to_string(id), f.robots[i]});
       const uint64_t noise_seed = command.seed * 1000003 + k * 101 + i;
       RenderedFrame view;
@@ -313,16 +359,7 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
         err << error << "\n";
         return kExitFailure;
       }
-      const std::string head = std::to_string(stamp.count()) + "," + std::to_string(id) + ",";
-      for (const TagCornerAnnotation& a : view.tag_corners) {
-        annotations += head + "tag," + std::to_string(a.corner.tag_id) + "," +
-                       std::to_string(a.corner.corner) + "," + Number(a.px.x()) + "," +
-                       Number(a.px.y()) + "\n";
-      }
-      for (const CollarAnnotation& a : view.collars) {
-        annotations += head + "collar," + std::to_string(a.robot_id) + ",-1," + Number(a.px.x()) +
-                       "," + Number(a.px.y()) + "\n";
-      }
+      annotations += AnnotationRows(stamp, id, view);
     }
     if (!povray && (tty || command.progress)) {
       err << "\r[" << (k + 1) << "/" << picks.size() << "] t = " << Number(f.t) << " s"
@@ -334,7 +371,7 @@ int RunRender(const RenderCommand& command, std::ostream& out, std::ostream& err
     return kExitFailure;
   }
   out << command.out.string() << ": " << picks.size() << " instants x "
-      << scenario.scene.robots.size() << " robots, " << Number(run.time) << " s simulated\n";
+      << scenario->scene.robots.size() << " robots, " << Number(run.time) << " s simulated\n";
   return kExitOk;
 }
 
