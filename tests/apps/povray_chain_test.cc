@@ -17,6 +17,7 @@
 #include "corral/perception/camchain.h"
 #include "corral/sim/povray.h"
 #include "file_edit.h"
+#include "shared_data.h"
 
 namespace corral {
 namespace {
@@ -77,8 +78,7 @@ YAML::Node LastJsonLine(const std::string& out) {
 TEST_F(PovrayChain, BoardViewsCalibrateTheLensAndTheTeamReplaysWithinTheSampleTargets) {
   std::string error;
   if (!FindPovray(&error)) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") FAIL() << error;
+    if (testing::UnderCi()) FAIL() << error;
     GTEST_SKIP() << error;
   }
   // 1. Board views through the lens (640x480, 200 deg).

@@ -26,6 +26,7 @@
 #include <type_traits>
 
 #include "corral/calib/target.h"
+#include "shared_data.h"
 
 namespace corral {
 namespace {
@@ -371,11 +372,7 @@ const fs::path kSet = fs::path(CORRAL_DATA_DIR) / "apriltag-testdata";
 TEST(AprilTagRealData, DetectorMatchesTheGroundTruth) {
   const char* const images[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c",
                                 "34139872896_defdb2f8d9_c"};
-  if (!fs::exists(kSet / (std::string(images[0]) + ".txt"))) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << kSet;
-    GTEST_SKIP() << "test data missing: " << kSet << " (set CORRAL_DATA_DIR)";
-  }
+  CORRAL_SKIP_WITHOUT_DATA(fs::exists(kSet / (std::string(images[0]) + ".txt")), kSet);
   AprilgridDetector::Options options;
   options.refine_edges = false;
   options.deglitch = false;

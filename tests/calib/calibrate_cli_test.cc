@@ -15,6 +15,7 @@
 
 #include "corral/apps/commands.h"
 #include "corral/perception/camchain.h"
+#include "shared_data.h"
 
 namespace corral {
 namespace {
@@ -125,11 +126,7 @@ TEST_F(CalibrateCliTest, AprilgridTargetsGoThroughTheTagDetector) {
 }
 
 TEST_F(CalibrateCliTest, TooFewImagesWithTheTargetFail) {
-  if (!HaveData()) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << kImages;
-    GTEST_SKIP() << "test data missing: " << kImages;
-  }
+  CORRAL_SKIP_WITHOUT_DATA(HaveData(), kImages);
   auto args = Base();
   for (const char* name : {"1.jpg", "2.jpg", "5.jpg"}) args.push_back((kImages / name).string());
   EXPECT_EQ(Run(args), kExitFailure);
@@ -138,11 +135,7 @@ TEST_F(CalibrateCliTest, TooFewImagesWithTheTargetFail) {
 }
 
 TEST_F(CalibrateCliTest, CalibratesTheCatadioptricImages) {
-  if (!HaveData()) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << kImages;
-    GTEST_SKIP() << "test data missing: " << kImages;
-  }
+  CORRAL_SKIP_WITHOUT_DATA(HaveData(), kImages);
   // A robot's sensor.yaml that --sensor rewrites: its mount, rate and
   // comment stay, the model and calibration keys become the fit's.
   const std::string mount =
@@ -218,11 +211,7 @@ TEST_F(CalibrateCliTest, CalibratesTheCatadioptricImages) {
 // within 1.5%, the principal point its (383.7, 240.3) within 3 px.
 TEST_F(CalibrateCliTest, CalibratesTheFisheyeImagesWithDoubleSphere) {
   const fs::path images = fs::path(CORRAL_DATA_DIR) / "ocamcalib-urban-fisheye" / "images";
-  if (!fs::exists(images / "Fisheye2_1.jpg")) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << images;
-    GTEST_SKIP() << "test data missing: " << images;
-  }
+  CORRAL_SKIP_WITHOUT_DATA(fs::exists(images / "Fisheye2_1.jpg"), images);
   std::ofstream(dir_ / "target.yaml") << "target_type: 'checkerboard'\ntargetCols: 8\n"
                                          "targetRows: 6\nrowSpacingMeters: 0.117\n"
                                          "colSpacingMeters: 0.117\n";
@@ -254,11 +243,7 @@ TEST_F(CalibrateCliTest, CalibratesTheFisheyeImagesWithDoubleSphere) {
 // principal point within 3 px of (383.7, 240.3), as for double sphere.
 TEST_F(CalibrateCliTest, CalibratesTheFisheyeImagesWithKannalaBrandtAndEucm) {
   const fs::path images = fs::path(CORRAL_DATA_DIR) / "ocamcalib-urban-fisheye" / "images";
-  if (!fs::exists(images / "Fisheye2_1.jpg")) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << images;
-    GTEST_SKIP() << "test data missing: " << images;
-  }
+  CORRAL_SKIP_WITHOUT_DATA(fs::exists(images / "Fisheye2_1.jpg"), images);
   std::ofstream(dir_ / "target.yaml") << "target_type: 'checkerboard'\ntargetCols: 8\n"
                                          "targetRows: 6\nrowSpacingMeters: 0.117\n"
                                          "colSpacingMeters: 0.117\n";

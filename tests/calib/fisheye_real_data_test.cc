@@ -25,6 +25,7 @@
 
 #include "corral/calib/calibrate.h"
 #include "corral/calib/target.h"
+#include "shared_data.h"
 
 namespace corral {
 namespace {
@@ -35,14 +36,7 @@ const fs::path kJy = fs::path(CORRAL_DATA_DIR) / "opencv-fisheye-stereo-jy";
 const fs::path kUrban = fs::path(CORRAL_DATA_DIR) / "ocamcalib-urban-fisheye";
 const fs::path kMulticam = fs::path(CORRAL_DATA_DIR) / "omnidir-multicam-randompattern";
 
-#define SKIP_WITHOUT(file)                                                          \
-  do {                                                                              \
-    if (!fs::exists(file)) {                                                        \
-      const char* ci = std::getenv("CI");                                           \
-      if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << file; \
-      GTEST_SKIP() << "test data missing: " << file << " (set CORRAL_DATA_DIR)";    \
-    }                                                                               \
-  } while (false)
+#define SKIP_WITHOUT(file) CORRAL_SKIP_WITHOUT_DATA(fs::exists(file), file)
 
 struct Set {
   std::string name;

@@ -33,6 +33,7 @@
 #include "corral/calib/target.h"
 #include "corral/perception/camchain.h"
 #include "corral/perception/tag_detector.h"
+#include "shared_data.h"
 
 namespace corral {
 namespace {
@@ -47,14 +48,8 @@ constexpr double kDegree = std::numbers::pi / 180;
 
 bool HaveData() { return fs::exists(kFrames / kNames[0]) && fs::exists(kCalib); }
 
-#define REQUIRE_DATA()                                                      \
-  do {                                                                      \
-    if (!HaveData()) {                                                      \
-      const char* ci = std::getenv("CI");                                   \
-      if (ci && std::string(ci) == "true") FAIL() << "test data missing";   \
-      GTEST_SKIP() << "test data missing: " << kFrames << " or " << kCalib; \
-    }                                                                       \
-  } while (false)
+#define REQUIRE_DATA() \
+  CORRAL_SKIP_WITHOUT_DATA(HaveData(), kFrames.string() + " or " + kCalib.string())
 
 // The 6x6 grid TUM-VI was calibrated with (basalt-camera-calib's
 // aprilgrid_6x6.json), as Kalibr prints it.
@@ -491,11 +486,7 @@ TEST_F(KalibrAprilgridCli, PlainPinholeCornersAreTheLibrarys) {
   const fs::path set = fs::path(CORRAL_DATA_DIR) / "apriltag-testdata";
   const char* const names[] = {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c",
                                "34139872896_defdb2f8d9_c"};
-  if (!fs::exists(set / (std::string(names[0]) + ".txt"))) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << set;
-    GTEST_SKIP() << "test data missing: " << set;
-  }
+  CORRAL_SKIP_WITHOUT_DATA(fs::exists(set / (std::string(names[0]) + ".txt")), set);
   std::ofstream(dir_ / "sensor.yaml")
       << "camera_model: pinhole\nintrinsics: [600, 600, 399, 266]\ndistortion_model: none\n"
          "distortion_coefficients: []\nresolution: [799, 533]\n";

@@ -14,6 +14,7 @@
 
 #include "corral/calib/calibrate.h"
 #include "corral/calib/target.h"
+#include "shared_data.h"
 
 namespace corral {
 namespace {
@@ -22,14 +23,7 @@ namespace fs = std::filesystem;
 
 const fs::path kSet = fs::path(CORRAL_DATA_DIR) / "omnidir-catadioptric-checkerboard";
 
-#define SKIP_WITHOUT_DATA()                                                         \
-  do {                                                                              \
-    if (!fs::exists(kSet / "omni_calib_data.xml")) {                                \
-      const char* ci = std::getenv("CI");                                           \
-      if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << kSet; \
-      GTEST_SKIP() << "test data missing: " << kSet << " (set CORRAL_DATA_DIR)";    \
-    }                                                                               \
-  } while (false)
+#define SKIP_WITHOUT_DATA() CORRAL_SKIP_WITHOUT_DATA(fs::exists(kSet / "omni_calib_data.xml"), kSet)
 
 CalibrationTarget Board() {
   CalibrationTarget t;

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "corral/perception/camera_model.h"
+#include "shared_data.h"
 
 namespace corral {
 namespace {
@@ -525,11 +526,8 @@ TEST(CameraModelPublished, TumviDoubleSphereAndEucmAgree) {
   const std::filesystem::path dir = std::filesystem::path(CORRAL_DATA_DIR) / "basalt-camera-calib";
   const std::filesystem::path ds_file = dir / "tumvi_512_ds_calib.json";
   const std::filesystem::path eucm_file = dir / "tumvi_512_eucm_calib.json";
-  if (!std::filesystem::exists(ds_file) || !std::filesystem::exists(eucm_file)) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << dir;
-    GTEST_SKIP() << "test data missing: " << dir << " (set CORRAL_DATA_DIR)";
-  }
+  CORRAL_SKIP_WITHOUT_DATA(std::filesystem::exists(ds_file) && std::filesystem::exists(eucm_file),
+                           dir);
   const YAML::Node ds_root = YAML::LoadFile(ds_file.string())["value0"];
   const YAML::Node eucm_root = YAML::LoadFile(eucm_file.string())["value0"];
   for (int cam = 0; cam < 2; ++cam) {

@@ -21,6 +21,7 @@
 #include <sstream>
 
 #include "perception/tag_test_scene.h"
+#include "shared_data.h"
 
 namespace corral {
 namespace {
@@ -834,12 +835,7 @@ TEST(TagDetectorTest, InvalidOptionsAndCamerasSayWhy) {
 const fs::path kTestData = fs::path(CORRAL_DATA_DIR) / "apriltag-testdata";
 const fs::path kTagImages = fs::path(CORRAL_DATA_DIR) / "apriltag-tag-images";
 
-#define SKIP_WITHOUT(path)                                                          \
-  if (!fs::exists(path)) {                                                          \
-    const char* ci = std::getenv("CI");                                             \
-    if (ci && std::string(ci) == "true") FAIL() << "test data missing: " << (path); \
-    GTEST_SKIP() << "test data missing: " << (path) << " (set CORRAL_DATA_DIR)";    \
-  }
+#define SKIP_WITHOUT(path) CORRAL_SKIP_WITHOUT_DATA(fs::exists(path), path)
 
 struct TruthTag {
   int id = 0;

@@ -3,6 +3,7 @@
 // povray missing. Tests that need povray skip without it, but fail under
 // CI=true.
 #include "corral/sim/povray.h"
+#include "shared_data.h"
 
 #include <unistd.h>
 
@@ -22,8 +23,7 @@ std::optional<fs::path> PovrayOrSkip() {
   std::string error;
   auto povray = FindPovray(&error);
   if (!povray) {
-    const char* ci = std::getenv("CI");
-    if (ci && std::string(ci) == "true") ADD_FAILURE() << error;
+    if (testing::UnderCi()) ADD_FAILURE() << error;
   }
   return povray;
 }
