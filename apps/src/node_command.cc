@@ -44,6 +44,7 @@
 #include "node_ros2.h"
 #include "node_trace.h"
 #include "security_option.h"
+#include "tag_flags.h"
 
 namespace corral {
 namespace {
@@ -133,6 +134,11 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
       err << (topic == &spec->path ? "--camera: " : "--odom: ") << error << "\n";
       return kExitRefused;
     }
+  }
+  std::optional<NodeTrace> trace;
+  if (command.trace && !(trace = NodeTrace::Open(*command.trace, &error))) {
+    err << error << "\n";
+    return kExitRefused;
   }
   std::optional<Dataset> dataset;
   std::filesystem::path dir;
@@ -234,9 +240,7 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
   }
   std::unique_ptr<FrameSource> source;
   robot.eyes.tag_search_lag = command.tag_search_lag;
-  if (command.tag_keep_lost) robot.eyes.tags.tracking.keep_lost = *command.tag_keep_lost;
-  robot.eyes.tags.view_threads = command.tag_threads;
-  robot.eyes.tags.relative_white_black_diff = command.tag_contrast;
+  ApplyTagFlags(command.tags, &robot.eyes.tags);
   // The files the robot's model comes from, named with its reasons.
   const std::filesystem::path model_from = simulated ? team_file : dataset ? dir : sensor_file;
   if (!robot.IsValid(&error)) {
@@ -341,11 +345,6 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
     }
   };
 
-  std::optional<NodeTrace> trace;
-  if (command.trace && !(trace = NodeTrace::Open(*command.trace, &error))) {
-    err << error << "\n";
-    return kExitRefused;
-  }
   int truth_refused = 0;  // world truths that failed their checks
   if (dataset) {
     const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallClockNow();

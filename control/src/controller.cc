@@ -68,6 +68,9 @@ bool ControllerOptions::IsValid(std::string* error) const {
   if (!(obstacle_clearance >= 0.0)) return fail("obstacle_clearance must not be negative");
   if (!(neighbour_k_sigma >= 0.0)) return fail("neighbour_k_sigma must not be negative");
   if (!(max_neighbour_age > 0.0)) return fail("max_neighbour_age must be positive");
+  if (!(unicycle_lead >= 0.0) || !std::isfinite(unicycle_lead)) {
+    return fail("unicycle_lead must be finite and not negative");
+  }
   return closure.IsValid(error);
 }
 
@@ -271,9 +274,9 @@ UnicycleCommand TrackVelocity(const Pose2& pose, const Vec2& u, const UnicycleCo
 }
 
 ControllerOptions ForUnicycle(ControllerOptions options, const UnicycleLimits& limits) {
-  const double lead = -kUnicycleActiveLead * limits.lookahead;
-  if (lead < options.delta1)
-    options.delta1 = std::max(lead, 0.5 * (options.delta1 + options.delta2));
+  const double shift = std::min(0.0, -options.unicycle_lead * limits.lookahead - options.delta1);
+  options.delta1 += shift;
+  options.delta2 += shift;
   return options;
 }
 

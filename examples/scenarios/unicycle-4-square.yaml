@@ -1,7 +1,11 @@
 # Beyond the paper: four round differential-drive (unicycle) robots, radius 0.08 m,
 # track their controllers' u_i with a point 0.1 m ahead of the axle, within
 # speed, turn-rate and acceleration limits, around a 0.4 m square box.
-# Noise: positions 5 mm, orientation 0.02 rad at 5 Hz, 50 ms latency.
+# Noise: positions 3 mm, orientation 0.004 rad every step, 50 ms latency: the
+# live pipeline's errors on this team's renders (`corral node --trace` against
+# the truth: orientation 0.15-0.25 deg median, 0.4-1.5 deg p95). Noisier
+# orientation widens the rotation interval and so holds the cage tighter: the
+# earlier 0.02 rad at 5 Hz hid the escape the live team had.
 name: unicycle-4-square
 object:
   polygon: [[0.2, -0.2], [0.2, 0.2], [-0.2, 0.2], [-0.2, -0.2]]
@@ -14,4 +18,4 @@ robots:
 goal: [3.0, -1.0]
 duration: 120
 start_jitter: 0.05
-noise: {position_sigma: 0.005, theta_sigma: 0.02, latency: 0.05, orientation_rate: 5}
+noise: {position_sigma: 0.003, theta_sigma: 0.004, latency: 0.05}

@@ -464,7 +464,7 @@ class DocumentParser {
              {"k1", "k2", "delta1", "delta2", "k_sigma", "omega_max", "control_rate", "max_speed",
               "method", "goal_speed", "goal_slowdown", "enclose_standoff", "enclose_gain",
               "widen_with_age", "obstacle_horizon", "obstacle_clearance", "neighbour_k_sigma",
-              "max_neighbour_age"});
+              "max_neighbour_age", "unicycle_lead"});
     ControllerOptions& c = s->controller;
     for (const auto& [key, slot] :
          {std::pair{"k1", &c.k1}, std::pair{"k2", &c.k2}, std::pair{"delta1", &c.delta1},
@@ -477,6 +477,7 @@ class DocumentParser {
           std::pair{"obstacle_clearance", &c.obstacle_clearance},
           std::pair{"neighbour_k_sigma", &c.neighbour_k_sigma},
           std::pair{"max_neighbour_age", &c.max_neighbour_age},
+          std::pair{"unicycle_lead", &c.unicycle_lead},
           std::pair{"control_rate", &s->control_rate}}) {
       if (keys.count(key)) *slot = Number(node[key], std::string("controller.") + key);
     }

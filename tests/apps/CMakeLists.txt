@@ -36,9 +36,9 @@ target_compile_definitions(keys_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SO
 # controller was not tuned on (ids neither 1..N nor in ring order, robots
 # hidden behind the object), with the CPU oversubscribed and a node paused.
 # Each run must reach the goal with no step of claimed but broken closure.
-# unicycle-4-square is out until its live escape is fixed: it passed in
-# earlier runs, then under the full suite the object escaped at 7 s wall with
-# 2 steps of claimed but broken closure (run it: scripts/live-sweep).
+# unicycle-4-square runs two seeds: its bodies slip sideways from the points
+# they track, which let the object escape live until the controller led it
+# (ForUnicycle).
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   set(_live ${PROJECT_SOURCE_DIR}/tests/apps/data/live)
@@ -47,6 +47,8 @@ if(Python3_Interpreter_FOUND)
       "rectangle-4-circles|${_shipped}/rectangle-4-circles.yaml|--seed|1"
       "rectangle-4-circles-s2|${_shipped}/rectangle-4-circles.yaml|--seed|2"
       "adversary-4-nomad|${_shipped}/adversary-4-nomad.yaml|--seed|1"
+      "adversary-4-nomad-s2|${_shipped}/adversary-4-nomad.yaml|--seed|2"
+      "unicycle-4-square|${_shipped}/unicycle-4-square.yaml|--seed|1|--trials|2"
       "pentagon-5-points|${_shipped}/pentagon-5-points.yaml|--seed|2"
       "triangle-3-rect|${_shipped}/triangle-3-rect.yaml|--seed|1"
       "bar-8-mixed|${_live}/bar-8-mixed.yaml|--seed|1"

@@ -20,6 +20,7 @@
 #include "child_process.h"
 #include "command_test.h"
 #include "corral/net/loopback.h"
+#include "file_edit.h"
 
 namespace corral {
 namespace {
@@ -354,10 +355,7 @@ TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
   // A sensor.yaml whose T_BS is not a rigid transform: refused with the
   // reason before the camera is opened, never a failed precondition.
   {
-    std::ifstream in(sensor);
-    std::stringstream text;
-    text << in.rdbuf();
-    std::string yaml = text.str();
+    std::string yaml = testing::ReadText(sensor);
     const std::string rigid = "data: [1, -0, -0, 0,";
     ASSERT_NE(yaml.find(rigid), std::string::npos);
     yaml.replace(yaml.find(rigid), rigid.size(), "data: [2, -0, -0, 0,");
@@ -367,6 +365,10 @@ TEST_F(NodeTest, BadArgumentsAreRefusedWithTheReason) {
                  team, "--sensor", (root_ / "scaled.yaml").string()}),
             kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("scaled.yaml:7: T_BS.data: the rotation is not orthonormal"));
+  EXPECT_EQ(Run({"node", "--id", "1", "--camera", "dataset:" + kSample.string(), "--trace",
+                 (root_ / "no" / "such" / "trace.jsonl").string()}),
+            kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("trace.jsonl: cannot be written"));
   EXPECT_EQ(Run({"node", "--id", "9", "--camera", "dataset:" + kSample.string()}), kExitRefused);
   EXPECT_THAT(err_.str(), HasSubstr("--id 9"));
   EXPECT_EQ(Run({"node", "--id", "1", "--camera", "dataset:" + (root_ / "none").string()}),

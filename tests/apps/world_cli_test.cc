@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <thread>
 #include <vector>
@@ -20,6 +21,7 @@
 
 #include "child_process.h"
 #include "command_test.h"
+#include "corral/control/geometry.h"
 #include "corral/net/loopback.h"
 
 namespace corral {
@@ -99,7 +101,9 @@ void ExpectCarriedToTheGoal(const YAML::Node& w) {
 
 TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoalAndTheRecordingReplays) {
   StartWorld(91);
-  for (int id = 1; id <= 3; ++id) Node(id, "node" + std::to_string(id));
+  const fs::path trace = root_ / "trace1.jsonl";
+  Node(1, "node1", {"--trace", trace.string()});
+  for (int id = 2; id <= 3; ++id) Node(id, "node" + std::to_string(id));
   const fs::path recording = root_ / "recording";
   ChildProcess recorder(
       {recording.string(), "--team", kScenario.string(), "--domain", domain_, "--loopback", tag_},
@@ -128,6 +132,32 @@ TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoalAndTheRecordingReplays) {
     EXPECT_LT(s["object_position_err_cm"]["median"].as<double>(), 0.6);
     EXPECT_LT(s["object_orientation_err_deg"]["median"].as<double>(), 0.8);
     EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), steps / 2);
+  }
+
+  // Robot 1's trace: a line per frame, its modes those of the summary, and
+  // its object estimate where the truth it carries puts the object.
+  {
+    const YAML::Node s = LastJsonLine(root_ / "node1.out");
+    std::ifstream in(trace);
+    std::map<std::string, int> modes;
+    int lines = 0, compared = 0;
+    for (std::string line; std::getline(in, line); ++lines) {
+      const YAML::Node x = YAML::Load(line);
+      ++modes[x["mode"].as<std::string>()];
+      ASSERT_TRUE(x["truth_self"] && x["truth_object"]) << line;
+      if (!x["object"] || !x["object_fresh"].as<bool>()) continue;
+      const auto pose = [](const YAML::Node& n) {
+        return Pose2(n[0].as<double>(), n[1].as<double>(), n[2].as<double>());
+      };
+      const Pose2 truth = pose(x["truth_self"]).Inverse() * pose(x["truth_object"]);
+      EXPECT_LT((pose(x["object"]).t - truth.t).norm(), 0.05) << line;
+      ++compared;
+    }
+    EXPECT_EQ(lines, s["frames"].as<int>());
+    EXPECT_GT(compared, lines / 2);
+    for (const auto& m : s["modes"]) {
+      EXPECT_EQ(modes[m.first.as<std::string>()], m.second.as<int>()) << m.first;
+    }
   }
 
   // The recording: every robot's camera at every step, replayed offline with

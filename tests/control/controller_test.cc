@@ -458,5 +458,29 @@ TEST(Unicycle, TracksTheLookaheadPointVelocity) {
   EXPECT_LE(std::abs(slow.omega), tight.max_turn_accel * 0.1 + 1e-12);
 }
 
+// A unicycle's constraint term starts unicycle_lead lookaheads before the
+// boundary, its band [delta2, delta1] as wide as given; earlier thresholds
+// stay.
+TEST(Unicycle, TheConstraintTermLeadsTheBodysSlip) {
+  UnicycleLimits limits;
+  limits.lookahead = 0.1;
+  ControllerOptions o;  // delta1 -0.02, delta2 -0.08
+  const ControllerOptions led = ForUnicycle(o, limits);
+  EXPECT_DOUBLE_EQ(led.delta1, -o.unicycle_lead * 0.1);
+  EXPECT_DOUBLE_EQ(led.delta1 - led.delta2, o.delta1 - o.delta2);
+  std::string error;
+  EXPECT_TRUE(led.IsValid(&error)) << error;
+  o.delta1 = -0.06;  // already earlier
+  o.delta2 = -0.1;
+  EXPECT_DOUBLE_EQ(ForUnicycle(o, limits).delta1, -0.06);
+  EXPECT_DOUBLE_EQ(ForUnicycle(o, limits).delta2, -0.1);
+  o = ControllerOptions();
+  o.unicycle_lead = 0.0;  // off
+  EXPECT_DOUBLE_EQ(ForUnicycle(o, limits).delta1, o.delta1);
+  o.unicycle_lead = -1.0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("unicycle_lead"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace corral

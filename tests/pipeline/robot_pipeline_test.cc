@@ -162,6 +162,61 @@ TEST_F(SamplePipeline, TheGoalMovesWithTheCommandsTheRobotGave) {
   EXPECT_GT(moved, 0);  // a fixed point would fail the comparison above
 }
 
+// Where the commands drive the robot, the velocity the previous step
+// commanded is the estimator's measurement of the robot's own: with a tight
+// sigma the solved velocity is that command; without, the solve has none.
+TEST_F(SamplePipeline, TheCommandsAreTheEstimatorsMeasurementOfTheRobotsVelocity) {
+  const auto& seen = SeeAll();
+  for (const bool commanded : {false, true}) {
+    RobotPipelineOptions options = SampleOptions(*dataset_, 1);
+    options.commanded_motion = commanded;
+    options.commanded_motion_sigma = Eigen::Vector3d(1e-4, 1e-4, 1e-4);
+    std::string error;
+    std::optional<RobotPipeline> robot = RobotPipeline::Create(options, &error);
+    ASSERT_TRUE(robot) << error;
+    const std::vector<FrameDetections>& own = seen.at(1);
+    Vec2 previous_u = Vec2::Zero();
+    int measured = 0, moving = 0;
+    for (size_t k = 0; k < own.size(); ++k) {
+      for (int id : {2, 3}) robot->Receive(seen.at(id)[k]);
+      const RobotStep step = robot->Step(own[k].stamp, own[k]);
+      SCOPED_TRACE("frame " + std::to_string(k));
+      if (k > 0 && step.estimate.summary.motion == MotionModel::kConstantVelocity) {
+        EXPECT_EQ(step.estimate.summary.odometry, commanded);
+        if (commanded && step.estimate.self_velocity) {
+          const Eigen::Vector3d& v = step.estimate.self_velocity->twist;
+          EXPECT_LT((v - Eigen::Vector3d(previous_u.x(), previous_u.y(), 0)).norm(), 1e-3);
+          ++measured;
+          moving += previous_u.norm() > 0.01;
+        }
+      }
+      previous_u = step.control ? step.control->u : Vec2::Zero();
+    }
+    if (commanded) {
+      EXPECT_GT(measured, 50);
+      EXPECT_GT(moving, 10);  // commands that are not zero were measured
+    }
+  }
+}
+
+TEST(RobotPipelineUnicycles, TheEstimatorExpectsAUnicycleToTurnFast) {
+  UnicycleLimits limits;
+  limits.max_turn_rate = 2.0;
+  limits.max_turn_accel = 6.0;
+  const EstimatorOptions defaults;
+  const EstimatorOptions e = ForUnicycles(defaults, limits, 0.05);
+  EXPECT_DOUBLE_EQ(e.robot_turn_rate_sigma, 1.0);
+  EXPECT_DOUBLE_EQ(e.angular_acceleration_sigma, 6.0 * std::sqrt(0.05));
+  EXPECT_DOUBLE_EQ(e.robot_speed_sigma, defaults.robot_speed_sigma);
+  std::string error;
+  EXPECT_TRUE(e.IsValid(&error)) << error;
+  limits.max_turn_rate = 0.2;  // slower than the defaults assume: they stay
+  limits.max_turn_accel = 0.1;
+  const EstimatorOptions slow = ForUnicycles(defaults, limits, 0.05);
+  EXPECT_DOUBLE_EQ(slow.robot_turn_rate_sigma, defaults.robot_turn_rate_sigma);
+  EXPECT_DOUBLE_EQ(slow.angular_acceleration_sigma, defaults.angular_acceleration_sigma);
+}
+
 TEST(RobotPipelineGoal, OdometryCarriesTheGoalWithoutAnyDetection) {
   std::vector<DatasetProblem> problems;
   const std::optional<Dataset> dataset = Dataset::Open(kSample, &problems);

@@ -171,6 +171,33 @@ TEST(LiveSensing, AGoalNeverSeenIsTakenFromTheTeamFile) {
               carried.time_to_goal);
 }
 
+// The unicycle team with its orientation as the live pipeline estimates it
+// (`corral node --trace` against the truth: 0.15-0.25 deg median, every
+// frame), five times sharper than the scenario's noise model. The rotation
+// interval then holds the cage loose, and while the team carries, a body 40
+// deg off its heading slips sideways out of it (it moves only along its
+// heading); with delta1 = -2 cm, 11 of 40 seeds escape, as the live runs did.
+// The unicycle's earlier constraint term (ForUnicycle) keeps every seed.
+TEST(LiveSensing, AUnicycleTeamSharplyEstimatedKeepsItsCage) {
+  Scenario s = Load(std::string(CORRAL_SOURCE_DIR) + "/examples/scenarios/unicycle-4-square.yaml");
+  s.noise.position_sigma = 0.003;
+  s.noise.theta_sigma = 0.004;
+  s.noise.orientation_rate = 0.0;  // every control step
+  int escapes = 0, escapes_unled = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    const SimResult r = Simulate(s, seed);
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    EXPECT_TRUE(r.success);
+    EXPECT_EQ(r.closure_lost_steps, 0);
+    escapes += r.escaped;
+  }
+  EXPECT_EQ(escapes, 0);
+  s.controller.unicycle_lead = 0.0;  // delta1 as given: the escapes come back
+  for (uint64_t seed = 1; seed <= 12; ++seed) escapes_unled += Simulate(s, seed).escaped;
+  EXPECT_GT(escapes_unled, 0);
+  std::printf("12 seeds: %d escapes led, %d without the lead\n", escapes, escapes_unled);
+}
+
 // The live battery's scenarios (tests/apps/CMakeLists.txt) over two seeds:
 // each reaches the goal without losing closure, and the runs that failed live
 // before robots shared their goal sightings (rectangle-4-circles, seeds 1 and

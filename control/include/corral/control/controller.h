@@ -69,6 +69,9 @@ struct ControllerOptions {
   // A robot whose newest observation (RobotEstimate::stamp) is older than
   // this [s] holds no constraint: every pair it is in counts as open.
   double max_neighbour_age = 1.0;
+  // A unicycle robot's delta1 is at most -unicycle_lead * lookahead, delta2
+  // moved with it (ForUnicycle) [1]; 0: the thresholds as given.
+  double unicycle_lead = 0.4;
   ClosureOptions closure;
 
   bool IsValid(std::string* error) const;
@@ -186,13 +189,14 @@ Vec2 UnicycleReferencePoint(const Pose2& pose, const UnicycleLimits& limits);
 UnicycleCommand TrackVelocity(const Pose2& pose, const Vec2& u, const UnicycleCommand& previous,
                               double dt, const UnicycleLimits& limits);
 
-// The controller of a unicycle robot: delta1 at most -kUnicycleActiveLead *
-// lookahead. Its body moves at u only along its heading (u . h) h, so while
+// The controller of a unicycle robot: delta1 at most -unicycle_lead *
+// lookahead. Its body moves at u only along its heading ((u . h) h), so while
 // its heading turns toward u it slips sideways from where eqs. (5)-(6) send
 // it, by up to lookahead * sin(heading error); the constraint term has to
-// start acting that much before the boundary (g = 0). Unchanged when
-// delta1 is already lower, and never at or below delta2.
-inline constexpr double kUnicycleActiveLead = 0.4;
+// start acting that much before the boundary (g = 0). delta2 moves with it,
+// so that the band [delta2, delta1] the constraint term holds g in keeps its
+// width (a narrower one jams the object). Unchanged when delta1 is already
+// that low.
 ControllerOptions ForUnicycle(ControllerOptions options, const UnicycleLimits& limits);
 
 }  // namespace corral
