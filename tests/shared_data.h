@@ -1,5 +1,6 @@
-// For tests that read ../shared/data (CORRAL_DATA_DIR): skip when the data
-// is missing, except under CI=true, where that is a failure.
+// For tests that read the real-image data sets kept outside the repository
+// (the CORRAL_DATA_DIR cache variable, CMakeLists.txt): skip when the
+// data is missing, except under CI=true, where that is a failure.
 #pragma once
 
 #include <cstdlib>
