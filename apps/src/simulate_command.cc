@@ -103,7 +103,7 @@ std::string SimulationJson(const SimResult& r) {
   json.Key("closure_lost_steps").Int(r.closure_lost_steps).Key("escaped").Bool(r.escaped);
   json.Key("closure_achieved").Bool(r.closure_achieved).Key("time_to_closure");
   Time(json, r.time_to_closure);
-  json.Key("min_margin").Number(r.min_margin);
+  json.Key("min_margin").Number(r.min_margin).Key("max_contact_depth").Number(r.max_contact_depth);
   json.Key("risky").Bool(!r.risks.empty()).Key("risks").BeginArray();
   for (const std::string& risk : r.risks) json.String(risk);
   json.EndArray();

@@ -505,6 +505,16 @@ struct World::Impl {
         .caged;
   }
 
+  // How far the deepest robot reaches into the object [m]; 0 when none does.
+  double ContactDepth(const Pose2& object_pose) const {
+    const RoundedConvex body = object_model.At(object_pose);
+    double depth = 0.0;
+    for (const Robot& r : truth) {
+      depth = std::max(depth, -Closest(r.footprint.At(r.pose), body).distance);
+    }
+    return depth;
+  }
+
   // The object outside the closed loop through the robots, taken in their
   // counter-clockwise order about the robots' own centroid.
   bool OutsideRing(const Vec2& p) const {
@@ -547,6 +557,7 @@ struct World::Impl {
     const Pose2 object_pose = BodyPose(object);
     const double t = step * dt;
     if (options.oracle) {
+      result.max_contact_depth = std::max(result.max_contact_depth, ContactDepth(object_pose));
       last_caged = OracleCaged(object_pose);
       if (!last_caged && !AnyEnclosing()) ++result.closure_lost_steps;
       ever_caged = ever_caged || last_caged;

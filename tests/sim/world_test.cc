@@ -440,3 +440,61 @@ TEST(World, ClosureLostCountsOnlyTheStepsTheRobotsClaimClosure) {
 
 }  // namespace
 }  // namespace corral
+
+namespace corral {
+namespace {
+
+// Four robots press slowly inward on the paper's Nomad (Extension 5) while it
+// pushes toward a gap too narrow for it (0.57 m between centres; it needs
+// 0.7): every pair constraint holds by 13 cm on the true shapes, so the
+// object is caged. The simulator sets each robot's velocity every step, and
+// Box2D lets robots that squeeze the object sink into it by more than its
+// 5 mm slop (the live adversary runs showed 1.0 cm, between two robots in
+// MaintainClosure): within the world's contact tolerance those are contacts,
+// not a lost cage. Squeezed harder, the robots pass into the object, and that
+// is still a cage lost.
+TEST(World, RobotsSqueezingTheAdversaryKeepItCagedUntilTheyPassIntoIt) {
+  const Scenario s = Parse(R"(
+name: pressed
+object: {circle: 0.25, pose: [0, 0, 0]}
+robots:
+  - {id: 1, pose: [0.4, 0.0], footprint: {circle: 0.1}}
+  - {id: 2, pose: [0.0, 0.4], footprint: {circle: 0.1}}
+  - {id: 3, pose: [-0.4, 0.0], footprint: {circle: 0.1}}
+  - {id: 4, pose: [0.0, -0.4], footprint: {circle: 0.1}}
+goal: [3.0, 0.0]
+object_mass: 20
+adversary: {speed: 0.05, max_accel: 1.0, avoid_radius: 0.3}
+)");
+  const auto run = [&](double contact_tolerance, double squeeze) {
+    SimOptions options;
+    options.external_control = true;
+    options.contact_tolerance = contact_tolerance;
+    World world(s, 1, options);
+    while (!world.Done() && world.time() < 4.0) {
+      if (world.ControlDue()) {
+        const std::vector<Pose2> at = world.RobotPoses();
+        for (size_t i = 0; i < 4; ++i) {
+          world.Command(i, -squeeze * at[i].t.normalized(), Mode::kMaintainClosure);
+        }
+      }
+      world.Step();
+    }
+    return world.Result();
+  };
+  const SimResult held = run(SimOptions().contact_tolerance, 0.015);
+  std::printf("squeezed at 1.5 cm/s: deepest contact %.4f m, closure lost %lld steps\n",
+              held.max_contact_depth, static_cast<long long>(held.closure_lost_steps));
+  EXPECT_GT(held.max_contact_depth, 0.005);  // beyond Box2D's slop
+  EXPECT_LT(held.max_contact_depth, SimOptions().contact_tolerance);
+  EXPECT_EQ(held.closure_lost_steps, 0);
+  EXPECT_FALSE(held.escaped);
+  // An oracle that takes only the slop for contact calls the cage lost.
+  EXPECT_GT(run(0.005, 0.015).closure_lost_steps, 0);
+  const SimResult crushed = run(SimOptions().contact_tolerance, 0.05);
+  EXPECT_GT(crushed.max_contact_depth, SimOptions().contact_tolerance);
+  EXPECT_GT(crushed.closure_lost_steps, 0);
+}
+
+}  // namespace
+}  // namespace corral

@@ -382,9 +382,10 @@ int RunDatasetImport(const DatasetImportCommand& command, std::ostream& out, std
 
 // The JSON line of one run (no newline): {"name", "seed", "success",
 // "time_to_goal", "time", "steps", "closure_lost_steps", "escaped",
-// "closure_achieved", "time_to_closure", "min_margin", "robots": [{"id",
-// "model", "modes": {"Enclose", "MaintainClosure", "GoToGoal"}, "switches"}],
-// "steps_per_s"}; times in seconds (null when not reached), margins in metres.
+// "closure_achieved", "time_to_closure", "min_margin", "max_contact_depth",
+// "risky", "risks", "robots": [{"id", "model", "modes": {"Enclose",
+// "MaintainClosure", "GoToGoal"}, "switches"}], "steps_per_s"}; times in
+// seconds (null when not reached), margins and depths in metres.
 std::string SimulationJson(const SimResult& result);
 // The same as a few lines for a person: outcome, closure, modes per robot.
 void PrintSimulation(const SimResult& result, std::ostream& out);

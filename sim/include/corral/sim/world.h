@@ -20,10 +20,14 @@ namespace corral {
 struct SimOptions {
   bool oracle = true;  // evaluate the exact oracle every physics step (off: benchmarks)
   // Box2D keeps touching shapes overlapping by up to b2_linearSlop (5 mm) for
-  // circles, so a pushed object's position can sit just inside a C_OBJ_i.
-  // Robots reaching into the object by at most this much [m] are touching it:
-  // the oracle shrinks them by their depth (OracleCagedInContact).
-  double contact_tolerance = 0.01;
+  // circles, and a robot whose velocity is set every step (a base that holds
+  // its speed against any load) sinks further into an object that pushes
+  // back: the adversary's 1 m/s^2 push, or a unicycle pressing sideways while
+  // carrying, reach 1.0-1.6 cm. So a pushed object's position can sit inside
+  // a C_OBJ_i. Robots reaching into the object by at most this much [m] are
+  // touching it: the oracle shrinks them by their depth
+  // (OracleCagedInContact), which can only cage less than the true shapes.
+  double contact_tolerance = 0.03;
   // escaped: after the oracle has caged the object at least once, the object
   // outside the ring of robots and the oracle not caged for this long
   // without a break [s].
@@ -76,6 +80,10 @@ struct SimResult {
   // neighbours, as `corral closure` reports margins but negated). Positive:
   // every constraint held with that much room; NaN when never closed.
   double min_margin = 0.0;
+  // The deepest any robot reached into the object, over every physics step
+  // [m] (0: never overlapping). Beyond SimOptions::contact_tolerance the
+  // oracle counts the step as not caged.
+  double max_contact_depth = 0.0;
   // What makes the run fragile on live sensing, worst first: "failed" (no
   // goal, closure lost or escaped), "margin" (min_margin below
   // SimOptions::risk_margin), "goal" (a robot had not seen the goal itself
