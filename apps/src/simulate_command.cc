@@ -125,6 +125,7 @@ std::string TrialsJson(const TrialsSummary& s) {
   json.Key("closure_lost_steps").BeginObject().Key("worst").Int(s.closure_lost_steps_worst);
   json.Key("trials").Int(s.closure_lost_trials).EndObject();
   json.Key("escapes").Int(s.escapes).Key("min_margin").Number(s.min_margin);
+  json.Key("max_contact_depth").Number(s.max_contact_depth);
   Robots(json, s.robots);
   json.Key("steps_per_s").Number(s.steps_per_s).EndObject();
   return json.str();

@@ -679,6 +679,7 @@ TrialsSummary Summarize(const std::vector<SimResult>& results, uint64_t first_se
     s.closure_lost_steps_worst = std::max(s.closure_lost_steps_worst, r.closure_lost_steps);
     s.closure_lost_trials += r.closure_lost_steps > 0;
     s.escapes += r.escaped;
+    s.max_contact_depth = std::max(s.max_contact_depth, r.max_contact_depth);
     if (!std::isnan(r.min_margin) && (std::isnan(s.min_margin) || r.min_margin < s.min_margin)) {
       s.min_margin = r.min_margin;
     }

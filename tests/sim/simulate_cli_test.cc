@@ -52,8 +52,8 @@ TEST(SimulateCli, JsonIsOneDeterministicLine) {
   EXPECT_EQ(WithoutRate(line), WithoutRate(LastLine(out2)));
   for (const char* key :
        {"\"name\":\"triangle-3-rect\"", "\"seed\":3", "\"success\":true",
-        "\"time_to_goal\":", "\"closure_lost_steps\":0", "\"escaped\":false",
-        "\"min_margin\":", "\"modes\":{\"Enclose\":", "\"switches\":", "\"steps_per_s\":"}) {
+        "\"time_to_goal\":", "\"closure_lost_steps\":0", "\"escaped\":false", "\"min_margin\":",
+        "\"max_contact_depth\":", "\"modes\":{\"Enclose\":", "\"switches\":", "\"steps_per_s\":"}) {
     EXPECT_THAT(line, HasSubstr(key));
   }
 }
@@ -69,6 +69,28 @@ TEST(SimulateCli, TrialsAggregate) {
   EXPECT_THAT(line, HasSubstr("\"success_rate\":1"));
   EXPECT_THAT(line, HasSubstr("\"closure_lost_steps\":{\"worst\":0"));
   EXPECT_THAT(line, HasSubstr("\"escapes\":0"));
+  // The deepest contact is the deepest of the trials, each run alone (the
+  // adversary pushes into its robots).
+  ASSERT_EQ(
+      Main({"simulate", Scenario("adversary-4-nomad.yaml"), "--json", "--trials", "3"}, &out, &err),
+      kExitOk)
+      << err;
+  const std::string pushed = LastLine(out);
+  const auto depth = [](const std::string& json) {
+    std::smatch m;
+    EXPECT_TRUE(std::regex_search(json, m, std::regex("\"max_contact_depth\":([0-9.e+-]+)")));
+    return m.size() > 1 ? std::stod(m[1]) : -1.0;
+  };
+  double deepest = 0.0;
+  for (const char* seed : {"1", "2", "3"}) {
+    std::string one;
+    ASSERT_EQ(Main({"simulate", Scenario("adversary-4-nomad.yaml"), "--json", "--seed", seed}, &one,
+                   &err),
+              kExitOk);
+    deepest = std::max(deepest, depth(LastLine(one)));
+  }
+  EXPECT_GT(deepest, 0.0);
+  EXPECT_NEAR(depth(pushed), deepest, 1e-6 * deepest);
 }
 
 TEST(SimulateCli, ABadScenarioIsRefusedWithStatusTwo) {

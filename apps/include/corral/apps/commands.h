@@ -391,8 +391,8 @@ std::string SimulationJson(const SimResult& result);
 void PrintSimulation(const SimResult& result, std::ostream& out);
 // The line of several trials: {"name", "trials", "first_seed", "successes",
 // "success_rate", "time_to_goal": {"mean", "max"}, "closure_lost_steps":
-// {"worst", "trials"}, "escapes", "min_margin", "robots" (mean shares, mean
-// switches), "steps_per_s"}.
+// {"worst", "trials"}, "escapes", "min_margin", "max_contact_depth" (the
+// deepest), "robots" (mean shares, mean switches), "steps_per_s"}.
 std::string TrialsJson(const TrialsSummary& summary);
 
 // The JSON line (docs/design.md, Formats) for one answered scene (no newline):

@@ -108,6 +108,7 @@ struct TrialsSummary {
   int closure_lost_trials = 0;
   int escapes = 0;
   double min_margin = 0.0;         // the smallest over trials [m]
+  double max_contact_depth = 0.0;  // the deepest over trials [m]
   std::vector<RobotStats> robots;  // mean shares and mean switches (rounded down)
   double steps_per_s = 0.0;        // mean
 };
