@@ -16,6 +16,7 @@
 #include "corral/apps/commands.h"
 #include "corral/net/estimate.h"
 #include "corral/net/loopback.h"
+#include "corral/net/robot_endpoints.h"
 #include "corral/net/status.h"
 #include "corral/net/topics.h"
 #include "json_writer.h"
@@ -84,43 +85,6 @@ std::string Table(std::map<int, RobotView>& robots, Clock::time_point now) {
   return s;
 }
 
-// The monitor's DDS endpoints: observations, statuses and estimates in,
-// a wait set on the three readers. Members are destroyed in the reverse of
-// their creation.
-struct MonitorEndpoints {
-  std::optional<net::Domain> domain;
-  std::optional<net::Participant> participant;
-  std::optional<net::Topic<corral_Observations>> obs_topic;
-  std::optional<net::Reader<corral_Observations>> obs;
-  std::optional<net::Topic<corral_RobotStatus>> status_topic;
-  std::optional<net::Reader<corral_RobotStatus>> status;
-  std::optional<net::Topic<corral_TeamEstimate>> estimate_topic;
-  std::optional<net::Reader<corral_TeamEstimate>> estimates;
-  std::optional<net::WaitSet> waitset;
-};
-
-// Joins command.domain and creates the endpoints; false with *error.
-bool OpenMonitorEndpoints(const MonitorCommand& command, const net::Credentials* credentials,
-                          MonitorEndpoints* e, std::string* error) {
-  using namespace corral::net;
-  e->participant = JoinDomain(command.domain, command.loopback_tag, &e->domain, error, credentials);
-  if (e->participant) e->obs_topic = Topic<corral_Observations>::Create(*e->participant, error);
-  if (e->obs_topic)
-    e->obs = Reader<corral_Observations>::Create(*e->participant, *e->obs_topic, error);
-  if (e->obs) e->status_topic = Topic<corral_RobotStatus>::Create(*e->participant, error);
-  if (e->status_topic) {
-    e->status = Reader<corral_RobotStatus>::Create(*e->participant, *e->status_topic, error);
-  }
-  if (e->status) e->estimate_topic = Topic<corral_TeamEstimate>::Create(*e->participant, error);
-  if (e->estimate_topic) {
-    e->estimates = Reader<corral_TeamEstimate>::Create(*e->participant, *e->estimate_topic, error);
-  }
-  if (e->estimates) e->waitset = WaitSet::Create(*e->participant, error);
-  return e->waitset && e->waitset->Attach(e->obs->condition(), 1, error) &&
-         e->waitset->Attach(e->status->condition(), 2, error) &&
-         e->waitset->Attach(e->estimates->condition(), 3, error);
-}
-
 // Robot id's line of --json at `now` (its rate forgets what is older).
 std::string RobotJson(int id, RobotView& r, Clock::time_point now) {
   JsonWriter j;
@@ -150,8 +114,16 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
   if (!LoadCredentials(command.security, kMonitorIdentity, command.domain, &credentials, err)) {
     return kExitRefused;
   }
-  MonitorEndpoints e;
-  if (!OpenMonitorEndpoints(command, credentials ? &*credentials : nullptr, &e, &error)) {
+  // Destroyed in the reverse of their creation: the readers first.
+  std::optional<Domain> domain;
+  std::optional<Participant> participant = JoinDomain(
+      command.domain, command.loopback_tag, &domain, &error, credentials ? &*credentials : nullptr);
+  std::optional<TeamReaders> team =
+      participant ? TeamReaders::Open(*participant, {}, &error) : std::nullopt;
+  std::optional<WaitSet> waitset = team ? WaitSet::Create(*participant, &error) : std::nullopt;
+  if (!waitset || !waitset->Attach(team->observations().condition(), 1, &error) ||
+      !waitset->Attach(team->status().condition(), 2, &error) ||
+      !waitset->Attach(team->estimates().condition(), 3, &error)) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
@@ -167,8 +139,8 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
     if (command.duration && now - started > std::chrono::duration<double>(*command.duration)) {
       break;
     }
-    e.waitset->Wait(std::chrono::milliseconds(100));
-    e.obs->Take(
+    waitset->Wait(std::chrono::milliseconds(100));
+    team->observations().Take(
         [&](const corral_Observations& s, const dds_sample_info_t& info) {
           RobotView& r = robots[static_cast<int>(s.robot_id)];
           if (info.instance_state != DDS_IST_ALIVE) r.writers_gone = true;
@@ -179,7 +151,7 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
           r.recent.push_back(r.last);
         },
         256);
-    e.status->Take(
+    team->status().Take(
         [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           std::optional<StatusView> v = ReadStatus(s, {}, &error);
@@ -192,7 +164,7 @@ int RunMonitor(const MonitorCommand& command, std::ostream& out, std::ostream& e
           r.status = std::move(v);
         },
         256);
-    e.estimates->Take(
+    team->estimates().Take(
         [&](const corral_TeamEstimate& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           std::optional<EstimateView> v = ReadEstimate(s, {}, &error);

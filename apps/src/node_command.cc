@@ -11,11 +11,13 @@
 // image topic and its odometry a ROS 2 Odometry topic.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
@@ -30,11 +32,11 @@
 #include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
 #include "corral/net/liveness.h"
+#include "corral/net/lockstep.h"
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
-#include "corral/net/status.h"
+#include "corral/net/robot_endpoints.h"
 #include "corral/net/topics.h"
-#include "corral/net/world_truth.h"
 #include "corral/perception/camchain.h"
 #include "corral/pipeline/frame_source.h"
 #include "corral/pipeline/robot_pipeline.h"
@@ -56,6 +58,11 @@ using Steady = std::chrono::steady_clock;
 
 double Milliseconds(Steady::duration d) {
   return std::chrono::duration<double, std::milli>(d).count();
+}
+
+// How long the node waits for the world or a ROS 2 camera (--world-timeout).
+std::chrono::milliseconds WorldTimeout(const NodeCommand& command) {
+  return std::chrono::milliseconds(static_cast<int64_t>(1000 * command.world_timeout));
 }
 
 // Sends the robot's frames to a recorder on a thread of its own (PNG
@@ -110,419 +117,358 @@ class ImageSender {
   std::thread thread_;
 };
 
-}  // namespace
+// What the node runs, as its flags and files describe it. The dataset
+// source holds a reference to `dataset`: the setup stays where it is.
+struct NodeSetup {
+  CameraSpec spec;
+  bool simulated = false, live = false, ros2_camera = false;
+  std::string ros_namespace;
+  std::optional<NodeTrace> trace;
+  std::optional<Dataset> dataset;
+  std::filesystem::path dir;  // the dataset's folder
+  std::filesystem::path team_file;
+  std::filesystem::path sensor_file;  // where the camera and mounts come from
+  std::vector<int> ids;               // the team's robots
+  RobotPipelineOptions robot;
+  double sim_rate_hz = 10.0;
+  std::optional<SimCamera> sim_camera;
+  CameraSensor sensor;  // this robot's, for the frames it shares with a recorder
+};
 
-int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
+// The camera spec, the ROS 2 names and the trace file; false (the reason on
+// err) when one is refused.
+bool ParseNodeFlags(const NodeCommand& command, NodeSetup* s, std::ostream& err) {
   std::string error;
   const std::optional<CameraSpec> spec = ParseCameraSpec(command.camera, &error);
   if (!spec) {
     err << error << "\n";
-    return kExitRefused;
+    return false;
   }
-  const bool simulated = spec->kind == CameraSpec::Kind::kSim;
-  const bool live = spec->kind == CameraSpec::Kind::kV4l2;
-  const bool ros2_camera = spec->kind == CameraSpec::Kind::kRos2;
-  const std::string ros_namespace =
-      command.ros_namespace.value_or("/robot" + std::to_string(command.id));
-  if (!net::ros2::IsValidName(ros_namespace, &error, true)) {
+  s->spec = *spec;
+  s->simulated = spec->kind == CameraSpec::Kind::kSim;
+  s->live = spec->kind == CameraSpec::Kind::kV4l2;
+  s->ros2_camera = spec->kind == CameraSpec::Kind::kRos2;
+  s->ros_namespace = command.ros_namespace.value_or("/robot" + std::to_string(command.id));
+  if (!net::ros2::IsValidName(s->ros_namespace, &error, true)) {
     err << "--ros-namespace: " << error << "\n";
-    return kExitRefused;
+    return false;
   }
-  for (const std::string* topic :
-       {ros2_camera ? &spec->path : nullptr, command.odom ? &*command.odom : nullptr}) {
+  const std::string* camera_topic = s->ros2_camera ? &s->spec.path : nullptr;
+  for (const std::string* topic : {camera_topic, command.odom ? &*command.odom : nullptr}) {
     if (topic && !net::ros2::IsValidName(*topic, &error)) {
-      err << (topic == &spec->path ? "--camera: " : "--odom: ") << error << "\n";
-      return kExitRefused;
+      err << (topic == camera_topic ? "--camera: " : "--odom: ") << error << "\n";
+      return false;
     }
   }
-  std::optional<NodeTrace> trace;
-  if (command.trace && !(trace = NodeTrace::Open(*command.trace, &error))) {
+  if (command.trace && !(s->trace = NodeTrace::Open(*command.trace, &error))) {
     err << error << "\n";
-    return kExitRefused;
+    return false;
   }
-  std::optional<Dataset> dataset;
-  std::filesystem::path dir;
-  if (spec->kind == CameraSpec::Kind::kDataset) {
-    dir = spec->path;
+  return true;
+}
+
+// The dataset (with --camera dataset:), the team file and the robot's place
+// in it; false (the reason on err) when one is refused.
+bool LoadNodeTeam(const NodeCommand& command, NodeSetup* s, std::ostream& err) {
+  if (s->spec.kind == CameraSpec::Kind::kDataset) {
+    s->dir = s->spec.path;
     std::vector<DatasetProblem> problems;
-    dataset = Dataset::Open(dir, &problems);
-    if (!dataset) {
+    s->dataset = Dataset::Open(s->dir, &problems);
+    if (!s->dataset) {
       for (const DatasetProblem& p : problems) err << p.Message() << "\n";
-      err << dir.string() << ": cannot be opened; `corral dataset check` lists every problem\n";
-      return kExitRefused;
+      err << s->dir.string() << ": cannot be opened; `corral dataset check` lists every problem\n";
+      return false;
     }
   } else if (!command.team) {
     err << "--camera " << command.camera
         << ": needs --team (the team file, or the scenario `corral world` runs)\n";
-    return kExitRefused;
+    return false;
   }
-  if ((live || ros2_camera) && !command.sensor) {
+  if ((s->live || s->ros2_camera) && !command.sensor) {
     err << "--camera " << command.camera
         << ": needs --sensor (the camera's sensor.yaml: calibration, T_BS, rate)\n";
-    return kExitRefused;
+    return false;
   }
-  const std::filesystem::path team_file = command.team.value_or(dir / "team.yaml");
-  std::vector<TeamDocument> teams = LoadTeams(team_file);
+  s->team_file = command.team.value_or(s->dir / "team.yaml");
+  std::vector<TeamDocument> teams = LoadTeams(s->team_file);
   if (teams.empty() || !teams[0].team) {
-    err << (teams.empty() ? team_file.string() + ": no team document" : teams[0].error->Message())
+    err << (teams.empty() ? s->team_file.string() + ": no team document"
+                          : teams[0].error->Message())
         << "\n";
-    return kExitRefused;
+    return false;
   }
   const Team& team = *teams[0].team;
-  std::vector<int> ids;
-  for (const RobotLook& look : team.robots) ids.push_back(look.id);
-  if (dataset) ids = dataset->Robots();
-  if (!team.Robot(command.id) || !std::count(ids.begin(), ids.end(), command.id)) {
-    err << "--id " << command.id << ": no such robot in " << team_file.string()
-        << (dataset ? " and " + dir.string() : "") << "\n";
-    return kExitRefused;
+  for (const RobotLook& look : team.robots) s->ids.push_back(look.id);
+  if (s->dataset) s->ids = s->dataset->Robots();
+  if (!team.Robot(command.id) || !std::count(s->ids.begin(), s->ids.end(), command.id)) {
+    err << "--id " << command.id << ": no such robot in " << s->team_file.string()
+        << (s->dataset ? " and " + s->dir.string() : "") << "\n";
+    return false;
   }
-  RobotPipelineOptions robot;
-  robot.id = command.id;
-  robot.team = team;
-  robot.share_delay = command.share_delay;
+  s->robot.id = command.id;
+  s->robot.team = team;
+  s->robot.share_delay = command.share_delay;
   // This node's commands drive its robot, except a recording's.
-  robot.commanded_motion = !dataset;
-  // A scenario's controller settings when the team file is one; dT's period
-  // is the camera's (eq. 14: a frame's estimate stands until the next).
-  double sim_rate_hz = 10.0;
-  if (const auto scenarios = LoadScenarios(team_file);
-      scenarios.size() == 1 && scenarios[0].scenario) {
-    const Scenario& scenario = *scenarios[0].scenario;
-    robot.controller = scenario.controller;
-    sim_rate_hz = scenario.control_rate;
-    for (size_t k = 0; k < scenario.scene.robots.size(); ++k) {
-      if (scenario.models[k].kind != RobotModel::Kind::kUnicycle) continue;
-      const UnicycleLimits& limits = scenario.models[k].limits;
-      if (scenario.scene.robots[k].id == command.id) {
-        robot.unicycle = limits;
-        robot.controller = ForUnicycle(robot.controller, limits);
-      }
-      robot.estimator = ForUnicycles(robot.estimator, limits, 1.0 / scenario.control_rate);
-    }
-  }
-  std::optional<SimCamera> sim_camera;
-  CameraSensor sensor;  // this robot's, for the frames it shares with a recorder
-  std::filesystem::path sensor_file = team_file;  // where the camera and mounts come from
-  if (!simulated) {
-    sensor_file =
-        live || ros2_camera ? *command.sensor : CameraFolder(dir, command.id) / "sensor.yaml";
-    std::vector<NamedCamera> cameras;
-    if (!LoadCamchain(sensor_file, &cameras, &error)) {
-      err << error << "\n";
-      return kExitRefused;
-    }
-    robot.camera = cameras.front().camera;
-    if (dataset) {
-      sensor = dataset->Sensor(command.id);
-      for (int id : ids) robot.mounts[id] = dataset->Sensor(id).RobotFromCamera();
-    } else {
-      std::vector<DatasetProblem> problems;
-      const std::optional<CameraSensor> s = LoadSensor(sensor_file, &problems);
-      if (!s) {
-        for (const DatasetProblem& p : problems) err << p.Message() << "\n";
-        return kExitRefused;
-      }
-      sensor = *s;
-      robot.mounts[command.id] = sensor.RobotFromCamera();
-    }
-    if (sensor.rate_hz > 0) robot.controller.control_period = 1.0 / sensor.rate_hz;
-  } else {
-    sim_camera = SimCamera::Create(team, command.id, spec->width, spec->height,
-                                   SimCameraOptions(team), &error);
-    if (!sim_camera) {
-      err << team_file.string() << ": " << error << "\n";
-      return kExitRefused;
-    }
-    robot.camera = sim_camera->camera();
-    sensor = sim_camera->Sensor(sim_rate_hz);
-    robot.mounts[command.id] = sim_camera->robot_from_camera();
-  }
-  std::unique_ptr<FrameSource> source;
-  robot.eyes.tag_search_lag = command.tag_search_lag;
-  ApplyTagFlags(command.tags, &robot.eyes.tags);
-  // The files the robot's model comes from, named with its reasons.
-  const std::filesystem::path model_from = simulated ? team_file : dataset ? dir : sensor_file;
-  if (!robot.IsValid(&error)) {
-    err << model_from.string() << ": " << error << "\n";
-    return kExitRefused;
-  }
-  std::optional<RobotPipeline> pipeline = RobotPipeline::Create(robot, &error);
-  if (!pipeline) {  // its detectors refuse its own camera or mount
-    err << sensor_file.string() << ": " << error << "\n";
-    return kExitRefused;
-  }
-  // The camera opens only once its files have passed.
-  if (live) {
-    source = OpenV4l2Source(spec->path, sensor, &error);
-    if (!source) {
-      err << "--camera " << command.camera << ": " << error << "\n";
-      return kExitRefused;
-    }
-  }
+  s->robot.commanded_motion = !s->dataset;
+  return true;
+}
 
-  // The network.
-  using namespace corral::net;
-  std::optional<Credentials> credentials;
-  if (!LoadCredentials(command.security, RobotIdentity(command.id), command.domain, &credentials,
-                       err)) {
+// A scenario's controller settings when the team file is one; dT's period
+// is the camera's (eq. 14: a frame's estimate stands until the next).
+void ApplyScenario(int id, NodeSetup* s) {
+  const auto scenarios = LoadScenarios(s->team_file);
+  if (scenarios.size() != 1 || !scenarios[0].scenario) return;
+  const Scenario& scenario = *scenarios[0].scenario;
+  RobotPipelineOptions& robot = s->robot;
+  robot.controller = scenario.controller;
+  s->sim_rate_hz = scenario.control_rate;
+  for (size_t k = 0; k < scenario.scene.robots.size(); ++k) {
+    if (scenario.models[k].kind != RobotModel::Kind::kUnicycle) continue;
+    const UnicycleLimits& limits = scenario.models[k].limits;
+    if (scenario.scene.robots[k].id == id) {
+      robot.unicycle = limits;
+      robot.controller = ForUnicycle(robot.controller, limits);
+    }
+    robot.estimator = ForUnicycles(robot.estimator, limits, 1.0 / scenario.control_rate);
+  }
+}
+
+// The robot's camera, its mount and the neighbours' (a dataset's sensors,
+// a sensor.yaml, or the simulated camera from the team file); false (the
+// reason on err) when refused.
+bool LoadNodeCamera(const NodeCommand& command, NodeSetup* s, std::ostream& err) {
+  std::string error;
+  RobotPipelineOptions& robot = s->robot;
+  s->sensor_file = s->team_file;
+  if (s->simulated) {
+    s->sim_camera = SimCamera::Create(robot.team, command.id, s->spec.width, s->spec.height,
+                                      SimCameraOptions(robot.team), &error);
+    if (!s->sim_camera) {
+      err << s->team_file.string() << ": " << error << "\n";
+      return false;
+    }
+    robot.camera = s->sim_camera->camera();
+    s->sensor = s->sim_camera->Sensor(s->sim_rate_hz);
+    robot.mounts[command.id] = s->sim_camera->robot_from_camera();
+    return true;
+  }
+  s->sensor_file = s->live || s->ros2_camera ? *command.sensor
+                                             : CameraFolder(s->dir, command.id) / "sensor.yaml";
+  std::vector<NamedCamera> cameras;
+  if (!LoadCamchain(s->sensor_file, &cameras, &error)) {
+    err << error << "\n";
+    return false;
+  }
+  robot.camera = cameras.front().camera;
+  if (s->dataset) {
+    s->sensor = s->dataset->Sensor(command.id);
+    for (int id : s->ids) robot.mounts[id] = s->dataset->Sensor(id).RobotFromCamera();
+  } else {
+    std::vector<DatasetProblem> problems;
+    const std::optional<CameraSensor> sensor = LoadSensor(s->sensor_file, &problems);
+    if (!sensor) {
+      for (const DatasetProblem& p : problems) err << p.Message() << "\n";
+      return false;
+    }
+    s->sensor = *sensor;
+    robot.mounts[command.id] = s->sensor.RobotFromCamera();
+  }
+  if (s->sensor.rate_hz > 0) robot.controller.control_period = 1.0 / s->sensor.rate_hz;
+  return true;
+}
+
+// The robot's pipeline from its checked options; nothing (the reason on
+// err, naming the files its model comes from) when refused.
+std::optional<RobotPipeline> CreateNodePipeline(const NodeCommand& command, NodeSetup* s,
+                                                std::ostream& err) {
+  s->robot.eyes.tag_search_lag = command.tag_search_lag;
+  ApplyTagFlags(command.tags, &s->robot.eyes.tags);
+  std::string error;
+  const std::filesystem::path model_from = s->simulated ? s->team_file
+                                           : s->dataset ? s->dir
+                                                        : s->sensor_file;
+  if (!s->robot.IsValid(&error)) {
+    err << model_from.string() << ": " << error << "\n";
+    return std::nullopt;
+  }
+  std::optional<RobotPipeline> pipeline = RobotPipeline::Create(s->robot, &error);
+  if (!pipeline) {  // its detectors refuse its own camera or mount
+    err << s->sensor_file.string() << ": " << error << "\n";
+  }
+  return pipeline;
+}
+
+// The node's DDS side. Members are destroyed in the reverse of their
+// creation.
+struct NodeNetwork {
+  std::optional<net::Credentials> credentials;
+  std::optional<net::Domain> domain;
+  std::optional<net::Participant> participant;
+  std::optional<net::RobotEndpoints> endpoints;
+  std::unique_ptr<NodeRos2> ros2;
+  std::optional<net::LockstepRobot> lockstep;  // with a simulated camera
+};
+
+// Joins the domain, opens the robot's endpoints and, when asked for, its
+// ROS 2 side and ROS 2 camera (into *source). kExitOk, or the exit status
+// with the reason on err.
+int ConnectNode(const NodeCommand& command, const NodeSetup& s, NodeNetwork* n,
+                std::unique_ptr<FrameSource>* source, std::ostream& err) {
+  if (!LoadCredentials(command.security, net::RobotIdentity(command.id), command.domain,
+                       &n->credentials, err)) {
     return kExitRefused;
   }
-  std::optional<Domain> domain;
-  auto participant = JoinDomain(command.domain, command.loopback_tag, &domain, &error,
-                                credentials ? &*credentials : nullptr);
-  auto topic =
-      participant ? Topic<corral_Observations>::Create(*participant, &error) : std::nullopt;
-  auto writer =
-      topic ? Writer<corral_Observations>::Create(*participant, *topic, &error) : std::nullopt;
-  auto reader =
-      writer ? Reader<corral_Observations>::Create(*participant, *topic, &error) : std::nullopt;
-  auto status_topic =
-      reader ? Topic<corral_RobotStatus>::Create(*participant, &error) : std::nullopt;
-  auto status_writer = status_topic
-                           ? Writer<corral_RobotStatus>::Create(*participant, *status_topic, &error)
-                           : std::nullopt;
-  auto command_topic =
-      status_writer ? Topic<corral_VelocityCommand>::Create(*participant, &error) : std::nullopt;
-  auto command_writer =
-      command_topic ? Writer<corral_VelocityCommand>::Create(*participant, *command_topic, &error)
-                    : std::nullopt;
-  auto estimate_topic =
-      command_writer ? Topic<corral_TeamEstimate>::Create(*participant, &error) : std::nullopt;
-  auto estimate_writer =
-      estimate_topic ? Writer<corral_TeamEstimate>::Create(*participant, *estimate_topic, &error)
-                     : std::nullopt;
-  auto truth_topic = estimate_writer && simulated
-                         ? Topic<corral_WorldTruth>::Create(*participant, &error)
-                         : std::nullopt;
-  auto truth_reader = truth_topic
-                          ? Reader<corral_WorldTruth>::Create(*participant, *truth_topic, &error)
-                          : std::nullopt;
-  auto image_topic =
-      estimate_writer ? Topic<corral_CameraImage>::Create(*participant, &error) : std::nullopt;
-  auto image_writer = image_topic
-                          ? Writer<corral_CameraImage>::Create(*participant, *image_topic, &error)
-                          : std::nullopt;
-  if (!image_writer || (simulated && !truth_reader)) {
+  std::string error;
+  n->participant = net::JoinDomain(command.domain, command.loopback_tag, &n->domain, &error,
+                                   n->credentials ? &*n->credentials : nullptr);
+  if (n->participant)
+    n->endpoints = net::RobotEndpoints::Open(*n->participant, s.simulated, &error);
+  if (!n->endpoints) {
     err << "DDS: " << error << "\n";
     return kExitFailure;
   }
-  std::unique_ptr<NodeRos2> ros2;
-  if (command.ros2 || command.odom || ros2_camera) {
+  if (s.simulated) n->lockstep.emplace(*n->endpoints, s.ids);
+  if (command.ros2 || command.odom || s.ros2_camera) {
     NodeRos2Options o;
     o.id = command.id;
-    o.team = ids;
-    o.ros_namespace = ros_namespace;
+    o.team = s.ids;
+    o.ros_namespace = s.ros_namespace;
     o.publish = command.ros2;
-    o.unicycle = robot.unicycle;
-    o.control_period = robot.controller.control_period;
+    o.unicycle = s.robot.unicycle;
+    o.control_period = s.robot.controller.control_period;
     o.odom = command.odom;
-    ros2 = NodeRos2::Create(*participant, o, &error);
-    if (!ros2) {
+    n->ros2 = NodeRos2::Create(*n->participant, o, &error);
+    if (!n->ros2) {
       err << "ROS 2: " << error << "\n";
       return kExitFailure;
     }
   }
-  if (ros2_camera) {
-    source = ros2->OpenCamera(
-        *participant, spec->path, sensor.width, sensor.height,
-        std::chrono::milliseconds(static_cast<int64_t>(1000 * command.world_timeout)), &error);
-    if (!source) {
+  if (s.ros2_camera) {
+    *source = n->ros2->OpenCamera(*n->participant, s.spec.path, s.sensor.width, s.sensor.height,
+                                  WorldTimeout(command), &error);
+    if (!*source) {
       err << "--camera " << command.camera << ": " << error << "\n";
       return kExitFailure;
     }
   }
-  StatusMessage status;
-  EstimateMessage estimate_message;
-  std::optional<ImageSender> images;
-  // Status and command of this frame: mode STOPPED and zero velocity until
-  // the object has been estimated.
-  auto report = [&](Nanoseconds stamp, uint32_t seq, const ControllerOutput* u, bool goal_known) {
-    status.Assign(command.id, stamp, seq, u, goal_known);
-    if (!status_writer->Write(status.sample(), &error) ||
-        !command_writer->Write(MakeCommand(command.id, stamp, seq, u), &error)) {
-      err << "publishing the status: " << error << "\n";
-    }
-  };
+  return kExitOk;
+}
 
-  int truth_refused = 0;  // world truths that failed their checks
-  if (dataset) {
-    const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallClockNow();
-    FrameReader::Options reader;
-    reader.prefetch = 1;  // the next frame decoded while this one is worked on
-    source = MakeDatasetSource(*dataset, command.id, start, command.speed, reader);
-  } else if (simulated) {
-    Nanoseconds last{-1};
-    TruthPoll poll = [&truth_reader, &ids, &truth_refused, last]() mutable {
-      std::optional<TruthInstant> newest;
-      truth_reader->Take([&](const corral_WorldTruth& s, const dds_sample_info_t& info) {
-        if (!info.valid_data) return;
-        std::string why;
-        std::optional<net::TruthView> v = net::ReadTruth(s, ids, &why);
-        if (!v) {
-          ++truth_refused;
-          return;
-        }
-        if (v->stamp > last && (!newest || v->stamp > newest->stamp)) {
-          newest = TruthInstant{v->stamp, v->object, std::move(v->robots), v->done};
-        }
-      });
-      if (newest) last = newest->stamp;
-      return newest;
-    };
-    source = MakeSimSource(
-        std::move(*sim_camera), std::move(poll),
-        std::chrono::milliseconds(static_cast<int64_t>(1000 * command.world_timeout)));
-  }
-  ObservationFilter::Options filter_options;
-  filter_options.team = ids;
-  // Simulated time is lockstep: a neighbour may be a control step ahead of
-  // this node's last frame, never more.
-  if (simulated) filter_options.future_tolerance = std::chrono::seconds(1);
-  ObservationFilter filter(filter_options);
-  // Neighbours whose node is gone (liveliness lost): they no longer act, so
-  // the team carries on only while closure holds without them.
-  RobotLiveness liveness;
-  std::set<int> lost, ever_lost;
-  // Own observations on their way out: fault injection drops a fraction and
-  // holds the rest back (loss and delay where netem is not available).
-  std::mt19937_64 rng(static_cast<uint64_t>(command.id));
-  std::bernoulli_distribution drop(command.fault_drop);
-  std::deque<std::pair<Steady::time_point, FrameDetections>> outgoing;
-  ObservationsMessage message;
-  int published = 0, injected_drops = 0;
-  uint32_t sent = 0;
-  auto send = [&] {
-    while (!outgoing.empty() && outgoing.front().first <= Steady::now()) {
-      if (!message.Assign(outgoing.front().second, sent++, &error) ||
-          !writer->Write(message.sample(), &error)) {
-        err << "publishing frame " << outgoing.front().second.stamp.count() << ": " << error
-            << "\n";
-      } else {
-        ++published;
-      }
-      outgoing.pop_front();
+// The robot's share of the team's observations: its own go out, some
+// dropped and the rest held back by fault injection (loss and delay where
+// netem is not available); its neighbours' come in checked
+// (ObservationFilter) into the pipeline; the neighbours whose node is gone
+// (liveliness lost) are the lost ones, who no longer act, so the team
+// carries on only while closure holds without them.
+class ObservationExchange {
+ public:
+  ObservationExchange(const NodeCommand& command, const NodeSetup& s,
+                      const net::Endpoint<corral_Observations>& endpoint, std::ostream& err)
+      : id_(command.id),
+        delay_(std::chrono::microseconds(static_cast<int64_t>(1000 * command.fault_delay_ms))),
+        endpoint_(endpoint),
+        err_(err),
+        filter_(FilterOptions(s)),
+        rng_(static_cast<uint64_t>(command.id)),
+        drop_(command.fault_drop) {}
+
+  // The robot's own frame, captured at `captured`, on its way out.
+  void Queue(Steady::time_point captured, const FrameDetections& own) {
+    if (drop_(rng_)) {
+      ++injected_drops_;
+    } else {
+      outgoing_.emplace_back(captured + delay_, own);
     }
-  };
-  auto receive = [&] {
-    send();
-    reader->Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
-      liveness.Observe(s.robot_id, info);
-      if (!info.valid_data || s.robot_id == static_cast<uint32_t>(command.id)) return;
-      if (std::optional<FrameDetections> f = filter.Accept(s, source->Now())) {
-        lost.erase(f->observer);  // a restarted node is back
+  }
+  // Sends what is due, then hands the neighbours' frames that arrived to
+  // `pipeline` (`now` on the frames' clock) and notes who is lost.
+  void Exchange(Nanoseconds now, RobotPipeline* pipeline) {
+    Send();
+    endpoint_.reader().Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
+      liveness_.Observe(s.robot_id, info);
+      if (!info.valid_data || s.robot_id == static_cast<uint32_t>(id_)) return;
+      if (std::optional<FrameDetections> f = filter_.Accept(s, now)) {
+        lost_.erase(f->observer);  // a restarted node is back
         pipeline->Receive(*f);
       }
     });
-    for (uint32_t id : liveness.Poll(reader->get())) {
-      if (static_cast<int>(id) == command.id) continue;
-      lost.insert(static_cast<int>(id));
-      ever_lost.insert(static_cast<int>(id));
+    for (uint32_t id : liveness_.Poll(endpoint_.reader().get())) {
+      if (static_cast<int>(id) == id_) continue;
+      lost_.insert(static_cast<int>(id));
+      ever_lost_.insert(static_cast<int>(id));
     }
-  };
+  }
+  bool Pending() const { return !outgoing_.empty(); }
 
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
-  // The neighbours closure was withheld for (RobotStep::unheard).
-  std::set<int> unheard;
+  const std::set<int>& lost() const { return lost_; }
+  const std::set<int>& ever_lost() const { return ever_lost_; }
+  const net::ObservationFilter& filter() const { return filter_; }
+  int published() const { return published_; }
+  int injected_drops() const { return injected_drops_; }
+
+ private:
+  static net::ObservationFilter::Options FilterOptions(const NodeSetup& s) {
+    net::ObservationFilter::Options o;
+    o.team = s.ids;
+    // Simulated time is lockstep: a neighbour may be a control step ahead
+    // of this node's last frame, never more.
+    if (s.simulated) o.future_tolerance = std::chrono::seconds(1);
+    return o;
+  }
+  void Send() {
+    std::string error;
+    while (!outgoing_.empty() && outgoing_.front().first <= Steady::now()) {
+      if (!message_.Assign(outgoing_.front().second, sent_++, &error) ||
+          !endpoint_.writer().Write(message_.sample(), &error)) {
+        err_ << "publishing frame " << outgoing_.front().second.stamp.count() << ": " << error
+             << "\n";
+      } else {
+        ++published_;
+      }
+      outgoing_.pop_front();
+    }
+  }
+
+  const int id_;
+  const Steady::duration delay_;
+  const net::Endpoint<corral_Observations>& endpoint_;
+  std::ostream& err_;
+  net::ObservationFilter filter_;
+  net::RobotLiveness liveness_;
+  std::set<int> lost_, ever_lost_;
+  std::mt19937_64 rng_;
+  std::bernoulli_distribution drop_;
+  std::deque<std::pair<Steady::time_point, FrameDetections>> outgoing_;
+  net::ObservationsMessage message_;
+  int published_ = 0, injected_drops_ = 0;
+  uint32_t sent_ = 0;
+};
+
+// The stages between a frame and its command, in the summary's order [ms].
+// With tag_search_lag, tag_search_wait is how long a frame waited for a
+// late whole search.
+const std::vector<std::string> kStageNames = {"tags",     "tag_search_wait", "collars", "receive",
+                                              "estimate", "control",         "publish"};
+
+// What the node counts over its frames, for the summary.
+struct NodeTally {
+  std::set<int> unheard;  // the neighbours closure was withheld for (RobotStep::unheard)
   std::vector<double> object_cm, object_deg, latency_ms;
-  // Per frame, the stages between the frame and its command [ms].
-  // With tag_search_lag, how long a frame waited for a late whole search.
-  const std::vector<std::string> stage_names = {"tags",     "tag_search_wait", "collars", "receive",
-                                                "estimate", "control",         "publish"};
   std::map<std::string, std::vector<double>> stage_ms;
   int whole_tag_searches = 0;
   std::map<std::string, int> modes, goals;
-  int frames_done = 0, object_frames = 0, caged = 0, blocked = 0, stopped_for_lost = 0,
+  int frames = 0, object_frames = 0, caged = 0, blocked = 0, stopped_for_lost = 0,
       stopped_for_unheard = 0;
-  SourceFrame f;
-  std::string source_error;
-  const auto idle = [&] {
-    receive();
-    return !g_stop;
-  };
-  // Simulated time starts once the team has met. The world steps as soon as
-  // every robot answers it, so a robot that answers before its teammates'
-  // observation readers and writers match its own loses its first frames to
-  // them (discovery under DDS Security takes seconds on a loaded machine).
-  // Counts include this node's own reader and writer. Bounded by
-  // --world-timeout: a teammate never started is the world's to report.
-  if (simulated) {
-    const auto until = Steady::now() + std::chrono::milliseconds(
-                                           static_cast<int64_t>(1000 * command.world_timeout));
-    const int team = static_cast<int>(ids.size());
-    while (!g_stop && Steady::now() < until &&
-           (writer->MatchedReaders() < team || reader->MatchedWriters() < team)) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    if (writer->MatchedReaders() < team || reader->MatchedWriters() < team) {
-      err << "robot " << command.id << ": went on after " << command.world_timeout
-          << " s with observations matched to " << writer->MatchedReaders() - 1 << " and from "
-          << reader->MatchedWriters() - 1 << " of " << team - 1 << " teammates\n";
-    }
-  }
-  const auto started = Steady::now();
-  while (source->Next(idle, &f, &source_error)) {
-    const auto captured = Steady::now();
-    FrameDetections own;
-    Eyes::SeeTimes see;
-    if (!pipeline->See(f.image, f.stamp, &own, &error, &see)) {
-      err << "frame " << f.stamp.count() << ": " << error << "\n";
-      return kExitFailure;
-    }
-    stage_ms["tags"].push_back(see.tags_ms);
-    stage_ms["collars"].push_back(see.collars_ms);
-    if (const AsyncTagDetector* async = pipeline->eyes().async_tag_detector()) {
-      whole_tag_searches += async->last_frame().started;
-      stage_ms["tag_search_wait"].push_back(async->last_frame().waited_ms);
-    } else {
-      whole_tag_searches += pipeline->eyes().tag_detector().last_frame().full_scan;
-    }
-    auto lap = Steady::now();
-    auto stage = [&](const std::string& name) {
-      const auto now = Steady::now();
-      stage_ms[name].push_back(Milliseconds(now - lap));
-      lap = now;
-    };
-    if (drop(rng)) {
-      ++injected_drops;
-    } else {
-      outgoing.emplace_back(
-          captured + std::chrono::microseconds(static_cast<int64_t>(1000 * command.fault_delay_ms)),
-          own);
-    }
-    receive();
-    stage("receive");
-    pipeline->SetLost(lost);
-    const RobotStep step = pipeline->Step(f.stamp, own, ros2 ? ros2->Odometry(err) : std::nullopt);
-    if (trace) trace->Write(f, step);
-    const TeamEstimate& estimate = step.estimate;
+
+  // Frame f's step: its decisions and, when the source knows the truth, its
+  // object estimate's error.
+  void Count(const SourceFrame& f, const RobotStep& step) {
     const std::optional<ControllerOutput>& u = step.control;
-    stage_ms["estimate"].push_back(step.times.estimate_ms);
-    stage_ms["control"].push_back(step.times.control_ms);
-    estimate_message.Assign(command.id, static_cast<uint32_t>(frames_done), estimate);
-    if (!estimate_writer->Write(estimate_message.sample(), &error)) {
-      err << "publishing the estimate: " << error << "\n";
-    }
-    ++frames_done;
-    ++goals[ToString(step.goal_source)];
-    stopped_for_lost += step.stopped_for_lost;
-    stopped_for_unheard += step.stopped_for_unheard;
-    unheard.insert(step.unheard.begin(), step.unheard.end());
-    lap = Steady::now();
-    report(f.stamp, static_cast<uint32_t>(frames_done), u ? &*u : nullptr,
-           step.goal_source != GoalSource::kNone);
-    if (ros2) ros2->Publish(step, err);
-    stage("publish");
-    latency_ms.push_back(Milliseconds(Steady::now() - captured));
-    if (image_writer->MatchedReaders() > 0) {  // someone records
-      if (!images) images.emplace(*image_writer, command.id, sensor, err);
-      images->Send(f.stamp, f.image);
-    }
     ++modes[u ? ToString(u->mode) : "Stopped"];
     blocked += u && u->blocked_by >= 0;
     caged += u && u->closure_achieved;
-    if (!estimate.object || !estimate.object_fresh) continue;
+    const TeamEstimate& estimate = step.estimate;
+    if (!estimate.object || !estimate.object_fresh) return;
     ++object_frames;
     if (f.self && f.object) {
       const Pose2 t = f.self->Inverse() * *f.object;
@@ -531,96 +477,297 @@ int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
                            std::numbers::pi);
     }
   }
-  while (!outgoing.empty() && !g_stop) {
-    receive();
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+};
+
+// One robot's run: frames from its source through its pipeline, its
+// detections shared, its estimate, status and command published.
+class NodeRun {
+ public:
+  NodeRun(const NodeCommand& command, NodeSetup& setup, NodeNetwork& network,
+          RobotPipeline& pipeline, FrameSource& source, std::ostream& err)
+      : command_(command),
+        setup_(setup),
+        network_(network),
+        endpoints_(*network.endpoints),
+        pipeline_(pipeline),
+        source_(source),
+        err_(err),
+        exchange_(command, setup, endpoints_.observations(), err) {}
+
+  // Until the source ends or a signal; false (the reason on err) when a
+  // frame cannot be seen. Then the frames still held back go out.
+  bool Run() {
+    SourceFrame f;
+    const auto idle = [&] {
+      exchange_.Exchange(source_.Now(), &pipeline_);
+      return !g_stop;
+    };
+    started_ = Steady::now();
+    while (source_.Next(idle, &f, &source_error_)) {
+      if (!Frame(f)) return false;
+    }
+    while (exchange_.Pending() && !g_stop) {
+      exchange_.Exchange(source_.Now(), &pipeline_);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    if (images_) images_->Close();
+    if (setup_.simulated && source_error_.rfind("no new world truth", 0) == 0) {
+      source_error_ += std::string(" on ") + net::TopicTraits<corral_WorldTruth>::kName +
+                       " (is `corral world` running on this domain?)";
+    }
+    if (!source_error_.empty()) err_ << "robot " << command_.id << ": " << source_error_ << "\n";
+    seconds_ = std::chrono::duration<double>(Steady::now() - started_).count();
+    return true;
   }
-  if (images) images->Close();
-  if (simulated && source_error.rfind("no new world truth", 0) == 0) {
-    source_error += std::string(" on ") + net::TopicTraits<corral_WorldTruth>::kName +
-                    " (is `corral world` running on this domain?)";
+  bool failed() const { return !source_error_.empty(); }
+  // The summary: a JSON object (--json) or one line.
+  void Summarize(std::ostream& out);
+
+ private:
+  bool Frame(const SourceFrame& f);
+  void Publish(const SourceFrame& f, const RobotStep& step);
+  void WriteJson(const std::set<int>& heard, std::ostream& out);
+  void WriteLine(const std::set<int>& heard, std::ostream& out);
+
+  const NodeCommand& command_;
+  NodeSetup& setup_;  // its trace is written
+  NodeNetwork& network_;
+  const net::RobotEndpoints& endpoints_;
+  RobotPipeline& pipeline_;
+  FrameSource& source_;
+  std::ostream& err_;
+  ObservationExchange exchange_;
+  net::EstimateMessage estimate_message_;
+  std::optional<ImageSender> images_;  // once someone records
+  NodeTally tally_;
+  std::string source_error_;
+  Steady::time_point started_;
+  double seconds_ = 0.0;
+};
+
+// Frame f through the pipeline: seen, shared, neighbours' frames received,
+// stepped, published and counted; false (the reason on err) when it cannot
+// be seen.
+bool NodeRun::Frame(const SourceFrame& f) {
+  const auto captured = Steady::now();
+  FrameDetections own;
+  Eyes::SeeTimes see;
+  std::string error;
+  if (!pipeline_.See(f.image, f.stamp, &own, &error, &see)) {
+    err_ << "frame " << f.stamp.count() << ": " << error << "\n";
+    return false;
   }
-  if (!source_error.empty()) err << "robot " << command.id << ": " << source_error << "\n";
-  const double seconds = std::chrono::duration<double>(Steady::now() - started).count();
+  std::map<std::string, std::vector<double>>& stage_ms = tally_.stage_ms;
+  stage_ms["tags"].push_back(see.tags_ms);
+  stage_ms["collars"].push_back(see.collars_ms);
+  if (const AsyncTagDetector* async = pipeline_.eyes().async_tag_detector()) {
+    tally_.whole_tag_searches += async->last_frame().started;
+    stage_ms["tag_search_wait"].push_back(async->last_frame().waited_ms);
+  } else {
+    tally_.whole_tag_searches += pipeline_.eyes().tag_detector().last_frame().full_scan;
+  }
+  const auto received = Steady::now();
+  exchange_.Queue(captured, own);
+  exchange_.Exchange(source_.Now(), &pipeline_);
+  stage_ms["receive"].push_back(Milliseconds(Steady::now() - received));
+  pipeline_.SetLost(exchange_.lost());
+  NodeRos2* ros2 = network_.ros2.get();
+  const RobotStep step = pipeline_.Step(f.stamp, own, ros2 ? ros2->Odometry(err_) : std::nullopt);
+  if (setup_.trace) setup_.trace->Write(f, step);
+  stage_ms["estimate"].push_back(step.times.estimate_ms);
+  stage_ms["control"].push_back(step.times.control_ms);
+  Publish(f, step);
+  tally_.latency_ms.push_back(Milliseconds(Steady::now() - captured));
+  if (endpoints_.images().writer().MatchedReaders() > 0) {  // someone records
+    if (!images_) images_.emplace(endpoints_.images().writer(), command_.id, setup_.sensor, err_);
+    images_->Send(f.stamp, f.image);
+  }
+  tally_.Count(f, step);
+  return true;
+}
+
+// The step's estimate, status and command (and ROS 2 messages) out.
+void NodeRun::Publish(const SourceFrame& f, const RobotStep& step) {
+  std::string error;
+  estimate_message_.Assign(command_.id, static_cast<uint32_t>(tally_.frames), step.estimate);
+  if (!endpoints_.estimates().writer().Write(estimate_message_.sample(), &error)) {
+    err_ << "publishing the estimate: " << error << "\n";
+  }
+  ++tally_.frames;
+  ++tally_.goals[ToString(step.goal_source)];
+  tally_.stopped_for_lost += step.stopped_for_lost;
+  tally_.stopped_for_unheard += step.stopped_for_unheard;
+  tally_.unheard.insert(step.unheard.begin(), step.unheard.end());
+  const auto lap = Steady::now();
+  const std::optional<ControllerOutput>& u = step.control;
+  if (!endpoints_.PublishControl(command_.id, f.stamp, static_cast<uint32_t>(tally_.frames),
+                                 u ? &*u : nullptr, step.goal_source != GoalSource::kNone,
+                                 &error)) {
+    err_ << "publishing the status: " << error << "\n";
+  }
+  if (network_.ros2) network_.ros2->Publish(step, err_);
+  tally_.stage_ms["publish"].push_back(Milliseconds(Steady::now() - lap));
+}
+
+void NodeRun::Summarize(std::ostream& out) {
   // Neighbours heard: those whose frames reached the estimator, never the
   // ones only seen.
-  const std::set<int>& heard = pipeline->heard();
-  for (int id : heard) unheard.erase(id);
-  const Percentiles cm = ComputePercentiles(object_cm), deg = ComputePercentiles(object_deg);
-  const Percentiles latency = ComputePercentiles(latency_ms);
-  if (command.json) {
-    JsonWriter j;
-    j.BeginObject().Key("robot").Int(command.id).Key("frames").Int(frames_done);
-    j.Key("published")
-        .Int(published)
-        .Key("received")
-        .Int(static_cast<long long>(filter.accepted()));
-    j.Key("dropped").Int(static_cast<long long>(filter.dropped().Total()));
-    j.Key("dropped_by").BeginObject();
-    for (int r = 0; r < kNumDropReasons; ++r) {
-      if (const uint64_t n = filter.dropped().by_reason[r]) {
-        j.Key(ToString(static_cast<DropReason>(r))).Int(static_cast<long long>(n));
-      }
-    }
-    j.EndObject();
-    if (simulated) j.Key("truth_refused").Int(truth_refused);
-    if (command.odom) {
-      j.Key("odometry_used").Int(ros2->odometry_used());
-      j.Key("odometry_refused").Int(ros2->odometry_refused());
-    }
-    if (images) {
-      j.Key("images_sent").Int(images->sent()).Key("images_skipped").Int(images->skipped());
-    }
-    j.Key("neighbours").BeginArray();
-    for (int id : heard) j.Int(id);
-    j.EndArray().Key("object_frames").Int(object_frames).Key("caged_frames").Int(caged);
-    j.Key("object_position_err_cm").BeginObject().Key("median").Number(cm.median);
-    j.Key("p95").Number(cm.p95).EndObject();
-    j.Key("object_orientation_err_deg").BeginObject().Key("median").Number(deg.median);
-    j.Key("p95").Number(deg.p95).EndObject();
-    j.Key("frame_to_command_ms").BeginObject().Key("median").Number(latency.median);
-    j.Key("p95").Number(latency.p95).EndObject();
-    j.Key("stages_ms").BeginObject();
-    for (const std::string& name : stage_names) {
-      const Percentiles p = ComputePercentiles(stage_ms[name]);
-      j.Key(name).BeginObject().Key("median").Number(p.median).Key("p95").Number(p.p95);
-      j.EndObject();
-    }
-    j.EndObject().Key("whole_tag_searches").Int(whole_tag_searches);
-    j.Key("lost").BeginArray();
-    for (int id : ever_lost) j.Int(id);
-    j.EndArray().Key("blocked").Int(blocked).Key("stopped_for_lost").Int(stopped_for_lost);
-    // Closure is claimed only on neighbours heard from: the frames stopped
-    // because the ring held robots never heard, and those still unheard.
-    j.Key("stopped_for_unheard").Int(stopped_for_unheard).Key("unheard").BeginArray();
-    for (int id : unheard) j.Int(id);
-    j.EndArray();
-    // Frames by where their goal came from ("none": closure held, not carried).
-    j.Key("goal").BeginObject();
-    for (const auto& [source, n] : goals) j.Key(source).Int(n);
-    j.EndObject();
-    if (command.fault_drop > 0) j.Key("injected_drops").Int(injected_drops);
-    j.Key("modes").BeginObject();
-    for (const auto& [mode, n] : modes) j.Key(mode).Int(n);
-    j.EndObject().Key("stopped").Bool(g_stop.load()).Key("seconds").Number(seconds).EndObject();
-    out << j.str() << "\n";
+  const std::set<int>& heard = pipeline_.heard();
+  for (int id : heard) tally_.unheard.erase(id);
+  if (command_.json) {
+    WriteJson(heard, out);
   } else {
-    out << "robot " << command.id << ": " << frames_done << " frames, " << published
-        << " published, " << filter.accepted() << " received (" << filter.dropped().BriefReport()
-        << "), heard " << heard.size() << " neighbour(s), object in " << object_frames
-        << " frames (median error " << cm.median << " cm, " << deg.median << " deg), closure in "
-        << caged;
-    if (blocked) out << ", held before an obstacle in " << blocked;
-    if (goals.count("none")) out << ", no goal known in " << goals["none"];
-    if (stopped_for_unheard) {
-      out << ", stopped in " << stopped_for_unheard << " with closure found but never heard from";
-      for (int id : unheard) out << " robot " << id;
-      out << " (closure is claimed only on neighbours heard from)";
-    }
-    out << ", frame to command " << latency.median << " ms median"
-        << (g_stop ? ", stopped by a signal" : "") << "\n";
+    WriteLine(heard, out);
   }
-  return source_error.empty() ? kExitOk : kExitFailure;
+}
+
+void NodeRun::WriteJson(const std::set<int>& heard, std::ostream& out) {
+  const NodeTally& t = tally_;
+  const net::ObservationFilter& filter = exchange_.filter();
+  const Percentiles cm = ComputePercentiles(t.object_cm), deg = ComputePercentiles(t.object_deg);
+  const Percentiles latency = ComputePercentiles(t.latency_ms);
+  JsonWriter j;
+  j.BeginObject().Key("robot").Int(command_.id).Key("frames").Int(t.frames);
+  j.Key("published")
+      .Int(exchange_.published())
+      .Key("received")
+      .Int(static_cast<long long>(filter.accepted()));
+  j.Key("dropped").Int(static_cast<long long>(filter.dropped().Total()));
+  j.Key("dropped_by").BeginObject();
+  for (int r = 0; r < net::kNumDropReasons; ++r) {
+    if (const uint64_t n = filter.dropped().by_reason[r]) {
+      j.Key(ToString(static_cast<net::DropReason>(r))).Int(static_cast<long long>(n));
+    }
+  }
+  j.EndObject();
+  if (setup_.simulated) j.Key("truth_refused").Int(network_.lockstep->refused());
+  if (command_.odom) {
+    j.Key("odometry_used").Int(network_.ros2->odometry_used());
+    j.Key("odometry_refused").Int(network_.ros2->odometry_refused());
+  }
+  if (images_) {
+    j.Key("images_sent").Int(images_->sent()).Key("images_skipped").Int(images_->skipped());
+  }
+  j.Key("neighbours").BeginArray();
+  for (int id : heard) j.Int(id);
+  j.EndArray().Key("object_frames").Int(t.object_frames).Key("caged_frames").Int(t.caged);
+  j.Key("object_position_err_cm").BeginObject().Key("median").Number(cm.median);
+  j.Key("p95").Number(cm.p95).EndObject();
+  j.Key("object_orientation_err_deg").BeginObject().Key("median").Number(deg.median);
+  j.Key("p95").Number(deg.p95).EndObject();
+  j.Key("frame_to_command_ms").BeginObject().Key("median").Number(latency.median);
+  j.Key("p95").Number(latency.p95).EndObject();
+  j.Key("stages_ms").BeginObject();
+  for (const std::string& name : kStageNames) {
+    const auto stage = t.stage_ms.find(name);
+    const Percentiles p =
+        ComputePercentiles(stage == t.stage_ms.end() ? std::vector<double>{} : stage->second);
+    j.Key(name).BeginObject().Key("median").Number(p.median).Key("p95").Number(p.p95);
+    j.EndObject();
+  }
+  j.EndObject().Key("whole_tag_searches").Int(t.whole_tag_searches);
+  j.Key("lost").BeginArray();
+  for (int id : exchange_.ever_lost()) j.Int(id);
+  j.EndArray().Key("blocked").Int(t.blocked).Key("stopped_for_lost").Int(t.stopped_for_lost);
+  // Closure is claimed only on neighbours heard from: the frames stopped
+  // because the ring held robots never heard, and those still unheard.
+  j.Key("stopped_for_unheard").Int(t.stopped_for_unheard).Key("unheard").BeginArray();
+  for (int id : t.unheard) j.Int(id);
+  j.EndArray();
+  // Frames by where their goal came from ("none": closure held, not carried).
+  j.Key("goal").BeginObject();
+  for (const auto& [source, n] : t.goals) j.Key(source).Int(n);
+  j.EndObject();
+  if (command_.fault_drop > 0) j.Key("injected_drops").Int(exchange_.injected_drops());
+  j.Key("modes").BeginObject();
+  for (const auto& [mode, n] : t.modes) j.Key(mode).Int(n);
+  j.EndObject().Key("stopped").Bool(g_stop.load()).Key("seconds").Number(seconds_).EndObject();
+  out << j.str() << "\n";
+}
+
+void NodeRun::WriteLine(const std::set<int>& heard, std::ostream& out) {
+  const NodeTally& t = tally_;
+  const net::ObservationFilter& filter = exchange_.filter();
+  const Percentiles cm = ComputePercentiles(t.object_cm), deg = ComputePercentiles(t.object_deg);
+  const Percentiles latency = ComputePercentiles(t.latency_ms);
+  out << "robot " << command_.id << ": " << t.frames << " frames, " << exchange_.published()
+      << " published, " << filter.accepted() << " received (" << filter.dropped().BriefReport()
+      << "), heard " << heard.size() << " neighbour(s), object in " << t.object_frames
+      << " frames (median error " << cm.median << " cm, " << deg.median << " deg), closure in "
+      << t.caged;
+  if (t.blocked) out << ", held before an obstacle in " << t.blocked;
+  if (const auto none = t.goals.find("none"); none != t.goals.end()) {
+    out << ", no goal known in " << none->second;
+  }
+  if (t.stopped_for_unheard) {
+    out << ", stopped in " << t.stopped_for_unheard << " with closure found but never heard from";
+    for (int id : t.unheard) out << " robot " << id;
+    out << " (closure is claimed only on neighbours heard from)";
+  }
+  out << ", frame to command " << latency.median << " ms median"
+      << (g_stop ? ", stopped by a signal" : "") << "\n";
+}
+
+// The dataset or simulated source, made once the network is up: a
+// dataset's frames are due from --start-ns, by default now.
+void OpenNodeSource(const NodeCommand& command, NodeSetup* s, NodeNetwork* n,
+                    std::unique_ptr<FrameSource>* source) {
+  if (s->dataset) {
+    const Nanoseconds start = command.start_ns ? Nanoseconds(*command.start_ns) : WallClockNow();
+    FrameReader::Options reader;
+    reader.prefetch = 1;  // the next frame decoded while this one is worked on
+    *source = MakeDatasetSource(*s->dataset, command.id, start, command.speed, reader);
+  } else if (s->simulated) {
+    TruthPoll poll = [lockstep = &*n->lockstep]() -> std::optional<TruthInstant> {
+      std::optional<net::TruthView> v = lockstep->Poll();
+      if (!v) return std::nullopt;
+      return TruthInstant{v->stamp, v->object, std::move(v->robots), v->done};
+    };
+    *source = MakeSimSource(std::move(*s->sim_camera), std::move(poll), WorldTimeout(command));
+  }
+}
+
+}  // namespace
+
+int RunNode(const NodeCommand& command, std::ostream& out, std::ostream& err) {
+  NodeSetup setup;
+  if (!ParseNodeFlags(command, &setup, err) || !LoadNodeTeam(command, &setup, err)) {
+    return kExitRefused;
+  }
+  ApplyScenario(command.id, &setup);
+  if (!LoadNodeCamera(command, &setup, err)) return kExitRefused;
+  std::optional<RobotPipeline> pipeline = CreateNodePipeline(command, &setup, err);
+  if (!pipeline) return kExitRefused;
+  std::unique_ptr<FrameSource> source;
+  // The camera opens only once its files have passed.
+  if (setup.live) {
+    std::string error;
+    source = OpenV4l2Source(setup.spec.path, setup.sensor, &error);
+    if (!source) {
+      err << "--camera " << command.camera << ": " << error << "\n";
+      return kExitRefused;
+    }
+  }
+  NodeNetwork network;
+  if (const int status = ConnectNode(command, setup, &network, &source, err); status != kExitOk) {
+    return status;
+  }
+  OpenNodeSource(command, &setup, &network, &source);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  // Simulated time starts once the team has met (LockstepRobot::WaitForTeam),
+  // bounded by --world-timeout: a teammate never started is the world's to
+  // report.
+  if (std::string why;
+      network.lockstep && !network.lockstep->WaitForTeam(
+                              WorldTimeout(command), [] { return !g_stop; }, &why)) {
+    err << "robot " << command.id << ": went on after " << command.world_timeout << " s with "
+        << why << "\n";
+  }
+  NodeRun run(command, setup, network, *pipeline, *source, err);
+  if (!run.Run()) return kExitFailure;
+  run.Summarize(out);
+  return run.failed() ? kExitFailure : kExitOk;
 }
 
 }  // namespace corral

@@ -1,7 +1,8 @@
 // `corral record`: a team's run, heard on the DDS network, into a dataset.
 // Simulated (--camera sim): images never travel on the network, so every
-// robot's camera is rendered here from the world's truth exactly as its node
-// renders it (same camera, options and noise seed: the same pixels). Live
+// robot's camera is rendered here from the world's truth through the source
+// its node sees through (MakeSimSource: the same camera, options and noise
+// seed, so the same pixels). Live
 // (--camera network): the nodes send their frames on corral/camera while this
 // recorder listens, written as they came. The topics go to CSV.
 #include <unistd.h>
@@ -11,8 +12,10 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <set>
 #include <thread>
+#include <utility>
 #include <variant>
 
 #include "corral/apps/commands.h"
@@ -22,6 +25,7 @@
 #include "corral/net/estimate.h"
 #include "corral/net/loopback.h"
 #include "corral/net/observations.h"
+#include "corral/net/robot_endpoints.h"
 #include "corral/net/status.h"
 #include "corral/net/topics.h"
 #include "corral/net/world_truth.h"
@@ -46,23 +50,23 @@ std::string Format(const char* format, double v) {
 }
 std::string Num(double v) { return Format("%.9g", v); }
 
-// Every sample the run produces is kept: a history deep enough for a slow
-// recorder (rendering) between takes.
-template <class T>
-net::QosOptions Deep() {
-  net::QosOptions o = net::TopicTraits<T>::Qos();
-  o.history_depth = 256;
-  return o;
-}
-
 // Writes the recorded instants (ground truth, and every camera rendered from
 // it when simulated) and the frames received on a thread of its own, so that
 // the loop taking samples never falls behind (commands live 200 ms).
 class FrameWriter {
  public:
-  FrameWriter(DatasetWriter& writer, const std::map<int, SimCamera>& cameras, bool progress,
+  // Each simulated camera becomes the FrameSource its node sees through
+  // (MakeSimSource), fed the instants recorded.
+  FrameWriter(DatasetWriter& writer, std::map<int, SimCamera> cameras, bool progress,
               std::ostream& err)
-      : writer_(writer), cameras_(cameras), progress_(progress), err_(err) {
+      : writer_(writer), progress_(progress), err_(err) {
+    for (auto& [id, camera] : cameras) {
+      RobotCamera& c = cameras_[id];  // a map's element stays where it is
+      // The instant is always waiting when the writer asks: no timeout.
+      c.source = MakeSimSource(
+          std::move(camera), [&next = c.next] { return std::exchange(next, std::nullopt); },
+          std::chrono::milliseconds(0));
+    }
     thread_ = std::thread([this] { Run(); });
   }
   ~FrameWriter() { Close(); }
@@ -106,10 +110,12 @@ class FrameWriter {
         writer_.AddGroundTruth({t.stamp, "robot" + std::to_string(id), pose});
       }
       if (t.done) continue;  // the world's last state: no robot camera took it
-      for (const auto& [id, camera] : cameras_) {
-        cv::Mat image;
-        if (!camera.Render(t.stamp, t.object, t.robots, &image, &error_) ||
-            !writer_.AddFrame(id, t.stamp, image, &error_)) {
+      for (auto& [id, camera] : cameras_) {
+        camera.next = TruthInstant{t.stamp, t.object, t.robots, false};
+        SourceFrame frame;
+        if (!camera.source->Next([] { return true; }, &frame, &error_) ||
+            !writer_.AddFrame(id, frame.stamp, frame.image, &error_)) {
+          if (error_.empty()) error_ = "robot " + std::to_string(id) + ": no frame rendered";
           break;
         }
         ++frames_;
@@ -119,8 +125,14 @@ class FrameWriter {
     }
   }
 
+  // A robot's camera source and the instant it renders next.
+  struct RobotCamera {
+    std::optional<TruthInstant> next;
+    std::unique_ptr<FrameSource> source;
+  };
+
   DatasetWriter& writer_;
-  const std::map<int, SimCamera>& cameras_;
+  std::map<int, RobotCamera> cameras_;
   const bool progress_;
   std::ostream& err_;
   // Unbounded: the loop taking samples never waits for the writer.
@@ -132,54 +144,28 @@ class FrameWriter {
   std::thread thread_;
 };
 
-// The recorder's DDS endpoints: a reader per topic, deep (Deep), and with
-// --camera network the camera images. Members are destroyed in the reverse
-// of their creation.
+// The recorder's readers: every topic of the run, deep enough for a slow
+// recorder (rendering) between takes, and with --camera network the camera
+// images. Members are destroyed in the reverse of their creation.
 struct RecordReaders {
   std::optional<net::Domain> domain;
   std::optional<net::Participant> participant;
-  std::optional<net::Topic<corral_WorldTruth>> truth_topic;
-  std::optional<net::Reader<corral_WorldTruth>> truths;
-  std::optional<net::Topic<corral_Observations>> obs_topic;
-  std::optional<net::Reader<corral_Observations>> observations;
-  std::optional<net::Topic<corral_TeamEstimate>> est_topic;
-  std::optional<net::Reader<corral_TeamEstimate>> estimates;
-  std::optional<net::Topic<corral_RobotStatus>> status_topic;
-  std::optional<net::Reader<corral_RobotStatus>> statuses;
-  std::optional<net::Topic<corral_VelocityCommand>> cmd_topic;
-  std::optional<net::Reader<corral_VelocityCommand>> commands;
-  std::optional<net::Topic<corral_CameraImage>> image_topic;
-  std::optional<net::Reader<corral_CameraImage>> images;
+  std::optional<net::TeamReaders> team;
 };
-
-// The topic of T and a reader of it with `qos`; false with *error.
-template <class T>
-bool OpenReader(const net::Participant& participant, const net::QosOptions& qos,
-                std::optional<net::Topic<T>>* topic, std::optional<net::Reader<T>>* reader,
-                std::string* error) {
-  *topic = net::Topic<T>::Create(participant, error);
-  if (*topic) *reader = net::Reader<T>::Create(participant, **topic, error, qos);
-  return reader->has_value();
-}
 
 // Joins command.domain and creates the readers; false with *error.
 bool OpenRecordReaders(const RecordCommand& command, bool network,
                        const net::Credentials* credentials, RecordReaders* r, std::string* error) {
-  using namespace corral::net;
-  r->participant = JoinDomain(command.domain, command.loopback_tag, &r->domain, error, credentials);
+  r->participant =
+      net::JoinDomain(command.domain, command.loopback_tag, &r->domain, error, credentials);
   if (!r->participant) return false;
-  const Participant& p = *r->participant;
-  if (!OpenReader(p, Deep<corral_WorldTruth>(), &r->truth_topic, &r->truths, error) ||
-      !OpenReader(p, Deep<corral_Observations>(), &r->obs_topic, &r->observations, error) ||
-      !OpenReader(p, Deep<corral_TeamEstimate>(), &r->est_topic, &r->estimates, error) ||
-      !OpenReader(p, Deep<corral_RobotStatus>(), &r->status_topic, &r->statuses, error) ||
-      !OpenReader(p, Deep<corral_VelocityCommand>(), &r->cmd_topic, &r->commands, error)) {
-    return false;
-  }
-  if (!network) return true;
-  QosOptions image_qos = TopicTraits<corral_CameraImage>::Qos();
-  image_qos.history_depth = 32;  // frames are large; the writer thread keeps up
-  return OpenReader(p, image_qos, &r->image_topic, &r->images, error);
+  net::TeamReadersOptions o;
+  o.history_depth = 256;  // every sample the run produces is kept
+  o.commands = o.world_truth = true;
+  o.images = network;
+  o.image_history_depth = 32;  // frames are large; the writer thread keeps up
+  r->team = net::TeamReaders::Open(*r->participant, o, error);
+  return r->team.has_value();
 }
 
 // One CSV per topic at the top level of the dataset: a row per sample (per
@@ -189,9 +175,9 @@ class TopicCsvs {
   explicit TopicCsvs(std::vector<int> ids) : ids_(std::move(ids)), filter_(FilterOptions(ids_)) {}
 
   // Takes what the readers received of the four topics.
-  void Take(const RecordReaders& r) {
+  void Take(const net::TeamReaders& r) {
     std::string error;
-    r.observations->Take(
+    r.observations().Take(
         [&](const corral_Observations& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           if (const std::optional<FrameDetections> f = filter_.Accept(s, Nanoseconds(0))) {
@@ -199,21 +185,21 @@ class TopicCsvs {
           }
         },
         256);
-    r.estimates->Take(
+    r.estimates().Take(
         [&](const corral_TeamEstimate& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           const std::optional<net::EstimateView> v = net::ReadEstimate(s, ids_, &error);
           v ? AddEstimate(*v) : void(++refused_);
         },
         256);
-    r.statuses->Take(
+    r.status().Take(
         [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           const std::optional<net::StatusView> v = net::ReadStatus(s, ids_, &error);
           v ? AddStatus(*v) : void(++refused_);
         },
         256);
-    r.commands->Take(
+    r.commands().Take(
         [&](const corral_VelocityCommand& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           const std::optional<net::CommandView> v = net::ReadCommand(s, ids_, &error);
@@ -314,7 +300,7 @@ struct Heard {
 // into `csvs` until the world's run ends, --duration passes, nothing new
 // comes for --world-timeout or a signal.
 Heard Listen(const RecordCommand& command, bool network, const std::vector<int>& ids,
-             const RecordReaders& r, FrameWriter* renderer, TopicCsvs* csvs, std::ostream& err) {
+             const net::TeamReaders& r, FrameWriter* renderer, TopicCsvs* csvs, std::ostream& err) {
   Heard h;
   std::string error;
   bool done = false;
@@ -331,7 +317,7 @@ Heard Listen(const RecordCommand& command, bool network, const std::vector<int>&
       break;
     }
     if (network) {
-      r.images->Take(
+      r.images().Take(
           [&](const corral_CameraImage& s, const dds_sample_info_t& info) {
             if (!info.valid_data) return;
             std::optional<net::ImageView> v = net::ReadImage(s, ids, &error);
@@ -345,7 +331,7 @@ Heard Listen(const RecordCommand& command, bool network, const std::vector<int>&
           32);
     }
     std::vector<net::TruthView> batch;
-    r.truths->Take(
+    r.truth().Take(
         [&](const corral_WorldTruth& s, const dds_sample_info_t& info) {
           if (!info.valid_data) return;
           std::optional<net::TruthView> v = net::ReadTruth(s, ids, &error);
@@ -452,8 +438,9 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   const bool progress = command.progress || ::isatty(STDERR_FILENO);
-  FrameWriter renderer(*writer, cameras, progress, err);
-  const Heard heard = Listen(command, network, ids, r, &renderer, &csvs, err);
+  const size_t rendered = cameras.size();  // robots rendered here
+  FrameWriter renderer(*writer, std::move(cameras), progress, err);
+  const Heard heard = Listen(command, network, ids, *r.team, &renderer, &csvs, err);
   if (const std::string why = renderer.Close(); !why.empty()) {
     err << why << "\n";
     return kExitFailure;
@@ -479,7 +466,7 @@ int RunRecord(const RecordCommand& command, std::ostream& out, std::ostream& err
     }
     if (heard.instants > 0) out << ", " << heard.instants << " world truths";
   } else {
-    out << command.out.string() << ": " << heard.instants << " instants x " << cameras.size()
+    out << command.out.string() << ": " << heard.instants << " instants x " << rendered
         << " robots (" << renderer.frames() << " frames), " << ToSeconds(heard.last) << " s";
   }
   const int refused = heard.refused + csvs.refused();
