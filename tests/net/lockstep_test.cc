@@ -18,7 +18,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "corral/net/loopback.h"
+#include "net/loopback_domain.h"
 
 namespace corral::net {
 namespace {
@@ -103,9 +103,7 @@ class LockstepTest : public ::testing::Test {
   void SetUp() override {
     std::string error;
     const int salt = ::testing::UnitTest::GetInstance()->random_seed() + 142;
-    LoopbackOptions options;
-    options.tag = TestTag(salt);
-    domain_ = Domain::Create(TestDomainId(salt), LoopbackConfig(options), &error);
+    domain_ = testing::TestDomain(salt, &error);
     ASSERT_TRUE(domain_) << error;
     participant_ = Participant::Create(domain_->id(), &error);
     ASSERT_TRUE(participant_) << error;
@@ -279,10 +277,7 @@ TEST_F(LockstepTest, AStopEndsTheWait) {
 TEST(LockstepRobot, WaitsForTheTeamToMeetAndSaysHowFarItGot) {
   std::string error;
   const int salt = ::testing::UnitTest::GetInstance()->random_seed() + 143;
-  LoopbackOptions options;
-  options.tag = TestTag(salt);
-  std::optional<Domain> domain =
-      Domain::Create(TestDomainId(salt), LoopbackConfig(options), &error);
+  std::optional<Domain> domain = testing::TestDomain(salt, &error);
   ASSERT_TRUE(domain) << error;
   std::optional<Participant> a = Participant::Create(domain->id(), &error);
   std::optional<Participant> b = Participant::Create(domain->id(), &error);

@@ -13,36 +13,25 @@
 #include "corral/net/observations.h"
 #include "corral/net/topics.h"
 #include "net/frames.h"
+#include "net/loopback_domain.h"
 
 namespace corral::net {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 using testing::ExpectSameFrame;
 using testing::RandomFrame;
+using testing::TestDomain;
+using testing::WaitFor;
 
 const std::vector<int> kTeam = {1, 2, 3};
-
-// Polls `done` until it holds or `timeout` passes.
-template <class F>
-bool WaitFor(F done, milliseconds timeout) {
-  const auto deadline = Clock::now() + timeout;
-  while (!done()) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(milliseconds(5));
-  }
-  return true;
-}
 
 class PubSubTest : public ::testing::Test {
  protected:
   void SetUp() override {
     std::string error;
     const int salt = ::testing::UnitTest::GetInstance()->random_seed() + 17;
-    LoopbackOptions options;
-    options.tag = TestTag(salt);
-    domain_ = Domain::Create(TestDomainId(salt), LoopbackConfig(options), &error);
+    domain_ = TestDomain(salt, &error);
     ASSERT_TRUE(domain_) << error;
     a_ = Participant::Create(domain_->id(), &error);
     ASSERT_TRUE(a_) << error;

@@ -4,49 +4,34 @@
 // is refused with the topic named. Every wait is bounded.
 #include "corral/net/robot_endpoints.h"
 
-#include <chrono>
 #include <optional>
 #include <string>
-#include <thread>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
-#include "corral/net/loopback.h"
 #include "corral/net/observations.h"
 #include "corral/net/status.h"
 #include "corral/net/world_truth.h"
 #include "net/frames.h"
+#include "net/loopback_domain.h"
 
 namespace corral::net {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-using std::chrono::milliseconds;
+using testing::TestDomain;
+using testing::WaitFor;
 
 const std::vector<int> kTeam = {1, 2};
-
-// Polls `done` until it holds or `timeout` passes.
-template <class F>
-bool WaitFor(F done, milliseconds timeout = milliseconds(10000)) {
-  const auto deadline = Clock::now() + timeout;
-  while (!done()) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(milliseconds(5));
-  }
-  return true;
-}
 
 class RobotEndpointsTest : public ::testing::Test {
  protected:
   void SetUp() override {
     std::string error;
     const int salt = ::testing::UnitTest::GetInstance()->random_seed() + 141;
-    LoopbackOptions options;
-    options.tag = TestTag(salt);
-    domain_ = Domain::Create(TestDomainId(salt), LoopbackConfig(options), &error);
+    domain_ = TestDomain(salt, &error);
     ASSERT_TRUE(domain_) << error;
     for (std::optional<Participant>* p : {&robot1_, &robot2_, &listener_}) {
       *p = Participant::Create(domain_->id(), &error);
