@@ -3,7 +3,8 @@
 # loopback configuration), DDS Security (credentials made with OpenSSL's
 # libcrypto, kept private) and the FrameDetections <-> Observations conversion
 # with its receiver-side validation; camera frames for recording (datasets'
-# CameraSensor travels with them); the endpoint bundles of a robot's node and
+# CameraSensor travels with them); a robot's share of the observations with
+# fault injection (observation_share.h); the endpoint bundles of a robot's node and
 # of a team's listeners (robot_endpoints.h) and both halves of the
 # world/robot lockstep (lockstep.h); ROS 2's messages, names and QoS (ros2.h,
 # over corral_ros2_idl, decoding images with OpenCV). corral_idl (and so ddsc) is public: the
@@ -20,6 +21,7 @@ add_library(corral_net
   src/camera_image.cc
   src/robot_endpoints.cc
   src/lockstep.cc
+  src/observation_share.cc
   src/credentials.cc
   src/security.cc
   src/ros2.cc)

@@ -15,13 +15,11 @@
 #include <atomic>
 #include <chrono>
 #include <csignal>
-#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
-#include <random>
 #include <set>
 #include <thread>
 
@@ -31,10 +29,9 @@
 #include "corral/datasets/dataset.h"
 #include "corral/net/camera_image.h"
 #include "corral/net/estimate.h"
-#include "corral/net/liveness.h"
 #include "corral/net/lockstep.h"
 #include "corral/net/loopback.h"
-#include "corral/net/observations.h"
+#include "corral/net/observation_share.h"
 #include "corral/net/robot_endpoints.h"
 #include "corral/net/topics.h"
 #include "corral/perception/camchain.h"
@@ -354,95 +351,18 @@ int ConnectNode(const NodeCommand& command, const NodeSetup& s, NodeNetwork* n,
   return kExitOk;
 }
 
-// The robot's share of the team's observations: its own go out, some
-// dropped and the rest held back by fault injection (loss and delay where
-// netem is not available); its neighbours' come in checked
-// (ObservationFilter) into the pipeline; the neighbours whose node is gone
-// (liveliness lost) are the lost ones, who no longer act, so the team
-// carries on only while closure holds without them.
-class ObservationExchange {
- public:
-  ObservationExchange(const NodeCommand& command, const NodeSetup& s,
-                      const net::Endpoint<corral_Observations>& endpoint, std::ostream& err)
-      : id_(command.id),
-        delay_(std::chrono::microseconds(static_cast<int64_t>(1000 * command.fault_delay_ms))),
-        endpoint_(endpoint),
-        err_(err),
-        filter_(FilterOptions(s)),
-        rng_(static_cast<uint64_t>(command.id)),
-        drop_(command.fault_drop) {}
-
-  // The robot's own frame, captured at `captured`, on its way out.
-  void Queue(Steady::time_point captured, const FrameDetections& own) {
-    if (drop_(rng_)) {
-      ++injected_drops_;
-    } else {
-      outgoing_.emplace_back(captured + delay_, own);
-    }
-  }
-  // Sends what is due, then hands the neighbours' frames that arrived to
-  // `pipeline` (`now` on the frames' clock) and notes who is lost.
-  void Exchange(Nanoseconds now, RobotPipeline* pipeline) {
-    Send();
-    endpoint_.reader().Take([&](const corral_Observations& s, const dds_sample_info_t& info) {
-      liveness_.Observe(s.robot_id, info);
-      if (!info.valid_data || s.robot_id == static_cast<uint32_t>(id_)) return;
-      if (std::optional<FrameDetections> f = filter_.Accept(s, now)) {
-        lost_.erase(f->observer);  // a restarted node is back
-        pipeline->Receive(*f);
-      }
-    });
-    for (uint32_t id : liveness_.Poll(endpoint_.reader().get())) {
-      if (static_cast<int>(id) == id_) continue;
-      lost_.insert(static_cast<int>(id));
-      ever_lost_.insert(static_cast<int>(id));
-    }
-  }
-  bool Pending() const { return !outgoing_.empty(); }
-
-  const std::set<int>& lost() const { return lost_; }
-  const std::set<int>& ever_lost() const { return ever_lost_; }
-  const net::ObservationFilter& filter() const { return filter_; }
-  int published() const { return published_; }
-  int injected_drops() const { return injected_drops_; }
-
- private:
-  static net::ObservationFilter::Options FilterOptions(const NodeSetup& s) {
-    net::ObservationFilter::Options o;
-    o.team = s.ids;
-    // Simulated time is lockstep: a neighbour may be a control step ahead
-    // of this node's last frame, never more.
-    if (s.simulated) o.future_tolerance = std::chrono::seconds(1);
-    return o;
-  }
-  void Send() {
-    std::string error;
-    while (!outgoing_.empty() && outgoing_.front().first <= Steady::now()) {
-      if (!message_.Assign(outgoing_.front().second, sent_++, &error) ||
-          !endpoint_.writer().Write(message_.sample(), &error)) {
-        err_ << "publishing frame " << outgoing_.front().second.stamp.count() << ": " << error
-             << "\n";
-      } else {
-        ++published_;
-      }
-      outgoing_.pop_front();
-    }
-  }
-
-  const int id_;
-  const Steady::duration delay_;
-  const net::Endpoint<corral_Observations>& endpoint_;
-  std::ostream& err_;
-  net::ObservationFilter filter_;
-  net::RobotLiveness liveness_;
-  std::set<int> lost_, ever_lost_;
-  std::mt19937_64 rng_;
-  std::bernoulli_distribution drop_;
-  std::deque<std::pair<Steady::time_point, FrameDetections>> outgoing_;
-  net::ObservationsMessage message_;
-  int published_ = 0, injected_drops_ = 0;
-  uint32_t sent_ = 0;
-};
+// The node's share of the observations (its flags' faults; simulated time
+// is lockstep: a neighbour may be a control step ahead of this node's last
+// frame, never more).
+net::ObservationShare::Options ShareOptions(const NodeCommand& command, const NodeSetup& s) {
+  net::ObservationShare::Options o;
+  o.id = command.id;
+  o.filter.team = s.ids;
+  if (s.simulated) o.filter.future_tolerance = std::chrono::seconds(1);
+  o.fault_drop = command.fault_drop;
+  o.fault_delay = std::chrono::microseconds(static_cast<int64_t>(1000 * command.fault_delay_ms));
+  return o;
+}
 
 // The stages between a frame and its command, in the summary's order [ms].
 // With tag_search_lag, tag_search_wait is how long a frame waited for a
@@ -492,22 +412,22 @@ class NodeRun {
         pipeline_(pipeline),
         source_(source),
         err_(err),
-        exchange_(command, setup, endpoints_.observations(), err) {}
+        share_(ShareOptions(command, setup), endpoints_.observations(), err) {}
 
   // Until the source ends or a signal; false (the reason on err) when a
   // frame cannot be seen. Then the frames still held back go out.
   bool Run() {
     SourceFrame f;
     const auto idle = [&] {
-      exchange_.Exchange(source_.Now(), &pipeline_);
+      share_.Exchange(source_.Now(), receive_);
       return !g_stop;
     };
     started_ = Steady::now();
     while (source_.Next(idle, &f, &source_error_)) {
       if (!Frame(f)) return false;
     }
-    while (exchange_.Pending() && !g_stop) {
-      exchange_.Exchange(source_.Now(), &pipeline_);
+    while (share_.Pending() && !g_stop) {
+      share_.Exchange(source_.Now(), receive_);
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     if (images_) images_->Close();
@@ -536,7 +456,11 @@ class NodeRun {
   RobotPipeline& pipeline_;
   FrameSource& source_;
   std::ostream& err_;
-  ObservationExchange exchange_;
+  net::ObservationShare share_;
+  // A neighbour's frame that passed the filter, into the pipeline.
+  const std::function<void(const FrameDetections&)> receive_ = [this](const FrameDetections& f) {
+    pipeline_.Receive(f);
+  };
   net::EstimateMessage estimate_message_;
   std::optional<ImageSender> images_;  // once someone records
   NodeTally tally_;
@@ -567,10 +491,10 @@ bool NodeRun::Frame(const SourceFrame& f) {
     tally_.whole_tag_searches += pipeline_.eyes().tag_detector().last_frame().full_scan;
   }
   const auto received = Steady::now();
-  exchange_.Queue(captured, own);
-  exchange_.Exchange(source_.Now(), &pipeline_);
+  share_.Queue(captured, own);
+  share_.Exchange(source_.Now(), receive_);
   stage_ms["receive"].push_back(Milliseconds(Steady::now() - received));
-  pipeline_.SetLost(exchange_.lost());
+  pipeline_.SetLost(share_.lost());
   NodeRos2* ros2 = network_.ros2.get();
   const RobotStep step = pipeline_.Step(f.stamp, own, ros2 ? ros2->Odometry(err_) : std::nullopt);
   if (setup_.trace) setup_.trace->Write(f, step);
@@ -623,13 +547,13 @@ void NodeRun::Summarize(std::ostream& out) {
 
 void NodeRun::WriteJson(const std::set<int>& heard, std::ostream& out) {
   const NodeTally& t = tally_;
-  const net::ObservationFilter& filter = exchange_.filter();
+  const net::ObservationFilter& filter = share_.filter();
   const Percentiles cm = ComputePercentiles(t.object_cm), deg = ComputePercentiles(t.object_deg);
   const Percentiles latency = ComputePercentiles(t.latency_ms);
   JsonWriter j;
   j.BeginObject().Key("robot").Int(command_.id).Key("frames").Int(t.frames);
   j.Key("published")
-      .Int(exchange_.published())
+      .Int(share_.published())
       .Key("received")
       .Int(static_cast<long long>(filter.accepted()));
   j.Key("dropped").Int(static_cast<long long>(filter.dropped().Total()));
@@ -667,7 +591,7 @@ void NodeRun::WriteJson(const std::set<int>& heard, std::ostream& out) {
   }
   j.EndObject().Key("whole_tag_searches").Int(t.whole_tag_searches);
   j.Key("lost").BeginArray();
-  for (int id : exchange_.ever_lost()) j.Int(id);
+  for (int id : share_.ever_lost()) j.Int(id);
   j.EndArray().Key("blocked").Int(t.blocked).Key("stopped_for_lost").Int(t.stopped_for_lost);
   // Closure is claimed only on neighbours heard from: the frames stopped
   // because the ring held robots never heard, and those still unheard.
@@ -678,7 +602,7 @@ void NodeRun::WriteJson(const std::set<int>& heard, std::ostream& out) {
   j.Key("goal").BeginObject();
   for (const auto& [source, n] : t.goals) j.Key(source).Int(n);
   j.EndObject();
-  if (command_.fault_drop > 0) j.Key("injected_drops").Int(exchange_.injected_drops());
+  if (command_.fault_drop > 0) j.Key("injected_drops").Int(share_.injected_drops());
   j.Key("modes").BeginObject();
   for (const auto& [mode, n] : t.modes) j.Key(mode).Int(n);
   j.EndObject().Key("stopped").Bool(g_stop.load()).Key("seconds").Number(seconds_).EndObject();
@@ -687,10 +611,10 @@ void NodeRun::WriteJson(const std::set<int>& heard, std::ostream& out) {
 
 void NodeRun::WriteLine(const std::set<int>& heard, std::ostream& out) {
   const NodeTally& t = tally_;
-  const net::ObservationFilter& filter = exchange_.filter();
+  const net::ObservationFilter& filter = share_.filter();
   const Percentiles cm = ComputePercentiles(t.object_cm), deg = ComputePercentiles(t.object_deg);
   const Percentiles latency = ComputePercentiles(t.latency_ms);
-  out << "robot " << command_.id << ": " << t.frames << " frames, " << exchange_.published()
+  out << "robot " << command_.id << ": " << t.frames << " frames, " << share_.published()
       << " published, " << filter.accepted() << " received (" << filter.dropped().BriefReport()
       << "), heard " << heard.size() << " neighbour(s), object in " << t.object_frames
       << " frames (median error " << cm.median << " cm, " << deg.median << " deg), closure in "

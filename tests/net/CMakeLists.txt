@@ -26,7 +26,8 @@ if(CORRAL_NPM AND CORRAL_NODE)
   add_test(NAME ros2_npm COMMAND ros2_npm_test)
   set_tests_properties(ros2_npm PROPERTIES FIXTURES_REQUIRED npm LABELS net)
 endif()
-# The endpoint bundles and the world/robot lockstep, in threads on one
-# loopback domain.
+# The endpoint bundles, a robot's share of the observations and the
+# world/robot lockstep, in threads on one loopback domain.
 corral_add_test(net robot_endpoints LIBS opencv_imgcodecs opencv_core)
+corral_add_test(net observation_share)
 corral_add_test(net lockstep)
