@@ -9,9 +9,10 @@
 // answers (RobotEndpoints::PublishControl with stamp t).
 //
 // Joining: the first step waits for every robot up to the join timeout; a
-// robot missing then ends the run. Once joined, a step waits up to the step
-// timeout and not for robots whose node is lost (liveliness, RobotLiveness);
-// a robot that has not answered stands still, its last mode standing too.
+// robot missing then makes it kNotJoined (`corral world` ends its run). Once
+// joined, a step waits up to the step timeout and not for robots whose node
+// is lost (liveliness, RobotLiveness); a robot that has not answered has no
+// command (`corral world` stands it still) and its last mode stands.
 // The truth is not kept for late joiners, so a step's truth is published
 // again every `resend` while the world waits.
 #pragma once
