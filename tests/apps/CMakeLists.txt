@@ -38,9 +38,7 @@ target_compile_definitions(keys_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SO
 # Each run must reach the goal with no step of claimed but broken closure.
 # unicycle-4-square runs two seeds: its bodies slip sideways from the points
 # they track, which let the object escape live until the controller led it
-# (ForUnicycle). adversary-4-nomad seed 2 is out: it passed twice, then in a
-# fresh-clone run claimed closure for 1 step the truth did not hold (min
-# margin +6.5 mm).
+# (ForUnicycle).
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   set(_live ${PROJECT_SOURCE_DIR}/tests/apps/data/live)
@@ -48,10 +46,11 @@ if(Python3_Interpreter_FOUND)
   foreach(run
       "rectangle-4-circles|${_shipped}/rectangle-4-circles.yaml|--seed|1"
       "rectangle-4-circles-s2|${_shipped}/rectangle-4-circles.yaml|--seed|2"
-      "adversary-4-nomad|${_shipped}/adversary-4-nomad.yaml|--seed|1"
+      "adversary-4-nomad|${_shipped}/adversary-4-nomad.yaml|--seed|1|--trials|2"
       "unicycle-4-square|${_shipped}/unicycle-4-square.yaml|--seed|1|--trials|2"
-      "pentagon-5-points|${_shipped}/pentagon-5-points.yaml|--seed|2"
+      "pentagon-5-points|${_shipped}/pentagon-5-points.yaml|--seed|2|--trials|2"
       "triangle-3-rect|${_shipped}/triangle-3-rect.yaml|--seed|1"
+      "triangle-3-rect-s3|${_shipped}/triangle-3-rect.yaml|--seed|3"
       "bar-8-mixed|${_live}/bar-8-mixed.yaml|--seed|1"
       "hexagon-4-shuffled-busy|${_live}/hexagon-4-shuffled.yaml|--seed|1|--busy|2"
       "octagon-6-hidden-paused|${_live}/octagon-6-hidden.yaml|--seed|1|--pause|14:8:1.5")
