@@ -76,7 +76,7 @@ void BM_CollarDetect(benchmark::State& state) {
   GoalSpec goal;
   goal.rgb = RgbColour{kGoal.r, kGoal.g, kGoal.b};
   std::string error;
-  const auto detector =
+  auto detector =
       CollarDetector::Create(OmniCamera(), DownLookingMount(0.45, 0), specs, goal, {}, &error);
   if (!detector) {
     state.SkipWithError(error.c_str());

@@ -9,17 +9,15 @@
 // the library's fixed level (relative_white_black_diff 0), and its ratio
 // the frame's level's saving. BM_DetectFrameTracked is BM_DetectFrame with
 // tracking on (as `corral replay` runs it), over and over on the frame: 9
-// frames in 10 search windows around the last frame's tags, the 10th every
-// view; its peer BM_LibraryTracked runs the library on the same windows of
-// the premade views (every view every 10th iteration). The ratios ours /
-// library are printed after the table. Arguments: the thread count (ours
-// spreads the views over them, view_threads; the library splits each view,
-// its nthreads; OpenCV's too; 1 is the one-core figure) and the library's
-// quad_decimate, the
-// least of every view's (1, the default: each view's own from
+// frames in 10 search windows around the last frame's tags and collars, the
+// 10th every view and the whole collar mask; its peer BM_LibraryTracked runs the library on the
+// same windows of the premade views (every view every 10th iteration). The ratios ours / library
+// are printed after the table. Arguments: the thread count (ours spreads the views over them,
+// view_threads; the library splits each view, its nthreads; OpenCV's too; 1 is the one-core figure)
+// and the library's quad_decimate, the least of every view's (1, the default: each view's own from
 // quad_resolution; 2, with refine_edges, the faster setting that loses
-// small tags). BM_DetectTagsTracked and BM_DetectCollars are the tracked
-// frame's two parts, the tags (ratio over BM_LibraryTracked: our tag
+// small tags). BM_DetectTagsTracked and BM_DetectCollars (tracked too) are
+// the tracked frame's two parts, the tags (ratio over BM_LibraryTracked: our tag
 // path's own cost) and the collars (over BM_LibraryTracked too: what the
 // collars add to the frame's ratio).
 #include <apriltag/apriltag.h>
@@ -88,6 +86,7 @@ struct Fixture {
   std::optional<TagDetector> fixed_level;    // relative_white_black_diff 0: the library's 5
   std::vector<TagDetector::Window> windows;  // what tracking searches on this frame
   std::optional<CollarDetector> collars;
+  std::optional<CollarDetector> tracked_collars;  // tracking on
   std::optional<TagDetector::Rectified> rectified;
   int white_black_diff = 0;  // the frame's level (TagDetector::FrameStats), the library's too
   std::string error;         // why a part could not be made
@@ -134,6 +133,10 @@ Fixture& GetFixture(const benchmark::State& state) {
   }
   f.collars = CollarDetector::Create(OmniCamera(), DownLookingMount(kMountHeight, 0), specs,
                                      std::nullopt, {}, &f.error);
+  CollarDetector::Options collar_tracking;
+  collar_tracking.tracking.enabled = true;
+  f.tracked_collars = CollarDetector::Create(OmniCamera(), DownLookingMount(kMountHeight, 0), specs,
+                                             std::nullopt, collar_tracking, &f.error);
   return f;
 }
 
@@ -141,21 +144,25 @@ void Arguments(benchmark::internal::Benchmark* b) {
   b->ArgNames({"threads", "decimate"})->Args({1, 1})->Args({2, 1})->Args({1, 2});
 }
 
-// Tags and collars of the frame per iteration, with `tags` (full searches,
-// or tracking); counters: what was found and, tracking, the share of frames
+// Tags and collars of the frame per iteration, with `tags` and `collars`
+// (full searches, or tracking); counters: what was found and, tracking, the
+// share of frames whose tags (whole) and collars (collars_whole) were
 // searched whole.
-void DetectFrames(benchmark::State& state, const Fixture& f, TagDetector& tags) {
+void DetectFrames(benchmark::State& state, const Fixture& f, TagDetector& tags,
+                  CollarDetector& collar_detector) {
   FrameDetections frame;
   std::vector<Detection> collars;
+  CollarDetectorSummary summary;
   std::string error;
-  int whole = 0, frames = 0;
+  int whole = 0, collars_whole = 0, frames = 0;
   for (auto _ : state) {
     if (!tags.DetectFrame(f.image, std::chrono::nanoseconds(0), 1, &frame, &error) ||
-        !f.collars->Detect(f.image, &collars, &error)) {
+        !collar_detector.Detect(f.image, &collars, &error, &summary)) {
       state.SkipWithError(error.c_str());
       break;
     }
     whole += tags.last_frame().full_scan;
+    collars_whole += summary.whole_search;
     ++frames;
     frame.detections.insert(frame.detections.end(), collars.begin(), collars.end());
     benchmark::DoNotOptimize(frame.detections.data());
@@ -166,6 +173,7 @@ void DetectFrames(benchmark::State& state, const Fixture& f, TagDetector& tags) 
   state.counters["collars"] = static_cast<double>(collars.size());
   if (&tags == &*f.tracked) {
     state.counters["whole"] = frames ? static_cast<double>(whole) / frames : 0;
+    state.counters["collars_whole"] = frames ? static_cast<double>(collars_whole) / frames : 0;
     state.counters["windows"] = static_cast<double>(f.windows.size());
   }
 }
@@ -176,7 +184,7 @@ void BM_DetectFrame(benchmark::State& state) {
     state.SkipWithError(f.error.c_str());
     return;
   }
-  DetectFrames(state, f, *f.tags);
+  DetectFrames(state, f, *f.tags, *f.collars);
 }
 BENCHMARK(BM_DetectFrame)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
@@ -188,7 +196,7 @@ void BM_DetectFrameFixedLevel(benchmark::State& state) {
     state.SkipWithError(f.error.c_str());
     return;
   }
-  DetectFrames(state, f, *f.fixed_level);
+  DetectFrames(state, f, *f.fixed_level, *f.collars);
 }
 BENCHMARK(BM_DetectFrameFixedLevel)
     ->ArgNames({"threads", "decimate"})
@@ -198,11 +206,11 @@ BENCHMARK(BM_DetectFrameFixedLevel)
 // BM_DetectFrame with tracking.
 void BM_DetectFrameTracked(benchmark::State& state) {
   Fixture& f = GetFixture(state);
-  if (!f.tracked || !f.collars || !f.rectified) {
+  if (!f.tracked || !f.tracked_collars || !f.rectified) {
     state.SkipWithError(f.error.c_str());
     return;
   }
-  DetectFrames(state, f, *f.tracked);
+  DetectFrames(state, f, *f.tracked, *f.tracked_collars);
 }
 BENCHMARK(BM_DetectFrameTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
 
@@ -236,20 +244,25 @@ BENCHMARK(BM_DetectTagsTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond)
 
 void BM_DetectCollars(benchmark::State& state) {
   Fixture& f = GetFixture(state);
-  if (!f.collars) {
+  if (!f.tracked_collars) {
     state.SkipWithError(f.error.c_str());
     return;
   }
   std::vector<Detection> collars;
+  CollarDetectorSummary summary;
   std::string error;
+  int whole = 0, frames = 0;
   for (auto _ : state) {
-    if (!f.collars->Detect(f.image, &collars, &error)) {
+    if (!f.tracked_collars->Detect(f.image, &collars, &error, &summary)) {
       state.SkipWithError(error.c_str());
       break;
     }
+    whole += summary.whole_search;
+    ++frames;
     benchmark::DoNotOptimize(collars.data());
   }
   state.counters["collars"] = static_cast<double>(collars.size());
+  state.counters["whole"] = frames ? static_cast<double>(whole) / frames : 0;
 }
 BENCHMARK(BM_DetectCollars)
     ->ArgNames({"threads", "decimate"})

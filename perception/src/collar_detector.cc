@@ -159,13 +159,26 @@ struct Target {
   double AimDz() const { return kind == Detection::Kind::kGoal ? -height : (z0 + z1) / 2 - height; }
 
   Appearance Predict(double range) const {
+    return Describe(Sample<true>(range), Eigen::Matrix3d::Identity());
+  }
+
+  // Predict(range).depression, bit for bit, at half the cost: the
+  // depression needs only the weight and the sum.
+  double PredictDepression(double range) const {
+    return Describe(Sample<false>(range), Eigen::Matrix3d::Identity()).depression;
+  }
+
+  // The moments of the visible surface at range R in the levelled frame;
+  // without kScatter the scatter stays zero (the rest comes out the same).
+  template <bool kScatter>
+  Moments Sample(double range) const {
     Moments m;
     // A sample at p, n = |p|, of weight w.
     auto add = [&](const Eigen::Vector3d& p, double n, double w) {
       const Eigen::Vector3d b = p / n;
       m.weight += w;
       m.sum += w * b;
-      m.scatter += w * b * b.transpose();
+      if constexpr (kScatter) m.scatter += w * b * b.transpose();
     };
     if (kind == Detection::Kind::kCollar) {
       // Cylinder side: P = (R - r cos phi, r sin phi, z - h), visible for
@@ -206,7 +219,7 @@ struct Target {
         }
       }
     }
-    return Describe(m, Eigen::Matrix3d::Identity());
+    return m;
   }
 
   // The range whose predicted depression equals `depression`; nullopt
@@ -223,7 +236,7 @@ struct Target {
     double r = r0 + (depression - d0) / (d1 - d0) * (r1 - r0);
     // Two secant steps on the model itself: the table is only a bracket.
     for (int it = 0; it < 2; ++it) {
-      const double d = Predict(r).depression;
+      const double d = PredictDepression(r);
       if (std::abs(d - depression) < 1e-9) break;
       if ((d - depression) * (d0 - depression) > 0) {
         r0 = r;
@@ -246,6 +259,16 @@ struct PixelRay {
 struct Run {
   int y, x0, x1;  // x1 inclusive, ROI coordinates
   int label;      // target index
+  bool cut;       // on an edge of the region searched where the mask goes on
+};
+
+// A connected component of runs: its moments, target index, whether a run of
+// it is cut, and its bounding box (image coordinates, inclusive).
+struct Blob {
+  Moments moments;
+  int label = -1;
+  bool cut = false;
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
 };
 
 // Whether every pixel of a CV_8UC3 image has B = G = R; stops at the first
@@ -348,6 +371,12 @@ bool CollarDetector::Options::IsValid(std::string* error) const {
   if (!(max_width_ratio > 0)) return Fail(error, "options: max_width_ratio must be > 0");
   if (!(merge_width_factor >= 0)) return Fail(error, "options: merge_width_factor must be >= 0");
   if (!(centre_sigma_px > 0)) return Fail(error, "options: centre_sigma_px must be > 0 [px]");
+  if (tracking.full_scan_interval < 1) {
+    return Fail(error, "options: tracking.full_scan_interval must be >= 1 [frames]");
+  }
+  if (!(tracking.margin_deg >= 0 && tracking.margin_deg <= 90)) {
+    return Fail(error, "options: tracking.margin_deg must lie in [0, 90] [deg]");
+  }
   return true;
 }
 
@@ -366,6 +395,44 @@ struct CollarDetector::Impl {
   int max_span = 0;                // the longest span [px]
   float s_floor = 1, v_floor = 1;  // loosest saturation and value over the ranges
   internal::PassFloor pass_floor;  // LeastPassing(s_floor, 255 v_floor)
+
+  // Tracking: the targets the last frame detected, in target order, each
+  // with the image rectangle its next search covers.
+  struct Track {
+    int target = 0;
+    cv::Rect window;
+  };
+  std::vector<Track> tracks;
+  int frames_since_whole = 0;
+
+  // One search's scratch, kept between frames.
+  std::vector<uint16_t> column_sums;
+  std::vector<uint8_t> smoothed;
+  std::vector<Run> runs;
+  std::vector<int> row_start;
+  std::vector<int> parent;
+  std::vector<int> blob_of;
+  std::vector<Blob> blobs;
+
+  // Classifies the pixels of the mask inside `region` (image coordinates,
+  // within roi) into runs of one target's range each; with only >= 0, runs
+  // of the other targets are dropped. Fills runs and row_start (per row of
+  // the region, the first run's index).
+  void Classify(const cv::Mat& bgr, const cv::Rect& region, int only, CollarDetectorSummary* sum);
+  // The 8-connected components of runs of one label, with their moments.
+  void Components(const cv::Rect& region);
+  // Target k's detection among the blobs: fragments merged, checks, the
+  // strongest kept. With `window`, the rectangle its next search covers.
+  std::optional<Detection> Select(int k, CollarDetectorSummary* sum, cv::Rect* window) const;
+  // Every target in the whole mask, appended to detections; tracks from them.
+  void SearchWhole(const cv::Mat& bgr, std::vector<Detection>* detections,
+                   CollarDetectorSummary* sum);
+  // Every tracked target in its window, appended to detections, and the
+  // tracks moved to the new windows; false (detections and tracks
+  // unchanged) when one was not found there or its colour's blobs met the
+  // window's edge.
+  bool SearchWindows(const cv::Mat& bgr, std::vector<Detection>* detections,
+                     CollarDetectorSummary* sum);
 };
 
 CollarDetector::CollarDetector(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -549,50 +616,38 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
   return CollarDetector(std::move(impl));
 }
 
-bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detections,
-                            std::string* error, CollarDetectorSummary* summary) const {
-  const Impl& m = *impl_;
-  const Options& o = m.options;
-  if (!detections) return Fail(error, "detections: null output vector");
-  detections->clear();
-  if (bgr.empty()) return Fail(error, "image: empty");
-  if (bgr.depth() != CV_8U) return Fail(error, "image: needs 8-bit channels (CV_8UC3, BGR)");
-  if (bgr.channels() == 1) {
-    return Fail(error, "image: grey (one channel); colour collars need a BGR image (CV_8UC3)");
-  }
-  if (bgr.channels() != 3) return Fail(error, "image: needs 3 channels, BGR (CV_8UC3)");
-  if (bgr.cols != m.camera.width || bgr.rows != m.camera.height) {
-    return Fail(error, "image: " + std::to_string(bgr.cols) + " x " + std::to_string(bgr.rows) +
-                           " px, but the camera is " + std::to_string(m.camera.width) + " x " +
-                           std::to_string(m.camera.height));
-  }
-  if (GreyOnly(bgr)) {
-    return Fail(error,
-                "image: grey only (B = G = R at every pixel, a monochrome frame stored as "
-                "BGR); colour collars need a colour camera");
-  }
-  CollarDetectorSummary local;
-  CollarDetectorSummary& sum = summary ? *summary : local;
-  sum = {};
-
-  // 1. Classify: each pixel of the mask to the range holding its colour (the
-  // nearest centre hue when several do), collected as runs per row.
-  const int nt = static_cast<int>(m.targets.size());
-  const cv::Rect& roi = m.roi;
+void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, int only,
+                                    CollarDetectorSummary* sum) {
+  const int nt = static_cast<int>(targets.size());
   // Only the spans' pixels are classified: the others have no solid angle
   // and are never labelled. So only they are smoothed, a span at a time into
   // `smoothed` (the box filter of the whole image there).
-  const int rad = o.smoothing_px;
-  std::vector<uint16_t> column_sums(rad > 0 ? 3 * (m.max_span + 2 * rad) : 0);
-  std::vector<uint8_t> smoothed(rad > 0 ? 3 * m.max_span : 0);
-  std::vector<Run> runs;
-  std::vector<int> row_start(roi.height + 1, 0);
-  const float v_floor = m.v_floor * 255.f;
-  for (int y = 0; y < roi.height; ++y) {
-    row_start[y] = static_cast<int>(runs.size());
-    // ROI coordinates from here on.
-    for (const internal::Span& span : m.spans[y]) {
+  const int rad = options.smoothing_px;
+  column_sums.resize(rad > 0 ? 3 * (max_span + 2 * rad) : 0);
+  smoothed.resize(rad > 0 ? 3 * max_span : 0);
+  runs.clear();
+  row_start.assign(region.height + 1, 0);
+  const float v_floor_255 = v_floor * 255.f;
+  const int region_x1 = region.x + region.width - 1;
+  // A run on the region's edge may go on outside it, where the mask goes on.
+  const bool open_top = region.y > roi.y;
+  const bool open_bottom = region.y + region.height < roi.y + roi.height;
+  for (int ry = 0; ry < region.height; ++ry) {
+    row_start[ry] = static_cast<int>(runs.size());
+    const int y = region.y - roi.y + ry;  // ROI row
+    const bool edge_row = (ry == 0 && open_top) || (ry == region.height - 1 && open_bottom);
+    for (const internal::Span& mask_span : spans[y]) {
+      const internal::Span span{std::max(mask_span.x0, region.x),
+                                std::min(mask_span.x1, region_x1)};
+      if (span.x0 > span.x1) continue;
+      // ROI coordinates from here on.
       const int x0 = span.x0 - roi.x, x1 = span.x1 - roi.x;
+      const bool open_left = span.x0 > mask_span.x0, open_right = span.x1 < mask_span.x1;
+      auto emit = [&](int from, int to, int label) {
+        if (label < 0 || (only >= 0 && label != only)) return;
+        const bool cut = edge_row || (open_left && from == x0) || (open_right && to == x1);
+        runs.push_back({y, from, to, label, cut});
+      };
       // row[3 (x - x0) + channel]: the span's (smoothed) pixels.
       const uint8_t* row = bgr.ptr<uint8_t>(roi.y + y) + 3 * span.x0;
       if (rad > 0) {
@@ -606,9 +661,9 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
         // Runs of pixels that cannot pass the test below are skipped whole;
         // where a block may pass, its pixels are tested one by one.
         if (x >= tested_until) {
-          const int skip = internal::SkipFailing(row + 3 * (x - x0), x1 + 1 - x, m.pass_floor);
+          const int skip = internal::SkipFailing(row + 3 * (x - x0), x1 + 1 - x, pass_floor);
           if (skip > 0) {
-            if (open_label >= 0) runs.push_back({y, open, x - 1, open_label});
+            emit(open, x - 1, open_label);
             open = x;
             open_label = -1;
             x += skip - 1;
@@ -620,14 +675,14 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
         const uint8_t* px = row + 3 * (x - x0);
         const int b = px[0], g = px[1], r = px[2];
         const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
-        if (static_cast<float>(mx) >= v_floor &&
-            static_cast<float>(mx - mn) >= m.s_floor * static_cast<float>(mx) && mx > mn) {
+        if (static_cast<float>(mx) >= v_floor_255 &&
+            static_cast<float>(mx - mn) >= s_floor * static_cast<float>(mx) && mx > mn) {
           const float hue = Hue(r, g, b, mx, mn);
           const double s = static_cast<double>(mx - mn) / mx, v = mx / 255.0;
           double best = 1e9;
           for (int k = 0; k < nt; ++k) {
-            if (!m.targets[k].bounds.Contains(hue, s, v)) continue;
-            const double d = std::abs(HueDiff(hue, m.targets[k].hue_centre));
+            if (!targets[k].bounds.Contains(hue, s, v)) continue;
+            const double d = std::abs(HueDiff(hue, targets[k].hue_centre));
             if (d < best) {
               best = d;
               label = k;
@@ -635,25 +690,27 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
           }
         }
         if (label != open_label) {
-          if (open_label >= 0) runs.push_back({y, open, x - 1, open_label});
+          emit(open, x - 1, open_label);
           open = x;
           open_label = label;
         }
-        if (label >= 0) ++sum.candidate_pixels;
+        if (label >= 0 && (only < 0 || label == only)) ++sum->candidate_pixels;
       }
-      if (open_label >= 0) runs.push_back({y, open, x1, open_label});
+      emit(open, x1, open_label);
     }
   }
-  row_start[roi.height] = static_cast<int>(runs.size());
+  row_start[region.height] = static_cast<int>(runs.size());
+}
 
-  // 2. Connected components (8-connected runs of one label), by union-find.
+void CollarDetector::Impl::Components(const cv::Rect& region) {
+  // 8-connected runs of one label, by union-find.
   const int nr = static_cast<int>(runs.size());
-  std::vector<int> parent(nr);
+  parent.resize(nr);
   std::iota(parent.begin(), parent.end(), 0);
-  for (int y = 1; y < roi.height; ++y) {
-    int j = row_start[y - 1];
-    const int j_end = row_start[y];
-    for (int i = row_start[y]; i < row_start[y + 1]; ++i) {
+  for (int ry = 1; ry < region.height; ++ry) {
+    int j = row_start[ry - 1];
+    const int j_end = row_start[ry];
+    for (int i = row_start[ry]; i < row_start[ry + 1]; ++i) {
       const Run& cur = runs[i];
       while (j < j_end && runs[j].x1 + 1 < cur.x0) ++j;
       for (int k = j; k < j_end && runs[k].x0 <= cur.x1 + 1; ++k) {
@@ -663,19 +720,23 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
       }
     }
   }
-  std::vector<int> blob_of(nr, -1);
-  std::vector<Moments> blobs;
-  std::vector<int> blob_label;
+  blobs.clear();
+  blob_of.assign(nr, -1);
   for (int i = 0; i < nr; ++i) {
     const int root = FindRoot(parent, i);
+    const Run& run = runs[i];
+    const int x0 = run.x0 + roi.x, x1 = run.x1 + roi.x, y = run.y + roi.y;
     if (blob_of[root] < 0) {
       blob_of[root] = static_cast<int>(blobs.size());
-      blobs.emplace_back();
-      blob_label.push_back(runs[i].label);
+      blobs.push_back({Moments{}, run.label, false, x0, y, x1, y});
     }
-    Moments& bm = blobs[blob_of[root]];
-    const Run& run = runs[i];
-    const PixelRay* ray = m.rays.data() + static_cast<size_t>(run.y) * roi.width;
+    Blob& blob = blobs[blob_of[root]];
+    blob.cut = blob.cut || run.cut;
+    blob.x0 = std::min(blob.x0, x0);
+    blob.x1 = std::max(blob.x1, x1);
+    blob.y1 = std::max(blob.y1, y);
+    Moments& bm = blob.moments;
+    const PixelRay* ray = rays.data() + static_cast<size_t>(run.y) * roi.width;
     // float partial sums per run keep the inner loop cheap; runs are short.
     float w = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
     for (int x = run.x0; x <= run.x1; ++x) {
@@ -698,183 +759,281 @@ bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detectio
     bm.scatter += s;
     const int len = run.x1 - run.x0 + 1;
     bm.pixels += len;
-    bm.px_sum += Eigen::Vector2d((run.x0 + run.x1) * 0.5 * len + roi.x * len,
-                                 static_cast<double>(run.y + roi.y) * len);
+    bm.px_sum +=
+        Eigen::Vector2d((run.x0 + run.x1) * 0.5 * len + roi.x * len, static_cast<double>(y) * len);
   }
+}
 
-  // 3. Per target: merge fragments, check, keep the strongest blob.
-  for (int k = 0; k < nt; ++k) {
-    const Target& t = m.targets[k];
-    std::vector<int> ids;
-    for (size_t i = 0; i < blobs.size(); ++i) {
-      if (blob_label[i] == k && blobs[i].pixels >= o.min_pixels && blobs[i].weight > 0) {
-        ids.push_back(static_cast<int>(i));
-      }
+std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSummary* sum,
+                                                      cv::Rect* window) const {
+  const Options& o = options;
+  const Target& t = targets[k];
+  std::vector<int> ids;
+  for (size_t i = 0; i < blobs.size(); ++i) {
+    const Moments& mo = blobs[i].moments;
+    if (blobs[i].label == k && mo.pixels >= o.min_pixels && mo.weight > 0) {
+      ids.push_back(static_cast<int>(i));
     }
-    sum.blobs += static_cast<int>(ids.size());
-    std::sort(ids.begin(), ids.end(),
-              [&](int a, int b) { return blobs[a].weight > blobs[b].weight; });
-    std::vector<bool> used(ids.size(), false);
-    struct Candidate {
-      Moments moments;
-      Appearance seen;
-      double range;
-      double occluded_t;  // [rad], see below
-      double occluded_e;  // [rad], see below
-      double depression;  // [rad], the band's centre's (corrected)
-    };
-    std::optional<Candidate> best;
-    for (size_t a = 0; a < ids.size(); ++a) {
-      if (used[a]) continue;
-      used[a] = true;
-      Moments mo = blobs[ids[a]];
-      Appearance seen = Describe(mo, m.level_from_cam);
-      std::optional<double> range = t.RangeFor(seen.depression);
-      std::optional<Appearance> want;  // Predict(*range), once
-      if (range && o.merge_width_factor > 0) {
-        want = t.Predict(*range);
-        const double reach = o.merge_width_factor * std::sqrt(3.0) * want->sigma_t;
-        const Eigen::Vector3d dir = mo.sum.normalized();
-        bool grew = false;
-        for (size_t c = a + 1; c < ids.size(); ++c) {
-          if (used[c]) continue;
-          const double angle =
-              std::acos(std::clamp(dir.dot(blobs[ids[c]].sum.normalized()), -1.0, 1.0));
-          if (angle > reach) continue;
-          used[c] = true;
-          mo.Add(blobs[ids[c]]);
-          ++sum.merged;
-          grew = true;
-        }
-        if (grew) {
-          seen = Describe(mo, m.level_from_cam);
-          range = t.RangeFor(seen.depression);
-          want.reset();
-        }
-      }
-      if (!range || *range < o.min_range || *range > o.max_range) {
-        ++sum.rejected_elevation;
-        continue;
-      }
-      if (!want) want = t.Predict(*range);
-      // One pixel's angular size at the blob: its solid angle's square root.
-      const double pixel_angle = std::sqrt(mo.weight / mo.pixels);
-      const double area_ratio = seen.solid_angle / want->solid_angle;
-      if (area_ratio < o.min_area_ratio || area_ratio > o.max_area_ratio) {
-        ++sum.rejected_size;
-        continue;
-      }
-      // Quantization (a pixel's variance, 1/12 px^2) and blur_allowance_px widen thin blobs.
-      const double quant =
-          pixel_angle * pixel_angle * (1.0 / 12 + o.blur_allowance_px * o.blur_allowance_px);
-      const double height_ratio = seen.sigma_e / std::sqrt(want->sigma_e * want->sigma_e + quant);
-      const double width_ratio = seen.sigma_t / std::sqrt(want->sigma_t * want->sigma_t + quant);
-      if (height_ratio < o.min_height_ratio || height_ratio > o.max_height_ratio ||
-          width_ratio > o.max_width_ratio) {
-        ++sum.rejected_shape;
-        continue;
-      }
-      if (best) {
-        ++sum.duplicates;
-        if (mo.weight <= best->moments.weight) continue;
-      }
-      // A band partly hidden (by the object, another robot) is seen off its
-      // axis: the centre of its visible part moves by up to half the hidden
-      // width, to a side nobody knows. Clean bands fill 0.82..0.96 of the
-      // predicted solid angle (edge pixels fall outside the colour range);
-      // the fraction hidden beyond kClean of a band of width sqrt(12)
-      // sigma_t (a uniform band) becomes a standard deviation of the azimuth.
-      constexpr double kClean = 0.9;
-      const double hidden = std::max(0.0, 1.0 - area_ratio / kClean);
-      const double occluded_t = 0.5 * hidden * std::sqrt(12.0) * want->sigma_t;
-      // A collar hidden from below (by the object or a lower body in front;
-      // nothing hangs over a collar, so its top edge stays) is seen thinner
-      // than predicted, its centre too high and its range too long: the
-      // visible part's centre lies (1 - f) H / 2 above the band's, f the
-      // visible fraction of the band's angular height H = sqrt(12) sigma_e
-      // (clean bands are seen at kCleanHeight of it: edge pixels fall outside
-      // the colour range). The depression is corrected by that, twice (H
-      // depends on the range), and half the correction kept as a standard
-      // deviation. Seen: hidden by the object, f = 0.7, the range 3 cm long.
-      // Area hidden beyond what the height explains may be a lower corner
-      // (cut diagonally by a nearer edge): it could lift the centre by up to
-      // half its share of H, a quarter of it kept as a standard deviation.
-      constexpr double kCleanHeight = 0.955;
-      double corrected = *range, depression = seen.depression, occluded_e = 0.0;
-      if (t.kind == Detection::Kind::kCollar) {
-        double f = 1.0, full = std::sqrt(want->sigma_e * want->sigma_e + quant), shift = 0.0;
-        for (int it = 0; it < 2; ++it) {
-          if (it > 0) {
-            const Appearance at = t.Predict(corrected);
-            full = std::sqrt(at.sigma_e * at.sigma_e + quant);
-          }
-          f = std::min(1.0, seen.sigma_e / (kCleanHeight * full));
-          const double s = 0.5 * (1.0 - f) * std::sqrt(12.0) * full;
-          if (s == 0.0) break;
-          const std::optional<double> r = t.RangeFor(seen.depression + s);
-          if (!r) break;
-          shift = s;
-          corrected = *r;
-          depression = seen.depression + s;
-        }
-        const double unexplained = std::max(0.0, 1.0 - area_ratio / (kClean * f));
-        occluded_e = std::hypot(0.5 * shift, 0.25 * unexplained * std::sqrt(12.0) * full);
-      }
-      best = Candidate{mo, seen, corrected, occluded_t, occluded_e, depression};
-    }
-    if (!best) continue;
-
-    // 4. The detection: bearing to the axis at mid-band height (the disc's
-    // centre for the goal) at the blob's azimuth, range from the model.
-    Detection det;
-    det.kind = t.kind;
-    det.target = t.id;
-    const double az = best->seen.azimuth, range = best->range;
-    const Eigen::Vector3d aim_in_level(range * std::cos(az), range * std::sin(az), t.AimDz());
-    const Eigen::Vector3d bearing = (m.level_from_cam.transpose() * aim_in_level).normalized();
-    Eigen::Vector2d px;
-    if (!m.camera.Project(bearing, &px)) px = best->moments.px_sum / best->moments.pixels;
-    // Bearing covariance: centre_sigma_px through the local pixel -> bearing
-    // Jacobian, projected onto the plane orthogonal to the bearing (rank 2),
-    // plus what the camera's calibration adds there.
-    Eigen::Vector3d bu, bv, b0;
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    if (m.camera.Unproject(px, &b0) && m.camera.Unproject(px + Eigen::Vector2d(1, 0), &bu) &&
-        m.camera.Unproject(px + Eigen::Vector2d(0, 1), &bv)) {
-      Eigen::Matrix<double, 3, 2> j;
-      j << bu - b0, bv - b0;
-      const Eigen::Matrix3d p = Eigen::Matrix3d::Identity() - bearing * bearing.transpose();
-      cov = o.centre_sigma_px * o.centre_sigma_px * p * j * j.transpose() * p;
-    } else {
-      const double s = o.centre_sigma_px * std::sqrt(best->moments.weight / best->moments.pixels);
-      cov = s * s * (Eigen::Matrix3d::Identity() - bearing * bearing.transpose());
-    }
-    cov += CalibrationBearingCovariance(m.camera, bearing);
-    const Eigen::Vector3d b_level = m.level_from_cam * bearing;
-    const Eigen::Vector3d tangent(-std::sin(az), std::cos(az), 0);
-    const Eigen::Vector3d across = tangent.cross(b_level).normalized();
-    const Eigen::Vector3d tangent_cam = m.level_from_cam.transpose() * tangent;
-    cov += best->occluded_t * best->occluded_t * tangent_cam * tangent_cam.transpose();
-    const Eigen::Vector3d across_cam = m.level_from_cam.transpose() * across;
-    cov += best->occluded_e * best->occluded_e * across_cam * across_cam.transpose();
-    // range_sigma: the elevation part of that covariance through dR/ddepression.
-    const double sigma_dep = std::sqrt(
-        std::max(0.0, across.dot(m.level_from_cam * cov * m.level_from_cam.transpose() * across)));
-    const double dd = 1e-3;
-    const double dep = best->depression;
-    const double r_lo = t.RangeFor(dep + dd).value_or(range),
-                 r_hi = t.RangeFor(dep - dd).value_or(range);
-    const double d_range_d_dep = (r_hi - r_lo) / (2 * dd);
-    det.pixels = {px};
-    det.bearings = {bearing};
-    det.bearing_covariances = {cov};
-    det.range = range;
-    det.range_sigma = std::abs(d_range_d_dep) * sigma_dep;
-    det.quality = best->moments.pixels;
-    detections->push_back(std::move(det));
-    ++(t.kind == Detection::Kind::kGoal ? sum.goals : sum.collars);
   }
+  sum->blobs += static_cast<int>(ids.size());
+  std::sort(ids.begin(), ids.end(),
+            [&](int a, int b) { return blobs[a].moments.weight > blobs[b].moments.weight; });
+  std::vector<bool> used(ids.size(), false);
+  struct Candidate {
+    Moments moments;
+    Appearance seen;
+    double range;
+    double occluded_t;  // [rad], see below
+    double occluded_e;  // [rad], see below
+    double depression;  // [rad], the band's centre's (corrected)
+    cv::Rect box;       // of the blob and the fragments merged into it [px]
+  };
+  std::optional<Candidate> best;
+  for (size_t a = 0; a < ids.size(); ++a) {
+    if (used[a]) continue;
+    used[a] = true;
+    const Blob& first = blobs[ids[a]];
+    Moments mo = first.moments;
+    cv::Rect box(first.x0, first.y0, first.x1 - first.x0 + 1, first.y1 - first.y0 + 1);
+    Appearance seen = Describe(mo, level_from_cam);
+    std::optional<double> range = t.RangeFor(seen.depression);
+    std::optional<Appearance> want;  // Predict(*range), once
+    if (range && o.merge_width_factor > 0) {
+      want = t.Predict(*range);
+      const double reach = o.merge_width_factor * std::sqrt(3.0) * want->sigma_t;
+      const Eigen::Vector3d dir = mo.sum.normalized();
+      bool grew = false;
+      for (size_t c = a + 1; c < ids.size(); ++c) {
+        if (used[c]) continue;
+        const Blob& other = blobs[ids[c]];
+        const double angle =
+            std::acos(std::clamp(dir.dot(other.moments.sum.normalized()), -1.0, 1.0));
+        if (angle > reach) continue;
+        used[c] = true;
+        mo.Add(other.moments);
+        box |= cv::Rect(other.x0, other.y0, other.x1 - other.x0 + 1, other.y1 - other.y0 + 1);
+        ++sum->merged;
+        grew = true;
+      }
+      if (grew) {
+        seen = Describe(mo, level_from_cam);
+        range = t.RangeFor(seen.depression);
+        want.reset();
+      }
+    }
+    if (!range || *range < o.min_range || *range > o.max_range) {
+      ++sum->rejected_elevation;
+      continue;
+    }
+    if (!want) want = t.Predict(*range);
+    // One pixel's angular size at the blob: its solid angle's square root.
+    const double pixel_angle = std::sqrt(mo.weight / mo.pixels);
+    const double area_ratio = seen.solid_angle / want->solid_angle;
+    if (area_ratio < o.min_area_ratio || area_ratio > o.max_area_ratio) {
+      ++sum->rejected_size;
+      continue;
+    }
+    // Quantization (a pixel's variance, 1/12 px^2) and blur_allowance_px widen thin blobs.
+    const double quant =
+        pixel_angle * pixel_angle * (1.0 / 12 + o.blur_allowance_px * o.blur_allowance_px);
+    const double height_ratio = seen.sigma_e / std::sqrt(want->sigma_e * want->sigma_e + quant);
+    const double width_ratio = seen.sigma_t / std::sqrt(want->sigma_t * want->sigma_t + quant);
+    if (height_ratio < o.min_height_ratio || height_ratio > o.max_height_ratio ||
+        width_ratio > o.max_width_ratio) {
+      ++sum->rejected_shape;
+      continue;
+    }
+    if (best) {
+      ++sum->duplicates;
+      if (mo.weight <= best->moments.weight) continue;
+    }
+    // A band partly hidden (by the object, another robot) is seen off its
+    // axis: the centre of its visible part moves by up to half the hidden
+    // width, to a side nobody knows. Clean bands fill 0.82..0.96 of the
+    // predicted solid angle (edge pixels fall outside the colour range);
+    // the fraction hidden beyond kClean of a band of width sqrt(12)
+    // sigma_t (a uniform band) becomes a standard deviation of the azimuth.
+    constexpr double kClean = 0.9;
+    const double hidden = std::max(0.0, 1.0 - area_ratio / kClean);
+    const double occluded_t = 0.5 * hidden * std::sqrt(12.0) * want->sigma_t;
+    // A collar hidden from below (by the object or a lower body in front;
+    // nothing hangs over a collar, so its top edge stays) is seen thinner
+    // than predicted, its centre too high and its range too long: the
+    // visible part's centre lies (1 - f) H / 2 above the band's, f the
+    // visible fraction of the band's angular height H = sqrt(12) sigma_e
+    // (clean bands are seen at kCleanHeight of it: edge pixels fall outside
+    // the colour range). The depression is corrected by that, twice (H
+    // depends on the range), and half the correction kept as a standard
+    // deviation. Seen: hidden by the object, f = 0.7, the range 3 cm long.
+    // Area hidden beyond what the height explains may be a lower corner
+    // (cut diagonally by a nearer edge): it could lift the centre by up to
+    // half its share of H, a quarter of it kept as a standard deviation.
+    constexpr double kCleanHeight = 0.955;
+    double corrected = *range, depression = seen.depression, occluded_e = 0.0;
+    if (t.kind == Detection::Kind::kCollar) {
+      double f = 1.0, full = std::sqrt(want->sigma_e * want->sigma_e + quant), shift = 0.0;
+      for (int it = 0; it < 2; ++it) {
+        if (it > 0) {
+          const Appearance at = t.Predict(corrected);
+          full = std::sqrt(at.sigma_e * at.sigma_e + quant);
+        }
+        f = std::min(1.0, seen.sigma_e / (kCleanHeight * full));
+        const double s = 0.5 * (1.0 - f) * std::sqrt(12.0) * full;
+        if (s == 0.0) break;
+        const std::optional<double> r = t.RangeFor(seen.depression + s);
+        if (!r) break;
+        shift = s;
+        corrected = *r;
+        depression = seen.depression + s;
+      }
+      const double unexplained = std::max(0.0, 1.0 - area_ratio / (kClean * f));
+      occluded_e = std::hypot(0.5 * shift, 0.25 * unexplained * std::sqrt(12.0) * full);
+    }
+    best = Candidate{mo, seen, corrected, occluded_t, occluded_e, depression, box};
+  }
+  if (!best) return std::nullopt;
+
+  // The detection: bearing to the axis at mid-band height (the disc's
+  // centre for the goal) at the blob's azimuth, range from the model.
+  Detection det;
+  det.kind = t.kind;
+  det.target = t.id;
+  const double az = best->seen.azimuth, range = best->range;
+  const Eigen::Vector3d aim_in_level(range * std::cos(az), range * std::sin(az), t.AimDz());
+  const Eigen::Vector3d bearing = (level_from_cam.transpose() * aim_in_level).normalized();
+  Eigen::Vector2d px;
+  if (!camera.Project(bearing, &px)) px = best->moments.px_sum / best->moments.pixels;
+  // Bearing covariance: centre_sigma_px through the local pixel -> bearing
+  // Jacobian, projected onto the plane orthogonal to the bearing (rank 2),
+  // plus what the camera's calibration adds there.
+  Eigen::Vector3d bu, bv, b0;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  if (camera.Unproject(px, &b0) && camera.Unproject(px + Eigen::Vector2d(1, 0), &bu) &&
+      camera.Unproject(px + Eigen::Vector2d(0, 1), &bv)) {
+    Eigen::Matrix<double, 3, 2> j;
+    j << bu - b0, bv - b0;
+    const Eigen::Matrix3d p = Eigen::Matrix3d::Identity() - bearing * bearing.transpose();
+    cov = o.centre_sigma_px * o.centre_sigma_px * p * j * j.transpose() * p;
+  } else {
+    const double s = o.centre_sigma_px * std::sqrt(best->moments.weight / best->moments.pixels);
+    cov = s * s * (Eigen::Matrix3d::Identity() - bearing * bearing.transpose());
+  }
+  cov += CalibrationBearingCovariance(camera, bearing);
+  const Eigen::Vector3d b_level = level_from_cam * bearing;
+  const Eigen::Vector3d tangent(-std::sin(az), std::cos(az), 0);
+  const Eigen::Vector3d across = tangent.cross(b_level).normalized();
+  const Eigen::Vector3d tangent_cam = level_from_cam.transpose() * tangent;
+  cov += best->occluded_t * best->occluded_t * tangent_cam * tangent_cam.transpose();
+  const Eigen::Vector3d across_cam = level_from_cam.transpose() * across;
+  cov += best->occluded_e * best->occluded_e * across_cam * across_cam.transpose();
+  // range_sigma: the elevation part of that covariance through dR/ddepression.
+  const double sigma_dep = std::sqrt(
+      std::max(0.0, across.dot(level_from_cam * cov * level_from_cam.transpose() * across)));
+  const double dd = 1e-3;
+  const double dep = best->depression;
+  const double r_lo = t.RangeFor(dep + dd).value_or(range),
+               r_hi = t.RangeFor(dep - dd).value_or(range);
+  const double d_range_d_dep = (r_hi - r_lo) / (2 * dd);
+  det.pixels = {px};
+  det.bearings = {bearing};
+  det.bearing_covariances = {cov};
+  det.range = range;
+  det.range_sigma = std::abs(d_range_d_dep) * sigma_dep;
+  det.quality = best->moments.pixels;
+  ++(t.kind == Detection::Kind::kGoal ? sum->goals : sum->collars);
+  if (window) {
+    // The blob and the fragments merged into it, grown by the motion allowed
+    // between frames, in pixels of the blob's angular size.
+    const double pixel_angle = std::sqrt(best->moments.weight / best->moments.pixels);
+    const int grow =
+        static_cast<int>(std::ceil(o.tracking.margin_deg * kPi / 180 / pixel_angle)) + 2;
+    const cv::Rect& b = best->box;
+    *window = cv::Rect(b.x - grow, b.y - grow, b.width + 2 * grow, b.height + 2 * grow) & roi;
+  }
+  return det;
+}
+
+void CollarDetector::Impl::SearchWhole(const cv::Mat& bgr, std::vector<Detection>* detections,
+                                       CollarDetectorSummary* sum) {
+  Classify(bgr, roi, -1, sum);
+  Components(roi);
+  tracks.clear();
+  for (int k = 0; k < static_cast<int>(targets.size()); ++k) {
+    Track track{k, {}};
+    std::optional<Detection> det = Select(k, sum, &track.window);
+    if (!det) continue;
+    detections->push_back(*std::move(det));
+    tracks.push_back(track);
+  }
+  frames_since_whole = 0;
+}
+
+bool CollarDetector::Impl::SearchWindows(const cv::Mat& bgr, std::vector<Detection>* detections,
+                                         CollarDetectorSummary* sum) {
+  std::vector<Detection> found;
+  std::vector<Track> moved;
+  for (const Track& track : tracks) {
+    Classify(bgr, track.window, track.target, sum);
+    Components(track.window);
+    // A blob of the colour on the window's edge may go on outside it: only
+    // a whole search sees it as a whole search would.
+    for (const Blob& blob : blobs) {
+      if (blob.cut) return false;
+    }
+    Track next{track.target, {}};
+    std::optional<Detection> det = Select(track.target, sum, &next.window);
+    if (!det) return false;
+    found.push_back(*std::move(det));
+    moved.push_back(next);
+  }
+  detections->insert(detections->end(), found.begin(), found.end());
+  tracks = std::move(moved);
+  ++frames_since_whole;
   return true;
+}
+
+bool CollarDetector::Detect(const cv::Mat& bgr, std::vector<Detection>* detections,
+                            std::string* error, CollarDetectorSummary* summary) {
+  Impl& m = *impl_;
+  if (!detections) return Fail(error, "detections: null output vector");
+  detections->clear();
+  if (bgr.empty()) return Fail(error, "image: empty");
+  if (bgr.depth() != CV_8U) return Fail(error, "image: needs 8-bit channels (CV_8UC3, BGR)");
+  if (bgr.channels() == 1) {
+    return Fail(error, "image: grey (one channel); colour collars need a BGR image (CV_8UC3)");
+  }
+  if (bgr.channels() != 3) return Fail(error, "image: needs 3 channels, BGR (CV_8UC3)");
+  if (bgr.cols != m.camera.width || bgr.rows != m.camera.height) {
+    return Fail(error, "image: " + std::to_string(bgr.cols) + " x " + std::to_string(bgr.rows) +
+                           " px, but the camera is " + std::to_string(m.camera.width) + " x " +
+                           std::to_string(m.camera.height));
+  }
+  if (GreyOnly(bgr)) {
+    return Fail(error,
+                "image: grey only (B = G = R at every pixel, a monochrome frame stored as "
+                "BGR); colour collars need a colour camera");
+  }
+  CollarDetectorSummary local;
+  CollarDetectorSummary& sum = summary ? *summary : local;
+  sum = {};
+  const Options::Tracking& tracking = m.options.tracking;
+  if (tracking.enabled && !m.tracks.empty() &&
+      m.frames_since_whole + 1 < tracking.full_scan_interval) {
+    sum.windows = static_cast<int>(m.tracks.size());
+    if (m.SearchWindows(bgr, detections, &sum)) {
+      sum.whole_search = false;
+      return true;
+    }
+    sum = {};
+  }
+  m.SearchWhole(bgr, detections, &sum);
+  if (!tracking.enabled) m.tracks.clear();
+  return true;
+}
+
+void CollarDetector::ResetTracking() {
+  impl_->tracks.clear();
+  impl_->frames_since_whole = 0;
 }
 
 namespace {

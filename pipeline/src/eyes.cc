@@ -100,8 +100,10 @@ std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& 
   }
   std::optional<CollarDetector> collars;
   if (team) {
+    CollarDetector::Options collar_options = options.collars;
+    collar_options.tracking.enabled = options.tags.tracking.enabled;
     collars = CollarDetector::Create(camera, robot_from_camera, CollarSpecs(*team, observer),
-                                     GoalMarkerSpec(*team), options.collars, error);
+                                     GoalMarkerSpec(*team), collar_options, error);
     if (!collars) return std::nullopt;
   }
   return Eyes(observer, std::move(tags), std::move(async_tags), std::move(collars));
@@ -110,6 +112,7 @@ std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& 
 void Eyes::ResetTracking() {
   if (async_tags_) async_tags_->ResetTracking();
   if (tags_) tags_->ResetTracking();
+  if (collars_) collars_->ResetTracking();
 }
 
 bool Eyes::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,

@@ -1,7 +1,8 @@
 // The collar and goal detector against the renderer's exact annotations:
 // bearing and range errors, recall and precision by range band at 1024 x 768
 // and 640 x 480, robustness to exposure, noise and blur, look-alike clutter,
-// one detection per robot id, smoothing bit for bit as cv::blur's, the
+// one detection per robot id, smoothing bit for bit as cv::blur's, tracking
+// against the whole search and a collar appearing away from the tracks, the
 // learn-colour round trip and bad input.
 #include "corral/perception/collar_detector.h"
 
@@ -394,7 +395,7 @@ TEST(CollarDetectorTest, ACollarHiddenFromBelowKeepsItsRange) {
     other.id = 2;
     other.collar = kCollars[1];
     world.robots = {observer, other};
-    const CollarDetector detector = MakeDetector(camera, world);
+    CollarDetector detector = MakeDetector(camera, world);
     std::vector<double> err_cm, z, err_open_cm;
     int hidden = 0;
     for (const double x : {0.42, 0.46, 0.50, 0.54}) {
@@ -594,7 +595,7 @@ TEST(CollarDetectorTest, DetectionsAreWellFormed) {
   const RenderWorld world = RandomWorld(rng, 5);
   const Camera camera = OmniCamera(1024, 768);
   const Renderer renderer(MakeRenderCamera(camera), RenderOptions{});
-  const CollarDetector detector = MakeDetector(camera, world);
+  CollarDetector detector = MakeDetector(camera, world);
   const RenderedFrame frame = renderer.RenderRobotView(world, 1);
   std::vector<Detection> detections;
   std::string error;
@@ -781,7 +782,7 @@ TEST(CollarDetectorTest, LearnColourRejectsBadRegions) {
 TEST(CollarDetectorTest, BadImagesGiveClearErrors) {
   const Camera camera = OmniCamera(640, 480);
   std::mt19937 rng(3);
-  const CollarDetector detector = MakeDetector(camera, RandomWorld(rng, 3));
+  CollarDetector detector = MakeDetector(camera, RandomWorld(rng, 3));
   std::vector<Detection> detections{Detection{}};
   std::string error;
   auto expect_error = [&](const cv::Mat& image, const char* word) {
@@ -874,6 +875,172 @@ TEST(CollarDetectorTest, BadSpecsGiveClearErrors) {
   scaled.linear() *= 2;
   expect_error({good}, {}, options, camera, scaled, "rigid");
   expect_error({good}, {}, options, camera, DownLookingMount(-0.2, 0), "above the floor");
+  bad = options;
+  bad.tracking.full_scan_interval = 0;
+  expect_error({good}, {}, bad, camera, mount, "full_scan_interval");
+  bad = options;
+  bad.tracking.margin_deg = std::nan("");
+  expect_error({good}, {}, bad, camera, mount, "margin_deg");
+}
+
+// A world that moves: every robot but the observer drives 2 cm and turns
+// 0.1 rad a frame, the observer turns 0.05 rad (3 deg) a frame, as a team
+// at 0.2 m/s and 10 Hz does.
+RenderWorld MovedWorld(const RenderWorld& start, int frame) {
+  RenderWorld world = start;
+  for (RenderRobot& r : world.robots) {
+    if (r.id == 1) {
+      r.world_from_robot.theta += 0.05 * frame;
+      continue;
+    }
+    const double heading = 0.9 * r.id;
+    r.world_from_robot.t += 0.02 * frame * Vec2(std::cos(heading), std::sin(heading));
+    r.world_from_robot.theta += 0.1 * frame;
+  }
+  return world;
+}
+
+void ExpectSameDetection(const Detection& got, const Detection& want) {
+  EXPECT_EQ(got.kind, want.kind);
+  EXPECT_EQ(got.target, want.target);
+  EXPECT_EQ(got.pixels, want.pixels);
+  EXPECT_EQ(got.bearings, want.bearings);
+  EXPECT_EQ(got.bearing_covariances, want.bearing_covariances);
+  EXPECT_EQ(got.range, want.range);
+  EXPECT_EQ(got.range_sigma, want.range_sigma);
+  EXPECT_EQ(got.quality, want.quality);
+}
+
+// The oracle of a tracked search is the whole search itself, on every frame
+// of moving sequences: each detection of the tracked detector is the whole
+// search's of the same target bit for bit, and the tracked detector misses
+// only targets it did not detect the frame before (appearing ones, found by
+// its next whole search), while most frames are searched in windows alone.
+TEST(CollarDetectorTest, TrackedSearchFindsWhatTheWholeSearchFinds) {
+  const Camera camera = OmniCamera(1024, 768);
+  RenderOptions render;
+  render.noise_sigma = 2;
+  render.blur_sigma = 0.7;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  CollarDetector::Options tracked_options;
+  tracked_options.tracking.enabled = true;
+  int compared = 0, windowed = 0, frames = 0, appearing = 0;
+  for (const uint32_t seed : {41u, 42u, 43u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    std::mt19937 rng(seed);
+    const RenderWorld start = RandomWorld(rng, 6);
+    CollarDetector tracked = MakeDetector(camera, start, tracked_options);
+    CollarDetector whole = MakeDetector(camera, start);
+    std::map<int, int> before;  // target -> frames since the tracked detector last had it
+    for (int f = 0; f < 25; ++f) {
+      SCOPED_TRACE("frame " + std::to_string(f));
+      const RenderedFrame frame = renderer.RenderRobotView(MovedWorld(start, f), 1, 900 + f);
+      std::vector<Detection> got, want;
+      CollarDetectorSummary summary;
+      std::string error;
+      ASSERT_TRUE(tracked.Detect(frame.image, &got, &error, &summary)) << error;
+      ASSERT_TRUE(whole.Detect(frame.image, &want, &error)) << error;
+      ++frames;
+      windowed += !summary.whole_search;
+      std::map<int, const Detection*> oracle;
+      for (const Detection& d : want) oracle[d.target] = &d;
+      std::map<int, int> now;
+      for (const Detection& d : got) {
+        const auto it = oracle.find(d.target);
+        ASSERT_NE(it, oracle.end()) << "target " << d.target << " found only by the tracked search";
+        ExpectSameDetection(d, *it->second);
+        ++compared;
+        now[d.target] = 0;
+        oracle.erase(it);
+      }
+      for (const auto& [target, d] : oracle) {
+        // Missed: only a target the tracked detector did not have the frame
+        // before, and never for longer than its whole-search period.
+        EXPECT_FALSE(summary.whole_search) << "target " << target;
+        EXPECT_FALSE(before.count(target) && before.at(target) == 0) << "target " << target;
+        const int missed = before.count(target) ? before.at(target) + 1 : 1;
+        EXPECT_LT(missed, tracked_options.tracking.full_scan_interval) << "target " << target;
+        now[target] = missed;
+        ++appearing;
+      }
+      before = now;
+    }
+  }
+  EXPECT_GE(compared, 150);
+  EXPECT_GE(windowed, frames / 2) << "the tracked detector searched windows in too few frames";
+  std::printf(
+      "%d detections compared over %d frames, %d searched in windows alone, %d missed "
+      "while appearing\n",
+      compared, frames, windowed, appearing);
+}
+
+// A collar appearing away from every tracked one is not in any window: the
+// next periodic whole search finds it, within full_scan_interval frames,
+// while the tracked collar is followed in windows meanwhile.
+TEST(CollarDetectorTest, ACollarAppearingAwayFromEveryTrackIsFoundByTheNextWholeSearch) {
+  const Camera camera = OmniCamera(1024, 768);
+  const Renderer renderer(MakeRenderCamera(camera), RenderOptions{});
+  RenderWorld full;
+  RenderRobot observer;
+  observer.id = 1;
+  observer.footprint = Footprint::Circle(0.1);
+  observer.collar = {128, 128, 128};
+  observer.robot_from_camera = DownLookingMount(kMount, 0);
+  RenderRobot tracked_robot = observer, newcomer = observer;
+  tracked_robot.id = 2;
+  tracked_robot.collar = kCollars[1];
+  tracked_robot.world_from_robot = Pose2(1.2, 0.3, 0);
+  newcomer.id = 3;
+  newcomer.collar = kCollars[2];
+  newcomer.world_from_robot = Pose2(-1.0, -0.8, 0);  // about 160 deg from robot 2
+  full.robots = {observer, tracked_robot, newcomer};
+  std::vector<CollarSpec> specs = Specs(full);
+  specs.erase(specs.begin());  // the observer's own
+  for (const int interval : {10, 4}) {
+    SCOPED_TRACE("full_scan_interval " + std::to_string(interval));
+    CollarDetector::Options options;
+    options.tracking.enabled = true;
+    options.tracking.full_scan_interval = interval;
+    std::string error;
+    std::optional<CollarDetector> detector = CollarDetector::Create(
+        camera, DownLookingMount(kMount, 0), specs, std::nullopt, options, &error);
+    ASSERT_TRUE(detector) << error;
+    constexpr int kAppears = 2;  // the newcomer is in the world from this frame on
+    int found_at = -1, windowed = 0;
+    cv::Mat last;
+    for (int f = 0; f < 2 * interval + kAppears && found_at < 0; ++f) {
+      RenderWorld world = full;
+      if (f < kAppears) world.robots.pop_back();
+      world.robots[1].world_from_robot.t.y() += 0.02 * f;
+      const RenderedFrame frame = renderer.RenderRobotView(world, 1, 700 + f);
+      std::vector<Detection> got;
+      CollarDetectorSummary summary;
+      ASSERT_TRUE(detector->Detect(frame.image, &got, &error, &summary)) << error;
+      bool saw_tracked = false;
+      for (const Detection& d : got) {
+        saw_tracked = saw_tracked || d.target == 2;
+        if (d.target == 3) {
+          found_at = f;
+          EXPECT_TRUE(summary.whole_search);
+        }
+      }
+      EXPECT_TRUE(saw_tracked) << "frame " << f;
+      windowed += !summary.whole_search;
+      last = frame.image;
+    }
+    // Whole searches at frames 0, interval, 2 interval, ...: the first after
+    // the newcomer appears finds it.
+    EXPECT_EQ(found_at, interval);
+    EXPECT_EQ(windowed, interval - 1);
+    // After ResetTracking the next frame is searched whole again.
+    std::vector<Detection> got;
+    CollarDetectorSummary summary;
+    ASSERT_TRUE(detector->Detect(last, &got, &error, &summary)) << error;
+    EXPECT_FALSE(summary.whole_search);
+    detector->ResetTracking();
+    ASSERT_TRUE(detector->Detect(last, &got, &error, &summary)) << error;
+    EXPECT_TRUE(summary.whole_search);
+  }
 }
 
 }  // namespace

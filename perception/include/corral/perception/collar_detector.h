@@ -75,6 +75,11 @@ struct CollarDetectorSummary {
   int duplicates = 0;  // weaker blobs of an id already detected
   int collars = 0;
   int goals = 0;
+  // With tracking: false when only the windows were searched; windows, how
+  // many a tracked search tried (whether or not the frame was then searched
+  // whole). The counts above are of the search that gave the detections.
+  bool whole_search = true;
+  int windows = 0;
   std::string BriefReport() const;
 };
 
@@ -139,6 +144,27 @@ class CollarDetector {
     // covariance and, propagated through the band's height, range_sigma.
     double centre_sigma_px = 0.5;
 
+    // Tracking (off: every frame is searched whole). After a frame with
+    // detections, the next searches only a window around each target
+    // detected: the image rectangle of its blob and the fragments merged into
+    // it, grown by margin_deg of motion in pixels of the blob's angular size,
+    // in that target's colour alone. A window's blob is then the one a whole search
+    // finds, pixel for pixel, unless it runs out of the window: when a blob of
+    // the colour meets a window's edge (inside the mask), or a tracked target
+    // is not found in its window, the frame is searched whole at once. A
+    // frame after which nothing is tracked, and every full_scan_interval-th
+    // frame, are searched whole, so a target appearing away from the tracked
+    // ones is found within full_scan_interval frames; a look-alike outside
+    // every window is not compared with a tracked target until then. Detect
+    // then depends on the frames before: give each detector the frames of
+    // one camera in order, or call ResetTracking between unrelated images.
+    struct Tracking {
+      bool enabled = false;
+      int full_scan_interval = 10;  // [frames], 1: every frame whole
+      double margin_deg = 4;        // [deg]
+    };
+    Tracking tracking;
+
     bool IsValid(std::string* error) const;
   };
 
@@ -162,9 +188,13 @@ class CollarDetector {
   // camera frame, a rank-2 bearing covariance [rad^2], range and
   // range_sigma [m], quality = the blob's pixel count. false with the reason
   // on an empty, grey (one channel, or B = G = R at every pixel), wrongly
-  // typed or wrongly sized image, or a null `detections`.
+  // typed or wrongly sized image, or a null `detections`. Detect changes the
+  // detector (scratch buffers and, with tracking, the tracked targets): one
+  // detector serves one thread's frames in order.
   bool Detect(const cv::Mat& bgr, std::vector<Detection>* detections, std::string* error,
-              CollarDetectorSummary* summary = nullptr) const;
+              CollarDetectorSummary* summary = nullptr);
+  // Forgets the tracked targets: the next frame is searched whole.
+  void ResetTracking();
 
   // The HSV box used for each collar (spec order) and for the goal (last,
   // when there is one).

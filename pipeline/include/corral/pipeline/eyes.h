@@ -37,8 +37,9 @@ std::optional<GoalSpec> GoalMarkerSpec(const Team& team);
 TeamModel MakeTeamModel(const Team& team, const std::map<int, Eigen::Isometry3d>& mounts);
 
 // A robot's eyes see one camera's frames in order, so its tag detector
-// tracks (TagDetector::Options::tracking): same tags and corners, a tag
-// appearing away from the tracked ones found within 10 frames.
+// tracks (TagDetector::Options::tracking), and with it the collar detector
+// (CollarDetector::Options::tracking): same tags, corners and collars, a tag
+// or collar appearing away from the tracked ones found within 10 frames.
 inline TagDetector::Options EyesTagDefaults() {
   TagDetector::Options o;
   o.tracking.enabled = true;
@@ -57,6 +58,9 @@ struct EyesOptions {
   // frame waits for one; 0: in the frame that needs them. Either way the
   // tags depend on the frames alone.
   int tag_search_lag = 0;  // [frames]
+  // The collar detector's settings. Its tracking.enabled is the tags' own
+  // (tags.tracking.enabled): the frame's one switch; the rest of its
+  // tracking settings are used as given.
   CollarDetector::Options collars;
 };
 
