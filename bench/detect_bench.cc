@@ -82,6 +82,7 @@ RenderWorld BenchWorld(const Pose2& world_from_object = Pose2(1.0, 0.45, 1.2)) {
 struct Fixture {
   cv::Mat image;
   std::optional<TagDetector> tags;
+  std::optional<AprilTagLibrary> peer;       // the peer's detector: tags' settings and decode table
   std::optional<TagDetector> tracked;        // tracking on
   std::optional<TagDetector> fixed_level;    // relative_white_black_diff 0: the library's 5
   std::vector<TagDetector::Window> windows;  // what tracking searches on this frame
@@ -110,6 +111,7 @@ Fixture& GetFixture(const benchmark::State& state) {
   tag_options.library.refine_edges = decimate > 1;
   f.tags = TagDetector::Create(OmniCamera(), tag_options, &f.error);
   if (!f.tags) return f;
+  f.peer = f.tags->library().Share();
   f.rectified = f.tags->Rectify(f.image, &f.error);
   if (!f.tags->Detect(f.image, &f.error)) return f;
   f.white_black_diff = f.tags->last_frame().white_black_diff;
@@ -313,7 +315,7 @@ void BM_LibraryOnViews(benchmark::State& state) {
     state.SkipWithError(f.error.c_str());
     return;
   }
-  apriltag_detector_t* detector = f.tags->library().detector();
+  apriltag_detector_t* detector = f.peer->detector();
   detector->nthreads = static_cast<int>(state.range(0));
   int raw = 0;
   const std::vector<TagView>& views = f.tags->views();
@@ -341,7 +343,7 @@ void BM_LibraryTracked(benchmark::State& state) {
     state.SkipWithError(f.error.c_str());
     return;
   }
-  apriltag_detector_t* detector = f.tags->library().detector();
+  apriltag_detector_t* detector = f.peer->detector();
   detector->nthreads = static_cast<int>(state.range(0));
   const std::vector<TagView>& views = f.tags->views();
   std::vector<TagDetector::Window> all;

@@ -227,7 +227,7 @@ bool ReadSensorFile(const fs::path& sensor, std::string* sensor_text,
 // image index of each view; the images' size into options. A detection
 // failure rejects the image; an unreadable image or a size mismatch refuses
 // the whole run (false, the reason on err).
-bool DetectViews(const std::vector<fs::path>& images, const TargetDetector& detector,
+bool DetectViews(const std::vector<fs::path>& images, TargetDetector& detector,
                  CalibrationOptions* options, std::vector<TargetView>* views,
                  std::vector<size_t>* view_image, std::vector<std::string>* names,
                  std::vector<std::string>* rejections, std::ostream& err) {
@@ -322,7 +322,7 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     err << "error: " << error << "\n";
     return kExitRefused;
   }
-  const auto detector = TargetDetector::Create(target, &error);
+  auto detector = TargetDetector::Create(target, &error);
   if (!detector) {
     err << "error: " << command.target.string() << ": " << error << "\n";
     return kExitRefused;

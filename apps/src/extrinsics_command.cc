@@ -196,7 +196,7 @@ int RunCalibrateExtrinsics(const ExtrinsicsCommand& command, std::ostream& out, 
     err << "error: " << error << "\n";
     return kExitRefused;
   }
-  const auto detector = TargetDetector::Create(target, &error);
+  auto detector = TargetDetector::Create(target, &error);
   if (!detector) {
     err << "error: " << command.target.string() << ": " << error << "\n";
     return kExitRefused;

@@ -234,7 +234,7 @@ AprilgridDetector::AprilgridDetector(AprilgridDetector&&) noexcept = default;
 AprilgridDetector& AprilgridDetector::operator=(AprilgridDetector&&) noexcept = default;
 AprilgridDetector::~AprilgridDetector() = default;
 
-std::vector<AprilTag> AprilgridDetector::DetectTags(const cv::Mat& gray) const {
+std::vector<AprilTag> AprilgridDetector::DetectTags(const cv::Mat& gray) {
   std::vector<AprilTag> tags;
   for (const LibraryTag& t : impl_->library.Detect(gray)) {
     tags.push_back({t.id, t.hamming, t.decision_margin, t.corners_px});
@@ -242,7 +242,7 @@ std::vector<AprilTag> AprilgridDetector::DetectTags(const cv::Mat& gray) const {
   return tags;
 }
 
-std::optional<TargetCorners> AprilgridDetector::Detect(const cv::Mat& gray) const {
+std::optional<TargetCorners> AprilgridDetector::Detect(const cv::Mat& gray) {
   std::map<int, AprilTag> by_id;
   std::vector<int> repeated;
   for (const AprilTag& tag : DetectTags(gray)) {
@@ -302,7 +302,7 @@ std::optional<TargetDetector> TargetDetector::Create(const CalibrationTarget& ta
   return TargetDetector(target, std::move(aprilgrid));
 }
 
-std::optional<TargetCorners> TargetDetector::Detect(const cv::Mat& gray) const {
+std::optional<TargetCorners> TargetDetector::Detect(const cv::Mat& gray) {
   if (aprilgrid_) return aprilgrid_->Detect(gray);
   auto corners = DetectCheckerboard(gray, target_);
   if (!corners) return std::nullopt;

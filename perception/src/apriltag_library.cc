@@ -205,16 +205,16 @@ int AprilTagLibrary::family_codes() const { return static_cast<int>(core_->famil
 
 int AprilTagLibrary::family_border_bits() const { return core_->decoded()->width_at_border; }
 
-apriltag_detector* AprilTagLibrary::detector() const {
+apriltag_detector* AprilTagLibrary::detector() {
   return shared_ ? shared_.get() : core_->detector.get();
 }
 
-std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray) const {
+std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray) {
   return Detect(gray, options_.quad_decimate, options_.refine_edges, options_.min_white_black_diff);
 }
 
 std::vector<LibraryTag> AprilTagLibrary::Detect(const cv::Mat& gray, float quad_decimate,
-                                                bool refine_edges, int min_white_black_diff) const {
+                                                bool refine_edges, int min_white_black_diff) {
   std::vector<LibraryTag> tags;
   if (gray.empty() || gray.type() != CV_8UC1) return tags;
   apriltag_detector_t* detector = this->detector();

@@ -997,7 +997,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     }
     first.push_back(searches.size());
     std::atomic<size_t> next{0};
-    auto work = [&](const AprilTagLibrary& library) {
+    auto work = [&](AprilTagLibrary& library) {
       for (size_t g; (g = next.fetch_add(1)) + 1 < first.size();) {
         for (size_t k = first[g]; k < first[g + 1]; ++k) {
           Search& s = searches[k];
@@ -1011,7 +1011,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     {
       std::vector<std::jthread> threads;
       for (size_t t = 0; spread && t < helpers_.size() && t + 2 < first.size(); ++t) {
-        threads.emplace_back(work, std::cref(helpers_[t]));
+        threads.emplace_back(work, std::ref(helpers_[t]));
       }
       work(library_);
     }

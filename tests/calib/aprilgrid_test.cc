@@ -376,7 +376,7 @@ TEST(AprilTagRealData, DetectorMatchesTheGroundTruth) {
   AprilgridDetector::Options options;
   options.refine_edges = false;
   options.deglitch = false;
-  const AprilgridDetector detector = MakeDetector(Grid(1, 1), options);
+  AprilgridDetector detector = MakeDetector(Grid(1, 1), options);
   for (const char* name : images) {
     SCOPED_TRACE(name);
     const cv::Mat gray =

@@ -500,8 +500,7 @@ TEST_F(KalibrAprilgridCli, PlainPinholeCornersAreTheLibrarys) {
   reference.refine_edges = false;
   reference.deglitch = false;
   std::string error;
-  const std::optional<AprilgridDetector> library =
-      AprilgridDetector::Create(one, reference, &error);
+  std::optional<AprilgridDetector> library = AprilgridDetector::Create(one, reference, &error);
   ASSERT_TRUE(library) << error;
   double worst = 0, library_worst = 0;  // per coordinate [pixel]
   int truths = 0, matched = 0;

@@ -417,6 +417,7 @@ TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
   render.supersampling = 1;
   const Renderer renderer(MakeRenderCamera(camera), render);
   int raw = 0, reported = 0;
+  AprilTagLibrary library = detector.library().Share();  // the library alone, same settings
   for (int k = 0; k < 8; ++k) {
     const RenderedFrame frame =
         renderer.Render(SquareWorld(1.4, 0.25 * k, 0.4 * k), WorldFromCamera(), -1, k);
@@ -426,9 +427,8 @@ TEST(TagDetectorRendered, TagInTwoViewsReportedOnce) {
     const std::vector<Detection> tags = DetectOrFail(detector, frame.image);
     for (size_t i = 0; i < r->views.size(); ++i) {
       const TagView& view = detector.views()[i];
-      for (const LibraryTag& t :
-           detector.library().Detect(r->views[i], view.quad_decimate, view.refine_edges,
-                                     detector.last_frame().white_black_diff)) {
+      for (const LibraryTag& t : library.Detect(r->views[i], view.quad_decimate, view.refine_edges,
+                                                detector.last_frame().white_black_diff)) {
         raw += t.decision_margin >= detector.options().min_decision_margin;
       }
     }

@@ -118,8 +118,10 @@ class AprilgridDetector {
   ~AprilgridDetector();
 
   // Every tag of the family the library finds in the 8-bit grayscale image,
-  // unfiltered and unrefined, in the library's order.
-  std::vector<AprilTag> DetectTags(const cv::Mat& gray) const;
+  // unfiltered and unrefined, in the library's order. Detecting changes the
+  // library's detector (AprilTagLibrary::Detect): one detector serves one
+  // thread at a time.
+  std::vector<AprilTag> DetectTags(const cv::Mat& gray);
 
   // The grid's corners in the 8-bit grayscale image, sorted by point index:
   // tags with hamming 0, decision margin at least min_decision_margin and an
@@ -130,7 +132,7 @@ class AprilgridDetector {
   // a corner the refinement moves farther than max_subpixel_displacement is
   // dropped. An id seen twice drops both tags. Nothing when fewer than
   // min_tags tags remain.
-  std::optional<TargetCorners> Detect(const cv::Mat& gray) const;
+  std::optional<TargetCorners> Detect(const cv::Mat& gray);
 
  private:
   struct Impl;
@@ -151,8 +153,9 @@ class TargetDetector {
   static std::optional<TargetDetector> Create(const CalibrationTarget& target, std::string* error);
 
   const CalibrationTarget& target() const { return target_; }
-  // Nothing when the target is not found.
-  std::optional<TargetCorners> Detect(const cv::Mat& gray) const;
+  // Nothing when the target is not found. Changes an AprilGrid's detector
+  // (AprilgridDetector::Detect).
+  std::optional<TargetCorners> Detect(const cv::Mat& gray);
 
  private:
   TargetDetector(CalibrationTarget target, std::optional<AprilgridDetector> aprilgrid)

@@ -91,13 +91,16 @@ class AprilTagLibrary {
 
   // Every tag of the family the library finds in an 8-bit grayscale image
   // (CV_8UC1, any row step), unfiltered, in the library's order; nothing for
-  // an empty image or another type.
-  std::vector<LibraryTag> Detect(const cv::Mat& gray) const;
+  // an empty image or another type. The library's detector is not
+  // reentrant (its settings are written per call, its worker pool and
+  // scratch are its own), so Detect changes this object: one object serves
+  // one thread at a time; Share() makes another for another thread.
+  std::vector<LibraryTag> Detect(const cv::Mat& gray);
   // The same with this image's quad_decimate (1, 1.5 or an integer, the
   // factors the library supports), refine_edges and min_white_black_diff
   // instead of the options'.
   std::vector<LibraryTag> Detect(const cv::Mat& gray, float quad_decimate, bool refine_edges,
-                                 int min_white_black_diff) const;
+                                 int min_white_black_diff);
 
   // A detector of its own, for another thread, with these options and
   // this one's family, whose decode table (tens of MB and a tenth of a
@@ -107,8 +110,8 @@ class AprilTagLibrary {
   AprilTagLibrary Share() const;
 
   // The library's detector, for callers that run apriltag_detector_detect
-  // themselves (benchmarks). Owned by this object.
-  apriltag_detector* detector() const;
+  // themselves (benchmarks). Owned by this object; using it changes it.
+  apriltag_detector* detector();
 
  private:
   // Destroys a Share()d detector without the family's decode table.
