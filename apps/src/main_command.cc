@@ -326,7 +326,7 @@ Subcommand AddDetect(CLI::App* app) {
   AddTagFlags(sub, &detect->tags);
   sub->add_flag("--tracking", detect->tags.tracking,
                 "The images are one camera's frames in order: search each around the "
-                "last one's tags (every 10th frame, and when a tag is lost, whole)");
+                "last one's tags and collars (every 10th frame, and when one is lost, whole)");
   sub->add_flag("--json", detect->json,
                 "One JSON line per image: image, tags (family, id, corners_px, bearings), "
                 "collars (robot, center_px, bearing, range), goal");
@@ -366,8 +366,8 @@ Subcommand AddReplay(CLI::App* app) {
       ->capture_default_str();
   AddTagFlags(sub, &replay->tags);
   sub->add_flag("!--no-tracking", replay->tags.tracking,
-                "Search every frame whole for tags, not only around the last frame's "
-                "(same tags and corners, slower)");
+                "Search every frame whole for tags and collars, not only around the last "
+                "frame's (same detections, slower)");
   sub->add_option("--prefetch", replay->prefetch,
                   "Decode this many frames ahead on a second thread [frames]; 0: decode on the "
                   "replay's own thread (one core)")
