@@ -14,9 +14,9 @@ namespace corral::estimation_internal {
 // `problem` (size 3): (J^T J)^-1 in the tangent space at the solution, by one
 // eigen decomposition, lifted by each block's manifold's plus Jacobian P as
 // P C P^T. False when J^T J is rank deficient: lambda_min / lambda_max below
-// 1e-14, ceres::Covariance's DENSE_SVD test. Replacing ceres::Covariance
-// (DENSE_SVD of J) took BM_EstimatorUpdateMoving/1 from 1.80 to 1.30 ms CPU,
-// the tests' NEES unchanged; its SPARSE_QR was slower on the static scenes.
+// 1e-14, ceres::Covariance's DENSE_SVD test. One decomposition of the small
+// dense J^T J is cheaper than ceres::Covariance's SVD of J, with the same
+// result.
 bool BlockCovariances(ceres::Problem* problem, const std::vector<double*>& blocks,
                       std::map<const double*, Eigen::Matrix3d>* covariance);
 
