@@ -194,6 +194,7 @@ bool LoadNodeTeam(const NodeCommand& command, NodeSetup* s, std::ostream& err) {
         << "\n";
     return false;
   }
+  for (const SceneError& w : teams[0].warnings) err << "warning: " << w.Message() << "\n";
   const Team& team = *teams[0].team;
   for (const RobotLook& look : team.robots) s->ids.push_back(look.id);
   if (s->dataset) s->ids = s->dataset->Robots();

@@ -128,6 +128,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
         << "\n";
     return kExitRefused;
   }
+  for (const SceneError& w : teams[0].warnings) err << "warning: " << w.Message() << "\n";
   const Team& team = *teams[0].team;
   // A live recording has no ground truth: the estimates, verdicts and speed
   // are still reported, the errors and agreement are not (null).

@@ -745,6 +745,7 @@ class DocumentParser {
       team_->robots.push_back(
           ParseRobotLook(robots[i], "robots[" + std::to_string(i) + "]", scene.robots[i].id, i));
     }
+    WarnOfTwinCollars(robots);
     if (keys.count("goal_marker")) {
       const YAML::Node g = root["goal_marker"];
       if (!g.IsMap()) Fail(g, "goal_marker", "expected {radius: metres, rgb: [r, g, b]}");
@@ -753,6 +754,27 @@ class DocumentParser {
         team_->goal_marker.radius = Positive(g["radius"], "goal_marker.radius", "[m]");
       }
       if (goal_keys.count("rgb")) team_->goal_marker.colour = Colour(g["rgb"], "goal_marker.rgb");
+    }
+  }
+
+  // The collar detector names a robot by its collar's colour and band, so two
+  // robots whose collars look alike are one robot to it (the default palette
+  // repeats after kCollarPalette's size).
+  void WarnOfTwinCollars(const YAML::Node& robots) const {
+    const std::vector<RobotLook>& looks = team_->robots;
+    for (size_t j = 1; j < looks.size(); ++j) {
+      for (size_t i = 0; i < j; ++i) {
+        const CollarLook &a = looks[i].collar, &b = looks[j].collar;
+        const bool hsv_apart =
+            a.hsv && b.hsv && (a.hsv->h_min != b.hsv->h_min || a.hsv->h_max != b.hsv->h_max);
+        if (!(a.colour == b.colour) || hsv_apart || a.z1 <= b.z0 || b.z1 <= a.z0) continue;
+        Warn(robots[j], "robots[" + std::to_string(j) + "].collar",
+             "looks like robot " + std::to_string(looks[i].id) +
+                 "'s collar (the same colour and band): the collar detector cannot tell robots " +
+                 std::to_string(looks[i].id) + " and " + std::to_string(looks[j].id) +
+                 " apart; give one its own collar: {rgb: [r, g, b]} or z: [z0, z1]");
+        break;
+      }
     }
   }
 

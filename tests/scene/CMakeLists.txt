@@ -1,5 +1,6 @@
 corral_add_test(scene scene LIBS GTest::gmock)
 target_compile_definitions(scene_test PRIVATE CORRAL_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 corral_add_test(scene team LIBS GTest::gmock)
+target_compile_definitions(team_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(scene translation LABELS property)
 target_compile_definitions(translation_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

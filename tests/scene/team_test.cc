@@ -227,3 +227,43 @@ TEST(Team, RefusalsNameTheField) {
 
 }  // namespace
 }  // namespace corral
+
+namespace corral {
+namespace {
+
+// Nine robots on the default palette: the ninth wears the first one's
+// collar, and the team file says so; another colour or band for it, or the
+// shipped 20-robot team's twelve repeats, agree.
+TEST(Team, RobotsWhoseCollarsLookAlikeAreNamed) {
+  std::string nine = "name: nine\nobject: {circle: 0.3, pose: [0, 0, 0]}\nrobots:\n";
+  for (int k = 0; k < 9; ++k) {
+    const double a = 2.0 * std::numbers::pi * k / 9.0;
+    nine += "  - {id: " + std::to_string(10 + k) + ", pose: [" + std::to_string(std::cos(a)) +
+            ", " + std::to_string(std::sin(a)) + ", 0], footprint: {circle: 0.05}}\n";
+  }
+  nine += "goal: [2, 0]\n";
+  const auto docs = ParseTeams(nine, "team.yaml");
+  ASSERT_EQ(docs.size(), 1u);
+  ASSERT_TRUE(docs[0].team) << docs[0].error->Message();
+  ASSERT_EQ(docs[0].warnings.size(), 1u);
+  EXPECT_EQ(docs[0].warnings[0].field, "robots[8].collar");
+  EXPECT_THAT(docs[0].warnings[0].Message(), HasSubstr("robots 10 and 18 apart"));
+
+  for (const char* own : {"collar: {rgb: [255, 255, 255]}", "collar: {z: [0.05, 0.1]}"}) {
+    std::string distinct = nine;
+    const std::string last = "footprint: {circle: 0.05}}\ngoal";
+    distinct.replace(distinct.find(last), last.size(),
+                     "footprint: {circle: 0.05}, " + std::string(own) + "}\ngoal");
+    const auto fixed = ParseTeams(distinct, "team.yaml");
+    ASSERT_TRUE(fixed[0].team) << fixed[0].error->Message();
+    EXPECT_TRUE(fixed[0].warnings.empty()) << own;
+  }
+
+  const auto twenty =
+      LoadTeams(std::string(CORRAL_SOURCE_DIR) + "/examples/scenarios/team-20-octagon.yaml");
+  ASSERT_EQ(twenty.size(), 1u);
+  EXPECT_EQ(twenty[0].warnings.size(), 12u);
+}
+
+}  // namespace
+}  // namespace corral
