@@ -148,6 +148,9 @@ struct Target {
   Detection::Kind kind = Detection::Kind::kCollar;
   int id = 0;
   HsvBounds bounds;
+  // The first target of this kind with the same bounds: the label its
+  // colour's pixels get (robots may share a colour and differ in band).
+  int colour = 0;
   double hue_centre = 0;
   double z0 = 0, z1 = 0, radius = 0;  // collars: band and body; goal: disc radius
   double height = 0;                  // camera centre above the floor [m]
@@ -330,17 +333,17 @@ std::string CollarDetectorSummary::BriefReport() const {
   char buf[256];
   std::snprintf(buf, sizeof(buf),
                 "%d collars, %d goals from %d blobs (%d candidate px, %d merged; rejected: %d "
-                "elevation, %d size, %d shape, %d duplicate)",
+                "elevation, %d size, %d shape, %d other band, %d duplicate)",
                 collars, goals, blobs, candidate_pixels, merged, rejected_elevation, rejected_size,
-                rejected_shape, duplicates);
+                rejected_shape, other_band, duplicates);
   return buf;
 }
 
 bool CollarDetector::Options::IsValid(std::string* error) const {
   const double values[] = {
-      hue_tolerance,   saturation_fraction, min_saturation,  min_value,        min_range,
-      max_range,       min_area_ratio,      max_area_ratio,  min_height_ratio, max_height_ratio,
-      max_width_ratio, merge_width_factor,  centre_sigma_px, blur_allowance_px};
+      hue_tolerance,   saturation_fraction, min_saturation,  min_value,         min_range,
+      max_range,       min_area_ratio,      max_area_ratio,  min_height_ratio,  max_height_ratio,
+      max_width_ratio, merge_width_factor,  centre_sigma_px, blur_allowance_px, band_margin};
   for (const double v : values) {
     if (!std::isfinite(v)) return Fail(error, "options: every value must be finite");
   }
@@ -371,6 +374,7 @@ bool CollarDetector::Options::IsValid(std::string* error) const {
   if (!(max_width_ratio > 0)) return Fail(error, "options: max_width_ratio must be > 0");
   if (!(merge_width_factor >= 0)) return Fail(error, "options: merge_width_factor must be >= 0");
   if (!(centre_sigma_px > 0)) return Fail(error, "options: centre_sigma_px must be > 0 [px]");
+  if (!(band_margin >= 0)) return Fail(error, "options: band_margin must be >= 0");
   if (tracking.full_scan_interval < 1) {
     return Fail(error, "options: tracking.full_scan_interval must be >= 1 [frames]");
   }
@@ -421,6 +425,31 @@ struct CollarDetector::Impl {
   void Classify(const cv::Mat& bgr, const cv::Rect& region, int only, CollarDetectorSummary* sum);
   // The 8-connected components of runs of one label, with their moments.
   void Components(const cv::Rect& region);
+  // A blob's size and shape against a target's prediction `want` at the
+  // blob's range.
+  struct Shape {
+    double area_ratio = 0;    // solid angle seen / predicted
+    double height_ratio = 0;  // angular spread across the band, seen / predicted
+    double width_ratio = 0;   // along the band
+    double quant = 0;         // the spread a pixel and blur_allowance_px add [rad^2]
+    bool SizeFits(const Options& o) const {
+      return area_ratio >= o.min_area_ratio && area_ratio <= o.max_area_ratio;
+    }
+    bool FormFits(const Options& o) const {
+      return height_ratio >= o.min_height_ratio && height_ratio <= o.max_height_ratio &&
+             width_ratio <= o.max_width_ratio;
+    }
+  };
+  static Shape Compare(const Moments& mo, const Appearance& seen, const Appearance& want,
+                       const Options& o);
+  Shape Compare(const Moments& mo, const Appearance& seen, const Appearance& want) const {
+    return Compare(mo, seen, want, options);
+  }
+  // Whether target k's band explains a blob of its colour that k accepts
+  // (`shape`) better than every other band of that colour that accepts it,
+  // by band_margin in |log height_ratio| (the range follows from the band,
+  // and the angular height from both).
+  bool BandFitsBest(int k, const Moments& mo, const Appearance& seen, const Shape& shape) const;
   // Target k's detection among the blobs: fragments merged, checks, the
   // strongest kept. With `window`, the rectangle its next search covers.
   std::optional<Detection> Select(int k, CollarDetectorSummary* sum, cv::Rect* window) const;
@@ -516,6 +545,22 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
     }
     t.radius = goal->radius;
     impl->targets.push_back(t);
+  }
+
+  auto same = [](const HsvBounds& a, const HsvBounds& b) {
+    return a.h_min == b.h_min && a.h_max == b.h_max && a.s_min == b.s_min && a.s_max == b.s_max &&
+           a.v_min == b.v_min && a.v_max == b.v_max;
+  };
+  for (size_t k = 0; k < impl->targets.size(); ++k) {
+    Target& t = impl->targets[k];
+    t.colour = static_cast<int>(k);
+    for (size_t j = 0; j < k; ++j) {
+      const Target& u = impl->targets[j];
+      if (u.kind == t.kind && same(u.bounds, t.bounds)) {
+        t.colour = static_cast<int>(j);
+        break;
+      }
+    }
   }
 
   // Appearance tables, log-spaced in range around [min_range, max_range].
@@ -681,7 +726,7 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
           const double s = static_cast<double>(mx - mn) / mx, v = mx / 255.0;
           double best = 1e9;
           for (int k = 0; k < nt; ++k) {
-            if (!targets[k].bounds.Contains(hue, s, v)) continue;
+            if (targets[k].colour != k || !targets[k].bounds.Contains(hue, s, v)) continue;
             const double d = std::abs(HueDiff(hue, targets[k].hue_centre));
             if (d < best) {
               best = d;
@@ -764,6 +809,36 @@ void CollarDetector::Impl::Components(const cv::Rect& region) {
   }
 }
 
+CollarDetector::Impl::Shape CollarDetector::Impl::Compare(const Moments& mo, const Appearance& seen,
+                                                          const Appearance& want,
+                                                          const Options& o) {
+  Shape s;
+  // One pixel's angular size at the blob: its solid angle's square root.
+  const double pixel_angle = std::sqrt(mo.weight / mo.pixels);
+  s.area_ratio = seen.solid_angle / want.solid_angle;
+  // Quantization (a pixel's variance, 1/12 px^2) and blur_allowance_px widen thin blobs.
+  s.quant = pixel_angle * pixel_angle * (1.0 / 12 + o.blur_allowance_px * o.blur_allowance_px);
+  s.height_ratio = seen.sigma_e / std::sqrt(want.sigma_e * want.sigma_e + s.quant);
+  s.width_ratio = seen.sigma_t / std::sqrt(want.sigma_t * want.sigma_t + s.quant);
+  return s;
+}
+
+bool CollarDetector::Impl::BandFitsBest(int k, const Moments& mo, const Appearance& seen,
+                                        const Shape& shape) const {
+  const Target& t = targets[k];
+  const double fit = std::abs(std::log(shape.height_ratio));
+  for (int j = 0; j < static_cast<int>(targets.size()); ++j) {
+    const Target& other = targets[j];
+    if (j == k || other.colour != t.colour) continue;
+    const std::optional<double> range = other.RangeFor(seen.depression);
+    if (!range || *range < options.min_range || *range > options.max_range) continue;
+    const Shape as_other = Compare(mo, seen, other.Predict(*range));
+    if (!as_other.SizeFits(options) || !as_other.FormFits(options)) continue;
+    if (!(fit + options.band_margin <= std::abs(std::log(as_other.height_ratio)))) return false;
+  }
+  return true;
+}
+
 std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSummary* sum,
                                                       cv::Rect* window) const {
   const Options& o = options;
@@ -771,7 +846,7 @@ std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSumma
   std::vector<int> ids;
   for (size_t i = 0; i < blobs.size(); ++i) {
     const Moments& mo = blobs[i].moments;
-    if (blobs[i].label == k && mo.pixels >= o.min_pixels && mo.weight > 0) {
+    if (blobs[i].label == t.colour && mo.pixels >= o.min_pixels && mo.weight > 0) {
       ids.push_back(static_cast<int>(i));
     }
   }
@@ -826,23 +901,20 @@ std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSumma
       continue;
     }
     if (!want) want = t.Predict(*range);
-    // One pixel's angular size at the blob: its solid angle's square root.
-    const double pixel_angle = std::sqrt(mo.weight / mo.pixels);
-    const double area_ratio = seen.solid_angle / want->solid_angle;
-    if (area_ratio < o.min_area_ratio || area_ratio > o.max_area_ratio) {
+    const Shape shape = Compare(mo, seen, *want);
+    if (!shape.SizeFits(o)) {
       ++sum->rejected_size;
       continue;
     }
-    // Quantization (a pixel's variance, 1/12 px^2) and blur_allowance_px widen thin blobs.
-    const double quant =
-        pixel_angle * pixel_angle * (1.0 / 12 + o.blur_allowance_px * o.blur_allowance_px);
-    const double height_ratio = seen.sigma_e / std::sqrt(want->sigma_e * want->sigma_e + quant);
-    const double width_ratio = seen.sigma_t / std::sqrt(want->sigma_t * want->sigma_t + quant);
-    if (height_ratio < o.min_height_ratio || height_ratio > o.max_height_ratio ||
-        width_ratio > o.max_width_ratio) {
+    if (!shape.FormFits(o)) {
       ++sum->rejected_shape;
       continue;
     }
+    if (!BandFitsBest(k, mo, seen, shape)) {
+      ++sum->other_band;
+      continue;
+    }
+    const double area_ratio = shape.area_ratio, quant = shape.quant;
     if (best) {
       ++sum->duplicates;
       if (mo.weight <= best->moments.weight) continue;
@@ -973,7 +1045,7 @@ bool CollarDetector::Impl::SearchWindows(const cv::Mat& bgr, std::vector<Detecti
   std::vector<Detection> found;
   std::vector<Track> moved;
   for (const Track& track : tracks) {
-    Classify(bgr, track.window, track.target, sum);
+    Classify(bgr, track.window, targets[track.target].colour, sum);
     Components(track.window);
     // A blob of the colour on the window's edge may go on outside it: only
     // a whole search sees it as a whole search would.

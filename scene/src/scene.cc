@@ -27,9 +27,21 @@ const std::set<std::string> kScenarioKeys = {
     "friction",   "start_jitter", "physics_rate", "goal_tolerance", "goal_marker"};
 const std::set<std::string> kRobotLookKeys = {"model", "limits", "height", "collar", "camera"};
 
-// Collar colours in robot order, far apart in hue (team files' default).
+// Collar colours in robot order, far apart in hue (team files' default):
+// eight, then three more in the hue gaps they leave (lime, violet, magenta).
 constexpr Rgb kCollarPalette[] = {{220, 40, 40},  {40, 90, 220},  {230, 180, 30}, {40, 170, 80},
-                                  {170, 60, 200}, {30, 190, 200}, {240, 120, 30}, {120, 80, 40}};
+                                  {170, 60, 200}, {30, 190, 200}, {240, 120, 30}, {120, 80, 40},
+                                  {150, 210, 40}, {110, 60, 220}, {220, 40, 160}};
+constexpr size_t kPaletteSize = std::size(kCollarPalette);
+// The palette's second round wears its colours on the body's top 10 cm: on
+// a 0.3 m body seen from 0.45 m, a band whose angular height over its
+// depression is 1.9 times the default band's, which the collar detector
+// tells apart.
+constexpr double kTopBandHeight = 0.10;  // [m]
+// Two bands of one colour look alike when their (z1 - z0) / (camera height -
+// mid-band height) differ by less than this factor (the collar detector's
+// default shape tolerance, max_height_ratio).
+constexpr double kBandShapeFactor = 1.5;
 
 const std::set<std::string> kTagFamilies = {"tag36h11", "tag25h9", "tag16h5"};
 
@@ -624,8 +636,12 @@ class DocumentParser {
                            size_t index) const {
     RobotLook look;
     look.id = id;
-    look.collar.colour = kCollarPalette[index % std::size(kCollarPalette)];
+    look.collar.colour = kCollarPalette[index % kPaletteSize];
     if (entry["height"]) look.height = Positive(entry["height"], field + ".height", "[m]");
+    if ((index / kPaletteSize) % 2 == 1) {
+      look.collar.z0 = std::max(0.0, look.height - kTopBandHeight);
+      look.collar.z1 = look.height;
+    }
     if (const YAML::Node c = entry["collar"]) {
       const std::string at = field + ".collar";
       if (!c.IsMap()) Fail(c, at, "expected {rgb: [r, g, b], z: [z0, z1], hsv: {...}}");
@@ -757,22 +773,36 @@ class DocumentParser {
     }
   }
 
-  // The collar detector names a robot by its collar's colour and band, so two
-  // robots whose collars look alike are one robot to it (the default palette
-  // repeats after kCollarPalette's size).
+  // The collar detector names a robot by its collar's colour and band shape,
+  // so two robots whose collars look alike are one robot to it (the default
+  // palette repeats after two rounds of kCollarPalette).
   void WarnOfTwinCollars(const YAML::Node& robots) const {
     const std::vector<RobotLook>& looks = team_->robots;
+    std::set<double> cameras;
+    for (const RobotLook& look : looks) cameras.insert(look.camera_height);
+    // Whether some camera of the team sees bands a and b in the same shape.
+    auto same_shape = [&](const CollarLook& a, const CollarLook& b) {
+      for (const double h : cameras) {
+        const double sa = (a.z1 - a.z0) / (h - a.MidHeight()),
+                     sb = (b.z1 - b.z0) / (h - b.MidHeight());
+        if (std::max(sa, sb) < kBandShapeFactor * std::min(sa, sb)) return true;
+      }
+      return false;
+    };
     for (size_t j = 1; j < looks.size(); ++j) {
       for (size_t i = 0; i < j; ++i) {
         const CollarLook &a = looks[i].collar, &b = looks[j].collar;
         const bool hsv_apart =
             a.hsv && b.hsv && (a.hsv->h_min != b.hsv->h_min || a.hsv->h_max != b.hsv->h_max);
-        if (!(a.colour == b.colour) || hsv_apart || a.z1 <= b.z0 || b.z1 <= a.z0) continue;
+        if (!(a.colour == b.colour) || hsv_apart || !same_shape(a, b)) continue;
         Warn(robots[j], "robots[" + std::to_string(j) + "].collar",
              "looks like robot " + std::to_string(looks[i].id) +
-                 "'s collar (the same colour and band): the collar detector cannot tell robots " +
+                 "'s collar (the same colour, a band of the same shape): the collar detector "
+                 "cannot tell robots " +
                  std::to_string(looks[i].id) + " and " + std::to_string(looks[j].id) +
-                 " apart; give one its own collar: {rgb: [r, g, b]} or z: [z0, z1]");
+                 " apart; give one its own collar: {rgb: [r, g, b]}, or z: [z0, z1] whose (z1 - "
+                 "z0) / (camera height - mid-band height) differs from the other's by a factor "
+                 "of 1.5 or more");
         break;
       }
     }

@@ -1,7 +1,8 @@
 // The collar and goal detector against the renderer's exact annotations:
 // bearing and range errors, recall and precision by range band at 1024 x 768
 // and 640 x 480, robustness to exposure, noise and blur, look-alike clutter,
-// one detection per robot id, smoothing bit for bit as cv::blur's, tracking
+// one detection per robot id, robots of one colour told apart by their bands
+// (and not named when their bands match too), smoothing bit for bit as cv::blur's, tracking
 // against the whole search and a collar appearing away from the tracks, the
 // learn-colour round trip and bad input.
 #include "corral/perception/collar_detector.h"
@@ -389,7 +390,8 @@ TEST(CollarDetectorTest, ACollarHiddenFromBelowKeepsItsRange) {
     world.object = object;
     RenderRobot observer, other;
     observer.id = 1;
-    observer.footprint = other.footprint = Footprint::Circle(0.1);
+    observer.footprint = Footprint::Circle(0.1);
+    other.footprint = Footprint::Circle(0.1);
     observer.robot_from_camera = other.robot_from_camera = DownLookingMount(kMount, 0);
     observer.world_from_robot = Pose2(-0.26, 0.0, 0.0);
     other.id = 2;
@@ -585,6 +587,83 @@ TEST(CollarDetectorTest, OneDetectionPerRobotId) {
   EXPECT_EQ(detections[0].target, 2);
   EXPECT_EQ(summary.duplicates, 1);
   EXPECT_NEAR(*detections[0].range, 1.2 * std::hypot(1.0, 0.25), 0.03);
+}
+
+// Ten robots wearing five colours, each colour twice: once on the default
+// band (0.15-0.22 m) and once on a top band (0.20-0.30 m, whose angular
+// height over its depression is 1.9 times the default's). Scored against the
+// renderer's annotations: every detection names the robot it sees (a blob
+// named after its colour twin lies more than 5 degrees off that twin's
+// bearing), and robots of either band are found.
+TEST(CollarDetectorTest, RobotsOfOneColourAreToldApartByTheirBands) {
+  const Camera camera = OmniCamera(640, 480);
+  const Renderer renderer(MakeRenderCamera(camera), RenderOptions{});
+  std::mt19937 rng(11);
+  Score score;
+  int other_band = 0;
+  std::optional<CollarDetector> detector;
+  for (int f = 0; f < 16; ++f) {
+    RenderWorld world = RandomWorld(rng, 10, false);
+    for (size_t i = 5; i < world.robots.size(); ++i) {
+      world.robots[i].collar_z0 = 0.20;
+      world.robots[i].collar_z1 = 0.30;
+    }
+    if (!detector) detector = MakeDetector(camera, world);
+    const RenderedFrame frame = renderer.RenderRobotView(world, 1, 700 + f);
+    std::vector<Detection> detections;
+    std::string error;
+    CollarDetectorSummary summary;
+    ASSERT_TRUE(detector->Detect(frame.image, &detections, &error, &summary)) << error;
+    other_band += summary.other_band;
+    Evaluate(world, 1, frame, detections, 1, kWellVisiblePx * 640 * 480 / (1024.0 * 768), &score);
+  }
+  score.Print("10 robots, 5 colours x 2 bands, 640x480");
+  std::printf("  blobs left to another band: %d\n", other_band);
+  EXPECT_GT(other_band, 0);  // the twins were seen, and each blob went to one band only
+  EXPECT_EQ(score.wrong_id, 0);
+  EXPECT_GE(score.Precision(), 0.95);
+  EXPECT_GE(score.Recall(), 0.75);
+}
+
+// Two robots of one colour and one band are one robot to the detector: a
+// blob both explain equally names neither.
+TEST(CollarDetectorTest, RobotsWhoseCollarsMatchInColourAndBandAreNotNamed) {
+  RenderWorld world;
+  for (int i = 0; i < 2; ++i) {
+    RenderRobot r;
+    r.id = i + 1;
+    r.footprint = Footprint::Circle(0.09);
+    r.collar = kCollars[i];
+    r.robot_from_camera = DownLookingMount(kMount, 0);
+    world.robots.push_back(r);
+  }
+  world.robots[1].world_from_robot = Pose2(1.2, 0.3, 0);
+  const Camera camera = OmniCamera(640, 480);
+  const Renderer renderer(MakeRenderCamera(camera), RenderOptions{});
+  const RenderedFrame frame = renderer.RenderRobotView(world, 1);
+  ASSERT_EQ(frame.collars.size(), 1u);
+  std::vector<Detection> detections;
+  std::string error;
+  CollarDetectorSummary summary;
+  std::vector<CollarSpec> specs = Specs(world);
+  specs.push_back(specs[1]);  // robot 3, out of sight, wears robot 2's collar
+  specs[2].robot_id = 3;
+  auto twins =
+      CollarDetector::Create(camera, DownLookingMount(kMount, 0), specs, std::nullopt, {}, &error);
+  ASSERT_TRUE(twins) << error;
+  ASSERT_TRUE(twins->Detect(frame.image, &detections, &error, &summary)) << error;
+  EXPECT_TRUE(detections.empty()) << summary.BriefReport();
+  EXPECT_EQ(summary.other_band, 2);  // robot 2's blob, refused as robot 2 and as robot 3
+  // Robot 3 on the top band: robot 2's blob is robot 2's again.
+  specs[2].z0 = 0.20;
+  specs[2].z1 = 0.30;
+  auto apart =
+      CollarDetector::Create(camera, DownLookingMount(kMount, 0), specs, std::nullopt, {}, &error);
+  ASSERT_TRUE(apart) << error;
+  ASSERT_TRUE(apart->Detect(frame.image, &detections, &error, &summary)) << error;
+  ASSERT_EQ(detections.size(), 1u) << summary.BriefReport();
+  EXPECT_EQ(detections[0].target, 2);
+  EXPECT_NEAR(*detections[0].range, 1.2 * std::hypot(1.0, 0.25), 0.05);
 }
 
 // Every detection is well formed: unit bearings, rank-2 covariances

@@ -234,35 +234,49 @@ namespace {
 // Nine robots on the default palette: the ninth wears the first one's
 // collar, and the team file says so; another colour or band for it, or the
 // shipped 20-robot team's twelve repeats, agree.
+// The default looks of 22 robots are all apart (11 colours on two bands);
+// a 23rd wears the first one's. Another colour or a band of another shape
+// clears the warning; a band that does not overlap the default one but has
+// its shape does not.
 TEST(Team, RobotsWhoseCollarsLookAlikeAreNamed) {
-  std::string nine = "name: nine\nobject: {circle: 0.3, pose: [0, 0, 0]}\nrobots:\n";
-  for (int k = 0; k < 9; ++k) {
-    const double a = 2.0 * std::numbers::pi * k / 9.0;
-    nine += "  - {id: " + std::to_string(10 + k) + ", pose: [" + std::to_string(std::cos(a)) +
-            ", " + std::to_string(std::sin(a)) + ", 0], footprint: {circle: 0.05}}\n";
+  std::string many = "name: many\nobject: {circle: 0.3, pose: [0, 0, 0]}\nrobots:\n";
+  for (int k = 0; k < 23; ++k) {
+    const double a = 2.0 * std::numbers::pi * k / 23.0;
+    many += "  - {id: " + std::to_string(10 + k) + ", pose: [" + std::to_string(2 * std::cos(a)) +
+            ", " + std::to_string(2 * std::sin(a)) + ", 0], footprint: {circle: 0.05}}\n";
   }
-  nine += "goal: [2, 0]\n";
-  const auto docs = ParseTeams(nine, "team.yaml");
+  many += "goal: [3, 0]\n";
+  const auto docs = ParseTeams(many, "team.yaml");
   ASSERT_EQ(docs.size(), 1u);
   ASSERT_TRUE(docs[0].team) << docs[0].error->Message();
   ASSERT_EQ(docs[0].warnings.size(), 1u);
-  EXPECT_EQ(docs[0].warnings[0].field, "robots[8].collar");
-  EXPECT_THAT(docs[0].warnings[0].Message(), HasSubstr("robots 10 and 18 apart"));
+  EXPECT_EQ(docs[0].warnings[0].field, "robots[22].collar");
+  EXPECT_THAT(docs[0].warnings[0].Message(), HasSubstr("robots 10 and 32 apart"));
+  const RobotLook& first = docs[0].team->robots[0];
+  const RobotLook& twelfth = docs[0].team->robots[11];
+  EXPECT_TRUE(first.collar.colour == twelfth.collar.colour);
+  EXPECT_DOUBLE_EQ(twelfth.collar.z0, 0.2);
+  EXPECT_DOUBLE_EQ(twelfth.collar.z1, 0.3);
 
-  for (const char* own : {"collar: {rgb: [255, 255, 255]}", "collar: {z: [0.05, 0.1]}"}) {
-    std::string distinct = nine;
-    const std::string last = "footprint: {circle: 0.05}}\ngoal";
-    distinct.replace(distinct.find(last), last.size(),
-                     "footprint: {circle: 0.05}, " + std::string(own) + "}\ngoal");
-    const auto fixed = ParseTeams(distinct, "team.yaml");
-    ASSERT_TRUE(fixed[0].team) << fixed[0].error->Message();
-    EXPECT_TRUE(fixed[0].warnings.empty()) << own;
+  const std::string last = "footprint: {circle: 0.05}}\ngoal";
+  auto with_last = [&](const std::string& own) {
+    std::string text = many;
+    text.replace(text.find(last), last.size(), "footprint: {circle: 0.05}, " + own + "}\ngoal");
+    const auto parsed = ParseTeams(text, "team.yaml");
+    EXPECT_TRUE(parsed[0].team) << parsed[0].error->Message();
+    return parsed[0].warnings.size();
+  };
+  for (const char* own :
+       {"collar: {rgb: [255, 255, 255]}", "collar: {z: [0.05, 0.1]}", "collar: {z: [0.1, 0.3]}"}) {
+    EXPECT_EQ(with_last(own), 0u) << own;
   }
+  // 0.07 m at 0.06-0.13 m: below the default band, in nearly its shape.
+  EXPECT_EQ(with_last("collar: {z: [0.06, 0.13]}"), 1u);
 
   const auto twenty =
       LoadTeams(std::string(CORRAL_SOURCE_DIR) + "/examples/scenarios/team-20-octagon.yaml");
   ASSERT_EQ(twenty.size(), 1u);
-  EXPECT_EQ(twenty[0].warnings.size(), 12u);
+  EXPECT_TRUE(twenty[0].warnings.empty());
 }
 
 }  // namespace

@@ -72,6 +72,7 @@ struct CollarDetectorSummary {
   int rejected_elevation = 0;
   int rejected_size = 0;
   int rejected_shape = 0;
+  int other_band = 0;  // blobs another band of the same colour explains as well or better
   int duplicates = 0;  // weaker blobs of an id already detected
   int collars = 0;
   int goals = 0;
@@ -99,7 +100,12 @@ struct CollarDetectorSummary {
 // gives the range, and the returned bearing points at the robot's axis at
 // mid-band height at m's azimuth (what the renderer annotates and the
 // estimator models). For the goal the disc replaces the band and the bearing
-// points at the disc's centre on the floor.
+// points at the disc's centre on the floor. Two robots of one colour are told
+// apart by their bands: a band's angular height over its depression grows
+// with (z1 - z0) / (camera height - mid-band height), so bands whose ratios
+// differ by more than the shape tolerances are distinguishable at any range.
+// Robots whose colour and band both match are one robot to the detector (the
+// team file warns of them).
 class CollarDetector {
  public:
   struct Options {
@@ -140,6 +146,12 @@ class CollarDetector {
     // Same-colour fragments whose mean bearings lie within this multiple of the
     // predicted band's angular half-width are merged (an occluder splits a band).
     double merge_width_factor = 1.5;
+    // Robots may share a colour and differ in band. A blob of a shared
+    // colour that several of its bands accept goes to the band whose
+    // predicted angular height it matches best, when that one's
+    // |log height_ratio| is smaller than every other's by band_margin;
+    // else to none (an ambiguous blob names nobody).
+    double band_margin = 0.2;
     // Standard deviation of the blob centre's image position [px]: the bearing
     // covariance and, propagated through the band's height, range_sigma.
     double centre_sigma_px = 0.5;
