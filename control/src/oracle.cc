@@ -269,19 +269,25 @@ OracleSlice OracleCagedAt(const ObjectModel& object, const Pose2& object_pose,
   return result;
 }
 
+double ContactDistance(const ObjectModel& object, const Pose2& object_pose, const Robot& robot) {
+  // Both placed relative to the object's position: far from the origin the
+  // world coordinates would cost the distance its digits.
+  return Closest(robot.footprint.At(Pose2(robot.pose.t - object_pose.t, robot.pose.theta)),
+                 object.At(Pose2(0.0, 0.0, object_pose.theta)))
+      .distance;
+}
+
 std::vector<Robot> ReleaseContacts(const ObjectModel& object, const Pose2& object_pose,
                                    std::vector<Robot> robots, double max_depth,
                                    const OracleOptions& options) {
   CheckOptions(options);
-  const Pose2 at_origin(0.0, 0.0, object_pose.theta);
-  const RoundedConvex body = object.At(at_origin);
   // The slice's polygons contain each circle (or rounded part) with an
   // overshoot of r (1 / cos(pi / n) - 1); clear it, and 0.1 mm more.
   const double overshoot = 1.0 / std::cos(std::numbers::pi / options.circle_segments) - 1.0;
+  const double body_radius = object.At(Pose2(0.0, 0.0, object_pose.theta)).radius;
   for (Robot& r : robots) {
-    const RoundedConvex placed = r.footprint.At(Pose2(r.pose.t - object_pose.t, r.pose.theta));
-    const double clearance = 1e-4 + overshoot * (placed.radius + body.radius);
-    const double distance = Closest(placed, body).distance;  // < 0: the depth of the contact
+    const double clearance = 1e-4 + overshoot * (r.footprint.At(r.pose).radius + body_radius);
+    const double distance = ContactDistance(object, object_pose, r);
     if (distance < clearance && distance >= -max_depth) {
       r.footprint = ShrinkFootprint(r.footprint, clearance - distance);
     }

@@ -507,11 +507,9 @@ struct World::Impl {
 
   // How far the deepest robot reaches into the object [m]; 0 when none does.
   double ContactDepth(const Pose2& object_pose) const {
-    const RoundedConvex body = object_model.At(object_pose);
     double depth = 0.0;
-    for (const Robot& r : truth) {
-      depth = std::max(depth, -Closest(r.footprint.At(r.pose), body).distance);
-    }
+    for (const Robot& r : truth)
+      depth = std::max(depth, -ContactDistance(object_model, object_pose, r));
     return depth;
   }
 

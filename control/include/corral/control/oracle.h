@@ -49,6 +49,10 @@ OracleSlice OracleCagedInContact(const ObjectModel& object, const Pose2& object_
                                  const std::vector<Robot>& robots, double max_depth,
                                  const OracleOptions& options = {});
 
+// The signed distance from the robot's footprint to the object at
+// object_pose [m]: negative when they overlap, by the contact's depth.
+double ContactDistance(const ObjectModel& object, const Pose2& object_pose, const Robot& robot);
+
 // The robots OracleCagedInContact judges with.
 std::vector<Robot> ReleaseContacts(const ObjectModel& object, const Pose2& object_pose,
                                    std::vector<Robot> robots, double max_depth,
