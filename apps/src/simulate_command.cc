@@ -6,8 +6,10 @@
 #include <cstdio>
 #include <functional>
 #include <limits>
+#include <set>
 
 #include "corral/apps/commands.h"
+#include "corral/scene/team.h"
 #include "corral/viz/output_path.h"
 #include "corral/viz/trajectory_plot.h"
 #include "json_writer.h"
@@ -140,6 +142,12 @@ int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream&
   }
   const bool progress = command.progress || ::isatty(STDERR_FILENO);
   const std::vector<ScenarioDocument> docs = LoadScenarios(command.file);
+  // The sensing model gives every robot its identity; the live collar
+  // detector cannot tell robots apart whose collars look alike.
+  std::set<int> look_alike;
+  for (const TeamDocument& team : LoadTeams(command.file)) {
+    if (team.team && !LookAlikeCollars(*team.team).empty()) look_alike.insert(team.document);
+  }
   const bool several = docs.size() > 1;
   bool refused = false, failed = false;
   for (const ScenarioDocument& doc : docs) {
@@ -163,6 +171,7 @@ int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream&
         };
       }
       results.push_back(Simulate(scenario, seed, options, tick));
+      if (look_alike.count(doc.document)) results.back().risks.push_back("collars");
       if (progress) {
         const SimResult& r = results.back();
         err << (command.trials == 1 ? "\r" : "") << "[" << k + 1 << "/" << command.trials << "] "

@@ -775,36 +775,21 @@ class DocumentParser {
 
   // The collar detector names a robot by its collar's colour and band shape,
   // so two robots whose collars look alike are one robot to it (the default
-  // palette repeats after two rounds of kCollarPalette).
+  // palette repeats after two rounds of kCollarPalette). One warning per
+  // robot, naming the first robot before it that it looks like.
   void WarnOfTwinCollars(const YAML::Node& robots) const {
-    const std::vector<RobotLook>& looks = team_->robots;
-    std::set<double> cameras;
-    for (const RobotLook& look : looks) cameras.insert(look.camera_height);
-    // Whether some camera of the team sees bands a and b in the same shape.
-    auto same_shape = [&](const CollarLook& a, const CollarLook& b) {
-      for (const double h : cameras) {
-        const double sa = (a.z1 - a.z0) / (h - a.MidHeight()),
-                     sb = (b.z1 - b.z0) / (h - b.MidHeight());
-        if (std::max(sa, sb) < kBandShapeFactor * std::min(sa, sb)) return true;
-      }
-      return false;
-    };
-    for (size_t j = 1; j < looks.size(); ++j) {
-      for (size_t i = 0; i < j; ++i) {
-        const CollarLook &a = looks[i].collar, &b = looks[j].collar;
-        const bool hsv_apart =
-            a.hsv && b.hsv && (a.hsv->h_min != b.hsv->h_min || a.hsv->h_max != b.hsv->h_max);
-        if (!(a.colour == b.colour) || hsv_apart || !same_shape(a, b)) continue;
-        Warn(robots[j], "robots[" + std::to_string(j) + "].collar",
-             "looks like robot " + std::to_string(looks[i].id) +
-                 "'s collar (the same colour, a band of the same shape): the collar detector "
-                 "cannot tell robots " +
-                 std::to_string(looks[i].id) + " and " + std::to_string(looks[j].id) +
-                 " apart; give one its own collar: {rgb: [r, g, b]}, or z: [z0, z1] whose (z1 - "
-                 "z0) / (camera height - mid-band height) differs from the other's by a factor "
-                 "of 1.5 or more");
-        break;
-      }
+    std::set<int> warned;
+    for (const auto& [i, j] : LookAlikeCollars(*team_)) {
+      if (!warned.insert(j).second) continue;
+      const int a = team_->robots[i].id, b = team_->robots[j].id;
+      Warn(robots[j], "robots[" + std::to_string(j) + "].collar",
+           "looks like robot " + std::to_string(a) +
+               "'s collar (the same colour, a band of the same shape): the collar detector "
+               "cannot tell robots " +
+               std::to_string(a) + " and " + std::to_string(b) +
+               " apart; give one its own collar: {rgb: [r, g, b]}, or z: [z0, z1] whose (z1 - "
+               "z0) / (camera height - mid-band height) differs from the other's by a factor "
+               "of 1.5 or more");
     }
   }
 
@@ -817,6 +802,31 @@ class DocumentParser {
 };
 
 }  // namespace
+
+std::vector<std::pair<size_t, size_t>> LookAlikeCollars(const Team& team) {
+  const std::vector<RobotLook>& looks = team.robots;
+  std::set<double> cameras;
+  for (const RobotLook& look : looks) cameras.insert(look.camera_height);
+  // Whether some camera of the team sees bands a and b in the same shape.
+  auto same_shape = [&](const CollarLook& a, const CollarLook& b) {
+    for (const double h : cameras) {
+      const double sa = (a.z1 - a.z0) / (h - a.MidHeight()),
+                   sb = (b.z1 - b.z0) / (h - b.MidHeight());
+      if (std::max(sa, sb) < kBandShapeFactor * std::min(sa, sb)) return true;
+    }
+    return false;
+  };
+  std::vector<std::pair<size_t, size_t>> pairs;
+  for (size_t j = 1; j < looks.size(); ++j) {
+    for (size_t i = 0; i < j; ++i) {
+      const CollarLook &a = looks[i].collar, &b = looks[j].collar;
+      const bool hsv_apart =
+          a.hsv && b.hsv && (a.hsv->h_min != b.hsv->h_min || a.hsv->h_max != b.hsv->h_max);
+      if (a.colour == b.colour && !hsv_apart && same_shape(a, b)) pairs.emplace_back(i, j);
+    }
+  }
+  return pairs;
+}
 
 std::string SceneError::Message() const {
   std::ostringstream out;

@@ -93,6 +93,26 @@ TEST(SimulateCli, TrialsAggregate) {
   EXPECT_NEAR(depth(pushed), deepest, 1e-6 * deepest);
 }
 
+// The sensing model knows every robot's identity; a team whose collars the
+// live detector cannot tell apart is a risky run even when it succeeds.
+TEST(SimulateCli, RobotsWhoseCollarsLookAlikeMakeTheRunRisky) {
+  std::ifstream in(Scenario("triangle-3-rect.yaml"));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string second = "{id: 2, pose: [-0.45, 0.6, 0.5], ";
+  ASSERT_NE(text.find(second), std::string::npos);
+  text.replace(text.find(second), second.size(), second + "collar: {rgb: [220, 40, 40]}, ");
+  const fs::path twins =
+      fs::temp_directory_path() / ("corral-twins-" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(twins) << text;
+  std::string out, err;
+  ASSERT_EQ(Main({"simulate", twins.string(), "--json"}, &out, &err), kExitOk) << err;
+  EXPECT_THAT(LastLine(out), HasSubstr("\"success\":true"));
+  EXPECT_THAT(LastLine(out), HasSubstr("\"risky\":true,\"risks\":[\"collars\"]"));
+  ASSERT_EQ(Main({"simulate", Scenario("triangle-3-rect.yaml"), "--json"}, &out, &err), kExitOk);
+  EXPECT_THAT(LastLine(out), HasSubstr("\"risky\":false"));
+  fs::remove(twins);
+}
+
 TEST(SimulateCli, ABadScenarioIsRefusedWithStatusTwo) {
   const fs::path bad =
       fs::temp_directory_path() / ("corral-bad-" + std::to_string(::getpid()) + ".yaml");

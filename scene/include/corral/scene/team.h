@@ -5,11 +5,13 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -110,6 +112,12 @@ struct TeamDocument {
   std::optional<SceneError> error;
   std::vector<SceneError> warnings;
 };
+
+// Pairs (i, j), i < j, of indices into team.robots whose collars the collar
+// detector cannot tell apart: the same colour (and HSV range, when both have
+// one) and bands whose (z1 - z0) / (camera height - mid-band height) differ
+// by less than 1.5x for some camera height of the team.
+std::vector<std::pair<size_t, size_t>> LookAlikeCollars(const Team& team);
 
 // Parses every document as a scene (ParseScenes) and then its team keys, with
 // the defaults: collar colours from a palette of 11 well separated hues in

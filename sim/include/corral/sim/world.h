@@ -88,7 +88,9 @@ struct SimResult {
   // goal, closure lost or escaped), "margin" (min_margin below
   // SimOptions::risk_margin), "goal" (a robot had not seen the goal itself
   // when the team closed: it sets out to carry on its team's shared
-  // sightings alone). Empty: not risky.
+  // sightings alone). `corral simulate` adds "collars" (robots whose collars
+  // the live collar detector cannot tell apart, LookAlikeCollars). Empty:
+  // not risky.
   std::vector<std::string> risks;
   std::vector<RobotStats> robots;
   double steps_per_s = 0.0;   // wall clock: the one non-deterministic number
