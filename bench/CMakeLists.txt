@@ -23,3 +23,6 @@ target_link_libraries(replay_bench PRIVATE corral::apps corral::pipeline corral:
 target_compile_definitions(replay_bench PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CORRAL_BENCH_DATA_DIR="${CMAKE_BINARY_DIR}/bench-data")
+add_executable(node_step_bench node_step_bench.cc)
+target_link_libraries(node_step_bench PRIVATE corral::pipeline corral::scene benchmark::benchmark)
+target_compile_definitions(node_step_bench PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

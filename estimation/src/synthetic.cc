@@ -40,6 +40,36 @@ Pose2 Drive(const Pose2& pose, const Eigen::Vector3d& v, double dt) {
   return Pose2(centre + Rotate(from_centre, v.z() * dt), pose.theta + v.z() * dt);
 }
 
+// Whether the segment a -> b (world frame) passes through the vertical prism
+// of `footprint` (object frame) at world_from_object from z = 0 to height:
+// the segment is clipped to the footprint's half-planes (Cyrus-Beck), and
+// its height, linear along it, must reach [0, height] inside.
+bool ThroughPrism(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                  const ConvexPolygon& footprint, const Pose2& world_from_object, double height) {
+  const Pose2 object_from_world = world_from_object.Inverse();
+  const Vec2 p = object_from_world * Vec2(a.x(), a.y());
+  const Vec2 q = object_from_world * Vec2(b.x(), b.y());
+  const Vec2 d = q - p;
+  double t0 = 0, t1 = 1;
+  for (const HalfPlane& h : footprint.HalfPlanes()) {
+    // Inside: normal . x <= offset.
+    const double along = h.normal.dot(d), at = h.offset - h.normal.dot(p);
+    if (std::abs(along) < 1e-15) {
+      if (at < 0) return false;
+      continue;
+    }
+    const double t = at / along;
+    if (along > 0) {
+      t1 = std::min(t1, t);
+    } else {
+      t0 = std::max(t0, t);
+    }
+    if (t0 >= t1) return false;
+  }
+  const double z0 = a.z() + t0 * (b.z() - a.z()), z1 = a.z() + t1 * (b.z() - a.z());
+  return std::min(z0, z1) < height && std::max(z0, z1) > 0;
+}
+
 }  // namespace
 
 TeamTruth Moved(const TeamTruth& truth, double dt) {
@@ -87,6 +117,11 @@ std::vector<FrameDetections> SimulateDetections(const TeamModel& model, const Te
                                    model.robots.at(other).collar_height);
       const double range = (collar - centre).head<2>().norm();
       if (range > noise.max_range) continue;
+      if (truth.object_footprint && truth.world_from_object &&
+          ThroughPrism(centre, collar, *truth.object_footprint, *truth.world_from_object,
+                       truth.object_height)) {
+        continue;
+      }
       Detection d;
       d.kind = Detection::Kind::kCollar;
       d.target = other;

@@ -20,6 +20,12 @@ struct TeamTruth {
   // absent here is at rest.
   std::map<int, Eigen::Vector3d> robot_velocity;
   Eigen::Vector3d object_velocity = Eigen::Vector3d::Zero();
+  // When set, the object is this vertical prism (its footprint in the object
+  // frame, from the floor up to object_height [m]) and hides the collars
+  // behind it: a collar is not seen when the segment from the camera centre
+  // to it passes through the prism.
+  std::optional<ConvexPolygon> object_footprint;
+  double object_height = 0.0;  // [m]
 };
 
 // The team dt [s] later (earlier when negative): every pose carried along
@@ -34,9 +40,10 @@ struct SyntheticNoise {
 };
 
 // What each robot of `truth` (ids in model.robots) sees at `stamp`: the
-// collar of every other robot within max_range, and the 4 corners of every
-// tag of model.object_tags whose face looks toward the camera (no occlusion
-// otherwise). Bearings b = normalize(b_true + E n), n ~ N(0, sigma^2 I_2),
+// collar of every other robot within max_range and not hidden by the
+// object's prism (TeamTruth::object_footprint), and the 4 corners of every
+// tag of model.object_tags whose face looks toward the camera (no other
+// occlusion). Bearings b = normalize(b_true + E n), n ~ N(0, sigma^2 I_2),
 // covariance sigma^2 (I - b b^T); ranges with N(0, range_sigma^2) added.
 // rng == nullptr gives exact bearings (the covariance still says sigma).
 std::vector<FrameDetections> SimulateDetections(const TeamModel& model, const TeamTruth& truth,
