@@ -256,7 +256,7 @@ const TeamRun& TeamRunOf(int n) {
 void ReportTeamAccuracy(benchmark::State& state, const TeamRun& run,
                         const std::vector<TeamEstimate>& estimates) {
   std::vector<double> object_cm, theta_deg, robot_cm, ring_cm;
-  double estimated = 0;
+  double estimated = 0, iterations = 0, searched = 0;
   const int n = static_cast<int>(run.model.robots.size());
   for (int k = kTeamWarmup; k < kTeamSteps; ++k) {
     const TeamTruth& truth = run.truth[k];
@@ -278,10 +278,14 @@ void ReportTeamAccuracy(benchmark::State& state, const TeamRun& run,
       if (id == 2 || id == n) ring_cm.push_back(cm);
     }
     estimated += e.neighbours.size();
+    iterations += e.summary.iterations;
+    searched += e.summary.searched;
   }
   const int steps = kTeamSteps - kTeamWarmup;
   state.counters["bearings"] = run.bearings;
   state.counters["neighbours"] = estimated / steps;
+  state.counters["iterations"] = iterations / steps;
+  state.counters["searched"] = searched / steps;
   state.counters["obj_cm_med"] = Quantile(object_cm, 0.5);
   state.counters["obj_cm_p95"] = Quantile(object_cm, 0.95);
   state.counters["obj_deg_med"] = Quantile(theta_deg, 0.5);

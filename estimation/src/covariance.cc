@@ -1,4 +1,5 @@
-// BlockCovariances: (J^T J)^-1 by one dense eigen decomposition.
+// BlockCovariances: J^T J summed row by row, its inverse by one dense eigen
+// decomposition.
 #include "covariance.h"
 
 #include <ceres/crs_matrix.h>
@@ -13,11 +14,17 @@ bool BlockCovariances(ceres::Problem* problem, const std::vector<double*>& block
   eo.parameter_blocks = blocks;
   ceres::CRSMatrix crs;
   problem->Evaluate(eo, nullptr, nullptr, nullptr, &crs);
-  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  // J^T J row by row: a row has at most 12 nonzeros (two poses, two
+  // velocities), so this costs rows x 12^2, not the dense rows x cols^2.
+  Eigen::MatrixXd information = Eigen::MatrixXd::Zero(crs.num_cols, crs.num_cols);
   for (int r = 0; r < crs.num_rows; ++r) {
-    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) jacobian(r, crs.cols[k]) = crs.values[k];
+    for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a) {
+      const double va = crs.values[a];
+      for (int b = crs.rows[r]; b < crs.rows[r + 1]; ++b) {
+        information(crs.cols[a], crs.cols[b]) += va * crs.values[b];
+      }
+    }
   }
-  const Eigen::MatrixXd information = jacobian.transpose() * jacobian;
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(information);
   const Eigen::VectorXd& lambda = eigen.eigenvalues();  // ascending
   if (eigen.info() != Eigen::Success || lambda.size() == 0 ||

@@ -88,6 +88,28 @@ struct Term {
 
 PoseVec ToVec(const Pose2& p) { return PoseVec(p.t.x(), p.t.y(), p.theta); }
 
+// The previous estimate as a placement of the entities `views` involve (a
+// neighbour's heading estimated when it was observed then).
+ei::Placement WarmPlacement(const TeamEstimate& previous, const std::vector<ei::View>& views) {
+  ei::Placement warm;
+  for (const ei::View& v : views) {
+    const ei::Bearing& b = v.b();
+    const bool tag = b.kind == Detection::Kind::kTag;
+    for (const int id : {b.observer, tag ? -1 : b.target}) {
+      if (id < 0 || warm.robots.count(id)) continue;
+      if (const NeighbourEstimate* n = previous.Find(id)) {
+        warm.robots[id] = ToVec(n->estimate.robot.pose);
+        if (n->heading_observed) warm.heading_free.insert(id);
+      }
+    }
+    if (tag && previous.object && !warm.object) {
+      warm.object = PoseVec(previous.object->position.x(), previous.object->position.y(),
+                            previous.object->theta);
+    }
+  }
+  return warm;
+}
+
 // Eqs. (A1) or (A2), and the whitening of eq. (B1).
 std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
                             const std::vector<Bearing>& bearings, const State& state,
@@ -349,11 +371,26 @@ void Build(int self_id, std::vector<Term>* terms, const State& state, Blocks* bl
   }
 }
 
-int RunSolver(int max_iterations, ceres::Problem* problem, double* initial, double* final) {
+// Problems with more parameters than this solve with a sparse Cholesky.
+constexpr int kDenseParameters = 40;
+
+// The relative cost change that ends a solve: the final one's, and the
+// robust solve's, which only places the residuals for the gate (with the
+// Cauchy loss its convergence turns linear after the first few steps, each
+// then moving the poses by far less than their sigmas).
+constexpr double kFunctionTolerance = 1e-10;
+constexpr double kGatingFunctionTolerance = 1e-6;
+
+int RunSolver(int max_iterations, double function_tolerance, ceres::Problem* problem,
+              double* initial, double* final) {
   ceres::Solver::Options o;
-  o.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  // Each bearing involves at most four blocks (two poses, two velocities),
+  // so J^T J is sparse once the team is large: the dense product costs
+  // rows x parameters^2, the sparse one rows x 12^2.
+  o.linear_solver_type = problem->NumParameters() > kDenseParameters ? ceres::SPARSE_NORMAL_CHOLESKY
+                                                                     : ceres::DENSE_NORMAL_CHOLESKY;
   o.max_num_iterations = max_iterations;
-  o.function_tolerance = 1e-10;
+  o.function_tolerance = function_tolerance;
   o.gradient_tolerance = 1e-12;
   o.parameter_tolerance = 1e-10;
   o.num_threads = 1;
@@ -457,8 +494,17 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
   std::vector<Bearing> newest;
   std::copy_if(bearings.begin(), bearings.end(), std::back_inserter(newest),
                [](const Bearing& b) { return b.newest; });
+  const std::vector<ei::View> views = ei::LocalViews(model_, newest);
+  // The previous estimate as the seed when every view agrees with it (the
+  // search could not find a seed more views agree with), else the search.
+  std::optional<ei::Placement> agreed;
+  if (previous && options_.skip_search_when_warm_agrees) {
+    agreed =
+        ei::AgreedPlacement(self_id_, model_, views, options_, WarmPlacement(*previous, views));
+  }
   State state{
-      ei::Seed(self_id_, model_, ei::LocalViews(model_, newest), options_, previous), {}, {}};
+      agreed ? *std::move(agreed) : ei::Seed(self_id_, model_, views, options_, previous), {}, {}};
+  summary.searched = !agreed;
   std::vector<Term> terms = MakeTerms(self_id_, model_, bearings, state, now, options_, &summary);
 
   // Eq. (M2): priors, and the velocities start at their means.
@@ -499,7 +545,9 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
   // Warm start: the previous estimate as a second seed, kept when its robust
   // cost is lower (it is in robot i's frame of the previous stamp; the seed
   // only has to land in the right basin).
-  if (previous && problem->NumResidualBlocks() > 0) {
+  if (!summary.searched) {
+    summary.warm_started = true;
+  } else if (previous && problem->NumResidualBlocks() > 0) {
     State warm = state;
     for (auto& [k, p] : warm.robots) {
       if (const NeighbourEstimate* n = previous->Find(k)) p = ToVec(n->estimate.robot.pose);
@@ -519,8 +567,8 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
   }
 
   if (problem->NumResidualBlocks() > 0) {
-    summary.iterations += RunSolver(options_.max_iterations, problem.get(), &summary.initial_cost,
-                                    &summary.final_cost);
+    summary.iterations += RunSolver(options_.max_iterations, kGatingFunctionTolerance,
+                                    problem.get(), &summary.initial_cost, &summary.final_cost);
     blocks.Store(&state);
     // Gate on the whitened squared norm, without the loss.
     for (Term& t : terms) {
@@ -572,8 +620,8 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
     problem = std::make_unique<ceres::Problem>(ProblemOptions());
     ceres::LossFunction* final_loss = options_.refine_after_gating ? nullptr : loss.get();
     Build(self_id_, &terms, state, &blocks, final_loss, &fixed_heading, priors, problem.get());
-    summary.iterations +=
-        RunSolver(options_.max_iterations, problem.get(), nullptr, &summary.final_cost);
+    summary.iterations += RunSolver(options_.max_iterations, kFunctionTolerance, problem.get(),
+                                    nullptr, &summary.final_cost);
     blocks.Store(&state);
   }
   for (const Term& t : terms) {

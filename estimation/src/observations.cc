@@ -99,7 +99,7 @@ std::string EstimatorSummary::BriefReport() const {
     << (odometry ? ", odometry" : "") << "): " << used_bearings << " bearings, " << used_ranges
     << " ranges, " << rejected_outliers << " outliers, cost " << initial_cost << " -> "
     << final_cost << " in " << iterations << " iterations" << (warm_started ? " (warm)" : "")
-    << (covariance_ok ? "" : ", no covariance");
+    << (searched ? "" : ", seed agreed") << (covariance_ok ? "" : ", no covariance");
   return s.str();
 }
 

@@ -84,6 +84,8 @@ class Search {
   Search(int self_id, const TeamModel& model, const std::vector<View>& views,
          const EstimatorOptions& options, const TeamEstimate* previous);
   Placement Run();
+  // Whether every view agrees with `placement`.
+  bool AllAgree(const Placement& placement);
 
  private:
   // One detection's vote on a placement of one entity: its agreement with
@@ -455,7 +457,37 @@ Placement Search::Run() {
   return best;
 }
 
+bool Search::AllAgree(const Placement& placement) {
+  Reset();
+  for (const auto& [id, pose] : placement.robots) {
+    const auto it = std::find(ids_.begin(), ids_.end(), id);
+    if (it == ids_.end()) return false;
+    const int e = static_cast<int>(std::distance(ids_.begin(), it));
+    if (e == self_) return false;
+    Place(e, pose);
+    full_[e] = placement.heading_free.count(id) > 0;
+  }
+  if (placement.object) Place(n_, *placement.object);
+  for (size_t k = 0; k < views_.size(); ++k) {
+    const ViewInfo& i = info_[k];
+    if (!full_[i.observer] || !placed_[i.target] ||
+        !(Agreement(views_[k], frame_[i.observer], frame_[i.target], distance_) > 0)) {
+      return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace
+
+std::optional<Placement> AgreedPlacement(int self_id, const TeamModel& model,
+                                         const std::vector<View>& views,
+                                         const EstimatorOptions& options, const Placement& warm) {
+  if (views.empty()) return std::nullopt;
+  Search search(self_id, model, views, options, nullptr);
+  if (!search.AllAgree(warm)) return std::nullopt;
+  return warm;
+}
 
 std::vector<View> LocalViews(const TeamModel& model, const std::vector<Bearing>& bearings) {
   std::vector<View> views;

@@ -51,4 +51,14 @@ struct Placement {
 Placement Seed(int self_id, const TeamModel& model, const std::vector<View>& views,
                const EstimatorOptions& options, const TeamEstimate* previous);
 
+// `warm` (robot i's frame) when every one of `views` agrees with it
+// (Agreement > 0: its observer placed with a heading, its target placed, each
+// ray within options.consensus_distance of the point it predicts), else
+// nothing. The search's climb only raises the count of agreeing views, so
+// no seed it finds has more; the solve from such a placement ends in the
+// basin the search's would.
+std::optional<Placement> AgreedPlacement(int self_id, const TeamModel& model,
+                                         const std::vector<View>& views,
+                                         const EstimatorOptions& options, const Placement& warm);
+
 }  // namespace corral::estimation_internal

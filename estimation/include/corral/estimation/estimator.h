@@ -118,6 +118,12 @@ struct EstimatorOptions {
   // max_seeds different first placements.
   double consensus_distance = 0.1;  // [m]
   int max_seeds = 3;
+  // With warm_start: when every detection agrees with the previous estimate
+  // (each of its rays within consensus_distance of the point the previous
+  // poses predict, every observer and target estimated there), that estimate
+  // is the seed and the search is skipped: no seed it could find has more
+  // detections agreeing. The search costs O(N^3) in the team's size N.
+  bool skip_search_when_warm_agrees = true;
   int max_iterations = 50;
   bool compute_covariance = true;
 
@@ -131,6 +137,9 @@ struct EstimatorSummary {
   double initial_cost = 0.0;
   double final_cost = 0.0;    // 0.5 * sum of squared whitened residuals of the used ones
   bool warm_started = false;  // the previous estimate won the seed comparison
+  // The seed search ran (else every detection agreed with the previous
+  // estimate, which seeded the solve: EstimatorOptions::skip_search_when_warm_agrees).
+  bool searched = true;
   int used_bearings = 0;
   int used_ranges = 0;
   int rejected_outliers = 0;  // bearings and ranges gated after the robust solve
