@@ -9,3 +9,5 @@ target_include_directories(covariance_test PRIVATE ${CMAKE_SOURCE_DIR}/estimatio
 corral_add_test(estimation seed)
 target_include_directories(seed_test PRIVATE ${CMAKE_SOURCE_DIR}/estimation/src)
 corral_add_test(estimation goal_tracker)
+# The cheaper path at team scale against the full solve.
+corral_add_test(estimation team_scale)
