@@ -6,7 +6,8 @@
 // estimator, goal tracker and controller. Argument: the team size, robots
 // evenly spread over the 20-robot team's ids (4 beside 20: the growth with
 // N). Counters: the thread's CPU per stage [ms] (render, tags, collars,
-// estimate, control), and what the step saw.
+// estimate, control), and what the step saw. Second argument: 1 gives
+// robots 9-20 collars unlike robots 1-8's (TeamOf).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -32,8 +33,11 @@ constexpr int kWarmup = 8;      // untimed steps that fill the estimator's windo
 constexpr double kRate = 20.0;  // the scenario's control rate [Hz]
 const char* const kScenario = CORRAL_SOURCE_DIR "/examples/scenarios/team-20-octagon.yaml";
 
-// The scenario's team reduced to n robots spread over its ids.
-Team TeamOf(int n) {
+// The scenario's team reduced to n robots spread over its ids; with
+// distinct_collars, robots 9-16 and 17-20 wear their colour on bands of
+// their own (the default palette has 8 colours, so robots 9-20 repeat robots
+// 1-8's collars on the same band).
+Team TeamOf(int n, bool distinct_collars) {
   std::vector<TeamDocument> docs = LoadTeams(kScenario);
   CORRAL_CHECK(!docs.empty() && docs[0].team, "team-20-octagon.yaml: no team");
   Team team = *docs[0].team;
@@ -41,6 +45,15 @@ Team TeamOf(int n) {
   Team out = team;
   out.robots.clear();
   out.scene.robots.clear();
+  if (distinct_collars) {
+    for (RobotLook& look : team.robots) {
+      if (look.id > 16) {
+        look.collar.z0 = 0.07, look.collar.z1 = 0.13;
+      } else if (look.id > 8) {
+        look.collar.z0 = 0.23, look.collar.z1 = 0.29;
+      }
+    }
+  }
   for (int k = 0; k < n; ++k) {
     const int index = k * all / n;
     out.robots.push_back(team.robots[index]);
@@ -110,7 +123,7 @@ std::vector<std::map<int, FrameDetections>> TeamFrames(const Team& team, const S
 }
 
 void BM_NodeStep(benchmark::State& state) {
-  const Team team = TeamOf(static_cast<int>(state.range(0)));
+  const Team team = TeamOf(static_cast<int>(state.range(0)), state.range(1) != 0);
   const std::vector<ScenarioDocument> scenarios = LoadScenarios(kScenario);
   CORRAL_CHECK(!scenarios.empty() && scenarios[0].scenario, "team-20-octagon.yaml: no scenario");
   const Scenario& scenario = *scenarios[0].scenario;
@@ -118,7 +131,7 @@ void BM_NodeStep(benchmark::State& state) {
   const int self = team.robots.front().id;
 
   double render = 0, tags = 0, collars = 0, estimate = 0, control = 0;
-  double bearings = 0, neighbours = 0, shared = 0, steps = 0;
+  double bearings = 0, neighbours = 0, shared = 0, searched = 0, outliers = 0, steps = 0;
   std::optional<Robot> robot;
   cv::Mat image;
   std::string error;
@@ -151,6 +164,8 @@ void BM_NodeStep(benchmark::State& state) {
     bearings += step.estimate.summary.used_bearings;
     neighbours += static_cast<double>(step.estimate.neighbours.size());
     shared += step.shared_frames;
+    searched += step.estimate.summary.searched;
+    outliers += step.estimate.summary.rejected_outliers;
     ++steps;
   };
   int k = kSteps;
@@ -173,11 +188,14 @@ void BM_NodeStep(benchmark::State& state) {
     state.counters["bearings"] = bearings / steps;
     state.counters["neighbours"] = neighbours / steps;
     state.counters["shared"] = shared / steps;
+    state.counters["searched"] = searched / steps;
+    state.counters["outliers"] = outliers / steps;
   }
 }
 BENCHMARK(BM_NodeStep)
-    ->Arg(4)
-    ->Arg(20)
+    ->Args({4, 0})
+    ->Args({20, 0})
+    ->Args({20, 1})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3 * (kSteps - kWarmup));
 
@@ -186,9 +204,11 @@ BENCHMARK(BM_NodeStep)
 
 // The step at 20 robots over the step at 4.
 int main(int argc, char** argv) {
-  return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>& measured) {
+  return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>& /*measured*/) {
     std::vector<std::pair<std::string, std::string>> pairs;
-    if (measured.size() >= 2) pairs.push_back({"BM_NodeStep/20", "BM_NodeStep/4"});
+    for (const char* twenty : {"BM_NodeStep/20/0", "BM_NodeStep/20/1"}) {
+      pairs.push_back({std::string(twenty) + "/iterations:48", "BM_NodeStep/4/0/iterations:48"});
+    }
     return pairs;
   });
 }

@@ -444,6 +444,7 @@ void TeamEstimator::Add(const FrameDetections& frame) {
 void TeamEstimator::Reset() {
   buffer_.clear();
   previous_.reset();
+  last_search_.reset();
 }
 
 TeamEstimate TeamEstimator::Update(Nanoseconds now, const std::vector<FrameDetections>& frames) {
@@ -496,15 +497,20 @@ TeamEstimate TeamEstimator::SolveAt(Nanoseconds now, const BodyVelocity* odometr
                [](const Bearing& b) { return b.newest; });
   const std::vector<ei::View> views = ei::LocalViews(model_, newest);
   // The previous estimate as the seed when every view agrees with it (the
-  // search could not find a seed more views agree with), else the search.
-  std::optional<ei::Placement> agreed;
+  // search could not find a seed more views agree with), or, climbed, while
+  // the last search is recent; else the search.
+  std::optional<ei::Placement> warm;
   if (previous && options_.skip_search_when_warm_agrees) {
-    agreed =
-        ei::AgreedPlacement(self_id_, model_, views, options_, WarmPlacement(*previous, views));
+    ei::WarmSeed w =
+        ei::ClimbFrom(self_id_, model_, views, options_, WarmPlacement(*previous, views));
+    const bool recent =
+        last_search_ && now >= *last_search_ && now - *last_search_ < options_.search_interval;
+    if (w.all_agree || recent) warm = std::move(w.placement);
   }
+  summary.searched = !warm;
+  if (summary.searched) last_search_ = now;
   State state{
-      agreed ? *std::move(agreed) : ei::Seed(self_id_, model_, views, options_, previous), {}, {}};
-  summary.searched = !agreed;
+      warm ? *std::move(warm) : ei::Seed(self_id_, model_, views, options_, previous), {}, {}};
   std::vector<Term> terms = MakeTerms(self_id_, model_, bearings, state, now, options_, &summary);
 
   // Eq. (M2): priors, and the velocities start at their means.

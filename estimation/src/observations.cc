@@ -83,6 +83,7 @@ bool EstimatorOptions::IsValid(std::string* error) const {
   for (double v : {acceleration_sigma, angular_acceleration_sigma}) {
     if (!(v >= 0) || !std::isfinite(v)) return fail("acceleration sigmas: must be >= 0");
   }
+  if (!(search_interval >= Nanoseconds::zero())) return fail("search_interval: must be >= 0");
   if (!(max_warm_start_age >= Nanoseconds::zero())) {
     return fail("max_warm_start_age: must be >= 0");
   }
@@ -99,7 +100,7 @@ std::string EstimatorSummary::BriefReport() const {
     << (odometry ? ", odometry" : "") << "): " << used_bearings << " bearings, " << used_ranges
     << " ranges, " << rejected_outliers << " outliers, cost " << initial_cost << " -> "
     << final_cost << " in " << iterations << " iterations" << (warm_started ? " (warm)" : "")
-    << (searched ? "" : ", seed agreed") << (covariance_ok ? "" : ", no covariance");
+    << (searched ? "" : ", seed warm") << (covariance_ok ? "" : ", no covariance");
   return s.str();
 }
 

@@ -84,8 +84,12 @@ class Search {
   Search(int self_id, const TeamModel& model, const std::vector<View>& views,
          const EstimatorOptions& options, const TeamEstimate* previous);
   Placement Run();
-  // Whether every view agrees with `placement`.
-  bool AllAgree(const Placement& placement);
+  // Places the entities of `placement` (false when it names robot i or a
+  // robot the model does not know); whether every view agrees with it.
+  bool Load(const Placement& placement);
+  bool AllAgree() const;
+  // The climb from the current placement.
+  Placement Climb();
 
  private:
   // One detection's vote on a placement of one entity: its agreement with
@@ -440,12 +444,7 @@ Placement Search::Run() {
     }
     Reset();
     Apply(first[k]);
-    // Steepest ascent; each move raises the total, so it ends.
-    for (size_t step = 0; step < max_steps_; ++step) {
-      const std::optional<Move> m = Moves(nullptr);
-      if (!m) break;
-      Apply(*m);
-    }
+    Climb();  // steepest ascent; each move raises the total, so it ends
     bool all_agree = false;
     const double t = Total(&all_agree);
     if (t > best_total) {
@@ -457,17 +456,20 @@ Placement Search::Run() {
   return best;
 }
 
-bool Search::AllAgree(const Placement& placement) {
+bool Search::Load(const Placement& placement) {
   Reset();
   for (const auto& [id, pose] : placement.robots) {
     const auto it = std::find(ids_.begin(), ids_.end(), id);
     if (it == ids_.end()) return false;
     const int e = static_cast<int>(std::distance(ids_.begin(), it));
     if (e == self_) return false;
-    Place(e, pose);
-    full_[e] = placement.heading_free.count(id) > 0;
+    Apply({0, placement.heading_free.count(id) > 0, false, id, pose});
   }
-  if (placement.object) Place(n_, *placement.object);
+  if (placement.object) Apply({0, true, true, 0, *placement.object});
+  return true;
+}
+
+bool Search::AllAgree() const {
   for (size_t k = 0; k < views_.size(); ++k) {
     const ViewInfo& i = info_[k];
     if (!full_[i.observer] || !placed_[i.target] ||
@@ -478,15 +480,26 @@ bool Search::AllAgree(const Placement& placement) {
   return true;
 }
 
+Placement Search::Climb() {
+  for (size_t step = 0; step < max_steps_; ++step) {
+    const std::optional<Move> m = Moves(nullptr);
+    if (!m) break;
+    Apply(*m);
+  }
+  return state_;
+}
+
 }  // namespace
 
-std::optional<Placement> AgreedPlacement(int self_id, const TeamModel& model,
-                                         const std::vector<View>& views,
-                                         const EstimatorOptions& options, const Placement& warm) {
-  if (views.empty()) return std::nullopt;
+WarmSeed ClimbFrom(int self_id, const TeamModel& model, const std::vector<View>& views,
+                   const EstimatorOptions& options, const Placement& warm) {
   Search search(self_id, model, views, options, nullptr);
-  if (!search.AllAgree(warm)) return std::nullopt;
-  return warm;
+  if (!search.Load(warm)) {
+    search.Load(Placement());
+  } else if (!views.empty() && search.AllAgree()) {
+    return {warm, true};
+  }
+  return {search.Climb(), false};
 }
 
 std::vector<View> LocalViews(const TeamModel& model, const std::vector<Bearing>& bearings) {

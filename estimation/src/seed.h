@@ -51,14 +51,18 @@ struct Placement {
 Placement Seed(int self_id, const TeamModel& model, const std::vector<View>& views,
                const EstimatorOptions& options, const TeamEstimate* previous);
 
-// `warm` (robot i's frame) when every one of `views` agrees with it
-// (Agreement > 0: its observer placed with a heading, its target placed, each
-// ray within options.consensus_distance of the point it predicts), else
-// nothing. The search's climb only raises the count of agreeing views, so
-// no seed it finds has more; the solve from such a placement ends in the
-// basin the search's would.
-std::optional<Placement> AgreedPlacement(int self_id, const TeamModel& model,
-                                         const std::vector<View>& views,
-                                         const EstimatorOptions& options, const Placement& warm);
+// The previous estimate `warm` (robot i's frame) as a seed: as it is when
+// every one of `views` agrees with it (Agreement > 0: its observer placed
+// with a heading, its target placed, each ray within
+// options.consensus_distance of the point it predicts; no seed the search
+// could find has more views agreeing), else improved by the search's climb
+// from it (each move the one that raises the agreement most, until none
+// does). all_agree says which.
+struct WarmSeed {
+  Placement placement;
+  bool all_agree = false;
+};
+WarmSeed ClimbFrom(int self_id, const TeamModel& model, const std::vector<View>& views,
+                   const EstimatorOptions& options, const Placement& warm);
 
 }  // namespace corral::estimation_internal

@@ -122,8 +122,13 @@ struct EstimatorOptions {
   // (each of its rays within consensus_distance of the point the previous
   // poses predict, every observer and target estimated there), that estimate
   // is the seed and the search is skipped: no seed it could find has more
-  // detections agreeing. The search costs O(N^3) in the team's size N.
+  // detections agreeing. When some disagree (a wrong detection, a robot seen
+  // for the first time), the previous estimate improved by the search's
+  // climb seeds the solve if the last search is younger than
+  // search_interval, else the search runs. The search costs O(N^3) in the
+  // team's size N, the climb from a good seed O(N^2).
   bool skip_search_when_warm_agrees = true;
+  Nanoseconds search_interval = FromSeconds(0.5);
   int max_iterations = 50;
   bool compute_covariance = true;
 
@@ -137,8 +142,8 @@ struct EstimatorSummary {
   double initial_cost = 0.0;
   double final_cost = 0.0;    // 0.5 * sum of squared whitened residuals of the used ones
   bool warm_started = false;  // the previous estimate won the seed comparison
-  // The seed search ran (else every detection agreed with the previous
-  // estimate, which seeded the solve: EstimatorOptions::skip_search_when_warm_agrees).
+  // The seed search ran (else the previous estimate seeded the solve:
+  // EstimatorOptions::skip_search_when_warm_agrees).
   bool searched = true;
   int used_bearings = 0;
   int used_ranges = 0;
@@ -231,6 +236,7 @@ class TeamEstimator {
   EstimatorOptions options_;
   std::vector<FrameDetections> buffer_;
   std::optional<TeamEstimate> previous_;
+  std::optional<Nanoseconds> last_search_;  // the stamp of the last seed search
 };
 
 // The baseline: the same bearings (same window and validation; the newest
