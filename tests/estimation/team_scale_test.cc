@@ -129,6 +129,38 @@ TEST(TeamScale, SkippingTheSearchGivesTheFullSolvesEstimates) {
   }
 }
 
+// A detection with the wrong robot's name in every frame (a collar taken for
+// another of its colour): no step agrees with it, so between searches the
+// climb from the previous estimate seeds the solve, and the gate drops it
+// on both paths.
+TEST(TeamScale, AWrongDetectionInEveryFrameClimbsFromThePreviousEstimate) {
+  const int n = 8;
+  const Ring ring = MakeRing(n, 9);
+  std::mt19937_64 rng(2);
+  TeamEstimator cheap(1, ring.model), oracle(1, ring.model, FullSolve());
+  int climbed = 0;
+  const int steps = 14;
+  for (int k = 0; k < steps; ++k) {
+    std::vector<FrameDetections> frames = FramesOf(ring, Moved(ring.truth, kStep * k), k, &rng);
+    for (FrameDetections& f : frames) {
+      if (f.observer != 3) continue;
+      for (Detection& d : f.detections) {
+        if (d.kind == Detection::Kind::kCollar && d.target == 2) d.target = 6;
+      }
+    }
+    const TeamEstimate c = cheap.Update(StampOf(k), frames);
+    const TeamEstimate o = oracle.Update(StampOf(k), frames);
+    climbed += !c.summary.searched;
+    if (k > 0) {
+      EXPECT_GE(o.summary.rejected_outliers, 1) << "step " << k;
+    }
+    EXPECT_EQ(c.summary.rejected_outliers, o.summary.rejected_outliers) << "step " << k;
+    ExpectSame(c, o, k);
+  }
+  // Searched at 0 s and 0.5 s (search_interval), climbed in between.
+  EXPECT_GE(climbed, steps - 3);
+}
+
 TEST(TeamScale, APreviousEstimateTheDetectionsDenyIsSearchedAgain) {
   const int n = 8;
   const Ring ring = MakeRing(n, 21);
