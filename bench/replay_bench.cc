@@ -16,7 +16,9 @@
 // The decoders on the same frames in the replay's order, nothing else:
 // BM_DecodeFrames (the frame reader's DecodeFrame, what the replay runs),
 // BM_DecodePng/libdeflate and its peer BM_DecodePng/zlib (the file read,
-// then the decoder with each inflater), and BM_ImreadFrames (cv::imread).
+// then the decoder with each inflater), BM_DecodePngScalarUnfilter (libdeflate,
+// rows unfiltered by the scalar code: the peer of the SIMD unfilter) and
+// BM_ImreadFrames (cv::imread).
 // After the table: the ratios of the decoders to their peers and of each
 // replay to its bare decoding.
 #include <benchmark/benchmark.h>
@@ -150,14 +152,12 @@ void BM_DecodeFrames(benchmark::State& state) {
 }
 BENCHMARK(BM_DecodeFrames)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecond);
 
-// The same frames, each file read whole and decoded with one inflater: 0
-// libdeflate, 1 zlib (the peer).
-void BM_DecodePng(benchmark::State& state) {
+// The same frames, each file read whole and decoded by the PNG reader.
+void DecodePngFrames(benchmark::State& state, internal::PngInflater inflater,
+                     internal::PngUnfilter unfilter) {
   const Fixture& f = GetFixture();
   if (!f.dataset) return state.SkipWithError(f.error.c_str());
   const std::vector<CameraFrame> frames = ReplayOrder(*f.dataset);
-  const internal::PngInflater inflater =
-      state.range(0) ? internal::PngInflater::kZlib : internal::PngInflater::kLibdeflate;
   cv::Mat image;
   for (auto _ : state) {
     for (const CameraFrame& frame : frames) {
@@ -167,12 +167,19 @@ void BM_DecodePng(benchmark::State& state) {
       in.seekg(0);
       in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
       image.release();  // a new image per frame, as DecodeFrame gives
-      if (!internal::DecodePngRgb(bytes, &image, inflater)) {
+      if (!internal::DecodePngRgb(bytes, &image, inflater, unfilter)) {
         return state.SkipWithError((frame.image.string() + ": not decoded").c_str());
       }
       benchmark::DoNotOptimize(image.data);
     }
   }
+}
+
+// With each inflater: 0 libdeflate, 1 zlib (the peer); SIMD unfiltering.
+void BM_DecodePng(benchmark::State& state) {
+  DecodePngFrames(
+      state, state.range(0) ? internal::PngInflater::kZlib : internal::PngInflater::kLibdeflate,
+      internal::PngUnfilter::kSimd);
 }
 BENCHMARK(BM_DecodePng)
     ->ArgName("zlib")
@@ -181,6 +188,12 @@ BENCHMARK(BM_DecodePng)
     ->Iterations(2)
     ->UseRealTime()
     ->Unit(benchmark::kSecond);
+
+// libdeflate with the scalar unfilter: the peer of the SIMD one.
+void BM_DecodePngScalarUnfilter(benchmark::State& state) {
+  DecodePngFrames(state, internal::PngInflater::kLibdeflate, internal::PngUnfilter::kScalar);
+}
+BENCHMARK(BM_DecodePngScalarUnfilter)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecond);
 
 // The same frames through cv::imread.
 void BM_ImreadFrames(benchmark::State& state) {
@@ -205,6 +218,7 @@ int main(int argc, char** argv) {
   return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>&) {
     return std::vector<std::pair<std::string, std::string>>{
         {"BM_DecodePng/zlib:0", "BM_DecodePng/zlib:1"},
+        {"BM_DecodePng/zlib:0", "BM_DecodePngScalarUnfilter"},
         {"BM_DecodeFrames", "BM_ImreadFrames"},
         {"BM_Replay/prefetch:0", "BM_DecodeFrames"},
         {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"}};

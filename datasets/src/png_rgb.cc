@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <memory>
 
@@ -38,26 +39,30 @@ constexpr uint32_t Tag(const char (&s)[5]) {
 // this much stays in L2 while its rows are unfiltered.
 constexpr size_t kBandBytes = 256 * 1024;
 
-// Reverses one row's filter (spec section 9.2) and swaps RGB to BGR in the
-// same pass: `in` is the filtered RGB row (3 * width bytes), `prior` the
-// previous row's reconstructed BGR pixels (zeros above the first), `out` this
-// row's BGR pixels. The filters work byte by byte with one pixel (3 bytes)
-// between a byte and its left neighbour a, so they commute with swapping the
-// channels within each pixel. Sub, Average and Paeth depend on the pixel just
-// written: each keeps it in registers (a0..a2, BGR) rather than reloading it.
-bool UnfilterToBgr(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out,
-                   size_t width) {
+// Reverses one row's filter (spec section 9.2) from byte i0 on (a pixel
+// boundary; the pixels before it already in `out`) and swaps RGB to BGR in
+// the same pass: `in` is the filtered RGB row (n = 3 * width bytes), `prior`
+// the previous row's reconstructed BGR pixels (zeros above the first), `out`
+// this row's BGR pixels. The filters work byte by byte with one pixel (3
+// bytes) between a byte and its left neighbour a, so they commute with
+// swapping the channels within each pixel. Sub, Average and Paeth depend on
+// the pixel just written: each keeps it in registers (a0..a2, BGR) rather
+// than reloading it.
+bool UnfilterScalar(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t i0,
+                    size_t n) {
+  // The left pixel a (BGR) of byte i0, and its prior c (Paeth).
+  const auto left = [&](const uint8_t* row, int k) { return i0 >= 3 ? row[i0 - 3 + k] : 0; };
   switch (filter) {
     case 0:  // None: x
-      for (size_t i = 0; i < 3 * width; i += 3) {
+      for (size_t i = i0; i < n; i += 3) {
         out[i] = in[i + 2];
         out[i + 1] = in[i + 1];
         out[i + 2] = in[i];
       }
       return true;
     case 1: {  // Sub: x + a
-      uint8_t a0 = 0, a1 = 0, a2 = 0;
-      for (size_t i = 0; i < 3 * width; i += 3) {
+      uint8_t a0 = left(out, 0), a1 = left(out, 1), a2 = left(out, 2);
+      for (size_t i = i0; i < n; i += 3) {
         out[i] = a0 = static_cast<uint8_t>(in[i + 2] + a0);
         out[i + 1] = a1 = static_cast<uint8_t>(in[i + 1] + a1);
         out[i + 2] = a2 = static_cast<uint8_t>(in[i] + a2);
@@ -65,15 +70,15 @@ bool UnfilterToBgr(int filter, const uint8_t* in, const uint8_t* prior, uint8_t*
       return true;
     }
     case 2:  // Up: x + b
-      for (size_t i = 0; i < 3 * width; i += 3) {
+      for (size_t i = i0; i < n; i += 3) {
         out[i] = static_cast<uint8_t>(in[i + 2] + prior[i]);
         out[i + 1] = static_cast<uint8_t>(in[i + 1] + prior[i + 1]);
         out[i + 2] = static_cast<uint8_t>(in[i] + prior[i + 2]);
       }
       return true;
     case 3: {  // Average: x + floor((a + b) / 2)
-      unsigned a0 = 0, a1 = 0, a2 = 0;
-      for (size_t i = 0; i < 3 * width; i += 3) {
+      unsigned a0 = left(out, 0), a1 = left(out, 1), a2 = left(out, 2);
+      for (size_t i = i0; i < n; i += 3) {
         out[i] = static_cast<uint8_t>(a0 = (in[i + 2] + ((a0 + prior[i]) >> 1)) & 0xff);
         out[i + 1] = static_cast<uint8_t>(a1 = (in[i + 1] + ((a1 + prior[i + 1]) >> 1)) & 0xff);
         out[i + 2] = static_cast<uint8_t>(a2 = (in[i] + ((a2 + prior[i + 2]) >> 1)) & 0xff);
@@ -93,8 +98,9 @@ bool UnfilterToBgr(int filter, const uint8_t* in, const uint8_t* prior, uint8_t*
         const int t0 = hi <= thresh ? lo : c;
         return thresh <= lo ? hi : t0;
       };
-      int a0 = 0, a1 = 0, a2 = 0, c0 = 0, c1 = 0, c2 = 0;
-      for (size_t i = 0; i < 3 * width; i += 3) {
+      int a0 = left(out, 0), a1 = left(out, 1), a2 = left(out, 2);
+      int c0 = left(prior, 0), c1 = left(prior, 1), c2 = left(prior, 2);
+      for (size_t i = i0; i < n; i += 3) {
         const int b0 = prior[i], b1 = prior[i + 1], b2 = prior[i + 2];
         out[i] = static_cast<uint8_t>(a0 = (in[i + 2] + paeth(a0, b0, c0)) & 0xff);
         out[i + 1] = static_cast<uint8_t>(a1 = (in[i + 1] + paeth(a1, b1, c1)) & 0xff);
@@ -108,6 +114,143 @@ bool UnfilterToBgr(int filter, const uint8_t* in, const uint8_t* prior, uint8_t*
     default:
       return false;
   }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+// SSE2 (x86-64's baseline) on blocks of 5 pixels: 16 bytes loaded, the first
+// 15 used; a block starts at byte i only while i + 16 <= n, so no load or
+// store leaves the rows, and the scalar code takes the last pixels. Returns
+// the byte the scalar code goes on from.
+
+__m128i Load16(const uint8_t* p) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)); }
+
+// Bytes 0..14 of v, five RGB pixels, as BGR (byte 15: 0).
+__m128i SwapRedBlue(__m128i v) {
+  const __m128i green = _mm_setr_epi8(0, -1, 0, 0, -1, 0, 0, -1, 0, 0, -1, 0, 0, -1, 0, 0);
+  const __m128i blue = _mm_setr_epi8(-1, 0, 0, -1, 0, 0, -1, 0, 0, -1, 0, 0, -1, 0, 0, 0);
+  const __m128i red = _mm_setr_epi8(0, 0, -1, 0, 0, -1, 0, 0, -1, 0, 0, -1, 0, 0, -1, 0);
+  return _mm_or_si128(_mm_and_si128(v, green),
+                      _mm_or_si128(_mm_and_si128(_mm_srli_si128(v, 2), blue),
+                                   _mm_and_si128(_mm_slli_si128(v, 2), red)));
+}
+
+// None and Up: 5 pixels a step, each independent of the others.
+size_t UnfilterNoneUpSse2(bool up, const uint8_t* in, const uint8_t* prior, uint8_t* out,
+                          size_t n) {
+  size_t i = 0;
+  for (; i + 16 <= n; i += 15) {
+    __m128i x = SwapRedBlue(Load16(in + i));
+    if (up) x = _mm_add_epi8(x, Load16(prior + i));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), x);
+  }
+  return i;
+}
+
+// Pixel k of a block: `step` makes the new left pixel a from x (this pixel,
+// filtered, BGR) and b (its prior), both in the low 3 bytes (the bytes above
+// are don't-cares, lane by lane); `put` gives the pixel to store from a, 4
+// bytes at out, the fourth overwritten by the next pixel.
+template <int k, typename Step, typename Put>
+void BlockPixel(__m128i x, __m128i b, uint8_t* out, __m128i* a, Step step, Put put) {
+  *a = step(*a, _mm_srli_si128(x, 3 * k), _mm_srli_si128(b, 3 * k));
+  const int v = _mm_cvtsi128_si32(put(*a));
+  std::memcpy(out + 3 * k, &v, 4);
+}
+
+// Sub and Average, a pixel at a time (each needs the one before), the three
+// channels in one register.
+template <typename Step, typename Put>
+size_t UnfilterLeftSse2(const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n, __m128i a,
+                        __m128i prior_mask, Step step, Put put) {
+  size_t i = 0;
+  for (; i + 16 <= n; i += 15) {
+    const __m128i x = SwapRedBlue(Load16(in + i));
+    const __m128i b = _mm_xor_si128(Load16(prior + i), prior_mask);
+    BlockPixel<0>(x, b, out + i, &a, step, put);
+    BlockPixel<1>(x, b, out + i, &a, step, put);
+    BlockPixel<2>(x, b, out + i, &a, step, put);
+    BlockPixel<3>(x, b, out + i, &a, step, put);
+    BlockPixel<4>(x, b, out + i, &a, step, put);
+  }
+  return i;
+}
+
+// Paeth's pixel k of a block, in 16-bit lanes (3c - a - b needs 11 bits):
+// a and c (the left pixel and the one above it) carried from the pixel
+// before; the choice as the scalar code makes it, with masks for its two
+// conditional moves.
+template <int k>
+void PaethPixel(__m128i x8, __m128i b8, uint8_t* out, __m128i* a, __m128i* c) {
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i x = _mm_unpacklo_epi8(_mm_srli_si128(x8, 3 * k), zero);
+  const __m128i b = _mm_unpacklo_epi8(_mm_srli_si128(b8, 3 * k), zero);
+  const __m128i thresh =
+      _mm_sub_epi16(_mm_sub_epi16(_mm_add_epi16(*c, _mm_add_epi16(*c, *c)), b), *a);
+  const __m128i lo = _mm_min_epi16(*a, b), hi = _mm_max_epi16(*a, b);
+  const __m128i above = _mm_cmpgt_epi16(hi, thresh);  // hi > 3c - a - b: c, else lo
+  const __m128i t0 = _mm_or_si128(_mm_and_si128(above, *c), _mm_andnot_si128(above, lo));
+  const __m128i below = _mm_cmpgt_epi16(thresh, lo);  // 3c - a - b > lo: t0, else hi
+  const __m128i predictor = _mm_or_si128(_mm_and_si128(below, t0), _mm_andnot_si128(below, hi));
+  *a = _mm_and_si128(_mm_add_epi16(x, predictor), _mm_set1_epi16(0xff));
+  *c = b;
+  const int v = _mm_cvtsi128_si32(_mm_packus_epi16(*a, *a));
+  std::memcpy(out + 3 * k, &v, 4);
+}
+
+size_t UnfilterPaethSse2(const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n) {
+  __m128i a = _mm_setzero_si128(), c = _mm_setzero_si128();
+  size_t i = 0;
+  for (; i + 16 <= n; i += 15) {
+    const __m128i x = SwapRedBlue(Load16(in + i)), b = Load16(prior + i);
+    PaethPixel<0>(x, b, out + i, &a, &c);
+    PaethPixel<1>(x, b, out + i, &a, &c);
+    PaethPixel<2>(x, b, out + i, &a, &c);
+    PaethPixel<3>(x, b, out + i, &a, &c);
+    PaethPixel<4>(x, b, out + i, &a, &c);
+  }
+  return i;
+}
+
+size_t UnfilterSse2(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n) {
+  const __m128i zero = _mm_setzero_si128(), ones = _mm_set1_epi8(-1);
+  const auto same = [](__m128i a) { return a; };
+  switch (filter) {
+    case 0:
+    case 2:
+      return UnfilterNoneUpSse2(filter == 2, in, prior, out, n);
+    case 1:  // Sub: a += x
+      return UnfilterLeftSse2(
+          in, prior, out, n, zero, zero,
+          [](__m128i a, __m128i x, __m128i) { return _mm_add_epi8(a, x); }, same);
+    case 3:
+      // Average on complements: floor((a + b) / 2) = ~pavgb(~a, ~b), as
+      // pavgb rounds up; so with a and b kept as ~a and ~b the new left
+      // pixel ~(x + floor((a + b) / 2)) is pavgb(~a, ~b) - x, two steps
+      // per pixel in the chain through a.
+      return UnfilterLeftSse2(
+          in, prior, out, n, ones, ones,
+          [](__m128i not_a, __m128i x, __m128i not_b) {
+            return _mm_sub_epi8(_mm_avg_epu8(not_a, not_b), x);
+          },
+          [ones](__m128i not_a) { return _mm_xor_si128(not_a, ones); });
+    case 4:
+      return UnfilterPaethSse2(in, prior, out, n);
+    default:  // bad filters
+      return 0;
+  }
+}
+#endif
+
+bool UnfilterRow(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t width,
+                 PngUnfilter unfilter) {
+  const size_t n = 3 * width;
+  size_t i0 = 0;
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (unfilter == PngUnfilter::kSimd) i0 = UnfilterSse2(filter, in, prior, out, n);
+#else
+  (void)unfilter;
+#endif
+  return UnfilterScalar(filter, in, prior, out, i0, n);
 }
 
 // The Adler-32 of p[0, n) continued from `adler` (RFC 1950 section 8.2), as
@@ -172,6 +315,7 @@ struct Image {
   size_t zlib_size = 0;
   int width = 0, height = 0;
   size_t width_bytes = 0;  // 1 + 3 * width
+  PngUnfilter unfilter = PngUnfilter::kSimd;
 };
 
 // The largest filtered image inflated whole [bytes]: a 3840 x 2160 frame
@@ -185,7 +329,8 @@ bool UnfilterRows(const uint8_t* filtered, int y0, int rows, const Image& im,
     const int y = y0 + i;
     const uint8_t* in = filtered + static_cast<size_t>(i) * im.width_bytes;
     const uint8_t* prior = y == 0 ? zeros.data() : bgr->ptr<uint8_t>(y - 1);
-    if (!UnfilterToBgr(in[0], in + 1, prior, bgr->ptr<uint8_t>(y), static_cast<size_t>(im.width))) {
+    if (!UnfilterRow(in[0], in + 1, prior, bgr->ptr<uint8_t>(y), static_cast<size_t>(im.width),
+                     im.unfilter)) {
       return false;
     }
   }
@@ -259,7 +404,13 @@ bool InflateBands(const Image& im, const std::vector<uint8_t>& zeros, cv::Mat* b
 
 }  // namespace
 
-bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr, PngInflater inflater) {
+bool UnfilterRowToBgr(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out,
+                      size_t width, PngUnfilter unfilter) {
+  return UnfilterRow(filter, in, prior, out, width, unfilter);
+}
+
+bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr, PngInflater inflater,
+                  PngUnfilter unfilter) {
   static constexpr uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   if (bytes.size() < 8 || !std::equal(kSignature, kSignature + 8, bytes.begin())) {
     return false;
@@ -268,6 +419,7 @@ bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr, PngInflater i
   const bool zlib = inflater == PngInflater::kZlib;
   std::vector<Chunk> idat;
   Image im;
+  im.unfilter = unfilter;
   bool ended = false;
   for (size_t at = 8; !ended;) {
     if (bytes.size() - at < 12) return false;

@@ -23,9 +23,28 @@ enum class PngInflater {
   kZlib,
 };
 
+// Who reverses the rows' filters (spec section 9.2): both give the same bytes.
+enum class PngUnfilter {
+  // SSE2 on x86-64, 5 pixels a step (Sub, Average and Paeth a pixel at a
+  // time, its 3 channels at once); the last pixels of a row, and other
+  // machines, as kScalar.
+  kSimd,
+  // Byte by byte, the three channels of a pixel interleaved.
+  kScalar,
+};
+
+// Reverses the filter of one row of an 8-bit RGB image `width` pixels wide
+// and swaps RGB to BGR: `filter` the row's filter byte (0 None, 1 Sub, 2 Up,
+// 3 Average, 4 Paeth), `in` its 3 * width filtered bytes, `prior` the row
+// above as BGR (zeros above the first row), `out` the row's BGR pixels (not
+// overlapping in or prior). false, out unspecified, for a filter above 4.
+bool UnfilterRowToBgr(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out,
+                      size_t width, PngUnfilter unfilter = PngUnfilter::kSimd);
+
 // Decodes the bytes of a PNG file into *bgr, CV_8UC3, the pixels cv::imread
 // gives with IMREAD_COLOR (*bgr is reallocated only when its size or type
-// differ); both inflaters give the same pixels and the same verdicts.
+// differ); both inflaters and both unfilters give the same pixels and the
+// same verdicts.
 // Every chunk's CRC and the zlib stream's Adler-32 are checked. Besides
 // IHDR, IDAT and IEND only metadata that cannot change a pixel (tEXt, zTXt,
 // iTXt, tIME, pHYs) is allowed. false for any other PNG (other depths or
@@ -36,6 +55,7 @@ enum class PngInflater {
 // libdeflate, a band of 256 KiB with zlib) per thread from one call to the
 // next.
 bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr,
-                  PngInflater inflater = PngInflater::kLibdeflate);
+                  PngInflater inflater = PngInflater::kLibdeflate,
+                  PngUnfilter unfilter = PngUnfilter::kSimd);
 
 }  // namespace corral::internal

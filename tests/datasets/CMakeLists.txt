@@ -1,6 +1,8 @@
 corral_add_test(datasets dataset LIBS opencv_imgcodecs)
 corral_add_test(datasets frame_reader LIBS opencv_imgcodecs)
-corral_add_test(datasets png_rgb LIBS opencv_imgcodecs opencv_imgproc ZLIB::ZLIB)
+# libpng (which libopencv-dev brings) writes PNGs with each row filter forced.
+corral_require(PNG libpng-dev)
+corral_add_test(datasets png_rgb LIBS opencv_imgcodecs opencv_imgproc ZLIB::ZLIB PNG::PNG)
 target_compile_definitions(png_rgb_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 corral_add_test(datasets mcap LIBS ZLIB::ZLIB)
 corral_add_test(datasets ros2_messages)

@@ -5,11 +5,15 @@
 // odd widths); any other PNG, and broken data, it declines (false) for
 // cv::imread to handle. Its two inflaters, libdeflate whole and zlib in
 // bands, give the same verdicts and pixels on all of these and on every
-// frame of the shipped sample.
+// frame of the shipped sample. Its two unfilters, SSE2 and scalar, give the
+// same bytes on random rows of every filter and width, and cv::imread's
+// pixels on files libpng wrote with each filter forced.
 #include <gtest/gtest.h>
+#include <png.h>
 #include <zlib.h>
 
 #include <algorithm>
+#include <csetjmp>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -122,6 +126,147 @@ cv::Mat RandomImage(int width, int height, int seed) {
   cv::Mat m(height, width, CV_8UC3);
   cv::RNG(seed).fill(m, cv::RNG::UNIFORM, 0, 256);
   return m;
+}
+
+// One row unfiltered as the spec's section 9.2 writes it, byte by byte on
+// RGB (a, b, c the bytes one pixel left, above, above left), then swapped to
+// BGR: the oracle for both unfilters. prior is BGR, as the decoder keeps it.
+std::vector<uint8_t> SpecUnfilter(int filter, const std::vector<uint8_t>& in,
+                                  const std::vector<uint8_t>& prior_bgr) {
+  const size_t n = in.size();
+  std::vector<uint8_t> prior(n), row(n), bgr(n);
+  for (size_t i = 0; i < n; i += 3) {
+    prior[i] = prior_bgr[i + 2];
+    prior[i + 1] = prior_bgr[i + 1];
+    prior[i + 2] = prior_bgr[i];
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const int a = i >= 3 ? row[i - 3] : 0, b = prior[i], c = i >= 3 ? prior[i - 3] : 0;
+    const int p = a + b - c, pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+    const int predictor = filter == 1   ? a
+                          : filter == 2 ? b
+                          : filter == 3 ? (a + b) / 2
+                          : filter == 4 ? (pa <= pb && pa <= pc ? a
+                                           : pb <= pc           ? b
+                                                                : c)
+                                        : 0;
+    row[i] = static_cast<uint8_t>(in[i] + predictor);
+  }
+  for (size_t i = 0; i < n; i += 3) {
+    bgr[i] = row[i + 2];
+    bgr[i + 1] = row[i + 1];
+    bgr[i + 2] = row[i];
+  }
+  return bgr;
+}
+
+// Random rows (uniform bytes, so every sum wraps somewhere; and bytes near 0
+// and 255 only, the extremes of every average) of every filter on every
+// width from 1 to 40 pixels and a frame's: SSE2, scalar and the spec agree
+// to the byte, and neither writes a byte outside the row. A filter byte
+// above 4 is refused by both.
+TEST(PngRgbTest, BothUnfiltersGiveTheSpecsBytesOnRandomRows) {
+  cv::RNG rng(42);
+  std::vector<int> widths;
+  for (int w = 1; w <= 40; ++w) widths.push_back(w);
+  widths.insert(widths.end(), {1023, 1024});
+  int rows = 0;
+  for (int width : widths) {
+    const size_t n = 3 * static_cast<size_t>(width);
+    for (int trial = 0; trial < 6; ++trial) {
+      std::vector<uint8_t> in(n), prior(n);
+      for (size_t i = 0; i < n; ++i) {
+        const auto byte = [&] {
+          const int v = rng.uniform(0, 256);
+          return static_cast<uint8_t>(trial % 2 ? (v < 128 ? v % 3 : 255 - v % 3) : v);
+        };
+        in[i] = byte();
+        prior[i] = trial == 0 ? 0 : byte();
+      }
+      for (int filter = 0; filter <= 4; ++filter) {
+        const std::string what = "width " + std::to_string(width) + " trial " +
+                                 std::to_string(trial) + " filter " + std::to_string(filter);
+        const std::vector<uint8_t> expected = SpecUnfilter(filter, in, prior);
+        for (PngUnfilter unfilter : {PngUnfilter::kSimd, PngUnfilter::kScalar}) {
+          // The row inside a guard of 16 bytes each side, which must stay as set.
+          std::vector<uint8_t> out(n + 32, 0xa5);
+          ASSERT_TRUE(
+              UnfilterRowToBgr(filter, in.data(), prior.data(), out.data() + 16, width, unfilter))
+              << what;
+          EXPECT_TRUE(std::equal(expected.begin(), expected.end(), out.begin() + 16))
+              << what << (unfilter == PngUnfilter::kSimd ? " (SSE2)" : " (scalar)");
+          EXPECT_TRUE(
+              std::all_of(out.begin(), out.begin() + 16, [](uint8_t v) { return v == 0xa5; }) &&
+              std::all_of(out.end() - 16, out.end(), [](uint8_t v) { return v == 0xa5; }))
+              << what;
+        }
+        ++rows;
+      }
+      for (int filter : {5, 128, 255}) {
+        std::vector<uint8_t> out(n);
+        EXPECT_FALSE(UnfilterRowToBgr(filter, in.data(), prior.data(), out.data(), width,
+                                      PngUnfilter::kSimd));
+        EXPECT_FALSE(UnfilterRowToBgr(filter, in.data(), prior.data(), out.data(), width,
+                                      PngUnfilter::kScalar));
+      }
+    }
+  }
+  EXPECT_EQ(rows, 42 * 6 * 5);
+}
+
+// The PNG libpng writes of a BGR image with every row's filter forced to
+// `filter` (PNG_FILTER_NONE .. PNG_FILTER_PAETH: one of them, or all for its
+// own choice per row).
+std::vector<uint8_t> LibpngEncode(const cv::Mat& bgr, int filters) {
+  std::vector<uint8_t> out;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!info || setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    ADD_FAILURE() << "libpng could not write the image";
+    return {};
+  }
+  png_set_write_fn(
+      png, &out,
+      [](png_structp p, png_bytep data, png_size_t size) {
+        auto* bytes = static_cast<std::vector<uint8_t>*>(png_get_io_ptr(p));
+        bytes->insert(bytes->end(), data, data + size);
+      },
+      nullptr);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(bgr.cols), static_cast<png_uint_32>(bgr.rows), 8,
+               PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, filters);
+  png_write_info(png, info);
+  png_set_bgr(png);
+  for (int y = 0; y < bgr.rows; ++y) png_write_row(png, bgr.ptr<uint8_t>(y));
+  png_write_end(png, info);
+  png_destroy_write_struct(&png, &info);
+  return out;
+}
+
+// Files libpng wrote with each filter forced, and with its own choice, on
+// noisy and smooth images of odd widths: both unfilters give cv::imread's
+// pixels, and the image written.
+TEST(PngRgbTest, BothUnfiltersGiveImreadsPixelsOnLibpngsForcedFilters) {
+  const std::vector<std::pair<const char*, int>> filters = {
+      {"None", PNG_FILTER_NONE},   {"Sub", PNG_FILTER_SUB},     {"Up", PNG_FILTER_UP},
+      {"Average", PNG_FILTER_AVG}, {"Paeth", PNG_FILTER_PAETH}, {"all", PNG_ALL_FILTERS}};
+  for (const cv::Mat& image : {RandomImage(1, 4, 1), RandomImage(5, 7, 2), RandomImage(97, 31, 3),
+                               TestImage(203, 77, 4), TestImage(1024, 40, 5)}) {
+    for (const auto& [name, filter] : filters) {
+      const std::string what = std::string(name) + " on " + std::to_string(image.cols) + " x " +
+                               std::to_string(image.rows);
+      const std::vector<uint8_t> png = LibpngEncode(image, filter);
+      const cv::Mat reference = cv::imdecode(png, cv::IMREAD_COLOR);
+      ASSERT_TRUE(Same(reference, image)) << what;
+      for (PngUnfilter unfilter : {PngUnfilter::kSimd, PngUnfilter::kScalar}) {
+        cv::Mat decoded;
+        ASSERT_TRUE(DecodePngRgb(png, &decoded, PngInflater::kLibdeflate, unfilter)) << what;
+        EXPECT_TRUE(Same(decoded, reference)) << what << " " << static_cast<int>(unfilter);
+      }
+    }
+  }
 }
 
 // Every filter on its own, then all five in turn, on odd widths (one pixel,
@@ -386,7 +531,7 @@ TEST(PngRgbTest, InflatesFramesTooLargeForOneBufferInBands) {
 }
 
 // Every frame of the shipped sample (three robots, 100 frames each): both
-// inflaters decode it, to cv::imread's pixels.
+// inflaters and the scalar unfilter decode it, to cv::imread's pixels.
 TEST(PngRgbTest, InflatersGiveImreadsPixelsOnEverySampleFrame) {
   namespace fs = std::filesystem;
   const fs::path sample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
@@ -397,11 +542,14 @@ TEST(PngRgbTest, InflatersGiveImreadsPixelsOnEverySampleFrame) {
     const std::vector<uint8_t> png((std::istreambuf_iterator<char>(in)),
                                    std::istreambuf_iterator<char>());
     const cv::Mat reference = cv::imread(entry.path().string(), cv::IMREAD_COLOR);
-    cv::Mat whole, bands;
+    cv::Mat whole, bands, scalar;
     ASSERT_TRUE(DecodePngRgb(png, &whole, PngInflater::kLibdeflate)) << entry.path();
     ASSERT_TRUE(DecodePngRgb(png, &bands, PngInflater::kZlib)) << entry.path();
+    ASSERT_TRUE(DecodePngRgb(png, &scalar, PngInflater::kLibdeflate, PngUnfilter::kScalar))
+        << entry.path();
     EXPECT_TRUE(Same(whole, reference)) << entry.path();
     EXPECT_TRUE(Same(bands, reference)) << entry.path();
+    EXPECT_TRUE(Same(scalar, reference)) << entry.path();
     ++frames;
   }
   EXPECT_EQ(frames, 300);
