@@ -1,7 +1,8 @@
 // The tag detector's resampling against cv::remap, and tracking (searching
 // only around the last frame's tags) against full searches on rendered
 // sequences: the same tags with the same corners, a tag appearing where
-// none was tracked found within full_scan_interval frames, a tag hidden for
+// none was tracked found within full_scan_interval frames (at once when
+// nothing is tracked), a tag hidden for
 // up to keep_lost frames found again in its windows, a jump found in the
 // frame its tags are dropped; and the views searched on several threads.
 #include <gtest/gtest.h>
@@ -245,6 +246,32 @@ TEST(TagDetectorTracking, NewTagsWithinTheIntervalAndJumpsWhenDropped) {
     DetectOrFail(plain, image);
     EXPECT_TRUE(plain.last_frame().full_scan);
     EXPECT_TRUE(plain.last_frame().windows.empty());
+  }
+}
+
+// Nothing tracked: every frame is searched whole at the views' own
+// decimation, so a tag that appears is found in the frame it appears, not
+// at the next periodic search; then it is tracked in windows. The box is
+// 2.5 m off, where a whole search at quad decimation 2 or 4 misses its tag:
+// a coarse probe standing in for the whole search fails this test.
+TEST(TagDetectorTracking, ATagAppearingWhenNoneIsTrackedIsFoundAtOnce) {
+  const Camera camera = OmniCamera(1024, 768);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  const auto world = [](bool shown) {
+    RenderWorld w = SquareWorld(2.5, 0.5, 0.3);
+    w.robots.clear();
+    if (!shown) w.object->tag_ids = {-1, -1, -1, -1};
+    return w;
+  };
+  TagDetector tracking = MakeDetector(camera, Tracking(10));
+  constexpr int kShown = 3;
+  for (int k = 0; k <= kShown + 1; ++k) {
+    const std::vector<int> got = Ids(DetectOrFail(
+        tracking, renderer.Render(world(k >= kShown), WorldFromCamera(), -1, k).image));
+    EXPECT_EQ(got, k >= kShown ? std::vector<int>{1} : std::vector<int>{}) << "frame " << k;
+    EXPECT_EQ(tracking.last_frame().full_scan, k <= kShown) << "frame " << k;
   }
 }
 
