@@ -305,9 +305,11 @@ std::vector<TeamEstimate> RunTeam(const TeamRun& run, const EstimatorOptions& op
   return estimates;
 }
 
+// The warm path, which large teams opt into (skip_search_when_warm_agrees).
 EstimatorOptions TeamOptions() {
   EstimatorOptions o;
   o.object_speed_sigma = 0.2;
+  o.skip_search_when_warm_agrees = true;
   return o;
 }
 

@@ -6,8 +6,7 @@
 // estimator, goal tracker and controller. Argument: the team size, robots
 // evenly spread over the 20-robot team's ids (4 beside 20: the growth with
 // N). Counters: the thread's CPU per stage [ms] (render, tags, collars,
-// estimate, control), and what the step saw. Second argument: 1 gives
-// robots 9-20 collars unlike robots 1-8's (TeamOf).
+// estimate, control), and what the step saw.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -33,11 +32,8 @@ constexpr int kWarmup = 8;      // untimed steps that fill the estimator's windo
 constexpr double kRate = 20.0;  // the scenario's control rate [Hz]
 const char* const kScenario = CORRAL_SOURCE_DIR "/examples/scenarios/team-20-octagon.yaml";
 
-// The scenario's team reduced to n robots spread over its ids; with
-// distinct_collars, robots 9-16 and 17-20 wear their colour on bands of
-// their own (the default palette has 8 colours, so robots 9-20 repeat robots
-// 1-8's collars on the same band).
-Team TeamOf(int n, bool distinct_collars) {
+// The scenario's team reduced to n robots spread over its ids.
+Team TeamOf(int n) {
   std::vector<TeamDocument> docs = LoadTeams(kScenario);
   CORRAL_CHECK(!docs.empty() && docs[0].team, "team-20-octagon.yaml: no team");
   Team team = *docs[0].team;
@@ -45,15 +41,6 @@ Team TeamOf(int n, bool distinct_collars) {
   Team out = team;
   out.robots.clear();
   out.scene.robots.clear();
-  if (distinct_collars) {
-    for (RobotLook& look : team.robots) {
-      if (look.id > 16) {
-        look.collar.z0 = 0.07, look.collar.z1 = 0.13;
-      } else if (look.id > 8) {
-        look.collar.z0 = 0.23, look.collar.z1 = 0.29;
-      }
-    }
-  }
   for (int k = 0; k < n; ++k) {
     const int index = k * all / n;
     out.robots.push_back(team.robots[index]);
@@ -123,7 +110,7 @@ std::vector<std::map<int, FrameDetections>> TeamFrames(const Team& team, const S
 }
 
 void BM_NodeStep(benchmark::State& state) {
-  const Team team = TeamOf(static_cast<int>(state.range(0)), state.range(1) != 0);
+  const Team team = TeamOf(static_cast<int>(state.range(0)));
   const std::vector<ScenarioDocument> scenarios = LoadScenarios(kScenario);
   CORRAL_CHECK(!scenarios.empty() && scenarios[0].scenario, "team-20-octagon.yaml: no scenario");
   const Scenario& scenario = *scenarios[0].scenario;
@@ -193,9 +180,8 @@ void BM_NodeStep(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_NodeStep)
-    ->Args({4, 0})
-    ->Args({20, 0})
-    ->Args({20, 1})
+    ->Arg(4)
+    ->Arg(20)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(3 * (kSteps - kWarmup));
 

@@ -33,11 +33,11 @@ constexpr Rgb kCollarPalette[] = {{220, 40, 40},  {40, 90, 220},  {230, 180, 30}
                                   {170, 60, 200}, {30, 190, 200}, {240, 120, 30}, {120, 80, 40},
                                   {150, 210, 40}, {110, 60, 220}, {220, 40, 160}};
 constexpr size_t kPaletteSize = std::size(kCollarPalette);
-// The palette's second round wears its colours on the body's top 10 cm: on
+// The palette's second round wears its colours on the body's top 14 cm: on
 // a 0.3 m body seen from 0.45 m, a band whose angular height over its
-// depression is 1.9 times the default band's, which the collar detector
+// depression is 2.4 times the default band's, which the collar detector
 // tells apart.
-constexpr double kTopBandHeight = 0.10;  // [m]
+constexpr double kTopBandHeight = 0.14;  // [m]
 // Two bands of one colour look alike when their (z1 - z0) / (camera height -
 // mid-band height) differ by less than this factor (the collar detector's
 // default shape tolerance, max_height_ratio).

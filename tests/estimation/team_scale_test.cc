@@ -104,12 +104,18 @@ EstimatorOptions FullSolve() {
   return o;
 }
 
+EstimatorOptions Cheap() {
+  EstimatorOptions o;
+  o.skip_search_when_warm_agrees = true;
+  return o;
+}
+
 TEST(TeamScale, SkippingTheSearchGivesTheFullSolvesEstimates) {
   for (const int n : {8, 12}) {
     SCOPED_TRACE(testing::Message() << n << " robots");
     const Ring ring = MakeRing(n, 3 + n);
     std::mt19937_64 rng(n);
-    TeamEstimator cheap(1, ring.model), oracle(1, ring.model, FullSolve());
+    TeamEstimator cheap(1, ring.model, Cheap()), oracle(1, ring.model, FullSolve());
     int skipped = 0;
     const int steps = 16;
     for (int k = 0; k < steps; ++k) {
@@ -137,7 +143,7 @@ TEST(TeamScale, AWrongDetectionInEveryFrameClimbsFromThePreviousEstimate) {
   const int n = 8;
   const Ring ring = MakeRing(n, 9);
   std::mt19937_64 rng(2);
-  TeamEstimator cheap(1, ring.model), oracle(1, ring.model, FullSolve());
+  TeamEstimator cheap(1, ring.model, Cheap()), oracle(1, ring.model, FullSolve());
   int climbed = 0;
   const int steps = 14;
   for (int k = 0; k < steps; ++k) {
@@ -165,7 +171,7 @@ TEST(TeamScale, APreviousEstimateTheDetectionsDenyIsSearchedAgain) {
   const int n = 8;
   const Ring ring = MakeRing(n, 21);
   std::mt19937_64 rng(5);
-  TeamEstimator cheap(1, ring.model), oracle(1, ring.model, FullSolve());
+  TeamEstimator cheap(1, ring.model, Cheap()), oracle(1, ring.model, FullSolve());
   for (int k = 0; k < 3; ++k) {
     const std::vector<FrameDetections> frames =
         FramesOf(ring, Moved(ring.truth, kStep * k), k, &rng);

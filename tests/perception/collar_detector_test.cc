@@ -590,8 +590,8 @@ TEST(CollarDetectorTest, OneDetectionPerRobotId) {
 }
 
 // Ten robots wearing five colours, each colour twice: once on the default
-// band (0.15-0.22 m) and once on a top band (0.20-0.30 m, whose angular
-// height over its depression is 1.9 times the default's). Scored against the
+// band (0.15-0.22 m) and once on the team files' top band (0.16-0.30 m,
+// whose angular height over its depression is 2.4 times the default's). Scored against the
 // renderer's annotations: every detection names the robot it sees (a blob
 // named after its colour twin lies more than 5 degrees off that twin's
 // bearing), and robots of either band are found.
@@ -605,7 +605,7 @@ TEST(CollarDetectorTest, RobotsOfOneColourAreToldApartByTheirBands) {
   for (int f = 0; f < 16; ++f) {
     RenderWorld world = RandomWorld(rng, 10, false);
     for (size_t i = 5; i < world.robots.size(); ++i) {
-      world.robots[i].collar_z0 = 0.20;
+      world.robots[i].collar_z0 = 0.16;
       world.robots[i].collar_z1 = 0.30;
     }
     if (!detector) detector = MakeDetector(camera, world);
@@ -655,7 +655,7 @@ TEST(CollarDetectorTest, RobotsWhoseCollarsMatchInColourAndBandAreNotNamed) {
   EXPECT_TRUE(detections.empty()) << summary.BriefReport();
   EXPECT_EQ(summary.other_band, 2);  // robot 2's blob, refused as robot 2 and as robot 3
   // Robot 3 on the top band: robot 2's blob is robot 2's again.
-  specs[2].z0 = 0.20;
+  specs[2].z0 = 0.16;
   specs[2].z1 = 0.30;
   auto apart =
       CollarDetector::Create(camera, DownLookingMount(kMount, 0), specs, std::nullopt, {}, &error);

@@ -255,7 +255,7 @@ TEST(Team, RobotsWhoseCollarsLookAlikeAreNamed) {
   const RobotLook& first = docs[0].team->robots[0];
   const RobotLook& twelfth = docs[0].team->robots[11];
   EXPECT_TRUE(first.collar.colour == twelfth.collar.colour);
-  EXPECT_DOUBLE_EQ(twelfth.collar.z0, 0.2);
+  EXPECT_DOUBLE_EQ(twelfth.collar.z0, 0.16);
   EXPECT_DOUBLE_EQ(twelfth.collar.z1, 0.3);
 
   const std::string last = "footprint: {circle: 0.05}}\ngoal";
@@ -266,12 +266,14 @@ TEST(Team, RobotsWhoseCollarsLookAlikeAreNamed) {
     EXPECT_TRUE(parsed[0].team) << parsed[0].error->Message();
     return parsed[0].warnings.size();
   };
-  for (const char* own :
-       {"collar: {rgb: [255, 255, 255]}", "collar: {z: [0.05, 0.1]}", "collar: {z: [0.1, 0.3]}"}) {
+  for (const char* own : {"collar: {rgb: [255, 255, 255]}", "collar: {z: [0.05, 0.1]}",
+                          "collar: {z: [0.03, 0.06]}"}) {
     EXPECT_EQ(with_last(own), 0u) << own;
   }
   // 0.07 m at 0.06-0.13 m: below the default band, in nearly its shape.
   EXPECT_EQ(with_last("collar: {z: [0.06, 0.13]}"), 1u);
+  // 0.2 m at 0.1-0.3 m: nearly the shape of robot 21's top band.
+  EXPECT_EQ(with_last("collar: {z: [0.1, 0.3]}"), 1u);
 
   const auto twenty =
       LoadTeams(std::string(CORRAL_SOURCE_DIR) + "/examples/scenarios/team-20-octagon.yaml");

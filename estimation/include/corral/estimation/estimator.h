@@ -126,8 +126,11 @@ struct EstimatorOptions {
   // for the first time), the previous estimate improved by the search's
   // climb seeds the solve if the last search is younger than
   // search_interval, else the search runs. The search costs O(N^3) in the
-  // team's size N, the climb from a good seed O(N^2).
-  bool skip_search_when_warm_agrees = true;
+  // team's size N, the climb from a good seed O(N^2). Off by default: a
+  // wrong previous estimate that misnamed detections agree with (look-alike
+  // collars) then survives until the next search, where the search every
+  // update finds the placement most detections agree with.
+  bool skip_search_when_warm_agrees = false;
   Nanoseconds search_interval = FromSeconds(0.5);
   int max_iterations = 50;
   bool compute_covariance = true;

@@ -122,7 +122,7 @@ std::vector<std::pair<size_t, size_t>> LookAlikeCollars(const Team& team);
 // Parses every document as a scene (ParseScenes) and then its team keys, with
 // the defaults: collar colours from a palette of 11 well separated hues in
 // robot order on the default band, robots 12-22 the same hues on the body's
-// top 10 cm, and on a polygonal object a tag centred on every face, ids 0, 1, ...,
+// top 14 cm, and on a polygonal object a tag centred on every face, ids 0, 1, ...,
 // sized to the shortest face (size = min(shortest face, height) / 1.4, margin
 // 0.15 size). Refusals name the file, document, field and reason.
 std::vector<TeamDocument> ParseTeams(std::string_view text, const std::string& file);
