@@ -103,6 +103,18 @@ double Quantile(std::vector<double> v, double q) {
   return v[static_cast<size_t>(q * (v.size() - 1))];
 }
 
+// The median and 95th percentile of the object's position [cm] and
+// orientation [deg] errors and of the neighbours' positions [cm].
+void ReportErrors(benchmark::State& state, const std::vector<double>& object_cm,
+                  const std::vector<double>& theta_deg, const std::vector<double>& robot_cm) {
+  state.counters["obj_cm_med"] = Quantile(object_cm, 0.5);
+  state.counters["obj_cm_p95"] = Quantile(object_cm, 0.95);
+  state.counters["obj_deg_med"] = Quantile(theta_deg, 0.5);
+  state.counters["obj_deg_p95"] = Quantile(theta_deg, 0.95);
+  state.counters["robot_cm_med"] = Quantile(robot_cm, 0.5);
+  state.counters["robot_cm_p95"] = Quantile(robot_cm, 0.95);
+}
+
 // Errors of robot 1's estimates against the truth over the scenes.
 void ReportAccuracy(benchmark::State& state, const std::vector<Scene>& scenes,
                     const std::vector<TeamEstimate>& estimates) {
@@ -122,12 +134,7 @@ void ReportAccuracy(benchmark::State& state, const std::vector<Scene>& scenes,
     bearings += s.bearings;
   }
   state.counters["bearings"] = bearings / estimates.size();
-  state.counters["obj_cm_med"] = Quantile(object_cm, 0.5);
-  state.counters["obj_cm_p95"] = Quantile(object_cm, 0.95);
-  state.counters["obj_deg_med"] = Quantile(theta_deg, 0.5);
-  state.counters["obj_deg_p95"] = Quantile(theta_deg, 0.95);
-  state.counters["robot_cm_med"] = Quantile(robot_cm, 0.5);
-  state.counters["robot_cm_p95"] = Quantile(robot_cm, 0.95);
+  ReportErrors(state, object_cm, theta_deg, robot_cm);
 }
 
 void EstimatorUpdate(benchmark::State& state, bool moving) {
@@ -286,12 +293,7 @@ void ReportTeamAccuracy(benchmark::State& state, const TeamRun& run,
   state.counters["neighbours"] = estimated / steps;
   state.counters["iterations"] = iterations / steps;
   state.counters["searched"] = searched / steps;
-  state.counters["obj_cm_med"] = Quantile(object_cm, 0.5);
-  state.counters["obj_cm_p95"] = Quantile(object_cm, 0.95);
-  state.counters["obj_deg_med"] = Quantile(theta_deg, 0.5);
-  state.counters["obj_deg_p95"] = Quantile(theta_deg, 0.95);
-  state.counters["robot_cm_med"] = Quantile(robot_cm, 0.5);
-  state.counters["robot_cm_p95"] = Quantile(robot_cm, 0.95);
+  ReportErrors(state, object_cm, theta_deg, robot_cm);
   state.counters["ring_cm_med"] = Quantile(ring_cm, 0.5);
   state.counters["ring_cm_p95"] = Quantile(ring_cm, 0.95);
 }
