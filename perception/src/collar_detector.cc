@@ -440,16 +440,19 @@ struct CollarDetector::Impl {
              width_ratio <= o.max_width_ratio;
     }
   };
+  static double HeightMisfit(const Moments& mo, const Appearance& seen, const Appearance& want);
   static Shape Compare(const Moments& mo, const Appearance& seen, const Appearance& want,
                        const Options& o);
   Shape Compare(const Moments& mo, const Appearance& seen, const Appearance& want) const {
     return Compare(mo, seen, want, options);
   }
-  // Whether target k's band explains a blob of its colour that k accepts
-  // (`shape`) better than every other band of that colour that accepts it,
-  // by band_margin in |log height_ratio| (the range follows from the band,
-  // and the angular height from both).
-  bool BandFitsBest(int k, const Moments& mo, const Appearance& seen, const Shape& shape) const;
+  // Whether target k's band, predicted `want` at the blob's range, explains a
+  // blob of its colour that k accepts better than every other band of that
+  // colour whose range for the blob is in bounds, by band_margin in
+  // HeightMisfit (the range follows from the band, and the angular height
+  // from both). A band the shape checks would refuse still competes: a tall
+  // band seen thin fails them as itself and fits a thin band's.
+  bool BandFitsBest(int k, const Moments& mo, const Appearance& seen, const Appearance& want) const;
   // Target k's detection among the blobs: fragments merged, checks, the
   // strongest kept. With `window`, the rectangle its next search covers.
   std::optional<Detection> Select(int k, CollarDetectorSummary* sum, cv::Rect* window) const;
@@ -809,6 +812,18 @@ void CollarDetector::Impl::Components(const cv::Rect& region) {
   }
 }
 
+// |log| of the ratio of the blob's angular spread across the band to the
+// band's predicted at the blob's range, widened by a pixel's quantization
+// alone (1/12 px^2). Bands of one colour are told apart by it: the blur
+// allowance Compare adds, there to accept blurred thin bands, pads every band
+// alike and hides the difference between a thin band and a tall one seen
+// thinner (its edge pixels fall outside the colour range).
+double CollarDetector::Impl::HeightMisfit(const Moments& mo, const Appearance& seen,
+                                          const Appearance& want) {
+  const double pixel2 = mo.weight / mo.pixels / 12;
+  return std::abs(std::log(seen.sigma_e / std::sqrt(want.sigma_e * want.sigma_e + pixel2)));
+}
+
 CollarDetector::Impl::Shape CollarDetector::Impl::Compare(const Moments& mo, const Appearance& seen,
                                                           const Appearance& want,
                                                           const Options& o) {
@@ -824,17 +839,16 @@ CollarDetector::Impl::Shape CollarDetector::Impl::Compare(const Moments& mo, con
 }
 
 bool CollarDetector::Impl::BandFitsBest(int k, const Moments& mo, const Appearance& seen,
-                                        const Shape& shape) const {
+                                        const Appearance& want) const {
   const Target& t = targets[k];
-  const double fit = std::abs(std::log(shape.height_ratio));
+  const double fit = HeightMisfit(mo, seen, want);
   for (int j = 0; j < static_cast<int>(targets.size()); ++j) {
     const Target& other = targets[j];
     if (j == k || other.colour != t.colour) continue;
     const std::optional<double> range = other.RangeFor(seen.depression);
     if (!range || *range < options.min_range || *range > options.max_range) continue;
-    const Shape as_other = Compare(mo, seen, other.Predict(*range));
-    if (!as_other.SizeFits(options) || !as_other.FormFits(options)) continue;
-    if (!(fit + options.band_margin <= std::abs(std::log(as_other.height_ratio)))) return false;
+    const Appearance as_other = other.Predict(*range);
+    if (!(fit + options.band_margin <= HeightMisfit(mo, seen, as_other))) return false;
   }
   return true;
 }
@@ -910,7 +924,7 @@ std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSumma
       ++sum->rejected_shape;
       continue;
     }
-    if (!BandFitsBest(k, mo, seen, shape)) {
+    if (!BandFitsBest(k, mo, seen, *want)) {
       ++sum->other_band;
       continue;
     }

@@ -591,18 +591,18 @@ TEST(CollarDetectorTest, OneDetectionPerRobotId) {
 
 // Ten robots wearing five colours, each colour twice: once on the default
 // band (0.15-0.22 m) and once on the team files' top band (0.16-0.30 m,
-// whose angular height over its depression is 2.4 times the default's). Scored against the
-// renderer's annotations: every detection names the robot it sees (a blob
-// named after its colour twin lies more than 5 degrees off that twin's
-// bearing), and robots of either band are found.
-TEST(CollarDetectorTest, RobotsOfOneColourAreToldApartByTheirBands) {
-  const Camera camera = OmniCamera(640, 480);
+// whose angular height over its depression is 2.4 times the default's), in
+// `frames` random worlds seen at `width` x 3/4 width. Scored against the
+// renderer's annotations: a blob named after its colour twin lies more than
+// 5 degrees off that twin's bearing (a wrong id).
+Score TwinsByBand(int width, int frames, int* other_band) {
+  const Camera camera = OmniCamera(width, width * 3 / 4);
   const Renderer renderer(MakeRenderCamera(camera), RenderOptions{});
   std::mt19937 rng(11);
   Score score;
-  int other_band = 0;
+  *other_band = 0;
   std::optional<CollarDetector> detector;
-  for (int f = 0; f < 16; ++f) {
+  for (int f = 0; f < frames; ++f) {
     RenderWorld world = RandomWorld(rng, 10, false);
     for (size_t i = 5; i < world.robots.size(); ++i) {
       world.robots[i].collar_z0 = 0.16;
@@ -613,16 +613,39 @@ TEST(CollarDetectorTest, RobotsOfOneColourAreToldApartByTheirBands) {
     std::vector<Detection> detections;
     std::string error;
     CollarDetectorSummary summary;
-    ASSERT_TRUE(detector->Detect(frame.image, &detections, &error, &summary)) << error;
-    other_band += summary.other_band;
-    Evaluate(world, 1, frame, detections, 1, kWellVisiblePx * 640 * 480 / (1024.0 * 768), &score);
+    EXPECT_TRUE(detector->Detect(frame.image, &detections, &error, &summary)) << error;
+    *other_band += summary.other_band;
+    Evaluate(world, 1, frame, detections, 1,
+             kWellVisiblePx * width * width * 3 / 4 / (1024.0 * 768), &score);
   }
+  return score;
+}
+
+TEST(CollarDetectorTest, RobotsOfOneColourAreToldApartByTheirBands) {
+  int other_band = 0;
+  const Score score = TwinsByBand(640, 16, &other_band);
   score.Print("10 robots, 5 colours x 2 bands, 640x480");
   std::printf("  blobs left to another band: %d\n", other_band);
   EXPECT_GT(other_band, 0);  // the twins were seen, and each blob went to one band only
   EXPECT_EQ(score.wrong_id, 0);
   EXPECT_GE(score.Precision(), 0.95);
   EXPECT_GE(score.Recall(), 0.75);
+}
+
+// At 320x240 the top band is 3-5 px tall beyond 3 m, seen a pixel thinner
+// than predicted (its edge pixels fall outside the colour range): the band
+// decision must not take it for the default band's 1-2 px.
+TEST(CollarDetectorTest, RobotsOfOneColourAreToldApartByTheirBandsAt320) {
+  int other_band = 0;
+  const Score score = TwinsByBand(320, 40, &other_band);
+  score.Print("10 robots, 5 colours x 2 bands, 320x240");
+  std::printf("  blobs left to another band: %d\n", other_band);
+  EXPECT_GT(other_band, 0);
+  // A top band hidden from below by a nearer robot, its upper strip left, is
+  // the default band to any detector: at most one such wrong id here.
+  EXPECT_LE(score.wrong_id, 1);
+  EXPECT_GE(score.Precision(), 0.99);
+  EXPECT_GE(score.Recall(), 0.6);
 }
 
 // Two robots of one colour and one band are one robot to the detector: a

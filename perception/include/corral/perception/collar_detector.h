@@ -147,10 +147,10 @@ class CollarDetector {
     // predicted band's angular half-width are merged (an occluder splits a band).
     double merge_width_factor = 1.5;
     // Robots may share a colour and differ in band. A blob of a shared
-    // colour that several of its bands accept goes to the band whose
-    // predicted angular height it matches best, when that one's
-    // |log height_ratio| is smaller than every other's by band_margin;
-    // else to none (an ambiguous blob names nobody).
+    // colour goes to the band whose predicted angular height (widened by a
+    // pixel's quantization, not by blur_allowance_px) it matches best, when
+    // that one's |log| of the ratio is smaller than every other band's by
+    // band_margin; else to none (an ambiguous blob names nobody).
     double band_margin = 0.2;
     // Standard deviation of the blob centre's image position [px]: the bearing
     // covariance and, propagated through the band's height, range_sigma.
