@@ -18,8 +18,12 @@
 // bursts of kBurst frames to the other process, which answers only the last
 // of each, so the rate is one-way frames delivered per second (items/s),
 // comparable with `ddsperf pub` / `ddsperf sub` at the same payload size.
+// The two-process round trips' peer (BM_DdsperfRoundTrip) is ddsperf itself,
+// ping and pong, at the CDR size of the same frames.
 #include <benchmark/benchmark.h>
+#include <fcntl.h>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -28,7 +32,9 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <utility>
@@ -83,6 +89,14 @@ FrameDetections BenchFrame(int tags) {
     frame.detections.push_back(d);
   }
   return frame;
+}
+
+// A frame's CDR size to within alignment padding [bytes]: per bearing 3 + 9
+// doubles and its pixel 2, per detection some 64 bytes, per frame 24.
+size_t PayloadBytes(const FrameDetections& frame) {
+  size_t bytes = 24;
+  for (const Detection& d : frame.detections) bytes += d.bearings.size() * (12 + 2) * 8 + 64;
+  return bytes;
 }
 
 // One side of the ping-pong: writes on `out`, reads `in`.
@@ -261,7 +275,6 @@ void Throughput(benchmark::State& state, int tags) {
   ObservationsMessage message;
   std::string error;
   uint32_t seq = 0;
-  size_t bytes = 0;
   for (auto _ : state) {
     for (int k = 0; k < kBurst; ++k, ++seq) {
       if (!message.Assign(frame, seq, &error) || !ping->writer.Write(message.sample(), &error)) {
@@ -282,11 +295,8 @@ void Throughput(benchmark::State& state, int tags) {
       return;
     }
   }
-  // The CDR size to within alignment padding: per bearing 3 + 9 doubles and
-  // its pixel 2, per detection some 64 bytes, per frame 24.
-  for (const Detection& d : frame.detections) bytes += d.bearings.size() * (12 + 2) * 8 + 64;
   state.SetItemsProcessed(state.iterations() * kBurst);
-  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * kBurst * (bytes + 24)));
+  state.SetBytesProcessed(static_cast<int64_t>(state.iterations() * kBurst * PayloadBytes(frame)));
 }
 
 // The conversion and checks alone, both ways, without DDS: the share of our
@@ -448,6 +458,119 @@ BENCHMARK(BM_PartWriteTakeLoaned)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchm
 BENCHMARK(BM_PartWrite)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PartWriteTake)->ArgName("tags")->Arg(0)->Arg(10)->Unit(benchmark::kMicrosecond);
 
+// Runs `args` (argv[0] the program) with CYCLONEDDS_URI set to `config`,
+// its standard output into *out when given; its exit status, -1 when it
+// could not be started or was killed.
+int RunWithConfig(const std::vector<std::string>& args, const std::string& config,
+                  std::string* out) {
+  std::vector<std::string> env_text{"CYCLONEDDS_URI=" + config};
+  for (char** e = environ; *e; ++e) {
+    if (std::strncmp(*e, "CYCLONEDDS_URI=", 15) != 0) env_text.emplace_back(*e);
+  }
+  std::vector<char*> argv, envp;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  for (const std::string& e : env_text) envp.push_back(const_cast<char*>(e.c_str()));
+  argv.push_back(nullptr);
+  envp.push_back(nullptr);
+  int pipe_fds[2] = {-1, -1};
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  if (out && pipe(pipe_fds) == 0) {
+    posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], STDOUT_FILENO);
+    posix_spawn_file_actions_addclose(&actions, pipe_fds[0]);
+  } else {
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  }
+  pid_t pid = -1;
+  const int spawned = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&actions);
+  if (pipe_fds[1] >= 0) close(pipe_fds[1]);
+  if (spawned != 0) {
+    if (pipe_fds[0] >= 0) close(pipe_fds[0]);
+    return -1;
+  }
+  if (out) {
+    char buffer[4096];
+    ssize_t n;
+    while ((n = read(pipe_fds[0], buffer, sizeof buffer)) > 0) out->append(buffer, n);
+    close(pipe_fds[0]);
+  }
+  int status = 0;
+  if (waitpid(pid, &status, 0) != pid || !WIFEXITED(status)) return -1;
+  return WEXITSTATUS(status);
+}
+
+constexpr int kDdsperfSeconds = 4;  // each run; its first second (discovery) is not counted
+
+// The peer of the two-process round trips: Cyclone's ddsperf (Debian
+// cyclonedds-tools) as ping and as pong, two processes on the same loopback
+// configuration, reliable, its KS topic at `payload` bytes, each ping sent
+// when the pong is back (its waitset mode, as PingPong waits). An iteration
+// is one run; its time is ddsperf's mean round trip over the seconds after
+// the first, weighted by their counts. Only the real-time ratio compares:
+// ddsperf's CPU is its processes', not this thread's.
+void DdsperfRoundTrip(benchmark::State& state, size_t payload) {
+#ifndef CORRAL_DDSPERF
+  state.SkipWithError("ddsperf not found when configured (Debian cyclonedds-tools)");
+  return;
+#else
+  LoopbackOptions loopback;
+  loopback.tag = TestTag(210);
+  const std::string config = LoopbackConfig(loopback);
+  const std::string domain = std::to_string(TestDomainId(210));
+  const std::string seconds = std::to_string(kDdsperfSeconds);
+  double sum_us = 0, count = 0;
+  std::vector<double> p50_us;
+  for (auto _ : state) {
+    std::string ping_out;
+    int pong_status = 0;
+    std::thread pong([&] {
+      pong_status = RunWithConfig({CORRAL_DDSPERF, "-D", std::to_string(kDdsperfSeconds + 1), "-i",
+                                   domain, "pong", "waitset"},
+                                  config, nullptr);
+    });
+    const int ping_status = RunWithConfig({CORRAL_DDSPERF, "-D", seconds, "-i", domain, "ping",
+                                           "size", std::to_string(payload), "waitset"},
+                                          config, &ping_out);
+    pong.join();
+    if (ping_status != 0 || pong_status != 0) {
+      state.SkipWithError("ddsperf ping or pong failed");
+      return;
+    }
+    // "[pid] T  host:pid size S mean Xus min Yus 50% Zus 90% ... cnt N"
+    double run_sum = 0, run_count = 0;
+    std::istringstream lines(ping_out);
+    for (std::string line; std::getline(lines, line);) {
+      double t = 0, mean = 0, median = 0, cnt = 0;
+      const char* m = std::strstr(line.c_str(), " mean ");
+      const char* p = std::strstr(line.c_str(), " 50% ");
+      const char* c = std::strstr(line.c_str(), " cnt ");
+      const char* after_pid = std::strchr(line.c_str(), ']');
+      if (!m || !p || !c || !after_pid || std::sscanf(after_pid + 1, "%lf", &t) != 1 ||
+          std::sscanf(m, " mean %lfus", &mean) != 1 ||
+          std::sscanf(p, " 50%% %lfus", &median) != 1 || std::sscanf(c, " cnt %lf", &cnt) != 1 ||
+          t < 1.5 || cnt <= 0) {
+        continue;
+      }
+      run_sum += mean * cnt;
+      run_count += cnt;
+      p50_us.push_back(median);
+    }
+    if (run_count == 0) {
+      state.SkipWithError("ddsperf ping reported no round trips after its first second");
+      return;
+    }
+    state.SetIterationTime(run_sum / run_count * 1e-6);
+    sum_us += run_sum;
+    count += run_count;
+  }
+  std::sort(p50_us.begin(), p50_us.end());
+  state.counters["bytes"] = static_cast<double>(payload);
+  state.counters["roundtrips"] = count;
+  if (!p50_us.empty()) state.counters["p50_us"] = p50_us[p50_us.size() / 2];
+#endif
+}
+
 void BM_ObservationRoundTrip(benchmark::State& state) { InProcess(state, 10); }
 void BM_MinimalRoundTrip(benchmark::State& state) { InProcess(state, 0); }
 void BM_ObservationRoundTripTwoProcess(benchmark::State& state) { TwoProcess(state, 10); }
@@ -460,6 +583,17 @@ BENCHMARK(BM_ObservationRoundTripTwoProcess)->UseRealTime()->Unit(benchmark::kMi
 BENCHMARK(BM_MinimalRoundTripTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_ObservationThroughputTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_MinimalThroughputTwoProcess)->UseRealTime()->Unit(benchmark::kMicrosecond);
+// At the 40-bearing frame's CDR size and at ddsperf's minimal one (12 bytes).
+void BM_DdsperfRoundTrip(benchmark::State& state) {
+  DdsperfRoundTrip(state, static_cast<size_t>(state.range(0)));
+}
+BENCHMARK(BM_DdsperfRoundTrip)
+    ->ArgName("bytes")
+    ->Arg(static_cast<int64_t>(PayloadBytes(BenchFrame(10))))
+    ->Arg(12)
+    ->UseManualTime()
+    ->Iterations(2)
+    ->Unit(benchmark::kMicrosecond);
 
 // --pong DOMAIN TAG EVERY: echo one frame in EVERY until SIGTERM, the
 // parent's death, or 10 minutes.
@@ -495,13 +629,19 @@ int main(int argc, char** argv) {
     return corral::net::RunPong(static_cast<uint32_t>(std::atoi(argv[2])), argv[3],
                                 static_cast<uint32_t>(std::max(1, std::atoi(argv[4]))));
   }
-  // The 40-bearing frame over the empty one, and the take into the reader's
-  // own samples over the loan.
+  // The 40-bearing frame over the empty one, the two-process round trips
+  // over ddsperf's at the same payload, and the take into the reader's own
+  // samples over the loan.
   return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>& measured) {
     std::vector<std::pair<std::string, std::string>> pairs;
     for (const std::string& name : measured) {
       if (name.rfind("BM_Observation", 0) == 0 && name.find("Convert") == std::string::npos) {
         pairs.emplace_back(name, "BM_Minimal" + name.substr(std::string("BM_Observation").size()));
+      }
+      if (name.rfind("BM_DdsperfRoundTrip/", 0) == 0) {
+        const bool minimal = name == "BM_DdsperfRoundTrip/bytes:12";
+        pairs.emplace_back(
+            minimal ? "BM_MinimalRoundTripTwoProcess" : "BM_ObservationRoundTripTwoProcess", name);
       }
       if (name.rfind("BM_PartWriteTake/", 0) == 0) {
         pairs.emplace_back(name, "BM_PartWriteTakeLoaned/" + name.substr(name.find('/') + 1));

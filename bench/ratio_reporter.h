@@ -1,11 +1,12 @@
 // The console table of a benchmark binary (coloured on a terminal), then the
 // ratios of ours over a peer's time, real and the main thread's CPU time (on
 // a loaded machine the one-thread CPU ratio is the steadier figure); with
-// --benchmark_repetitions, of the medians.
+// --benchmark_repetitions, of the medians (CPU nan for a manual time).
 #pragma once
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <map>
@@ -38,7 +39,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
       if (!run.run_name.args.empty()) name.append("/").append(run.run_name.args);
       Time& t = times_[name];
       if (t.median && !median) continue;
-      t = {run.GetAdjustedRealTime(), run.GetAdjustedCPUTime(), median};
+      t = {run.GetAdjustedRealTime(), run.GetAdjustedCPUTime(), median,
+           run.run_name.time_type == "manual_time"};
     }
   }
 
@@ -49,8 +51,12 @@ class RatioReporter : public benchmark::ConsoleReporter {
     for (const auto& [ours, peer] : pairs_(measured)) {
       const auto a = times_.find(ours), b = times_.find(peer);
       if (a == times_.end() || b == times_.end()) continue;
+      // A manual time is measured elsewhere (another process): this thread's
+      // CPU is not its cost.
+      const bool manual = a->second.manual || b->second.manual;
+      const double cpu = manual ? std::nan("") : a->second.cpu / b->second.cpu;
       std::printf("ratio %s / %s = %.3f real, %.3f cpu\n", ours.c_str(), peer.c_str(),
-                  a->second.real / b->second.real, a->second.cpu / b->second.cpu);
+                  a->second.real / b->second.real, cpu);
     }
   }
 
@@ -58,6 +64,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
   struct Time {
     double real = 0, cpu = 0;  // per iteration, in the table's unit
     bool median = false;       // of repetitions, else of the one run
+    bool manual = false;       // the benchmark set its own iteration times
   };
   Pairs pairs_;
   std::map<std::string, Time> times_;
