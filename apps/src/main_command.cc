@@ -360,6 +360,10 @@ Subcommand AddReplay(CLI::App* app) {
                   "OUT.mp4: each robot's camera with detections beside a top-down view of "
                   "its estimates (needs the ffmpeg executable; checked before the replay, "
                   "written whole or not at all)");
+  sub->add_flag("--warm-seed", replay->warm_seed,
+                "Seed each estimate from the previous one when every detection agrees with it, "
+                "and search afresh only every 0.5 s when some do not (the search costs O(N^3) in "
+                "the team's size N; for teams of more than 8 robots)");
   sub->add_option("--share-delay", replay->share_delay,
                   "Neighbours' detections reach a robot this late [s]")
       ->check(CLI::NonNegativeNumber)
@@ -427,6 +431,10 @@ Subcommand AddNode(CLI::App* app) {
       ->check(CLI::Range(0, 10))
       ->capture_default_str();
   AddTagFlags(sub, &node->tags);
+  sub->add_flag("--warm-seed", node->warm_seed,
+                "Seed each estimate from the previous one when every detection agrees with it, "
+                "and search afresh only every 0.5 s when some do not (the search costs O(N^3) in "
+                "the team's size N; for teams of more than 8 robots)");
   sub->add_option("--share-delay", node->share_delay,
                   "Use a neighbour's detections only from this long after their stamp, as "
                   "`corral replay --share-delay` does [s]")
@@ -445,7 +453,8 @@ Subcommand AddNode(CLI::App* app) {
   sub->add_flag("--json", node->json,
                 "A summary JSON line at the end: robot, frames, published, received, "
                 "dropped, neighbours, object_frames, errors, frame_to_command_ms, stages_ms, "
-                "whole_tag_searches, lost, blocked, stopped_for_lost, goal, modes, stopped");
+                "whole_tag_searches, seed_searches, lost, blocked, stopped_for_lost, goal, modes, "
+                "stopped");
   return {sub, [node](std::ostream& out, std::ostream& err) { return RunNode(*node, out, err); }};
 }
 

@@ -206,6 +206,7 @@ bool LoadNodeTeam(const NodeCommand& command, NodeSetup* s, std::ostream& err) {
   s->robot.id = command.id;
   s->robot.team = team;
   s->robot.share_delay = command.share_delay;
+  s->robot.estimator.skip_search_when_warm_agrees = command.warm_seed;
   // This node's commands drive its robot, except a recording's.
   s->robot.commanded_motion = !s->dataset;
   return true;
@@ -377,6 +378,7 @@ struct NodeTally {
   std::vector<double> object_cm, object_deg, latency_ms;
   std::map<std::string, std::vector<double>> stage_ms;
   int whole_tag_searches = 0;
+  int seed_searches = 0;  // steps whose estimate searched its seed (EstimatorSummary::searched)
   std::map<std::string, int> modes, goals;
   int frames = 0, object_frames = 0, caged = 0, blocked = 0, stopped_for_lost = 0,
       stopped_for_unheard = 0;
@@ -386,6 +388,7 @@ struct NodeTally {
   void Count(const SourceFrame& f, const RobotStep& step) {
     const std::optional<ControllerOutput>& u = step.control;
     ++modes[u ? ToString(u->mode) : "Stopped"];
+    seed_searches += step.estimate.summary.searched;
     blocked += u && u->blocked_by >= 0;
     caged += u && u->closure_achieved;
     const TeamEstimate& estimate = step.estimate;
@@ -591,6 +594,7 @@ void NodeRun::WriteJson(const std::set<int>& heard, std::ostream& out) {
     j.EndObject();
   }
   j.EndObject().Key("whole_tag_searches").Int(t.whole_tag_searches);
+  j.Key("seed_searches").Int(t.seed_searches);
   j.Key("lost").BeginArray();
   for (int id : share_.ever_lost()) j.Int(id);
   j.EndArray().Key("blocked").Int(t.blocked).Key("stopped_for_lost").Int(t.stopped_for_lost);

@@ -138,6 +138,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   ReplayOptions options;
   if (command.robot >= 0) options.robots = {command.robot};
   options.share_delay = command.share_delay;
+  options.estimator.skip_search_when_warm_agrees = command.warm_seed;
   ApplyTagFlags(command.tags, &options.eyes.tags);
   options.frames.prefetch = command.prefetch;
   options.keep_steps = command.plot || command.video;

@@ -213,6 +213,36 @@ TEST_F(NodeTest, ALoneNodeNeverClaimsClosureOnNeighboursItHasNotHeard) {
   EXPECT_THAT(out_.str(), HasSubstr("never heard from robot 2 robot 3"));
 }
 
+// --warm-seed: the previous estimate seeds the steps every detection agrees
+// with; without it, every step searches.
+TEST_F(NodeTest, AWarmSeedSkipsTheSeedSearchWhereTheDetectionsAgree) {
+  std::map<bool, YAML::Node> summary;
+  for (const bool warm : {false, true}) {
+    const fs::path out = root_ / (warm ? "warm.out" : "cold.out");
+    std::vector<std::string> args = {"--id",       "1",
+                                     "--camera",   "dataset:" + kSample.string(),
+                                     "--domain",   std::to_string(net::TestDomainId(86)),
+                                     "--loopback", net::TestTag(86),
+                                     "--speed",    "4",
+                                     "--json"};
+    if (warm) args.push_back("--warm-seed");
+    ChildProcess node(args, out);
+    ASSERT_TRUE(node.started());
+    ASSERT_EQ(node.WaitUntil(Clock::now() + std::chrono::seconds(40)), 0);
+    summary[warm] = LastJsonLine(out);
+    ASSERT_TRUE(summary[warm]["seed_searches"]) << warm;
+  }
+  const int frames = summary[false]["frames"].as<int>();
+  EXPECT_EQ(frames, 100);
+  EXPECT_EQ(summary[false]["seed_searches"].as<int>(), frames);
+  const int warm = summary[true]["seed_searches"].as<int>();
+  EXPECT_GE(warm, 1);
+  EXPECT_LT(warm, frames / 2);
+  // The same estimates either way, to the summary's object error.
+  EXPECT_NEAR(summary[true]["object_position_err_cm"]["median"].as<double>(),
+              summary[false]["object_position_err_cm"]["median"].as<double>(), 0.05);
+}
+
 // Lines of `corral monitor --json`, one per robot it saw.
 std::vector<YAML::Node> MonitorLines(const fs::path& out) {
   std::ifstream in(out);

@@ -176,6 +176,9 @@ struct ReplayCommand {
   std::optional<std::filesystem::path> plot;   // errors and verdicts against time, PNG
   std::optional<std::filesystem::path> video;  // camera views beside a top-down view, MP4
   double share_delay = 0.0;                    // neighbours' detections arrive late [s]
+  // EstimatorOptions::skip_search_when_warm_agrees: the previous estimate
+  // seeds each solve that every detection agrees with (large teams).
+  bool warm_seed = false;
   TagFlags tags;
   int prefetch = 4;       // frames decoded ahead on a second thread; 0: on the replay's own
   bool progress = false;  // a progress bar on stderr even when it is not a terminal
@@ -240,6 +243,7 @@ struct NodeCommand {
   // A neighbour's detections are used from this long after their stamp
   // (RobotPipelineOptions::share_delay); as ReplayCommand::share_delay [s].
   double share_delay = 0.0;
+  bool warm_seed = false;  // as ReplayCommand::warm_seed
   // One JSON line per control step into this file (docs/design.md, Formats:
   // node trace): mode, command, constraints, estimates, goal and truth.
   std::optional<std::filesystem::path> trace;
