@@ -16,7 +16,9 @@
 // object hides not seen; the team carries the object at 0.1 m/s, and one
 // estimator lives through a run of control steps at 20 Hz as in the node:
 // each step brings robot 1's own frame and every neighbour's frame of the
-// step before (one step late), over the 0.3 s window.
+// step before (one step late), over the 0.3 s window. BM_TeamEstimatorUpdate
+// runs the default estimator (the seed search every update),
+// BM_TeamEstimatorUpdateWarm the warm path (skip_search_when_warm_agrees).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -307,17 +309,18 @@ std::vector<TeamEstimate> RunTeam(const TeamRun& run, const EstimatorOptions& op
   return estimates;
 }
 
-// The warm path, which large teams opt into (skip_search_when_warm_agrees).
-EstimatorOptions TeamOptions() {
+// The default estimator (the search every update), or the warm path a team
+// may opt into (skip_search_when_warm_agrees).
+EstimatorOptions TeamOptions(bool warm) {
   EstimatorOptions o;
   o.object_speed_sigma = 0.2;
-  o.skip_search_when_warm_agrees = true;
+  o.skip_search_when_warm_agrees = warm;
   return o;
 }
 
-void BM_TeamEstimatorUpdate(benchmark::State& state) {
+void TeamEstimatorUpdate(benchmark::State& state, bool warm) {
   const TeamRun& run = TeamRunOf(static_cast<int>(state.range(0)));
-  const EstimatorOptions options = TeamOptions();
+  const EstimatorOptions options = TeamOptions(warm);
   const std::vector<TeamEstimate> estimates = RunTeam(run, options);
   std::optional<TeamEstimator> estimator;
   int k = kTeamSteps;
@@ -334,7 +337,12 @@ void BM_TeamEstimatorUpdate(benchmark::State& state) {
   }
   ReportTeamAccuracy(state, run, estimates);
 }
+
+void BM_TeamEstimatorUpdate(benchmark::State& state) { TeamEstimatorUpdate(state, false); }
 BENCHMARK(BM_TeamEstimatorUpdate)->Arg(4)->Arg(8)->Arg(20)->Unit(benchmark::kMillisecond);
+
+void BM_TeamEstimatorUpdateWarm(benchmark::State& state) { TeamEstimatorUpdate(state, true); }
+BENCHMARK(BM_TeamEstimatorUpdateWarm)->Arg(4)->Arg(8)->Arg(20)->Unit(benchmark::kMillisecond);
 
 void BM_TeamLinearTriangulation(benchmark::State& state) {
   const TeamRun& run = TeamRunOf(static_cast<int>(state.range(0)));
@@ -378,7 +386,7 @@ int main(int argc, char** argv) {
   return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>& measured) {
     std::vector<std::pair<std::string, std::string>> pairs;
     for (const std::string& name : measured) {
-      if (name.rfind("BM_TeamEstimatorUpdate/", 0) == 0) {
+      if (name.rfind("BM_TeamEstimatorUpdate", 0) == 0) {
         pairs.push_back({name, "BM_TeamLinearTriangulation/" + name.substr(name.find('/') + 1)});
       }
       if (name.rfind("BM_Estimator", 0) != 0) continue;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstring>
 #include <iterator>
+#include <limits>
+#include <unordered_map>
 
 namespace corral::estimation_internal {
 namespace {
@@ -71,14 +73,49 @@ PoseVec ComposeWith(const Frame2& a, double a_theta, const PoseVec& b_from_c) {
                  WrapAngle(a_theta + b_from_c.z()));
 }
 
+// A cache key: the bits of up to four doubles.
+struct Key {
+  std::array<uint64_t, 4> bits{};
+  bool operator==(const Key&) const = default;
+};
+
+struct KeyHash {
+  size_t operator()(const Key& k) const {
+    uint64_t h = 0x9e3779b97f4a7c15ull;
+    for (const uint64_t b : k.bits) {
+      h ^= b + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+      h *= 0xff51afd7ed558ccdull;
+    }
+    return static_cast<size_t>(h ^ (h >> 33));
+  }
+};
+
+Key KeyOf(const double* values, int count, double extra = 0) {
+  Key k;
+  std::memcpy(k.bits.data(), values, count * sizeof(double));
+  std::memcpy(&k.bits[count], &extra, sizeof(double));
+  return k;
+}
+
 // The search Seed describes (at the end of this file). Its per-view
 // constants (entities, inverse poses, azimuths, mutual headings) are computed
 // once per Seed, not per candidate; its entities' frames are kept in arrays
 // beside the Placement (entity r < n is model.robots' r-th robot, n the
-// object). The climb's steps look for the best move only and skip the
-// candidates that provably cannot be it (Bound), repeats and the current
-// pose; the seeds are the same bits as the plain search's
-// (tests/estimation/seed_test).
+// object).
+//
+// The climb's steps are incremental. An entity's best move depends only on
+// its own pose and on the entities a view links it to, so a move marks only
+// those to be evaluated again, and each step compares the entities' cached
+// best moves. A candidate's score is the sum, in the views' order, of one
+// agreement per view linking its entity to another; each agreement is cached
+// with the state of that other end it was computed from (placed, full, pose
+// bits), so after a move only the agreements with the moved entity are
+// computed again, and a climb that passes through a state an earlier seed's
+// climb passed through reuses them. An agreement with a view of the entity's
+// collar depends on its position only (the collar's point is on its axis),
+// so the candidates of one position share those. The sums are the same
+// additions in the same order as a plain rescoring: the seeds are the same
+// bits as the plain search's (tests/estimation/seed_test).
 class Search {
  public:
   Search(int self_id, const TeamModel& model, const std::vector<View>& views,
@@ -92,14 +129,6 @@ class Search {
   Placement Climb();
 
  private:
-  // One detection's vote on a placement of one entity: its agreement with
-  // the frame of its other end, which observes (observer_is_other) or is
-  // observed.
-  struct Vote {
-    const View* view;
-    const Frame2* other;
-    bool observer_is_other;
-  };
   // Per view: its ends' entities, and the constants of its candidates.
   struct ViewInfo {
     int observer = 0, target = 0;  // entities; target n for a tag
@@ -113,43 +142,45 @@ class Search {
     // of the observer onto the direction target -> observer (views' order).
     std::vector<double> mutual_headings;
   };
-  // Whether a candidate of upper bound `gain` on its gain can still be the
-  // move the climb makes: the first of the largest gain, ties to full poses.
-  struct Bound {
-    double now = 0;
-    bool full = false;
-    const Move* best = nullptr;
-    bool Allows(double gain) const {
-      return gain > kMinGain &&
-             (!best || gain > best->gain || (gain == best->gain && full && !best->full));
-    }
-    // After a partial sum, with `remaining` votes each adding at most 1
-    // (Agreement is in [0, 1]; a rounded sum is monotone in its terms).
-    bool Allows(double sum, size_t remaining) const {
-      for (size_t k = 0; k < remaining; ++k) sum += 1.0;
-      return Allows(sum - now);
-    }
+  // One view's vote on the placement of an entity: its agreement with the
+  // other end, which the entity observes (observes) or is observed by.
+  // by_pose: it depends on the entity's heading (else only on its position,
+  // and only full poses of a robot receive it); index: its place in a cache
+  // entry.
+  struct Slot {
+    const View* view = nullptr;
+    int other = 0;
+    bool observes = false;
+    bool by_pose = false;
+    int index = 0;
   };
+  // The cached agreements of one position or pose, each with the state id of
+  // the other end it was computed from.
+  struct Entry {
+    std::vector<double> value;
+    std::vector<uint32_t> stamp;
+  };
+  using Cache = std::unordered_map<Key, Entry, KeyHash>;
 
   void Reset();
   void Apply(const Move& m);
   void Place(int e, const PoseVec& pose);
-  // The votes on entity e (a robot, full or not, or the object) from the
-  // current placement.
-  void RobotVotes(int e, bool full, std::vector<Vote>* votes) const;
-  void ObjectVotes(std::vector<Vote>* votes) const;
-  // The sum of the votes' agreements with `frame`; nullopt once `bound`
-  // shows it cannot be the climb's move.
-  std::optional<double> Score(const std::vector<Vote>& votes, const Frame2& frame,
-                              const Bound* bound) const;
+  // Entity e's state id: 0 unplaced, else one per (pose bits, full).
+  void Stamp(int e);
+  // The sum of the votes on entity e at `pose`, full or not, in slots_[e]'s
+  // order.
+  double ScoreOf(int e, const PoseVec& pose, bool full);
+  Entry& Lookup(Cache* cache, const Key& key, int size);
   // Robot e's candidates (pose, full) from the current placement, into
   // candidates_; distinct_positions drops positions equal to an earlier one
   // (their candidates repeat the earlier ones').
   void RobotCandidates(int e, bool distinct_positions);
+  // Entity e's moves that raise the agreement, into *all in the order found,
+  // or only the first of the largest gain, ties to full poses (returned).
+  std::optional<Move> Evaluate(int e, std::vector<Move>* all);
   // Every move that raises the agreement, largest gain first, ties to full
-  // poses then to the order found (all != null), or only the first of them
-  // (returned).
-  std::optional<Move> Moves(std::vector<Move>* all);
+  // poses then to the order found.
+  std::vector<Move> AllMoves();
   double Total(bool* all_agree);
 
   const int self_;  // entity
@@ -160,18 +191,31 @@ class Search {
   const std::vector<View>& views_;
   std::vector<int> ids_;  // robot ids by entity
   std::vector<ViewInfo> info_;
-  std::vector<std::vector<const View*>> linking_;      // by robot entity
   std::vector<const View*> tags_;                      // tag views
   std::vector<const View*> pose_candidates_;           // collars and tag views with a pose
   std::vector<std::vector<const View*>> observed_by_;  // per robot entity
   std::vector<double> held_;  // an unobserved heading when never placed [rad]
-  // The placement and its entities' frames.
+  // Per entity: its slots (robots: the views linking it, in views' order;
+  // the object: the tag views), their counts by_pose and not, the entities
+  // they link it to.
+  std::vector<std::vector<Slot>> slots_;
+  std::vector<int> pose_slots_, position_slots_;
+  std::vector<std::vector<int>> linked_;
+  // The placement and its entities' frames and state ids.
   Placement state_;
   std::vector<char> placed_, full_;
   std::vector<PoseVec> pose_;
   std::vector<Frame2> frame_;
+  std::vector<uint32_t> state_id_;
+  std::vector<std::unordered_map<Key, uint32_t, KeyHash>> ids_of_;
+  // The climb's cached best move per entity, and which must be evaluated
+  // again.
+  std::vector<std::optional<Move>> best_;
+  std::vector<char> dirty_;
+  // Per entity: the agreements at a position (votes by_pose false) and at a
+  // pose (by_pose true).
+  std::vector<Cache> at_position_, at_pose_;
   // Scratch, kept to not allocate per step.
-  std::vector<Vote> votes_, votes_full_;
   std::vector<std::pair<PoseVec, bool>> candidates_;
   std::vector<Eigen::Vector2d> positions_;
 };
@@ -194,8 +238,14 @@ Search::Search(int self_id, const TeamModel& model, const std::vector<View>& vie
     }
     held_.push_back(held);
   }
-  linking_.resize(n_);
   observed_by_.resize(n_);
+  slots_.resize(n_ + 1);
+  pose_slots_.resize(n_ + 1);
+  position_slots_.resize(n_ + 1);
+  auto add_slot = [&](int e, const View* v, int other, bool observes, bool by_pose) {
+    int& count = by_pose ? pose_slots_[e] : position_slots_[e];
+    slots_[e].push_back({v, other, observes, by_pose, count++});
+  };
   info_.resize(views.size());
   for (size_t k = 0; k < views.size(); ++k) {
     const View& v = views[k];
@@ -203,12 +253,12 @@ Search::Search(int self_id, const TeamModel& model, const std::vector<View>& vie
     i.observer = entity.at(v.b().observer);
     i.is_tag = v.b().kind == Detection::Kind::kTag;
     i.target = i.is_tag ? n_ : entity.at(v.b().target);
-    linking_[i.observer].push_back(&v);
+    add_slot(i.observer, &v, i.target, true, true);
     observed_by_[i.observer].push_back(&v);
     if (i.is_tag) {
       tags_.push_back(&v);
     } else {
-      linking_[i.target].push_back(&v);
+      add_slot(i.target, &v, i.observer, false, false);
     }
     if (v.observer_from_object) i.object_from_observer = Inverse(*v.observer_from_object);
     if (v.observer_from_object || (!i.is_tag && v.collar)) pose_candidates_.push_back(&v);
@@ -227,19 +277,46 @@ Search::Search(int self_id, const TeamModel& model, const std::vector<View>& vie
       }
     }
   }
+  for (const View* v : tags_) add_slot(n_, v, info_[v - views_.data()].observer, false, true);
+  linked_.resize(n_ + 1);
+  for (int e = 0; e <= n_; ++e) {
+    for (const Slot& slot : slots_[e]) linked_[e].push_back(slot.other);
+    std::sort(linked_[e].begin(), linked_[e].end());
+    linked_[e].erase(std::unique(linked_[e].begin(), linked_[e].end()), linked_[e].end());
+  }
   placed_.resize(n_ + 1);
   full_.resize(n_ + 1);
   pose_.resize(n_ + 1);
   frame_.resize(n_ + 1);
+  state_id_.resize(n_ + 1);
+  ids_of_.resize(n_ + 1);
+  best_.resize(n_ + 1);
+  dirty_.resize(n_ + 1);
+  at_position_.resize(n_ + 1);
+  at_pose_.resize(n_ + 1);
 }
 
 void Search::Reset() {
   state_ = Placement();
   std::fill(placed_.begin(), placed_.end(), 0);
   std::fill(full_.begin(), full_.end(), 0);
+  std::fill(state_id_.begin(), state_id_.end(), 0);
+  std::fill(dirty_.begin(), dirty_.end(), 1);
   placed_[self_] = full_[self_] = 1;
   pose_[self_] = PoseVec::Zero();
   frame_[self_] = Frame2();
+  Stamp(self_);
+}
+
+void Search::Stamp(int e) {
+  if (!placed_[e]) {
+    state_id_[e] = 0;
+    return;
+  }
+  auto& ids = ids_of_[e];
+  state_id_[e] =
+      ids.try_emplace(KeyOf(pose_[e].data(), 3, full_[e]), static_cast<uint32_t>(ids.size() + 1))
+          .first->second;
 }
 
 void Search::Place(int e, const PoseVec& pose) {
@@ -249,51 +326,60 @@ void Search::Place(int e, const PoseVec& pose) {
 }
 
 void Search::Apply(const Move& m) {
+  int e = n_;
   if (m.is_object) {
     state_.object = m.pose;
     Place(n_, m.pose);
-    return;
-  }
-  state_.robots[m.robot] = m.pose;
-  const int e =
-      static_cast<int>(std::distance(ids_.begin(), std::find(ids_.begin(), ids_.end(), m.robot)));
-  Place(e, m.pose);
-  full_[e] = m.full;
-  if (m.full) {
-    state_.heading_free.insert(m.robot);
   } else {
-    state_.heading_free.erase(m.robot);
-  }
-}
-
-void Search::RobotVotes(int e, bool full, std::vector<Vote>* votes) const {
-  votes->clear();
-  for (const View* v : linking_[e]) {
-    const ViewInfo& i = info_[v - views_.data()];
-    if (i.observer == e) {
-      if (full && placed_[i.target]) votes->push_back({v, &frame_[i.target], false});
-    } else if (full_[i.observer]) {
-      votes->push_back({v, &frame_[i.observer], true});
+    state_.robots[m.robot] = m.pose;
+    e = static_cast<int>(std::distance(ids_.begin(), std::find(ids_.begin(), ids_.end(), m.robot)));
+    Place(e, m.pose);
+    full_[e] = m.full;
+    if (m.full) {
+      state_.heading_free.insert(m.robot);
+    } else {
+      state_.heading_free.erase(m.robot);
     }
   }
+  Stamp(e);
+  dirty_[e] = 1;
+  for (const int k : linked_[e]) dirty_[k] = 1;
 }
 
-void Search::ObjectVotes(std::vector<Vote>* votes) const {
-  votes->clear();
-  for (const View* v : tags_) {
-    const int o = info_[v - views_.data()].observer;
-    if (full_[o]) votes->push_back({v, &frame_[o], true});
+Search::Entry& Search::Lookup(Cache* cache, const Key& key, int size) {
+  auto [it, added] = cache->try_emplace(key);
+  if (added) {
+    it->second.value.resize(size);
+    it->second.stamp.assign(size, std::numeric_limits<uint32_t>::max());
   }
+  return it->second;
 }
 
-std::optional<double> Search::Score(const std::vector<Vote>& votes, const Frame2& frame,
-                                    const Bound* bound) const {
+double Search::ScoreOf(int e, const PoseVec& pose, bool full) {
+  Entry* at_position = position_slots_[e] > 0
+                           ? &Lookup(&at_position_[e], KeyOf(pose.data(), 2), position_slots_[e])
+                           : nullptr;
+  Entry* at_pose = full && pose_slots_[e] > 0
+                       ? &Lookup(&at_pose_[e], KeyOf(pose.data(), 3), pose_slots_[e])
+                       : nullptr;
+  std::optional<Frame2> frame;
   double sum = 0;
-  for (size_t k = 0; k < votes.size(); ++k) {
-    if (bound && !bound->Allows(sum, votes.size() - k)) return std::nullopt;
-    const Vote& v = votes[k];
-    sum += v.observer_is_other ? Agreement(*v.view, *v.other, frame, distance_)
-                               : Agreement(*v.view, frame, *v.other, distance_);
+  for (const Slot& slot : slots_[e]) {
+    if (slot.by_pose && !full) continue;  // no vote
+    Entry& entry = slot.by_pose ? *at_pose : *at_position;
+    const uint32_t id = state_id_[slot.other];
+    if (entry.stamp[slot.index] != id) {
+      // A vote when its observer has a full pose and its target is placed.
+      double a = 0;
+      if (slot.observes ? placed_[slot.other] : full_[slot.other]) {
+        if (!frame) frame.emplace(pose);
+        a = slot.observes ? Agreement(*slot.view, *frame, frame_[slot.other], distance_)
+                          : Agreement(*slot.view, frame_[slot.other], *frame, distance_);
+      }
+      entry.value[slot.index] = a;
+      entry.stamp[slot.index] = id;
+    }
+    sum += entry.value[slot.index];
   }
   return sum;
 }
@@ -342,87 +428,58 @@ void Search::RobotCandidates(int e, bool distinct_positions) {
   }
 }
 
-std::optional<Move> Search::Moves(std::vector<Move>* all) {
+std::optional<Move> Search::Evaluate(int e, std::vector<Move>* all) {
   std::optional<Move> best;
   auto consider = [&](const Move& m) {
+    if (!(m.gain > kMinGain)) return;
     if (all) {
       all->push_back(m);
-    } else {
+    } else if (!best || m.gain > best->gain || (m.gain == best->gain && m.full && !best->full)) {
       best = m;
     }
   };
-  Bound bound;
-  ObjectVotes(&votes_);
-  bound.now = placed_[n_] ? *Score(votes_, frame_[n_], nullptr) : 0;
-  bound.full = true;
-  for (const View* v : tags_) {
-    const ViewInfo& i = info_[v - views_.data()];
-    if (!v->observer_from_object || !full_[i.observer]) continue;
-    bound.best = best ? &*best : nullptr;
-    if (!all && !bound.Allows(0.0, votes_.size())) break;  // nor can the rest
-    const PoseVec c =
-        ComposeWith(frame_[i.observer], pose_[i.observer].z(), *v->observer_from_object);
-    if (placed_[n_] && SameBits(c, pose_[n_])) continue;  // gains 0
-    const std::optional<double> score = Score(votes_, Frame2(c), all ? nullptr : &bound);
-    if (!score) continue;
-    const double gain = *score - bound.now;
-    if (all ? gain > kMinGain : bound.Allows(gain)) consider({gain, true, true, 0, c});
-  }
-  for (int e = 0; e < n_; ++e) {
-    if (e == self_) continue;
-    RobotVotes(e, false, &votes_);
-    RobotVotes(e, true, &votes_full_);
-    const bool was_full = full_[e];
-    bound.now = placed_[e] ? *Score(was_full ? votes_full_ : votes_, frame_[e], nullptr) : 0;
-    if (!all) {
-      // No candidate can gain enough: skip them all.
-      bound.best = best ? &*best : nullptr;
-      bound.full = true;
-      const bool full_may = bound.Allows(0.0, votes_full_.size());
-      bound.full = false;
-      if (!full_may && !bound.Allows(0.0, votes_.size())) continue;
+  if (e == n_) {
+    const double now = placed_[n_] ? ScoreOf(n_, pose_[n_], true) : 0;
+    for (const View* v : tags_) {
+      const ViewInfo& i = info_[v - views_.data()];
+      if (!v->observer_from_object || !full_[i.observer]) continue;
+      const PoseVec c =
+          ComposeWith(frame_[i.observer], pose_[i.observer].z(), *v->observer_from_object);
+      if (placed_[n_] && SameBits(c, pose_[n_])) continue;  // gains 0
+      consider({ScoreOf(n_, c, true) - now, true, true, 0, c});
     }
-    RobotCandidates(e, !all);
-    for (const auto& [c, f] : candidates_) {
-      if (placed_[e] && f == was_full && SameBits(c, pose_[e])) continue;  // gains 0
-      const std::vector<Vote>& votes = f ? votes_full_ : votes_;
-      bound.best = best ? &*best : nullptr;
-      bound.full = f;
-      if (!all && !bound.Allows(0.0, votes.size())) continue;
-      const std::optional<double> score = Score(votes, Frame2(c), all ? nullptr : &bound);
-      if (!score) continue;
-      const double gain = *score - bound.now;
-      if (all ? gain > kMinGain : bound.Allows(gain)) consider({gain, f, false, ids_[e], c});
-    }
+    return best;
   }
-  if (all) {
-    // The largest gain first; ties to full poses, then to the order found.
-    std::stable_sort(all->begin(), all->end(), [](const Move& x, const Move& y) {
-      return x.gain != y.gain ? x.gain > y.gain : x.full > y.full;
-    });
+  const bool was_full = full_[e];
+  const double now = placed_[e] ? ScoreOf(e, pose_[e], was_full) : 0;
+  RobotCandidates(e, !all);
+  for (const auto& [c, f] : candidates_) {
+    if (placed_[e] && f == was_full && SameBits(c, pose_[e])) continue;  // gains 0
+    consider({ScoreOf(e, c, f) - now, f, false, ids_[e], c});
   }
   return best;
 }
 
-double Search::Total(bool* all_agree) {
-  double sum = 0;
-  if (placed_[n_]) {
-    ObjectVotes(&votes_);
-    sum = *Score(votes_, frame_[n_], nullptr);
+std::vector<Move> Search::AllMoves() {
+  std::vector<Move> all;
+  Evaluate(n_, &all);
+  for (int e = 0; e < n_; ++e) {
+    if (e != self_) Evaluate(e, &all);
   }
+  // The largest gain first; ties to full poses, then to the order found.
+  std::stable_sort(all.begin(), all.end(), [](const Move& x, const Move& y) {
+    return x.gain != y.gain ? x.gain > y.gain : x.full > y.full;
+  });
+  return all;
+}
+
+double Search::Total(bool* all_agree) {
+  double sum = placed_[n_] ? ScoreOf(n_, pose_[n_], true) : 0;
   for (int e = 0; e < n_; ++e) {
     if (e == self_ || !placed_[e]) continue;
-    RobotVotes(e, full_[e], &votes_);
-    sum += *Score(votes_, frame_[e], nullptr);
+    sum += ScoreOf(e, pose_[e], full_[e]);
   }
-  *all_agree = true;
-  for (size_t k = 0; k < views_.size(); ++k) {
-    const ViewInfo& i = info_[k];
-    if (!full_[i.observer] || !placed_[i.target] ||
-        Agreement(views_[k], frame_[i.observer], frame_[i.target], distance_) <= 0) {
-      *all_agree = false;
-    }
-  }
+  *all_agree = AllAgree();
   return sum;
 }
 
@@ -433,8 +490,7 @@ double Search::Total(bool* all_agree) {
 // an earlier one ends where it did.
 Placement Search::Run() {
   Reset();
-  std::vector<Move> first;
-  Moves(&first);
+  const std::vector<Move> first = AllMoves();
   Placement best;
   double best_total = -1;
   for (size_t k = 0; k < first.size() && k < static_cast<size_t>(max_seeds_); ++k) {
@@ -480,11 +536,28 @@ bool Search::AllAgree() const {
   return true;
 }
 
+// Each step makes the first of the moves of the largest gain, ties to full
+// poses, in the order the search finds them (the object's, then the robots'
+// by entity): the first of the entities' own such moves, compared in that
+// order.
 Placement Search::Climb() {
   for (size_t step = 0; step < max_steps_; ++step) {
-    const std::optional<Move> m = Moves(nullptr);
-    if (!m) break;
-    Apply(*m);
+    std::optional<Move> best;
+    auto visit = [&](int e) {
+      if (dirty_[e]) {
+        best_[e] = Evaluate(e, nullptr);
+        dirty_[e] = 0;
+      }
+      const std::optional<Move>& m = best_[e];
+      if (m && (!best || m->gain > best->gain || (m->gain == best->gain && m->full && !best->full)))
+        best = m;
+    };
+    visit(n_);
+    for (int e = 0; e < n_; ++e) {
+      if (e != self_) visit(e);
+    }
+    if (!best) break;
+    Apply(*best);
   }
   return state_;
 }
