@@ -7,6 +7,7 @@
 #include <iterator>
 #include <limits>
 #include <unordered_map>
+#include <utility>
 
 namespace corral::estimation_internal {
 namespace {
@@ -28,9 +29,19 @@ double Agreement(const View& v, const Frame2& robot_i_from_observer,
   const Frame2& o = robot_i_from_observer;
   const Frame2& t = robot_i_from_target;
   // observer_from_target.
-  const double c = o.c * t.c + o.s * t.s, s = o.c * t.s - o.s * t.c;
   const double dx = t.x - o.x, dy = t.y - o.y;
   const double tx = o.c * dx + o.s * dy, ty = -o.s * dx + o.c * dy;
+  if (v.count == 1 && v.b().kind == Detection::Kind::kCollar) {
+    // Its point is on the target's axis (x = y = 0: the rotation adds only
+    // zeros, the same bits), so the target's heading does not matter.
+    const Eigen::Vector3d to = Eigen::Vector3d(tx, ty, v.point[0].z()) - v.origin;
+    const double along = to.dot(v.direction[0]);
+    if (!(along > 0)) return 0;
+    const double miss2 = (to - along * v.direction[0]).squaredNorm() / (distance * distance);
+    if (!(miss2 <= 1)) return 0;
+    return 1 - miss2;
+  }
+  const double c = o.c * t.c + o.s * t.s, s = o.c * t.s - o.s * t.c;
   double sum = 0;
   for (int k = 0; k < v.count; ++k) {
     const Eigen::Vector3d& p = v.point[k];
@@ -76,7 +87,10 @@ PoseVec ComposeWith(const Frame2& a, double a_theta, const PoseVec& b_from_c) {
 // A cache key: the bits of up to four doubles.
 struct Key {
   std::array<uint64_t, 4> bits{};
-  bool operator==(const Key&) const = default;
+  bool operator==(const Key& k) const {
+    return bits[0] == k.bits[0] && bits[1] == k.bits[1] && bits[2] == k.bits[2] &&
+           bits[3] == k.bits[3];
+  }
 };
 
 struct KeyHash {
@@ -154,13 +168,26 @@ class Search {
     bool by_pose = false;
     int index = 0;
   };
-  // The cached agreements of one position or pose, each with the state id of
-  // the other end it was computed from.
-  struct Entry {
-    std::vector<double> value;
-    std::vector<uint32_t> stamp;
+  // The cached agreements of positions or poses, `width` per key, each with
+  // the state id of the other end it was computed from (open addressing,
+  // entries in one array).
+  struct Cell {
+    double value = 0;
+    uint32_t stamp = std::numeric_limits<uint32_t>::max();  // no state's
   };
-  using Cache = std::unordered_map<Key, Entry, KeyHash>;
+  class Table {
+   public:
+    explicit Table(int width = 0) : width_(width) {}
+    // The cells of `key`, added when new.
+    Cell* Find(const Key& key);
+
+   private:
+    void Grow();
+    int width_;
+    std::vector<Key> keys_;
+    std::vector<int32_t> buckets_;  // index into keys_ or -1; a power of 2 long
+    std::vector<Cell> cells_;
+  };
 
   void Reset();
   void Apply(const Move& m);
@@ -170,7 +197,6 @@ class Search {
   // The sum of the votes on entity e at `pose`, full or not, in slots_[e]'s
   // order.
   double ScoreOf(int e, const PoseVec& pose, bool full);
-  Entry& Lookup(Cache* cache, const Key& key, int size);
   // Robot e's candidates (pose, full) from the current placement, into
   // candidates_; distinct_positions drops positions equal to an earlier one
   // (their candidates repeat the earlier ones').
@@ -214,7 +240,7 @@ class Search {
   std::vector<char> dirty_;
   // Per entity: the agreements at a position (votes by_pose false) and at a
   // pose (by_pose true).
-  std::vector<Cache> at_position_, at_pose_;
+  std::vector<Table> at_position_, at_pose_;
   // Scratch, kept to not allocate per step.
   std::vector<std::pair<PoseVec, bool>> candidates_;
   std::vector<Eigen::Vector2d> positions_;
@@ -292,8 +318,10 @@ Search::Search(int self_id, const TeamModel& model, const std::vector<View>& vie
   ids_of_.resize(n_ + 1);
   best_.resize(n_ + 1);
   dirty_.resize(n_ + 1);
-  at_position_.resize(n_ + 1);
-  at_pose_.resize(n_ + 1);
+  for (int e = 0; e <= n_; ++e) {
+    at_position_.emplace_back(position_slots_[e]);
+    at_pose_.emplace_back(pose_slots_[e]);
+  }
 }
 
 void Search::Reset() {
@@ -346,29 +374,42 @@ void Search::Apply(const Move& m) {
   for (const int k : linked_[e]) dirty_[k] = 1;
 }
 
-Search::Entry& Search::Lookup(Cache* cache, const Key& key, int size) {
-  auto [it, added] = cache->try_emplace(key);
-  if (added) {
-    it->second.value.resize(size);
-    it->second.stamp.assign(size, std::numeric_limits<uint32_t>::max());
+Search::Cell* Search::Table::Find(const Key& key) {
+  if (2 * (keys_.size() + 1) > buckets_.size()) Grow();
+  const size_t mask = buckets_.size() - 1;
+  for (size_t h = KeyHash()(key) & mask;; h = (h + 1) & mask) {
+    const int32_t b = buckets_[h];
+    if (b < 0) {
+      buckets_[h] = static_cast<int32_t>(keys_.size());
+      keys_.push_back(key);
+      cells_.resize(cells_.size() + width_);
+      return cells_.data() + cells_.size() - width_;
+    }
+    if (keys_[b] == key) return cells_.data() + static_cast<size_t>(b) * width_;
   }
-  return it->second;
+}
+
+void Search::Table::Grow() {
+  buckets_.assign(std::max<size_t>(64, 2 * buckets_.size()), -1);
+  const size_t mask = buckets_.size() - 1;
+  for (size_t k = 0; k < keys_.size(); ++k) {
+    size_t h = KeyHash()(keys_[k]) & mask;
+    while (buckets_[h] >= 0) h = (h + 1) & mask;
+    buckets_[h] = static_cast<int32_t>(k);
+  }
 }
 
 double Search::ScoreOf(int e, const PoseVec& pose, bool full) {
-  Entry* at_position = position_slots_[e] > 0
-                           ? &Lookup(&at_position_[e], KeyOf(pose.data(), 2), position_slots_[e])
-                           : nullptr;
-  Entry* at_pose = full && pose_slots_[e] > 0
-                       ? &Lookup(&at_pose_[e], KeyOf(pose.data(), 3), pose_slots_[e])
-                       : nullptr;
+  Cell* at_position =
+      position_slots_[e] > 0 ? at_position_[e].Find(KeyOf(pose.data(), 2)) : nullptr;
+  Cell* at_pose = full && pose_slots_[e] > 0 ? at_pose_[e].Find(KeyOf(pose.data(), 3)) : nullptr;
   std::optional<Frame2> frame;
   double sum = 0;
   for (const Slot& slot : slots_[e]) {
     if (slot.by_pose && !full) continue;  // no vote
-    Entry& entry = slot.by_pose ? *at_pose : *at_position;
+    Cell& cell = (slot.by_pose ? at_pose : at_position)[slot.index];
     const uint32_t id = state_id_[slot.other];
-    if (entry.stamp[slot.index] != id) {
+    if (cell.stamp != id) {
       // A vote when its observer has a full pose and its target is placed.
       double a = 0;
       if (slot.observes ? placed_[slot.other] : full_[slot.other]) {
@@ -376,10 +417,10 @@ double Search::ScoreOf(int e, const PoseVec& pose, bool full) {
         a = slot.observes ? Agreement(*slot.view, *frame, frame_[slot.other], distance_)
                           : Agreement(*slot.view, frame_[slot.other], *frame, distance_);
       }
-      entry.value[slot.index] = a;
-      entry.stamp[slot.index] = id;
+      cell.value = a;
+      cell.stamp = id;
     }
-    sum += entry.value[slot.index];
+    sum += cell.value;
   }
   return sum;
 }
