@@ -168,25 +168,38 @@ class Search {
     bool by_pose = false;
     int index = 0;
   };
-  // The cached agreements of positions or poses, `width` per key, each with
-  // the state id of the other end it was computed from (open addressing,
-  // entries in one array).
+  // The cached agreements of an entity's candidates by site (where the
+  // candidate comes from), `width` per site, each with the state id of the
+  // other end it was computed from; a site's cells are cleared when its
+  // candidate's key (position or pose bits) changes.
   struct Cell {
     double value = 0;
     uint32_t stamp = std::numeric_limits<uint32_t>::max();  // no state's
   };
-  class Table {
-   public:
-    explicit Table(int width = 0) : width_(width) {}
-    // The cells of `key`, added when new.
-    Cell* Find(const Key& key);
-
-   private:
-    void Grow();
-    int width_;
-    std::vector<Key> keys_;
-    std::vector<int32_t> buckets_;  // index into keys_ or -1; a power of 2 long
-    std::vector<Cell> cells_;
+  struct Sites {
+    int width = 0;
+    std::vector<Key> key;
+    std::vector<char> used;
+    std::vector<Cell> cells;
+    void Resize(int sites, int cells_per_site);
+    Cell* At(int site, const Key& k);
+  };
+  // A candidate: its pose, full or not, its position site and (full) its pose
+  // site.
+  struct Candidate {
+    PoseVec pose;
+    bool full = false;
+    int position = 0, site = 0;
+    const Frame2* frame = nullptr;  // Frame2(pose) when known
+  };
+  // Where a robot's candidates come from, in the order RobotCandidates takes
+  // them: a view of its collar (a position, and full poses from the mutual
+  // headings) or its own view of the object with a pose; its position site,
+  // its first pose site.
+  struct Source {
+    const View* view = nullptr;
+    bool collar = false;
+    int position = 0, pose = 0;
   };
 
   void Reset();
@@ -195,9 +208,11 @@ class Search {
   // Entity e's state id: 0 unplaced, else one per (pose bits, full).
   void Stamp(int e);
   // The sum of the votes on entity e at `pose`, full or not, in slots_[e]'s
-  // order.
-  double ScoreOf(int e, const PoseVec& pose, bool full);
-  // Robot e's candidates (pose, full) from the current placement, into
+  // order; `position` and `site` its sites (0: the current pose's), `known`
+  // Frame2(pose) or null.
+  double ScoreOf(int e, const PoseVec& pose, bool full, int position, int site,
+                 const Frame2* known);
+  // Robot e's candidates from the current placement, into
   // candidates_; distinct_positions drops positions equal to an earlier one
   // (their candidates repeat the earlier ones').
   void RobotCandidates(int e, bool distinct_positions);
@@ -218,7 +233,6 @@ class Search {
   std::vector<int> ids_;  // robot ids by entity
   std::vector<ViewInfo> info_;
   std::vector<const View*> tags_;                      // tag views
-  std::vector<const View*> pose_candidates_;           // collars and tag views with a pose
   std::vector<std::vector<const View*>> observed_by_;  // per robot entity
   std::vector<double> held_;  // an unobserved heading when never placed [rad]
   // Per entity: its slots (robots: the views linking it, in views' order;
@@ -240,10 +254,25 @@ class Search {
   std::vector<char> dirty_;
   // Per entity: the agreements at a position (votes by_pose false) and at a
   // pose (by_pose true).
-  std::vector<Table> at_position_, at_pose_;
+  std::vector<Sites> at_position_, at_pose_;
+  // A heading from a robot's view at one of its positions, and what it was
+  // computed from (position bits, the seen entity's state id) and its
+  // frame; ok: the position is not on that entity.
+  struct Heading {
+    Key input;
+    bool used = false, ok = false;
+    double theta = 0;
+    Frame2 frame;
+  };
+  std::vector<std::vector<Heading>> headings_;  // per robot entity, as its heading sites
+  // Per robot entity: its sources; the first of its pose sites for headings
+  // from its own views (position site q, view r of observed_by_: heading_
+  // + q * observed_by_.size() + r).
+  std::vector<std::vector<Source>> sources_;
+  std::vector<int> heading_;
   // Scratch, kept to not allocate per step.
-  std::vector<std::pair<PoseVec, bool>> candidates_;
-  std::vector<Eigen::Vector2d> positions_;
+  std::vector<Candidate> candidates_;
+  std::vector<std::pair<Eigen::Vector2d, int>> positions_;  // and their sites
 };
 
 Search::Search(int self_id, const TeamModel& model, const std::vector<View>& views,
@@ -287,7 +316,6 @@ Search::Search(int self_id, const TeamModel& model, const std::vector<View>& vie
       add_slot(i.target, &v, i.observer, false, false);
     }
     if (v.observer_from_object) i.object_from_observer = Inverse(*v.observer_from_object);
-    if (v.observer_from_object || (!i.is_tag && v.collar)) pose_candidates_.push_back(&v);
     const std::optional<Eigen::Vector2d> in_observer =
         v.observer_from_object ? std::optional<Eigen::Vector2d>(v.observer_from_object->head<2>())
                                : v.collar;
@@ -318,10 +346,36 @@ Search::Search(int self_id, const TeamModel& model, const std::vector<View>& vie
   ids_of_.resize(n_ + 1);
   best_.resize(n_ + 1);
   dirty_.resize(n_ + 1);
-  for (int e = 0; e <= n_; ++e) {
-    at_position_.emplace_back(position_slots_[e]);
-    at_pose_.emplace_back(pose_slots_[e]);
+  // Sites: robots' as Source and heading_ say, the object's 0 and 1 + k for
+  // tag view k.
+  sources_.resize(n_);
+  heading_.resize(n_);
+  at_position_.resize(n_ + 1);
+  at_pose_.resize(n_ + 1);
+  std::vector<int> positions(n_, 1), poses(n_, 1);
+  for (size_t k = 0; k < views.size(); ++k) {
+    const View& v = views[k];
+    const ViewInfo& i = info_[k];
+    if (!i.is_tag && v.collar) {
+      Source& s = sources_[i.target].emplace_back(Source{&v, true, 0, 0});
+      s.position = positions[i.target]++;
+      s.pose = poses[i.target];
+      poses[i.target] += static_cast<int>(i.mutual_headings.size());
+    } else if (v.observer_from_object) {
+      Source& s = sources_[i.observer].emplace_back(Source{&v, false, 0, 0});
+      s.position = positions[i.observer]++;
+      s.pose = poses[i.observer]++;
+    }
   }
+  headings_.resize(n_);
+  for (int e = 0; e < n_; ++e) {
+    heading_[e] = poses[e];
+    headings_[e].resize(positions[e] * observed_by_[e].size());
+    at_position_[e].Resize(positions[e], position_slots_[e]);
+    at_pose_[e].Resize(poses[e] + positions[e] * static_cast<int>(observed_by_[e].size()),
+                       pose_slots_[e]);
+  }
+  at_pose_[n_].Resize(1 + static_cast<int>(tags_.size()), pose_slots_[n_]);
 }
 
 void Search::Reset() {
@@ -374,36 +428,36 @@ void Search::Apply(const Move& m) {
   for (const int k : linked_[e]) dirty_[k] = 1;
 }
 
-Search::Cell* Search::Table::Find(const Key& key) {
-  if (2 * (keys_.size() + 1) > buckets_.size()) Grow();
-  const size_t mask = buckets_.size() - 1;
-  for (size_t h = KeyHash()(key) & mask;; h = (h + 1) & mask) {
-    const int32_t b = buckets_[h];
-    if (b < 0) {
-      buckets_[h] = static_cast<int32_t>(keys_.size());
-      keys_.push_back(key);
-      cells_.resize(cells_.size() + width_);
-      return cells_.data() + cells_.size() - width_;
-    }
-    if (keys_[b] == key) return cells_.data() + static_cast<size_t>(b) * width_;
-  }
+void Search::Sites::Resize(int sites, int cells_per_site) {
+  width = cells_per_site;
+  key.resize(sites);
+  used.assign(sites, 0);
+  cells.resize(static_cast<size_t>(sites) * width);
 }
 
-void Search::Table::Grow() {
-  buckets_.assign(std::max<size_t>(64, 2 * buckets_.size()), -1);
-  const size_t mask = buckets_.size() - 1;
-  for (size_t k = 0; k < keys_.size(); ++k) {
-    size_t h = KeyHash()(keys_[k]) & mask;
-    while (buckets_[h] >= 0) h = (h + 1) & mask;
-    buckets_[h] = static_cast<int32_t>(k);
+Search::Cell* Search::Sites::At(int site, const Key& k) {
+  Cell* c = cells.data() + static_cast<size_t>(site) * width;
+  if (!used[site] || !(key[site] == k)) {
+    used[site] = 1;
+    key[site] = k;
+    std::fill(c, c + width, Cell());
   }
+  return c;
 }
 
-double Search::ScoreOf(int e, const PoseVec& pose, bool full) {
+double Search::ScoreOf(int e, const PoseVec& pose, bool full, int position, int site,
+                       const Frame2* known) {
   Cell* at_position =
-      position_slots_[e] > 0 ? at_position_[e].Find(KeyOf(pose.data(), 2)) : nullptr;
-  Cell* at_pose = full && pose_slots_[e] > 0 ? at_pose_[e].Find(KeyOf(pose.data(), 3)) : nullptr;
+      position_slots_[e] > 0 ? at_position_[e].At(position, KeyOf(pose.data(), 2)) : nullptr;
+  Cell* at_pose =
+      full && pose_slots_[e] > 0 ? at_pose_[e].At(site, KeyOf(pose.data(), 3)) : nullptr;
+  // The votes by position take the position alone (Agreement's collar case
+  // reads no heading), without a sincos.
   std::optional<Frame2> frame;
+  if (known) frame = *known;
+  Frame2 at;
+  at.x = pose.x();
+  at.y = pose.y();
   double sum = 0;
   for (const Slot& slot : slots_[e]) {
     if (slot.by_pose && !full) continue;  // no vote
@@ -413,9 +467,13 @@ double Search::ScoreOf(int e, const PoseVec& pose, bool full) {
       // A vote when its observer has a full pose and its target is placed.
       double a = 0;
       if (slot.observes ? placed_[slot.other] : full_[slot.other]) {
-        if (!frame) frame.emplace(pose);
-        a = slot.observes ? Agreement(*slot.view, *frame, frame_[slot.other], distance_)
-                          : Agreement(*slot.view, frame_[slot.other], *frame, distance_);
+        const Frame2* f = &at;
+        if (slot.by_pose) {
+          if (!frame) frame.emplace(pose);
+          f = &*frame;
+        }
+        a = slot.observes ? Agreement(*slot.view, *f, frame_[slot.other], distance_)
+                          : Agreement(*slot.view, frame_[slot.other], *f, distance_);
       }
       cell.value = a;
       cell.stamp = id;
@@ -428,43 +486,57 @@ double Search::ScoreOf(int e, const PoseVec& pose, bool full) {
 void Search::RobotCandidates(int e, bool distinct_positions) {
   candidates_.clear();
   positions_.clear();
-  if (placed_[e]) positions_.push_back(pose_[e].head<2>());
-  for (const View* v : pose_candidates_) {
+  if (placed_[e]) positions_.push_back({pose_[e].head<2>(), 0});
+  for (const Source& s : sources_[e]) {
+    const View* v = s.view;
     const ViewInfo& i = info_[v - views_.data()];
-    if (!i.is_tag && i.target == e) {
+    if (s.collar) {
       if (!full_[i.observer]) continue;
       const Frame2& o = frame_[i.observer];
       const double theta_o = pose_[i.observer].z();
       positions_.push_back(
-          ComposeWith(o, theta_o, PoseVec(v->collar->x(), v->collar->y(), 0)).head<2>());
-      for (const double theta : i.mutual_headings) {
+          {ComposeWith(o, theta_o, PoseVec(v->collar->x(), v->collar->y(), 0)).head<2>(),
+           s.position});
+      for (size_t j = 0; j < i.mutual_headings.size(); ++j) {
         candidates_.push_back(
-            {ComposeWith(o, theta_o, PoseVec(v->collar->x(), v->collar->y(), theta)), true});
+            {ComposeWith(o, theta_o, PoseVec(v->collar->x(), v->collar->y(), i.mutual_headings[j])),
+             true, s.position, s.pose + static_cast<int>(j)});
       }
-    } else if (i.observer == e && i.object_from_observer && placed_[n_]) {
-      candidates_.push_back(
-          {ComposeWith(frame_[n_], pose_[n_].z(), *i.object_from_observer), true});
+    } else if (placed_[n_]) {
+      candidates_.push_back({ComposeWith(frame_[n_], pose_[n_].z(), *i.object_from_observer), true,
+                             s.position, s.pose});
     }
   }
   const double held = placed_[e] ? pose_[e].z() : held_[e];
+  const int views = static_cast<int>(observed_by_[e].size());
   for (size_t k = 0; k < positions_.size(); ++k) {
-    const Eigen::Vector2d& p = positions_[k];
+    const auto& [p, q] = positions_[k];
     if (distinct_positions &&
-        std::any_of(positions_.begin(), positions_.begin() + k, [&](const Eigen::Vector2d& q) {
-          return std::memcmp(p.data(), q.data(), sizeof(Eigen::Vector2d)) == 0;
+        std::any_of(positions_.begin(), positions_.begin() + k, [&](const auto& other) {
+          return std::memcmp(p.data(), other.first.data(), sizeof(Eigen::Vector2d)) == 0;
         })) {
       continue;
     }
-    candidates_.push_back({PoseVec(p.x(), p.y(), held), false});
-    for (const View* v : observed_by_[e]) {
-      const ViewInfo& i = info_[v - views_.data()];
+    candidates_.push_back({PoseVec(p.x(), p.y(), held), false, q, 0});
+    for (int r = 0; r < views; ++r) {
+      const ViewInfo& i = info_[observed_by_[e][r] - views_.data()];
       // Its heading from the direction to a placed entity it sees (the
-      // object through a tag with a pose, a robot through its collar).
+      // object through a tag with a pose, a robot through its collar),
+      // computed again when the position or that entity changed.
       if (!i.in_observer || !placed_[i.target]) continue;
-      const Eigen::Vector2d to = pose_[i.target].head<2>() - p;
-      if (to.norm() < 0.05) continue;
+      Heading& h = headings_[e][q * views + r];
+      const Key input = KeyOf(p.data(), 2, state_id_[i.target]);
+      if (!h.used || !(h.input == input)) {
+        const Eigen::Vector2d to = pose_[i.target].head<2>() - p;
+        h.used = true;
+        h.input = input;
+        h.ok = !(to.norm() < 0.05);
+        h.theta = h.ok ? WrapAngle(std::atan2(to.y(), to.x()) - i.azimuth) : 0.0;
+        h.frame = Frame2(PoseVec(p.x(), p.y(), h.theta));
+      }
+      if (!h.ok) continue;
       candidates_.push_back(
-          {PoseVec(p.x(), p.y(), WrapAngle(std::atan2(to.y(), to.x()) - i.azimuth)), true});
+          {PoseVec(p.x(), p.y(), h.theta), true, q, heading_[e] + q * views + r, &h.frame});
     }
   }
 }
@@ -480,23 +552,25 @@ std::optional<Move> Search::Evaluate(int e, std::vector<Move>* all) {
     }
   };
   if (e == n_) {
-    const double now = placed_[n_] ? ScoreOf(n_, pose_[n_], true) : 0;
-    for (const View* v : tags_) {
+    const double now = placed_[n_] ? ScoreOf(n_, pose_[n_], true, 0, 0, &frame_[n_]) : 0;
+    for (size_t k = 0; k < tags_.size(); ++k) {
+      const View* v = tags_[k];
       const ViewInfo& i = info_[v - views_.data()];
       if (!v->observer_from_object || !full_[i.observer]) continue;
       const PoseVec c =
           ComposeWith(frame_[i.observer], pose_[i.observer].z(), *v->observer_from_object);
       if (placed_[n_] && SameBits(c, pose_[n_])) continue;  // gains 0
-      consider({ScoreOf(n_, c, true) - now, true, true, 0, c});
+      consider({ScoreOf(n_, c, true, 0, 1 + static_cast<int>(k), nullptr) - now, true, true, 0, c});
     }
     return best;
   }
   const bool was_full = full_[e];
-  const double now = placed_[e] ? ScoreOf(e, pose_[e], was_full) : 0;
+  const double now = placed_[e] ? ScoreOf(e, pose_[e], was_full, 0, 0, &frame_[e]) : 0;
   RobotCandidates(e, !all);
-  for (const auto& [c, f] : candidates_) {
-    if (placed_[e] && f == was_full && SameBits(c, pose_[e])) continue;  // gains 0
-    consider({ScoreOf(e, c, f) - now, f, false, ids_[e], c});
+  for (const Candidate& c : candidates_) {
+    if (placed_[e] && c.full == was_full && SameBits(c.pose, pose_[e])) continue;  // gains 0
+    consider({ScoreOf(e, c.pose, c.full, c.position, c.site, c.frame) - now, c.full, false, ids_[e],
+              c.pose});
   }
   return best;
 }
@@ -515,10 +589,10 @@ std::vector<Move> Search::AllMoves() {
 }
 
 double Search::Total(bool* all_agree) {
-  double sum = placed_[n_] ? ScoreOf(n_, pose_[n_], true) : 0;
+  double sum = placed_[n_] ? ScoreOf(n_, pose_[n_], true, 0, 0, &frame_[n_]) : 0;
   for (int e = 0; e < n_; ++e) {
     if (e == self_ || !placed_[e]) continue;
-    sum += ScoreOf(e, pose_[e], full_[e]);
+    sum += ScoreOf(e, pose_[e], full_[e], 0, 0, &frame_[e]);
   }
   *all_agree = AllAgree();
   return sum;
