@@ -178,8 +178,8 @@ class Search {
   };
   struct Sites {
     int width = 0;
+    std::vector<int32_t> offset;  // into cells; -1 until the site is used
     std::vector<Key> key;
-    std::vector<char> used;
     std::vector<Cell> cells;
     void Resize(int sites, int cells_per_site);
     Cell* At(int site, const Key& k);
@@ -430,19 +430,20 @@ void Search::Apply(const Move& m) {
 
 void Search::Sites::Resize(int sites, int cells_per_site) {
   width = cells_per_site;
+  offset.assign(sites, -1);
   key.resize(sites);
-  used.assign(sites, 0);
-  cells.resize(static_cast<size_t>(sites) * width);
 }
 
 Search::Cell* Search::Sites::At(int site, const Key& k) {
-  Cell* c = cells.data() + static_cast<size_t>(site) * width;
-  if (!used[site] || !(key[site] == k)) {
-    used[site] = 1;
+  if (offset[site] < 0) {
+    offset[site] = static_cast<int32_t>(cells.size());
     key[site] = k;
-    std::fill(c, c + width, Cell());
+    cells.resize(cells.size() + width);
+  } else if (!(key[site] == k)) {
+    key[site] = k;
+    std::fill_n(cells.begin() + offset[site], width, Cell());
   }
-  return c;
+  return cells.data() + offset[site];
 }
 
 double Search::ScoreOf(int e, const PoseVec& pose, bool full, int position, int site,

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <iterator>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -315,6 +316,37 @@ bool Same(const PoseVec& a, const PoseVec& b) {
   return std::memcmp(a.data(), b.data(), 3 * sizeof(double)) == 0;
 }
 
+// The seed the search and the reference find from `frames`, compared bit for
+// bit; *robots and *objects count what the reference placed.
+void ExpectSameSeeds(int self, const TeamModel& model, const std::vector<FrameDetections>& frames,
+                     Nanoseconds now, const EstimatorOptions& options, const TeamEstimate* previous,
+                     const std::string& trial, int* robots, int* objects) {
+  EstimatorSummary summary;
+  const std::vector<Bearing> bearings = ei::SelectBearings(model, frames, now, options, &summary);
+  std::vector<Bearing> newest;
+  std::copy_if(bearings.begin(), bearings.end(), std::back_inserter(newest),
+               [](const Bearing& b) { return b.newest; });
+  const std::vector<View> views = ei::LocalViews(model, newest);
+  const ei::Placement want = ReferenceSeed(self, model, views, options, previous);
+  const ei::Placement got = ei::Seed(self, model, views, options, previous);
+
+  ASSERT_EQ(got.robots.size(), want.robots.size()) << trial;
+  for (const auto& [k, pose] : want.robots) {
+    ASSERT_TRUE(got.robots.count(k)) << trial << " robot " << k;
+    EXPECT_TRUE(Same(got.robots.at(k), pose))
+        << trial << " robot " << k << ": " << got.robots.at(k).transpose() << " vs "
+        << pose.transpose();
+  }
+  EXPECT_EQ(got.heading_free, want.heading_free) << trial;
+  ASSERT_EQ(got.object.has_value(), want.object.has_value()) << trial;
+  if (want.object) {
+    EXPECT_TRUE(Same(*got.object, *want.object))
+        << trial << ": " << got.object->transpose() << " vs " << want.object->transpose();
+  }
+  *robots += static_cast<int>(want.robots.size());
+  *objects += want.object.has_value();
+}
+
 // 2000 teams of 2-5 robots around a 3- to 6-sided object, some moving with
 // late frames, noise from none to 0.02 rad, some detections wrong, out of
 // range or dropped, with and without a previous estimate (held headings),
@@ -352,37 +384,68 @@ TEST(Seed, SameAsTheReferenceBitForBit) {
                       SimulateDetections(model, Moved(truth, -0.1),
                                          now - std::chrono::milliseconds(100), noise, &noise_rng));
     }
-
-    EstimatorSummary summary;
-    const std::vector<Bearing> bearings = ei::SelectBearings(model, frames, now, options, &summary);
-    std::vector<Bearing> newest;
-    std::copy_if(bearings.begin(), bearings.end(), std::back_inserter(newest),
-                 [](const Bearing& b) { return b.newest; });
-    const std::vector<View> views = ei::LocalViews(model, newest);
-    const TeamEstimate* p = previous ? &*previous : nullptr;
-    const ei::Placement want = ReferenceSeed(self, model, views, options, p);
-    const ei::Placement got = ei::Seed(self, model, views, options, p);
-
-    ASSERT_EQ(got.robots.size(), want.robots.size()) << "trial " << trial;
-    for (const auto& [k, pose] : want.robots) {
-      ASSERT_TRUE(got.robots.count(k)) << "trial " << trial << " robot " << k;
-      EXPECT_TRUE(Same(got.robots.at(k), pose))
-          << "trial " << trial << " robot " << k << ": " << got.robots.at(k).transpose() << " vs "
-          << pose.transpose();
-    }
-    EXPECT_EQ(got.heading_free, want.heading_free) << "trial " << trial;
-    ASSERT_EQ(got.object.has_value(), want.object.has_value()) << "trial " << trial;
-    if (want.object) {
-      EXPECT_TRUE(Same(*got.object, *want.object))
-          << "trial " << trial << ": " << got.object->transpose() << " vs "
-          << want.object->transpose();
-    }
-    placed_robots += static_cast<int>(want.robots.size());
-    placed_objects += want.object.has_value();
+    ExpectSameSeeds(self, model, frames, now, options, previous ? &*previous : nullptr,
+                    "trial " + std::to_string(trial), &placed_robots, &placed_objects);
+    if (HasFatalFailure()) return;
   }
   // The problems place things (the comparison is not of empty seeds).
   EXPECT_GT(placed_robots, 3000);
   EXPECT_GT(placed_objects, 1500);
+}
+
+// Teams of 6 to 20 robots in a ring 1-1.8 m round an octagon that hides the
+// collars behind it, as large teams see each other (the search's cached
+// agreements are reused over many moves and seeds): detections wrong
+// (another robot's id, a turned bearing) or dropped at up to 20 %, noise up
+// to 0.01 rad, with and without a previous estimate, up to 4 seeds.
+TEST(Seed, SameAsTheReferenceBitForBitAtTeamScale) {
+  std::mt19937_64 rng(11), noise_rng(12);
+  std::uniform_real_distribution<double> u(0, 1);
+  int placed_robots = 0, placed_objects = 0, trials = 0;
+  for (const int robots : {6, 8, 12, 20}) {
+    const TeamModel model = MakeModel(robots, 8);
+    for (int trial = 0; trial < (robots >= 12 ? 6 : 24); ++trial, ++trials) {
+      TeamTruth truth;
+      truth.world_from_object = Pose2(0.2 * u(rng) - 0.1, 0.2 * u(rng) - 0.1, 6 * u(rng) - 3);
+      truth.object_footprint = ConvexPolygon::Regular(8, 0.3);
+      truth.object_height = 0.2;
+      for (int id = 1; id <= robots; ++id) {
+        const double angle = 2 * M_PI * (id - 1) / robots + 1.0 / robots * (u(rng) - 0.5);
+        const double r = 1.0 + 0.8 * u(rng);
+        truth.world_from_robot[id] =
+            Pose2(truth.world_from_object->t + r * Vec2(std::cos(angle), std::sin(angle)),
+                  6 * u(rng) - 3);
+      }
+      SyntheticNoise noise;
+      noise.bearing_sigma = std::vector<double>{0.002, 0.004, 0.01}[trial % 3];
+      noise.ranges = trial % 2 == 0;
+      noise.max_range = 5.0;
+      const Nanoseconds now = std::chrono::seconds(10);
+      std::vector<FrameDetections> frames =
+          SimulateDetections(model, truth, now, noise, &noise_rng);
+      Corrupt(model, std::vector<double>{0.0, 0.05, 0.2}[trial % 3], &frames, &rng);
+
+      EstimatorOptions options;
+      options.consensus_distance = std::vector<double>{0.1, 0.05}[(trial / 3) % 2];
+      options.max_seeds = 1 + trial % 4;
+      const int self = 1 + trial % robots;
+      std::optional<TeamEstimate> previous;
+      if (trial % 2 == 1) {
+        previous =
+            TeamEstimator(self, model, options)
+                .Update(now - std::chrono::milliseconds(100),
+                        SimulateDetections(model, truth, now - std::chrono::milliseconds(100),
+                                           noise, &noise_rng));
+      }
+      ExpectSameSeeds(self, model, frames, now, options, previous ? &*previous : nullptr,
+                      std::to_string(robots) + " robots, trial " + std::to_string(trial),
+                      &placed_robots, &placed_objects);
+      if (HasFatalFailure()) return;
+    }
+  }
+  // Most robots and objects are placed.
+  EXPECT_GT(placed_robots, trials * 6);
+  EXPECT_GT(placed_objects, trials / 2);
 }
 
 }  // namespace
