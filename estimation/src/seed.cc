@@ -219,6 +219,9 @@ class Search {
   // Entity e's moves that raise the agreement, into *all in the order found,
   // or only the first of the largest gain, ties to full poses (returned).
   std::optional<Move> Evaluate(int e, std::vector<Move>* all);
+  // An upper bound on the gain of entity e's moves (the number of votes a
+  // full pose would receive, less its current score), up to rounding.
+  double MaxGain(int e);
   // Every move that raises the agreement, largest gain first, ties to full
   // poses then to the order found.
   std::vector<Move> AllMoves();
@@ -655,14 +658,22 @@ bool Search::AllAgree() const {
 // Each step makes the first of the moves of the largest gain, ties to full
 // poses, in the order the search finds them (the object's, then the robots'
 // by entity): the first of the entities' own such moves, compared in that
-// order.
+// order. An entity whose votes cannot gain as much as a move already known
+// (each adds at most 1; 1e-6 covers the rounding of sums of up to 1000) is
+// not the step's move and is left to be evaluated at a later step.
 Placement Search::Climb() {
   for (size_t step = 0; step < max_steps_; ++step) {
+    double known = kMinGain;
+    for (int e = 0; e <= n_; ++e) {
+      if (!dirty_[e] && best_[e]) known = std::max(known, best_[e]->gain);
+    }
     std::optional<Move> best;
     auto visit = [&](int e) {
       if (dirty_[e]) {
+        if (!(MaxGain(e) + 1e-6 >= known)) return;
         best_[e] = Evaluate(e, nullptr);
         dirty_[e] = 0;
+        if (best_[e]) known = std::max(known, best_[e]->gain);
       }
       const std::optional<Move>& m = best_[e];
       if (m && (!best || m->gain > best->gain || (m->gain == best->gain && m->full && !best->full)))
@@ -676,6 +687,14 @@ Placement Search::Climb() {
     Apply(*best);
   }
   return state_;
+}
+
+double Search::MaxGain(int e) {
+  int votes = 0;
+  for (const Slot& slot : slots_[e])
+    votes += slot.observes ? placed_[slot.other] : full_[slot.other];
+  const double now = placed_[e] ? ScoreOf(e, pose_[e], e == n_ || full_[e], 0, 0, &frame_[e]) : 0;
+  return votes - now;
 }
 
 }  // namespace
