@@ -122,14 +122,15 @@ Key KeyOf(const double* values, int count, double extra = 0) {
 // those to be evaluated again, and each step compares the entities' cached
 // best moves. A candidate's score is the sum, in the views' order, of one
 // agreement per view linking its entity to another; each agreement is cached
-// with the state of that other end it was computed from (placed, full, pose
-// bits), so after a move only the agreements with the moved entity are
-// computed again, and a climb that passes through a state an earlier seed's
-// climb passed through reuses them. An agreement with a view of the entity's
-// collar depends on its position only (the collar's point is on its axis),
-// so the candidates of one position share those. The sums are the same
-// additions in the same order as a plain rescoring: the seeds are the same
-// bits as the plain search's (tests/estimation/seed_test).
+// at the candidate's site (where it comes from) with the state of that other
+// end it was computed from (placed, full, pose bits), so after a move only
+// the agreements with the moved entity, and those of candidates whose pose
+// changed, are computed again, and a climb that passes through a state an
+// earlier seed's climb passed through reuses them. An agreement with a view
+// of the entity's collar depends on its position only (the collar's point is
+// on its axis), so the candidates of one position share those. The sums are
+// the same additions in the same order as a plain rescoring: the seeds are
+// the same bits as the plain search's (tests/estimation/seed_test).
 class Search {
  public:
   Search(int self_id, const TeamModel& model, const std::vector<View>& views,
