@@ -3,7 +3,6 @@
 #include "corral/calib/calibrate.h"
 
 #include <ceres/ceres.h>
-#include <ceres/rotation.h>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
@@ -62,32 +61,107 @@ Eigen::Isometry3d FromParams(const PoseParams& p) {
   return pose;
 }
 
-// Residual = Project(cam_from_target * point) - corner [pixel].
+// R(w) x of the angle-axis w (Rodrigues: x + a w x x + b w x (w x x), a =
+// sin(t) / t, b = (1 - cos(t)) / t^2, t = |w|) and d(R(w) x)/dw = -[R x]_x
+// J_l(w), with the left Jacobian of SO(3) J_l = I + b [w]_x + c [w]_x^2,
+// c = (t - sin(t)) / t^3. Below t = 1e-3 the coefficients' Taylor series
+// (to t^2; the next terms are below 1e-13 relative) replace the quotients,
+// whose differences lose digits there.
+Eigen::Vector3d RotateAngleAxis(const double* w_in, const Eigen::Vector3d& x,
+                                Eigen::Matrix3d* d_rx_d_w) {
+  const Eigen::Vector3d w(w_in[0], w_in[1], w_in[2]);
+  const double t2 = w.squaredNorm();
+  double a, b, c;
+  if (t2 < 1e-6) {
+    a = 1 - t2 / 6;
+    b = 0.5 - t2 / 24;
+    c = 1.0 / 6 - t2 / 120;
+  } else {
+    const double t = std::sqrt(t2);
+    const double sin_t = std::sin(t), cos_t = std::cos(t);
+    a = sin_t / t;
+    b = (1 - cos_t) / t2;
+    c = (t - sin_t) / (t2 * t);
+  }
+  const Eigen::Vector3d w_x = w.cross(x);
+  const Eigen::Vector3d rx = x + a * w_x + b * w.cross(w_x);
+  if (d_rx_d_w) {
+    Eigen::Matrix3d skew_w, skew_rx;
+    skew_w << 0, -w[2], w[1], w[2], 0, -w[0], -w[1], w[0], 0;
+    skew_rx << 0, -rx[2], rx[1], rx[2], 0, -rx[0], -rx[1], rx[0], 0;
+    const Eigen::Matrix3d left = Eigen::Matrix3d::Identity() + b * skew_w + c * skew_w * skew_w;
+    *d_rx_d_w = -skew_rx * left;
+  }
+  return rx;
+}
+
+// Residual = Project(cam_from_target * point) - corner [pixel], with
+// cam_from_target = (angle-axis, translation) = pose[0..2], pose[3..5], and
+// its analytic Jacobians over the intrinsics (2 x N) and the pose (2 x 6),
+// either may be null; false where the point does not project.
 template <template <typename> class Model>
-struct ReprojectionError {
+bool Reproject(const Model<double>& model, const double* pose, const Eigen::Vector3d& point,
+               const Eigen::Vector2d& corner, Eigen::Vector2d* residual,
+               Eigen::Matrix<double, 2, Model<double>::kNumParams>* d_r_d_intrinsics,
+               Eigen::Matrix<double, 2, 6>* d_r_d_pose) {
+  Eigen::Matrix3d d_p_d_w;
+  const Eigen::Vector3d point_in_cam =
+      RotateAngleAxis(pose, point, d_r_d_pose ? &d_p_d_w : nullptr) +
+      Eigen::Vector3d(pose[3], pose[4], pose[5]);
+  Eigen::Vector2d px;
+  Eigen::Matrix<double, 2, 3> d_px_d_p;
+  if (!model.Project(point_in_cam, &px, d_r_d_pose ? &d_px_d_p : nullptr, d_r_d_intrinsics)) {
+    return false;
+  }
+  *residual = px - corner;
+  if (d_r_d_pose) {
+    d_r_d_pose->leftCols<3>() = d_px_d_p * d_p_d_w;
+    d_r_d_pose->rightCols<3>() = d_px_d_p;
+  }
+  return true;
+}
+
+// The bundle adjustment's residual block: Reproject of one corner, the
+// intrinsics and the view's pose as its two parameter blocks.
+template <template <typename> class Model>
+class ReprojectionError final : public ceres::SizedCostFunction<2, Model<double>::kNumParams, 6> {
+ public:
+  static constexpr int N = Model<double>::kNumParams;
+
   ReprojectionError(const Eigen::Vector3d& point, const Eigen::Vector2d& corner)
       : point_(point), corner_(corner) {}
 
-  template <typename T>
-  bool operator()(const T* intrinsics, const T* pose, T* residual) const {
-    const T point[3] = {T(point_[0]), T(point_[1]), T(point_[2])};
-    T p[3];
-    ceres::AngleAxisRotatePoint(pose, point, p);
-    const Eigen::Matrix<T, 3, 1> point_in_cam(p[0] + pose[3], p[1] + pose[4], p[2] + pose[5]);
-    const Model<T> model{
-        typename Model<T>::Params(Eigen::Map<const typename Model<T>::Params>(intrinsics))};
-    Eigen::Matrix<T, 2, 1> px;
-    if (!model.Project(point_in_cam, &px)) return false;
-    residual[0] = px[0] - T(corner_[0]);
-    residual[1] = px[1] - T(corner_[1]);
+  static ceres::CostFunction* Create(const Eigen::Vector3d& point, const Eigen::Vector2d& corner) {
+    return new ReprojectionError(point, corner);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const Model<double> model{typename Model<double>::Params(
+        Eigen::Map<const typename Model<double>::Params>(parameters[0]))};
+    Eigen::Vector2d r;
+    Eigen::Matrix<double, 2, N> d_r_d_intrinsics;
+    Eigen::Matrix<double, 2, 6> d_r_d_pose;
+    const bool intrinsics = jacobians && jacobians[0];
+    const bool pose = jacobians && jacobians[1];
+    if (!Reproject(model, parameters[1], point_, corner_, &r,
+                   intrinsics ? &d_r_d_intrinsics : nullptr, pose ? &d_r_d_pose : nullptr)) {
+      return false;
+    }
+    residuals[0] = r[0];
+    residuals[1] = r[1];
+    if (intrinsics) {
+      Eigen::Map<Eigen::Matrix<double, 2, N, Eigen::RowMajor>> out(jacobians[0]);
+      out = d_r_d_intrinsics;
+    }
+    if (pose) {
+      Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> out(jacobians[1]);
+      out = d_r_d_pose;
+    }
     return true;
   }
 
-  static ceres::CostFunction* Create(const Eigen::Vector3d& point, const Eigen::Vector2d& corner) {
-    return new ceres::AutoDiffCostFunction<ReprojectionError, 2, Model<double>::kNumParams, 6>(
-        new ReprojectionError(point, corner));
-  }
-
+ private:
   Eigen::Vector3d point_;
   Eigen::Vector2d corner_;
 };
@@ -118,6 +192,15 @@ ceres::Solver::Options SolverOptions() {
   o.parameter_tolerance = 1e-12;
   o.num_threads = 1;
   o.logging_type = ceres::SILENT;
+  // With bounds on a parameter block (ModelTraits::Bound) Ceres runs a
+  // projected line search along every trust-region step; with cubic
+  // interpolation its first trial already evaluates the whole Jacobian, on
+  // top of the one each accepted step needs. The trust region alone decides
+  // the steps here (the bounds still project them): one trial at the full
+  // step, its cost only, and no contraction.
+  o.line_search_interpolation_type = ceres::BISECTION;
+  o.max_num_line_search_step_size_iterations = 1;
+  o.max_line_search_step_contraction = 0.5;
   return o;
 }
 
@@ -792,6 +875,23 @@ bool RefinePose(const Model<double>& model, const TargetView& view, Eigen::Isome
 }
 
 }  // namespace
+
+bool ReprojectionResidual(const Camera& camera, const std::array<double, 6>& pose,
+                          const Eigen::Vector3d& point_in_target, const Eigen::Vector2d& corner_px,
+                          Eigen::Vector2d* residual_px, Eigen::MatrixXd* d_r_d_params,
+                          Eigen::Matrix<double, 2, 6>* d_r_d_pose) {
+  return std::visit(
+      [&]<template <typename> class Model>(const Model<double>& model) {
+        Eigen::Matrix<double, 2, Model<double>::kNumParams> d_params;
+        if (!Reproject(model, pose.data(), point_in_target, corner_px, residual_px,
+                       d_r_d_params ? &d_params : nullptr, d_r_d_pose)) {
+          return false;
+        }
+        if (d_r_d_params) *d_r_d_params = d_params;
+        return true;
+      },
+      camera.model);
+}
 
 std::vector<std::string> ParamNames(const Camera& camera) {
   const std::string_view name = camera.ModelName();

@@ -7,6 +7,7 @@ target_compile_definitions(calibrate_cli_test PRIVATE CORRAL_DATA_DIR="${CORRAL_
 corral_add_test(calib aprilgrid LIBS apriltag::apriltag apriltag::apriltag-utils opencv_imgcodecs)
 target_compile_definitions(aprilgrid_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")
 corral_add_test(calib extrinsics)
+corral_add_test(calib reprojection LIBS Ceres::ceres)
 corral_add_test(calib extrinsics_cli LIBS corral::apps corral::perception opencv_imgcodecs yaml-cpp)
 corral_add_test(calib fisheye_real_data LIBS opencv_imgcodecs opencv_ccalib LABELS slow)
 target_compile_definitions(fisheye_real_data_test PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")

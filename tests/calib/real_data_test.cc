@@ -144,6 +144,32 @@ TEST(CatadioptricRealData, PublishedCornersWithRejectionKeepTheWellDeterminedVal
   EXPECT_EQ(r.views_used, 15);
 }
 
+// The solution the bundle adjustment reached with automatic differentiation
+// and Ceres' projected line search (its FullReport on the published corners,
+// printed to 6 decimals) is the one the analytic Jacobians and the plain
+// trust region reach: the same rejections, the RMS to its printed digits and
+// every parameter within a thousandth of its standard deviation.
+TEST(CatadioptricRealData, PublishedCornersGiveTheAutodiffSolution) {
+  SKIP_WITHOUT_DATA();
+  const CalibrationResult r = Calibrate(PublishedViews(), Options());
+  ASSERT_TRUE(r.success) << r.error;
+  EXPECT_EQ(r.distortion, DistortionTerms::kAll);
+  EXPECT_EQ(r.views_used, 15);
+  int inliers = 0;
+  for (const ViewResult& v : r.views) inliers += v.inliers;
+  EXPECT_EQ(inliers, 15 * 54 - 9);
+  EXPECT_NEAR(r.rms_px, 0.7223, 5e-5);
+  const double value[] = {1.002282,  398.175462, 399.771219, 630.238476, 431.075574,
+                          -0.033444, 0.011537,   0.021130,   -0.003627};
+  const double stddev[] = {0.016808, 3.435981, 3.434798, 0.627705, 0.612683,
+                           0.007625, 0.000821, 0.000630, 0.000188};
+  const Eigen::VectorXd p = r.camera.Params();
+  for (int i = 0; i < 9; ++i) {
+    EXPECT_NEAR(p[i], value[i], 1e-3 * stddev[i] + 5e-7) << ParamNames(r.camera)[i];
+    EXPECT_NEAR(r.stddev[i], stddev[i], 1e-3 * stddev[i] + 5e-7) << ParamNames(r.camera)[i];
+  }
+}
+
 TEST(CatadioptricRealData, DetectionFindsThePublishedCorners) {
   SKIP_WITHOUT_DATA();
   const auto& detected = DetectedViews();

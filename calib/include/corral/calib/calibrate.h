@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
@@ -152,6 +153,18 @@ struct CalibrationResult {
 // raised the held-out RMS from 0.306 to 0.324 px.
 CalibrationResult Calibrate(const std::vector<TargetView>& views,
                             const CalibrationOptions& options);
+
+// The residual the calibration minimizes for one target point: the
+// camera's image of cam_from_target * point_in_target [m] minus the detected
+// corner_px [pixel], with cam_from_target as the bundle adjustment holds a
+// view's pose (angle-axis [rad] in pose[0..2], translation [m] in
+// pose[3..5]), and its analytic Jacobians over the camera's parameters (2 x
+// Params().size(), Kalibr's order) and over the pose (2 x 6); either may be
+// null. False where the point does not project.
+bool ReprojectionResidual(const Camera& camera, const std::array<double, 6>& pose,
+                          const Eigen::Vector3d& point_in_target, const Eigen::Vector2d& corner_px,
+                          Eigen::Vector2d* residual_px, Eigen::MatrixXd* d_r_d_params = nullptr,
+                          Eigen::Matrix<double, 2, 6>* d_r_d_pose = nullptr);
 
 // The pose of a planar target from unit bearings of its points (linear DLT
 // of b x (H [X Y 1]) = 0, then the closest rotation); false when degenerate.
