@@ -61,53 +61,65 @@ Eigen::Isometry3d FromParams(const PoseParams& p) {
   return pose;
 }
 
-// R(w) x of the angle-axis w (Rodrigues: x + a w x x + b w x (w x x), a =
-// sin(t) / t, b = (1 - cos(t)) / t^2, t = |w|) and d(R(w) x)/dw = -[R x]_x
-// J_l(w), with the left Jacobian of SO(3) J_l = I + b [w]_x + c [w]_x^2,
-// c = (t - sin(t)) / t^3. Below t = 1e-3 the coefficients' Taylor series
-// (to t^2; the next terms are below 1e-13 relative) replace the quotients,
-// whose differences lose digits there.
-Eigen::Vector3d RotateAngleAxis(const double* w_in, const Eigen::Vector3d& x,
-                                Eigen::Matrix3d* d_rx_d_w) {
-  const Eigen::Vector3d w(w_in[0], w_in[1], w_in[2]);
-  const double t2 = w.squaredNorm();
-  double a, b, c;
-  if (t2 < 1e-6) {
-    a = 1 - t2 / 6;
-    b = 0.5 - t2 / 24;
-    c = 1.0 / 6 - t2 / 120;
-  } else {
-    const double t = std::sqrt(t2);
-    const double sin_t = std::sin(t), cos_t = std::cos(t);
-    a = sin_t / t;
-    b = (1 - cos_t) / t2;
-    c = (t - sin_t) / (t2 * t);
+// The rotation R(w) of an angle-axis w [rad] (Rodrigues: R = I + a [w]_x +
+// b [w]_x^2, a = sin(t) / t, b = (1 - cos(t)) / t^2, t = |w|) and the left
+// Jacobian of SO(3), J_l = I + b [w]_x + c [w]_x^2, c = (t - sin(t)) / t^3,
+// which gives d(R x)/dw = -[R x]_x J_l. Below t = 1e-3 the coefficients'
+// Taylor series (to t^2; the next terms are below 1e-13 relative) replace
+// the quotients, whose differences lose digits there.
+class AngleAxisRotation {
+ public:
+  explicit AngleAxisRotation(const double* w) {
+    Eigen::Matrix3d skew;
+    skew << 0, -w[2], w[1], w[2], 0, -w[0], -w[1], w[0], 0;
+    const double t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+    double a, b, c;
+    if (t2 < 1e-6) {
+      a = 1 - t2 / 6;
+      b = 0.5 - t2 / 24;
+      c = 1.0 / 6 - t2 / 120;
+    } else {
+      const double t = std::sqrt(t2);
+      const double sin_t = std::sin(t), cos_t = std::cos(t);
+      a = sin_t / t;
+      b = (1 - cos_t) / t2;
+      c = (t - sin_t) / (t2 * t);
+    }
+    const Eigen::Matrix3d skew2 = skew * skew;
+    rotation_ = Eigen::Matrix3d::Identity() + a * skew + b * skew2;
+    left_jacobian_ = Eigen::Matrix3d::Identity() + b * skew + c * skew2;
   }
-  const Eigen::Vector3d w_x = w.cross(x);
-  const Eigen::Vector3d rx = x + a * w_x + b * w.cross(w_x);
-  if (d_rx_d_w) {
-    Eigen::Matrix3d skew_w, skew_rx;
-    skew_w << 0, -w[2], w[1], w[2], 0, -w[0], -w[1], w[0], 0;
-    skew_rx << 0, -rx[2], rx[1], rx[2], 0, -rx[0], -rx[1], rx[0], 0;
-    const Eigen::Matrix3d left = Eigen::Matrix3d::Identity() + b * skew_w + c * skew_w * skew_w;
-    *d_rx_d_w = -skew_rx * left;
+
+  // R x, and d(R x)/dw when d_rx_d_w is not null.
+  Eigen::Vector3d Rotate(const Eigen::Vector3d& x, Eigen::Matrix3d* d_rx_d_w) const {
+    const Eigen::Vector3d rx = rotation_ * x;
+    if (d_rx_d_w) {
+      Eigen::Matrix3d skew_rx;
+      skew_rx << 0, -rx[2], rx[1], rx[2], 0, -rx[0], -rx[1], rx[0], 0;
+      *d_rx_d_w = -skew_rx * left_jacobian_;
+    }
+    return rx;
   }
-  return rx;
-}
+
+ private:
+  Eigen::Matrix3d rotation_;
+  Eigen::Matrix3d left_jacobian_;
+};
 
 // Residual = Project(cam_from_target * point) - corner [pixel], with
-// cam_from_target = (angle-axis, translation) = pose[0..2], pose[3..5], and
-// its analytic Jacobians over the intrinsics (2 x N) and the pose (2 x 6),
-// either may be null; false where the point does not project.
+// cam_from_target = (rotation, translation) a view's pose (angle-axis, then
+// translation, as PoseParams), and its analytic Jacobians over the
+// intrinsics (2 x N) and the pose parameters (2 x 6), either may be null;
+// false where the point does not project.
 template <template <typename> class Model>
-bool Reproject(const Model<double>& model, const double* pose, const Eigen::Vector3d& point,
+bool Reproject(const Model<double>& model, const AngleAxisRotation& rotation,
+               const Eigen::Vector3d& translation, const Eigen::Vector3d& point,
                const Eigen::Vector2d& corner, Eigen::Vector2d* residual,
                Eigen::Matrix<double, 2, Model<double>::kNumParams>* d_r_d_intrinsics,
                Eigen::Matrix<double, 2, 6>* d_r_d_pose) {
   Eigen::Matrix3d d_p_d_w;
   const Eigen::Vector3d point_in_cam =
-      RotateAngleAxis(pose, point, d_r_d_pose ? &d_p_d_w : nullptr) +
-      Eigen::Vector3d(pose[3], pose[4], pose[5]);
+      rotation.Rotate(point, d_r_d_pose ? &d_p_d_w : nullptr) + translation;
   Eigen::Vector2d px;
   Eigen::Matrix<double, 2, 3> d_px_d_p;
   if (!model.Project(point_in_cam, &px, d_r_d_pose ? &d_px_d_p : nullptr, d_r_d_intrinsics)) {
@@ -121,50 +133,83 @@ bool Reproject(const Model<double>& model, const double* pose, const Eigen::Vect
   return true;
 }
 
-// The bundle adjustment's residual block: Reproject of one corner, the
-// intrinsics and the view's pose as its two parameter blocks.
+// A residual block of the bundle adjustment: Reproject of some corners of
+// one view (residuals 2i, 2i + 1 for corner i), the intrinsics and the
+// view's pose its two parameter blocks. Without a robust loss all of a
+// view's corners form one block (the sum of squares is the same; the
+// rotation is built once per view, and Ceres handles 54 times fewer blocks
+// on a 6 x 9 board); the Huber loss applies per corner, so with it each
+// corner is a block of its own.
 template <template <typename> class Model>
-class ReprojectionError final : public ceres::SizedCostFunction<2, Model<double>::kNumParams, 6> {
+class ReprojectionError final : public ceres::CostFunction {
  public:
   static constexpr int N = Model<double>::kNumParams;
 
-  ReprojectionError(const Eigen::Vector3d& point, const Eigen::Vector2d& corner)
-      : point_(point), corner_(corner) {}
-
-  static ceres::CostFunction* Create(const Eigen::Vector3d& point, const Eigen::Vector2d& corner) {
-    return new ReprojectionError(point, corner);
+  ReprojectionError(std::vector<Eigen::Vector3d> points, std::vector<Eigen::Vector2d> corners)
+      : points_(std::move(points)), corners_(std::move(corners)) {
+    set_num_residuals(2 * static_cast<int>(points_.size()));
+    mutable_parameter_block_sizes()->push_back(N);
+    mutable_parameter_block_sizes()->push_back(6);
   }
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     const Model<double> model{typename Model<double>::Params(
         Eigen::Map<const typename Model<double>::Params>(parameters[0]))};
-    Eigen::Vector2d r;
-    Eigen::Matrix<double, 2, N> d_r_d_intrinsics;
-    Eigen::Matrix<double, 2, 6> d_r_d_pose;
+    const AngleAxisRotation rotation(parameters[1]);
+    const Eigen::Vector3d translation(parameters[1][3], parameters[1][4], parameters[1][5]);
+    const int rows = num_residuals();
     const bool intrinsics = jacobians && jacobians[0];
     const bool pose = jacobians && jacobians[1];
-    if (!Reproject(model, parameters[1], point_, corner_, &r,
-                   intrinsics ? &d_r_d_intrinsics : nullptr, pose ? &d_r_d_pose : nullptr)) {
-      return false;
-    }
-    residuals[0] = r[0];
-    residuals[1] = r[1];
-    if (intrinsics) {
-      Eigen::Map<Eigen::Matrix<double, 2, N, Eigen::RowMajor>> out(jacobians[0]);
-      out = d_r_d_intrinsics;
-    }
-    if (pose) {
-      Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> out(jacobians[1]);
-      out = d_r_d_pose;
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, N, Eigen::RowMajor>> d_intrinsics(
+        intrinsics ? jacobians[0] : nullptr, rows, N);
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>> d_pose(
+        pose ? jacobians[1] : nullptr, rows, 6);
+    for (size_t i = 0; i < points_.size(); ++i) {
+      Eigen::Vector2d r;
+      Eigen::Matrix<double, 2, N> d_r_d_intrinsics;
+      Eigen::Matrix<double, 2, 6> d_r_d_pose;
+      if (!Reproject(model, rotation, translation, points_[i], corners_[i], &r,
+                     intrinsics ? &d_r_d_intrinsics : nullptr, pose ? &d_r_d_pose : nullptr)) {
+        return false;
+      }
+      residuals[2 * i] = r[0];
+      residuals[2 * i + 1] = r[1];
+      if (intrinsics) d_intrinsics.template middleRows<2>(2 * i) = d_r_d_intrinsics;
+      if (pose) d_pose.middleRows<2>(2 * i) = d_r_d_pose;
     }
     return true;
   }
 
  private:
-  Eigen::Vector3d point_;
-  Eigen::Vector2d corner_;
+  std::vector<Eigen::Vector3d> points_;   // [m]
+  std::vector<Eigen::Vector2d> corners_;  // [pixel]
 };
+
+// Adds view's corners (those with inlier[i], all when inlier is null) as
+// residual blocks of the intrinsics and the pose: one block per corner with
+// a loss, one for the view without.
+template <template <typename> class Model>
+void AddView(const TargetView& view, const std::vector<bool>* inlier, ceres::LossFunction* loss,
+             double* intrinsics, double* pose, ceres::Problem* problem) {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2d> corners;
+  for (size_t i = 0; i < view.corners_px.size(); ++i) {
+    if (inlier && !(*inlier)[i]) continue;
+    if (loss) {
+      problem->AddResidualBlock(
+          new ReprojectionError<Model>({view.points_in_target[i]}, {view.corners_px[i]}), loss,
+          intrinsics, pose);
+    } else {
+      points.push_back(view.points_in_target[i]);
+      corners.push_back(view.corners_px[i]);
+    }
+  }
+  if (!points.empty()) {
+    problem->AddResidualBlock(new ReprojectionError<Model>(std::move(points), std::move(corners)),
+                              nullptr, intrinsics, pose);
+  }
+}
 
 // Projection residuals of every corner of a view [pixel]; NaN where a corner
 // does not project.
@@ -594,12 +639,8 @@ class Calibrator {
              bool hold = true) {
     problem->AddParameterBlock(intrinsics_.data(), N);
     for (size_t v = 0; v < views_.size(); ++v) {
-      if (!used_[v]) continue;
-      for (size_t i = 0; i < views_[v].corners_px.size(); ++i) {
-        if (!inlier_[v][i]) continue;
-        problem->AddResidualBlock(ReprojectionError<Model>::Create(views_[v].points_in_target[i],
-                                                                   views_[v].corners_px[i]),
-                                  loss, intrinsics_.data(), poses_[v].data());
+      if (used_[v]) {
+        AddView<Model>(views_[v], &inlier_[v], loss, intrinsics_.data(), poses_[v].data(), problem);
       }
     }
     ModelTraits<Model>::Bound(problem, intrinsics_.data());
@@ -692,18 +733,13 @@ class Calibrator {
   // current intrinsics, its pose refitted alone; their count in *corners.
   double HeldOutSquaredError(size_t v, int* corners) {
     ceres::Problem problem;
-    for (size_t i = 0; i < views_[v].corners_px.size(); ++i) {
-      if (!inlier_[v][i]) continue;
-      problem.AddResidualBlock(
-          ReprojectionError<Model>::Create(views_[v].points_in_target[i], views_[v].corners_px[i]),
-          nullptr, intrinsics_.data(), poses_[v].data());
-    }
+    AddView<Model>(views_[v], &inlier_[v], nullptr, intrinsics_.data(), poses_[v].data(), &problem);
     problem.SetParameterBlockConstant(intrinsics_.data());
     ceres::Solver::Options o = SelectionSolverOptions();
     o.linear_solver_type = ceres::DENSE_QR;
     ceres::Solver::Summary summary;
     ceres::Solve(o, &problem, &summary);
-    *corners = problem.NumResidualBlocks();
+    *corners = problem.NumResiduals() / 2;
     return 2 * summary.final_cost;
   }
 
@@ -858,11 +894,7 @@ bool RefinePose(const Model<double>& model, const TargetView& view, Eigen::Isome
   std::array<double, Model<double>::kNumParams> intrinsics;
   std::copy(model.params().data(), model.params().data() + intrinsics.size(), intrinsics.begin());
   ceres::Problem problem;
-  for (size_t i = 0; i < view.corners_px.size(); ++i) {
-    problem.AddResidualBlock(
-        ReprojectionError<Model>::Create(view.points_in_target[i], view.corners_px[i]), nullptr,
-        intrinsics.data(), p.data());
-  }
+  AddView<Model>(view, nullptr, nullptr, intrinsics.data(), p.data(), &problem);
   problem.SetParameterBlockConstant(intrinsics.data());
   ceres::Solver::Options options = SolverOptions();
   options.linear_solver_type = ceres::DENSE_QR;
@@ -883,8 +915,9 @@ bool ReprojectionResidual(const Camera& camera, const std::array<double, 6>& pos
   return std::visit(
       [&]<template <typename> class Model>(const Model<double>& model) {
         Eigen::Matrix<double, 2, Model<double>::kNumParams> d_params;
-        if (!Reproject(model, pose.data(), point_in_target, corner_px, residual_px,
-                       d_r_d_params ? &d_params : nullptr, d_r_d_pose)) {
+        if (!Reproject(model, AngleAxisRotation(pose.data()),
+                       Eigen::Vector3d(pose[3], pose[4], pose[5]), point_in_target, corner_px,
+                       residual_px, d_r_d_params ? &d_params : nullptr, d_r_d_pose)) {
           return false;
         }
         if (d_r_d_params) *d_r_d_params = d_params;
