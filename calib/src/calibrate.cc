@@ -5,6 +5,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <Eigen/SparseCore>
 #include <algorithm>
@@ -987,7 +988,7 @@ bool TargetPoseFromBearings(const std::vector<Eigen::Vector3d>& bearings,
   const double s = std::sqrt(2.0) * n / dist;
   Eigen::Matrix3d T;
   T << s, 0, -s * mean[0], 0, s, -s * mean[1], 0, 0, 1;
-  Eigen::MatrixXd A(3 * n, 9);
+  Eigen::Matrix<double, Eigen::Dynamic, 9> A(3 * n, 9);
   for (int j = 0; j < n; ++j) {
     const Eigen::Vector3d q =
         T * Eigen::Vector3d(points_in_target[j][0], points_in_target[j][1], 1);
@@ -999,8 +1000,13 @@ bool TargetPoseFromBearings(const std::vector<Eigen::Vector3d>& bearings,
       for (int k = 0; k < 3; ++k) A.block<1, 3>(3 * j + r, 3 * k) = skew(r, k) * q.transpose();
     }
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
-  const Eigen::VectorXd sv = svd.singularValues();
+  // A's singular values and right singular vectors are those of the 9 x 9
+  // triangle R of A = QR, whose SVD is the cheap one.
+  const Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 9>> qr(A);
+  const Eigen::Matrix<double, 9, 9> triangle =
+      qr.matrixQR().topRows<9>().triangularView<Eigen::Upper>();
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 9, 9>> svd(triangle, Eigen::ComputeFullV);
+  const Eigen::Matrix<double, 9, 1> sv = svd.singularValues();
   if (!(sv[7] > 1e-9 * sv[0])) return false;  // a second null vector: degenerate
   const Eigen::Matrix<double, 9, 1> h = svd.matrixV().col(8);
   Eigen::Matrix3d H = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(h.data()) * T;
