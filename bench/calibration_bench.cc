@@ -6,12 +6,13 @@
 // cross-validation (the default; 20 refits more), BM_Calibrate/all fits all
 // four as cv::omnidir does; corners are detected once, outside the timed
 // loops. And the whole job from the 18 image files: BM_CalibrateCommand,
-// `corral calibrate --target ... --out ...` in process (read, detect,
-// calibrate with the default term selection, write the camchain), beside
-// BM_OpencvOmnidirFromImages, OpenCV alone (imread,
-// findChessboardCorners, cornerSubPix 5 x 5 as SOURCE.md's check did,
-// cv::omnidir::calibrate). After the table: the ratios of ours to
-// cv::omnidir's wall and CPU time.
+// `corral calibrate --target ... --out ...` in process (read and detect on
+// every hardware thread, calibrate with the default term selection, write
+// the camchain), beside BM_OpencvOmnidirFromImages, OpenCV alone on one
+// thread (imread, findChessboardCorners, cornerSubPix 5 x 5 as SOURCE.md's
+// check did, cv::omnidir::calibrate); their CPU time is the whole process's
+// (every thread's). After the table: the ratios of ours to cv::omnidir's wall
+// and CPU time.
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -125,7 +126,7 @@ void BM_CalibrateCommand(benchmark::State& state) {
   }
   fs::remove_all(dir);
 }
-BENCHMARK(BM_CalibrateCommand)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CalibrateCommand)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_OpencvOmnidirFromImages(benchmark::State& state) {
   if (!fs::exists(kSet / "images" / "1.jpg")) {
@@ -165,7 +166,7 @@ void BM_OpencvOmnidirFromImages(benchmark::State& state) {
   state.counters["rms_px"] = rms;
   state.counters["views"] = views;
 }
-BENCHMARK(BM_OpencvOmnidirFromImages)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OpencvOmnidirFromImages)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace corral

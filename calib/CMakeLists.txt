@@ -1,7 +1,9 @@
 # corral_calib: calibration targets (Kalibr target YAML, checkerboard and
 # aprilgrid detection) and intrinsic calibration with Ceres. OpenCV is public
 # (target.h takes a cv::Mat); Ceres and yaml-cpp stay private. The AprilTag
-# library is reached through corral_perception's AprilTagLibrary owner.
+# library is reached through corral_perception's AprilTagLibrary owner. The
+# images of DetectInImages are read with opencv_imgcodecs on std::threads.
+find_package(Threads REQUIRED)
 add_library(corral_calib
   src/target.cc
   src/calibrate.cc
@@ -11,4 +13,4 @@ target_include_directories(corral_calib PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(corral_calib
   PUBLIC corral::perception opencv_core
-  PRIVATE opencv_imgproc opencv_calib3d Ceres::ceres yaml-cpp)
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d Ceres::ceres yaml-cpp Threads::Threads)

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <thread>
 
 #include "corral/apps/commands.h"
 #include "corral/calib/calibrate.h"
@@ -222,49 +223,58 @@ bool ReadSensorFile(const fs::path& sensor, std::string* sensor_text,
   return true;
 }
 
-// The target's views in the images, with [k/N] progress on err: per image
-// its file name and, when the target was not found, the rejection; the
+// The target's views in the images, detected on every hardware thread
+// (DetectInImages), with [k/N] progress on err in the images' order: per
+// image its file name and, when the target was not found, the rejection; the
 // image index of each view; the images' size into options. A detection
-// failure rejects the image; an unreadable image or a size mismatch refuses
-// the whole run (false, the reason on err).
-bool DetectViews(const std::vector<fs::path>& images, TargetDetector& detector,
-                 CalibrationOptions* options, std::vector<TargetView>* views,
-                 std::vector<size_t>* view_image, std::vector<std::string>* names,
-                 std::vector<std::string>* rejections, std::ostream& err) {
+// failure rejects the image; a target whose detector cannot be made (named
+// by target_file), an unreadable image or a size mismatch refuses the whole
+// run (false, the reason on err).
+bool DetectViews(const std::vector<fs::path>& images, const fs::path& target_file,
+                 const CalibrationTarget& target, CalibrationOptions* options,
+                 std::vector<TargetView>* views, std::vector<size_t>* view_image,
+                 std::vector<std::string>* names, std::vector<std::string>* rejections,
+                 std::ostream& err) {
   const size_t n = images.size();
   names->assign(n, "");
   rejections->assign(n, "");
-  for (size_t k = 0; k < n; ++k) {
+  bool refused = false;
+  const auto done = [&](size_t k, const ImageTarget& image) {
     const fs::path& path = images[k];
     (*names)[k] = path.filename().string();
-    const cv::Mat gray = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
-    if (gray.empty()) {
+    if (!image.read) {
       err << "error: " << path.string() << ": cannot read the image\n";
+      refused = true;
       return false;
     }
     if (options->width == 0) {
-      options->width = gray.cols;
-      options->height = gray.rows;
-    } else if (gray.cols != options->width || gray.rows != options->height) {
-      err << "error: " << path.string() << ": image size " << gray.cols << "x" << gray.rows
+      options->width = image.width;
+      options->height = image.height;
+    } else if (image.width != options->width || image.height != options->height) {
+      err << "error: " << path.string() << ": image size " << image.width << "x" << image.height
           << " differs from the first image's " << options->width << "x" << options->height << "\n";
+      refused = true;
       return false;
     }
-    std::optional<TargetView> view;
-    if (auto c = detector.Detect(gray)) {
-      view = TargetView{(*names)[k], std::move(c->corners_px), std::move(c->points_in_target)};
-    }
     err << "[" << k + 1 << "/" << n << "] " << path.string() << ": ";
-    if (!view) {
+    if (!image.corners) {
       (*rejections)[k] = "target not found";
       err << "target not found\n";
-      continue;
+      return true;
     }
-    err << view->corners_px.size() << " corners\n";
-    views->push_back(std::move(*view));
+    err << image.corners->corners_px.size() << " corners\n";
+    views->push_back(
+        TargetView{(*names)[k], image.corners->corners_px, image.corners->points_in_target});
     view_image->push_back(k);
+    return true;
+  };
+  std::string error;
+  const int threads = static_cast<int>(std::thread::hardware_concurrency());
+  if (!DetectInImages(target, images, threads, done, &error)) {
+    err << "error: " << target_file.string() << ": " << error << "\n";
+    return false;
   }
-  return true;
+  return !refused;
 }
 
 // The fit's outputs: the report on `summary`, the camchain, the sensor.yaml
@@ -322,11 +332,6 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
     err << "error: " << error << "\n";
     return kExitRefused;
   }
-  auto detector = TargetDetector::Create(target, &error);
-  if (!detector) {
-    err << "error: " << command.target.string() << ": " << error << "\n";
-    return kExitRefused;
-  }
   if (command.images.empty()) {
     err << "error: no images given\n";
     return kExitRefused;
@@ -334,8 +339,8 @@ int RunCalibrate(const CalibrateCommand& command, std::ostream& out, std::ostrea
   std::vector<TargetView> views;
   std::vector<size_t> view_image;  // image index of each view
   std::vector<std::string> names, rejections;
-  if (!DetectViews(command.images, *detector, &options, &views, &view_image, &names, &rejections,
-                   err)) {
+  if (!DetectViews(command.images, command.target, target, &options, &views, &view_image, &names,
+                   &rejections, err)) {
     return kExitRefused;
   }
   if (views.empty()) {

@@ -4,11 +4,15 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <thread>
 
 #include "corral/perception/apriltag_library.h"
 
@@ -311,6 +315,56 @@ std::optional<TargetCorners> TargetDetector::Detect(const cv::Mat& gray) {
   c.corners_px = std::move(*corners);
   for (size_t i = 0; i < c.corners_px.size(); ++i) c.point_indices.push_back(static_cast<int>(i));
   return c;
+}
+
+std::optional<std::vector<ImageTarget>> DetectInImages(
+    const CalibrationTarget& target, const std::vector<std::filesystem::path>& images, int threads,
+    const std::function<bool(size_t, const ImageTarget&)>& done, std::string* error) {
+  const size_t n = images.size();
+  const size_t workers = std::clamp<size_t>(threads < 1 ? 1 : threads, 1, std::max<size_t>(1, n));
+  std::vector<TargetDetector> detectors;
+  for (size_t t = 0; t < workers; ++t) {
+    std::optional<TargetDetector> detector = TargetDetector::Create(target, error);
+    if (!detector) return std::nullopt;
+    detectors.push_back(std::move(*detector));
+  }
+  std::vector<ImageTarget> results(n);
+  std::vector<bool> finished(n, false);
+  std::mutex mutex;             // guards finished, reported and stop, and serializes done
+  size_t reported = 0;          // images 0..reported-1 went to done
+  bool stop = false;            // done returned false
+  std::atomic<size_t> next{0};  // the next image to start
+  const auto work = [&](TargetDetector& detector) {
+    for (size_t k; (k = next++) < n;) {
+      {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (stop) return;
+      }
+      ImageTarget result;
+      const cv::Mat gray = cv::imread(images[k].string(), cv::IMREAD_GRAYSCALE);
+      if (!gray.empty()) {
+        result.read = true;
+        result.width = gray.cols;
+        result.height = gray.rows;
+        result.corners = detector.Detect(gray);
+      }
+      const std::lock_guard<std::mutex> lock(mutex);
+      results[k] = std::move(result);
+      finished[k] = true;
+      while (!stop && reported < n && finished[reported]) {
+        stop = !done(reported, results[reported]);
+        ++reported;
+      }
+    }
+  };
+  {
+    std::vector<std::jthread> pool;
+    for (size_t t = 1; t < workers; ++t) pool.emplace_back(work, std::ref(detectors[t]));
+    work(detectors[0]);
+  }
+  // Images after a refusal that were already under way are dropped: left empty.
+  for (size_t k = reported; k < n; ++k) results[k] = ImageTarget{};
+  return results;
 }
 
 }  // namespace corral

@@ -300,6 +300,91 @@ TEST(AprilgridDetection, RefusesBadTargetsAndOptions) {
   EXPECT_NE(error.find("unsupported tag border of 3 bits"), std::string::npos) << error;
 }
 
+bool SameCorners(const std::optional<TargetCorners>& a, const std::optional<TargetCorners>& b) {
+  if (!a || !b) return !a && !b;
+  return a->point_indices == b->point_indices && a->corners_px == b->corners_px &&
+         a->points_in_target == b->points_in_target;
+}
+
+// DetectInImages on three rendered grid views, a blank image and a file that
+// is no image: on any number of threads (each with a detector of its own;
+// the library's detector is not shared) the results, in the files' order,
+// are those of one detector run over the images in turn, and done sees every
+// image once, in order. A refusal stops it there.
+TEST(DetectInImages, AnyNumberOfThreadsGivesTheOneDetectorsResultsInOrder) {
+  const CalibrationTarget target = Grid(6, 5);
+  const fs::path dir =
+      fs::temp_directory_path() / ("corral_detect_in_images_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  std::vector<fs::path> images;
+  const std::pair<double, double> views[] = {{0.2, 0.3}, {0.5, 0.5}, {std::numbers::pi, 0.3}};
+  for (size_t k = 0; k < std::size(views); ++k) {
+    images.push_back(dir / ("view" + std::to_string(k) + ".png"));
+    cv::imwrite(images.back().string(),
+                Render(Sheet(target), ViewHomography(target, views[k].first, views[k].second),
+                       static_cast<uint32_t>(20 + k)));
+  }
+  images.insert(images.begin() + 1, dir / "blank.png");
+  cv::imwrite(images[1].string(), cv::Mat(600, 800, CV_8UC1, cv::Scalar(200)));
+  images.push_back(dir / "notes.txt");
+  std::ofstream(images.back()) << "not an image\n";
+
+  // The oracle: one detector over the images in turn.
+  std::string error;
+  auto oracle = TargetDetector::Create(target, &error);
+  ASSERT_TRUE(oracle) << error;
+  std::vector<std::optional<TargetCorners>> expected;
+  for (const fs::path& image : images) {
+    const cv::Mat gray = cv::imread(image.string(), cv::IMREAD_GRAYSCALE);
+    expected.push_back(gray.empty() ? std::nullopt : oracle->Detect(gray));
+  }
+  ASSERT_TRUE(expected[0] && expected[2] && expected[3]);
+  ASSERT_FALSE(expected[1] || expected[4]);
+
+  for (const int threads : {1, 2, 3, 8}) {
+    SCOPED_TRACE(threads);
+    std::vector<size_t> order;
+    const auto results = DetectInImages(
+        target, images, threads,
+        [&](size_t k, const ImageTarget&) {
+          order.push_back(k);
+          return true;
+        },
+        &error);
+    ASSERT_TRUE(results) << error;
+    ASSERT_EQ(results->size(), images.size());
+    EXPECT_EQ(order, (std::vector<size_t>{0, 1, 2, 3, 4}));
+    for (size_t k = 0; k < images.size(); ++k) {
+      const ImageTarget& r = (*results)[k];
+      EXPECT_EQ(r.read, k != 4) << images[k];
+      EXPECT_EQ(r.width, k != 4 ? 800 : 0) << images[k];
+      EXPECT_EQ(r.height, k != 4 ? 600 : 0) << images[k];
+      EXPECT_TRUE(SameCorners(r.corners, expected[k])) << images[k];
+    }
+    // Refused at the second image: nothing after it is reported or kept.
+    order.clear();
+    const auto stopped = DetectInImages(
+        target, images, threads,
+        [&](size_t k, const ImageTarget&) {
+          order.push_back(k);
+          return k < 1;
+        },
+        &error);
+    ASSERT_TRUE(stopped) << error;
+    EXPECT_EQ(order, (std::vector<size_t>{0, 1}));
+    EXPECT_TRUE(SameCorners((*stopped)[0].corners, expected[0]));
+    for (size_t k = 2; k < images.size(); ++k) {
+      EXPECT_FALSE((*stopped)[k].read) << images[k];
+      EXPECT_FALSE((*stopped)[k].corners) << images[k];
+    }
+  }
+  // A detector that cannot be made: nothing, with the reason.
+  EXPECT_FALSE(DetectInImages(
+      Grid(6, 6, "t16h5"), images, 2, [](size_t, const ImageTarget&) { return true; }, &error));
+  EXPECT_NE(error.find("more tags than family t16h5 has codes (30)"), std::string::npos) << error;
+  fs::remove_all(dir);
+}
+
 class AprilgridFileTest : public ::testing::Test {
  protected:
   fs::path Write(const std::string& text) {

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -163,5 +164,28 @@ class TargetDetector {
   CalibrationTarget target_;
   std::optional<AprilgridDetector> aprilgrid_;
 };
+
+// One image file of DetectInImages: whether it could be read, its size and
+// the target's corners in it.
+struct ImageTarget {
+  bool read = false;                     // false: missing, unreadable or not an image
+  int width = 0;                         // [pixel]
+  int height = 0;                        // [pixel]
+  std::optional<TargetCorners> corners;  // nothing when the target is not found
+};
+
+// Reads every image as 8-bit grayscale (cv::imread) and finds the target in
+// it (TargetDetector::Detect) on `threads` threads (1 when below 1), each
+// with a detector of its own: the results, in the files' order, are the same
+// for any number of threads. done(k, image) is called for k = 0, 1, ... in
+// that order, one call at a time, each as soon as image k and those before
+// it are done (from whichever thread finished last); when it returns false no
+// further image is started or reported, and the results after k are left
+// empty (read false).
+// Nothing, with the reason in *error, when the target's detector cannot be
+// made (TargetDetector::Create).
+std::optional<std::vector<ImageTarget>> DetectInImages(
+    const CalibrationTarget& target, const std::vector<std::filesystem::path>& images, int threads,
+    const std::function<bool(size_t, const ImageTarget&)>& done, std::string* error);
 
 }  // namespace corral
