@@ -3,9 +3,9 @@
 #include "corral/calib/calibrate.h"
 
 #include <ceres/ceres.h>
-#include <ceres/rotation.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <Eigen/SparseCore>
 #include <algorithm>
@@ -62,35 +62,155 @@ Eigen::Isometry3d FromParams(const PoseParams& p) {
   return pose;
 }
 
-// Residual = Project(cam_from_target * point) - corner [pixel].
-template <template <typename> class Model>
-struct ReprojectionError {
-  ReprojectionError(const Eigen::Vector3d& point, const Eigen::Vector2d& corner)
-      : point_(point), corner_(corner) {}
+// The rotation R(w) of an angle-axis w [rad] (Rodrigues: R = I + a [w]_x +
+// b [w]_x^2, a = sin(t) / t, b = (1 - cos(t)) / t^2, t = |w|) and the left
+// Jacobian of SO(3), J_l = I + b [w]_x + c [w]_x^2, c = (t - sin(t)) / t^3,
+// which gives d(R x)/dw = -[R x]_x J_l. Below t = 1e-3 the coefficients'
+// Taylor series (to t^2; the next terms are below 1e-13 relative) replace
+// the quotients, whose differences lose digits there.
+class AngleAxisRotation {
+ public:
+  explicit AngleAxisRotation(const double* w) {
+    Eigen::Matrix3d skew;
+    skew << 0, -w[2], w[1], w[2], 0, -w[0], -w[1], w[0], 0;
+    const double t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+    double a, b, c;
+    if (t2 < 1e-6) {
+      a = 1 - t2 / 6;
+      b = 0.5 - t2 / 24;
+      c = 1.0 / 6 - t2 / 120;
+    } else {
+      const double t = std::sqrt(t2);
+      const double sin_t = std::sin(t), cos_t = std::cos(t);
+      a = sin_t / t;
+      b = (1 - cos_t) / t2;
+      c = (t - sin_t) / (t2 * t);
+    }
+    const Eigen::Matrix3d skew2 = skew * skew;
+    rotation_ = Eigen::Matrix3d::Identity() + a * skew + b * skew2;
+    left_jacobian_ = Eigen::Matrix3d::Identity() + b * skew + c * skew2;
+  }
 
-  template <typename T>
-  bool operator()(const T* intrinsics, const T* pose, T* residual) const {
-    const T point[3] = {T(point_[0]), T(point_[1]), T(point_[2])};
-    T p[3];
-    ceres::AngleAxisRotatePoint(pose, point, p);
-    const Eigen::Matrix<T, 3, 1> point_in_cam(p[0] + pose[3], p[1] + pose[4], p[2] + pose[5]);
-    const Model<T> model{
-        typename Model<T>::Params(Eigen::Map<const typename Model<T>::Params>(intrinsics))};
-    Eigen::Matrix<T, 2, 1> px;
-    if (!model.Project(point_in_cam, &px)) return false;
-    residual[0] = px[0] - T(corner_[0]);
-    residual[1] = px[1] - T(corner_[1]);
+  // R x, and d(R x)/dw when d_rx_d_w is not null.
+  Eigen::Vector3d Rotate(const Eigen::Vector3d& x, Eigen::Matrix3d* d_rx_d_w) const {
+    const Eigen::Vector3d rx = rotation_ * x;
+    if (d_rx_d_w) {
+      Eigen::Matrix3d skew_rx;
+      skew_rx << 0, -rx[2], rx[1], rx[2], 0, -rx[0], -rx[1], rx[0], 0;
+      *d_rx_d_w = -skew_rx * left_jacobian_;
+    }
+    return rx;
+  }
+
+ private:
+  Eigen::Matrix3d rotation_;
+  Eigen::Matrix3d left_jacobian_;
+};
+
+// Residual = Project(cam_from_target * point) - corner [pixel], with
+// cam_from_target = (rotation, translation) a view's pose (angle-axis, then
+// translation, as PoseParams), and its analytic Jacobians over the
+// intrinsics (2 x N) and the pose parameters (2 x 6), either may be null;
+// false where the point does not project.
+template <template <typename> class Model>
+bool Reproject(const Model<double>& model, const AngleAxisRotation& rotation,
+               const Eigen::Vector3d& translation, const Eigen::Vector3d& point,
+               const Eigen::Vector2d& corner, Eigen::Vector2d* residual,
+               Eigen::Matrix<double, 2, Model<double>::kNumParams>* d_r_d_intrinsics,
+               Eigen::Matrix<double, 2, 6>* d_r_d_pose) {
+  Eigen::Matrix3d d_p_d_w;
+  const Eigen::Vector3d point_in_cam =
+      rotation.Rotate(point, d_r_d_pose ? &d_p_d_w : nullptr) + translation;
+  Eigen::Vector2d px;
+  Eigen::Matrix<double, 2, 3> d_px_d_p;
+  if (!model.Project(point_in_cam, &px, d_r_d_pose ? &d_px_d_p : nullptr, d_r_d_intrinsics)) {
+    return false;
+  }
+  *residual = px - corner;
+  if (d_r_d_pose) {
+    d_r_d_pose->leftCols<3>() = d_px_d_p * d_p_d_w;
+    d_r_d_pose->rightCols<3>() = d_px_d_p;
+  }
+  return true;
+}
+
+// A residual block of the bundle adjustment: Reproject of some corners of
+// one view (residuals 2i, 2i + 1 for corner i), the intrinsics and the
+// view's pose its two parameter blocks. Without a robust loss all of a
+// view's corners form one block (the sum of squares is the same; the
+// rotation is built once per view, and Ceres handles 54 times fewer blocks
+// on a 6 x 9 board); the Huber loss applies per corner, so with it each
+// corner is a block of its own.
+template <template <typename> class Model>
+class ReprojectionError final : public ceres::CostFunction {
+ public:
+  static constexpr int N = Model<double>::kNumParams;
+
+  ReprojectionError(std::vector<Eigen::Vector3d> points, std::vector<Eigen::Vector2d> corners)
+      : points_(std::move(points)), corners_(std::move(corners)) {
+    set_num_residuals(2 * static_cast<int>(points_.size()));
+    mutable_parameter_block_sizes()->push_back(N);
+    mutable_parameter_block_sizes()->push_back(6);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const Model<double> model{typename Model<double>::Params(
+        Eigen::Map<const typename Model<double>::Params>(parameters[0]))};
+    const AngleAxisRotation rotation(parameters[1]);
+    const Eigen::Vector3d translation(parameters[1][3], parameters[1][4], parameters[1][5]);
+    const int rows = num_residuals();
+    const bool intrinsics = jacobians && jacobians[0];
+    const bool pose = jacobians && jacobians[1];
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, N, Eigen::RowMajor>> d_intrinsics(
+        intrinsics ? jacobians[0] : nullptr, rows, N);
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>> d_pose(
+        pose ? jacobians[1] : nullptr, rows, 6);
+    for (size_t i = 0; i < points_.size(); ++i) {
+      Eigen::Vector2d r;
+      Eigen::Matrix<double, 2, N> d_r_d_intrinsics;
+      Eigen::Matrix<double, 2, 6> d_r_d_pose;
+      if (!Reproject(model, rotation, translation, points_[i], corners_[i], &r,
+                     intrinsics ? &d_r_d_intrinsics : nullptr, pose ? &d_r_d_pose : nullptr)) {
+        return false;
+      }
+      residuals[2 * i] = r[0];
+      residuals[2 * i + 1] = r[1];
+      if (intrinsics) d_intrinsics.template middleRows<2>(2 * i) = d_r_d_intrinsics;
+      if (pose) d_pose.middleRows<2>(2 * i) = d_r_d_pose;
+    }
     return true;
   }
 
-  static ceres::CostFunction* Create(const Eigen::Vector3d& point, const Eigen::Vector2d& corner) {
-    return new ceres::AutoDiffCostFunction<ReprojectionError, 2, Model<double>::kNumParams, 6>(
-        new ReprojectionError(point, corner));
-  }
-
-  Eigen::Vector3d point_;
-  Eigen::Vector2d corner_;
+ private:
+  std::vector<Eigen::Vector3d> points_;   // [m]
+  std::vector<Eigen::Vector2d> corners_;  // [pixel]
 };
+
+// Adds view's corners (those with inlier[i], all when inlier is null) as
+// residual blocks of the intrinsics and the pose: one block per corner with
+// a loss, one for the view without.
+template <template <typename> class Model>
+void AddView(const TargetView& view, const std::vector<bool>* inlier, ceres::LossFunction* loss,
+             double* intrinsics, double* pose, ceres::Problem* problem) {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2d> corners;
+  for (size_t i = 0; i < view.corners_px.size(); ++i) {
+    if (inlier && !(*inlier)[i]) continue;
+    if (loss) {
+      problem->AddResidualBlock(
+          new ReprojectionError<Model>({view.points_in_target[i]}, {view.corners_px[i]}), loss,
+          intrinsics, pose);
+    } else {
+      points.push_back(view.points_in_target[i]);
+      corners.push_back(view.corners_px[i]);
+    }
+  }
+  if (!points.empty()) {
+    problem->AddResidualBlock(new ReprojectionError<Model>(std::move(points), std::move(corners)),
+                              nullptr, intrinsics, pose);
+  }
+}
 
 // Projection residuals of every corner of a view [pixel]; NaN where a corner
 // does not project.
@@ -118,6 +238,15 @@ ceres::Solver::Options SolverOptions() {
   o.parameter_tolerance = 1e-12;
   o.num_threads = 1;
   o.logging_type = ceres::SILENT;
+  // With bounds on a parameter block (ModelTraits::Bound) Ceres runs a
+  // projected line search along every trust-region step; with cubic
+  // interpolation its first trial already evaluates the whole Jacobian, on
+  // top of the one each accepted step needs. The trust region alone decides
+  // the steps here (the bounds still project them): one trial at the full
+  // step, its cost only, and no contraction.
+  o.line_search_interpolation_type = ceres::BISECTION;
+  o.max_num_line_search_step_size_iterations = 1;
+  o.max_line_search_step_contraction = 0.5;
   return o;
 }
 
@@ -511,12 +640,8 @@ class Calibrator {
              bool hold = true) {
     problem->AddParameterBlock(intrinsics_.data(), N);
     for (size_t v = 0; v < views_.size(); ++v) {
-      if (!used_[v]) continue;
-      for (size_t i = 0; i < views_[v].corners_px.size(); ++i) {
-        if (!inlier_[v][i]) continue;
-        problem->AddResidualBlock(ReprojectionError<Model>::Create(views_[v].points_in_target[i],
-                                                                   views_[v].corners_px[i]),
-                                  loss, intrinsics_.data(), poses_[v].data());
+      if (used_[v]) {
+        AddView<Model>(views_[v], &inlier_[v], loss, intrinsics_.data(), poses_[v].data(), problem);
       }
     }
     ModelTraits<Model>::Bound(problem, intrinsics_.data());
@@ -609,18 +734,13 @@ class Calibrator {
   // current intrinsics, its pose refitted alone; their count in *corners.
   double HeldOutSquaredError(size_t v, int* corners) {
     ceres::Problem problem;
-    for (size_t i = 0; i < views_[v].corners_px.size(); ++i) {
-      if (!inlier_[v][i]) continue;
-      problem.AddResidualBlock(
-          ReprojectionError<Model>::Create(views_[v].points_in_target[i], views_[v].corners_px[i]),
-          nullptr, intrinsics_.data(), poses_[v].data());
-    }
+    AddView<Model>(views_[v], &inlier_[v], nullptr, intrinsics_.data(), poses_[v].data(), &problem);
     problem.SetParameterBlockConstant(intrinsics_.data());
     ceres::Solver::Options o = SelectionSolverOptions();
     o.linear_solver_type = ceres::DENSE_QR;
     ceres::Solver::Summary summary;
     ceres::Solve(o, &problem, &summary);
-    *corners = problem.NumResidualBlocks();
+    *corners = problem.NumResiduals() / 2;
     return 2 * summary.final_cost;
   }
 
@@ -775,11 +895,7 @@ bool RefinePose(const Model<double>& model, const TargetView& view, Eigen::Isome
   std::array<double, Model<double>::kNumParams> intrinsics;
   std::copy(model.params().data(), model.params().data() + intrinsics.size(), intrinsics.begin());
   ceres::Problem problem;
-  for (size_t i = 0; i < view.corners_px.size(); ++i) {
-    problem.AddResidualBlock(
-        ReprojectionError<Model>::Create(view.points_in_target[i], view.corners_px[i]), nullptr,
-        intrinsics.data(), p.data());
-  }
+  AddView<Model>(view, nullptr, nullptr, intrinsics.data(), p.data(), &problem);
   problem.SetParameterBlockConstant(intrinsics.data());
   ceres::Solver::Options options = SolverOptions();
   options.linear_solver_type = ceres::DENSE_QR;
@@ -792,6 +908,24 @@ bool RefinePose(const Model<double>& model, const TargetView& view, Eigen::Isome
 }
 
 }  // namespace
+
+bool ReprojectionResidual(const Camera& camera, const std::array<double, 6>& pose,
+                          const Eigen::Vector3d& point_in_target, const Eigen::Vector2d& corner_px,
+                          Eigen::Vector2d* residual_px, Eigen::MatrixXd* d_r_d_params,
+                          Eigen::Matrix<double, 2, 6>* d_r_d_pose) {
+  return std::visit(
+      [&]<template <typename> class Model>(const Model<double>& model) {
+        Eigen::Matrix<double, 2, Model<double>::kNumParams> d_params;
+        if (!Reproject(model, AngleAxisRotation(pose.data()),
+                       Eigen::Vector3d(pose[3], pose[4], pose[5]), point_in_target, corner_px,
+                       residual_px, d_r_d_params ? &d_params : nullptr, d_r_d_pose)) {
+          return false;
+        }
+        if (d_r_d_params) *d_r_d_params = d_params;
+        return true;
+      },
+      camera.model);
+}
 
 std::vector<std::string> ParamNames(const Camera& camera) {
   const std::string_view name = camera.ModelName();
@@ -854,7 +988,7 @@ bool TargetPoseFromBearings(const std::vector<Eigen::Vector3d>& bearings,
   const double s = std::sqrt(2.0) * n / dist;
   Eigen::Matrix3d T;
   T << s, 0, -s * mean[0], 0, s, -s * mean[1], 0, 0, 1;
-  Eigen::MatrixXd A(3 * n, 9);
+  Eigen::Matrix<double, Eigen::Dynamic, 9> A(3 * n, 9);
   for (int j = 0; j < n; ++j) {
     const Eigen::Vector3d q =
         T * Eigen::Vector3d(points_in_target[j][0], points_in_target[j][1], 1);
@@ -866,8 +1000,13 @@ bool TargetPoseFromBearings(const std::vector<Eigen::Vector3d>& bearings,
       for (int k = 0; k < 3; ++k) A.block<1, 3>(3 * j + r, 3 * k) = skew(r, k) * q.transpose();
     }
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
-  const Eigen::VectorXd sv = svd.singularValues();
+  // A's singular values and right singular vectors are those of the 9 x 9
+  // triangle R of A = QR, whose SVD is the cheap one.
+  const Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 9>> qr(A);
+  const Eigen::Matrix<double, 9, 9> triangle =
+      qr.matrixQR().topRows<9>().triangularView<Eigen::Upper>();
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 9, 9>> svd(triangle, Eigen::ComputeFullV);
+  const Eigen::Matrix<double, 9, 1> sv = svd.singularValues();
   if (!(sv[7] > 1e-9 * sv[0])) return false;  // a second null vector: degenerate
   const Eigen::Matrix<double, 9, 1> h = svd.matrixV().col(8);
   Eigen::Matrix3d H = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(h.data()) * T;
