@@ -928,7 +928,7 @@ std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSumma
       ++sum->other_band;
       continue;
     }
-    const double area_ratio = shape.area_ratio, quant = shape.quant;
+    const double area_ratio = shape.area_ratio;
     if (best) {
       ++sum->duplicates;
       if (mo.weight <= best->moments.weight) continue;
@@ -946,24 +946,28 @@ std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSumma
     // nothing hangs over a collar, so its top edge stays) is seen thinner
     // than predicted, its centre too high and its range too long: the
     // visible part's centre lies (1 - f) H / 2 above the band's, f the
-    // visible fraction of the band's angular height H = sqrt(12) sigma_e
-    // (clean bands are seen at kCleanHeight of it: edge pixels fall outside
-    // the colour range). The depression is corrected by that, twice (H
-    // depends on the range), and half the correction kept as a standard
-    // deviation. Seen: hidden by the object, f = 0.7, the range 3 cm long.
-    // Area hidden beyond what the height explains may be a lower corner
-    // (cut diagonally by a nearer edge): it could lift the centre by up to
-    // half its share of H, a quarter of it kept as a standard deviation.
-    constexpr double kCleanHeight = 0.955;
+    // visible fraction of the band's angular height H = sqrt(12) sigma_e,
+    // widened by a pixel's quantization (a clean band is seen a pixel
+    // shorter: its edge pixels fall outside the colour range; at 1024x768
+    // that is 0.955 H, at 320x240 beyond 2 m a quarter of H). The depression
+    // is corrected by that, twice (H depends on the range), and half the
+    // correction kept as a standard deviation. Seen: hidden by the object,
+    // f = 0.7, the range 3 cm long. Area hidden beyond what the height
+    // explains may be a lower corner (cut diagonally by a nearer edge): it
+    // could lift the centre by up to half its share of H, a quarter of it
+    // kept as a standard deviation.
+    const double pixel_angle = std::sqrt(mo.weight / mo.pixels);
+    const double pixel2 = pixel_angle * pixel_angle / 12;
     double corrected = *range, depression = seen.depression, occluded_e = 0.0;
     if (t.kind == Detection::Kind::kCollar) {
-      double f = 1.0, full = std::sqrt(want->sigma_e * want->sigma_e + quant), shift = 0.0;
+      double f = 1.0, full = std::sqrt(want->sigma_e * want->sigma_e + pixel2), shift = 0.0;
       for (int it = 0; it < 2; ++it) {
         if (it > 0) {
           const Appearance at = t.Predict(corrected);
-          full = std::sqrt(at.sigma_e * at.sigma_e + quant);
+          full = std::sqrt(at.sigma_e * at.sigma_e + pixel2);
         }
-        f = std::min(1.0, seen.sigma_e / (kCleanHeight * full));
+        const double clean = std::sqrt(12.0) * full - pixel_angle;
+        f = clean > 0 ? std::min(1.0, std::sqrt(12.0) * seen.sigma_e / clean) : 1.0;
         const double s = 0.5 * (1.0 - f) * std::sqrt(12.0) * full;
         if (s == 0.0) break;
         const std::optional<double> r = t.RangeFor(seen.depression + s);

@@ -1145,5 +1145,44 @@ TEST(CollarDetectorTest, ACollarAppearingAwayFromEveryTrackIsFoundByTheNextWhole
   }
 }
 
+// Collars in plain view (no object, robots apart) have unbiased ranges at
+// every distance and resolution: a clean band, seen a pixel shorter than
+// predicted, is not taken for one hidden from below (whose correction
+// shortens the range). The mean signed range error per metre of range.
+TEST(CollarDetectorTest, CollarsInPlainViewHaveUnbiasedRanges) {
+  for (const int width : {320, 640}) {
+    const Camera camera = OmniCamera(width, width * 3 / 4);
+    const Renderer renderer(MakeRenderCamera(camera), RenderOptions{});
+    std::mt19937 rng(5);
+    std::map<int, std::vector<double>> relative;  // by whole metres of range
+    std::optional<CollarDetector> detector;
+    for (int f = 0; f < 60; ++f) {
+      RenderWorld world = RandomWorld(rng, 5, false);
+      world.object.reset();
+      if (!detector) detector = MakeDetector(camera, world);
+      const RenderedFrame frame = renderer.RenderRobotView(world, 1, 900 + f);
+      std::vector<Detection> detections;
+      std::string error;
+      ASSERT_TRUE(detector->Detect(frame.image, &detections, &error)) << error;
+      const RenderRobot& me = RobotById(world, 1);
+      const Vec2 eye =
+          (WorldFromRobot(me.world_from_robot) * me.robot_from_camera).translation().head<2>();
+      for (const Detection& d : detections) {
+        if (d.kind != Detection::Kind::kCollar) continue;
+        const double r = (RobotById(world, d.target).world_from_robot.t - eye).norm();
+        relative[static_cast<int>(r)].push_back((*d.range - r) / r);
+      }
+    }
+    for (const auto& [metres, errors] : relative) {
+      if (errors.size() < 10) continue;
+      double mean = 0;
+      for (const double e : errors) mean += e / static_cast<double>(errors.size());
+      std::printf("%dx%d, %d-%d m: %zu detections, mean range error %+.2f %%\n", width,
+                  width * 3 / 4, metres, metres + 1, errors.size(), 100 * mean);
+      EXPECT_LT(std::abs(mean), 0.01) << width << " px, " << metres << " m";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace corral
