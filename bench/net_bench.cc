@@ -519,7 +519,7 @@ void DdsperfRoundTrip(benchmark::State& state, size_t payload) {
   const std::string config = LoopbackConfig(loopback);
   const std::string domain = std::to_string(TestDomainId(210));
   const std::string seconds = std::to_string(kDdsperfSeconds);
-  double sum_us = 0, count = 0;
+  double count = 0;
   std::vector<double> p50_us;
   for (auto _ : state) {
     std::string ping_out;
@@ -561,7 +561,6 @@ void DdsperfRoundTrip(benchmark::State& state, size_t payload) {
       return;
     }
     state.SetIterationTime(run_sum / run_count * 1e-6);
-    sum_us += run_sum;
     count += run_count;
   }
   std::sort(p50_us.begin(), p50_us.end());

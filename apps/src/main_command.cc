@@ -339,6 +339,12 @@ Subcommand AddDetect(CLI::App* app) {
 }
 
 // `corral replay`.
+// --warm-seed, on replay and node alike.
+constexpr const char* kWarmSeedHelp =
+    "Seed each estimate from the previous one when every detection agrees with it, and search "
+    "afresh only every 0.5 s when some do not (the search costs O(N^3) in the team's size N; for "
+    "teams of more than 8 robots)";
+
 Subcommand AddReplay(CLI::App* app) {
   auto replay = std::make_shared<ReplayCommand>();
   CLI::App* sub = app->add_subcommand(
@@ -360,10 +366,7 @@ Subcommand AddReplay(CLI::App* app) {
                   "OUT.mp4: each robot's camera with detections beside a top-down view of "
                   "its estimates (needs the ffmpeg executable; checked before the replay, "
                   "written whole or not at all)");
-  sub->add_flag("--warm-seed", replay->warm_seed,
-                "Seed each estimate from the previous one when every detection agrees with it, "
-                "and search afresh only every 0.5 s when some do not (the search costs O(N^3) in "
-                "the team's size N; for teams of more than 8 robots)");
+  sub->add_flag("--warm-seed", replay->warm_seed, kWarmSeedHelp);
   sub->add_option("--share-delay", replay->share_delay,
                   "Neighbours' detections reach a robot this late [s]")
       ->check(CLI::NonNegativeNumber)
@@ -431,10 +434,7 @@ Subcommand AddNode(CLI::App* app) {
       ->check(CLI::Range(0, 10))
       ->capture_default_str();
   AddTagFlags(sub, &node->tags);
-  sub->add_flag("--warm-seed", node->warm_seed,
-                "Seed each estimate from the previous one when every detection agrees with it, "
-                "and search afresh only every 0.5 s when some do not (the search costs O(N^3) in "
-                "the team's size N; for teams of more than 8 robots)");
+  sub->add_flag("--warm-seed", node->warm_seed, kWarmSeedHelp);
   sub->add_option("--share-delay", node->share_delay,
                   "Use a neighbour's detections only from this long after their stamp, as "
                   "`corral replay --share-delay` does [s]")
