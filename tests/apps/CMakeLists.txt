@@ -62,6 +62,15 @@ if(Python3_Interpreter_FOUND)
     set_tests_properties(LiveBattery.${name} PROPERTIES
       LABELS "apps;slow;live" RESOURCE_LOCK team_processes TIMEOUT 600)
   endforeach()
+  # Twenty nodes and the world on the suite's two cores: 320x240 cameras keep
+  # each node's step (render, detect, estimate 19 neighbours) inside the
+  # world's step timeout; the battery's longest run by far.
+  add_test(NAME LiveBattery.team-20-octagon
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/live-sweep
+            ${_shipped}/team-20-octagon.yaml --trials 1 --corral $<TARGET_FILE:corral>
+            --run-timeout 1080 --seed 1 --camera sim:320x240)
+  set_tests_properties(LiveBattery.team-20-octagon PROPERTIES
+    LABELS "apps;slow;live" RESOURCE_LOCK team_processes TIMEOUT 1140)
 else()
   message(STATUS "python3 not found: the live battery (scripts/live-sweep) is left out")
 endif()

@@ -206,7 +206,12 @@ TEST(LiveSensing, AUnicycleTeamSharplyEstimatedKeepsItsCage) {
 TEST(LiveSensing, TheLiveBatteryCompletesAndItsFragileRunsAreFlagged) {
   const std::string dir = std::string(CORRAL_SOURCE_DIR);
   for (const std::string& file : {dir + "/examples/scenarios/rectangle-4-circles.yaml",
+                                  dir + "/examples/scenarios/adversary-4-nomad.yaml",
+                                  dir + "/examples/scenarios/unicycle-4-square.yaml",
                                   dir + "/examples/scenarios/pentagon-5-points.yaml",
+                                  dir + "/examples/scenarios/triangle-3-rect.yaml",
+                                  dir + "/examples/scenarios/team-20-octagon.yaml",
+                                  dir + "/tests/apps/data/live/bar-8-mixed.yaml",
                                   dir + "/tests/apps/data/live/hexagon-4-shuffled.yaml",
                                   dir + "/tests/apps/data/live/octagon-6-hidden.yaml"}) {
     Scenario s = Load(file);
