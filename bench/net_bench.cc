@@ -505,10 +505,12 @@ constexpr int kDdsperfSeconds = 4;  // each run; its first second (discovery) is
 // The peer of the two-process round trips: Cyclone's ddsperf (Debian
 // cyclonedds-tools) as ping and as pong, two processes on the same loopback
 // configuration, reliable, its KS topic at `payload` bytes, each ping sent
-// when the pong is back (its waitset mode, as PingPong waits). An iteration
-// is one run; its time is ddsperf's mean round trip over the seconds after
-// the first, weighted by their counts. Only the real-time ratio compares:
-// ddsperf's CPU is its processes', not this thread's.
+// when the pong is back (its waitset mode, as PingPong waits). ddsperf prints
+// half the round trip (its one-way latency: (now - sent) / 2, from the
+// sample's source timestamp), so an iteration's time, one run, is twice its
+// mean over the seconds after the first, weighted by their counts, and
+// p50_us twice its median. Only the real-time ratio compares: ddsperf's CPU
+// is its processes', not this thread's.
 void DdsperfRoundTrip(benchmark::State& state, size_t payload) {
 #ifndef CORRAL_DDSPERF
   state.SkipWithError("ddsperf not found when configured (Debian cyclonedds-tools)");
@@ -552,9 +554,9 @@ void DdsperfRoundTrip(benchmark::State& state, size_t payload) {
           t < 1.5 || cnt <= 0) {
         continue;
       }
-      run_sum += mean * cnt;
+      run_sum += 2 * mean * cnt;
       run_count += cnt;
-      p50_us.push_back(median);
+      p50_us.push_back(2 * median);
     }
     if (run_count == 0) {
       state.SkipWithError("ddsperf ping reported no round trips after its first second");
