@@ -6,17 +6,13 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <cstring>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <thread>
 #include <utility>
 
 #include "grey_level.h"
-
-#if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
-#endif
+#include "view_resample.h"
 
 namespace corral {
 namespace {
@@ -165,7 +161,7 @@ void BuildTables(const Camera& camera, const TagView& view, int tile, std::vecto
       if (inside) {
         (*offset)[k] = y0 * camera.width + x0;
         (*weight)[k] = static_cast<uint16_t>(fx | fy << 8);
-        reads(u, v, x0, y0, 4, 2);  // ResampleRowAvx2 gathers 4 bytes a row
+        reads(u, v, x0, y0, 4, 2);  // ResampleRow reads 4 bytes a row
         continue;
       }
       EdgePixel e;
@@ -180,87 +176,6 @@ void BuildTables(const Camera& camera, const TagView& view, int tile, std::vecto
       edges->push_back(e);
     }
   }
-}
-
-// One row of a view from a continuous grey image of width `stride`; edge
-// pixels come out black (EdgePixel fixes them).
-void ResampleRowScalar(const uint8_t* gray, int stride, const int32_t* offset,
-                       const uint16_t* weight, int n, uint8_t* out) {
-  for (int u = 0; u < n; ++u) {
-    const int32_t o = offset[u];
-    if (o < 0) {
-      out[u] = 0;
-      continue;
-    }
-    const int fx = weight[u] & 0xff, fy = weight[u] >> 8;
-    const uint8_t* p = gray + o;
-    // (sum of neighbour * (32 - fx or fx) * (32 - fy or fy) + 512) >> 10,
-    // cv::remap's sum with its weights of 1/32768.
-    const int top = (p[0] << 5) + (p[1] - p[0]) * fx;
-    const int bottom = (p[stride] << 5) + (p[stride + 1] - p[stride]) * fx;
-    out[u] = static_cast<uint8_t>(((top << 5) + (bottom - top) * fy + 512) >> 10);
-  }
-}
-
-#if defined(__x86_64__) && defined(__GNUC__)
-// The same, 8 pixels at a time with AVX2 gathers (4 bytes from each
-// neighbourhood's rows: BuildTables leaves the last 3 pixels of the image to
-// the edge list so that no gather reads past it).
-__attribute__((target("avx2"))) void ResampleRowAvx2(const uint8_t* gray, int stride,
-                                                     const int32_t* offset, const uint16_t* weight,
-                                                     int n, uint8_t* out) {
-  const __m256i bytes = _mm256_set1_epi32(0xff), zero = _mm256_setzero_si256();
-  const __m256i round = _mm256_set1_epi32(512);
-  int u = 0;
-  for (; u + 8 <= n; u += 8) {
-    const __m256i o = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(offset + u));
-    const __m256i seen = _mm256_cmpgt_epi32(o, _mm256_set1_epi32(-1));
-    const __m256i safe = _mm256_and_si256(o, seen);  // unseen pixels read pixel 0
-    const __m256i top_row = _mm256_i32gather_epi32(reinterpret_cast<const int*>(gray), safe, 1);
-    const __m256i bottom_row =
-        _mm256_i32gather_epi32(reinterpret_cast<const int*>(gray + stride), safe, 1);
-    const __m256i w =
-        _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(weight + u)));
-    const __m256i fx = _mm256_and_si256(w, bytes), fy = _mm256_srli_epi32(w, 8);
-    const __m256i p00 = _mm256_and_si256(top_row, bytes);
-    const __m256i p01 = _mm256_and_si256(_mm256_srli_epi32(top_row, 8), bytes);
-    const __m256i p10 = _mm256_and_si256(bottom_row, bytes);
-    const __m256i p11 = _mm256_and_si256(_mm256_srli_epi32(bottom_row, 8), bytes);
-    const __m256i top = _mm256_add_epi32(_mm256_slli_epi32(p00, 5),
-                                         _mm256_mullo_epi32(_mm256_sub_epi32(p01, p00), fx));
-    const __m256i bottom = _mm256_add_epi32(_mm256_slli_epi32(p10, 5),
-                                            _mm256_mullo_epi32(_mm256_sub_epi32(p11, p10), fx));
-    __m256i v = _mm256_add_epi32(_mm256_slli_epi32(top, 5),
-                                 _mm256_mullo_epi32(_mm256_sub_epi32(bottom, top), fy));
-    v = _mm256_srli_epi32(_mm256_add_epi32(v, round), 10);
-    v = _mm256_and_si256(v, seen);
-    // 8 x int32 (0..255) -> 8 bytes.
-    const __m256i words = _mm256_packus_epi32(v, zero);     // per 128-bit lane
-    const __m256i grey = _mm256_packus_epi16(words, zero);  // 4 bytes per lane
-    const uint32_t lo = static_cast<uint32_t>(_mm256_extract_epi32(grey, 0));
-    const uint32_t hi = static_cast<uint32_t>(_mm256_extract_epi32(grey, 4));
-    std::memcpy(out + u, &lo, 4);
-    std::memcpy(out + u + 4, &hi, 4);
-  }
-  // GCC (12) tail-calls the scalar rest without a vzeroupper, and with the
-  // ymm upper halves left dirty the SSE code that runs after it is slowed
-  // (the AVX-SSE transition penalty).
-  _mm256_zeroupper();
-  ResampleRowScalar(gray, stride, offset + u, weight + u, n - u, out + u);
-}
-
-bool HasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
-#endif
-
-void ResampleRow(const uint8_t* gray, int stride, const int32_t* offset, const uint16_t* weight,
-                 int n, uint8_t* out) {
-#if defined(__x86_64__) && defined(__GNUC__)
-  if (HasAvx2()) return ResampleRowAvx2(gray, stride, offset, weight, n, out);
-#endif
-  ResampleRowScalar(gray, stride, offset, weight, n, out);
 }
 
 // The library's threshold tiles (4 quad pixels) in view pixels: windows
@@ -699,8 +614,8 @@ void TagDetector::Resample(const cv::Mat& gray, size_t i, const cv::Rect& rect,
   const Tables& t = (*tables_)[i];
   for (int y = rect.y; y < rect.y + rect.height; ++y) {
     const size_t k = static_cast<size_t>(y) * v.width + rect.x;
-    ResampleRow(gray.data, camera_.width, &t.offset[k], &t.weight[k], rect.width,
-                view->ptr<uint8_t>(y) + rect.x);
+    internal::ResampleRow(gray.data, camera_.width, &t.offset[k], &t.weight[k], rect.width,
+                          view->ptr<uint8_t>(y) + rect.x);
   }
   for (const EdgePixel& e : t.edges) {
     const int u = e.index % v.width, w = e.index / v.width;

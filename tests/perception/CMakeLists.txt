@@ -14,3 +14,6 @@ target_include_directories(colour_prefilter_test PRIVATE ${CMAKE_SOURCE_DIR}/per
 # The tag detector's private single-pixel grey level (perception/src/grey_level.h).
 corral_add_test(perception grey_level LIBS opencv_imgproc)
 target_include_directories(grey_level_test PRIVATE ${CMAKE_SOURCE_DIR}/perception/src)
+# The tag detector's private row resampling (perception/src/view_resample.h).
+corral_add_test(perception view_resample LIBS opencv_imgproc)
+target_include_directories(view_resample_test PRIVATE ${CMAKE_SOURCE_DIR}/perception/src)
