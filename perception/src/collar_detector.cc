@@ -16,6 +16,7 @@
 
 #include "colour_prefilter.h"
 #include "corral/perception/tag_detector.h"
+#include "surface_moments.h"
 
 namespace corral {
 namespace {
@@ -175,53 +176,14 @@ struct Target {
   // without kScatter the scatter stays zero (the rest comes out the same).
   template <bool kScatter>
   Moments Sample(double range) const {
+    const internal::SurfaceMoments s =
+        kind == Detection::Kind::kCollar
+            ? internal::BandMoments<kScatter>(range, radius, z0, z1, height)
+            : internal::DiscMoments<kScatter>(range, radius, height);
     Moments m;
-    // A sample at p, n = |p|, of weight w.
-    auto add = [&](const Eigen::Vector3d& p, double n, double w) {
-      const Eigen::Vector3d b = p / n;
-      m.weight += w;
-      m.sum += w * b;
-      if constexpr (kScatter) m.scatter += w * b * b.transpose();
-    };
-    if (kind == Detection::Kind::kCollar) {
-      // Cylinder side: P = (R - r cos phi, r sin phi, z - h), visible for
-      // cos phi > r / R; dOmega = r (R cos phi - r) / |P|^3 dphi dz.
-      constexpr int kPhi = 40, kZ = 8;
-      const double phi_max = std::acos(std::clamp(radius / range, -1.0, 1.0));
-      const double dphi = 2 * phi_max / kPhi, dz = (z1 - z0) / kZ;
-      for (int i = 0; i < kPhi; ++i) {
-        const double phi = -phi_max + (i + 0.5) * dphi;
-        const double c = std::cos(phi), s = std::sin(phi);
-        for (int j = 0; j < kZ; ++j) {
-          const Eigen::Vector3d p(range - radius * c, radius * s, z0 + (j + 0.5) * dz - height);
-          const double n = p.norm();
-          add(p, n, radius * (range * c - radius) / (n * n * n) * dphi * dz);
-        }
-      }
-    } else {
-      // Disc on the floor: dOmega = h / |P|^3 dA, dA = rho drho dalpha.
-      constexpr int kRho = 16, kAlpha = 48;
-      constexpr double dalpha = 2 * kPi / kAlpha;
-      // The angles are the same at every range and radius: their cosines and
-      // sines once, not 16 times per call (the goal is checked every frame).
-      static const auto kCosSin = [] {
-        std::array<std::pair<double, double>, kAlpha> cs;
-        for (int j = 0; j < kAlpha; ++j) {
-          const double al = (j + 0.5) * dalpha;
-          cs[j] = {std::cos(al), std::sin(al)};
-        }
-        return cs;
-      }();
-      const double drho = radius / kRho;
-      for (int i = 0; i < kRho; ++i) {
-        const double rho = (i + 0.5) * drho;
-        for (const auto& [cos_al, sin_al] : kCosSin) {
-          const Eigen::Vector3d p(range + rho * cos_al, rho * sin_al, -height);
-          const double n = p.norm();
-          add(p, n, height / (n * n * n) * rho * drho * dalpha);
-        }
-      }
-    }
+    m.weight = s.weight;
+    m.sum = s.sum;
+    m.scatter = s.scatter;
     return m;
   }
 

@@ -1,0 +1,223 @@
+// The collar detector's appearance model: the solid-angle moments of a
+// target's visible surface (a collar band's cylinder side, the goal's disc
+// on the floor) from samples of it, as the scalar reference and an AVX2 form
+// that gives the same bits (each sample's terms with the same roundings, four
+// samples at a time, added to the sums in the reference's order).
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#endif
+
+namespace corral::internal {
+
+// Moments of a set of unit bearings b_k of solid angles w_k.
+struct SurfaceMoments {
+  double weight = 0;                                  // sum of w [sr]
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();      // sum of w b
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();  // sum of w b b^T
+};
+
+// The band's samples: 40 azimuths phi x 8 heights over the visible half.
+constexpr int kBandPhi = 40, kBandZ = 8;
+// The disc's samples: 16 radii x 48 angles.
+constexpr int kDiscRho = 16, kDiscAlpha = 48;
+
+// The disc's sample angles (j + 1/2) 2 pi / kDiscAlpha: their cosines and
+// sines, the same at every range and radius.
+struct DiscAngles {
+  alignas(32) std::array<double, kDiscAlpha> cos, sin;
+};
+inline const DiscAngles& DiscSampleAngles() {
+  static const DiscAngles angles = [] {
+    DiscAngles a;
+    constexpr double dalpha = 2 * std::numbers::pi / kDiscAlpha;
+    for (int j = 0; j < kDiscAlpha; ++j) {
+      const double al = (j + 0.5) * dalpha;
+      a.cos[j] = std::cos(al);
+      a.sin[j] = std::sin(al);
+    }
+    return a;
+  }();
+  return angles;
+}
+
+// A sample at p (relative to the camera, levelled frame), n = |p|, of
+// weight w.
+template <bool kScatter>
+void AddSample(const Eigen::Vector3d& p, double n, double w, SurfaceMoments* m) {
+  const Eigen::Vector3d b = p / n;
+  m->weight += w;
+  m->sum += w * b;
+  if constexpr (kScatter) m->scatter += w * b * b.transpose();
+}
+
+// The side of a vertical cylinder of `radius` whose axis stands at `range`
+// along +x of a camera `height` above the floor, between heights z0 and z1
+// [m]: P = (R - r cos phi, r sin phi, z - h), visible for cos phi > r / R;
+// dOmega = r (R cos phi - r) / |P|^3 dphi dz. Without kScatter the scatter
+// stays zero (the rest comes out the same).
+template <bool kScatter>
+SurfaceMoments BandMomentsScalar(double range, double radius, double z0, double z1, double height) {
+  SurfaceMoments m;
+  const double phi_max = std::acos(std::clamp(radius / range, -1.0, 1.0));
+  const double dphi = 2 * phi_max / kBandPhi, dz = (z1 - z0) / kBandZ;
+  for (int i = 0; i < kBandPhi; ++i) {
+    const double phi = -phi_max + (i + 0.5) * dphi;
+    const double c = std::cos(phi), s = std::sin(phi);
+    for (int j = 0; j < kBandZ; ++j) {
+      const Eigen::Vector3d p(range - radius * c, radius * s, z0 + (j + 0.5) * dz - height);
+      const double n = p.norm();
+      AddSample<kScatter>(p, n, radius * (range * c - radius) / (n * n * n) * dphi * dz, &m);
+    }
+  }
+  return m;
+}
+
+// A disc of `radius` on the floor centred at `range` along +x of a camera
+// `height` above it: dOmega = h / |P|^3 dA, dA = rho drho dalpha.
+template <bool kScatter>
+SurfaceMoments DiscMomentsScalar(double range, double radius, double height) {
+  SurfaceMoments m;
+  constexpr double dalpha = 2 * std::numbers::pi / kDiscAlpha;
+  const DiscAngles& angles = DiscSampleAngles();
+  const double drho = radius / kDiscRho;
+  for (int i = 0; i < kDiscRho; ++i) {
+    const double rho = (i + 0.5) * drho;
+    for (int j = 0; j < kDiscAlpha; ++j) {
+      const Eigen::Vector3d p(range + rho * angles.cos[j], rho * angles.sin[j], -height);
+      const double n = p.norm();
+      AddSample<kScatter>(p, n, height / (n * n * n) * rho * drho * dalpha, &m);
+    }
+  }
+  return m;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+constexpr bool kMomentsVectorized = true;
+
+// Four samples at (x, y, z) of norm n and weight w, added in lane order. No
+// FMA (the target is avx2 alone): every product and sum rounds as in
+// AddSample, which Eigen evaluates b = p / n, w b, and (w b_r) b_c.
+template <bool kScatter>
+__attribute__((target("avx2"))) inline void AddSamplesAvx2(__m256d x, __m256d y, __m256d z,
+                                                           __m256d n, __m256d w,
+                                                           SurfaceMoments* m) {
+  const __m256d b[3] = {_mm256_div_pd(x, n), _mm256_div_pd(y, n), _mm256_div_pd(z, n)};
+  const __m256d wb[3] = {_mm256_mul_pd(w, b[0]), _mm256_mul_pd(w, b[1]), _mm256_mul_pd(w, b[2])};
+  alignas(32) double ws[4], sums[3][4];
+  _mm256_store_pd(ws, w);
+  for (int r = 0; r < 3; ++r) _mm256_store_pd(sums[r], wb[r]);
+  alignas(32) double scatter[9][4];
+  if constexpr (kScatter) {
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r < 3; ++r) _mm256_store_pd(scatter[3 * c + r], _mm256_mul_pd(wb[r], b[c]));
+    }
+  }
+  for (int k = 0; k < 4; ++k) {
+    m->weight += ws[k];
+    for (int r = 0; r < 3; ++r) m->sum[r] += sums[r][k];
+    if constexpr (kScatter) {
+      for (int e = 0; e < 9; ++e) m->scatter.data()[e] += scatter[e][k];
+    }
+  }
+}
+
+// sqrt(x^2 + y^2 + z^2) as Eigen's norm() sums it: (x^2 + y^2) + z^2.
+__attribute__((target("avx2"))) inline __m256d NormAvx2(__m256d x, __m256d y, __m256d z) {
+  return _mm256_sqrt_pd(
+      _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)), _mm256_mul_pd(z, z)));
+}
+
+// n^3 as (n n) n.
+__attribute__((target("avx2"))) inline __m256d CubeAvx2(__m256d n) {
+  return _mm256_mul_pd(_mm256_mul_pd(n, n), n);
+}
+
+// BandMomentsScalar's bits, the 8 heights of an azimuth as two vectors.
+template <bool kScatter>
+__attribute__((target("avx2"))) SurfaceMoments BandMomentsAvx2(double range, double radius,
+                                                               double z0, double z1,
+                                                               double height) {
+  static_assert(kBandZ % 4 == 0);
+  SurfaceMoments m;
+  const double phi_max = std::acos(std::clamp(radius / range, -1.0, 1.0));
+  const double dphi = 2 * phi_max / kBandPhi, dz = (z1 - z0) / kBandZ;
+  alignas(32) double heights[kBandZ];
+  for (int j = 0; j < kBandZ; ++j) heights[j] = z0 + (j + 0.5) * dz - height;
+  const __m256d v_dphi = _mm256_set1_pd(dphi), v_dz = _mm256_set1_pd(dz);
+  for (int i = 0; i < kBandPhi; ++i) {
+    const double phi = -phi_max + (i + 0.5) * dphi;
+    const double c = std::cos(phi), s = std::sin(phi);
+    const __m256d x = _mm256_set1_pd(range - radius * c), y = _mm256_set1_pd(radius * s);
+    const __m256d a = _mm256_set1_pd(radius * (range * c - radius));
+    for (int j = 0; j < kBandZ; j += 4) {
+      const __m256d z = _mm256_load_pd(heights + j);
+      const __m256d n = NormAvx2(x, y, z);
+      const __m256d w = _mm256_mul_pd(_mm256_mul_pd(_mm256_div_pd(a, CubeAvx2(n)), v_dphi), v_dz);
+      AddSamplesAvx2<kScatter>(x, y, z, n, w, &m);
+    }
+  }
+  return m;
+}
+
+// DiscMomentsScalar's bits, 4 angles of a radius at a time.
+template <bool kScatter>
+__attribute__((target("avx2"))) SurfaceMoments DiscMomentsAvx2(double range, double radius,
+                                                               double height) {
+  static_assert(kDiscAlpha % 4 == 0);
+  SurfaceMoments m;
+  constexpr double dalpha = 2 * std::numbers::pi / kDiscAlpha;
+  const DiscAngles& angles = DiscSampleAngles();
+  const double drho = radius / kDiscRho;
+  const __m256d v_range = _mm256_set1_pd(range), z = _mm256_set1_pd(-height);
+  const __m256d v_height = _mm256_set1_pd(height), v_drho = _mm256_set1_pd(drho),
+                v_dalpha = _mm256_set1_pd(dalpha);
+  for (int i = 0; i < kDiscRho; ++i) {
+    const __m256d rho = _mm256_set1_pd((i + 0.5) * drho);
+    for (int j = 0; j < kDiscAlpha; j += 4) {
+      const __m256d x =
+          _mm256_add_pd(v_range, _mm256_mul_pd(rho, _mm256_load_pd(angles.cos.data() + j)));
+      const __m256d y = _mm256_mul_pd(rho, _mm256_load_pd(angles.sin.data() + j));
+      const __m256d n = NormAvx2(x, y, z);
+      const __m256d w = _mm256_mul_pd(
+          _mm256_mul_pd(_mm256_mul_pd(_mm256_div_pd(v_height, CubeAvx2(n)), rho), v_drho),
+          v_dalpha);
+      AddSamplesAvx2<kScatter>(x, y, z, n, w, &m);
+    }
+  }
+  return m;
+}
+
+inline bool MomentsHaveAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#else
+constexpr bool kMomentsVectorized = false;
+#endif
+
+// The fastest form the CPU runs.
+template <bool kScatter>
+SurfaceMoments BandMoments(double range, double radius, double z0, double z1, double height) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (MomentsHaveAvx2()) return BandMomentsAvx2<kScatter>(range, radius, z0, z1, height);
+#endif
+  return BandMomentsScalar<kScatter>(range, radius, z0, z1, height);
+}
+
+template <bool kScatter>
+SurfaceMoments DiscMoments(double range, double radius, double height) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (MomentsHaveAvx2()) return DiscMomentsAvx2<kScatter>(range, radius, height);
+#endif
+  return DiscMomentsScalar<kScatter>(range, radius, height);
+}
+
+}  // namespace corral::internal
