@@ -94,9 +94,14 @@ struct Span {
   int x0 = 0, x1 = 0;  // x1 inclusive [pixel]
 };
 
+// BoxFilterSpan's body for one radius, inlined into each instruction set's
+// copy below (its loops vectorize to that set's width; integer sums, so the
+// same bytes).
 template <int kRadius>
-void BoxFilterSpanOf(const uint8_t* image, size_t step, int width, int height, int y, Span span,
-                     uint16_t* sums, uint8_t* out) {
+__attribute__((always_inline)) inline void BoxFilterSpanBody(const uint8_t* image, size_t step,
+                                                             int width, int height, int y,
+                                                             Span span, uint16_t* sums,
+                                                             uint8_t* out) {
   const int c0 = std::max(0, span.x0 - kRadius), c1 = std::min(width - 1, span.x1 + kRadius);
   // sums[3 (c - x0 + kRadius) + channel]: the window's column sums for
   // columns c in [x0 - kRadius, x1 + kRadius], edge columns replicated.
@@ -128,13 +133,52 @@ void BoxFilterSpanOf(const uint8_t* image, size_t step, int width, int height, i
   }
 }
 
+template <int kRadius>
+void BoxFilterSpanOf(const uint8_t* image, size_t step, int width, int height, int y, Span span,
+                     uint16_t* sums, uint8_t* out) {
+  BoxFilterSpanBody<kRadius>(image, step, width, height, y, span, sums, out);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+template <int kRadius>
+__attribute__((target("avx2"))) void BoxFilterSpanOfAvx2(const uint8_t* image, size_t step,
+                                                         int width, int height, int y, Span span,
+                                                         uint16_t* sums, uint8_t* out) {
+  BoxFilterSpanBody<kRadius>(image, step, width, height, y, span, sums, out);
+}
+
+inline bool BoxFilterHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#endif
+
 // Pixels span.x0..span.x1 of row y of a BGR image (width x height pixels,
 // rows `step` bytes apart) after a (2 radius + 1)^2 box filter with the
 // image's edge replicated, bit for bit what cv::blur(image, out, {k, k},
 // {-1, -1}, BORDER_REPLICATE) gives there, into out[3 (x - x0) + channel].
-// `sums` holds 3 (x1 - x0 + 1 + 2 radius) values; radius in [1, 5].
+// `sums` holds 3 (x1 - x0 + 1 + 2 radius) values; radius in [1, 5]. With
+// avx2 false the baseline copy runs whatever the CPU (the reference the
+// AVX2 copy is tested against).
 inline void BoxFilterSpan(const uint8_t* image, size_t step, int width, int height, int y,
-                          Span span, int radius, uint16_t* sums, uint8_t* out) {
+                          Span span, int radius, uint16_t* sums, uint8_t* out, bool avx2 = true) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (avx2 && BoxFilterHasAvx2()) {
+    switch (radius) {
+      case 1:
+        return BoxFilterSpanOfAvx2<1>(image, step, width, height, y, span, sums, out);
+      case 2:
+        return BoxFilterSpanOfAvx2<2>(image, step, width, height, y, span, sums, out);
+      case 3:
+        return BoxFilterSpanOfAvx2<3>(image, step, width, height, y, span, sums, out);
+      case 4:
+        return BoxFilterSpanOfAvx2<4>(image, step, width, height, y, span, sums, out);
+      default:
+        return BoxFilterSpanOfAvx2<5>(image, step, width, height, y, span, sums, out);
+    }
+  }
+#endif
+  (void)avx2;
   switch (radius) {
     case 1:
       return BoxFilterSpanOf<1>(image, step, width, height, y, span, sums, out);

@@ -108,8 +108,9 @@ TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
 
 // Every window sum (uniform noise, saturated blocks, flat areas), spans at
 // the image's edges, in the middle and a pixel wide, every radius: each
-// filtered byte equals cv::blur's at that pixel.
-TEST(ColourPrefilter, BoxFilterSpanIsCvBlurBitForBit) {
+// filtered byte equals cv::blur's at that pixel, from the baseline copy and
+// from the AVX2 one (where the CPU has it) alike.
+void ExpectBoxFilterSpanIsCvBlur(bool avx2) {
   std::mt19937 rng(11);
   cv::Mat image(37, 53, CV_8UC3);
   cv::randu(image, cv::Scalar::all(0), cv::Scalar::all(256));
@@ -131,16 +132,26 @@ TEST(ColourPrefilter, BoxFilterSpanIsCvBlurBitForBit) {
         std::vector<uint16_t> sums(3 * (n + 2 * radius));
         std::vector<uint8_t> got(3 * n);
         BoxFilterSpan(image.data, image.step, image.cols, image.rows, y, span, radius, sums.data(),
-                      got.data());
+                      got.data(), avx2);
         const uint8_t* row = want.ptr<uint8_t>(y) + 3 * span.x0;
         for (int j = 0; j < 3 * n; ++j) {
-          ASSERT_EQ(got[j], row[j]) << "radius " << radius << " row " << y << " pixel "
-                                    << span.x0 + j / 3 << " channel " << j % 3;
+          ASSERT_EQ(got[j], row[j])
+              << (avx2 ? "AVX2" : "baseline") << " radius " << radius << " row " << y << " pixel "
+              << span.x0 + j / 3 << " channel " << j % 3;
         }
       }
     }
   }
 }
+
+TEST(ColourPrefilter, BoxFilterSpanIsCvBlurBitForBit) { ExpectBoxFilterSpanIsCvBlur(false); }
+
+#if defined(__x86_64__) && defined(__GNUC__)
+TEST(ColourPrefilter, BoxFilterSpanAvx2IsCvBlurBitForBit) {
+  if (!BoxFilterHasAvx2()) GTEST_SKIP() << "the CPU has no AVX2";
+  ExpectBoxFilterSpanIsCvBlur(true);
+}
+#endif
 
 }  // namespace
 }  // namespace corral::internal
