@@ -702,8 +702,16 @@ int TagDetector::WhiteBlackDiff(const cv::Mat& image) const {
   const int least = options_.library.min_white_black_diff;
   if (!(options_.relative_white_black_diff > 0)) return least;
   std::array<int, 256> histogram{};
-  internal::GreyHistogram(image.data, image.channels(), image.total(), spread_samples_.data(),
-                          spread_samples_.size(), histogram.data());
+  const uint8_t* data = image.data;
+  if (image.channels() == 1) {
+    for (const int32_t o : spread_samples_) ++histogram[data[o]];
+  } else {
+    const size_t channels = static_cast<size_t>(image.channels());
+    for (const int32_t o : spread_samples_) {
+      const uint8_t* p = data + channels * static_cast<size_t>(o);
+      ++histogram[internal::GreyLevel(p[0], p[1], p[2])];
+    }
+  }
   // The grey levels below which lie 1 % and above which lie 1 % of the samples.
   const int tail = static_cast<int>(spread_samples_.size() / 100);
   int lo = 0, hi = 255;
