@@ -638,6 +638,8 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
   runs.clear();
   row_start.assign(region.height + 1, 0);
   const float v_floor_255 = v_floor * 255.f;
+  const bool skip_avx2 = internal::SkipHasAvx2();
+  const int skip_block = skip_avx2 ? internal::kSkipBlockAvx2 : internal::kSkipBlock;
   const int region_x1 = region.x + region.width - 1;
   // A run on the region's edge may go on outside it, where the mask goes on.
   const bool open_top = region.y > roi.y;
@@ -671,7 +673,9 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
         // Runs of pixels that cannot pass the test below are skipped whole;
         // where a block may pass, its pixels are tested one by one.
         if (x >= tested_until) {
-          const int skip = internal::SkipFailing(row + 3 * (x - x0), x1 + 1 - x, pass_floor);
+          const int skip =
+              skip_avx2 ? internal::SkipFailingAvx2(row + 3 * (x - x0), x1 + 1 - x, pass_floor)
+                        : internal::SkipFailing(row + 3 * (x - x0), x1 + 1 - x, pass_floor);
           if (skip > 0) {
             emit(open, x - 1, open_label);
             open = x;
@@ -679,7 +683,7 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
             x += skip - 1;
             continue;
           }
-          tested_until = x + internal::kSkipBlock;
+          tested_until = x + skip_block;
         }
         int label = -1;
         const uint8_t* px = row + 3 * (x - x0);

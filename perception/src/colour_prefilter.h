@@ -9,7 +9,7 @@
 #include <cstdint>
 
 #if defined(__x86_64__) && defined(__GNUC__)
-#include <emmintrin.h>
+#include <immintrin.h>
 #endif
 
 namespace corral::internal {
@@ -83,10 +83,56 @@ inline int SkipFailing(const uint8_t* bgr, int n, const PassFloor& f) {
   }
   return x;
 }
+
+// The same with AVX2, kSkipBlockAvx2 pixels per 32-byte window (pixels
+// starting at bytes 0, 3, .., 30; the loads read 34 bytes from 3 x).
+constexpr int kSkipBlockAvx2 = 11;
+__attribute__((target("avx2"))) inline int SkipFailingAvx2(const uint8_t* bgr, int n,
+                                                           const PassFloor& f) {
+  if (f.max > 255 || f.spread > 255) return n;
+  const __m256i floor_max = _mm256_set1_epi8(static_cast<char>(f.max));
+  const __m256i floor_spread = _mm256_set1_epi8(static_cast<char>(f.spread));
+  const __m256i saturation = _mm256_set1_epi16(static_cast<int16_t>(f.saturation_256));
+  const __m256i zero = _mm256_setzero_si256();
+  constexpr uint32_t kPixelStarts = 0x49249249;  // bytes 0, 3, .., 30
+  int x = 0;
+  for (; x + kSkipBlockAvx2 + 1 <= n; x += kSkipBlockAvx2) {
+    const uint8_t* p = bgr + 3 * x;
+    const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+    const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 1));
+    const __m256i c = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 2));
+    const __m256i mx = _mm256_max_epu8(_mm256_max_epu8(a, b), c);
+    const __m256i mn = _mm256_min_epu8(_mm256_min_epu8(a, b), c);
+    const __m256i spread = _mm256_subs_epu8(mx, mn);
+    const __m256i bright = _mm256_cmpeq_epi8(_mm256_max_epu8(mx, floor_max), mx);
+    const __m256i spread_ok = _mm256_cmpeq_epi8(_mm256_max_epu8(spread, floor_spread), spread);
+    // Unpacks and packs both work per 128-bit lane: the bytes keep their order.
+    const __m256i lo = _mm256_cmpeq_epi16(
+        _mm256_subs_epu16(_mm256_mullo_epi16(_mm256_unpacklo_epi8(mx, zero), saturation),
+                          _mm256_slli_epi16(_mm256_unpacklo_epi8(spread, zero), 8)),
+        zero);
+    const __m256i hi = _mm256_cmpeq_epi16(
+        _mm256_subs_epu16(_mm256_mullo_epi16(_mm256_unpackhi_epi8(mx, zero), saturation),
+                          _mm256_slli_epi16(_mm256_unpackhi_epi8(spread, zero), 8)),
+        zero);
+    const __m256i saturated = _mm256_packs_epi16(lo, hi);
+    const __m256i pass = _mm256_and_si256(_mm256_and_si256(bright, spread_ok), saturated);
+    if (static_cast<uint32_t>(_mm256_movemask_epi8(pass)) & kPixelStarts) break;
+  }
+  return x;
+}
+
+inline bool SkipHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
 #else
 constexpr bool kSkipVectorized = false;
 constexpr int kSkipBlock = 1;
 inline int SkipFailing(const uint8_t*, int, const PassFloor&) { return 0; }
+constexpr int kSkipBlockAvx2 = 1;
+inline int SkipFailingAvx2(const uint8_t*, int, const PassFloor&) { return 0; }
+inline bool SkipHasAvx2() { return false; }
 #endif
 
 // A run of pixels [x0, x1] of one image row.

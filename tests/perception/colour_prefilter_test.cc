@@ -55,8 +55,10 @@ TEST(ColourPrefilter, FloorsAdmitEveryPassingPixelAndAreTight) {
 
 // Rows of grey pixels with a few coloured and bright ones: every skipped
 // pixel fails the test, and a scan stops only at a block that holds a pixel
-// over both floors, or near the row's end.
-TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
+// over both floors, or near the row's end; for the SSE2 form and the AVX2
+// one (where the CPU has it), each with its block.
+using SkipFunction = int (*)(const uint8_t*, int, const PassFloor&);
+void ExpectSkipsOnlyFailingPixels(SkipFunction skip_failing, int block) {
   std::mt19937 rng(7);
   std::uniform_int_distribution<int> level(0, 255), noise(-6, 6), length(1, 200);
   std::uniform_real_distribution<double> unit(0, 1);
@@ -76,7 +78,7 @@ TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
       }
       // Scan as Detect does: skip, then test a block one by one.
       for (int x = 0; x < n;) {
-        const int skip = SkipFailing(row.data() + 3 * x, n - x, floor);
+        const int skip = skip_failing(row.data() + 3 * x, n - x, floor);
         ASSERT_GE(skip, 0);
         ASSERT_LE(skip, n - x);
         for (int k = x; k < x + skip; ++k) {
@@ -87,16 +89,16 @@ TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
         x += skip;
         if (x >= n) break;
         bool over = false;
-        for (int k = x; k < std::min(n, x + kSkipBlock); ++k) {
+        for (int k = x; k < std::min(n, x + block); ++k) {
           const int b = row[3 * k], g = row[3 * k + 1], r = row[3 * k + 2];
           const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
           over = over || (mx >= floor.max && mx - mn >= floor.spread &&
                           256 * (mx - mn) >= floor.saturation_256 * mx);
         }
-        EXPECT_TRUE(!kSkipVectorized || over || x + kSkipBlock + 1 > n)
+        EXPECT_TRUE(!kSkipVectorized || over || x + block + 1 > n)
             << "stopped at " << x << " of " << n;
         stops += over;
-        x += kSkipBlock;
+        x += block;
       }
     }
   }
@@ -105,6 +107,17 @@ TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
     EXPECT_GT(stops, 0);
   }
 }
+
+TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
+  ExpectSkipsOnlyFailingPixels(SkipFailing, kSkipBlock);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+TEST(ColourPrefilter, SkipsOnlyFailingPixelsAvx2) {
+  if (!SkipHasAvx2()) GTEST_SKIP() << "the CPU has no AVX2";
+  ExpectSkipsOnlyFailingPixels(SkipFailingAvx2, kSkipBlockAvx2);
+}
+#endif
 
 // Every window sum (uniform noise, saturated blocks, flat areas), spans at
 // the image's edges, in the middle and a pixel wide, every radius: each
