@@ -16,6 +16,7 @@
 
 #include "colour_prefilter.h"
 #include "corral/perception/tag_detector.h"
+#include "surface_moments.h"
 
 namespace corral {
 namespace {
@@ -175,53 +176,14 @@ struct Target {
   // without kScatter the scatter stays zero (the rest comes out the same).
   template <bool kScatter>
   Moments Sample(double range) const {
+    const internal::SurfaceMoments s =
+        kind == Detection::Kind::kCollar
+            ? internal::BandMoments<kScatter>(range, radius, z0, z1, height)
+            : internal::DiscMoments<kScatter>(range, radius, height);
     Moments m;
-    // A sample at p, n = |p|, of weight w.
-    auto add = [&](const Eigen::Vector3d& p, double n, double w) {
-      const Eigen::Vector3d b = p / n;
-      m.weight += w;
-      m.sum += w * b;
-      if constexpr (kScatter) m.scatter += w * b * b.transpose();
-    };
-    if (kind == Detection::Kind::kCollar) {
-      // Cylinder side: P = (R - r cos phi, r sin phi, z - h), visible for
-      // cos phi > r / R; dOmega = r (R cos phi - r) / |P|^3 dphi dz.
-      constexpr int kPhi = 40, kZ = 8;
-      const double phi_max = std::acos(std::clamp(radius / range, -1.0, 1.0));
-      const double dphi = 2 * phi_max / kPhi, dz = (z1 - z0) / kZ;
-      for (int i = 0; i < kPhi; ++i) {
-        const double phi = -phi_max + (i + 0.5) * dphi;
-        const double c = std::cos(phi), s = std::sin(phi);
-        for (int j = 0; j < kZ; ++j) {
-          const Eigen::Vector3d p(range - radius * c, radius * s, z0 + (j + 0.5) * dz - height);
-          const double n = p.norm();
-          add(p, n, radius * (range * c - radius) / (n * n * n) * dphi * dz);
-        }
-      }
-    } else {
-      // Disc on the floor: dOmega = h / |P|^3 dA, dA = rho drho dalpha.
-      constexpr int kRho = 16, kAlpha = 48;
-      constexpr double dalpha = 2 * kPi / kAlpha;
-      // The angles are the same at every range and radius: their cosines and
-      // sines once, not 16 times per call (the goal is checked every frame).
-      static const auto kCosSin = [] {
-        std::array<std::pair<double, double>, kAlpha> cs;
-        for (int j = 0; j < kAlpha; ++j) {
-          const double al = (j + 0.5) * dalpha;
-          cs[j] = {std::cos(al), std::sin(al)};
-        }
-        return cs;
-      }();
-      const double drho = radius / kRho;
-      for (int i = 0; i < kRho; ++i) {
-        const double rho = (i + 0.5) * drho;
-        for (const auto& [cos_al, sin_al] : kCosSin) {
-          const Eigen::Vector3d p(range + rho * cos_al, rho * sin_al, -height);
-          const double n = p.norm();
-          add(p, n, height / (n * n * n) * rho * drho * dalpha);
-        }
-      }
-    }
+    m.weight = s.weight;
+    m.sum = s.sum;
+    m.scatter = s.scatter;
     return m;
   }
 
@@ -676,6 +638,8 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
   runs.clear();
   row_start.assign(region.height + 1, 0);
   const float v_floor_255 = v_floor * 255.f;
+  const bool skip_avx2 = internal::SkipHasAvx2();
+  const int skip_block = skip_avx2 ? internal::kSkipBlockAvx2 : internal::kSkipBlock;
   const int region_x1 = region.x + region.width - 1;
   // A run on the region's edge may go on outside it, where the mask goes on.
   const bool open_top = region.y > roi.y;
@@ -709,7 +673,9 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
         // Runs of pixels that cannot pass the test below are skipped whole;
         // where a block may pass, its pixels are tested one by one.
         if (x >= tested_until) {
-          const int skip = internal::SkipFailing(row + 3 * (x - x0), x1 + 1 - x, pass_floor);
+          const int skip =
+              skip_avx2 ? internal::SkipFailingAvx2(row + 3 * (x - x0), x1 + 1 - x, pass_floor)
+                        : internal::SkipFailing(row + 3 * (x - x0), x1 + 1 - x, pass_floor);
           if (skip > 0) {
             emit(open, x - 1, open_label);
             open = x;
@@ -717,7 +683,7 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
             x += skip - 1;
             continue;
           }
-          tested_until = x + internal::kSkipBlock;
+          tested_until = x + skip_block;
         }
         int label = -1;
         const uint8_t* px = row + 3 * (x - x0);

@@ -9,7 +9,7 @@
 #include <cstdint>
 
 #if defined(__x86_64__) && defined(__GNUC__)
-#include <emmintrin.h>
+#include <immintrin.h>
 #endif
 
 namespace corral::internal {
@@ -83,10 +83,56 @@ inline int SkipFailing(const uint8_t* bgr, int n, const PassFloor& f) {
   }
   return x;
 }
+
+// The same with AVX2, kSkipBlockAvx2 pixels per 32-byte window (pixels
+// starting at bytes 0, 3, .., 30; the loads read 34 bytes from 3 x).
+constexpr int kSkipBlockAvx2 = 11;
+__attribute__((target("avx2"))) inline int SkipFailingAvx2(const uint8_t* bgr, int n,
+                                                           const PassFloor& f) {
+  if (f.max > 255 || f.spread > 255) return n;
+  const __m256i floor_max = _mm256_set1_epi8(static_cast<char>(f.max));
+  const __m256i floor_spread = _mm256_set1_epi8(static_cast<char>(f.spread));
+  const __m256i saturation = _mm256_set1_epi16(static_cast<int16_t>(f.saturation_256));
+  const __m256i zero = _mm256_setzero_si256();
+  constexpr uint32_t kPixelStarts = 0x49249249;  // bytes 0, 3, .., 30
+  int x = 0;
+  for (; x + kSkipBlockAvx2 + 1 <= n; x += kSkipBlockAvx2) {
+    const uint8_t* p = bgr + 3 * x;
+    const __m256i a = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+    const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 1));
+    const __m256i c = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 2));
+    const __m256i mx = _mm256_max_epu8(_mm256_max_epu8(a, b), c);
+    const __m256i mn = _mm256_min_epu8(_mm256_min_epu8(a, b), c);
+    const __m256i spread = _mm256_subs_epu8(mx, mn);
+    const __m256i bright = _mm256_cmpeq_epi8(_mm256_max_epu8(mx, floor_max), mx);
+    const __m256i spread_ok = _mm256_cmpeq_epi8(_mm256_max_epu8(spread, floor_spread), spread);
+    // Unpacks and packs both work per 128-bit lane: the bytes keep their order.
+    const __m256i lo = _mm256_cmpeq_epi16(
+        _mm256_subs_epu16(_mm256_mullo_epi16(_mm256_unpacklo_epi8(mx, zero), saturation),
+                          _mm256_slli_epi16(_mm256_unpacklo_epi8(spread, zero), 8)),
+        zero);
+    const __m256i hi = _mm256_cmpeq_epi16(
+        _mm256_subs_epu16(_mm256_mullo_epi16(_mm256_unpackhi_epi8(mx, zero), saturation),
+                          _mm256_slli_epi16(_mm256_unpackhi_epi8(spread, zero), 8)),
+        zero);
+    const __m256i saturated = _mm256_packs_epi16(lo, hi);
+    const __m256i pass = _mm256_and_si256(_mm256_and_si256(bright, spread_ok), saturated);
+    if (static_cast<uint32_t>(_mm256_movemask_epi8(pass)) & kPixelStarts) break;
+  }
+  return x;
+}
+
+inline bool SkipHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
 #else
 constexpr bool kSkipVectorized = false;
 constexpr int kSkipBlock = 1;
 inline int SkipFailing(const uint8_t*, int, const PassFloor&) { return 0; }
+constexpr int kSkipBlockAvx2 = 1;
+inline int SkipFailingAvx2(const uint8_t*, int, const PassFloor&) { return 0; }
+inline bool SkipHasAvx2() { return false; }
 #endif
 
 // A run of pixels [x0, x1] of one image row.
@@ -94,9 +140,14 @@ struct Span {
   int x0 = 0, x1 = 0;  // x1 inclusive [pixel]
 };
 
+// BoxFilterSpan's body for one radius, inlined into each instruction set's
+// copy below (its loops vectorize to that set's width; integer sums, so the
+// same bytes).
 template <int kRadius>
-void BoxFilterSpanOf(const uint8_t* image, size_t step, int width, int height, int y, Span span,
-                     uint16_t* sums, uint8_t* out) {
+__attribute__((always_inline)) inline void BoxFilterSpanBody(const uint8_t* image, size_t step,
+                                                             int width, int height, int y,
+                                                             Span span, uint16_t* sums,
+                                                             uint8_t* out) {
   const int c0 = std::max(0, span.x0 - kRadius), c1 = std::min(width - 1, span.x1 + kRadius);
   // sums[3 (c - x0 + kRadius) + channel]: the window's column sums for
   // columns c in [x0 - kRadius, x1 + kRadius], edge columns replicated.
@@ -128,13 +179,52 @@ void BoxFilterSpanOf(const uint8_t* image, size_t step, int width, int height, i
   }
 }
 
+template <int kRadius>
+void BoxFilterSpanOf(const uint8_t* image, size_t step, int width, int height, int y, Span span,
+                     uint16_t* sums, uint8_t* out) {
+  BoxFilterSpanBody<kRadius>(image, step, width, height, y, span, sums, out);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+template <int kRadius>
+__attribute__((target("avx2"))) void BoxFilterSpanOfAvx2(const uint8_t* image, size_t step,
+                                                         int width, int height, int y, Span span,
+                                                         uint16_t* sums, uint8_t* out) {
+  BoxFilterSpanBody<kRadius>(image, step, width, height, y, span, sums, out);
+}
+
+inline bool BoxFilterHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#endif
+
 // Pixels span.x0..span.x1 of row y of a BGR image (width x height pixels,
 // rows `step` bytes apart) after a (2 radius + 1)^2 box filter with the
 // image's edge replicated, bit for bit what cv::blur(image, out, {k, k},
 // {-1, -1}, BORDER_REPLICATE) gives there, into out[3 (x - x0) + channel].
-// `sums` holds 3 (x1 - x0 + 1 + 2 radius) values; radius in [1, 5].
+// `sums` holds 3 (x1 - x0 + 1 + 2 radius) values; radius in [1, 5]. With
+// avx2 false the baseline copy runs whatever the CPU (the reference the
+// AVX2 copy is tested against).
 inline void BoxFilterSpan(const uint8_t* image, size_t step, int width, int height, int y,
-                          Span span, int radius, uint16_t* sums, uint8_t* out) {
+                          Span span, int radius, uint16_t* sums, uint8_t* out, bool avx2 = true) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (avx2 && BoxFilterHasAvx2()) {
+    switch (radius) {
+      case 1:
+        return BoxFilterSpanOfAvx2<1>(image, step, width, height, y, span, sums, out);
+      case 2:
+        return BoxFilterSpanOfAvx2<2>(image, step, width, height, y, span, sums, out);
+      case 3:
+        return BoxFilterSpanOfAvx2<3>(image, step, width, height, y, span, sums, out);
+      case 4:
+        return BoxFilterSpanOfAvx2<4>(image, step, width, height, y, span, sums, out);
+      default:
+        return BoxFilterSpanOfAvx2<5>(image, step, width, height, y, span, sums, out);
+    }
+  }
+#endif
+  (void)avx2;
   switch (radius) {
     case 1:
       return BoxFilterSpanOf<1>(image, step, width, height, y, span, sums, out);
