@@ -638,7 +638,7 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
   runs.clear();
   row_start.assign(region.height + 1, 0);
   const float v_floor_255 = v_floor * 255.f;
-  const bool skip_avx2 = internal::SkipHasAvx2();
+  const bool skip_avx2 = internal::HasAvx2();
   const int skip_block = skip_avx2 ? internal::kSkipBlockAvx2 : internal::kSkipBlock;
   const int region_x1 = region.x + region.width - 1;
   // A run on the region's edge may go on outside it, where the mask goes on.

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include "cpu_features.h"
+
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #endif
@@ -122,17 +124,12 @@ __attribute__((target("avx2"))) inline int SkipFailingAvx2(const uint8_t* bgr, i
   return x;
 }
 
-inline bool SkipHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
 #else
 constexpr bool kSkipVectorized = false;
 constexpr int kSkipBlock = 1;
 inline int SkipFailing(const uint8_t*, int, const PassFloor&) { return 0; }
 constexpr int kSkipBlockAvx2 = 1;
 inline int SkipFailingAvx2(const uint8_t*, int, const PassFloor&) { return 0; }
-inline bool SkipHasAvx2() { return false; }
 #endif
 
 // A run of pixels [x0, x1] of one image row.
@@ -193,10 +190,6 @@ __attribute__((target("avx2"))) void BoxFilterSpanOfAvx2(const uint8_t* image, s
   BoxFilterSpanBody<kRadius>(image, step, width, height, y, span, sums, out);
 }
 
-inline bool BoxFilterHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
 #endif
 
 // Pixels span.x0..span.x1 of row y of a BGR image (width x height pixels,
@@ -209,7 +202,7 @@ inline bool BoxFilterHasAvx2() {
 inline void BoxFilterSpan(const uint8_t* image, size_t step, int width, int height, int y,
                           Span span, int radius, uint16_t* sums, uint8_t* out, bool avx2 = true) {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (avx2 && BoxFilterHasAvx2()) {
+  if (avx2 && HasAvx2()) {
     switch (radius) {
       case 1:
         return BoxFilterSpanOfAvx2<1>(image, step, width, height, y, span, sums, out);

@@ -11,6 +11,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "cpu_features.h"
+
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #endif
@@ -195,10 +197,6 @@ __attribute__((target("avx2"))) SurfaceMoments DiscMomentsAvx2(double range, dou
   return m;
 }
 
-inline bool MomentsHaveAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
 #else
 constexpr bool kMomentsVectorized = false;
 #endif
@@ -207,7 +205,7 @@ constexpr bool kMomentsVectorized = false;
 template <bool kScatter>
 SurfaceMoments BandMoments(double range, double radius, double z0, double z1, double height) {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (MomentsHaveAvx2()) return BandMomentsAvx2<kScatter>(range, radius, z0, z1, height);
+  if (HasAvx2()) return BandMomentsAvx2<kScatter>(range, radius, z0, z1, height);
 #endif
   return BandMomentsScalar<kScatter>(range, radius, z0, z1, height);
 }
@@ -215,7 +213,7 @@ SurfaceMoments BandMoments(double range, double radius, double z0, double z1, do
 template <bool kScatter>
 SurfaceMoments DiscMoments(double range, double radius, double height) {
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (MomentsHaveAvx2()) return DiscMomentsAvx2<kScatter>(range, radius, height);
+  if (HasAvx2()) return DiscMomentsAvx2<kScatter>(range, radius, height);
 #endif
   return DiscMomentsScalar<kScatter>(range, radius, height);
 }

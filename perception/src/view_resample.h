@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include "cpu_features.h"
+
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #endif
@@ -130,16 +132,6 @@ __attribute__((target("avx512f,avx512bw,avx512vl"))) inline void ResampleRowAvx5
   _mm256_zeroupper();  // as in ResampleRowAvx2
 }
 
-inline bool HasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
-
-inline bool HasAvx512() {
-  static const bool has = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                          __builtin_cpu_supports("avx512vl");
-  return has;
-}
 #else
 constexpr bool kResampleVectorized = false;
 #endif

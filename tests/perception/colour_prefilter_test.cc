@@ -114,7 +114,7 @@ TEST(ColourPrefilter, SkipsOnlyFailingPixels) {
 
 #if defined(__x86_64__) && defined(__GNUC__)
 TEST(ColourPrefilter, SkipsOnlyFailingPixelsAvx2) {
-  if (!SkipHasAvx2()) GTEST_SKIP() << "the CPU has no AVX2";
+  if (!HasAvx2()) GTEST_SKIP() << "the CPU has no AVX2";
   ExpectSkipsOnlyFailingPixels(SkipFailingAvx2, kSkipBlockAvx2);
 }
 #endif
@@ -161,7 +161,7 @@ TEST(ColourPrefilter, BoxFilterSpanIsCvBlurBitForBit) { ExpectBoxFilterSpanIsCvB
 
 #if defined(__x86_64__) && defined(__GNUC__)
 TEST(ColourPrefilter, BoxFilterSpanAvx2IsCvBlurBitForBit) {
-  if (!BoxFilterHasAvx2()) GTEST_SKIP() << "the CPU has no AVX2";
+  if (!HasAvx2()) GTEST_SKIP() << "the CPU has no AVX2";
   ExpectBoxFilterSpanIsCvBlur(true);
 }
 #endif

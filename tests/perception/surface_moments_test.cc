@@ -84,7 +84,7 @@ void ExpectAvx2IsScalar(int cases) {
 }
 
 TEST(SurfaceMoments, Avx2IsScalarBitForBit) {
-  if (!MomentsHaveAvx2()) GTEST_SKIP() << "the CPU has no AVX2";
+  if (!HasAvx2()) GTEST_SKIP() << "the CPU has no AVX2";
   ExpectAvx2IsScalar<false>(2000);
   ExpectAvx2IsScalar<true>(2000);
 }
