@@ -111,6 +111,9 @@ struct Moments {
     pixels += o.pixels;
     px_sum += o.px_sum;
   }
+  // One pixel's angular size at the blob: its mean solid angle's square
+  // root [rad].
+  double PixelAngle() const { return std::sqrt(weight / pixels); }
 };
 
 // What a blob's moments say, in the levelled frame (robot axes at the camera
@@ -794,8 +797,7 @@ CollarDetector::Impl::Shape CollarDetector::Impl::Compare(const Moments& mo, con
                                                           const Appearance& want,
                                                           const Options& o) {
   Shape s;
-  // One pixel's angular size at the blob: its solid angle's square root.
-  const double pixel_angle = std::sqrt(mo.weight / mo.pixels);
+  const double pixel_angle = mo.PixelAngle();
   s.area_ratio = seen.solid_angle / want.solid_angle;
   // Quantization (a pixel's variance, 1/12 px^2) and blur_allowance_px widen thin blobs.
   s.quant = pixel_angle * pixel_angle * (1.0 / 12 + o.blur_allowance_px * o.blur_allowance_px);
@@ -922,7 +924,7 @@ std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSumma
     // explains may be a lower corner (cut diagonally by a nearer edge): it
     // could lift the centre by up to half its share of H, a quarter of it
     // kept as a standard deviation.
-    const double pixel_angle = std::sqrt(mo.weight / mo.pixels);
+    const double pixel_angle = mo.PixelAngle();
     const double pixel2 = pixel_angle * pixel_angle / 12;
     double corrected = *range, depression = seen.depression, occluded_e = 0.0;
     if (t.kind == Detection::Kind::kCollar) {
@@ -971,7 +973,7 @@ std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSumma
     const Eigen::Matrix3d p = Eigen::Matrix3d::Identity() - bearing * bearing.transpose();
     cov = o.centre_sigma_px * o.centre_sigma_px * p * j * j.transpose() * p;
   } else {
-    const double s = o.centre_sigma_px * std::sqrt(best->moments.weight / best->moments.pixels);
+    const double s = o.centre_sigma_px * best->moments.PixelAngle();
     cov = s * s * (Eigen::Matrix3d::Identity() - bearing * bearing.transpose());
   }
   cov += CalibrationBearingCovariance(camera, bearing);
@@ -1000,7 +1002,7 @@ std::optional<Detection> CollarDetector::Impl::Select(int k, CollarDetectorSumma
   if (window) {
     // The blob and the fragments merged into it, grown by the motion allowed
     // between frames, in pixels of the blob's angular size.
-    const double pixel_angle = std::sqrt(best->moments.weight / best->moments.pixels);
+    const double pixel_angle = best->moments.PixelAngle();
     const int grow =
         static_cast<int>(std::ceil(o.tracking.margin_deg * kPi / 180 / pixel_angle)) + 2;
     const cv::Rect& b = best->box;
