@@ -116,7 +116,8 @@ Subcommand AddSimulate(CLI::App* app) {
       ->required();
   sub->add_flag("--json", simulate->json,
                 "One JSON line per document: success, time_to_goal [s], "
-                "closure_lost_steps, escaped, min_margin [m], robots[], steps_per_s");
+                "closure_lost_steps, false_claim_steps, escaped, min_margin [m], robots[], "
+                "steps_per_s");
   sub->add_option("--seed", simulate->seed, "Seed of the first trial (trial k: seed + k)")
       ->capture_default_str();
   sub->add_option("--trials", simulate->trials,

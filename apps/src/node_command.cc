@@ -33,6 +33,7 @@
 #include "corral/net/loopback.h"
 #include "corral/net/observation_share.h"
 #include "corral/net/robot_endpoints.h"
+#include "corral/net/status.h"
 #include "corral/net/topics.h"
 #include "corral/perception/camchain.h"
 #include "corral/pipeline/frame_source.h"
@@ -449,6 +450,7 @@ class NodeRun {
 
  private:
   bool Frame(const SourceFrame& f);
+  void TakeStatuses(Nanoseconds now);
   void Publish(const SourceFrame& f, const RobotStep& step);
   void WriteJson(const std::set<int>& heard, std::ostream& out);
   void WriteLine(const std::set<int>& heard, std::ostream& out);
@@ -461,6 +463,7 @@ class NodeRun {
   FrameSource& source_;
   std::ostream& err_;
   net::ObservationShare share_;
+  TeammateModes modes_;
   // A neighbour's frame that passed the filter, into the pipeline.
   const std::function<void(const FrameDetections&)> receive_ = [this](const FrameDetections& f) {
     pipeline_.Receive(f);
@@ -499,6 +502,7 @@ bool NodeRun::Frame(const SourceFrame& f) {
   share_.Exchange(source_.Now(), receive_);
   stage_ms["receive"].push_back(Milliseconds(Steady::now() - received));
   pipeline_.SetLost(share_.lost());
+  TakeStatuses(f.stamp);
   NodeRos2* ros2 = network_.ros2.get();
   const RobotStep step = pipeline_.Step(f.stamp, own, ros2 ? ros2->Odometry(err_) : std::nullopt);
   if (setup_.trace) setup_.trace->Write(f, step);
@@ -512,6 +516,24 @@ bool NodeRun::Frame(const SourceFrame& f) {
   }
   tally_.Count(f, step);
   return true;
+}
+
+// The teammates' statuses that arrived into the pipeline: who said Enclose
+// before `now`. A status that does not pass ReadStatus is dropped.
+void NodeRun::TakeStatuses(Nanoseconds now) {
+  const std::vector<int>& team = setup_.ids;
+  endpoints_.status().reader().Take(
+      [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
+        std::string why;
+        if (!info.valid_data) return;
+        if (const std::optional<net::StatusView> v = net::ReadStatus(s, team, &why)) {
+          if (v->robot != command_.id) {
+            modes_.Observe(v->robot, v->stamp, v->controller_mode == Mode::kEnclose);
+          }
+        }
+      },
+      4 * static_cast<int>(team.size()));
+  pipeline_.SetEnclosing(modes_.Enclosing(now));
 }
 
 // The step's estimate, status and command (and ROS 2 messages) out.

@@ -55,6 +55,9 @@ void PrintSimulation(const SimResult& r, std::ostream& out) {
       << "): " << (r.success ? "reached the goal" : "did NOT reach the goal") << " in "
       << Seconds(r.time_to_goal) << "; closure at " << Seconds(r.time_to_closure)
       << "; closure lost " << r.closure_lost_steps << " of " << r.steps << " steps"
+      << (r.false_claim_steps > 0
+              ? "; closure claimed falsely in " + std::to_string(r.false_claim_steps) + " steps"
+              : "")
       << (r.escaped ? "; the object ESCAPED" : "") << "; min margin "
       << (std::isnan(r.min_margin) ? "-" : margin);
   for (size_t k = 0; k < r.risks.size(); ++k) out << (k ? ", " : "; RISKY: ") << r.risks[k];
@@ -77,13 +80,15 @@ void PrintTrials(const TrialsSummary& s, std::ostream& out) {
   char line[256];
   std::snprintf(line, sizeof(line),
                 "%s: %d/%d trials reached the goal (seeds %llu..%llu); time to goal mean %s, max "
-                "%s; closure lost in %d trials (worst %lld steps); %d escapes; min margin %.4f m\n",
+                "%s; closure lost in %d trials (worst %lld steps); closure claimed falsely in %d "
+                "trials (worst %lld steps); %d escapes; min margin %.4f m\n",
                 s.name.c_str(), s.successes, s.trials,
                 static_cast<unsigned long long>(s.first_seed),
                 static_cast<unsigned long long>(s.first_seed + s.trials - 1),
                 Seconds(s.time_to_goal_mean).c_str(), Seconds(s.time_to_goal_max).c_str(),
                 s.closure_lost_trials, static_cast<long long>(s.closure_lost_steps_worst),
-                s.escapes, s.min_margin);
+                s.false_claim_trials, static_cast<long long>(s.false_claim_steps_worst), s.escapes,
+                s.min_margin);
   out << line;
 }
 
@@ -102,7 +107,8 @@ std::string SimulationJson(const SimResult& r) {
   json.Key("success").Bool(r.success).Key("time_to_goal");
   Time(json, r.time_to_goal);
   json.Key("time").Number(r.time).Key("steps").Int(r.steps);
-  json.Key("closure_lost_steps").Int(r.closure_lost_steps).Key("escaped").Bool(r.escaped);
+  json.Key("closure_lost_steps").Int(r.closure_lost_steps);
+  json.Key("false_claim_steps").Int(r.false_claim_steps).Key("escaped").Bool(r.escaped);
   json.Key("closure_achieved").Bool(r.closure_achieved).Key("time_to_closure");
   Time(json, r.time_to_closure);
   json.Key("min_margin").Number(r.min_margin).Key("max_contact_depth").Number(r.max_contact_depth);
@@ -126,6 +132,8 @@ std::string TrialsJson(const TrialsSummary& s) {
   json.EndObject();
   json.Key("closure_lost_steps").BeginObject().Key("worst").Int(s.closure_lost_steps_worst);
   json.Key("trials").Int(s.closure_lost_trials).EndObject();
+  json.Key("false_claim_steps").BeginObject().Key("worst").Int(s.false_claim_steps_worst);
+  json.Key("trials").Int(s.false_claim_trials).EndObject();
   json.Key("escapes").Int(s.escapes).Key("min_margin").Number(s.min_margin);
   json.Key("max_contact_depth").Number(s.max_contact_depth);
   Robots(json, s.robots);
@@ -178,6 +186,9 @@ int RunSimulate(const SimulateCommand& command, std::ostream& out, std::ostream&
             << scenario.scene.name << " seed " << seed << ": "
             << (r.success ? "goal at " + Seconds(r.time_to_goal) : std::string("no goal"))
             << ", closure lost " << r.closure_lost_steps << " steps"
+            << (r.false_claim_steps > 0
+                    ? ", claimed falsely " + std::to_string(r.false_claim_steps) + " steps"
+                    : "")
             << (r.escaped ? ", escaped" : "") << "\n";
       }
     }

@@ -33,14 +33,14 @@ std::string List(const std::vector<int>& ids) {
   return s;
 }
 
-// Gives robot i of `world` its answer: its command (robot -> world frame)
-// and mode; a silent robot stands still and its last claim stands too, so
+// Gives robot i of `world` its answer: its command (robot -> world frame),
+// mode and closure claim; a silent robot stands still and its last claim stands too, so
 // that robots carrying on without it are judged on what they claim.
 void Command(const std::vector<net::LockstepWorld::Answer>& answers, World* world) {
   const std::vector<Pose2> poses = world->RobotPoses();
   for (size_t i = 0; i < answers.size(); ++i) {
     const net::LockstepWorld::Answer& a = answers[i];
-    world->Command(i, a.u ? Rotate(*a.u, poses[i].theta) : Vec2::Zero(), a.mode);
+    world->Command(i, a.u ? Rotate(*a.u, poses[i].theta) : Vec2::Zero(), a.mode, a.closure);
   }
 }
 

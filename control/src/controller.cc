@@ -214,6 +214,12 @@ ControllerOutput ClosureController::Step(const ControllerInput& input) {
   } else {
     out.closure_achieved = out.vouched.satisfied();
   }
+  // A teammate whose own test failed outranks this robot's estimate of it.
+  for (const RobotEstimate& o : input.others) {
+    if (std::count(input.enclosing.begin(), input.enclosing.end(), o.robot.id) > 0) {
+      out.closure_achieved = false;
+    }
+  }
   // The claim is Proposition 1 on this robot's estimates of the whole ring:
   // its own constraints steer it (eqs. 4-6), but a gap between two others is
   // a gap all the same.

@@ -85,6 +85,7 @@ void LockstepWorld::Take(Nanoseconds stamp) {
     } else if (v->stamp == stamp) {
       received_[v->robot].status = true;
       received_[v->robot].mode = v->controller_mode;
+      received_[v->robot].closure = v->closure_satisfied;
     }
   });
   for (uint32_t id : liveness_.Poll(commands_.reader().get())) lost_.insert(static_cast<int>(id));
@@ -116,6 +117,7 @@ void LockstepWorld::Settle() {
     const Received& r = received_.at(id);
     a.u = r.u;
     a.mode = r.mode.value_or(Mode::kEnclose);
+    a.closure = r.closure;
   }
 }
 

@@ -29,7 +29,7 @@ std::optional<RobotEndpoints> RobotEndpoints::Open(const Participant& participan
                                                    std::string* error) {
   RobotEndpoints e;
   if (!OpenInto(participant, Role::kReadWrite, 0, &e.observations_, error) ||
-      !OpenInto(participant, Role::kWrite, 0, &e.status_, error) ||
+      !OpenInto(participant, Role::kReadWrite, 0, &e.status_, error) ||
       !OpenInto(participant, Role::kWrite, 0, &e.commands_, error) ||
       !OpenInto(participant, Role::kWrite, 0, &e.estimates_, error) ||
       (world_truth && !OpenInto(participant, Role::kRead, 0, &e.truth_, error)) ||

@@ -278,6 +278,9 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
   // Decoded ahead (options.frames.prefetch) in the order they are processed;
   // started with the clock.
   FrameReader reader(frames, options.frames);
+  // The robots' modes as their statuses would say them, heard at the next
+  // instant (a live node's corral/status).
+  TeammateModes teammate_modes;
   size_t done = 0;
   for (size_t begin = 0; begin < frames.size();) {
     // One instant: every frame of this stamp is seen before anyone solves.
@@ -339,7 +342,10 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
       if (own == seen.end()) continue;  // solved at its own frames only
       const Clock::time_point t0 = Clock::now();
       const double cpu_solve = ThreadCpuSeconds();
+      robots.at(id).SetEnclosing(teammate_modes.Enclosing(now));
       RobotStep robot_step = robots.at(id).Step(now, own->second);
+      teammate_modes.Observe(id, now,
+                             robot_step.control && robot_step.control->mode == Mode::kEnclose);
       ReplayStep step;
       step.robot = id;
       step.stamp = now;

@@ -182,6 +182,7 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
       (lost_.count(other.robot.id) ? in.obstacles : in.others).push_back(other);
     }
     in.object = *step.estimate.object;
+    in.enclosing = enclosing_;
     // No goal: u_T = 0 (eq. 3 at its minimum), so eq. (5) holds closure and
     // nothing carries the object toward a goal the robot does not know.
     in.goal = step.goal.value_or(in.object.position);
@@ -207,6 +208,21 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
   }
   step.times.control_ms = MillisecondsSince(t1);
   return step;
+}
+
+void TeammateModes::Observe(int robot, Nanoseconds stamp, bool enclosing) {
+  std::map<Nanoseconds, bool>& kept = statuses_[robot];
+  kept[stamp] = enclosing;
+  if (kept.size() > kKept) kept.erase(kept.begin());
+}
+
+std::vector<int> TeammateModes::Enclosing(Nanoseconds now) const {
+  std::vector<int> ids;
+  for (const auto& [id, kept] : statuses_) {
+    const auto after = kept.lower_bound(now);
+    if (after != kept.begin() && std::prev(after)->second) ids.push_back(id);
+  }
+  return ids;
 }
 
 }  // namespace corral

@@ -518,7 +518,7 @@ class DocumentParser {
     const auto keys =
         Keys(node, "noise",
              {"position_sigma", "theta_sigma", "latency", "orientation_rate", "range", "occlusion",
-              "dropout", "goal_range", "bias_sigma", "goal_from_team_file"});
+              "dropout", "goal_range", "bias_sigma", "goal_from_team_file", "goal_shared"});
     for (const auto& [key, slot, unit] :
          {std::tuple{"position_sigma", &n->position_sigma, "[m]"},
           std::tuple{"theta_sigma", &n->theta_sigma, "[rad]"},
@@ -540,6 +540,9 @@ class DocumentParser {
     }
     if (keys.count("goal_from_team_file")) {
       n->goal_from_team_file = Boolean(node["goal_from_team_file"], "noise.goal_from_team_file");
+    }
+    if (keys.count("goal_shared")) {
+      n->goal_shared = Boolean(node["goal_shared"], "noise.goal_shared");
     }
   }
 

@@ -14,7 +14,6 @@
 #include <numeric>
 #include <optional>
 #include <random>
-#include <tuple>
 
 #include "corral/base/check.h"
 
@@ -100,10 +99,16 @@ struct World::Impl {
   std::vector<b2Body*> robots;
   std::vector<ClosureController> controllers;
   std::vector<Mode> modes;
-  std::vector<Vec2> commands;                   // u_i of the last control step [m/s]
-  std::vector<std::pair<Vec2, Mode>> external;  // World::Command's, per robot
-  std::vector<UnicycleCommand> unicycle;        // (v, omega) of the last control step
-  std::vector<Robot> truth;                     // ids, footprints, poses kept current
+  std::vector<bool> claims;    // each robot's closure claim at the last control step
+  std::vector<Vec2> commands;  // u_i of the last control step [m/s]
+  struct External {
+    Vec2 u = Vec2::Zero();
+    Mode mode = Mode::kEnclose;
+    bool closure = false;
+  };
+  std::vector<External> external;         // World::Command's, per robot
+  std::vector<UnicycleCommand> unicycle;  // (v, omega) of the last control step
+  std::vector<Robot> truth;               // ids, footprints, poses kept current
   // What the controllers are told of each robot: for a polygonal unicycle
   // the reference point it tracks u at (`lookahead` ahead of the axle), with
   // the footprint re-expressed about it, so eq. (4)-(6)'s q_i is the point
@@ -121,7 +126,6 @@ struct World::Impl {
   std::vector<std::vector<Vec2>> bias;              // [i][k]: i's error of k [m]
   std::vector<int64_t> own_goal_steps;              // control steps a robot saw the goal itself
   std::vector<int64_t> shared_goal_steps;           // ... knew it only from others
-  std::vector<double> first_goal_sighting;          // [s], the robot's own; -1: none yet
   std::deque<Snapshot> history;                     // the last `latency` of ground truth
   std::deque<OrientationSample> orientation_samples;
 
@@ -226,7 +230,8 @@ struct World::Impl {
     const size_t n = robots.size();
     modes.assign(n, Mode::kEnclose);
     commands.assign(n, Vec2::Zero());
-    external.assign(n, {Vec2::Zero(), Mode::kEnclose});
+    claims.assign(n, false);
+    external.assign(n, External{});
     unicycle.assign(n, UnicycleCommand{});
     beliefs.assign(n, OrientationBelief{});
     component.assign(n, 0);
@@ -234,7 +239,6 @@ struct World::Impl {
     team_file_goal.assign(n, std::nullopt);
     own_goal_steps.assign(n, 0);
     shared_goal_steps.assign(n, 0);
-    first_goal_sighting.assign(n, -1.0);
     bias.assign(n, std::vector<Vec2>(n, Vec2::Zero()));
     if (scenario.noise.bias_sigma > 0.0) {
       std::normal_distribution<double> g(0.0, scenario.noise.bias_sigma);
@@ -338,10 +342,9 @@ struct World::Impl {
       if (sees[i]) group_sees[component[i]] = true;
     }
     for (size_t i = 0; i < n; ++i) {
-      if (group_sees[component[i]]) goal_known[i] = true;
+      if (noise.goal_shared ? group_sees[component[i]] : sees[i]) goal_known[i] = true;
       own_goal_steps[i] += sees[i];
-      if (sees[i] && first_goal_sighting[i] < 0.0) first_goal_sighting[i] = ToSeconds(Now());
-      shared_goal_steps[i] += !sees[i] && group_sees[component[i]];
+      shared_goal_steps[i] += !sees[i] && noise.goal_shared && group_sees[component[i]];
     }
   }
 
@@ -402,18 +405,26 @@ struct World::Impl {
   void Control() {
     const Snapshot& seen = history.front();  // `latency` old (or the start)
     if (!options.external_control) LinkRobots(seen);
+    std::vector<int> enclosing;  // as the statuses of the last control step say
+    for (size_t k = 0; k < robots.size() && options.teammate_statuses; ++k) {
+      if (modes[k] == Mode::kEnclose) enclosing.push_back(truth[k].id);
+    }
     for (size_t i = 0; i < robots.size(); ++i) {
       Vec2 u;
       Mode mode;
       Pose2 reference;  // the point u moves
       if (options.external_control) {
-        std::tie(u, mode) = external[i];
+        u = external[i].u;
+        mode = external[i].mode;
+        claims[i] = external[i].closure;
         reference = Pose2(truth[i].pose * Vec2(reference_offsets[i], 0.0), truth[i].pose.theta);
       } else {
-        const ControllerInput in = Sense(i, seen);
+        ControllerInput in = Sense(i, seen);
+        in.enclosing = enclosing;
         const ControllerOutput out = controllers[i].Step(in);
         u = out.u;
         mode = out.mode;
+        claims[i] = out.closure_achieved;
         reference = in.self.robot.pose;
       }
       if (control_steps > 0 && mode != modes[i]) ++switches[i];
@@ -558,6 +569,8 @@ struct World::Impl {
       result.max_contact_depth = std::max(result.max_contact_depth, ContactDepth(object_pose));
       last_caged = OracleCaged(object_pose);
       if (!last_caged && !AnyEnclosing()) ++result.closure_lost_steps;
+      if (!last_caged && std::find(claims.begin(), claims.end(), true) != claims.end())
+        ++result.false_claim_steps;
       ever_caged = ever_caged || last_caged;
       if (ever_caged && !last_caged && OutsideRing(object_pose.t)) {
         if (not_caged_outside_since < 0.0) not_caged_outside_since = t;
@@ -607,7 +620,8 @@ struct World::Impl {
       }
       r.robots.push_back(stats);
     }
-    if (!r.success || r.closure_lost_steps > 0 || r.escaped) r.risks.push_back("failed");
+    if (!r.success || r.closure_lost_steps > 0 || r.false_claim_steps > 0 || r.escaped)
+      r.risks.push_back("failed");
     if (!std::isnan(r.min_margin) && r.min_margin < options.risk_margin)
       r.risks.push_back("margin");
     if (std::any_of(r.robots.begin(), r.robots.end(),
@@ -623,9 +637,9 @@ World::World(const Scenario& scenario, uint64_t seed, const SimOptions& options)
 World::~World() = default;
 void World::Step() { impl_->Step(); }
 bool World::ControlDue() const { return impl_->step % impl_->control_every == 0; }
-void World::Command(size_t index, const Vec2& u, Mode mode) {
+void World::Command(size_t index, const Vec2& u, Mode mode, bool closure) {
   CORRAL_CHECK(index < impl_->external.size(), "a robot of the scene");
-  impl_->external[index] = {u, mode};
+  impl_->external[index] = {u, mode, closure};
 }
 bool World::Done() const { return impl_->done; }
 double World::time() const { return impl_->step * impl_->dt; }
@@ -676,6 +690,8 @@ TrialsSummary Summarize(const std::vector<SimResult>& results, uint64_t first_se
     }
     s.closure_lost_steps_worst = std::max(s.closure_lost_steps_worst, r.closure_lost_steps);
     s.closure_lost_trials += r.closure_lost_steps > 0;
+    s.false_claim_steps_worst = std::max(s.false_claim_steps_worst, r.false_claim_steps);
+    s.false_claim_trials += r.false_claim_steps > 0;
     s.escapes += r.escaped;
     s.max_contact_depth = std::max(s.max_contact_depth, r.max_contact_depth);
     if (!std::isnan(r.min_margin) && (std::isnan(s.min_margin) || r.min_margin < s.min_margin)) {

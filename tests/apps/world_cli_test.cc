@@ -90,11 +90,13 @@ class WorldTest : public testing::CommandTest {
   std::vector<std::unique_ptr<ChildProcess>> nodes_;
 };
 
-// The world reached the goal with no step of claimed but broken closure.
+// The world reached the goal with no step of closure lost (no robot in
+// Enclose) or claimed falsely (a status claiming it), the oracle not caged.
 void ExpectCarriedToTheGoal(const YAML::Node& w) {
   ASSERT_TRUE(w["success"]) << "no world summary";
   EXPECT_TRUE(w["success"].as<bool>());
   EXPECT_EQ(w["closure_lost_steps"].as<int>(), 0);
+  EXPECT_EQ(w["false_claim_steps"].as<int>(), 0);
   EXPECT_FALSE(w["escaped"].as<bool>());
   EXPECT_TRUE(w["closure_achieved"].as<bool>());
 }

@@ -279,6 +279,31 @@ TEST(Controller, AStaleNeighbourHoldsNoConstraint) {
   }
 }
 
+// A teammate whose own test failed (its status says Enclose) voids the claim,
+// whether it is a neighbour or across the ring, and changes no motion; one
+// not among the robots it estimates changes nothing.
+TEST(Controller, ATeammateInEncloseVoidsTheClaim) {
+  const ObjectModel square(Footprint::Polygon(Box(0.5, 0.5)));
+  ControllerOptions options;
+  options.omega_max = 0.0;
+  const ControllerInput in = WithSigma(SquareRing(), 2, 0.0);
+  const ControllerOutput free = ClosureController(square, options).Step(in);
+  ASSERT_TRUE(free.closure_achieved);
+  for (const std::vector<int>& enclosing :
+       {std::vector<int>{2}, std::vector<int>{3}, std::vector<int>{9, 4}}) {
+    SCOPED_TRACE("enclosing " + std::to_string(enclosing.front()));
+    ControllerInput told = in;
+    told.enclosing = enclosing;
+    const ControllerOutput out = ClosureController(square, options).Step(told);
+    EXPECT_FALSE(out.closure_achieved);
+    EXPECT_EQ(out.mode, free.mode);
+    EXPECT_EQ(out.u, free.u);
+  }
+  ControllerInput stranger = in;
+  stranger.enclosing = {9};
+  EXPECT_TRUE(ClosureController(square, options).Step(stranger).closure_achieved);
+}
+
 // sigma_g against an independent oracle: the spread of g over sampled
 // neighbour positions (small errors, where g is linear), for point and
 // polygonal robots and random covariances.

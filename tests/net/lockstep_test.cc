@@ -83,6 +83,7 @@ class Robot {
       ControllerOutput u;
       u.u = Vec2(plan.id, static_cast<double>(t->stamp.count() / kPeriodNs));
       u.mode = Mode::kGoToGoal;
+      u.closure_achieved = plan.id % 2 == 0;
       if (!endpoints->PublishControl(plan.id, t->stamp, static_cast<uint32_t>(answered), &u, true,
                                      &error_)) {
         return;
@@ -142,6 +143,7 @@ class LockstepTest : public ::testing::Test {
     EXPECT_EQ(*a.u, Vec2(kTeam[i], static_cast<double>(k)))
         << "robot " << kTeam[i] << " at step " << k;
     EXPECT_EQ(a.mode, Mode::kGoToGoal);
+    EXPECT_EQ(a.closure, kTeam[i] % 2 == 0) << "robot " << kTeam[i] << "'s status claim";
   }
   // Waits (within kBound) for the robots to see the world's last truth.
   void JoinRobots() {
@@ -203,6 +205,7 @@ TEST_F(LockstepTest, ASilentRobotEndsTheStepAtItsTimeoutAndIsNamed) {
     EXPECT_LT(waited, 3.0);
     EXPECT_FALSE(world_->answers()[1].u) << "a silent robot stands still";
     EXPECT_EQ(world_->answers()[1].mode, Mode::kGoToGoal) << "its last claim stands";
+    EXPECT_TRUE(world_->answers()[1].closure) << "its last claim stands";
     ExpectAnswered(0, k);
     ExpectAnswered(2, k);
   }

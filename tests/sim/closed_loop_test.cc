@@ -198,6 +198,35 @@ TEST(LiveSensing, AUnicycleTeamSharplyEstimatedKeepsItsCage) {
   std::printf("12 seeds: %d escapes led, %d without the lead\n", escapes, escapes_unled);
 }
 
+// The Nomad pushes the square while robots re-enclose: a robot whose
+// estimates of the ring all hold still claims closure while a teammate's own
+// test has failed and it moves to re-enclose, and the gap opens within the
+// estimates' 50 ms and the claim's control period. Told its teammates'
+// statuses, no robot claims closure the truth does not have; modes and
+// motion are the same either way.
+TEST(LiveSensing, ClaimsHeedTheTeammatesStatuses) {
+  Scenario s = Load(std::string(CORRAL_SOURCE_DIR) + "/examples/scenarios/adversary-4-nomad.yaml");
+  LiveNoise(&s);
+  SimOptions deaf;
+  deaf.teammate_statuses = false;
+  int false_claims = 0, false_claims_deaf = 0;
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const SimResult heard = Simulate(s, seed);
+    const SimResult not_heard = Simulate(s, seed, deaf);
+    EXPECT_TRUE(heard.success);
+    EXPECT_EQ(heard.closure_lost_steps, 0);
+    EXPECT_EQ(heard.time_to_goal, not_heard.time_to_goal);
+    EXPECT_EQ(heard.min_margin, not_heard.min_margin);
+    false_claims += heard.false_claim_steps > 0;
+    false_claims_deaf += not_heard.false_claim_steps > 0;
+  }
+  EXPECT_EQ(false_claims, 0);
+  EXPECT_GT(false_claims_deaf, 0);
+  std::printf("10 seeds: %d with a false claim, %d without the statuses\n", false_claims,
+              false_claims_deaf);
+}
+
 // The live battery's scenarios (tests/apps/CMakeLists.txt) over two seeds:
 // each reaches the goal without losing closure, and the runs that failed live
 // before robots shared their goal sightings (rectangle-4-circles, seeds 1 and
@@ -221,6 +250,7 @@ TEST(LiveSensing, TheLiveBatteryCompletesAndItsFragileRunsAreFlagged) {
       SCOPED_TRACE(s.scene.name + " seed " + std::to_string(seed));
       EXPECT_TRUE(r.success);
       EXPECT_EQ(r.closure_lost_steps, 0);
+      EXPECT_EQ(r.false_claim_steps, 0);
       EXPECT_FALSE(r.escaped);
       std::string risks;
       for (const std::string& k : r.risks) risks += " " + k;
@@ -229,6 +259,39 @@ TEST(LiveSensing, TheLiveBatteryCompletesAndItsFragileRunsAreFlagged) {
                   risks.empty() ? " none" : risks.c_str());
       if (s.scene.name == "rectangle-4-circles") {
         EXPECT_NE(std::find(r.risks.begin(), r.risks.end(), "goal"), r.risks.end());
+      }
+    }
+  }
+}
+
+// Before the robots shared their goal sightings and read the team file's
+// goal, each knew the goal from its own sightings alone. With that goal
+// knowledge the sensing model calls risky every battery run that failed
+// live then: the rectangle (escaped), the held-out hexagon (closure lost
+// in 1151 of 4696 steps), the bar (escaped) and the unicycles (150 s without
+// moving); the bar escapes here too.
+TEST(LiveSensing, WithoutSharedGoalSightingsTheRunsThatFailedLiveAreRisky) {
+  const std::string dir = std::string(CORRAL_SOURCE_DIR);
+  for (const std::string& file : {dir + "/examples/scenarios/rectangle-4-circles.yaml",
+                                  dir + "/examples/scenarios/unicycle-4-square.yaml",
+                                  dir + "/tests/apps/data/live/bar-8-mixed.yaml",
+                                  dir + "/tests/apps/data/live/hexagon-4-shuffled.yaml"}) {
+    Scenario s = Load(file);
+    LiveNoise(&s);
+    s.noise.goal_from_team_file = false;
+    s.noise.goal_shared = false;
+    for (uint64_t seed : {1, 2}) {
+      const SimResult r = Simulate(s, seed);
+      SCOPED_TRACE(s.scene.name + " seed " + std::to_string(seed));
+      std::string risks;
+      for (const std::string& k : r.risks) risks += " " + k;
+      std::printf("%s seed %d, own sightings only: goal at %.2f s, closure lost %lld,%s risks:%s\n",
+                  s.scene.name.c_str(), static_cast<int>(seed), r.time_to_goal,
+                  static_cast<long long>(r.closure_lost_steps), r.escaped ? " ESCAPED," : "",
+                  risks.empty() ? " none" : risks.c_str());
+      EXPECT_FALSE(r.risks.empty());
+      if (s.scene.name == "bar-8-mixed") {
+        EXPECT_TRUE(r.escaped);
       }
     }
   }

@@ -210,7 +210,7 @@ void RunCommanded(World& world, double seconds, const Vec2& u, Mode mode) {
   const double end = world.time() + seconds;
   while (!world.Done() && world.time() < end - 1e-9) {
     if (world.ControlDue()) {
-      for (size_t i = 0; i < 3; ++i) world.Command(i, u, mode);
+      for (size_t i = 0; i < 3; ++i) world.Command(i, u, mode, false);
     }
     world.Step();
   }
@@ -219,13 +219,17 @@ void RunCommanded(World& world, double seconds, const Vec2& u, Mode mode) {
 TEST(Scenario, ReadsTheLiveSensingKeys) {
   const Scenario s = Parse(std::string(kTriangle) +
                            "noise: {occlusion: true, dropout: 0.2, goal_range: 2.5, "
-                           "bias_sigma: 0.004, goal_from_team_file: true}\n");
+                           "bias_sigma: 0.004, goal_from_team_file: true, goal_shared: false}\n");
   EXPECT_TRUE(s.noise.occlusion);
   EXPECT_DOUBLE_EQ(s.noise.dropout, 0.2);
   EXPECT_DOUBLE_EQ(s.noise.goal_range, 2.5);
   EXPECT_DOUBLE_EQ(s.noise.bias_sigma, 0.004);
   EXPECT_TRUE(s.noise.goal_from_team_file);
+  EXPECT_FALSE(s.noise.goal_shared);
   EXPECT_FALSE(Parse(kTriangle).noise.goal_from_team_file);
+  EXPECT_TRUE(Parse(kTriangle).noise.goal_shared);
+  EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {goal_shared: 0.5}\n").Message(),
+              HasSubstr("noise.goal_shared"));
   EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {goal_from_team_file: 2}\n").Message(),
               HasSubstr("noise.goal_from_team_file"));
   EXPECT_THAT(Refusal(std::string(kTriangle) + "noise: {dropout: 1}\n").Message(),
@@ -368,9 +372,9 @@ duration: 2
   while (!world.Done() && world.time() < 4.0) {
     if (world.ControlDue()) {
       const bool up = world.time() < 1.0;
-      world.Command(0, Vec2(0.5, 0.5), Mode::kMaintainClosure);
-      world.Command(1, up ? Vec2(0.0, 0.5) : Vec2(0.5, 0.0), Mode::kMaintainClosure);
-      world.Command(2, Vec2(0.5, -0.5), Mode::kMaintainClosure);
+      world.Command(0, Vec2(0.5, 0.5), Mode::kMaintainClosure, true);
+      world.Command(1, up ? Vec2(0.0, 0.5) : Vec2(0.5, 0.0), Mode::kMaintainClosure, true);
+      world.Command(2, Vec2(0.5, -0.5), Mode::kMaintainClosure, true);
     }
     world.Step();
   }
@@ -414,28 +418,36 @@ TEST(World, ClosureLostCountsOnlyTheStepsTheRobotsClaimClosure) {
   SimOptions options;
   options.external_control = true;
   // Robots spreading away open the cage: in Enclose that is no fault, in
-  // MaintainClosure every step not caged is closure lost.
-  const auto run = [&](double speed, Mode mode) {
+  // MaintainClosure every step not caged is closure lost; a status claiming
+  // closure (robot 0's, `claim`) is false on every such step, in any mode.
+  const auto run = [&](double speed, Mode mode, bool claim) {
     World world(s, 1, options);
     while (!world.Done() && world.time() < 2.0) {
       if (world.ControlDue()) {
         const std::vector<Pose2> poses = world.RobotPoses();
         for (size_t i = 0; i < poses.size(); ++i) {
-          world.Command(i, speed * poses[i].t.normalized(), mode);
+          world.Command(i, speed * poses[i].t.normalized(), mode, claim && i == 0);
         }
       }
       world.Step();
     }
     return world.Result();
   };
-  const SimResult holding = run(0.0, Mode::kMaintainClosure);
-  const SimResult enclosing = run(0.2, Mode::kEnclose);
-  const SimResult claiming = run(0.2, Mode::kMaintainClosure);
+  const SimResult holding = run(0.0, Mode::kMaintainClosure, true);
+  const SimResult enclosing = run(0.2, Mode::kEnclose, false);
+  const SimResult claiming = run(0.2, Mode::kMaintainClosure, false);
+  const SimResult vouching = run(0.2, Mode::kEnclose, true);
   EXPECT_EQ(holding.closure_lost_steps, 0);
+  EXPECT_EQ(holding.false_claim_steps, 0);
   EXPECT_EQ(enclosing.closure_lost_steps, 0);
+  EXPECT_EQ(enclosing.false_claim_steps, 0);
   EXPECT_GT(claiming.closure_lost_steps, 100);
   EXPECT_LT(claiming.closure_lost_steps, claiming.steps);
+  EXPECT_EQ(claiming.false_claim_steps, 0);
   EXPECT_EQ(claiming.robots[0].mode_share[1], 1.0);
+  EXPECT_EQ(vouching.closure_lost_steps, 0);
+  EXPECT_EQ(vouching.false_claim_steps, claiming.closure_lost_steps);
+  EXPECT_THAT(vouching.risks, ::testing::Contains("failed"));
 }
 
 }  // namespace
@@ -475,7 +487,7 @@ adversary: {speed: 0.05, max_accel: 1.0, avoid_radius: 0.3}
       if (world.ControlDue()) {
         const std::vector<Pose2> at = world.RobotPoses();
         for (size_t i = 0; i < 4; ++i) {
-          world.Command(i, -squeeze * at[i].t.normalized(), Mode::kMaintainClosure);
+          world.Command(i, -squeeze * at[i].t.normalized(), Mode::kMaintainClosure, true);
         }
       }
       world.Step();

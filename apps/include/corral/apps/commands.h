@@ -385,7 +385,8 @@ struct DatasetImportCommand {
 int RunDatasetImport(const DatasetImportCommand& command, std::ostream& out, std::ostream& err);
 
 // The JSON line of one run (no newline): {"name", "seed", "success",
-// "time_to_goal", "time", "steps", "closure_lost_steps", "escaped",
+// "time_to_goal", "time", "steps", "closure_lost_steps", "false_claim_steps",
+// "escaped",
 // "closure_achieved", "time_to_closure", "min_margin", "max_contact_depth",
 // "risky", "risks", "robots": [{"id", "model", "modes": {"Enclose",
 // "MaintainClosure", "GoToGoal"}, "switches"}], "steps_per_s"}; times in
@@ -394,8 +395,8 @@ std::string SimulationJson(const SimResult& result);
 // The same as a few lines for a person: outcome, closure, modes per robot.
 void PrintSimulation(const SimResult& result, std::ostream& out);
 // The line of several trials: {"name", "trials", "first_seed", "successes",
-// "success_rate", "time_to_goal": {"mean", "max"}, "closure_lost_steps":
-// {"worst", "trials"}, "escapes", "min_margin", "max_contact_depth" (the
+// "success_rate", "time_to_goal": {"mean", "max"}, "closure_lost_steps"
+// and "false_claim_steps": {"worst", "trials"}, "escapes", "min_margin", "max_contact_depth" (the
 // deepest), "robots" (mean shares, mean switches), "steps_per_s"}.
 std::string TrialsJson(const TrialsSummary& summary);
 

@@ -86,6 +86,9 @@ struct ControllerInput {
   std::vector<RobotEstimate> obstacles;
   ObjectEstimate object;
   Vec2 goal = Vec2::Zero();  // the object's goal position [m]
+  // Teammates whose newest status says Enclose: their own test of their
+  // constraints failed, so no claim of closure stands while one does.
+  std::vector<int> enclosing;
 };
 
 struct ControllerOutput {

@@ -52,6 +52,7 @@ class LockstepWorld {
   struct Answer {
     std::optional<Vec2> u;       // its command, robot frame [m/s]; nothing: it did not answer
     Mode mode = Mode::kEnclose;  // its last claimed mode (Enclose while Stopped or silent)
+    bool closure = false;        // its last status's closure_satisfied (silent: kept)
   };
 
   enum class Outcome {
@@ -94,6 +95,7 @@ class LockstepWorld {
     bool command = false, status = false;
     Vec2 u = Vec2::Zero();
     std::optional<Mode> mode;  // nothing while Stopped
+    bool closure = false;
   };
   LockstepWorld(Options options, Endpoint<corral_WorldTruth> truth,
                 Endpoint<corral_VelocityCommand> commands, Endpoint<corral_RobotStatus> status,

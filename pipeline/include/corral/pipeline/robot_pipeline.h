@@ -119,6 +119,22 @@ struct RobotStep {
   StageTimes times;
 };
 
+// What a robot knows of its teammates' own closure tests, from their
+// statuses (corral/status live, the previous instant's steps in a replay):
+// a teammate in Enclose found its own constraints open.
+class TeammateModes {
+ public:
+  void Observe(int robot, Nanoseconds stamp, bool enclosing);
+  // The teammates whose newest status stamped before `now` says Enclose, in
+  // id order. Only earlier steps count, so that a live robot decides on the
+  // same statuses whichever teammate answers a step first.
+  std::vector<int> Enclosing(Nanoseconds now) const;
+
+ private:
+  static constexpr size_t kKept = 8;  // statuses kept per teammate
+  std::map<int, std::map<Nanoseconds, bool>> statuses_;
+};
+
 class RobotPipeline {
  public:
   // Nothing, with the reason in *error, when !options.IsValid() or a
@@ -139,6 +155,9 @@ class RobotPipeline {
   // check decides afresh whether the robots left still cage the object.
   void SetLost(std::set<int> lost) { lost_ = std::move(lost); }
   const std::set<int>& lost() const { return lost_; }
+  // The teammates whose newest status says Enclose (ControllerInput::
+  // enclosing): while one does, this robot claims no closure.
+  void SetEnclosing(std::vector<int> ids) { enclosing_ = std::move(ids); }
   // The neighbours at least one of whose frames has joined the estimator.
   const std::set<int>& heard() const { return heard_; }
 
@@ -174,6 +193,7 @@ class RobotPipeline {
   Nanoseconds share_delay_;
   std::vector<FrameDetections> held_;  // neighbours' frames not yet due, in arrival order
   std::set<int> lost_, controller_lost_;
+  std::vector<int> enclosing_;
   std::set<int> heard_;
   GoalTracker goal_;
   Vec2 commanded_ = Vec2::Zero();  // the last command [m/s], the motion until the next step

@@ -36,6 +36,9 @@ struct SimOptions {
   // The robots follow World::Command (robot nodes over DDS, `corral world`)
   // instead of their own controllers on simulated estimates.
   bool external_control = false;
+  // Every robot hears its teammates' statuses of the previous control step
+  // (ControllerInput::enclosing), as `corral node` reads corral/status.
+  bool teammate_statuses = true;
   // SimResult::risks' "margin": a closed run whose smallest truth clearance
   // fell below this [m].
   double risk_margin = 0.005;
@@ -71,9 +74,13 @@ struct SimResult {
   double time = 0.0;               // simulated [s]
   int64_t steps = 0;               // physics steps
   int64_t closure_lost_steps = 0;  // oracle not caged while no robot is in Enclose
-  bool escaped = false;            // see SimOptions::escape_hold
-  bool closure_achieved = false;   // every robot left Enclose at least once together
-  double time_to_closure = -1;     // [s]
+  // Oracle not caged while a robot claims closure: its status's closure
+  // (ControllerOutput::closure_achieved, the constraints it can vouch for),
+  // which may only under-claim.
+  int64_t false_claim_steps = 0;
+  bool escaped = false;           // see SimOptions::escape_hold
+  bool closure_achieved = false;  // every robot left Enclose at least once together
+  double time_to_closure = -1;    // [s]
   // The smallest clearance seen, on ground truth at the true orientation,
   // over the steps when no robot was in Enclose: min over those steps of
   // -max_i g_i [m] (g the pair constraints of every robot with its
@@ -85,10 +92,11 @@ struct SimResult {
   // oracle counts the step as not caged.
   double max_contact_depth = 0.0;
   // What makes the run fragile on live sensing, worst first: "failed" (no
-  // goal, closure lost or escaped), "margin" (min_margin below
-  // SimOptions::risk_margin), "goal" (a robot had not seen the goal itself
-  // when the team closed: it sets out to carry on its team's shared
-  // sightings alone). `corral simulate` adds "collars" (robots whose collars
+  // goal, closure lost, a false claim or escaped), "margin" (min_margin
+  // below SimOptions::risk_margin), "goal" (a robot saw the goal itself in
+  // under half the control steps: it carries on its team's sightings, so
+  // Proposition 5's common u_T is only as good as their sharing). `corral
+  // simulate` adds "collars" (robots whose collars
   // the live collar detector cannot tell apart, LookAlikeCollars). Empty:
   // not risky.
   std::vector<std::string> risks;
@@ -107,6 +115,8 @@ struct TrialsSummary {
   double time_to_goal_mean = -1;  // over successful trials [s]; -1 with none
   double time_to_goal_max = -1;
   int64_t closure_lost_steps_worst = 0;
+  int64_t false_claim_steps_worst = 0;
+  int false_claim_trials = 0;
   int closure_lost_trials = 0;
   int escapes = 0;
   double min_margin = 0.0;         // the smallest over trials [m]
@@ -135,9 +145,10 @@ class World {
   // does from the next control step on. u is the velocity of its body origin
   // in the world frame [m/s] (a unicycle tracks it as the point `lookahead`
   // ahead of its axle); mode is what its controller reports, which decides
-  // whether a step not caged counts as closure lost. Until commanded, a robot
-  // stands still in Enclose.
-  void Command(size_t index, const Vec2& u, Mode mode);
+  // whether a step not caged counts as closure lost, and closure what its
+  // status claims (SimResult::false_claim_steps). Until commanded, a robot
+  // stands still in Enclose, claiming nothing.
+  void Command(size_t index, const Vec2& u, Mode mode, bool closure);
   // Success, escape or the end of the scenario's duration.
   bool Done() const;
   double time() const;  // [s]
