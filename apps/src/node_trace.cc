@@ -79,6 +79,11 @@ void NodeTrace::Write(const SourceFrame& frame, const RobotStep& step) {
     for (int id : step.unheard) j.Int(id);
     j.EndArray();
   }
+  if (!step.enclosing.empty()) {
+    j.Key("enclosing").BeginArray();
+    for (int id : step.enclosing) j.Int(id);
+    j.EndArray();
+  }
   if (step.stopped_for_lost) j.Key("stopped_for_lost").Bool(true);
   if (step.stopped_for_unheard) j.Key("stopped_for_unheard").Bool(true);
   // Truth (a simulated camera's): the robot and the object in the world.

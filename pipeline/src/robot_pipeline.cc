@@ -183,6 +183,7 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
     }
     in.object = *step.estimate.object;
     in.enclosing = enclosing_;
+    step.enclosing = enclosing_;
     // No goal: u_T = 0 (eq. 3 at its minimum), so eq. (5) holds closure and
     // nothing carries the object toward a goal the robot does not know.
     in.goal = step.goal.value_or(in.object.position);

@@ -35,7 +35,7 @@ target_compile_definitions(keys_cli_test PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SO
 # --camera sim` per robot, the real pipeline in the loop, on scenarios the
 # controller was not tuned on (ids neither 1..N nor in ring order, robots
 # hidden behind the object), with the CPU oversubscribed and a node paused.
-# Each run must reach the goal with no step of claimed but broken closure.
+# Each run must reach the goal with no step of closure lost or claimed falsely.
 # unicycle-4-square runs two seeds: its bodies slip sideways from the points
 # they track, which let the object escape live until the controller led it
 # (ForUnicycle).

@@ -136,16 +136,24 @@ TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoalAndTheRecordingReplays) {
     EXPECT_GT(s["modes"]["GoToGoal"].as<int>(), steps / 2);
   }
 
-  // Robot 1's trace: a line per frame, its modes those of the summary, and
-  // its object estimate where the truth it carries puts the object.
+  // Robot 1's trace: a line per frame, its modes those of the summary, its
+  // object estimate where the truth it carries puts the object, and its
+  // teammates' statuses heard over DDS: while they enclose (the start) it
+  // names them, and it never claims closure while it does.
   {
     const YAML::Node s = LastJsonLine(root_ / "node1.out");
     std::ifstream in(trace);
     std::map<std::string, int> modes;
-    int lines = 0, compared = 0;
+    int lines = 0, compared = 0, told = 0;
     for (std::string line; std::getline(in, line); ++lines) {
       const YAML::Node x = YAML::Load(line);
       ++modes[x["mode"].as<std::string>()];
+      if (x["enclosing"]) {
+        ++told;
+        if (x["closure"]) {
+          EXPECT_FALSE(x["closure"].as<bool>()) << line;
+        }
+      }
       ASSERT_TRUE(x["truth_self"] && x["truth_object"]) << line;
       if (!x["object"] || !x["object_fresh"].as<bool>()) continue;
       const auto pose = [](const YAML::Node& n) {
@@ -157,6 +165,7 @@ TEST_F(WorldTest, ThreeNodesCarryTheObjectToTheGoalAndTheRecordingReplays) {
     }
     EXPECT_EQ(lines, s["frames"].as<int>());
     EXPECT_GT(compared, lines / 2);
+    EXPECT_GT(told, 0);
     for (const auto& m : s["modes"]) {
       EXPECT_EQ(modes[m.first.as<std::string>()], m.second.as<int>()) << m.first;
     }

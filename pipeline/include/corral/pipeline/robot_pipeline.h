@@ -115,7 +115,8 @@ struct RobotStep {
   // velocity); they are named here, in ascending id order, at every step.
   std::vector<int> unheard;
   bool stopped_for_unheard = false;
-  int shared_frames = 0;  // neighbours' frames that joined the estimator this step
+  std::vector<int> enclosing;  // what SetEnclosing gave this step, in id order
+  int shared_frames = 0;       // neighbours' frames that joined the estimator this step
   StageTimes times;
 };
 
