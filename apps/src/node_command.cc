@@ -524,8 +524,8 @@ void NodeRun::TakeStatuses(Nanoseconds now) {
   const std::vector<int>& team = setup_.ids;
   endpoints_.status().reader().Take(
       [&](const corral_RobotStatus& s, const dds_sample_info_t& info) {
-        std::string why;
         if (!info.valid_data) return;
+        std::string why;
         if (const std::optional<net::StatusView> v = net::ReadStatus(s, team, &why)) {
           if (v->robot != command_.id) {
             modes_.Observe(v->robot, v->stamp, v->controller_mode == Mode::kEnclose);

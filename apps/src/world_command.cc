@@ -34,8 +34,9 @@ std::string List(const std::vector<int>& ids) {
 }
 
 // Gives robot i of `world` its answer: its command (robot -> world frame),
-// mode and closure claim; a silent robot stands still and its last claim stands too, so
-// that robots carrying on without it are judged on what they claim.
+// mode and closure claim; a silent robot stands still and its last claims
+// stand too, so that robots carrying on without it are judged on what they
+// claim.
 void Command(const std::vector<net::LockstepWorld::Answer>& answers, World* world) {
   const std::vector<Pose2> poses = world->RobotPoses();
   for (size_t i = 0; i < answers.size(); ++i) {

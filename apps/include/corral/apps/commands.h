@@ -386,8 +386,8 @@ int RunDatasetImport(const DatasetImportCommand& command, std::ostream& out, std
 
 // The JSON line of one run (no newline): {"name", "seed", "success",
 // "time_to_goal", "time", "steps", "closure_lost_steps", "false_claim_steps",
-// "escaped",
-// "closure_achieved", "time_to_closure", "min_margin", "max_contact_depth",
+// "escaped", "closure_achieved", "time_to_closure", "min_margin",
+// "max_contact_depth",
 // "risky", "risks", "robots": [{"id", "model", "modes": {"Enclose",
 // "MaintainClosure", "GoToGoal"}, "switches"}], "steps_per_s"}; times in
 // seconds (null when not reached), margins and depths in metres.
@@ -396,8 +396,9 @@ std::string SimulationJson(const SimResult& result);
 void PrintSimulation(const SimResult& result, std::ostream& out);
 // The line of several trials: {"name", "trials", "first_seed", "successes",
 // "success_rate", "time_to_goal": {"mean", "max"}, "closure_lost_steps"
-// and "false_claim_steps": {"worst", "trials"}, "escapes", "min_margin", "max_contact_depth" (the
-// deepest), "robots" (mean shares, mean switches), "steps_per_s"}.
+// and "false_claim_steps": {"worst", "trials"}, "escapes", "min_margin",
+// "max_contact_depth" (the deepest), "robots" (mean shares, mean switches),
+// "steps_per_s"}.
 std::string TrialsJson(const TrialsSummary& summary);
 
 // The JSON line (docs/design.md, Formats) for one answered scene (no newline):

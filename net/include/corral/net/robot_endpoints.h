@@ -63,8 +63,9 @@ class Endpoint {
 // neighbours' in (corral/observations, written and read; a robot's liveness
 // is its observation writer's, RobotLiveness on the reader), its status out
 // and its teammates' in (corral/status, written and read), its estimate and
-// velocity command out (corral/team_estimate, corral/cmd_vel), its camera frames out for a recorder
-// (corral/camera) and, with a simulated camera, the world's truth in (corral/world_truth).
+// velocity command out (corral/team_estimate, corral/cmd_vel), its camera
+// frames out for a recorder (corral/camera) and, with a simulated camera,
+// the world's truth in (corral/world_truth).
 class RobotEndpoints {
  public:
   // Opened in that order on `participant`, which must outlive them; the

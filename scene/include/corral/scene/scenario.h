@@ -59,8 +59,8 @@ struct SensingNoise {
   // estimate of the object (`corral node`'s goal_from_team_file), so the goal
   // it carries toward is off by that estimate's error; false: it holds.
   bool goal_from_team_file = false;
-  // False: a robot knows the goal from its own sightings alone, as a team
-  // that shares none does (`corral node` before its goal tracker).
+  // False: a robot knows the goal from its own sightings alone, as in a
+  // team that shares none.
   bool goal_shared = true;
   // A constant error of each robot's estimate of each other robot, drawn once
   // per run and ordered pair, this sigma per axis [m].
