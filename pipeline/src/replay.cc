@@ -344,7 +344,9 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
       if (own == seen.end()) continue;  // solved at its own frames only
       const Clock::time_point t0 = Clock::now();
       const double cpu_solve = ThreadCpuSeconds();
-      robots.at(id).SetEnclosing(enclosing);
+      std::vector<int> teammates = enclosing;  // as the node keeps them: its own left out
+      teammates.erase(std::remove(teammates.begin(), teammates.end(), id), teammates.end());
+      robots.at(id).SetEnclosing(std::move(teammates));
       RobotStep robot_step = robots.at(id).Step(now, own->second);
       teammate_modes.Observe(id, now,
                              robot_step.control && robot_step.control->mode == Mode::kEnclose);
@@ -355,6 +357,7 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
       step.control = robot_step.control;
       step.goal = robot_step.goal;
       step.goal_source = robot_step.goal_source;
+      step.enclosing = std::move(robot_step.enclosing);
       report.estimation_cpu_s += ThreadCpuSeconds() - cpu_solve;
       Samples& s = samples[id];
       s.seconds += Elapsed(t0);

@@ -4,8 +4,11 @@
 // from a shared start and using a neighbour's detections one frame after
 // their stamp in both, gives the same detections, the same estimates to
 // numerical noise and the same decisions, frame by frame. The test listens
-// on the nodes' own topics (observations, estimates, statuses).
+// on the nodes' own topics (observations, estimates, statuses) and reads
+// each node's trace for the teammates' statuses it had when it decided.
 #include <chrono>
+#include <cmath>
+#include <fstream>
 #include <map>
 #include <sstream>
 #include <thread>
@@ -55,6 +58,19 @@ std::string DescribeDifference(const TeamEstimate& replayed, const net::Estimate
       << (replayed.neighbours[i].estimate.robot.pose.t - live.neighbours[i].estimate.pose.t).norm();
   }
   return s.str();
+}
+
+// (robot, stamp) -> the teammates in Enclose by the statuses a node had at
+// that step, from its `--trace` file.
+using Enclosing = std::map<std::pair<int, int64_t>, std::vector<int>>;
+void ReadTrace(int robot, const fs::path& file, Enclosing* enclosing) {
+  std::ifstream in(file);
+  std::string line;
+  while (std::getline(in, line)) {
+    const YAML::Node j = YAML::Load(line);
+    std::vector<int>& ids = (*enclosing)[{robot, std::llround(j["t"].as<double>() * 1e9)}];
+    if (j["enclosing"]) ids = j["enclosing"].as<std::vector<int>>();
+  }
 }
 
 TEST_F(EquivalenceTest, ReplayAndOneNodePerRobotAgreeFrameByFrame) {
@@ -113,10 +129,27 @@ TEST_F(EquivalenceTest, ReplayAndOneNodePerRobotAgreeFrameByFrame) {
   std::vector<std::unique_ptr<ChildProcess>> nodes;
   for (int id : ids) {
     nodes.push_back(std::make_unique<ChildProcess>(
-        std::vector<std::string>{"--id", std::to_string(id), "--camera",
-                                 "dataset:" + kSample.string(), "--domain", domain, "--loopback",
-                                 tag, "--start-ns", start_ns, "--speed", "0.25", "--share-delay",
-                                 "0.1", "--tag-search-lag", "0", "--tag-threads", "1", "--json"},
+        std::vector<std::string>{"--id",
+                                 std::to_string(id),
+                                 "--camera",
+                                 "dataset:" + kSample.string(),
+                                 "--domain",
+                                 domain,
+                                 "--loopback",
+                                 tag,
+                                 "--start-ns",
+                                 start_ns,
+                                 "--speed",
+                                 "0.25",
+                                 "--share-delay",
+                                 "0.1",
+                                 "--tag-search-lag",
+                                 "0",
+                                 "--tag-threads",
+                                 "1",
+                                 "--json",
+                                 "--trace",
+                                 (root_ / ("trace" + std::to_string(id))).string()},
         root_ / ("node" + std::to_string(id) + ".out")));
     ASSERT_TRUE(nodes.back()->started());
   }
@@ -170,9 +203,12 @@ TEST_F(EquivalenceTest, ReplayAndOneNodePerRobotAgreeFrameByFrame) {
     for (int id : ids) others += id == ids[k] ? 0 : dataset->Frames(id).size() - 1;
     EXPECT_GE(summary["received"].as<size_t>(), others) << "node " << ids[k];
   }
+  Enclosing live_enclosing;
+  for (int id : ids) ReadTrace(id, root_ / ("trace" + std::to_string(id)), &live_enclosing);
 
   // Frame by frame: every replayed step the test heard the node publish.
   int compared = 0, detections_equal = 0, estimates_equal = 0, decisions_equal = 0;
+  int statuses_late = 0;
   for (const ReplayStep& step : replay->steps) {
     const auto h = heard.find({step.robot, step.stamp.count()});
     if (h == heard.end() || !h->second.detections || !h->second.estimate || !h->second.status) {
@@ -210,11 +246,23 @@ TEST_F(EquivalenceTest, ReplayAndOneNodePerRobotAgreeFrameByFrame) {
     }
     estimates_equal += close;
     EXPECT_TRUE(close) << where << DescribeDifference(step.estimate, live);
-    // Decisions: the mode and the closure claim.
+    // Decisions: the mode, and the closure claim on the same teammates'
+    // statuses. A status is published after its step, so under load a
+    // teammate's newest may reach a node after the node's next step, which
+    // then decides on the one before; the replay always has the newest.
+    // Such a step must still make no claim while its statuses say Enclose.
     const net::StatusView& s = *h->second.status;
     const std::string mode = step.control ? ToString(step.control->mode) : "Stopped";
-    bool decided =
-        mode == s.mode && (step.control && step.control->closure_achieved) == s.closure_satisfied;
+    const bool claim = step.control && step.control->closure_achieved;
+    const auto e = live_enclosing.find({step.robot, step.stamp.count()});
+    const bool same_statuses = e != live_enclosing.end() && e->second == step.enclosing;
+    statuses_late += !same_statuses;
+    bool decided = mode == s.mode;
+    if (same_statuses) {
+      decided = decided && claim == s.closure_satisfied;
+    } else if (e != live_enclosing.end() && !e->second.empty()) {
+      decided = decided && !s.closure_satisfied;
+    }
     // At the recording's last instant a neighbour whose node has already
     // ended is lost to this one, which then stops (the lost-neighbour
     // policy): the only live decision the replay cannot have.
@@ -222,14 +270,18 @@ TEST_F(EquivalenceTest, ReplayAndOneNodePerRobotAgreeFrameByFrame) {
       decided = true;
     }
     decisions_equal += decided;
-    EXPECT_TRUE(decided) << where << ": replay " << mode << ", live " << s.mode;
+    EXPECT_TRUE(decided) << where << ": replay " << mode << (claim ? " (closure)" : "") << ", live "
+                         << s.mode << (s.closure_satisfied ? " (closure)" : "")
+                         << (same_statuses ? "" : " on a teammate's earlier status");
   }
   // Best-effort topics on loopback: nearly every frame of the three robots heard.
   EXPECT_GE(compared, static_cast<int>(0.9 * replay->steps.size()));
   EXPECT_EQ(detections_equal, compared);
   EXPECT_EQ(estimates_equal, compared);
   EXPECT_EQ(decisions_equal, compared);
-  std::cerr << "compared " << compared << " of " << replay->steps.size() << " replayed steps\n";
+  EXPECT_LE(statuses_late, compared / 10);
+  std::cerr << "compared " << compared << " of " << replay->steps.size() << " replayed steps, "
+            << statuses_late << " decided on a teammate's earlier status\n";
 }
 
 }  // namespace

@@ -58,7 +58,8 @@ struct ReplayStep {
   std::optional<ControllerOutput> control;  // absent until the object is estimated
   std::optional<Vec2> goal;                 // in the robot's frame, carried from the last sighting
   GoalSource goal_source = GoalSource::kNone;
-  bool oracle_caged = false;  // on ground truth
+  std::vector<int> enclosing;  // the teammates whose status said Enclose (RobotStep::enclosing)
+  bool oracle_caged = false;   // on ground truth
   bool has_truth = false;
   std::optional<Pose2> world_from_robot;  // ground truth of the robot
   // estimate - truth of a fresh object estimate: x, y [m] in the robot's
