@@ -8,7 +8,9 @@
 // default). Real time is the wall time of a whole replay, CPU time the
 // replay thread's. Counters: realtime_factor (the dataset's duration over
 // the wall time), cpu_realtime_factor (over the replay thread's CPU time:
-// the factor on one core of its own, whatever else the machine runs), and
+// the factor on one core of its own, whatever else the machine runs),
+// setup_s (the wall time of building the robots' pipelines before the
+// first frame, outside both factors), and
 // that CPU time by stage [s]: read_cpu_s (reading and, without prefetch,
 // decoding the frames), perception_cpu_s (tags and collars),
 // estimation_cpu_s (estimator, closure test, controller), rest_cpu_s (the
@@ -111,6 +113,7 @@ void BM_Replay(benchmark::State& state) {
     last = std::move(*r);
   }
   state.counters["realtime_factor"] = last.realtime_factor;
+  state.counters["setup_s"] = last.setup_s;
   state.counters["cpu_realtime_factor"] = last.cpu_realtime_factor;
   state.counters["read_cpu_s"] = last.read_cpu_s;
   state.counters["perception_cpu_s"] = last.perception_cpu_s;

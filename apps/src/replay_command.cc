@@ -40,6 +40,7 @@ std::string ScoreJson(const ReplayScore& s, const ReplayReport* summary_of) {
     j.Key("robots").Int(static_cast<long long>(summary_of->robots.size()));
     j.Key("duration_s").Number(summary_of->duration_s);
     j.Key("realtime_factor").Number(summary_of->realtime_factor);
+    j.Key("setup_s").Number(summary_of->setup_s);
     j.Key("cpu_realtime_factor").Number(summary_of->cpu_realtime_factor);
     j.Key("decode_cpu_s").Number(summary_of->decode_cpu_s);
     j.Key("stage_cpu_s").BeginObject();
@@ -161,7 +162,8 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
     out << ScoreJson(report->summary, &*report) << "\n";
   } else {
     out << dir.string() << ": " << report->robots.size() << " robot(s), " << report->duration_s
-        << " s recorded, replayed " << report->realtime_factor << "x faster than real time\n";
+        << " s recorded, replayed " << report->realtime_factor << "x faster than real time (after "
+        << report->setup_s << " s of setup)\n";
     out << "            frames  pos_cm  (p95)  ori_deg (p95)  obj_cm obj_deg  coverage  "
            "agreement  false   fps\n";
     for (const ReplayScore& s : report->robots) out << ScoreLine(s) << "\n";

@@ -11,10 +11,14 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace corral {
@@ -145,6 +149,20 @@ std::optional<AprilTagLibrary> AprilTagLibrary::Create(std::string_view family,
     return std::nullopt;
   }
   if (!options.IsValid(error)) return std::nullopt;
+  // A family's decode table is built once per process and shared by every
+  // library alive that decodes it the same way (border, bits corrected).
+  static std::mutex cache_mutex;
+  static std::map<std::tuple<const FamilyFunctions*, int, int>, std::weak_ptr<const Core>> cache;
+  const std::lock_guard<std::mutex> lock(cache_mutex);
+  std::weak_ptr<const Core>& cached = cache[{functions, options.max_hamming, options.border_bits}];
+  if (const std::shared_ptr<const Core> core = cached.lock()) {
+    AprilTagLibrary library;
+    library.family_name_ = functions->name;
+    library.options_ = options;
+    library.core_ = core;
+    library.AddSharedDetector();
+    return library;
+  }
   AprilTagLibrary library;
   library.family_name_ = functions->name;
   library.options_ = options;
@@ -172,8 +190,16 @@ std::optional<AprilTagLibrary> AprilTagLibrary::Create(std::string_view family,
   // Builds the family's decode table.
   apriltag_detector_add_family_bits(core->detector.get(), core->decoded(), options.max_hamming);
   Configure(options, core->detector.get());
+  cached = core;
   library.core_ = std::move(core);
   return library;
+}
+
+void AprilTagLibrary::AddSharedDetector() {
+  shared_.reset(apriltag_detector_create());
+  // The family has its table already: only added to the detector's list.
+  apriltag_detector_add_family_bits(shared_.get(), core_->decoded(), options_.max_hamming);
+  Configure(options_, shared_.get());
 }
 
 AprilTagLibrary AprilTagLibrary::Share() const {
@@ -181,10 +207,7 @@ AprilTagLibrary AprilTagLibrary::Share() const {
   library.family_name_ = family_name_;
   library.options_ = options_;
   library.core_ = core_;
-  library.shared_.reset(apriltag_detector_create());
-  // The family has its table already: only added to the detector's list.
-  apriltag_detector_add_family_bits(library.shared_.get(), core_->decoded(), options_.max_hamming);
-  Configure(options_, library.shared_.get());
+  library.AddSharedDetector();
   return library;
 }
 

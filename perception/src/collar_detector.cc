@@ -560,9 +560,11 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
 
   impl->pass_floor = internal::LeastPassing(impl->s_floor, impl->v_floor * 255.f);
 
-  // The elevation mask and its bounding box.
+  // The elevation mask and its bounding box, each masked pixel's centre
+  // bearing kept for its ray.
   const int w = camera.width, h = camera.height;
   std::vector<uint8_t> mask(static_cast<size_t>(w) * h, 0);
+  std::vector<PixelRay> centres(mask.size());
   int x_lo = w, x_hi = -1, y_lo = h, y_hi = -1;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
@@ -573,7 +575,10 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
       bool in = false;
       for (const auto& [a, c] : depression_bands) in = in || (dep >= a && dep <= c);
       if (!in) continue;
-      mask[static_cast<size_t>(y) * w + x] = 1;
+      const size_t i = static_cast<size_t>(y) * w + x;
+      mask[i] = 1;
+      centres[i] = PixelRay{static_cast<float>(b.x()), static_cast<float>(b.y()),
+                            static_cast<float>(b.z()), 0};
       x_lo = std::min(x_lo, x);
       x_hi = std::max(x_hi, x);
       y_lo = std::min(y_lo, y);
@@ -584,31 +589,34 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
     return FailNone(error, "camera: no pixel sees the elevations where the targets can appear");
   }
   impl->roi = cv::Rect(x_lo, y_lo, x_hi - x_lo + 1, y_hi - y_lo + 1);
-  // Per ROI pixel: centre bearing and solid angle from its corners' bearings.
+  // Per masked pixel: its centre bearing and the solid angle from its
+  // corners' bearings, each corner unprojected once, when a masked pixel
+  // first needs it (kUnseen until then).
   const cv::Rect& roi = impl->roi;
+  enum : uint8_t { kUnseen, kOk, kFailed };
   std::vector<Eigen::Vector3d> corners(static_cast<size_t>(roi.width + 1) * (roi.height + 1));
-  std::vector<uint8_t> corner_ok(corners.size(), 0);
-  for (int y = 0; y <= roi.height; ++y) {
-    for (int x = 0; x <= roi.width; ++x) {
-      const size_t i = static_cast<size_t>(y) * (roi.width + 1) + x;
-      corner_ok[i] =
-          camera.Unproject(Eigen::Vector2d(roi.x + x - 0.5, roi.y + y - 0.5), &corners[i]);
+  std::vector<uint8_t> corner_state(corners.size(), kUnseen);
+  const auto corner = [&](int x, int y) {
+    const size_t i = static_cast<size_t>(y) * (roi.width + 1) + x;
+    if (corner_state[i] == kUnseen) {
+      corner_state[i] =
+          camera.Unproject(Eigen::Vector2d(roi.x + x - 0.5, roi.y + y - 0.5), &corners[i])
+              ? kOk
+              : kFailed;
     }
-  }
+    return corner_state[i] == kOk ? &corners[i] : nullptr;
+  };
   impl->rays.assign(static_cast<size_t>(roi.width) * roi.height, PixelRay{0, 0, 0, 0});
   for (int y = 0; y < roi.height; ++y) {
     for (int x = 0; x < roi.width; ++x) {
-      if (!mask[static_cast<size_t>(roi.y + y) * w + roi.x + x]) continue;
-      const size_t c00 = static_cast<size_t>(y) * (roi.width + 1) + x, c10 = c00 + 1,
-                   c01 = c00 + roi.width + 1, c11 = c01 + 1;
-      if (!corner_ok[c00] || !corner_ok[c10] || !corner_ok[c01] || !corner_ok[c11]) continue;
-      Eigen::Vector3d b;
-      if (!camera.Unproject(Eigen::Vector2d(roi.x + x, roi.y + y), &b)) continue;
-      const double omega =
-          0.5 * (corners[c11] - corners[c00]).cross(corners[c01] - corners[c10]).norm();
-      impl->rays[static_cast<size_t>(y) * roi.width + x] =
-          PixelRay{static_cast<float>(b.x()), static_cast<float>(b.y()), static_cast<float>(b.z()),
-                   static_cast<float>(omega)};
+      const size_t i = static_cast<size_t>(roi.y + y) * w + roi.x + x;
+      if (!mask[i]) continue;
+      const Eigen::Vector3d *c00 = corner(x, y), *c10 = corner(x + 1, y), *c01 = corner(x, y + 1),
+                            *c11 = corner(x + 1, y + 1);
+      if (!c00 || !c10 || !c01 || !c11) continue;
+      PixelRay& ray = impl->rays[static_cast<size_t>(y) * roi.width + x];
+      ray = centres[i];
+      ray.w = static_cast<float>(0.5 * (*c11 - *c00).cross(*c01 - *c10).norm());
     }
   }
   impl->spans.resize(roi.height);

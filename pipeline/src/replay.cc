@@ -259,9 +259,11 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
                                    std::string* error) {
   ReplayReport report;
   std::vector<int> scored;
+  const Clock::time_point setup = Clock::now();
   std::optional<std::map<int, RobotPipeline>> built =
       BuildPipelines(dataset, team, options, &scored, &report.warnings, error);
   if (!built) return std::nullopt;
+  report.setup_s = Elapsed(setup);
   std::map<int, RobotPipeline>& robots = *built;
   const std::set<int> stepping(scored.begin(), scored.end());
   const ObjectModel object_model(team.scene.object);

@@ -22,7 +22,7 @@ const fs::path kSample = fs::path(CORRAL_SOURCE_DIR) / "datasets" / "sample";
 
 // Keys of timing, which differ from run to run.
 bool Timing(const std::string& key) {
-  return key == "fps" || key.find("seconds") != std::string::npos ||
+  return key == "fps" || key == "setup_s" || key.find("seconds") != std::string::npos ||
          key.find("_ms") != std::string::npos || key.find("cpu") != std::string::npos ||
          key.find("realtime") != std::string::npos;
 }

@@ -58,6 +58,7 @@ TEST_F(ReplayCli, TheSampleMeetsItsTargetsAndDrawsItsPictures) {
   EXPECT_NEAR(summary["duration_s"].as<double>(), 10.0, 1e-9);
   EXPECT_GT(summary["realtime_factor"].as<double>(), 0.0);
   EXPECT_GT(summary["cpu_realtime_factor"].as<double>(), 0.0);
+  EXPECT_GT(summary["setup_s"].as<double>(), 0.0);
   EXPECT_GT(summary["decode_cpu_s"].as<double>(), 0.0);  // the prefetch thread's, by default
   // Tag tracking: each robot's first frame whole, most frames in windows.
   EXPECT_GE(summary["whole_tag_searches"].as<int>(), 3);

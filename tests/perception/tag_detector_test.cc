@@ -5,6 +5,9 @@
 // a numeric Jacobian, and bad input (arrays and files).
 #include "corral/perception/tag_detector.h"
 
+#include <apriltag/apriltag.h>
+#include <apriltag/common/zarray.h>
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -996,6 +999,46 @@ TEST(TagDetectorRealData, OfficialBitmapsDecodeWithTheirIds) {
       decoded += tags[0].target == id;
     }
     EXPECT_EQ(decoded, set.ids);
+  }
+}
+
+// Libraries of one family, bits corrected and border share one decode
+// table (the family the library's detector lists), whoever created it
+// first, and decode on when that one is gone; another max_hamming or border
+// gets a table of its own.
+TEST(TagDetectorRealData, LibrariesShareTheirFamilysDecodeTable) {
+  const fs::path file = kTagImages / "tag36h11" / "tag36_11_00007.png";
+  SKIP_WITHOUT(file);
+  const cv::Mat bits = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(bits.empty()) << file;
+  cv::Mat padded, image;
+  cv::copyMakeBorder(bits, padded, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
+  cv::resize(padded, image, cv::Size(), 12, 12, cv::INTER_NEAREST);
+  const auto family = [](AprilTagLibrary& library) {
+    apriltag_family_t* f = nullptr;
+    zarray_get(library.detector()->tag_families, 0, &f);
+    return f;
+  };
+  AprilTagLibrary::Options two, one, kalibr;
+  two.max_hamming = 2;
+  one.max_hamming = 1;
+  kalibr.max_hamming = 2;
+  kalibr.border_bits = 2;
+  std::string error;
+  std::optional<AprilTagLibrary> first = AprilTagLibrary::Create("tag36h11", two, &error);
+  ASSERT_TRUE(first) << error;
+  std::optional<AprilTagLibrary> second = AprilTagLibrary::Create("t36h11", two, &error);
+  std::optional<AprilTagLibrary> fewer = AprilTagLibrary::Create("tag36h11", one, &error);
+  std::optional<AprilTagLibrary> wider = AprilTagLibrary::Create("tag36h11", kalibr, &error);
+  ASSERT_TRUE(second && fewer && wider) << error;
+  EXPECT_EQ(family(*first), family(*second));
+  EXPECT_NE(family(*first), family(*fewer));
+  EXPECT_NE(family(*first), family(*wider));
+  first.reset();
+  for (AprilTagLibrary* library : {&*second, &*fewer}) {
+    const std::vector<LibraryTag> tags = library->Detect(image);
+    ASSERT_EQ(tags.size(), 1u);
+    EXPECT_EQ(tags[0].id, 7);
   }
 }
 

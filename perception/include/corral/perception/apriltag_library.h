@@ -76,7 +76,9 @@ class AprilTagLibrary {
   static bool FamilySupported(std::string_view family);
 
   // Nothing, with the reason in *error, for an unsupported family or
-  // invalid options.
+  // invalid options. The family's decode table is shared with every
+  // library alive in the process that has the same family, max_hamming and
+  // border_bits (as Share() shares it).
   static std::optional<AprilTagLibrary> Create(std::string_view family, const Options& options,
                                                std::string* error);
   AprilTagLibrary(AprilTagLibrary&&) noexcept;
@@ -122,6 +124,8 @@ class AprilTagLibrary {
   // built its decode table.
   struct Core;
   AprilTagLibrary() = default;
+  // shared_: a detector of this object's options on core_'s family.
+  void AddSharedDetector();
   std::string family_name_;
   Options options_;
   // Declared before shared_, so destroyed after it.

@@ -90,8 +90,12 @@ struct ReplayScore {
 struct ReplayReport {
   std::vector<ReplayScore> robots;
   ReplayScore summary;
-  double duration_s = 0;       // of the dataset
-  double realtime_factor = 0;  // duration / wall time of the whole replay
+  double duration_s = 0;  // of the dataset
+  // duration / wall time of the replay's frames, from the first frame read
+  // to the last step scored; setup_s, the wall time before that (checks and
+  // every robot's pipeline built: the detectors' tables) [s], is apart.
+  double realtime_factor = 0;
+  double setup_s = 0;
   // CPU time of the replay's own thread (all processing, and the decoding
   // without prefetch) [s], and duration over it: the factor on one core of
   // its own, whatever else the machine runs. decode_cpu_s: the prefetch
