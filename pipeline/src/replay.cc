@@ -3,12 +3,16 @@
 #include "corral/pipeline/replay.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <numbers>
 #include <set>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "corral/base/check.h"
 #include "corral/base/cpu_time.h"
@@ -227,20 +231,38 @@ std::optional<std::map<int, RobotPipeline>> BuildPipelines(const Dataset& datase
     }
   }
   // Every recorded robot sees; the scored ones also solve and control.
+  std::vector<RobotPipelineOptions> each(ids.size(), robot);
+  for (size_t k = 0; k < ids.size(); ++k) {
+    each[k].id = ids[k];
+    each[k].camera = cameras.at(ids[k]);
+    if (!each[k].IsValid(error)) {
+      *error = dataset.dir().string() + ": robot " + std::to_string(ids[k]) + ": " + *error;
+      return std::nullopt;
+    }
+  }
+  // Built side by side, as many at once as there are cores: each from its
+  // own options, so the pipelines do not depend on the order (the
+  // detectors' tables are most of the setup's time).
+  std::vector<std::optional<RobotPipeline>> built(ids.size());
+  std::vector<std::string> errors(ids.size());
+  std::atomic<size_t> next{0};
+  const auto build = [&] {
+    for (size_t k = next++; k < ids.size(); k = next++) {
+      built[k] = RobotPipeline::Create(each[k], &errors[k]);
+    }
+  };
+  std::vector<std::thread> helpers;
+  const size_t threads = std::clamp<size_t>(std::thread::hardware_concurrency(), 1, ids.size());
+  for (size_t t = 1; t < threads; ++t) helpers.emplace_back(build);
+  build();
+  for (std::thread& t : helpers) t.join();
   std::map<int, RobotPipeline> robots;
-  for (int id : ids) {
-    robot.id = id;
-    robot.camera = cameras.at(id);
-    if (!robot.IsValid(error)) {
-      *error = dataset.dir().string() + ": robot " + std::to_string(id) + ": " + *error;
+  for (size_t k = 0; k < ids.size(); ++k) {
+    if (!built[k]) {
+      *error = (CameraFolder(dataset.dir(), ids[k]) / "sensor.yaml").string() + ": " + errors[k];
       return std::nullopt;
     }
-    std::optional<RobotPipeline> p = RobotPipeline::Create(robot, error);
-    if (!p) {
-      *error = (CameraFolder(dataset.dir(), id) / "sensor.yaml").string() + ": " + *error;
-      return std::nullopt;
-    }
-    robots.emplace(id, *std::move(p));
+    robots.emplace(ids[k], *std::move(built[k]));
   }
   return robots;
 }

@@ -174,6 +174,18 @@ TEST_F(ReplayCli, OneRobotAndBadDatasets) {
     EXPECT_EQ(Run({"replay", copy.string(), "--robot", "1", "--prefetch", prefetch}), kExitRefused);
     EXPECT_THAT(err_.str(), HasSubstr("3000000000.png: cannot be read as an image"));
   }
+  // Cameras mounted below the collars' bands, robots 2 and 3: refused with
+  // the lower id's sensor.yaml and the detector's reason, however the
+  // pipelines' building was shared out among the cores.
+  const fs::path low = root_ / "low";
+  fs::copy(kSample, low, fs::copy_options::recursive);
+  for (const char* robot : {"robot2", "robot3"}) {
+    Rewrite(low / robot / "mav0/cam0/sensor.yaml", "-1, 0.45000000000000001,", "-1, 0.1,");
+  }
+  EXPECT_EQ(Run({"replay", low.string()}), kExitRefused);
+  EXPECT_THAT(err_.str(), HasSubstr("robot2/mav0/cam0/sensor.yaml: "));
+  EXPECT_THAT(err_.str(), HasSubstr("must lie below the camera"));
+  EXPECT_THAT(err_.str(), ::testing::Not(HasSubstr("robot3")));
   EXPECT_NE(Run({"replay", copy.string(), "--prefetch", "-1"}), kExitOk);
   EXPECT_NE(Run({"replay", copy.string(), "--tag-keep-lost", "11"}), kExitOk);
 }
