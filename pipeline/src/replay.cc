@@ -252,7 +252,8 @@ std::optional<std::map<int, RobotPipeline>> BuildPipelines(const Dataset& datase
     }
   };
   std::vector<std::thread> helpers;
-  const size_t threads = std::clamp<size_t>(std::thread::hardware_concurrency(), 1, ids.size());
+  const size_t threads =
+      std::min<size_t>(std::max(std::thread::hardware_concurrency(), 1u), ids.size());
   for (size_t t = 1; t < threads; ++t) helpers.emplace_back(build);
   build();
   for (std::thread& t : helpers) t.join();
