@@ -527,13 +527,11 @@ void NodeRun::TakeStatuses(Nanoseconds now) {
         if (!info.valid_data) return;
         std::string why;
         if (const std::optional<net::StatusView> v = net::ReadStatus(s, team, &why)) {
-          if (v->robot != command_.id) {
-            modes_.Observe(v->robot, v->stamp, v->controller_mode == Mode::kEnclose);
-          }
+          modes_.Observe(v->robot, v->stamp, v->controller_mode == Mode::kEnclose);
         }
       },
       4 * static_cast<int>(team.size()));
-  pipeline_.SetEnclosing(modes_.Enclosing(now));
+  pipeline_.SetEnclosing(modes_.Enclosing(now, command_.id));
 }
 
 // The step's estimate, status and command (and ROS 2 messages) out.

@@ -362,16 +362,13 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
     const bool oracle_caged =
         truth_ok &&
         OracleCagedInContact(object_model, *object_truth, truth, options.contact_tolerance).caged;
-    // Statuses of earlier instants only: the same for every robot here.
-    const std::vector<int> enclosing = teammate_modes.Enclosing(now);
     for (int id : stepping) {
       const auto own = seen.find(id);
       if (own == seen.end()) continue;  // solved at its own frames only
       const Clock::time_point t0 = Clock::now();
       const double cpu_solve = ThreadCpuSeconds();
-      std::vector<int> teammates = enclosing;  // as the node keeps them: its own left out
-      teammates.erase(std::remove(teammates.begin(), teammates.end(), id), teammates.end());
-      robots.at(id).SetEnclosing(std::move(teammates));
+      // Statuses of earlier instants only: the same for every robot here.
+      robots.at(id).SetEnclosing(teammate_modes.Enclosing(now, id));
       RobotStep robot_step = robots.at(id).Step(now, own->second);
       teammate_modes.Observe(id, now,
                              robot_step.control && robot_step.control->mode == Mode::kEnclose);

@@ -217,9 +217,10 @@ void TeammateModes::Observe(int robot, Nanoseconds stamp, bool enclosing) {
   if (kept.size() > kKept) kept.erase(kept.begin());
 }
 
-std::vector<int> TeammateModes::Enclosing(Nanoseconds now) const {
+std::vector<int> TeammateModes::Enclosing(Nanoseconds now, int self) const {
   std::vector<int> ids;
   for (const auto& [id, kept] : statuses_) {
+    if (id == self) continue;
     const auto after = kept.lower_bound(now);
     if (after != kept.begin() && std::prev(after)->second) ids.push_back(id);
   }

@@ -444,24 +444,27 @@ TEST(RobotPipelineOptions, BadTeamsAndSensorsAreRefusedWithTheReason) {
 
 // A teammate's newest status before the step decides; one stamped at the
 // step itself or later (a teammate that answered it first) does not, nor
-// does an older one that arrives late.
+// does an older one that arrives late, nor the robot's own.
 TEST(TeammateModes, TheNewestEarlierStatusOfEachTeammateSaysWhoEncloses) {
   const auto at = [](int k) { return Nanoseconds(int64_t{100'000'000} * k); };
   TeammateModes modes;
-  EXPECT_TRUE(modes.Enclosing(at(5)).empty());
+  EXPECT_TRUE(modes.Enclosing(at(5), 9).empty());
   modes.Observe(3, at(1), true);
   modes.Observe(2, at(1), false);
   modes.Observe(4, at(2), true);
-  EXPECT_EQ(modes.Enclosing(at(2)), (std::vector<int>{3}));
-  EXPECT_EQ(modes.Enclosing(at(3)), (std::vector<int>{3, 4}));
+  EXPECT_EQ(modes.Enclosing(at(2), 9), (std::vector<int>{3}));
+  EXPECT_EQ(modes.Enclosing(at(3), 9), (std::vector<int>{3, 4}));
   modes.Observe(3, at(3), false);  // step 3's, before robot 5 decides step 3
   modes.Observe(2, at(2), true);
-  EXPECT_EQ(modes.Enclosing(at(3)), (std::vector<int>{2, 3, 4}));
-  EXPECT_EQ(modes.Enclosing(at(4)), (std::vector<int>{2, 4}));
+  EXPECT_EQ(modes.Enclosing(at(3), 9), (std::vector<int>{2, 3, 4}));
+  EXPECT_EQ(modes.Enclosing(at(4), 9), (std::vector<int>{2, 4}));
   modes.Observe(4, at(1), false);  // late and older than step 2's
-  EXPECT_EQ(modes.Enclosing(at(4)), (std::vector<int>{2, 4}));
+  EXPECT_EQ(modes.Enclosing(at(4), 9), (std::vector<int>{2, 4}));
   for (int k = 4; k < 20; ++k) modes.Observe(2, at(k), false);
-  EXPECT_EQ(modes.Enclosing(at(30)), (std::vector<int>{4}));
+  EXPECT_EQ(modes.Enclosing(at(30), 9), (std::vector<int>{4}));
+  modes.Observe(9, at(20), true);  // the robot's own status: never its teammate
+  EXPECT_EQ(modes.Enclosing(at(30), 9), (std::vector<int>{4}));
+  EXPECT_EQ(modes.Enclosing(at(30), 4), (std::vector<int>{9}));
 }
 
 }  // namespace

@@ -126,10 +126,10 @@ struct RobotStep {
 class TeammateModes {
  public:
   void Observe(int robot, Nanoseconds stamp, bool enclosing);
-  // The teammates whose newest status stamped before `now` says Enclose, in
-  // id order. Only earlier steps count, so that a live robot decides on the
-  // same statuses whichever teammate answers a step first.
-  std::vector<int> Enclosing(Nanoseconds now) const;
+  // The teammates other than `self` whose newest status stamped before `now`
+  // says Enclose, in id order. Only earlier steps count, so that a live robot
+  // decides on the same statuses whichever teammate answers a step first.
+  std::vector<int> Enclosing(Nanoseconds now, int self) const;
 
  private:
   static constexpr size_t kKept = 8;  // statuses kept per teammate
