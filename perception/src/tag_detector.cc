@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <thread>
@@ -249,6 +250,16 @@ struct Candidate {
   int view = -1;           // index into views_, -1 the image itself
   int window = 0;          // which library call of its view found it
 };
+
+// The angle of a unit bearing (camera frame) from the view's axis [rad].
+double OffAxis(const TagView& view, const Eigen::Vector3d& bearing) {
+  return std::acos(std::clamp(bearing.dot(view.cam_from_view.col(2)), -1.0, 1.0));
+}
+
+// A bound on the angle between the centres two views give one tag [rad]:
+// their corners differ by the views' resampling and the library's fit, a
+// pixel or two of a view.
+constexpr double kViewTie = 0.02;
 
 // How far the unit bearing lies inside a view of half-widths tan_x, tan_y
 // (tangents of half its fields of view) turned by cam_from_view: the least
@@ -722,84 +733,82 @@ int TagDetector::WhiteBlackDiff(const cv::Mat& image) const {
                   static_cast<int>(std::lround(options_.relative_white_black_diff * spread)));
 }
 
+bool TagDetector::Matches(const Tracked& t, int id, const Eigen::Vector3d& centre) const {
+  return id == t.id && std::acos(std::clamp(centre.dot(t.centre), -1.0, 1.0)) <
+                           t.size + t.Margin(options_.tracking.margin_deg);
+}
+
 bool TagDetector::Seen(const Tracked& t, const std::vector<Detection>& tags) const {
   return std::any_of(tags.begin(), tags.end(), [&](const Detection& d) {
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();
     for (const Eigen::Vector3d& b : d.bearings) centre += b;
-    return d.target == t.id && std::acos(std::clamp(centre.normalized().dot(t.centre), -1.0, 1.0)) <
-                                   t.size + t.Margin(options_.tracking.margin_deg);
+    return Matches(t, d.target, centre.normalized());
   });
 }
 
-std::vector<std::vector<cv::Rect>> TagDetector::TrackingWindows() const {
-  std::vector<std::vector<cv::Rect>> windows(views_.size());
-  for (size_t i = 0; i < views_.size(); ++i) {
-    const TagView& v = views_[i];
-    const int grid = TileGrid(v.quad_decimate);
-    const cv::Rect whole(0, 0, v.width, v.height);
-    std::vector<cv::Rect>& rects = windows[i];
-    for (const Tracked& t : tracked_) {
-      const double margin = t.Margin(options_.tracking.margin_deg);
-      double u0 = 1e30, u1 = -1e30, v0 = 1e30, v1 = -1e30;
-      bool in_front = true;
-      for (const Eigen::Vector3d& b : t.bearings) {
-        const Eigen::Vector3d p = v.cam_from_view.transpose() * b;
-        if (!(p.z() > 0.1)) {  // behind the view or more than 84 deg off its axis
-          in_front = false;
-          break;
-        }
-        const double u = v.fu * p.x() / p.z() + v.cu, w = v.fv * p.y() / p.z() + v.cv;
-        u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, w), v1 = std::max(v1, w);
-      }
-      if (!in_front) continue;
-      // Motion and tag size in view pixels; at least 3 tiles, so that the
-      // tiles the library's threshold sees around the tag are the view's.
-      const double pad = std::max(
-          {v.fu * std::tan(margin) + options_.tracking.margin_tag * std::max(u1 - u0, v1 - v0),
-           3.0 * grid});
-      const double x0 = std::floor((u0 - pad) / grid) * grid,
-                   y0 = std::floor((v0 - pad) / grid) * grid;
-      const double x1 = std::ceil((u1 + pad) / grid) * grid,
-                   y1 = std::ceil((v1 + pad) / grid) * grid;
-      if (x1 <= 0 || y1 <= 0 || x0 >= v.width || y0 >= v.height) continue;
-      int ix0 = static_cast<int>(std::max(0.0, x0)), iy0 = static_cast<int>(std::max(0.0, y0));
-      int ix1 = static_cast<int>(std::min<double>(v.width, x1)),
-          iy1 = static_cast<int>(std::min<double>(v.height, y1));
-      // At least 20 tiles (80 quad pixels) each way, grown into the view on
-      // the grid: the library needs 5120 quad pixels (AprilTagLibrary::Detect).
-      const int least = 20 * grid;
-      if (ix1 - ix0 < least) {
-        if (ix0 == 0) {
-          ix1 = std::min(v.width, least);
-        } else {
-          ix0 = std::max(0, (ix1 - least) / grid * grid);
-        }
-      }
-      if (iy1 - iy0 < least) {
-        if (iy0 == 0) {
-          iy1 = std::min(v.height, least);
-        } else {
-          iy0 = std::max(0, (iy1 - least) / grid * grid);
-        }
-      }
-      rects.emplace_back(ix0, iy0, ix1 - ix0, iy1 - iy0);
+std::optional<cv::Rect> TagDetector::TrackingWindow(size_t i, const Tracked& t) const {
+  const TagView& v = views_[i];
+  const int grid = TileGrid(v.quad_decimate);
+  const double margin = t.Margin(options_.tracking.margin_deg);
+  double u0 = 1e30, u1 = -1e30, v0 = 1e30, v1 = -1e30;
+  bool in_front = true;
+  for (const Eigen::Vector3d& b : t.bearings) {
+    const Eigen::Vector3d p = v.cam_from_view.transpose() * b;
+    if (!(p.z() > 0.1)) {  // behind the view or more than 84 deg off its axis
+      in_front = false;
+      break;
     }
-    // Overlapping windows become their bounding box (still on the grid, or
-    // at the view's edge), until none overlap: no quad is searched twice.
-    for (bool merged = true; merged;) {
-      merged = false;
-      for (size_t a = 0; a < rects.size() && !merged; ++a) {
-        for (size_t b = a + 1; b < rects.size() && !merged; ++b) {
-          if ((rects[a] & rects[b]).area() > 0) {
-            rects[a] = (rects[a] | rects[b]) & whole;
-            rects.erase(rects.begin() + static_cast<std::ptrdiff_t>(b));
-            merged = true;
-          }
+    const double u = v.fu * p.x() / p.z() + v.cu, w = v.fv * p.y() / p.z() + v.cv;
+    u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, w), v1 = std::max(v1, w);
+  }
+  if (!in_front) return std::nullopt;
+  // Motion and tag size in view pixels; at least 3 tiles, so that the
+  // tiles the library's threshold sees around the tag are the view's.
+  const double pad =
+      std::max({v.fu * std::tan(margin) + options_.tracking.margin_tag * std::max(u1 - u0, v1 - v0),
+                3.0 * grid});
+  const double x0 = std::floor((u0 - pad) / grid) * grid, y0 = std::floor((v0 - pad) / grid) * grid;
+  const double x1 = std::ceil((u1 + pad) / grid) * grid, y1 = std::ceil((v1 + pad) / grid) * grid;
+  if (x1 <= 0 || y1 <= 0 || x0 >= v.width || y0 >= v.height) return std::nullopt;
+  int ix0 = static_cast<int>(std::max(0.0, x0)), iy0 = static_cast<int>(std::max(0.0, y0));
+  int ix1 = static_cast<int>(std::min<double>(v.width, x1)),
+      iy1 = static_cast<int>(std::min<double>(v.height, y1));
+  // At least 20 tiles (80 quad pixels) each way, grown into the view on
+  // the grid: the library needs 5120 quad pixels (AprilTagLibrary::Detect).
+  const int least = 20 * grid;
+  if (ix1 - ix0 < least) {
+    if (ix0 == 0) {
+      ix1 = std::min(v.width, least);
+    } else {
+      ix0 = std::max(0, (ix1 - least) / grid * grid);
+    }
+  }
+  if (iy1 - iy0 < least) {
+    if (iy0 == 0) {
+      iy1 = std::min(v.height, least);
+    } else {
+      iy0 = std::max(0, (iy1 - least) / grid * grid);
+    }
+  }
+  return cv::Rect(ix0, iy0, ix1 - ix0, iy1 - iy0);
+}
+
+void TagDetector::MergeWindows(size_t i, std::vector<cv::Rect>* rects) const {
+  // Overlapping windows become their bounding box (still on the grid, or at
+  // the view's edge), until none overlap: no quad is searched twice.
+  const cv::Rect whole(0, 0, views_[i].width, views_[i].height);
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t a = 0; a < rects->size() && !merged; ++a) {
+      for (size_t b = a + 1; b < rects->size() && !merged; ++b) {
+        if (((*rects)[a] & (*rects)[b]).area() > 0) {
+          (*rects)[a] = ((*rects)[a] | (*rects)[b]) & whole;
+          rects->erase(rects->begin() + static_cast<std::ptrdiff_t>(b));
+          merged = true;
         }
       }
     }
   }
-  return windows;
 }
 
 std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
@@ -886,10 +895,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     }
     c.view = view;
     c.window = window;
-    c.off_axis =
-        view < 0
-            ? 0
-            : std::acos(std::clamp(c.centre.dot(views_[view].cam_from_view.col(2)), -1.0, 1.0));
+    c.off_axis = view < 0 ? 0 : OffAxis(views_[view], c.centre);
     candidates.push_back(std::move(c));
   };
   // The library's searches of view rectangles (windows), each view
@@ -965,21 +971,77 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
   stats_.white_black_diff = WhiteBlackDiff(partial_gray ? image : gray);
   bool whole = !track;
   if (track) {
-    const std::vector<std::vector<cv::Rect>> windows = TrackingWindows();
-    std::vector<Search> searches;
-    for (size_t i = 0; i < views_.size(); ++i) {
-      for (size_t w = 0; w < windows[i].size(); ++w) {
-        searches.push_back({i, windows[i][w], static_cast<int>(w), {}});
-        stats_.windows.push_back({static_cast<int>(i), windows[i][w]});
-        if (!partial_gray) continue;
-        const cv::Rect source = SourceRect(i, windows[i][w]);
-        if (source.empty()) continue;
-        cv::Mat part = gray(source);
-        cv::cvtColor(image(source), part,
-                     image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+    // Each tracked tag in its nearest view first (the view, of those with a
+    // window for it, whose axis lies nearest its centre), then in its other
+    // views only when that one did not find it or found it within kViewTie
+    // of a tie: elsewhere another view's candidate would lose the
+    // deduplication (finish) to the nearest view's, and the tags are those
+    // that searching every view's window gives.
+    const size_t n = tracked_.size();
+    std::vector<std::vector<std::optional<cv::Rect>>> around(n);  // [tag][view]
+    std::vector<size_t> nearest(n, views_.size());
+    for (size_t k = 0; k < n; ++k) {
+      around[k].resize(views_.size());
+      double least = std::numeric_limits<double>::infinity();
+      for (size_t i = 0; i < views_.size(); ++i) {
+        around[k][i] = TrackingWindow(i, tracked_[k]);
+        const double off = OffAxis(views_[i], tracked_[k].centre);
+        if (around[k][i] && off < least) {
+          least = off;
+          nearest[k] = i;
+        }
       }
     }
-    run(searches, false);  // a few small windows: threads would cost more than they save
+    std::vector<int> searched_in(views_.size(), 0);  // windows so far per view
+    auto search = [&](std::vector<std::vector<cv::Rect>>& rects) {
+      std::vector<Search> searches;
+      for (size_t i = 0; i < views_.size(); ++i) {
+        MergeWindows(i, &rects[i]);
+        for (const cv::Rect& r : rects[i]) {
+          searches.push_back({i, r, searched_in[i]++, {}});
+          stats_.windows.push_back({static_cast<int>(i), r});
+          if (!partial_gray) continue;
+          const cv::Rect source = SourceRect(i, r);
+          if (source.empty()) continue;
+          cv::Mat part = gray(source);
+          cv::cvtColor(image(source), part,
+                       image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+        }
+      }
+      run(searches, false);  // a few small windows: threads would cost more than they save
+    };
+    std::vector<std::vector<cv::Rect>> first(views_.size()), rest(views_.size());
+    for (size_t k = 0; k < n; ++k) {
+      if (nearest[k] < views_.size()) first[nearest[k]].push_back(*around[k][nearest[k]]);
+    }
+    search(first);
+    bool more = false;
+    for (size_t k = 0; k < n; ++k) {
+      const size_t a = nearest[k];
+      if (a == views_.size()) continue;
+      const bool settled =
+          std::any_of(candidates.begin(), candidates.end(), [&](const Candidate& c) {
+            if (c.view != static_cast<int>(a) ||
+                !Matches(tracked_[k], c.detection.target, c.centre)) {
+              return false;
+            }
+            for (size_t i = 0; i < views_.size(); ++i) {
+              if (i != a && around[k][i] &&
+                  !(OffAxis(views_[i], c.centre) > c.off_axis + kViewTie)) {
+                return false;
+              }
+            }
+            return true;
+          });
+      if (settled) continue;
+      for (size_t i = 0; i < views_.size(); ++i) {
+        if (i != a && around[k][i]) {
+          rest[i].push_back(*around[k][i]);
+          more = true;
+        }
+      }
+    }
+    if (more) search(rest);
     tags = finish();
     for (const Tracked& t : tracked_) {
       if (Seen(t, tags)) continue;

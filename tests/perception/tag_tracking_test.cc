@@ -4,13 +4,15 @@
 // none was tracked found within full_scan_interval frames (at once when
 // nothing is tracked), a tag hidden for
 // up to keep_lost frames found again in its windows, a jump found in the
-// frame its tags are dropped; and the views searched on several threads.
+// frame its tags are dropped, each tag searched in its nearest view; and
+// the views searched on several threads.
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <deque>
 #include <map>
 #include <opencv2/imgproc.hpp>
+#include <set>
 
 #include "corral/perception/tag_detector.h"
 #include "perception/tag_test_scene.h"
@@ -175,6 +177,52 @@ std::vector<int> Ids(const std::vector<Detection>& tags) {
   std::vector<int> out;
   for (const Detection& d : tags) out.push_back(d.target);
   return out;
+}
+
+// The camera turning in place, 1 deg a frame over 72 frames, so that the
+// object's tags cross from view to view: tracking searches each tag first
+// in the view whose axis lies nearest it, and in its other views only when
+// that one misses it or finds it near a tie. Every frame it reports the
+// tags a full search reports, from the same view (the same corners, where
+// another view's differ), and most frames search one view per tag.
+TEST(TagDetectorTracking, EachTagInItsNearestViewAsAFullSearchReportsIt) {
+  const Camera camera = OmniCamera(1024, 768);
+  TagDetector full = MakeDetector(camera);
+  TagDetector tracking = MakeDetector(camera, Tracking(10));
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  const RenderWorld world = SquareWorld(1.2, 0.6, 0.6 + kPi / 4 - 0.3);
+  int windowed = 0, one_view = 0, more_views = 0, tags = 0;
+  double worst = 0;
+  for (int k = 0; k < 72; ++k) {
+    const Eigen::Isometry3d world_from_camera = WorldFromCamera(0.3 + k * kPi / 180);
+    const RenderedFrame frame = renderer.Render(world, world_from_camera, -1, k);
+    const std::vector<Detection> expected = DetectOrFail(full, frame.image);
+    const std::vector<Detection> got = DetectOrFail(tracking, frame.image);
+    const TagDetector::FrameStats& stats = tracking.last_frame();
+    ASSERT_EQ(Ids(got), Ids(expected)) << "frame " << k;
+    for (size_t i = 0; i < got.size(); ++i) {
+      const double d = CornerDistance(got[i], expected[i]);
+      EXPECT_LT(d, 0.05) << "frame " << k << " tag " << got[i].target;
+      worst = std::max(worst, d);
+    }
+    tags += static_cast<int>(expected.size());
+    if (stats.full_scan || stats.lost > 0) continue;
+    ++windowed;
+    if (stats.windows.size() <= got.size()) {
+      ++one_view;
+    } else {
+      ++more_views;
+    }
+  }
+  std::printf(
+      "72 frames, %d tags; %d searched in windows with every tag found: %d in one view per tag, "
+      "%d in more; corners off a full search's by %.1g pixel at most\n",
+      tags, windowed, one_view, more_views, worst);
+  EXPECT_GE(tags, 72);
+  EXPECT_GE(windowed, 72 * 3 / 4);
+  EXPECT_GE(one_view, windowed * 3 / 4);
 }
 
 // A tag appearing where no tag is tracked (its face was bare) is found at

@@ -199,10 +199,13 @@ class TagDetector {
 
     // Tracking (views only; off: every frame is searched whole). After a
     // frame with tags, the next searches only windows of the views around
-    // them: each tag's corners in every view, dilated by margin_deg of
-    // motion and margin_tag of the tag's size, widened to the library's
-    // tile grid (4 cells of the view's quad decimation) so that a tag in a
-    // window is found with exactly the corners a full search gives. A
+    // them: each tag's corners in a view, dilated by margin_deg of motion
+    // and margin_tag of the tag's size, widened to the library's tile grid
+    // (4 cells of the view's quad decimation) so that a tag in a window is
+    // found with exactly the corners a full search gives. A tag is searched
+    // in the view whose axis lies nearest it, and in its other views only
+    // when that one misses it or finds it near a tie between two views, so
+    // that it is reported from the view a full search reports it from. A
     // tracked tag not found again stays tracked, where it was last seen
     // with margin_deg grown by one margin_deg per frame missed, for up to
     // keep_lost frames (a tag that flickers is not lost), then is dropped;
@@ -354,12 +357,16 @@ class TagDetector {
   int WhiteBlackDiff(const cv::Mat& image) const;
   // The rectangle of the grey image that resampling `rect` of view i reads.
   cv::Rect SourceRect(size_t i, const cv::Rect& rect) const;
-  // Whether `tags` hold the tracked tag t again: same id, centre within its
-  // size and margin of where it was last seen.
+  // Whether a tag of `id` at the unit bearing `centre` is the tracked tag t
+  // again: same id, centre within its size and margin of where it was last seen.
+  bool Matches(const Tracked& t, int id, const Eigen::Vector3d& centre) const;
+  // Whether `tags` hold the tracked tag t again (Matches).
   bool Seen(const Tracked& t, const std::vector<Detection>& tags) const;
-  // The windows of each view that tracking searches: around the tracked
-  // tags, on the library's tile grid, overlapping ones merged.
-  std::vector<std::vector<cv::Rect>> TrackingWindows() const;
+  // The window of view i around the tracked tag t, on the library's tile
+  // grid; nothing when t lies behind or outside the view.
+  std::optional<cv::Rect> TrackingWindow(size_t i, const Tracked& t) const;
+  // Merges overlapping windows of view i until none overlap.
+  void MergeWindows(size_t i, std::vector<cv::Rect>* rects) const;
   Camera camera_;
   Options options_;
   AprilTagLibrary library_;
