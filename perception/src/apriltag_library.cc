@@ -155,17 +155,14 @@ std::optional<AprilTagLibrary> AprilTagLibrary::Create(std::string_view family,
   static std::map<std::tuple<const FamilyFunctions*, int, int>, std::weak_ptr<const Core>> cache;
   const std::lock_guard<std::mutex> lock(cache_mutex);
   std::weak_ptr<const Core>& cached = cache[{functions, options.max_hamming, options.border_bits}];
-  if (const std::shared_ptr<const Core> core = cached.lock()) {
-    AprilTagLibrary library;
-    library.family_name_ = functions->name;
-    library.options_ = options;
-    library.core_ = core;
-    library.AddSharedDetector();
-    return library;
-  }
   AprilTagLibrary library;
   library.family_name_ = functions->name;
   library.options_ = options;
+  if (std::shared_ptr<const Core> shared = cached.lock()) {
+    library.core_ = std::move(shared);
+    library.AddSharedDetector();
+    return library;
+  }
   auto core = std::make_shared<Core>();
   core->family = {functions->create(), FamilyDeleter{functions->destroy}};
   if (options.border_bits > 1) {

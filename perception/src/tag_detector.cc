@@ -977,16 +977,15 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     // of a tie: elsewhere another view's candidate would lose the
     // deduplication (finish) to the nearest view's, and the tags are those
     // that searching every view's window gives.
-    const size_t n = tracked_.size();
-    std::vector<std::vector<std::optional<cv::Rect>>> around(n);  // [tag][view]
-    std::vector<size_t> nearest(n, views_.size());
+    const size_t n = tracked_.size(), m = views_.size();
+    std::vector<std::optional<cv::Rect>> around(n * m);  // tag k's window in view i at k * m + i
+    std::vector<size_t> nearest(n, m);
     for (size_t k = 0; k < n; ++k) {
-      around[k].resize(views_.size());
       double least = std::numeric_limits<double>::infinity();
-      for (size_t i = 0; i < views_.size(); ++i) {
-        around[k][i] = TrackingWindow(i, tracked_[k]);
+      for (size_t i = 0; i < m; ++i) {
+        around[k * m + i] = TrackingWindow(i, tracked_[k]);
         const double off = OffAxis(views_[i], tracked_[k].centre);
-        if (around[k][i] && off < least) {
+        if (around[k * m + i] && off < least) {
           least = off;
           nearest[k] = i;
         }
@@ -1012,21 +1011,21 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     };
     std::vector<std::vector<cv::Rect>> first(views_.size()), rest(views_.size());
     for (size_t k = 0; k < n; ++k) {
-      if (nearest[k] < views_.size()) first[nearest[k]].push_back(*around[k][nearest[k]]);
+      if (nearest[k] < m) first[nearest[k]].push_back(*around[k * m + nearest[k]]);
     }
     search(first);
     bool more = false;
     for (size_t k = 0; k < n; ++k) {
       const size_t a = nearest[k];
-      if (a == views_.size()) continue;
+      if (a == m) continue;
       const bool settled =
           std::any_of(candidates.begin(), candidates.end(), [&](const Candidate& c) {
             if (c.view != static_cast<int>(a) ||
                 !Matches(tracked_[k], c.detection.target, c.centre)) {
               return false;
             }
-            for (size_t i = 0; i < views_.size(); ++i) {
-              if (i != a && around[k][i] &&
+            for (size_t i = 0; i < m; ++i) {
+              if (i != a && around[k * m + i] &&
                   !(OffAxis(views_[i], c.centre) > c.off_axis + kViewTie)) {
                 return false;
               }
@@ -1034,9 +1033,9 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
             return true;
           });
       if (settled) continue;
-      for (size_t i = 0; i < views_.size(); ++i) {
-        if (i != a && around[k][i]) {
-          rest[i].push_back(*around[k][i]);
+      for (size_t i = 0; i < m; ++i) {
+        if (i != a && around[k * m + i]) {
+          rest[i].push_back(*around[k * m + i]);
           more = true;
         }
       }

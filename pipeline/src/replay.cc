@@ -367,7 +367,8 @@ std::optional<ReplayReport> Replay(const Dataset& dataset, const Team& team,
       if (own == seen.end()) continue;  // solved at its own frames only
       const Clock::time_point t0 = Clock::now();
       const double cpu_solve = ThreadCpuSeconds();
-      // Statuses of earlier instants only: the same for every robot here.
+      // Statuses of earlier instants only, so not those of the teammates
+      // stepped before this robot at `now`.
       robots.at(id).SetEnclosing(teammate_modes.Enclosing(now, id));
       RobotStep robot_step = robots.at(id).Step(now, own->second);
       teammate_modes.Observe(id, now,

@@ -12,7 +12,6 @@
 #include <deque>
 #include <map>
 #include <opencv2/imgproc.hpp>
-#include <set>
 
 #include "corral/perception/tag_detector.h"
 #include "perception/tag_test_scene.h"
