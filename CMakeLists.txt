@@ -41,8 +41,15 @@ corral_require(CycloneDDS "cyclonedds-dev cyclonedds-tools" 0.10)
 corral_require(OpenSSL libssl-dev 3)
 # zlib: already OpenCV's (PNG) dependency; the dataset frames' decoder uses it directly.
 corral_require(ZLIB zlib1g-dev)
-# ISA-L: the dataset frames' decoder inflates a PNG's zlib stream with its igzip.
-corral_require_pkg(ISAL libisal>=2.25 libisal-dev)
+# libdeflate: the dataset frames' decoder inflates a PNG's whole zlib stream
+# with it. Debian's 1.14 ships a pkg-config file and no CMake config.
+corral_require(PkgConfig pkg-config)
+pkg_check_modules(LIBDEFLATE QUIET IMPORTED_TARGET libdeflate>=1.10)
+if(NOT LIBDEFLATE_FOUND)
+  message(FATAL_ERROR
+    "Corral needs libdeflate >= 1.10: install it with `sudo apt-get install libdeflate-dev` "
+    "(or run the first Quick start command of README.md).")
+endif()
 
 add_subdirectory(base)
 add_subdirectory(control)
@@ -66,7 +73,5 @@ if(CORRAL_BUILD_TESTS)
 endif()
 if(CORRAL_BUILD_BENCH)
   corral_require(benchmark libbenchmark-dev)
-  # libdeflate: the frame decoder's inflate measured beside it (replay_bench).
-  corral_require_pkg(LIBDEFLATE libdeflate>=1.10 libdeflate-dev)
   add_subdirectory(bench)
 endif()

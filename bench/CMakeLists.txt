@@ -24,7 +24,7 @@ add_executable(calibration_bench calibration_bench.cc)
 target_link_libraries(calibration_bench PRIVATE corral::apps corral::calib benchmark::benchmark opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d opencv_ccalib)
 target_compile_definitions(calibration_bench PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")
 add_executable(replay_bench replay_bench.cc)
-target_link_libraries(replay_bench PRIVATE corral::apps corral::pipeline corral::datasets opencv_imgcodecs benchmark::benchmark PkgConfig::ISAL PkgConfig::LIBDEFLATE)
+target_link_libraries(replay_bench PRIVATE corral::apps corral::pipeline corral::datasets opencv_imgcodecs benchmark::benchmark)
 target_compile_definitions(replay_bench PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CORRAL_BENCH_DATA_DIR="${CMAKE_BINARY_DIR}/bench-data")

@@ -17,13 +17,10 @@
 // scoring against ground truth and the replay's own bookkeeping).
 // The decoders on the same frames in the replay's order, nothing else:
 // BM_DecodeFrames (the frame reader's DecodeFrame, what the replay runs),
-// BM_DecodePng/zlib:0 (ISA-L) and its peer BM_DecodePng/zlib:1 (the file
-// read, then the decoder with each inflater), BM_DecodePngScalarUnfilter
-// (ISA-L, rows unfiltered by the scalar code: the peer of the SIMD unfilter)
-// and BM_ImreadFrames (cv::imread). BM_Inflate/libdeflate:0 inflates the
-// frames' zlib streams (their IDAT data joined, read beforehand) whole with
-// ISA-L, its peer BM_Inflate/libdeflate:1 with libdeflate: the inflater the
-// decoder is built on beside the other fast one Debian has.
+// BM_DecodePng/libdeflate and its peer BM_DecodePng/zlib (the file read,
+// then the decoder with each inflater), BM_DecodePngScalarUnfilter (libdeflate,
+// rows unfiltered by the scalar code: the peer of the SIMD unfilter) and
+// BM_ImreadFrames (cv::imread).
 // After the table: the ratios of the decoders to their peers and of each
 // replay to its bare decoding.
 #include <benchmark/benchmark.h>
@@ -31,18 +28,12 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <fstream>
-#include <iterator>
-#include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <isa-l/igzip_lib.h>
-#include <libdeflate.h>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -187,11 +178,11 @@ void DecodePngFrames(benchmark::State& state, internal::PngInflater inflater,
   }
 }
 
-// With each inflater: 0 ISA-L, 1 zlib (the peer); SIMD unfiltering.
+// With each inflater: 0 libdeflate, 1 zlib (the peer); SIMD unfiltering.
 void BM_DecodePng(benchmark::State& state) {
-  DecodePngFrames(state,
-                  state.range(0) ? internal::PngInflater::kZlib : internal::PngInflater::kIsal,
-                  internal::PngUnfilter::kSimd);
+  DecodePngFrames(
+      state, state.range(0) ? internal::PngInflater::kZlib : internal::PngInflater::kLibdeflate,
+      internal::PngUnfilter::kSimd);
 }
 BENCHMARK(BM_DecodePng)
     ->ArgName("zlib")
@@ -201,78 +192,11 @@ BENCHMARK(BM_DecodePng)
     ->UseRealTime()
     ->Unit(benchmark::kSecond);
 
-// ISA-L with the scalar unfilter: the peer of the SIMD one.
+// libdeflate with the scalar unfilter: the peer of the SIMD one.
 void BM_DecodePngScalarUnfilter(benchmark::State& state) {
-  DecodePngFrames(state, internal::PngInflater::kIsal, internal::PngUnfilter::kScalar);
+  DecodePngFrames(state, internal::PngInflater::kLibdeflate, internal::PngUnfilter::kScalar);
 }
 BENCHMARK(BM_DecodePngScalarUnfilter)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecond);
-
-// A frame's zlib stream: its IDAT chunks' data end to end (an empty vector
-// for a file that is not a PNG's chunks).
-std::vector<uint8_t> ZlibStream(const std::filesystem::path& png) {
-  std::ifstream in(png, std::ios::binary);
-  const std::vector<uint8_t> b((std::istreambuf_iterator<char>(in)),
-                               std::istreambuf_iterator<char>());
-  std::vector<uint8_t> stream;
-  for (size_t at = 8; at + 12 <= b.size();) {
-    const size_t size =
-        size_t{b[at]} << 24 | size_t{b[at + 1]} << 16 | size_t{b[at + 2]} << 8 | size_t{b[at + 3]};
-    if (size > b.size() - at - 12) return {};
-    if (std::equal(b.begin() + static_cast<std::ptrdiff_t>(at) + 4,
-                   b.begin() + static_cast<std::ptrdiff_t>(at) + 8, "IDAT")) {
-      stream.insert(stream.end(), b.begin() + static_cast<std::ptrdiff_t>(at) + 8,
-                    b.begin() + static_cast<std::ptrdiff_t>(at + 8 + size));
-    }
-    at += 12 + size;
-  }
-  return stream;
-}
-
-// Each frame's zlib stream inflated whole, in one call: 0 ISA-L, 1 libdeflate (the peer).
-void BM_Inflate(benchmark::State& state) {
-  const Fixture& f = GetFixture();
-  if (!f.dataset) return state.SkipWithError(f.error.c_str());
-  const std::vector<CameraFrame> frames = ReplayOrder(*f.dataset);
-  std::vector<std::vector<uint8_t>> streams;
-  for (const CameraFrame& frame : frames) streams.push_back(ZlibStream(frame.image));
-  const cv::Mat first = cv::imread(frames.front().image.string(), cv::IMREAD_COLOR);
-  std::vector<uint8_t> out(static_cast<size_t>(first.rows) * (1 + 3 * first.cols));
-  const bool libdeflate = state.range(0) != 0;
-  std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> decompressor(
-      libdeflate_alloc_decompressor(), libdeflate_free_decompressor);
-  auto isal = std::make_unique<inflate_state>();
-  for (auto _ : state) {
-    for (std::vector<uint8_t>& stream : streams) {
-      size_t size = 0;
-      if (libdeflate) {
-        if (libdeflate_zlib_decompress(decompressor.get(), stream.data(), stream.size(), out.data(),
-                                       out.size(), &size) != LIBDEFLATE_SUCCESS) {
-          return state.SkipWithError("libdeflate: a stream not inflated");
-        }
-      } else {
-        isal_inflate_init(isal.get());
-        isal->crc_flag = ISAL_ZLIB;
-        isal->next_in = stream.data();
-        isal->avail_in = static_cast<uint32_t>(stream.size());
-        isal->next_out = out.data();
-        isal->avail_out = static_cast<uint32_t>(out.size());
-        if (isal_inflate_stateless(isal.get()) != ISAL_DECOMP_OK) {
-          return state.SkipWithError("ISA-L: a stream not inflated");
-        }
-        size = isal->total_out;
-      }
-      if (size != out.size()) return state.SkipWithError("a stream of another size");
-      benchmark::DoNotOptimize(out.data());
-    }
-  }
-}
-BENCHMARK(BM_Inflate)
-    ->ArgName("libdeflate")
-    ->Arg(0)
-    ->Arg(1)
-    ->Iterations(2)
-    ->UseRealTime()
-    ->Unit(benchmark::kSecond);
 
 // The same frames through cv::imread.
 void BM_ImreadFrames(benchmark::State& state) {
@@ -298,7 +222,6 @@ int main(int argc, char** argv) {
     return std::vector<std::pair<std::string, std::string>>{
         {"BM_DecodePng/zlib:0", "BM_DecodePng/zlib:1"},
         {"BM_DecodePng/zlib:0", "BM_DecodePngScalarUnfilter"},
-        {"BM_Inflate/libdeflate:0", "BM_Inflate/libdeflate:1"},
         {"BM_DecodeFrames", "BM_ImreadFrames"},
         {"BM_Replay/prefetch:0", "BM_DecodeFrames"},
         {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"}};

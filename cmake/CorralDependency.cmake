@@ -9,19 +9,6 @@ macro(corral_require package debian)
   endif()
 endmacro()
 
-# corral_require_pkg(<prefix> <pkg-config module> <debian-package>): for
-# Debian packages that ship a pkg-config file and no CMake config; the
-# imported target is PkgConfig::<prefix>.
-macro(corral_require_pkg prefix module debian)
-  corral_require(PkgConfig pkg-config)
-  pkg_check_modules(${prefix} QUIET IMPORTED_TARGET ${module})
-  if(NOT ${prefix}_FOUND)
-    message(FATAL_ERROR
-      "Corral needs ${module}: install it with `sudo apt-get install ${debian}` "
-      "(or run the first Quick start command of README.md).")
-  endif()
-endmacro()
-
 # corral_add_test(<module> <name> [LIBS...] [LABELS...] [LOCK <resource>]):
 # builds tests/<module>/<name>_test.cc into <name>_test, links GoogleTest and
 # the module, and registers every test with CTest under the label <module>.

@@ -1,9 +1,8 @@
 // 8-bit RGB PNG -> BGR cv::Mat (PNG spec, ISO/IEC 15948): the zlib stream
-// inflated by ISA-L or by zlib, a band of rows at a time.
+// inflated whole by libdeflate, or by zlib a band of rows at a time.
 #include "png_rgb.h"
 
-#include <isa-l/crc.h>
-#include <isa-l/igzip_lib.h>
+#include <libdeflate.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -13,7 +12,7 @@
 #include <memory>
 
 #if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>
+#include <emmintrin.h>
 #endif
 
 namespace corral::internal {
@@ -305,31 +304,23 @@ struct InflateEnd {
   void operator()(z_stream* z) const { inflateEnd(z); }
 };
 
+struct FreeDecompressor {
+  void operator()(libdeflate_decompressor* d) const { libdeflate_free_decompressor(d); }
+};
+
 // The filtered rows (a filter byte and 3 * width bytes each) of a PNG whose
 // IHDR and zlib header have been checked.
 struct Image {
-  std::vector<Chunk> idat;             // the IDAT chunks, in order: the zlib stream end to end
-  const uint8_t* zlib_data = nullptr;  // for zlib, the stream in one piece: header, data, Adler-32
+  const uint8_t* zlib_data = nullptr;  // the zlib stream: header, deflate data, Adler-32
   size_t zlib_size = 0;
   int width = 0, height = 0;
   size_t width_bytes = 0;  // 1 + 3 * width
   PngUnfilter unfilter = PngUnfilter::kSimd;
 };
 
-// The rows per band, whole rows and at least one, for filtered rows `width_bytes` long.
-int BandRows(const Image& im) {
-  return static_cast<int>(
-      std::clamp<size_t>(kBandBytes / im.width_bytes, 1, static_cast<size_t>(im.height)));
-}
-
-// Room for band_rows filtered rows: this thread's buffer from the frames
-// before (a new one can come from mmap() and fault in every page).
-uint8_t* Band(int band_rows, const Image& im) {
-  thread_local std::vector<uint8_t> buffer;
-  const size_t size = static_cast<size_t>(band_rows) * im.width_bytes;
-  if (buffer.size() < size) buffer.resize(size);
-  return buffer.data();
-}
+// The largest filtered image inflated whole [bytes]: a 3840 x 2160 frame
+// (25 MB) is; larger ones go through zlib's bands, whose buffers stay small.
+constexpr size_t kMaxWholeBytes = size_t{32} << 20;
 
 // Unfilters `rows` rows from `filtered` into *bgr from row y0 on.
 bool UnfilterRows(const uint8_t* filtered, int y0, int rows, const Image& im,
@@ -346,100 +337,25 @@ bool UnfilterRows(const uint8_t* filtered, int y0, int rows, const Image& im,
   return true;
 }
 
-#if defined(__x86_64__) && defined(__GNUC__)
-// vzeroupper: ISA-L's AVX2 and AVX-512 inflate returns with the vector
-// registers' upper halves in use, and until they are cleared the SSE code
-// after it runs slowly (the SSE2 unfilter 3x slower, measured).
-__attribute__((target("avx"))) void ZeroUpper() { _mm256_zeroupper(); }
-void ClearUpperHalves() {
-  static const bool has_avx = __builtin_cpu_supports("avx");
-  if (has_avx) ZeroUpper();
-}
-#else
-void ClearUpperHalves() {}
-#endif
-
-// ISA-L's inflate over the IDAT chunks as they lie in the file (no copy), a
-// band of rows per call. isal_inflate() returns when its output is full, its
-// input is used up (the next chunk is then given), at the stream's end (the
-// Adler-32 checked: ISAL_ZLIB_NO_HDR_VER), or on bad data.
-class IsalStream {
- public:
-  // Starts after the zlib header's 2 bytes, which the caller has checked.
-  explicit IsalStream(const std::vector<Chunk>& idat) : idat_(idat) {
-    isal_inflate_init(&state_);
-    state_.crc_flag = ISAL_ZLIB_NO_HDR_VER;
-    for (size_t skip = 2; skip > 0;) {
-      const Chunk& c = idat_[next_++];  // the caller's chunks hold at least 2 bytes
-      const size_t n = std::min<size_t>(skip, c.size);
-      state_.next_in = const_cast<uint8_t*>(c.data + n);
-      state_.avail_in = static_cast<uint32_t>(c.size - n);
-      skip -= n;
-    }
+// The whole stream in one libdeflate call into a buffer of exactly the
+// image's filtered size: libdeflate checks the Adler-32, fails when the data
+// hold more (INSUFFICIENT_SPACE), and says when they hold less
+// (actual_out < size). Bytes after the Adler-32 are ignored, as zlib's path
+// ignores them.
+bool InflateWhole(const Image& im, const std::vector<uint8_t>& zeros, cv::Mat* bgr) {
+  thread_local std::unique_ptr<libdeflate_decompressor, FreeDecompressor> decompressor(
+      libdeflate_alloc_decompressor());
+  thread_local std::vector<uint8_t> filtered;
+  if (!decompressor) return false;
+  const size_t size = static_cast<size_t>(im.height) * im.width_bytes;
+  if (filtered.size() < size) filtered.resize(size);
+  size_t in_used = 0, out_used = 0;
+  if (libdeflate_zlib_decompress_ex(decompressor.get(), im.zlib_data, im.zlib_size, filtered.data(),
+                                    size, &in_used, &out_used) != LIBDEFLATE_SUCCESS ||
+      out_used != size) {
+    return false;
   }
-
-  // Fills out[0, size) with the stream's next bytes: false when the stream
-  // ends first or is broken.
-  bool Fill(uint8_t* out, size_t size) {
-    state_.next_out = out;
-    state_.avail_out = static_cast<uint32_t>(size);
-    while (state_.avail_out > 0) {
-      if (state_.block_state == ISAL_BLOCK_FINISH || !Step()) return false;
-    }
-    return true;
-  }
-
-  // True when the stream ends, Adler-32 and all, with no byte more.
-  bool Finish() {
-    uint8_t spare = 0;
-    state_.next_out = &spare;
-    state_.avail_out = 1;
-    while (state_.block_state != ISAL_BLOCK_FINISH) {
-      if (!Step() || state_.avail_out == 0) return false;
-    }
-    return true;
-  }
-
- private:
-  // One isal_inflate() call with input given: false on bad data, or when the
-  // chunks are used up before the output is full or the stream ends.
-  bool Step() {
-    while (state_.avail_in == 0 && next_ < idat_.size()) {
-      const Chunk& c = idat_[next_++];
-      state_.next_in = const_cast<uint8_t*>(c.data);
-      state_.avail_in = c.size;
-    }
-    const bool more_input = state_.avail_in > 0;
-    const int result = isal_inflate(&state_);
-    ClearUpperHalves();
-    if (result != ISAL_DECOMP_OK) return false;
-    // Short of output and unfinished, isal_inflate() has used up its input.
-    return state_.avail_out == 0 || state_.block_state == ISAL_BLOCK_FINISH ||
-           (more_input && state_.avail_in == 0);
-  }
-
-  const std::vector<Chunk>& idat_;
-  size_t next_ = 0;
-  // 87 KB (its history and look-ahead), this thread's from the frames before.
-  static thread_local inflate_state state_;
-};
-
-thread_local inflate_state IsalStream::state_;
-
-// The stream through ISA-L a band of rows at a time, each band unfiltered
-// while it is still in cache.
-bool InflateIsal(const Image& im, const std::vector<uint8_t>& zeros, cv::Mat* bgr) {
-  const int band_rows = BandRows(im);
-  uint8_t* band = Band(band_rows, im);
-  IsalStream stream(im.idat);
-  for (int y0 = 0; y0 < im.height; y0 += band_rows) {
-    const int rows = std::min(band_rows, im.height - y0);
-    if (!stream.Fill(band, static_cast<size_t>(rows) * im.width_bytes) ||
-        !UnfilterRows(band, y0, rows, im, zeros, bgr)) {
-      return false;
-    }
-  }
-  return stream.Finish();
+  return UnfilterRows(filtered.data(), 0, im.height, im, zeros, bgr);
 }
 
 // The stream through zlib's inflate() a band of rows at a time, the Adler-32
@@ -457,13 +373,17 @@ bool InflateBands(const Image& im, const std::vector<uint8_t>& zeros, cv::Mat* b
 
   // Whole bands of rows per inflate() call, not one: zlib's fast loop needs
   // 258 bytes of room, and every call copies its output into the window.
-  const int band_rows = BandRows(im);
-  uint8_t* band = Band(band_rows, im);
+  // The band is this thread's from the frames before, as a new one can come
+  // from mmap() and fault in every page.
+  thread_local std::vector<uint8_t> band;
+  const size_t band_rows =
+      std::clamp<size_t>(kBandBytes / im.width_bytes, 1, static_cast<size_t>(im.height));
+  if (band.size() < band_rows * im.width_bytes) band.resize(band_rows * im.width_bytes);
   uint32_t adler = 1;
-  for (int y0 = 0; y0 < im.height; y0 += band_rows) {
-    const int rows = std::min(band_rows, im.height - y0);
+  for (int y0 = 0; y0 < im.height; y0 += static_cast<int>(band_rows)) {
+    const int rows = std::min(static_cast<int>(band_rows), im.height - y0);
     const size_t size = static_cast<size_t>(rows) * im.width_bytes;
-    stream.next_out = band;
+    stream.next_out = band.data();
     stream.avail_out = static_cast<uInt>(size);
     // Z_OK with room left is progress; Z_BUF_ERROR, none: the data ended.
     while (stream.avail_out > 0) {
@@ -471,8 +391,8 @@ bool InflateBands(const Image& im, const std::vector<uint8_t>& zeros, cv::Mat* b
       if (r == Z_STREAM_END && stream.avail_out > 0) return false;
       if (r != Z_OK && r != Z_STREAM_END) return false;
     }
-    adler = Adler32(adler, band, size);
-    if (!UnfilterRows(band, y0, rows, im, zeros, bgr)) return false;
+    adler = Adler32(adler, band.data(), size);
+    if (!UnfilterRows(band.data(), y0, rows, im, zeros, bgr)) return false;
   }
   // The deflate data's end, with no byte more, then the Adler-32 (big endian).
   uint8_t spare = 0;
@@ -497,6 +417,7 @@ bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr, PngInflater i
   }
   // The chunks, each CRC checked; IDAT's data is kept in order.
   const bool zlib = inflater == PngInflater::kZlib;
+  std::vector<Chunk> idat;
   Image im;
   im.unfilter = unfilter;
   bool ended = false;
@@ -506,7 +427,7 @@ bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr, PngInflater i
     if (size > bytes.size() - at - 12) return false;
     Chunk c{Be32(&bytes[at + 4]), &bytes[at + 8], size};
     const uint32_t crc = zlib ? static_cast<uint32_t>(crc32(0, &bytes[at + 4], size + 4))
-                              : crc32_gzip_refl(0, &bytes[at + 4], size + 4);
+                              : libdeflate_crc32(0, &bytes[at + 4], size + 4);
     if (crc != Be32(&bytes[at + 8 + size])) return false;
     at += 12 + size;
     const bool first = im.width == 0;
@@ -523,7 +444,7 @@ bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr, PngInflater i
       im.width = static_cast<int>(w);
       im.height = static_cast<int>(h);
     } else if (c.type == Tag("IDAT")) {
-      if (size > 0) im.idat.push_back(c);
+      idat.push_back(c);
     } else if (c.type == Tag("IEND")) {
       ended = true;
     } else if (c.type != Tag("tEXt") && c.type != Tag("zTXt") && c.type != Tag("iTXt") &&
@@ -531,41 +452,43 @@ bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr, PngInflater i
       return false;
     }
   }
-  // The zlib stream (RFC 1950): the IDAT chunks' data end to end. CMF and
-  // FLG, its first 2 bytes: deflate with a window of at most 32 KiB, no
-  // preset dictionary, and the check bits; 4 bytes of Adler-32 at the end.
-  size_t stream_size = 0;
-  for (const Chunk& c : im.idat) stream_size += c.size;
-  if (stream_size < 2 + 4) return false;
-  const uint32_t cmf = im.idat[0].data[0];
-  const uint32_t flg = im.idat[0].size > 1 ? im.idat[0].data[1] : im.idat[1].data[0];
+  if (idat.empty()) return false;
+
+  // The zlib stream (RFC 1950): the IDAT chunks' data end to end, in one
+  // piece (copied together when there are several: libdeflate takes one
+  // buffer; zlib's inflate() returns at the end of its input, and after each
+  // return it reaches back into the output through its window, 15% slower on
+  // cv::imwrite's 8 KiB chunks). The buffer is this thread's from the frames
+  // before, as a new one can come from mmap() and fault in every page.
+  thread_local std::vector<uint8_t> joined;
+  im.zlib_data = idat[0].data;
+  im.zlib_size = idat[0].size;
+  if (idat.size() > 1) {
+    im.zlib_size = 0;
+    for (const Chunk& c : idat) im.zlib_size += c.size;
+    if (joined.size() < im.zlib_size) joined.resize(im.zlib_size);
+    size_t at = 0;
+    for (const Chunk& c : idat) {
+      std::copy(c.data, c.data + c.size, joined.data() + at);
+      at += c.size;
+    }
+    im.zlib_data = joined.data();
+  }
+  // CMF and FLG: deflate with a window of at most 32 KiB, no preset
+  // dictionary, and the check bits; 4 bytes of Adler-32 at the end.
+  if (im.zlib_size < 2 + 4) return false;
+  const uint32_t cmf = im.zlib_data[0], flg = im.zlib_data[1];
   if ((cmf & 0x0f) != 8 || (cmf >> 4) > 7 || (flg & 0x20) || (cmf << 8 | flg) % 31 != 0) {
     return false;
-  }
-  // zlib takes the stream in one piece (copied together when there are
-  // several chunks: its inflate() returns at the end of its input, and after
-  // each return it reaches back into the output through its window, 15%
-  // slower on cv::imwrite's 8 KiB chunks). The buffer is this thread's from
-  // the frames before, as a new one can come from mmap() and fault in every page.
-  if (zlib) {
-    thread_local std::vector<uint8_t> joined;
-    im.zlib_data = im.idat[0].data;
-    im.zlib_size = stream_size;
-    if (im.idat.size() > 1) {
-      if (joined.size() < stream_size) joined.resize(stream_size);
-      size_t at = 0;
-      for (const Chunk& c : im.idat) {
-        std::copy(c.data, c.data + c.size, joined.data() + at);
-        at += c.size;
-      }
-      im.zlib_data = joined.data();
-    }
   }
 
   bgr->create(im.height, im.width, CV_8UC3);
   im.width_bytes = 1 + 3 * static_cast<size_t>(im.width);                  // filter byte and RGB
   const std::vector<uint8_t> zeros(3 * static_cast<size_t>(im.width), 0);  // above the first row
-  return zlib ? InflateBands(im, zeros, bgr) : InflateIsal(im, zeros, bgr);
+  if (!zlib && static_cast<size_t>(im.height) * im.width_bytes <= kMaxWholeBytes) {
+    return InflateWhole(im, zeros, bgr);
+  }
+  return InflateBands(im, zeros, bgr);
 }
 
 }  // namespace corral::internal

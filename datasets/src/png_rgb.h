@@ -1,9 +1,10 @@
 // A PNG decoder for the frames datasets hold (8-bit RGB, not interlaced:
 // what DatasetWriter and cv::imwrite write for BGR images), each row
 // unfiltered straight into the frame's BGR row. The zlib stream is inflated
-// a band of rows at a time (each band unfiltered while in cache) by ISA-L's
-// igzip (the common case: decoding is the largest cost of a one-core replay
-// at 1024 x 768), or by zlib, the peer the two are checked and measured against.
+// whole by libdeflate (the common case: decoding is the largest cost of a
+// one-core replay at 1024 x 768 without it), or by zlib a band of rows at a
+// time, for frames too large to inflate whole and as the peer the two are
+// checked and measured against.
 #pragma once
 
 #include <cstdint>
@@ -15,11 +16,10 @@ namespace corral::internal {
 
 // Who inflates the zlib stream of the IDAT chunks.
 enum class PngInflater {
-  // ISA-L's isal_inflate(), a band of rows (256 KiB) per call, from the IDAT
-  // chunks where they lie; chunk CRCs with ISA-L's crc32_gzip_refl.
-  kIsal,
-  // zlib's inflate(), a band of rows per call, from the chunks copied
-  // together; CRCs with zlib's crc32.
+  // libdeflate, the whole stream in one call (filtered images up to 32 MiB;
+  // larger ones through zlib's bands); chunk CRCs with libdeflate_crc32.
+  kLibdeflate,
+  // zlib's inflate(), a band of rows (256 KiB) per call; CRCs with zlib's crc32.
   kZlib,
 };
 
@@ -50,11 +50,12 @@ bool UnfilterRowToBgr(int filter, const uint8_t* in, const uint8_t* prior, uint8
 // iTXt, tIME, pHYs) is allowed. false for any other PNG (other depths or
 // colour types, interlacing, a palette, transparency, colour management),
 // for anything but a PNG, and for broken data: the caller then decodes the
-// file with a full decoder, which says what is wrong. Keeps its buffers (a
-// band of 256 KiB, ISA-L's state of 87 KB; for zlib the IDAT data
-// joined) per thread from one call to the next.
+// file with a full decoder, which says what is wrong. Keeps its buffers (the
+// IDAT data joined, the filtered image: about 2.4 MB for 1024 x 768 with
+// libdeflate, a band of 256 KiB with zlib) per thread from one call to the
+// next.
 bool DecodePngRgb(const std::vector<uint8_t>& bytes, cv::Mat* bgr,
-                  PngInflater inflater = PngInflater::kIsal,
+                  PngInflater inflater = PngInflater::kLibdeflate,
                   PngUnfilter unfilter = PngUnfilter::kSimd);
 
 }  // namespace corral::internal
