@@ -495,6 +495,16 @@ TEST(PngRgbTest, InflatersAgreeOnOddFiles) {
   std::vector<uint8_t> trailing = stream;
   trailing.insert(trailing.end(), {1, 2, 3});
   files.emplace_back("bytes after the Adler-32", with_idat(trailing));
+  // The stream in IDAT chunks of 0, 1 (half the zlib header), 0 and the
+  // rest, then 0 bytes.
+  std::vector<uint8_t> empties(small.begin(), small.begin() + kIdat - 8);
+  PutChunk("IDAT", {}, &empties);
+  PutChunk("IDAT", {stream.begin(), stream.begin() + 1}, &empties);
+  PutChunk("IDAT", {}, &empties);
+  PutChunk("IDAT", {stream.begin() + 1, stream.end()}, &empties);
+  PutChunk("IDAT", {}, &empties);
+  PutChunk("IEND", {}, &empties);
+  files.emplace_back("empty IDAT chunks", empties);
   // The stream of a taller and of a shorter image under this IHDR.
   const std::vector<uint8_t> taller = EncodeWithFilters(RandomImage(7, 6, 11), {0});
   const std::vector<uint8_t> shorter = EncodeWithFilters(RandomImage(7, 4, 11), {0});
@@ -511,11 +521,11 @@ TEST(PngRgbTest, InflatersAgreeOnOddFiles) {
     cv::Mat out;
     decoded += DecodePngRgb(png, &out) ? 1 : 0;
   }
-  // Every image written whole (25 filter files, 20 level files) and the one
-  // with trailing bytes; none of the declined kinds, cuts or wrong lengths,
-  // at most 3 flips (those zlib never reads).
-  EXPECT_GE(decoded, 25 + 20 + 1);
-  EXPECT_LE(decoded, 25 + 20 + 1 + 3);
+  // Every image written whole (25 filter files, 20 level files), the one
+  // with trailing bytes and the one with empty chunks; none of the declined
+  // kinds, cuts or wrong lengths, at most 3 flips (those zlib never reads).
+  EXPECT_GE(decoded, 25 + 20 + 2);
+  EXPECT_LE(decoded, 25 + 20 + 2 + 3);
 }
 
 // A frame too large to inflate whole (65536 x 171: 33.6 MB filtered) goes
