@@ -24,10 +24,11 @@ add_executable(calibration_bench calibration_bench.cc)
 target_link_libraries(calibration_bench PRIVATE corral::apps corral::calib benchmark::benchmark opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d opencv_ccalib)
 target_compile_definitions(calibration_bench PRIVATE CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")
 add_executable(replay_bench replay_bench.cc)
-target_link_libraries(replay_bench PRIVATE corral::apps corral::pipeline corral::datasets opencv_imgcodecs benchmark::benchmark)
+target_link_libraries(replay_bench PRIVATE corral::apps corral::pipeline corral::datasets opencv_imgcodecs benchmark::benchmark ZLIB::ZLIB)
 target_compile_definitions(replay_bench PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CORRAL_BENCH_DATA_DIR="${CMAKE_BINARY_DIR}/bench-data")
+  CORRAL_BENCH_DATA_DIR="${CMAKE_BINARY_DIR}/bench-data"
+  CORRAL_DATA_DIR="${CORRAL_DATA_DIR}")
 add_executable(node_step_bench node_step_bench.cc)
 target_link_libraries(node_step_bench PRIVATE corral::pipeline corral::scene benchmark::benchmark)
 target_compile_definitions(node_step_bench PRIVATE CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

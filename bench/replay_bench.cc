@@ -21,6 +21,14 @@
 // then the decoder with each inflater), BM_DecodePngScalarUnfilter (libdeflate,
 // rows unfiltered by the scalar code: the peer of the SIMD unfilter) and
 // BM_ImreadFrames (cv::imread).
+// BM_DecodeRealFrames: camera images nobody here rendered (../shared/data:
+// the OCamCalib urban fisheye and OpenCV fisheye stereo JPEGs, TUM-VI's raw
+// fisheye frames scaled to 8 bits), each written as the recorder writes a
+// frame (cv::imwrite, BGR, level 9) and decoded from memory by the PNG
+// reader with each inflater (0 libdeflate, 1 zlib), by it with the scalar
+// unfilter (2), and by cv::imdecode (3); counters: the images' megapixels,
+// their compression and the share of rows libpng filtered with Paeth (the
+// slowest row filter to reverse: the renders above have few).
 // After the table: the ratios of the decoders to their peers and of each
 // replay to its bare decoding.
 #include <benchmark/benchmark.h>
@@ -28,12 +36,16 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <zlib.h>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -132,6 +144,98 @@ BENCHMARK(BM_Replay)
     ->UseRealTime()
     ->Unit(benchmark::kSecond);
 
+// The real images as PNGs the recorder would write, with their raw size
+// (filtered bytes) and rows filtered with Paeth, or why there are none.
+struct RealFrames {
+  std::vector<std::vector<uint8_t>> png;
+  double filtered_bytes = 0, png_bytes = 0, rows = 0, paeth_rows = 0, pixels = 0;
+  std::string error;
+};
+
+const RealFrames& GetRealFrames() {
+  static const RealFrames r = [] {
+    RealFrames r;
+    const fs::path data(CORRAL_DATA_DIR);
+    std::vector<fs::path> files;
+    for (const char* set :
+         {"ocamcalib-urban-fisheye", "opencv-fisheye-stereo-jy", "tumvi-fisheye-aprilgrid"}) {
+      std::error_code ec;
+      std::vector<fs::path> in_set;
+      for (const auto& e : fs::recursive_directory_iterator(data / set, ec)) {
+        const std::string ext = e.path().extension().string();
+        if (ext == ".jpg" || ext == ".png") in_set.push_back(e.path());
+      }
+      std::sort(in_set.begin(), in_set.end());
+      if (in_set.size() > 10) in_set.resize(10);
+      files.insert(files.end(), in_set.begin(), in_set.end());
+    }
+    for (const fs::path& file : files) {
+      cv::Mat image = cv::imread(file.string(), cv::IMREAD_ANYDEPTH | cv::IMREAD_COLOR);
+      if (image.empty()) continue;
+      if (image.depth() == CV_16U) image.convertTo(image, CV_8U, 1.0 / 256);
+      std::vector<uint8_t> png;
+      cv::imencode(".png", image, png, {cv::IMWRITE_PNG_COMPRESSION, 9});
+      // The filter bytes of its rows, from the zlib stream of its IDAT chunks.
+      std::vector<uint8_t> stream;
+      for (size_t at = 8; at + 12 <= png.size();) {
+        const size_t size = size_t{png[at]} << 24 | size_t{png[at + 1]} << 16 |
+                            size_t{png[at + 2]} << 8 | size_t{png[at + 3]};
+        if (std::memcmp(&png[at + 4], "IDAT", 4) == 0) {
+          stream.insert(stream.end(), png.begin() + static_cast<std::ptrdiff_t>(at + 8),
+                        png.begin() + static_cast<std::ptrdiff_t>(at + 8 + size));
+        }
+        at += 12 + size;
+      }
+      const size_t row = 1 + 3 * static_cast<size_t>(image.cols);
+      std::vector<uint8_t> filtered(row * static_cast<size_t>(image.rows));
+      uLongf size = filtered.size();
+      if (uncompress(filtered.data(), &size, stream.data(), stream.size()) != Z_OK) continue;
+      for (int y = 0; y < image.rows; ++y) r.paeth_rows += filtered[y * row] == 4 ? 1 : 0;
+      r.rows += image.rows;
+      r.filtered_bytes += static_cast<double>(filtered.size());
+      r.png_bytes += static_cast<double>(png.size());
+      r.pixels += image.total();
+      r.png.push_back(std::move(png));
+    }
+    if (r.png.empty()) r.error = data.string() + ": none of the real image sets found";
+    return r;
+  }();
+  return r;
+}
+
+// The real images decoded: 0 the PNG reader (libdeflate), 1 with zlib, 2
+// with the scalar unfilter, 3 cv::imdecode.
+void BM_DecodeRealFrames(benchmark::State& state) {
+  const RealFrames& r = GetRealFrames();
+  if (r.png.empty()) return state.SkipWithError(r.error.c_str());
+  const int decoder = static_cast<int>(state.range(0));
+  cv::Mat image;
+  for (auto _ : state) {
+    for (const std::vector<uint8_t>& png : r.png) {
+      if (decoder == 3) {
+        image = cv::imdecode(png, cv::IMREAD_COLOR);
+      } else if (!internal::DecodePngRgb(png, &image,
+                                         decoder == 1 ? internal::PngInflater::kZlib
+                                                      : internal::PngInflater::kLibdeflate,
+                                         decoder == 2 ? internal::PngUnfilter::kScalar
+                                                      : internal::PngUnfilter::kSimd)) {
+        return state.SkipWithError("a real frame not decoded");
+      }
+      benchmark::DoNotOptimize(image.data);
+    }
+  }
+  state.counters["frames"] = static_cast<double>(r.png.size());
+  state.counters["Mpx"] = r.pixels * 1e-6;
+  state.counters["compression"] = r.filtered_bytes / r.png_bytes;
+  state.counters["paeth_rows"] = r.paeth_rows / r.rows;
+}
+BENCHMARK(BM_DecodeRealFrames)
+    ->ArgName("decoder")
+    ->DenseRange(0, 3)
+    ->Iterations(3)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
 // Every camera frame of the dataset in the order the replay reads them.
 std::vector<CameraFrame> ReplayOrder(const Dataset& dataset) {
   std::vector<CameraFrame> frames;
@@ -223,6 +327,9 @@ int main(int argc, char** argv) {
         {"BM_DecodePng/zlib:0", "BM_DecodePng/zlib:1"},
         {"BM_DecodePng/zlib:0", "BM_DecodePngScalarUnfilter"},
         {"BM_DecodeFrames", "BM_ImreadFrames"},
+        {"BM_DecodeRealFrames/decoder:0", "BM_DecodeRealFrames/decoder:1"},
+        {"BM_DecodeRealFrames/decoder:0", "BM_DecodeRealFrames/decoder:2"},
+        {"BM_DecodeRealFrames/decoder:0", "BM_DecodeRealFrames/decoder:3"},
         {"BM_Replay/prefetch:0", "BM_DecodeFrames"},
         {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"}};
   });

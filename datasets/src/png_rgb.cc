@@ -157,23 +157,38 @@ void BlockPixel(__m128i x, __m128i b, uint8_t* out, __m128i* a, Step step, Put p
   std::memcpy(out + 3 * k, &v, 4);
 }
 
-// Sub and Average, a pixel at a time (each needs the one before), the three
-// channels in one register.
-template <typename Step, typename Put>
-size_t UnfilterLeftSse2(const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n, __m128i a,
-                        __m128i prior_mask, Step step, Put put) {
-  size_t i = 0;
-  for (; i + 16 <= n; i += 15) {
+// The filters that chain through the left pixel a (Sub, Average, Paeth), a
+// row of each as blocks of 5 pixels: Block(i) reverses bytes i .. i + 14
+// (16 read, 15 used; only while i + 16 <= n), the state carried from the
+// block before; the row's last pixels are the scalar code's.
+
+// Sub (a + x) and Average, a pixel at a time, the three channels in one
+// register. Average on complements: floor((a + b) / 2) = ~pavgb(~a, ~b), as
+// pavgb rounds up; so with a and b kept as ~a and ~b the new left pixel ~(x +
+// floor((a + b) / 2)) is pavgb(~a, ~b) - x, two steps per pixel in the chain
+// through a.
+template <bool kAverage>
+struct LeftRow {
+  const uint8_t* in;
+  const uint8_t* prior;
+  uint8_t* out;
+  __m128i a = kAverage ? _mm_set1_epi8(-1) : _mm_setzero_si128();  // ~a for Average
+
+  void Block(size_t i) {
+    const __m128i ones = _mm_set1_epi8(-1);
     const __m128i x = SwapRedBlue(Load16(in + i));
-    const __m128i b = _mm_xor_si128(Load16(prior + i), prior_mask);
+    const __m128i b = kAverage ? _mm_xor_si128(Load16(prior + i), ones) : _mm_setzero_si128();
+    const auto step = [](__m128i a, __m128i x, __m128i b) {
+      return kAverage ? _mm_sub_epi8(_mm_avg_epu8(a, b), x) : _mm_add_epi8(a, x);
+    };
+    const auto put = [ones](__m128i a) { return kAverage ? _mm_xor_si128(a, ones) : a; };
     BlockPixel<0>(x, b, out + i, &a, step, put);
     BlockPixel<1>(x, b, out + i, &a, step, put);
     BlockPixel<2>(x, b, out + i, &a, step, put);
     BlockPixel<3>(x, b, out + i, &a, step, put);
     BlockPixel<4>(x, b, out + i, &a, step, put);
   }
-  return i;
-}
+};
 
 // Paeth's pixel k of a block, in 16-bit lanes (3c - a - b needs 11 bits):
 // a and c (the left pixel and the one above it) carried from the pixel
@@ -197,10 +212,13 @@ void PaethPixel(__m128i x8, __m128i b8, uint8_t* out, __m128i* a, __m128i* c) {
   std::memcpy(out + 3 * k, &v, 4);
 }
 
-size_t UnfilterPaethSse2(const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n) {
+struct PaethRow {
+  const uint8_t* in;
+  const uint8_t* prior;
+  uint8_t* out;
   __m128i a = _mm_setzero_si128(), c = _mm_setzero_si128();
-  size_t i = 0;
-  for (; i + 16 <= n; i += 15) {
+
+  void Block(size_t i) {
     const __m128i x = SwapRedBlue(Load16(in + i)), b = Load16(prior + i);
     PaethPixel<0>(x, b, out + i, &a, &c);
     PaethPixel<1>(x, b, out + i, &a, &c);
@@ -208,36 +226,62 @@ size_t UnfilterPaethSse2(const uint8_t* in, const uint8_t* prior, uint8_t* out, 
     PaethPixel<3>(x, b, out + i, &a, &c);
     PaethPixel<4>(x, b, out + i, &a, &c);
   }
-  return i;
+};
+
+// The blocks of a row of n bytes: (n - 16) / 15 + 1 from n = 16 on.
+size_t Blocks(size_t n) { return n < 16 ? 0 : (n - 16) / 15 + 1; }
+
+// Calls f with the row of a chained filter (1, 3, 4); false for others.
+template <typename F>
+bool WithChainedRow(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, F f) {
+  switch (filter) {
+    case 1:
+      f(LeftRow<false>{in, prior, out});
+      return true;
+    case 3:
+      f(LeftRow<true>{in, prior, out});
+      return true;
+    case 4:
+      f(PaethRow{in, prior, out});
+      return true;
+    default:
+      return false;
+  }
 }
 
 size_t UnfilterSse2(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n) {
-  const __m128i zero = _mm_setzero_si128(), ones = _mm_set1_epi8(-1);
-  const auto same = [](__m128i a) { return a; };
-  switch (filter) {
-    case 0:
-    case 2:
-      return UnfilterNoneUpSse2(filter == 2, in, prior, out, n);
-    case 1:  // Sub: a += x
-      return UnfilterLeftSse2(
-          in, prior, out, n, zero, zero,
-          [](__m128i a, __m128i x, __m128i) { return _mm_add_epi8(a, x); }, same);
-    case 3:
-      // Average on complements: floor((a + b) / 2) = ~pavgb(~a, ~b), as
-      // pavgb rounds up; so with a and b kept as ~a and ~b the new left
-      // pixel ~(x + floor((a + b) / 2)) is pavgb(~a, ~b) - x, two steps
-      // per pixel in the chain through a.
-      return UnfilterLeftSse2(
-          in, prior, out, n, ones, ones,
-          [](__m128i not_a, __m128i x, __m128i not_b) {
-            return _mm_sub_epi8(_mm_avg_epu8(not_a, not_b), x);
-          },
-          [ones](__m128i not_a) { return _mm_xor_si128(not_a, ones); });
-    case 4:
-      return UnfilterPaethSse2(in, prior, out, n);
-    default:  // bad filters
-      return 0;
-  }
+  if (filter == 0 || filter == 2) return UnfilterNoneUpSse2(filter == 2, in, prior, out, n);
+  const size_t blocks = Blocks(n);
+  WithChainedRow(filter, in, prior, out, [blocks](auto row) {
+    for (size_t j = 0; j < blocks; ++j) row.Block(15 * j);
+  });
+  return filter <= 4 ? 15 * blocks : 0;
+}
+
+// Two rows of chained filters side by side, the second kLag blocks behind:
+// each row's chain through a is serial (a vector op's latency a step), the
+// two are independent, so the core runs them at once. The second row's prior
+// bytes are the first row's output, stored kLag blocks earlier (so each is in
+// cache, not in flight in the store buffer, when it is loaded 16 bytes at a
+// time); the first row's last pixels (the scalar code's) are done before the
+// second row's last blocks read them. Rows of more than kLag blocks.
+constexpr size_t kLag = 4;
+
+bool Chains(int filter) { return filter == 1 || filter == 3 || filter == 4; }
+
+void UnfilterPairSse2(int filter0, const uint8_t* in0, const uint8_t* prior0, uint8_t* out0,
+                      int filter1, const uint8_t* in1, uint8_t* out1, size_t n) {
+  const size_t blocks = Blocks(n);
+  WithChainedRow(filter0, in0, prior0, out0, [&](auto row0) {
+    WithChainedRow(filter1, in1, out0, out1, [&](auto row1) {
+      for (size_t j = 0; j < blocks + kLag; ++j) {
+        if (j < blocks) row0.Block(15 * j);
+        if (j + 1 == blocks) UnfilterScalar(filter0, in0, prior0, out0, 15 * blocks, n);
+        if (j >= kLag) row1.Block(15 * (j - kLag));
+      }
+    });
+  });
+  UnfilterScalar(filter1, in1, out0, out1, 15 * blocks, n);
 }
 #endif
 
@@ -325,12 +369,23 @@ constexpr size_t kMaxWholeBytes = size_t{32} << 20;
 // Unfilters `rows` rows from `filtered` into *bgr from row y0 on.
 bool UnfilterRows(const uint8_t* filtered, int y0, int rows, const Image& im,
                   const std::vector<uint8_t>& zeros, cv::Mat* bgr) {
+  const size_t width = static_cast<size_t>(im.width);
   for (int i = 0; i < rows; ++i) {
     const int y = y0 + i;
     const uint8_t* in = filtered + static_cast<size_t>(i) * im.width_bytes;
     const uint8_t* prior = y == 0 ? zeros.data() : bgr->ptr<uint8_t>(y - 1);
-    if (!UnfilterRow(in[0], in + 1, prior, bgr->ptr<uint8_t>(y), static_cast<size_t>(im.width),
-                     im.unfilter)) {
+#if defined(__x86_64__) && defined(__GNUC__)
+    // Two chained rows in a row, side by side.
+    const uint8_t* next = in + im.width_bytes;
+    if (im.unfilter == PngUnfilter::kSimd && i + 1 < rows && Chains(in[0]) && Chains(next[0]) &&
+        Blocks(3 * width) > kLag) {
+      UnfilterPairSse2(in[0], in + 1, prior, bgr->ptr<uint8_t>(y), next[0], next + 1,
+                       bgr->ptr<uint8_t>(y + 1), 3 * width);
+      ++i;
+      continue;
+    }
+#endif
+    if (!UnfilterRow(in[0], in + 1, prior, bgr->ptr<uint8_t>(y), width, im.unfilter)) {
       return false;
     }
   }

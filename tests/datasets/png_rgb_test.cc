@@ -289,6 +289,36 @@ TEST(PngRgbTest, GivesImdecodesPixelsForEveryFilterOnOddWidths) {
   }
 }
 
+// Every ordered pair of filters in consecutive rows (the SIMD unfilter runs
+// two rows of Sub, Average or Paeth side by side, the second a few blocks
+// behind), on widths from too narrow to pair (fewer than 25 pixels) to a
+// frame's, and every filter after and before each: the specs' bytes, as the
+// scalar unfilter and cv::imdecode give them.
+TEST(PngRgbTest, GivesTheSpecsPixelsForEveryPairOfRowFilters) {
+  for (int width : {7, 24, 25, 26, 30, 31, 64, 101, 1024}) {
+    for (int f0 = 0; f0 <= 4; ++f0) {
+      for (int f1 = 0; f1 <= 4; ++f1) {
+        const std::string what = "width " + std::to_string(width) + ", filters " +
+                                 std::to_string(f0) + " " + std::to_string(f1);
+        const cv::Mat image = RandomImage(width, 7, width + 10 * f0 + f1);
+        const std::vector<uint8_t> png = EncodeWithFilters(image, {f0, f1, f1, 4, 3});
+        cv::Mat simd, scalar;
+        ASSERT_TRUE(DecodePngRgb(png, &simd)) << what;
+        ASSERT_TRUE(DecodePngRgb(png, &scalar, PngInflater::kLibdeflate, PngUnfilter::kScalar))
+            << what;
+        EXPECT_TRUE(Same(simd, image)) << what;
+        EXPECT_TRUE(Same(scalar, image)) << what;
+      }
+    }
+  }
+  const cv::Mat smooth = TestImage(640, 9, 3);  // small sums: Paeth's ties
+  for (int f = 1; f <= 4; ++f) {
+    cv::Mat decoded;
+    ASSERT_TRUE(DecodePngRgb(EncodeWithFilters(smooth, {f, 4, 3, f}), &decoded)) << f;
+    EXPECT_TRUE(Same(decoded, smooth)) << f;
+  }
+}
+
 // Smooth images too (small differences, so the filtered bytes are near 0 and
 // the sums rarely wrap), and a flat one where Paeth ties everywhere.
 TEST(PngRgbTest, GivesImdecodesPixelsForEveryFilterOnSmoothImages) {
