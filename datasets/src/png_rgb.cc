@@ -252,15 +252,15 @@ bool WithChainedRow(int filter, const uint8_t* in, const uint8_t* prior, uint8_t
 size_t UnfilterSse2(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n) {
   if (filter == 0 || filter == 2) return UnfilterNoneUpSse2(filter == 2, in, prior, out, n);
   const size_t blocks = Blocks(n);
-  WithChainedRow(filter, in, prior, out, [blocks](auto row) {
+  const bool chained = WithChainedRow(filter, in, prior, out, [blocks](auto row) {
     for (size_t j = 0; j < blocks; ++j) row.Block(15 * j);
   });
-  return filter <= 4 ? 15 * blocks : 0;
+  return chained ? 15 * blocks : 0;  // 0 for bad filters
 }
 
 // Two rows of chained filters side by side, the second kLag blocks behind:
-// each row's chain through a is serial (a vector op's latency a step), the
-// two are independent, so the core runs them at once. The second row's prior
+// each row's chain through a is serial, a vector op's latency per step, and
+// the two chains are independent, so the core runs them at once. The second row's prior
 // bytes are the first row's output, stored kLag blocks earlier (so each is in
 // cache, not in flight in the store buffer, when it is loaded 16 bytes at a
 // time); the first row's last pixels (the scalar code's) are done before the

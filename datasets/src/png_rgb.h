@@ -26,8 +26,8 @@ enum class PngInflater {
 // Who reverses the rows' filters (spec section 9.2): both give the same bytes.
 enum class PngUnfilter {
   // SSE2 on x86-64, 5 pixels a step (Sub, Average and Paeth a pixel at a
-  // time, its 3 channels at once); the last pixels of a row, and other
-  // machines, as kScalar.
+  // time, its 3 channels at once, and two such rows in a row side by side);
+  // the last pixels of a row, and other machines, as kScalar.
   kSimd,
   // Byte by byte, the three channels of a pixel interleaved.
   kScalar,

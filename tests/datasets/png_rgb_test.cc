@@ -291,9 +291,9 @@ TEST(PngRgbTest, GivesImdecodesPixelsForEveryFilterOnOddWidths) {
 
 // Every ordered pair of filters in consecutive rows (the SIMD unfilter runs
 // two rows of Sub, Average or Paeth side by side, the second a few blocks
-// behind), on widths from too narrow to pair (fewer than 25 pixels) to a
-// frame's, and every filter after and before each: the specs' bytes, as the
-// scalar unfilter and cv::imdecode give them.
+// behind), on widths from too narrow to pair (25 pixels or fewer) to a
+// frame's, each pair followed by more chained rows: both unfilters give the
+// image back (the encoder here filters as the spec says).
 TEST(PngRgbTest, GivesTheSpecsPixelsForEveryPairOfRowFilters) {
   for (int width : {7, 24, 25, 26, 30, 31, 64, 101, 1024}) {
     for (int f0 = 0; f0 <= 4; ++f0) {
