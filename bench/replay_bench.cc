@@ -21,14 +21,15 @@
 // then the decoder with each inflater), BM_DecodePngScalarUnfilter (libdeflate,
 // rows unfiltered by the scalar code: the peer of the SIMD unfilter) and
 // BM_ImreadFrames (cv::imread).
-// BM_DecodeRealFrames: camera images nobody here rendered (../shared/data:
-// the OCamCalib urban fisheye and OpenCV fisheye stereo JPEGs, TUM-VI's raw
-// fisheye frames scaled to 8 bits), each written as the recorder writes a
-// frame (cv::imwrite, BGR, level 9) and decoded from memory by the PNG
-// reader with each inflater (0 libdeflate, 1 zlib), by it with the scalar
-// unfilter (2), and by cv::imdecode (3); counters: the images' megapixels,
-// their compression and the share of rows libpng filtered with Paeth (the
-// slowest row filter to reverse: the renders above have few).
+// BM_DecodeRealFrames: camera images nobody here rendered (the public image
+// sets under CORRAL_DATA_DIR: the OCamCalib urban fisheye and OpenCV fisheye
+// stereo JPEGs, TUM-VI's raw fisheye frames scaled to 8 bits), each written
+// as the recorder writes a frame (cv::imwrite, BGR, level 9) and decoded
+// from memory by the PNG reader with each inflater (0 libdeflate, 1 zlib),
+// by it with the scalar unfilter (2), and by cv::imdecode (3); counters: the
+// images' megapixels, their compression and the share of rows libpng
+// filtered with Paeth (the slowest row filter to reverse: the renders above
+// have few).
 // After the table: the ratios of the decoders to their peers and of each
 // replay to its bare decoding.
 #include <benchmark/benchmark.h>

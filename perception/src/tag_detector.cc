@@ -991,10 +991,10 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
         }
       }
     }
-    std::vector<int> searched_in(views_.size(), 0);  // windows so far per view
+    std::vector<int> searched_in(m, 0);  // windows so far per view
     auto search = [&](std::vector<std::vector<cv::Rect>>& rects) {
       std::vector<Search> searches;
-      for (size_t i = 0; i < views_.size(); ++i) {
+      for (size_t i = 0; i < m; ++i) {
         MergeWindows(i, &rects[i]);
         for (const cv::Rect& r : rects[i]) {
           searches.push_back({i, r, searched_in[i]++, {}});
@@ -1009,7 +1009,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       }
       run(searches, false);  // a few small windows: threads would cost more than they save
     };
-    std::vector<std::vector<cv::Rect>> first(views_.size()), rest(views_.size());
+    std::vector<std::vector<cv::Rect>> first(m), rest(m);
     for (size_t k = 0; k < n; ++k) {
       if (nearest[k] < m) first[nearest[k]].push_back(*around[k * m + nearest[k]]);
     }
