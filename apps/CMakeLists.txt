@@ -33,4 +33,4 @@ target_compile_definitions(corral_apps PRIVATE
   CORRAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(corral main.cc)
-target_link_libraries(corral PRIVATE corral::apps)
+target_link_libraries(corral PRIVATE corral::apps corral::base)

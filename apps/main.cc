@@ -2,5 +2,9 @@
 #include <iostream>
 
 #include "corral/apps/commands.h"
+#include "corral/base/heap.h"
 
-int main(int argc, char** argv) { return corral::RunMain(argc, argv, std::cout, std::cerr); }
+int main(int argc, char** argv) {
+  corral::KeepFreedHeapMemory();  // no page faults for the buffers each step frees
+  return corral::RunMain(argc, argv, std::cout, std::cerr);
+}

@@ -19,7 +19,12 @@
 // step before (one step late), over the 0.3 s window. BM_TeamEstimatorUpdate
 // runs the default estimator (the seed search every update),
 // BM_TeamEstimatorUpdateWarm the warm path (skip_search_when_warm_agrees).
+// The binary keeps freed heap memory, as `corral` does (KeepFreedHeapMemory);
+// BM_TeamEstimatorUpdateGlibcHeap is BM_TeamEstimatorUpdate with glibc's
+// initial thresholds instead (128 KiB each, held fixed: glibc itself raises
+// them as it frees large mapped blocks), its peer for what keeping saves.
 #include <benchmark/benchmark.h>
+#include <malloc.h>
 
 #include <algorithm>
 #include <cmath>
@@ -30,6 +35,7 @@
 #include <utility>
 #include <vector>
 
+#include "corral/base/heap.h"
 #include "corral/estimation/estimator.h"
 #include "corral/estimation/synthetic.h"
 #include "corral/perception/mount.h"
@@ -341,6 +347,14 @@ void TeamEstimatorUpdate(benchmark::State& state, bool warm) {
 void BM_TeamEstimatorUpdate(benchmark::State& state) { TeamEstimatorUpdate(state, false); }
 BENCHMARK(BM_TeamEstimatorUpdate)->Arg(4)->Arg(8)->Arg(20)->Unit(benchmark::kMillisecond);
 
+void BM_TeamEstimatorUpdateGlibcHeap(benchmark::State& state) {
+  mallopt(M_MMAP_THRESHOLD, 128 << 10);
+  mallopt(M_TRIM_THRESHOLD, 128 << 10);
+  TeamEstimatorUpdate(state, false);
+  KeepFreedHeapMemory();
+}
+BENCHMARK(BM_TeamEstimatorUpdateGlibcHeap)->Arg(4)->Arg(8)->Arg(20)->Unit(benchmark::kMillisecond);
+
 void BM_TeamEstimatorUpdateWarm(benchmark::State& state) { TeamEstimatorUpdate(state, true); }
 BENCHMARK(BM_TeamEstimatorUpdateWarm)->Arg(4)->Arg(8)->Arg(20)->Unit(benchmark::kMillisecond);
 
@@ -386,7 +400,9 @@ int main(int argc, char** argv) {
   return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>& measured) {
     std::vector<std::pair<std::string, std::string>> pairs;
     for (const std::string& name : measured) {
-      if (name.rfind("BM_TeamEstimatorUpdate", 0) == 0) {
+      if (name.rfind("BM_TeamEstimatorUpdateGlibcHeap", 0) == 0) {
+        pairs.push_back({"BM_TeamEstimatorUpdate/" + name.substr(name.find('/') + 1), name});
+      } else if (name.rfind("BM_TeamEstimatorUpdate", 0) == 0) {
         pairs.push_back({name, "BM_TeamLinearTriangulation/" + name.substr(name.find('/') + 1)});
       }
       if (name.rfind("BM_Estimator", 0) != 0) continue;

@@ -16,6 +16,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "corral/base/heap.h"
+
 namespace corral {
 
 class RatioReporter : public benchmark::ConsoleReporter {
@@ -70,8 +72,10 @@ class RatioReporter : public benchmark::ConsoleReporter {
   std::map<std::string, Time> times_;
 };
 
-// A benchmark binary's main(), reporting the ratios of `pairs`.
+// A benchmark binary's main(), reporting the ratios of `pairs`; its heap
+// keeps freed memory, as `corral`'s does.
 inline int RunWithRatios(int argc, char** argv, RatioReporter::Pairs pairs) {
+  KeepFreedHeapMemory();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   RatioReporter reporter(std::move(pairs));
