@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <numbers>
 #include <numeric>
 #include <utility>
@@ -16,6 +17,7 @@
 
 #include "colour_prefilter.h"
 #include "corral/perception/tag_detector.h"
+#include "shared_tables.h"
 #include "surface_moments.h"
 
 namespace corral {
@@ -349,19 +351,39 @@ bool CollarDetector::Options::IsValid(std::string* error) const {
   return true;
 }
 
-struct CollarDetector::Impl {
-  Camera camera;
-  Eigen::Matrix3d level_from_cam;  // rotation of T_BS
-  Options options;
-  std::vector<Target> targets;  // collars in spec order, then the goal
-  cv::Rect roi;                 // bounding box of the elevation mask
-  std::vector<PixelRay> rays;   // per ROI pixel; w = 0 outside the mask
+namespace {
+
+// The pixels a search reads and their rays. They depend on the camera, its
+// levelling and the elevations the targets can appear at alone, so the
+// detectors alive that agree on those share them (internal::SharedTables).
+struct PixelGeometry {
+  cv::Rect roi;                // bounding box of the elevation mask
+  std::vector<PixelRay> rays;  // per ROI pixel; w = 0 outside the mask
   // Per ROI row, the maximal spans (image columns) of its pixels of w > 0.
   // A pixel of w = 0 would end a run as a span's end does, so Detect tests no
   // w: reading it (16 bytes of `rays` a pixel, cold between frames) was most
   // of Detect's per-pixel time in a replay.
   std::vector<std::vector<internal::Span>> spans;
-  int max_span = 0;                // the longest span [px]
+  int max_span = 0;  // the longest span [px]
+};
+
+// The geometry of the pixels whose centre's depression below the level
+// plane lies in one of `bands` [rad]; null, with the reason in *error, when
+// there are none.
+std::shared_ptr<const PixelGeometry> BuildPixelGeometry(
+    const Camera& camera, const Eigen::Matrix3d& rot,
+    const std::vector<std::pair<double, double>>& bands, std::string* error);
+
+}  // namespace
+
+struct CollarDetector::Impl {
+  Camera camera;
+  Eigen::Matrix3d level_from_cam;  // rotation of T_BS
+  Options options;
+  std::vector<Target> targets;  // collars in spec order, then the goal
+  std::shared_ptr<const PixelGeometry> pixels;
+  cv::Rect roi;                    // pixels->roi
+  int max_span = 0;                // pixels->max_span
   float s_floor = 1, v_floor = 1;  // loosest saturation and value over the ranges
   internal::PassFloor pass_floor;  // LeastPassing(s_floor, 255 v_floor)
 
@@ -437,11 +459,101 @@ CollarDetector::~CollarDetector() = default;
 CollarDetector::CollarDetector(CollarDetector&&) noexcept = default;
 CollarDetector& CollarDetector::operator=(CollarDetector&&) noexcept = default;
 
+bool CollarDetector::SharesPixelsWith(const CollarDetector& other) const {
+  return impl_->pixels == other.impl_->pixels;
+}
+
 std::vector<HsvBounds> CollarDetector::Ranges() const {
   std::vector<HsvBounds> out;
   for (const Target& t : impl_->targets) out.push_back(t.bounds);
   return out;
 }
+
+namespace {
+
+std::shared_ptr<const PixelGeometry> BuildPixelGeometry(
+    const Camera& camera, const Eigen::Matrix3d& rot,
+    const std::vector<std::pair<double, double>>& bands, std::string* error) {
+  // The elevation mask and its bounding box, each masked pixel's centre
+  // bearing kept for its ray.
+  const int w = camera.width, h = camera.height;
+  std::vector<uint8_t> mask(static_cast<size_t>(w) * h, 0);
+  std::vector<PixelRay> centres(mask.size());
+  int x_lo = w, x_hi = -1, y_lo = h, y_hi = -1;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      Eigen::Vector3d b;
+      if (!camera.Unproject(Eigen::Vector2d(x, y), &b)) continue;
+      const Eigen::Vector3d d = rot * b;
+      const double dep = std::atan2(-d.z(), std::hypot(d.x(), d.y()));
+      bool in = false;
+      for (const auto& [a, c] : bands) in = in || (dep >= a && dep <= c);
+      if (!in) continue;
+      const size_t i = static_cast<size_t>(y) * w + x;
+      mask[i] = 1;
+      centres[i] = PixelRay{static_cast<float>(b.x()), static_cast<float>(b.y()),
+                            static_cast<float>(b.z()), 0};
+      x_lo = std::min(x_lo, x);
+      x_hi = std::max(x_hi, x);
+      y_lo = std::min(y_lo, y);
+      y_hi = std::max(y_hi, y);
+    }
+  }
+  if (x_hi < 0) {
+    if (error) *error = "camera: no pixel sees the elevations where the targets can appear";
+    return nullptr;
+  }
+  auto g = std::make_shared<PixelGeometry>();
+  g->roi = cv::Rect(x_lo, y_lo, x_hi - x_lo + 1, y_hi - y_lo + 1);
+  // Per masked pixel: its centre bearing and the solid angle from its
+  // corners' bearings, each corner unprojected once, when a masked pixel
+  // first needs it (kUnseen until then).
+  const cv::Rect& roi = g->roi;
+  enum : uint8_t { kUnseen, kOk, kFailed };
+  std::vector<Eigen::Vector3d> corners(static_cast<size_t>(roi.width + 1) * (roi.height + 1));
+  std::vector<uint8_t> corner_state(corners.size(), kUnseen);
+  const auto corner = [&](int x, int y) {
+    const size_t i = static_cast<size_t>(y) * (roi.width + 1) + x;
+    if (corner_state[i] == kUnseen) {
+      corner_state[i] =
+          camera.Unproject(Eigen::Vector2d(roi.x + x - 0.5, roi.y + y - 0.5), &corners[i])
+              ? kOk
+              : kFailed;
+    }
+    return corner_state[i] == kOk ? &corners[i] : nullptr;
+  };
+  g->rays.assign(static_cast<size_t>(roi.width) * roi.height, PixelRay{0, 0, 0, 0});
+  for (int y = 0; y < roi.height; ++y) {
+    for (int x = 0; x < roi.width; ++x) {
+      const size_t i = static_cast<size_t>(roi.y + y) * w + roi.x + x;
+      if (!mask[i]) continue;
+      const Eigen::Vector3d *c00 = corner(x, y), *c10 = corner(x + 1, y), *c01 = corner(x, y + 1),
+                            *c11 = corner(x + 1, y + 1);
+      if (!c00 || !c10 || !c01 || !c11) continue;
+      PixelRay& ray = g->rays[static_cast<size_t>(y) * roi.width + x];
+      ray = centres[i];
+      ray.w = static_cast<float>(0.5 * (*c11 - *c00).cross(*c01 - *c10).norm());
+    }
+  }
+  g->spans.resize(roi.height);
+  for (int y = 0; y < roi.height; ++y) {
+    std::vector<internal::Span>& row = g->spans[y];
+    for (int x = 0; x < roi.width; ++x) {
+      if (!(g->rays[static_cast<size_t>(y) * roi.width + x].w > 0)) continue;
+      if (!row.empty() && roi.x + x == row.back().x1 + 1) {
+        row.back().x1 = roi.x + x;
+      } else {
+        row.push_back({roi.x + x, roi.x + x});
+      }
+    }
+    for (const internal::Span& span : row) {
+      g->max_span = std::max(g->max_span, span.x1 - span.x0 + 1);
+    }
+  }
+  return g;
+}
+
+}  // namespace
 
 std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
                                                      const Eigen::Isometry3d& robot_from_camera,
@@ -560,80 +672,20 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
 
   impl->pass_floor = internal::LeastPassing(impl->s_floor, impl->v_floor * 255.f);
 
-  // The elevation mask and its bounding box, each masked pixel's centre
-  // bearing kept for its ray.
-  const int w = camera.width, h = camera.height;
-  std::vector<uint8_t> mask(static_cast<size_t>(w) * h, 0);
-  std::vector<PixelRay> centres(mask.size());
-  int x_lo = w, x_hi = -1, y_lo = h, y_hi = -1;
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      Eigen::Vector3d b;
-      if (!camera.Unproject(Eigen::Vector2d(x, y), &b)) continue;
-      const Eigen::Vector3d d = rot * b;
-      const double dep = std::atan2(-d.z(), std::hypot(d.x(), d.y()));
-      bool in = false;
-      for (const auto& [a, c] : depression_bands) in = in || (dep >= a && dep <= c);
-      if (!in) continue;
-      const size_t i = static_cast<size_t>(y) * w + x;
-      mask[i] = 1;
-      centres[i] = PixelRay{static_cast<float>(b.x()), static_cast<float>(b.y()),
-                            static_cast<float>(b.z()), 0};
-      x_lo = std::min(x_lo, x);
-      x_hi = std::max(x_hi, x);
-      y_lo = std::min(y_lo, y);
-      y_hi = std::max(y_hi, y);
-    }
-  }
-  if (x_hi < 0) {
-    return FailNone(error, "camera: no pixel sees the elevations where the targets can appear");
-  }
-  impl->roi = cv::Rect(x_lo, y_lo, x_hi - x_lo + 1, y_hi - y_lo + 1);
-  // Per masked pixel: its centre bearing and the solid angle from its
-  // corners' bearings, each corner unprojected once, when a masked pixel
-  // first needs it (kUnseen until then).
-  const cv::Rect& roi = impl->roi;
-  enum : uint8_t { kUnseen, kOk, kFailed };
-  std::vector<Eigen::Vector3d> corners(static_cast<size_t>(roi.width + 1) * (roi.height + 1));
-  std::vector<uint8_t> corner_state(corners.size(), kUnseen);
-  const auto corner = [&](int x, int y) {
-    const size_t i = static_cast<size_t>(y) * (roi.width + 1) + x;
-    if (corner_state[i] == kUnseen) {
-      corner_state[i] =
-          camera.Unproject(Eigen::Vector2d(roi.x + x - 0.5, roi.y + y - 0.5), &corners[i])
-              ? kOk
-              : kFailed;
-    }
-    return corner_state[i] == kOk ? &corners[i] : nullptr;
-  };
-  impl->rays.assign(static_cast<size_t>(roi.width) * roi.height, PixelRay{0, 0, 0, 0});
-  for (int y = 0; y < roi.height; ++y) {
-    for (int x = 0; x < roi.width; ++x) {
-      const size_t i = static_cast<size_t>(roi.y + y) * w + roi.x + x;
-      if (!mask[i]) continue;
-      const Eigen::Vector3d *c00 = corner(x, y), *c10 = corner(x + 1, y), *c01 = corner(x, y + 1),
-                            *c11 = corner(x + 1, y + 1);
-      if (!c00 || !c10 || !c01 || !c11) continue;
-      PixelRay& ray = impl->rays[static_cast<size_t>(y) * roi.width + x];
-      ray = centres[i];
-      ray.w = static_cast<float>(0.5 * (*c11 - *c00).cross(*c01 - *c10).norm());
-    }
-  }
-  impl->spans.resize(roi.height);
-  for (int y = 0; y < roi.height; ++y) {
-    std::vector<internal::Span>& row = impl->spans[y];
-    for (int x = 0; x < roi.width; ++x) {
-      if (!(impl->rays[static_cast<size_t>(y) * roi.width + x].w > 0)) continue;
-      if (!row.empty() && roi.x + x == row.back().x1 + 1) {
-        row.back().x1 = roi.x + x;
-      } else {
-        row.push_back({roi.x + x, roi.x + x});
-      }
-    }
-    for (const internal::Span& span : row) {
-      impl->max_span = std::max(impl->max_span, span.x1 - span.x0 + 1);
-    }
-  }
+  // The mask is their union: robots that leave out their own collar of one
+  // band alike share it.
+  std::sort(depression_bands.begin(), depression_bands.end());
+  depression_bands.erase(std::unique(depression_bands.begin(), depression_bands.end()),
+                         depression_bands.end());
+  static internal::SharedTables<PixelGeometry> shared;
+  internal::TableKey key;
+  key.Add(camera).AddAll(rot);
+  for (const auto& [a, c] : depression_bands) key.Add(a).Add(c);
+  impl->pixels =
+      shared.Get(key, [&] { return BuildPixelGeometry(camera, rot, depression_bands, error); });
+  if (!impl->pixels) return std::nullopt;
+  impl->roi = impl->pixels->roi;
+  impl->max_span = impl->pixels->max_span;
   return CollarDetector(std::move(impl));
 }
 
@@ -659,7 +711,7 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
     row_start[ry] = static_cast<int>(runs.size());
     const int y = region.y - roi.y + ry;  // ROI row
     const bool edge_row = (ry == 0 && open_top) || (ry == region.height - 1 && open_bottom);
-    for (const internal::Span& mask_span : spans[y]) {
+    for (const internal::Span& mask_span : pixels->spans[y]) {
       const internal::Span span{std::max(mask_span.x0, region.x),
                                 std::min(mask_span.x1, region_x1)};
       if (span.x0 > span.x1) continue;
@@ -761,7 +813,7 @@ void CollarDetector::Impl::Components(const cv::Rect& region) {
     blob.x1 = std::max(blob.x1, x1);
     blob.y1 = std::max(blob.y1, y);
     Moments& bm = blob.moments;
-    const PixelRay* ray = rays.data() + static_cast<size_t>(run.y) * roi.width;
+    const PixelRay* ray = pixels->rays.data() + static_cast<size_t>(run.y) * roi.width;
     // float partial sums per run keep the inner loop cheap; runs are short.
     float w = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
     for (int x = run.x0; x <= run.x1; ++x) {

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "grey_level.h"
+#include "shared_tables.h"
 #include "view_resample.h"
 
 namespace corral {
@@ -522,14 +523,27 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
       return std::nullopt;
     }
   }
-  std::vector<Tables> tables(views.size());
+  // The resampling tables depend on the camera and the views alone.
+  static internal::SharedTables<std::vector<Tables>> shared;
+  internal::TableKey key;
+  key.Add(camera);
+  for (const TagView& v : views) {
+    key.AddAll(v.cam_from_view).Add(v.fu).Add(v.fv).Add(v.cu).Add(v.cv).Add(v.width).Add(v.height);
+  }
+  std::shared_ptr<const std::vector<Tables>> tables = shared.Get(key, [&] {
+    auto built = std::make_shared<std::vector<Tables>>(views.size());
+    for (size_t i = 0; i < views.size(); ++i) {
+      Tables& t = (*built)[i];
+      BuildTables(camera, views[i], kSourceTile, &t.offset, &t.weight, &t.edges, &t.source,
+                  &t.source_cols);
+    }
+    return std::shared_ptr<const std::vector<Tables>>(std::move(built));
+  });
   std::vector<int32_t> spread_samples;
   for (size_t i = 0; i < views.size(); ++i) {
-    BuildTables(camera, views[i], kSourceTile, &tables[i].offset, &tables[i].weight,
-                &tables[i].edges, &tables[i].source, &tables[i].source_cols);
     for (int v = 4; v < views[i].height; v += 8) {
       for (int u = 4; u < views[i].width; u += 8) {
-        const int32_t o = tables[i].offset[static_cast<size_t>(v) * views[i].width + u];
+        const int32_t o = (*tables)[i].offset[static_cast<size_t>(v) * views[i].width + u];
         if (o >= 0) spread_samples.push_back(o);
       }
     }
@@ -545,8 +559,7 @@ std::optional<TagDetector> TagDetector::Create(const Camera& camera, const Optio
     helpers.push_back(library->Share());
   }
   return TagDetector(camera, options, std::move(*library), std::move(helpers), std::move(views),
-                     std::make_shared<const std::vector<Tables>>(std::move(tables)),
-                     std::move(spread_samples));
+                     std::move(tables), std::move(spread_samples));
 }
 
 TagDetector TagDetector::Twin(const Options::Tracking& tracking) const {

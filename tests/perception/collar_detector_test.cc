@@ -1076,6 +1076,57 @@ TEST(CollarDetectorTest, TrackedSearchFindsWhatTheWholeSearchFinds) {
       compared, frames, windowed, appearing);
 }
 
+// Detectors that agree on the camera, its levelling and the union of their
+// targets' elevations share the rays of the pixels they search (a team's
+// robots, each leaving out its own collar, do); a change to any of those
+// builds its own, and shared or not, they find the same.
+TEST(CollarDetectorTest, DetectorsThatAgreeOnTheGeometryShareTheirPixels) {
+  const Camera camera = OmniCamera(640, 480);
+  std::mt19937 rng(5);
+  RenderWorld world = RandomWorld(rng, 5);
+  for (RenderRobot& r : world.robots) r.footprint = Footprint::Circle(0.1);
+  const std::vector<CollarSpec> specs = Specs(world);
+  std::string error;
+  auto create = [&](const Camera& c, const Eigen::Isometry3d& mount,
+                    const std::vector<CollarSpec>& s) {
+    std::optional<CollarDetector> d = CollarDetector::Create(c, mount, s, Goal(), {}, &error);
+    EXPECT_TRUE(d) << error;
+    return std::move(*d);
+  };
+  const Eigen::Isometry3d mount = DownLookingMount(kMount, 0);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  const RenderedFrame frame = renderer.RenderRobotView(world, 1, 7);
+  std::vector<Detection> alone, shared;
+  {
+    CollarDetector d = create(camera, mount, specs);  // the only one alive: its own pixels
+    ASSERT_TRUE(d.Detect(frame.image, &alone, &error)) << error;
+  }
+  ASSERT_FALSE(alone.empty());
+
+  CollarDetector first = create(camera, mount, specs);
+  CollarDetector again = create(camera, mount, specs);
+  EXPECT_TRUE(first.SharesPixelsWith(again));
+  ASSERT_TRUE(again.Detect(frame.image, &shared, &error)) << error;
+  ASSERT_EQ(shared.size(), alone.size());
+  for (size_t i = 0; i < shared.size(); ++i) ExpectSameDetection(shared[i], alone[i]);
+  // Robot 1's view of its teammates: one collar fewer, of the same band.
+  const std::vector<CollarSpec> teammates(specs.begin() + 1, specs.end());
+  EXPECT_TRUE(first.SharesPixelsWith(create(camera, mount, teammates)));
+
+  Camera other_focal = camera;
+  UnifiedCamera<double>::Params p = std::get<UnifiedCamera<double>>(camera.model).params();
+  p[1] *= 1 + 1e-12;
+  other_focal.model = UnifiedCamera<double>(p);
+  std::vector<CollarSpec> taller = specs;
+  taller[2].z1 += 0.01;
+  const CollarDetector apart[] = {
+      create(other_focal, mount, specs), create(camera, DownLookingMount(0.5, 0), specs),
+      create(camera, DownLookingMount(kMount, 0.3), specs), create(camera, mount, taller)};
+  for (const CollarDetector& d : apart) EXPECT_FALSE(first.SharesPixelsWith(d));
+}
+
 // A collar appearing away from every tracked one is not in any window: the
 // next periodic whole search finds it, within full_scan_interval frames,
 // while the tracked collar is followed in windows meanwhile.

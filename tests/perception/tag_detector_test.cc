@@ -22,6 +22,7 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "perception/tag_test_scene.h"
 #include "shared_data.h"
@@ -651,6 +652,50 @@ TEST(TagDetectorTest, DefaultRingsHoldEveryTagWhole) {
     }
   }
   EXPECT_EQ(placements, 58 * 720);
+}
+
+// Detectors alive with the same camera and views share their resampling
+// tables, those built at once on two threads too; another camera, other
+// views or a pinhole image of its own build their own, and shared or not,
+// they find the same tags.
+TEST(TagDetectorTest, DetectorsOfOneCameraAndViewsShareTheirTables) {
+  const Camera camera = OmniCamera(640, 480);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  const RenderedFrame frame = renderer.Render(SquareWorld(0.9, 0.5, 0.3), WorldFromCamera());
+  std::vector<Detection> alone;
+  {
+    TagDetector d = MakeDetector(camera);  // the only one alive: its own tables
+    alone = DetectOrFail(d, frame.image);
+  }
+  ASSERT_FALSE(alone.empty());
+
+  std::optional<TagDetector> made[2];
+  {
+    std::jthread a([&] { made[0] = MakeDetector(camera); });
+    std::jthread b([&] { made[1] = MakeDetector(camera); });
+  }
+  ASSERT_TRUE(made[0] && made[1]);
+  EXPECT_TRUE(made[0]->SharesTablesWith(*made[1]));
+  const std::vector<Detection> shared = DetectOrFail(*made[1], frame.image);
+  ASSERT_EQ(shared.size(), alone.size());
+  for (size_t i = 0; i < shared.size(); ++i) {
+    EXPECT_EQ(shared[i].target, alone[i].target);
+    EXPECT_EQ(shared[i].pixels, alone[i].pixels);
+    EXPECT_EQ(shared[i].bearings, alone[i].bearings);
+  }
+
+  // The principal point 1 px over: the same views, other tables.
+  Camera shifted = camera;
+  UnifiedCamera<double>::Params p = std::get<UnifiedCamera<double>>(camera.model).params();
+  p[3] += 1;
+  shifted.model = UnifiedCamera<double>(p);
+  TagDetector::Options tilted;
+  tilted.rings[0].tilt_deg += 1;
+  const TagDetector apart[] = {MakeDetector(shifted), MakeDetector(camera, tilted),
+                               MakeDetector(OmniCamera(642, 480))};
+  for (const TagDetector& d : apart) EXPECT_FALSE(made[0]->SharesTablesWith(d));
 }
 
 TEST(TagDetectorTest, DetectFrameReplacesTagsKeepsOthers) {

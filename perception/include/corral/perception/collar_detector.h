@@ -211,6 +211,10 @@ class CollarDetector {
   // The HSV box used for each collar (spec order) and for the goal (last,
   // when there is one).
   std::vector<HsvBounds> Ranges() const;
+  // Whether the two share the rays of the pixels they search: detectors
+  // alive with the same camera, levelling and union of the elevations their
+  // targets can appear at (a rendered team's robots) build them once.
+  bool SharesPixelsWith(const CollarDetector& other) const;
 
  private:
   struct Impl;

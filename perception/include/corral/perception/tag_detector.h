@@ -250,6 +250,10 @@ class TagDetector {
   // The views the library runs on; empty when it runs on the image itself.
   const std::vector<TagView>& views() const { return views_; }
   const AprilTagLibrary& library() const { return library_; }
+  // Whether the two share their views' resampling tables: Twin's do, and so
+  // do detectors alive with the same camera and views (a rendered team's
+  // robots), which Create builds once.
+  bool SharesTablesWith(const TagDetector& other) const { return tables_ == other.tables_; }
 
   // The tags of the family in an 8-bit image of the camera's size (CV_8UC1
   // grey, CV_8UC3 BGR or CV_8UC4 BGRA), sorted by id then by the first
