@@ -672,8 +672,9 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
 
   impl->pass_floor = internal::LeastPassing(impl->s_floor, impl->v_floor * 255.f);
 
-  // The mask is their union: robots that leave out their own collar of one
-  // band alike share it.
+  // A pixel is in the mask when it is in any band, so the bands are a set:
+  // robots that each leave out their own collar, of a band their teammates
+  // share, build the same mask.
   std::sort(depression_bands.begin(), depression_bands.end());
   depression_bands.erase(std::unique(depression_bands.begin(), depression_bands.end()),
                          depression_bands.end());
