@@ -11,15 +11,14 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <map>
 #include <memory>
-#include <mutex>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <string>
-#include <tuple>
 #include <vector>
+
+#include "shared_tables.h"
 
 namespace corral {
 namespace {
@@ -151,44 +150,45 @@ std::optional<AprilTagLibrary> AprilTagLibrary::Create(std::string_view family,
   if (!options.IsValid(error)) return std::nullopt;
   // A family's decode table is built once per process and shared by every
   // library alive that decodes it the same way (border, bits corrected).
-  static std::mutex cache_mutex;
-  static std::map<std::tuple<const FamilyFunctions*, int, int>, std::weak_ptr<const Core>> cache;
-  const std::lock_guard<std::mutex> lock(cache_mutex);
-  std::weak_ptr<const Core>& cached = cache[{functions, options.max_hamming, options.border_bits}];
+  static internal::SharedTables<Core> shared;
+  internal::TableKey key;
+  key.Add(static_cast<int>(functions - kFamilies))
+      .Add(options.max_hamming)
+      .Add(options.border_bits);
+  bool built = false;
   AprilTagLibrary library;
   library.family_name_ = functions->name;
   library.options_ = options;
-  if (std::shared_ptr<const Core> shared = cached.lock()) {
-    library.core_ = std::move(shared);
-    library.AddSharedDetector();
-    return library;
-  }
-  auto core = std::make_shared<Core>();
-  core->family = {functions->create(), FamilyDeleter{functions->destroy}};
-  if (options.border_bits > 1) {
-    // The same codes one black bit wider each side per extra border bit.
-    const apriltag_family_t& f = *core->family;
-    const uint32_t extra = static_cast<uint32_t>(options.border_bits - 1);
-    for (uint32_t i = 0; i < f.nbits; ++i) {
-      core->bit_x.push_back(f.bit_x[i] + extra);
-      core->bit_y.push_back(f.bit_y[i] + extra);
+  library.core_ = shared.Get(key, [&] {
+    built = true;
+    auto core = std::make_shared<Core>();
+    core->family = {functions->create(), FamilyDeleter{functions->destroy}};
+    if (options.border_bits > 1) {
+      // The same codes one black bit wider each side per extra border bit.
+      const apriltag_family_t& f = *core->family;
+      const uint32_t extra = static_cast<uint32_t>(options.border_bits - 1);
+      for (uint32_t i = 0; i < f.nbits; ++i) {
+        core->bit_x.push_back(f.bit_x[i] + extra);
+        core->bit_y.push_back(f.bit_y[i] + extra);
+      }
+      core->name = std::string(f.name) + "_border" + std::to_string(options.border_bits);
+      apriltag_family_t widened = f;
+      widened.width_at_border = f.width_at_border + 2 * static_cast<int>(extra);
+      widened.total_width = f.total_width + 2 * static_cast<int>(extra);
+      widened.bit_x = core->bit_x.data();
+      widened.bit_y = core->bit_y.data();
+      widened.name = core->name.data();
+      widened.impl = nullptr;
+      core->widened = widened;
     }
-    core->name = std::string(f.name) + "_border" + std::to_string(options.border_bits);
-    apriltag_family_t widened = f;
-    widened.width_at_border = f.width_at_border + 2 * static_cast<int>(extra);
-    widened.total_width = f.total_width + 2 * static_cast<int>(extra);
-    widened.bit_x = core->bit_x.data();
-    widened.bit_y = core->bit_y.data();
-    widened.name = core->name.data();
-    widened.impl = nullptr;
-    core->widened = widened;
-  }
-  core->detector.reset(apriltag_detector_create());
-  // Builds the family's decode table.
-  apriltag_detector_add_family_bits(core->detector.get(), core->decoded(), options.max_hamming);
-  Configure(options, core->detector.get());
-  cached = core;
-  library.core_ = std::move(core);
+    core->detector.reset(apriltag_detector_create());
+    // Builds the family's decode table.
+    apriltag_detector_add_family_bits(core->detector.get(), core->decoded(), options.max_hamming);
+    Configure(options, core->detector.get());
+    return std::shared_ptr<const Core>(std::move(core));
+  });
+  // The core's own detector is its builder's; the others get their own.
+  if (!built) library.AddSharedDetector();
   return library;
 }
 

@@ -1,6 +1,7 @@
-// Tables a detector builds from its camera alone, shared by every detector
-// alive that would build the same ones: the robots of a rendered team have
-// one camera, and their tables are the setup's largest cost.
+// Tables a detector builds from its settings alone (a tag family's decode
+// table, a camera's pixel tables), shared by every detector alive that would
+// build the same ones: the robots of a rendered team have one camera, and
+// their tables are the setup's largest cost.
 #pragma once
 
 #include <cstdint>
