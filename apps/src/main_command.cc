@@ -345,6 +345,11 @@ constexpr const char* kWarmSeedHelp =
     "Seed each estimate from the previous one when every detection agrees with it, and search "
     "afresh only every 0.5 s when some do not (the search costs O(N^3) in the team's size N; for "
     "teams of more than 8 robots)";
+// --no-tag-expect, on replay and node alike.
+constexpr const char* kNoTagExpectHelp =
+    "A frame that tracks no tag searches every view, not only around where the robot's estimate "
+    "puts the object's tags (slower; a tag the estimate misplaces is found at once, not at the "
+    "next whole search, within 10 frames)";
 
 Subcommand AddReplay(CLI::App* app) {
   auto replay = std::make_shared<ReplayCommand>();
@@ -376,6 +381,7 @@ Subcommand AddReplay(CLI::App* app) {
   sub->add_flag("!--no-tracking", replay->tags.tracking,
                 "Search every frame whole for tags and collars, not only around the last "
                 "frame's (same detections, slower)");
+  sub->add_flag("!--no-tag-expect", replay->expect_tags, kNoTagExpectHelp);
   sub->add_option("--prefetch", replay->prefetch,
                   "Decode this many frames ahead on a second thread [frames]; 0: decode on the "
                   "replay's own thread (one core)")
@@ -435,6 +441,10 @@ Subcommand AddNode(CLI::App* app) {
       ->check(CLI::Range(0, 10))
       ->capture_default_str();
   AddTagFlags(sub, &node->tags);
+  sub->add_flag("!--no-tag-expect", node->expect_tags,
+                std::string(kNoTagExpectHelp) +
+                    "; with --tag-search-lag 0 only: the worker's whole searches keep no frame "
+                    "waiting");
   sub->add_flag("--warm-seed", node->warm_seed, kWarmSeedHelp);
   sub->add_option("--share-delay", node->share_delay,
                   "Use a neighbour's detections only from this long after their stamp, as "

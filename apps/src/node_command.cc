@@ -283,6 +283,7 @@ std::optional<RobotPipeline> CreateNodePipeline(const NodeCommand& command, Node
                                                 std::ostream& err) {
   s->robot.eyes.tag_search_lag = command.tag_search_lag;
   ApplyTagFlags(command.tags, &s->robot.eyes.tags);
+  s->robot.eyes.expect_tags = command.expect_tags;
   std::string error;
   const std::filesystem::path model_from = s->simulated ? s->team_file
                                            : s->dataset ? s->dir

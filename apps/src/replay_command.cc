@@ -141,6 +141,7 @@ int RunReplay(const ReplayCommand& command, std::ostream& out, std::ostream& err
   options.share_delay = command.share_delay;
   options.estimator.skip_search_when_warm_agrees = command.warm_seed;
   ApplyTagFlags(command.tags, &options.eyes.tags);
+  options.eyes.expect_tags = command.expect_tags;
   options.frames.prefetch = command.prefetch;
   options.keep_steps = command.plot || command.video;
   const bool bar = command.progress || ::isatty(STDERR_FILENO);

@@ -676,13 +676,29 @@ cv::Rect TagDetector::SourceRect(size_t i, const cv::Rect& rect) const {
 
 void TagDetector::ResetTracking() {
   tracked_.clear();
+  expected_.reset();
   frames_since_full_ = 0;
+}
+
+void TagDetector::Expect(std::vector<ExpectedTag> tags) {
+  if (!options_.tracking.enabled) return;
+  std::vector<Tracked> expected;
+  for (const ExpectedTag& e : tags) {
+    Detection d;
+    d.target = e.id;
+    d.bearings.assign(e.bearings.begin(), e.bearings.end());
+    for (Eigen::Vector3d& b : d.bearings) b.normalize();
+    Tracked t = MakeTracked(d);
+    t.extra = std::max(0.0, e.margin);
+    expected.push_back(t);
+  }
+  expected_ = std::move(expected);
 }
 
 // Beyond 60 deg a window covers its whole view anyway (the views are at
 // most 90 deg wide), and tan stays finite.
 double TagDetector::Tracked::Margin(double margin_deg) const {
-  return std::min(margin_deg * (missed + 1), 60.0) * kDegree;
+  return std::min(margin_deg * (missed + 1), 60.0) * kDegree + extra;
 }
 
 TagDetector::Tracked TagDetector::MakeTracked(const Detection& d) {
@@ -827,10 +843,15 @@ void TagDetector::MergeWindows(size_t i, std::vector<cv::Rect>* rects) const {
 std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
                                                           std::string* error) {
   if (!Valid(image, error)) return std::nullopt;
-  const bool track =
-      options_.tracking.enabled && !views_.empty() &&
-      (!options_.tracking.whole_search ||
-       (!tracked_.empty() && frames_since_full_ + 1 < options_.tracking.full_scan_interval));
+  const std::optional<std::vector<Tracked>> expected = std::move(expected_);
+  expected_.reset();
+  // Nothing tracked: the windows go around the expected tags, if any.
+  const bool expecting = tracked_.empty() && expected.has_value();
+  const std::vector<Tracked>& sought = expecting ? *expected : tracked_;
+  const bool track = options_.tracking.enabled && !views_.empty() &&
+                     (!options_.tracking.whole_search ||
+                      ((!tracked_.empty() || expecting) &&
+                       frames_since_full_ + 1 < options_.tracking.full_scan_interval));
   // A colour frame searched in windows is made grey only where the windows'
   // resampling reads it (cv::cvtColor is per pixel, so those pixels are the
   // whole conversion's); the rest of the grey image is left stale.
@@ -984,20 +1005,22 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
   stats_.white_black_diff = WhiteBlackDiff(partial_gray ? image : gray);
   bool whole = !track;
   if (track) {
-    // Each tracked tag in its nearest view first (the view, of those with a
-    // window for it, whose axis lies nearest its centre), then in its other
-    // views only when that one did not find it or found it within kViewTie
-    // of a tie: elsewhere another view's candidate would lose the
-    // deduplication (finish) to the nearest view's, and the tags are those
-    // that searching every view's window gives.
-    const size_t n = tracked_.size(), m = views_.size();
+    // Each tracked tag (or, none tracked, each expected one) in its nearest
+    // view first (the view, of those with a window for it, whose axis lies
+    // nearest its centre), then in its other views only when that one did
+    // not find it or found it within kViewTie of a tie: elsewhere another
+    // view's candidate would lose the deduplication (finish) to the nearest
+    // view's, and the tags are those that searching every view's window
+    // gives.
+    const size_t n = sought.size(), m = views_.size();
+    if (expecting) stats_.expected = static_cast<int>(n);
     std::vector<std::optional<cv::Rect>> around(n * m);  // tag k's window in view i at k * m + i
     std::vector<size_t> nearest(n, m);
     for (size_t k = 0; k < n; ++k) {
       double least = std::numeric_limits<double>::infinity();
       for (size_t i = 0; i < m; ++i) {
-        around[k * m + i] = TrackingWindow(i, tracked_[k]);
-        const double off = OffAxis(views_[i], tracked_[k].centre);
+        around[k * m + i] = TrackingWindow(i, sought[k]);
+        const double off = OffAxis(views_[i], sought[k].centre);
         if (around[k * m + i] && off < least) {
           least = off;
           nearest[k] = i;
@@ -1034,7 +1057,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       const bool settled =
           std::any_of(candidates.begin(), candidates.end(), [&](const Candidate& c) {
             if (c.view != static_cast<int>(a) ||
-                !Matches(tracked_[k], c.detection.target, c.centre)) {
+                !Matches(sought[k], c.detection.target, c.centre)) {
               return false;
             }
             for (size_t i = 0; i < m; ++i) {

@@ -6,6 +6,8 @@
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 
+#include <Eigen/Eigenvalues>
+
 #include "corral/estimation/goal_tracker.h"
 #include "corral/perception/mount.h"
 
@@ -113,6 +115,46 @@ void Eyes::ResetTracking() {
   if (async_tags_) async_tags_->ResetTracking();
   if (tags_) tags_->ResetTracking();
   if (collars_) collars_->ResetTracking();
+}
+
+void Eyes::Expect(std::vector<TagDetector::ExpectedTag> tags) {
+  if (tags_) tags_->Expect(std::move(tags));
+}
+
+std::optional<std::vector<TagDetector::ExpectedTag>> ExpectedTags(
+    const TeamEstimate& estimate, const TeamModel& model,
+    const Eigen::Isometry3d& robot_from_camera, double max_position, double max_theta) {
+  if (!estimate.object || !estimate.object_fresh) return std::nullopt;
+  const ObjectEstimate& o = *estimate.object;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> spread(o.position_covariance);
+  const double sigma_p = std::sqrt(std::max(0.0, spread.eigenvalues().maxCoeff()));
+  const double sigma_theta = o.sigma_theta;
+  if (!(3 * sigma_p <= max_position) || !(3 * sigma_theta <= max_theta)) return std::nullopt;
+  // camera_from_object: the object's planar pose (x, y, theta) in robot i's frame.
+  Eigen::Isometry3d robot_from_object = Eigen::Isometry3d::Identity();
+  robot_from_object.translate(Eigen::Vector3d(o.position.x(), o.position.y(), 0));
+  robot_from_object.rotate(Eigen::AngleAxisd(o.theta, Eigen::Vector3d::UnitZ()));
+  const Eigen::Isometry3d camera_from_object = robot_from_camera.inverse() * robot_from_object;
+  const Eigen::Vector3d camera_in_object = camera_from_object.inverse().translation();
+  std::vector<TagDetector::ExpectedTag> tags;
+  for (const auto& [id, corners] : model.object_tags) {
+    const Eigen::Vector3d centre = (corners[0] + corners[1] + corners[2] + corners[3]) / 4;
+    // The library's corners go (-1, 1), (1, 1), (1, -1), (-1, -1) with tag y
+    // down: x cross (-y) points out of the printed side.
+    const Eigen::Vector3d front = (corners[1] - corners[0]).cross(corners[3] - corners[0]);
+    const Eigen::Vector3d to_camera = camera_in_object - centre;
+    if (!(front.dot(to_camera) > 0)) continue;
+    // A shift of the tag by dp across the line of sight turns its bearing
+    // by dp / range: the position's sigma plus the orientation's at the
+    // tag's lever arm about the object's origin.
+    const double lever = centre.head<2>().norm();
+    TagDetector::ExpectedTag tag;
+    tag.id = id;
+    for (int c = 0; c < 4; ++c) tag.bearings[c] = (camera_from_object * corners[c]).normalized();
+    tag.margin = 3 * (sigma_p + lever * sigma_theta) / std::max(to_camera.norm(), 1e-3);
+    tags.push_back(tag);
+  }
+  return tags;
 }
 
 bool Eyes::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, std::string* error,

@@ -80,6 +80,7 @@ std::optional<RobotPipeline> RobotPipeline::Create(const RobotPipelineOptions& o
   robot.unicycle_ = options.unicycle;
   robot.commanded_motion_ = options.commanded_motion;
   robot.commanded_motion_sigma_ = options.commanded_motion_sigma;
+  robot.expect_tags_ = options.eyes.expect_tags;
   if (options.goal_from_team_file && options.team.scene.goal) {
     robot.goal_in_object_ = options.team.scene.object_pose.Inverse() * *options.team.scene.goal;
   }
@@ -143,6 +144,11 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
     step.estimate = estimator_.Solve(now);
   }
   stepped_ = now;
+  if (expect_tags_) {
+    if (auto tags = ExpectedTags(step.estimate, estimator_.model(), robot_from_camera_)) {
+      eyes_.Expect(*std::move(tags));
+    }
+  }
   step.times.estimate_ms = MillisecondsSince(t0);
 
   const Steady::time_point t1 = Steady::now();

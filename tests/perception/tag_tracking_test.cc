@@ -4,8 +4,9 @@
 // none was tracked found within full_scan_interval frames (at once when
 // nothing is tracked), a tag hidden for
 // up to keep_lost frames found again in its windows, a jump found in the
-// frame its tags are dropped, each tag searched in its nearest view; and
-// the views searched on several threads.
+// frame its tags are dropped, each tag searched in its nearest view, tags
+// searched where a caller expects them when none is tracked; and the views
+// searched on several threads.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -373,6 +374,94 @@ TEST(TagDetectorTracking, KeepLostTagsFoundAgainInTheirWindows) {
       }
     }
   }
+}
+
+// Tags where a caller's estimate expects them, turned by `turn` [rad] about
+// the camera's axis, with `margin` [rad].
+std::vector<TagDetector::ExpectedTag> ExpectAt(const std::vector<Detection>& tags, double turn,
+                                               double margin) {
+  const Eigen::AngleAxisd r(turn, Eigen::Vector3d::UnitZ());
+  std::vector<TagDetector::ExpectedTag> out;
+  for (const Detection& d : tags) {
+    TagDetector::ExpectedTag e;
+    e.id = d.target;
+    for (int c = 0; c < 4; ++c) e.bearings[c] = r * d.bearings[c];
+    e.margin = margin;
+    out.push_back(e);
+  }
+  return out;
+}
+
+// Expected tags stand in for tracked ones when none is tracked: the frame is
+// searched in windows around them and gives a full search's tags and
+// corners. Expected 25 deg from where they are they are not found (no
+// window reaches them, and the frame is not searched whole), unless their
+// margin covers the 25 deg; an empty expectation searches nothing; without
+// one the frame is searched whole at once; the periodic full search still
+// comes; tracked tags, once there, are searched instead; and a detector that
+// does not track ignores expectations.
+TEST(TagDetectorTracking, ExpectedTagsAreSearchedWhereTheyAreExpected) {
+  const Camera camera = OmniCamera(1024, 768);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  RenderWorld world = SquareWorld(1.2, 0.6, 0.6 + kPi / 4 - 0.3);
+  const cv::Mat image = renderer.Render(world, WorldFromCamera(), -1, 0).image;
+  world.object->tag_ids = {-1, -1, -1, -1};
+  const cv::Mat bare = renderer.Render(world, WorldFromCamera(), -1, 1).image;
+  TagDetector full = MakeDetector(camera);
+  const std::vector<Detection> truth = DetectOrFail(full, image);
+  ASSERT_GE(truth.size(), 1u);
+  const double turn = 25 * kPi / 180;
+
+  constexpr int kInterval = 10;
+  TagDetector t = MakeDetector(camera, Tracking(kInterval));
+  EXPECT_TRUE(DetectOrFail(t, bare).empty());
+  EXPECT_TRUE(t.last_frame().full_scan);
+  t.Expect(ExpectAt(truth, 0, 0));
+  std::vector<Detection> got = DetectOrFail(t, image);
+  EXPECT_FALSE(t.last_frame().full_scan);
+  EXPECT_EQ(t.last_frame().expected, static_cast<int>(truth.size()));
+  EXPECT_FALSE(t.last_frame().windows.empty());
+  ASSERT_EQ(Ids(got), Ids(truth));
+  for (size_t i = 0; i < got.size(); ++i) EXPECT_LT(CornerDistance(got[i], truth[i]), 0.05);
+  // Now tracked: the tracked tags are searched, not the expected ones.
+  t.Expect(ExpectAt(truth, turn, 0));
+  EXPECT_EQ(Ids(DetectOrFail(t, image)), Ids(truth));
+  EXPECT_EQ(t.last_frame().expected, 0);
+
+  t.ResetTracking();
+  t.Expect(ExpectAt(truth, turn, 0));
+  EXPECT_TRUE(DetectOrFail(t, image).empty());
+  EXPECT_FALSE(t.last_frame().full_scan);
+  EXPECT_FALSE(t.last_frame().rescanned);
+  EXPECT_FALSE(t.last_frame().windows.empty());
+  t.Expect(ExpectAt(truth, turn, turn));
+  EXPECT_EQ(Ids(DetectOrFail(t, image)), Ids(truth)) << "the margin covers the turn";
+  EXPECT_FALSE(t.last_frame().full_scan);
+
+  t.ResetTracking();
+  t.Expect({});
+  EXPECT_TRUE(DetectOrFail(t, image).empty());
+  EXPECT_FALSE(t.last_frame().full_scan);
+  EXPECT_TRUE(t.last_frame().windows.empty());
+  EXPECT_EQ(t.last_frame().view_pixels, 0);
+  EXPECT_EQ(Ids(DetectOrFail(t, image)), Ids(truth)) << "no expectation: searched whole";
+  EXPECT_TRUE(t.last_frame().full_scan);
+
+  // Misplaced every frame: found at the periodic full search.
+  t.ResetTracking();
+  for (int k = 1; k <= kInterval; ++k) {
+    t.Expect(ExpectAt(truth, turn, 0));
+    got = DetectOrFail(t, image);
+    EXPECT_EQ(t.last_frame().full_scan, k == kInterval) << "frame " << k;
+    EXPECT_EQ(Ids(got), k == kInterval ? Ids(truth) : std::vector<int>{}) << "frame " << k;
+  }
+
+  TagDetector plain = MakeDetector(camera);
+  plain.Expect({});
+  EXPECT_EQ(Ids(DetectOrFail(plain, image)), Ids(truth));
+  EXPECT_TRUE(plain.last_frame().full_scan);
 }
 
 // Views searched on several threads (view_threads): every frame of a

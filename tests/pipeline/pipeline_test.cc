@@ -1,13 +1,15 @@
 // The pipeline's glue: team file -> detector specs and estimator model
 // (checked against the estimator's own prism geometry), a
 // replay of the shipped sample with shared detections arriving late, and
-// each robot's simulated camera seeing a tag where the sample starts.
+// each robot's simulated camera seeing a tag where the sample starts, and
+// the tags an estimate of the object expects there.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <opencv2/core.hpp>
+#include <set>
 
 #include "corral/pipeline/eyes.h"
 #include "corral/pipeline/replay.h"
@@ -223,6 +225,109 @@ TEST(Pipeline, EveryRobotSeesATagWhereTheSampleStarts) {
     }
     EXPECT_GE(frames_with_tag, kFrames - 1);
   }
+}
+
+// Angle between two directions [rad].
+double Angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+// Where the sample starts, an estimate holding the object's true pose expects
+// the tags on the faces each robot's camera sees from the front (the
+// polygon's outward normals, not the corners' order, as the oracle): every
+// tag the robot's detector finds is expected, its corners within 1 deg of
+// the expected bearings (2 pixels at 640x480, a quarter of the motion a
+// frame is allowed); the faces turned away expect nothing. A stale or
+// uncertain estimate expects nothing (the frame is searched whole), and the
+// margin grows with the estimate's sigma.
+TEST(Pipeline, AnEstimateOfTheObjectExpectsTheTagsTheRobotSees) {
+  const Team team = SampleTeam();
+  const std::optional<ConvexPolygon> polygon = TaggedPolygon(team);
+  ASSERT_TRUE(polygon);
+  const Pose2& world_from_object = team.scene.object_pose;
+  std::map<int, Pose2> robots;
+  for (const Robot& r : team.scene.robots) robots[r.id] = r.pose;
+  std::string error;
+  int found = 0, turned_away = 0;
+  for (const Robot& r : team.scene.robots) {
+    SCOPED_TRACE("robot " + std::to_string(r.id));
+    const std::optional<SimCamera> camera =
+        SimCamera::Create(team, r.id, 640, 480, SimCameraOptions(team), &error);
+    ASSERT_TRUE(camera) << error;
+    const TeamModel model = MakeTeamModel(team, {{r.id, camera->robot_from_camera()}});
+    const Pose2 robot_from_object = r.pose.Inverse() * world_from_object;
+    TeamEstimate estimate;
+    estimate.object = ObjectEstimate{};
+    estimate.object->position = robot_from_object.t;
+    estimate.object->theta = robot_from_object.theta;
+    estimate.object->position_covariance = Eigen::Matrix2d::Identity() * 1e-6;
+    estimate.object->sigma_theta = 0.002;
+    estimate.object_fresh = true;
+    const std::optional<std::vector<TagDetector::ExpectedTag>> expected =
+        ExpectedTags(estimate, model, camera->robot_from_camera());
+    ASSERT_TRUE(expected);
+
+    // The faces whose outward normal points toward the camera (world frame).
+    const Eigen::Vector3d lens = Eigen::Vector3d(r.pose.t.x(), r.pose.t.y(), 0) +
+                                 Eigen::AngleAxisd(r.pose.theta, Eigen::Vector3d::UnitZ()) *
+                                     camera->robot_from_camera().translation();
+    std::set<int> facing;
+    for (int f = 0; f < polygon->size() && f < static_cast<int>(team.object.tags.ids.size()); ++f) {
+      const Vec2 edge = polygon->Edge(f);
+      const Vec2 mid = world_from_object * (polygon->vertex(f) + edge / 2);
+      const Vec2 normal = Rotate(Vec2(edge.y(), -edge.x()), world_from_object.theta);
+      if (normal.dot(lens.head<2>() - mid) > 0) facing.insert(team.object.tags.ids[f]);
+    }
+    std::set<int> expected_ids;
+    for (const TagDetector::ExpectedTag& t : *expected) {
+      expected_ids.insert(t.id);
+      EXPECT_GT(t.margin, 0);
+      EXPECT_LT(t.margin, 0.01) << "tag " << t.id;
+    }
+    EXPECT_EQ(expected_ids, facing);
+    turned_away += static_cast<int>(team.object.tags.ids.size() - facing.size());
+
+    std::optional<TagDetector> detector = TagDetector::Create(camera->camera(), {}, &error);
+    ASSERT_TRUE(detector) << error;
+    cv::Mat image;
+    ASSERT_TRUE(camera->Render(FromSeconds(0), world_from_object, robots, &image, &error)) << error;
+    const std::optional<std::vector<Detection>> tags = detector->Detect(image, &error);
+    ASSERT_TRUE(tags) << error;
+    for (const Detection& d : *tags) {
+      const auto e =
+          std::find_if(expected->begin(), expected->end(),
+                       [&](const TagDetector::ExpectedTag& t) { return t.id == d.target; });
+      ASSERT_NE(e, expected->end()) << "tag " << d.target << " found, not expected";
+      ++found;
+      for (int c = 0; c < 4; ++c) {
+        EXPECT_LT(Angle(d.bearings[c], e->bearings[c]), std::numbers::pi / 180)
+            << "tag " << d.target << " corner " << c;
+      }
+    }
+
+    // Stale, or uncertain beyond 3 sigma = 5 cm or 0.1 rad: nothing expected.
+    TeamEstimate stale = estimate;
+    stale.object_fresh = false;
+    EXPECT_FALSE(ExpectedTags(stale, model, camera->robot_from_camera()));
+    TeamEstimate vague = estimate;
+    vague.object->position_covariance = Eigen::Matrix2d::Identity() * 0.02 * 0.02;
+    EXPECT_FALSE(ExpectedTags(vague, model, camera->robot_from_camera()));
+    vague = estimate;
+    vague.object->sigma_theta = 0.04;
+    EXPECT_FALSE(ExpectedTags(vague, model, camera->robot_from_camera()));
+    // Within those bounds the margin grows with the sigma.
+    TeamEstimate wider = estimate;
+    wider.object->position_covariance *= 100;
+    const std::optional<std::vector<TagDetector::ExpectedTag>> wide =
+        ExpectedTags(wider, model, camera->robot_from_camera());
+    ASSERT_TRUE(wide);
+    ASSERT_EQ(wide->size(), expected->size());
+    for (size_t k = 0; k < wide->size(); ++k) {
+      EXPECT_GT((*wide)[k].margin, (*expected)[k].margin);
+    }
+  }
+  EXPECT_GE(found, 2);
+  EXPECT_GE(turned_away, 1) << "every face toward every camera: the facing test is untested";
 }
 
 }  // namespace

@@ -180,8 +180,9 @@ struct ReplayCommand {
   // seeds each solve that every detection agrees with (large teams).
   bool warm_seed = false;
   TagFlags tags;
-  int prefetch = 4;       // frames decoded ahead on a second thread; 0: on the replay's own
-  bool progress = false;  // a progress bar on stderr even when it is not a terminal
+  bool expect_tags = true;  // EyesOptions::expect_tags
+  int prefetch = 4;         // frames decoded ahead on a second thread; 0: on the replay's own
+  bool progress = false;    // a progress bar on stderr even when it is not a terminal
 };
 
 // `corral replay`: the recorded dataset through every robot's perception,
@@ -243,7 +244,8 @@ struct NodeCommand {
   // A neighbour's detections are used from this long after their stamp
   // (RobotPipelineOptions::share_delay); as ReplayCommand::share_delay [s].
   double share_delay = 0.0;
-  bool warm_seed = false;  // as ReplayCommand::warm_seed
+  bool warm_seed = false;   // as ReplayCommand::warm_seed
+  bool expect_tags = true;  // as ReplayCommand::expect_tags
   // One JSON line per control step into this file (docs/design.md, Formats:
   // node trace): mode, command, constraints, estimates, goal and truth.
   std::optional<std::filesystem::path> trace;

@@ -295,9 +295,10 @@ class TagDetector {
   struct FrameStats {
     bool full_scan = true;
     bool rescanned = false;
-    int lost = 0;                 // tracked tags not found again in the windows
-    int dropped = 0;              // of those, missed more than keep_lost frames: no longer tracked
-    int tracked = 0;              // tags tracked for the next frame (found, or missed but kept)
+    int lost = 0;      // tracked tags not found again in the windows
+    int dropped = 0;   // of those, missed more than keep_lost frames: no longer tracked
+    int tracked = 0;   // tags tracked for the next frame (found, or missed but kept)
+    int expected = 0;  // Expect's tags searched for in windows (no tag was tracked), else 0
     std::vector<Window> windows;  // searched by the library (none for a full scan)
     double view_pixels = 0;       // view pixels resampled and searched
     int white_black_diff = 0;     // the library's min_white_black_diff [grey levels]
@@ -310,6 +311,23 @@ class TagDetector {
   // so the next Detect searches around them too; one that overlaps a tag
   // tracked though missed replaces it (seen, no longer missed).
   void Track(const std::vector<Detection>& tags);
+  // A tag where the caller's estimate puts it in the next frame: its
+  // corners' bearings in the camera frame (the library's corner order), and
+  // how far [rad] they may lie off them beyond the motion tracking allows a
+  // frame (tracking.margin_deg).
+  struct ExpectedTag {
+    int id = 0;
+    std::array<Eigen::Vector3d, 4> bearings;
+    double margin = 0;  // [rad]
+  };
+  // Tracking on: the tags the next frame is expected to show. A next Detect
+  // that tracks no tag and is not due for its full scan searches windows
+  // around these instead of every view, as it searches around tracked tags;
+  // one not found there is not looked for elsewhere until the full scan (a
+  // tag appearing away from every expected and tracked one is found within
+  // full_scan_interval frames either way), and an empty list searches
+  // nothing. Used by the next Detect only; ResetTracking forgets it.
+  void Expect(std::vector<ExpectedTag> tags);
 
  private:
   // The resampling of a view (cv::remap's bilinear fixed point): per view
@@ -333,9 +351,10 @@ class TagDetector {
     int id = 0;
     std::array<Eigen::Vector3d, 4> bearings;
     Eigen::Vector3d centre = Eigen::Vector3d::UnitZ();
-    double size = 0;  // [rad]
-    int missed = 0;   // frames since it was last seen [frames]
-    // The motion allowed since it was seen: margin_deg per frame [rad].
+    double size = 0;   // [rad]
+    int missed = 0;    // frames since it was last seen [frames]
+    double extra = 0;  // margin beyond the motion's (ExpectedTag::margin) [rad]
+    // The motion allowed since it was seen, margin_deg per frame, and extra [rad].
     double Margin(double margin_deg) const;
   };
   static Tracked MakeTracked(const Detection& tag);
@@ -390,6 +409,7 @@ class TagDetector {
   // Tracking: the last frame's tags and the frames searched in windows
   // since the last full search.
   std::vector<Tracked> tracked_;
+  std::optional<std::vector<Tracked>> expected_;  // Expect's, for the next Detect
   int frames_since_full_ = 0;
   FrameStats stats_;
 };

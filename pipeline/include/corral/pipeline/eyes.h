@@ -62,6 +62,11 @@ struct EyesOptions {
   // (tags.tracking.enabled): the frame's one switch; the rest of its
   // tracking settings are used as given.
   CollarDetector::Options collars;
+  // RobotPipeline: after each step the eyes expect the object's tags where
+  // the step's estimate puts them (ExpectedTags, Expect), so that a next
+  // frame that tracks no tag searches around those instead of every view.
+  // False: such a frame searches every view.
+  bool expect_tags = true;
 };
 
 class Eyes {
@@ -88,6 +93,10 @@ class Eyes {
            std::string* collar_note = nullptr, SeeTimes* times = nullptr);
 
   void ResetTracking();
+  // Where the next frame's tags are expected (TagDetector::Expect), when the
+  // frame tracks none; ignored with tag_search_lag, whose whole searches
+  // keep no frame waiting.
+  void Expect(std::vector<TagDetector::ExpectedTag> tags);
   // The detector of the frames (with tag_search_lag, the tracking one).
   const TagDetector& tag_detector() const { return async_tags_ ? async_tags_->tracker() : *tags_; }
   // With tag_search_lag, the asynchronous detector; else null.
@@ -116,6 +125,17 @@ class Eyes {
 // nothing when the frame has none or it points at or above the horizon.
 std::optional<Vec2> GoalInRobotFrame(const FrameDetections& frame,
                                      const Eigen::Isometry3d& robot_from_camera);
+
+// The object's tags where `estimate` puts them for a camera at
+// robot_from_camera on robot i (the estimate's origin): the tags of
+// model.object_tags whose front faces the camera, each margin three standard
+// deviations of the object's pose seen from the camera. Nothing (search as
+// without an estimate) when the object is not freshly estimated, or its
+// position is uncertain beyond 3 sigma = max_position [m] or its orientation
+// beyond 3 sigma = max_theta [rad].
+std::optional<std::vector<TagDetector::ExpectedTag>> ExpectedTags(
+    const TeamEstimate& estimate, const TeamModel& model,
+    const Eigen::Isometry3d& robot_from_camera, double max_position = 0.05, double max_theta = 0.1);
 
 // A copy of `image` (BGR) with every detection drawn: tag outlines with
 // their id and first corner marked, collar centres with robot id and range,

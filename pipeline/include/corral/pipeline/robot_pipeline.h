@@ -198,6 +198,7 @@ class RobotPipeline {
   std::set<int> heard_;
   GoalTracker goal_;
   Vec2 commanded_ = Vec2::Zero();  // the last command [m/s], the motion until the next step
+  bool expect_tags_ = true;
   std::optional<UnicycleLimits> unicycle_;
   std::optional<Vec2> goal_in_object_;  // the team file's goal in the object's start frame
   UnicycleCommand tracked_;             // a unicycle's (v, omega) at the previous step
