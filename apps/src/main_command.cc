@@ -441,10 +441,7 @@ Subcommand AddNode(CLI::App* app) {
       ->check(CLI::Range(0, 10))
       ->capture_default_str();
   AddTagFlags(sub, &node->tags);
-  sub->add_flag("!--no-tag-expect", node->expect_tags,
-                std::string(kNoTagExpectHelp) +
-                    "; with --tag-search-lag 0 only: the worker's whole searches keep no frame "
-                    "waiting");
+  sub->add_flag("!--no-tag-expect", node->expect_tags, kNoTagExpectHelp);
   sub->add_flag("--warm-seed", node->warm_seed, kWarmSeedHelp);
   sub->add_option("--share-delay", node->share_delay,
                   "Use a neighbour's detections only from this long after their stamp, as "

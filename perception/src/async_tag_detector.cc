@@ -83,8 +83,9 @@ std::optional<std::vector<Detection>> AsyncTagDetector::Detect(const cv::Mat& im
   }
   std::optional<std::vector<Detection>> tags = tracker_.Detect(image, error);
   if (!tags) return std::nullopt;
-  const bool due = frame_ == 0 || tracker_.last_frame().tracked == 0 ||
-                   tracker_.last_frame().dropped > 0 ||
+  const TagDetector::FrameStats& searched = tracker_.last_frame();
+  const bool due = frame_ == 0 || (searched.tracked == 0 && !searched.expecting) ||
+                   searched.dropped > 0 ||
                    frame_ - last_start_ >= options_.detector.tracking.full_scan_interval;
   if (in_flight_since_ < 0 && due) {
     worker_->Start(image.clone());  // the caller may reuse its buffer

@@ -1013,6 +1013,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
     // view's, and the tags are those that searching every view's window
     // gives.
     const size_t n = sought.size(), m = views_.size();
+    stats_.expecting = expecting;
     if (expecting) stats_.expected = static_cast<int>(n);
     std::vector<std::optional<cv::Rect>> around(n * m);  // tag k's window in view i at k * m + i
     std::vector<size_t> nearest(n, m);

@@ -118,7 +118,11 @@ void Eyes::ResetTracking() {
 }
 
 void Eyes::Expect(std::vector<TagDetector::ExpectedTag> tags) {
-  if (tags_) tags_->Expect(std::move(tags));
+  if (async_tags_) {
+    async_tags_->Expect(std::move(tags));
+  } else if (tags_) {
+    tags_->Expect(std::move(tags));
+  }
 }
 
 std::optional<std::vector<TagDetector::ExpectedTag>> ExpectedTags(

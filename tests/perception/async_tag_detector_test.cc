@@ -2,11 +2,13 @@
 // on rendered sequences: the same tags with the same corners once tracked,
 // a tag appearing away from the tracked ones reported within
 // full_scan_interval + merge_lag frames, a jump found again merge_lag frames
-// after its tags are dropped, the frames' tags the same on every run.
+// after its tags are dropped, the frames' tags the same on every run, and
+// expected tags standing in for the whole search when nothing is tracked.
 #include "corral/perception/async_tag_detector.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "perception/tag_test_scene.h"
@@ -175,6 +177,51 @@ TEST(AsyncTagDetector, NewTagsWithinTheBoundAndJumpsAfterTheLag) {
   async.ResetTracking();
   EXPECT_TRUE(DetectOrFail(async, jumped).empty());
   EXPECT_TRUE(async.last_frame().started);
+}
+
+// Nothing to track (the bar's faces bare): a whole search starts each time
+// the one before has joined, unless the frame searched where tags were
+// expected (Expect, here an empty expectation): then only at the first frame
+// and every full_scan_interval frames. Expected where they are, the bar's
+// tags are found in the first frame, before any whole search joins.
+TEST(AsyncTagDetector, AnExpectationStandsInForTheWholeSearchWhenNothingIsTracked) {
+  const Camera camera = OmniCamera(1024, 768);
+  constexpr int kInterval = 5, kLag = 1, kFrames = 12;
+  AsyncTagDetector async = MakeAsync(camera, kInterval, kLag);
+  RenderOptions render;
+  render.supersampling = 1;
+  const Renderer renderer(MakeRenderCamera(camera), render);
+  RenderWorld bare_world = Bar(false);
+  std::fill(bare_world.object->tag_ids.begin(), bare_world.object->tag_ids.end(), -1);
+  const cv::Mat bare = renderer.Render(bare_world, WorldFromCamera(), -1, 0).image;
+  int started = 0;
+  for (int k = 0; k < kFrames; ++k) {
+    EXPECT_TRUE(DetectOrFail(async, bare).empty());
+    started += async.last_frame().started;
+  }
+  EXPECT_GE(started, kFrames / 2) << "nothing tracked: a whole search after each one";
+  async.ResetTracking();
+  for (int k = 0; k < kFrames; ++k) {
+    async.Expect({});
+    EXPECT_TRUE(DetectOrFail(async, bare).empty());
+    EXPECT_EQ(async.last_frame().started, k % kInterval == 0) << "frame " << k;
+  }
+
+  const cv::Mat image = renderer.Render(Bar(true), WorldFromCamera(), -1, 1).image;
+  TagDetector whole = MakeDetector(camera);
+  const std::vector<Detection> truth = tag_test::DetectOrFail(whole, image);
+  ASSERT_EQ(Ids(truth), (std::vector<int>{5, 7}));
+  std::vector<TagDetector::ExpectedTag> expected;
+  for (const Detection& d : truth) {
+    TagDetector::ExpectedTag e;
+    e.id = d.target;
+    for (int c = 0; c < 4; ++c) e.bearings[c] = d.bearings[c];
+    expected.push_back(e);
+  }
+  async.ResetTracking();
+  async.Expect(expected);
+  EXPECT_EQ(Ids(DetectOrFail(async, image)), Ids(truth));
+  EXPECT_FALSE(async.last_frame().merged);
 }
 
 TEST(AsyncTagDetector, RefusesBadOptionsAndImages) {

@@ -26,11 +26,11 @@ class AsyncTagDetector {
     // The whole search of frame k joins tracking at frame k + merge_lag,
     // before that frame's windows are searched (the frame waits for it if
     // the worker is late) [frames], 1..full_scan_interval. A whole search
-    // starts on the first frame, when nothing is tracked, when a tracked tag
-    // is dropped (tracking.keep_lost) and every full_scan_interval frames,
-    // each once the previous
-    // one has joined; so a tag that appears away from the tracked ones is
-    // reported within full_scan_interval + merge_lag frames.
+    // starts on the first frame, when nothing is tracked and no tag was
+    // expected (Expect), when a tracked tag is dropped (tracking.keep_lost)
+    // and every full_scan_interval frames, each once the previous one has
+    // joined; so a tag that appears away from the tracked (and expected)
+    // ones is reported within full_scan_interval + merge_lag frames.
     int merge_lag = 3;
     bool IsValid(std::string* error) const;
   };
@@ -51,6 +51,10 @@ class AsyncTagDetector {
   // one camera in order; the image is copied for the worker. Nothing, with
   // the reason in *error, for an image the detector refuses.
   std::optional<std::vector<Detection>> Detect(const cv::Mat& image, std::string* error);
+  // The tags the next frame is expected to show (TagDetector::Expect): a
+  // frame that tracks none searches around them, and starts no whole search
+  // for want of tracked tags.
+  void Expect(std::vector<TagDetector::ExpectedTag> tags) { tracker_.Expect(std::move(tags)); }
 
   // How the last Detect went: whether a whole search joined tracking (and
   // how long the frame waited for it [ms]), and whether one started.

@@ -295,10 +295,11 @@ class TagDetector {
   struct FrameStats {
     bool full_scan = true;
     bool rescanned = false;
-    int lost = 0;      // tracked tags not found again in the windows
-    int dropped = 0;   // of those, missed more than keep_lost frames: no longer tracked
-    int tracked = 0;   // tags tracked for the next frame (found, or missed but kept)
-    int expected = 0;  // Expect's tags searched for in windows (no tag was tracked), else 0
+    int lost = 0;                 // tracked tags not found again in the windows
+    int dropped = 0;              // of those, missed more than keep_lost frames: no longer tracked
+    int tracked = 0;              // tags tracked for the next frame (found, or missed but kept)
+    bool expecting = false;       // no tag tracked: the windows went around Expect's tags
+    int expected = 0;             // how many of those
     std::vector<Window> windows;  // searched by the library (none for a full scan)
     double view_pixels = 0;       // view pixels resampled and searched
     int white_black_diff = 0;     // the library's min_white_black_diff [grey levels]

@@ -93,9 +93,8 @@ class Eyes {
            std::string* collar_note = nullptr, SeeTimes* times = nullptr);
 
   void ResetTracking();
-  // Where the next frame's tags are expected (TagDetector::Expect), when the
-  // frame tracks none; ignored with tag_search_lag, whose whole searches
-  // keep no frame waiting.
+  // Where the next frame's tags are expected (TagDetector::Expect and
+  // AsyncTagDetector::Expect), for a frame that tracks none.
   void Expect(std::vector<TagDetector::ExpectedTag> tags);
   // The detector of the frames (with tag_search_lag, the tracking one).
   const TagDetector& tag_detector() const { return async_tags_ ? async_tags_->tracker() : *tags_; }
