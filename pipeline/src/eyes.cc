@@ -85,6 +85,10 @@ TeamModel MakeTeamModel(const Team& team, const std::map<int, Eigen::Isometry3d>
 std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& robot_from_camera,
                                  const Team* team, int observer, const EyesOptions& options,
                                  std::string* error) {
+  if (!(options.expect_max_age >= 0) || !std::isfinite(options.expect_max_age)) {
+    *error = "eyes: expect_max_age must be a finite age >= 0 [s]";
+    return std::nullopt;
+  }
   TagDetector::Options tag_options = options.tags;
   if (team) tag_options.family = team->object.tags.family;
   if (options.views_from_mount) tag_options.rings = RingsForMount(camera, robot_from_camera);
@@ -108,21 +112,20 @@ std::optional<Eyes> Eyes::Create(const Camera& camera, const Eigen::Isometry3d& 
                                      GoalMarkerSpec(*team), collar_options, error);
     if (!collars) return std::nullopt;
   }
-  return Eyes(observer, std::move(tags), std::move(async_tags), std::move(collars));
+  return Eyes(observer, std::move(tags), std::move(async_tags), std::move(collars),
+              FromSeconds(options.expect_max_age));
 }
 
 void Eyes::ResetTracking() {
   if (async_tags_) async_tags_->ResetTracking();
   if (tags_) tags_->ResetTracking();
   if (collars_) collars_->ResetTracking();
+  expected_.reset();
 }
 
-void Eyes::Expect(std::vector<TagDetector::ExpectedTag> tags) {
-  if (async_tags_) {
-    async_tags_->Expect(std::move(tags));
-  } else if (tags_) {
-    tags_->Expect(std::move(tags));
-  }
+void Eyes::Expect(std::vector<TagDetector::ExpectedTag> tags, Nanoseconds stamp) {
+  expected_ = std::move(tags);
+  expected_at_ = stamp;
 }
 
 std::optional<std::vector<TagDetector::ExpectedTag>> ExpectedTags(
@@ -165,6 +168,14 @@ bool Eyes::See(const cv::Mat& image, Nanoseconds stamp, FrameDetections* frame, 
                std::string* collar_note, SeeTimes* times) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
+  if (expected_ && stamp >= expected_at_ && stamp - expected_at_ <= expect_max_age_) {
+    if (async_tags_) {
+      async_tags_->Expect(*std::move(expected_));
+    } else {
+      tags_->Expect(*std::move(expected_));
+    }
+  }
+  expected_.reset();
   std::optional<std::vector<Detection>> tags =
       async_tags_ ? async_tags_->Detect(image, error) : tags_->Detect(image, error);
   if (!tags) return false;

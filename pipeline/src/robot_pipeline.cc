@@ -146,7 +146,7 @@ RobotStep RobotPipeline::Step(Nanoseconds now, const FrameDetections& own,
   stepped_ = now;
   if (expect_tags_) {
     if (auto tags = ExpectedTags(step.estimate, estimator_.model(), robot_from_camera_)) {
-      eyes_.Expect(*std::move(tags));
+      eyes_.Expect(*std::move(tags), now);
     }
   }
   step.times.estimate_ms = MillisecondsSince(t0);

@@ -330,5 +330,84 @@ TEST(Pipeline, AnEstimateOfTheObjectExpectsTheTagsTheRobotSees) {
   EXPECT_GE(turned_away, 1) << "every face toward every camera: the facing test is untested";
 }
 
+// An expectation serves the next frame alone, and only when that frame
+// comes within expect_max_age after the estimate: the frame, tracking no
+// tag, is then searched in windows around the expected tags and finds what
+// a whole search finds; a frame older or earlier than that, or the frame
+// after, is searched whole, as is one after ResetTracking.
+TEST(Pipeline, EyesUseAnExpectationInTheNextFrameWhileItIsFresh) {
+  const Team team = SampleTeam();
+  const Robot& r = team.scene.robots.front();
+  std::map<int, Pose2> robots;
+  for (const Robot& b : team.scene.robots) robots[b.id] = b.pose;
+  std::string error;
+  const std::optional<SimCamera> camera =
+      SimCamera::Create(team, r.id, 640, 480, SimCameraOptions(team), &error);
+  ASSERT_TRUE(camera) << error;
+  cv::Mat image;
+  ASSERT_TRUE(camera->Render(FromSeconds(0), team.scene.object_pose, robots, &image, &error))
+      << error;
+  const TeamModel model = MakeTeamModel(team, {{r.id, camera->robot_from_camera()}});
+  const Pose2 robot_from_object = r.pose.Inverse() * team.scene.object_pose;
+  TeamEstimate estimate;
+  estimate.object = ObjectEstimate{};
+  estimate.object->position = robot_from_object.t;
+  estimate.object->theta = robot_from_object.theta;
+  estimate.object->position_covariance = Eigen::Matrix2d::Identity() * 1e-6;
+  estimate.object->sigma_theta = 0.002;
+  estimate.object_fresh = true;
+  const std::optional<std::vector<TagDetector::ExpectedTag>> expected =
+      ExpectedTags(estimate, model, camera->robot_from_camera());
+  ASSERT_TRUE(expected);
+
+  EyesOptions options;
+  std::optional<Eyes> eyes =
+      Eyes::Create(camera->camera(), camera->robot_from_camera(), &team, r.id, options, &error);
+  ASSERT_TRUE(eyes) << error;
+  const Nanoseconds t0 = FromSeconds(1);
+  const auto tags_at = [&](Nanoseconds stamp) {
+    FrameDetections frame;
+    EXPECT_TRUE(eyes->See(image, stamp, &frame, &error)) << error;
+    std::vector<int> ids;
+    for (const Detection& d : frame.detections) {
+      if (d.kind == Detection::Kind::kTag) ids.push_back(d.target);
+    }
+    return ids;
+  };
+  const std::vector<int> whole = tags_at(t0);
+  ASSERT_FALSE(whole.empty());
+  const TagDetector& detector = eyes->tag_detector();
+
+  eyes->ResetTracking();
+  eyes->Expect(*expected, t0);
+  EXPECT_EQ(tags_at(t0 + FromSeconds(0.1)), whole);
+  EXPECT_TRUE(detector.last_frame().expecting);
+  EXPECT_FALSE(detector.last_frame().full_scan);
+
+  for (const double late : {options.expect_max_age + 0.05, -0.1}) {
+    SCOPED_TRACE("frame " + std::to_string(late) + " s after the estimate");
+    eyes->ResetTracking();
+    eyes->Expect({}, t0);
+    EXPECT_EQ(tags_at(t0 + FromSeconds(late)), whole);
+    EXPECT_TRUE(detector.last_frame().full_scan);
+  }
+
+  eyes->ResetTracking();
+  eyes->Expect({}, t0);
+  EXPECT_TRUE(tags_at(t0 + FromSeconds(0.1)).empty()) << "an empty expectation searches nothing";
+  EXPECT_EQ(tags_at(t0 + FromSeconds(0.2)), whole) << "the frame after: no expectation left";
+  EXPECT_TRUE(detector.last_frame().full_scan);
+
+  eyes->Expect({}, t0);
+  eyes->ResetTracking();
+  EXPECT_EQ(tags_at(t0 + FromSeconds(0.1)), whole);
+  EXPECT_TRUE(detector.last_frame().full_scan);
+
+  options.expect_max_age = -1;
+  EXPECT_FALSE(
+      Eyes::Create(camera->camera(), camera->robot_from_camera(), &team, r.id, options, &error));
+  EXPECT_NE(error.find("expect_max_age"), std::string::npos) << error;
+}
+
 }  // namespace
 }  // namespace corral

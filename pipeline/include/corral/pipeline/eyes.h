@@ -67,6 +67,10 @@ struct EyesOptions {
   // frame that tracks no tag searches around those instead of every view.
   // False: such a frame searches every view.
   bool expect_tags = true;
+  // An expectation is used by the next frame only, and not when that frame
+  // comes more than this after the estimate it came from: the robot may
+  // have turned past its windows by then [s].
+  double expect_max_age = 0.3;
 };
 
 class Eyes {
@@ -93,9 +97,11 @@ class Eyes {
            std::string* collar_note = nullptr, SeeTimes* times = nullptr);
 
   void ResetTracking();
-  // Where the next frame's tags are expected (TagDetector::Expect and
-  // AsyncTagDetector::Expect), for a frame that tracks none.
-  void Expect(std::vector<TagDetector::ExpectedTag> tags);
+  // Where the next frame's tags are expected by an estimate at `stamp`
+  // (TagDetector::Expect and AsyncTagDetector::Expect), for a frame that
+  // tracks none: used by the next See, when its frame is stamped within
+  // expect_max_age after `stamp`, and forgotten there either way.
+  void Expect(std::vector<TagDetector::ExpectedTag> tags, Nanoseconds stamp);
   // The detector of the frames (with tag_search_lag, the tracking one).
   const TagDetector& tag_detector() const { return async_tags_ ? async_tags_->tracker() : *tags_; }
   // With tag_search_lag, the asynchronous detector; else null.
@@ -108,15 +114,19 @@ class Eyes {
 
  private:
   Eyes(int observer, std::optional<TagDetector> tags, std::optional<AsyncTagDetector> async_tags,
-       std::optional<CollarDetector> collars)
+       std::optional<CollarDetector> collars, Nanoseconds expect_max_age)
       : observer_(observer),
         tags_(std::move(tags)),
         async_tags_(std::move(async_tags)),
-        collars_(std::move(collars)) {}
+        collars_(std::move(collars)),
+        expect_max_age_(expect_max_age) {}
   int observer_;
   std::optional<TagDetector> tags_;  // one of the two
   std::optional<AsyncTagDetector> async_tags_;
   std::optional<CollarDetector> collars_;
+  Nanoseconds expect_max_age_;
+  std::optional<std::vector<TagDetector::ExpectedTag>> expected_;  // Expect's, for the next See
+  Nanoseconds expected_at_{0};                                     // its estimate's stamp
 };
 
 // The goal marker's centre on the floor in the robot frame, from the frame's
