@@ -684,11 +684,9 @@ void TagDetector::Expect(std::vector<ExpectedTag> tags) {
   if (!options_.tracking.enabled) return;
   std::vector<Tracked> expected;
   for (const ExpectedTag& e : tags) {
-    Detection d;
-    d.target = e.id;
-    d.bearings.assign(e.bearings.begin(), e.bearings.end());
-    for (Eigen::Vector3d& b : d.bearings) b.normalize();
-    Tracked t = MakeTracked(d);
+    std::array<Eigen::Vector3d, 4> bearings;
+    for (int m = 0; m < 4; ++m) bearings[m] = e.bearings[m].normalized();
+    Tracked t = MakeTracked(e.id, bearings.data());
     t.extra = std::max(0.0, e.margin);
     expected.push_back(t);
   }
@@ -702,12 +700,16 @@ double TagDetector::Tracked::Margin(double margin_deg) const {
 }
 
 TagDetector::Tracked TagDetector::MakeTracked(const Detection& d) {
+  return MakeTracked(d.target, d.bearings.data());
+}
+
+TagDetector::Tracked TagDetector::MakeTracked(int id, const Eigen::Vector3d* bearings) {
   Tracked t;
-  t.id = d.target;
+  t.id = id;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (int m = 0; m < 4; ++m) {
-    t.bearings[m] = d.bearings[m];
-    sum += d.bearings[m];
+    t.bearings[m] = bearings[m];
+    sum += bearings[m];
   }
   t.centre = sum.normalized();
   for (int a = 0; a < 4; ++a) {

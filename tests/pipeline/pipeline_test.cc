@@ -232,6 +232,20 @@ double Angle(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));
 }
 
+// A fresh estimate of robot `world_from_robot` holding the object's true
+// pose (world_from_object) in its frame, 1 mm and 0.002 rad sure.
+TeamEstimate TrueObjectEstimate(const Pose2& world_from_robot, const Pose2& world_from_object) {
+  const Pose2 robot_from_object = world_from_robot.Inverse() * world_from_object;
+  TeamEstimate estimate;
+  estimate.object = ObjectEstimate{};
+  estimate.object->position = robot_from_object.t;
+  estimate.object->theta = robot_from_object.theta;
+  estimate.object->position_covariance = Eigen::Matrix2d::Identity() * 1e-6;
+  estimate.object->sigma_theta = 0.002;
+  estimate.object_fresh = true;
+  return estimate;
+}
+
 // Where the sample starts, an estimate holding the object's true pose expects
 // the tags on the faces each robot's camera sees from the front (the
 // polygon's outward normals, not the corners' order, as the oracle): every
@@ -255,14 +269,7 @@ TEST(Pipeline, AnEstimateOfTheObjectExpectsTheTagsTheRobotSees) {
         SimCamera::Create(team, r.id, 640, 480, SimCameraOptions(team), &error);
     ASSERT_TRUE(camera) << error;
     const TeamModel model = MakeTeamModel(team, {{r.id, camera->robot_from_camera()}});
-    const Pose2 robot_from_object = r.pose.Inverse() * world_from_object;
-    TeamEstimate estimate;
-    estimate.object = ObjectEstimate{};
-    estimate.object->position = robot_from_object.t;
-    estimate.object->theta = robot_from_object.theta;
-    estimate.object->position_covariance = Eigen::Matrix2d::Identity() * 1e-6;
-    estimate.object->sigma_theta = 0.002;
-    estimate.object_fresh = true;
+    const TeamEstimate estimate = TrueObjectEstimate(r.pose, world_from_object);
     const std::optional<std::vector<TagDetector::ExpectedTag>> expected =
         ExpectedTags(estimate, model, camera->robot_from_camera());
     ASSERT_TRUE(expected);
@@ -348,14 +355,7 @@ TEST(Pipeline, EyesUseAnExpectationInTheNextFrameWhileItIsFresh) {
   ASSERT_TRUE(camera->Render(FromSeconds(0), team.scene.object_pose, robots, &image, &error))
       << error;
   const TeamModel model = MakeTeamModel(team, {{r.id, camera->robot_from_camera()}});
-  const Pose2 robot_from_object = r.pose.Inverse() * team.scene.object_pose;
-  TeamEstimate estimate;
-  estimate.object = ObjectEstimate{};
-  estimate.object->position = robot_from_object.t;
-  estimate.object->theta = robot_from_object.theta;
-  estimate.object->position_covariance = Eigen::Matrix2d::Identity() * 1e-6;
-  estimate.object->sigma_theta = 0.002;
-  estimate.object_fresh = true;
+  const TeamEstimate estimate = TrueObjectEstimate(r.pose, team.scene.object_pose);
   const std::optional<std::vector<TagDetector::ExpectedTag>> expected =
       ExpectedTags(estimate, model, camera->robot_from_camera());
   ASSERT_TRUE(expected);

@@ -359,6 +359,8 @@ class TagDetector {
     double Margin(double margin_deg) const;
   };
   static Tracked MakeTracked(const Detection& tag);
+  // From tag `id`'s 4 corner bearings (unit), bearings[0..3].
+  static Tracked MakeTracked(int id, const Eigen::Vector3d* bearings);
   TagDetector(const Camera& camera, const Options& options, AprilTagLibrary library,
               std::vector<AprilTagLibrary> helpers, std::vector<TagView> views,
               std::shared_ptr<const std::vector<Tables>> tables,
