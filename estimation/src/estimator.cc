@@ -43,8 +43,11 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <limits>
+#include <map>
 #include <memory>
 #include <set>
+#include <utility>
 
 #include <ceres/ceres.h>
 #include <Eigen/Cholesky>
@@ -116,6 +119,17 @@ std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
                             Nanoseconds now, const EstimatorOptions& options,
                             EstimatorSummary* summary) {
   std::vector<Term> terms;
+  // Earlier's memo per entity (a robot's id; the object's below every id)
+  // and age: a frame's bearings share their observer's, a tag's corners
+  // their target's.
+  constexpr int kObjectEntity = std::numeric_limits<int>::min();
+  std::map<std::pair<int, double>, std::shared_ptr<ei::EarlierMemo>> memos;
+  auto memo_of = [&](int entity, double dt) -> std::shared_ptr<ei::EarlierMemo> {
+    if (!(dt > 0)) return nullptr;
+    std::shared_ptr<ei::EarlierMemo>& m = memos[{entity, dt}];
+    if (!m) m = std::make_shared<ei::EarlierMemo>();
+    return m;
+  };
   auto pose_of = [&](int robot) -> std::optional<PoseVec> {
     if (robot == self_id) return PoseVec::Zero();
     const auto it = state.robots.find(robot);
@@ -193,7 +207,11 @@ std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
     Term term;
     term.bearing = &b;
     term.object_target = object_target;
-    term.cost = ei::MakeCost(bm, observer_is_self, target_is_self, term_dt);
+    const std::shared_ptr<ei::EarlierMemo> observer_memo = memo_of(b.observer, term_dt);
+    const std::shared_ptr<ei::EarlierMemo> target_memo =
+        memo_of(object_target ? kObjectEntity : b.target, term_dt);
+    term.cost =
+        ei::MakeCost(bm, observer_is_self, target_is_self, term_dt, observer_memo, target_memo);
     term.chi2 = options.outlier_chi2;
     term.dt = term_dt;
     terms.push_back(std::move(term));
@@ -205,7 +223,8 @@ std::vector<Term> MakeTerms(int self_id, const TeamModel& model,
       range.bearing = &b;
       range.is_range = true;
       range.dt = term_dt;
-      range.cost = ei::MakeCost(rm, observer_is_self, target_is_self, term_dt);
+      range.cost =
+          ei::MakeCost(rm, observer_is_self, target_is_self, term_dt, observer_memo, target_memo);
       range.chi2 = ei::RangeChi2(options);
       terms.push_back(std::move(range));
     }

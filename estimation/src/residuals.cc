@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <utility>
 
 #include <glog/logging.h>
 
@@ -117,8 +119,14 @@ namespace {
 template <class Model>
 class EndsCost final : public ceres::CostFunction {
  public:
-  EndsCost(const Model& model, bool observer_pose, bool target_pose, double dt)
-      : model_(model), observer_pose_(observer_pose), target_pose_(target_pose), dt_(dt) {
+  EndsCost(const Model& model, bool observer_pose, bool target_pose, double dt,
+           std::shared_ptr<EarlierMemo> observer_memo, std::shared_ptr<EarlierMemo> target_memo)
+      : model_(model),
+        observer_pose_(observer_pose),
+        target_pose_(target_pose),
+        dt_(dt),
+        observer_memo_(std::move(observer_memo)),
+        target_memo_(std::move(target_memo)) {
     set_num_residuals(Model::kResiduals);
     mutable_parameter_block_sizes()->assign(observer_pose + target_pose + (dt > 0 ? 2 : 0), 3);
   }
@@ -135,21 +143,38 @@ class EndsCost final : public ceres::CostFunction {
       Eigen::Matrix3d d_pose, d_velocity;
     };
     int next = 0;
-    auto fill = [&](bool has_pose, End* e) {
+    auto fill = [&](bool has_pose, EarlierMemo* memo, End* e) {
       if (has_pose) e->pose = next++;
       static constexpr double kIdentity[3] = {0, 0, 0};
       const double* pose = has_pose ? parameters[e->pose] : kIdentity;
-      if (moving) {
-        e->velocity = next++;
-        Earlier(pose, parameters[e->velocity], dt_, e->at, derivatives ? &e->d_pose : nullptr,
-                derivatives ? &e->d_velocity : nullptr);
-      } else if (has_pose) {
-        std::copy(pose, pose + 3, e->at);
+      if (!moving) {
+        if (has_pose) std::copy(pose, pose + 3, e->at);
+        return;
       }
+      e->velocity = next++;
+      const double* velocity = parameters[e->velocity];
+      if (memo && memo->valid && (memo->derivatives || !derivatives) &&
+          std::memcmp(memo->pose, pose, sizeof(memo->pose)) == 0 &&
+          std::memcmp(memo->velocity, velocity, sizeof(memo->velocity)) == 0) {
+        std::copy(memo->at, memo->at + 3, e->at);
+        e->d_pose = memo->d_pose;
+        e->d_velocity = memo->d_velocity;
+        return;
+      }
+      Earlier(pose, velocity, dt_, e->at, derivatives ? &e->d_pose : nullptr,
+              derivatives ? &e->d_velocity : nullptr);
+      if (!memo) return;
+      memo->valid = true;
+      memo->derivatives = derivatives;
+      std::copy(pose, pose + 3, memo->pose);
+      std::copy(velocity, velocity + 3, memo->velocity);
+      std::copy(e->at, e->at + 3, memo->at);
+      memo->d_pose = e->d_pose;
+      memo->d_velocity = e->d_velocity;
     };
     End observer, target;
-    fill(observer_pose_, &observer);
-    fill(target_pose_, &target);
+    fill(observer_pose_, observer_memo_.get(), &observer);
+    fill(target_pose_, target_memo_.get(), &target);
     Jacobian d_r_d_observer, d_r_d_target;
     if (!model_.Evaluate(observer.at, target.at, residuals, derivatives ? &d_r_d_observer : nullptr,
                          derivatives ? &d_r_d_target : nullptr)) {
@@ -179,25 +204,35 @@ class EndsCost final : public ceres::CostFunction {
   Model model_;
   bool observer_pose_, target_pose_;
   double dt_;  // [s]
+  std::shared_ptr<EarlierMemo> observer_memo_, target_memo_;
 };
 
 template <class Model>
 std::unique_ptr<ceres::CostFunction> MakeEnds(const Model& model, bool observer_is_self,
-                                              bool target_is_self, double dt) {
+                                              bool target_is_self, double dt,
+                                              std::shared_ptr<EarlierMemo> observer_memo,
+                                              std::shared_ptr<EarlierMemo> target_memo) {
   CHECK(!(observer_is_self && target_is_self)) << "MakeCost: robot i at both ends";
-  return std::make_unique<EndsCost<Model>>(model, !observer_is_self, !target_is_self, dt);
+  return std::make_unique<EndsCost<Model>>(model, !observer_is_self, !target_is_self, dt,
+                                           std::move(observer_memo), std::move(target_memo));
 }
 
 }  // namespace
 
 std::unique_ptr<ceres::CostFunction> MakeCost(const BearingModel& model, bool observer_is_self,
-                                              bool target_is_self, double dt) {
-  return MakeEnds(model, observer_is_self, target_is_self, dt);
+                                              bool target_is_self, double dt,
+                                              std::shared_ptr<EarlierMemo> observer_memo,
+                                              std::shared_ptr<EarlierMemo> target_memo) {
+  return MakeEnds(model, observer_is_self, target_is_self, dt, std::move(observer_memo),
+                  std::move(target_memo));
 }
 
 std::unique_ptr<ceres::CostFunction> MakeCost(const RangeModel& model, bool observer_is_self,
-                                              bool target_is_self, double dt) {
-  return MakeEnds(model, observer_is_self, target_is_self, dt);
+                                              bool target_is_self, double dt,
+                                              std::shared_ptr<EarlierMemo> observer_memo,
+                                              std::shared_ptr<EarlierMemo> target_memo) {
+  return MakeEnds(model, observer_is_self, target_is_self, dt, std::move(observer_memo),
+                  std::move(target_memo));
 }
 
 }  // namespace corral::estimation_internal

@@ -47,15 +47,34 @@ struct RangeModel {
 void Earlier(const double* pose, const double* velocity, double dt, double* out,
              Eigen::Matrix3d* d_out_d_pose = nullptr, Eigen::Matrix3d* d_out_d_velocity = nullptr);
 
+// Earlier's last result for one entity at one dt, shared by the costs of all
+// of its observations of that age: Ceres evaluates every residual block at
+// one point in turn, so all but the first of them find it here. Kept with
+// the exact bits of the pose and velocity it came from, and used only for
+// the same bits, so a cost gives what Earlier itself would.
+struct EarlierMemo {
+  bool valid = false;
+  bool derivatives = false;  // d_pose and d_velocity hold Earlier's Jacobians
+  double pose[3], velocity[3];
+  double at[3];
+  Eigen::Matrix3d d_pose, d_velocity;
+};
+
 // The cost of `model` between an observer and a target, each a pose block or
 // robot i's identity pose (the only constant one), at an observation dt [s]
 // old: with dt > 0 each end's pose is followed by its entity's velocity
 // block, robot i's too (eq. M1). Blocks (each of size 3): the observer's pose
 // unless it is robot i, its velocity if moving, the target's pose unless it
-// is robot i, its velocity if moving. Not both ends robot i.
+// is robot i, its velocity if moving. Not both ends robot i. With dt > 0,
+// each end's memo (optional) is that entity's at this dt, shared with its
+// other costs of this dt and used by one thread at a time.
 std::unique_ptr<ceres::CostFunction> MakeCost(const BearingModel& model, bool observer_is_self,
-                                              bool target_is_self, double dt);
+                                              bool target_is_self, double dt,
+                                              std::shared_ptr<EarlierMemo> observer_memo = nullptr,
+                                              std::shared_ptr<EarlierMemo> target_memo = nullptr);
 std::unique_ptr<ceres::CostFunction> MakeCost(const RangeModel& model, bool observer_is_self,
-                                              bool target_is_self, double dt);
+                                              bool target_is_self, double dt,
+                                              std::shared_ptr<EarlierMemo> observer_memo = nullptr,
+                                              std::shared_ptr<EarlierMemo> target_memo = nullptr);
 
 }  // namespace corral::estimation_internal

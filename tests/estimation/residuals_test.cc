@@ -237,5 +237,73 @@ TEST(Residuals, RangeJacobiansMatchAutoDiffForEveryShape) {
   ExpectJacobiansMatchAutoDiff<ei::RangeModel>();
 }
 
+// The residuals and Jacobians of `cost` at `values` (four blocks of 3).
+struct Evaluation {
+  std::vector<double> r;
+  std::vector<RowMajor> j;
+};
+Evaluation EvaluateAt(const ceres::CostFunction& cost, const std::vector<double>& values,
+                      bool jacobians) {
+  Evaluation e{std::vector<double>(cost.num_residuals()),
+               std::vector<RowMajor>(4, RowMajor::Zero(cost.num_residuals(), 3))};
+  std::vector<const double*> parameters;
+  std::vector<double*> p;
+  for (int b = 0; b < 4; ++b) {
+    parameters.push_back(&values[3 * b]);
+    p.push_back(e.j[b].data());
+  }
+  EXPECT_TRUE(cost.Evaluate(parameters.data(), e.r.data(), jacobians ? p.data() : nullptr));
+  return e;
+}
+
+// Moving costs that share their ends' memos (a bearing and a range of one
+// observer and target at one age) give, bit for bit, what each gives without
+// one: whichever of them evaluates first, with or without Jacobians, and when
+// a velocity or a pose differs from the memo's in its last bit only.
+TEST(Residuals, CostsSharingAnEarlierMemoGiveWhatEachGivesAlone) {
+  std::mt19937_64 rng(11);
+  const double dt = 0.23;
+  for (int trial = 0; trial < 50; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const ei::BearingModel bearing =
+        RandomModel(&rng, static_cast<const ei::BearingModel*>(nullptr));
+    const ei::RangeModel range = RandomModel(&rng, static_cast<const ei::RangeModel*>(nullptr));
+    auto observer = std::make_shared<ei::EarlierMemo>();
+    auto target = std::make_shared<ei::EarlierMemo>();
+    const std::unique_ptr<ceres::CostFunction> shared[2] = {
+        ei::MakeCost(bearing, false, false, dt, observer, target),
+        ei::MakeCost(range, false, false, dt, observer, target)};
+    const std::unique_ptr<ceres::CostFunction> alone[2] = {ei::MakeCost(bearing, false, false, dt),
+                                                           ei::MakeCost(range, false, false, dt)};
+    // Observer pose, its velocity, target pose, its velocity.
+    std::vector<double> p(12);
+    for (int b = 0; b < 4; ++b) {
+      const bool pose = b % 2 == 0;
+      p[3 * b] = Uniform(&rng, pose ? -2 : -0.5, pose ? 2 : 0.5);
+      p[3 * b + 1] = Uniform(&rng, pose ? -2 : -0.5, pose ? 2 : 0.5);
+      p[3 * b + 2] = Uniform(&rng, pose ? -M_PI : -1, pose ? M_PI : 1);
+    }
+    std::vector<double> q = p;  // one block moved by its last bit
+    const int moved = trial % 12;
+    q[moved] = std::nextafter(q[moved], 10.0);
+    struct Step {
+      int cost;
+      const std::vector<double>* at;
+      bool jacobians;
+    };
+    for (const Step& step :
+         {Step{0, &p, false}, Step{1, &p, true}, Step{0, &p, true}, Step{1, &q, true},
+          Step{0, &q, false}, Step{0, &p, true}, Step{1, &p, false}, Step{1, &q, true}}) {
+      const Evaluation got = EvaluateAt(*shared[step.cost], *step.at, step.jacobians);
+      const Evaluation want = EvaluateAt(*alone[step.cost], *step.at, step.jacobians);
+      EXPECT_EQ(got.r, want.r) << "cost " << step.cost << (step.at == &q ? " at q" : " at p");
+      for (int b = 0; b < 4; ++b) {
+        EXPECT_EQ(got.j[b], want.j[b])
+            << "cost " << step.cost << ", block " << b << (step.at == &q ? " at q" : " at p");
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace corral
