@@ -744,15 +744,18 @@ int TagDetector::WhiteBlackDiff(const cv::Mat& image) const {
   const int least = options_.library.min_white_black_diff;
   if (!(options_.relative_white_black_diff > 0)) return least;
   std::array<int, 256> histogram{};
+  // The samples lie all over the frame, mostly one to a cache line, so the
+  // loop waits on memory: the pixel kAhead samples on is fetched meanwhile.
+  constexpr size_t kAhead = 64;
   const uint8_t* data = image.data;
-  if (image.channels() == 1) {
-    for (const int32_t o : spread_samples_) ++histogram[data[o]];
-  } else {
-    const size_t channels = static_cast<size_t>(image.channels());
-    for (const int32_t o : spread_samples_) {
-      const uint8_t* p = data + channels * static_cast<size_t>(o);
-      ++histogram[internal::GreyLevel(p[0], p[1], p[2])];
-    }
+  const size_t channels = static_cast<size_t>(image.channels()), n = spread_samples_.size();
+  const auto pixel = [&](size_t k) {
+    return data + channels * static_cast<size_t>(spread_samples_[k]);
+  };
+  for (size_t k = 0; k < n; ++k) {
+    if (k + kAhead < n) __builtin_prefetch(pixel(k + kAhead));
+    const uint8_t* p = pixel(k);
+    ++histogram[channels == 1 ? p[0] : internal::GreyLevel(p[0], p[1], p[2])];
   }
   // The grey levels below which lie 1 % and above which lie 1 % of the samples.
   const int tail = static_cast<int>(spread_samples_.size() / 100);
