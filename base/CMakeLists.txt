@@ -1,7 +1,8 @@
 # corral_base: what every module may use and nothing of ours underlies: the
 # time type (time.h), CORRAL_CHECK (check.h), sample percentiles
-# (statistics.h), a thread's CPU time (cpu_time.h), the blocking queue
-# between two threads (blocking_queue.h) and the heap's policy (heap.h).
+# (statistics.h), a thread's CPU time (cpu_time.h), what SIMD the CPU runs
+# (cpu_features.h), the blocking queue between two threads
+# (blocking_queue.h) and the heap's policy (heap.h).
 # The queue's header uses the standard threads, so Threads is public.
 find_package(Threads REQUIRED)
 add_library(corral_base

@@ -18,15 +18,17 @@
 // The decoders on the same frames in the replay's order, nothing else:
 // BM_DecodeFrames (the frame reader's DecodeFrame, what the replay runs),
 // BM_DecodePng/libdeflate and its peer BM_DecodePng/zlib (the file read,
-// then the decoder with each inflater), BM_DecodePngScalarUnfilter (libdeflate,
-// rows unfiltered by the scalar code: the peer of the SIMD unfilter) and
+// then the decoder with each inflater), BM_DecodePngUnfilter (libdeflate, the
+// rows unfiltered by SSE2 alone (1) and by the scalar code (2): the peers of
+// the SIMD unfilter, whose Paeth rows are SSE4.1's) and
 // BM_ImreadFrames (cv::imread).
 // BM_DecodeRealFrames: camera images nobody here rendered (the public image
 // sets under CORRAL_DATA_DIR: the OCamCalib urban fisheye and OpenCV fisheye
 // stereo JPEGs, TUM-VI's raw fisheye frames scaled to 8 bits), each written
 // as the recorder writes a frame (cv::imwrite, BGR, level 9) and decoded
 // from memory by the PNG reader with each inflater (0 libdeflate, 1 zlib),
-// by it with the scalar unfilter (2), and by cv::imdecode (3); counters: the
+// by it with the scalar unfilter (2) and SSE2's alone (4), and by
+// cv::imdecode (3); counters: the
 // images' megapixels, their compression and the share of rows libpng
 // filtered with Paeth (the slowest row filter to reverse: the renders above
 // have few).
@@ -205,7 +207,7 @@ const RealFrames& GetRealFrames() {
 }
 
 // The real images decoded: 0 the PNG reader (libdeflate), 1 with zlib, 2
-// with the scalar unfilter, 3 cv::imdecode.
+// with the scalar unfilter, 3 cv::imdecode, 4 with SSE2's unfilter alone.
 void BM_DecodeRealFrames(benchmark::State& state) {
   const RealFrames& r = GetRealFrames();
   if (r.png.empty()) return state.SkipWithError(r.error.c_str());
@@ -218,8 +220,9 @@ void BM_DecodeRealFrames(benchmark::State& state) {
       } else if (!internal::DecodePngRgb(png, &image,
                                          decoder == 1 ? internal::PngInflater::kZlib
                                                       : internal::PngInflater::kLibdeflate,
-                                         decoder == 2 ? internal::PngUnfilter::kScalar
-                                                      : internal::PngUnfilter::kSimd)) {
+                                         decoder == 2   ? internal::PngUnfilter::kScalar
+                                         : decoder == 4 ? internal::PngUnfilter::kSse2
+                                                        : internal::PngUnfilter::kSimd)) {
         return state.SkipWithError("a real frame not decoded");
       }
       benchmark::DoNotOptimize(image.data);
@@ -232,7 +235,7 @@ void BM_DecodeRealFrames(benchmark::State& state) {
 }
 BENCHMARK(BM_DecodeRealFrames)
     ->ArgName("decoder")
-    ->DenseRange(0, 3)
+    ->DenseRange(0, 4)
     ->Iterations(3)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
@@ -297,11 +300,19 @@ BENCHMARK(BM_DecodePng)
     ->UseRealTime()
     ->Unit(benchmark::kSecond);
 
-// libdeflate with the scalar unfilter: the peer of the SIMD one.
-void BM_DecodePngScalarUnfilter(benchmark::State& state) {
-  DecodePngFrames(state, internal::PngInflater::kLibdeflate, internal::PngUnfilter::kScalar);
+// libdeflate with the other unfilters, the peers of the widest (BM_DecodePng):
+// 1 SSE2 alone, 2 scalar.
+void BM_DecodePngUnfilter(benchmark::State& state) {
+  DecodePngFrames(
+      state, internal::PngInflater::kLibdeflate,
+      state.range(0) == 1 ? internal::PngUnfilter::kSse2 : internal::PngUnfilter::kScalar);
 }
-BENCHMARK(BM_DecodePngScalarUnfilter)->Iterations(2)->UseRealTime()->Unit(benchmark::kSecond);
+BENCHMARK(BM_DecodePngUnfilter)
+    ->ArgName("unfilter")
+    ->DenseRange(1, 2)
+    ->Iterations(2)
+    ->UseRealTime()
+    ->Unit(benchmark::kSecond);
 
 // The same frames through cv::imread.
 void BM_ImreadFrames(benchmark::State& state) {
@@ -326,11 +337,13 @@ int main(int argc, char** argv) {
   return corral::RunWithRatios(argc, argv, [](const std::vector<std::string>&) {
     return std::vector<std::pair<std::string, std::string>>{
         {"BM_DecodePng/zlib:0", "BM_DecodePng/zlib:1"},
-        {"BM_DecodePng/zlib:0", "BM_DecodePngScalarUnfilter"},
+        {"BM_DecodePng/zlib:0", "BM_DecodePngUnfilter/unfilter:1"},
+        {"BM_DecodePng/zlib:0", "BM_DecodePngUnfilter/unfilter:2"},
         {"BM_DecodeFrames", "BM_ImreadFrames"},
         {"BM_DecodeRealFrames/decoder:0", "BM_DecodeRealFrames/decoder:1"},
         {"BM_DecodeRealFrames/decoder:0", "BM_DecodeRealFrames/decoder:2"},
         {"BM_DecodeRealFrames/decoder:0", "BM_DecodeRealFrames/decoder:3"},
+        {"BM_DecodeRealFrames/decoder:0", "BM_DecodeRealFrames/decoder:4"},
         {"BM_Replay/prefetch:0", "BM_DecodeFrames"},
         {"BM_Replay/prefetch:4", "BM_Replay/prefetch:0"}};
   });

@@ -10,9 +10,12 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <type_traits>
+
+#include "corral/base/cpu_features.h"
 
 #if defined(__x86_64__) && defined(__GNUC__)
-#include <emmintrin.h>
+#include <smmintrin.h>
 #endif
 
 namespace corral::internal {
@@ -228,11 +231,59 @@ struct PaethRow {
   }
 };
 
+// PaethPixel with SSE4.1, where the CPU has it: pblendvb for the two
+// conditional moves, x + predictor as a byte add (both below 256, so the
+// 16-bit lanes' high bytes stay 0 without a mask), which takes the chain
+// through a from 8 steps a pixel to 5; and pshufb takes pixel k's three
+// bytes out of the block as 16-bit lanes in one step (x's swapped to BGR on
+// the way). The rows of camera images are mostly Paeth's, and its chain was
+// most of their decoding.
+#define CORRAL_SSE41 __attribute__((target("sse4.1")))
+// The loops compiled for SSE4.1 (flatten: the rows' blocks inline into them).
+#define CORRAL_SSE41_LOOP __attribute__((target("sse4.1"), flatten))
+
+// x8 the block's filtered bytes (RGB), b8 its prior's (BGR).
+template <int k>
+CORRAL_SSE41 inline void PaethPixelSse41(__m128i x8, __m128i b8, uint8_t* out, __m128i* a,
+                                         __m128i* c) {
+  constexpr char p = 3 * k, z = -1;  // pixel k's first byte; -1: a zero
+  const __m128i x =
+      _mm_shuffle_epi8(x8, _mm_setr_epi8(p + 2, z, p + 1, z, p, z, z, z, z, z, z, z, z, z, z, z));
+  const __m128i b =
+      _mm_shuffle_epi8(b8, _mm_setr_epi8(p, z, p + 1, z, p + 2, z, z, z, z, z, z, z, z, z, z, z));
+  const __m128i thresh =
+      _mm_sub_epi16(_mm_sub_epi16(_mm_add_epi16(*c, _mm_add_epi16(*c, *c)), b), *a);
+  const __m128i lo = _mm_min_epi16(*a, b), hi = _mm_max_epi16(*a, b);
+  const __m128i t0 = _mm_blendv_epi8(lo, *c, _mm_cmpgt_epi16(hi, thresh));
+  const __m128i predictor = _mm_blendv_epi8(hi, t0, _mm_cmpgt_epi16(thresh, lo));
+  *a = _mm_add_epi8(x, predictor);
+  *c = b;
+  const int v = _mm_cvtsi128_si32(_mm_packus_epi16(*a, *a));
+  std::memcpy(out + 3 * k, &v, 4);
+}
+
+struct PaethRowSse41 {
+  const uint8_t* in;
+  const uint8_t* prior;
+  uint8_t* out;
+  __m128i a = _mm_setzero_si128(), c = _mm_setzero_si128();
+
+  CORRAL_SSE41 void Block(size_t i) {
+    const __m128i x = Load16(in + i), b = Load16(prior + i);
+    PaethPixelSse41<0>(x, b, out + i, &a, &c);
+    PaethPixelSse41<1>(x, b, out + i, &a, &c);
+    PaethPixelSse41<2>(x, b, out + i, &a, &c);
+    PaethPixelSse41<3>(x, b, out + i, &a, &c);
+    PaethPixelSse41<4>(x, b, out + i, &a, &c);
+  }
+};
+
 // The blocks of a row of n bytes: (n - 16) / 15 + 1 from n = 16 on.
 size_t Blocks(size_t n) { return n < 16 ? 0 : (n - 16) / 15 + 1; }
 
-// Calls f with the row of a chained filter (1, 3, 4); false for others.
-template <typename F>
+// Calls f with the row of a chained filter (1, 3, 4; Paeth's as `Paeth`);
+// false for others.
+template <typename Paeth, typename F>
 bool WithChainedRow(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, F f) {
   switch (filter) {
     case 1:
@@ -242,19 +293,35 @@ bool WithChainedRow(int filter, const uint8_t* in, const uint8_t* prior, uint8_t
       f(LeftRow<true>{in, prior, out});
       return true;
     case 4:
-      f(PaethRow{in, prior, out});
+      f(Paeth{in, prior, out});
       return true;
     default:
       return false;
   }
 }
 
-size_t UnfilterSse2(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n) {
+template <typename Row>
+void RowBlocks(Row row, size_t blocks) {
+  for (size_t j = 0; j < blocks; ++j) row.Block(15 * j);
+}
+
+// RowBlocks compiled for SSE4.1, so that PaethRowSse41's blocks inline.
+template <typename Row>
+CORRAL_SSE41_LOOP void RowBlocksSse41(Row row, size_t blocks) {
+  RowBlocks(row, blocks);
+}
+
+// With SSE4.1's Paeth when `sse41` (and the CPU has it).
+size_t UnfilterSse2(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* out, size_t n,
+                    bool sse41) {
   if (filter == 0 || filter == 2) return UnfilterNoneUpSse2(filter == 2, in, prior, out, n);
   const size_t blocks = Blocks(n);
-  const bool chained = WithChainedRow(filter, in, prior, out, [blocks](auto row) {
-    for (size_t j = 0; j < blocks; ++j) row.Block(15 * j);
-  });
+  const bool chained =
+      sse41 && HasSse41()
+          ? WithChainedRow<PaethRowSse41>(filter, in, prior, out,
+                                          [blocks](auto row) { RowBlocksSse41(row, blocks); })
+          : WithChainedRow<PaethRow>(filter, in, prior, out,
+                                     [blocks](auto row) { RowBlocks(row, blocks); });
   return chained ? 15 * blocks : 0;  // 0 for bad filters
 }
 
@@ -269,19 +336,42 @@ constexpr size_t kLag = 4;
 
 bool Chains(int filter) { return filter == 1 || filter == 3 || filter == 4; }
 
-void UnfilterPairSse2(int filter0, const uint8_t* in0, const uint8_t* prior0, uint8_t* out0,
-                      int filter1, const uint8_t* in1, uint8_t* out1, size_t n) {
+template <typename Row0, typename Row1>
+void PairBlocks(Row0 row0, Row1 row1, int filter0, const uint8_t* in0, const uint8_t* prior0,
+                uint8_t* out0, size_t n) {
   const size_t blocks = Blocks(n);
-  WithChainedRow(filter0, in0, prior0, out0, [&](auto row0) {
-    WithChainedRow(filter1, in1, out0, out1, [&](auto row1) {
-      for (size_t j = 0; j < blocks + kLag; ++j) {
-        if (j < blocks) row0.Block(15 * j);
-        if (j + 1 == blocks) UnfilterScalar(filter0, in0, prior0, out0, 15 * blocks, n);
-        if (j >= kLag) row1.Block(15 * (j - kLag));
+  for (size_t j = 0; j < blocks + kLag; ++j) {
+    if (j < blocks) row0.Block(15 * j);
+    if (j + 1 == blocks) UnfilterScalar(filter0, in0, prior0, out0, 15 * blocks, n);
+    if (j >= kLag) row1.Block(15 * (j - kLag));
+  }
+}
+
+template <typename Row0, typename Row1>
+CORRAL_SSE41_LOOP void PairBlocksSse41(Row0 row0, Row1 row1, int filter0, const uint8_t* in0,
+                                       const uint8_t* prior0, uint8_t* out0, size_t n) {
+  PairBlocks(row0, row1, filter0, in0, prior0, out0, n);
+}
+
+template <typename Paeth>
+void UnfilterPair(int filter0, const uint8_t* in0, const uint8_t* prior0, uint8_t* out0,
+                  int filter1, const uint8_t* in1, uint8_t* out1, size_t n) {
+  WithChainedRow<Paeth>(filter0, in0, prior0, out0, [&](auto row0) {
+    WithChainedRow<Paeth>(filter1, in1, out0, out1, [&](auto row1) {
+      if constexpr (std::is_same_v<Paeth, PaethRowSse41>) {
+        PairBlocksSse41(row0, row1, filter0, in0, prior0, out0, n);
+      } else {
+        PairBlocks(row0, row1, filter0, in0, prior0, out0, n);
       }
     });
   });
-  UnfilterScalar(filter1, in1, out0, out1, 15 * blocks, n);
+  UnfilterScalar(filter1, in1, out0, out1, 15 * Blocks(n), n);
+}
+
+void UnfilterPairSse2(int filter0, const uint8_t* in0, const uint8_t* prior0, uint8_t* out0,
+                      int filter1, const uint8_t* in1, uint8_t* out1, size_t n, bool sse41) {
+  (sse41 && HasSse41() ? UnfilterPair<PaethRowSse41>
+                       : UnfilterPair<PaethRow>)(filter0, in0, prior0, out0, filter1, in1, out1, n);
 }
 #endif
 
@@ -290,7 +380,9 @@ bool UnfilterRow(int filter, const uint8_t* in, const uint8_t* prior, uint8_t* o
   const size_t n = 3 * width;
   size_t i0 = 0;
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (unfilter == PngUnfilter::kSimd) i0 = UnfilterSse2(filter, in, prior, out, n);
+  if (unfilter != PngUnfilter::kScalar) {
+    i0 = UnfilterSse2(filter, in, prior, out, n, unfilter == PngUnfilter::kSimd);
+  }
 #else
   (void)unfilter;
 #endif
@@ -377,10 +469,10 @@ bool UnfilterRows(const uint8_t* filtered, int y0, int rows, const Image& im,
 #if defined(__x86_64__) && defined(__GNUC__)
     // Two chained rows in a row, side by side.
     const uint8_t* next = in + im.width_bytes;
-    if (im.unfilter == PngUnfilter::kSimd && i + 1 < rows && Chains(in[0]) && Chains(next[0]) &&
+    if (im.unfilter != PngUnfilter::kScalar && i + 1 < rows && Chains(in[0]) && Chains(next[0]) &&
         Blocks(3 * width) > kLag) {
       UnfilterPairSse2(in[0], in + 1, prior, bgr->ptr<uint8_t>(y), next[0], next + 1,
-                       bgr->ptr<uint8_t>(y + 1), 3 * width);
+                       bgr->ptr<uint8_t>(y + 1), 3 * width, im.unfilter == PngUnfilter::kSimd);
       ++i;
       continue;
     }

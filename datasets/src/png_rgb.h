@@ -23,12 +23,15 @@ enum class PngInflater {
   kZlib,
 };
 
-// Who reverses the rows' filters (spec section 9.2): both give the same bytes.
+// Who reverses the rows' filters (spec section 9.2): all give the same bytes.
 enum class PngUnfilter {
+  // kSse2 with Paeth's rows in SSE4.1 where the CPU has it (pblendvb for its
+  // choice: a shorter chain from pixel to pixel).
+  kSimd,
   // SSE2 on x86-64, 5 pixels a step (Sub, Average and Paeth a pixel at a
   // time, its 3 channels at once, and two such rows in a row side by side);
   // the last pixels of a row, and other machines, as kScalar.
-  kSimd,
+  kSse2,
   // Byte by byte, the three channels of a pixel interleaved.
   kScalar,
 };

@@ -11,7 +11,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "cpu_features.h"
+#include "corral/base/cpu_features.h"
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>

@@ -26,9 +26,26 @@
 #include <opencv2/imgproc.hpp>
 
 #include "../datasets/src/png_rgb.h"
+#include "corral/base/cpu_features.h"
 
 namespace corral::internal {
 namespace {
+
+// Every unfilter (kSimd's Paeth is SSE4.1's on a CPU that has it, SSE2's on
+// others).
+constexpr PngUnfilter kUnfilters[] = {PngUnfilter::kSimd, PngUnfilter::kSse2, PngUnfilter::kScalar};
+
+std::string Name(PngUnfilter unfilter) {
+  switch (unfilter) {
+    case PngUnfilter::kSimd:
+      return HasSse41() ? "SIMD, SSE4.1's Paeth" : "SIMD, without SSE4.1";
+    case PngUnfilter::kSse2:
+      return "SSE2";
+    case PngUnfilter::kScalar:
+      return "scalar";
+  }
+  return "?";
+}
 
 // A gradient with noise and flat patches: the writer's adaptive filtering
 // picks every filter type (None, Sub, Up, Average, Paeth) for some rows.
@@ -162,10 +179,10 @@ std::vector<uint8_t> SpecUnfilter(int filter, const std::vector<uint8_t>& in,
 
 // Random rows (uniform bytes, so every sum wraps somewhere; and bytes near 0
 // and 255 only, the extremes of every average) of every filter on every
-// width from 1 to 40 pixels and a frame's: SSE2, scalar and the spec agree
-// to the byte, and neither writes a byte outside the row. A filter byte
-// above 4 is refused by both.
-TEST(PngRgbTest, BothUnfiltersGiveTheSpecsBytesOnRandomRows) {
+// width from 1 to 40 pixels and a frame's: every unfilter and the spec agree
+// to the byte, and none writes a byte outside the row. A filter byte above 4
+// is refused by all.
+TEST(PngRgbTest, EveryUnfilterGivesTheSpecsBytesOnRandomRows) {
   cv::RNG rng(42);
   std::vector<int> widths;
   for (int w = 1; w <= 40; ++w) widths.push_back(w);
@@ -187,14 +204,14 @@ TEST(PngRgbTest, BothUnfiltersGiveTheSpecsBytesOnRandomRows) {
         const std::string what = "width " + std::to_string(width) + " trial " +
                                  std::to_string(trial) + " filter " + std::to_string(filter);
         const std::vector<uint8_t> expected = SpecUnfilter(filter, in, prior);
-        for (PngUnfilter unfilter : {PngUnfilter::kSimd, PngUnfilter::kScalar}) {
+        for (PngUnfilter unfilter : kUnfilters) {
           // The row inside a guard of 16 bytes each side, which must stay as set.
           std::vector<uint8_t> out(n + 32, 0xa5);
           ASSERT_TRUE(
               UnfilterRowToBgr(filter, in.data(), prior.data(), out.data() + 16, width, unfilter))
               << what;
           EXPECT_TRUE(std::equal(expected.begin(), expected.end(), out.begin() + 16))
-              << what << (unfilter == PngUnfilter::kSimd ? " (SSE2)" : " (scalar)");
+              << what << " (" << Name(unfilter) << ")";
           EXPECT_TRUE(
               std::all_of(out.begin(), out.begin() + 16, [](uint8_t v) { return v == 0xa5; }) &&
               std::all_of(out.end() - 16, out.end(), [](uint8_t v) { return v == 0xa5; }))
@@ -204,10 +221,11 @@ TEST(PngRgbTest, BothUnfiltersGiveTheSpecsBytesOnRandomRows) {
       }
       for (int filter : {5, 128, 255}) {
         std::vector<uint8_t> out(n);
-        EXPECT_FALSE(UnfilterRowToBgr(filter, in.data(), prior.data(), out.data(), width,
-                                      PngUnfilter::kSimd));
-        EXPECT_FALSE(UnfilterRowToBgr(filter, in.data(), prior.data(), out.data(), width,
-                                      PngUnfilter::kScalar));
+        for (PngUnfilter unfilter : kUnfilters) {
+          EXPECT_FALSE(
+              UnfilterRowToBgr(filter, in.data(), prior.data(), out.data(), width, unfilter))
+              << Name(unfilter);
+        }
       }
     }
   }
@@ -246,9 +264,9 @@ std::vector<uint8_t> LibpngEncode(const cv::Mat& bgr, int filters) {
 }
 
 // Files libpng wrote with each filter forced, and with its own choice, on
-// noisy and smooth images of odd widths: both unfilters give cv::imread's
+// noisy and smooth images of odd widths: every unfilter gives cv::imread's
 // pixels, and the image written.
-TEST(PngRgbTest, BothUnfiltersGiveImreadsPixelsOnLibpngsForcedFilters) {
+TEST(PngRgbTest, EveryUnfilterGivesImreadsPixelsOnLibpngsForcedFilters) {
   const std::vector<std::pair<const char*, int>> filters = {
       {"None", PNG_FILTER_NONE},   {"Sub", PNG_FILTER_SUB},     {"Up", PNG_FILTER_UP},
       {"Average", PNG_FILTER_AVG}, {"Paeth", PNG_FILTER_PAETH}, {"all", PNG_ALL_FILTERS}};
@@ -260,7 +278,7 @@ TEST(PngRgbTest, BothUnfiltersGiveImreadsPixelsOnLibpngsForcedFilters) {
       const std::vector<uint8_t> png = LibpngEncode(image, filter);
       const cv::Mat reference = cv::imdecode(png, cv::IMREAD_COLOR);
       ASSERT_TRUE(Same(reference, image)) << what;
-      for (PngUnfilter unfilter : {PngUnfilter::kSimd, PngUnfilter::kScalar}) {
+      for (PngUnfilter unfilter : kUnfilters) {
         cv::Mat decoded;
         ASSERT_TRUE(DecodePngRgb(png, &decoded, PngInflater::kLibdeflate, unfilter)) << what;
         EXPECT_TRUE(Same(decoded, reference)) << what << " " << static_cast<int>(unfilter);
@@ -292,7 +310,7 @@ TEST(PngRgbTest, GivesImdecodesPixelsForEveryFilterOnOddWidths) {
 // Every ordered pair of filters in consecutive rows (the SIMD unfilter runs
 // two rows of Sub, Average or Paeth side by side, the second a few blocks
 // behind), on widths from too narrow to pair (25 pixels or fewer) to a
-// frame's, each pair followed by more chained rows: both unfilters give the
+// frame's, each pair followed by more chained rows: every unfilter gives the
 // image back (the encoder here filters as the spec says).
 TEST(PngRgbTest, GivesTheSpecsPixelsForEveryPairOfRowFilters) {
   for (int width : {7, 24, 25, 26, 30, 31, 64, 101, 1024}) {
@@ -302,12 +320,11 @@ TEST(PngRgbTest, GivesTheSpecsPixelsForEveryPairOfRowFilters) {
                                  std::to_string(f0) + " " + std::to_string(f1);
         const cv::Mat image = RandomImage(width, 7, width + 10 * f0 + f1);
         const std::vector<uint8_t> png = EncodeWithFilters(image, {f0, f1, f1, 4, 3});
-        cv::Mat simd, scalar;
-        ASSERT_TRUE(DecodePngRgb(png, &simd)) << what;
-        ASSERT_TRUE(DecodePngRgb(png, &scalar, PngInflater::kLibdeflate, PngUnfilter::kScalar))
-            << what;
-        EXPECT_TRUE(Same(simd, image)) << what;
-        EXPECT_TRUE(Same(scalar, image)) << what;
+        for (PngUnfilter unfilter : kUnfilters) {
+          cv::Mat decoded;
+          ASSERT_TRUE(DecodePngRgb(png, &decoded, PngInflater::kLibdeflate, unfilter)) << what;
+          EXPECT_TRUE(Same(decoded, image)) << what << " (" << Name(unfilter) << ")";
+        }
       }
     }
   }
@@ -326,10 +343,13 @@ TEST(PngRgbTest, GivesImdecodesPixelsForEveryFilterOnSmoothImages) {
                                cv::Mat(5, 3, CV_8UC3, cv::Scalar(255, 0, 128))}) {
     for (int filter = 0; filter <= 4; ++filter) {
       const std::vector<uint8_t> png = EncodeWithFilters(image, {filter});
-      cv::Mat decoded;
-      ASSERT_TRUE(DecodePngRgb(png, &decoded)) << filter;
-      EXPECT_TRUE(Same(decoded, cv::imdecode(png, cv::IMREAD_COLOR))) << filter;
-      EXPECT_TRUE(Same(decoded, image)) << filter;
+      for (PngUnfilter unfilter : kUnfilters) {
+        cv::Mat decoded;
+        ASSERT_TRUE(DecodePngRgb(png, &decoded, PngInflater::kLibdeflate, unfilter)) << filter;
+        EXPECT_TRUE(Same(decoded, cv::imdecode(png, cv::IMREAD_COLOR)))
+            << filter << " (" << Name(unfilter) << ")";
+        EXPECT_TRUE(Same(decoded, image)) << filter << " (" << Name(unfilter) << ")";
+      }
     }
   }
 }

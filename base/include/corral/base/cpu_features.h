@@ -1,11 +1,17 @@
-// What the CPU running this process can execute, for the perception
-// kernels' run-time choice between their scalar reference and SIMD forms.
-// Asked once per process; false off x86-64 GCC/Clang builds.
+// What the CPU running this process can execute, for the SIMD kernels'
+// run-time choice between their scalar reference and SIMD forms (perception's
+// and the PNG reader's). Asked once per process; false off x86-64 GCC/Clang
+// builds.
 #pragma once
 
 namespace corral::internal {
 
 #if defined(__x86_64__) && defined(__GNUC__)
+inline bool HasSse41() {
+  static const bool has = __builtin_cpu_supports("sse4.1");
+  return has;
+}
+
 inline bool HasAvx2() {
   static const bool has = __builtin_cpu_supports("avx2");
   return has;
@@ -18,6 +24,7 @@ inline bool HasAvx512() {
   return has;
 }
 #else
+inline bool HasSse41() { return false; }
 inline bool HasAvx2() { return false; }
 inline bool HasAvx512() { return false; }
 #endif
