@@ -2,7 +2,7 @@
 // target's visible surface (a collar band's cylinder side, the goal's disc
 // on the floor) from samples of it, as the scalar reference and an AVX2 form
 // that gives the same bits (each sample's terms with the same roundings, four
-// samples at a time, added to the sums in the reference's order).
+// samples at a time, each into the same one of four partial sums).
 #pragma once
 
 #include <Eigen/Core>
@@ -60,6 +60,22 @@ void AddSample(const Eigen::Vector3d& p, double n, double w, SurfaceMoments* m) 
   if constexpr (kScatter) m->scatter += w * b * b.transpose();
 }
 
+// The samples' sums in four parts, sample j of each row of samples (j the
+// inner index) in part j mod 4, added up as (p0 + p1) + (p2 + p3): four
+// chains of additions a quarter as long as one, which the AVX2 form keeps in
+// the lanes of one register.
+struct PartialMoments {
+  SurfaceMoments part[4];
+
+  SurfaceMoments Total() const {
+    SurfaceMoments m;
+    m.weight = (part[0].weight + part[1].weight) + (part[2].weight + part[3].weight);
+    m.sum = (part[0].sum + part[1].sum) + (part[2].sum + part[3].sum);
+    m.scatter = (part[0].scatter + part[1].scatter) + (part[2].scatter + part[3].scatter);
+    return m;
+  }
+};
+
 // The side of a vertical cylinder of `radius` whose axis stands at `range`
 // along +x of a camera `height` above the floor, between heights z0 and z1
 // [m]: P = (R - r cos phi, r sin phi, z - h), visible for cos phi > r / R;
@@ -67,7 +83,7 @@ void AddSample(const Eigen::Vector3d& p, double n, double w, SurfaceMoments* m) 
 // stays zero (the rest comes out the same).
 template <bool kScatter>
 SurfaceMoments BandMomentsScalar(double range, double radius, double z0, double z1, double height) {
-  SurfaceMoments m;
+  PartialMoments m;
   const double phi_max = std::acos(std::clamp(radius / range, -1.0, 1.0));
   const double dphi = 2 * phi_max / kBandPhi, dz = (z1 - z0) / kBandZ;
   for (int i = 0; i < kBandPhi; ++i) {
@@ -76,17 +92,18 @@ SurfaceMoments BandMomentsScalar(double range, double radius, double z0, double 
     for (int j = 0; j < kBandZ; ++j) {
       const Eigen::Vector3d p(range - radius * c, radius * s, z0 + (j + 0.5) * dz - height);
       const double n = p.norm();
-      AddSample<kScatter>(p, n, radius * (range * c - radius) / (n * n * n) * dphi * dz, &m);
+      AddSample<kScatter>(p, n, radius * (range * c - radius) / (n * n * n) * dphi * dz,
+                          &m.part[j % 4]);
     }
   }
-  return m;
+  return m.Total();
 }
 
 // A disc of `radius` on the floor centred at `range` along +x of a camera
 // `height` above it: dOmega = h / |P|^3 dA, dA = rho drho dalpha.
 template <bool kScatter>
 SurfaceMoments DiscMomentsScalar(double range, double radius, double height) {
-  SurfaceMoments m;
+  PartialMoments m;
   constexpr double dalpha = 2 * std::numbers::pi / kDiscAlpha;
   const DiscAngles& angles = DiscSampleAngles();
   const double drho = radius / kDiscRho;
@@ -95,41 +112,59 @@ SurfaceMoments DiscMomentsScalar(double range, double radius, double height) {
     for (int j = 0; j < kDiscAlpha; ++j) {
       const Eigen::Vector3d p(range + rho * angles.cos[j], rho * angles.sin[j], -height);
       const double n = p.norm();
-      AddSample<kScatter>(p, n, height / (n * n * n) * rho * drho * dalpha, &m);
+      AddSample<kScatter>(p, n, height / (n * n * n) * rho * drho * dalpha, &m.part[j % 4]);
     }
   }
-  return m;
+  return m.Total();
 }
 
 #if defined(__x86_64__) && defined(__GNUC__)
 constexpr bool kMomentsVectorized = true;
 
-// Four samples at (x, y, z) of norm n and weight w, added in lane order. No
-// FMA (the target is avx2 alone): every product and sum rounds as in
-// AddSample, which Eigen evaluates b = p / n, w b, and (w b_r) b_c.
-template <bool kScatter>
-__attribute__((target("avx2"))) inline void AddSamplesAvx2(__m256d x, __m256d y, __m256d z,
-                                                           __m256d n, __m256d w,
-                                                           SurfaceMoments* m) {
-  const __m256d b[3] = {_mm256_div_pd(x, n), _mm256_div_pd(y, n), _mm256_div_pd(z, n)};
-  const __m256d wb[3] = {_mm256_mul_pd(w, b[0]), _mm256_mul_pd(w, b[1]), _mm256_mul_pd(w, b[2])};
-  alignas(32) double ws[4], sums[3][4];
-  _mm256_store_pd(ws, w);
-  for (int r = 0; r < 3; ++r) _mm256_store_pd(sums[r], wb[r]);
-  alignas(32) double scatter[9][4];
-  if constexpr (kScatter) {
-    for (int c = 0; c < 3; ++c) {
-      for (int r = 0; r < 3; ++r) _mm256_store_pd(scatter[3 * c + r], _mm256_mul_pd(wb[r], b[c]));
+// PartialMoments in registers: lane k of each sum is part k's.
+struct PartialMomentsAvx2 {
+  __m256d weight, sum[3], scatter[9];  // scatter column-major, as Eigen's
+
+  __attribute__((target("avx2"))) PartialMomentsAvx2() {
+    weight = _mm256_setzero_pd();
+    for (__m256d& v : sum) v = _mm256_setzero_pd();
+    for (__m256d& v : scatter) v = _mm256_setzero_pd();
+  }
+
+  // Four samples at (x, y, z) of norm n and weight w, lane k to part k. No
+  // FMA (the target is avx2 alone): every product and sum rounds as in
+  // AddSample, which Eigen evaluates b = p / n, w b, and (w b_r) b_c.
+  template <bool kScatter>
+  __attribute__((target("avx2"))) void Add(__m256d x, __m256d y, __m256d z, __m256d n, __m256d w) {
+    const __m256d b[3] = {_mm256_div_pd(x, n), _mm256_div_pd(y, n), _mm256_div_pd(z, n)};
+    weight = _mm256_add_pd(weight, w);
+    for (int r = 0; r < 3; ++r) {
+      const __m256d wb = _mm256_mul_pd(w, b[r]);
+      sum[r] = _mm256_add_pd(sum[r], wb);
+      if constexpr (kScatter) {
+        for (int c = 0; c < 3; ++c) {
+          scatter[3 * c + r] = _mm256_add_pd(scatter[3 * c + r], _mm256_mul_pd(wb, b[c]));
+        }
+      }
     }
   }
-  for (int k = 0; k < 4; ++k) {
-    m->weight += ws[k];
-    for (int r = 0; r < 3; ++r) m->sum[r] += sums[r][k];
-    if constexpr (kScatter) {
-      for (int e = 0; e < 9; ++e) m->scatter.data()[e] += scatter[e][k];
-    }
+
+  // PartialMoments::Total of the lanes.
+  __attribute__((target("avx2"))) SurfaceMoments Total() const {
+    SurfaceMoments m;
+    m.weight = Lanes(weight);
+    for (int r = 0; r < 3; ++r) m.sum[r] = Lanes(sum[r]);
+    for (int e = 0; e < 9; ++e) m.scatter.data()[e] = Lanes(scatter[e]);
+    return m;
   }
-}
+
+  // (lane 0 + lane 1) + (lane 2 + lane 3).
+  __attribute__((target("avx2"))) static double Lanes(__m256d v) {
+    alignas(32) double lane[4];
+    _mm256_store_pd(lane, v);
+    return (lane[0] + lane[1]) + (lane[2] + lane[3]);
+  }
+};
 
 // sqrt(x^2 + y^2 + z^2) as Eigen's norm() sums it: (x^2 + y^2) + z^2.
 __attribute__((target("avx2"))) inline __m256d NormAvx2(__m256d x, __m256d y, __m256d z) {
@@ -148,7 +183,7 @@ __attribute__((target("avx2"))) SurfaceMoments BandMomentsAvx2(double range, dou
                                                                double z0, double z1,
                                                                double height) {
   static_assert(kBandZ % 4 == 0);
-  SurfaceMoments m;
+  PartialMomentsAvx2 m;
   const double phi_max = std::acos(std::clamp(radius / range, -1.0, 1.0));
   const double dphi = 2 * phi_max / kBandPhi, dz = (z1 - z0) / kBandZ;
   alignas(32) double heights[kBandZ];
@@ -163,10 +198,10 @@ __attribute__((target("avx2"))) SurfaceMoments BandMomentsAvx2(double range, dou
       const __m256d z = _mm256_load_pd(heights + j);
       const __m256d n = NormAvx2(x, y, z);
       const __m256d w = _mm256_mul_pd(_mm256_mul_pd(_mm256_div_pd(a, CubeAvx2(n)), v_dphi), v_dz);
-      AddSamplesAvx2<kScatter>(x, y, z, n, w, &m);
+      m.Add<kScatter>(x, y, z, n, w);
     }
   }
-  return m;
+  return m.Total();
 }
 
 // DiscMomentsScalar's bits, 4 angles of a radius at a time.
@@ -174,7 +209,7 @@ template <bool kScatter>
 __attribute__((target("avx2"))) SurfaceMoments DiscMomentsAvx2(double range, double radius,
                                                                double height) {
   static_assert(kDiscAlpha % 4 == 0);
-  SurfaceMoments m;
+  PartialMomentsAvx2 m;
   constexpr double dalpha = 2 * std::numbers::pi / kDiscAlpha;
   const DiscAngles& angles = DiscSampleAngles();
   const double drho = radius / kDiscRho;
@@ -191,10 +226,10 @@ __attribute__((target("avx2"))) SurfaceMoments DiscMomentsAvx2(double range, dou
       const __m256d w = _mm256_mul_pd(
           _mm256_mul_pd(_mm256_mul_pd(_mm256_div_pd(v_height, CubeAvx2(n)), rho), v_drho),
           v_dalpha);
-      AddSamplesAvx2<kScatter>(x, y, z, n, w, &m);
+      m.Add<kScatter>(x, y, z, n, w);
     }
   }
-  return m;
+  return m.Total();
 }
 
 #else
