@@ -17,6 +17,7 @@
 
 #include "colour_prefilter.h"
 #include "corral/perception/tag_detector.h"
+#include "saturation_value.h"
 #include "shared_tables.h"
 #include "surface_moments.h"
 
@@ -42,9 +43,11 @@ std::nullopt_t FailNone(std::string* error, std::string message) {
   return std::nullopt;
 }
 
-// Signed hue difference a - b wrapped into (-180, 180] [deg].
+// Signed hue difference a - b wrapped into (-180, 180] [deg]. fmod leaves a
+// difference below 360 as it is, so only a larger one needs it.
 double HueDiff(double a, double b) {
-  double d = std::fmod(a - b, 360.0);
+  double d = a - b;
+  if (!(std::abs(d) < 360.0)) d = std::fmod(d, 360.0);
   if (d > 180) d -= 360;
   if (d <= -180) d += 360;
   return d;
@@ -163,6 +166,13 @@ struct Target {
   // Table of the appearance against range, ranges increasing.
   std::vector<double> ranges;
   std::vector<Appearance> table;
+  // bounds' saturation and value tests, tabulated (set by Create).
+  internal::SaturationValueTable saturation_value;
+
+  // bounds.Contains(hue, (mx - mn) / mx, mx / 255), for mx > mn.
+  bool Contains(float hue, int mx, int mn) const {
+    return saturation_value.Passes(mx, mn) && bounds.ContainsHue(hue);
+  }
 
   // z of the point the bearing is corrected to, relative to the camera [m].
   double AimDz() const { return kind == Detection::Kind::kGoal ? -height : (z0 + z1) / 2 - height; }
@@ -265,6 +275,10 @@ int FindRoot(std::vector<int>& parent, int i) {
 
 bool HsvBounds::Contains(double h, double s, double v) const {
   if (s < s_min || s > s_max || v < v_min || v > v_max) return false;
+  return ContainsHue(h);
+}
+
+bool HsvBounds::ContainsHue(double h) const {
   return h_min <= h_max ? (h >= h_min && h <= h_max) : (h >= h_min || h <= h_max);
 }
 
@@ -648,6 +662,7 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
   std::vector<std::pair<double, double>> depression_bands;
   for (Target& t : impl->targets) {
     t.hue_centre = t.bounds.HueCentre();
+    t.saturation_value = internal::SaturationValueTable(t.bounds);
     t.height = height;
     const double lo = t.kind == Detection::Kind::kCollar
                           ? std::max(0.8 * options.min_range, 1.05 * t.radius)
@@ -756,10 +771,9 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
         if (static_cast<float>(mx) >= v_floor_255 &&
             static_cast<float>(mx - mn) >= s_floor * static_cast<float>(mx) && mx > mn) {
           const float hue = Hue(r, g, b, mx, mn);
-          const double s = static_cast<double>(mx - mn) / mx, v = mx / 255.0;
           double best = 1e9;
           for (int k = 0; k < nt; ++k) {
-            if (targets[k].colour != k || !targets[k].bounds.Contains(hue, s, v)) continue;
+            if (targets[k].colour != k || !targets[k].Contains(hue, mx, mn)) continue;
             const double d = std::abs(HueDiff(hue, targets[k].hue_centre));
             if (d < best) {
               best = d;

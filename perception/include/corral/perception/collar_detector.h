@@ -33,6 +33,8 @@ struct HsvBounds {
   double v_min = 0, v_max = 1;
 
   bool Contains(double h, double s, double v) const;
+  // Contains' hue test alone (a range through 360 when h_min > h_max).
+  bool ContainsHue(double h) const;
   // Hue in [0, 360], h_min != h_max unless the box is all hues (0, 360),
   // 0 <= s_min <= s_max <= 1, same for v; else says why.
   bool IsValid(std::string* error) const;
