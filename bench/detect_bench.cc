@@ -158,6 +158,9 @@ void DetectFrames(benchmark::State& state, const Fixture& f, TagDetector& tags,
   std::string error;
   int whole = 0, collars_whole = 0, frames = 0;
   for (auto _ : state) {
+    // A frame's detections are its own, as Eyes::See makes them: DetectFrame
+    // replaces only the tags, and the collars appended below would pile up.
+    frame.detections.clear();
     if (!tags.DetectFrame(f.image, std::chrono::nanoseconds(0), 1, &frame, &error) ||
         !collar_detector.Detect(f.image, &collars, &error, &summary)) {
       state.SkipWithError(error.c_str());
