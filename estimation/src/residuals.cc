@@ -157,8 +157,10 @@ class EndsCost final : public ceres::CostFunction {
           std::memcmp(memo->pose, pose, sizeof(memo->pose)) == 0 &&
           std::memcmp(memo->velocity, velocity, sizeof(memo->velocity)) == 0) {
         std::copy(memo->at, memo->at + 3, e->at);
-        e->d_pose = memo->d_pose;
-        e->d_velocity = memo->d_velocity;
+        if (derivatives) {
+          e->d_pose = memo->d_pose;
+          e->d_velocity = memo->d_velocity;
+        }
         return;
       }
       Earlier(pose, velocity, dt_, e->at, derivatives ? &e->d_pose : nullptr,
@@ -169,8 +171,10 @@ class EndsCost final : public ceres::CostFunction {
       std::copy(pose, pose + 3, memo->pose);
       std::copy(velocity, velocity + 3, memo->velocity);
       std::copy(e->at, e->at + 3, memo->at);
-      memo->d_pose = e->d_pose;
-      memo->d_velocity = e->d_velocity;
+      if (derivatives) {
+        memo->d_pose = e->d_pose;
+        memo->d_velocity = e->d_velocity;
+      }
     };
     End observer, target;
     fill(observer_pose_, observer_memo_.get(), &observer);
