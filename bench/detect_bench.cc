@@ -11,7 +11,8 @@
 // tracking on (as `corral replay` runs it), over and over on the frame: 9
 // frames in 10 search windows around the last frame's tags and collars, the
 // 10th every view and the whole collar mask; its peer BM_LibraryTracked runs the library on the
-// same windows of the premade views (every view every 10th iteration). The ratios ours / library
+// same windows of the premade views (every view every 10th iteration); both
+// run kTrackedFrames frames, so that each searches whole in one in 10. The ratios ours / library
 // are printed after the table. Arguments: the thread count (ours spreads the views over them,
 // view_threads; the library splits each view, its nthreads; OpenCV's too; 1 is the one-core figure)
 // and the library's quad_decimate, the least of every view's (1, the default: each view's own from
@@ -146,6 +147,17 @@ void Arguments(benchmark::internal::Benchmark* b) {
   b->ArgNames({"threads", "decimate"})->Args({1, 1})->Args({2, 1})->Args({1, 2});
 }
 
+// The tracked benchmarks and their peer run the same number of frames, a
+// multiple of the full-search interval, so that each side searches whole in
+// the same share of them (one in 10) rather than in whatever share the
+// number of iterations Google Benchmark picks leaves (one more or less in a
+// few hundred moved the ratio by up to 0.05).
+constexpr int kTrackedFrames = 1000;
+void TrackedArguments(benchmark::internal::Benchmark* b) {
+  Arguments(b);
+  b->Iterations(kTrackedFrames);
+}
+
 // Tags and collars of the frame per iteration, with `tags` and `collars`
 // (full searches, or tracking); counters: what was found and, tracking, the
 // share of frames whose tags (whole) and collars (collars_whole) were
@@ -217,7 +229,7 @@ void BM_DetectFrameTracked(benchmark::State& state) {
   }
   DetectFrames(state, f, *f.tracked, *f.tracked_collars);
 }
-BENCHMARK(BM_DetectFrameTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DetectFrameTracked)->Apply(TrackedArguments)->Unit(benchmark::kMillisecond);
 
 // BM_DetectFrameTracked's parts: its tag detection alone (the peer
 // BM_LibraryTracked's counterpart: grey conversion, resampling, the library,
@@ -245,7 +257,7 @@ void BM_DetectTagsTracked(benchmark::State& state) {
   state.counters["tags"] = tags ? static_cast<double>(tags->size()) : 0;
   state.counters["whole"] = frames ? static_cast<double>(whole) / frames : 0;
 }
-BENCHMARK(BM_DetectTagsTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DetectTagsTracked)->Apply(TrackedArguments)->Unit(benchmark::kMillisecond);
 
 void BM_DetectCollars(benchmark::State& state) {
   Fixture& f = GetFixture(state);
@@ -272,6 +284,7 @@ void BM_DetectCollars(benchmark::State& state) {
 BENCHMARK(BM_DetectCollars)
     ->ArgNames({"threads", "decimate"})
     ->Args({1, 1})
+    ->Iterations(kTrackedFrames)
     ->Unit(benchmark::kMillisecond);
 
 void BM_DetectTags(benchmark::State& state) {
@@ -369,7 +382,7 @@ void BM_LibraryTracked(benchmark::State& state) {
   state.counters["window_Mpx"] = pixels * 1e-6;
   state.counters["raw_tags"] = raw;
 }
-BENCHMARK(BM_LibraryTracked)->Apply(Arguments)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LibraryTracked)->Apply(TrackedArguments)->Unit(benchmark::kMillisecond);
 
 // Where the overhead goes: grey conversion and remapping into the views.
 void BM_Rectify(benchmark::State& state) {
