@@ -384,7 +384,8 @@ void BM_LibraryTracked(benchmark::State& state) {
 }
 BENCHMARK(BM_LibraryTracked)->Apply(TrackedArguments)->Unit(benchmark::kMillisecond);
 
-// Where the overhead goes: grey conversion and remapping into the views.
+// Where the overhead goes: grey conversion, its pairs and remapping into the
+// views.
 void BM_Rectify(benchmark::State& state) {
   Fixture& f = GetFixture(state);
   if (!f.tags) {

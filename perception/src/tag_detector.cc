@@ -157,13 +157,11 @@ void BuildTables(const Camera& camera, const TagView& view, int tile, std::vecto
       const int x0 = static_cast<int>(ix >> 5), y0 = static_cast<int>(iy >> 5);
       const int fx = static_cast<int>(ix & 31), fy = static_cast<int>(iy & 31);
       const int k = v * view.width + u;
-      // 4 bytes from the neighbourhood's lower row must lie in the image.
-      const bool inside = x0 >= 0 && y0 >= 0 && x0 + 1 < camera.width && y0 + 1 < camera.height &&
-                          (y0 + 1) * camera.width + x0 + 4 <= camera.width * camera.height;
+      const bool inside = x0 >= 0 && y0 >= 0 && x0 + 1 < camera.width && y0 + 1 < camera.height;
       if (inside) {
         (*offset)[k] = y0 * camera.width + x0;
         (*weight)[k] = static_cast<uint16_t>(fx | fy << 8);
-        reads(u, v, x0, y0, 4, 2);  // ResampleRow reads 4 bytes a row
+        reads(u, v, x0, y0, 2, 2);
         continue;
       }
       EdgePixel e;
@@ -590,7 +588,8 @@ std::optional<TagDetector::Rectified> TagDetector::Rectify(const cv::Mat& image,
                                                            std::string* error) const {
   Rectified out;
   cv::Mat gray_buffer;
-  if (!RectifyInto(image, &gray_buffer, &out, error)) return std::nullopt;
+  std::vector<uint16_t> pairs;
+  if (!RectifyInto(image, &gray_buffer, &pairs, &out, error)) return std::nullopt;
   return out;
 }
 
@@ -631,14 +630,25 @@ bool TagDetector::Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray
   return true;
 }
 
-void TagDetector::Resample(const cv::Mat& gray, size_t i, const cv::Rect& rect,
-                           cv::Mat* view) const {
+void TagDetector::MakePairs(const cv::Mat& gray, const cv::Rect& rect,
+                            std::vector<uint16_t>* pairs) {
+  pairs->resize(gray.total());
+  for (int y = rect.y; y < rect.br().y; ++y) {
+    if (y + 1 == rect.br().y && y + 1 < gray.rows) break;
+    internal::MakePairRow(gray.ptr<uint8_t>(y) + rect.x,
+                          y + 1 < gray.rows ? gray.ptr<uint8_t>(y + 1) + rect.x : nullptr,
+                          rect.width, pairs->data() + static_cast<size_t>(y) * gray.cols + rect.x);
+  }
+}
+
+void TagDetector::Resample(const cv::Mat& gray, const std::vector<uint16_t>& pairs, size_t i,
+                           const cv::Rect& rect, cv::Mat* view) const {
   const TagView& v = views_[i];
   view->create(v.height, v.width, CV_8UC1);
   const Tables& t = (*tables_)[i];
   for (int y = rect.y; y < rect.y + rect.height; ++y) {
     const size_t k = static_cast<size_t>(y) * v.width + rect.x;
-    internal::ResampleRow(gray.data, camera_.width, &t.offset[k], &t.weight[k], rect.width,
+    internal::ResampleRow(pairs.data(), &t.offset[k], &t.weight[k], rect.width,
                           view->ptr<uint8_t>(y) + rect.x);
   }
   for (const EdgePixel& e : t.edges) {
@@ -652,12 +662,15 @@ void TagDetector::Resample(const cv::Mat& gray, size_t i, const cv::Rect& rect,
   }
 }
 
-bool TagDetector::RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
+bool TagDetector::RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer,
+                              std::vector<uint16_t>* pairs, Rectified* out,
                               std::string* error) const {
   if (!Gray(image, gray_buffer, &out->gray, error)) return false;
   out->views.resize(views_.size());
+  if (!views_.empty()) MakePairs(out->gray, cv::Rect(0, 0, image.cols, image.rows), pairs);
   for (size_t i = 0; i < views_.size(); ++i) {
-    Resample(out->gray, i, cv::Rect(0, 0, views_[i].width, views_[i].height), &out->views[i]);
+    Resample(out->gray, *pairs, i, cv::Rect(0, 0, views_[i].width, views_[i].height),
+             &out->views[i]);
   }
   return true;
 }
@@ -961,7 +974,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
       for (size_t g; (g = next.fetch_add(1)) + 1 < first.size();) {
         for (size_t k = first[g]; k < first[g + 1]; ++k) {
           Search& s = searches[k];
-          Resample(gray, s.view, s.rect, &scratch_.views[s.view]);
+          Resample(gray, scratch_pairs_, s.view, s.rect, &scratch_.views[s.view]);
           const TagView& v = views_[s.view];
           s.tags = library.Detect(scratch_.views[s.view](s.rect), v.quad_decimate, v.refine_edges,
                                   stats_.white_black_diff);
@@ -1041,12 +1054,14 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
         for (const cv::Rect& r : rects[i]) {
           searches.push_back({i, r, searched_in[i]++, {}});
           stats_.windows.push_back({static_cast<int>(i), r});
-          if (!partial_gray) continue;
           const cv::Rect source = SourceRect(i, r);
           if (source.empty()) continue;
-          cv::Mat part = gray(source);
-          cv::cvtColor(image(source), part,
-                       image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+          if (partial_gray) {
+            cv::Mat part = gray(source);
+            cv::cvtColor(image(source), part,
+                         image.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+          }
+          MakePairs(gray, source, &scratch_pairs_);
         }
       }
       run(searches, false);  // a few small windows: threads would cost more than they save
@@ -1098,6 +1113,7 @@ std::optional<std::vector<Detection>> TagDetector::Detect(const cv::Mat& image,
   if (whole) {
     candidates.clear();
     if (partial_gray && !Gray(image, &scratch_gray_, &gray, error)) return std::nullopt;
+    if (!views_.empty()) MakePairs(gray, cv::Rect(0, 0, gray.cols, gray.rows), &scratch_pairs_);
     if (views_.empty()) {
       searched += gray.total();
       for (const LibraryTag& tag :

@@ -1,8 +1,10 @@
 // The tag views' row resampling (perception/src/view_resample.h): the scalar
-// reference against cv::remap with the same fixed-point maps, and its AVX2
-// and AVX-512 forms against the reference bit for bit, on random images of
-// odd widths, random tables (unseen pixels among them) and rows of every
-// length from 0 to past two vector widths, none writing past its row.
+// reference, from the image's pairs, against cv::remap on the image with the
+// same fixed-point maps, and its AVX2 and AVX-512 forms against the
+// reference bit for bit, on random images of odd widths, random tables
+// (unseen pixels and the last column's and row's neighbourhoods among them)
+// and rows of every length from 0 to past two vector widths, none writing
+// past its row.
 #include "view_resample.h"
 
 #include <gtest/gtest.h>
@@ -18,22 +20,24 @@
 namespace corral::internal {
 namespace {
 
-using RowFunction = void (*)(const uint8_t*, int, const int32_t*, const uint16_t*, int, uint8_t*);
+using RowFunction = void (*)(const uint16_t*, const int32_t*, const uint16_t*, int, uint8_t*);
 
 // A random table row of n pixels for a width x height image, as
-// TagDetector's tables are: the neighbourhood's rows 4 bytes each inside the
-// image, about one pixel in 8 unseen (-1).
+// TagDetector's tables are: the 2 x 2 neighbourhood inside the image, about
+// one pixel in 8 unseen (-1), one in 8 at the last column or row it may
+// start at.
 struct TableRow {
   std::vector<int32_t> offset;
   std::vector<uint16_t> weight;
 };
 TableRow RandomRow(int width, int height, int n, std::mt19937* rng) {
-  std::uniform_int_distribution<int> x(0, width - 2), y(0, height - 2), f(0, 31), unseen(0, 7);
+  std::uniform_int_distribution<int> x(0, width - 2), y(0, height - 2), f(0, 31), eighth(0, 7);
   TableRow row;
   while (static_cast<int>(row.offset.size()) < n) {
-    const int x0 = x(*rng), y0 = y(*rng);
-    if ((y0 + 1) * width + x0 + 4 > width * height) continue;
-    row.offset.push_back(unseen(*rng) == 0 ? -1 : y0 * width + x0);
+    int x0 = x(*rng), y0 = y(*rng);
+    if (eighth(*rng) == 0) x0 = width - 2;
+    if (eighth(*rng) == 0) y0 = height - 2;
+    row.offset.push_back(eighth(*rng) == 0 ? -1 : y0 * width + x0);
     row.weight.push_back(static_cast<uint16_t>(f(*rng) | f(*rng) << 8));
   }
   return row;
@@ -69,21 +73,46 @@ std::vector<uint8_t> Remapped(const cv::Mat& image, const TableRow& row) {
   return std::vector<uint8_t>(out.ptr<uint8_t>(), out.ptr<uint8_t>() + n);
 }
 
+// The image's pairs, row by row, as TagDetector makes them.
+std::vector<uint16_t> Pairs(const cv::Mat& image) {
+  std::vector<uint16_t> pairs(image.total());
+  for (int y = 0; y < image.rows; ++y) {
+    MakePairRow(image.ptr<uint8_t>(y), y + 1 < image.rows ? image.ptr<uint8_t>(y + 1) : nullptr,
+                image.cols, pairs.data() + static_cast<size_t>(y) * image.cols);
+  }
+  return pairs;
+}
+
 // The row through f, into a buffer with guard bytes after it.
-std::vector<uint8_t> RunRow(RowFunction f, const cv::Mat& image, const TableRow& row, int guard) {
+std::vector<uint8_t> RunRow(RowFunction f, const std::vector<uint16_t>& pairs, const TableRow& row,
+                            int guard) {
   const int n = static_cast<int>(row.offset.size());
   std::vector<uint8_t> out(n + guard, 0xa5);
-  f(image.data, image.cols, row.offset.data(), row.weight.data(), n, out.data());
+  f(pairs.data(), row.offset.data(), row.weight.data(), n, out.data());
   return out;
+}
+
+TEST(ViewResample, PairsHoldEachPixelAndTheOneBelow) {
+  std::mt19937 rng(5);
+  const cv::Mat image = RandomImage(37, 29, &rng);
+  const std::vector<uint16_t> pairs = Pairs(image);
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      const uint16_t p = pairs[static_cast<size_t>(y) * image.cols + x];
+      ASSERT_EQ(p & 0xff, image.at<uint8_t>(y, x)) << x << ", " << y;
+      ASSERT_EQ(p >> 8, y + 1 < image.rows ? image.at<uint8_t>(y + 1, x) : 0) << x << ", " << y;
+    }
+  }
 }
 
 TEST(ViewResample, ScalarIsCvRemap) {
   std::mt19937 rng(11);
   for (const cv::Size size : {cv::Size(37, 29), cv::Size(101, 64), cv::Size(1023, 7)}) {
     const cv::Mat image = RandomImage(size.width, size.height, &rng);
+    const std::vector<uint16_t> pairs = Pairs(image);
     for (int n = 0; n <= 70; ++n) {
       const TableRow row = RandomRow(size.width, size.height, n, &rng);
-      const std::vector<uint8_t> out = RunRow(ResampleRowScalar, image, row, 0);
+      const std::vector<uint8_t> out = RunRow(ResampleRowScalar, pairs, row, 0);
       EXPECT_EQ(out, Remapped(image, row)) << size << " n " << n;
     }
   }
@@ -93,13 +122,13 @@ void ExpectSameAsScalar(RowFunction f, const std::string& name) {
   std::mt19937 rng(23);
   int rows = 0;
   for (const cv::Size size : {cv::Size(37, 29), cv::Size(101, 64), cv::Size(1023, 7)}) {
-    const cv::Mat image = RandomImage(size.width, size.height, &rng);
+    const std::vector<uint16_t> pairs = Pairs(RandomImage(size.width, size.height, &rng));
     for (int n = 0; n <= 70; ++n) {
       for (int repeat = 0; repeat < 4; ++repeat, ++rows) {
         const TableRow row = RandomRow(size.width, size.height, n, &rng);
         constexpr int kGuard = 40;  // past a row of a vector's width and more
-        const std::vector<uint8_t> want = RunRow(ResampleRowScalar, image, row, kGuard);
-        ASSERT_EQ(RunRow(f, image, row, kGuard), want) << name << " " << size << " n " << n;
+        const std::vector<uint8_t> want = RunRow(ResampleRowScalar, pairs, row, kGuard);
+        ASSERT_EQ(RunRow(f, pairs, row, kGuard), want) << name << " " << size << " n " << n;
       }
     }
   }

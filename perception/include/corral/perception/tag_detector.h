@@ -370,13 +370,19 @@ class TagDetector {
   // The grey image of a valid image, continuous (into *gray_buffer when it
   // is converted or copied); false with the reason otherwise.
   bool Gray(const cv::Mat& image, cv::Mat* gray_buffer, cv::Mat* gray, std::string* error) const;
-  // Resamples the rectangle `rect` of view i from a grey image into *view
-  // (allocated at the view's size).
-  void Resample(const cv::Mat& gray, size_t i, const cv::Rect& rect, cv::Mat* view) const;
-  // Rectify into *out, the grey conversion into *gray_buffer, reusing the
-  // buffers of earlier calls.
-  bool RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, Rectified* out,
-                   std::string* error) const;
+  // The pairs (internal::MakePairRow) of a continuous grey image's pixels in
+  // `rect` whose lower neighbour lies in `rect` too or below the image, into
+  // *pairs (sized as the image; its other pixels left as they were).
+  static void MakePairs(const cv::Mat& gray, const cv::Rect& rect, std::vector<uint16_t>* pairs);
+  // Resamples the rectangle `rect` of view i from a grey image and its pairs
+  // (made wherever the rectangle's pixels read them) into *view (allocated
+  // at the view's size).
+  void Resample(const cv::Mat& gray, const std::vector<uint16_t>& pairs, size_t i,
+                const cv::Rect& rect, cv::Mat* view) const;
+  // Rectify into *out, the grey conversion into *gray_buffer and its pairs
+  // into *pairs, reusing the buffers of earlier calls.
+  bool RectifyInto(const cv::Mat& image, cv::Mat* gray_buffer, std::vector<uint16_t>* pairs,
+                   Rectified* out, std::string* error) const;
   // The library's min_white_black_diff for a valid, continuous image of the
   // camera, grey or colour (its samples' grey levels as cv::cvtColor's)
   // (Options::relative_white_black_diff).
@@ -408,6 +414,7 @@ class TagDetector {
   // pages; scratch only: without tracking no frame's result depends on an
   // earlier frame.
   cv::Mat scratch_gray_;
+  std::vector<uint16_t> scratch_pairs_;  // scratch_gray_'s pairs
   Rectified scratch_;
   // Tracking: the last frame's tags and the frames searched in windows
   // since the last full search.
