@@ -50,6 +50,31 @@ inline const DiscAngles& DiscSampleAngles() {
   return angles;
 }
 
+// The band's sample azimuths (i + 1/2 - kBandPhi / 2) dphi, symmetric
+// about 0: their cosines and sines, from one sincos of dphi / 2 and
+// rotations through dphi (the angle sums), the negative half mirroring the
+// positive.
+struct BandAngles {
+  std::array<double, kBandPhi> cos, sin;
+};
+inline BandAngles BandSampleAngles(double dphi) {
+  static_assert(kBandPhi % 2 == 0);
+  constexpr int kHalf = kBandPhi / 2;
+  BandAngles a;
+  const double c1 = std::cos(0.5 * dphi), s1 = std::sin(0.5 * dphi);
+  const double cd = c1 * c1 - s1 * s1, sd = 2 * c1 * s1;
+  double c = c1, s = s1;
+  for (int k = 0; k < kHalf; ++k) {
+    a.cos[kHalf + k] = a.cos[kHalf - 1 - k] = c;
+    a.sin[kHalf + k] = s;
+    a.sin[kHalf - 1 - k] = -s;
+    const double next_c = c * cd - s * sd;
+    s = s * cd + c * sd;
+    c = next_c;
+  }
+  return a;
+}
+
 // A sample at p (relative to the camera, levelled frame), n = |p|, of
 // weight w.
 template <bool kScatter>
@@ -86,9 +111,9 @@ SurfaceMoments BandMomentsScalar(double range, double radius, double z0, double 
   PartialMoments m;
   const double phi_max = std::acos(std::clamp(radius / range, -1.0, 1.0));
   const double dphi = 2 * phi_max / kBandPhi, dz = (z1 - z0) / kBandZ;
+  const BandAngles angles = BandSampleAngles(dphi);
   for (int i = 0; i < kBandPhi; ++i) {
-    const double phi = -phi_max + (i + 0.5) * dphi;
-    const double c = std::cos(phi), s = std::sin(phi);
+    const double c = angles.cos[i], s = angles.sin[i];
     for (int j = 0; j < kBandZ; ++j) {
       const Eigen::Vector3d p(range - radius * c, radius * s, z0 + (j + 0.5) * dz - height);
       const double n = p.norm();
@@ -189,9 +214,9 @@ __attribute__((target("avx2"))) SurfaceMoments BandMomentsAvx2(double range, dou
   alignas(32) double heights[kBandZ];
   for (int j = 0; j < kBandZ; ++j) heights[j] = z0 + (j + 0.5) * dz - height;
   const __m256d v_dphi = _mm256_set1_pd(dphi), v_dz = _mm256_set1_pd(dz);
+  const BandAngles angles = BandSampleAngles(dphi);
   for (int i = 0; i < kBandPhi; ++i) {
-    const double phi = -phi_max + (i + 0.5) * dphi;
-    const double c = std::cos(phi), s = std::sin(phi);
+    const double c = angles.cos[i], s = angles.sin[i];
     const __m256d x = _mm256_set1_pd(range - radius * c), y = _mm256_set1_pd(radius * s);
     const __m256d a = _mm256_set1_pd(radius * (range * c - radius));
     for (int j = 0; j < kBandZ; j += 4) {

@@ -1,7 +1,8 @@
 // The collar detector's appearance model (perception/src/surface_moments.h):
 // the scalar moments against closed forms (a band's and a disc's solid angle,
-// the disc's mean direction by symmetry), and the AVX2 form against the
-// scalar reference bit for bit at random ranges, radii, bands and heights.
+// the disc's mean direction by symmetry), the band's sample azimuths
+// against std::cos and std::sin, and the AVX2 form against the scalar
+// reference bit for bit at random ranges, radii, bands and heights.
 #include "surface_moments.h"
 
 #include <gtest/gtest.h>
@@ -35,6 +36,22 @@ bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
     }
   }
   return ::testing::AssertionSuccess();
+}
+
+// The band's azimuths by rotation are the sines and cosines of
+// (i + 1/2 - kBandPhi / 2) dphi to within 5e-15, mirrored exactly.
+TEST(SurfaceMoments, BandAnglesAreTheAzimuthsCosinesAndSines) {
+  for (const double phi_max : {1e-3, 0.3, 1.2, kPi / 2 - 1e-9}) {
+    const double dphi = 2 * phi_max / kBandPhi;
+    const BandAngles a = BandSampleAngles(dphi);
+    for (int i = 0; i < kBandPhi; ++i) {
+      const double phi = (i + 0.5 - kBandPhi / 2) * dphi;
+      EXPECT_NEAR(a.cos[i], std::cos(phi), 5e-15) << phi_max << " " << i;
+      EXPECT_NEAR(a.sin[i], std::sin(phi), 5e-15) << phi_max << " " << i;
+      EXPECT_TRUE(SameBits(a.cos[i], a.cos[kBandPhi - 1 - i]));
+      EXPECT_TRUE(SameBits(a.sin[i], -a.sin[kBandPhi - 1 - i]));
+    }
+  }
 }
 
 // The solid angle of a disc of radius a seen on its axis from distance h is
