@@ -17,6 +17,7 @@
 
 #include "colour_prefilter.h"
 #include "corral/perception/tag_detector.h"
+#include "falling_inverse.h"
 #include "saturation_value.h"
 #include "shared_tables.h"
 #include "surface_moments.h"
@@ -163,9 +164,8 @@ struct Target {
   double hue_centre = 0;
   double z0 = 0, z1 = 0, radius = 0;  // collars: band and body; goal: disc radius
   double height = 0;                  // camera centre above the floor [m]
-  // Table of the appearance against range, ranges increasing.
-  std::vector<double> ranges;
-  std::vector<Appearance> table;
+  // The range of a predicted depression (PredictDepression's inverse).
+  internal::FallingInverse range_of_depression;
   // bounds' saturation and value tests, tabulated (set by Create).
   internal::SaturationValueTable saturation_value;
 
@@ -202,32 +202,11 @@ struct Target {
     return m;
   }
 
-  // The range whose predicted depression equals `depression`; nullopt
-  // outside the table. Depression falls as the range grows.
+  // The range whose predicted depression equals `depression`, to within
+  // 1e-8 of it; nullopt outside the table. Depression falls as the range
+  // grows.
   std::optional<double> RangeFor(double depression) const {
-    const size_t n = table.size();
-    if (!(depression <= table.front().depression && depression >= table.back().depression)) {
-      return std::nullopt;
-    }
-    size_t hi = 1;
-    while (hi + 1 < n && table[hi].depression > depression) ++hi;
-    double r0 = ranges[hi - 1], r1 = ranges[hi];
-    double d0 = table[hi - 1].depression, d1 = table[hi].depression;
-    double r = r0 + (depression - d0) / (d1 - d0) * (r1 - r0);
-    // Two secant steps on the model itself: the table is only a bracket.
-    for (int it = 0; it < 2; ++it) {
-      const double d = PredictDepression(r);
-      if (std::abs(d - depression) < 1e-9) break;
-      if ((d - depression) * (d0 - depression) > 0) {
-        r0 = r;
-        d0 = d;
-      } else {
-        r1 = r;
-        d1 = d;
-      }
-      r = r0 + (depression - d0) / (d1 - d0) * (r1 - r0);
-    }
-    return r;
+    return range_of_depression.RangeFor(depression);
   }
 };
 
@@ -657,8 +636,9 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
     }
   }
 
-  // Appearance tables, log-spaced in range around [min_range, max_range].
-  constexpr int kTable = 160;
+  // Depression tables, log-spaced in range around [min_range, max_range],
+  // fine enough for RangeFor's 1e-8.
+  constexpr int kTable = 320;
   std::vector<std::pair<double, double>> depression_bands;
   for (Target& t : impl->targets) {
     t.hue_centre = t.bounds.HueCentre();
@@ -668,16 +648,17 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
                           ? std::max(0.8 * options.min_range, 1.05 * t.radius)
                           : 0.8 * options.min_range;
     const double hi = 1.25 * options.max_range;
+    std::vector<double> ranges, depressions;
     for (int i = 0; i < kTable; ++i) {
-      const double r = lo * std::pow(hi / lo, i / (kTable - 1.0));
-      t.ranges.push_back(r);
-      t.table.push_back(t.Predict(r));
-      if (i > 0 && !(t.table[i].depression < t.table[i - 1].depression)) {
+      ranges.push_back(lo * std::pow(hi / lo, i / (kTable - 1.0)));
+      depressions.push_back(t.PredictDepression(ranges.back()));
+      if (i > 0 && !(depressions[i] < depressions[i - 1])) {
         return FailNone(error, "internal: the appearance model is not monotonic in range");
       }
     }
+    t.range_of_depression = internal::FallingInverse(ranges, std::move(depressions));
     // Pixels whose depression lies near [depression(max_range), depression(min_range)].
-    const Appearance near = t.Predict(std::max(options.min_range, t.ranges.front()));
+    const Appearance near = t.Predict(std::max(options.min_range, lo));
     const Appearance far = t.Predict(options.max_range);
     depression_bands.emplace_back(far.depression - 4 * far.sigma_e - 0.02,
                                   near.depression + 4 * near.sigma_e + 0.02);
