@@ -15,10 +15,10 @@
 
 #include <opencv2/core.hpp>
 
+#include "colour_classify.h"
 #include "colour_prefilter.h"
 #include "corral/perception/tag_detector.h"
 #include "falling_inverse.h"
-#include "saturation_value.h"
 #include "shared_tables.h"
 #include "surface_moments.h"
 
@@ -44,35 +44,13 @@ std::nullopt_t FailNone(std::string* error, std::string message) {
   return std::nullopt;
 }
 
-// Signed hue difference a - b wrapped into (-180, 180] [deg]. fmod leaves a
-// difference below 360 as it is, so only a larger one needs it.
-double HueDiff(double a, double b) {
-  double d = a - b;
-  if (!(std::abs(d) < 360.0)) d = std::fmod(d, 360.0);
-  if (d > 180) d -= 360;
-  if (d <= -180) d += 360;
-  return d;
-}
-
 double WrapHue(double h) {
   h = std::fmod(h, 360.0);
   return h < 0 ? h + 360 : h;
 }
 
-// Hue [deg] of 8-bit channels with max mx, min mn, mx > mn.
-inline float Hue(int r, int g, int b, int mx, int mn) {
-  const float d = static_cast<float>(mx - mn);
-  float h;
-  if (mx == r) {
-    h = 60.f * static_cast<float>(g - b) / d;
-    if (h < 0) h += 360.f;
-  } else if (mx == g) {
-    h = 120.f + 60.f * static_cast<float>(b - r) / d;
-  } else {
-    h = 240.f + 60.f * static_cast<float>(r - g) / d;
-  }
-  return h;
-}
+using internal::Hue;
+using internal::HueDiff;
 
 bool ColourFromSpec(const std::optional<RgbColour>& rgb, const std::optional<HsvBounds>& hsv,
                     const CollarDetector::Options& o, const std::string& what, HsvBounds* bounds,
@@ -166,14 +144,6 @@ struct Target {
   double height = 0;                  // camera centre above the floor [m]
   // The range of a predicted depression (PredictDepression's inverse).
   internal::FallingInverse range_of_depression;
-  // bounds' saturation and value tests, tabulated (set by Create).
-  internal::SaturationValueTable saturation_value;
-
-  // bounds.Contains(hue, (mx - mn) / mx, mx / 255), for mx > mn.
-  bool Contains(float hue, int mx, int mn) const {
-    return saturation_value.Passes(mx, mn) && bounds.ContainsHue(hue);
-  }
-
   // z of the point the bearing is corrected to, relative to the camera [m].
   double AimDz() const { return kind == Detection::Kind::kGoal ? -height : (z0 + z1) / 2 - height; }
 
@@ -379,6 +349,9 @@ struct CollarDetector::Impl {
   int max_span = 0;                // pixels->max_span
   float s_floor = 1, v_floor = 1;  // loosest saturation and value over the ranges
   internal::PassFloor pass_floor;  // LeastPassing(s_floor, 255 v_floor)
+  // Each pixel's label: the colour targets (those whose colour is their own
+  // index) and the floors.
+  internal::ColourClassifier classifier;
 
   // Tracking: the targets the last frame detected, in target order, each
   // with the image rectangle its next search covers.
@@ -642,7 +615,6 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
   std::vector<std::pair<double, double>> depression_bands;
   for (Target& t : impl->targets) {
     t.hue_centre = t.bounds.HueCentre();
-    t.saturation_value = internal::SaturationValueTable(t.bounds);
     t.height = height;
     const double lo = t.kind == Detection::Kind::kCollar
                           ? std::max(0.8 * options.min_range, 1.05 * t.radius)
@@ -667,6 +639,13 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
   }
 
   impl->pass_floor = internal::LeastPassing(impl->s_floor, impl->v_floor * 255.f);
+  std::vector<internal::HueTarget> colours;
+  for (int k = 0; k < static_cast<int>(impl->targets.size()); ++k) {
+    const Target& t = impl->targets[k];
+    if (t.colour == k) colours.emplace_back(k, t.bounds, t.hue_centre);
+  }
+  impl->classifier =
+      internal::ColourClassifier(std::move(colours), impl->s_floor, impl->v_floor * 255.f);
 
   // A pixel is in the mask when it is in any band, so the bands are a set:
   // robots that each leave out their own collar, of a band their teammates
@@ -688,7 +667,6 @@ std::optional<CollarDetector> CollarDetector::Create(const Camera& camera,
 
 void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, int only,
                                     CollarDetectorSummary* sum) {
-  const int nt = static_cast<int>(targets.size());
   // Only the spans' pixels are classified: the others have no solid angle
   // and are never labelled. So only they are smoothed, a span at a time into
   // `smoothed` (the box filter of the whole image there).
@@ -697,9 +675,9 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
   smoothed.resize(rad > 0 ? 3 * max_span : 0);
   runs.clear();
   row_start.assign(region.height + 1, 0);
-  const float v_floor_255 = v_floor * 255.f;
   const bool skip_avx2 = internal::HasAvx2();
-  const int skip_block = skip_avx2 ? internal::kSkipBlockAvx2 : internal::kSkipBlock;
+  constexpr int kBlock = 16;
+  std::array<int8_t, kBlock> labels;
   const int region_x1 = region.x + region.width - 1;
   // A run on the region's edge may go on outside it, where the mask goes on.
   const bool open_top = region.y > roi.y;
@@ -728,10 +706,11 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
         row = smoothed.data();
       }
       int open = -1, open_label = -1;
-      int tested_until = x0;  // pixels before it go through the test below
+      // Pixels x in [tested_from, tested_until) have their labels[x - tested_from].
+      int tested_from = x0, tested_until = x0;
       for (int x = x0; x <= x1; ++x) {
-        // Runs of pixels that cannot pass the test below are skipped whole;
-        // where a block may pass, its pixels are tested one by one.
+        // Runs of pixels that cannot pass the classifier's floors are skipped
+        // whole; where a block may pass, the next kBlock are classified.
         if (x >= tested_until) {
           const int skip =
               skip_avx2 ? internal::SkipFailingAvx2(row + 3 * (x - x0), x1 + 1 - x, pass_floor)
@@ -743,25 +722,12 @@ void CollarDetector::Impl::Classify(const cv::Mat& bgr, const cv::Rect& region, 
             x += skip - 1;
             continue;
           }
-          tested_until = x + skip_block;
+          const int n = std::min(kBlock, x1 + 1 - x);
+          classifier.Classify(row + 3 * (x - x0), n, labels.data());
+          tested_from = x;
+          tested_until = x + n;
         }
-        int label = -1;
-        const uint8_t* px = row + 3 * (x - x0);
-        const int b = px[0], g = px[1], r = px[2];
-        const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
-        if (static_cast<float>(mx) >= v_floor_255 &&
-            static_cast<float>(mx - mn) >= s_floor * static_cast<float>(mx) && mx > mn) {
-          const float hue = Hue(r, g, b, mx, mn);
-          double best = 1e9;
-          for (int k = 0; k < nt; ++k) {
-            if (targets[k].colour != k || !targets[k].Contains(hue, mx, mn)) continue;
-            const double d = std::abs(HueDiff(hue, targets[k].hue_centre));
-            if (d < best) {
-              best = d;
-              label = k;
-            }
-          }
-        }
+        const int label = labels[x - tested_from];
         if (label != open_label) {
           emit(open, x - 1, open_label);
           open = x;

@@ -17,6 +17,9 @@ target_include_directories(grey_level_test PRIVATE ${CMAKE_SOURCE_DIR}/perceptio
 # The tag detector's private row resampling (perception/src/view_resample.h).
 corral_add_test(perception view_resample LIBS opencv_imgproc corral::base)
 target_include_directories(view_resample_test PRIVATE ${CMAKE_SOURCE_DIR}/perception/src)
+# The collar detector's private colour test (perception/src/colour_classify.h).
+corral_add_test(perception colour_classify LIBS corral::base)
+target_include_directories(colour_classify_test PRIVATE ${CMAKE_SOURCE_DIR}/perception/src)
 # The collar model's range inversion (perception/src/falling_inverse.h).
 corral_add_test(perception falling_inverse)
 target_include_directories(falling_inverse_test PRIVATE ${CMAKE_SOURCE_DIR}/perception/src)
