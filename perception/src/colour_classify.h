@@ -55,10 +55,8 @@ struct HueTarget {
   SaturationValueTable saturation_value;
   // For the AVX2 form: ContainsHue's bounds as floats, the least float at or
   // above h_min and the greatest at or below h_max (a float hue passes the
-  // float tests exactly when its double passes the double ones), and the
-  // table's entries per max as diff_lo | diff_hi << 8 | v_ok << 16.
+  // float tests exactly when its double passes the double ones).
   float h_lo = 0, h_hi = 0;
-  std::array<int32_t, 256> packed{};
 
   HueTarget(int label_, const HsvBounds& b, double centre_)
       : label(label_), bounds(b), centre(centre_), saturation_value(b) {
@@ -66,10 +64,6 @@ struct HueTarget {
     if (static_cast<double>(h_lo) < b.h_min) h_lo = std::nextafter(h_lo, 1e30f);
     h_hi = static_cast<float>(b.h_max);
     if (static_cast<double>(h_hi) > b.h_max) h_hi = std::nextafter(h_hi, -1e30f);
-    for (int mx = 0; mx < 256; ++mx) {
-      packed[mx] = saturation_value.diff_lo[mx] | saturation_value.diff_hi[mx] << 8 |
-                   (saturation_value.v_ok[mx] ? 1 : 0) << 16;
-    }
   }
 };
 
@@ -179,14 +173,10 @@ class ColourClassifier {
                                                                  : _mm256_or_ps(above, below);
           __m256i pass = _mm256_castps_si256(_mm256_and_ps(in_hue, floor));
           if (_mm256_movemask_ps(_mm256_castsi256_ps(pass)) == 0) continue;
-          const __m256i e = _mm256_i32gather_epi32(t.packed.data(), mx, 4);
-          const __m256i lo = _mm256_and_si256(e, byte);
-          const __m256i hi = _mm256_and_si256(_mm256_srli_epi32(e, 8), byte);
-          const __m256i v_ok = _mm256_cmpgt_epi32(_mm256_srli_epi32(e, 16), _mm256_setzero_si256());
-          pass = _mm256_and_si256(
-              pass, _mm256_andnot_si256(
-                        _mm256_or_si256(_mm256_cmpgt_epi32(lo, diff), _mm256_cmpgt_epi32(diff, hi)),
-                        v_ok));
+          const __m256i e = _mm256_i32gather_epi32(t.saturation_value.entry.data(), mx, 4);
+          const __m256i lo = _mm256_and_si256(e, byte), hi = _mm256_srli_epi32(e, 8);
+          pass = _mm256_andnot_si256(
+              _mm256_or_si256(_mm256_cmpgt_epi32(lo, diff), _mm256_cmpgt_epi32(diff, hi)), pass);
           if (_mm256_movemask_ps(_mm256_castsi256_ps(pass)) == 0) continue;
           const __m256d centre = _mm256_set1_pd(t.centre);
           const __m256d dist_lo = HueDistanceAvx2(hue_lo, centre);
